@@ -1,0 +1,1 @@
+"""One module per `torus-bench` subcommand; see `torus_bench.cli`."""

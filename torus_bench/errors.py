@@ -1,0 +1,108 @@
+"""One root error type; children carry the data needed to debug (s, arm, bound, valid choices)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+
+class TorusBenchError(Exception):
+    """Root of every error torus-bench raises on purpose."""
+
+
+class ModelError(TorusBenchError):
+    """A model file is missing or cannot be built."""
+
+
+class UnknownChoiceError(TorusBenchError, ValueError):
+    """A name that is not one of the valid choices (system, planner, suite, ...)."""
+
+    def __init__(self, kind: str, value: str, choices: Sequence[str]) -> None:
+        self.kind = kind
+        self.value = value
+        self.choices = tuple(choices)
+        super().__init__(f"unknown {kind} {value!r}; choose one of: {', '.join(self.choices)}")
+
+
+class PayloadError(TorusBenchError, ValueError):
+    """A payload that is negative, NaN or infinite."""
+
+    def __init__(self, payload: float) -> None:
+        self.payload = payload
+        super().__init__(f"payload must be a finite mass >= 0 kg, got {payload!r}")
+
+
+class LimitError(TorusBenchError, ValueError):
+    """A bound (torque limit, force limit, gravity, grid size) that makes no sense."""
+
+
+class PathError(TorusBenchError, ValueError):
+    """A path that cannot be followed: carries the arm and the path parameter s where it fails."""
+
+    def __init__(self, reason: str, *, s: float | None = None, arm: str | None = None) -> None:
+        self.reason = reason
+        self.s = s
+        self.arm = arm
+        where = []
+        if arm is not None:
+            where.append(f"{arm} arm")
+        if s is not None:
+            where.append(f"s = {s:.6g}")
+        prefix = f"{', '.join(where)}: " if where else ""
+        super().__init__(prefix + reason)
+
+
+class PathFileError(TorusBenchError, ValueError):
+    """A path file that is malformed: carries the file, the line and the key when known."""
+
+    def __init__(
+        self, reason: str, *, file: str | None = None, line: int | None = None,
+        key: str | None = None,
+    ) -> None:
+        self.reason = reason
+        self.file = file
+        self.line = line
+        self.key = key
+        where = file or "<path>"
+        if line is not None:
+            where += f":{line}"
+        if key is not None:
+            where += f" [{key}]"
+        super().__init__(f"{where}: {reason}")
+
+
+class InfeasibleError(TorusBenchError):
+    """No motion along the path satisfies the bounds: the system gets stuck at s_star.
+
+    `bounds` names the bound(s) that block it (e.g. "left_psi torque", "right grip fz").
+    """
+
+    def __init__(
+        self, message: str, *, s_star: float, bounds: Sequence[str] = (),
+        planner: str | None = None,
+    ) -> None:
+        self.s_star = float(s_star)
+        self.bounds = tuple(bounds)
+        self.planner = planner
+        blocking = f"; blocking: {', '.join(self.bounds)}" if self.bounds else ""
+        super().__init__(f"infeasible: stuck at s* = {self.s_star:.4f}{blocking} ({message})")
+
+
+class SolverError(TorusBenchError):
+    """A numerical solver failed in a way that is not an answer (not infeasibility)."""
+
+
+class PathCheckError(PathError):
+    """A path file that parses but cannot be followed: a PathError that also names the file."""
+
+    def __init__(
+        self, reason: str, *, s: float | None = None, arm: str | None = None,
+        file: str | None = None,
+    ) -> None:
+        super().__init__(reason, s=s, arm=arm)
+        self.file = file
+        if file is not None:
+            self.args = (f"{file}: {self.args[0]}",)
+
+
+class OutputError(TorusBenchError, OSError):
+    """An output file (figure, table) that cannot be written."""
