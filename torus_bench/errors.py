@@ -106,3 +106,7 @@ class PathCheckError(PathError):
 
 class OutputError(TorusBenchError, OSError):
     """An output file (figure, table) that cannot be written."""
+
+
+class SuiteFileError(PathFileError):
+    """A suite file that is malformed (file, line and key as for a path file)."""
