@@ -22,10 +22,13 @@ from scipy.interpolate import BSpline
 from torus_bench import kinematics as kin
 from torus_bench.errors import PathError
 
-# Elbow branch preferred when a path does not say: mirror images of each other (left phi > 0,
-# right phi < 0). Without joint limits both branches reach the same poses with the same margin,
-# so this preference decides unless the preferred branch fails a check.
-DEFAULT_ELBOW: Mapping[str, int] = MappingProxyType({"left": 1, "right": -1})
+# Elbow branch preferred when a path does not say: "elbows out", mirror images of each other
+# (left phi < 0, right phi > 0). With the workpiece above and between the shoulders this puts
+# each elbow outboard of its arm's base-to-wrist line, so the two arms do not cross (with
+# left +1 / right -1 they cross in all three paper cases). Without joint limits both branches
+# reach the same poses with the same margin, so this preference decides unless the preferred
+# branch fails a check.
+DEFAULT_ELBOW: Mapping[str, int] = MappingProxyType({"left": -1, "right": 1})
 
 # |sin phi| below this is treated as an elbow singularity: det J = K L sin(phi), so joint rates
 # are amplified by up to 1 / |sin phi| (20x at 0.05) compared with a well-bent elbow.
