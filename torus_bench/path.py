@@ -245,6 +245,7 @@ class _Reference:
     s_min_sin_phi: float
     reach_margin_m: float
     s_reach_margin: float
+    psi_turns: int  # psi = hand - theta - phi - 2 pi psi_turns, so that psi(s_start) in (-pi, pi]
 
 
 def _solve(
@@ -258,8 +259,8 @@ def _solve(
         i = int(np.argmax(out))
         raise PathError(kin.reach_reason(arm, p[i, :2]), s=float(s[i]), arm=arm)
     sin_phi = np.abs(np.sin(q[:, 1]))
-    i = int(np.argmin(sin_phi))
-    if sin_phi[i] < min_sin_phi:
+    i = int(np.argmin(sin_phi)) if s.size else 0
+    if s.size and sin_phi[i] < min_sin_phi:
         pose = "stretched, phi = 0" if c2[i] > 0 else "folded, phi = pi"
         if sin_phi[i] < 1e-6:
             raise PathError(
@@ -274,12 +275,16 @@ def _solve(
     return q, q_s, q_ss, p, sin_phi
 
 
-def _unwrap_like(q: np.ndarray, s: np.ndarray, ref: _Reference) -> np.ndarray:
-    """Shift theta and psi by multiples of 2 pi onto the unwrapped reference solution."""
+def _unwrap_like(q: np.ndarray, s: np.ndarray, hand: np.ndarray, ref: _Reference) -> np.ndarray:
+    """Shift theta by multiples of 2 pi onto the unwrapped reference; psi takes up the rest.
+
+    psi = hand - theta - phi - 2 pi n with the reference's constant n, so th + ph + ps is the
+    hand angle (alpha, or alpha + pi) up to one fixed number of turns along the whole path.
+    """
     q = q.copy()
-    for j in (0, 2):
-        target = np.interp(s, ref.s, ref.q[:, j])
-        q[:, j] += 2.0 * np.pi * np.round((target - q[:, j]) / (2.0 * np.pi))
+    target = np.interp(s, ref.s, ref.q[:, 0])
+    q[:, 0] += 2.0 * np.pi * np.round((target - q[:, 0]) / (2.0 * np.pi))
+    q[:, 2] = hand - q[:, 0] - q[:, 1] - 2.0 * np.pi * ref.psi_turns
     return q
 
 
@@ -296,7 +301,9 @@ def _reference(path: WorkpiecePath, arm: str, elbow: int, min_sin_phi: float) ->
     s = path.check_grid()
     q, q_s, _, p, sin_phi = _solve(path, arm, s, elbow, min_sin_phi)
     q[:, 0] = np.unwrap(q[:, 0])
-    q[:, 2] = np.unwrap(q[:, 2])
+    psi = p[:, 2] - q[:, 0] - q[:, 1]
+    turns = int(np.round(psi[0] / (2.0 * np.pi)))
+    q[:, 2] = psi - 2.0 * np.pi * turns
     # A continuous path moves the joints by the integral of q_s; anything else is a jump.
     step = np.diff(q, axis=0) - 0.5 * (q_s[1:] + q_s[:-1]) * np.diff(s)[:, None]
     bad = np.abs(step) > _JUMP_TOL_RAD + 0.25 * np.abs(np.diff(q, axis=0))
@@ -313,6 +320,7 @@ def _reference(path: WorkpiecePath, arm: str, elbow: int, min_sin_phi: float) ->
     ref = _Reference(
         s=s, q=q, min_sin_phi=float(sin_phi[i_sin]), s_min_sin_phi=float(s[i_sin]),
         reach_margin_m=float(margin[i_reach]), s_reach_margin=float(s[i_reach]),
+        psi_turns=turns,
     )
     cache[key] = ref
     return ref
@@ -361,8 +369,8 @@ def arm_joints(
     branch = choose_elbow(path, arm, elbow, min_sin_phi)
     ref = _reference(path, arm, branch, min_sin_phi)
     s = path.check_s(s)
-    q, q_s, q_ss, _, _ = _solve(path, arm, s, branch, min_sin_phi)
-    q = _unwrap_like(q, s, ref)
+    q, q_s, q_ss, p, _ = _solve(path, arm, s, branch, min_sin_phi)
+    q = _unwrap_like(q, s, p[:, 2], ref)
     return ArmSamples(s=s, q=q, q_s=q_s, q_ss=q_ss, elbow=branch, arm=arm)
 
 

@@ -57,6 +57,8 @@ def parse_path(text: str, *, file: str | None = None) -> BSplinePath:
         msg = str(exc)
         m = _TOML_POS.search(msg)
         line = int(m.group(1)) if m else None
+        if m is None and "end of document" in msg:
+            line = len(text.splitlines()) or 1
         reason = _TOML_POS.sub("", msg)
         if m:
             reason += f" (column {m.group(2)})"
