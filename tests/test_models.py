@@ -9,6 +9,7 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 import pytest
+from conftest import pair_configuration
 
 from torus_bench.errors import LimitError, ModelError, PayloadError, TorusBenchError, UnknownChoiceError
 from torus_bench.model import MODEL_FOLDERS, SYSTEMS, System, build_system
@@ -39,8 +40,8 @@ def test_model_loads_in_both_engines_and_steps_without_warnings(folder: Path) ->
     model = pin.buildModelFromMJCF(str(folder / f"{folder.name}.xml"))
     assert model.nv == m.nv
     assert tuple(model.names[1:]) == tuple(m.joint(i).name for i in range(m.njnt))
-    if folder.name == "pair":  # start closed: bar level at (0, 0.6) m, elbows outward
-        d.qpos[:] = [2.64753664, -2.00073969, -0.64679694, 0.49405602, 2.00073969]
+    if folder.name == "pair":  # start closed: bar level at (0, 0.6) m
+        d.qpos[:] = pair_configuration((0.0, 0.6, 0.0))
     else:
         d.qpos[:] = [0.6, 0.9, -0.4]
     for _ in range(1000):
