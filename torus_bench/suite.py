@@ -161,7 +161,8 @@ def _number(value: Any) -> float | None:
 
 def _masses(raw: Any, keys: tuple[str, ...], where: str, fail: Any) -> dict[str, float]:
     if not isinstance(raw, dict):
-        raise fail(f"must be a table with keys among {', '.join(keys)}", where)
+        leaf = where.rsplit(".", 1)[-1]
+        raise fail(f"{leaf} must be a table with keys among {', '.join(keys)}", where)
     out = {}
     for key, value in raw.items():
         if key not in keys:
