@@ -120,14 +120,14 @@ def test_paper_suite_contents() -> None:
         suite.case("case4")
 
 
-@pytest.mark.parametrize("name", ["paper", "bench"])
-def test_every_suite_path_is_reachable_with_margin(name: str) -> None:
-    # Each arm alone holds its own bar end along the whole path, so the pair can too; keep
-    # |sin phi| >= 0.1 (the suites' margin; reach_high is built to sit just above it).
+@pytest.mark.parametrize(("name", "margin"), [("paper", 0.5), ("bench", 0.1)])
+def test_every_suite_path_is_reachable_with_margin(name: str, margin: float) -> None:
+    # Each arm alone holds its own bar end along the whole path, so the pair can too. The
+    # paper's cases keep |sin phi| >= 0.5; the bench suite >= 0.1 (reach_high sits just above).
     for case in load_suite(name).cases:
         report = check_path(case.load_path())
         for arm in report.arms:
-            assert arm.min_sin_phi >= 0.1, (case.name, arm)
+            assert arm.min_sin_phi >= margin, (case.name, arm)
             assert arm.reach_margin_m > 0.0
         assert {a.arm for a in report.arms} == set(kin.ARMS)
 
@@ -158,3 +158,11 @@ def test_bad_suite_files(text: str, match: str, tmp_path: Path) -> None:
     file.write_text(text.replace('"P"', json.dumps(str(PATH_DIR / "case1.toml"))))
     with pytest.raises(SuiteFileError, match=match):
         load_suite(file)
+
+
+def test_docs_example_runs(monkeypatch: pytest.MonkeyPatch) -> None:
+    # The API example in docs/paths.md must keep working.
+    text = (repo_root() / "docs" / "paths.md").read_text()
+    block = text.split("```python\n", 1)[1].split("```", 1)[0]
+    monkeypatch.chdir(repo_root())
+    exec(compile(block, "docs/paths.md", "exec"), {})
