@@ -1,0 +1,238 @@
+"""Small dense LPs with ProxSuite, checked: a status code alone never decides feasibility.
+
+    minimise c^T z   subject to   l <= C z <= u,   lb <= z <= ub
+
+ProxSuite (H = 0) solves these fast, but its infeasibility verdict is unreliable (see the
+stack notes). Every answer is verified (bounds and rows, to `feas_tol` scaled by the row's
+size); a doubtful one (not solved, or solved but violating) is settled by a phase-1 LP with
+slacks, which is always feasible: infeasible iff the optimal slack sum is > tol. When the
+phase-1 answer itself is doubtful, or the LP is feasible but ProxSuite could not optimise it,
+scipy's HiGHS decides. `stats` counts how often each path was taken.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from torus_bench.errors import SolverError
+
+INF = 1e20  # ProxSuite treats |bound| >= 1e20 as absent
+
+
+@dataclass(frozen=True)
+class LPResult:
+    feasible: bool
+    z: np.ndarray | None  # optimal point when feasible
+    value: float  # c^T z, +inf when infeasible
+    method: str  # "proxsuite", "phase1", "highs"
+    violation: float = 0.0  # worst scaled violation of the returned point
+
+
+@dataclass
+class LPStats:
+    solved: int = 0
+    phase1: int = 0
+    highs: int = 0
+    infeasible: int = 0
+    extra: dict[str, int] = field(default_factory=dict)
+
+    def as_dict(self) -> dict[str, int]:
+        return {"proxsuite": self.solved, "phase1": self.phase1, "highs": self.highs,
+                "infeasible": self.infeasible}
+
+
+def violation(C: np.ndarray, l: np.ndarray, u: np.ndarray, lb: np.ndarray, ub: np.ndarray,
+              z: np.ndarray) -> float:
+    """Worst absolute violation of rows and bounds (callers scale rows so bounds are O(1))."""
+    r = C @ z
+    worst = max(float(np.max(l - r, initial=0.0)), float(np.max(r - u, initial=0.0)))
+    return max(worst, float(np.max(lb - z, initial=0.0)), float(np.max(z - ub, initial=0.0)))
+
+
+def duality_gap(c: np.ndarray, C: np.ndarray, l: np.ndarray, u: np.ndarray, lb: np.ndarray,
+                ub: np.ndarray, z: np.ndarray, dual: np.ndarray) -> tuple[float, float]:
+    """(dual residual, gap) of a primal point z and ProxSuite's multipliers `dual` (rows then box).
+
+    With c + C^T d_r + d_b = 0, every feasible point has c^T z >= D = -sum(d+ u + d- l) over rows
+    and box (weak duality), so c^T z - D bounds how far z is from optimal.
+    """
+    m = C.shape[0]
+    dr, db = dual[:m], dual[m:]
+    residual = float(np.max(np.abs(c + C.T @ dr + db), initial=0.0))
+    D = -(np.sum(np.where(dr > 0, dr * u, dr * l)) + np.sum(np.where(db > 0, db * ub, db * lb)))
+    return residual, float(c @ z - D)
+
+
+class LPSolver:
+    """Reuses one ProxSuite QP object per problem shape (n, n_in)."""
+
+    def __init__(self, feas_tol: float = 1e-7, gap_tol: float = 1e-7, eps_abs: float = 1e-9,
+                 max_iter: int = 200, rho: float = 1e-3) -> None:
+        self.feas_tol = feas_tol
+        self.gap_tol = gap_tol
+        self.rho = rho
+        self.eps_abs = eps_abs
+        self.max_iter = max_iter
+        self._qps: dict[tuple[int, int], object] = {}
+        self._last_infeasible = False
+        self.stats = LPStats()
+
+    def _qp(self, n: int, m: int) -> tuple[object, bool]:
+        from proxsuite import proxqp
+
+        key = (n, m)
+        qp = self._qps.get(key)
+        fresh = qp is None
+        if fresh:
+            qp = proxqp.dense.QP(n, 0, m, True)
+            qp.settings.eps_abs = self.eps_abs
+            qp.settings.eps_rel = 0.0
+            qp.settings.verbose = False
+            qp.settings.max_iter = self.max_iter
+            qp.settings.default_rho = self.rho  # measured: 1e-6 (default) often stalls on these LPs
+            qp.settings.eps_primal_inf = 1e-10
+            qp.settings.eps_dual_inf = 1e-10
+            self._qps[key] = qp
+        return qp, fresh
+
+    def _prox(self, c: np.ndarray, C: np.ndarray, l: np.ndarray, u: np.ndarray,
+              lb: np.ndarray, ub: np.ndarray) -> tuple[bool, np.ndarray, np.ndarray]:
+        from proxsuite import proxqp
+
+        n, m = C.shape[1], C.shape[0]
+        qp, fresh = self._qp(n, m)
+        if fresh:
+            qp.init(np.zeros((n, n)), c, None, None, C, l, u, lb, ub)
+        else:
+            qp.update(g=c, C=C, l=l, u=u, l_box=lb, u_box=ub)
+        qp.solve()
+        status = qp.results.info.status
+        self._last_infeasible = status == proxqp.PROXQP_PRIMAL_INFEASIBLE
+        return status == proxqp.PROXQP_SOLVED, np.array(qp.results.x), np.array(qp.results.z)
+
+    def solve(self, c: np.ndarray, C: np.ndarray, l: np.ndarray, u: np.ndarray,
+              lb: np.ndarray, ub: np.ndarray) -> LPResult:
+        ok, z, dual = self._prox(c, C, l, u, lb, ub)
+        return self._accept_or_settle(ok, z, dual, c, C, l, u, lb, ub, self._last_infeasible)
+
+    def certified(self, c: np.ndarray, C: np.ndarray, l: np.ndarray, u: np.ndarray,
+                  lb: np.ndarray, ub: np.ndarray, z: np.ndarray, dual: np.ndarray) -> float | None:
+        """The violation of z when z is feasible and certified optimal by its multipliers."""
+        if not (np.all(np.isfinite(z)) and np.all(np.isfinite(dual))):
+            return None
+        viol = violation(C, l, u, lb, ub, z)
+        if viol > self.feas_tol:
+            return None
+        residual, gap = duality_gap(c, C, l, u, lb, ub, z, dual)
+        scale = 1.0 + abs(float(c @ z))
+        if residual > self.feas_tol * (1.0 + float(np.max(np.abs(c)))) or abs(gap) > self.gap_tol * scale:
+            return None
+        return viol
+
+    def _accept_or_settle(self, ok: bool, z: np.ndarray, dual: np.ndarray, c: np.ndarray,
+                          C: np.ndarray, l: np.ndarray, u: np.ndarray, lb: np.ndarray,
+                          ub: np.ndarray, said_infeasible: bool = False) -> LPResult:
+        if ok:
+            viol = self.certified(c, C, l, u, lb, ub, z, dual)
+            if viol is not None:
+                self.stats.solved += 1
+                return LPResult(True, z, float(c @ z), "proxsuite", viol)
+        return self._settle(c, C, l, u, lb, ub)
+
+    def _settle(self, c: np.ndarray, C: np.ndarray, l: np.ndarray, u: np.ndarray,
+                lb: np.ndarray, ub: np.ndarray, said_infeasible: bool = False) -> LPResult:
+        """Doubtful answer. A verdict "infeasible" is checked by a phase-1 LP (infeasible iff
+        its optimal slack sum is > tol); anything else not certified goes to HiGHS, which
+        gives both the exact verdict and the optimum."""
+        if said_infeasible:
+            self.stats.phase1 += 1
+            slack = self.phase1_slack(C, l, u, lb, ub)
+            if slack is not None and slack > 100 * self.feas_tol:
+                self.stats.infeasible += 1
+                return LPResult(False, None, float("inf"), "phase1")
+        return self._highs(c, C, l, u, lb, ub)
+
+    def phase1_slack(self, C: np.ndarray, l: np.ndarray, u: np.ndarray, lb: np.ndarray,
+                     ub: np.ndarray) -> float | None:
+        """min sum(s) s.t. l - s <= C z <= u + s, s >= 0, bounds on z kept (always feasible).
+
+        Rows are scaled by 1 + |bound| so the slack sum is dimensionless. Returns None when
+        ProxSuite does not solve it (then the caller asks HiGHS)."""
+        m, n = C.shape
+        scale = 1.0 + np.minimum(np.abs(np.where(l <= -INF, 0.0, l)) + np.abs(np.where(u >= INF, 0.0, u)),
+                                 1e12)
+        Cs = C / scale[:, None]
+        ls = np.where(l <= -INF, -INF, l / scale)
+        us = np.where(u >= INF, INF, u / scale)
+        # rows: Cs z + s >= ls  and  Cs z - s <= us
+        big = np.block([[Cs, np.eye(m)], [Cs, -np.eye(m)]])
+        lo = np.concatenate([ls, np.full(m, -INF)])
+        hi = np.concatenate([np.full(m, INF), us])
+        lbz = np.concatenate([np.where(np.isfinite(lb), lb, -INF), np.zeros(m)])
+        ubz = np.concatenate([np.where(np.isfinite(ub), ub, INF), np.full(m, INF)])
+        cost = np.concatenate([np.zeros(n), np.ones(m)])
+        ok, z, dual = self._prox(cost, big, lo, hi, lbz, ubz)
+        self._last_infeasible = False
+        if not ok or self.certified(cost, big, lo, hi, lbz, ubz, z, dual) is None:
+            return None
+        return float(np.sum(z[n:]))
+
+    def _highs(self, c: np.ndarray, C: np.ndarray, l: np.ndarray, u: np.ndarray,
+               lb: np.ndarray, ub: np.ndarray) -> LPResult:
+        from scipy.optimize import linprog
+
+        self.stats.highs += 1
+        rows_u = u < INF
+        rows_l = l > -INF
+        A_ub = np.vstack([C[rows_u], -C[rows_l]])
+        b_ub = np.concatenate([u[rows_u], -l[rows_l]])
+        bounds = [(None if b <= -INF else b, None if t >= INF else t) for b, t in zip(lb, ub, strict=True)]
+        res = linprog(c, A_ub=A_ub, b_ub=b_ub, bounds=bounds, method="highs")
+        if res.status == 2:
+            self.stats.infeasible += 1
+            return LPResult(False, None, float("inf"), "highs")
+        if res.status != 0:
+            raise SolverError(f"HiGHS could not settle an LP: {res.message}")
+        z = np.asarray(res.x)
+        return LPResult(True, z, float(c @ z), "highs", violation(C, l, u, lb, ub, z))
+
+
+def solve_batch(
+    costs: np.ndarray, Cs: np.ndarray, ls: np.ndarray, us: np.ndarray, lbs: np.ndarray,
+    ubs: np.ndarray, solver: LPSolver, num_threads: int = 2,
+) -> list[LPResult]:
+    """Independent LPs of one shape, solved in parallel by ProxSuite; each answer verified and
+    doubtful ones settled one by one (phase-1 / HiGHS) with `solver`."""
+    from proxsuite import proxqp
+
+    k, m, n = Cs.shape
+    # BatchQP has no box option: the bounds on z join the rows (C = [C; I]).
+    eye = np.eye(n)
+    batch = proxqp.dense.BatchQP()
+    H = np.zeros((n, n))
+    for i in range(k):
+        qp = batch.init_qp_in_place(n, 0, m + n)
+        qp.settings.eps_abs = solver.eps_abs
+        qp.settings.eps_rel = 0.0
+        qp.settings.verbose = False
+        qp.settings.max_iter = solver.max_iter
+        qp.settings.default_rho = solver.rho
+        qp.settings.eps_primal_inf = 1e-10
+        qp.settings.eps_dual_inf = 1e-10
+        qp.init(H, costs[i], None, None, np.vstack([Cs[i], eye]),
+                np.concatenate([ls[i], np.maximum(lbs[i], -INF)]),
+                np.concatenate([us[i], np.minimum(ubs[i], INF)]))
+    proxqp.dense.solve_in_parallel(batch, num_threads=num_threads)
+    out: list[LPResult] = []
+    for i in range(k):
+        qp = batch.get(i)
+        z = np.array(qp.results.x)
+        status = qp.results.info.status
+        ok = status == proxqp.PROXQP_SOLVED
+        # the batch carried the box as rows [C; I]: its multipliers come in the same order
+        out.append(solver._accept_or_settle(ok, z, np.array(qp.results.z), costs[i], Cs[i], ls[i],
+                                            us[i], lbs[i], ubs[i],
+                                            status == proxqp.PROXQP_PRIMAL_INFEASIBLE))
+    return out

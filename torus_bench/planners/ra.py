@@ -1,0 +1,86 @@
+"""Planner `ra`: reachability analysis (TOPP-RA) with lifted LPs in (u, x, y) solved by ProxSuite.
+
+Backward pass: the controllable sets K_i = [lo_i, hi_i] of x = s'^2 from which the goal
+(x = 0 at s_end) can be reached: two LPs per segment (min and max x subject to the segment's
+bounds and x + 2 d u in K_i+1). Forward pass: from x_0 = 0, the greedy largest u that keeps
+x_i+1 in K_i+1. One ProxSuite QP object is reused per LP shape; every answer is verified and
+doubtful feasibility settled by a phase-1 LP (see torus_bench.lp).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from torus_bench.lp import INF
+from torus_bench.planners.base import X_CAP, Planner, Profile, infeasible
+from torus_bench.planners.segments import SegmentRows
+from torus_bench.problem import PathDynamics
+
+# The computed sets are shrunk by this relative margin, so that a point of K_i, even with the
+# LP's own error (~1e-8), can always reach K_i+1 in the forward pass.
+SHRINK = 1e-7
+ZERO_X = 1e-8  # [s'^2] below this the lower end of a controllable set is rest
+
+
+class ReachabilityPlanner(Planner):
+    name = "ra"
+
+    def plan(self, pd: PathDynamics, rows: SegmentRows) -> Profile:
+        solver = self.solver
+        n_seg = rows.n_segments
+        nz = 2 + 2 * rows.k
+        lo = np.zeros(n_seg + 1)
+        hi = np.zeros(n_seg + 1)
+        lb = np.full(nz, -INF)
+        ub = np.full(nz, INF)
+        lb[1], ub[1] = 0.0, X_CAP
+        c_max = np.zeros(nz)
+        c_max[1] = -1.0
+        for i in range(n_seg - 1, -1, -1):
+            step = np.zeros(nz)
+            step[0], step[1] = 2.0 * rows.delta[i], 1.0
+            C = np.vstack([rows.C[i], step])
+            l_ = np.append(rows.l[i], lo[i + 1])
+            u_ = np.append(rows.u[i], hi[i + 1])
+            top = solver.solve(c_max, C, l_, u_, lb, ub)
+            if not top.feasible:
+                raise infeasible(pd, rows, i, self.name, solver,
+                                 f"no state at s = {pd.s[i]:.4f} can reach the goal")
+            bottom = solver.solve(-c_max, C, l_, u_, lb, ub)
+            if not bottom.feasible:  # the LP above was feasible: this one is too
+                bottom = top
+            x_hi, x_lo = top.z[1], min(bottom.z[1], top.z[1])
+            if x_lo < ZERO_X:  # LP noise around a true zero (standing still is allowed)
+                x_lo = 0.0
+            hi[i] = max(x_lo, x_hi * (1.0 - SHRINK))
+            lo[i] = min(hi[i], x_lo * (1.0 + SHRINK))
+        if lo[0] > 0.0:
+            raise infeasible(pd, rows, 0, self.name, solver,
+                             f"cannot start from rest: controllable speeds at s_start are "
+                             f"s'^2 in [{lo[0]:.4g}, {hi[0]:.4g}]")
+        x = np.zeros(n_seg + 1)
+        u = np.zeros(n_seg)
+        nzf = nz - 1  # forward LP: x_i is fixed, variables (u, y_a, y_b)
+        lbf = np.full(nzf, -INF)
+        ubf = np.full(nzf, INF)
+        c_u = np.zeros(nzf)
+        c_u[0] = -1.0
+        for i in range(n_seg):
+            C_full = rows.C[i]
+            shift = C_full[:, 1] * x[i]
+            step = np.zeros(nzf)
+            step[0] = 2.0 * rows.delta[i]
+            C = np.vstack([np.delete(C_full, 1, axis=1), step])
+            l_ = np.append(rows.l[i] - shift, lo[i + 1] - x[i])
+            u_ = np.append(rows.u[i] - shift, hi[i + 1] - x[i])
+            res = solver.solve(c_u, C, l_, u_, lbf, ubf)
+            if not res.feasible:
+                raise infeasible(pd, rows, i, self.name, solver,
+                                 f"forward pass lost the controllable set at s = {pd.s[i]:.4f}")
+            u[i] = res.z[0]
+            x[i + 1] = min(max(x[i] + 2.0 * rows.delta[i] * u[i], lo[i + 1]), hi[i + 1])
+            u[i] = (x[i + 1] - x[i]) / (2.0 * rows.delta[i])
+        x[-1] = 0.0
+        u[-1] = (x[-1] - x[-2]) / (2.0 * rows.delta[-1])
+        return Profile(self.name, pd.s.copy(), x, u,
+                       info={"controllable_lo": lo, "controllable_hi": hi})
