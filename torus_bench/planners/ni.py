@@ -1,0 +1,161 @@
+"""Planner `ni`: the paper's numerical integration with switching points (Bobrow et al. 1985,
+as used by TORUS), on the same segment discretisation and LPs (ProxSuite) as `ra`.
+
+1. The maximum velocity curve (MVC): one LP in x = s'^2 per grid point (no bisection).
+2. The minimum-acceleration curve, integrated backward from rest at the goal.
+3. The maximum-acceleration curve, integrated forward from rest at the start, until it meets
+   the backward curve. Where it cannot go on (it hit the MVC), a switching point is searched
+   ahead along the path (a ladder search): at each candidate s_j the highest state from which
+   the path can continue is taken, and the minimum-acceleration curve integrated backward from
+   it must come down to meet the forward curve without hitting the MVC itself; the first
+   candidate that does is the switching point, and the forward integration resumes there.
+   Tangent points (the curve touches the MVC), singular points (the bounds on s'' become
+   indeterminate and the motion slides along the MVC) and discontinuities of the MVC (at
+   knots) are all met this way, because every step is an LP on the real bounds rather than a
+   formula for s''(s, x).
+A forward curve that falls below the smallest speed at which a pose can be passed is stuck:
+the payload is too heavy (InfeasibleError with that s*).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from torus_bench.lp import INF, LPResult
+from torus_bench.planners.base import X_CAP, Planner, Profile, infeasible, maximum_velocity_curve
+from torus_bench.planners.segments import SegmentRows
+from torus_bench.problem import PathDynamics
+
+REL = 1e-7  # relative margin on targets, against LP round-off
+
+
+class IntegrationPlanner(Planner):
+    name = "ni"
+
+    def _lp(self, rows: SegmentRows, i: int, cost: np.ndarray, extra: np.ndarray | None = None,
+            lo: float = 0.0, hi: float = 0.0) -> LPResult:
+        nz = rows.C.shape[2]
+        lb = np.full(nz, -INF)
+        ub = np.full(nz, INF)
+        lb[1], ub[1] = 0.0, X_CAP
+        C, l, u = rows.C[i], rows.l[i], rows.u[i]
+        if extra is not None:
+            C = np.vstack([C, extra])
+            l = np.append(l, lo)
+            u = np.append(u, hi)
+        return self.solver.solve(cost, C, l, u, lb, ub)
+
+    def _max_u(self, rows: SegmentRows, i: int, x: float) -> float | None:
+        """Largest s'' on segment i starting at s'^2 = x (None: no motion from x)."""
+        nz = rows.C.shape[2]
+        C = np.delete(rows.C[i], 1, axis=1)
+        shift = rows.C[i][:, 1] * x
+        c = np.zeros(nz - 1)
+        c[0] = -1.0
+        res = self.solver.solve(c, C, rows.l[i] - shift, rows.u[i] - shift,
+                                np.full(nz - 1, -INF), np.full(nz - 1, INF))
+        return float(res.z[0]) if res.feasible else None
+
+    def _back_step(self, rows: SegmentRows, i: int, x_next: float) -> float | None:
+        """Integrate minimum acceleration backward over segment i: the largest x_i from which
+        x_i+1 = x_next is reached (None when x_next cannot be reached from s_i at all)."""
+        nz = rows.C.shape[2]
+        step = np.zeros(nz)
+        step[0], step[1] = 2.0 * rows.delta[i], 1.0
+        c = np.zeros(nz)
+        c[1] = -1.0
+        res = self._lp(rows, i, c, step, x_next, x_next)
+        return float(res.z[1]) if res.feasible else None
+
+    def _extreme_x(self, rows: SegmentRows, i: int, sign: float) -> float | None:
+        """max (sign=+1) or min (sign=-1) of x_i over states that can move on segment i."""
+        nz = rows.C.shape[2]
+        c = np.zeros(nz)
+        c[1] = -sign
+        res = self._lp(rows, i, c)
+        return float(res.z[1]) if res.feasible else None
+
+    def _max_reach(self, rows: SegmentRows, i: int) -> float | None:
+        """Largest x_i+1 reachable over segment i from any state."""
+        nz = rows.C.shape[2]
+        c = np.zeros(nz)
+        c[0], c[1] = -2.0 * rows.delta[i], -1.0
+        res = self._lp(rows, i, c)
+        return float(res.z[1] + 2.0 * rows.delta[i] * res.z[0]) if res.feasible else None
+
+    def plan(self, pd: PathDynamics, rows: SegmentRows) -> Profile:
+        n_seg = rows.n_segments
+        mvc = maximum_velocity_curve(rows, self.solver)
+        # 2. backward from the goal; +inf where the backward curve could not get (it hit the MVC)
+        back = np.full(n_seg + 1, np.inf)
+        back[-1] = 0.0
+        for i in range(n_seg - 1, -1, -1):
+            xi = self._back_step(rows, i, back[i + 1])
+            if xi is None:
+                break
+            back[i] = xi
+        # 3. forward with switching points
+        x = np.zeros(n_seg + 1)
+        switches: list[dict[str, object]] = []
+        i = 0
+        while i < n_seg:
+            u = self._max_u(rows, i, x[i])
+            if u is not None:
+                x_next = x[i] + 2.0 * rows.delta[i] * u
+                if x_next >= back[i + 1]:  # met the curve from the goal: switch to it
+                    x[i + 1:] = back[i + 1:]
+                    switches.append({"s": float(pd.s[i]), "kind": "max->min acceleration"})
+                    break
+                x[i + 1] = x_next
+                i += 1
+                continue
+            lowest = self._extreme_x(rows, i, -1.0)
+            if lowest is None or x[i] < lowest * (1.0 - REL):
+                raise infeasible(pd, rows, i, self.name, self.solver,
+                                 f"the maximum-acceleration curve is stuck at s = {pd.s[i]:.4f}")
+            i = self._switch(pd, rows, x, i, switches)
+        else:
+            x[-1] = 0.0
+        x[-1] = 0.0
+        u = np.diff(x) / (2.0 * rows.delta)
+        return Profile(self.name, pd.s.copy(), x, u, mvc=mvc,
+                       info={"switching_points": switches, "backward_curve": back})
+
+    def _switch(self, pd: PathDynamics, rows: SegmentRows, x: np.ndarray, i: int,
+                switches: list[dict[str, object]]) -> int:
+        """Ladder search for the switching point after the forward curve hit the MVC at i.
+
+        Writes the backward curve into x and returns the index to resume forward from."""
+        n_seg = rows.n_segments
+        for j in range(i, n_seg):
+            top = self._extreme_x(rows, j, 1.0)
+            if top is None:
+                continue
+            cand = top * (1.0 - REL)
+            if j > 0:
+                reach = self._max_reach(rows, j - 1)
+                if reach is None:
+                    continue
+                cand = min(cand, reach * (1.0 - REL))
+            curve = {j: cand}
+            ok = False
+            k = j - 1
+            while k >= 0:
+                xk = self._back_step(rows, k, curve[k + 1])
+                if xk is None:
+                    break
+                if k < i and xk >= x[k]:
+                    ok = True  # the backward curve came down onto the forward one
+                    break
+                curve[k] = xk
+                k -= 1
+            if not ok:
+                continue
+            for idx, val in curve.items():
+                x[idx] = val
+            kind = "tangent/singular" if j == i else "ladder"
+            switches.append({"s": float(pd.s[j]), "kind": f"switching point ({kind})",
+                             "x": float(cand)})
+            return j
+        raise infeasible(pd, rows, i, self.name, self.solver,
+                         f"no switching point found after s = {pd.s[i]:.4f}")
