@@ -3,34 +3,49 @@
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
+
+import numpy as np
 
 from torus_bench.errors import LimitError
 from torus_bench.lp import LPSolver
 from torus_bench.model import System
 from torus_bench.path import WorkpiecePath
-from torus_bench.planners.base import get_planner, maximum_velocity_curve
-from torus_bench.planners.segments import segment_rows
-from torus_bench.problem import Bounds, path_dynamics
-from torus_bench.trajectory import Trajectory, build_trajectory
+from torus_bench.planners.base import Profile, get_planner, maximum_velocity_curve
+from torus_bench.planners.segments import SegmentRows, segment_rows
+from torus_bench.problem import Bounds, PathDynamics, path_dynamics
+from torus_bench.trajectory import Trajectory, build_trajectory, segment_times
 
 DEFAULT_GRIDPOINTS = 500
 MIN_GRIDPOINTS = 3
 
 
-def plan(system: System, path: WorkpiecePath, *, planner: str = "ra",
-         gridpoints: int = DEFAULT_GRIDPOINTS, force_limit: float | None = None,
-         moment_limit: float | None = None, elbow: dict[str, int] | None = None,
-         fine: int = 10, solver: LPSolver | None = None) -> Trajectory:
-    """Rest-to-rest time-optimal motion along `path` at the system's payload.
+@dataclass(frozen=True)
+class Solution:
+    """A planner's profile on the grid, with the problem it solved (no fine-grid check yet)."""
 
-    `gridpoints` grid points (segments = gridpoints - 1). `solve_time` covers the dynamics
-    along the path and the planner's LPs; the fine-grid check is extra. Raises
-    InfeasibleError (s*, blocking bounds) when the payload cannot be carried.
-    """
-    if int(gridpoints) != gridpoints or gridpoints < MIN_GRIDPOINTS:
+    profile: Profile
+    dynamics: PathDynamics
+    rows: SegmentRows
+    bounds: Bounds
+    timings: dict[str, float]
+
+    @property
+    def duration(self) -> float:
+        return float(np.sum(segment_times(self.profile.s, self.profile.x)))
+
+    @property
+    def solve_time(self) -> float:
+        return self.timings["dynamics"] + self.timings["planner"]
+
+
+def solve(system: System, path: WorkpiecePath, *, planner: str = "ra",
+          gridpoints: int = DEFAULT_GRIDPOINTS, force_limit: float | None = None,
+          moment_limit: float | None = None, elbow: dict[str, int] | None = None,
+          solver: LPSolver | None = None) -> Solution:
+    """Plan on the grid only: the profile and its duration. Raises InfeasibleError."""
+    if isinstance(gridpoints, bool) or int(gridpoints) != gridpoints or gridpoints < MIN_GRIDPOINTS:
         raise LimitError(f"gridpoints must be an integer >= {MIN_GRIDPOINTS}, got {gridpoints!r}")
-    if int(fine) != fine or fine < 1:
-        raise LimitError(f"fine must be an integer >= 1, got {fine!r}")
     solver = solver or LPSolver()
     chosen = get_planner(planner, solver)
     bounds = Bounds.for_system(system, force_limit, moment_limit)
@@ -40,10 +55,35 @@ def plan(system: System, path: WorkpiecePath, *, planner: str = "ra",
     t1 = time.perf_counter()
     profile = chosen.plan(pd, rows)
     t2 = time.perf_counter()
-    mvc = profile.mvc if profile.mvc is not None else maximum_velocity_curve(rows, solver)
-    profile = type(profile)(profile.planner, profile.s, profile.x, profile.u, mvc, profile.info)
-    traj = build_trajectory(system, path, pd, rows, profile, bounds, fine=int(fine),
-                            solve_time=t2 - t0, solver=solver, elbow=elbow,
-                            timings={"dynamics": t1 - t0, "planner": t2 - t1,
-                                     "check": time.perf_counter() - t2})
+    return Solution(profile, pd, rows, bounds, {"dynamics": t1 - t0, "planner": t2 - t1})
+
+
+def plan(system: System, path: WorkpiecePath, *, planner: str = "ra",
+         gridpoints: int = DEFAULT_GRIDPOINTS, force_limit: float | None = None,
+         moment_limit: float | None = None, elbow: dict[str, int] | None = None,
+         fine: int = 10, solver: LPSolver | None = None) -> Trajectory:
+    """Rest-to-rest time-optimal motion along `path` at the system's payload.
+
+    `gridpoints` grid points (segments = gridpoints - 1). `solve_time` covers the dynamics
+    along the path and the planner's LPs; the maximum velocity curve (when the planner did not
+    compute it) and the fine-grid check are extra. Raises InfeasibleError (s*, blocking
+    bounds) when the payload cannot be carried.
+    """
+    if isinstance(fine, bool) or int(fine) != fine or fine < 1:
+        raise LimitError(f"fine must be an integer >= 1, got {fine!r}")
+    solver = solver or LPSolver()
+    sol = solve(system, path, planner=planner, gridpoints=gridpoints, force_limit=force_limit,
+                moment_limit=moment_limit, elbow=elbow, solver=solver)
+    t2 = time.perf_counter()
+    profile = sol.profile
+    if profile.mvc is None:
+        profile = Profile(profile.planner, profile.s, profile.x, profile.u,
+                          maximum_velocity_curve(sol.rows, solver), profile.info)
+    timings = dict(sol.timings)
+    traj = build_trajectory(system, path, sol.dynamics, sol.rows, profile, sol.bounds,
+                            fine=int(fine), solve_time=sol.solve_time, solver=solver,
+                            elbow=elbow, timings=timings)
+    timings["check"] = time.perf_counter() - t2
+    traj.timings.update(timings)
+    traj.info["lp_stats"] = solver.stats.as_dict()
     return traj
