@@ -97,7 +97,21 @@ class Trajectory:
 
     @property
     def max_ratio(self) -> float:
-        return float(np.max(self.ratios))
+        return float(np.max(self.bound_ratios()))
+
+    def bound_ratios(self) -> np.ndarray:
+        """|row| / bound (M, r) recomputed from the torques and grip wrenches this trajectory
+        carries, rows in `row_names` order (the order of problem.path_dynamics). At build time
+        it equals `ratios`; a trajectory whose tau or grip were changed afterwards is judged
+        by what it now commands, not by the stored ratios."""
+        cols = [np.abs(self.tau) / self.bounds.torque_limits]
+        limits = (self.bounds.force_limit, self.bounds.force_limit, self.bounds.moment_limit)
+        for comp, limit in enumerate(limits):
+            if limit is None:
+                continue
+            for h in range(len(self.hands)):
+                cols.append(np.abs(self.grip[:, 3 * h + comp:3 * h + comp + 1]) / limit)
+        return np.hstack(cols)
 
     @property
     def saturated_fraction(self) -> float:
@@ -109,8 +123,9 @@ class Trajectory:
 
     def check(self, tol: float = CHECK_TOL) -> None:
         """Raise LimitViolation if any bounded row exceeds 1 + tol on the fine grid."""
-        worst = np.unravel_index(int(np.argmax(self.ratios)), self.ratios.shape)
-        ratio = float(self.ratios[worst])
+        ratios = self.bound_ratios()
+        worst = np.unravel_index(int(np.argmax(ratios)), ratios.shape)
+        ratio = float(ratios[worst])
         if ratio > 1.0 + tol:
             raise LimitViolation(self.row_names[worst[1]], ratio, float(self.s[worst[0]]))
 
