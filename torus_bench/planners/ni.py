@@ -27,6 +27,10 @@ from torus_bench.planners.segments import SegmentRows
 from torus_bench.problem import PathDynamics
 
 REL = 1e-7  # relative margin on targets, against LP round-off
+# Curves closer than this (relative) have met: sliding along the MVC, the backward curve from
+# the next candidate runs within LP round-off of the forward one and must not be mistaken
+# for passing below it (that would search back to s_start for every candidate).
+MEET = 1e-6
 
 
 class IntegrationPlanner(Planner):
@@ -144,7 +148,7 @@ class IntegrationPlanner(Planner):
                 xk = self._back_step(rows, k, curve[k + 1])
                 if xk is None:
                     break
-                if k < i and xk >= x[k]:
+                if k < i and xk >= x[k] * (1.0 - MEET):
                     ok = True  # the backward curve came down onto the forward one
                     break
                 curve[k] = xk
