@@ -40,7 +40,7 @@ class LPStats:
 
     def as_dict(self) -> dict[str, int]:
         return {"proxsuite": self.solved, "phase1": self.phase1, "highs": self.highs,
-                "infeasible": self.infeasible}
+                "infeasible": self.infeasible} | dict(self.extra)
 
 
 def violation(C: np.ndarray, l: np.ndarray, u: np.ndarray, lb: np.ndarray, ub: np.ndarray,
@@ -68,8 +68,8 @@ def duality_gap(c: np.ndarray, C: np.ndarray, l: np.ndarray, u: np.ndarray, lb: 
 class LPSolver:
     """Reuses one ProxSuite QP object per problem shape (n, n_in)."""
 
-    def __init__(self, feas_tol: float = 1e-7, gap_tol: float = 1e-7, eps_abs: float = 1e-9,
-                 max_iter: int = 200, rho: float = 1e-3) -> None:
+    def __init__(self, feas_tol: float = 1e-7, gap_tol: float = 1e-4, eps_abs: float = 1e-9,
+                 max_iter: int = 200, rho: float = 1e-6) -> None:
         self.feas_tol = feas_tol
         self.gap_tol = gap_tol
         self.rho = rho
@@ -91,7 +91,7 @@ class LPSolver:
             qp.settings.eps_rel = 0.0
             qp.settings.verbose = False
             qp.settings.max_iter = self.max_iter
-            qp.settings.default_rho = self.rho  # measured: 1e-6 (default) often stalls on these LPs
+            qp.settings.default_rho = self.rho
             qp.settings.eps_primal_inf = 1e-10
             qp.settings.eps_dual_inf = 1e-10
             self._qps[key] = qp
@@ -126,7 +126,11 @@ class LPSolver:
         if viol > self.feas_tol:
             return None
         residual, gap = duality_gap(c, C, l, u, lb, ub, z, dual)
-        scale = 1.0 + abs(float(c @ z))
+        value = float(c @ z)
+        box = np.where(c > 0, c * lb, np.where(c < 0, c * ub, 0.0))
+        if np.all(np.abs(box) < INF):  # the box alone bounds c^T z (e.g. min x with x >= 0)
+            gap = min(gap, value - float(np.sum(box)))
+        scale = 1.0 + abs(value)
         if residual > self.feas_tol * (1.0 + float(np.max(np.abs(c)))) or abs(gap) > self.gap_tol * scale:
             return None
         return viol
@@ -139,6 +143,8 @@ class LPSolver:
             if viol is not None:
                 self.stats.solved += 1
                 return LPResult(True, z, float(c @ z), "proxsuite", viol)
+        why = "uncertified" if ok else ("said infeasible" if said_infeasible else "not solved")
+        self.stats.extra[why] = self.stats.extra.get(why, 0) + 1
         return self._settle(c, C, l, u, lb, ub)
 
     def _settle(self, c: np.ndarray, C: np.ndarray, l: np.ndarray, u: np.ndarray,

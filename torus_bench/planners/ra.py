@@ -19,11 +19,18 @@ from torus_bench.problem import PathDynamics
 # The computed sets are shrunk by this relative margin, so that a point of K_i, even with the
 # LP's own error (~1e-8), can always reach K_i+1 in the forward pass.
 SHRINK = 1e-7
-ZERO_X = 1e-8  # [s'^2] below this the lower end of a controllable set is rest
+NEAR_ZERO = 1e-6  # a lower end this close to 0 (relative) is tested for rest by its own LP
 
 
 class ReachabilityPlanner(Planner):
     name = "ra"
+
+    def _rest_ok(self, C: np.ndarray, l: np.ndarray, u: np.ndarray, lb: np.ndarray,
+                 ub: np.ndarray) -> bool:
+        """Is x = 0 (standing still) feasible for this segment LP?"""
+        lb0, ub0 = lb.copy(), ub.copy()
+        lb0[1] = ub0[1] = 0.0
+        return self.solver.solve(np.zeros(lb.size), C, l, u, lb0, ub0).feasible
 
     def plan(self, pd: PathDynamics, rows: SegmentRows) -> Profile:
         solver = self.solver
@@ -50,8 +57,8 @@ class ReachabilityPlanner(Planner):
             if not bottom.feasible:  # the LP above was feasible: this one is too
                 bottom = top
             x_hi, x_lo = top.z[1], min(bottom.z[1], top.z[1])
-            if x_lo < ZERO_X:  # LP noise around a true zero (standing still is allowed)
-                x_lo = 0.0
+            if 0.0 < x_lo <= NEAR_ZERO * (1.0 + x_hi) and self._rest_ok(C, l_, u_, lb, ub):
+                x_lo = 0.0  # LP round-off around a true zero: rest is in K_i, checked exactly
             hi[i] = max(x_lo, x_hi * (1.0 - SHRINK))
             lo[i] = min(hi[i], x_lo * (1.0 + SHRINK))
         if lo[0] > 0.0:
@@ -69,10 +76,11 @@ class ReachabilityPlanner(Planner):
             C_full = rows.C[i]
             shift = C_full[:, 1] * x[i]
             step = np.zeros(nzf)
-            step[0] = 2.0 * rows.delta[i]
+            step[0] = 1.0  # the row x_i + 2 d u in K_i+1, divided by 2 d (well scaled for the LP)
+            two_d = 2.0 * rows.delta[i]
             C = np.vstack([np.delete(C_full, 1, axis=1), step])
-            l_ = np.append(rows.l[i] - shift, lo[i + 1] - x[i])
-            u_ = np.append(rows.u[i] - shift, hi[i + 1] - x[i])
+            l_ = np.append(rows.l[i] - shift, (lo[i + 1] - x[i]) / two_d)
+            u_ = np.append(rows.u[i] - shift, (hi[i + 1] - x[i]) / two_d)
             res = solver.solve(c_u, C, l_, u_, lbf, ubf)
             if not res.feasible:
                 raise infeasible(pd, rows, i, self.name, solver,
