@@ -1,0 +1,1 @@
+"""MuJoCo replay of planned motions and the cross-engine dynamics check."""
