@@ -18,7 +18,7 @@ from torus_bench.errors import TorusBenchError
 from torus_bench.lp import LPSolver
 from torus_bench.model import System
 from torus_bench.path import WorkpiecePath
-from torus_bench.planners.base import Profile, minimax_ratio
+from torus_bench.planners.base import Profile, minimax_ratios
 from torus_bench.planners.segments import SegmentRows
 from torus_bench.problem import Bounds, PathDynamics, path_dynamics
 
@@ -145,24 +145,15 @@ def segment_times(s: np.ndarray, x: np.ndarray) -> np.ndarray:
 
 def _end_distributions(pd: PathDynamics, rows: SegmentRows, profile: Profile,
                        solver: LPSolver) -> tuple[np.ndarray, np.ndarray]:
-    """w = (tau, lam) at both ends of each segment, the minimax-ratio choice of y."""
+    """w = (tau, lam) at the start (a) and end (b) of each segment: the minimax-ratio y."""
     coef = np.concatenate([pd.T, pd.Lf], axis=1)
     w0 = np.concatenate([pd.t0, pd.lf0], axis=1)
     n_seg = rows.n_segments
-    ends = []
-    for side, idx in (("a", np.arange(n_seg)), ("b", np.arange(1, n_seg + 1))):
-        xs = profile.x[idx]
-        w = np.empty((n_seg, coef.shape[1]))
-        for i, j in enumerate(idx):
-            fixed = np.array([profile.u[i], xs[i]])
-            if pd.k:
-                _, y = minimax_ratio(rows.Cp[j], rows.lp[j], rows.up[j], fixed, solver)
-            else:
-                y = np.zeros(0)
-            w[i] = coef[j] @ np.concatenate([fixed, y]) + w0[j]
-        ends.append(w)
-        del side
-    return ends[0], ends[1]
+    idx = np.concatenate([np.arange(n_seg), np.arange(1, n_seg + 1)])  # sample of each end
+    fixed = np.stack([np.tile(profile.u, 2), profile.x[idx]], axis=1)
+    _, y = minimax_ratios(rows.Cp[idx], rows.up[idx], fixed, solver)
+    w = np.einsum("nwk,nk->nw", coef[idx], np.concatenate([fixed, y], axis=1)) + w0[idx]
+    return w[:n_seg], w[n_seg:]
 
 
 def build_trajectory(system: System, path: WorkpiecePath, pd: PathDynamics, rows: SegmentRows,

@@ -81,45 +81,48 @@ def maximum_velocity_curve(rows: SegmentRows, solver: LPSolver) -> np.ndarray:
     return np.array([res.z[1] if res.feasible else -1.0 for res in results])
 
 
-def minimax_ratio(Cp: np.ndarray, lp: np.ndarray, up: np.ndarray, fixed: np.ndarray,
-                  solver: LPSolver) -> tuple[float, np.ndarray]:
-    """min over y of the largest |row|/bound at one sample with (u, x) fixed: (t, y).
+def minimax_ratios(Cp: np.ndarray, up: np.ndarray, fixed: np.ndarray,
+                   solver: LPSolver) -> tuple[np.ndarray, np.ndarray]:
+    """For each sample, min over y of the largest |row|/bound with (u, x) fixed: (t, y).
 
-    Rows are scaled to [-1, 1]: with c = rows at y = 0, minimise t s.t. -t <= c + Cy y <= t
+    Cp (n, r, 2+k) and up (n, r) are scaled point rows (row value = Cp z + 1 - up, bound 1);
+    fixed (n, 2) holds (u, x). Minimise t s.t. -t <= c + Cy y <= t: one LP per sample, all
+    solved in parallel. Single arms (k = 0) need no LP.
     """
-    r, nz = Cp.shape
+    n, r, nz = Cp.shape
     k = nz - 2
-    c = Cp[:, :2] @ fixed + (1.0 - up)  # row value at y = 0 (up = 1 - p0 in scaled rows)
+    c = np.einsum("nrk,nk->nr", Cp[:, :, :2], fixed) + (1.0 - up)  # row values at y = 0
     if k == 0:
-        return float(np.max(np.abs(c))), np.zeros(0)
-    Cy = Cp[:, 2:]
-    ones = np.ones((r, 1))
-    C = np.vstack([np.hstack([Cy, -ones]), np.hstack([Cy, ones])])
-    lo = np.concatenate([np.full(r, -INF), -c])
-    hi = np.concatenate([-c, np.full(r, INF)])
-    lb = np.concatenate([np.full(k, -INF), [0.0]])
-    ub = np.full(k + 1, INF)
-    cost = np.zeros(k + 1)
-    cost[-1] = 1.0
-    res = solver.solve(cost, C, lo, hi, lb, ub)
-    if not res.feasible:  # cannot happen: t large is always feasible
+        return np.max(np.abs(c), axis=1), np.zeros((n, 0))
+    Cy = Cp[:, :, 2:]
+    ones = np.ones((n, r, 1))
+    C = np.concatenate([np.concatenate([Cy, -ones], axis=2), np.concatenate([Cy, ones], axis=2)], axis=1)
+    lo = np.concatenate([np.full((n, r), -INF), -c], axis=1)
+    hi = np.concatenate([-c, np.full((n, r), INF)], axis=1)
+    lb = np.tile(np.concatenate([np.full(k, -INF), [0.0]]), (n, 1))
+    ub = np.full((n, k + 1), INF)
+    cost = np.zeros((n, k + 1))
+    cost[:, -1] = 1.0
+    results = solve_batch(cost, C, lo, hi, lb, ub, solver)
+    if not all(res.feasible for res in results):  # cannot happen: a large t is always feasible
         raise RuntimeError("minimax LP reported infeasible")
-    return float(res.z[-1]), res.z[:k]
+    z = np.array([res.z for res in results])
+    return z[:, -1], z[:, :k]
 
 
 def blocking_bounds(pd: PathDynamics, rows: SegmentRows, j: int, solver: LPSolver) -> list[str]:
     """The bounds that cannot be met holding the pose at grid point j at rest (u = x = 0):
     the rows at the minimax ratio."""
-    t, y = minimax_ratio(rows.Cp[j], rows.lp[j], rows.up[j], np.zeros(2), solver)
-    z = np.concatenate([[0.0, 0.0], y])
+    t_, y_ = minimax_ratios(rows.Cp[j:j + 1], rows.up[j:j + 1], np.zeros((1, 2)), solver)
+    t = float(t_[0])
+    z = np.concatenate([[0.0, 0.0], y_[0]])
     ratio = np.abs(rows.Cp[j] @ z + (1.0 - rows.up[j]))
     return [pd.row_names[i] for i in np.flatnonzero(ratio >= max(t, 1e-12) * (1 - 1e-6))]
 
 
 def static_ratios(pd: PathDynamics, rows: SegmentRows, solver: LPSolver) -> np.ndarray:
     """Best achievable max |row|/bound holding each grid pose at rest (>1: cannot hold)."""
-    return np.array([minimax_ratio(rows.Cp[j], rows.lp[j], rows.up[j], np.zeros(2), solver)[0]
-                     for j in range(pd.n)])
+    return minimax_ratios(rows.Cp, rows.up, np.zeros((pd.n, 2)), solver)[0]
 
 
 def infeasible(pd: PathDynamics, rows: SegmentRows, from_index: int, planner: str,
