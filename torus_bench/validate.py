@@ -452,8 +452,10 @@ class SuiteRun:
 
 
 def run_suite(suite: Suite, profile: Profile, *, progress: Progress | None = None,
-              with_control: bool = True) -> SuiteRun:
-    """Validate every case of `suite` (and the negative control)."""
+              with_control: bool = True, on_case: Callable[[CaseResult], None] | None = None,
+              ) -> SuiteRun:
+    """Validate every case of `suite` (and the negative control); `on_case` is called with
+    each result as soon as it is known (e.g. to write its files)."""
     t0 = time.perf_counter()
     specs = run_specs(suite, profile)
     ctrl = control_spec(profile) if with_control else None
@@ -464,6 +466,8 @@ def run_suite(suite: Suite, profile: Profile, *, progress: Progress | None = Non
         if progress:
             progress(i, len(todo), spec.label)
         res = validate_case(spec, suite.case(spec.case), profile)
+        if on_case is not None:
+            on_case(res)
         if spec.control:
             control = res
         else:
