@@ -202,7 +202,8 @@ def report_markdown(run: SuiteRun) -> str:
         if "torques_png" in r.files:
             lines.append(f"![torques]({r.files['torques_png']})")
         if "rrd" in r.files:
-            lines += ["", f"Recording: `{r.files['rrd']}` (`torus-bench view {r.files['rrd']}`)"]
+            where = run.out_dir / r.files["rrd"] if run.out_dir is not None else Path(r.files["rrd"])
+            lines += ["", f"Recording: `{r.files['rrd']}` (`torus-bench view {where}`)"]
         lines.append("")
     return "\n".join(lines)
 
