@@ -420,6 +420,18 @@ def _replay_checks(rep: Any, tol: Mapping[str, float]) -> list[Check]:
 Progress = Callable[[int, int, str], None]
 
 
+def _suite_case(suite: Suite, name: str) -> SuiteCase:
+    """A case of the suite; for the negative control of a suite without that case, the path
+    file validation/paths/<name>.toml."""
+    try:
+        return suite.case(name)
+    except UnknownChoiceError:
+        file = resources.repo_root() / "validation" / "paths" / f"{name}.toml"
+        if not file.is_file():
+            raise
+        return SuiteCase(name=name, path_file=file, payloads_kg={})
+
+
 @dataclass
 class SuiteRun:
     suite: str
@@ -465,7 +477,7 @@ def run_suite(suite: Suite, profile: Profile, *, progress: Progress | None = Non
     for i, spec in enumerate(todo):
         if progress:
             progress(i, len(todo), spec.label)
-        res = validate_case(spec, suite.case(spec.case), profile)
+        res = validate_case(spec, _suite_case(suite, spec.case), profile)
         if on_case is not None:
             on_case(res)
         if spec.control:

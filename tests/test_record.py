@@ -1,0 +1,74 @@
+"""Rerun recordings: written without a viewer, read back with rr.chunk.RrdReader."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from torus_bench.model import build_system
+from torus_bench.path import load_path
+from torus_bench.planning import plan
+from torus_bench.record import read_recording, record_case, scalar_series
+from torus_bench.resources import repo_root
+from torus_bench.sim.replay import replay
+
+
+@pytest.fixture(scope="module")
+def pair_case():
+    system = build_system("pair", 9.0718474)
+    path = load_path(repo_root() / "validation" / "paths" / "case2.toml")
+    traj = plan(system, path, gridpoints=60, force_limit=300.0)
+    rep = replay(system, traj, timestep=0.0005)
+    return system, traj, rep
+
+
+def test_recording_reads_back(pair_case, tmp_path: Path) -> None:
+    """Entity paths, the number of 3-D frames logged, and the logged torques equal to the
+    planned (and applied) ones, sample for sample."""
+    system, traj, rep = pair_case
+    out = tmp_path / "case.rrd"
+    info = record_case(out, system, traj, rep, title="test")
+    assert out.is_file() and not list(tmp_path.glob(".*tmp*"))
+    data = read_recording(out)
+    expected = {
+        "world/planned/left_arm", "world/planned/right_arm", "world/planned/bar",
+        "world/sim/left_arm", "world/sim/right_arm", "world/sim/bar", "world/path",
+        "phase/mvc", "phase/trajectory", "phase/now", "saturation/plan", "saturation/sim",
+        "grip/right/fx/planned", "grip/right/fx/sim", "grip/left/fz/bound_hi",
+    }
+    expected |= {f"joints/{j}/{w}" for j in system.joint_names for w in ("planned", "sim")}
+    expected |= {f"torque/{a}/{w}" for a in system.actuator_names
+                 for w in ("planned", "applied", "limit_hi", "limit_lo")}
+    assert expected <= set(data), expected - set(data)
+    for entity in ("world/sim/bar", "world/planned/left_arm", "phase/now"):
+        assert sum(b.num_rows for b in data[entity]) == info.frames
+    assert info.frames == int(np.floor(traj.duration * 100 + 0.5)) + 1
+    for k, motor in enumerate(system.actuator_names):
+        t, v = scalar_series(data[f"torque/{motor}/planned"])
+        assert t.size == traj.t.size
+        assert np.allclose(t, traj.t, atol=1e-9)
+        assert np.array_equal(v, traj.tau[:, k])
+        t, v = scalar_series(data[f"torque/{motor}/applied"])
+        assert np.array_equal(v, rep.ctrl[:, k])
+    assert info.entities["torque/left_theta/planned"] == traj.t.size
+
+
+def test_recording_without_replay(tmp_path: Path) -> None:
+    system = build_system("left", 2.0)
+    traj = plan(system, load_path(repo_root() / "validation" / "paths" / "case2.toml"), gridpoints=40)
+    info = record_case(tmp_path / "plan.rrd", system, traj, None)
+    data = read_recording(tmp_path / "plan.rrd")
+    assert "world/planned/left_arm" in data and "world/sim/bar" not in data
+    assert sum(b.num_rows for b in data["world/planned/bar"]) == info.frames
+
+
+def test_view_prints_the_commands(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from torus_bench.cli import main
+
+    (tmp_path / "a.rrd").write_bytes(b"")
+    assert main(["view", str(tmp_path), "--print-only"]) == 0
+    out = capsys.readouterr().out
+    assert "a.rrd" in out and "--web-viewer" in out and "127.0.0.1" in out
+    assert main(["view", str(tmp_path / "missing.rrd"), "--print-only"]) == 1

@@ -1,0 +1,153 @@
+"""Verdicts, the negative control and `torus-bench validate` (issue 6)."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+from pathlib import Path
+
+import pytest
+
+from torus_bench.cli import main
+from torus_bench.resources import repo_root
+from torus_bench.suite import load_suite
+from torus_bench.validate import (
+    ERROR,
+    FAIL,
+    PASS,
+    ProfileError,
+    RunSpec,
+    control_spec,
+    load_profile,
+    run_specs,
+    validate_case,
+)
+
+PATHS = repo_root() / "validation" / "paths"
+PAPER = load_profile("paper")
+FAST = replace(PAPER, gridpoints=60)  # same replay and tolerances, a coarser (cheaper) plan
+
+
+@pytest.fixture(scope="module")
+def suite():
+    return load_suite("paper")
+
+
+def test_paper_profile_states_its_tolerances() -> None:
+    tol = PAPER.tolerance
+    assert tol["joint_error_rad"] == 1e-3 and tol["position_error_m"] == 1e-3
+    assert tol["grip_force_n"] == 2.0 and tol["grip_force_rel"] == 0.01
+    assert tol["inverse_dynamics_nm"] == 1e-6
+    assert PAPER.negative_control is not None and PAPER.negative_control.limit_scale > 1
+    assert PAPER.timestep_s <= 0.001
+
+
+def test_bad_profiles(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.toml"
+    bad.write_text('[tolerance]\njoint_error = 1e-3\n')
+    with pytest.raises(ProfileError, match="unknown key 'joint_error'"):
+        load_profile(bad)
+    bad.write_text('[negative_control]\ncase = "case1"\nsystem = "left"\npayload_kg = 20.0\n'
+                   'limit_scale = 0.9\n')
+    with pytest.raises(ProfileError, match="limit_scale"):
+        load_profile(bad)
+    bad.write_text('[replay]\ngain_scaling = "mass"\n')
+    with pytest.raises(ProfileError, match="choose one of: limit, uniform"):
+        load_profile(bad)
+    with pytest.raises(ValueError, match="choose one of: paper"):
+        load_profile("nope")
+
+
+def test_run_specs_of_the_paper_suite(suite) -> None:
+    labels = [s.label for s in run_specs(suite, PAPER)]
+    assert labels == ["case1.left", "case1.right", "case1.pair", "case1.pair_f200",
+                      "case2.left", "case2.right", "case2.pair",
+                      "case3.left", "case3.right", "case3.pair"]
+    spec = control_spec(PAPER)
+    assert spec is not None and spec.control and spec.limit_scale == PAPER.negative_control.limit_scale
+
+
+@pytest.mark.parametrize("system,payload,limit", [("left", 2.7215542, None), ("right", 2.7215542, None),
+                                                  ("pair", 9.0718474, 300.0)])
+def test_a_feasible_plan_of_each_system_passes(suite, system: str, payload: float,
+                                               limit: float | None) -> None:
+    result = validate_case(RunSpec("case2", system, payload, limit), suite.case("case2"), FAST)
+    print(result.summary(), result.failed_checks())
+    assert result.verdict == PASS, (result.failed_checks(), result.error)
+    names = {c.name for c in result.checks}
+    assert {"joint tracking error", "grip force sim vs plan", "torque demanded beyond limits",
+            "mj_inverse vs plan (null space removed)"} <= names
+    assert result.metrics["inverse_dynamics"]["projected_max_nm"] < 1e-6
+    if limit is not None:
+        assert "grip force vs force limit" in names and "loop closure" in names
+
+
+def test_the_negative_control_fails(suite) -> None:
+    """~110% of the left arm's maximum payload on case 1, planned with limits x 1.25, replayed
+    with the true limits: infeasible with the true limits, and the replay FAILS."""
+    spec = control_spec(FAST)
+    assert spec is not None
+    result = validate_case(spec, suite.case(spec.case), FAST)
+    assert result.metrics["infeasible_at_true_limits"] is True
+    assert result.verdict == FAIL
+    failed = result.failed_checks()
+    assert "torque demanded beyond limits" in failed and "joint tracking error" in failed
+
+
+def test_infeasible_payload_fails_and_payload_zero_is_an_error(suite) -> None:
+    result = validate_case(RunSpec("case1", "left", 25.0), suite.case("case1"), FAST)
+    assert result.verdict == FAIL and result.failed_checks() == ["plan feasible"]
+    zero = validate_case(RunSpec("case2", "left", 0.0), suite.case("case2"), FAST)
+    assert zero.verdict == ERROR and "payload 0 kg cannot be simulated" in (zero.error or "")
+
+
+SMALL_SUITE = """
+name = "small"
+[[case]]
+path = "{paths}/case2.toml"
+payloads_kg = {{ left = 2.7215542, pair = 9.0718474 }}
+force_limit_n = 300.0
+force_limited_payload_kg = 9.0718474
+"""
+
+
+def _files(tmp_path: Path, payload_left: float = 2.7215542) -> tuple[Path, Path]:
+    suite = tmp_path / "small.toml"
+    suite.write_text(SMALL_SUITE.format(paths=PATHS).replace("2.7215542", str(payload_left)))
+    profile = tmp_path / "fast.toml"
+    text = (repo_root() / "validation" / "profiles" / "paper.toml").read_text()
+    profile.write_text(text.replace("gridpoints = 200", "gridpoints = 60"))
+    return suite, profile
+
+
+def test_validate_json_has_one_entry_per_case(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    suite, profile = _files(tmp_path)
+    out = tmp_path / "run"
+    status = main(["validate", "--suite", str(suite), "--profile", str(profile), "--out", str(out),
+                   "--json"])
+    captured = capsys.readouterr()
+    data = json.loads(captured.out)
+    assert status == 0, data
+    assert [c["label"] for c in data["cases"]] == ["case2.left", "case2.pair", "case2.pair_f300"]
+    assert all(c["verdict"] == PASS for c in data["cases"]) and data["passed"] is True
+    control = data["negative_control"]
+    assert control["verdict"] == FAIL and control["ok"] is True  # case1 from validation/paths
+    assert "done" in captured.err  # the progress bar on stderr
+    on_disk = json.loads((out / "results.json").read_text())
+    assert on_disk["n_cases"] == 3
+    report = (out / "report.md").read_text()
+    assert "| case2 | pair | 9.07185 | 300 |" in report and "Negative control" in report
+    for label in ("case2.left", "case2.pair", "case2.pair_f300", "case1.left_control"):
+        assert (out / f"{label}.rrd").is_file()
+        assert (out / "figures" / f"{label}_phase.png").is_file()
+        assert (out / "figures" / f"{label}_torques.png").is_file()
+    assert not [p for p in out.rglob("*") if ".tmp" in p.name]
+
+
+def test_validate_exits_nonzero_when_a_case_fails(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    suite, profile = _files(tmp_path, payload_left=40.0)  # far beyond the left arm's capacity
+    status = main(["validate", "--suite", str(suite), "--profile", str(profile), "--out",
+                   str(tmp_path / "run"), "--no-record", "--no-figures", "--no-control"])
+    out = capsys.readouterr().out
+    assert status == 1
+    assert "FAIL" in out and "case2.left: FAIL: plan feasible" in out
