@@ -1,7 +1,10 @@
 """Replay a planned motion in MuJoCo: open loop, or feedforward plus a PD term, at the motor limits.
 
-The planned torques are read at the simulator's timestep (right-continuous at segment joins,
-see `reference.py`) and held over the step. With `pd`, each motor adds
+The planned torques are held over each simulator step at their mean over that step (the
+plan's impulse; the reference is right-continuous at segment joins, see `reference.py`).
+MuJoCo's semi-implicit Euler keeps velocities at the step times and positions half a step
+ahead, so positions are compared with the plan at t + dt/2 (this removes an O(dt v) offset,
+5 mrad at 1 ms on the paper's motions). With `pd`, each motor adds
 
     kp (L_ref - L) + kd (Ldot_ref - Ldot)
 
@@ -11,6 +14,10 @@ The sum is clipped at the motor limits (the actuators' `ctrlrange`), as a real m
 and how far the demand went beyond the limits is kept. The step is split (`mj_step1`, set
 `d.ctrl`, `mj_step2`) so that the PD term sees the state of the step it acts on; after
 `mj_step2` the constraint forces and `qacc` describe that same state.
+
+MuJoCo's per-joint `actuatorfrcrange` clamp (the models set it to the motor limits for
+Pinocchio's effortLimit) is switched off during a replay: in the pair it would clamp the SUM
+of the left wrist motor and the right wrist tendon motor on left psi (and right theta).
 
 Grip wrenches from the simulation: the right hand of the pair from the `connect` equality's
 force rows (MuJoCo's force on site1, the bar's right end: the hand's force on the bar) and the
