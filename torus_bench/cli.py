@@ -14,7 +14,8 @@ import sys
 from torus_bench.errors import TorusBenchError
 
 # Order = order in `--help`.
-COMMAND_MODULES: tuple[str, ...] = ("validate", "view", "models", "paths", "path", "plan", "compare")
+COMMAND_MODULES: tuple[str, ...] = ("validate", "view", "models", "paths", "path", "plan", "compare",
+                                     "payload", "optimize", "reproduce")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -209,7 +209,15 @@ def optimize_path(system: str | System, path: BSplinePath, payload: float, *,
         message = _run_method(obj, method, 3 * obj.n_interior)
     finally:
         sysm.set_payload(saved)
-    best = obj.candidate(obj.best_v) if obj.best < obj.initial else path
+    best = path
+    if obj.best < obj.initial:
+        cand = obj.candidate(obj.best_v)
+        best = BSplinePath(cand.control_points, cand.degree, name=f"{path.name}-optimised",
+                           description=f"{path.name} with its interior control points moved "
+                                       f"by torus-bench optimize ({method}, {planner}, "
+                                       f"N = {int(gridpoints)}) for {sysm.name} at "
+                                       f"{float(payload):g} kg.",
+                           elbow=dict(path.elbow))
     if progress is not None:
         progress(f"  {method}: {obj.initial:.4f} s -> {obj.best:.4f} s "
                  f"({100 * (1 - obj.best / obj.initial):.1f}% faster) in {obj.calls} calls, "
@@ -230,3 +238,43 @@ def compare_methods(system: str | System, path: BSplinePath, payload: float, *,
     sysm = build_system(system) if isinstance(system, str) else system
     return {m: optimize_path(sysm, path, payload, method=m, progress=progress, **kwargs)  # type: ignore[arg-type]
             for m in methods}
+
+
+@dataclass(frozen=True)
+class Replan:
+    """The optimised path read back from its TOML text and planned again (with the fine-grid
+    check): its duration must equal the reported one."""
+
+    planner: str
+    gridpoints: int
+    duration: float
+    max_ratio: float  # the trajectory's own fine-grid check (<= 1 + 1e-3 passes)
+    within_limits: bool
+
+    def as_dict(self) -> dict[str, object]:
+        return {"planner": self.planner, "gridpoints": self.gridpoints, "duration": self.duration,
+                "max_ratio": self.max_ratio, "within_limits": self.within_limits}
+
+
+def replan(result: OptimizeResult, *, planner: str | None = None,
+           system: System | None = None) -> Replan:
+    """Write the optimised path as a path file's text, read it back as `load_path` would
+    (parse + check), and plan it at the result's payload (by `planner`, default the result's)."""
+    from torus_bench.path_file import parse_path
+    from torus_bench.path_writer import path_to_toml
+    from torus_bench.planning import plan
+    from torus_bench.trajectory import CHECK_TOL
+
+    path = parse_path(path_to_toml(result.path))
+    check_path(path)
+    planner = planner or result.planner
+    sysm = system or build_system(result.system)
+    saved = sysm.payload
+    sysm.set_payload(result.payload)
+    try:
+        traj = plan(sysm, path, planner=planner, gridpoints=result.gridpoints,
+                    force_limit=result.force_limit)
+    finally:
+        sysm.set_payload(saved)
+    return Replan(planner, result.gridpoints, traj.duration, traj.max_ratio,
+                  traj.max_ratio <= 1.0 + CHECK_TOL)
