@@ -60,6 +60,20 @@ class StaticCapacity:
     s: np.ndarray
     capacity_kg: np.ndarray
     bounds: tuple[tuple[str, ...], ...]
+    # Capacity from the rows no motion can change (their u, x and y coefficients vanish, e.g.
+    # the wrist torque holding a level bar that does not rotate): above it no planner is needed.
+    fixed_capacity_kg: np.ndarray | None = None
+    fixed_bounds: tuple[tuple[str, ...], ...] = ()
+
+    def fixed_violation(self, m: float) -> tuple[float, tuple[str, ...]] | None:
+        """(s, bounds) of a pose whose motion-independent rows cannot carry m, else None."""
+        if self.fixed_capacity_kg is None:
+            return None
+        bad = np.flatnonzero(self.fixed_capacity_kg < m)
+        if bad.size == 0:
+            return None
+        j = int(bad[np.argmin(self.fixed_capacity_kg[bad])])
+        return float(self.s[j]), self.fixed_bounds[j]
 
     @property
     def index_min(self) -> int:
@@ -83,10 +97,14 @@ class StaticCapacity:
         return float(min(self.capacity_kg[0], self.capacity_kg[-1]))
 
 
+FIXED_ROW_TOL = 1e-10  # |coefficient| of u, x, y (rows scaled by their bound) counted as 0
+
+
 def _affine_rows(system: System, path: WorkpiecePath, s: np.ndarray, bounds: Bounds,
                  elbow: dict[str, int] | None) -> tuple[np.ndarray, np.ndarray, np.ndarray,
-                                                        tuple[str, ...]]:
-    """Rows at rest as a0 + m a1 + Py y (each scaled by its bound): (a0, a1, Py, names).
+                                                        tuple[str, ...], np.ndarray]:
+    """Rows at rest as a0 + m a1 + Py y (each scaled by its bound): (a0, a1, Py, names, fixed),
+    fixed (n, r): rows whose u, x and y coefficients vanish at every payload.
 
     Evaluated at payloads 0 and 1 kg; the y-columns must not depend on m (checked)."""
     saved = system.payload
@@ -104,7 +122,9 @@ def _affine_rows(system: System, path: WorkpiecePath, s: np.ndarray, bounds: Bou
     Py1 = pd1.P[:, :, 2:] / hi[:, :, None]
     if not np.allclose(Py0, Py1, rtol=1e-9, atol=1e-12):
         raise SolverError("static capacity: the internal-force directions depend on the payload")
-    return a0, a1, Py0, pd0.row_names
+    coef = np.maximum(np.abs(pd0.P / hi[:, :, None]).max(axis=2),
+                      np.abs(pd1.P / hi[:, :, None]).max(axis=2))
+    return a0, a1, Py0, pd0.row_names, coef < FIXED_ROW_TOL
 
 
 def _capacity_single(a0: np.ndarray, a1: np.ndarray) -> tuple[float, np.ndarray]:
@@ -142,17 +162,27 @@ def static_capacity(system: System, path: WorkpiecePath, *, gridpoints: int = DE
     """Static holding capacity [kg] at each pose of `path` (grid of `gridpoints`, or `s`)."""
     bounds = Bounds.for_system(system, force_limit, moment_limit)
     s = path.grid(int(gridpoints)) if s is None else path.check_s(s)
-    a0, a1, Py, names = _affine_rows(system, path, s, bounds, elbow)
+    a0, a1, Py, names, fixed = _affine_rows(system, path, s, bounds, elbow)
     caps = np.empty(s.size)
     binding: list[tuple[str, ...]] = []
+    fixed_caps = np.full(s.size, np.inf)
+    fixed_binding: list[tuple[str, ...]] = []
     for j in range(s.size):
+        rows = np.flatnonzero(fixed[j])
+        names_j: tuple[str, ...] = ()
+        if rows.size:
+            m, mask = _capacity_single(a0[j, rows], a1[j, rows])
+            fixed_caps[j] = m
+            names_j = tuple(names[rows[i]] for i in np.flatnonzero(mask))
+        fixed_binding.append(names_j)
         if Py.shape[2] == 0:
             m, mask = _capacity_single(a0[j], a1[j])
         else:
             m, mask = _capacity_lp(a0[j], a1[j], Py[j])
         caps[j] = m
         binding.append(tuple(names[i] for i in np.flatnonzero(mask)))
-    return StaticCapacity(s=s, capacity_kg=caps, bounds=tuple(binding))
+    return StaticCapacity(s=s, capacity_kg=caps, bounds=tuple(binding),
+                          fixed_capacity_kg=fixed_caps, fixed_bounds=tuple(fixed_binding))
 
 
 # --- dynamic maximum ----------------------------------------------------------------------
@@ -167,6 +197,7 @@ class Evaluation:
     s_star: float | None
     bounds: tuple[str, ...]
     seconds: float
+    by: str = "planner"  # "planner", or "statics": a motion-independent bound decided it
 
 
 @dataclass(frozen=True)
@@ -198,8 +229,12 @@ class PayloadResult:
 
     @property
     def evaluations(self) -> int:
-        """Planner calls made by the search (the static LPs not counted)."""
+        """Payloads tried by the search (planner calls, plus the ones settled by statics)."""
         return len(self.history)
+
+    @property
+    def planner_calls(self) -> int:
+        return sum(e.by == "planner" for e in self.history)
 
     @property
     def dynamic_over_static(self) -> float:
@@ -217,6 +252,7 @@ class PayloadResult:
             "infeasible_above": self.infeasible_above,
             "limiting_s": self.limiting_s, "limiting_bounds": list(self.limiting_bounds),
             "duration_at_max": self.duration_at_max, "evaluations": self.evaluations,
+            "planner_calls": self.planner_calls,
             "static_capacity_kg": self.static_capacity_kg,
             "static_capacity_lb": kg_to_lb(self.static_capacity_kg),
             "static_capacity_s": self.static_capacity_s,
@@ -226,7 +262,8 @@ class PayloadResult:
             "search_time": self.search_time,
             "history": [
                 {"payload": e.payload, "feasible": e.feasible, "duration": e.duration,
-                 "s_star": e.s_star, "bounds": list(e.bounds), "seconds": e.seconds}
+                 "s_star": e.s_star, "bounds": list(e.bounds), "seconds": e.seconds,
+                 "by": e.by}
                 for e in self.history
             ],
         }
@@ -237,8 +274,9 @@ class _Search:
 
     def __init__(self, system: System, path: WorkpiecePath, *, planner: str, gridpoints: int,
                  force_limit: float | None, moment_limit: float | None,
-                 elbow: dict[str, int] | None, progress: Progress | None) -> None:
-        self.system, self.path = system, path
+                 elbow: dict[str, int] | None, progress: Progress | None,
+                 static: StaticCapacity) -> None:
+        self.system, self.path, self.static = system, path, static
         self.kwargs = dict(planner=planner, gridpoints=gridpoints, force_limit=force_limit,
                            moment_limit=moment_limit, elbow=elbow)
         self.progress = progress
@@ -251,10 +289,16 @@ class _Search:
             raise SolverError(f"payload search: no bracket after {MAX_EVALUATIONS} planner calls")
         self.system.set_payload(m)
         t0 = time.perf_counter()
+        fixed = self.static.fixed_violation(m)
         try:
+            if fixed is not None:
+                raise InfeasibleError("a bound no motion can change is exceeded at rest",
+                                      s_star=fixed[0], bounds=fixed[1],
+                                      planner=str(self.kwargs["planner"]))
             sol = solve(self.system, self.path, **self.kwargs)  # type: ignore[arg-type]
         except InfeasibleError as exc:
-            ev = Evaluation(m, False, None, exc.s_star, exc.bounds, time.perf_counter() - t0)
+            ev = Evaluation(m, False, None, exc.s_star, exc.bounds, time.perf_counter() - t0,
+                            "planner" if fixed is None else "statics")
             self.errors[m] = exc
         else:
             ev = Evaluation(m, True, sol.duration, None, (), time.perf_counter() - t0)
@@ -262,7 +306,8 @@ class _Search:
         self.history.append(ev)
         if self.progress is not None:
             verdict = (f"feasible, {ev.duration:.4f} s" if ev.feasible
-                       else f"infeasible at s* = {ev.s_star:.4f}")
+                       else f"infeasible at s* = {ev.s_star:.4f}"
+                       + (" (statics)" if ev.by == "statics" else ""))
             self.progress(f"  [{len(self.history):2d}] {self.system.name} {m:10.4f} kg: "
                           f"{verdict} ({ev.seconds:.2f} s)")
         return ev.feasible
@@ -295,7 +340,7 @@ def max_payload(system: str | System, path: WorkpiecePath, force_limit: float | 
                                      moment_limit=moment_limit, elbow=elbow)
         search = _Search(sysm, path, planner=planner, gridpoints=gridpoints,
                          force_limit=force_limit, moment_limit=moment_limit, elbow=elbow,
-                         progress=progress)
+                         progress=progress, static=static)
         lo, hi = _bracket(search, static, tol_kg)
         while hi - lo > tol_kg * (1 + 1e-9):
             mid = _grid_round(0.5 * (lo + hi), tol_kg)
@@ -327,9 +372,12 @@ def _bracket(search: _Search, static: StaticCapacity, tol: float) -> tuple[float
     # A step of a few percent: the dynamic maximum is usually within it of the static one.
     step = max(0.02 * abs(guess), 4 * tol)
     lo_try = _grid_round(max(guess - tol, 0.0), tol)
+    # Held at rest at the end poses: when the weakest pose is one of them, the dynamic maximum
+    # is the static one (to the grid's accuracy), so try just above it first.
+    at_end = static.index_min in (0, static.s.size - 1)
     if search.feasible(lo_try):
         lo = lo_try
-        hi = _grid_round(lo + step, tol)
+        hi = _grid_round(lo + (2 * tol if at_end else step), tol)
         while search.feasible(hi):
             lo, step = hi, 2.0 * step
             hi = _grid_round(lo + step, tol)

@@ -100,4 +100,5 @@ def print_summary(d: dict[str, object]) -> None:
     print(f"  static capacity  {d['static_capacity_kg']:.2f} kg ({d['static_capacity_lb']:.1f} lb)"
           f" at s = {d['static_capacity_s']:.4f} ({sb}); max / static = "
           f"{d['dynamic_over_static']:.4f}")
-    print(f"  search           {d['evaluations']} planner calls, {d['search_time']:.2f} s")
+    print(f"  search           {d['evaluations']} payloads tried ({d['planner_calls']} by the "
+          f"planner), {d['search_time']:.2f} s")
