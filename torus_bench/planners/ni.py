@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from torus_bench.lp import INF, LPResult
+from torus_bench.lp import INF, LPResult, solve_batch
 from torus_bench.planners.base import X_CAP, Planner, Profile, infeasible, maximum_velocity_curve
 from torus_bench.planners.segments import SegmentRows
 from torus_bench.problem import PathDynamics
@@ -87,6 +87,46 @@ class IntegrationPlanner(Planner):
         res = self._lp(rows, i, c)
         return float(res.z[1] + 2.0 * rows.delta[i] * res.z[0]) if res.feasible else None
 
+    def _candidates(self, rows: SegmentRows) -> tuple[np.ndarray, np.ndarray]:
+        """Switching-point candidates on the MVC, for every grid point at once (parallel LPs).
+
+        cand_j: the highest state at s_j that can move on (segment j) and be reached (segment
+        j-1). dead_j: from cand_j even the strongest deceleration overshoots the next
+        segment's highest state, so no switching point can sit there (the MVC falls faster
+        than the motors can brake): the ladder search skips it without integrating.
+        """
+        n_seg, _, nz = rows.C.shape
+        lb = np.full((n_seg, nz), -INF)
+        ub = np.full((n_seg, nz), INF)
+        lb[:, 1], ub[:, 1] = 0.0, X_CAP
+        c_top = np.zeros((n_seg, nz))
+        c_top[:, 1] = -1.0
+        c_reach = np.zeros((n_seg, nz))
+        c_reach[:, 0], c_reach[:, 1] = -2.0 * rows.delta, -1.0
+        both = solve_batch(np.concatenate([c_top, c_reach]), np.concatenate([rows.C, rows.C]),
+                           np.concatenate([rows.l, rows.l]), np.concatenate([rows.u, rows.u]),
+                           np.concatenate([lb, lb]), np.concatenate([ub, ub]), self.solver)
+        top = np.array([r.z[1] if r.feasible else -np.inf for r in both[:n_seg]])
+        reach = np.array([r.z[1] + 2.0 * rows.delta[j] * r.z[0] if r.feasible else -np.inf
+                          for j, r in enumerate(both[n_seg:])])
+        cand = top.copy()
+        cand[1:] = np.minimum(top[1:], reach[:-1])
+        cand = np.where(np.isfinite(cand), cand * (1.0 - REL), -np.inf)
+        # strongest deceleration from cand_j: min u with x fixed at cand_j
+        ok = np.isfinite(cand)
+        xs = np.where(ok, np.maximum(cand, 0.0), 0.0)
+        Cf = np.delete(rows.C, 1, axis=2)
+        shift = rows.C[:, :, 1] * xs[:, None]
+        c_u = np.zeros((n_seg, nz - 1))
+        c_u[:, 0] = 1.0
+        res = solve_batch(c_u, Cf, rows.l - shift, rows.u - shift, np.full((n_seg, nz - 1), -INF),
+                          np.full((n_seg, nz - 1), INF), self.solver)
+        next_min = np.array([xs[j] + 2.0 * rows.delta[j] * r.z[0] if r.feasible else np.inf
+                             for j, r in enumerate(res)])
+        top_next = np.append(top[1:], np.inf)
+        dead = ~ok | (next_min > top_next * (1.0 + REL) + 1e-12)
+        return cand, dead
+
     def plan(self, pd: PathDynamics, rows: SegmentRows) -> Profile:
         n_seg = rows.n_segments
         mvc = maximum_velocity_curve(rows, self.solver)
@@ -101,6 +141,7 @@ class IntegrationPlanner(Planner):
         # 3. forward with switching points
         x = np.zeros(n_seg + 1)
         switches: list[dict[str, object]] = []
+        self._cand: tuple[np.ndarray, np.ndarray] | None = None  # computed when first needed
         i = 0
         while i < n_seg:
             u = self._max_u(rows, i, x[i])
@@ -131,16 +172,13 @@ class IntegrationPlanner(Planner):
 
         Writes the backward curve into x and returns the index to resume forward from."""
         n_seg = rows.n_segments
+        if self._cand is None:
+            self._cand = self._candidates(rows)
+        cands, dead = self._cand
         for j in range(i, n_seg):
-            top = self._extreme_x(rows, j, 1.0)
-            if top is None:
+            if dead[j]:
                 continue
-            cand = top * (1.0 - REL)
-            if j > 0:
-                reach = self._max_reach(rows, j - 1)
-                if reach is None:
-                    continue
-                cand = min(cand, reach * (1.0 - REL))
+            cand = float(cands[j])
             curve = {j: cand}
             ok = False
             k = j - 1
