@@ -1,0 +1,74 @@
+"""`torus-bench reproduce --quick`: the table's rows and keys, the paper's numbers beside ours,
+the files it writes, and the optimised path that re-plans to its duration."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from torus_bench.cli import main
+from torus_bench.reproduce import PAPER_DURATIONS_S, ROWS
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory: pytest.TempPathFactory) -> tuple[dict, Path]:
+    out = tmp_path_factory.mktemp("reproduce")
+    import contextlib
+    import io
+
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        rc = main(["reproduce", "--quick", "--json", "--out", str(out), "--quiet"])
+    assert rc == 0
+    return json.loads(buf.getvalue()), out
+
+
+def test_table_rows_and_paper_numbers(run: tuple[dict, Path]) -> None:
+    d, _ = run
+    rows = {(r["case"], r["key"]): r for r in d["rows"]}
+    assert set(rows) == {(c, k) for c in ("case1", "case2", "case3") for k, _, _ in ROWS}
+    paper = {("case1", "left"): 10, ("case1", "right"): 10, ("case1", "pair"): 218,
+             ("case1", "pair_force_limited"): 20, ("case2", "left"): 6, ("case2", "pair"): 20,
+             ("case3", "left"): 10, ("case3", "pair"): 130}
+    for key, lb in paper.items():
+        assert rows[key]["paper_max_payload_lb"] == lb
+    for key, t in PAPER_DURATIONS_S.items():
+        assert rows[key]["paper_duration_s"] == t
+    for r in d["rows"]:
+        for k in ("max_payload", "max_payload_lb", "limiting_s", "limiting_bounds",
+                  "duration_at_max", "evaluations", "static_capacity_kg"):
+            assert k in r
+        assert r["max_payload_lb"] == pytest.approx(r["max_payload"] / 0.45359237)
+    # the qualitative findings the quick grid already shows
+    assert rows[("case1", "pair")]["max_payload"] > 5 * rows[("case1", "left")]["max_payload"]
+    assert rows[("case1", "pair_force_limited")]["max_payload"] < rows[("case1", "pair")]["max_payload"]
+    assert d["ratios"]["case1.pair"]["paper"] == pytest.approx(21.8)
+
+
+def test_optimisation_and_files(run: tuple[dict, Path], capsys: pytest.CaptureFixture[str]) -> None:
+    d, out = run
+    opt = d["optimisation"]
+    assert opt["duration"] <= opt["initial_duration"]
+    assert opt["paper_reduction_percent"] == 18.0
+    for name in ("report.md", "results.json", "case1_optimised.png", "max_payloads.png",
+                 "case1_optimised.toml", "case1_pair_phase_plane.png"):
+        assert (out / name).is_file(), name
+    report = (out / "report.md").read_text()
+    assert "| case1 | pair, unbounded |" in report and "218" in report
+    rc = main(["plan", str(out / "case1_optimised.toml"), "--system", "pair", "--payload",
+               repr(opt["payload"]), "--gridpoints", str(opt["gridpoints"]), "--planner",
+               opt["planner"], "--json"])
+    assert rc == 0
+    assert json.loads(capsys.readouterr().out)["duration"] == pytest.approx(opt["duration"],
+                                                                            rel=1e-9)
+
+
+@pytest.mark.parametrize("argv", [["--cases", "case9"], ["--planner", "xx"],
+                                  ["--gridpoints", "2"], ["--budget", "-1"], ["--bogus"]])
+def test_bad_input(argv: list[str], capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as exc:
+        raise SystemExit(main(["reproduce", "--quick", "--quiet", *argv]))
+    assert exc.value.code == 1
+    assert len(capsys.readouterr().err.strip().splitlines()) == 1
