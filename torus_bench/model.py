@@ -122,9 +122,10 @@ class System:
 
     # --- limits -------------------------------------------------------------------------
     def _check_limits_agree(self) -> None:
-        """Joint actuatorfrcrange (what Pinocchio reads) must match the motors' ctrlrange."""
+        """Where a joint has an actuatorfrcrange (what Pinocchio reads as effortLimit), it must
+        match its motor's ctrlrange. The pair's joints have none: several motors act on each."""
         for j, joint in enumerate(self.joint_names):
-            if joint in self.actuator_names:
+            if joint in self.actuator_names and self.mj_model.jnt_actfrclimited[j]:
                 k = self.actuator_names.index(joint)
                 pin_limit = float(self.pin_model.effortLimit[j])
                 if not math.isclose(pin_limit, self.model_torque_limits[k], rel_tol=1e-12):

@@ -15,9 +15,8 @@ and how far the demand went beyond the limits is kept. The step is split (`mj_st
 `d.ctrl`, `mj_step2`) so that the PD term sees the state of the step it acts on; after
 `mj_step2` the constraint forces and `qacc` describe that same state.
 
-MuJoCo's per-joint `actuatorfrcrange` clamp (the models set it to the motor limits for
-Pinocchio's effortLimit) is switched off during a replay: in the pair it would clamp the SUM
-of the left wrist motor and the right wrist tendon motor on left psi (and right theta).
+Motor limits are the actuators' ctrlrange: the pair's joints carry no actuatorfrcrange, since
+MuJoCo would clamp the SUM of the motors on a joint (see robots/mjcf/README.md).
 
 Grip wrenches from the simulation: the right hand of the pair from the `connect` equality's
 force rows (MuJoCo's force on site1, the bar's right end: the hand's force on the bar) and the
@@ -420,13 +419,7 @@ def replay(system: System, traj: Trajectory, *, mode: Mode = "pd", gains: Gains 
 
     m.opt.timestep = dt
     saved_enable = int(m.opt.enableflags)
-    saved_frclimited = m.jnt_actfrclimited.copy()
     m.opt.enableflags = saved_enable | int(mujoco.mjtEnableBit.mjENBL_ENERGY)
-    # The joints' actuatorfrcrange (Pinocchio's effortLimit) would clamp the SUM of the motors
-    # acting on a joint: in the pair the right wrist tendon adds to left psi and right theta,
-    # and MuJoCo would cut e.g. 67.8 + 67.8 N m on left psi to 67.8. The motor limits are the
-    # actuators' ctrlrange (clipped here and by MuJoCo), so the joint clamp is switched off.
-    m.jnt_actfrclimited[:] = 0
     blowup: str | None = None
     t0 = time.perf_counter()
     step1, step2 = mujoco.mj_step1, mujoco.mj_step2
@@ -471,7 +464,6 @@ def replay(system: System, traj: Trajectory, *, mode: Mode = "pd", gains: Gains 
     finally:
         m.opt.enableflags = saved_enable
         m.opt.timestep = saved_timestep
-        m.jnt_actfrclimited[:] = saved_frclimited
     wall = time.perf_counter() - t0
     done = n_steps if blowup is None else max(0, min(k, n_steps))
     reached = done + 1 if blowup is None else done

@@ -12,9 +12,12 @@
     <!-- axis 0 -1 0: positive angles turn +x towards +z (counter-clockwise seen with x right, z up) -->
     <joint type="hinge" axis="0 -1 0" damping="0" armature="0" frictionloss="0"/>
     <geom contype="0" conaffinity="0" group="1"/>
-    <default class="shoulder"><joint actuatorfrcrange="-452 452"/></default>
-    <default class="elbow"><joint actuatorfrcrange="-226 226"/></default>
-    <default class="wrist"><joint actuatorfrcrange="-67.8 67.8"/></default>
+    <!-- No actuatorfrcrange on the pair's joints: MuJoCo clamps the SUM of the motors acting on a
+         joint to it, and the right wrist's tendon motor acts on all five joints (left psi would
+         be cut from 67.8 + 67.8 to 67.8 N m). The motor limits are the actuators' ctrlrange. -->
+    <default class="shoulder"/>
+    <default class="elbow"/>
+    <default class="wrist"/>
     <default class="link"><geom type="capsule"/></default>
     <default class="bar"><geom type="box" rgba="0.85 0.55 0.2 1"/></default>
   </default>
