@@ -51,20 +51,6 @@ def violation(C: np.ndarray, l: np.ndarray, u: np.ndarray, lb: np.ndarray, ub: n
     return max(worst, float(np.max(lb - z, initial=0.0)), float(np.max(z - ub, initial=0.0)))
 
 
-def duality_gap(c: np.ndarray, C: np.ndarray, l: np.ndarray, u: np.ndarray, lb: np.ndarray,
-                ub: np.ndarray, z: np.ndarray, dual: np.ndarray) -> tuple[float, float]:
-    """(dual residual, gap) of a primal point z and ProxSuite's multipliers `dual` (rows then box).
-
-    With c + C^T d_r + d_b = 0, every feasible point has c^T z >= D = -sum(d+ u + d- l) over rows
-    and box (weak duality), so c^T z - D bounds how far z is from optimal.
-    """
-    m = C.shape[0]
-    dr, db = dual[:m], dual[m:]
-    residual = float(np.max(np.abs(c + C.T @ dr + db), initial=0.0))
-    D = -(np.sum(np.where(dr > 0, dr * u, dr * l)) + np.sum(np.where(db > 0, db * ub, db * lb)))
-    return residual, float(c @ z - D)
-
-
 class LPSolver:
     """Reuses one ProxSuite QP object per problem shape (n, n_in)."""
 
@@ -119,21 +105,30 @@ class LPSolver:
 
     def certified(self, c: np.ndarray, C: np.ndarray, l: np.ndarray, u: np.ndarray,
                   lb: np.ndarray, ub: np.ndarray, z: np.ndarray, dual: np.ndarray) -> float | None:
-        """The violation of z when z is feasible and certified optimal by its multipliers."""
-        if not (np.all(np.isfinite(z)) and np.all(np.isfinite(dual))):
+        """The violation of z when z is feasible and certified optimal by its multipliers.
+
+        Weak duality: with c + C^T d_r + d_b = 0, every feasible point has c^T z >= D =
+        -sum(d+ u + d- l) over rows and box, so c^T z - D bounds how far z is from optimal.
+        Written with few numpy calls: it runs once per LP and, written naively, cost as much as
+        the solve. NaN anywhere fails the `<=` tests."""
+        r = C @ z
+        viol = max((l - r).max(), (r - u).max(), (lb - z).max(), (z - ub).max(), 0.0)
+        if not viol <= self.feas_tol:
             return None
-        viol = violation(C, l, u, lb, ub, z)
-        if viol > self.feas_tol:
-            return None
-        residual, gap = duality_gap(c, C, l, u, lb, ub, z, dual)
+        m = r.size
+        dr, db = dual[:m], dual[m:]
+        residual = np.abs(c + C.T @ dr + db).max()
         value = float(c @ z)
-        box = np.where(c > 0, c * lb, np.where(c < 0, c * ub, 0.0))
-        if np.all(np.abs(box) < INF):  # the box alone bounds c^T z (e.g. min x with x >= 0)
-            gap = min(gap, value - float(np.sum(box)))
-        scale = 1.0 + abs(value)
-        if residual > self.feas_tol * (1.0 + float(np.max(np.abs(c)))) or abs(gap) > self.gap_tol * scale:
+        bound = -(np.maximum(dr, 0.0) @ u + np.minimum(dr, 0.0) @ l
+                  + np.maximum(db, 0.0) @ ub + np.minimum(db, 0.0) @ lb)
+        # the box alone also bounds c^T z from below (e.g. min x with x >= 0)
+        box = np.maximum(c, 0.0) @ lb + np.minimum(c, 0.0) @ ub
+        if abs(box) < INF:
+            bound = max(bound, box)
+        if not (residual <= self.feas_tol * (1.0 + np.abs(c).max())
+                and abs(value - bound) <= self.gap_tol * (1.0 + abs(value))):
             return None
-        return viol
+        return float(viol)
 
     def _accept_or_settle(self, ok: bool, z: np.ndarray, dual: np.ndarray, c: np.ndarray,
                           C: np.ndarray, l: np.ndarray, u: np.ndarray, lb: np.ndarray,
