@@ -104,7 +104,8 @@ class LPSolver:
         return self._accept_or_settle(ok, z, dual, c, C, l, u, lb, ub, self._last_infeasible)
 
     def certified(self, c: np.ndarray, C: np.ndarray, l: np.ndarray, u: np.ndarray,
-                  lb: np.ndarray, ub: np.ndarray, z: np.ndarray, dual: np.ndarray) -> float | None:
+                  lb: np.ndarray, ub: np.ndarray, z: np.ndarray, dual: np.ndarray,
+                  gap_tol: float | None = None) -> float | None:
         """The violation of z when z is feasible and certified optimal by its multipliers.
 
         Weak duality: with c + C^T d_r + d_b = 0, every feasible point has c^T z >= D =
@@ -126,15 +127,16 @@ class LPSolver:
         if abs(box) < INF:
             bound = max(bound, box)
         if not (residual <= self.feas_tol * (1.0 + np.abs(c).max())
-                and abs(value - bound) <= self.gap_tol * (1.0 + abs(value))):
+                and abs(value - bound) <= (gap_tol or self.gap_tol) * (1.0 + abs(value))):
             return None
         return float(viol)
 
     def _accept_or_settle(self, ok: bool, z: np.ndarray, dual: np.ndarray, c: np.ndarray,
                           C: np.ndarray, l: np.ndarray, u: np.ndarray, lb: np.ndarray,
-                          ub: np.ndarray, said_infeasible: bool = False) -> LPResult:
+                          ub: np.ndarray, said_infeasible: bool = False,
+                          gap_tol: float | None = None) -> LPResult:
         if ok:
-            viol = self.certified(c, C, l, u, lb, ub, z, dual)
+            viol = self.certified(c, C, l, u, lb, ub, z, dual, gap_tol)
             if viol is not None:
                 self.stats.solved += 1
                 return LPResult(True, z, float(c @ z), "proxsuite", viol)
@@ -202,10 +204,11 @@ class LPSolver:
 
 def solve_batch(
     costs: np.ndarray, Cs: np.ndarray, ls: np.ndarray, us: np.ndarray, lbs: np.ndarray,
-    ubs: np.ndarray, solver: LPSolver, num_threads: int = 2,
+    ubs: np.ndarray, solver: LPSolver, num_threads: int = 2, gap_tol: float | None = None,
 ) -> list[LPResult]:
     """Independent LPs of one shape, solved in parallel by ProxSuite; each answer verified and
-    doubtful ones settled one by one (phase-1 / HiGHS) with `solver`."""
+    doubtful ones settled one by one (phase-1 / HiGHS) with `solver`. `gap_tol` overrides the
+    solver's optimality tolerance where a near-optimal feasible point is all that is needed."""
     from proxsuite import proxqp
 
     k, m, n = Cs.shape
@@ -235,5 +238,5 @@ def solve_batch(
         # the batch carried the box as rows [C; I]: its multipliers come in the same order
         out.append(solver._accept_or_settle(ok, z, np.array(qp.results.z), costs[i], Cs[i], ls[i],
                                             us[i], lbs[i], ubs[i],
-                                            status == proxqp.PROXQP_PRIMAL_INFEASIBLE))
+                                            status == proxqp.PROXQP_PRIMAL_INFEASIBLE, gap_tol))
     return out

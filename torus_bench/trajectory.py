@@ -151,7 +151,8 @@ def _end_distributions(pd: PathDynamics, rows: SegmentRows, profile: Profile,
     n_seg = rows.n_segments
     idx = np.concatenate([np.arange(n_seg), np.arange(1, n_seg + 1)])  # sample of each end
     fixed = np.stack([np.tile(profile.u, 2), profile.x[idx]], axis=1)
-    _, y = minimax_ratios(rows.Cp[idx], rows.up[idx], fixed, solver)
+    # any near-minimax y will do: the fine-grid check judges the torques actually chosen
+    _, y = minimax_ratios(rows.Cp[idx], rows.up[idx], fixed, solver, gap_tol=1e-3)
     w = np.einsum("nwk,nk->nw", coef[idx], np.concatenate([fixed, y], axis=1)) + w0[idx]
     return w[:n_seg], w[n_seg:]
 

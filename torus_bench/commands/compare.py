@@ -57,8 +57,8 @@ class ProgressBar:
 
     WIDTH = 28
 
-    def __init__(self, stream: TextIO = sys.stderr, prefix: str = "compare") -> None:
-        self.stream = stream
+    def __init__(self, stream: TextIO | None = None, prefix: str = "compare") -> None:
+        self.stream = stream if stream is not None else sys.stderr  # looked up now, not at import
         self.prefix = prefix
         self.tty = bool(getattr(stream, "isatty", lambda: False)())
         self.t0 = time.perf_counter()

@@ -82,12 +82,13 @@ def maximum_velocity_curve(rows: SegmentRows, solver: LPSolver) -> np.ndarray:
 
 
 def minimax_ratios(Cp: np.ndarray, up: np.ndarray, fixed: np.ndarray,
-                   solver: LPSolver) -> tuple[np.ndarray, np.ndarray]:
+                   solver: LPSolver, gap_tol: float | None = None) -> tuple[np.ndarray, np.ndarray]:
     """For each sample, min over y of the largest |row|/bound with (u, x) fixed: (t, y).
 
     Cp (n, r, 2+k) and up (n, r) are scaled point rows (row value = Cp z + 1 - up, bound 1);
     fixed (n, 2) holds (u, x). Minimise t s.t. -t <= c + Cy y <= t: one LP per sample, all
-    solved in parallel. Single arms (k = 0) need no LP.
+    solved in parallel. Single arms (k = 0) need no LP. t is always attained by the returned y
+    (verified); with a loose `gap_tol` it may exceed the true minimum by that relative amount.
     """
     n, r, nz = Cp.shape
     k = nz - 2
@@ -103,7 +104,7 @@ def minimax_ratios(Cp: np.ndarray, up: np.ndarray, fixed: np.ndarray,
     ub = np.full((n, k + 1), INF)
     cost = np.zeros((n, k + 1))
     cost[:, -1] = 1.0
-    results = solve_batch(cost, C, lo, hi, lb, ub, solver)
+    results = solve_batch(cost, C, lo, hi, lb, ub, solver, gap_tol=gap_tol)
     if not all(res.feasible for res in results):  # cannot happen: a large t is always feasible
         raise RuntimeError("minimax LP reported infeasible")
     z = np.array([res.z for res in results])
@@ -120,9 +121,10 @@ def blocking_bounds(pd: PathDynamics, rows: SegmentRows, j: int, solver: LPSolve
     return [pd.row_names[i] for i in np.flatnonzero(ratio >= max(t, 1e-12) * (1 - 1e-6))]
 
 
-def static_ratios(pd: PathDynamics, rows: SegmentRows, solver: LPSolver) -> np.ndarray:
+def static_ratios(pd: PathDynamics, rows: SegmentRows, solver: LPSolver,
+                  gap_tol: float | None = None) -> np.ndarray:
     """Best achievable max |row|/bound holding each grid pose at rest (>1: cannot hold)."""
-    return minimax_ratios(rows.Cp, rows.up, np.zeros((pd.n, 2)), solver)[0]
+    return minimax_ratios(rows.Cp, rows.up, np.zeros((pd.n, 2)), solver, gap_tol)[0]
 
 
 def infeasible(pd: PathDynamics, rows: SegmentRows, from_index: int, planner: str,

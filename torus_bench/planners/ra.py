@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from torus_bench.lp import INF
-from torus_bench.planners.base import X_CAP, Planner, Profile, infeasible
+from torus_bench.planners.base import X_CAP, Planner, Profile, infeasible, static_ratios
 from torus_bench.planners.segments import SegmentRows
 from torus_bench.problem import PathDynamics
 
@@ -43,6 +43,10 @@ class ReachabilityPlanner(Planner):
         lb[1], ub[1] = 0.0, X_CAP
         c_max = np.zeros(nz)
         c_max[1] = -1.0
+        # Where both ends of a segment can be held at rest and rest is controllable at the
+        # next point, rest is controllable here too (u = 0): no LP needed for lo_i. A ratio
+        # below 1 is proven by its (verified) primal point: optimality is not needed here.
+        holdable = static_ratios(pd, rows, solver, gap_tol=1e-2) <= 1.0 - 1e-6
         for i in range(n_seg - 1, -1, -1):
             step = np.zeros(nz)
             step[0], step[1] = 2.0 * rows.delta[i], 1.0
@@ -53,10 +57,12 @@ class ReachabilityPlanner(Planner):
             if not top.feasible:
                 raise infeasible(pd, rows, i, self.name, solver,
                                  f"no state at s = {pd.s[i]:.4f} can reach the goal")
-            bottom = solver.solve(-c_max, C, l_, u_, lb, ub)
-            if not bottom.feasible:  # the LP above was feasible: this one is too
-                bottom = top
-            x_hi, x_lo = top.z[1], min(bottom.z[1], top.z[1])
+            x_hi = top.z[1]
+            if lo[i + 1] == 0.0 and holdable[i] and holdable[i + 1]:
+                x_lo = 0.0
+            else:
+                bottom = solver.solve(-c_max, C, l_, u_, lb, ub)
+                x_lo = min(bottom.z[1], x_hi) if bottom.feasible else x_hi
             if 0.0 < x_lo <= NEAR_ZERO * (1.0 + x_hi) and self._rest_ok(C, l_, u_, lb, ub):
                 x_lo = 0.0  # LP round-off around a true zero: rest is in K_i, checked exactly
             hi[i] = max(x_lo, x_hi * (1.0 - SHRINK))
