@@ -357,13 +357,18 @@ def write_report(rep: Reproduction, out: str, *, phase_planes: bool = True) -> d
                         comment=f"Case 1 optimised for the pair at {b.payload:.2f} kg by "
                                 f"torus-bench reproduce: {b.initial_duration:.6f} s -> "
                                 f"{b.duration:.6f} s ({b.planner}, N = {b.gridpoints}).")
-    if phase_planes:
-        files.update(_phase_planes(rep, folder))
     files["results_json"] = str(folder / REPORT_FILES["results_json"])
     files["report_md"] = str(folder / REPORT_FILES["report_md"])
-    write_text_atomic(files["results_json"], json.dumps(
-        json_safe({**rep.as_dict(), "files": files}), indent=2, allow_nan=False) + "\n")
-    write_text_atomic(files["report_md"], report_markdown(rep, files))
+
+    def write_texts() -> None:
+        write_text_atomic(files["results_json"], json.dumps(
+            json_safe({**rep.as_dict(), "files": files}), indent=2, allow_nan=False) + "\n")
+        write_text_atomic(files["report_md"], report_markdown(rep, files))
+
+    write_texts()  # the numbers first: re-planning for the figures below must not lose them
+    if phase_planes:
+        files.update(_phase_planes(rep, folder))
+        write_texts()
     return files
 
 
