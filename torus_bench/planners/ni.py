@@ -71,6 +71,19 @@ class IntegrationPlanner(Planner):
         res = self._lp(rows, i, c, step, x_next, x_next)
         return float(res.z[1]) if res.feasible else None
 
+    def _segment_ok(self, rows: SegmentRows, i: int, x_i: float, x_next: float) -> bool:
+        """Can segment i go from s'^2 = x_i to x_next (u fixed by both) within the bounds?"""
+        u = (x_next - x_i) / (2.0 * rows.delta[i])
+        C = rows.C[i]
+        fixed = C[:, 0] * u + C[:, 1] * x_i
+        if rows.k == 0:
+            r = fixed
+            return bool(np.all(r >= rows.l[i] - 1e-9) and np.all(r <= rows.u[i] + 1e-9))
+        ny = C.shape[1] - 2
+        res = self.solver.solve(np.zeros(ny), C[:, 2:], rows.l[i] - fixed, rows.u[i] - fixed,
+                                np.full(ny, -INF), np.full(ny, INF))
+        return res.feasible
+
     def _extreme_x(self, rows: SegmentRows, i: int, sign: float) -> float | None:
         """max (sign=+1) or min (sign=-1) of x_i over states that can move on segment i."""
         nz = rows.C.shape[2]
@@ -148,6 +161,13 @@ class IntegrationPlanner(Planner):
             if u is not None:
                 x_next = x[i] + 2.0 * rows.delta[i] * u
                 if x_next >= back[i + 1]:  # met the curve from the goal: switch to it
+                    if not self._segment_ok(rows, i, x[i], back[i + 1]):
+                        # the states that can still stop at the goal need more speed than
+                        # the maximum-acceleration curve has here: it cannot get onto them
+                        raise infeasible(pd, rows, i, self.name, self.solver,
+                                         f"the maximum-acceleration curve cannot join the "
+                                         f"minimum-acceleration curve to the goal at "
+                                         f"s = {pd.s[i]:.4f}")
                     x[i + 1:] = back[i + 1:]
                     switches.append({"s": float(pd.s[i]), "kind": "max->min acceleration"})
                     break
@@ -186,7 +206,8 @@ class IntegrationPlanner(Planner):
                 xk = self._back_step(rows, k, curve[k + 1])
                 if xk is None:
                     break
-                if k < i and xk >= x[k] * (1.0 - MEET):
+                if (k < i and xk >= x[k] * (1.0 - MEET)
+                        and self._segment_ok(rows, k, x[k], curve[k + 1])):
                     ok = True  # the backward curve came down onto the forward one
                     break
                 curve[k] = xk
