@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import sys
+from typing import NoReturn
 
 from torus_bench.errors import TorusBenchError
 
@@ -18,12 +19,23 @@ COMMAND_MODULES: tuple[str, ...] = ("validate", "view", "models", "paths", "path
                                      "payload", "optimize", "reproduce")
 
 
+EXIT_BAD_INPUT = 1  # every subcommand: 0 ok, 1 bad input; 2 and 3 are answers (infeasible, disagree)
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """Bad options are bad input: one line on stderr and exit 1, for every subcommand (not
+    argparse's usage block and status 2, which `plan` and `payload` use for "infeasible")."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message}\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="torus-bench",
         description="Time-optimal motion of cooperating planar robots (TORUS rebuilt).",
     )
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=OneLineParser)
     sub.required = True
     for name in COMMAND_MODULES:
         try:
@@ -38,7 +50,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args, extras = parser.parse_known_args(argv)
+    if extras:  # name the subcommand whose options these are not
+        parser.exit(EXIT_BAD_INPUT, f"torus-bench {args.command}: error: unrecognized arguments: "
+                                    f"{' '.join(extras)}\n")
     try:
         return int(args.handler(args))
     except TorusBenchError as exc:

@@ -21,8 +21,6 @@ import sys
 import time
 from typing import TextIO
 
-from torus_bench.commands.plan import _one_line_errors
-
 EXIT_AGREE, EXIT_BAD_INPUT, EXIT_DISAGREE = 0, 1, 3
 
 
@@ -49,7 +47,6 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="write compare.json, compare.csv, compare.md and compare.png")
     p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
     p.set_defaults(handler=_run)
-    _one_line_errors(p)
 
 
 class ProgressBar:

@@ -17,7 +17,6 @@ import sys
 from pathlib import Path
 
 from torus_bench.commands.plan import EXIT_FEASIBLE, EXIT_INFEASIBLE, json_safe
-from torus_bench.commands.plan import _one_line_errors as one_line_errors
 
 OUT_FILES: dict[str, str] = {"path_toml": "optimised.toml", "figure_png": "paths.png",
                              "summary_json": "summary.json"}
@@ -54,7 +53,6 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="write optimised.toml, paths.png and summary.json")
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
     p.set_defaults(handler=_run)
-    one_line_errors(p)
 
 
 def _run(args: argparse.Namespace) -> int:

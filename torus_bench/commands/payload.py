@@ -14,7 +14,6 @@ import json
 import sys
 
 from torus_bench.commands.plan import EXIT_BAD_INPUT, EXIT_FEASIBLE, EXIT_INFEASIBLE, json_safe
-from torus_bench.commands.plan import _one_line_errors as one_line_errors
 
 EXIT_OK = EXIT_FEASIBLE
 __all__ = ["EXIT_BAD_INPUT", "EXIT_INFEASIBLE", "EXIT_OK", "register"]
@@ -45,7 +44,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
     p.set_defaults(handler=_run)
-    one_line_errors(p)
 
 
 def _run(args: argparse.Namespace) -> int:

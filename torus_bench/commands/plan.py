@@ -15,7 +15,7 @@ import json
 import math
 import sys
 from pathlib import Path
-from typing import TYPE_CHECKING, NoReturn
+from typing import TYPE_CHECKING
 
 from torus_bench.errors import LimitError, OutputError
 
@@ -64,27 +64,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", metavar="DIR", default=None,
                    help="write the trajectory (npz, csv), phase-plane and torque plots (png)")
     p.set_defaults(handler=_run)
-    _one_line_errors(p)
-
-
-def _one_line_errors(parser: argparse.ArgumentParser) -> None:
-    """Bad options are bad input: exit 1 with one line (the contract), not argparse's usage
-    block and status 2, which here means infeasible. Unknown options are caught here too,
-    before the top-level parser would report them with status 2."""
-
-    def error(message: str) -> NoReturn:
-        parser.exit(EXIT_BAD_INPUT, f"{parser.prog}: error: {message}\n")
-
-    parse_known = parser.parse_known_args
-
-    def parse_known_args(args=None, namespace=None):  # type: ignore[no-untyped-def]
-        ns, extras = parse_known(args, namespace)
-        if extras:
-            error(f"unrecognized arguments: {' '.join(extras)}")
-        return ns, extras
-
-    parser.error = error  # type: ignore[method-assign]
-    parser.parse_known_args = parse_known_args  # type: ignore[method-assign]
 
 
 def parse_torque_limits(text: str | None) -> list[float] | None:

@@ -14,7 +14,6 @@ import sys
 from dataclasses import replace
 
 from torus_bench.commands.plan import EXIT_FEASIBLE, json_safe
-from torus_bench.commands.plan import _one_line_errors as one_line_errors
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -43,7 +42,6 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="write report.md, results.json, figures and the optimised path")
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
     p.set_defaults(handler=_run)
-    one_line_errors(p)
 
 
 def _run(args: argparse.Namespace) -> int:
