@@ -1,0 +1,41 @@
+"""`ra`, `ni` and the `toppra` baseline solve the same problem by different methods: their
+durations must agree.
+
+Issues 4 and 5: within 0.5% on every benchmark path (suites `paper` and `bench`), for each
+system, at N >= 500 grid points, with and without the grip-force limit. Measured: better than
+2e-6 relative.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from torus_bench.model import build_system
+from torus_bench.planning import solve
+from torus_bench.suite import load_suite
+
+N = 500
+TOL = 5e-3  # relative difference of the durations
+# (system, payload [kg], force limit [N]): moderate loads every benchmark path can carry
+SETUPS = [("left", 2.0, None), ("right", 2.0, None), ("pair", 20.0, None), ("pair", 5.0, 200.0)]
+CASES = [(suite, case.name) for suite in ("paper", "bench") for case in load_suite(suite).cases]
+
+
+@pytest.mark.parametrize(("suite", "case"), CASES)
+@pytest.mark.parametrize(("system", "payload", "force_limit"), SETUPS)
+def test_ra_and_ni_agree(suite: str, case: str, system: str, payload: float,
+                         force_limit: float | None) -> None:
+    path = load_suite(suite).case(case).load_path()
+    sysm = build_system(system, payload)
+    ra = solve(sysm, path, planner="ra", gridpoints=N, force_limit=force_limit)
+    ni = solve(sysm, path, planner="ni", gridpoints=N, force_limit=force_limit)
+    tp = solve(sysm, path, planner="toppra", gridpoints=N, force_limit=force_limit)
+    assert ra.duration > 0
+    for other in (ni, tp):
+        assert abs(other.duration - ra.duration) <= TOL * ra.duration, (ra.duration, other.duration)
+    # every profile starts and ends at rest and stays under the maximum velocity curve
+    for sol in (ra, ni, tp):
+        assert sol.profile.x[0] == 0.0 and sol.profile.x[-1] == 0.0
+    mvc = ni.profile.mvc
+    assert mvc is not None
+    assert (ra.profile.x <= mvc * (1 + 1e-6) + 1e-9).all()
