@@ -257,7 +257,7 @@ def report_markdown(rep: Reproduction, files: Mapping[str, str] | None = None) -
         f"Planner `{s.planner}`, N = {s.gridpoints} grid points, payload bisection to "
         f"{s.tol_kg:g} kg on the planner's feasibility verdict; run time "
         f"{rep.timings.get('total_s', math.nan):.0f} s. Why the absolute numbers differ from the "
-        "paper's: [docs/results.md](../docs/results.md).",
+        "paper's: `docs/results.md` in the repository.",
         "",
         "## Maximum payloads",
         "",
