@@ -87,9 +87,6 @@ def test_planners_agree_toppra(name: str, case1: BSplinePath, results: dict) -> 
     assert other == pytest.approx(results[name].max_payload, rel=0.005)
 
 
-@pytest.mark.xfail(reason="planner ni accepts payloads above the end pose's static capacity "
-                          "(left arm, case 1: 35.2 kg against 18.13 for ra and toppra; the "
-                          "pair 142.67 against 141.12), reported to its owner", strict=False)
 @pytest.mark.parametrize("name", ["left", "pair"])
 def test_planners_agree_ni(name: str, case1: BSplinePath, results: dict) -> None:
     other = max_payload(name, case1, planner="ni", gridpoints=N).max_payload

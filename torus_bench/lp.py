@@ -19,6 +19,7 @@ import numpy as np
 from torus_bench.errors import SolverError
 
 INF = 1e20  # ProxSuite treats |bound| >= 1e20 as absent
+CONSTANT_ROW = 1e-12  # rows are scaled to bounds of order 1: smaller coefficients are zero
 
 
 @dataclass(frozen=True)
@@ -26,7 +27,7 @@ class LPResult:
     feasible: bool
     z: np.ndarray | None  # optimal point when feasible
     value: float  # c^T z, +inf when infeasible
-    method: str  # "proxsuite", "phase1", "highs"
+    method: str  # "proxsuite", "phase1", "highs", "constant row"
     violation: float = 0.0  # worst scaled violation of the returned point
 
 
@@ -100,6 +101,15 @@ class LPSolver:
 
     def solve(self, c: np.ndarray, C: np.ndarray, l: np.ndarray, u: np.ndarray,
               lb: np.ndarray, ub: np.ndarray) -> LPResult:
+        # A row with (near) zero coefficients is a constant: it decides feasibility by itself,
+        # and left in, it stalled ProxSuite for seconds (an infeasible 2-variable LP, 8.6 s).
+        flat = np.abs(C).max(axis=1) <= CONSTANT_ROW
+        if flat.any():
+            if np.any(l[flat] > self.feas_tol) or np.any(u[flat] < -self.feas_tol):
+                self.stats.infeasible += 1
+                return LPResult(False, None, float("inf"), "constant row")
+            keep = ~flat
+            C, l, u = C[keep], l[keep], u[keep]
         ok, z, dual = self._prox(c, C, l, u, lb, ub)
         return self._accept_or_settle(ok, z, dual, c, C, l, u, lb, ub, self._last_infeasible)
 

@@ -11,7 +11,7 @@ from torus_bench.errors import LimitError
 from torus_bench.lp import LPSolver
 from torus_bench.model import System
 from torus_bench.path import WorkpiecePath
-from torus_bench.planners.base import Profile, get_planner, maximum_velocity_curve
+from torus_bench.planners.base import Profile, get_planner, infeasible, maximum_velocity_curve
 from torus_bench.planners.segments import SegmentRows, segment_rows
 from torus_bench.problem import Bounds, PathDynamics, path_dynamics
 from torus_bench.trajectory import Trajectory, build_trajectory, segment_times
@@ -55,6 +55,11 @@ def solve(system: System, path: WorkpiecePath, *, planner: str = "ra",
     t1 = time.perf_counter()
     profile = chosen.plan(pd, rows)
     t2 = time.perf_counter()
+    still = np.flatnonzero((profile.x[:-1] <= 0.0) & (profile.x[1:] <= 0.0))
+    if still.size:  # at the payload's threshold a planner may creep to a halt: that is stuck
+        i = int(still[0])
+        raise infeasible(pd, rows, i, profile.planner, solver,
+                         f"the motion comes to a halt at s = {pd.s[i]:.4f} (s' = 0 on a segment)")
     return Solution(profile, pd, rows, bounds, {"dynamics": t1 - t0, "planner": t2 - t1})
 
 

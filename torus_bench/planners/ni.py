@@ -159,7 +159,7 @@ class IntegrationPlanner(Planner):
         while i < n_seg:
             u = self._max_u(rows, i, x[i])
             if u is not None:
-                x_next = x[i] + 2.0 * rows.delta[i] * u
+                x_next = max(x[i] + 2.0 * rows.delta[i] * u, 0.0)
                 if x_next >= back[i + 1]:  # met the curve from the goal: switch to it
                     if not self._segment_ok(rows, i, x[i], back[i + 1]):
                         # the states that can still stop at the goal need more speed than
