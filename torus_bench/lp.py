@@ -19,6 +19,7 @@ import numpy as np
 from torus_bench.errors import SolverError
 
 INF = 1e20  # ProxSuite treats |bound| >= 1e20 as absent
+MAX_ITER_IN = 60
 CONSTANT_ROW = 1e-12  # rows are scaled to bounds of order 1: smaller coefficients are zero
 
 
@@ -78,6 +79,9 @@ class LPSolver:
             qp.settings.eps_rel = 0.0
             qp.settings.verbose = False
             qp.settings.max_iter = self.max_iter
+            # inner iterations per outer one: a few of the grip-bounded LPs took 4000+ inner
+            # iterations (0.1 s each); bounded, they end uncertified and HiGHS decides
+            qp.settings.max_iter_in = MAX_ITER_IN
             qp.settings.default_rho = self.rho
             qp.settings.eps_primal_inf = 1e-10
             qp.settings.eps_dual_inf = 1e-10
@@ -126,6 +130,8 @@ class LPSolver:
         viol = max((l - r).max(), (r - u).max(), (lb - z).max(), (z - ub).max(), 0.0)
         if not viol <= self.feas_tol:
             return None
+        if gap_tol == float("inf"):  # the caller needs a feasible point, not the optimum
+            return float(viol)
         m = r.size
         dr, db = dual[:m], dual[m:]
         residual = np.abs(c + C.T @ dr + db).max()
@@ -232,6 +238,7 @@ def solve_batch(
         qp.settings.eps_rel = 0.0
         qp.settings.verbose = False
         qp.settings.max_iter = solver.max_iter
+        qp.settings.max_iter_in = MAX_ITER_IN
         qp.settings.default_rho = solver.rho
         qp.settings.eps_primal_inf = 1e-10
         qp.settings.eps_dual_inf = 1e-10

@@ -45,8 +45,9 @@ class ReachabilityPlanner(Planner):
         c_max[1] = -1.0
         # Where both ends of a segment can be held at rest and rest is controllable at the
         # next point, rest is controllable here too (u = 0): no LP needed for lo_i. A ratio
-        # below 1 is proven by its (verified) primal point: optimality is not needed here.
-        holdable = static_ratios(pd, rows, solver, gap_tol=1e-2) <= 1.0 - 1e-6
+        # below 1 is proven by its (verified) primal point: optimality is not needed here,
+        # and a pose wrongly thought unholdable only costs the LP below.
+        holdable = static_ratios(pd, rows, solver, gap_tol=float("inf")) <= 1.0 - 1e-6
         for i in range(n_seg - 1, -1, -1):
             step = np.zeros(nz)
             step[0], step[1] = 2.0 * rows.delta[i], 1.0
