@@ -30,7 +30,7 @@ import numpy as np
 from torus_bench.errors import InfeasibleError, SolverError
 from torus_bench.model import System, build_system
 from torus_bench.path import WorkpiecePath
-from torus_bench.planning import Solution, solve
+from torus_bench.planning import check_feasible, solve
 from torus_bench.problem import Bounds, path_dynamics
 
 LB_PER_KG = 1.0 / 0.45359237
@@ -189,11 +189,10 @@ def static_capacity(system: System, path: WorkpiecePath, *, gridpoints: int = DE
 
 @dataclass(frozen=True)
 class Evaluation:
-    """One planner call of the search: payload [kg], verdict, duration [s] or s* and bounds."""
+    """One verdict of the search: payload [kg], feasible or s* and the blocking bounds."""
 
     payload: float
     feasible: bool
-    duration: float | None
     s_star: float | None
     bounds: tuple[str, ...]
     seconds: float
@@ -261,7 +260,7 @@ class PayloadResult:
             "dynamic_over_static": self.dynamic_over_static,
             "search_time": self.search_time,
             "history": [
-                {"payload": e.payload, "feasible": e.feasible, "duration": e.duration,
+                {"payload": e.payload, "feasible": e.feasible,
                  "s_star": e.s_star, "bounds": list(e.bounds), "seconds": e.seconds,
                  "by": e.by}
                 for e in self.history
@@ -281,7 +280,6 @@ class _Search:
                            moment_limit=moment_limit, elbow=elbow)
         self.progress = progress
         self.history: list[Evaluation] = []
-        self.solutions: dict[float, Solution] = {}
         self.errors: dict[float, InfeasibleError] = {}
 
     def feasible(self, m: float) -> bool:
@@ -295,17 +293,16 @@ class _Search:
                 raise InfeasibleError("a bound no motion can change is exceeded at rest",
                                       s_star=fixed[0], bounds=fixed[1],
                                       planner=str(self.kwargs["planner"]))
-            sol = solve(self.system, self.path, **self.kwargs)  # type: ignore[arg-type]
+            check_feasible(self.system, self.path, **self.kwargs)  # type: ignore[arg-type]
         except InfeasibleError as exc:
-            ev = Evaluation(m, False, None, exc.s_star, exc.bounds, time.perf_counter() - t0,
+            ev = Evaluation(m, False, exc.s_star, exc.bounds, time.perf_counter() - t0,
                             "planner" if fixed is None else "statics")
             self.errors[m] = exc
         else:
-            ev = Evaluation(m, True, sol.duration, None, (), time.perf_counter() - t0)
-            self.solutions[m] = sol
+            ev = Evaluation(m, True, None, (), time.perf_counter() - t0)
         self.history.append(ev)
         if self.progress is not None:
-            verdict = (f"feasible, {ev.duration:.4f} s" if ev.feasible
+            verdict = ("feasible" if ev.feasible
                        else f"infeasible at s* = {ev.s_star:.4f}"
                        + (" (statics)" if ev.by == "statics" else ""))
             self.progress(f"  [{len(self.history):2d}] {self.system.name} {m:10.4f} kg: "
@@ -350,6 +347,11 @@ def max_payload(system: str | System, path: WorkpiecePath, force_limit: float | 
                 lo = mid
             else:
                 hi = mid
+        # the verdicts alone decided the search; the motion itself is planned once, at the end
+        sysm.set_payload(lo)
+        duration_at_max = solve(sysm, path, planner=planner, gridpoints=gridpoints,
+                                force_limit=force_limit, moment_limit=moment_limit,
+                                elbow=elbow).duration
     finally:
         sysm.set_payload(saved)
     err = search.errors[hi]
@@ -357,7 +359,7 @@ def max_payload(system: str | System, path: WorkpiecePath, force_limit: float | 
         system=sysm.name, path_name=getattr(path, "name", "path"), planner=planner,
         gridpoints=int(gridpoints), force_limit=force_limit, tol_kg=tol_kg,
         max_payload=lo, infeasible_above=hi, limiting_s=err.s_star, limiting_bounds=err.bounds,
-        duration_at_max=search.solutions[lo].duration,
+        duration_at_max=duration_at_max,
         static_capacity_kg=static.min_kg, static_capacity_s=static.s_min,
         static_capacity_bounds=static.bounds_min, static_ends_kg=static.ends_kg,
         history=tuple(search.history), search_time=time.perf_counter() - t_start,

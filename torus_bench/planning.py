@@ -44,8 +44,7 @@ def solve(system: System, path: WorkpiecePath, *, planner: str = "ra",
           moment_limit: float | None = None, elbow: dict[str, int] | None = None,
           solver: LPSolver | None = None) -> Solution:
     """Plan on the grid only: the profile and its duration. Raises InfeasibleError."""
-    if isinstance(gridpoints, bool) or int(gridpoints) != gridpoints or gridpoints < MIN_GRIDPOINTS:
-        raise LimitError(f"gridpoints must be an integer >= {MIN_GRIDPOINTS}, got {gridpoints!r}")
+    _check_gridpoints(gridpoints)
     solver = solver or LPSolver()
     chosen = get_planner(planner, solver)
     bounds = Bounds.for_system(system, force_limit, moment_limit)
@@ -61,6 +60,23 @@ def solve(system: System, path: WorkpiecePath, *, planner: str = "ra",
         raise infeasible(pd, rows, i, profile.planner, solver,
                          f"the motion comes to a halt at s = {pd.s[i]:.4f} (s' = 0 on a segment)")
     return Solution(profile, pd, rows, bounds, {"dynamics": t1 - t0, "planner": t2 - t1})
+
+
+def check_feasible(system: System, path: WorkpiecePath, *, planner: str = "ra",
+                   gridpoints: int = DEFAULT_GRIDPOINTS, force_limit: float | None = None,
+                   moment_limit: float | None = None, elbow: dict[str, int] | None = None,
+                   solver: LPSolver | None = None) -> None:
+    """The feasibility verdict only (for searches): raises InfeasibleError, like `solve`."""
+    _check_gridpoints(gridpoints)
+    solver = solver or LPSolver()
+    bounds = Bounds.for_system(system, force_limit, moment_limit)
+    pd = path_dynamics(system, path, path.grid(int(gridpoints)), bounds, elbow)
+    get_planner(planner, solver).check_feasible(pd, segment_rows(pd))
+
+
+def _check_gridpoints(gridpoints: int) -> None:
+    if isinstance(gridpoints, bool) or int(gridpoints) != gridpoints or gridpoints < MIN_GRIDPOINTS:
+        raise LimitError(f"gridpoints must be an integer >= {MIN_GRIDPOINTS}, got {gridpoints!r}")
 
 
 def plan(system: System, path: WorkpiecePath, *, planner: str = "ra",

@@ -42,6 +42,11 @@ class Planner(abc.ABC):
     def plan(self, pd: PathDynamics, rows: SegmentRows) -> Profile:
         """Rest-to-rest time-optimal profile; raises InfeasibleError."""
 
+    def check_feasible(self, pd: PathDynamics, rows: SegmentRows) -> None:
+        """Raise InfeasibleError if no rest-to-rest motion exists; planners that can decide
+        this without the whole profile override it."""
+        self.plan(pd, rows)
+
 
 _REGISTRY: dict[str, str] = {
     "ra": "torus_bench.planners.ra:ReachabilityPlanner",

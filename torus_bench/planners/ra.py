@@ -33,6 +33,17 @@ class ReachabilityPlanner(Planner):
         return self.solver.solve(np.zeros(lb.size), C, l, u, lb0, ub0).feasible
 
     def plan(self, pd: PathDynamics, rows: SegmentRows) -> Profile:
+        lo, hi = self.controllable_sets(pd, rows)
+        return self._forward(pd, rows, lo, hi)
+
+    def check_feasible(self, pd: PathDynamics, rows: SegmentRows) -> None:
+        """The verdict alone: rest-to-rest is feasible iff rest at s_start is controllable,
+        so the forward pass is not needed (half of the LPs)."""
+        self.controllable_sets(pd, rows)
+
+    def controllable_sets(self, pd: PathDynamics, rows: SegmentRows) -> tuple[np.ndarray, np.ndarray]:
+        """K_i = [lo_i, hi_i] of s'^2 at every grid point; raises InfeasibleError when the goal
+        cannot be reached from rest at the start."""
         solver = self.solver
         n_seg = rows.n_segments
         nz = 2 + 2 * rows.k
@@ -72,6 +83,19 @@ class ReachabilityPlanner(Planner):
             raise infeasible(pd, rows, 0, self.name, solver,
                              f"cannot start from rest: controllable speeds at s_start are "
                              f"s'^2 in [{lo[0]:.4g}, {hi[0]:.4g}]")
+        halted = np.flatnonzero(hi[1:-1] <= 0.0)
+        if halted.size:  # only rest is controllable there: the motion would stop for good
+            i = int(halted[0]) + 1
+            raise infeasible(pd, rows, i, self.name, solver,
+                             f"the motion comes to a halt at s = {pd.s[i]:.4f} (s' = 0 on a segment)")
+        return lo, hi
+
+    def _forward(self, pd: PathDynamics, rows: SegmentRows, lo: np.ndarray, hi: np.ndarray
+                 ) -> Profile:
+        """Greedy forward pass: the largest s'' that keeps the next state controllable."""
+        solver = self.solver
+        n_seg = rows.n_segments
+        nz = 2 + 2 * rows.k
         x = np.zeros(n_seg + 1)
         u = np.zeros(n_seg)
         nzf = nz - 1  # forward LP: x_i is fixed, variables (u, y_a, y_b)
