@@ -39,6 +39,8 @@ def test_recording_reads_back(pair_case, tmp_path: Path) -> None:
         "grip/right/fx/planned", "grip/right/fx/sim", "grip/left/fz/bound_hi",
     }
     expected |= {f"joints/{j}/{w}" for j in system.joint_names for w in ("planned", "sim")}
+    expected |= {f"tracking/{j}" for j in system.joint_names}
+    expected |= {"world/bases", "phase/ticks", "phase/axes", "description"}
     expected |= {f"torque/{a}/{w}" for a in system.actuator_names
                  for w in ("planned", "applied", "limit_hi", "limit_lo")}
     assert expected <= set(data), expected - set(data)
@@ -53,6 +55,8 @@ def test_recording_reads_back(pair_case, tmp_path: Path) -> None:
         t, v = scalar_series(data[f"torque/{motor}/applied"])
         assert np.array_equal(v, rep.ctrl[:, k])
     assert info.entities["torque/left_theta/planned"] == traj.t.size
+    t, v = scalar_series(data["tracking/left_theta"])  # MuJoCo - plan [mrad], at every step
+    assert t.size == rep.t.size and np.allclose(v, 1e3 * (rep.qpos[:, 0] - rep.ref.q[:, 0]))
 
 
 def test_recording_without_replay(tmp_path: Path) -> None:
