@@ -32,7 +32,7 @@ from torus_bench.model import System
 TIMELINE = "time"
 FRAME_RATE = 100.0  # [1/s] 3-D frames of the arms
 MVC_VIEW_FACTOR = 2.5  # the phase plane shows the MVC up to this multiple of the top speed
-FOV_Y = 70.0  # [deg] vertical field of view of Rerun 0.41's 3-D view, as measured on screenshots
+FOV_Y = 55.0  # [deg] vertical field of view of Rerun 0.41's 3-D view (fits its screenshots)
 PHASE_WIDTH = 1.4  # the phase plane is drawn 1.4 wide (s) by 1 high (s'), like a plot
 GHOST_OFFSET = 0.015  # [m] the planned ghost is drawn this far behind (+y) the simulated arms
 GHOST_RADIUS, SIM_RADIUS = 0.016, 0.008  # [m] so the simulated arm stays in front of the ghost
@@ -202,11 +202,9 @@ def _blueprint(system: System, traj: Any, rep: Any | None, world_box: tuple[np.n
 
 
 def _description(title: str, system: System, traj: Any, rep: Any | None) -> str:
-    lines = [f"**{title}**", "",
-             f"{traj.system}, payload {traj.payload:g} kg, planner {traj.planner}, "
+    lines = [f"**{title}**: {traj.system}, payload {traj.payload:g} kg, planner {traj.planner}, "
              f"T = {traj.duration:.4f} s" + (f", force limit {traj.bounds.force_limit:g} N"
                                              if traj.bounds.force_limit is not None else ""),
-             "",
              "Plots: pale band = plan, thin line = MuJoCo (feedforward + PD), red = limits."]
     if rep is None:
         lines[-1] = "Plan only (no replay). Plots: pale band = plan, red = limits and bounds."
@@ -245,7 +243,7 @@ def record_case(path: str | os.PathLike[str], system: System, traj: Any, rep: An
         finite = mvc[np.isfinite(mvc)]
         if finite.size:
             top = max(top, min(float(finite.max()), MVC_VIEW_FACTOR * top))
-    phase_box = (np.array([-0.08, -0.1]), np.array([PHASE_WIDTH + 0.08, 1.08]))
+    phase_box = (np.array([-0.08, -0.16]), np.array([PHASE_WIDTH + 0.08, 1.08]))
 
     def phase_xyz(s: np.ndarray, sd: np.ndarray) -> np.ndarray:
         """The phase plane drawn in the x-z plane: x = s / s_end, z = s' / (shown top)."""
