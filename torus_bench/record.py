@@ -149,7 +149,8 @@ def _blueprint(system: System, traj: Any, rep: Any | None, world_box: tuple[np.n
     limits = system.model_torque_limits
     torques = {
         motor: rrb.TimeSeriesView(origin=f"torque/{motor}", plot_legend=no_legend,
-                                  name=f"{motor} torque [N m], limits ±{float(limits[k]):g} (red)",
+                                  name=f"{motor} torque [N m]: plan {np.min(traj.tau[:, k]):.3g} to "
+                                       f"{np.max(traj.tau[:, k]):.3g}, limits ±{float(limits[k]):g} red",
                                   axis_y=rrb.ScalarAxis(range=(-1.1 * float(limits[k]),
                                                                1.1 * float(limits[k]))))
         for k, motor in enumerate(traj.actuators)
