@@ -209,7 +209,7 @@ def _description(title: str, system: System, traj: Any, rep: Any | None) -> str:
              "Plots: pale band = plan, thin line = MuJoCo (feedforward + PD), red = limits."]
     if rep is None:
         lines[-1] = "Plan only (no replay). Plots: pale band = plan, red = limits and bounds."
-    return "\n".join(lines)
+    return "\n\n".join(lines)
 
 
 def record_case(path: str | os.PathLike[str], system: System, traj: Any, rep: Any | None = None,

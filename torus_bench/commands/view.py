@@ -51,11 +51,18 @@ def commands(files: list[Path], port: int = 9090) -> tuple[list[str], list[str]]
     return native, web
 
 
+def web_url(port: int = 9090) -> str:
+    """The page of the web viewer served by `commands(...)[1]`, connected to its gRPC proxy."""
+    return f"http://127.0.0.1:{port}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{port + 1}%2Fproxy"
+
+
 def _run(args: argparse.Namespace) -> int:
     files = recordings(Path(args.run))
     native, web = commands(files, args.port)
     print("native viewer:  " + shlex.join(native))
-    print("in a browser:   " + shlex.join(web) + f"   (then open http://127.0.0.1:{args.port})")
+    print("in a browser:   " + shlex.join(web))
+    print(f"                (it opens {web_url(args.port)}; headless: use --serve-web instead of "
+          "--web-viewer and open that address yourself)")
     if args.print_only:
         return 0
     chosen = web if args.web else native
