@@ -135,7 +135,8 @@ def static_ratios(pd: PathDynamics, rows: SegmentRows, solver: LPSolver,
 def infeasible(pd: PathDynamics, rows: SegmentRows, from_index: int, planner: str,
                solver: LPSolver, message: str) -> InfeasibleError:
     """Locate s*: the pose at or after `from_index` that is hardest to hold at rest."""
-    ratios = static_ratios(pd, rows, solver)
+    # 0.1% is plenty to find the hardest pose; the blocking rows there are found exactly
+    ratios = static_ratios(pd, rows, solver, gap_tol=1e-3)
     j = from_index + int(np.argmax(ratios[from_index:]))
     return InfeasibleError(message, s_star=float(pd.s[j]), bounds=blocking_bounds(pd, rows, j, solver),
                            planner=planner)

@@ -1,0 +1,83 @@
+"""Time the searches of issue 7: a maximum-payload search and case 1's path optimisation.
+
+    .venv/bin/python benchmarks/bench_payload.py [--repeats 3] [--gridpoints 300] [--optimize] [--json]
+
+Median wall time of `payload.max_payload` on the paper's case 1 per system (the pair with and
+without the 200 N grip bound) and planner, each planner timed in the same run on the same
+problem; with --optimize also one run of `optimize.optimize_path` (the pair at its maximum
+payload, Nelder-Mead, the default budget). Targets (issue 7): a pair search under 1 s, the
+optimisation under 60 s.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import time
+
+import numpy as np
+
+from torus_bench.model import build_system
+from torus_bench.optimize import optimize_path
+from torus_bench.payload import max_payload
+from torus_bench.suite import load_suite
+
+CASES = [("left", None), ("pair", None), ("pair", 200.0)]
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--gridpoints", type=int, default=300)
+    ap.add_argument("--planners", default="ra,toppra")
+    ap.add_argument("--optimize", action="store_true", help="also time case 1's path optimisation")
+    ap.add_argument("--json", action="store_true")
+    args = ap.parse_args()
+    path = load_suite("paper").case("case1").load_path()
+    planners = args.planners.split(",")
+    rows = []
+    for system, force in CASES:
+        times: dict[str, list[float]] = {p: [] for p in planners}
+        found: dict[str, float] = {}
+        for rep in range(args.repeats):
+            order = planners[rep % len(planners):] + planners[:rep % len(planners)]
+            for planner in order:  # interleaved: the load hits every planner alike
+                t0 = time.perf_counter()
+                res = max_payload(system, path, force, planner=planner, gridpoints=args.gridpoints)
+                times[planner].append(time.perf_counter() - t0)
+                found[planner] = res.max_payload
+        for planner in planners:
+            rows.append({"system": system, "force_limit": force, "planner": planner,
+                         "gridpoints": args.gridpoints, "max_payload": found[planner],
+                         "median_s": float(np.median(times[planner])), "runs": len(times[planner])})
+    opt = None
+    if args.optimize:
+        pair_max = next(r["max_payload"] for r in rows
+                        if r["system"] == "pair" and r["force_limit"] is None)
+        t0 = time.perf_counter()
+        result = optimize_path(build_system("pair"), path, pair_max, gridpoints=args.gridpoints)
+        opt = {"payload": pair_max, "seconds": time.perf_counter() - t0,
+               "initial_duration": result.initial_duration, "duration": result.duration,
+               "reduction_percent": result.reduction_percent}
+    machine = {"cpus": os.cpu_count(), "python": platform.python_version(),
+               "load": list(os.getloadavg())}
+    if args.json:
+        print(json.dumps({"rows": rows, "optimize": opt, "machine": machine}, indent=2))
+        return 0
+    print(f"case1, N = {args.gridpoints}, median of {args.repeats}; {machine}")
+    print("| system | force limit [N] | planner | max payload [kg] | search [s] |")
+    print("|---|---:|---|---:|---:|")
+    for r in rows:
+        fl = "-" if r["force_limit"] is None else f"{r['force_limit']:g}"
+        print(f"| {r['system']} | {fl} | {r['planner']} | {r['max_payload']:.2f} | {r['median_s']:.2f} |")
+    if opt is not None:
+        print(f"optimisation (pair, {opt['payload']:.2f} kg): {opt['seconds']:.1f} s, "
+              f"{opt['initial_duration']:.4f} -> {opt['duration']:.4f} s "
+              f"({opt['reduction_percent']:+.1f}%)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
