@@ -67,6 +67,21 @@ class LPSolver:
         self._last_infeasible = False
         self.stats = LPStats()
 
+    def configure(self, qp: object) -> None:
+        """The settings every QP object gets (single or in a batch)."""
+        st = qp.settings  # type: ignore[attr-defined]
+        st.eps_abs = self.eps_abs
+        st.eps_rel = 0.0
+        st.verbose = False
+        st.max_iter = self.max_iter
+        # inner iterations per outer one: a few of the grip-bounded LPs took 4000+ inner
+        # iterations (0.1 s each); bounded, they end uncertified and HiGHS decides
+        st.max_iter_in = MAX_ITER_IN
+        st.default_rho = self.rho
+        # the default 1e-4 called every pair LP infeasible; only answers decide (see above)
+        st.eps_primal_inf = 1e-10
+        st.eps_dual_inf = 1e-10
+
     def _qp(self, n: int, m: int) -> tuple[object, bool]:
         from proxsuite import proxqp
 
@@ -75,16 +90,7 @@ class LPSolver:
         fresh = qp is None
         if fresh:
             qp = proxqp.dense.QP(n, 0, m, True)
-            qp.settings.eps_abs = self.eps_abs
-            qp.settings.eps_rel = 0.0
-            qp.settings.verbose = False
-            qp.settings.max_iter = self.max_iter
-            # inner iterations per outer one: a few of the grip-bounded LPs took 4000+ inner
-            # iterations (0.1 s each); bounded, they end uncertified and HiGHS decides
-            qp.settings.max_iter_in = MAX_ITER_IN
-            qp.settings.default_rho = self.rho
-            qp.settings.eps_primal_inf = 1e-10
-            qp.settings.eps_dual_inf = 1e-10
+            self.configure(qp)
             self._qps[key] = qp
         return qp, fresh
 
@@ -245,14 +251,7 @@ def solve_batch(
     H = np.zeros((n, n))
     for i in range(k):
         qp = batch.init_qp_in_place(n, 0, m + n)
-        qp.settings.eps_abs = solver.eps_abs
-        qp.settings.eps_rel = 0.0
-        qp.settings.verbose = False
-        qp.settings.max_iter = solver.max_iter
-        qp.settings.max_iter_in = MAX_ITER_IN
-        qp.settings.default_rho = solver.rho
-        qp.settings.eps_primal_inf = 1e-10
-        qp.settings.eps_dual_inf = 1e-10
+        solver.configure(qp)  # eps_primal_inf must be set on each QP of a batch
         qp.init(H, costs[i], None, None, np.vstack([Cs[i], eye]),
                 np.concatenate([ls[i], np.maximum(lbs[i], -INF)]),
                 np.concatenate([us[i], np.minimum(ubs[i], INF)]))

@@ -16,6 +16,7 @@ import json
 import sys
 from pathlib import Path
 
+from torus_bench.commands.options import add_problem_options
 from torus_bench.commands.plan import EXIT_FEASIBLE, EXIT_INFEASIBLE, json_safe
 
 OUT_FILES: dict[str, str] = {"path_toml": "optimised.toml", "figure_png": "paths.png",
@@ -23,7 +24,6 @@ OUT_FILES: dict[str, str] = {"path_toml": "optimised.toml", "figure_png": "paths
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from torus_bench.model import SYSTEMS
     from torus_bench.optimize import DEFAULT_BUDGET, DEFAULT_GRIDPOINTS, DEFAULT_METHOD, METHODS
 
     p = sub.add_parser(
@@ -33,17 +33,11 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "Exit status: 0 done (never slower than the initial path), 2 the initial "
                     "path cannot carry the payload, 1 bad input.",
     )
-    p.add_argument("file", metavar="PATH.toml", help="path file (TOML, see docs/paths.md)")
-    p.add_argument("--system", default="pair", metavar="{" + ",".join(SYSTEMS) + "}",
-                   help="which robot system carries the bar (default pair)")
+    add_problem_options(p, gridpoints=DEFAULT_GRIDPOINTS, planner=None, system_default="pair",
+                        planner_help="planner inside the loop (default toppra when installed, "
+                                     "else ra)")
     p.add_argument("--payload", required=True, type=float, metavar="KG",
                    help="mass of the workpiece bar [kg]")
-    p.add_argument("--force-limit", type=float, metavar="N", default=None,
-                   help="pair only: bound on each grip force component of each hand [N]")
-    p.add_argument("--planner", default=None, metavar="{ra,ni,toppra}",
-                   help="planner inside the loop (default toppra when installed, else ra)")
-    p.add_argument("--gridpoints", type=int, default=DEFAULT_GRIDPOINTS, metavar="N",
-                   help=f"grid points along the path (default {DEFAULT_GRIDPOINTS})")
     p.add_argument("--method", default=DEFAULT_METHOD, metavar="{" + ",".join(METHODS) + "}",
                    help=f"scipy method (default {DEFAULT_METHOD}: best in our comparison)")
     p.add_argument("--budget", type=int, default=DEFAULT_BUDGET, metavar="CALLS",

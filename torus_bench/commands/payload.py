@@ -13,6 +13,7 @@ import argparse
 import json
 import sys
 
+from torus_bench.commands.options import add_problem_options
 from torus_bench.commands.plan import EXIT_BAD_INPUT, EXIT_FEASIBLE, EXIT_INFEASIBLE, json_safe
 
 EXIT_OK = EXIT_FEASIBLE
@@ -20,7 +21,6 @@ __all__ = ["EXIT_BAD_INPUT", "EXIT_INFEASIBLE", "EXIT_OK", "register"]
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from torus_bench.model import SYSTEMS
     from torus_bench.payload import DEFAULT_GRIDPOINTS, DEFAULT_TOL_KG
 
     p = sub.add_parser(
@@ -30,15 +30,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "capacity along the path. Exit status: 0 found, 2 not even payload 0 is "
                     "feasible, 1 bad input.",
     )
-    p.add_argument("file", metavar="PATH.toml", help="path file (TOML, see docs/paths.md)")
-    p.add_argument("--system", required=True, metavar="{" + ",".join(SYSTEMS) + "}",
-                   help="which robot system carries the bar")
-    p.add_argument("--force-limit", type=float, metavar="N", default=None,
-                   help="pair only: bound on each grip force component of each hand [N]")
-    p.add_argument("--planner", default="ra", metavar="{ra,ni,toppra}",
-                   help="planner whose feasibility verdict decides (default ra)")
-    p.add_argument("--gridpoints", type=int, default=DEFAULT_GRIDPOINTS, metavar="N",
-                   help=f"grid points along the path (default {DEFAULT_GRIDPOINTS})")
+    add_problem_options(p, gridpoints=DEFAULT_GRIDPOINTS, planner="ra",
+                        planner_help="planner whose feasibility verdict decides (default ra)")
     p.add_argument("--tol", type=float, default=DEFAULT_TOL_KG, metavar="KG",
                    help=f"width of the final bracket [kg] (default {DEFAULT_TOL_KG})")
     p.add_argument("--json", action="store_true", help="print one JSON object")

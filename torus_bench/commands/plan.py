@@ -17,6 +17,7 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from torus_bench.commands.options import add_problem_options
 from torus_bench.errors import LimitError, OutputError
 
 if TYPE_CHECKING:
@@ -34,7 +35,7 @@ OUT_FILES: dict[str, str] = {
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from torus_bench.model import DEFAULT_GRAVITY, SYSTEMS
+    from torus_bench.model import DEFAULT_GRAVITY
     from torus_bench.planning import DEFAULT_GRIDPOINTS
 
     p = sub.add_parser(
@@ -43,18 +44,11 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "along a path file, within its motor limits (and grip force bounds for "
                     "the pair). Exit status: 0 feasible, 2 infeasible, 1 bad input.",
     )
-    p.add_argument("file", metavar="PATH.toml", help="path file (TOML, see docs/paths.md)")
-    p.add_argument("--system", required=True, metavar="{" + ",".join(SYSTEMS) + "}",
-                   help="which robot system carries the bar")
+    add_problem_options(p, gridpoints=DEFAULT_GRIDPOINTS, planner="ra",
+                        planner_help="ra: reachability analysis (default); ni: numerical "
+                                     "integration; toppra: the baseline")
     p.add_argument("--payload", required=True, type=float, metavar="KG",
                    help="mass of the workpiece bar [kg]")
-    p.add_argument("--force-limit", type=float, metavar="N", default=None,
-                   help="pair only: bound on each grip force component of each hand [N] "
-                        "(default: unbounded; the paper's bounded case is 200)")
-    p.add_argument("--planner", default="ra", metavar="{ra,ni}",
-                   help="ra: reachability analysis (default); ni: numerical integration")
-    p.add_argument("--gridpoints", type=int, default=DEFAULT_GRIDPOINTS, metavar="N",
-                   help=f"grid points along the path (default {DEFAULT_GRIDPOINTS})")
     p.add_argument("--gravity", type=float, default=DEFAULT_GRAVITY, metavar="G",
                    help=f"gravity [m/s^2] (default {DEFAULT_GRAVITY})")
     p.add_argument("--torque-limits", metavar="a,b,c", default=None,
