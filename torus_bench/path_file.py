@@ -9,7 +9,6 @@ from __future__ import annotations
 import math
 import os
 import re
-import tomllib
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -19,6 +18,7 @@ import numpy as np
 from torus_bench import kinematics as kin
 from torus_bench.errors import PathCheckError, PathError, PathFileError
 from torus_bench.path import MAX_DEGREE, MIN_DEGREE, BSplinePath, check_path
+from torus_bench.tomlfile import parse_toml
 
 REQUIRED_KEYS = ("name", "control_points")
 OPTIONAL_KEYS = ("description", "degree", "elbow", "alpha_unit")
@@ -28,7 +28,6 @@ ALPHA_UNITS = {"rad": 1.0, "deg": math.pi / 180.0}
 # angle written wrapped (e.g. 3.1 then -3.1): the bar would spin nearly a full turn.
 MAX_ALPHA_STEP = math.pi
 
-_TOML_POS = re.compile(r"\s*\(at line (\d+), column (\d+)\)")
 
 
 def load_path(file: str | os.PathLike[str], *, check: bool = True) -> BSplinePath:
@@ -51,18 +50,7 @@ def load_path(file: str | os.PathLike[str], *, check: bool = True) -> BSplinePat
 
 def parse_path(text: str, *, file: str | None = None) -> BSplinePath:
     """Parse the text of a path file (no reachability check)."""
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        msg = str(exc)
-        m = _TOML_POS.search(msg)
-        line = int(m.group(1)) if m else None
-        if m is None and "end of document" in msg:
-            line = len(text.splitlines()) or 1
-        reason = _TOML_POS.sub("", msg)
-        if m:
-            reason += f" (column {m.group(2)})"
-        raise PathFileError(f"malformed TOML: {reason}", file=file, line=line) from None
+    data = parse_toml(text, PathFileError, file)
     return _from_table(data, text, file)
 
 

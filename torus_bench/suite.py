@@ -10,8 +10,6 @@ from __future__ import annotations
 
 import math
 import os
-import re
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -21,6 +19,7 @@ from typing import Any
 from torus_bench import resources
 from torus_bench.errors import SuiteFileError, UnknownChoiceError
 from torus_bench.path import BSplinePath, load_path
+from torus_bench.tomlfile import named_file, read_toml
 
 SYSTEMS: tuple[str, ...] = ("left", "right", "pair")
 PAPER_KEYS: tuple[str, ...] = (*SYSTEMS, "pair_force_limited")
@@ -30,7 +29,6 @@ CASE_KEYS = (
     "paper_max_payload_lb",
 )
 
-_TOML_POS = re.compile(r"\s*\(at line (\d+), column (\d+)\)")
 
 
 @dataclass(frozen=True)
@@ -71,31 +69,14 @@ def available_suites() -> tuple[str, ...]:
 
 def suite_file(name_or_file: str | os.PathLike[str]) -> Path:
     """A suite name ('paper') or a path to a suite TOML file."""
-    text = os.fspath(name_or_file)
-    if text.endswith(".toml") or os.sep in text or "/" in text:
-        return Path(text)
-    candidate = resources.suites_dir() / f"{text}.toml"
-    if not candidate.is_file():
-        raise UnknownChoiceError("suite", text, available_suites())
-    return candidate
+    return named_file(name_or_file, resources.suites_dir(), "suite", available_suites)
 
 
 def load_suite(name_or_file: str | os.PathLike[str]) -> Suite:
     """Read a suite by name or file; raises UnknownChoiceError or SuiteFileError."""
     file = suite_file(name_or_file)
     fname = os.fspath(file)
-    try:
-        data = tomllib.loads(file.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise SuiteFileError("no such file", file=fname) from None
-    except tomllib.TOMLDecodeError as exc:
-        m = _TOML_POS.search(str(exc))
-        raise SuiteFileError(
-            f"malformed TOML: {_TOML_POS.sub('', str(exc))}", file=fname,
-            line=int(m.group(1)) if m else None,
-        ) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise SuiteFileError(f"cannot read: {exc}", file=fname) from None
+    data = read_toml(file, SuiteFileError)
 
     def fail(reason: str, key: str | None = None) -> SuiteFileError:
         return SuiteFileError(reason, file=fname, key=key)

@@ -24,7 +24,6 @@ from __future__ import annotations
 import math
 import os
 import time
-import tomllib
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -33,6 +32,7 @@ from typing import Any
 from torus_bench import resources
 from torus_bench.errors import InfeasibleError, TorusBenchError, UnknownChoiceError
 from torus_bench.suite import Suite, SuiteCase
+from torus_bench.tomlfile import named_file, read_toml
 
 PASS, FAIL, ERROR = "PASS", "FAIL", "ERROR"
 
@@ -40,9 +40,11 @@ PASS, FAIL, ERROR = "PASS", "FAIL", "ERROR"
 class ProfileError(TorusBenchError, ValueError):
     """A validation profile that is missing or malformed (file and key when known)."""
 
-    def __init__(self, reason: str, *, file: str | None = None, key: str | None = None) -> None:
-        self.reason, self.file, self.key = reason, file, key
-        where = (file or "<profile>") + (f" [{key}]" if key else "")
+    def __init__(self, reason: str, *, file: str | None = None, key: str | None = None,
+                 line: int | None = None) -> None:
+        self.reason, self.file, self.key, self.line = reason, file, key, line
+        where = ((file or "<profile>") + (f":{line}" if line is not None else "")
+                 + (f" [{key}]" if key else ""))
         super().__init__(f"{where}: {reason}")
 
 
@@ -117,25 +119,14 @@ def available_profiles() -> tuple[str, ...]:
 
 
 def profile_file(name_or_file: str | os.PathLike[str]) -> Path:
-    text = os.fspath(name_or_file)
-    if text.endswith(".toml") or "/" in text or os.sep in text:
-        return Path(text)
-    candidate = profiles_dir() / f"{text}.toml"
-    if not candidate.is_file():
-        raise UnknownChoiceError("validation profile", text, available_profiles())
-    return candidate
+    return named_file(name_or_file, profiles_dir(), "validation profile", available_profiles)
 
 
 def load_profile(name_or_file: str | os.PathLike[str]) -> Profile:
     """Read a profile by name ('paper') or file."""
     file = profile_file(name_or_file)
     fname = os.fspath(file)
-    try:
-        data = tomllib.loads(file.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ProfileError("no such file", file=fname) from None
-    except (tomllib.TOMLDecodeError, OSError, UnicodeDecodeError) as exc:
-        raise ProfileError(f"cannot read: {exc}", file=fname) from None
+    data = read_toml(file, ProfileError)
 
     def fail(reason: str, key: str | None = None) -> ProfileError:
         return ProfileError(reason, file=fname, key=key)
