@@ -8,9 +8,11 @@ system, at N >= 500 grid points, with and without the grip-force limit. Measured
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from torus_bench.model import build_system
+from torus_bench.path import BSplinePath
 from torus_bench.planning import solve
 from torus_bench.suite import load_suite
 
@@ -39,3 +41,18 @@ def test_ra_and_ni_agree(suite: str, case: str, system: str, payload: float,
     mvc = ni.profile.mvc
     assert mvc is not None
     assert (ra.profile.x <= mvc * (1 + 1e-6) + 1e-9).all()
+
+
+@pytest.mark.parametrize(("system", "payload", "force_limit"), SETUPS)
+def test_agree_where_the_mvc_jumps_at_knots(system: str, payload: float,
+                                           force_limit: float | None) -> None:
+    """A quadratic B-spline is only C1: X_ss, hence b(s) and the maximum velocity curve, jump
+    at every knot. The arch's control points as a degree-2 spline (5 segments)."""
+    arch = load_suite("bench").case("arch").load_path()
+    path = BSplinePath(arch.control_points, degree=2, name="arch2", elbow=dict(arch.elbow))
+    _, x_s, x_ss = path.evaluate(np.array([1.0 - 1e-9, 1.0 + 1e-9]))
+    assert np.max(np.abs(x_ss[1] - x_ss[0])) > 1e-2  # the second derivative really jumps
+    sysm = build_system(system, payload)
+    durations = [solve(sysm, path, planner=p, gridpoints=N, force_limit=force_limit).duration
+                 for p in ("ra", "ni", "toppra")]
+    assert max(durations) - min(durations) <= TOL * durations[0], durations

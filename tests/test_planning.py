@@ -329,3 +329,19 @@ def test_unknown_planner(left_arm: System) -> None:
     with pytest.raises(UnknownChoiceError, match="choose one of") as info:
         plan(left_arm, case1(), gridpoints=10, planner="bobrow")
     assert "ra" in info.value.choices
+
+
+def test_active_bounds_name_the_saturated_motor() -> None:
+    """Bobrow: at almost every instant at least 1 + p - d = 1 bound of a single arm is active.
+    On the 10x finer grid a saturated torque sags between grid points by O(ds^2) (it is at its
+    limit at both ends of each segment), below the 0.5% activity tolerance on part of each
+    segment: measured 0.89 of the time at N = 500, 0.98 at N = 1000. The per-row flags and the
+    count agree, and at the segment ends (where the LPs hold the bounds, each segment's u at
+    both of its ends) some bound is active on almost every segment."""
+    traj = plan(build_system("left", 2.0), load_path("validation/paths/case1.toml"), gridpoints=500)
+    assert traj.active.shape == traj.ratios.shape
+    assert np.array_equal(traj.active.sum(axis=1), traj.active_count)
+    assert traj.saturated_fraction > 0.85
+    per_segment = traj.active.reshape(-1, traj.fine + 1, len(traj.row_names))
+    ends = per_segment[:, [0, -1]].any(axis=(1, 2))  # either end of each segment
+    assert np.mean(ends) > 0.99

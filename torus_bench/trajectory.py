@@ -114,6 +114,11 @@ class Trajectory:
         return np.hstack(cols)
 
     @property
+    def active(self) -> np.ndarray:
+        """(M, r) which bounded rows (`row_names`) are within ACTIVE_TOL of their bound."""
+        return self.bound_ratios() >= 1.0 - ACTIVE_TOL
+
+    @property
     def saturated_fraction(self) -> float:
         """Share of the duration with at least 1 + p - d active bounds (Bobrow & McCarthy)."""
         ok = self.active_count >= self.min_active_theory
