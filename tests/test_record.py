@@ -76,3 +76,16 @@ def test_view_prints_the_commands(tmp_path: Path, capsys: pytest.CaptureFixture[
     out = capsys.readouterr().out
     assert "a.rrd" in out and "--web-viewer" in out and "127.0.0.1" in out
     assert main(["view", str(tmp_path / "missing.rrd"), "--print-only"]) == 1
+
+
+def test_view_without_a_display_is_one_line(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                            capsys: pytest.CaptureFixture[str]) -> None:
+    """No screen: one clear line and exit 1, not the native viewer's window error."""
+    from torus_bench.cli import main
+
+    (tmp_path / "a.rrd").write_bytes(b"")
+    for var in ("DISPLAY", "WAYLAND_DISPLAY", "WAYLAND_SOCKET"):
+        monkeypatch.delenv(var, raising=False)
+    assert main(["view", str(tmp_path)]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "no display" in err[0] and "--web" in err[0]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import shlex
 import shutil
 import subprocess
@@ -66,6 +67,11 @@ def _run(args: argparse.Namespace) -> int:
     if args.print_only:
         return 0
     chosen = web if args.web else native
+    if not args.web and not any(os.environ.get(v) for v in ("DISPLAY", "WAYLAND_DISPLAY",
+                                                              "WAYLAND_SOCKET")):
+        # the native viewer needs a screen: say so in one line instead of its window error
+        raise OutputError("no display for the native viewer (DISPLAY and WAYLAND_DISPLAY are "
+                          "unset): use --web and open the page above, or --print-only")
     if not Path(chosen[0]).exists():
         raise OutputError(f"the rerun viewer is not installed ({chosen[0]}): pip install rerun-sdk")
     return subprocess.call(chosen)
