@@ -347,11 +347,21 @@ def max_payload(system: str | System, path: WorkpiecePath, force_limit: float | 
                 lo = mid
             else:
                 hi = mid
-        # the verdicts alone decided the search; the motion itself is planned once, at the end
-        sysm.set_payload(lo)
-        duration_at_max = solve(sysm, path, planner=planner, gridpoints=gridpoints,
-                                force_limit=force_limit, moment_limit=moment_limit,
-                                elbow=elbow).duration
+        # The verdicts alone decided the search; the motion itself is planned once, at the
+        # end. Exactly at the threshold a verdict can say feasible while the forward pass comes
+        # to a halt (it cannot leave rest at a pose held at its limit): then step down.
+        while True:
+            sysm.set_payload(lo)
+            try:
+                duration_at_max = solve(sysm, path, planner=planner, gridpoints=gridpoints,
+                                        force_limit=force_limit, moment_limit=moment_limit,
+                                        elbow=elbow).duration
+                break
+            except InfeasibleError as exc:
+                if lo <= 0.0:
+                    raise
+                search.errors[lo] = exc
+                hi, lo = lo, _grid_round(max(lo - tol_kg, 0.0), tol_kg)
     finally:
         sysm.set_payload(saved)
     err = search.errors[hi]
