@@ -282,6 +282,19 @@ class _Search:
         self.history: list[Evaluation] = []
         self.errors: dict[float, InfeasibleError] = {}
 
+    def locate_at(self, m: float) -> InfeasibleError:
+        """The full infeasibility verdict at payload m: where the system gets stuck and which
+        bounds block it (the search itself skipped that work)."""
+        err = self.errors[m]
+        if self.history and any(e.payload == m and e.by == "statics" for e in self.history):
+            return err
+        self.system.set_payload(m)
+        try:
+            check_feasible(self.system, self.path, **self.kwargs)  # type: ignore[arg-type]
+        except InfeasibleError as exc:
+            return exc
+        return err
+
     def feasible(self, m: float) -> bool:
         if len(self.history) >= MAX_EVALUATIONS:
             raise SolverError(f"payload search: no bracket after {MAX_EVALUATIONS} planner calls")
@@ -293,7 +306,9 @@ class _Search:
                 raise InfeasibleError("a bound no motion can change is exceeded at rest",
                                       s_star=fixed[0], bounds=fixed[1],
                                       planner=str(self.kwargs["planner"]))
-            check_feasible(self.system, self.path, **self.kwargs)  # type: ignore[arg-type]
+            # s* and the blocking bounds are located once, at the end (`locate_at`)
+            check_feasible(self.system, self.path, locate=False,
+                           **self.kwargs)  # type: ignore[arg-type]
         except InfeasibleError as exc:
             ev = Evaluation(m, False, exc.s_star, exc.bounds, time.perf_counter() - t0,
                             "planner" if fixed is None else "statics")
@@ -362,9 +377,9 @@ def max_payload(system: str | System, path: WorkpiecePath, force_limit: float | 
                     raise
                 search.errors[lo] = exc
                 hi, lo = lo, _grid_round(max(lo - tol_kg, 0.0), tol_kg)
+        err = search.locate_at(hi)
     finally:
         sysm.set_payload(saved)
-    err = search.errors[hi]
     return PayloadResult(
         system=sysm.name, path_name=getattr(path, "name", "path"), planner=planner,
         gridpoints=int(gridpoints), force_limit=force_limit, tol_kg=tol_kg,

@@ -65,13 +65,16 @@ def solve(system: System, path: WorkpiecePath, *, planner: str = "ra",
 def check_feasible(system: System, path: WorkpiecePath, *, planner: str = "ra",
                    gridpoints: int = DEFAULT_GRIDPOINTS, force_limit: float | None = None,
                    moment_limit: float | None = None, elbow: dict[str, int] | None = None,
-                   solver: LPSolver | None = None) -> None:
-    """The feasibility verdict only (for searches): raises InfeasibleError, like `solve`."""
+                   solver: LPSolver | None = None, locate: bool = True) -> None:
+    """The feasibility verdict only (for searches): raises InfeasibleError, like `solve`;
+    with locate=False its s* is where the planner failed and no bounds are named (cheaper)."""
     _check_gridpoints(gridpoints)
     solver = solver or LPSolver()
     bounds = Bounds.for_system(system, force_limit, moment_limit)
     pd = path_dynamics(system, path, path.grid(int(gridpoints)), bounds, elbow)
-    get_planner(planner, solver).check_feasible(pd, segment_rows(pd))
+    chosen = get_planner(planner, solver)
+    chosen.locate = locate
+    chosen.check_feasible(pd, segment_rows(pd))
 
 
 def _check_gridpoints(gridpoints: int) -> None:

@@ -37,6 +37,9 @@ class Planner(abc.ABC):
 
     def __init__(self, solver: LPSolver | None = None) -> None:
         self.solver = solver or LPSolver()
+        # locate s* and the blocking bounds when infeasible (static LPs along the path); a
+        # search that only needs the verdict turns it off
+        self.locate = True
 
     @abc.abstractmethod
     def plan(self, pd: PathDynamics, rows: SegmentRows) -> Profile:
@@ -132,9 +135,14 @@ def static_ratios(pd: PathDynamics, rows: SegmentRows, solver: LPSolver,
     return minimax_ratios(rows.Cp, rows.up, np.zeros((pd.n, 2)), solver, gap_tol)[0]
 
 
-def infeasible(pd: PathDynamics, rows: SegmentRows, from_index: int, planner: str,
+def infeasible(pd: PathDynamics, rows: SegmentRows, from_index: int, planner: str | Planner,
                solver: LPSolver, message: str) -> InfeasibleError:
-    """Locate s*: the pose at or after `from_index` that is hardest to hold at rest."""
+    """Locate s*: the pose at or after `from_index` that is hardest to hold at rest (unless
+    the planner was told not to: then s* is where it failed and no bounds are named)."""
+    if isinstance(planner, Planner):
+        if not planner.locate:
+            return InfeasibleError(message, s_star=float(pd.s[from_index]), planner=planner.name)
+        planner = planner.name
     # 0.1% is plenty to find the hardest pose; the blocking rows there are found exactly
     ratios = static_ratios(pd, rows, solver, gap_tol=1e-3)
     j = from_index + int(np.argmax(ratios[from_index:]))

@@ -164,7 +164,7 @@ class IntegrationPlanner(Planner):
                     if not self._segment_ok(rows, i, x[i], back[i + 1]):
                         # the states that can still stop at the goal need more speed than
                         # the maximum-acceleration curve has here: it cannot get onto them
-                        raise infeasible(pd, rows, i, self.name, self.solver,
+                        raise infeasible(pd, rows, i, self, self.solver,
                                          f"the maximum-acceleration curve cannot join the "
                                          f"minimum-acceleration curve to the goal at "
                                          f"s = {pd.s[i]:.4f}")
@@ -176,7 +176,7 @@ class IntegrationPlanner(Planner):
                 continue
             lowest = self._extreme_x(rows, i, -1.0)
             if lowest is None or x[i] < lowest * (1.0 - REL):
-                raise infeasible(pd, rows, i, self.name, self.solver,
+                raise infeasible(pd, rows, i, self, self.solver,
                                  f"the maximum-acceleration curve is stuck at s = {pd.s[i]:.4f}")
             i = self._switch(pd, rows, x, i, switches)
         else:
@@ -220,5 +220,5 @@ class IntegrationPlanner(Planner):
             switches.append({"s": float(pd.s[j]), "kind": f"switching point ({kind})",
                              "x": float(cand)})
             return j
-        raise infeasible(pd, rows, i, self.name, self.solver,
+        raise infeasible(pd, rows, i, self, self.solver,
                          f"no switching point found after s = {pd.s[i]:.4f}")

@@ -67,7 +67,7 @@ class ReachabilityPlanner(Planner):
             u_ = np.append(rows.u[i], hi[i + 1])
             top = solver.solve(c_max, C, l_, u_, lb, ub)
             if not top.feasible:
-                raise infeasible(pd, rows, i, self.name, solver,
+                raise infeasible(pd, rows, i, self, solver,
                                  f"no state at s = {pd.s[i]:.4f} can reach the goal")
             x_hi = top.z[1]
             if lo[i + 1] == 0.0 and holdable[i] and holdable[i + 1]:
@@ -80,13 +80,13 @@ class ReachabilityPlanner(Planner):
             hi[i] = max(x_lo, x_hi * (1.0 - SHRINK))
             lo[i] = min(hi[i], x_lo * (1.0 + SHRINK))
         if lo[0] > 0.0:
-            raise infeasible(pd, rows, 0, self.name, solver,
+            raise infeasible(pd, rows, 0, self, solver,
                              f"cannot start from rest: controllable speeds at s_start are "
                              f"s'^2 in [{lo[0]:.4g}, {hi[0]:.4g}]")
         halted = np.flatnonzero(hi[1:-1] <= 0.0)
         if halted.size:  # only rest is controllable there: the motion would stop for good
             i = int(halted[0]) + 1
-            raise infeasible(pd, rows, i, self.name, solver,
+            raise infeasible(pd, rows, i, self, solver,
                              f"the motion comes to a halt at s = {pd.s[i]:.4f} (s' = 0 on a segment)")
         return lo, hi
 
@@ -114,7 +114,7 @@ class ReachabilityPlanner(Planner):
             u_ = np.append(rows.u[i] - shift, (hi[i + 1] - x[i]) / two_d)
             res = solver.solve(c_u, C, l_, u_, lbf, ubf)
             if not res.feasible:
-                raise infeasible(pd, rows, i, self.name, solver,
+                raise infeasible(pd, rows, i, self, solver,
                                  f"forward pass lost the controllable set at s = {pd.s[i]:.4f}")
             u[i] = res.z[0]
             x[i + 1] = min(max(x[i] + 2.0 * rows.delta[i] * u[i], lo[i + 1]), hi[i + 1])

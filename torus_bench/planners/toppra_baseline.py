@@ -70,7 +70,7 @@ class ToppraPlanner(Planner):
         code = inst.problem_data.return_code
         if code != ParameterizationReturnCode.Ok or sd is None:
             i = _failure_index(K, sd)
-            raise infeasible(pd, rows, i, self.name, self.solver,
+            raise infeasible(pd, rows, i, self, self.solver,
                              f"toppra: {code.value} (gave up at s = {pd.s[i]:.4f})")
         x = np.asarray(sd, dtype=float) ** 2
         x[-1] = 0.0
