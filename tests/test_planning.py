@@ -23,7 +23,7 @@ from torus_bench.path import ArcPath, BSplinePath, arm_joints, load_path
 from torus_bench.planners.base import get_planner
 from torus_bench.planning import plan
 from torus_bench.resources import repo_root
-from torus_bench.trajectory import CHECK_TOL, LimitViolation, Trajectory
+from torus_bench.trajectory import ACTIVE_TOL, CHECK_TOL, LimitViolation, Trajectory
 
 CASE1 = repo_root() / "validation" / "paths" / "case1.toml"
 M_K, M_L = 29.5, 6.81  # [kg] links K and L (paper's table)
@@ -340,7 +340,8 @@ def test_active_bounds_name_the_saturated_motor() -> None:
     both of its ends) some bound is active on almost every segment."""
     traj = plan(build_system("left", 2.0), load_path("validation/paths/case1.toml"), gridpoints=500)
     assert traj.active.shape == traj.ratios.shape
-    assert np.array_equal(traj.active.sum(axis=1), traj.active_count)
+    # the count from what the trajectory carries equals the count from the problem's own rows
+    assert np.array_equal(traj.active_count, (traj.ratios >= 1.0 - ACTIVE_TOL).sum(axis=1))
     assert traj.saturated_fraction > 0.85
     per_segment = traj.active.reshape(-1, traj.fine + 1, len(traj.row_names))
     ends = per_segment[:, [0, -1]].any(axis=(1, 2))  # either end of each segment

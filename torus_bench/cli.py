@@ -12,6 +12,7 @@ import importlib
 import sys
 from typing import NoReturn
 
+from torus_bench.commands import EXIT_BAD_INPUT
 from torus_bench.errors import TorusBenchError
 
 # Order = order in `--help`.
@@ -19,7 +20,6 @@ COMMAND_MODULES: tuple[str, ...] = ("validate", "view", "models", "paths", "path
                                      "payload", "optimize", "reproduce")
 
 
-EXIT_BAD_INPUT = 1  # every subcommand: 0 ok, 1 bad input; 2 and 3 are answers (infeasible, disagree)
 
 
 class OneLineParser(argparse.ArgumentParser):

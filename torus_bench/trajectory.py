@@ -70,7 +70,6 @@ class Trajectory:
     row_names: tuple[str, ...]
     actuators: tuple[str, ...]
     hands: tuple[str, ...]
-    active_count: np.ndarray
     min_active_theory: int
     fine: int
     solve_time: float
@@ -117,6 +116,11 @@ class Trajectory:
     def active(self) -> np.ndarray:
         """(M, r) which bounded rows (`row_names`) are within ACTIVE_TOL of their bound."""
         return self.bound_ratios() >= 1.0 - ACTIVE_TOL
+
+    @property
+    def active_count(self) -> np.ndarray:
+        """(M,) how many bounded rows are active at each sample."""
+        return self.active.sum(axis=1)
 
     @property
     def saturated_fraction(self) -> float:
@@ -199,7 +203,6 @@ def build_trajectory(system: System, path: WorkpiecePath, pd: PathDynamics, rows
     tau = fd.torques(z)
     grip = fd.grips(z)
     ratios = fd.ratios(z)
-    active = ratios >= 1.0 - ACTIVE_TOL
     qd = fd.q_s * sd_f[:, None]
     qdd = fd.q_s * u_f[:, None] + fd.q_ss * x_f[:, None]
     arm_q = {arm: v[0] for arm, v in fd.arm_q.items()}
@@ -210,7 +213,7 @@ def build_trajectory(system: System, path: WorkpiecePath, pd: PathDynamics, rows
         gridpoints=s_grid.size, duration=float(t_grid[-1]), grid_s=s_grid, grid_x=x_grid,
         grid_u=u_grid, mvc=profile.mvc, t=t_f, s=s_f, sd=sd_f, sdd=u_f, q=fd.q, qd=qd, qdd=qdd,
         arm_q=arm_q, arm_qd=arm_qd, tau=tau, grip=grip, ratios=ratios, row_names=fd.row_names,
-        actuators=fd.actuators, hands=fd.hands, active_count=active.sum(axis=1),
+        actuators=fd.actuators, hands=fd.hands,
         min_active_theory=1 + system.n_actuators - d, fine=fine, solve_time=solve_time,
         timings=dict(timings or {}), info=dict(profile.info),
     )

@@ -21,7 +21,9 @@ import sys
 import time
 from typing import TextIO
 
-EXIT_AGREE, EXIT_BAD_INPUT, EXIT_DISAGREE = 0, 1, 3
+from torus_bench.commands import EXIT_DISAGREE, EXIT_OK
+
+EXIT_AGREE = EXIT_OK
 
 
 def register(sub: argparse._SubParsersAction) -> None:

@@ -16,8 +16,10 @@ import json
 import sys
 from pathlib import Path
 
+from torus_bench.commands import EXIT_INFEASIBLE
+from torus_bench.commands import EXIT_OK as EXIT_FEASIBLE
 from torus_bench.commands.options import add_problem_options
-from torus_bench.commands.plan import EXIT_FEASIBLE, EXIT_INFEASIBLE, json_safe
+from torus_bench.commands.plan import json_safe
 
 OUT_FILES: dict[str, str] = {"path_toml": "optimised.toml", "figure_png": "paths.png",
                              "summary_json": "summary.json"}

@@ -13,8 +13,10 @@ import argparse
 import json
 import sys
 
+from torus_bench.commands import EXIT_BAD_INPUT, EXIT_INFEASIBLE
+from torus_bench.commands import EXIT_OK as EXIT_FEASIBLE
 from torus_bench.commands.options import add_problem_options
-from torus_bench.commands.plan import EXIT_BAD_INPUT, EXIT_FEASIBLE, EXIT_INFEASIBLE, json_safe
+from torus_bench.commands.plan import json_safe
 
 EXIT_OK = EXIT_FEASIBLE
 __all__ = ["EXIT_BAD_INPUT", "EXIT_INFEASIBLE", "EXIT_OK", "register"]

@@ -17,6 +17,7 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from torus_bench.commands import EXIT_INFEASIBLE, EXIT_OK
 from torus_bench.commands.options import add_problem_options
 from torus_bench.errors import LimitError, OutputError
 
@@ -24,7 +25,7 @@ if TYPE_CHECKING:
     from torus_bench.errors import InfeasibleError
     from torus_bench.trajectory import Trajectory
 
-EXIT_FEASIBLE, EXIT_BAD_INPUT, EXIT_INFEASIBLE = 0, 1, 2
+EXIT_FEASIBLE = EXIT_OK
 OUT_FILES: dict[str, str] = {
     "trajectory_npz": "trajectory.npz",
     "trajectory_csv": "trajectory.csv",

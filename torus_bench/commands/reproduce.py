@@ -13,7 +13,8 @@ import json
 import sys
 from dataclasses import replace
 
-from torus_bench.commands.plan import EXIT_FEASIBLE, json_safe
+from torus_bench.commands import EXIT_OK as EXIT_FEASIBLE
+from torus_bench.commands.plan import json_safe
 
 
 def register(sub: argparse._SubParsersAction) -> None:
