@@ -92,14 +92,6 @@ class IntegrationPlanner(Planner):
         res = self._lp(rows, i, c)
         return float(res.z[1]) if res.feasible else None
 
-    def _max_reach(self, rows: SegmentRows, i: int) -> float | None:
-        """Largest x_i+1 reachable over segment i from any state."""
-        nz = rows.C.shape[2]
-        c = np.zeros(nz)
-        c[0], c[1] = -2.0 * rows.delta[i], -1.0
-        res = self._lp(rows, i, c)
-        return float(res.z[1] + 2.0 * rows.delta[i] * res.z[0]) if res.feasible else None
-
     def _candidates(self, rows: SegmentRows) -> tuple[np.ndarray, np.ndarray]:
         """Switching-point candidates on the MVC, for every grid point at once (parallel LPs).
 
