@@ -18,8 +18,8 @@ from collections.abc import Callable
 
 import numpy as np
 
-from torus_bench import dynamics as dyn
-from torus_bench.model import System, build_system
+from torus_bench.model import dynamics as dyn
+from torus_bench.model.system import System, build_system
 
 N_STATES = 64
 

@@ -7,8 +7,8 @@ from collections.abc import Iterator
 import numpy as np
 import pytest
 
-from torus_bench.kinematics import inverse_kinematics
-from torus_bench.model import System, build_system
+from torus_bench.model.kinematics import inverse_kinematics
+from torus_bench.model.system import System, build_system
 
 HALF_BAR = 0.381  # [m] half the workpiece length (paper's table: H = 0.7620 m)
 

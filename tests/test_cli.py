@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from torus_bench.cli import COMMAND_MODULES, main
+from torus_bench.cli.main import COMMAND_MODULES, main
 
 
 @pytest.mark.parametrize("command", COMMAND_MODULES)

@@ -8,7 +8,7 @@ import sys
 
 import pytest
 
-from torus_bench.cli import main
+from torus_bench.cli.main import main
 
 # The paper's Sec. 7 table (the one place they are typed: to check the models against them).
 PAPER = {"K": (0.6136, 29.5), "L": (0.5128, 6.81)}  # (length [m], mass [kg])
@@ -20,7 +20,7 @@ TEN_LB = 4.5359237  # [kg]
 
 @pytest.fixture(scope="module")
 def table() -> dict:
-    result = subprocess.run([sys.executable, "-m", "torus_bench.cli", "models", "--json"],
+    result = subprocess.run([sys.executable, "-m", "torus_bench.cli.main", "models", "--json"],
                             capture_output=True, text=True, check=True)
     return json.loads(result.stdout)
 

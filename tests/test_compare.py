@@ -13,18 +13,18 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from torus_bench import planning
-from torus_bench.cli import main
-from torus_bench.compare import (
+from torus_bench.planning import solve as planning
+from torus_bench.cli.main import main
+from torus_bench.studies.compare import (
     Row,
     check_rows,
     duration_tolerance,
     suite_problems,
     with_relative_differences,
 )
-from torus_bench.path import load_path
-from torus_bench.planners.base import Planner, Profile
-from torus_bench.suite import load_suite
+from torus_bench.paths.path import load_path
+from torus_bench.planning.planners.base import Planner, Profile
+from torus_bench.paths.suite import load_suite
 
 ROOT = Path(__file__).resolve().parent.parent
 CASE1 = ROOT / "validation" / "paths" / "case1.toml"

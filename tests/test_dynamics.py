@@ -9,9 +9,9 @@ import pinocchio as pin
 import pytest
 from conftest import HALF_BAR, PAIR_POSES, loop_velocity_basis, pair_configuration
 
-from torus_bench import dynamics as dyn
-from torus_bench.kinematics import forward_kinematics
-from torus_bench.model import System
+from torus_bench.model import dynamics as dyn
+from torus_bench.model.kinematics import forward_kinematics
+from torus_bench.model.system import System
 
 G = 9.81  # [m/s^2]
 M_K, M_L = 29.5, 6.81  # [kg] paper's table

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 from conftest import PAIR_POSES, pair_configuration
 
-from torus_bench import dynamics as dyn
-from torus_bench.model import System
+from torus_bench.model import dynamics as dyn
+from torus_bench.model.system import System
 
 KP = 200.0  # [N m/rad] joint-space PD stiffness, per motor (on actuator_length)
 KD = 20.0  # [N m s/rad] joint-space PD damping, per motor (on actuator_velocity)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from torus_bench import kinematics as kin
+from torus_bench.model import kinematics as kin
 from torus_bench.errors import PathError, UnknownChoiceError
 
 

@@ -12,7 +12,7 @@ import pytest
 from conftest import pair_configuration
 
 from torus_bench.errors import LimitError, ModelError, PayloadError, TorusBenchError, UnknownChoiceError
-from torus_bench.model import MODEL_FOLDERS, SYSTEMS, System, build_system
+from torus_bench.model.system import MODEL_FOLDERS, SYSTEMS, System, build_system
 from torus_bench.resources import mjcf_dir
 
 FOLDERS = sorted(p for p in mjcf_dir().iterdir() if p.is_dir())

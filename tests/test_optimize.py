@@ -9,14 +9,14 @@ import json
 import numpy as np
 import pytest
 
-from torus_bench.cli import main
+from torus_bench.cli.main import main
 from torus_bench.errors import InfeasibleError, UnknownChoiceError
-from torus_bench.model import build_system
-from torus_bench.optimize import BOUND, optimize_path, replan
-from torus_bench.path import BSplinePath, load_path
-from torus_bench.path_file import load_path as load_file
-from torus_bench.path_writer import path_to_toml, write_path_file
-from torus_bench.planning import solve
+from torus_bench.model.system import build_system
+from torus_bench.studies.optimize import BOUND, optimize_path, replan
+from torus_bench.paths.path import BSplinePath, load_path
+from torus_bench.paths.files import load_path as load_file
+from torus_bench.report.path_writer import path_to_toml, write_path_file
+from torus_bench.planning.solve import solve
 from torus_bench.resources import repo_root
 
 CASE1 = repo_root() / "validation" / "paths" / "case1.toml"
@@ -66,7 +66,7 @@ def test_improves_the_pair_with_toppra_and_compares_methods(case1: BSplinePath) 
 def test_unreachable_candidates_are_penalised_not_raised(case1: BSplinePath,
                                                          monkeypatch: pytest.MonkeyPatch) -> None:
     """With 1 m per unit, most moves leave the workspace or hit a singularity: penalised."""
-    import torus_bench.optimize as opt
+    import torus_bench.studies.optimize as opt
 
     monkeypatch.setattr(opt, "SCALE", np.array([1.0, 1.0, 1.0]))
     res = optimize_path("right", case1, 5.0, planner="ra", gridpoints=N, budget=15,
@@ -87,7 +87,7 @@ def test_unknown_method(case1: BSplinePath) -> None:
 
 
 def test_toml_round_trip_is_exact(case1: BSplinePath) -> None:
-    from torus_bench.path_file import parse_path
+    from torus_bench.paths.files import parse_path
 
     odd = BSplinePath(case1.control_points + 1e-13 * np.pi, 3, name='a "quoted" name',
                       description="line\nbreak", elbow={"left": -1})

@@ -12,12 +12,12 @@ from pathlib import Path
 import pytest
 from bad_path_files import BAD_FILES, BadFile
 
-from torus_bench import kinematics as kin
-from torus_bench.cli import main
+from torus_bench.model import kinematics as kin
+from torus_bench.cli.main import main
 from torus_bench.errors import SuiteFileError, UnknownChoiceError
-from torus_bench.path import check_path
+from torus_bench.paths.path import check_path
 from torus_bench.resources import repo_root
-from torus_bench.suite import available_suites, load_suite
+from torus_bench.paths.suite import available_suites, load_suite
 
 PATH_DIR = repo_root() / "validation" / "paths"
 LB = 0.45359237  # [kg]
@@ -51,7 +51,7 @@ def test_cli_in_a_subprocess_prints_one_line(tmp_path: Path) -> None:
     file = tmp_path / "bad.toml"
     file.write_text(bad.text)
     proc = subprocess.run(
-        [sys.executable, "-m", "torus_bench.cli", "path", str(file)],
+        [sys.executable, "-m", "torus_bench.cli.main", "path", str(file)],
         capture_output=True, text=True, check=False, env={**os.environ, "MPLBACKEND": "Agg"},
     )
     assert proc.returncode == 1

@@ -12,12 +12,12 @@ import pinocchio as pin
 import pytest
 from scipy.optimize import linprog
 
-from torus_bench.cli import main
+from torus_bench.cli.main import main
 from torus_bench.errors import InfeasibleError, LimitError
-from torus_bench.model import System, build_system
-from torus_bench.path import BSplinePath, arm_joints, load_path
-from torus_bench.payload import kg_to_lb, max_payload, static_capacity
-from torus_bench.planning import solve
+from torus_bench.model.system import System, build_system
+from torus_bench.paths.path import BSplinePath, arm_joints, load_path
+from torus_bench.studies.payload import kg_to_lb, max_payload, static_capacity
+from torus_bench.planning.solve import solve
 from torus_bench.resources import repo_root
 
 N = 60  # grid points: the threshold property holds at any N; small keeps the tests fast
@@ -111,8 +111,8 @@ def independent_capacity(system: System, q: np.ndarray) -> float:
 
     g(q; m) is affine in m (Pinocchio at 0 and 1 kg); the loop Jacobian is the relative
     velocity of the two loop sites (right bar end and right wrist) in x and z."""
-    from torus_bench.dynamics import frame_id
-    from torus_bench.model import LOOP_SITES
+    from torus_bench.model.dynamics import frame_id
+    from torus_bench.model.system import LOOP_SITES
 
     model, data = system.pin_model, system.pin_data
     saved = system.payload

@@ -12,12 +12,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from torus_bench.cli import main
-from torus_bench.model import build_system
-from torus_bench.path import load_path
-from torus_bench.planning import plan
+from torus_bench.cli.main import main
+from torus_bench.model.system import build_system
+from torus_bench.paths.path import load_path
+from torus_bench.planning.solve import plan
 from torus_bench.resources import repo_root
-from torus_bench.trajectory_io import csv_columns, read_csv, read_npz, write_csv, write_npz
+from torus_bench.report.trajectory import csv_columns, read_csv, read_npz, write_csv, write_npz
 
 CASE1 = str(repo_root() / "validation" / "paths" / "case1.toml")
 CONTRACT_KEYS = ("feasible", "duration", "planner", "system", "payload", "gridpoints",
@@ -186,7 +186,7 @@ def test_subprocess_contract_and_no_pyplot(tmp_path: Path) -> None:
     import matplotlib.pyplot (the plots use the Agg canvas)."""
     script = (
         "import sys\n"
-        "from torus_bench.cli import main\n"
+        "from torus_bench.cli.main import main\n"
         f"rc = main({[*LEFT[:-1], '20', '--json', '--out', str(tmp_path)]!r})\n"
         "print('pyplot' if 'matplotlib.pyplot' in sys.modules else 'no pyplot', file=sys.stderr)\n"
         "sys.exit(rc)\n"
@@ -197,7 +197,7 @@ def test_subprocess_contract_and_no_pyplot(tmp_path: Path) -> None:
     assert proc.returncode == 0, proc.stderr
     assert json.loads(proc.stdout)["feasible"] is True
     assert proc.stderr.strip() == "no pyplot"
-    proc = subprocess.run([sys.executable, "-m", "torus_bench.cli", "plan", CASE1, "--system", "left",
+    proc = subprocess.run([sys.executable, "-m", "torus_bench.cli.main", "plan", CASE1, "--system", "left",
                            "--payload", "500", "--gridpoints", "20", "--json"],
                           capture_output=True, text=True, check=False, env=env)
     assert proc.returncode == 2 and proc.stderr == ""

@@ -11,10 +11,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from torus_bench.model import build_system
-from torus_bench.path import BSplinePath
-from torus_bench.planning import solve
-from torus_bench.suite import load_suite
+from torus_bench.model.system import build_system
+from torus_bench.paths.path import BSplinePath
+from torus_bench.planning.solve import solve
+from torus_bench.paths.suite import load_suite
 
 N = 500
 TOL = 5e-3  # relative difference of the durations

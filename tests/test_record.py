@@ -7,10 +7,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from torus_bench.model import build_system
-from torus_bench.path import load_path
-from torus_bench.planning import plan
-from torus_bench.record import read_recording, record_case, scalar_series
+from torus_bench.model.system import build_system
+from torus_bench.paths.path import load_path
+from torus_bench.planning.solve import plan
+from torus_bench.report.recording import read_recording, record_case, scalar_series
 from torus_bench.resources import repo_root
 from torus_bench.sim.replay import replay
 
@@ -69,7 +69,7 @@ def test_recording_without_replay(tmp_path: Path) -> None:
 
 
 def test_view_prints_the_commands(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    from torus_bench.cli import main
+    from torus_bench.cli.main import main
 
     (tmp_path / "a.rrd").write_bytes(b"")
     assert main(["view", str(tmp_path), "--print-only"]) == 0
@@ -81,7 +81,7 @@ def test_view_prints_the_commands(tmp_path: Path, capsys: pytest.CaptureFixture[
 def test_view_without_a_display_is_one_line(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
                                             capsys: pytest.CaptureFixture[str]) -> None:
     """No screen: one clear line and exit 1, not the native viewer's window error."""
-    from torus_bench.cli import main
+    from torus_bench.cli.main import main
 
     (tmp_path / "a.rrd").write_bytes(b"")
     for var in ("DISPLAY", "WAYLAND_DISPLAY", "WAYLAND_SOCKET"):

@@ -5,15 +5,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from torus_bench.model import System, build_system
-from torus_bench.path import load_path
-from torus_bench.planning import plan
+from torus_bench.model.system import System, build_system
+from torus_bench.paths.path import load_path
+from torus_bench.planning.solve import plan
 from torus_bench.resources import repo_root
 from torus_bench.sim.inverse import inverse_check
 from torus_bench.sim.reference import ReferenceSignal, reference_at
 from torus_bench.sim.replay import Gains, SimulationError, replay
-from torus_bench.trajectory import Trajectory
-from torus_bench.validate import load_profile
+from torus_bench.planning.trajectory import Trajectory
+from torus_bench.studies.validate import load_profile
 
 PROFILE = load_profile("paper")
 TOL = PROFILE.tolerance
@@ -60,7 +60,7 @@ def test_inverse_check_ignores_internal_forces_but_not_wrong_torques(planned) ->
     motion nor the equations) keeps the projected residual at 0; 1% more torque does not."""
     from dataclasses import replace
 
-    from torus_bench.dynamics import inverse_dynamics
+    from torus_bench.model.dynamics import inverse_dynamics
 
     system, traj = planned["pair"]
     j = traj.t.size // 2

@@ -8,8 +8,8 @@ from pathlib import Path
 
 import pytest
 
-from torus_bench.cli import main
-from torus_bench.reproduce import PAPER_DURATIONS_S, ROWS
+from torus_bench.cli.main import main
+from torus_bench.studies.reproduce import PAPER_DURATIONS_S, ROWS
 
 
 @pytest.fixture(scope="module")

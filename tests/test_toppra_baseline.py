@@ -8,11 +8,11 @@ import pytest
 from scipy.optimize import linprog
 
 from torus_bench.errors import InfeasibleError
-from torus_bench.model import System, build_system
-from torus_bench.path import WorkpiecePath, load_path
-from torus_bench.planning import plan, solve
-from torus_bench.problem import Bounds, PathDynamics, path_dynamics
-from torus_bench.projection import Polygons, circuit_strips, polygons
+from torus_bench.model.system import System, build_system
+from torus_bench.paths.path import WorkpiecePath, load_path
+from torus_bench.planning.solve import plan, solve
+from torus_bench.planning.problem import Bounds, PathDynamics, path_dynamics
+from torus_bench.planning.projection import Polygons, circuit_strips, polygons
 from torus_bench.resources import repo_root
 
 BAND = 1e-7  # points this close to the boundary (in fractions of a bound) are not judged
@@ -152,7 +152,7 @@ def _row_names(system: System, path: WorkpiecePath, force_limit: float | None) -
 def test_constraint_is_evaluated_on_the_planner_grid_only(case1: WorkpiecePath) -> None:
     import toppra
 
-    from torus_bench.planners.toppra_baseline import PolygonConstraint
+    from torus_bench.planning.planners.toppra_baseline import PolygonConstraint
 
     _, pd = dynamics("left", 5.0, case1, 20, None)
     con = PolygonConstraint(polygons(pd))
@@ -166,7 +166,7 @@ def test_constraint_is_evaluated_on_the_planner_grid_only(case1: WorkpiecePath) 
 
 
 def test_unit_rows() -> None:
-    from torus_bench.planners.toppra_baseline import SEIDEL_BOX, _unit_rows
+    from torus_bench.planning.planners.toppra_baseline import SEIDEL_BOX, _unit_rows
 
     F = np.array([[[3.0, 4.0], [0.0, 0.0], [0.0, 0.0]]])
     g = np.array([[10.0, 1.0, -1.0]])

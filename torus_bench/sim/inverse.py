@@ -21,8 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from torus_bench.model import LOOP_SITES, System
-from torus_bench.trajectory import Trajectory
+from torus_bench.model.system import LOOP_SITES, System
+from torus_bench.planning.trajectory import Trajectory
 
 
 @dataclass(frozen=True)

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from torus_bench.trajectory import Trajectory
+from torus_bench.planning.trajectory import Trajectory
 
 MEAN_SUBSAMPLES = 16  # midpoint rule per simulator step for the held (mean) torques
 

@@ -32,11 +32,11 @@ from typing import Literal
 
 import numpy as np
 
-from torus_bench.dynamics import bar_grip_wrenches, bar_motion
+from torus_bench.model.dynamics import bar_grip_wrenches, bar_motion
 from torus_bench.errors import TorusBenchError
-from torus_bench.model import LOOP_SITES, System
+from torus_bench.model.system import LOOP_SITES, System
 from torus_bench.sim.reference import Reference, ReferenceSignal
-from torus_bench.trajectory import ACTIVE_TOL, Trajectory
+from torus_bench.planning.trajectory import ACTIVE_TOL, Trajectory
 
 Mode = Literal["open_loop", "pd"]
 MODES: tuple[str, ...] = ("open_loop", "pd")

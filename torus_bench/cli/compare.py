@@ -1,0 +1,101 @@
+"""`torus-bench compare`: every path x system x planner of a suite on the identical problem.
+
+    torus-bench compare [--suite paper|FILE] [--planners ra,ni,toppra] [--gridpoints N]
+                        [--repeats R] [--tolerance REL] [--json] [--out DIR] [--quiet]
+
+Prints a table (or with `--json` one JSON object: torus_bench.studies.compare.Comparison.as_dict);
+`--out DIR` writes compare.json, compare.csv, compare.md and compare.png (atomically). A
+progress bar runs on stderr (`--quiet` turns it off).
+
+Exit status: 0 the planners agree (same feasibility, durations within the tolerance: 0.5% at
+N >= 500) and every plan is within its bounds on the fine grid (max |row|/bound <= 1 + 1e-3);
+3 they disagree or a limit is violated or a planner failed (the table and JSON are still
+printed); 1 bad input (one line on stderr). Infeasible problems are rows, not failures, as long
+as every planner finds them infeasible.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from typing import TextIO
+
+from torus_bench.cli.exits import EXIT_DISAGREE, EXIT_OK
+
+EXIT_AGREE = EXIT_OK
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "compare", help="planners side by side on a suite (durations, solve times, limits)",
+        description="Plan every path x system of a suite with each planner on the same grid and "
+                    "compare durations, solve times and the fine-grid limit check. Exit status: "
+                    "0 agree, 3 disagree or a limit is violated, 1 bad input.",
+    )
+    p.add_argument("--suite", default="paper", metavar="paper|FILE",
+                   help="suite name (validation/suites) or suite TOML file (default: paper)")
+    p.add_argument("--planners", default="ra,ni,toppra", metavar="ra,ni,toppra",
+                   help="comma-separated planners (default: ra,ni,toppra)")
+    p.add_argument("--gridpoints", type=int, default=500, metavar="N",
+                   help="grid points along each path (default 500)")
+    p.add_argument("--repeats", type=int, default=3, metavar="R",
+                   help="timed solves per planner and problem; solve time = median (default 3)")
+    p.add_argument("--tolerance", type=float, default=None, metavar="REL",
+                   help="allowed relative duration difference to the best planner "
+                        "(default 0.005 at N >= 500, 0.005 * 500/N below)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--out", metavar="DIR", default=None,
+                   help="write compare.json, compare.csv, compare.md and compare.png")
+    p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
+    p.set_defaults(handler=_run)
+
+
+class ProgressBar:
+    """A one-line bar on a terminal (redrawn in place); one line per step elsewhere."""
+
+    WIDTH = 28
+
+    def __init__(self, stream: TextIO | None = None, prefix: str = "compare") -> None:
+        self.stream = stream if stream is not None else sys.stderr  # looked up now, not at import
+        self.prefix = prefix
+        self.tty = bool(getattr(stream, "isatty", lambda: False)())
+        self.t0 = time.perf_counter()
+
+    def __call__(self, done: int, total: int, what: str) -> None:
+        frac = done / total if total else 1.0
+        fill = int(round(self.WIDTH * frac))
+        bar = "#" * fill + "." * (self.WIDTH - fill)
+        elapsed = time.perf_counter() - self.t0
+        text = f"{self.prefix} [{bar}] {done}/{total} {elapsed:5.0f} s  {what}"
+        if self.tty:
+            self.stream.write("\r\x1b[K" + text + ("\n" if done >= total else ""))
+        else:
+            self.stream.write(text + "\n")
+        self.stream.flush()
+
+
+def _run(args: argparse.Namespace) -> int:
+    import json
+
+    from torus_bench.studies.compare import parse_planners, run_compare, to_json, to_text, write_outputs
+    from torus_bench.paths.suite import load_suite
+
+    planners = parse_planners(args.planners)  # bad names fail before the suite is read
+    suite = load_suite(args.suite)
+    comp = run_compare(suite, planners, gridpoints=args.gridpoints, repeats=args.repeats,
+                       tolerance=args.tolerance, progress=None if args.quiet else ProgressBar())
+    files = write_outputs(comp, args.out) if args.out else None
+    if args.json:
+        record = json.loads(to_json(comp))
+        record["out"] = files
+        json.dump(record, sys.stdout, indent=2, allow_nan=False)
+        print()
+    else:
+        sys.stdout.write(to_text(comp))
+        if files:
+            print(f"wrote {', '.join(files.values())}")
+    if not comp.agree:
+        print(f"torus-bench compare: {len(comp.disagreements)} disagreement(s) or limit "
+              f"violation(s); exit {EXIT_DISAGREE}", file=sys.stderr)
+    return EXIT_AGREE if comp.agree else EXIT_DISAGREE

@@ -1,0 +1,68 @@
+"""The `torus-bench` command: thin; parse, call the API, print.
+
+Each subcommand lives in `torus_bench/commands/<name>.py` and exposes
+`register(subparsers)`; its handler returns the exit status. Modules are imported only
+when listed here, and each imports its heavy parts inside its handler.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from typing import NoReturn
+
+from torus_bench.cli.exits import EXIT_BAD_INPUT
+from torus_bench.errors import TorusBenchError
+
+# Order = order in `--help`.
+COMMAND_MODULES: tuple[str, ...] = ("validate", "view", "models", "paths", "path", "plan", "compare",
+                                     "payload", "optimize", "reproduce")
+
+
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """Bad options are bad input: one line on stderr and exit 1, for every subcommand (not
+    argparse's usage block and status 2, which `plan` and `payload` use for "infeasible")."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message}\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = OneLineParser(
+        prog="torus-bench",
+        description="Time-optimal motion of cooperating planar robots (TORUS rebuilt).",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=OneLineParser)
+    sub.required = True
+    for name in COMMAND_MODULES:
+        try:
+            module = importlib.import_module(f"torus_bench.cli.{name}")
+        except ModuleNotFoundError as exc:  # a command being written in parallel: skip it
+            if exc.name == f"torus_bench.cli.{name}":
+                continue
+            raise
+        module.register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args, extras = parser.parse_known_args(argv)
+    if extras:  # name the subcommand whose options these are not
+        parser.exit(EXIT_BAD_INPUT, f"torus-bench {args.command}: error: unrecognized arguments: "
+                                    f"{' '.join(extras)}\n")
+    try:
+        return int(args.handler(args))
+    except TorusBenchError as exc:
+        print(f"torus-bench {args.command}: error: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print(f"torus-bench {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,149 @@
+"""`torus-bench optimize PATH.toml --system pair --payload KG`: a faster path between the same
+end poses (the paper's Sec. 4 and Fig. 8).
+
+Moves the interior control points to minimise the time-optimal duration; reports the initial
+and optimised duration, the reduction in %, and re-plans the optimised path from its file text
+(`replanned_duration` must equal `duration`, also by `ra` when optimised with another planner).
+`--out DIR` writes optimised.toml (a path file `plan` accepts), paths.png (initial and
+optimised path with the arms) and summary.json. Progress on stderr unless --quiet. Exit status
+0, 2 if the initial path cannot carry the payload, 1 bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from torus_bench.cli.exits import EXIT_INFEASIBLE
+from torus_bench.cli.exits import EXIT_OK as EXIT_FEASIBLE
+from torus_bench.cli.options import add_problem_options
+from torus_bench.cli.plan import json_safe
+
+OUT_FILES: dict[str, str] = {"path_toml": "optimised.toml", "figure_png": "paths.png",
+                             "summary_json": "summary.json"}
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    from torus_bench.studies.optimize import DEFAULT_BUDGET, DEFAULT_GRIDPOINTS, DEFAULT_METHOD, METHODS
+
+    p = sub.add_parser(
+        "optimize", help="minimise the duration over the path's interior control points",
+        description="Move the interior B-spline control points of a path (end poses fixed) to "
+                    "minimise the time-optimal duration of a system carrying a payload. "
+                    "Exit status: 0 done (never slower than the initial path), 2 the initial "
+                    "path cannot carry the payload, 1 bad input.",
+    )
+    add_problem_options(p, gridpoints=DEFAULT_GRIDPOINTS, planner=None, system_default="pair",
+                        planner_help="planner inside the loop (default toppra when installed, "
+                                     "else ra)")
+    p.add_argument("--payload", required=True, type=float, metavar="KG",
+                   help="mass of the workpiece bar [kg]")
+    p.add_argument("--method", default=DEFAULT_METHOD, metavar="{" + ",".join(METHODS) + "}",
+                   help=f"scipy method (default {DEFAULT_METHOD}: best in our comparison)")
+    p.add_argument("--budget", type=int, default=DEFAULT_BUDGET, metavar="CALLS",
+                   help=f"planner calls allowed (default {DEFAULT_BUDGET})")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--out", metavar="DIR", default=None,
+                   help="write optimised.toml, paths.png and summary.json")
+    p.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    p.set_defaults(handler=_run)
+
+
+def _run(args: argparse.Namespace) -> int:
+    from torus_bench.errors import InfeasibleError, LimitError, UnknownChoiceError
+    from torus_bench.model.system import build_system, check_payload
+    from torus_bench.studies.optimize import METHODS, optimize_path, replan
+    from torus_bench.paths.files import load_path
+    from torus_bench.studies.payload import stderr_progress
+    from torus_bench.planning.planners.base import planner_names
+    from torus_bench.planning.problem import Bounds
+
+    if args.method not in METHODS:
+        raise UnknownChoiceError("method", args.method, METHODS)
+    if args.planner is not None and args.planner not in planner_names():
+        raise UnknownChoiceError("planner", args.planner, planner_names())
+    if args.budget < 1:
+        raise LimitError(f"--budget must be >= 1 planner call, got {args.budget}")
+    payload = check_payload(args.payload)
+    path = load_path(args.file)
+    system = build_system(args.system, payload)
+    Bounds.for_system(system, args.force_limit)
+    progress = None if args.quiet else stderr_progress
+    try:
+        res = optimize_path(system, path, payload, force_limit=args.force_limit,
+                            planner=args.planner, gridpoints=args.gridpoints, method=args.method,
+                            budget=args.budget, progress=progress)
+    except InfeasibleError as exc:
+        out = {"feasible": False, "system": system.name, "payload": payload, "path": args.file,
+               "message": str(exc)}
+        if args.json:
+            json.dump(json_safe(out), sys.stdout, indent=2, allow_nan=False)
+            print()
+        else:
+            print(f"{path.name}: {system.name} at {payload:g} kg: {exc}")
+        return EXIT_INFEASIBLE
+    checks = [replan(res, system=system)]
+    if res.planner != "ra":
+        checks.append(replan(res, planner="ra", system=system))
+    summary: dict[str, object] = {
+        "feasible": True, "path": args.file, **res.as_dict(),
+        "replanned_duration": checks[0].duration,
+        "replans": [c.as_dict() for c in checks], "out": None,
+    }
+    if args.out:
+        summary["out"] = write_outputs(Path(args.out), res, summary)
+    if args.json:
+        json.dump(json_safe(summary), sys.stdout, indent=2, allow_nan=False)
+        print()
+    else:
+        print_summary(summary)
+    return EXIT_FEASIBLE
+
+
+def write_outputs(out: Path, res: object, summary: dict[str, object]) -> dict[str, str]:
+    from torus_bench.report.files import write_text_atomic
+    from torus_bench.errors import OutputError
+    from torus_bench.studies.optimize import OptimizeResult
+    from torus_bench.report.path_writer import write_path_file
+    from torus_bench.report.study_figures import save_path_comparison
+
+    assert isinstance(res, OptimizeResult)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputError(f"cannot create output folder {out}: {exc.strerror or exc}") from None
+    files = {k: str(out / v) for k, v in OUT_FILES.items()}
+    comment = (f"Optimised by torus-bench optimize ({res.method}, planner {res.planner}, "
+               f"N = {res.gridpoints}) for {res.system} at {res.payload:g} kg:\n"
+               f"{res.initial_duration:.6f} s -> {res.duration:.6f} s "
+               f"({res.reduction_percent:.2f}% faster).")
+    write_path_file(res.path, files["path_toml"], comment=comment)
+    save_path_comparison(res.initial_path, res.path, files["figure_png"],
+                         title=f"{res.path.name}, {res.system} at {res.payload:g} kg: "
+                               f"{res.initial_duration:.3f} s -> {res.duration:.3f} s "
+                               f"(-{res.reduction_percent:.1f}%)")
+    record = {**summary, "out": files}
+    write_text_atomic(files["summary_json"],
+                      json.dumps(json_safe(record), indent=2, allow_nan=False) + "\n")
+    return files
+
+
+def print_summary(d: dict[str, object]) -> None:
+    force = d["force_limit"]
+    bound = f", grip forces <= {force:g} N" if force is not None else ""
+    print(f"{d['path']}: {d['system']} at {d['payload']:g} kg{bound}; {d['method']}, planner "
+          f"{d['planner']}, N = {d['gridpoints']}")
+    print(f"  initial duration    {d['initial_duration']:.4f} s")
+    print(f"  optimised duration  {d['duration']:.4f} s ({d['reduction_percent']:.1f}% faster)")
+    print(f"  search              {d['evaluations']} planner calls ({d['rejected']} rejected), "
+          f"{d['elapsed']:.1f} s: {d['message']}")
+    for r in d["replans"]:  # type: ignore[attr-defined]
+        print(f"  re-planned ({r['planner']:>6}) {r['duration']:.6f} s, fine-grid max ratio "
+              f"{r['max_ratio']:.5f}")
+    print("  control points (x [m], z [m], alpha [rad]):")
+    for row in d["control_points"]:  # type: ignore[attr-defined]
+        print("    " + "  ".join(f"{v:+.4f}" for v in row))
+    if d["out"]:
+        print(f"  wrote               {', '.join(d['out'].values())}")  # type: ignore[attr-defined]

@@ -1,0 +1,97 @@
+"""`torus-bench payload PATH.toml --system S`: the maximum payload along a path.
+
+JSON keys (with `--json`): max_payload [kg], max_payload_lb, limiting_s, limiting_bounds,
+duration_at_max [s], evaluations, and the static holding capacity (static_capacity_kg, its s
+and bounds), the search's history and timings. Progress (one line per planner call) goes to
+stderr unless --quiet. Exit status 0 found, 2 the system cannot move even with payload 0,
+1 bad input (one line on stderr).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from torus_bench.cli.exits import EXIT_BAD_INPUT, EXIT_INFEASIBLE
+from torus_bench.cli.exits import EXIT_OK as EXIT_FEASIBLE
+from torus_bench.cli.options import add_problem_options
+from torus_bench.cli.plan import json_safe
+
+EXIT_OK = EXIT_FEASIBLE
+__all__ = ["EXIT_BAD_INPUT", "EXIT_INFEASIBLE", "EXIT_OK", "register"]
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    from torus_bench.studies.payload import DEFAULT_GRIDPOINTS, DEFAULT_TOL_KG
+
+    p = sub.add_parser(
+        "payload", help="maximum payload of a system along a path (bisection on feasibility)",
+        description="The largest bar mass for which the rest-to-rest time-optimal motion along "
+                    "the path is feasible, to --tol kg, and the smallest static holding "
+                    "capacity along the path. Exit status: 0 found, 2 not even payload 0 is "
+                    "feasible, 1 bad input.",
+    )
+    add_problem_options(p, gridpoints=DEFAULT_GRIDPOINTS, planner="ra",
+                        planner_help="planner whose feasibility verdict decides (default ra)")
+    p.add_argument("--tol", type=float, default=DEFAULT_TOL_KG, metavar="KG",
+                   help=f"width of the final bracket [kg] (default {DEFAULT_TOL_KG})")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    p.set_defaults(handler=_run)
+
+
+def _run(args: argparse.Namespace) -> int:
+    from torus_bench.errors import InfeasibleError, LimitError
+    from torus_bench.model.system import build_system
+    from torus_bench.paths.files import load_path
+    from torus_bench.studies.payload import max_payload, stderr_progress
+    from torus_bench.planning.problem import Bounds
+
+    if not args.tol > 0:
+        raise LimitError(f"--tol must be > 0 kg, got {args.tol!r}")
+    path = load_path(args.file)
+    system = build_system(args.system)
+    Bounds.for_system(system, args.force_limit)  # bad bounds are bad input, before any work
+    progress = None if args.quiet else stderr_progress
+    if progress:
+        progress(f"payload search: {system.name} on {path.name}, planner {args.planner}, "
+                 f"N = {args.gridpoints}")
+    try:
+        res = max_payload(system, path, args.force_limit, planner=args.planner,
+                          gridpoints=args.gridpoints, tol_kg=args.tol, progress=progress)
+    except InfeasibleError as exc:
+        out = {"feasible": False, "system": system.name, "path": args.file,
+               "max_payload": None, "max_payload_lb": None, "limiting_s": exc.s_star,
+               "limiting_bounds": list(exc.bounds), "message": str(exc)}
+        if args.json:
+            json.dump(json_safe(out), sys.stdout, indent=2, allow_nan=False)
+            print()
+        else:
+            print(f"{path.name}: {system.name}: {exc}")
+        return EXIT_INFEASIBLE
+    summary = {"feasible": True, "path": args.file, **res.as_dict()}
+    if args.json:
+        json.dump(json_safe(summary), sys.stdout, indent=2, allow_nan=False)
+        print()
+    else:
+        print_summary(summary)
+    return EXIT_OK
+
+
+def print_summary(d: dict[str, object]) -> None:
+    force = d["force_limit"]
+    bound = f", grip forces <= {force:g} N" if force is not None else ""
+    print(f"{d['path_name']} ({d['path']}): {d['system']}, planner {d['planner']}, "
+          f"N = {d['gridpoints']}{bound}")
+    print(f"  max payload      {d['max_payload']:.2f} kg ({d['max_payload_lb']:.1f} lb); "
+          f"infeasible at {d['infeasible_above']:.2f} kg")
+    bounds = ", ".join(d["limiting_bounds"]) or "-"  # type: ignore[arg-type]
+    print(f"  stuck above it   at s* = {d['limiting_s']:.4f} ({bounds})")
+    print(f"  duration at max  {d['duration_at_max']:.4f} s")
+    sb = ", ".join(d["static_capacity_bounds"]) or "-"  # type: ignore[arg-type]
+    print(f"  static capacity  {d['static_capacity_kg']:.2f} kg ({d['static_capacity_lb']:.1f} lb)"
+          f" at s = {d['static_capacity_s']:.4f} ({sb}); max / static = "
+          f"{d['dynamic_over_static']:.4f}")
+    print(f"  search           {d['evaluations']} payloads tried ({d['planner_calls']} by the "
+          f"planner), {d['search_time']:.2f} s")

@@ -1,0 +1,243 @@
+"""`torus-bench plan PATH.toml --system S --payload KG`: the time-optimal motion along a path.
+
+The contract other tools rely on (issue 4, item 8): with `--json` one JSON object with at
+least feasible, duration, planner, system, payload, gridpoints, solve_time, max_torque_ratio,
+max_force, stuck_at, saturated_fraction. Exit status 0 feasible, 2 infeasible (the JSON is
+still printed: an infeasible problem is an answer), 1 bad input (one line on stderr).
+`--out DIR` writes trajectory.npz, trajectory.csv, phase_plane.png, torques.png and
+summary.json (each atomically).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from torus_bench.cli.exits import EXIT_INFEASIBLE, EXIT_OK
+from torus_bench.cli.options import add_problem_options
+from torus_bench.errors import LimitError, OutputError
+
+if TYPE_CHECKING:
+    from torus_bench.errors import InfeasibleError
+    from torus_bench.planning.trajectory import Trajectory
+
+EXIT_FEASIBLE = EXIT_OK
+OUT_FILES: dict[str, str] = {
+    "trajectory_npz": "trajectory.npz",
+    "trajectory_csv": "trajectory.csv",
+    "phase_plane_png": "phase_plane.png",
+    "torques_png": "torques.png",
+    "summary_json": "summary.json",
+}
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    from torus_bench.model.system import DEFAULT_GRAVITY
+    from torus_bench.planning.solve import DEFAULT_GRIDPOINTS
+
+    p = sub.add_parser(
+        "plan", help="time-optimal rest-to-rest motion of a system along a path",
+        description="Plan the minimum-time rest-to-rest motion of a system carrying a payload "
+                    "along a path file, within its motor limits (and grip force bounds for "
+                    "the pair). Exit status: 0 feasible, 2 infeasible, 1 bad input.",
+    )
+    add_problem_options(p, gridpoints=DEFAULT_GRIDPOINTS, planner="ra",
+                        planner_help="ra: reachability analysis (default); ni: numerical "
+                                     "integration; toppra: the baseline")
+    p.add_argument("--payload", required=True, type=float, metavar="KG",
+                   help="mass of the workpiece bar [kg]")
+    p.add_argument("--gravity", type=float, default=DEFAULT_GRAVITY, metavar="G",
+                   help=f"gravity [m/s^2] (default {DEFAULT_GRAVITY})")
+    p.add_argument("--torque-limits", metavar="a,b,c", default=None,
+                   help="override the motor limits [N m], one per motor in model order "
+                        "(3 for an arm, 6 for the pair)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--out", metavar="DIR", default=None,
+                   help="write the trajectory (npz, csv), phase-plane and torque plots (png)")
+    p.set_defaults(handler=_run)
+
+
+def parse_torque_limits(text: str | None) -> list[float] | None:
+    """'452,226,67.8' -> [452.0, 226.0, 67.8]; the count is checked by the system."""
+    if text is None:
+        return None
+    try:
+        values = [float(v) for v in text.split(",")]
+    except ValueError:
+        raise LimitError(f"--torque-limits must be comma-separated numbers [N m], got {text!r}") from None
+    return values
+
+
+def json_safe(value: object) -> object:
+    """Non-finite floats become null (strict JSON), numpy scalars plain numbers."""
+    if isinstance(value, dict):
+        return {k: json_safe(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [json_safe(v) for v in value]
+    if hasattr(value, "item") and not isinstance(value, str):
+        value = value.item()  # type: ignore[union-attr]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def feasible_summary(traj: Trajectory) -> dict[str, object]:
+    """The JSON fields that describe a found trajectory."""
+    from torus_bench.planning.trajectory import CHECK_TOL
+
+    per_motor = {a: float(r) for a, r in zip(
+        traj.actuators, (abs(traj.tau) / traj.bounds.torque_limits).max(axis=0), strict=True)}
+    return {
+        "feasible": True,
+        "duration": traj.duration,
+        "solve_time": traj.solve_time,
+        "max_torque_ratio": traj.max_torque_ratio,
+        "max_force": traj.max_force,
+        "max_force_ratio": traj.max_force_ratio,
+        "max_ratio": traj.max_ratio,
+        "within_limits": traj.max_ratio <= 1.0 + CHECK_TOL,
+        "check_tolerance": CHECK_TOL,
+        "torque_ratio_per_motor": per_motor,
+        "stuck_at": None,
+        "blocking_bounds": [],
+        "saturated_fraction": traj.saturated_fraction,
+        "min_active_theory": traj.min_active_theory,
+        "fine": traj.fine,
+        "samples": int(traj.t.size),
+        "timings": dict(traj.timings),
+    }
+
+
+def infeasible_summary(exc: InfeasibleError, solve_time: float) -> dict[str, object]:
+    return {
+        "feasible": False,
+        "duration": None,
+        "solve_time": solve_time,
+        "max_torque_ratio": None,
+        "max_force": None,
+        "max_force_ratio": None,
+        "max_ratio": None,
+        "within_limits": None,
+        "stuck_at": exc.s_star,
+        "blocking_bounds": list(exc.bounds),
+        "saturated_fraction": None,
+        "message": str(exc),
+    }
+
+
+def _run(args: argparse.Namespace) -> int:
+    import time
+
+    from torus_bench.errors import InfeasibleError
+    from torus_bench.planning.lp import LPSolver
+    from torus_bench.model.system import build_system
+    from torus_bench.paths.files import load_path
+    from torus_bench.planning.solve import plan
+
+    limits = parse_torque_limits(args.torque_limits)
+    path = load_path(args.file)
+    system = build_system(args.system, args.payload, gravity=args.gravity, torque_limits=limits)
+    solver = LPSolver()
+    settings: dict[str, object] = {
+        "path_file": args.file, "path_name": path.name, "system": system.name,
+        "payload": system.payload, "gravity": system.gravity,
+        "torque_limits": system.torque_limits.tolist(),
+        "force_limit": args.force_limit, "planner": args.planner, "gridpoints": args.gridpoints,
+    }
+    t0 = time.perf_counter()
+    traj: Trajectory | None = None
+    try:
+        traj = plan(system, path, planner=args.planner, gridpoints=args.gridpoints,
+                    force_limit=args.force_limit, solver=solver)
+    except InfeasibleError as exc:
+        result = infeasible_summary(exc, time.perf_counter() - t0)
+    else:
+        result = feasible_summary(traj)
+    summary: dict[str, object] = {
+        "feasible": result["feasible"], "duration": result["duration"],
+        "planner": args.planner, "system": system.name, "payload": system.payload,
+        "gridpoints": args.gridpoints, **result,
+        "path": args.file, "path_name": path.name, "gravity": system.gravity,
+        "torque_limits": system.torque_limits.tolist(), "force_limit": args.force_limit,
+        "lp": solver.stats.as_dict(), "out": None,
+    }
+    if args.out:
+        summary["out"] = write_outputs(Path(args.out), traj, summary, settings)
+    if args.json:
+        json.dump(json_safe(summary), sys.stdout, indent=2, allow_nan=False)
+        print()
+    else:
+        print_summary(summary, traj)
+    if traj is not None and not summary["within_limits"]:
+        print(f"torus-bench plan: warning: the plan reaches {traj.max_ratio:.5f} of a bound on the "
+              f"fine grid (allowed 1 + {summary['check_tolerance']:g})", file=sys.stderr)
+    return EXIT_FEASIBLE if traj is not None else EXIT_INFEASIBLE
+
+
+def write_outputs(out: Path, traj: Trajectory | None, summary: dict[str, object],
+                  settings: dict[str, object]) -> dict[str, str]:
+    """Write the files into `out` (created if missing); returns {what: file}. An infeasible
+    result writes only summary.json."""
+    from torus_bench.report.files import write_text_atomic
+
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputError(f"cannot create output folder {out}: {exc.strerror or exc}") from None
+    written: dict[str, str] = {}
+    if traj is not None:
+        from torus_bench.report.figures import save_phase_plane, save_torques
+        from torus_bench.report.trajectory import write_csv, write_npz
+
+        write_npz(traj, out / OUT_FILES["trajectory_npz"], settings)
+        write_csv(traj, out / OUT_FILES["trajectory_csv"], settings)
+        save_phase_plane(traj, out / OUT_FILES["phase_plane_png"])
+        save_torques(traj, out / OUT_FILES["torques_png"])
+        written = {k: str(out / v) for k, v in OUT_FILES.items()}
+    else:
+        written = {"summary_json": str(out / OUT_FILES["summary_json"])}
+    record = {**summary, "out": written, "settings": settings}
+    write_text_atomic(out / OUT_FILES["summary_json"], json.dumps(json_safe(record), indent=2,
+                                                                    allow_nan=False) + "\n")
+    return written
+
+
+def print_summary(summary: dict[str, object], traj: Trajectory | None) -> None:
+    who = f"{summary['system']} ({'two arms' if summary['system'] == 'pair' else 'one arm'})"
+    force = summary["force_limit"]
+    bound = f", grip forces <= {force:g} N" if force is not None else ""
+    print(f"{summary['path_name']} ({summary['path']}): {who}, payload {summary['payload']:g} kg, "
+          f"planner {summary['planner']}, N = {summary['gridpoints']}{bound}")
+    if traj is None:
+        print(f"  {summary['message']}")
+        return
+    t = traj.timings
+    print(f"  duration     {traj.duration:.5f} s")
+    print(f"  solve time   {traj.solve_time:.3f} s (dynamics {t.get('dynamics', math.nan):.3f} s, "
+          f"planner {t.get('planner', math.nan):.3f} s; fine-grid check "
+          f"{t.get('check', math.nan):.3f} s)")
+    print(f"  {'motor':<14} {'limit [N m]':>11} {'max |tau|':>10} {'ratio':>8}")
+    for k, name in enumerate(traj.actuators):
+        peak = float(abs(traj.tau[:, k]).max())
+        limit = float(traj.bounds.torque_limits[k])
+        print(f"  {name:<14} {limit:>11.4g} {peak:>10.4g} {peak / limit:>8.5f}")
+    if traj.max_force is not None:
+        ratio = traj.max_force_ratio
+        extra = f" ({ratio:.5f} of the limit)" if ratio is not None else " (unbounded)"
+        print(f"  max grip force {traj.max_force:.2f} N{extra}")
+    verdict = "within" if summary["within_limits"] else "OUTSIDE"
+    print(f"  fine-grid check: max |row|/bound = {traj.max_ratio:.6f} ({verdict} 1 + "
+          f"{summary['check_tolerance']:g}), {traj.t.size} samples")
+    print(f"  saturated    {100.0 * traj.saturated_fraction:.1f}% of the time with >= "
+          f"{traj.min_active_theory} active bound(s)")
+    lp = summary["lp"]
+    assert isinstance(lp, dict)
+    print("  LPs          " + ", ".join(f"{k} {v}" for k, v in lp.items()))
+    if summary["out"]:
+        out = summary["out"]
+        assert isinstance(out, dict)
+        print(f"  wrote        {', '.join(out.values())}")

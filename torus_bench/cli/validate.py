@@ -1,0 +1,103 @@
+"""`torus-bench validate [--suite paper|FILE] [--out DIR] [--json]`: the main job.
+
+Plans every case of a suite, checks it in MuJoCo (feedforward + PD at the motor limits,
+open-loop drift, grip forces, mj_inverse), runs the negative control, prints a table (or JSON
+with one entry per case) and writes a run folder: results.json, report.md, figures, one .rrd
+per case. Exit status 0 when every case passes and the negative control fails, 1 otherwise
+(and on bad input).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+EXIT_PASS, EXIT_FAIL = 0, 1
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "validate", help="plan every case of a suite and check it in MuJoCo (the main job)",
+        description="Plan each case of a suite (left, right, pair, pair with the force limit), "
+                    "replay it in MuJoCo with feedforward + PD clipped at the motor limits, "
+                    "compare with the plan (tracking, torque excess, grip forces, mj_inverse), "
+                    "run a negative control that must fail, and write a run folder with "
+                    "results.json, report.md, figures and one Rerun recording per case. "
+                    "Exit status 0 when everything passes, 1 otherwise.",
+    )
+    p.add_argument("--suite", default="paper", metavar="paper|FILE",
+                   help="suite name (validation/suites) or TOML file (default: paper)")
+    p.add_argument("--profile", default=None, metavar="NAME|FILE",
+                   help="validation profile (validation/profiles); default: the suite's name, "
+                        "else 'paper'")
+    p.add_argument("--out", default=None, metavar="DIR",
+                   help="run folder (default: runs/validate-<suite>-<date>-<time>)")
+    p.add_argument("--json", action="store_true",
+                   help="print results as JSON (one entry per case) instead of the table")
+    p.add_argument("--no-record", action="store_true", help="do not write .rrd recordings")
+    p.add_argument("--no-figures", action="store_true", help="do not write PNG figures")
+    p.add_argument("--no-control", action="store_true", help="skip the negative control")
+    p.set_defaults(handler=_run)
+
+
+class _Bar:
+    """A one-line progress bar on stderr (plain lines when stderr is not a terminal)."""
+
+    def __init__(self, width: int = 28) -> None:
+        self.width = width
+        self.tty = sys.stderr.isatty()
+        self.t0 = time.perf_counter()
+
+    def __call__(self, i: int, n: int, label: str) -> None:
+        filled = int(round(self.width * i / max(n, 1)))
+        bar = "#" * filled + "." * (self.width - filled)
+        text = f"[{bar}] {i}/{n} {time.perf_counter() - self.t0:5.1f} s  {label}"
+        if self.tty:
+            print("\r" + text.ljust(78), end="" if i < n else "\n", file=sys.stderr, flush=True)
+        else:
+            print(text, file=sys.stderr, flush=True)
+
+
+def _run(args: argparse.Namespace) -> int:
+    from torus_bench.paths.suite import load_suite
+    from torus_bench.studies.validate import available_profiles, load_profile, run_suite
+    from torus_bench.report.validation import results_json, text_table, write_case_files, write_run
+
+    suite = load_suite(args.suite)
+    name = args.profile
+    if name is None:
+        name = suite.name if suite.name in available_profiles() else "paper"
+    profile = load_profile(name)
+    out = Path(args.out) if args.out else Path("runs") / (
+        f"validate-{suite.name}-{time.strftime('%Y%m%d-%H%M%S')}")
+    out.mkdir(parents=True, exist_ok=True)
+
+    def on_case(result: object) -> None:
+        write_case_files(result, out, record=not args.no_record,  # type: ignore[arg-type]
+                         figures=not args.no_figures)
+
+    run = run_suite(suite, profile, progress=_Bar(), with_control=not args.no_control,
+                    on_case=on_case)
+    write_run(run, out)
+    if args.json:
+        sys.stdout.write(results_json(run))
+    else:
+        print(f"suite {suite.name} ({len(run.results)} cases), profile {profile.name}: "
+              f"planner {profile.planner}, N = {profile.gridpoints}, replay dt "
+              f"{profile.timestep_s * 1e3:g} ms")
+        print(text_table(run.results))
+        c = run.control
+        if c is not None:
+            state = "FAIL as expected" if run.control_ok else "PASSED: the validator cannot tell"
+            print(f"negative control {c.spec.label} ({c.spec.payload_kg:g} kg, limits x "
+                  f"{c.spec.limit_scale:g} when planning): {state} "
+                  f"({', '.join(c.failed_checks()) or c.error or 'no failed checks'})")
+        for r in run.results:
+            if not r.passed:
+                print(f"  {r.spec.label}: {r.verdict}: {', '.join(r.failed_checks()) or r.error}")
+        print(f"{'PASS' if run.passed else 'FAIL'}: {sum(r.passed for r in run.results)}/"
+              f"{len(run.results)} cases in {run.wall_time:.1f} s; run folder {out}")
+        print(f"  report {out / 'report.md'}; recordings: torus-bench view {out}")
+    return EXIT_PASS if run.passed else EXIT_FAIL

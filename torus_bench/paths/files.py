@@ -1,0 +1,167 @@
+"""Reading TOML path files (format: docs/paths.md) into BSplinePath, with file-level errors.
+
+Every problem is a PathFileError naming the file, the line when it can be found, the key and
+the reason; a path that parses but cannot be followed is a PathCheckError (s and arm).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from torus_bench.model import kinematics as kin
+from torus_bench.errors import PathCheckError, PathError, PathFileError
+from torus_bench.paths.path import MAX_DEGREE, MIN_DEGREE, BSplinePath, check_path
+from torus_bench.tomlfile import parse_toml
+
+REQUIRED_KEYS = ("name", "control_points")
+OPTIONAL_KEYS = ("description", "degree", "elbow", "alpha_unit")
+ALPHA_UNITS = {"rad": 1.0, "deg": math.pi / 180.0}
+
+# Consecutive control points whose alpha differs by more than this are almost certainly an
+# angle written wrapped (e.g. 3.1 then -3.1): the bar would spin nearly a full turn.
+MAX_ALPHA_STEP = math.pi
+
+
+
+def load_path(file: str | os.PathLike[str], *, check: bool = True) -> BSplinePath:
+    """Read and validate a path file; with check, also verify both arms can follow it."""
+    name = os.fspath(file)
+    try:
+        text = Path(file).read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise PathFileError("no such file", file=name) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise PathFileError(f"cannot read: {exc}", file=name) from None
+    path = parse_path(text, file=name)
+    if check:
+        try:
+            check_path(path)
+        except PathError as exc:
+            raise PathCheckError(exc.reason, s=exc.s, arm=exc.arm, file=name) from None
+    return path
+
+
+def parse_path(text: str, *, file: str | None = None) -> BSplinePath:
+    """Parse the text of a path file (no reachability check)."""
+    data = parse_toml(text, PathFileError, file)
+    return _from_table(data, text, file)
+
+
+def _from_table(data: Mapping[str, Any], text: str, file: str | None) -> BSplinePath:
+    def fail(reason: str, key: str | None) -> PathFileError:
+        return PathFileError(reason, file=file, line=_line_of(text, key), key=key)
+
+    allowed = REQUIRED_KEYS + OPTIONAL_KEYS
+    for key in data:
+        if key not in allowed:
+            raise fail(f"unknown key {key!r}; allowed keys: {', '.join(allowed)}", key)
+    for key in REQUIRED_KEYS:
+        if key not in data:
+            raise fail(f"missing required key {key!r}", None)
+
+    name = data["name"]
+    if not isinstance(name, str) or not name.strip():
+        raise fail(f"name must be a non-empty string, got {name!r}", "name")
+    description = data.get("description", "")
+    if not isinstance(description, str):
+        raise fail(f"description must be a string, got {description!r}", "description")
+
+    degree = data.get("degree", 3)
+    if isinstance(degree, bool) or not isinstance(degree, int):
+        raise fail(f"degree must be an integer, got {degree!r}", "degree")
+    if not MIN_DEGREE <= degree <= MAX_DEGREE:
+        raise fail(
+            f"degree must be from {MIN_DEGREE} to {MAX_DEGREE} (the planners need a continuous "
+            f"first derivative), got {degree}", "degree",
+        )
+
+    unit = data.get("alpha_unit", "rad")
+    if unit not in ALPHA_UNITS:
+        raise fail(f"alpha_unit must be one of: {', '.join(ALPHA_UNITS)}; got {unit!r}",
+                   "alpha_unit")
+
+    cp = _control_points(data["control_points"], degree, fail)
+    cp[:, 2] *= ALPHA_UNITS[unit]
+    steps = np.abs(np.diff(cp[:, 2]))
+    if steps.size and steps.max() > MAX_ALPHA_STEP:
+        i = int(np.argmax(steps))
+        raise fail(
+            f"alpha jumps by {steps[i]:.4f} rad from control_points[{i}] to "
+            f"control_points[{i + 1}] (more than pi): write alpha unwrapped (continuous), "
+            "adding points for a large rotation", "control_points",
+        )
+
+    elbow: dict[str, int] = {}
+    if "elbow" in data:
+        table = data["elbow"]
+        if not isinstance(table, dict):
+            raise fail(f"elbow must be a table with keys left/right, got {table!r}", "elbow")
+        for arm, branch in table.items():
+            if arm not in kin.ARMS:
+                raise fail(f"unknown arm {arm!r} in [elbow]; choose one of: left, right",
+                           f"elbow.{arm}")
+            if isinstance(branch, bool) or branch not in (1, -1):
+                raise fail(f"elbow.{arm} must be +1 or -1, got {branch!r}", f"elbow.{arm}")
+            elbow[arm] = int(branch)
+
+    try:
+        return BSplinePath(cp, degree, name=name, description=description.strip(), elbow=elbow)
+    except PathError as exc:  # validated above; keep the file context if something slipped
+        raise fail(exc.reason, None) from None
+
+
+def _control_points(raw: Any, degree: int, fail: Any) -> np.ndarray:
+    key = "control_points"
+    if not isinstance(raw, list):
+        raise fail(f"control_points must be a list of [x, z, alpha], got {raw!r}", key)
+    for i, row in enumerate(raw):
+        if not isinstance(row, list) or len(row) != 3:
+            raise fail(
+                f"control_points[{i}] must be [x, z, alpha] (3 numbers), got {row!r}", key
+            )
+        for v in row:
+            if isinstance(v, bool) or not isinstance(v, int | float):
+                raise fail(f"control_points[{i}] holds a non-number: {v!r}", key)
+            if not math.isfinite(v):
+                raise fail(f"control_points[{i}] is not finite: {row!r}", key)
+    if len(raw) < degree + 1:
+        raise fail(
+            f"too few control points: a degree-{degree} B-spline needs at least {degree + 1}, "
+            f"got {len(raw)}", key,
+        )
+    return np.array(raw, dtype=float)
+
+
+def _line_of(text: str, key: str | None) -> int | None:
+    """1-based line where `key` (or `table.key`) is assigned, best effort."""
+    if key is None:
+        return None
+    lines = text.splitlines()
+    table, _, leaf = key.rpartition(".")
+    start = 0
+    if table:
+        header = re.compile(rf"^\s*\[\s*{re.escape(table)}\s*\]")
+        for i, line in enumerate(lines):
+            if header.match(line):
+                start = i + 1
+                break
+        dotted = re.compile(rf"^\s*{re.escape(key)}\s*=")
+        for i, line in enumerate(lines):
+            if dotted.match(line):
+                return i + 1
+    assign = re.compile(rf"^\s*[\"']?{re.escape(leaf)}[\"']?\s*=")
+    for i in range(start, len(lines)):
+        if not table and lines[i].lstrip().startswith("["):
+            break  # top-level keys end at the first table header
+        if assign.match(lines[i]):
+            return i + 1
+    if table:
+        return _line_of(text, table)
+    return None

@@ -1,5 +1,0 @@
-"""Time-optimal planners behind one interface: `ra`, `ni` (ours, ProxSuite LPs), `toppra`."""
-
-from torus_bench.planners.base import Planner, Profile, get_planner, planner_names
-
-__all__ = ["Planner", "Profile", "get_planner", "planner_names"]

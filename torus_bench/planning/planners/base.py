@@ -1,0 +1,150 @@
+"""The planner interface: a planner turns PathDynamics into a Profile x(s) = s'^2 on the grid.
+
+Planners are chosen by name (`get_planner`); each returns the same Profile type and raises
+InfeasibleError (with s* and the blocking bounds) instead of returning a status to check.
+"""
+
+from __future__ import annotations
+
+import abc
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from torus_bench.errors import InfeasibleError, UnknownChoiceError
+from torus_bench.planning.lp import INF, LPSolver, solve_batch
+from torus_bench.planning.segments import SegmentRows
+from torus_bench.planning.problem import PathDynamics
+
+X_CAP = 1e6  # [1/s^2 in s units] cap on s'^2 so that no LP is unbounded
+
+
+@dataclass(frozen=True)
+class Profile:
+    """The planned motion in the phase plane: x = s'^2 at grid points s (n,), u = s'' per
+    segment (n-1,), and the maximum velocity curve x_mvc (n,) when the planner computed it."""
+
+    planner: str
+    s: np.ndarray
+    x: np.ndarray
+    u: np.ndarray
+    mvc: np.ndarray | None = None
+    info: dict[str, object] = field(default_factory=dict)
+
+
+class Planner(abc.ABC):
+    name: str = ""
+
+    def __init__(self, solver: LPSolver | None = None) -> None:
+        self.solver = solver or LPSolver()
+        # locate s* and the blocking bounds when infeasible (static LPs along the path); a
+        # search that only needs the verdict turns it off
+        self.locate = True
+
+    @abc.abstractmethod
+    def plan(self, pd: PathDynamics, rows: SegmentRows) -> Profile:
+        """Rest-to-rest time-optimal profile; raises InfeasibleError."""
+
+    def check_feasible(self, pd: PathDynamics, rows: SegmentRows) -> None:
+        """Raise InfeasibleError if no rest-to-rest motion exists; planners that can decide
+        this without the whole profile override it."""
+        self.plan(pd, rows)
+
+
+_REGISTRY: dict[str, str] = {
+    "ra": "torus_bench.planning.planners.ra:ReachabilityPlanner",
+    "ni": "torus_bench.planning.planners.ni:IntegrationPlanner",
+    "toppra": "torus_bench.planning.planners.toppra_baseline:ToppraPlanner",
+}
+
+
+def planner_names() -> tuple[str, ...]:
+    return tuple(_REGISTRY)
+
+
+def get_planner(name: str, solver: LPSolver | None = None) -> Planner:
+    import importlib
+
+    if name not in _REGISTRY:
+        raise UnknownChoiceError("planner", name, planner_names())
+    module, cls = _REGISTRY[name].split(":")
+    try:
+        planner_cls = getattr(importlib.import_module(module), cls)
+    except ModuleNotFoundError as exc:
+        raise UnknownChoiceError("planner", name, [p for p in _REGISTRY if p != name]) from exc
+    return planner_cls(solver)
+
+
+def maximum_velocity_curve(rows: SegmentRows, solver: LPSolver) -> np.ndarray:
+    """x_mvc(s_j) = max s'^2 such that some (u, y) meets the bounds at s_j: one LP in x per
+    grid point (no bisection), all solved in parallel. -1 where no x >= 0 is feasible."""
+    n, r, nz = rows.Cp.shape
+    cost = np.zeros((n, nz))
+    cost[:, 1] = -1.0
+    lb = np.full((n, nz), -INF)
+    ub = np.full((n, nz), INF)
+    lb[:, 1] = 0.0
+    ub[:, 1] = X_CAP
+    results = solve_batch(cost, rows.Cp, rows.lp, rows.up, lb, ub, solver)
+    return np.array([res.z[1] if res.feasible else -1.0 for res in results])
+
+
+def minimax_ratios(Cp: np.ndarray, up: np.ndarray, fixed: np.ndarray,
+                   solver: LPSolver, gap_tol: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """For each sample, min over y of the largest |row|/bound with (u, x) fixed: (t, y).
+
+    Cp (n, r, 2+k) and up (n, r) are scaled point rows (row value = Cp z + 1 - up, bound 1);
+    fixed (n, 2) holds (u, x). Minimise t s.t. -t <= c + Cy y <= t: one LP per sample, all
+    solved in parallel. Single arms (k = 0) need no LP. t is always attained by the returned y
+    (verified); with a loose `gap_tol` it may exceed the true minimum by that relative amount.
+    """
+    n, r, nz = Cp.shape
+    k = nz - 2
+    c = np.einsum("nrk,nk->nr", Cp[:, :, :2], fixed) + (1.0 - up)  # row values at y = 0
+    if k == 0:
+        return np.max(np.abs(c), axis=1), np.zeros((n, 0))
+    Cy = Cp[:, :, 2:]
+    ones = np.ones((n, r, 1))
+    C = np.concatenate([np.concatenate([Cy, -ones], axis=2), np.concatenate([Cy, ones], axis=2)], axis=1)
+    lo = np.concatenate([np.full((n, r), -INF), -c], axis=1)
+    hi = np.concatenate([-c, np.full((n, r), INF)], axis=1)
+    lb = np.tile(np.concatenate([np.full(k, -INF), [0.0]]), (n, 1))
+    ub = np.full((n, k + 1), INF)
+    cost = np.zeros((n, k + 1))
+    cost[:, -1] = 1.0
+    results = solve_batch(cost, C, lo, hi, lb, ub, solver, gap_tol=gap_tol)
+    if not all(res.feasible for res in results):  # cannot happen: a large t is always feasible
+        raise RuntimeError("minimax LP reported infeasible")
+    z = np.array([res.z for res in results])
+    return z[:, -1], z[:, :k]
+
+
+def blocking_bounds(pd: PathDynamics, rows: SegmentRows, j: int, solver: LPSolver) -> list[str]:
+    """The bounds that cannot be met holding the pose at grid point j at rest (u = x = 0):
+    the rows at the minimax ratio."""
+    t_, y_ = minimax_ratios(rows.Cp[j:j + 1], rows.up[j:j + 1], np.zeros((1, 2)), solver)
+    t = float(t_[0])
+    z = np.concatenate([[0.0, 0.0], y_[0]])
+    ratio = np.abs(rows.Cp[j] @ z + (1.0 - rows.up[j]))
+    return [pd.row_names[i] for i in np.flatnonzero(ratio >= max(t, 1e-12) * (1 - 1e-6))]
+
+
+def static_ratios(pd: PathDynamics, rows: SegmentRows, solver: LPSolver,
+                  gap_tol: float | None = None) -> np.ndarray:
+    """Best achievable max |row|/bound holding each grid pose at rest (>1: cannot hold)."""
+    return minimax_ratios(rows.Cp, rows.up, np.zeros((pd.n, 2)), solver, gap_tol)[0]
+
+
+def infeasible(pd: PathDynamics, rows: SegmentRows, from_index: int, planner: str | Planner,
+               solver: LPSolver, message: str) -> InfeasibleError:
+    """Locate s*: the pose at or after `from_index` that is hardest to hold at rest (unless
+    the planner was told not to: then s* is where it failed and no bounds are named)."""
+    if isinstance(planner, Planner):
+        if not planner.locate:
+            return InfeasibleError(message, s_star=float(pd.s[from_index]), planner=planner.name)
+        planner = planner.name
+    # 0.1% is plenty to find the hardest pose; the blocking rows there are found exactly
+    ratios = static_ratios(pd, rows, solver, gap_tol=1e-3)
+    j = from_index + int(np.argmax(ratios[from_index:]))
+    return InfeasibleError(message, s_star=float(pd.s[j]), bounds=blocking_bounds(pd, rows, j, solver),
+                           planner=planner)

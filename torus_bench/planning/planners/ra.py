@@ -1,0 +1,125 @@
+"""Planner `ra`: reachability analysis (TOPP-RA) with lifted LPs in (u, x, y) solved by ProxSuite.
+
+Backward pass: the controllable sets K_i = [lo_i, hi_i] of x = s'^2 from which the goal
+(x = 0 at s_end) can be reached: two LPs per segment (min and max x subject to the segment's
+bounds and x + 2 d u in K_i+1). Forward pass: from x_0 = 0, the greedy largest u that keeps
+x_i+1 in K_i+1. One ProxSuite QP object is reused per LP shape; every answer is verified and
+doubtful feasibility settled by a phase-1 LP (see torus_bench.planning.lp).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from torus_bench.planning.lp import INF
+from torus_bench.planning.planners.base import X_CAP, Planner, Profile, infeasible, static_ratios
+from torus_bench.planning.segments import SegmentRows
+from torus_bench.planning.problem import PathDynamics
+
+# The computed sets are shrunk by this relative margin, so that a point of K_i, even with the
+# LP's own error (~1e-8), can always reach K_i+1 in the forward pass.
+SHRINK = 1e-7
+NEAR_ZERO = 1e-6  # a lower end this close to 0 (relative) is tested for rest by its own LP
+
+
+class ReachabilityPlanner(Planner):
+    name = "ra"
+
+    def _rest_ok(self, C: np.ndarray, l: np.ndarray, u: np.ndarray, lb: np.ndarray,
+                 ub: np.ndarray) -> bool:
+        """Is x = 0 (standing still) feasible for this segment LP?"""
+        lb0, ub0 = lb.copy(), ub.copy()
+        lb0[1] = ub0[1] = 0.0
+        return self.solver.solve(np.zeros(lb.size), C, l, u, lb0, ub0).feasible
+
+    def plan(self, pd: PathDynamics, rows: SegmentRows) -> Profile:
+        lo, hi = self.controllable_sets(pd, rows)
+        return self._forward(pd, rows, lo, hi)
+
+    def check_feasible(self, pd: PathDynamics, rows: SegmentRows) -> None:
+        """The verdict alone: rest-to-rest is feasible iff rest at s_start is controllable,
+        so the forward pass is not needed (half of the LPs)."""
+        self.controllable_sets(pd, rows)
+
+    def controllable_sets(self, pd: PathDynamics, rows: SegmentRows) -> tuple[np.ndarray, np.ndarray]:
+        """K_i = [lo_i, hi_i] of s'^2 at every grid point; raises InfeasibleError when the goal
+        cannot be reached from rest at the start."""
+        solver = self.solver
+        n_seg = rows.n_segments
+        nz = 2 + 2 * rows.k
+        lo = np.zeros(n_seg + 1)
+        hi = np.zeros(n_seg + 1)
+        lb = np.full(nz, -INF)
+        ub = np.full(nz, INF)
+        lb[1], ub[1] = 0.0, X_CAP
+        c_max = np.zeros(nz)
+        c_max[1] = -1.0
+        # Where both ends of a segment can be held at rest and rest is controllable at the
+        # next point, rest is controllable here too (u = 0): no LP needed for lo_i. A ratio
+        # below 1 is proven by its (verified) primal point: optimality is not needed here,
+        # and a pose wrongly thought unholdable only costs the LP below.
+        holdable = static_ratios(pd, rows, solver, gap_tol=float("inf")) <= 1.0 - 1e-6
+        for i in range(n_seg - 1, -1, -1):
+            step = np.zeros(nz)
+            step[0], step[1] = 2.0 * rows.delta[i], 1.0
+            C = np.vstack([rows.C[i], step])
+            l_ = np.append(rows.l[i], lo[i + 1])
+            u_ = np.append(rows.u[i], hi[i + 1])
+            top = solver.solve(c_max, C, l_, u_, lb, ub)
+            if not top.feasible:
+                raise infeasible(pd, rows, i, self, solver,
+                                 f"no state at s = {pd.s[i]:.4f} can reach the goal")
+            x_hi = top.z[1]
+            if lo[i + 1] == 0.0 and holdable[i] and holdable[i + 1]:
+                x_lo = 0.0
+            else:
+                bottom = solver.solve(-c_max, C, l_, u_, lb, ub)
+                x_lo = min(bottom.z[1], x_hi) if bottom.feasible else x_hi
+            if 0.0 < x_lo <= NEAR_ZERO * (1.0 + x_hi) and self._rest_ok(C, l_, u_, lb, ub):
+                x_lo = 0.0  # LP round-off around a true zero: rest is in K_i, checked exactly
+            hi[i] = max(x_lo, x_hi * (1.0 - SHRINK))
+            lo[i] = min(hi[i], x_lo * (1.0 + SHRINK))
+        if lo[0] > 0.0:
+            raise infeasible(pd, rows, 0, self, solver,
+                             f"cannot start from rest: controllable speeds at s_start are "
+                             f"s'^2 in [{lo[0]:.4g}, {hi[0]:.4g}]")
+        halted = np.flatnonzero(hi[1:-1] <= 0.0)
+        if halted.size:  # only rest is controllable there: the motion would stop for good
+            i = int(halted[0]) + 1
+            raise infeasible(pd, rows, i, self, solver,
+                             f"the motion comes to a halt at s = {pd.s[i]:.4f} (s' = 0 on a segment)")
+        return lo, hi
+
+    def _forward(self, pd: PathDynamics, rows: SegmentRows, lo: np.ndarray, hi: np.ndarray
+                 ) -> Profile:
+        """Greedy forward pass: the largest s'' that keeps the next state controllable."""
+        solver = self.solver
+        n_seg = rows.n_segments
+        nz = 2 + 2 * rows.k
+        x = np.zeros(n_seg + 1)
+        u = np.zeros(n_seg)
+        nzf = nz - 1  # forward LP: x_i is fixed, variables (u, y_a, y_b)
+        lbf = np.full(nzf, -INF)
+        ubf = np.full(nzf, INF)
+        c_u = np.zeros(nzf)
+        c_u[0] = -1.0
+        for i in range(n_seg):
+            C_full = rows.C[i]
+            shift = C_full[:, 1] * x[i]
+            step = np.zeros(nzf)
+            step[0] = 1.0  # the row x_i + 2 d u in K_i+1, divided by 2 d (well scaled for the LP)
+            two_d = 2.0 * rows.delta[i]
+            C = np.vstack([np.delete(C_full, 1, axis=1), step])
+            l_ = np.append(rows.l[i] - shift, (lo[i + 1] - x[i]) / two_d)
+            u_ = np.append(rows.u[i] - shift, (hi[i + 1] - x[i]) / two_d)
+            res = solver.solve(c_u, C, l_, u_, lbf, ubf)
+            if not res.feasible:
+                raise infeasible(pd, rows, i, self, solver,
+                                 f"forward pass lost the controllable set at s = {pd.s[i]:.4f}")
+            u[i] = res.z[0]
+            x[i + 1] = min(max(x[i] + 2.0 * rows.delta[i] * u[i], lo[i + 1]), hi[i + 1])
+            u[i] = (x[i + 1] - x[i]) / (2.0 * rows.delta[i])
+        x[-1] = 0.0
+        u[-1] = (x[-1] - x[-2]) / (2.0 * rows.delta[-1])
+        return Profile(self.name, pd.s.copy(), x, u,
+                       info={"controllable_lo": lo, "controllable_hi": hi})

@@ -1,0 +1,220 @@
+"""The time-optimal problem along a path, in the form every planner shares.
+
+Along a path q(s), with u = s'' and x = s'^2, the equations of motion are linear in (u, x):
+
+    B tau + J^T lam = a(s) u + b(s) x + c(s),   a = M q_s,  b = M q_ss + C(q, q_s) q_s,  c = g(q)
+
+(the paper's equation 8). With w = (tau, lam) and A = [B, J^T], every solution is
+w = A^+ (a u + b x + c) + N y, y in R^k free (k = 0 for an arm, 3 for the pair: 8 unknowns,
+5 equations). So at each sample s_j the torques, the loop force and both hands' grip wrenches
+are affine in z = (u, x, y), and the bounds are rows  -hi <= P_j z + p0_j <= hi.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from torus_bench.model.dynamics import bar_grip_wrenches, frame_id
+from torus_bench.errors import LimitError
+from torus_bench.model.system import LOOP_SITES, System
+from torus_bench.paths.path import WorkpiecePath, arm_joints
+
+WRENCH_COMPONENTS = ("fx", "fz", "m")
+
+
+@dataclass(frozen=True)
+class Bounds:
+    """Motor limits [N m] (one per actuator) and optional grip bounds per hand:
+    `force_limit` [N] on each force component, `moment_limit` [N m] on the moment."""
+
+    torque_limits: np.ndarray
+    force_limit: float | None = None
+    moment_limit: float | None = None
+
+    @staticmethod
+    def for_system(system: System, force_limit: float | None = None,
+                   moment_limit: float | None = None) -> Bounds:
+        for name, value in (("force_limit", force_limit), ("moment_limit", moment_limit)):
+            if value is not None and (not math.isfinite(value) or value <= 0):
+                raise LimitError(f"{name} must be a finite value > 0, got {value!r}")
+        if system.name != "pair" and (force_limit is not None or moment_limit is not None):
+            raise LimitError("grip bounds apply to the pair: a single arm holds the bar rigidly "
+                             "and its grip carries the whole load")
+        return Bounds(system.torque_limits, force_limit, moment_limit)
+
+    def as_dict(self) -> dict[str, object]:
+        return {"torque_limits": self.torque_limits.tolist(), "force_limit": self.force_limit,
+                "moment_limit": self.moment_limit}
+
+
+@dataclass(frozen=True)
+class PathDynamics:
+    """Everything affine in z = (u, x, y) at samples s (n,).
+
+    tau = T z + t0 (n, p, 2+k); grip = G z + g0 (n, 3 h, 2+k), components (fx, fz, m) per hand
+    in `hands` order, world axes, moment about the grip point; loop force lam = Lf z + lf0.
+    Bounded rows: P z + p0 in [-hi, hi], named by `row_names`.
+    q, q_s, q_ss are the system's generalised coordinates (n, nv); `arm_q` holds each arm's
+    3 joint angles (theta, phi, psi) and derivatives. X, X_s, X_ss: workpiece pose (n, 3).
+    """
+
+    system: str
+    s: np.ndarray
+    k: int
+    T: np.ndarray
+    t0: np.ndarray
+    G: np.ndarray
+    g0: np.ndarray
+    Lf: np.ndarray
+    lf0: np.ndarray
+    P: np.ndarray
+    p0: np.ndarray
+    hi: np.ndarray
+    row_names: tuple[str, ...]
+    actuators: tuple[str, ...]
+    hands: tuple[str, ...]
+    q: np.ndarray
+    q_s: np.ndarray
+    q_ss: np.ndarray
+    arm_q: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]
+    X: np.ndarray
+    X_s: np.ndarray
+    X_ss: np.ndarray
+    A: np.ndarray  # (n, nv, p + m): [B, J^T]
+    rhs: np.ndarray  # (n, nv, 3): columns a, b, c
+
+    @property
+    def n(self) -> int:
+        return int(self.s.size)
+
+    @property
+    def n_rows(self) -> int:
+        return int(self.hi.size)
+
+    def torques(self, z: np.ndarray) -> np.ndarray:
+        return np.einsum("npk,nk->np", self.T, z) + self.t0
+
+    def grips(self, z: np.ndarray) -> np.ndarray:
+        return np.einsum("nrk,nk->nr", self.G, z) + self.g0
+
+    def ratios(self, z: np.ndarray) -> np.ndarray:
+        """|row| / bound for every bounded row at every sample (n, r)."""
+        return np.abs(np.einsum("nrk,nk->nr", self.P, z) + self.p0) / self.hi
+
+
+def _joint_samples(system: System, path: WorkpiecePath, s: np.ndarray,
+                   elbow: dict[str, int] | None):
+    elbow = elbow or {}
+    arm_q = {}
+    for arm in system.arms:
+        samples = arm_joints(path, arm, s, elbow.get(arm))
+        arm_q[arm] = (samples.q, samples.q_s, samples.q_ss)
+    if system.name == "pair":
+        parts = [np.hstack([arm_q["left"][i], arm_q["right"][i][:, :2]]) for i in range(3)]
+    else:
+        parts = list(arm_q[system.arms[0]])
+    return parts[0], parts[1], parts[2], arm_q
+
+
+def _rnea_terms(system: System, q: np.ndarray, q_s: np.ndarray, q_ss: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """rhs columns (a, b, c) per sample, and A = [B, J^T]; one Python loop over samples."""
+    import pinocchio as pin
+
+    model, data = system.pin_model, system.pin_data
+    n, nv = q.shape
+    zero = np.zeros(nv)
+    rhs = np.empty((n, nv, 3))
+    pair = system.name == "pair"
+    A = np.empty((n, nv, system.n_actuators + (2 if pair else 0)))
+    A[:, :, : system.n_actuators] = system.B
+    if pair:
+        ids = tuple(frame_id(system, name) for name in LOOP_SITES)
+        rf = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+    rnea, grav = pin.rnea, pin.computeGeneralizedGravity
+    for j in range(n):
+        qj = q[j]
+        g = grav(model, data, qj)
+        rhs[j, :, 2] = g
+        rhs[j, :, 0] = rnea(model, data, qj, zero, q_s[j]) - g
+        rhs[j, :, 1] = rnea(model, data, qj, q_s[j], q_ss[j]) - g
+        if pair:
+            pin.computeJointJacobians(model, data, qj)
+            Jl = pin.getFrameJacobian(model, data, ids[0], rf) - pin.getFrameJacobian(model, data, ids[1], rf)
+            A[j, :, system.n_actuators:] = Jl[0:3:2].T
+    return rhs, A
+
+
+def path_dynamics(system: System, path: WorkpiecePath, s: np.ndarray, bounds: Bounds,
+                  elbow: dict[str, int] | None = None) -> PathDynamics:
+    """The affine maps and bounded rows at samples s of `path` for `system` at its payload."""
+    s = path.check_s(s)
+    p = system.n_actuators
+    X, X_s, X_ss = path.evaluate(s)
+    q, q_s, q_ss, arm_q = _joint_samples(system, path, s, elbow)
+    rhs, A = _rnea_terms(system, q, q_s, q_ss)
+    # Particular solution and null space of A per sample (batched SVD).
+    U, S, Vt = np.linalg.svd(A)
+    nv, nw = A.shape[1], A.shape[2]
+    rank = min(nv, nw)
+    if np.any(S[:, -1] < 1e-9 * S[:, 0]):
+        j = int(np.argmin(S[:, -1] / S[:, 0]))
+        raise LimitError(f"actuation loses rank at s = {s[j]:.4g} (loop Jacobian singular)")
+    pinv = np.einsum("nji,nj,nkj->nik", Vt[:, :rank], 1.0 / S, U[:, :, :rank])  # (n, nw, nv)
+    W = np.einsum("nwv,nvc->nwc", pinv, rhs)  # columns: u, x, constant
+    N = np.transpose(Vt[:, rank:], (0, 2, 1))  # (n, nw, k)
+    k = nw - rank
+    coef = np.concatenate([W[:, :, :2], N], axis=2)  # (n, nw, 2 + k): w = coef z + W[..., 2]
+    w0 = W[:, :, 2]
+    T, t0 = coef[:, :p], w0[:, :p]
+    Lf, lf0 = coef[:, p:], w0[:, p:]
+    G, g0 = _grip_maps(system, X, X_s, X_ss, coef, w0)
+    rows_P = [T]
+    rows_p0 = [t0]
+    hi = [bounds.torque_limits]
+    names = [f"{a} torque" for a in system.actuator_names]
+    for comp, limit in ((0, bounds.force_limit), (1, bounds.force_limit), (2, bounds.moment_limit)):
+        if limit is None:
+            continue
+        for h, hand in enumerate(system.arms):
+            r = 3 * h + comp
+            rows_P.append(G[:, r:r + 1])
+            rows_p0.append(g0[:, r:r + 1])
+            hi.append(np.array([limit]))
+            names.append(f"{hand} grip {WRENCH_COMPONENTS[comp]}")
+    return PathDynamics(
+        system=system.name, s=s, k=k, T=T, t0=t0, G=G, g0=g0, Lf=Lf, lf0=lf0,
+        P=np.concatenate(rows_P, axis=1), p0=np.concatenate(rows_p0, axis=1),
+        hi=np.concatenate(hi).astype(float), row_names=tuple(names),
+        actuators=system.actuator_names, hands=system.arms, q=q, q_s=q_s, q_ss=q_ss,
+        arm_q=arm_q, X=X, X_s=X_s, X_ss=X_ss, A=A, rhs=rhs,
+    )
+
+
+def _grip_maps(system: System, X: np.ndarray, X_s: np.ndarray, X_ss: np.ndarray,
+               coef: np.ndarray, w0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Grip wrenches are affine in z: evaluate the bar's Newton-Euler at z = 0 and z = e_j."""
+    n, _, nz = coef.shape
+    m = system.payload
+    inertia = m * system.bar.length**2 / 12.0
+    p = system.n_actuators
+    pair = system.name == "pair"
+    k_psi = system.actuator_index("right_psi") if pair else -1
+
+    def grips(z: np.ndarray, with_offset: bool) -> np.ndarray:
+        u, x = z[0], z[1]
+        a_com = X_s[:, :2] * u + X_ss[:, :2] * x
+        alpha_dd = X_s[:, 2] * u + X_ss[:, 2] * x
+        w = coef @ z + (w0 if with_offset else 0.0)
+        right = np.stack([w[:, p], w[:, p + 1], w[:, k_psi]], axis=1) if pair else None
+        g = system.gravity if with_offset else 0.0
+        out = bar_grip_wrenches(m, inertia, g, system.bar.length, X[:, 2], a_com, alpha_dd,
+                                system.arms, right)
+        return np.concatenate([out[h] for h in system.arms], axis=1)
+
+    g0 = grips(np.zeros(nz), True)
+    G = np.stack([grips(np.eye(nz)[j], False) for j in range(nz)], axis=2)
+    return G, g0

@@ -1,0 +1,239 @@
+"""The exact set of feasible (u, x) = (s'', s'^2) at each sample, with the free y eliminated.
+
+At a sample the bounded rows read  -1 <= Pu u + Px x + Py y + p0 <= 1  (scaled by their bounds),
+y in R^k free. A combination mu of the rows with mu^T Py = 0 gives a valid strip in (u, x):
+
+    |mu^T (Pu u + Px x + p0)| <= sum_j |mu_j|,
+
+and by Farkas' lemma the intersection of all such strips is the projection. It suffices to take
+the elementary vectors (circuits) of ker(Py^T): minimal supports, at most k + 1 rows (the dual
+of the zonotope view, where the strips are the facets of the box's image). For every
+(k + 1)-subset of rows, the null vector of its k x (k + 1) block is the cofactor vector (k + 1
+determinants of k x k); when the block has rank k this is that subset's circuit, and every
+circuit of smaller support appears in some rank-k subset as long as Py has rank k (checked).
+Rank-deficient subsets give a cofactor vector of round-off size: dropped.
+
+The 2 C(r, k+1) half-planes are then pruned to the polygon's edges by clipping a box, one
+half-plane at a time, vectorised over samples. For k = 0 (a single arm) the rows are the set.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from torus_bench.errors import LimitError
+from torus_bench.planning.problem import PathDynamics
+
+BOX = 1e8  # [u, x units] half-width of the starting box (toppra's seidel bounds u, x there too)
+DROP_TOL = 1e-9  # cofactor vector below this (relative to Hadamard's bound) = rank-deficient subset
+RANK_TOL = 1e-9  # Py must have rank k: smallest singular value > RANK_TOL * largest
+CLIP_TOL = 1e-12  # a vertex within this (relative) of a line counts as inside
+
+
+@dataclass(frozen=True)
+class Polygons:
+    """F [u, x]^T <= g at each sample: F (n, m, 2), g (n, m). Rows are scaled so that g - F z is
+    in units of the bounds (fraction of a limit). Rows past `count` are padding (0 <= 1); an
+    empty polygon is the single row 0 <= -1."""
+
+    s: np.ndarray
+    F: np.ndarray
+    g: np.ndarray
+    count: np.ndarray
+
+    @property
+    def n(self) -> int:
+        return int(self.s.size)
+
+    @property
+    def empty(self) -> np.ndarray:
+        return np.any((self.g < 0) & np.all(self.F == 0, axis=2), axis=1)
+
+    def margin(self, ux: np.ndarray) -> np.ndarray:
+        """min over rows of g - F [u, x] for points ux (n, M, 2): > 0 inside, < 0 outside."""
+        return np.min(self.g[:, None, :] - np.einsum("nmc,npc->npm", self.F, ux), axis=2)
+
+
+def row_polygons(pd: PathDynamics) -> Polygons:
+    """The bounded rows themselves as half-planes (only for k = 0: no free variable)."""
+    if pd.k != 0:
+        raise LimitError(f"{pd.system} has {pd.k} free internal-force coordinates: use project()")
+    Pn = pd.P / pd.hi[None, :, None]
+    p0n = pd.p0 / pd.hi[None, :]
+    F = np.concatenate([Pn, -Pn], axis=1)
+    g = np.concatenate([1.0 - p0n, 1.0 + p0n], axis=1)
+    return Polygons(pd.s.copy(), F, g, np.full(pd.n, F.shape[1]))
+
+
+def polygons(pd: PathDynamics) -> Polygons:
+    """The feasible (u, x) set at every sample: rows for an arm, the projection for the pair."""
+    return row_polygons(pd) if pd.k == 0 else project(pd)
+
+
+def circuit_strips(pd: PathDynamics) -> tuple[np.ndarray, np.ndarray]:
+    """All half-planes H z <= h (n, q, 2), (n, q) from the circuits of the rows' y-blocks."""
+    n, r, _ = pd.P.shape
+    k = pd.k
+    Pn = pd.P / pd.hi[None, :, None]
+    p0n = pd.p0 / pd.hi[None, :]
+    Py = Pn[:, :, 2:]
+    Py = Py / np.linalg.norm(Py, axis=1, keepdims=True).clip(min=1e-300)  # y columns: unit size
+    if k > 0:
+        sv = np.linalg.svd(Py, compute_uv=False)
+        bad = sv[:, -1] <= RANK_TOL * sv[:, 0]
+        if np.any(bad):
+            j = int(np.argmax(bad))
+            raise LimitError(f"the free internal forces at s = {pd.s[j]:.4g} are not all seen by "
+                             f"a bounded row (rank of the row block < {k}): projection undefined")
+    # Subsets within the first rows (the torques) first: their polygon is a small superset
+    # that retires most other candidates at once (see _edge_rows).
+    subsets = np.array(sorted(itertools.combinations(range(r), k + 1), key=max))  # (q, k + 1)
+    M = Py[:, subsets]  # (n, q, k + 1, k)
+    mu = _cofactors(M)
+    norms = np.linalg.norm(M, axis=3)  # (n, q, k + 1)
+    hadamard = np.prod(norms, axis=2)[..., None] / norms.clip(min=1e-300)
+    keep = np.max(np.abs(mu), axis=2) > DROP_TOL * np.max(hadamard, axis=2)
+    e = np.sum(np.abs(mu), axis=2)
+    mu = np.where(keep[..., None], mu / np.where(keep, e, 1.0)[..., None], 0.0)
+    c = np.einsum("nqj,nqjc->nqc", mu, Pn[:, subsets, :2])  # (n, q, 2)
+    d = np.einsum("nqj,nqj->nq", mu, p0n[:, subsets])
+    # Both sides of strip i are rows 2i, 2i + 1; dropped subsets become 0 <= 1 (never binding).
+    H = np.stack([c, -c], axis=2).reshape(n, -1, 2)
+    h = np.stack([np.where(keep, 1.0 - d, 1.0), np.where(keep, 1.0 + d, 1.0)], axis=2).reshape(n, -1)
+    return H, h
+
+
+def _cofactors(M: np.ndarray) -> np.ndarray:
+    """mu (..., k + 1) with mu^T M = 0 for M (..., k + 1, k): signed k x k minors."""
+    k = M.shape[-1]
+    if k == 3:  # det(a, b, c) = a . (b x c), without LAPACK's per-matrix overhead
+        m = [M[..., i, :] for i in range(4)]
+
+        def det(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
+            return np.einsum("...i,...i->...", a, np.cross(b, c))
+
+        return np.stack([det(m[1], m[2], m[3]), -det(m[0], m[2], m[3]),
+                         det(m[0], m[1], m[3]), -det(m[0], m[1], m[2])], axis=-1)
+    mu = np.empty(M.shape[:-1])
+    for j in range(k + 1):
+        mu[..., j] = (-1) ** j * (np.linalg.det(np.delete(M, j, axis=-2)) if k > 0 else 1.0)
+    return mu
+
+
+def project(pd: PathDynamics) -> Polygons:
+    """The exact projection onto (u, x) of the lifted set at every sample, redundant rows removed."""
+    H, h = circuit_strips(pd)
+    p = pd.T.shape[1]
+    edges = _edge_rows(H, h, first=2 * math.comb(p, pd.k + 1) if p > pd.k else H.shape[1])
+    return _gather(pd.s, H, h, edges)
+
+
+def _edge_rows(H: np.ndarray, h: np.ndarray, first: int) -> list[np.ndarray | None]:
+    """For each sample, the indices of the half-planes that bound the polygon; None where the
+    polygon is empty. Cutting planes: clip a box by the most violated half-plane of each sample
+    until none is violated. A half-plane that holds at every vertex of the current polygon holds
+    on every later (smaller) one: it leaves the candidates for good. Rows [0, first) are cut
+    first, then all the others join."""
+    n, q, _ = H.shape
+    box = np.array([[-BOX, -BOX], [BOX, -BOX], [BOX, BOX], [-BOX, BOX]])
+    V = np.broadcast_to(box, (n, 4, 2)).copy()  # vertices, counter-clockwise
+    L = np.full((n, 4), -1)  # L[:, i]: the row of the edge from V[:, i] to V[:, i + 1] (-1: box)
+    cnt = np.full(n, 4)
+    rows = np.arange(n)
+    scale = (np.linalg.norm(H, axis=2) + np.abs(h)).clip(min=1e-300)
+    # Candidates per sample, compacted as they die: index, normalised row (hx, hy | h).
+    Hx, Hy, hs = H[..., 0] / scale, H[..., 1] / scale, h / scale
+    cand = np.broadcast_to(np.arange(first), (n, first))
+    cx, cy, ch = Hx[:, :first], Hy[:, :first], hs[:, :first]
+    for _ in range(q + 2):
+        worst = np.full(cand.shape, -np.inf)
+        for v in range(V.shape[1]):  # padding vertices repeat vertex 0
+            worst = np.maximum(worst, cx * V[:, v, 0:1] + cy * V[:, v, 1:2] - ch)
+        worst = worst / (1.0 + np.abs(V).max(axis=(1, 2)))[:, None]
+        live = (worst > CLIP_TOL) & (cnt > 0)[:, None]
+        if not live.any():
+            if first == q:
+                break
+            cand = np.concatenate([cand, np.broadcast_to(np.arange(first, q), (n, q - first))], axis=1)
+            cx, cy, ch = (np.concatenate([c, a[:, first:]], axis=1)
+                          for c, a in ((cx, Hx), (cy, Hy), (ch, hs)))
+            first = q
+            continue
+        pick = np.argmax(np.where(live, worst, -np.inf), axis=1)
+        j = cand[rows, pick]
+        active = live[rows, pick]
+        a = np.where(active[:, None], H[rows, j], 0.0)  # inactive samples: 0 <= 1, no cut
+        b = np.where(active, h[rows, j], 1.0)
+        V, L, cnt = _clip(V, L, cnt, a, b, j)
+        live[rows, pick] = False
+        order = np.argsort(~live, axis=1, kind="stable")[:, : max(1, int(live.sum(axis=1).max()))]
+        cand, cx, cy, ch = (np.take_along_axis(arr, order, axis=1) for arr in (cand, cx, cy, ch))
+    else:
+        raise RuntimeError("polygon clipping did not converge")
+    out: list[np.ndarray | None] = []
+    for i in range(n):
+        labels = L[i, : cnt[i]]
+        out.append(np.unique(labels[labels >= 0]) if cnt[i] > 0 else None)
+    return out
+
+
+def _clip(V: np.ndarray, L: np.ndarray, cnt: np.ndarray, a: np.ndarray, b: np.ndarray,
+          label: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Sutherland-Hodgman: cut each convex polygon (V, L, cnt) by a z <= b; label the new edge."""
+    n, m, _ = V.shape
+    idx = np.arange(m)
+    valid = idx[None, :] < cnt[:, None]
+    nxt = np.where(idx[None, :] + 1 < cnt[:, None], idx[None, :] + 1, 0)
+    s = b[:, None] - np.einsum("nc,nmc->nm", a, V)
+    scale = np.abs(b)[:, None] + np.abs(a[:, None, 0] * V[:, :, 0]) + np.abs(a[:, None, 1] * V[:, :, 1])
+    inside = s >= -CLIP_TOL * scale
+    s_n = np.take_along_axis(s, nxt, axis=1)
+    in_n = np.take_along_axis(inside, nxt, axis=1)
+    V_n = np.take_along_axis(V, nxt[..., None], axis=1)
+    cross = inside != in_n
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.clip(s / (s - s_n), 0.0, 1.0)
+    t = np.where(cross, t, 0.0)
+    P = V + t[..., None] * (V_n - V)
+    # Two candidate slots per old edge: its start (if inside), then the crossing point.
+    cand_V = np.stack([V, P], axis=2).reshape(n, 2 * m, 2)
+    cand_L = np.stack([L, np.where(inside, label[:, None], L)], axis=2).reshape(n, 2 * m)
+    keep = (np.stack([inside, cross], axis=2) & valid[..., None]).reshape(n, 2 * m)
+    new_cnt = keep.sum(axis=1)
+    m_new = max(int(new_cnt.max(initial=0)), 1)
+    pos = np.cumsum(keep, axis=1) - 1
+    Vo = np.zeros((n, m_new, 2))
+    Lo = np.full((n, m_new), -1)
+    ri, ci = np.nonzero(keep)
+    Vo[ri, pos[ri, ci]] = cand_V[ri, ci]
+    Lo[ri, pos[ri, ci]] = cand_L[ri, ci]
+    pad = np.arange(m_new)[None, :] >= new_cnt[:, None]
+    Vo = np.where(pad[..., None], Vo[:, :1], Vo)  # padding repeats vertex 0 (max over V unchanged)
+    return Vo, Lo, new_cnt
+
+
+def _gather(s: np.ndarray, H: np.ndarray, h: np.ndarray, edges: list[np.ndarray | None]
+            ) -> Polygons:
+    n = s.size
+    m = max(1, max((e.size for e in edges if e is not None), default=1))
+    F = np.zeros((n, m, 2))
+    g = np.ones((n, m))
+    count = np.zeros(n, dtype=int)
+    for i, e in enumerate(edges):
+        if e is None:  # empty polygon: 0 <= -1
+            g[i, 0] = -1.0
+            count[i] = 1
+            continue
+        F[i, : e.size] = H[i, e]
+        g[i, : e.size] = h[i, e]
+        count[i] = e.size
+    return Polygons(s.copy(), F, g, count)
+
+
+def n_circuit_rows(r: int, k: int) -> int:
+    """How many half-planes circuit_strips() yields before pruning."""
+    return 2 * math.comb(r, k + 1)

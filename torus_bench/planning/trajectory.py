@@ -1,0 +1,220 @@
+"""The planned motion, sampled densely, that checks itself against its bounds.
+
+From a Profile (x = s'^2 on the grid, u = s'' per segment) the trajectory is sampled `fine`
+times per segment (both ends included in the check). Torques and grip wrenches are
+re-evaluated there by inverse dynamics along the path (new Pinocchio calls at the fine
+samples, not interpolated coefficients). For the pair, whose torques are not unique, the
+torque distribution at each segment end is the one with the smallest largest |row|/bound
+(an LP), linearly blended along the segment and projected back onto the equations of motion.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from torus_bench.errors import TorusBenchError
+from torus_bench.planning.lp import LPSolver
+from torus_bench.model.system import System
+from torus_bench.paths.path import WorkpiecePath
+from torus_bench.planning.planners.base import Profile, minimax_ratios
+from torus_bench.planning.segments import SegmentRows
+from torus_bench.planning.problem import Bounds, PathDynamics, path_dynamics
+
+ACTIVE_TOL = 5e-3  # a bound counts as active at |row| >= (1 - 0.5%) of it
+CHECK_TOL = 1e-3  # the plan must keep max |row|/bound <= 1 + 1e-3 on the fine grid
+
+
+class LimitViolation(TorusBenchError):
+    def __init__(self, what: str, ratio: float, s: float) -> None:
+        self.what, self.ratio, self.s = what, ratio, s
+        super().__init__(f"{what} reaches {ratio:.5f} of its bound at s = {s:.4f} "
+                         f"(allowed 1 + {CHECK_TOL:g})")
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """Time-parameterised rest-to-rest motion. Arrays over M fine samples unless named grid_*:
+    `fine` + 1 samples per segment, both ends included, so a segment join appears twice (same
+    t and s, each side with its own s'').
+
+    t [s], s, sd = s' [1/s], sdd = s'' [1/s^2]; q, qd, qdd: generalised coordinates;
+    arm_q: per arm (M, 3) angles theta, phi, psi [rad]; tau (M, p) [N m]; grip (M, 3 h):
+    (fx [N], fz [N], m [N m]) per hand on the bar; ratios (M, r) |row|/bound of the bounded
+    rows named `row_names`; active_count (M,) number of rows within ACTIVE_TOL of their bound.
+    """
+
+    planner: str
+    system: str
+    payload: float
+    bounds: Bounds
+    gridpoints: int
+    duration: float
+    grid_s: np.ndarray
+    grid_x: np.ndarray
+    grid_u: np.ndarray
+    mvc: np.ndarray | None
+    t: np.ndarray
+    s: np.ndarray
+    sd: np.ndarray
+    sdd: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    arm_q: dict[str, np.ndarray]
+    arm_qd: dict[str, np.ndarray]
+    tau: np.ndarray
+    grip: np.ndarray
+    ratios: np.ndarray
+    row_names: tuple[str, ...]
+    actuators: tuple[str, ...]
+    hands: tuple[str, ...]
+    min_active_theory: int
+    fine: int
+    solve_time: float
+    timings: dict[str, float] = field(default_factory=dict)
+    info: dict[str, object] = field(default_factory=dict)
+
+    @property
+    def max_torque_ratio(self) -> float:
+        return float(np.max(np.abs(self.tau) / self.bounds.torque_limits))
+
+    @property
+    def max_force(self) -> float | None:
+        """Largest grip force component of any hand [N] (None for single arms)."""
+        if self.system != "pair":
+            return None
+        forces = self.grip.reshape(len(self.t), -1, 3)[:, :, :2]
+        return float(np.max(np.abs(forces)))
+
+    @property
+    def max_force_ratio(self) -> float | None:
+        if self.bounds.force_limit is None or self.system != "pair":
+            return None
+        return float(self.max_force / self.bounds.force_limit)
+
+    @property
+    def max_ratio(self) -> float:
+        return float(np.max(self.bound_ratios()))
+
+    def bound_ratios(self) -> np.ndarray:
+        """|row| / bound (M, r) recomputed from the torques and grip wrenches this trajectory
+        carries, rows in `row_names` order (the order of problem.path_dynamics). At build time
+        it equals `ratios`; a trajectory whose tau or grip were changed afterwards is judged
+        by what it now commands, not by the stored ratios."""
+        cols = [np.abs(self.tau) / self.bounds.torque_limits]
+        limits = (self.bounds.force_limit, self.bounds.force_limit, self.bounds.moment_limit)
+        for comp, limit in enumerate(limits):
+            if limit is None:
+                continue
+            for h in range(len(self.hands)):
+                cols.append(np.abs(self.grip[:, 3 * h + comp:3 * h + comp + 1]) / limit)
+        return np.hstack(cols)
+
+    @property
+    def active(self) -> np.ndarray:
+        """(M, r) which bounded rows (`row_names`) are within ACTIVE_TOL of their bound."""
+        return self.bound_ratios() >= 1.0 - ACTIVE_TOL
+
+    @property
+    def active_count(self) -> np.ndarray:
+        """(M,) how many bounded rows are active at each sample."""
+        return self.active.sum(axis=1)
+
+    @property
+    def saturated_fraction(self) -> float:
+        """Share of the duration with at least 1 + p - d active bounds (Bobrow & McCarthy)."""
+        ok = self.active_count >= self.min_active_theory
+        dt = np.diff(self.t)
+        mid = ok[:-1] & ok[1:]
+        return float(np.sum(dt[mid]) / self.duration) if self.duration > 0 else 0.0
+
+    def check(self, tol: float = CHECK_TOL) -> None:
+        """Raise LimitViolation if any bounded row exceeds 1 + tol on the fine grid."""
+        ratios = self.bound_ratios()
+        worst = np.unravel_index(int(np.argmax(ratios)), ratios.shape)
+        ratio = float(ratios[worst])
+        if ratio > 1.0 + tol:
+            raise LimitViolation(self.row_names[worst[1]], ratio, float(self.s[worst[0]]))
+
+    def phase_plane(self) -> tuple[np.ndarray, np.ndarray]:
+        """(s, s') of the trajectory on the planning grid."""
+        return self.grid_s, np.sqrt(np.maximum(self.grid_x, 0.0))
+
+
+def segment_times(s: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """Time of each segment with constant s'': 2 ds / (s'_i + s'_i+1)."""
+    sd = np.sqrt(np.maximum(x, 0.0))
+    denom = sd[:-1] + sd[1:]
+    if np.any(denom <= 0):
+        raise TorusBenchError("profile stands still on a segment (s' = 0 at both ends)")
+    return 2.0 * np.diff(s) / denom
+
+
+def _end_distributions(pd: PathDynamics, rows: SegmentRows, profile: Profile,
+                       solver: LPSolver) -> tuple[np.ndarray, np.ndarray]:
+    """w = (tau, lam) at the start (a) and end (b) of each segment: the minimax-ratio y."""
+    coef = np.concatenate([pd.T, pd.Lf], axis=1)
+    w0 = np.concatenate([pd.t0, pd.lf0], axis=1)
+    n_seg = rows.n_segments
+    idx = np.concatenate([np.arange(n_seg), np.arange(1, n_seg + 1)])  # sample of each end
+    fixed = np.stack([np.tile(profile.u, 2), profile.x[idx]], axis=1)
+    # any near-minimax y will do: the fine-grid check judges the torques actually chosen
+    _, y = minimax_ratios(rows.Cp[idx], rows.up[idx], fixed, solver, gap_tol=1e-3)
+    w = np.einsum("nwk,nk->nw", coef[idx], np.concatenate([fixed, y], axis=1)) + w0[idx]
+    return w[:n_seg], w[n_seg:]
+
+
+def build_trajectory(system: System, path: WorkpiecePath, pd: PathDynamics, rows: SegmentRows,
+                     profile: Profile, bounds: Bounds, *, fine: int = 10, solve_time: float = 0.0,
+                     solver: LPSolver | None = None, elbow: dict[str, int] | None = None,
+                     timings: dict[str, float] | None = None) -> Trajectory:
+    solver = solver or LPSolver()
+    s_grid, x_grid, u_grid = profile.s, profile.x, profile.u
+    n_seg = u_grid.size
+    seg_t = segment_times(s_grid, x_grid)
+    t_grid = np.concatenate([[0.0], np.cumsum(seg_t)])
+    # fine samples: segment i, theta = j / fine, j = 0..fine (both ends, for the check)
+    theta = np.linspace(0.0, 1.0, fine + 1)
+    seg = np.repeat(np.arange(n_seg), fine + 1)
+    th = np.tile(theta, n_seg)
+    s_f = s_grid[seg] + th * (s_grid[seg + 1] - s_grid[seg])
+    s_f = np.clip(s_f, s_grid[0], s_grid[-1])
+    x_f = np.maximum(x_grid[seg] + 2.0 * u_grid[seg] * (s_f - s_grid[seg]), 0.0)
+    sd_f = np.sqrt(x_f)
+    sd_i = np.sqrt(np.maximum(x_grid[seg], 0.0))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        dt = np.where(sd_i + sd_f > 0, 2.0 * (s_f - s_grid[seg]) / (sd_i + sd_f), 0.0)
+    t_f = t_grid[seg] + dt
+    u_f = u_grid[seg]
+    fd = path_dynamics(system, path, s_f, bounds, elbow)
+    z_ux = np.stack([u_f, x_f], axis=1)
+    if pd.k:
+        wa, wb = _end_distributions(pd, rows, profile, solver)
+        w_lin = (1.0 - th)[:, None] * wa[seg] + th[:, None] * wb[seg]
+        coef = np.concatenate([fd.T, fd.Lf], axis=1)
+        w0 = np.concatenate([fd.t0, fd.lf0], axis=1)
+        part = np.einsum("nwk,nk->nw", coef[:, :, :2], z_ux) + w0
+        y = np.einsum("nwk,nw->nk", coef[:, :, 2:], w_lin - part)  # N orthonormal
+        z = np.concatenate([z_ux, y], axis=1)
+    else:
+        z = z_ux
+    tau = fd.torques(z)
+    grip = fd.grips(z)
+    ratios = fd.ratios(z)
+    qd = fd.q_s * sd_f[:, None]
+    qdd = fd.q_s * u_f[:, None] + fd.q_ss * x_f[:, None]
+    arm_q = {arm: v[0] for arm, v in fd.arm_q.items()}
+    arm_qd = {arm: v[1] * sd_f[:, None] for arm, v in fd.arm_q.items()}
+    d = 3  # degrees of freedom: an arm has 3 joints, the closed pair 5 joints - 2 loop rows
+    traj = Trajectory(
+        planner=profile.planner, system=system.name, payload=system.payload, bounds=bounds,
+        gridpoints=s_grid.size, duration=float(t_grid[-1]), grid_s=s_grid, grid_x=x_grid,
+        grid_u=u_grid, mvc=profile.mvc, t=t_f, s=s_f, sd=sd_f, sdd=u_f, q=fd.q, qd=qd, qdd=qdd,
+        arm_q=arm_q, arm_qd=arm_qd, tau=tau, grip=grip, ratios=ratios, row_names=fd.row_names,
+        actuators=fd.actuators, hands=fd.hands,
+        min_active_theory=1 + system.n_actuators - d, fine=fine, solve_time=solve_time,
+        timings=dict(timings or {}), info=dict(profile.info),
+    )
+    return traj

@@ -1,0 +1,418 @@
+"""Rerun recordings of a validated case: planned against simulated, one shared timeline.
+
+Import cost: Rerun is imported inside the functions only. A recording is written straight to an
+`.rrd` file (no viewer), atomically, with a blueprint that lays out the views:
+
+    world/planned/{left_arm,right_arm,bar}, world/sim/...   arms and bar in the x-z plane
+    world/path                                              the bar centre's path (static)
+    joints/<joint>/{planned,sim}                            joint angles [rad]
+    torque/<motor>/{planned,applied,limit_hi,limit_lo}      motor torques [N m]
+    grip/<hand>/<fx|fz|m>/{planned,sim[,bound_hi,bound_lo]} hands' wrenches on the bar
+    phase/{mvc,trajectory,now}                              the (s, s') phase plane
+    saturation/{plan,sim,theory}                            active-bound counts
+
+Timeline "time" (seconds from the start of the motion). Planned series are logged at the
+plan's fine samples (a segment join appears twice, at the same time), simulated ones at every
+replay step, and the 3-D frames at FRAME_RATE. The phase plane is drawn in 3-D with x = s and
+z = s' scaled so that both span [0, 1] (the view's name says so).
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from torus_bench.report.files import atomic_path
+from torus_bench.model.system import System
+
+TIMELINE = "time"
+FRAME_RATE = 100.0  # [1/s] 3-D frames of the arms
+MVC_VIEW_FACTOR = 2.5  # the phase plane shows the MVC up to this multiple of the top speed
+FOV_Y = 55.0  # [deg] vertical field of view of Rerun 0.41's 3-D view (fits its screenshots)
+PHASE_WIDTH = 1.4  # the phase plane is drawn 1.4 wide (s) by 1 high (s'), like a plot
+GHOST_OFFSET = 0.015  # [m] the planned ghost is drawn this far behind (+y) the simulated arms
+GHOST_RADIUS, SIM_RADIUS = 0.016, 0.008  # [m] so the simulated arm stays in front of the ghost
+
+# Colours. Planned: a wide, pale band; simulated (MuJoCo): a thin, dark line of the same hue on
+# top of it (the two agree to well under a line width, so the band shows the plan, the line the
+# replay). Each joint (and its motor) has its own hue; bounds and limits are red everywhere.
+JOINT_RGB = {"theta": (31, 119, 180), "phi": (255, 127, 14), "psi": (44, 160, 44)}
+GRIP_RGB = {"fx": (31, 119, 180), "fz": (255, 127, 14), "m": (148, 103, 189)}
+LIMIT_RGBA = (214, 39, 40, 255)
+PLANNED_RGBA = (185, 185, 185, 255)  # 3-D: the planned arms, a wide light-grey ghost
+SIM_RGBA = {"left": (31, 90, 180, 255), "right": (30, 140, 60, 255), "bar": (230, 130, 20, 255)}
+PHASE_RGBA = {"trajectory": (31, 119, 180, 255), "mvc": (214, 39, 40, 255),
+              "controllable": (120, 120, 120, 255), "axes": (90, 90, 90, 255)}
+
+
+def _band(rgb: tuple[int, ...]) -> tuple[int, int, int, int]:
+    return (rgb[0], rgb[1], rgb[2], 110)
+
+
+def _line(rgb: tuple[int, ...]) -> tuple[int, int, int, int]:
+    return (int(0.75 * rgb[0]), int(0.75 * rgb[1]), int(0.75 * rgb[2]), 255)
+
+
+def _joint_rgb(name: str) -> tuple[int, int, int]:
+    return JOINT_RGB.get(name.rsplit("_", 1)[-1], (100, 100, 100))
+
+
+@dataclass(frozen=True)
+class RecordingInfo:
+    """What was written: file, entity paths with the number of rows logged on each, frames."""
+
+    path: Path
+    entities: dict[str, int] = field(default_factory=dict)
+    frames: int = 0
+
+    def to_dict(self) -> dict[str, object]:
+        return {"path": str(self.path), "frames": self.frames, "entities": dict(self.entities)}
+
+
+def arm_points(system: System, q: np.ndarray) -> dict[str, np.ndarray]:
+    """Polylines (K, n, 3) per arm (base, elbow, wrist) and of the bar (left end, right end),
+    by MuJoCo kinematics at joint samples q (K, nv)."""
+    import mujoco
+
+    m = system.mj_model
+    d = mujoco.MjData(m)
+    parts: dict[str, list[int | tuple[str, int]]] = {}
+    for arm in system.arms:
+        parts[f"{arm}_arm"] = [("body", m.body(f"{arm}_K").id), ("body", m.body(f"{arm}_L").id),
+                               ("site", m.site(f"{arm}_wrist").id)]
+    parts["bar"] = [("site", m.site("bar_left_end").id), ("site", m.site("bar_right_end").id)]
+    out = {name: np.empty((len(q), len(items), 3)) for name, items in parts.items()}
+    for k, qk in enumerate(q):
+        d.qpos[:] = qk
+        mujoco.mj_kinematics(m, d)
+        for name, items in parts.items():
+            for j, (kind, idx) in enumerate(items):  # type: ignore[misc]
+                out[name][k, j] = d.xpos[idx] if kind == "body" else d.site_xpos[idx]
+    return out
+
+
+def camera_xz(lo: np.ndarray, hi: np.ndarray, *, aspect: float = 1.3,
+              margin: float = 1.15) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+    """Eye position and look target of a camera on the -y side looking along +y (so x points
+    right and z up on screen) that frames the x-z box [lo, hi] (x, z) in a view of the given
+    width / height, with the Rerun view's vertical field of view FOV_Y."""
+    cx, cz = 0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1])
+    half_w, half_h = 0.5 * margin * (hi[0] - lo[0]), 0.5 * margin * (hi[1] - lo[1])
+    tan = np.tan(np.radians(FOV_Y) / 2.0)
+    dist = max(half_h / tan, half_w / (tan * aspect), 0.2)
+    return (float(cx), float(-dist), float(cz)), (float(cx), 0.0, float(cz))
+
+
+def _arm_joints(system: System, arm: str) -> list[str]:
+    return [j for j in system.joint_names if j.startswith(f"{arm}_")]
+
+
+def _blueprint(system: System, traj: Any, rep: Any | None, world_box: tuple[np.ndarray, np.ndarray],
+               phase_box: tuple[np.ndarray, np.ndarray]) -> Any:
+    """Left: the arms in the x-z plane, the phase plane, a short key. Right: joint angles per
+    arm and the tracking error; one torque plot per motor (grid); grip wrenches per hand and
+    the active-bound count. All time series share the timeline."""
+    import rerun as rr
+    import rerun.blueprint as rrb
+
+    def xz_view(origin: str, name: str, box: tuple[np.ndarray, np.ndarray], spacing: float,
+                aspect: float) -> Any:
+        position, target = camera_xz(*box, aspect=aspect)
+        # the grid lies in a plane just behind the drawing (y = +0.05), so it does not cover it
+        grid = rrb.LineGrid3D(visible=True, spacing=spacing, plane=rr.components.Plane3D((0, 1, 0), 0.05),
+                              color=(200, 200, 200, 120), stroke_width=1.0)
+        return rrb.Spatial3DView(origin=origin, name=name, line_grid=grid,
+                                 eye_controls=rrb.EyeControls3D(position=position, look_target=target,
+                                                                eye_up=(0.0, 0.0, 1.0)))
+
+    legend = rrb.PlotLegend(corner=rrb.Corner2D.RightTop)
+    no_legend = rrb.PlotLegend(visible=False)
+    sim = "MuJoCo" if rep is not None else "no replay"
+    key = "theta blue, phi orange, psi green"
+    joints = {arm: rrb.TimeSeriesView(origin="joints", plot_legend=no_legend,
+                                      contents=[f"$origin/{j}/**" for j in _arm_joints(system, arm)],
+                                      name=f"{arm} arm joint angles [rad]: {key}")
+              for arm in system.arms}
+    tracking = {}
+    if rep is not None:  # the peak in the name: small plots show no labels on their y axis
+        err = 1e3 * np.abs(np.nan_to_num(rep.qpos - rep.ref.q, nan=np.inf))
+        for arm in system.arms:
+            cols = [system.joint_names.index(j) for j in _arm_joints(system, arm)]
+            tracking[arm] = rrb.TimeSeriesView(
+                origin="tracking", plot_legend=no_legend,
+                contents=[f"$origin/{system.joint_names[c]}" for c in cols],
+                name=f"{arm} arm tracking error [mrad], peak {float(np.max(err[:, cols])):.3g}: {key}")
+    limits = system.model_torque_limits
+    torques = {
+        motor: rrb.TimeSeriesView(origin=f"torque/{motor}", plot_legend=no_legend,
+                                  name=f"{motor} torque [N m]: plan {np.min(traj.tau[:, k]):.3g} to "
+                                       f"{np.max(traj.tau[:, k]):.3g}, limits ±{float(limits[k]):g} red",
+                                  axis_y=rrb.ScalarAxis(range=(-1.1 * float(limits[k]),
+                                                               1.1 * float(limits[k]))))
+        for k, motor in enumerate(traj.actuators)
+    }
+    bound = traj.bounds.force_limit
+    grips = {}
+    for h, hand in enumerate(traj.hands):
+        values = traj.grip[:, 3 * h:3 * h + 3]
+        lo, hi = float(np.min(values, initial=0.0)), float(np.max(values, initial=0.0))
+        if bound is not None:
+            lo, hi = min(lo, -bound), max(hi, bound)
+        pad = 0.08 * max(hi - lo, 1.0)
+        grips[hand] = rrb.TimeSeriesView(
+            origin=f"grip/{hand}", plot_legend=no_legend, axis_y=rrb.ScalarAxis(range=(lo - pad, hi + pad)),
+            name=f"{hand} hand's wrench on the bar: fx [N] blue, fz [N] orange, m [N m] purple"
+                 + (f"; force limit ±{bound:g} N red" if bound is not None else ""))
+    n_max = int(max(np.max(traj.active_count, initial=0), traj.min_active_theory,
+                    np.max(rep.active, initial=0) if rep is not None else 0))
+    saturation = rrb.TimeSeriesView(origin="saturation", plot_legend=legend,
+                                    name=f"active bounds (theory: at least 1 + p - d = "
+                                         f"{traj.min_active_theory})",
+                                    axis_y=rrb.ScalarAxis(range=(-0.2, n_max + 0.5)))
+    # Two plot columns at most: narrower plots lose their time-axis labels (steps of 10^n).
+    arms = list(system.arms)
+    if len(arms) == 2:
+        rows = [[joints[a] for a in arms]]
+        rows += [[torques[f"{a}_{j}"] for a in arms] for j in ("theta", "phi", "psi")]
+        rows += [[grips[a] for a in arms if a in grips], [tracking.get(a) for a in arms]]
+    else:
+        a = arms[0]
+        rows = [[joints[a], tracking.get(a)], [torques[f"{a}_theta"], torques[f"{a}_phi"]],
+                [torques[f"{a}_psi"], *grips.values()]]
+    plots = [rrb.Horizontal(*views) for row in rows if (views := [v for v in row if v is not None])]
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Vertical(
+                xz_view("world", f"x-z plane [m]: {sim} in colour, plan as grey ghost",
+                        world_box, 0.1, 1.2),
+                xz_view("phase", "phase plane s' over s: trajectory blue, MVC red, "
+                        "controllable grey", phase_box, 0.1, 1.2),
+                saturation,
+                rrb.TextDocumentView(origin="description", name="case"),
+                row_shares=[3.0, 2.5, 1.3, 0.9],
+            ),
+            rrb.Vertical(*plots),
+            column_shares=[1, 2],
+        ),
+        collapse_panels=True,
+    )
+
+
+def _description(title: str, system: System, traj: Any, rep: Any | None) -> str:
+    lines = [f"**{title}**: {traj.system}, payload {traj.payload:g} kg, planner {traj.planner}, "
+             f"T = {traj.duration:.4f} s" + (f", force limit {traj.bounds.force_limit:g} N"
+                                             if traj.bounds.force_limit is not None else ""),
+             "Plots: pale band = plan, thin line = MuJoCo (feedforward + PD), red = limits."]
+    if rep is None:
+        lines[-1] = "Plan only (no replay). Plots: pale band = plan, red = limits and bounds."
+    return "\n\n".join(lines)
+
+
+def record_case(path: str | os.PathLike[str], system: System, traj: Any, rep: Any | None = None,
+                *, title: str = "", frame_rate: float = FRAME_RATE) -> RecordingInfo:
+    """Write the recording of one case (plan `traj`, replay `rep` or None) to `path` (.rrd)."""
+    import rerun as rr
+
+    from torus_bench.sim.reference import ReferenceSignal
+
+    target = Path(path)
+    entities: dict[str, int] = {}
+
+    # --- geometry first: the blueprint's cameras frame it -----------------------------------
+    frames = np.arange(0.0, traj.duration + 0.5 / frame_rate, 1.0 / frame_rate)
+    frames = np.minimum(frames, traj.duration)
+    ref = ReferenceSignal(traj).at(frames)
+    planned = arm_points(system, ref.q)
+    simulated = None
+    if rep is not None:
+        idx = np.clip(np.round(frames / rep.timestep).astype(int), 0, len(rep.t) - 1)
+        simulated = arm_points(system, np.nan_to_num(rep.qpos[idx]))
+    xz = np.concatenate([pts.reshape(-1, 3)[:, [0, 2]] for pts in planned.values()])
+    world_box = (xz.min(axis=0), xz.max(axis=0))
+
+    s0, s1 = float(traj.grid_s[0]), float(traj.grid_s[-1])
+    top = max(float(np.max(traj.sd)), 1e-12)
+    s_grid, sd_grid = traj.phase_plane()
+    mvc = None
+    if traj.mvc is not None:
+        x_mvc = np.asarray(traj.mvc, float)
+        mvc = np.where(x_mvc >= 0.0, np.sqrt(np.clip(x_mvc, 0.0, None)), np.nan)
+        finite = mvc[np.isfinite(mvc)]
+        if finite.size:
+            top = max(top, min(float(finite.max()), MVC_VIEW_FACTOR * top))
+    phase_box = (np.array([-0.08, -0.16]), np.array([PHASE_WIDTH + 0.08, 1.08]))
+
+    def phase_xyz(s: np.ndarray, sd: np.ndarray) -> np.ndarray:
+        """The phase plane drawn in the x-z plane: x = s / s_end, z = s' / (shown top)."""
+        return np.column_stack([PHASE_WIDTH * (s - s0) / (s1 - s0), np.zeros_like(s), sd / top])
+
+    def phase_strips(s: np.ndarray, sd: np.ndarray) -> list[np.ndarray]:
+        """The curve split where it is undefined or leaves the view (above the shown top)."""
+        ok = np.isfinite(sd) & (sd <= top * (1.0 + 1e-9))
+        cuts = np.flatnonzero(np.diff(ok.astype(int))) + 1
+        pieces = zip(np.split(s, cuts), np.split(sd, cuts), np.split(ok, cuts), strict=True)
+        return [phase_xyz(a, b) for a, b, k in pieces if k[0] and a.size > 1]
+
+    rec = rr.RecordingStream("torus_bench", recording_id=title or target.stem)
+    with atomic_path(target) as tmp:
+        rec.save(str(tmp), default_blueprint=_blueprint(system, traj, rep, world_box, phase_box))
+
+        def series(entity: str, t: np.ndarray, values: np.ndarray) -> None:
+            rec.send_columns(entity, indexes=[rr.TimeColumn(TIMELINE, duration=np.asarray(t, float))],
+                             columns=rr.Scalars.columns(scalars=np.asarray(values, float)))
+            entities[entity] = entities.get(entity, 0) + int(len(t))
+
+        def style(entity: str, color: tuple[int, ...], name: str, width: float = 1.5) -> None:
+            rec.log(entity, rr.SeriesLines(colors=[color], names=[name], widths=[width]), static=True)
+
+        def planned_style(entity: str, rgb: tuple[int, ...], name: str) -> None:
+            style(entity, _band(rgb), name, 5.0)
+
+        def sim_style(entity: str, rgb: tuple[int, ...], name: str) -> None:
+            style(entity, _line(rgb), name, 1.5)
+
+        rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+        rec.log("world/planned", rr.Transform3D(translation=(0.0, GHOST_OFFSET, 0.0)), static=True)
+        rec.log("phase", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+        rec.log("description", rr.TextDocument(_description(title or target.stem, system, traj, rep),
+                                               media_type=rr.MediaType.MARKDOWN), static=True)
+        # --- joints, torques, grips, saturation -------------------------------------
+        t_plan = traj.t
+        t_sim = rep.t if rep is not None else None
+        t_step = rep.t[:-1] if rep is not None else None
+        for j, joint in enumerate(system.joint_names):
+            base, rgb = f"joints/{joint}", _joint_rgb(joint)
+            planned_style(f"{base}/planned", rgb, f"{joint} plan")
+            series(f"{base}/planned", t_plan, traj.q[:, j])
+            if rep is not None:
+                sim_style(f"{base}/sim", rgb, f"{joint} MuJoCo")
+                series(f"{base}/sim", t_sim, rep.qpos[:, j])
+                style(f"tracking/{joint}", _line(rgb), joint, 1.2)
+                series(f"tracking/{joint}", t_sim, 1e3 * (rep.qpos[:, j] - rep.ref.q[:, j]))
+        ends = np.array([0.0, traj.duration])
+        for k, motor in enumerate(traj.actuators):
+            base, rgb = f"torque/{motor}", _joint_rgb(motor)
+            limit = float(system.model_torque_limits[k])
+            planned_style(f"{base}/planned", rgb, "plan")
+            series(f"{base}/planned", t_plan, traj.tau[:, k])
+            for sign, name in ((1.0, "limit_hi"), (-1.0, "limit_lo")):
+                style(f"{base}/{name}", LIMIT_RGBA, f"limit {sign * limit:+g}", 1.2)
+                series(f"{base}/{name}", ends, np.full(2, sign * limit))
+            if rep is not None:
+                sim_style(f"{base}/applied", rgb, "applied (ff + PD, clipped)")
+                series(f"{base}/applied", t_step, rep.ctrl[:, k])
+        bound = traj.bounds.force_limit
+        for h, hand in enumerate(traj.hands):
+            for c, comp in enumerate(("fx", "fz", "m")):
+                base, rgb = f"grip/{hand}/{comp}", GRIP_RGB[comp]
+                unit = "N m" if comp == "m" else "N"
+                planned_style(f"{base}/planned", rgb, f"{comp} plan [{unit}]")
+                series(f"{base}/planned", t_plan, traj.grip[:, 3 * h + c])
+                if rep is not None:
+                    sim_style(f"{base}/sim", rgb, f"{comp} MuJoCo [{unit}]")
+                    series(f"{base}/sim", t_step, rep.grip[:, 3 * h + c])
+                if bound is not None and comp != "m":
+                    for sign, name in ((1.0, "bound_hi"), (-1.0, "bound_lo")):
+                        style(f"{base}/{name}", LIMIT_RGBA, f"force limit ±{bound:g} N", 1.2)
+                        series(f"{base}/{name}", ends, np.full(2, sign * bound))
+        planned_style("saturation/plan", (31, 119, 180), "active bounds, plan")
+        series("saturation/plan", t_plan, traj.active_count)
+        style("saturation/theory", (*LIMIT_RGBA[:3], 90), "1 + p - d", 8.0)
+        series("saturation/theory", ends, np.full(2, float(traj.min_active_theory)))
+        if rep is not None:
+            sim_style("saturation/sim", (31, 119, 180), "active bounds, MuJoCo")
+            series("saturation/sim", t_step, rep.active)
+
+        # --- phase plane (static curves, moving marker) -----------------------------
+        rec.log("phase/trajectory", rr.LineStrips3D([phase_xyz(s_grid, sd_grid)],
+                                                    colors=[PHASE_RGBA["trajectory"]], radii=[0.006]),
+                static=True)
+        entities["phase/trajectory"] = 1
+        if mvc is not None:
+            ok = np.isfinite(mvc)
+            rec.log("phase/mvc", rr.LineStrips3D(phase_strips(s_grid, mvc),
+                                                 colors=[PHASE_RGBA["mvc"]], radii=[0.006]), static=True)
+            entities["phase/mvc"] = 1
+            if not ok.all():
+                rec.log("phase/mvc_none", rr.Points3D(phase_xyz(s_grid[~ok], np.zeros(int(np.sum(~ok)))),
+                                                      colors=[PHASE_RGBA["mvc"]], radii=[0.012]),
+                        static=True)
+        hi = traj.info.get("controllable_hi") if isinstance(traj.info, dict) else None
+        if isinstance(hi, np.ndarray) and hi.shape == s_grid.shape:
+            ctrl_sd = np.sqrt(np.maximum(hi, 0.0))
+            rec.log("phase/controllable_hi", rr.LineStrips3D(phase_strips(s_grid, ctrl_sd),
+                                                             colors=[PHASE_RGBA["controllable"]],
+                                                             radii=[0.003]), static=True)
+        axes = np.array([[[0, 0, 0], [PHASE_WIDTH + 0.04, 0, 0]], [[0, 0, 0], [0, 0, 1.04]]])
+        rec.log("phase/axes", rr.LineStrips3D(axes, colors=[PHASE_RGBA["axes"]], radii=[0.003]),
+                static=True)
+        ticks_s = [s0, 0.5 * (s0 + s1), s1]
+        ticks_sd = [float(np.max(traj.sd)), top] if top > 1.05 * float(np.max(traj.sd)) else [top]
+        tick_pts = [[PHASE_WIDTH * (s - s0) / (s1 - s0), 0.0, -0.04] for s in ticks_s]
+        tick_pts += [[-0.05, 0.0, v / top] for v in ticks_sd]
+        labels = [f"s={s:.3g}" for s in ticks_s] + [f"s'={v:.3g} 1/s" for v in ticks_sd]
+        rec.log("phase/ticks", rr.Points3D(tick_pts, labels=labels, colors=[PHASE_RGBA["axes"]],
+                                           radii=[0.008], show_labels=True), static=True)
+
+        # --- arms in the x-z plane -----------------------------------------------------
+        centre = 0.5 * (planned["bar"][:, 0] + planned["bar"][:, 1])
+        rec.log("world/path", rr.LineStrips3D([centre], colors=[(120, 120, 120, 255)], radii=[0.003]),
+                static=True)
+        entities["world/path"] = 1
+        bases = [planned[f"{arm}_arm"][0, 0] for arm in system.arms]
+        rec.log("world/bases", rr.Points3D(bases, labels=[f"{arm} base" for arm in system.arms],
+                                           colors=[(60, 60, 60, 255)], radii=[0.02], show_labels=True),
+                static=True)
+        for f, t in enumerate(frames):
+            rec.set_time(TIMELINE, duration=float(t))
+            for name, pts in planned.items():
+                rec.log(f"world/planned/{name}", rr.LineStrips3D([pts[f]], colors=[PLANNED_RGBA],
+                                                                 radii=[GHOST_RADIUS]))
+                entities[f"world/planned/{name}"] = entities.get(f"world/planned/{name}", 0) + 1
+            if simulated is not None:
+                for name, pts in simulated.items():
+                    color = SIM_RGBA["bar"] if name == "bar" else SIM_RGBA[name.split("_")[0]]
+                    rec.log(f"world/sim/{name}", rr.LineStrips3D([pts[f]], colors=[color],
+                                                             radii=[SIM_RADIUS]))
+                    entities[f"world/sim/{name}"] = entities.get(f"world/sim/{name}", 0) + 1
+            rec.log("phase/now", rr.Points3D(phase_xyz(ref.s[f:f + 1], ref.sd[f:f + 1]),
+                                             colors=[PHASE_RGBA["trajectory"]], radii=[0.02]))
+            entities["phase/now"] = entities.get("phase/now", 0) + 1
+        rec.flush()
+        rec.disconnect()
+    return RecordingInfo(target, entities, int(frames.size))
+
+
+def read_recording(path: str | os.PathLike[str]) -> dict[str, list[Any]]:
+    """The data chunks of an .rrd grouped by entity path (no leading '/'; pyarrow record
+    batches), for tests and inspection, via `rr.chunk.RrdReader(path).stream().to_chunks()`."""
+    import rerun as rr
+
+    out: dict[str, list[Any]] = {}
+    for chunk in rr.chunk.RrdReader(str(path)).stream().to_chunks():
+        entity = str(chunk.entity_path).lstrip("/")
+        out.setdefault(entity, []).append(chunk.to_record_batch())
+    return out
+
+
+def scalar_series(batches: list[Any]) -> tuple[np.ndarray, np.ndarray]:
+    """(time [s], value) of a Scalars entity read by `read_recording`, sorted by time (stable:
+    repeated times keep their logged order)."""
+    times, values = [], []
+    for b in batches:
+        names = b.schema.names
+        if TIMELINE not in names or "Scalars:scalars" not in names:
+            continue
+        t = b.column(TIMELINE).cast("int64").to_numpy()
+        v = b.column("Scalars:scalars").to_pylist()
+        times.append(t * 1e-9)
+        values.append(np.array([x[0] if x else np.nan for x in v], dtype=float))
+    if not times:
+        return np.zeros(0), np.zeros(0)
+    t_all, v_all = np.concatenate(times), np.concatenate(values)
+    order = np.argsort(t_all, kind="stable")
+    return t_all[order], v_all[order]

@@ -1,0 +1,221 @@
+"""The run folder of `torus-bench validate`: results.json, report.md, figures and one .rrd per case.
+
+    RUN/results.json              every case: verdict, checks with tolerances, metrics
+    RUN/report.md                 the table, the negative control, tolerances, figures
+    RUN/<label>.rrd               Rerun recording of the case (`torus-bench view RUN/<label>.rrd`)
+    RUN/figures/<label>_phase.png     phase plane with the maximum velocity curve
+    RUN/figures/<label>_torques.png   planned vs applied torques against the limits
+
+Every file is written atomically (torus_bench.report.files).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from pathlib import Path
+from typing import Any
+
+from torus_bench.report.files import write_text_atomic
+from torus_bench.studies.validate import CaseResult, SuiteRun
+
+TABLE_COLUMNS: tuple[tuple[str, str], ...] = (
+    ("case", "case"), ("system", "system"), ("payload [kg]", "payload_kg"),
+    ("force lim [N]", "force_limit_n"), ("planner", "planner"), ("T [s]", "duration_s"),
+    ("track [mrad]", "joint_error_max_rad"), ("bar [mm]", "position_error_max_m"),
+    ("excess [N m]", "torque_excess_max_nm"), ("grip err [N]", "grip_force_error_max_n"),
+    ("verdict", "verdict"),
+)
+
+
+def jsonable(value: Any) -> Any:
+    """Plain JSON types; non-finite floats become None."""
+    import numpy as np
+
+    if isinstance(value, dict):
+        return {str(k): jsonable(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return jsonable(value.tolist())
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, str | int | float | bool) or value is None:
+        return value
+    return str(value)
+
+
+def _fmt(key: str, value: Any) -> str:
+    if value is None:
+        return "-"
+    if key == "joint_error_max_rad":
+        return f"{1e3 * value:.3f}"
+    if key == "position_error_max_m":
+        return f"{1e3 * value:.3f}"
+    if key in ("duration_s",):
+        return f"{value:.4f}"
+    if key in ("torque_excess_max_nm", "grip_force_error_max_n"):
+        return f"{value:.2f}"
+    if key in ("payload_kg", "force_limit_n"):
+        return f"{value:g}"
+    return str(value)
+
+
+def table_rows(results: list[CaseResult]) -> list[list[str]]:
+    return [[_fmt(key, r.summary().get(key)) for _, key in TABLE_COLUMNS] for r in results]
+
+
+def text_table(results: list[CaseResult]) -> str:
+    """The table printed by the command (fixed-width columns)."""
+    header = [h for h, _ in TABLE_COLUMNS]
+    rows = table_rows(results)
+    widths = [max(len(header[i]), *(len(r[i]) for r in rows)) if rows else len(header[i])
+              for i in range(len(header))]
+    lines = ["  ".join(h.ljust(w) for h, w in zip(header, widths, strict=True))]
+    lines.append("  ".join("-" * w for w in widths))
+    lines += ["  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)) for r in rows]
+    return "\n".join(lines)
+
+
+def markdown_table(results: list[CaseResult]) -> str:
+    header = [h for h, _ in TABLE_COLUMNS]
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    for row in table_rows(results):
+        lines.append("| " + " | ".join(f"**{c}**" if c in ("FAIL", "ERROR") else c for c in row) + " |")
+    return "\n".join(lines)
+
+
+def write_case_files(result: CaseResult, out_dir: Path, *, record: bool = True,
+                     figures: bool = True) -> None:
+    """The case's .rrd and figures (when it was planned); paths go into result.files."""
+    if result.traj is None:
+        return
+    from torus_bench.model.system import build_system
+
+    label = result.spec.label
+    system = build_system(result.spec.system, result.spec.payload_kg)
+    if figures:
+        from torus_bench.report.figures import save_phase_plane
+        from torus_bench.report.replay_figures import save_replay_torques
+
+        fig_dir = out_dir / "figures"
+        fig_dir.mkdir(parents=True, exist_ok=True)
+        phase = fig_dir / f"{label}_phase.png"
+        save_phase_plane(result.traj, phase)
+        result.files["phase_plane_png"] = str(phase.relative_to(out_dir))
+        if result.replay_pd is not None:
+            torques = fig_dir / f"{label}_torques.png"
+            save_replay_torques(result.traj, result.replay_pd, system.joint_names, torques,
+                                title=f"{label}: {result.verdict}")
+            result.files["torques_png"] = str(torques.relative_to(out_dir))
+    if record:
+        from torus_bench.report.recording import record_case
+
+        t0 = time.perf_counter()
+        info = record_case(out_dir / f"{label}.rrd", system, result.traj, result.replay_pd,
+                           title=f"{label} ({result.verdict})")
+        result.timings["record_s"] = time.perf_counter() - t0
+        result.files["rrd"] = f"{label}.rrd"
+        result.metrics["recording"] = {"frames": info.frames, "entities": len(info.entities)}
+
+
+def results_json(run: SuiteRun) -> str:
+    return json.dumps(jsonable(run.to_dict()), indent=2, allow_nan=False) + "\n"
+
+
+def report_markdown(run: SuiteRun) -> str:
+    p = run.profile
+    tol = p.tolerance
+    verdict = "PASS" if run.passed else "FAIL"
+    control_text = "failed as it must" if run.control_ok else "PASSED (the validator cannot tell!)"
+    lines = [
+        f"# torus-bench validate: suite `{run.suite}`, profile `{p.name}`: **{verdict}**",
+        "",
+        f"{sum(r.passed for r in run.results)} of {len(run.results)} cases pass; "
+        f"negative control {control_text}. "
+        f"Wall time {run.wall_time:.1f} s. Planner `{p.planner}`, {p.gridpoints} grid points; replay "
+        f"timestep {p.timestep_s * 1e3:g} ms, PD kp {p.kp:g} N m/rad, kd {p.kd:g} N m s/rad at the "
+        f"shoulders (gain scaling: {p.gain_scaling}).",
+        "",
+        markdown_table(run.results),
+        "",
+        "track: max |q - q_ref| over joints and time (feedforward + PD, clipped at the motor "
+        "limits); bar: max distance of the bar centre from the planned one; excess: torque the "
+        "PD asked for beyond a limit; grip err: max |f_MuJoCo - f_plan| of any grip force.",
+        "",
+        "## Negative control",
+        "",
+    ]
+    c = run.control
+    if c is None:
+        lines.append("none in this profile")
+    else:
+        s = c.spec
+        known = c.metrics.get("infeasible_at_true_limits")
+        known_text = "infeasible, as expected" if known else "FEASIBLE: not a valid control"
+        failed = ", ".join(c.failed_checks()) or "none"
+        lines += [
+            f"`{s.label}`: {s.system} on {s.case} with {s.payload_kg:g} kg, planned with the torque "
+            f"limits x {s.limit_scale:g} and replayed with the true limits "
+            f"(planning with the true limits: {known_text}).",
+            f"Verdict **{c.verdict}** (expected FAIL); failed checks: {failed}.",
+            "",
+            markdown_table([c]),
+        ]
+    lines += ["", "## Tolerances", "", "| check | tolerance |", "|---|---|"]
+    for key, value in tol.items():
+        lines.append(f"| {key} | {value:g} |")
+    lines += ["", "## Cases", ""]
+    for r in run.results + ([c] if c is not None else []):
+        lines += [f"### {r.spec.label}: {r.verdict}", ""]
+        if r.error:
+            lines += [f"Error: {r.error}", ""]
+        if r.checks:
+            lines += ["| check | value | limit | unit | ok | detail |", "|---|---|---|---|---|---|"]
+            for ch in r.checks:
+                value = "-" if ch.value is None else f"{ch.value:.4g}"
+                lines.append(f"| {ch.name} | {value} | {ch.limit:.4g} | {ch.unit} | "
+                             f"{'yes' if ch.passed else '**no**'} | {ch.detail} |")
+            lines.append("")
+        m = r.metrics
+        if "replay_pd" in m:
+            pd, op, plan = m["replay_pd"], m["replay_open_loop"], m["plan"]
+            inv = m["inverse_dynamics"]
+            lines += [
+                f"- open-loop drift (planned torques only): "
+                f"{_num(op.get('joint_error_max_rad'), 1e3)} mrad max, "
+                f"{_num(op.get('final_joint_error_rad'), 1e3)} mrad at the end",
+                f"- PD: largest term {_num(pd.get('pd_ratio_max'), 100)}% of a limit; clipped "
+                f"{_num(pd.get('clipped_time_s'), 1e3)} ms of {plan['duration_s'] * 1e3:.1f} ms",
+                f"- active bounds >= 1 + p - d = {plan['min_active_theory']}: "
+                f"{_num(plan.get('saturated_fraction'), 100)}% of the plan's time, "
+                f"{_num(pd.get('saturated_fraction'), 100)}% of the replay's steps",
+                f"- mj_inverse vs plan: {_num(inv['projected_max_nm'], 1, '.2e')} N m (null space "
+                f"removed), {_num(inv['full_max_nm'], 1, '.2e')} N m with the planned lam",
+                "",
+            ]
+        if "phase_plane_png" in r.files:
+            lines.append(f"![phase plane]({r.files['phase_plane_png']})")
+        if "torques_png" in r.files:
+            lines.append(f"![torques]({r.files['torques_png']})")
+        if "rrd" in r.files:
+            where = run.out_dir / r.files["rrd"] if run.out_dir is not None else Path(r.files["rrd"])
+            lines += ["", f"Recording: `{r.files['rrd']}` (`torus-bench view {where}`)"]
+        lines.append("")
+    return "\n".join(lines)
+
+
+def _num(value: Any, scale: float, spec: str = ".3g") -> str:
+    if value is None:
+        return "-"
+    return format(value * scale, spec)
+
+
+def write_run(run: SuiteRun, out_dir: Path) -> None:
+    out_dir.mkdir(parents=True, exist_ok=True)
+    run.out_dir = out_dir
+    write_text_atomic(out_dir / "results.json", results_json(run))
+    write_text_atomic(out_dir / "report.md", report_markdown(run))

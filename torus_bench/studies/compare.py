@@ -1,0 +1,557 @@
+"""Planners side by side on a suite: every path x system x planner on the identical problem.
+
+A *problem* is one case of a suite on one system at the suite's payload (`left`, `right`,
+`pair`, and the pair again with the grip-force limit where the case has one). Each planner
+plans it on the same grid; a *row* holds what it found: duration, median solve time over the
+repeats (dynamics along the path + the planner; planners interleaved per repeat so that load
+on the machine hits them alike), the fine-grid check (max |tau|/tau_max, max |row|/bound),
+the saturated fraction, and the relative difference of its duration to the best planner's.
+
+`check_rows` is the verdict: planners must agree on feasibility and, when feasible, on the
+duration within `duration_tolerance(N)`; no plan may exceed its bounds by more than
+`CHECK_TOL` on the fine grid; a planner that fails with an error fails the comparison.
+
+Rendering (JSON, CSV, Markdown, a fixed-width text table, a bar chart PNG) is here too; the
+planning core is imported inside `run_compare`, matplotlib inside `save_bar_chart`.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import os
+import platform
+import statistics
+import sys
+import time
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import asdict, dataclass, field, fields, replace
+from typing import TYPE_CHECKING
+
+from torus_bench.errors import InfeasibleError, LimitError, TorusBenchError, UnknownChoiceError
+
+if TYPE_CHECKING:
+    from torus_bench.paths.suite import Suite
+
+AGREEMENT_TOL = 5e-3  # planners' durations agree within 0.5% at N >= AGREEMENT_MIN_N
+AGREEMENT_MIN_N = 500
+DEFAULT_PLANNERS: tuple[str, ...] = ("ra", "ni", "toppra")
+STATUSES = ("feasible", "infeasible", "error")
+
+Progress = Callable[[int, int, str], None]  # (done, total, what is running next)
+
+
+def duration_tolerance(gridpoints: int) -> float:
+    """Allowed relative difference of a planner's duration to the best one.
+
+    0.5% at N >= 500 (the issue's tolerance); on coarser grids it grows like 1/N (the
+    discretisation error of the planners' different integration schemes is O(1/N)), so that
+    quick runs at N = 100 allow 2.5%. All planners here solve the same segment LPs and
+    agree far closer in practice (1e-6 measured)."""
+    return AGREEMENT_TOL * max(1.0, AGREEMENT_MIN_N / float(gridpoints))
+
+
+@dataclass(frozen=True)
+class Problem:
+    """One case of a suite on one system at one payload (and maybe the grip-force limit)."""
+
+    case: str
+    path_file: str
+    system: str
+    payload_kg: float
+    force_limit_n: float | None = None
+
+    @property
+    def label(self) -> str:
+        """'case1 pair' or 'case1 pair F<=200N': unique within a suite."""
+        extra = f" F<={self.force_limit_n:g}N" if self.force_limit_n is not None else ""
+        return f"{self.case} {self.system}{extra}"
+
+
+def suite_problems(suite: Suite) -> list[Problem]:
+    """Every case x system of the suite, in suite order; the force-limited pair follows the pair."""
+    out: list[Problem] = []
+    for case in suite.cases:
+        for system in ("left", "right", "pair"):
+            if system in case.payloads_kg:
+                out.append(Problem(case.name, str(case.path_file), system, case.payloads_kg[system]))
+        if case.force_limit_n is not None and case.force_limited_payload_kg is not None:
+            out.append(Problem(case.name, str(case.path_file), "pair", case.force_limited_payload_kg,
+                               case.force_limit_n))
+    return out
+
+
+@dataclass(frozen=True)
+class Row:
+    """What one planner found on one problem. Times in s; ratios |value|/bound (1 = at it)."""
+
+    case: str
+    system: str
+    payload_kg: float
+    force_limit_n: float | None
+    planner: str
+    gridpoints: int
+    status: str  # one of STATUSES
+    duration_s: float | None = None
+    rel_diff: float | None = None  # (duration - best) / best over the problem's feasible rows
+    solve_time_s: float = math.nan  # median over the repeats (dynamics + planner)
+    dynamics_time_s: float = math.nan  # median: path dynamics and segment rows
+    planner_time_s: float = math.nan  # median: the planner alone
+    solve_times_s: tuple[float, ...] = ()
+    max_torque_ratio: float | None = None  # fine grid
+    max_ratio: float | None = None  # fine grid, every bounded row (torques, grip forces)
+    max_force_n: float | None = None  # pair only
+    saturated_fraction: float | None = None
+    stuck_at: float | None = None  # s* when infeasible
+    blocking_bounds: tuple[str, ...] = ()
+    message: str | None = None  # the infeasibility or error message
+    path_file: str = ""
+    lp_stats: Mapping[str, int] = field(default_factory=dict)
+
+    @property
+    def problem(self) -> Problem:
+        return Problem(self.case, self.path_file, self.system, self.payload_kg, self.force_limit_n)
+
+
+@dataclass(frozen=True)
+class Disagreement:
+    """A reason the comparison fails: kind is 'duration', 'feasibility', 'limit' or 'error'."""
+
+    problem: str
+    kind: str
+    detail: str
+
+
+def with_relative_differences(rows: Sequence[Row]) -> list[Row]:
+    """The rows with rel_diff set: each feasible duration against the best of its problem."""
+    best: dict[Problem, float] = {}
+    for r in rows:
+        if r.status == "feasible" and r.duration_s is not None:
+            best[r.problem] = min(best.get(r.problem, math.inf), r.duration_s)
+    return [replace(r, rel_diff=(r.duration_s - best[r.problem]) / best[r.problem])
+            if r.status == "feasible" and r.duration_s is not None and best[r.problem] > 0 else r
+            for r in rows]
+
+
+def check_rows(rows: Sequence[Row], tolerance: float,
+               limit_tol: float | None = None) -> list[Disagreement]:
+    """Why the rows fail the comparison (empty: they pass).
+
+    Per problem: every planner feasible or every planner infeasible; feasible durations within
+    `tolerance` (relative) of the best; every plan's fine-grid max |row|/bound <= 1 + limit_tol
+    (default: the trajectory's own CHECK_TOL, 1e-3); no planner failing with an error.
+    Relative differences are recomputed from the durations.
+    """
+    if limit_tol is None:
+        from torus_bench.planning.trajectory import CHECK_TOL as limit_tol
+    out: list[Disagreement] = []
+    rows = with_relative_differences(rows)
+    by_problem: dict[Problem, list[Row]] = {}
+    for r in rows:
+        by_problem.setdefault(r.problem, []).append(r)
+    for problem, group in by_problem.items():
+        label = problem.label
+        for r in group:
+            if r.status == "error":
+                out.append(Disagreement(label, "error", f"{r.planner}: {r.message}"))
+        feasible = [r for r in group if r.status == "feasible"]
+        infeasible = [r for r in group if r.status == "infeasible"]
+        if feasible and infeasible:
+            out.append(Disagreement(
+                label, "feasibility",
+                f"feasible for {', '.join(r.planner for r in feasible)}, infeasible for "
+                f"{', '.join(f'{r.planner} (s* = {r.stuck_at:.4f})' for r in infeasible)}"))
+        for r in feasible:
+            if r.rel_diff is not None and r.rel_diff > tolerance:
+                out.append(Disagreement(
+                    label, "duration",
+                    f"{r.planner}: {r.duration_s:.6f} s is {100 * r.rel_diff:.3f}% above the best "
+                    f"(allowed {100 * tolerance:.3g}%)"))
+            if r.max_ratio is None or not r.max_ratio <= 1.0 + limit_tol:
+                out.append(Disagreement(
+                    label, "limit",
+                    f"{r.planner}: max |row|/bound = {r.max_ratio} on the fine grid "
+                    f"(allowed 1 + {limit_tol:g})"))
+    return out
+
+
+@dataclass(frozen=True)
+class Comparison:
+    suite: str
+    suite_file: str
+    planners: tuple[str, ...]
+    gridpoints: int
+    repeats: int
+    tolerance: float
+    limit_tolerance: float
+    rows: tuple[Row, ...]
+    disagreements: tuple[Disagreement, ...]
+    wall_time_s: float = math.nan
+    machine: Mapping[str, object] = field(default_factory=dict)
+
+    @property
+    def agree(self) -> bool:
+        return not self.disagreements
+
+    def problems(self) -> list[Problem]:
+        seen: dict[Problem, None] = {}
+        for r in self.rows:
+            seen.setdefault(r.problem, None)
+        return list(seen)
+
+    def as_dict(self) -> dict[str, object]:
+        return {
+            "suite": self.suite, "suite_file": self.suite_file, "planners": list(self.planners),
+            "gridpoints": self.gridpoints, "repeats": self.repeats, "tolerance": self.tolerance,
+            "limit_tolerance": self.limit_tolerance, "agree": self.agree,
+            "problems": len(self.problems()), "wall_time_s": self.wall_time_s,
+            "machine": dict(self.machine),
+            "rows": [_row_dict(r) for r in self.rows],
+            "disagreements": [asdict(d) for d in self.disagreements],
+        }
+
+
+def _row_dict(r: Row) -> dict[str, object]:
+    d = asdict(r)
+    d["problem"] = r.problem.label
+    d["solve_times_s"] = list(r.solve_times_s)
+    d["blocking_bounds"] = list(r.blocking_bounds)
+    d["lp_stats"] = dict(r.lp_stats)
+    return d
+
+
+def machine_info() -> dict[str, object]:
+    """nproc, CPU model, Python, load average: what a timing needs next to it."""
+    info: dict[str, object] = {"python": sys.version.split()[0], "platform": platform.platform(),
+                               "nproc": os.cpu_count()}
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as fh:
+            for line in fh:
+                if line.startswith("model name"):
+                    info["cpu"] = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    if hasattr(os, "getloadavg"):
+        info["loadavg"] = [round(v, 2) for v in os.getloadavg()]
+    return info
+
+
+def parse_planners(text: str) -> tuple[str, ...]:
+    """'ra,ni,toppra' -> ('ra', 'ni', 'toppra'); unknown names raise UnknownChoiceError."""
+    from torus_bench.planning.planners.base import planner_names
+
+    names = tuple(p.strip() for p in text.split(",") if p.strip())
+    if not names:
+        raise LimitError(f"--planners needs at least one planner, got {text!r}")
+    if len(set(names)) != len(names):
+        raise LimitError(f"--planners lists a planner twice: {text!r}")
+    for p in names:
+        if p not in planner_names():
+            raise UnknownChoiceError("planner", p, planner_names())
+    return names
+
+
+def run_compare(suite: Suite, planners: Sequence[str] = DEFAULT_PLANNERS, *,
+                gridpoints: int = AGREEMENT_MIN_N, repeats: int = 3,
+                tolerance: float | None = None, progress: Progress | None = None) -> Comparison:
+    """Plan every problem of `suite` with every planner; see the module docstring.
+
+    The first repeat plans with the fine-grid check (`planning.plan`); further repeats only
+    solve on the grid (`planning.solve`) for the timing. Raises the path and model errors of
+    bad input; infeasibility is an answer (a row), and so is any other TorusBenchError of a
+    planner (status 'error', which fails the check).
+    """
+    from torus_bench.model.system import build_system
+    from torus_bench.planning.solve import MIN_GRIDPOINTS
+    from torus_bench.planning.trajectory import CHECK_TOL
+
+    if isinstance(gridpoints, bool) or int(gridpoints) != gridpoints or gridpoints < MIN_GRIDPOINTS:
+        raise LimitError(f"gridpoints must be an integer >= {MIN_GRIDPOINTS}, got {gridpoints!r}")
+    if isinstance(repeats, bool) or int(repeats) != repeats or repeats < 1:
+        raise LimitError(f"repeats must be an integer >= 1, got {repeats!r}")
+    planners = parse_planners(",".join(planners))
+    tol = duration_tolerance(gridpoints) if tolerance is None else float(tolerance)
+    if not (math.isfinite(tol) and tol >= 0):
+        raise LimitError(f"tolerance must be a finite number >= 0, got {tolerance!r}")
+    problems = suite_problems(suite)
+    paths = {c.name: c.load_path() for c in suite.cases}  # bad paths fail before any planning
+    t_start = time.perf_counter()
+    _warm_up(planners, paths[suite.cases[0].name], build_system)
+    total, done = len(problems) * len(planners) * repeats, 0
+    rows: list[Row] = []
+    for problem in problems:
+        system = build_system(problem.system, problem.payload_kg)
+        path = paths[problem.case]
+        runs: dict[str, list[_Run]] = {p: [] for p in planners}
+        for rep in range(repeats):
+            for name in planners:
+                if progress is not None:
+                    progress(done, total, f"{problem.label} {name}")
+                runs[name].append(_run_once(system, path, name, gridpoints, problem.force_limit_n,
+                                            check=rep == 0))
+                done += 1
+        rows.extend(_row(problem, name, gridpoints, runs[name]) for name in planners)
+    if progress is not None:
+        progress(total, total, "done")
+    rows = with_relative_differences(rows)
+    return Comparison(
+        suite=suite.name, suite_file=str(suite.file), planners=planners, gridpoints=int(gridpoints),
+        repeats=int(repeats), tolerance=tol, limit_tolerance=CHECK_TOL, rows=tuple(rows),
+        disagreements=tuple(check_rows(rows, tol)), wall_time_s=time.perf_counter() - t_start,
+        machine=machine_info(),
+    )
+
+
+@dataclass(frozen=True)
+class _Run:
+    """One planner call: the timing, and (first repeat) the checked trajectory's numbers."""
+
+    status: str
+    dynamics: float
+    planner: float
+    result: Mapping[str, object]
+
+
+def _warm_up(planners: Sequence[str], path: object, build: Callable[..., object]) -> None:
+    """Import each planner's modules and touch its code paths once on a tiny grid, so that the
+    first timed call does not pay for imports (toppra's import alone is ~0.5 s)."""
+    from torus_bench.planning.solve import solve
+
+    system = build("left", 0.0)
+    for name in planners:
+        try:
+            solve(system, path, planner=name, gridpoints=20)  # type: ignore[arg-type]
+        except TorusBenchError:
+            pass  # only the imports matter here; a real failure shows in the timed runs
+
+
+def _run_once(system: object, path: object, planner: str, gridpoints: int,
+              force_limit: float | None, *, check: bool) -> _Run:
+    from torus_bench.planning.solve import plan, solve
+
+    t0 = time.perf_counter()
+    try:
+        if check:
+            traj = plan(system, path, planner=planner, gridpoints=gridpoints,  # type: ignore[arg-type]
+                        force_limit=force_limit)
+            timings = traj.timings
+            result: dict[str, object] = {
+                "duration_s": traj.duration, "max_torque_ratio": traj.max_torque_ratio,
+                "max_ratio": traj.max_ratio, "max_force_n": traj.max_force,
+                "saturated_fraction": traj.saturated_fraction,
+                "lp_stats": dict(traj.info.get("lp_stats", {})),  # type: ignore[call-overload]
+            }
+        else:
+            sol = solve(system, path, planner=planner, gridpoints=gridpoints,  # type: ignore[arg-type]
+                        force_limit=force_limit)
+            timings, result = sol.timings, {"duration_s": sol.duration}
+    except InfeasibleError as exc:
+        elapsed = time.perf_counter() - t0
+        return _Run("infeasible", math.nan, elapsed, {
+            "stuck_at": exc.s_star, "blocking_bounds": tuple(exc.bounds), "message": str(exc)})
+    except TorusBenchError as exc:
+        elapsed = time.perf_counter() - t0
+        return _Run("error", math.nan, elapsed, {"message": f"{type(exc).__name__}: {exc}"})
+    return _Run("feasible", timings["dynamics"], timings["planner"], result)
+
+
+def _median(values: Iterable[float]) -> float:
+    vals = [v for v in values if math.isfinite(v)]
+    return statistics.median(vals) if vals else math.nan
+
+
+def _row(problem: Problem, planner: str, gridpoints: int, runs: Sequence[_Run]) -> Row:
+    first = runs[0]
+    totals = [r.planner + (r.dynamics if math.isfinite(r.dynamics) else 0.0) for r in runs]
+    common = dict(case=problem.case, system=problem.system, payload_kg=problem.payload_kg,
+                  force_limit_n=problem.force_limit_n, planner=planner, gridpoints=gridpoints,
+                  path_file=problem.path_file, solve_time_s=_median(totals),
+                  dynamics_time_s=_median(r.dynamics for r in runs),
+                  planner_time_s=_median(r.planner for r in runs), solve_times_s=tuple(totals))
+    statuses = {r.status for r in runs}
+    if len(statuses) > 1:  # a planner that changes its mind between repeats is an error
+        return Row(status="error", message=f"repeats gave {', '.join(sorted(statuses))}", **common)
+    res = first.result
+    if first.status == "feasible":
+        return Row(status="feasible", duration_s=float(res["duration_s"]),  # type: ignore[arg-type]
+                   max_torque_ratio=res["max_torque_ratio"],  # type: ignore[arg-type]
+                   max_ratio=res["max_ratio"], max_force_n=res["max_force_n"],  # type: ignore[arg-type]
+                   saturated_fraction=res["saturated_fraction"],  # type: ignore[arg-type]
+                   lp_stats=res["lp_stats"], **common)  # type: ignore[arg-type]
+    return Row(status=first.status, stuck_at=res.get("stuck_at"),  # type: ignore[arg-type]
+               blocking_bounds=res.get("blocking_bounds", ()),  # type: ignore[arg-type]
+               message=res.get("message"), **common)  # type: ignore[arg-type]
+
+
+# ---------------------------------------------------------------- rendering
+
+CSV_COLUMNS: tuple[str, ...] = ("problem", *(f.name for f in fields(Row) if f.name != "lp_stats"))
+
+
+def to_json(comp: Comparison) -> str:
+    """Strict JSON (non-finite numbers as null)."""
+    from torus_bench.cli.plan import json_safe
+
+    return json.dumps(json_safe(comp.as_dict()), indent=2, allow_nan=False) + "\n"
+
+
+def to_csv(comp: Comparison) -> str:
+    """One line per row; tuples joined with ';', missing values empty."""
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(CSV_COLUMNS)
+    for r in comp.rows:
+        d = _row_dict(r)
+        line = []
+        for col in CSV_COLUMNS:
+            v = d[col]
+            if isinstance(v, list):
+                v = ";".join(f"{x:.6g}" if isinstance(x, float) else str(x) for x in v)
+            elif v is None or (isinstance(v, float) and not math.isfinite(v)):
+                v = ""
+            elif isinstance(v, float):
+                v = f"{v:.9g}"
+            line.append(v)
+        writer.writerow(line)
+    return buf.getvalue()
+
+
+def _fmt(value: float | None, spec: str, scale: float = 1.0) -> str:
+    if value is None or not math.isfinite(value):
+        return "-"
+    return format(value * scale, spec)
+
+
+def _table(comp: Comparison) -> tuple[list[str], list[list[str]]]:
+    head = ["problem", "payload [kg]", "planner", "duration [s]", "vs best", "solve [ms]",
+            "planner [ms]", "max tau ratio", "max ratio", "saturated", "status"]
+    body = []
+    for r in comp.rows:
+        if r.status == "feasible":
+            status = "ok"
+        elif r.status == "infeasible":
+            status = f"infeasible at s* = {r.stuck_at:.4f}"
+        else:
+            status = f"error: {r.message}"
+        body.append([
+            r.problem.label, f"{r.payload_kg:.4g}", r.planner, _fmt(r.duration_s, ".5f"),
+            _fmt(r.rel_diff, "+.2e"), _fmt(r.solve_time_s, ".1f", 1e3),
+            _fmt(r.planner_time_s, ".1f", 1e3), _fmt(r.max_torque_ratio, ".5f"),
+            _fmt(r.max_ratio, ".5f"), _fmt(r.saturated_fraction, ".1%"), status,
+        ])
+    return head, body
+
+
+def _verdict(comp: Comparison) -> list[str]:
+    n_problems = len(comp.problems())
+    if comp.agree:
+        return [f"agree: {len(comp.planners)} planners on {n_problems} problems, durations within "
+                f"{100 * comp.tolerance:.3g}% of the best, every plan within 1 + "
+                f"{comp.limit_tolerance:g} of its bounds"]
+    return [f"DISAGREE ({len(comp.disagreements)}): "] + [
+        f"  {d.problem}: {d.kind}: {d.detail}" for d in comp.disagreements]
+
+
+def _header(comp: Comparison) -> str:
+    return (f"suite {comp.suite} ({comp.suite_file}), planners {', '.join(comp.planners)}, "
+            f"N = {comp.gridpoints}, solve time = median of {comp.repeats} (dynamics + planner)")
+
+
+def to_markdown(comp: Comparison) -> str:
+    head, body = _table(comp)
+    lines = [f"# torus-bench compare: suite {comp.suite}", "", _header(comp), "",
+             "| " + " | ".join(head) + " |", "|" + "|".join(["---"] * len(head)) + "|"]
+    lines += ["| " + " | ".join(cells) + " |" for cells in body]
+    m = comp.machine
+    lines += ["", *_verdict(comp), "",
+              f"Machine: {m.get('cpu', '?')}, {m.get('nproc', '?')} CPUs, Python "
+              f"{m.get('python', '?')}, load average {m.get('loadavg', '?')}."]
+    return "\n".join(lines) + "\n"
+
+
+def to_text(comp: Comparison) -> str:
+    """A fixed-width table for a terminal, then the verdict."""
+    head, body = _table(comp)
+    widths = [max(len(head[i]), *(len(b[i]) for b in body)) if body else len(head[i])
+              for i in range(len(head))]
+    left = {0, 2, len(head) - 1}
+
+    def line(cells: Sequence[str]) -> str:
+        return "  ".join(c.ljust(w) if i in left else c.rjust(w)
+                         for i, (c, w) in enumerate(zip(cells, widths, strict=True))).rstrip()
+
+    out = [_header(comp), line(head), line(["-" * w for w in widths])]
+    out += [line(b) for b in body]
+    out += _verdict(comp)
+    return "\n".join(out) + "\n"
+
+
+def save_bar_chart(comp: Comparison, out: str | os.PathLike[str], *, dpi: int = 120) -> None:
+    """Two panels per problem, bars per planner: the duration (top) and the median solve
+    time (bottom, log scale); infeasible or failed runs are marked with an 'x'. PNG, atomic."""
+    import numpy as np
+
+    from torus_bench.report.files import atomic_path
+    from torus_bench.report.figures import _figure
+
+    problems = comp.problems()
+    labels = [p.label for p in problems]
+    k = len(comp.planners)
+    width = 0.8 / max(k, 1)
+    fig = _figure((max(6.0, 0.9 * len(problems) * max(k, 2) / 2 + 2.0), 6.4))
+    ax_t, ax_s = fig.subplots(2, 1, sharex=True)
+    pos = np.arange(len(problems), dtype=float)
+    index = {(r.problem, r.planner): r for r in comp.rows}
+    for j, name in enumerate(comp.planners):
+        xs = pos + (j - (k - 1) / 2) * width
+        rows = [index.get((p, name)) for p in problems]
+        dur = np.array([r.duration_s if r is not None and r.duration_s is not None else np.nan
+                        for r in rows])
+        sol = np.array([r.solve_time_s if r is not None else np.nan for r in rows])
+        ax_t.bar(xs, np.nan_to_num(dur), width, label=name, color=f"C{j}")
+        ax_s.bar(xs, np.where(np.isfinite(sol), sol, np.nan), width, label=name, color=f"C{j}")
+        bad = ~np.isfinite(dur)
+        if bad.any():
+            ax_t.plot(xs[bad], np.zeros(int(bad.sum())), "x", color="k", ms=7)
+    finite = [r.duration_s for r in comp.rows if r.duration_s is not None]
+    ax_t.set_ylim(0.0, 1.25 * max(finite) if finite else 1.0)  # room for the legend
+    ax_t.set_ylabel("duration [s]")
+    ax_t.set_title(f"suite {comp.suite}, N = {comp.gridpoints}: "
+                   + ("planners agree" if comp.agree else f"{len(comp.disagreements)} disagreement(s)")
+                   + " (x = infeasible or failed)", fontsize=9)
+    ax_t.legend(fontsize=8, ncols=k, loc="upper center")
+    ax_t.grid(True, axis="y", lw=0.3)
+    ax_s.set_yscale("log")
+    ax_s.set_ylabel(f"solve time [s], median of {comp.repeats}")
+    ax_s.grid(True, axis="y", which="both", lw=0.3)
+    ax_s.set_xticks(pos, labels, rotation=30, ha="right", fontsize=8)
+    with atomic_path(out) as tmp:
+        fig.savefig(tmp, format="png", dpi=dpi)
+
+
+OUT_FILES: dict[str, str] = {
+    "json": "compare.json", "csv": "compare.csv", "markdown": "compare.md", "png": "compare.png",
+}
+
+
+def write_outputs(comp: Comparison, out: str | os.PathLike[str]) -> dict[str, str]:
+    """compare.json, .csv, .md and .png into folder `out` (created), each atomically."""
+    from pathlib import Path
+
+    from torus_bench.report.files import write_text_atomic
+    from torus_bench.errors import OutputError
+
+    folder = Path(out)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputError(f"cannot create output folder {folder}: {exc.strerror or exc}") from None
+    files = {k: str(folder / v) for k, v in OUT_FILES.items()}
+    write_text_atomic(files["json"], to_json(comp))
+    write_text_atomic(files["csv"], to_csv(comp))
+    write_text_atomic(files["markdown"], to_markdown(comp))
+    save_bar_chart(comp, files["png"])
+    return files

@@ -1,0 +1,280 @@
+"""Path optimisation (the paper's Sec. 4): minimise the time-optimal duration over the interior
+B-spline control points, the end poses fixed.
+
+The variables are offsets of the interior control points from the initial path, scaled
+(`SCALE`: 0.05 m for x and z, 0.1 rad for alpha), so that one unit moves a point by a
+visible amount in each coordinate. The objective is the planner's duration on its grid; a
+candidate that leaves the workspace, comes too close to an elbow singularity or cannot carry
+the payload is given a penalty (`penalty`), never an exception. The best candidate seen is
+kept, so the result is never slower than the initial path (which is evaluated first).
+
+Methods (scipy.optimize.minimize): 'nelder-mead' and 'powell' (derivative-free) and
+'l-bfgs-b' with forward finite differences (a quasi-Newton method like the paper's DFP).
+Every method gets the same budget of planner calls.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from torus_bench.errors import InfeasibleError, LimitError, PathError, UnknownChoiceError
+from torus_bench.model.system import System, build_system
+from torus_bench.paths.path import BSplinePath, check_path
+from torus_bench.planning.solve import solve
+
+METHODS: tuple[str, ...] = ("nelder-mead", "powell", "l-bfgs-b")
+DEFAULT_METHOD = "nelder-mead"
+DEFAULT_GRIDPOINTS = 300
+DEFAULT_BUDGET = 300  # planner calls
+SCALE = np.array([0.05, 0.05, 0.1])  # [m, m, rad] per unit of an optimisation variable
+BOUND = 4.0  # |offset| <= BOUND units (0.2 m, 0.4 rad) from the initial control point
+FD_STEP = 1e-2  # finite-difference step for l-bfgs-b [units]: above the grid's noise
+SIMPLEX_STEP = 0.5  # Nelder-Mead initial simplex edge [units]
+PENALTY_FACTOR = 3.0  # an unusable candidate costs this many initial durations ...
+PENALTY_SLOPE = 0.5  # ... plus this many per unit of distance from the initial path
+
+Progress = Callable[[str], None]
+
+
+def default_planner() -> str:
+    """'toppra' when it imports (on this problem ~10x faster than 'ra'), else 'ra'."""
+    import importlib.util
+
+    return "toppra" if importlib.util.find_spec("toppra") is not None else "ra"
+
+
+@dataclass(frozen=True)
+class OptimizeResult:
+    """Initial and optimised path and duration [s] (both by `planner` on `gridpoints`)."""
+
+    system: str
+    payload: float  # [kg]
+    force_limit: float | None
+    planner: str
+    gridpoints: int
+    method: str
+    initial_path: BSplinePath
+    path: BSplinePath
+    initial_duration: float
+    duration: float
+    evaluations: int  # planner calls (cache hits not counted)
+    rejected: int  # candidates that were unreachable or infeasible (penalised)
+    elapsed: float  # [s] wall time
+    best_history: tuple[float, ...] = field(repr=False)  # best duration after each call
+    message: str = ""
+
+    @property
+    def reduction(self) -> float:
+        """(initial - optimised) / initial, >= 0."""
+        return (self.initial_duration - self.duration) / self.initial_duration
+
+    @property
+    def reduction_percent(self) -> float:
+        return 100.0 * self.reduction
+
+    @property
+    def improved(self) -> bool:
+        return self.duration < self.initial_duration
+
+    def as_dict(self) -> dict[str, object]:
+        return {
+            "system": self.system, "payload": self.payload, "force_limit": self.force_limit,
+            "planner": self.planner, "gridpoints": self.gridpoints, "method": self.method,
+            "initial_duration": self.initial_duration, "duration": self.duration,
+            "reduction_percent": self.reduction_percent, "evaluations": self.evaluations,
+            "rejected": self.rejected, "elapsed": self.elapsed, "message": self.message,
+            "initial_control_points": self.initial_path.control_points.tolist(),
+            "control_points": self.path.control_points.tolist(),
+            "best_history": list(self.best_history),
+        }
+
+
+class _BudgetSpent(Exception):
+    """Raised inside the objective to stop scipy when the budget of planner calls is spent."""
+
+
+class _Objective:
+    def __init__(self, system: System, path: BSplinePath, *, planner: str, gridpoints: int,
+                 force_limit: float | None, budget: int, progress: Progress | None,
+                 method: str) -> None:
+        self.system, self.path = system, path
+        self.cp0 = np.asarray(path.control_points, dtype=float)
+        self.n_interior = self.cp0.shape[0] - 2
+        self.kwargs = dict(planner=planner, gridpoints=gridpoints, force_limit=force_limit)
+        self.budget, self.progress, self.method = budget, progress, method
+        self.cache: dict[bytes, float] = {}
+        self.calls = 0
+        self.rejected = 0
+        self.initial = math.inf
+        self.best = math.inf
+        self.best_v = np.zeros(3 * self.n_interior)
+        self.best_history: list[float] = []
+        self.t0 = time.perf_counter()
+
+    def candidate(self, v: np.ndarray) -> BSplinePath:
+        cp = self.cp0.copy()
+        cp[1:-1] += np.asarray(v, dtype=float).reshape(self.n_interior, 3) * SCALE
+        return BSplinePath(cp, self.path.degree, name=self.path.name,
+                           description=self.path.description, elbow=dict(self.path.elbow))
+
+    def duration(self, v: np.ndarray) -> float | None:
+        """The planner's duration, or None for an unusable candidate."""
+        try:
+            candidate = self.candidate(v)
+            check_path(candidate)  # both arms: the file must load (load_path checks the same)
+            return solve(self.system, candidate, **self.kwargs).duration  # type: ignore[arg-type]
+        except (InfeasibleError, PathError, LimitError):
+            return None
+
+    def __call__(self, v: np.ndarray) -> float:
+        v = np.clip(np.asarray(v, dtype=float), -BOUND, BOUND)
+        key = np.round(v, 12).tobytes()
+        if key in self.cache:
+            return self.cache[key]
+        if self.calls >= self.budget:
+            raise _BudgetSpent
+        self.calls += 1
+        t = self.duration(v)
+        if t is None:
+            self.rejected += 1
+            if not math.isfinite(self.initial):
+                raise InfeasibleError("the initial path cannot carry the payload",
+                                      s_star=math.nan, planner=str(self.kwargs["planner"]))
+            value = self.initial * (PENALTY_FACTOR + PENALTY_SLOPE * float(np.linalg.norm(v)))
+        else:
+            value = t
+            if not math.isfinite(self.initial):
+                self.initial = t
+            if t < self.best:
+                self.best, self.best_v = t, v.copy()
+        self.cache[key] = value
+        self.best_history.append(self.best)
+        if self.progress is not None and (self.calls % 10 == 0 or self.calls == 1):
+            self.progress(f"  {self.method} [{self.calls:3d}/{self.budget}] best "
+                          f"{self.best:.4f} s ({100 * (1 - self.best / self.initial):+.1f}%), "
+                          f"{self.rejected} rejected, {time.perf_counter() - self.t0:.1f} s")
+        return value
+
+
+def _run_method(obj: _Objective, method: str, n: int) -> str:
+    from scipy.optimize import Bounds, minimize
+
+    x0 = np.zeros(n)
+    bounds = Bounds(np.full(n, -BOUND), np.full(n, BOUND))
+    try:
+        if method == "nelder-mead":
+            simplex = np.vstack([x0, SIMPLEX_STEP * np.eye(n)])
+            res = minimize(obj, x0, method="Nelder-Mead", bounds=bounds,
+                           options={"initial_simplex": simplex, "maxfev": obj.budget,
+                                    "xatol": 1e-3, "fatol": 1e-5})
+        elif method == "powell":
+            res = minimize(obj, x0, method="Powell", bounds=bounds,
+                           options={"maxfev": obj.budget, "xtol": 1e-3, "ftol": 1e-5})
+        else:
+            res = minimize(obj, x0, method="L-BFGS-B", bounds=bounds,
+                           options={"maxfun": obj.budget, "eps": FD_STEP})
+    except _BudgetSpent:
+        return f"budget of {obj.budget} planner calls spent"
+    return str(res.message)
+
+
+def optimize_path(system: str | System, path: BSplinePath, payload: float, *,
+                  force_limit: float | None = None, planner: str | None = None,
+                  gridpoints: int = DEFAULT_GRIDPOINTS, method: str = DEFAULT_METHOD,
+                  budget: int = DEFAULT_BUDGET, progress: Progress | None = None
+                  ) -> OptimizeResult:
+    """Minimise the duration of `system` carrying `payload` [kg] over the interior control
+    points of `path`. Raises InfeasibleError when the initial path cannot carry the payload."""
+    if method not in METHODS:
+        raise UnknownChoiceError("method", method, METHODS)
+    if not isinstance(path, BSplinePath):
+        raise PathError("path optimisation needs a B-spline path (control points)")
+    if path.control_points.shape[0] < 3:
+        raise PathError("the path has no interior control point to move")
+    if isinstance(budget, bool) or int(budget) != budget or budget < 1:
+        raise LimitError(f"budget must be an integer >= 1, got {budget!r}")
+    planner = planner or default_planner()
+    sysm = build_system(system) if isinstance(system, str) else system
+    saved = sysm.payload
+    sysm.set_payload(payload)
+    obj = _Objective(sysm, path, planner=planner, gridpoints=int(gridpoints),
+                     force_limit=force_limit, budget=int(budget), progress=progress, method=method)
+    try:
+        obj(np.zeros(3 * obj.n_interior))  # the initial path: raises if it is infeasible
+        message = _run_method(obj, method, 3 * obj.n_interior)
+    finally:
+        sysm.set_payload(saved)
+    best = path
+    if obj.best < obj.initial:
+        cand = obj.candidate(obj.best_v)
+        best = BSplinePath(cand.control_points, cand.degree, name=f"{path.name}-optimised",
+                           description=f"{path.name} with its interior control points moved "
+                                       f"by torus-bench optimize ({method}, {planner}, "
+                                       f"N = {int(gridpoints)}) for {sysm.name} at "
+                                       f"{float(payload):g} kg.",
+                           elbow=dict(path.elbow))
+    if progress is not None:
+        progress(f"  {method}: {obj.initial:.4f} s -> {obj.best:.4f} s "
+                 f"({100 * (1 - obj.best / obj.initial):.1f}% faster) in {obj.calls} calls, "
+                 f"{time.perf_counter() - obj.t0:.1f} s")
+    return OptimizeResult(
+        system=sysm.name, payload=float(payload), force_limit=force_limit, planner=planner,
+        gridpoints=int(gridpoints), method=method, initial_path=path, path=best,
+        initial_duration=obj.initial, duration=min(obj.best, obj.initial),
+        evaluations=obj.calls, rejected=obj.rejected, elapsed=time.perf_counter() - obj.t0,
+        best_history=tuple(obj.best_history), message=message,
+    )
+
+
+def compare_methods(system: str | System, path: BSplinePath, payload: float, *,
+                    methods: tuple[str, ...] = METHODS, progress: Progress | None = None,
+                    **kwargs: object) -> dict[str, OptimizeResult]:
+    """Run each method with the same budget and settings: {method: result}."""
+    sysm = build_system(system) if isinstance(system, str) else system
+    return {m: optimize_path(sysm, path, payload, method=m, progress=progress, **kwargs)  # type: ignore[arg-type]
+            for m in methods}
+
+
+@dataclass(frozen=True)
+class Replan:
+    """The optimised path read back from its TOML text and planned again (with the fine-grid
+    check): its duration must equal the reported one."""
+
+    planner: str
+    gridpoints: int
+    duration: float
+    max_ratio: float  # the trajectory's own fine-grid check (<= 1 + 1e-3 passes)
+    within_limits: bool
+
+    def as_dict(self) -> dict[str, object]:
+        return {"planner": self.planner, "gridpoints": self.gridpoints, "duration": self.duration,
+                "max_ratio": self.max_ratio, "within_limits": self.within_limits}
+
+
+def replan(result: OptimizeResult, *, planner: str | None = None,
+           system: System | None = None) -> Replan:
+    """Write the optimised path as a path file's text, read it back as `load_path` would
+    (parse + check), and plan it at the result's payload (by `planner`, default the result's)."""
+    from torus_bench.paths.files import parse_path
+    from torus_bench.report.path_writer import path_to_toml
+    from torus_bench.planning.solve import plan
+    from torus_bench.planning.trajectory import CHECK_TOL
+
+    path = parse_path(path_to_toml(result.path))
+    check_path(path)
+    planner = planner or result.planner
+    sysm = system or build_system(result.system)
+    saved = sysm.payload
+    sysm.set_payload(result.payload)
+    try:
+        traj = plan(sysm, path, planner=planner, gridpoints=result.gridpoints,
+                    force_limit=result.force_limit)
+    finally:
+        sysm.set_payload(saved)
+    return Replan(planner, result.gridpoints, traj.duration, traj.max_ratio,
+                  traj.max_ratio <= 1.0 + CHECK_TOL)

@@ -1,0 +1,422 @@
+"""Maximum payload along a path: the largest bar mass whose rest-to-rest time-optimal motion
+is feasible (the paper's Sec. 6), and the static holding capacity at every pose.
+
+Dynamic maximum: bisection on the planner's feasibility verdict (`planning.solve` raises
+InfeasibleError or returns a profile) to `tol_kg`. The planners' LP verdicts are verified
+and doubtful ones settled by HiGHS (torus_bench/lp.py), so a verdict is an answer, not a
+guess. The bracket comes from statics: every pose of the path can be held at rest with a
+payload below the smallest static capacity, so a slow enough motion exists there (a good
+first feasible guess); a moving system may pass poses it could not hold at rest, so the
+dynamic maximum can exceed that minimum, and the bracket is widened by planner evaluations
+until it holds a feasible and an infeasible payload.
+
+Static capacity: at u = s'' = 0, x = s'^2 = 0 every bounded row (motor torque, grip force
+component) is affine in the payload m and in the free internal-force coordinates y, because
+the bar's mass enters the equations of motion linearly. So the capacity of one pose is an LP
+in (m, y): maximise m subject to the rows; closed form for a single arm (k = 0), scipy's
+HiGHS for the pair.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from torus_bench.errors import InfeasibleError, SolverError
+from torus_bench.model.system import System, build_system
+from torus_bench.paths.path import WorkpiecePath
+from torus_bench.planning.solve import check_feasible, solve
+from torus_bench.planning.problem import Bounds, path_dynamics
+
+LB_PER_KG = 1.0 / 0.45359237
+DEFAULT_GRIDPOINTS = 400
+DEFAULT_TOL_KG = 0.01
+STATIC_CAP_KG = 1e5  # a pose whose rows never bind below this is reported as unbounded (inf)
+MAX_EVALUATIONS = 80
+
+Progress = Callable[[str], None]
+
+
+def kg_to_lb(kg: float) -> float:
+    return kg * LB_PER_KG
+
+
+def stderr_progress(message: str) -> None:
+    print(message, file=sys.stderr, flush=True)
+
+
+# --- statics ------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class StaticCapacity:
+    """Largest payload [kg] each grid pose can hold at rest (np.inf: not limited below
+    STATIC_CAP_KG; negative: cannot hold even the empty bar), with the binding bounds."""
+
+    s: np.ndarray
+    capacity_kg: np.ndarray
+    bounds: tuple[tuple[str, ...], ...]
+    # Capacity from the rows no motion can change (their u, x and y coefficients vanish, e.g.
+    # the wrist torque holding a level bar that does not rotate): above it no planner is needed.
+    fixed_capacity_kg: np.ndarray | None = None
+    fixed_bounds: tuple[tuple[str, ...], ...] = ()
+
+    def fixed_violation(self, m: float) -> tuple[float, tuple[str, ...]] | None:
+        """(s, bounds) of a pose whose motion-independent rows cannot carry m, else None."""
+        if self.fixed_capacity_kg is None:
+            return None
+        bad = np.flatnonzero(self.fixed_capacity_kg < m)
+        if bad.size == 0:
+            return None
+        j = int(bad[np.argmin(self.fixed_capacity_kg[bad])])
+        return float(self.s[j]), self.fixed_bounds[j]
+
+    @property
+    def index_min(self) -> int:
+        return int(np.argmin(self.capacity_kg))
+
+    @property
+    def min_kg(self) -> float:
+        return float(self.capacity_kg[self.index_min])
+
+    @property
+    def s_min(self) -> float:
+        return float(self.s[self.index_min])
+
+    @property
+    def bounds_min(self) -> tuple[str, ...]:
+        return self.bounds[self.index_min]
+
+    @property
+    def ends_kg(self) -> float:
+        """The smaller capacity of the two end poses, where the motion is at rest."""
+        return float(min(self.capacity_kg[0], self.capacity_kg[-1]))
+
+
+FIXED_ROW_TOL = 1e-10  # |coefficient| of u, x, y (rows scaled by their bound) counted as 0
+
+
+def _affine_rows(system: System, path: WorkpiecePath, s: np.ndarray, bounds: Bounds,
+                 elbow: dict[str, int] | None) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                        tuple[str, ...], np.ndarray]:
+    """Rows at rest as a0 + m a1 + Py y (each scaled by its bound): (a0, a1, Py, names, fixed),
+    fixed (n, r): rows whose u, x and y coefficients vanish at every payload.
+
+    Evaluated at payloads 0 and 1 kg; the y-columns must not depend on m (checked)."""
+    saved = system.payload
+    try:
+        system.set_payload(0.0)
+        pd0 = path_dynamics(system, path, s, bounds, elbow)
+        system.set_payload(1.0)
+        pd1 = path_dynamics(system, path, s, bounds, elbow)
+    finally:
+        system.set_payload(saved)
+    hi = pd0.hi[None, :]
+    a0 = pd0.p0 / hi
+    a1 = (pd1.p0 - pd0.p0) / hi
+    Py0 = pd0.P[:, :, 2:] / hi[:, :, None]
+    Py1 = pd1.P[:, :, 2:] / hi[:, :, None]
+    if not np.allclose(Py0, Py1, rtol=1e-9, atol=1e-12):
+        raise SolverError("static capacity: the internal-force directions depend on the payload")
+    coef = np.maximum(np.abs(pd0.P / hi[:, :, None]).max(axis=2),
+                      np.abs(pd1.P / hi[:, :, None]).max(axis=2))
+    return a0, a1, Py0, pd0.row_names, coef < FIXED_ROW_TOL
+
+
+def _capacity_single(a0: np.ndarray, a1: np.ndarray) -> tuple[float, np.ndarray]:
+    """max m with -1 <= a0 + m a1 <= 1 (rows of one pose): (m, binding rows mask)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        up = np.where(a1 > 0, (1.0 - a0) / a1, np.where(a1 < 0, (-1.0 - a0) / a1, np.inf))
+    m = float(np.min(up))
+    return m, up <= m + 1e-9 * max(1.0, abs(m))
+
+
+def _capacity_lp(a0: np.ndarray, a1: np.ndarray, Py: np.ndarray) -> tuple[float, np.ndarray]:
+    """max m over (m, y) with -1 <= a0 + m a1 + Py y <= 1 (HiGHS): (m, binding rows mask)."""
+    from scipy.optimize import linprog
+
+    k = Py.shape[1]
+    A = np.hstack([a1[:, None], Py])
+    res = linprog(np.r_[-1.0, np.zeros(k)], A_ub=np.vstack([A, -A]),
+                  b_ub=np.r_[1.0 - a0, 1.0 + a0],
+                  bounds=[(-STATIC_CAP_KG, STATIC_CAP_KG)] + [(None, None)] * k, method="highs")
+    if res.status != 0:
+        raise SolverError(f"static capacity LP: HiGHS failed: {res.message}")
+    m = float(res.x[0])
+    if m >= STATIC_CAP_KG * (1 - 1e-9):
+        return math.inf, np.zeros(a0.size, dtype=bool)
+    # binding rows: those with a nonzero multiplier (the ones that stop m from growing)
+    marg = np.asarray(res.ineqlin.marginals)
+    r = a0.size
+    return m, (np.abs(marg[:r]) + np.abs(marg[r:])) > 1e-9
+
+
+def static_capacity(system: System, path: WorkpiecePath, *, gridpoints: int = DEFAULT_GRIDPOINTS,
+                    force_limit: float | None = None, moment_limit: float | None = None,
+                    elbow: dict[str, int] | None = None,
+                    s: np.ndarray | None = None) -> StaticCapacity:
+    """Static holding capacity [kg] at each pose of `path` (grid of `gridpoints`, or `s`)."""
+    bounds = Bounds.for_system(system, force_limit, moment_limit)
+    s = path.grid(int(gridpoints)) if s is None else path.check_s(s)
+    a0, a1, Py, names, fixed = _affine_rows(system, path, s, bounds, elbow)
+    caps = np.empty(s.size)
+    binding: list[tuple[str, ...]] = []
+    fixed_caps = np.full(s.size, np.inf)
+    fixed_binding: list[tuple[str, ...]] = []
+    for j in range(s.size):
+        rows = np.flatnonzero(fixed[j])
+        names_j: tuple[str, ...] = ()
+        if rows.size:
+            m, mask = _capacity_single(a0[j, rows], a1[j, rows])
+            fixed_caps[j] = m
+            names_j = tuple(names[rows[i]] for i in np.flatnonzero(mask))
+        fixed_binding.append(names_j)
+        if Py.shape[2] == 0:
+            m, mask = _capacity_single(a0[j], a1[j])
+        else:
+            m, mask = _capacity_lp(a0[j], a1[j], Py[j])
+        caps[j] = m
+        binding.append(tuple(names[i] for i in np.flatnonzero(mask)))
+    return StaticCapacity(s=s, capacity_kg=caps, bounds=tuple(binding),
+                          fixed_capacity_kg=fixed_caps, fixed_bounds=tuple(fixed_binding))
+
+
+# --- dynamic maximum ----------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Evaluation:
+    """One verdict of the search: payload [kg], feasible or s* and the blocking bounds."""
+
+    payload: float
+    feasible: bool
+    s_star: float | None
+    bounds: tuple[str, ...]
+    seconds: float
+    by: str = "planner"  # "planner", or "statics": a motion-independent bound decided it
+
+
+@dataclass(frozen=True)
+class PayloadResult:
+    """The largest feasible payload (a verified-feasible value) and the smallest infeasible
+    payload found above it (`infeasible_above`, within `tol_kg`)."""
+
+    system: str
+    path_name: str
+    planner: str
+    gridpoints: int
+    force_limit: float | None
+    tol_kg: float
+    max_payload: float  # [kg] largest payload found feasible
+    infeasible_above: float  # [kg] smallest payload found infeasible (> max_payload)
+    limiting_s: float  # s* where the system gets stuck at infeasible_above
+    limiting_bounds: tuple[str, ...]
+    duration_at_max: float  # [s] time-optimal duration at max_payload (on the grid)
+    static_capacity_kg: float  # smallest static holding capacity along the path [kg]
+    static_capacity_s: float  # where it is smallest
+    static_capacity_bounds: tuple[str, ...]  # the bounds that bind there
+    static_ends_kg: float  # the smaller capacity of the two end poses (at rest there)
+    history: tuple[Evaluation, ...] = field(repr=False)
+    search_time: float = 0.0  # [s] wall time of the whole search, statics included
+
+    @property
+    def max_payload_lb(self) -> float:
+        return kg_to_lb(self.max_payload)
+
+    @property
+    def evaluations(self) -> int:
+        """Payloads tried by the search (planner calls, plus the ones settled by statics)."""
+        return len(self.history)
+
+    @property
+    def planner_calls(self) -> int:
+        return sum(e.by == "planner" for e in self.history)
+
+    @property
+    def dynamic_over_static(self) -> float:
+        """max_payload / smallest static capacity (> 1: the motion passes poses it could not
+        hold at rest)."""
+        if self.static_capacity_kg <= 0 or not math.isfinite(self.static_capacity_kg):
+            return math.nan
+        return self.max_payload / self.static_capacity_kg
+
+    def as_dict(self) -> dict[str, object]:
+        return {
+            "system": self.system, "path_name": self.path_name, "planner": self.planner,
+            "gridpoints": self.gridpoints, "force_limit": self.force_limit, "tol_kg": self.tol_kg,
+            "max_payload": self.max_payload, "max_payload_lb": self.max_payload_lb,
+            "infeasible_above": self.infeasible_above,
+            "limiting_s": self.limiting_s, "limiting_bounds": list(self.limiting_bounds),
+            "duration_at_max": self.duration_at_max, "evaluations": self.evaluations,
+            "planner_calls": self.planner_calls,
+            "static_capacity_kg": self.static_capacity_kg,
+            "static_capacity_lb": kg_to_lb(self.static_capacity_kg),
+            "static_capacity_s": self.static_capacity_s,
+            "static_capacity_bounds": list(self.static_capacity_bounds),
+            "static_ends_kg": self.static_ends_kg,
+            "dynamic_over_static": self.dynamic_over_static,
+            "search_time": self.search_time,
+            "history": [
+                {"payload": e.payload, "feasible": e.feasible,
+                 "s_star": e.s_star, "bounds": list(e.bounds), "seconds": e.seconds,
+                 "by": e.by}
+                for e in self.history
+            ],
+        }
+
+
+class _Search:
+    """Planner calls with a log; the system's payload is changed in place."""
+
+    def __init__(self, system: System, path: WorkpiecePath, *, planner: str, gridpoints: int,
+                 force_limit: float | None, moment_limit: float | None,
+                 elbow: dict[str, int] | None, progress: Progress | None,
+                 static: StaticCapacity) -> None:
+        self.system, self.path, self.static = system, path, static
+        self.kwargs = dict(planner=planner, gridpoints=gridpoints, force_limit=force_limit,
+                           moment_limit=moment_limit, elbow=elbow)
+        self.progress = progress
+        self.history: list[Evaluation] = []
+        self.errors: dict[float, InfeasibleError] = {}
+
+    def locate_at(self, m: float) -> InfeasibleError:
+        """The full infeasibility verdict at payload m: where the system gets stuck and which
+        bounds block it (the search itself skipped that work)."""
+        err = self.errors[m]
+        if self.history and any(e.payload == m and e.by == "statics" for e in self.history):
+            return err
+        self.system.set_payload(m)
+        try:
+            check_feasible(self.system, self.path, **self.kwargs)  # type: ignore[arg-type]
+        except InfeasibleError as exc:
+            return exc
+        return err
+
+    def feasible(self, m: float) -> bool:
+        if len(self.history) >= MAX_EVALUATIONS:
+            raise SolverError(f"payload search: no bracket after {MAX_EVALUATIONS} planner calls")
+        self.system.set_payload(m)
+        t0 = time.perf_counter()
+        fixed = self.static.fixed_violation(m)
+        try:
+            if fixed is not None:
+                raise InfeasibleError("a bound no motion can change is exceeded at rest",
+                                      s_star=fixed[0], bounds=fixed[1],
+                                      planner=str(self.kwargs["planner"]))
+            # s* and the blocking bounds are located once, at the end (`locate_at`)
+            check_feasible(self.system, self.path, locate=False,
+                           **self.kwargs)  # type: ignore[arg-type]
+        except InfeasibleError as exc:
+            ev = Evaluation(m, False, exc.s_star, exc.bounds, time.perf_counter() - t0,
+                            "planner" if fixed is None else "statics")
+            self.errors[m] = exc
+        else:
+            ev = Evaluation(m, True, None, (), time.perf_counter() - t0)
+        self.history.append(ev)
+        if self.progress is not None:
+            verdict = ("feasible" if ev.feasible
+                       else f"infeasible at s* = {ev.s_star:.4f}"
+                       + (" (statics)" if ev.by == "statics" else ""))
+            self.progress(f"  [{len(self.history):2d}] {self.system.name} {m:10.4f} kg: "
+                          f"{verdict} ({ev.seconds:.2f} s)")
+        return ev.feasible
+
+
+def _grid_round(m: float, tol: float) -> float:
+    """Payloads on the grid of tol (0.01 kg): readable and reproducible."""
+    return round(round(m / tol) * tol, 10)
+
+
+def max_payload(system: str | System, path: WorkpiecePath, force_limit: float | None = None, *,
+                planner: str = "ra", gridpoints: int = DEFAULT_GRIDPOINTS,
+                tol_kg: float = DEFAULT_TOL_KG, moment_limit: float | None = None,
+                elbow: dict[str, int] | None = None, progress: Progress | None = None,
+                static: StaticCapacity | None = None) -> PayloadResult:
+    """Largest payload [kg] carried rest to rest along `path` in minimum time, to `tol_kg`.
+
+    `system` is a name ('left', 'right', 'pair') or a System (its payload is restored after).
+    Assumes that feasibility is monotone in the payload near the threshold (a heavier bar
+    never helps the motors). Raises InfeasibleError if even payload 0 cannot be carried.
+    """
+    if not (math.isfinite(tol_kg) and tol_kg > 0):
+        raise ValueError(f"tol_kg must be > 0, got {tol_kg!r}")
+    t_start = time.perf_counter()
+    sysm = build_system(system) if isinstance(system, str) else system
+    saved = sysm.payload
+    try:
+        if static is None:
+            static = static_capacity(sysm, path, gridpoints=gridpoints, force_limit=force_limit,
+                                     moment_limit=moment_limit, elbow=elbow)
+        search = _Search(sysm, path, planner=planner, gridpoints=gridpoints,
+                         force_limit=force_limit, moment_limit=moment_limit, elbow=elbow,
+                         progress=progress, static=static)
+        lo, hi = _bracket(search, static, tol_kg)
+        while hi - lo > tol_kg * (1 + 1e-9):
+            mid = _grid_round(0.5 * (lo + hi), tol_kg)
+            if mid <= lo or mid >= hi:
+                mid = 0.5 * (lo + hi)
+            if search.feasible(mid):
+                lo = mid
+            else:
+                hi = mid
+        # The verdicts alone decided the search; the motion itself is planned once, at the
+        # end. Exactly at the threshold a verdict can say feasible while the forward pass comes
+        # to a halt (it cannot leave rest at a pose held at its limit): then step down.
+        while True:
+            sysm.set_payload(lo)
+            try:
+                duration_at_max = solve(sysm, path, planner=planner, gridpoints=gridpoints,
+                                        force_limit=force_limit, moment_limit=moment_limit,
+                                        elbow=elbow).duration
+                break
+            except InfeasibleError as exc:
+                if lo <= 0.0:
+                    raise
+                search.errors[lo] = exc
+                hi, lo = lo, _grid_round(max(lo - tol_kg, 0.0), tol_kg)
+        err = search.locate_at(hi)
+    finally:
+        sysm.set_payload(saved)
+    return PayloadResult(
+        system=sysm.name, path_name=getattr(path, "name", "path"), planner=planner,
+        gridpoints=int(gridpoints), force_limit=force_limit, tol_kg=tol_kg,
+        max_payload=lo, infeasible_above=hi, limiting_s=err.s_star, limiting_bounds=err.bounds,
+        duration_at_max=duration_at_max,
+        static_capacity_kg=static.min_kg, static_capacity_s=static.s_min,
+        static_capacity_bounds=static.bounds_min, static_ends_kg=static.ends_kg,
+        history=tuple(search.history), search_time=time.perf_counter() - t_start,
+    )
+
+
+def _bracket(search: _Search, static: StaticCapacity, tol: float) -> tuple[float, float]:
+    """A feasible lo and an infeasible hi, starting from the static capacity."""
+    guess = static.min_kg
+    if not math.isfinite(guess):
+        guess = 100.0
+    # A step of a few percent: the dynamic maximum is usually within it of the static one.
+    step = max(0.02 * abs(guess), 4 * tol)
+    lo_try = _grid_round(max(guess - tol, 0.0), tol)
+    # Held at rest at the end poses: when the weakest pose is one of them, the dynamic maximum
+    # is the static one (to the grid's accuracy), so try just above it first.
+    at_end = static.index_min in (0, static.s.size - 1)
+    if search.feasible(lo_try):
+        lo = lo_try
+        hi = _grid_round(lo + (2 * tol if at_end else step), tol)
+        while search.feasible(hi):
+            lo, step = hi, 2.0 * step
+            hi = _grid_round(lo + step, tol)
+        return lo, hi
+    hi = lo_try
+    while True:
+        if hi <= 0.0:
+            err = search.errors[hi]
+            raise InfeasibleError(f"{search.system.name} cannot move along the path even with "
+                                  "payload 0", s_star=err.s_star, bounds=err.bounds,
+                                  planner=err.planner)
+        lo = _grid_round(max(hi - step, 0.0), tol)
+        if search.feasible(lo):
+            return lo, hi
+        hi, step = lo, 2.0 * step

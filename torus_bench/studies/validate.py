@@ -1,0 +1,480 @@
+"""Verdicts: plan each case of a suite, check it in MuJoCo, and say PASS or FAIL with stated tolerances.
+
+A case is one (path, system, payload, force limit). Its checks, each against a tolerance of
+the validation profile (validation/profiles/<name>.toml):
+
+- the plan exists and keeps its own bounds on the fine grid (`plan_ratio`);
+- MuJoCo's inverse dynamics on the planned motion equals the planned (tau, lam) up to the
+  internal-force term (`inverse_dynamics_nm`);
+- replayed with feedforward + PD, clipped at the motor limits: joint, bar position and bar
+  angle tracking errors; the torque the PD asked for beyond the limits; simulated against
+  planned grip forces; grip forces against the force limit; loop closure; MuJoCo warnings;
+  blow-ups (NaN, runaway speeds, energy balance).
+
+Reported without a verdict: the open-loop drift, the time spent clipped, the share of time
+with at least 1 + p - d active bounds in the plan and in the replay.
+
+Every suite run also runs a negative control (the profile's `[negative_control]`): a payload
+known to be infeasible, planned with raised torque limits and replayed with the true ones. It
+must FAIL; if it passes, the validator cannot tell and the run fails.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from torus_bench import resources
+from torus_bench.errors import InfeasibleError, TorusBenchError, UnknownChoiceError
+from torus_bench.paths.suite import Suite, SuiteCase
+from torus_bench.tomlfile import named_file, read_toml
+
+PASS, FAIL, ERROR = "PASS", "FAIL", "ERROR"
+
+
+class ProfileError(TorusBenchError, ValueError):
+    """A validation profile that is missing or malformed (file and key when known)."""
+
+    def __init__(self, reason: str, *, file: str | None = None, key: str | None = None,
+                 line: int | None = None) -> None:
+        self.reason, self.file, self.key, self.line = reason, file, key, line
+        where = ((file or "<profile>") + (f":{line}" if line is not None else "")
+                 + (f" [{key}]" if key else ""))
+        super().__init__(f"{where}: {reason}")
+
+
+# --- profile --------------------------------------------------------------------------------
+
+TOLERANCE_KEYS: dict[str, float] = {
+    "plan_ratio": 1.001, "inverse_dynamics_nm": 1e-6, "joint_error_rad": 1e-3,
+    "position_error_m": 1e-3, "angle_error_rad": 1e-3, "torque_excess_ratio": 0.01,
+    "grip_force_n": 2.0, "grip_force_rel": 0.01, "force_limit_ratio": 1.01,
+    "loop_residual_m": 1e-4, "energy_error": 0.05,
+}
+
+
+GAIN_SCALINGS: tuple[str, ...] = ("limit", "uniform")
+
+
+@dataclass(frozen=True)
+class NegativeControl:
+    case: str
+    system: str
+    payload_kg: float
+    limit_scale: float
+
+
+@dataclass(frozen=True)
+class Profile:
+    """How to plan and replay, and the tolerances (see validation/profiles/paper.toml)."""
+
+    name: str
+    file: Path | None
+    suite: str
+    planner: str = "ra"
+    gridpoints: int = 200
+    fine: int = 10
+    timestep_s: float = 0.00025
+    kp: float = 2000.0
+    kd: float = 120.0
+    gain_scaling: str = "limit"
+    tolerance: Mapping[str, float] = field(default_factory=lambda: dict(TOLERANCE_KEYS))
+    payloads_kg: Mapping[str, float] = field(default_factory=dict)
+    negative_control: NegativeControl | None = None
+
+    def gains(self, torque_limits: Any) -> Any:
+        """PD gains per motor: kp, kd as given ("uniform") or scaled by each motor's limit over
+        the strongest one ("limit": the wrist gets 67.8/452 of the shoulder's gains)."""
+        import numpy as np
+
+        from torus_bench.sim.replay import Gains
+
+        limits = np.asarray(torque_limits, dtype=float)
+        scale = limits / limits.max() if self.gain_scaling == "limit" else np.ones_like(limits)
+        return Gains.of(limits.size, self.kp * scale, self.kd * scale)
+
+    def to_dict(self) -> dict[str, object]:
+        nc = self.negative_control
+        return {
+            "name": self.name, "file": str(self.file) if self.file else None, "suite": self.suite,
+            "plan": {"planner": self.planner, "gridpoints": self.gridpoints, "fine": self.fine},
+            "replay": {"timestep_s": self.timestep_s, "kp_nm_per_rad": self.kp,
+                       "kd_nms_per_rad": self.kd, "gain_scaling": self.gain_scaling},
+            "tolerance": dict(self.tolerance), "payloads_kg": dict(self.payloads_kg),
+            "negative_control": None if nc is None else nc.__dict__.copy(),
+        }
+
+
+def profiles_dir() -> Path:
+    return resources.repo_root() / "validation" / "profiles"
+
+
+def available_profiles() -> tuple[str, ...]:
+    return tuple(sorted(p.stem for p in profiles_dir().glob("*.toml")))
+
+
+def profile_file(name_or_file: str | os.PathLike[str]) -> Path:
+    return named_file(name_or_file, profiles_dir(), "validation profile", available_profiles)
+
+
+def load_profile(name_or_file: str | os.PathLike[str]) -> Profile:
+    """Read a profile by name ('paper') or file."""
+    file = profile_file(name_or_file)
+    fname = os.fspath(file)
+    data = read_toml(file, ProfileError)
+
+    def fail(reason: str, key: str | None = None) -> ProfileError:
+        return ProfileError(reason, file=fname, key=key)
+
+    def table(key: str, allowed: tuple[str, ...] | None) -> dict[str, Any]:
+        value = data.get(key, {})
+        if not isinstance(value, dict):
+            raise fail("must be a table", key)
+        if allowed is not None:
+            for k in value:
+                if k not in allowed:
+                    raise fail(f"unknown key {k!r}; allowed keys: {', '.join(allowed)}", f"{key}.{k}")
+        return value
+
+    def number(value: Any, key: str, *, positive: bool = True) -> float:
+        if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+            raise fail(f"must be a finite number, got {value!r}", key)
+        if positive and value <= 0:
+            raise fail(f"must be > 0, got {value!r}", key)
+        return float(value)
+
+    allowed_top = ("name", "suite", "plan", "replay", "tolerance", "payloads_kg", "negative_control")
+    for k in data:
+        if k not in allowed_top:
+            raise fail(f"unknown key {k!r}; allowed keys: {', '.join(allowed_top)}", k)
+    plan_t = table("plan", ("planner", "gridpoints", "fine"))
+    replay_t = table("replay", ("timestep_s", "kp_nm_per_rad", "kd_nms_per_rad", "gain_scaling"))
+    tol_t = table("tolerance", tuple(TOLERANCE_KEYS))
+    payload_t = table("payloads_kg", None)
+    nc_t = table("negative_control", ("case", "system", "payload_kg", "limit_scale"))
+    scaling = replay_t.get("gain_scaling", "limit")
+    if scaling not in GAIN_SCALINGS:
+        raise fail(f"unknown gain_scaling {scaling!r}; choose one of: {', '.join(GAIN_SCALINGS)}",
+                   "replay.gain_scaling")
+    tolerance = dict(TOLERANCE_KEYS)
+    for k, v in tol_t.items():
+        tolerance[k] = number(v, f"tolerance.{k}")
+    for key in ("gridpoints", "fine"):
+        if key in plan_t and (not isinstance(plan_t[key], int) or isinstance(plan_t[key], bool)
+                              or plan_t[key] < 1):
+            raise fail(f"must be a positive integer, got {plan_t[key]!r}", f"plan.{key}")
+    payloads = {}
+    for k, v in payload_t.items():
+        if k.count(".") != 1:
+            raise fail(f"keys are 'case.system' (e.g. \"case1.pair\"), got {k!r}", f"payloads_kg.{k}")
+        payloads[k] = number(v, f"payloads_kg.{k}")
+    control = None
+    if nc_t:
+        for k in ("case", "system", "payload_kg", "limit_scale"):
+            if k not in nc_t:
+                raise fail(f"missing key {k!r}", f"negative_control.{k}")
+        control = NegativeControl(str(nc_t["case"]), str(nc_t["system"]),
+                                  number(nc_t["payload_kg"], "negative_control.payload_kg"),
+                                  number(nc_t["limit_scale"], "negative_control.limit_scale"))
+        if control.limit_scale <= 1.0:
+            raise fail("limit_scale must be > 1 (the control is planned with raised limits)",
+                       "negative_control.limit_scale")
+    return Profile(
+        name=str(data.get("name", file.stem)), file=file, suite=str(data.get("suite", file.stem)),
+        planner=str(plan_t.get("planner", "ra")), gridpoints=int(plan_t.get("gridpoints", 200)),
+        fine=int(plan_t.get("fine", 10)),
+        timestep_s=number(replay_t.get("timestep_s", 0.00025), "replay.timestep_s"),
+        kp=number(replay_t.get("kp_nm_per_rad", 2000.0), "replay.kp_nm_per_rad", positive=False),
+        kd=number(replay_t.get("kd_nms_per_rad", 120.0), "replay.kd_nms_per_rad", positive=False),
+        gain_scaling=scaling,
+        tolerance=tolerance, payloads_kg=payloads, negative_control=control,
+    )
+
+
+# --- cases ----------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One case to validate: a suite case on one system at one payload (and force limit)."""
+
+    case: str
+    system: str
+    payload_kg: float
+    force_limit_n: float | None = None
+    limit_scale: float = 1.0
+    control: bool = False
+
+    @property
+    def label(self) -> str:
+        name = f"{self.case}.{self.system}"
+        if self.force_limit_n is not None:
+            name += f"_f{self.force_limit_n:g}"
+        return name + ("_control" if self.control else "")
+
+
+def run_specs(suite: Suite, profile: Profile) -> list[RunSpec]:
+    """The suite's cases in order: each system at its payload (profile overrides by
+    'case.system'), then the pair with the force limit where the case sets one."""
+    specs = []
+    for case in suite.cases:
+        for system, payload in case.payloads_kg.items():
+            payload = profile.payloads_kg.get(f"{case.name}.{system}", payload)
+            specs.append(RunSpec(case.name, system, payload))
+        if case.force_limit_n is not None and case.force_limited_payload_kg is not None:
+            payload = profile.payloads_kg.get(f"{case.name}.pair_force_limited",
+                                              case.force_limited_payload_kg)
+            specs.append(RunSpec(case.name, "pair", payload, case.force_limit_n))
+    return specs
+
+
+def control_spec(profile: Profile) -> RunSpec | None:
+    nc = profile.negative_control
+    if nc is None:
+        return None
+    return RunSpec(nc.case, nc.system, nc.payload_kg, None, nc.limit_scale, control=True)
+
+
+@dataclass(frozen=True)
+class Check:
+    name: str
+    value: float | None
+    limit: float
+    passed: bool
+    unit: str = ""
+    detail: str = ""
+
+    def to_dict(self) -> dict[str, object]:
+        return {"name": self.name, "value": self.value, "limit": self.limit, "passed": self.passed,
+                "unit": self.unit, "detail": self.detail}
+
+
+@dataclass
+class CaseResult:
+    """The outcome of one case: verdict, checks, scalar metrics; the trajectory and the replays
+    are kept (not serialised) for figures and recordings."""
+
+    spec: RunSpec
+    planner: str
+    verdict: str
+    checks: list[Check] = field(default_factory=list)
+    metrics: dict[str, Any] = field(default_factory=dict)
+    error: str | None = None
+    timings: dict[str, float] = field(default_factory=dict)
+    files: dict[str, str] = field(default_factory=dict)
+    traj: Any = None
+    replay_pd: Any = None
+    replay_open: Any = None
+
+    @property
+    def passed(self) -> bool:
+        return self.verdict == PASS
+
+    def failed_checks(self) -> list[str]:
+        return [c.name for c in self.checks if not c.passed]
+
+    def summary(self) -> dict[str, Any]:
+        """The table's row: case, system, payload, planner, duration, errors, verdict."""
+        pd = self.metrics.get("replay_pd", {})
+        return {
+            "label": self.spec.label, "case": self.spec.case, "system": self.spec.system,
+            "payload_kg": self.spec.payload_kg, "force_limit_n": self.spec.force_limit_n,
+            "planner": self.planner, "duration_s": self.metrics.get("plan", {}).get("duration_s"),
+            "joint_error_max_rad": pd.get("joint_error_max_rad"),
+            "position_error_max_m": pd.get("position_error_max_m"),
+            "torque_excess_max_nm": pd.get("torque_excess_max_nm"),
+            "grip_force_error_max_n": pd.get("grip_force_error_max_n"),
+            "verdict": self.verdict,
+        }
+
+    def to_dict(self) -> dict[str, Any]:
+        out = self.summary()
+        out.update(control=self.spec.control, limit_scale=self.spec.limit_scale,
+                   checks=[c.to_dict() for c in self.checks], failed=self.failed_checks(),
+                   metrics=self.metrics, error=self.error, timings=self.timings, files=self.files)
+        return out
+
+
+def _finite(x: float | None) -> float | None:
+    return None if x is None or not math.isfinite(x) else float(x)
+
+
+def _check(name: str, value: float | None, limit: float, unit: str = "", *, at_least: bool = False,
+           detail: str = "") -> Check:
+    ok = value is not None and math.isfinite(value) and (value >= limit if at_least else value <= limit)
+    return Check(name, _finite(value), limit, bool(ok), unit, detail)
+
+
+def validate_case(spec: RunSpec, suite_case: SuiteCase, profile: Profile) -> CaseResult:
+    """Plan, cross-check and replay one case; never raises for a failing case (the error is
+    the verdict's detail), only for programming errors outside torus-bench's own types."""
+    from torus_bench.model.system import build_system
+    from torus_bench.planning.solve import plan
+    from torus_bench.sim.inverse import inverse_check
+    from torus_bench.sim.replay import SimulationError, check_simulable, replay
+
+    tol = profile.tolerance
+    result = CaseResult(spec=spec, planner=profile.planner, verdict=ERROR)
+    t_start = time.perf_counter()
+    try:
+        system = build_system(spec.system, spec.payload_kg)
+        check_simulable(system)
+        path = suite_case.load_path()
+        kwargs = dict(planner=profile.planner, gridpoints=profile.gridpoints,
+                      force_limit=spec.force_limit_n, fine=profile.fine)
+        if spec.limit_scale != 1.0:
+            try:
+                plan(system, path, **kwargs)  # type: ignore[arg-type]
+                known_infeasible = False
+            except InfeasibleError:
+                known_infeasible = True
+            result.metrics["infeasible_at_true_limits"] = known_infeasible
+            system.set_torque_limits(system.model_torque_limits * spec.limit_scale)
+        t0 = time.perf_counter()
+        try:
+            traj = plan(system, path, **kwargs)  # type: ignore[arg-type]
+        except InfeasibleError as exc:
+            result.timings["plan_s"] = time.perf_counter() - t0
+            result.checks.append(Check("plan feasible", None, 0.0, False, detail=str(exc)))
+            result.verdict = FAIL
+            result.error = str(exc)
+            return result
+        result.timings["plan_s"] = time.perf_counter() - t0
+        result.traj = traj
+        result.metrics["plan"] = {
+            "duration_s": traj.duration, "gridpoints": traj.gridpoints, "samples": int(traj.t.size),
+            "max_ratio": traj.max_ratio, "max_torque_ratio": traj.max_torque_ratio,
+            "max_force_n": traj.max_force, "saturated_fraction": traj.saturated_fraction,
+            "min_active_theory": traj.min_active_theory, "solve_time_s": traj.solve_time,
+            "torque_limits_nm": traj.bounds.torque_limits.tolist(),
+        }
+        result.checks.append(_check("plan within its bounds", traj.max_ratio, tol["plan_ratio"]))
+
+        t0 = time.perf_counter()
+        inv = inverse_check(system, traj)
+        result.timings["inverse_s"] = time.perf_counter() - t0
+        result.metrics["inverse_dynamics"] = inv.metrics()
+        result.checks.append(_check("mj_inverse vs plan (null space removed)", inv.projected_max,
+                                    tol["inverse_dynamics_nm"], "N m"))
+
+        gains = profile.gains(system.model_torque_limits)
+        t0 = time.perf_counter()
+        rep = replay(system, traj, mode="pd", gains=gains, timestep=profile.timestep_s)
+        result.timings["replay_pd_s"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        rep_open = replay(system, traj, mode="open_loop", timestep=profile.timestep_s)
+        result.timings["replay_open_s"] = time.perf_counter() - t0
+        result.replay_pd, result.replay_open = rep, rep_open
+        result.metrics["replay_pd"] = rep.metrics()
+        result.metrics["replay_open_loop"] = rep_open.metrics()
+        result.metrics["open_loop_drift_rad"] = _finite(rep_open.joint_error_max)
+        result.checks += _replay_checks(rep, tol)
+        result.verdict = PASS if all(c.passed for c in result.checks) else FAIL
+    except (SimulationError, TorusBenchError) as exc:
+        result.verdict = ERROR
+        result.error = f"{type(exc).__name__}: {exc}"
+    finally:
+        result.timings["total_s"] = time.perf_counter() - t_start
+    return result
+
+
+def _replay_checks(rep: Any, tol: Mapping[str, float]) -> list[Check]:
+    checks = [
+        _check("simulation completed", 1.0 if rep.completed else 0.0, 1.0, at_least=True,
+               detail=rep.blowup or ""),
+        _check("MuJoCo warnings", float(rep.warning_count), 0.0,
+               detail=", ".join(f"{k} x{v}" for k, v in rep.warnings.items())),
+        _check("energy balance", rep.energy_error, tol["energy_error"]),
+        _check("joint tracking error", rep.joint_error_max, tol["joint_error_rad"], "rad"),
+        _check("bar position error", rep.position_error_max, tol["position_error_m"], "m"),
+        _check("bar angle error", rep.angle_error_max, tol["angle_error_rad"], "rad"),
+        _check("torque demanded beyond limits", rep.torque_excess_ratio, tol["torque_excess_ratio"],
+               "of limit", detail=f"{rep.torque_excess_max:.4g} N m, clipped {rep.clipped_time:.4g} s"),
+        _check("grip force sim vs plan", rep.grip_force_error_max,
+               max(tol["grip_force_n"], tol["grip_force_rel"] * rep.grip_force_scale), "N"),
+    ]
+    if rep.system == "pair":
+        checks.append(_check("loop closure", rep.loop_residual_max, tol["loop_residual_m"], "m"))
+    if rep.force_limit is not None:
+        checks.append(_check("grip force vs force limit", rep.grip_force_max / rep.force_limit,
+                             tol["force_limit_ratio"], "of limit",
+                             detail=f"{rep.grip_force_max:.4g} N, limit {rep.force_limit:g} N"))
+    return checks
+
+
+# --- a suite run ------------------------------------------------------------------------------
+
+Progress = Callable[[int, int, str], None]
+
+
+def _suite_case(suite: Suite, name: str) -> SuiteCase:
+    """A case of the suite; for the negative control of a suite without that case, the path
+    file validation/paths/<name>.toml."""
+    try:
+        return suite.case(name)
+    except UnknownChoiceError:
+        file = resources.repo_root() / "validation" / "paths" / f"{name}.toml"
+        if not file.is_file():
+            raise
+        return SuiteCase(name=name, path_file=file, payloads_kg={})
+
+
+@dataclass
+class SuiteRun:
+    suite: str
+    profile: Profile
+    results: list[CaseResult]
+    control: CaseResult | None
+    wall_time: float = 0.0
+    out_dir: Path | None = None
+
+    @property
+    def control_ok(self) -> bool:
+        """The negative control failed, as it must (True when there is no control)."""
+        return self.control is None or self.control.verdict == FAIL
+
+    @property
+    def passed(self) -> bool:
+        return all(r.passed for r in self.results) and self.control_ok
+
+    def to_dict(self) -> dict[str, Any]:
+        from torus_bench.report.trajectory import versions
+
+        return {
+            "suite": self.suite, "profile": self.profile.to_dict(), "passed": self.passed,
+            "n_cases": len(self.results), "n_passed": sum(r.passed for r in self.results),
+            "cases": [r.to_dict() for r in self.results],
+            "negative_control": None if self.control is None else {
+                **self.control.to_dict(), "expected": FAIL, "ok": self.control_ok},
+            "wall_time_s": self.wall_time, "versions": versions(),
+        }
+
+
+def run_suite(suite: Suite, profile: Profile, *, progress: Progress | None = None,
+              with_control: bool = True, on_case: Callable[[CaseResult], None] | None = None,
+              ) -> SuiteRun:
+    """Validate every case of `suite` (and the negative control); `on_case` is called with
+    each result as soon as it is known (e.g. to write its files)."""
+    t0 = time.perf_counter()
+    specs = run_specs(suite, profile)
+    ctrl = control_spec(profile) if with_control else None
+    todo = specs + ([ctrl] if ctrl is not None else [])
+    results: list[CaseResult] = []
+    control = None
+    for i, spec in enumerate(todo):
+        if progress:
+            progress(i, len(todo), spec.label)
+        res = validate_case(spec, _suite_case(suite, spec.case), profile)
+        if on_case is not None:
+            on_case(res)
+        if spec.control:
+            control = res
+        else:
+            results.append(res)
+    if progress:
+        progress(len(todo), len(todo), "done")
+    return SuiteRun(suite.name, profile, results, control, time.perf_counter() - t0)
