@@ -20,9 +20,9 @@ import time
 import numpy as np
 
 from torus_bench.model.system import build_system
+from torus_bench.paths.suite import load_suite
 from torus_bench.studies.optimize import optimize_path
 from torus_bench.studies.payload import max_payload
-from torus_bench.paths.suite import load_suite
 
 CASES = [("left", None), ("pair", None), ("pair", 200.0)]
 

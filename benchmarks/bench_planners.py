@@ -24,12 +24,12 @@ import time
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 
-from torus_bench.studies.compare import machine_info, parse_planners
 from torus_bench.errors import InfeasibleError
 from torus_bench.model.system import System, build_system
 from torus_bench.paths.path import WorkpiecePath
-from torus_bench.planning.solve import solve
 from torus_bench.paths.suite import SuiteCase, load_suite
+from torus_bench.planning.solve import solve
+from torus_bench.studies.compare import machine_info, parse_planners
 
 GRIDPOINTS: tuple[int, ...] = (100, 250, 500, 1000, 2000)
 QUICK_GRIDPOINTS: tuple[int, ...] = (100, 250)
@@ -127,8 +127,8 @@ def table(rows: Sequence[Row]) -> str:
 def save_plot(rows: Sequence[Row], out: str) -> None:
     """Log-log solve time against N, one panel per system, one line per planner (dotted: the
     dynamics setup alone, the same for every planner)."""
-    from torus_bench.report.files import atomic_path
     from torus_bench.report.figures import _figure
+    from torus_bench.report.files import atomic_path
 
     systems = list(dict.fromkeys(r.system for r in rows))
     planners = list(dict.fromkeys(r.planner for r in rows))

@@ -9,8 +9,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from torus_bench.model import kinematics as kin
 from torus_bench.errors import PathCheckError, PathFileError
+from torus_bench.model import kinematics as kin
 
 GOOD_POINTS = "[[0.0, 0.5, 0.0], [0.0, 0.55, 0.0], [0.0, 0.6, 0.0], [0.0, 0.65, 0.0]]"
 HEAD = 'name = "bad"\n'

@@ -13,8 +13,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from torus_bench.planning import solve as planning
 from torus_bench.cli.main import main
+from torus_bench.paths.files import load_path
+from torus_bench.paths.suite import load_suite
+from torus_bench.planning import solve as planning
+from torus_bench.planning.planners.base import Planner, Profile
 from torus_bench.studies.compare import (
     Row,
     check_rows,
@@ -22,9 +25,6 @@ from torus_bench.studies.compare import (
     suite_problems,
     with_relative_differences,
 )
-from torus_bench.paths.path import load_path
-from torus_bench.planning.planners.base import Planner, Profile
-from torus_bench.paths.suite import load_suite
 
 ROOT = Path(__file__).resolve().parent.parent
 CASE1 = ROOT / "validation" / "paths" / "case1.toml"

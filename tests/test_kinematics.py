@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from torus_bench.model import kinematics as kin
 from torus_bench.errors import PathError, UnknownChoiceError
+from torus_bench.model import kinematics as kin
 
 
 def _wrap(a: np.ndarray) -> np.ndarray:

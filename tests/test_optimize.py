@@ -12,12 +12,13 @@ import pytest
 from torus_bench.cli.main import main
 from torus_bench.errors import InfeasibleError, UnknownChoiceError
 from torus_bench.model.system import build_system
-from torus_bench.studies.optimize import BOUND, optimize_path, replan
-from torus_bench.paths.path import BSplinePath, load_path
+from torus_bench.paths.files import load_path, path_to_toml
 from torus_bench.paths.files import load_path as load_file
-from torus_bench.report.path_writer import path_to_toml, write_path_file
+from torus_bench.paths.path import BSplinePath
 from torus_bench.planning.solve import solve
+from torus_bench.report.paths import write_path_file
 from torus_bench.resources import repo_root
+from torus_bench.studies.optimize import BOUND, optimize_path, replan
 
 CASE1 = repo_root() / "validation" / "paths" / "case1.toml"
 N = 40

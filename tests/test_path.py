@@ -11,8 +11,9 @@ import numpy as np
 import pytest
 from bad_path_files import BAD_FILES, BadFile
 
-from torus_bench.model import kinematics as kin
 from torus_bench.errors import PathCheckError, PathError, PathFileError, UnknownChoiceError
+from torus_bench.model import kinematics as kin
+from torus_bench.paths.files import load_path, parse_path
 from torus_bench.paths.path import (
     DEFAULT_ELBOW,
     ArcPath,
@@ -21,9 +22,7 @@ from torus_bench.paths.path import (
     arm_joints,
     check_path,
     elbow_branches,
-    load_path,
 )
-from torus_bench.paths.files import parse_path
 from torus_bench.resources import repo_root
 
 PATH_DIR = repo_root() / "validation" / "paths"

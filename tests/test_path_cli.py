@@ -12,12 +12,12 @@ from pathlib import Path
 import pytest
 from bad_path_files import BAD_FILES, BadFile
 
-from torus_bench.model import kinematics as kin
 from torus_bench.cli.main import main
 from torus_bench.errors import SuiteFileError, UnknownChoiceError
+from torus_bench.model import kinematics as kin
 from torus_bench.paths.path import check_path
-from torus_bench.resources import repo_root
 from torus_bench.paths.suite import available_suites, load_suite
+from torus_bench.resources import repo_root
 
 PATH_DIR = repo_root() / "validation" / "paths"
 LB = 0.45359237  # [kg]

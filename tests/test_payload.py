@@ -15,10 +15,11 @@ from scipy.optimize import linprog
 from torus_bench.cli.main import main
 from torus_bench.errors import InfeasibleError, LimitError
 from torus_bench.model.system import System, build_system
-from torus_bench.paths.path import BSplinePath, arm_joints, load_path
-from torus_bench.studies.payload import kg_to_lb, max_payload, static_capacity
+from torus_bench.paths.files import load_path
+from torus_bench.paths.path import BSplinePath, arm_joints
 from torus_bench.planning.solve import solve
 from torus_bench.resources import repo_root
+from torus_bench.studies.payload import kg_to_lb, max_payload, static_capacity
 
 N = 60  # grid points: the threshold property holds at any N; small keeps the tests fast
 CASE1 = repo_root() / "validation" / "paths" / "case1.toml"

@@ -14,10 +14,10 @@ import pytest
 
 from torus_bench.cli.main import main
 from torus_bench.model.system import build_system
-from torus_bench.paths.path import load_path
+from torus_bench.paths.files import load_path
 from torus_bench.planning.solve import plan
-from torus_bench.resources import repo_root
 from torus_bench.report.trajectory import csv_columns, read_csv, read_npz, write_csv, write_npz
+from torus_bench.resources import repo_root
 
 CASE1 = str(repo_root() / "validation" / "paths" / "case1.toml")
 CONTRACT_KEYS = ("feasible", "duration", "planner", "system", "payload", "gridpoints",
@@ -146,7 +146,11 @@ def test_out_writes_trajectory_and_plots(tmp_path: Path, capsys: pytest.CaptureF
     arrays, meta = read_npz(files["trajectory_npz"])
     assert meta["duration_s"] == data["duration"]
     assert meta["settings"]["gridpoints"] == 60 and meta["settings"]["system"] == "left"
-    assert set(meta["versions"]) == {"torus_bench", "numpy", "pinocchio", "proxsuite", "mujoco"}
+    from torus_bench.provenance import VERSIONED_PACKAGES
+
+    assert set(meta["versions"]) == {label for _, label in VERSIONED_PACKAGES}
+    assert {"torus_bench", "numpy", "pinocchio", "proxsuite", "mujoco"} <= set(meta["versions"])
+    assert meta["versions"]["torus_bench"] is not None
     assert meta["versions"]["numpy"] == np.__version__
     assert arrays["tau"].shape == (59 * 11, 3) and arrays["grid_s"].shape == (60,)
     header, table, cmeta = read_csv(files["trajectory_csv"])

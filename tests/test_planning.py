@@ -15,15 +15,16 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from torus_bench.errors import InfeasibleError, LimitError, LimitViolation, UnknownChoiceError
 from torus_bench.model.dynamics import actuation_and_loop, loop_residual
-from torus_bench.errors import InfeasibleError, LimitError, UnknownChoiceError
 from torus_bench.model.kinematics import BAR_LENGTH, LINK_K, LINK_L, forward_kinematics, inverse_kinematics
 from torus_bench.model.system import System, build_system
-from torus_bench.paths.path import ArcPath, BSplinePath, arm_joints, load_path
+from torus_bench.paths.files import load_path
+from torus_bench.paths.path import ArcPath, BSplinePath, arm_joints
 from torus_bench.planning.planners.base import get_planner
 from torus_bench.planning.solve import plan
+from torus_bench.planning.trajectory import ACTIVE_TOL, CHECK_TOL, Trajectory
 from torus_bench.resources import repo_root
-from torus_bench.planning.trajectory import ACTIVE_TOL, CHECK_TOL, LimitViolation, Trajectory
 
 CASE1 = repo_root() / "validation" / "paths" / "case1.toml"
 M_K, M_L = 29.5, 6.81  # [kg] links K and L (paper's table)

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from torus_bench.model.system import build_system
-from torus_bench.paths.path import load_path
+from torus_bench.paths.files import load_path
 from torus_bench.planning.solve import plan
 from torus_bench.report.recording import read_recording, record_case, scalar_series
 from torus_bench.resources import repo_root

@@ -5,14 +5,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from torus_bench.errors import SimulationError
 from torus_bench.model.system import System, build_system
-from torus_bench.paths.path import load_path
+from torus_bench.paths.files import load_path
 from torus_bench.planning.solve import plan
+from torus_bench.planning.trajectory import Trajectory
 from torus_bench.resources import repo_root
 from torus_bench.sim.inverse import inverse_check
 from torus_bench.sim.reference import ReferenceSignal, reference_at
-from torus_bench.sim.replay import Gains, SimulationError, replay
-from torus_bench.planning.trajectory import Trajectory
+from torus_bench.sim.replay import Gains, replay
 from torus_bench.studies.validate import load_profile
 
 PROFILE = load_profile("paper")
@@ -154,14 +155,41 @@ def test_replay_checks_its_inputs(planned) -> None:
 
 
 def test_replay_restores_the_model(planned) -> None:
-    """The replay switches MuJoCo's per-joint actuator force clamp off (it would cut the sum of
-    the left wrist motor and the right wrist tendon on left psi) and restores it after."""
+    """The replay runs at its own timestep with MuJoCo's energy flag on, and restores both.
+    Can fail: the model's timestep (0.001 s) differs from the run's and its energy flag is off
+    (asserted first), so a replay that did not restore them would leave 0.0005 s or the flag."""
+    import mujoco
+
     system, traj = planned["pair"]
     m = system.mj_model
-    before = (m.jnt_actfrclimited.copy(), float(m.opt.timestep), int(m.opt.enableflags))
+    before = (float(m.opt.timestep), int(m.opt.enableflags))
+    energy = int(mujoco.mjtEnableBit.mjENBL_ENERGY)
+    assert before[0] != 0.0005 and not before[1] & energy
     replay(system, traj, timestep=0.0005)
-    assert np.array_equal(m.jnt_actfrclimited, before[0])
-    assert float(m.opt.timestep) == before[1] and int(m.opt.enableflags) == before[2]
+    assert float(m.opt.timestep) == before[0] and int(m.opt.enableflags) == before[1]
+
+
+def test_pair_motors_are_limited_per_actuator_not_per_joint(planned) -> None:
+    """The pair's motor limits are the actuators' ctrlrange; no joint has an actuatorfrcrange,
+    since MuJoCo clamps the SUM of the motors on a joint: the right wrist's tendon motor acts on
+    all five joints, and a clamp at 67.8 N m on left psi would cut left psi + right psi
+    (135.6 N m) in half. Can fail: with `actuatorfrcrange="-67.8 67.8"` on the wrist class,
+    jnt_actfrclimited is set on left psi and qfrc_actuator there is 67.8, not B ctrl = 135.6
+    (checked by hand on a modified pair.xml)."""
+    import mujoco
+
+    system, _ = planned["pair"]
+    m = system.mj_model
+    assert not np.any(m.jnt_actfrclimited)
+    assert np.all(m.actuator_ctrllimited)
+    limits = system.model_torque_limits
+    assert np.array_equal(m.actuator_ctrlrange, np.column_stack([-limits, limits]))
+    d = mujoco.MjData(m)
+    d.ctrl[:] = limits  # every motor at its upper limit
+    mujoco.mj_forward(m, d)
+    left_psi = system.joint_names.index("left_psi")
+    assert np.allclose(d.qfrc_actuator, system.B @ limits, rtol=0.0, atol=1e-9)
+    assert d.qfrc_actuator[left_psi] > limits[system.actuator_index("left_psi")] + 1.0
 
 
 def test_reference_is_right_continuous_and_exact_in_s(planned) -> None:

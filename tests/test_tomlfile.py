@@ -6,9 +6,9 @@ from pathlib import Path
 
 import pytest
 
-from torus_bench.errors import SuiteFileError, UnknownChoiceError
+from torus_bench.errors import ProfileError, SuiteFileError, UnknownChoiceError
 from torus_bench.paths.suite import load_suite
-from torus_bench.studies.validate import ProfileError, load_profile
+from torus_bench.studies.validate import load_profile
 
 
 @pytest.mark.parametrize(("load", "error"), [(load_suite, SuiteFileError), (load_profile, ProfileError)])

@@ -9,10 +9,11 @@ from scipy.optimize import linprog
 
 from torus_bench.errors import InfeasibleError
 from torus_bench.model.system import System, build_system
-from torus_bench.paths.path import WorkpiecePath, load_path
-from torus_bench.planning.solve import plan, solve
+from torus_bench.paths.files import load_path
+from torus_bench.paths.path import WorkpiecePath
 from torus_bench.planning.problem import Bounds, PathDynamics, path_dynamics
 from torus_bench.planning.projection import Polygons, circuit_strips, polygons
+from torus_bench.planning.solve import plan, solve
 from torus_bench.resources import repo_root
 
 BAND = 1e-7  # points this close to the boundary (in fractions of a bound) are not judged

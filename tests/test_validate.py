@@ -9,8 +9,8 @@ from pathlib import Path
 import pytest
 
 from torus_bench.cli.main import main
-from torus_bench.resources import repo_root
 from torus_bench.paths.suite import load_suite
+from torus_bench.resources import repo_root
 from torus_bench.studies.validate import (
     ERROR,
     FAIL,

@@ -51,8 +51,11 @@ class PathError(TorusBenchError, ValueError):
         super().__init__(prefix + reason)
 
 
-class PathFileError(TorusBenchError, ValueError):
-    """A path file that is malformed: carries the file, the line and the key when known."""
+class DataFileError(TorusBenchError, ValueError):
+    """A TOML data file (path, suite, profile, spec) that is malformed: carries the file, the
+    line and the key when known."""
+
+    kind = "data file"
 
     def __init__(
         self, reason: str, *, file: str | None = None, line: int | None = None,
@@ -62,12 +65,18 @@ class PathFileError(TorusBenchError, ValueError):
         self.file = file
         self.line = line
         self.key = key
-        where = file or "<path>"
+        where = file or f"<{self.kind}>"
         if line is not None:
             where += f":{line}"
         if key is not None:
             where += f" [{key}]"
         super().__init__(f"{where}: {reason}")
+
+
+class PathFileError(DataFileError):
+    """A path file that is malformed."""
+
+    kind = "path"
 
 
 class InfeasibleError(TorusBenchError):
@@ -110,3 +119,24 @@ class OutputError(TorusBenchError, OSError):
 
 class SuiteFileError(PathFileError):
     """A suite file that is malformed (file, line and key as for a path file)."""
+
+    kind = "suite"
+
+
+class ProfileError(DataFileError):
+    """A validation profile that is missing or malformed (file, line and key when known)."""
+
+    kind = "profile"
+
+
+class LimitViolation(TorusBenchError):
+    """A plan that exceeds one of its bounds on the fine check grid by more than `tolerance`."""
+
+    def __init__(self, what: str, ratio: float, s: float, tolerance: float) -> None:
+        self.what, self.ratio, self.s, self.tolerance = what, ratio, s, tolerance
+        super().__init__(f"{what} reaches {ratio:.5f} of its bound at s = {s:.4f} "
+                         f"(allowed 1 + {tolerance:g})")
+
+
+class SimulationError(TorusBenchError):
+    """A trajectory that cannot be replayed in MuJoCo (payload 0, wrong system, bad gains)."""

@@ -18,10 +18,9 @@ from __future__ import annotations
 
 import argparse
 import sys
-import time
-from typing import TextIO
 
 from torus_bench.cli.exits import EXIT_DISAGREE, EXIT_OK
+from torus_bench.cli.progress import progress_bar
 
 EXIT_AGREE = EXIT_OK
 
@@ -51,40 +50,17 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(handler=_run)
 
 
-class ProgressBar:
-    """A one-line bar on a terminal (redrawn in place); one line per step elsewhere."""
-
-    WIDTH = 28
-
-    def __init__(self, stream: TextIO | None = None, prefix: str = "compare") -> None:
-        self.stream = stream if stream is not None else sys.stderr  # looked up now, not at import
-        self.prefix = prefix
-        self.tty = bool(getattr(stream, "isatty", lambda: False)())
-        self.t0 = time.perf_counter()
-
-    def __call__(self, done: int, total: int, what: str) -> None:
-        frac = done / total if total else 1.0
-        fill = int(round(self.WIDTH * frac))
-        bar = "#" * fill + "." * (self.WIDTH - fill)
-        elapsed = time.perf_counter() - self.t0
-        text = f"{self.prefix} [{bar}] {done}/{total} {elapsed:5.0f} s  {what}"
-        if self.tty:
-            self.stream.write("\r\x1b[K" + text + ("\n" if done >= total else ""))
-        else:
-            self.stream.write(text + "\n")
-        self.stream.flush()
-
-
 def _run(args: argparse.Namespace) -> int:
     import json
 
-    from torus_bench.studies.compare import parse_planners, run_compare, to_json, to_text, write_outputs
     from torus_bench.paths.suite import load_suite
+    from torus_bench.report.compare import to_json, to_text, write_outputs
+    from torus_bench.studies.compare import parse_planners, run_compare
 
     planners = parse_planners(args.planners)  # bad names fail before the suite is read
     suite = load_suite(args.suite)
     comp = run_compare(suite, planners, gridpoints=args.gridpoints, repeats=args.repeats,
-                       tolerance=args.tolerance, progress=None if args.quiet else ProgressBar())
+                       tolerance=args.tolerance, progress=progress_bar("compare", args.quiet))
     files = write_outputs(comp, args.out) if args.out else None
     if args.json:
         record = json.loads(to_json(comp))

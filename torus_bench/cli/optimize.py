@@ -14,15 +14,12 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from pathlib import Path
 
 from torus_bench.cli.exits import EXIT_INFEASIBLE
 from torus_bench.cli.exits import EXIT_OK as EXIT_FEASIBLE
 from torus_bench.cli.options import add_problem_options
-from torus_bench.cli.plan import json_safe
-
-OUT_FILES: dict[str, str] = {"path_toml": "optimised.toml", "figure_png": "paths.png",
-                             "summary_json": "summary.json"}
+from torus_bench.cli.progress import progress_bar
+from torus_bench.report.files import json_safe
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -54,11 +51,10 @@ def register(sub: argparse._SubParsersAction) -> None:
 def _run(args: argparse.Namespace) -> int:
     from torus_bench.errors import InfeasibleError, LimitError, UnknownChoiceError
     from torus_bench.model.system import build_system, check_payload
-    from torus_bench.studies.optimize import METHODS, optimize_path, replan
     from torus_bench.paths.files import load_path
-    from torus_bench.studies.payload import stderr_progress
     from torus_bench.planning.planners.base import planner_names
     from torus_bench.planning.problem import Bounds
+    from torus_bench.studies.optimize import METHODS, optimize_path, replan
 
     if args.method not in METHODS:
         raise UnknownChoiceError("method", args.method, METHODS)
@@ -70,7 +66,7 @@ def _run(args: argparse.Namespace) -> int:
     path = load_path(args.file)
     system = build_system(args.system, payload)
     Bounds.for_system(system, args.force_limit)
-    progress = None if args.quiet else stderr_progress
+    progress = progress_bar("optimize", args.quiet)
     try:
         res = optimize_path(system, path, payload, force_limit=args.force_limit,
                             planner=args.planner, gridpoints=args.gridpoints, method=args.method,
@@ -93,41 +89,15 @@ def _run(args: argparse.Namespace) -> int:
         "replans": [c.as_dict() for c in checks], "out": None,
     }
     if args.out:
-        summary["out"] = write_outputs(Path(args.out), res, summary)
+        from torus_bench.report.optimize import write_outputs
+
+        summary["out"] = write_outputs(args.out, res, summary)
     if args.json:
         json.dump(json_safe(summary), sys.stdout, indent=2, allow_nan=False)
         print()
     else:
         print_summary(summary)
     return EXIT_FEASIBLE
-
-
-def write_outputs(out: Path, res: object, summary: dict[str, object]) -> dict[str, str]:
-    from torus_bench.report.files import write_text_atomic
-    from torus_bench.errors import OutputError
-    from torus_bench.studies.optimize import OptimizeResult
-    from torus_bench.report.path_writer import write_path_file
-    from torus_bench.report.study_figures import save_path_comparison
-
-    assert isinstance(res, OptimizeResult)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise OutputError(f"cannot create output folder {out}: {exc.strerror or exc}") from None
-    files = {k: str(out / v) for k, v in OUT_FILES.items()}
-    comment = (f"Optimised by torus-bench optimize ({res.method}, planner {res.planner}, "
-               f"N = {res.gridpoints}) for {res.system} at {res.payload:g} kg:\n"
-               f"{res.initial_duration:.6f} s -> {res.duration:.6f} s "
-               f"({res.reduction_percent:.2f}% faster).")
-    write_path_file(res.path, files["path_toml"], comment=comment)
-    save_path_comparison(res.initial_path, res.path, files["figure_png"],
-                         title=f"{res.path.name}, {res.system} at {res.payload:g} kg: "
-                               f"{res.initial_duration:.3f} s -> {res.duration:.3f} s "
-                               f"(-{res.reduction_percent:.1f}%)")
-    record = {**summary, "out": files}
-    write_text_atomic(files["summary_json"],
-                      json.dumps(json_safe(record), indent=2, allow_nan=False) + "\n")
-    return files
 
 
 def print_summary(d: dict[str, object]) -> None:

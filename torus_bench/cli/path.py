@@ -25,8 +25,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def _run(args: argparse.Namespace) -> int:
     from torus_bench.errors import PathCheckError
-    from torus_bench.paths.path import check_path
     from torus_bench.paths.files import load_path
+    from torus_bench.paths.path import check_path
 
     path = load_path(args.file, check=False)
     try:

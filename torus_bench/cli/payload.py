@@ -16,7 +16,8 @@ import sys
 from torus_bench.cli.exits import EXIT_BAD_INPUT, EXIT_INFEASIBLE
 from torus_bench.cli.exits import EXIT_OK as EXIT_FEASIBLE
 from torus_bench.cli.options import add_problem_options
-from torus_bench.cli.plan import json_safe
+from torus_bench.cli.progress import progress_bar
+from torus_bench.report.files import json_safe
 
 EXIT_OK = EXIT_FEASIBLE
 __all__ = ["EXIT_BAD_INPUT", "EXIT_INFEASIBLE", "EXIT_OK", "register"]
@@ -45,17 +46,17 @@ def _run(args: argparse.Namespace) -> int:
     from torus_bench.errors import InfeasibleError, LimitError
     from torus_bench.model.system import build_system
     from torus_bench.paths.files import load_path
-    from torus_bench.studies.payload import max_payload, stderr_progress
     from torus_bench.planning.problem import Bounds
+    from torus_bench.studies.payload import max_payload
 
     if not args.tol > 0:
         raise LimitError(f"--tol must be > 0 kg, got {args.tol!r}")
     path = load_path(args.file)
     system = build_system(args.system)
     Bounds.for_system(system, args.force_limit)  # bad bounds are bad input, before any work
-    progress = None if args.quiet else stderr_progress
+    progress = progress_bar("payload", args.quiet)
     if progress:
-        progress(f"payload search: {system.name} on {path.name}, planner {args.planner}, "
+        progress(0, None, f"payload search: {system.name} on {path.name}, planner {args.planner}, "
                  f"N = {args.gridpoints}")
     try:
         res = max_payload(system, path, args.force_limit, planner=args.planner,

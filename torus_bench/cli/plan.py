@@ -14,25 +14,18 @@ import argparse
 import json
 import math
 import sys
-from pathlib import Path
 from typing import TYPE_CHECKING
 
 from torus_bench.cli.exits import EXIT_INFEASIBLE, EXIT_OK
 from torus_bench.cli.options import add_problem_options
-from torus_bench.errors import LimitError, OutputError
+from torus_bench.errors import LimitError
+from torus_bench.report.files import json_safe
 
 if TYPE_CHECKING:
     from torus_bench.errors import InfeasibleError
     from torus_bench.planning.trajectory import Trajectory
 
 EXIT_FEASIBLE = EXIT_OK
-OUT_FILES: dict[str, str] = {
-    "trajectory_npz": "trajectory.npz",
-    "trajectory_csv": "trajectory.csv",
-    "phase_plane_png": "phase_plane.png",
-    "torques_png": "torques.png",
-    "summary_json": "summary.json",
-}
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -70,19 +63,6 @@ def parse_torque_limits(text: str | None) -> list[float] | None:
     except ValueError:
         raise LimitError(f"--torque-limits must be comma-separated numbers [N m], got {text!r}") from None
     return values
-
-
-def json_safe(value: object) -> object:
-    """Non-finite floats become null (strict JSON), numpy scalars plain numbers."""
-    if isinstance(value, dict):
-        return {k: json_safe(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [json_safe(v) for v in value]
-    if hasattr(value, "item") and not isinstance(value, str):
-        value = value.item()  # type: ignore[union-attr]
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
 
 
 def feasible_summary(traj: Trajectory) -> dict[str, object]:
@@ -133,9 +113,9 @@ def _run(args: argparse.Namespace) -> int:
     import time
 
     from torus_bench.errors import InfeasibleError
-    from torus_bench.planning.lp import LPSolver
     from torus_bench.model.system import build_system
     from torus_bench.paths.files import load_path
+    from torus_bench.planning.lp import LPSolver
     from torus_bench.planning.solve import plan
 
     limits = parse_torque_limits(args.torque_limits)
@@ -166,7 +146,9 @@ def _run(args: argparse.Namespace) -> int:
         "lp": solver.stats.as_dict(), "out": None,
     }
     if args.out:
-        summary["out"] = write_outputs(Path(args.out), traj, summary, settings)
+        from torus_bench.report.trajectory import write_plan_outputs
+
+        summary["out"] = write_plan_outputs(args.out, traj, summary, settings)
     if args.json:
         json.dump(json_safe(summary), sys.stdout, indent=2, allow_nan=False)
         print()
@@ -176,34 +158,6 @@ def _run(args: argparse.Namespace) -> int:
         print(f"torus-bench plan: warning: the plan reaches {traj.max_ratio:.5f} of a bound on the "
               f"fine grid (allowed 1 + {summary['check_tolerance']:g})", file=sys.stderr)
     return EXIT_FEASIBLE if traj is not None else EXIT_INFEASIBLE
-
-
-def write_outputs(out: Path, traj: Trajectory | None, summary: dict[str, object],
-                  settings: dict[str, object]) -> dict[str, str]:
-    """Write the files into `out` (created if missing); returns {what: file}. An infeasible
-    result writes only summary.json."""
-    from torus_bench.report.files import write_text_atomic
-
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise OutputError(f"cannot create output folder {out}: {exc.strerror or exc}") from None
-    written: dict[str, str] = {}
-    if traj is not None:
-        from torus_bench.report.figures import save_phase_plane, save_torques
-        from torus_bench.report.trajectory import write_csv, write_npz
-
-        write_npz(traj, out / OUT_FILES["trajectory_npz"], settings)
-        write_csv(traj, out / OUT_FILES["trajectory_csv"], settings)
-        save_phase_plane(traj, out / OUT_FILES["phase_plane_png"])
-        save_torques(traj, out / OUT_FILES["torques_png"])
-        written = {k: str(out / v) for k, v in OUT_FILES.items()}
-    else:
-        written = {"summary_json": str(out / OUT_FILES["summary_json"])}
-    record = {**summary, "out": written, "settings": settings}
-    write_text_atomic(out / OUT_FILES["summary_json"], json.dumps(json_safe(record), indent=2,
-                                                                    allow_nan=False) + "\n")
-    return written
 
 
 def print_summary(summary: dict[str, object], traj: Trajectory | None) -> None:

@@ -9,12 +9,12 @@ figures and the optimised path file. Exit status 0, 1 bad input.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from dataclasses import replace
 
 from torus_bench.cli.exits import EXIT_OK as EXIT_FEASIBLE
-from torus_bench.cli.plan import json_safe
+from torus_bench.cli.progress import progress_bar
+from torus_bench.report.files import json_text
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -47,10 +47,10 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def _run(args: argparse.Namespace) -> int:
     from torus_bench.errors import LimitError, UnknownChoiceError
-    from torus_bench.studies.payload import stderr_progress
-    from torus_bench.planning.planners.base import planner_names
-    from torus_bench.studies.reproduce import Settings, reproduce, write_report
     from torus_bench.paths.suite import load_suite
+    from torus_bench.planning.planners.base import planner_names
+    from torus_bench.report.reproduce import report_markdown, write_report
+    from torus_bench.studies.reproduce import Settings, reproduce
 
     settings = Settings.quick() if args.quick else Settings()
     changes: dict[str, object] = {}
@@ -78,16 +78,12 @@ def _run(args: argparse.Namespace) -> int:
     if args.no_compare:
         changes["compare_methods"] = False
     settings = replace(settings, **changes)  # type: ignore[arg-type]
-    progress = None if args.quiet else stderr_progress
-    rep = reproduce(settings, progress=progress)
+    progress = progress_bar("reproduce", args.quiet)
+    rep = reproduce(settings, progress=progress, phase_planes=bool(args.out))
     files = write_report(rep, args.out) if args.out else None
     if args.json:
-        json.dump(json_safe({**rep.as_dict(), "files": files}), sys.stdout, indent=2,
-                  allow_nan=False)
-        print()
+        sys.stdout.write(json_text({**rep.as_dict(), "files": files}))
     else:
-        from torus_bench.studies.reproduce import report_markdown
-
         print(report_markdown(rep, None))
         if files:
             print(f"wrote {', '.join(files.values())}")

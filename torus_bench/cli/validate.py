@@ -14,6 +14,8 @@ import sys
 import time
 from pathlib import Path
 
+from torus_bench.cli.progress import progress_bar
+
 EXIT_PASS, EXIT_FAIL = 0, 1
 
 
@@ -42,28 +44,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(handler=_run)
 
 
-class _Bar:
-    """A one-line progress bar on stderr (plain lines when stderr is not a terminal)."""
-
-    def __init__(self, width: int = 28) -> None:
-        self.width = width
-        self.tty = sys.stderr.isatty()
-        self.t0 = time.perf_counter()
-
-    def __call__(self, i: int, n: int, label: str) -> None:
-        filled = int(round(self.width * i / max(n, 1)))
-        bar = "#" * filled + "." * (self.width - filled)
-        text = f"[{bar}] {i}/{n} {time.perf_counter() - self.t0:5.1f} s  {label}"
-        if self.tty:
-            print("\r" + text.ljust(78), end="" if i < n else "\n", file=sys.stderr, flush=True)
-        else:
-            print(text, file=sys.stderr, flush=True)
-
-
 def _run(args: argparse.Namespace) -> int:
     from torus_bench.paths.suite import load_suite
-    from torus_bench.studies.validate import available_profiles, load_profile, run_suite
+    from torus_bench.report.files import output_folder
     from torus_bench.report.validation import results_json, text_table, write_case_files, write_run
+    from torus_bench.studies.validate import available_profiles, load_profile, run_suite
 
     suite = load_suite(args.suite)
     name = args.profile
@@ -72,14 +57,14 @@ def _run(args: argparse.Namespace) -> int:
     profile = load_profile(name)
     out = Path(args.out) if args.out else Path("runs") / (
         f"validate-{suite.name}-{time.strftime('%Y%m%d-%H%M%S')}")
-    out.mkdir(parents=True, exist_ok=True)
+    output_folder(out)
 
     def on_case(result: object) -> None:
         write_case_files(result, out, record=not args.no_record,  # type: ignore[arg-type]
                          figures=not args.no_figures)
 
-    run = run_suite(suite, profile, progress=_Bar(), with_control=not args.no_control,
-                    on_case=on_case)
+    run = run_suite(suite, profile, progress=progress_bar("validate", False),
+                    with_control=not args.no_control, on_case=on_case)
     write_run(run, out)
     if args.json:
         sys.stdout.write(results_json(run))

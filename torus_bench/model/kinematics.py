@@ -101,13 +101,13 @@ def ik_unchecked(
     # K + L cos(phi) >= K - L > 0, so the offset angle stays in (-pi/2, pi/2): no wrap here.
     offset = np.arctan2(LINK_L * np.sin(phi), LINK_K + LINK_L * np.cos(phi))
     theta = np.arctan2(rel[:, 1], rel[:, 0]) - offset
-    theta = _wrap(theta)
-    psi = _wrap(np.asarray(hand_angle, dtype=float) - theta - phi)
+    theta = wrap_angle(theta)
+    psi = wrap_angle(np.asarray(hand_angle, dtype=float) - theta - phi)
     return np.column_stack([theta, phi, psi]), c2
 
 
-def _wrap(a: np.ndarray) -> np.ndarray:
-    """Angle in (-pi, pi]."""
+def wrap_angle(a: np.ndarray) -> np.ndarray:
+    """Angle in (-pi, pi] (the one angle wrap of the package; elementwise, any shape)."""
     return np.pi - np.mod(np.pi - a, 2.0 * np.pi)
 
 

@@ -15,8 +15,8 @@ from typing import Any
 
 import numpy as np
 
-from torus_bench.model import kinematics as kin
 from torus_bench.errors import PathCheckError, PathError, PathFileError
+from torus_bench.model import kinematics as kin
 from torus_bench.paths.path import MAX_DEGREE, MIN_DEGREE, BSplinePath, check_path
 from torus_bench.tomlfile import parse_toml
 
@@ -165,3 +165,35 @@ def _line_of(text: str, key: str | None) -> int | None:
     if table:
         return _line_of(text, table)
     return None
+
+
+# --- writing: the text of a path file (report.paths writes it) ---
+
+def _toml_string(text: str) -> str:
+    """A TOML basic string (one line; quotes, backslashes and control characters escaped)."""
+    out = []
+    for ch in text:
+        if ch in ('"', "\\"):
+            out.append("\\" + ch)
+        elif ch == "\n":
+            out.append("\\n")
+        elif ord(ch) < 0x20 or ord(ch) == 0x7F:
+            out.append(f"\\u{ord(ch):04x}")
+        else:
+            out.append(ch)
+    return '"' + "".join(out) + '"'
+
+
+def path_to_toml(path: BSplinePath, *, comment: str = "") -> str:
+    """The text of a path file for `path` (alpha in rad, elbow table when the path has one)."""
+    lines = [f"# {line}".rstrip() for line in comment.splitlines()]
+    lines += [f"name = {_toml_string(path.name)}"]
+    if path.description:
+        lines.append(f"description = {_toml_string(path.description)}")
+    lines += [f"degree = {path.degree}", 'alpha_unit = "rad"', "control_points = ["]
+    for row in np.asarray(path.control_points, dtype=float):
+        lines.append("  [" + ", ".join(repr(float(v)) for v in row) + "],")
+    lines.append("]")
+    if path.elbow:
+        lines += ["", "[elbow]"] + [f"{arm} = {int(b)}" for arm, b in sorted(path.elbow.items())]
+    return "\n".join(lines) + "\n"

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import abc
 import math
-import os
 import weakref
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -19,8 +18,8 @@ from types import MappingProxyType
 import numpy as np
 from scipy.interpolate import BSpline
 
-from torus_bench.model import kinematics as kin
 from torus_bench.errors import PathError
+from torus_bench.model import kinematics as kin
 
 # Elbow branch preferred when a path does not say: "elbows out", mirror images of each other
 # (left phi < 0, right phi > 0). With the workpiece above and between the shoulders this puts
@@ -453,10 +452,3 @@ def check_path(
         length_m=length, alpha_min=float(x[:, 2].min()), alpha_max=float(x[:, 2].max()),
         arms=tuple(arms),
     )
-
-
-def load_path(file: str | os.PathLike[str], *, check: bool = True) -> BSplinePath:
-    """Read a TOML path file (see docs/paths.md); raises PathFileError or PathError."""
-    from torus_bench.paths.files import load_path as _load  # path_file imports this module
-
-    return _load(file, check=check)

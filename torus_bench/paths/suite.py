@@ -18,7 +18,8 @@ from typing import Any
 
 from torus_bench import resources
 from torus_bench.errors import SuiteFileError, UnknownChoiceError
-from torus_bench.paths.path import BSplinePath, load_path
+from torus_bench.paths.files import load_path
+from torus_bench.paths.path import BSplinePath
 from torus_bench.tomlfile import named_file, read_toml
 
 SYSTEMS: tuple[str, ...] = ("left", "right", "pair")

@@ -17,8 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from torus_bench.model.dynamics import bar_grip_wrenches, frame_id
 from torus_bench.errors import LimitError
+from torus_bench.model.dynamics import bar_grip_wrenches, frame_id
 from torus_bench.model.system import LOOP_SITES, System
 from torus_bench.paths.path import WorkpiecePath, arm_joints
 

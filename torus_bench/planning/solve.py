@@ -8,12 +8,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from torus_bench.errors import LimitError
-from torus_bench.planning.lp import LPSolver
 from torus_bench.model.system import System
 from torus_bench.paths.path import WorkpiecePath
+from torus_bench.planning.lp import LPSolver
 from torus_bench.planning.planners.base import Profile, get_planner, infeasible, maximum_velocity_curve
-from torus_bench.planning.segments import SegmentRows, segment_rows
 from torus_bench.planning.problem import Bounds, PathDynamics, path_dynamics
+from torus_bench.planning.segments import SegmentRows, segment_rows
 from torus_bench.planning.trajectory import Trajectory, build_trajectory, segment_times
 
 DEFAULT_GRIDPOINTS = 500

@@ -14,23 +14,16 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from torus_bench.errors import TorusBenchError
-from torus_bench.planning.lp import LPSolver
+from torus_bench.errors import LimitViolation, TorusBenchError
 from torus_bench.model.system import System
 from torus_bench.paths.path import WorkpiecePath
+from torus_bench.planning.lp import LPSolver
 from torus_bench.planning.planners.base import Profile, minimax_ratios
-from torus_bench.planning.segments import SegmentRows
 from torus_bench.planning.problem import Bounds, PathDynamics, path_dynamics
+from torus_bench.planning.segments import SegmentRows
 
 ACTIVE_TOL = 5e-3  # a bound counts as active at |row| >= (1 - 0.5%) of it
 CHECK_TOL = 1e-3  # the plan must keep max |row|/bound <= 1 + 1e-3 on the fine grid
-
-
-class LimitViolation(TorusBenchError):
-    def __init__(self, what: str, ratio: float, s: float) -> None:
-        self.what, self.ratio, self.s = what, ratio, s
-        super().__init__(f"{what} reaches {ratio:.5f} of its bound at s = {s:.4f} "
-                         f"(allowed 1 + {CHECK_TOL:g})")
 
 
 @dataclass(frozen=True)
@@ -136,7 +129,7 @@ class Trajectory:
         worst = np.unravel_index(int(np.argmax(ratios)), ratios.shape)
         ratio = float(ratios[worst])
         if ratio > 1.0 + tol:
-            raise LimitViolation(self.row_names[worst[1]], ratio, float(self.s[worst[0]]))
+            raise LimitViolation(self.row_names[worst[1]], ratio, float(self.s[worst[0]]), CHECK_TOL)
 
     def phase_plane(self) -> tuple[np.ndarray, np.ndarray]:
         """(s, s') of the trajectory on the planning grid."""

@@ -1,4 +1,5 @@
-"""Write output files atomically: a temp file in the same folder, then os.replace.
+"""Writing files: atomically (a temp file in the same folder, then os.replace), output
+folders created with a one-line error, strict JSON, and the versions every result records.
 
 A reader never sees a half-written file, and an interrupted run leaves the old one intact.
 """
@@ -6,9 +7,11 @@ A reader never sees a half-written file, and an interrupted run leaves the old o
 from __future__ import annotations
 
 import contextlib
+import json
+import math
 import os
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 
 from torus_bench.errors import OutputError
@@ -54,3 +57,40 @@ def write_bytes_atomic(path: str | os.PathLike[str], data: bytes) -> None:
 def write_text_atomic(path: str | os.PathLike[str], text: str, encoding: str = "utf-8") -> None:
     with atomic_path(path) as tmp:
         tmp.write_text(text, encoding=encoding)
+
+
+def output_folder(path: str | os.PathLike[str]) -> Path:
+    """Create the output folder `path` (and parents) if missing; OSError becomes OutputError,
+    so an unwritable --out is one line, not a traceback."""
+    folder = Path(path)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputError(f"cannot create output folder {folder}: {exc.strerror or exc}") from None
+    if not os.access(folder, os.W_OK):
+        raise OutputError(f"cannot write into output folder {folder}: permission denied")
+    return folder
+
+
+def json_safe(value: object) -> object:
+    """A value strict JSON can hold: numpy arrays and scalars as lists and plain numbers,
+    tuples as lists, mapping keys as strings, non-finite floats as null."""
+    if isinstance(value, Mapping):
+        return {str(k): json_safe(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [json_safe(v) for v in value]
+    if hasattr(value, "tolist") and not isinstance(value, str):
+        return json_safe(value.tolist())  # type: ignore[union-attr]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def json_text(value: object) -> str:
+    """Strict, indented JSON text of `value` (after json_safe), ending in a newline."""
+    return json.dumps(json_safe(value), indent=2, allow_nan=False) + "\n"
+
+
+def write_json(path: str | os.PathLike[str], value: object) -> None:
+    write_text_atomic(path, json_text(value))
+

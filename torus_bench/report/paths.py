@@ -1,18 +1,19 @@
-"""Picture of a path: both arms at start, middle and end over the workpiece's path.
-
-Like the paper's Figs. 4, 9 and 10. Uses matplotlib's object API with the Agg canvas (no
-pyplot global state, no display); imported only by the CLI.
-"""
+"""Writing paths: the path file (TOML, torus_bench.paths.files.path_to_toml), a picture of a
+path with both arms at start, middle and end (like the paper's Figs. 4, 9 and 10), and the
+initial and optimised path side by side (like its Fig. 8). Figures via report.figures."""
 
 from __future__ import annotations
 
 import os
+from collections.abc import Mapping
 
 import numpy as np
 
 from torus_bench.model import kinematics as kin
-from torus_bench.report.files import atomic_path
-from torus_bench.paths.path import WorkpiecePath, arm_joints
+from torus_bench.paths.files import path_to_toml
+from torus_bench.paths.path import BSplinePath, WorkpiecePath, arm_joints
+from torus_bench.report.figures import new_figure, save_figure
+from torus_bench.report.files import write_text_atomic
 
 
 def save_path_figure(
@@ -20,12 +21,8 @@ def save_path_figure(
     *, dpi: int = 120,
 ) -> None:
     """Draw the path and write a PNG to `out` atomically."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
     elbow = elbow or {}
-    fig = Figure(figsize=(7.0, 5.6))
-    FigureCanvasAgg(fig)
+    fig = new_figure((7.0, 5.6), layout=None)
     ax = fig.add_subplot()
     s_dense = path.grid(400)
     x, _, _ = path.evaluate(s_dense)
@@ -73,5 +70,72 @@ def save_path_figure(
     ax.set_title(f"{path.name}: arms at start, middle and end (left blue, right red)")
     ax.grid(True, lw=0.3)
     ax.legend(loc="lower center", fontsize=8, ncols=2)
-    with atomic_path(out) as tmp:
-        fig.savefig(tmp, format="png", dpi=dpi)
+    save_figure(fig, out, dpi=dpi)
+
+
+ARM_COLOURS: Mapping[str, str] = {"left": "C0", "right": "C3"}
+
+
+def _draw_pose(ax, path: BSplinePath, s: float, *, alpha: float, lw: float,  # noqa: ANN001
+               bar_colour: str, arms: bool = True) -> list[np.ndarray]:
+    """Both arms and the bar at path parameter s; returns the points drawn (for framing)."""
+    (xc, zc, a), = path.evaluate(np.array([s]))[0]
+    half = 0.5 * kin.BAR_LENGTH
+    ends = np.array([[xc - half * np.cos(a), zc - half * np.sin(a)],
+                     [xc + half * np.cos(a), zc + half * np.sin(a)]])
+    ax.plot(ends[:, 0], ends[:, 1], color=bar_colour, lw=4 * lw, alpha=alpha,
+            solid_capstyle="butt")
+    drawn = [ends]
+    for arm in kin.ARMS if arms else ():
+        q = arm_joints(path, arm, np.array([s]), path.elbow.get(arm)).q
+        wrist, _ = kin.forward_kinematics(arm, q)
+        pts = np.array([kin.base_xz(arm), kin.elbow_points(arm, q)[0], wrist[0]])
+        ax.plot(pts[:, 0], pts[:, 1], "-o", color=ARM_COLOURS[arm], lw=2 * lw, ms=3,
+                alpha=alpha)
+        drawn.append(pts)
+    return drawn
+
+
+def save_path_comparison(initial: BSplinePath, optimised: BSplinePath,
+                         out: str | os.PathLike[str], *, title: str = "",
+                         dpi: int = 120) -> None:
+    """Bar-centre paths (initial dashed, optimised solid), the bar every so often along the
+    optimised path, both arms at its start, middle and end, and both sets of control points."""
+    fig = new_figure((7.4, 5.8))
+    ax = fig.add_subplot()
+    drawn: list[np.ndarray] = [np.array([kin.base_xz(a) for a in kin.ARMS])]
+    for path, style, colour, label in ((initial, "--", "0.45", "initial path"),
+                                       (optimised, "-", "C2", "optimised path")):
+        x, _, _ = path.evaluate(path.grid(400))
+        ax.plot(x[:, 0], x[:, 1], style, color=colour, lw=1.6, label=f"{label} (bar centre)")
+        cp = path.control_points
+        ax.plot(cp[:, 0], cp[:, 1], ":", marker="s", ms=4, color=colour, lw=0.8, alpha=0.8)
+        drawn.append(x[:, :2])
+    # ghost bars along the optimised path, like the paper's Fig. 8
+    for s in np.linspace(optimised.s_start, optimised.s_end, 9)[1:-1]:
+        drawn += _draw_pose(ax, optimised, float(s), alpha=0.3, lw=0.6, bar_colour="goldenrod",
+                            arms=False)
+    mid_i = 0.5 * (initial.s_start + initial.s_end)
+    drawn += _draw_pose(ax, initial, mid_i, alpha=0.3, lw=0.8, bar_colour="0.5")
+    for s, shade in zip((optimised.s_start, 0.5 * (optimised.s_start + optimised.s_end),
+                         optimised.s_end), (0.45, 0.75, 1.0), strict=True):
+        drawn += _draw_pose(ax, optimised, float(s), alpha=shade, lw=1.2, bar_colour="goldenrod")
+    for arm in kin.ARMS:
+        ax.plot(*kin.base_xz(arm), marker="^", ms=12, color="k", zorder=5)
+    pts = np.vstack(drawn)
+    lo, hi = pts.min(axis=0) - 0.12, pts.max(axis=0) + 0.12
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(lo[1] - 0.1, hi[1])
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("z [m]")
+    ax.set_title(title or f"{optimised.name}: initial and optimised path "
+                 "(arms at start, middle, end of the optimised path)", fontsize=9)
+    ax.grid(True, lw=0.3)
+    ax.legend(loc="lower center", fontsize=8, ncols=2)
+    save_figure(fig, out, dpi=dpi)
+
+
+def write_path_file(path: BSplinePath, file: str | os.PathLike[str], *, comment: str = "") -> None:
+    """Write `path` to `file` atomically."""
+    write_text_atomic(file, path_to_toml(path, comment=comment))

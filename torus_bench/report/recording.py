@@ -26,8 +26,8 @@ from typing import Any
 
 import numpy as np
 
-from torus_bench.report.files import atomic_path
 from torus_bench.model.system import System
+from torus_bench.report.files import atomic_path
 
 TIMELINE = "time"
 FRAME_RATE = 100.0  # [1/s] 3-D frames of the arms
@@ -220,11 +220,9 @@ def record_case(path: str | os.PathLike[str], system: System, traj: Any, rep: An
     from torus_bench.sim.reference import ReferenceSignal
 
     target = Path(path)
-    entities: dict[str, int] = {}
-
-    # --- geometry first: the blueprint's cameras frame it -----------------------------------
-    frames = np.arange(0.0, traj.duration + 0.5 / frame_rate, 1.0 / frame_rate)
-    frames = np.minimum(frames, traj.duration)
+    # geometry first: the blueprint's cameras frame it
+    frames = np.minimum(np.arange(0.0, traj.duration + 0.5 / frame_rate, 1.0 / frame_rate),
+                        traj.duration)
     ref = ReferenceSignal(traj).at(frames)
     planned = arm_points(system, ref.q)
     simulated = None
@@ -233,159 +231,254 @@ def record_case(path: str | os.PathLike[str], system: System, traj: Any, rep: An
         simulated = arm_points(system, np.nan_to_num(rep.qpos[idx]))
     xz = np.concatenate([pts.reshape(-1, 3)[:, [0, 2]] for pts in planned.values()])
     world_box = (xz.min(axis=0), xz.max(axis=0))
-
-    s0, s1 = float(traj.grid_s[0]), float(traj.grid_s[-1])
-    top = max(float(np.max(traj.sd)), 1e-12)
-    s_grid, sd_grid = traj.phase_plane()
-    mvc = None
-    if traj.mvc is not None:
-        x_mvc = np.asarray(traj.mvc, float)
-        mvc = np.where(x_mvc >= 0.0, np.sqrt(np.clip(x_mvc, 0.0, None)), np.nan)
-        finite = mvc[np.isfinite(mvc)]
-        if finite.size:
-            top = max(top, min(float(finite.max()), MVC_VIEW_FACTOR * top))
-    phase_box = (np.array([-0.08, -0.16]), np.array([PHASE_WIDTH + 0.08, 1.08]))
-
-    def phase_xyz(s: np.ndarray, sd: np.ndarray) -> np.ndarray:
-        """The phase plane drawn in the x-z plane: x = s / s_end, z = s' / (shown top)."""
-        return np.column_stack([PHASE_WIDTH * (s - s0) / (s1 - s0), np.zeros_like(s), sd / top])
-
-    def phase_strips(s: np.ndarray, sd: np.ndarray) -> list[np.ndarray]:
-        """The curve split where it is undefined or leaves the view (above the shown top)."""
-        ok = np.isfinite(sd) & (sd <= top * (1.0 + 1e-9))
-        cuts = np.flatnonzero(np.diff(ok.astype(int))) + 1
-        pieces = zip(np.split(s, cuts), np.split(sd, cuts), np.split(ok, cuts), strict=True)
-        return [phase_xyz(a, b) for a, b, k in pieces if k[0] and a.size > 1]
+    phase = _PhasePlane.of(traj)
 
     rec = rr.RecordingStream("torus_bench", recording_id=title or target.stem)
+    log = _Log(rec)
     with atomic_path(target) as tmp:
-        rec.save(str(tmp), default_blueprint=_blueprint(system, traj, rep, world_box, phase_box))
-
-        def series(entity: str, t: np.ndarray, values: np.ndarray) -> None:
-            rec.send_columns(entity, indexes=[rr.TimeColumn(TIMELINE, duration=np.asarray(t, float))],
-                             columns=rr.Scalars.columns(scalars=np.asarray(values, float)))
-            entities[entity] = entities.get(entity, 0) + int(len(t))
-
-        def style(entity: str, color: tuple[int, ...], name: str, width: float = 1.5) -> None:
-            rec.log(entity, rr.SeriesLines(colors=[color], names=[name], widths=[width]), static=True)
-
-        def planned_style(entity: str, rgb: tuple[int, ...], name: str) -> None:
-            style(entity, _band(rgb), name, 5.0)
-
-        def sim_style(entity: str, rgb: tuple[int, ...], name: str) -> None:
-            style(entity, _line(rgb), name, 1.5)
-
-        rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-        rec.log("world/planned", rr.Transform3D(translation=(0.0, GHOST_OFFSET, 0.0)), static=True)
-        rec.log("phase", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-        rec.log("description", rr.TextDocument(_description(title or target.stem, system, traj, rep),
-                                               media_type=rr.MediaType.MARKDOWN), static=True)
-        # --- joints, torques, grips, saturation -------------------------------------
-        t_plan = traj.t
-        t_sim = rep.t if rep is not None else None
-        t_step = rep.t[:-1] if rep is not None else None
-        for j, joint in enumerate(system.joint_names):
-            base, rgb = f"joints/{joint}", _joint_rgb(joint)
-            planned_style(f"{base}/planned", rgb, f"{joint} plan")
-            series(f"{base}/planned", t_plan, traj.q[:, j])
-            if rep is not None:
-                sim_style(f"{base}/sim", rgb, f"{joint} MuJoCo")
-                series(f"{base}/sim", t_sim, rep.qpos[:, j])
-                style(f"tracking/{joint}", _line(rgb), joint, 1.2)
-                series(f"tracking/{joint}", t_sim, 1e3 * (rep.qpos[:, j] - rep.ref.q[:, j]))
-        ends = np.array([0.0, traj.duration])
-        for k, motor in enumerate(traj.actuators):
-            base, rgb = f"torque/{motor}", _joint_rgb(motor)
-            limit = float(system.model_torque_limits[k])
-            planned_style(f"{base}/planned", rgb, "plan")
-            series(f"{base}/planned", t_plan, traj.tau[:, k])
-            for sign, name in ((1.0, "limit_hi"), (-1.0, "limit_lo")):
-                style(f"{base}/{name}", LIMIT_RGBA, f"limit {sign * limit:+g}", 1.2)
-                series(f"{base}/{name}", ends, np.full(2, sign * limit))
-            if rep is not None:
-                sim_style(f"{base}/applied", rgb, "applied (ff + PD, clipped)")
-                series(f"{base}/applied", t_step, rep.ctrl[:, k])
-        bound = traj.bounds.force_limit
-        for h, hand in enumerate(traj.hands):
-            for c, comp in enumerate(("fx", "fz", "m")):
-                base, rgb = f"grip/{hand}/{comp}", GRIP_RGB[comp]
-                unit = "N m" if comp == "m" else "N"
-                planned_style(f"{base}/planned", rgb, f"{comp} plan [{unit}]")
-                series(f"{base}/planned", t_plan, traj.grip[:, 3 * h + c])
-                if rep is not None:
-                    sim_style(f"{base}/sim", rgb, f"{comp} MuJoCo [{unit}]")
-                    series(f"{base}/sim", t_step, rep.grip[:, 3 * h + c])
-                if bound is not None and comp != "m":
-                    for sign, name in ((1.0, "bound_hi"), (-1.0, "bound_lo")):
-                        style(f"{base}/{name}", LIMIT_RGBA, f"force limit ±{bound:g} N", 1.2)
-                        series(f"{base}/{name}", ends, np.full(2, sign * bound))
-        planned_style("saturation/plan", (31, 119, 180), "active bounds, plan")
-        series("saturation/plan", t_plan, traj.active_count)
-        style("saturation/theory", (*LIMIT_RGBA[:3], 90), "1 + p - d", 8.0)
-        series("saturation/theory", ends, np.full(2, float(traj.min_active_theory)))
+        rec.save(str(tmp), default_blueprint=_blueprint(system, traj, rep, world_box, phase.box))
+        _log_case_text(log, title or target.stem, system, traj, rep)
+        _log_joints(log, system, traj, rep)
         if rep is not None:
-            sim_style("saturation/sim", (31, 119, 180), "active bounds, MuJoCo")
-            series("saturation/sim", t_step, rep.active)
-
-        # --- phase plane (static curves, moving marker) -----------------------------
-        rec.log("phase/trajectory", rr.LineStrips3D([phase_xyz(s_grid, sd_grid)],
-                                                    colors=[PHASE_RGBA["trajectory"]], radii=[0.006]),
-                static=True)
-        entities["phase/trajectory"] = 1
-        if mvc is not None:
-            ok = np.isfinite(mvc)
-            rec.log("phase/mvc", rr.LineStrips3D(phase_strips(s_grid, mvc),
-                                                 colors=[PHASE_RGBA["mvc"]], radii=[0.006]), static=True)
-            entities["phase/mvc"] = 1
-            if not ok.all():
-                rec.log("phase/mvc_none", rr.Points3D(phase_xyz(s_grid[~ok], np.zeros(int(np.sum(~ok)))),
-                                                      colors=[PHASE_RGBA["mvc"]], radii=[0.012]),
-                        static=True)
-        hi = traj.info.get("controllable_hi") if isinstance(traj.info, dict) else None
-        if isinstance(hi, np.ndarray) and hi.shape == s_grid.shape:
-            ctrl_sd = np.sqrt(np.maximum(hi, 0.0))
-            rec.log("phase/controllable_hi", rr.LineStrips3D(phase_strips(s_grid, ctrl_sd),
-                                                             colors=[PHASE_RGBA["controllable"]],
-                                                             radii=[0.003]), static=True)
-        axes = np.array([[[0, 0, 0], [PHASE_WIDTH + 0.04, 0, 0]], [[0, 0, 0], [0, 0, 1.04]]])
-        rec.log("phase/axes", rr.LineStrips3D(axes, colors=[PHASE_RGBA["axes"]], radii=[0.003]),
-                static=True)
-        ticks_s = [s0, 0.5 * (s0 + s1), s1]
-        ticks_sd = [float(np.max(traj.sd)), top] if top > 1.05 * float(np.max(traj.sd)) else [top]
-        tick_pts = [[PHASE_WIDTH * (s - s0) / (s1 - s0), 0.0, -0.04] for s in ticks_s]
-        tick_pts += [[-0.05, 0.0, v / top] for v in ticks_sd]
-        labels = [f"s={s:.3g}" for s in ticks_s] + [f"s'={v:.3g} 1/s" for v in ticks_sd]
-        rec.log("phase/ticks", rr.Points3D(tick_pts, labels=labels, colors=[PHASE_RGBA["axes"]],
-                                           radii=[0.008], show_labels=True), static=True)
-
-        # --- arms in the x-z plane -----------------------------------------------------
-        centre = 0.5 * (planned["bar"][:, 0] + planned["bar"][:, 1])
-        rec.log("world/path", rr.LineStrips3D([centre], colors=[(120, 120, 120, 255)], radii=[0.003]),
-                static=True)
-        entities["world/path"] = 1
-        bases = [planned[f"{arm}_arm"][0, 0] for arm in system.arms]
-        rec.log("world/bases", rr.Points3D(bases, labels=[f"{arm} base" for arm in system.arms],
-                                           colors=[(60, 60, 60, 255)], radii=[0.02], show_labels=True),
-                static=True)
-        for f, t in enumerate(frames):
-            rec.set_time(TIMELINE, duration=float(t))
-            for name, pts in planned.items():
-                rec.log(f"world/planned/{name}", rr.LineStrips3D([pts[f]], colors=[PLANNED_RGBA],
-                                                                 radii=[GHOST_RADIUS]))
-                entities[f"world/planned/{name}"] = entities.get(f"world/planned/{name}", 0) + 1
-            if simulated is not None:
-                for name, pts in simulated.items():
-                    color = SIM_RGBA["bar"] if name == "bar" else SIM_RGBA[name.split("_")[0]]
-                    rec.log(f"world/sim/{name}", rr.LineStrips3D([pts[f]], colors=[color],
-                                                             radii=[SIM_RADIUS]))
-                    entities[f"world/sim/{name}"] = entities.get(f"world/sim/{name}", 0) + 1
-            rec.log("phase/now", rr.Points3D(phase_xyz(ref.s[f:f + 1], ref.sd[f:f + 1]),
-                                             colors=[PHASE_RGBA["trajectory"]], radii=[0.02]))
-            entities["phase/now"] = entities.get("phase/now", 0) + 1
+            _log_tracking_error(log, system, rep)
+        _log_torques(log, system, traj, rep)
+        _log_grips(log, traj, rep)
+        _log_saturation(log, traj, rep)
+        _log_phase_plane(log, phase, traj)
+        _log_world(log, system, planned)
+        _log_frames(log, frames, planned, simulated, phase, ref)
         rec.flush()
         rec.disconnect()
-    return RecordingInfo(target, entities, int(frames.size))
+    return RecordingInfo(target, log.entities, int(frames.size))
 
+
+class _Log:
+    """One recording stream and the number of rows logged on each entity."""
+
+    def __init__(self, rec: Any) -> None:
+        self.rec = rec
+        self.entities: dict[str, int] = {}
+
+    def count(self, entity: str, rows: int = 1) -> None:
+        self.entities[entity] = self.entities.get(entity, 0) + rows
+
+    def series(self, entity: str, t: np.ndarray, values: np.ndarray) -> None:
+        import rerun as rr
+
+        self.rec.send_columns(entity, indexes=[rr.TimeColumn(TIMELINE, duration=np.asarray(t, float))],
+                              columns=rr.Scalars.columns(scalars=np.asarray(values, float)))
+        self.count(entity, int(len(t)))
+
+    def style(self, entity: str, color: tuple[int, ...], name: str, width: float = 1.5) -> None:
+        import rerun as rr
+
+        self.rec.log(entity, rr.SeriesLines(colors=[color], names=[name], widths=[width]), static=True)
+
+    def planned_style(self, entity: str, rgb: tuple[int, ...], name: str) -> None:
+        self.style(entity, _band(rgb), name, 5.0)
+
+    def sim_style(self, entity: str, rgb: tuple[int, ...], name: str) -> None:
+        self.style(entity, _line(rgb), name, 1.5)
+
+
+@dataclass(frozen=True)
+class _PhasePlane:
+    """The (s, s') phase plane drawn in the x-z plane: x = PHASE_WIDTH (s - s0) / (s1 - s0),
+    z = s' / top, with top the plan's top speed or, when shown, the MVC up to MVC_VIEW_FACTOR
+    times that."""
+
+    s0: float
+    s1: float
+    top: float
+    s_grid: np.ndarray
+    sd_grid: np.ndarray
+    mvc: np.ndarray | None  # sqrt of the MVC on s_grid, NaN where there is none
+
+    @staticmethod
+    def of(traj: Any) -> _PhasePlane:
+        top = max(float(np.max(traj.sd)), 1e-12)
+        s_grid, sd_grid = traj.phase_plane()
+        mvc = None
+        if traj.mvc is not None:
+            x_mvc = np.asarray(traj.mvc, float)
+            mvc = np.where(x_mvc >= 0.0, np.sqrt(np.clip(x_mvc, 0.0, None)), np.nan)
+            finite = mvc[np.isfinite(mvc)]
+            if finite.size:
+                top = max(top, min(float(finite.max()), MVC_VIEW_FACTOR * top))
+        return _PhasePlane(float(traj.grid_s[0]), float(traj.grid_s[-1]), top, s_grid, sd_grid, mvc)
+
+    @property
+    def box(self) -> tuple[np.ndarray, np.ndarray]:
+        """What the phase plane's camera frames (x, z)."""
+        return np.array([-0.08, -0.16]), np.array([PHASE_WIDTH + 0.08, 1.08])
+
+    def xyz(self, s: np.ndarray, sd: np.ndarray) -> np.ndarray:
+        return np.column_stack([PHASE_WIDTH * (s - self.s0) / (self.s1 - self.s0), np.zeros_like(s),
+                                sd / self.top])
+
+    def strips(self, s: np.ndarray, sd: np.ndarray) -> list[np.ndarray]:
+        """The curve split where it is undefined or leaves the view (above the shown top)."""
+        ok = np.isfinite(sd) & (sd <= self.top * (1.0 + 1e-9))
+        cuts = np.flatnonzero(np.diff(ok.astype(int))) + 1
+        pieces = zip(np.split(s, cuts), np.split(sd, cuts), np.split(ok, cuts), strict=True)
+        return [self.xyz(a, b) for a, b, k in pieces if k[0] and a.size > 1]
+
+
+def _log_case_text(log: _Log, title: str, system: System, traj: Any, rep: Any | None) -> None:
+    """The "case" text panel."""
+    import rerun as rr
+
+    log.rec.log("description", rr.TextDocument(_description(title, system, traj, rep),
+                                               media_type=rr.MediaType.MARKDOWN), static=True)
+
+
+def _log_joints(log: _Log, system: System, traj: Any, rep: Any | None) -> None:
+    """joints/<joint>/{planned,sim} [rad]."""
+    for j, joint in enumerate(system.joint_names):
+        base, rgb = f"joints/{joint}", _joint_rgb(joint)
+        log.planned_style(f"{base}/planned", rgb, f"{joint} plan")
+        log.series(f"{base}/planned", traj.t, traj.q[:, j])
+        if rep is not None:
+            log.sim_style(f"{base}/sim", rgb, f"{joint} MuJoCo")
+            log.series(f"{base}/sim", rep.t, rep.qpos[:, j])
+
+
+def _log_tracking_error(log: _Log, system: System, rep: Any) -> None:
+    """tracking/<joint>: MuJoCo - plan [mrad] at every replay state."""
+    for j, joint in enumerate(system.joint_names):
+        log.style(f"tracking/{joint}", _line(_joint_rgb(joint)), joint, 1.2)
+        log.series(f"tracking/{joint}", rep.t, 1e3 * (rep.qpos[:, j] - rep.ref.q[:, j]))
+
+
+def _ends(traj: Any) -> np.ndarray:
+    """Start and end time: constant lines (limits, bounds) are drawn between them."""
+    return np.array([0.0, traj.duration])
+
+
+def _log_torques(log: _Log, system: System, traj: Any, rep: Any | None) -> None:
+    """torque/<motor>/{planned,applied,limit_hi,limit_lo} [N m]."""
+    ends = _ends(traj)
+    for k, motor in enumerate(traj.actuators):
+        base, rgb = f"torque/{motor}", _joint_rgb(motor)
+        limit = float(system.model_torque_limits[k])
+        log.planned_style(f"{base}/planned", rgb, "plan")
+        log.series(f"{base}/planned", traj.t, traj.tau[:, k])
+        for sign, name in ((1.0, "limit_hi"), (-1.0, "limit_lo")):
+            log.style(f"{base}/{name}", LIMIT_RGBA, f"limit {sign * limit:+g}", 1.2)
+            log.series(f"{base}/{name}", ends, np.full(2, sign * limit))
+        if rep is not None:
+            log.sim_style(f"{base}/applied", rgb, "applied (ff + PD, clipped)")
+            log.series(f"{base}/applied", rep.t[:-1], rep.ctrl[:, k])
+
+
+def _log_grips(log: _Log, traj: Any, rep: Any | None) -> None:
+    """grip/<hand>/<fx|fz|m>/{planned,sim[,bound_hi,bound_lo]}: the hands' wrenches on the bar."""
+    ends = _ends(traj)
+    bound = traj.bounds.force_limit
+    for h, hand in enumerate(traj.hands):
+        for c, comp in enumerate(("fx", "fz", "m")):
+            base, rgb = f"grip/{hand}/{comp}", GRIP_RGB[comp]
+            unit = "N m" if comp == "m" else "N"
+            log.planned_style(f"{base}/planned", rgb, f"{comp} plan [{unit}]")
+            log.series(f"{base}/planned", traj.t, traj.grip[:, 3 * h + c])
+            if rep is not None:
+                log.sim_style(f"{base}/sim", rgb, f"{comp} MuJoCo [{unit}]")
+                log.series(f"{base}/sim", rep.t[:-1], rep.grip[:, 3 * h + c])
+            if bound is not None and comp != "m":
+                for sign, name in ((1.0, "bound_hi"), (-1.0, "bound_lo")):
+                    log.style(f"{base}/{name}", LIMIT_RGBA, f"force limit ±{bound:g} N", 1.2)
+                    log.series(f"{base}/{name}", ends, np.full(2, sign * bound))
+
+
+def _log_saturation(log: _Log, traj: Any, rep: Any | None) -> None:
+    """saturation/{plan,sim,theory}: active-bound counts."""
+    log.planned_style("saturation/plan", (31, 119, 180), "active bounds, plan")
+    log.series("saturation/plan", traj.t, traj.active_count)
+    log.style("saturation/theory", (*LIMIT_RGBA[:3], 90), "1 + p - d", 8.0)
+    log.series("saturation/theory", _ends(traj), np.full(2, float(traj.min_active_theory)))
+    if rep is not None:
+        log.sim_style("saturation/sim", (31, 119, 180), "active bounds, MuJoCo")
+        log.series("saturation/sim", rep.t[:-1], rep.active)
+
+
+def _log_phase_plane(log: _Log, phase: _PhasePlane, traj: Any) -> None:
+    """The static part of the phase plane: phase/{trajectory,mvc,mvc_none,controllable_hi,
+    axes,ticks} (the moving marker phase/now is logged with the frames)."""
+    import rerun as rr
+
+    rec, s_grid = log.rec, phase.s_grid
+    rec.log("phase", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    rec.log("phase/trajectory", rr.LineStrips3D([phase.xyz(s_grid, phase.sd_grid)],
+                                                colors=[PHASE_RGBA["trajectory"]], radii=[0.006]),
+            static=True)
+    log.count("phase/trajectory")
+    if phase.mvc is not None:
+        ok = np.isfinite(phase.mvc)
+        rec.log("phase/mvc", rr.LineStrips3D(phase.strips(s_grid, phase.mvc),
+                                             colors=[PHASE_RGBA["mvc"]], radii=[0.006]), static=True)
+        log.count("phase/mvc")
+        if not ok.all():
+            rec.log("phase/mvc_none", rr.Points3D(phase.xyz(s_grid[~ok], np.zeros(int(np.sum(~ok)))),
+                                                  colors=[PHASE_RGBA["mvc"]], radii=[0.012]),
+                    static=True)
+    hi = traj.info.get("controllable_hi") if isinstance(traj.info, dict) else None
+    if isinstance(hi, np.ndarray) and hi.shape == s_grid.shape:
+        ctrl_sd = np.sqrt(np.maximum(hi, 0.0))
+        rec.log("phase/controllable_hi", rr.LineStrips3D(phase.strips(s_grid, ctrl_sd),
+                                                         colors=[PHASE_RGBA["controllable"]],
+                                                         radii=[0.003]), static=True)
+    axes = np.array([[[0, 0, 0], [PHASE_WIDTH + 0.04, 0, 0]], [[0, 0, 0], [0, 0, 1.04]]])
+    rec.log("phase/axes", rr.LineStrips3D(axes, colors=[PHASE_RGBA["axes"]], radii=[0.003]),
+            static=True)
+    s0, s1, top = phase.s0, phase.s1, phase.top
+    ticks_s = [s0, 0.5 * (s0 + s1), s1]
+    ticks_sd = [float(np.max(traj.sd)), top] if top > 1.05 * float(np.max(traj.sd)) else [top]
+    tick_pts = [[PHASE_WIDTH * (s - s0) / (s1 - s0), 0.0, -0.04] for s in ticks_s]
+    tick_pts += [[-0.05, 0.0, v / top] for v in ticks_sd]
+    labels = [f"s={s:.3g}" for s in ticks_s] + [f"s'={v:.3g} 1/s" for v in ticks_sd]
+    rec.log("phase/ticks", rr.Points3D(tick_pts, labels=labels, colors=[PHASE_RGBA["axes"]],
+                                       radii=[0.008], show_labels=True), static=True)
+
+
+def _log_world(log: _Log, system: System, planned: dict[str, np.ndarray]) -> None:
+    """The static part of the x-z plane: axes, the planned ghost's offset, the bar centre's
+    path and the arms' bases."""
+    import rerun as rr
+
+    rec = log.rec
+    rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    rec.log("world/planned", rr.Transform3D(translation=(0.0, GHOST_OFFSET, 0.0)), static=True)
+    centre = 0.5 * (planned["bar"][:, 0] + planned["bar"][:, 1])
+    rec.log("world/path", rr.LineStrips3D([centre], colors=[(120, 120, 120, 255)], radii=[0.003]),
+            static=True)
+    log.count("world/path")
+    bases = [planned[f"{arm}_arm"][0, 0] for arm in system.arms]
+    rec.log("world/bases", rr.Points3D(bases, labels=[f"{arm} base" for arm in system.arms],
+                                       colors=[(60, 60, 60, 255)], radii=[0.02], show_labels=True),
+            static=True)
+
+
+def _log_frames(log: _Log, frames: np.ndarray, planned: dict[str, np.ndarray],
+                simulated: dict[str, np.ndarray] | None, phase: _PhasePlane, ref: Any) -> None:
+    """The moving parts at the frame times: world/planned/*, world/sim/* and phase/now."""
+    import rerun as rr
+
+    rec = log.rec
+    for f, t in enumerate(frames):
+        rec.set_time(TIMELINE, duration=float(t))
+        for name, pts in planned.items():
+            rec.log(f"world/planned/{name}", rr.LineStrips3D([pts[f]], colors=[PLANNED_RGBA],
+                                                             radii=[GHOST_RADIUS]))
+            log.count(f"world/planned/{name}")
+        if simulated is not None:
+            for name, pts in simulated.items():
+                color = SIM_RGBA["bar"] if name == "bar" else SIM_RGBA[name.split("_")[0]]
+                rec.log(f"world/sim/{name}", rr.LineStrips3D([pts[f]], colors=[color],
+                                                         radii=[SIM_RADIUS]))
+                log.count(f"world/sim/{name}")
+        rec.log("phase/now", rr.Points3D(phase.xyz(ref.s[f:f + 1], ref.sd[f:f + 1]),
+                                         colors=[PHASE_RGBA["trajectory"]], radii=[0.02]))
+        log.count("phase/now")
 
 def read_recording(path: str | os.PathLike[str]) -> dict[str, list[Any]]:
     """The data chunks of an .rrd grouped by entity path (no leading '/'; pyarrow record

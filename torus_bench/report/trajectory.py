@@ -17,49 +17,21 @@ import io
 import json
 import os
 from collections.abc import Mapping
-from importlib import metadata
 
 import numpy as np
 
-from torus_bench.report.files import atomic_path, write_text_atomic
 from torus_bench.planning.trajectory import Trajectory
+from torus_bench.provenance import versions
+from torus_bench.report.files import atomic_path, json_safe, output_folder, write_json, write_text_atomic
 
 FORMAT = "torus-bench trajectory"
 FORMAT_VERSION = 1
-# distribution name -> what the metadata calls it
-VERSIONED_PACKAGES: tuple[tuple[str, str], ...] = (
-    ("torus-bench", "torus_bench"), ("numpy", "numpy"), ("pin", "pinocchio"),
-    ("proxsuite", "proxsuite"), ("mujoco", "mujoco"),
-)
 ARRAY_FIELDS: tuple[str, ...] = (
     "t", "s", "sd", "sdd", "q", "qd", "qdd", "tau", "grip", "ratios", "active_count",
     "grid_s", "grid_x", "grid_u",
 )
 WRENCH_COMPONENTS: tuple[str, ...] = ("fx", "fz", "m")
 JOINTS: tuple[str, ...] = ("theta", "phi", "psi")
-
-
-def versions() -> dict[str, str | None]:
-    """Installed versions of torus-bench and the libraries it stands on (None if missing)."""
-    out: dict[str, str | None] = {}
-    for dist, label in VERSIONED_PACKAGES:
-        try:
-            out[label] = metadata.version(dist)
-        except metadata.PackageNotFoundError:
-            out[label] = None
-    return out
-
-
-def _jsonable(value: object) -> object:
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, Mapping):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_jsonable(v) for v in value]
-    return value
 
 
 def trajectory_metadata(traj: Trajectory, settings: Mapping[str, object] | None = None
@@ -89,7 +61,7 @@ def trajectory_metadata(traj: Trajectory, settings: Mapping[str, object] | None 
         "settings": dict(settings or {}),
         "versions": versions(),
     }
-    return _jsonable(meta)  # type: ignore[return-value]
+    return json_safe(meta)  # type: ignore[return-value]
 
 
 def write_npz(traj: Trajectory, path: str | os.PathLike[str],
@@ -170,3 +142,35 @@ def read_csv(path: str | os.PathLike[str]) -> tuple[list[str], np.ndarray, dict[
     header = next(reader)
     rows = list(reader)
     return header, np.array(rows, dtype=float).reshape(len(rows), len(header)), meta
+
+
+PLAN_FILES: dict[str, str] = {
+    "trajectory_npz": "trajectory.npz",
+    "trajectory_csv": "trajectory.csv",
+    "phase_plane_png": "phase_plane.png",
+    "torques_png": "torques.png",
+    "summary_json": "summary.json",
+}
+
+
+def write_plan_outputs(out: str | os.PathLike[str], traj: Trajectory | None,
+                       summary: Mapping[str, object], settings: Mapping[str, object]
+                       ) -> dict[str, str]:
+    """The files of `torus-bench plan --out DIR`: trajectory.npz, trajectory.csv,
+    phase_plane.png, torques.png and summary.json into `out` (created), each atomically;
+    returns {what: file}. An infeasible result (traj None) writes only summary.json."""
+    out = output_folder(out)
+    written: dict[str, str] = {}
+    if traj is not None:
+        from torus_bench.report.figures import save_phase_plane, save_torques
+
+        write_npz(traj, out / PLAN_FILES["trajectory_npz"], settings)
+        write_csv(traj, out / PLAN_FILES["trajectory_csv"], settings)
+        save_phase_plane(traj, out / PLAN_FILES["phase_plane_png"])
+        save_torques(traj, out / PLAN_FILES["torques_png"])
+        written = {k: str(out / v) for k, v in PLAN_FILES.items()}
+    else:
+        written = {"summary_json": str(out / PLAN_FILES["summary_json"])}
+    record = {**summary, "out": written, "settings": dict(settings)}
+    write_json(out / PLAN_FILES["summary_json"], record)
+    return written

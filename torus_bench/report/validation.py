@@ -12,12 +12,11 @@ Every file is written atomically (torus_bench.report.files).
 from __future__ import annotations
 
 import json
-import math
 import time
 from pathlib import Path
 from typing import Any
 
-from torus_bench.report.files import write_text_atomic
+from torus_bench.report.files import json_safe, write_text_atomic
 from torus_bench.studies.validate import CaseResult, SuiteRun
 
 TABLE_COLUMNS: tuple[tuple[str, str], ...] = (
@@ -27,25 +26,6 @@ TABLE_COLUMNS: tuple[tuple[str, str], ...] = (
     ("excess [N m]", "torque_excess_max_nm"), ("grip err [N]", "grip_force_error_max_n"),
     ("verdict", "verdict"),
 )
-
-
-def jsonable(value: Any) -> Any:
-    """Plain JSON types; non-finite floats become None."""
-    import numpy as np
-
-    if isinstance(value, dict):
-        return {str(k): jsonable(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [jsonable(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return jsonable(value.tolist())
-    if isinstance(value, np.generic):
-        value = value.item()
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if isinstance(value, str | int | float | bool) or value is None:
-        return value
-    return str(value)
 
 
 def _fmt(key: str, value: Any) -> str:
@@ -98,8 +78,7 @@ def write_case_files(result: CaseResult, out_dir: Path, *, record: bool = True,
     label = result.spec.label
     system = build_system(result.spec.system, result.spec.payload_kg)
     if figures:
-        from torus_bench.report.figures import save_phase_plane
-        from torus_bench.report.replay_figures import save_replay_torques
+        from torus_bench.report.figures import save_phase_plane, save_replay_torques
 
         fig_dir = out_dir / "figures"
         fig_dir.mkdir(parents=True, exist_ok=True)
@@ -123,7 +102,7 @@ def write_case_files(result: CaseResult, out_dir: Path, *, record: bool = True,
 
 
 def results_json(run: SuiteRun) -> str:
-    return json.dumps(jsonable(run.to_dict()), indent=2, allow_nan=False) + "\n"
+    return json.dumps(json_safe(run.to_dict()), indent=2, allow_nan=False) + "\n"
 
 
 def report_markdown(run: SuiteRun) -> str:

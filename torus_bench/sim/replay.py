@@ -32,11 +32,12 @@ from typing import Literal
 
 import numpy as np
 
+from torus_bench.errors import SimulationError
 from torus_bench.model.dynamics import bar_grip_wrenches, bar_motion
-from torus_bench.errors import TorusBenchError
+from torus_bench.model.kinematics import wrap_angle
 from torus_bench.model.system import LOOP_SITES, System
-from torus_bench.sim.reference import Reference, ReferenceSignal
 from torus_bench.planning.trajectory import ACTIVE_TOL, Trajectory
+from torus_bench.sim.reference import Reference, ReferenceSignal
 
 Mode = Literal["open_loop", "pd"]
 MODES: tuple[str, ...] = ("open_loop", "pd")
@@ -47,10 +48,6 @@ DEFAULT_KD = 40.0  # [N m s/rad] per motor, on its actuator velocity
 BLOWUP_SPEED_FACTOR = 5.0
 BLOWUP_SPEED_MARGIN = 5.0  # [rad/s]
 BAR_CENTRE_SITE = "bar_center"
-
-
-class SimulationError(TorusBenchError):
-    """A trajectory that cannot be replayed in MuJoCo (payload 0, wrong system, bad gains)."""
 
 
 def check_simulable(system: System) -> None:
@@ -92,7 +89,7 @@ class Replay:
 
     qpos, qvel (K, nv); pose, pose_ref (K, 3) bar centre x, z [m] and angle alpha [rad];
     loop (K,) loop-closure residual [m] (0 for a single arm); ctrl (K-1, p) applied torque,
-    demand (K-1, p) feedforward + PD before clipping, pd (K-1, p) the PD part [N m];
+    demand (K-1, p) feedforward + PD before clipping, tracking (K-1, p) the PD part [N m];
     grip, grip_ref (K-1, 3 h) hands' wrenches on the bar from MuJoCo and from the plan;
     active (K-1,) motors (and grip rows) within ACTIVE_TOL of their bound.
     """
@@ -112,7 +109,7 @@ class Replay:
     loop: np.ndarray
     ctrl: np.ndarray
     demand: np.ndarray
-    pd: np.ndarray
+    tracking: np.ndarray
     grip: np.ndarray
     grip_ref: np.ndarray
     active: np.ndarray
@@ -150,14 +147,17 @@ class Replay:
     def position_error_rms(self) -> float:
         return _finite_rms(np.linalg.norm(self.pose[:, :2] - self.pose_ref[:, :2], axis=1))
 
+    # The angle errors are wrapped differences: only |error| and error^2 enter, and the wrap
+    # conventions (-pi, pi] and [-pi, pi) differ only at an error of exactly +-pi, where both
+    # give |error| = pi. So these metrics do not depend on the boundary convention.
     @property
     def angle_error_max(self) -> float:
         """Largest |alpha - alpha_ref| of the bar [rad]."""
-        return _finite_max(np.abs(_wrap(self.pose[:, 2] - self.pose_ref[:, 2])))
+        return _finite_max(np.abs(wrap_angle(self.pose[:, 2] - self.pose_ref[:, 2])))
 
     @property
     def angle_error_rms(self) -> float:
-        return _finite_rms(_wrap(self.pose[:, 2] - self.pose_ref[:, 2]))
+        return _finite_rms(wrap_angle(self.pose[:, 2] - self.pose_ref[:, 2]))
 
     @property
     def final_joint_error(self) -> float:
@@ -186,7 +186,7 @@ class Replay:
     @property
     def pd_ratio_max(self) -> float:
         """Largest |PD term| as a fraction of the motor's limit."""
-        return _finite_max(np.abs(self.pd) / self.limits, empty=0.0)
+        return _finite_max(np.abs(self.tracking) / self.limits, empty=0.0)
 
     # --- grip forces ------------------------------------------------------------------
     def grip_error(self) -> np.ndarray:
@@ -256,10 +256,6 @@ class Replay:
         return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in out.items()}
 
 
-def _wrap(a: np.ndarray) -> np.ndarray:
-    return (a + np.pi) % (2.0 * np.pi) - np.pi
-
-
 def _finite_max(a: np.ndarray, empty: float = 0.0) -> float:
     a = np.asarray(a, dtype=float)
     if a.size == 0:
@@ -287,7 +283,9 @@ def bar_pose(system: System, d: object) -> np.ndarray:
     alpha = math.atan2(axis[2], axis[0])
     if system.name == "right":
         alpha -= math.pi  # the right arm's bar body points from its right end to the left
-    return np.array([pos[0], pos[2], _wrap(np.array(alpha)).item()])
+    # alpha in (-pi, pi], as the paths' hand angles; it only enters the metrics through
+    # wrapped differences (see Replay.angle_error_max), so the convention is immaterial there
+    return np.array([pos[0], pos[2], wrap_angle(np.array(alpha)).item()])
 
 
 def kinematics(system: System, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -363,10 +361,19 @@ def replay(system: System, traj: Trajectory, *, mode: Mode = "pd", gains: Gains 
     one the trajectory was planned for (same name and payload); its planning torque limits do
     not matter here: the motors clip at the model's ctrlrange. `timestep` [s] overrides the
     model's for this run (at most half the loop closure's solref time constant)."""
-    import time
+    limits = _checked_limits(system, traj, mode)
+    if gains is None:
+        gains = Gains.uniform(system.n_actuators)
+    dt = float(system.mj_model.opt.timestep) if timestep is None else float(timestep)
+    _check_timestep(system, dt)
+    schedule = _schedule(system, traj, dt)
+    tracking_gains = gains if mode == "pd" else None
+    run = _step_loop(system, traj, schedule, limits, tracking_gains)
+    return _outcome(system, traj, mode, schedule, run, limits, tracking_gains)
 
-    import mujoco
 
+def _checked_limits(system: System, traj: Trajectory, mode: str) -> np.ndarray:
+    """The replay's input checks; returns the motor limits (the actuators' symmetric ctrlrange)."""
     if mode not in MODES:
         from torus_bench.errors import UnknownChoiceError
 
@@ -377,32 +384,84 @@ def replay(system: System, traj: Trajectory, *, mode: Mode = "pd", gains: Gains 
         raise SimulationError(f"trajectory planned at payload {traj.payload:g} kg, system carries "
                               f"{system.payload:g} kg")
     check_simulable(system)
-    p = system.n_actuators
-    if gains is None:
-        gains = Gains.uniform(p)
-    use_pd = mode == "pd"
-    m, d = system.mj_model, system.mj_data
-    ctrlrange = np.asarray(m.actuator_ctrlrange, dtype=float)
+    ctrlrange = np.asarray(system.mj_model.actuator_ctrlrange, dtype=float)
     if not np.allclose(ctrlrange[:, 0], -ctrlrange[:, 1]):
         raise SimulationError("motor ctrlrange must be symmetric")
-    limits = ctrlrange[:, 1].copy()
-    saved_timestep = float(m.opt.timestep)
-    dt = saved_timestep if timestep is None else float(timestep)
-    _check_timestep(system, dt)
+    return ctrlrange[:, 1].copy()
+
+
+@dataclass(frozen=True)
+class _Schedule:
+    """The run's time grid and what each step is driven by and compared with.
+
+    Semi-implicit Euler (MuJoCo's Euler/implicitfast) keeps velocities at the step times and
+    positions half a step ahead: v_k+1 = v_k + dt a_k, q_k+1 = q_k + dt v_k+1, so q_k is
+    q(t_k + dt/2) to second order when the force is the planned mean over the step. The
+    reference follows that staggering; held torques are the plan's means over each step."""
+
+    dt: float
+    times: np.ndarray  # (K,) 0, dt, ..., n_steps dt
+    ref: Reference  # at times, positions at times + dt/2
+    tau_ff: np.ndarray  # planned torques, means over the steps from `times`
+    grip_ref: np.ndarray  # (n_steps, 3 h) planned grip wrenches, means over the steps
+    length_ref: np.ndarray  # (K, p) actuator lengths B^T q_ref
+    speed_ref: np.ndarray  # (K, p) actuator velocities B^T qd_ref
+    speed_cap: float  # [rad/s] a joint faster than this means a blow-up
+
+    @property
+    def n_steps(self) -> int:
+        return len(self.times) - 1
+
+
+def _schedule(system: System, traj: Trajectory, dt: float) -> _Schedule:
     n_steps = max(1, int(round(traj.duration / dt)))
     times = np.arange(n_steps + 1) * dt
-    # Semi-implicit Euler (MuJoCo's Euler/implicitfast) keeps velocities at the step times and
-    # positions half a step ahead: v_k+1 = v_k + dt a_k, q_k+1 = q_k + dt v_k+1, so q_k is
-    # q(t_k + dt/2) to second order when the force is the planned mean over the step. The
-    # reference follows that staggering; held torques are the plan's means over each step.
     signal = ReferenceSignal(traj)
     ref = replace(signal.at(times), q=signal.values("q", times + 0.5 * dt))
-    tau_ff = signal.step_means("tau", times, dt)
-    grip_ref = signal.step_means("grip", times[:n_steps], dt)
     B = system.B
-    length_ref = ref.q @ B  # (K, p): hinge and fixed-tendon lengths are linear in q
-    speed_ref = ref.qd @ B
-    speed_cap = BLOWUP_SPEED_FACTOR * float(np.max(np.abs(traj.qd))) + BLOWUP_SPEED_MARGIN
+    return _Schedule(
+        dt=dt, times=times, ref=ref, tau_ff=signal.step_means("tau", times, dt),
+        grip_ref=signal.step_means("grip", times[:n_steps], dt),
+        length_ref=ref.q @ B,  # hinge and fixed-tendon lengths are linear in q
+        speed_ref=ref.qd @ B,
+        speed_cap=BLOWUP_SPEED_FACTOR * float(np.max(np.abs(traj.qd))) + BLOWUP_SPEED_MARGIN,
+    )
+
+
+@dataclass(frozen=True)
+class _Run:
+    """What the step loop logged: states (K rows), per-step arrays (n_steps rows), NaN where
+    the run did not get to after a blow-up (the tracking term stays 0 there and open loop)."""
+
+    qpos: np.ndarray
+    qvel: np.ndarray
+    ctrl: np.ndarray
+    demand: np.ndarray
+    tracking: np.ndarray
+    qacc: np.ndarray
+    loop_force: np.ndarray  # (n_steps, 2) the loop closure's x and z force rows (pair)
+    energy: np.ndarray  # (K,) potential + kinetic
+    last: int  # index of the last state the loop reached
+    blowup: str | None
+    warnings: dict[str, int]
+    wall_time: float
+
+
+def _step_loop(system: System, traj: Trajectory, schedule: _Schedule, limits: np.ndarray,
+               tracking_gains: Gains | None) -> _Run:
+    """Run MuJoCo from the plan's start state over the schedule, with the model's timestep and
+    energy flag switched for the run and restored after. Each step is split (mj_step1, set
+    ctrl, mj_step2) so that the tracking term sees the state of the step it acts on."""
+    import time
+
+    import mujoco
+
+    m, d = system.mj_model, system.mj_data
+    dt, times, n_steps = schedule.dt, schedule.times, schedule.n_steps
+    tau_ff, length_ref, speed_ref = schedule.tau_ff, schedule.length_ref, schedule.speed_ref
+    speed_cap = schedule.speed_cap
+    B = system.B
+    p = system.n_actuators
     pair = system.name == "pair"
     nv = system.nv
     K = n_steps + 1
@@ -410,13 +469,13 @@ def replay(system: System, traj: Trajectory, *, mode: Mode = "pd", gains: Gains 
     qvel = np.full((K, nv), np.nan)
     ctrl_log = np.full((n_steps, p), np.nan)
     demand_log = np.full((n_steps, p), np.nan)
-    pd_log = np.zeros((n_steps, p))
+    tracking_log = np.zeros((n_steps, p))
     qacc_log = np.full((n_steps, nv), np.nan)
     force_log = np.full((n_steps, 2), np.nan)
     energy = np.full(K, np.nan)
-    kp, kd = gains.kp, gains.kd
     lo, hi = -limits, limits
 
+    saved_timestep = float(m.opt.timestep)
     m.opt.timestep = dt
     saved_enable = int(m.opt.enableflags)
     m.opt.enableflags = saved_enable | int(mujoco.mjtEnableBit.mjENBL_ENERGY)
@@ -446,10 +505,11 @@ def replay(system: System, traj: Trajectory, *, mode: Mode = "pd", gains: Gains 
             if k == n_steps:
                 break
             demand = tau_ff[k]
-            if use_pd:
-                pd_term = kp * (length_ref[k] - d.actuator_length) + kd * (speed_ref[k] - d.actuator_velocity)
-                pd_log[k] = pd_term
-                demand = demand + pd_term
+            if tracking_gains is not None:
+                tracking = (tracking_gains.kp * (length_ref[k] - d.actuator_length)
+                            + tracking_gains.kd * (speed_ref[k] - d.actuator_velocity))
+                tracking_log[k] = tracking
+                demand = demand + tracking
             demand_log[k] = demand
             d.ctrl[:] = ctrl_log[k] = np.clip(demand, lo, hi)
             step2(m, d)  # forces and accelerations of state k, then integrate
@@ -464,36 +524,60 @@ def replay(system: System, traj: Trajectory, *, mode: Mode = "pd", gains: Gains 
     finally:
         m.opt.enableflags = saved_enable
         m.opt.timestep = saved_timestep
-    wall = time.perf_counter() - t0
-    done = n_steps if blowup is None else max(0, min(k, n_steps))
-    reached = done + 1 if blowup is None else done
+    return _Run(qpos=qpos, qvel=qvel, ctrl=ctrl_log, demand=demand_log, tracking=tracking_log,
+                qacc=qacc_log, loop_force=force_log, energy=energy, last=k, blowup=blowup,
+                warnings=warnings, wall_time=time.perf_counter() - t0)
+
+
+def _outcome(system: System, traj: Trajectory, mode: str, schedule: _Schedule, run: _Run,
+             limits: np.ndarray, tracking_gains: Gains | None) -> Replay:
+    """Post-processing: bar poses and loop residuals, simulated grips, active-bound counts and
+    the energy balance of the run."""
+    n_steps = schedule.n_steps
+    done = n_steps if run.blowup is None else max(0, min(run.last, n_steps))
+    reached = done + 1 if run.blowup is None else done
+    K = n_steps + 1
     pose = np.full((K, 3), np.nan)
     loop = np.full(K, np.nan)
-    pose[:reached], loop[:reached] = kinematics(system, qpos[:reached])
+    pose[:reached], loop[:reached] = kinematics(system, run.qpos[:reached])
     grip = np.full((n_steps, 3 * len(system.arms)), np.nan)
     if done:
-        grip[:done] = simulated_grips(system, qpos[:done], qvel[:done], qacc_log[:done],
-                                      force_log[:done], ctrl_log[:done])
-    # work of the motors over each step with the step's mean actuator speed
-    speeds = 0.5 * (qvel[:-1] + qvel[1:]) @ B
-    work = np.concatenate([[0.0], np.cumsum(np.sum(ctrl_log * speeds, axis=1) * dt)])
-    ratio_rows = np.abs(ctrl_log) >= (1.0 - ACTIVE_TOL) * limits
-    active = ratio_rows.sum(axis=1)
-    if traj.bounds.force_limit is not None and pair:
+        grip[:done] = simulated_grips(system, run.qpos[:done], run.qvel[:done], run.qacc[:done],
+                                      run.loop_force[:done], run.ctrl[:done])
+    return Replay(
+        mode=mode, system=system.name, payload=system.payload, timestep=schedule.dt,
+        limits=limits, force_limit=traj.bounds.force_limit, t=schedule.times, qpos=run.qpos,
+        qvel=run.qvel, ref=schedule.ref, pose=pose, pose_ref=kinematics(system, schedule.ref.q)[0],
+        loop=loop, ctrl=run.ctrl, demand=run.demand, tracking=run.tracking, grip=grip,
+        grip_ref=schedule.grip_ref, active=_active_bounds(system, traj, run.ctrl, grip, limits),
+        min_active_theory=traj.min_active_theory, warnings=run.warnings, blowup=run.blowup,
+        energy_error=_energy_error(system, run, schedule.dt), wall_time=run.wall_time,
+        gains=tracking_gains,
+    )
+
+
+def _active_bounds(system: System, traj: Trajectory, ctrl: np.ndarray, grip: np.ndarray,
+                   limits: np.ndarray) -> np.ndarray:
+    """Per step, the motors within ACTIVE_TOL of their limit, plus (pair with a force limit)
+    the hands' force components within ACTIVE_TOL of the bound."""
+    n_steps = len(ctrl)
+    active = (np.abs(ctrl) >= (1.0 - ACTIVE_TOL) * limits).sum(axis=1)
+    if traj.bounds.force_limit is not None and system.name == "pair":
         forces = np.abs(grip.reshape(n_steps, -1, 3)[:, :, :2]).reshape(n_steps, -1)
         active = active + (forces >= (1.0 - ACTIVE_TOL) * traj.bounds.force_limit).sum(axis=1)
+    return active
+
+
+def _energy_error(system: System, run: _Run, dt: float) -> float:
+    """Largest |energy change - motor work| over the run, relative to the larger of the two
+    (inf after a blow-up); the work over each step with the step's mean actuator speed."""
+    if run.blowup is not None:
+        return math.inf
+    energy = run.energy
+    speeds = 0.5 * (run.qvel[:-1] + run.qvel[1:]) @ system.B
+    work = np.concatenate([[0.0], np.cumsum(np.sum(run.ctrl * speeds, axis=1) * dt)])
     finite = np.isfinite(energy)
     scale = max(float(np.max(np.abs(work[finite]))) if finite.any() else 0.0,
                 float(np.max(np.abs(energy[finite] - energy[0]))) if finite.any() else 0.0, 1e-9)
     balance = energy - energy[0] - work
-    energy_error = float(np.max(np.abs(balance[finite])) / scale) if finite.any() else math.inf
-    if blowup is not None:
-        energy_error = math.inf
-    return Replay(
-        mode=mode, system=system.name, payload=system.payload, timestep=dt, limits=limits,
-        force_limit=traj.bounds.force_limit, t=times, qpos=qpos, qvel=qvel, ref=ref, pose=pose,
-        pose_ref=kinematics(system, ref.q)[0], loop=loop, ctrl=ctrl_log, demand=demand_log,
-        pd=pd_log, grip=grip, grip_ref=grip_ref, active=active,
-        min_active_theory=traj.min_active_theory, warnings=warnings, blowup=blowup,
-        energy_error=energy_error, wall_time=wall, gains=gains if use_pd else None,
-    )
+    return float(np.max(np.abs(balance[finite])) / scale) if finite.any() else math.inf

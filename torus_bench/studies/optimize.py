@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -26,6 +25,7 @@ from torus_bench.errors import InfeasibleError, LimitError, PathError, UnknownCh
 from torus_bench.model.system import System, build_system
 from torus_bench.paths.path import BSplinePath, check_path
 from torus_bench.planning.solve import solve
+from torus_bench.progress import Progress
 
 METHODS: tuple[str, ...] = ("nelder-mead", "powell", "l-bfgs-b")
 DEFAULT_METHOD = "nelder-mead"
@@ -38,7 +38,6 @@ SIMPLEX_STEP = 0.5  # Nelder-Mead initial simplex edge [units]
 PENALTY_FACTOR = 3.0  # an unusable candidate costs this many initial durations ...
 PENALTY_SLOPE = 0.5  # ... plus this many per unit of distance from the initial path
 
-Progress = Callable[[str], None]
 
 
 def default_planner() -> str:
@@ -155,7 +154,7 @@ class _Objective:
         self.cache[key] = value
         self.best_history.append(self.best)
         if self.progress is not None and (self.calls % 10 == 0 or self.calls == 1):
-            self.progress(f"  {self.method} [{self.calls:3d}/{self.budget}] best "
+            self.progress(self.calls, None, f"  {self.method} [{self.calls:3d}/{self.budget}] best "
                           f"{self.best:.4f} s ({100 * (1 - self.best / self.initial):+.1f}%), "
                           f"{self.rejected} rejected, {time.perf_counter() - self.t0:.1f} s")
         return value
@@ -219,7 +218,7 @@ def optimize_path(system: str | System, path: BSplinePath, payload: float, *,
                                        f"{float(payload):g} kg.",
                            elbow=dict(path.elbow))
     if progress is not None:
-        progress(f"  {method}: {obj.initial:.4f} s -> {obj.best:.4f} s "
+        progress(obj.calls, None, f"  {method}: {obj.initial:.4f} s -> {obj.best:.4f} s "
                  f"({100 * (1 - obj.best / obj.initial):.1f}% faster) in {obj.calls} calls, "
                  f"{time.perf_counter() - obj.t0:.1f} s")
     return OptimizeResult(
@@ -260,8 +259,7 @@ def replan(result: OptimizeResult, *, planner: str | None = None,
            system: System | None = None) -> Replan:
     """Write the optimised path as a path file's text, read it back as `load_path` would
     (parse + check), and plan it at the result's payload (by `planner`, default the result's)."""
-    from torus_bench.paths.files import parse_path
-    from torus_bench.report.path_writer import path_to_toml
+    from torus_bench.paths.files import parse_path, path_to_toml
     from torus_bench.planning.solve import plan
     from torus_bench.planning.trajectory import CHECK_TOL
 

@@ -20,9 +20,7 @@ HiGHS for the pair.
 from __future__ import annotations
 
 import math
-import sys
 import time
-from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -30,8 +28,9 @@ import numpy as np
 from torus_bench.errors import InfeasibleError, SolverError
 from torus_bench.model.system import System, build_system
 from torus_bench.paths.path import WorkpiecePath
-from torus_bench.planning.solve import check_feasible, solve
 from torus_bench.planning.problem import Bounds, path_dynamics
+from torus_bench.planning.solve import check_feasible, solve
+from torus_bench.progress import Progress
 
 LB_PER_KG = 1.0 / 0.45359237
 DEFAULT_GRIDPOINTS = 400
@@ -39,15 +38,10 @@ DEFAULT_TOL_KG = 0.01
 STATIC_CAP_KG = 1e5  # a pose whose rows never bind below this is reported as unbounded (inf)
 MAX_EVALUATIONS = 80
 
-Progress = Callable[[str], None]
 
 
 def kg_to_lb(kg: float) -> float:
     return kg * LB_PER_KG
-
-
-def stderr_progress(message: str) -> None:
-    print(message, file=sys.stderr, flush=True)
 
 
 # --- statics ------------------------------------------------------------------------------
@@ -320,8 +314,9 @@ class _Search:
             verdict = ("feasible" if ev.feasible
                        else f"infeasible at s* = {ev.s_star:.4f}"
                        + (" (statics)" if ev.by == "statics" else ""))
-            self.progress(f"  [{len(self.history):2d}] {self.system.name} {m:10.4f} kg: "
-                          f"{verdict} ({ev.seconds:.2f} s)")
+            n = len(self.history)
+            self.progress(n, None, f"  [{n:2d}] {self.system.name} {m:10.4f} kg: {verdict} "
+                                   f"({ev.seconds:.2f} s)")
         return ev.feasible
 
 

@@ -30,22 +30,12 @@ from pathlib import Path
 from typing import Any
 
 from torus_bench import resources
-from torus_bench.errors import InfeasibleError, TorusBenchError, UnknownChoiceError
+from torus_bench.errors import InfeasibleError, ProfileError, TorusBenchError, UnknownChoiceError
 from torus_bench.paths.suite import Suite, SuiteCase
+from torus_bench.progress import Progress
 from torus_bench.tomlfile import named_file, read_toml
 
 PASS, FAIL, ERROR = "PASS", "FAIL", "ERROR"
-
-
-class ProfileError(TorusBenchError, ValueError):
-    """A validation profile that is missing or malformed (file and key when known)."""
-
-    def __init__(self, reason: str, *, file: str | None = None, key: str | None = None,
-                 line: int | None = None) -> None:
-        self.reason, self.file, self.key, self.line = reason, file, key, line
-        where = ((file or "<profile>") + (f":{line}" if line is not None else "")
-                 + (f" [{key}]" if key else ""))
-        super().__init__(f"{where}: {reason}")
 
 
 # --- profile --------------------------------------------------------------------------------
@@ -315,7 +305,7 @@ def validate_case(spec: RunSpec, suite_case: SuiteCase, profile: Profile) -> Cas
     from torus_bench.model.system import build_system
     from torus_bench.planning.solve import plan
     from torus_bench.sim.inverse import inverse_check
-    from torus_bench.sim.replay import SimulationError, check_simulable, replay
+    from torus_bench.sim.replay import check_simulable, replay
 
     tol = profile.tolerance
     result = CaseResult(spec=spec, planner=profile.planner, verdict=ERROR)
@@ -374,7 +364,7 @@ def validate_case(spec: RunSpec, suite_case: SuiteCase, profile: Profile) -> Cas
         result.metrics["open_loop_drift_rad"] = _finite(rep_open.joint_error_max)
         result.checks += _replay_checks(rep, tol)
         result.verdict = PASS if all(c.passed for c in result.checks) else FAIL
-    except (SimulationError, TorusBenchError) as exc:
+    except TorusBenchError as exc:  # SimulationError included
         result.verdict = ERROR
         result.error = f"{type(exc).__name__}: {exc}"
     finally:
@@ -408,7 +398,6 @@ def _replay_checks(rep: Any, tol: Mapping[str, float]) -> list[Check]:
 
 # --- a suite run ------------------------------------------------------------------------------
 
-Progress = Callable[[int, int, str], None]
 
 
 def _suite_case(suite: Suite, name: str) -> SuiteCase:
@@ -442,7 +431,7 @@ class SuiteRun:
         return all(r.passed for r in self.results) and self.control_ok
 
     def to_dict(self) -> dict[str, Any]:
-        from torus_bench.report.trajectory import versions
+        from torus_bench.provenance import versions
 
         return {
             "suite": self.suite, "profile": self.profile.to_dict(), "passed": self.passed,

@@ -13,8 +13,8 @@ import numpy as np
 
 from torus_bench.errors import InfeasibleError, UnknownChoiceError
 from torus_bench.planning.lp import INF, LPSolver, solve_batch
-from torus_bench.planning.segments import SegmentRows
 from torus_bench.planning.problem import PathDynamics
+from torus_bench.planning.segments import SegmentRows
 
 X_CAP = 1e6  # [1/s^2 in s units] cap on s'^2 so that no LP is unbounded
 

@@ -23,8 +23,8 @@ import numpy as np
 
 from torus_bench.planning.lp import INF, LPResult, solve_batch
 from torus_bench.planning.planners.base import X_CAP, Planner, Profile, infeasible, maximum_velocity_curve
-from torus_bench.planning.segments import SegmentRows
 from torus_bench.planning.problem import PathDynamics
+from torus_bench.planning.segments import SegmentRows
 
 REL = 1e-7  # relative margin on targets, against LP round-off
 # Curves closer than this (relative) have met: sliding along the MVC, the backward curve from

@@ -13,8 +13,8 @@ import numpy as np
 
 from torus_bench.planning.lp import INF
 from torus_bench.planning.planners.base import X_CAP, Planner, Profile, infeasible, static_ratios
-from torus_bench.planning.segments import SegmentRows
 from torus_bench.planning.problem import PathDynamics
+from torus_bench.planning.segments import SegmentRows
 
 # The computed sets are shrunk by this relative margin, so that a point of K_i, even with the
 # LP's own error (~1e-8), can always reach K_i+1 in the forward pass.

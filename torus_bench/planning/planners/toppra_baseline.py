@@ -22,9 +22,9 @@ from toppra.algorithm.algorithm import ParameterizationReturnCode
 from toppra.constraint.linear_constraint import canlinear_colloc_to_interpolate
 
 from torus_bench.planning.planners.base import X_CAP, Planner, Profile, infeasible
-from torus_bench.planning.segments import SegmentRows
 from torus_bench.planning.problem import PathDynamics
 from torus_bench.planning.projection import Polygons, polygons
+from torus_bench.planning.segments import SegmentRows
 
 SEIDEL_BOX = 1e8  # seidel's fixed bounds on u and x (VAR_MIN, VAR_MAX in its source)
 

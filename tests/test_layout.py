@@ -1,0 +1,148 @@
+"""The package's layers (README, "Layout"): imports go downward only, the core does no I/O.
+
+Every check here reads the source (AST), so a new module is covered without listing it.
+"""
+
+from __future__ import annotations
+
+import ast
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+PKG = Path(__file__).resolve().parent.parent / "torus_bench"
+
+# Rank of each top-level part of the package: a module may import its own rank or lower.
+# studies and report share a rank, but report renders study results, so studies must not
+# import report (checked separately).
+RANK = {"errors": 0, "resources": 0, "tomlfile": 0, "progress": 0, "provenance": 0, "model": 1, "paths": 2,
+        "planning": 3, "sim": 4, "studies": 5, "report": 5, "cli": 6, "__init__": 7}
+
+
+def _modules() -> list[Path]:
+    return sorted(p for p in PKG.rglob("*.py") if "__pycache__" not in p.parts)
+
+
+def _part(file: Path) -> str:
+    rel = file.relative_to(PKG)
+    return rel.parts[0].removesuffix(".py")
+
+
+def _imports(file: Path) -> list[tuple[int, str]]:
+    """(line, module) of every torus_bench import in the file, also inside functions."""
+    out = []
+    for node in ast.walk(ast.parse(file.read_text(), str(file))):
+        if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            if node.module == "torus_bench":
+                out += [(node.lineno, f"torus_bench.{a.name}") for a in node.names]
+            elif node.module.startswith("torus_bench."):
+                out.append((node.lineno, node.module))
+        elif isinstance(node, ast.Import):
+            out += [(node.lineno, a.name) for a in node.names if a.name.startswith("torus_bench.")]
+    return out
+
+
+def _calls(file: Path, name: str) -> list[int]:
+    return [n.lineno for n in ast.walk(ast.parse(file.read_text()))
+            if isinstance(n, ast.Call) and isinstance(n.func, ast.Name) and n.func.id == name]
+
+
+def test_every_module_has_a_known_layer() -> None:
+    unknown = {_part(f) for f in _modules()} - set(RANK)
+    assert not unknown, f"modules outside the layers of RANK: {unknown}"
+
+
+def test_imports_go_downward_only() -> None:
+    bad = []
+    for f in _modules():
+        here = _part(f)
+        for line, mod in _imports(f):
+            there = mod.split(".")[1]
+            if RANK[there] > RANK[here] or (here == "studies" and there == "report"):
+                bad.append(f"{f.relative_to(PKG)}:{line} ({here}) imports {mod} ({there})")
+    assert not bad, "upward imports:\n" + "\n".join(bad)
+
+
+def test_only_the_cli_prints() -> None:
+    bad = [f"{f.relative_to(PKG)}:{line}" for f in _modules() if _part(f) != "cli"
+           for line in _calls(f, "print")]
+    bad += [f"{f.relative_to(PKG)}: writes to sys.stdout/stderr" for f in _modules()
+            if _part(f) != "cli" and ("sys.stdout" in f.read_text() or "sys.stderr" in f.read_text())]
+    assert not bad, "print outside torus_bench/cli: " + ", ".join(bad)
+
+
+def _writes(file: Path) -> list[int]:
+    """Lines that open a file for writing or write one (open(..., 'w'), write_text, savefig,
+    mkdir, os.replace, rec.save, np.savez)."""
+    lines = []
+    for n in ast.walk(ast.parse(file.read_text())):
+        if not isinstance(n, ast.Call):
+            continue
+        f = n.func
+        name = f.attr if isinstance(f, ast.Attribute) else f.id if isinstance(f, ast.Name) else ""
+        if name in {"write_text", "write_bytes", "savefig", "mkdir", "makedirs", "savez",
+                    "savez_compressed", "to_parquet", "write_table", "mkstemp", "save"}:
+            lines.append(n.lineno)
+        # os.replace / os.rename (not dataclasses.replace or str.replace)
+        if (name in {"replace", "rename"} and isinstance(f, ast.Attribute)
+                and isinstance(f.value, ast.Name) and f.value.id == "os"):
+            lines.append(n.lineno)
+        if name == "open":
+            modes = [a.value for a in n.args[1:2] if isinstance(a, ast.Constant)]
+            modes += [k.value.value for k in n.keywords
+                      if k.arg == "mode" and isinstance(k.value, ast.Constant)]
+            if any(isinstance(m, str) and set(m) & set("wax+") for m in modes):
+                lines.append(n.lineno)
+    return lines
+
+
+def test_only_report_writes_files() -> None:
+    bad = [f"{f.relative_to(PKG)}:{line}" for f in _modules() if _part(f) != "report"
+           for line in _writes(f)]
+    assert not bad, "file writing outside torus_bench/report: " + ", ".join(bad)
+
+
+def test_the_write_check_can_fail(tmp_path: Path) -> None:
+    src = tmp_path / "x.py"
+    src.write_text("import os\nfrom pathlib import Path\nopen('a', 'w')\nPath('b').write_text('c')\n"
+                   "open('d')\n'e'.replace('e', 'f')\nos.replace('g', 'h')\n")
+    assert _writes(src) == [3, 4, 7]
+
+
+def test_no_import_cycles_between_modules() -> None:
+    graph: dict[str, set[str]] = {}
+    for f in _modules():
+        name = "torus_bench." + ".".join(f.relative_to(PKG).with_suffix("").parts)
+        name = name.removesuffix(".__init__")
+        graph[name] = {m for _, m in _imports(f)}
+    state: dict[str, int] = {}
+    cycle: list[str] = []
+
+    def visit(node: str, stack: list[str]) -> bool:
+        state[node] = 1
+        for nxt in sorted(graph.get(node, ())):
+            if nxt not in graph:
+                continue
+            if state.get(nxt) == 1:
+                cycle.extend(stack[stack.index(nxt):] + [node, nxt] if nxt in stack else [node, nxt])
+                return True
+            if state.get(nxt) is None and visit(nxt, stack + [node]):
+                return True
+        state[node] = 2
+        return False
+
+    for node in sorted(graph):
+        # a package's __init__ re-exporting its own modules is not a cycle of concern
+        if state.get(node) is None and visit(node, []):
+            break
+    assert not cycle, "import cycle: " + " -> ".join(cycle)
+
+
+@pytest.mark.parametrize("heavy", ["matplotlib", "rerun", "torus_bench.cli", "torus_bench.report",
+                                   "torus_bench.studies"])
+def test_planning_imports_no_plotting_recording_or_cli(heavy: str) -> None:
+    code = f"import sys, torus_bench.planning; print({heavy!r} in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False", f"importing torus_bench.planning imports {heavy}"

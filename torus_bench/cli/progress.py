@@ -1,0 +1,42 @@
+"""The CLI's progress display on stderr, the one implementation of torus_bench.progress.Progress.
+
+With a known total: a bar, redrawn in place on a terminal, one line per step elsewhere (logs,
+CI). Without a total: the message as one line.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from typing import TextIO
+
+
+class ProgressBar:
+    WIDTH = 28
+
+    def __init__(self, prefix: str, stream: TextIO | None = None) -> None:
+        self.stream = stream if stream is not None else sys.stderr  # looked up now, not at import
+        self.prefix = prefix
+        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        self.t0 = time.perf_counter()
+
+    def __call__(self, done: int, total: int | None, message: str) -> None:
+        if total is None:
+            self.stream.write(message + "\n")
+            self.stream.flush()
+            return
+        frac = done / total if total else 1.0
+        fill = int(round(self.WIDTH * min(frac, 1.0)))
+        bar = "#" * fill + "." * (self.WIDTH - fill)
+        elapsed = time.perf_counter() - self.t0
+        text = f"{self.prefix} [{bar}] {done}/{total} {elapsed:5.0f} s  {message}"
+        if self.tty:
+            self.stream.write("\r\x1b[K" + text + ("\n" if done >= total else ""))
+        else:
+            self.stream.write(text + "\n")
+        self.stream.flush()
+
+
+def progress_bar(prefix: str, quiet: bool) -> ProgressBar | None:
+    """The bar for a subcommand, or None with --quiet."""
+    return None if quiet else ProgressBar(prefix)

@@ -1,0 +1,20 @@
+"""The one progress protocol of long runs: studies report what they do, the CLI draws it.
+
+A study takes `progress: Progress | None` and calls it as `progress(done, total, message)`:
+`done` steps of `total` are finished (`total` None when the count is not known in advance,
+e.g. a bisection) and `message` says what runs next or what was just found.
+"""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+
+class Progress(Protocol):
+    def __call__(self, done: int, total: int | None, message: str) -> None: ...
+
+
+def tell(progress: Progress | None, done: int, total: int | None, message: str) -> None:
+    """Call `progress` when there is one (studies run silently without)."""
+    if progress is not None:
+        progress(done, total, message)
