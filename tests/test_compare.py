@@ -17,7 +17,7 @@ from torus_bench.cli.main import main
 from torus_bench.paths.files import load_path
 from torus_bench.paths.suite import load_suite
 from torus_bench.planning import solve as planning
-from torus_bench.planning.planners.base import Planner, Profile
+from torus_bench.planning.planners.base import Planner, PhaseProfile
 from torus_bench.studies.compare import (
     Row,
     check_rows,
@@ -115,9 +115,9 @@ class SlowedPlanner(Planner):
         super().__init__(inner.solver)
         self.inner, self.factor, self.name = inner, factor, inner.name
 
-    def plan(self, pd, rows) -> Profile:  # type: ignore[no-untyped-def]
+    def plan(self, pd, rows) -> PhaseProfile:  # type: ignore[no-untyped-def]
         p = self.inner.plan(pd, rows)
-        return Profile(p.planner, p.s, p.x * self.factor, p.u * self.factor, None, dict(p.info))
+        return PhaseProfile(p.planner, p.s, p.x * self.factor, p.u * self.factor, None, dict(p.info))
 
 
 def test_compare_fails_when_one_planner_is_slower(suite_file: Path, capsys: pytest.CaptureFixture[str],

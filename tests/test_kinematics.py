@@ -107,3 +107,26 @@ def test_hand_pose_puts_hands_at_bar_ends() -> None:
     np.testing.assert_allclose(np.hypot(*(right[0, :2] - left[0, :2])), kin.BAR_LENGTH)
     np.testing.assert_allclose(0.5 * (left[0, :2] + right[0, :2]), x[0, :2])
     assert right[0, 2] - left[0, 2] == pytest.approx(np.pi)
+
+
+@pytest.mark.parametrize("system", ["left", "right", "pair"])
+def test_geometry_read_from_the_mjcf_matches_mujoco_forward_kinematics(system: str,
+                                                                       rng: np.random.Generator) -> None:
+    """The kinematics' geometry comes from pair.xml; MuJoCo's compiled model of every system
+    (its own MJCF) must put the wrist sites where our FK does, to 1e-12 m."""
+    import mujoco
+
+    from torus_bench.model.system import model_file
+
+    m = mujoco.MjModel.from_xml_path(str(model_file(system)))
+    d = mujoco.MjData(m)
+    arms = ("left", "right") if system == "pair" else (system,)
+    for _ in range(5):
+        d.qpos[:] = rng.uniform(-np.pi, np.pi, m.nq)
+        mujoco.mj_kinematics(m, d)
+        for arm in arms:
+            j = [m.joint(f"{arm}_{n}").qposadr[0] for n in ("theta", "phi")]
+            q = np.array([[d.qpos[j[0]], d.qpos[j[1]], 0.0]])
+            wrist, _ = kin.forward_kinematics(arm, q)
+            site = d.site(f"{arm}_wrist").xpos
+            np.testing.assert_allclose(wrist[0], site[[0, 2]], atol=1e-12)

@@ -1,12 +1,15 @@
-"""TOML data files (paths, suites, profiles): by name from a folder or by file, parse errors
-reported with their line."""
+"""TOML data files (paths, suites, profiles, specs): by name from a folder or by file, and the one
+schema checker they share (`Table`): unknown keys, required keys, typed values with ranges and
+choices; every error is the file's own error type with file:line [key].
+"""
 
 from __future__ import annotations
 
+import math
 import os
 import re
 import tomllib
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -38,18 +41,6 @@ def parse_toml(text: str, error: Callable[..., Exception], file: str | None) -> 
         raise error(reason, file=file, line=line) from None
 
 
-def read_toml(file: Path, error: Callable[..., Exception]) -> dict[str, Any]:
-    """Read and parse a TOML file; missing, unreadable or malformed files raise `error`."""
-    fname = os.fspath(file)
-    try:
-        text = file.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise error("no such file", file=fname) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise error(f"cannot read: {exc}", file=fname) from None
-    return parse_toml(text, error, fname)
-
-
 def named_file(name_or_file: str | os.PathLike[str], folder: Path, kind: str,
                available: Callable[[], Sequence[str]]) -> Path:
     """A name ('paper' -> folder/paper.toml) or a path to a TOML file."""
@@ -60,3 +51,169 @@ def named_file(name_or_file: str | os.PathLike[str], folder: Path, kind: str,
     if not candidate.is_file():
         raise UnknownChoiceError(kind, text, available())
     return candidate
+
+
+def line_of(text: str, key: str | None) -> int | None:
+    """1-based line where `key` (or `table.key`) is assigned, best effort."""
+    if key is None:
+        return None
+    lines = text.splitlines()
+    table, _, leaf = key.rpartition(".")
+    start = 0
+    if table:
+        header = re.compile(rf"^\s*\[\s*{re.escape(table)}\s*\]")
+        for i, line in enumerate(lines):
+            if header.match(line):
+                start = i + 1
+                break
+        dotted = re.compile(rf"^\s*{re.escape(key)}\s*=")
+        for i, line in enumerate(lines):
+            if dotted.match(line):
+                return i + 1
+    assign = re.compile(rf"^\s*[\"']?{re.escape(leaf)}[\"']?\s*=")
+    for i in range(start, len(lines)):
+        if not table and lines[i].lstrip().startswith("["):
+            break  # top-level keys end at the first table header
+        if assign.match(lines[i]):
+            return i + 1
+    if table:
+        return line_of(text, table)
+    return None
+
+
+_NOT_GIVEN: Any = object()
+
+
+class Table:
+    """A TOML table of a data file and the checks every loader needs.
+
+    `error` is the file's error type (a DataFileError: file, line, key); `where` the dotted
+    key of this table inside the file ("" at the top, "case[2]" inside an array of tables).
+    Every check raises `error(reason, file=..., line=..., key=...)`, the line found from the
+    key in the text (best effort), so a user sees `file:line [key]: reason`.
+    """
+
+    def __init__(self, data: dict[str, Any], *, text: str, file: str | None,
+                 error: Callable[..., Exception], where: str = "") -> None:
+        self.data, self.text, self.file, self.error, self.where = data, text, file, error, where
+
+    def __contains__(self, key: str) -> bool:
+        return key in self.data
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self.data)
+
+    def key(self, key: str | None) -> str | None:
+        """The full dotted key of `key` in this table."""
+        if key is None:
+            return self.where or None
+        return f"{self.where}.{key}" if self.where else key
+
+    def fail(self, reason: str, key: str | None = None, *, line_key: str | None = None) -> Exception:
+        full = self.key(key)
+        lookup = line_key if line_key is not None else (full.split("[")[0] if full else None)
+        return self.error(reason, file=self.file, line=line_of(self.text, lookup), key=full)
+
+    def only(self, allowed: Sequence[str]) -> None:
+        for key in self.data:
+            if key not in allowed:
+                raise self.fail(f"unknown key {key!r}; allowed keys: {', '.join(allowed)}", key)
+
+    def require(self, *keys: str) -> None:
+        for key in keys:
+            if key not in self.data:
+                raise self.fail(f"missing required key {key!r}", None)
+
+    def get(self, key: str, default: Any = None) -> Any:
+        return self.data.get(key, default)
+
+    def string(self, key: str, default: Any = _NOT_GIVEN, *, nonempty: bool = False) -> str:
+        value = self._value(key, default)
+        if not isinstance(value, str) or (nonempty and not value.strip()):
+            kind = "a non-empty string" if nonempty else "a string"
+            raise self.fail(f"{key} must be {kind}, got {value!r}", key)
+        return value
+
+    def integer(self, key: str, default: Any = _NOT_GIVEN, *, minimum: int | None = None,
+                maximum: int | None = None) -> int:
+        value = self._value(key, default)
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise self.fail(f"{key} must be an integer, got {value!r}", key)
+        if (minimum is not None and value < minimum) or (maximum is not None and value > maximum):
+            raise self.fail(f"{key} must be {_range_text(minimum, maximum)}, got {value}", key)
+        return int(value)
+
+    def number(self, key: str, default: Any = _NOT_GIVEN, *, positive: bool = False,
+               minimum: float | None = None) -> float:
+        value = self._value(key, default)
+        if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+            raise self.fail(f"{key} must be a finite number, got {value!r}", key)
+        if positive and value <= 0:
+            raise self.fail(f"{key} must be a finite number > 0, got {value!r}", key)
+        if minimum is not None and value < minimum:
+            raise self.fail(f"{key} must be a finite number >= {minimum:g}, got {value!r}", key)
+        return float(value)
+
+    def choice(self, key: str, choices: Sequence[str], default: Any = _NOT_GIVEN,
+               *, what: str | None = None) -> str:
+        value = self._value(key, default)
+        if value not in choices:
+            raise self.fail(f"unknown {what or key} {value!r}; choose one of: {', '.join(choices)}",
+                            key)
+        return str(value)
+
+    def table(self, key: str, allowed: Sequence[str] | None = None, *,
+              required: bool = False) -> Table:
+        """The sub-table `key` ({} when absent unless required), its keys checked."""
+        if required and key not in self.data:
+            raise self.fail(f"missing required table [{self.key(key)}]", None)
+        value = self.data.get(key, {})
+        if not isinstance(value, dict):
+            raise self.fail(f"{key} must be a table, got {value!r}", key)
+        sub = Table(value, text=self.text, file=self.file, error=self.error, where=self.key(key) or key)
+        if allowed is not None:
+            sub.only(allowed)
+        return sub
+
+    def tables(self, key: str, *, minimum: int = 0) -> list[Table]:
+        """An array of tables ([[key]]), each as a Table with where = key[i]."""
+        value = self.data.get(key, [])
+        if not isinstance(value, list) or len(value) < minimum:
+            raise self.fail(f"needs at least {minimum} [[{key}]] table(s)", key)
+        out = []
+        for i, item in enumerate(value):
+            where = f"{self.key(key)}[{i}]"
+            if not isinstance(item, dict):
+                raise self.error(f"each {key} must be a table", file=self.file,
+                                 line=line_of(self.text, key), key=where)
+            out.append(Table(item, text=self.text, file=self.file, error=self.error, where=where))
+        return out
+
+    def _value(self, key: str, default: Any) -> Any:
+        if key in self.data:
+            return self.data[key]
+        if default is _NOT_GIVEN:
+            raise self.fail(f"missing required key {key!r}", None)
+        return default
+
+
+def _range_text(minimum: int | None, maximum: int | None) -> str:
+    if minimum is not None and maximum is not None:
+        return f"from {minimum} to {maximum}"
+    return f">= {minimum}" if minimum is not None else f"<= {maximum}"
+
+
+def read_table(file: Path, error: Callable[..., Exception]) -> Table:
+    """Read, parse and wrap a TOML file; missing, unreadable or malformed files raise `error`."""
+    fname = os.fspath(file)
+    try:
+        text = file.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise error("no such file", file=fname) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise error(f"cannot read: {exc}", file=fname) from None
+    return Table(parse_toml(text, error, fname), text=text, file=fname, error=error)
+
+
+def parse_table(text: str, error: Callable[..., Exception], file: str | None) -> Table:
+    return Table(parse_toml(text, error, file), text=text, file=file, error=error)

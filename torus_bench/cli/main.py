@@ -1,8 +1,8 @@
 """The `torus-bench` command: thin; parse, call the API, print.
 
-Each subcommand lives in `torus_bench/commands/<name>.py` and exposes
-`register(subparsers)`; its handler returns the exit status. Modules are imported only
-when listed here, and each imports its heavy parts inside its handler.
+Each subcommand lives in `torus_bench/cli/<name>.py` and exposes `register(subparsers)`; its
+handler returns the exit status (torus_bench.cli.exits). A new subcommand is a new module here
+and its name in COMMAND_MODULES; each module imports its heavy parts inside its handler.
 """
 
 from __future__ import annotations
@@ -18,8 +18,6 @@ from torus_bench.errors import TorusBenchError
 # Order = order in `--help`.
 COMMAND_MODULES: tuple[str, ...] = ("validate", "view", "models", "paths", "path", "plan", "compare",
                                      "payload", "optimize", "reproduce")
-
-
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -38,12 +36,8 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=OneLineParser)
     sub.required = True
     for name in COMMAND_MODULES:
-        try:
-            module = importlib.import_module(f"torus_bench.cli.{name}")
-        except ModuleNotFoundError as exc:  # a command being written in parallel: skip it
-            if exc.name == f"torus_bench.cli.{name}":
-                continue
-            raise
+        # a missing command module is a broken install: fail loudly, never skip the command
+        module = importlib.import_module(f"torus_bench.cli.{name}")
         module.register(sub)
     return parser
 

@@ -37,7 +37,7 @@ def read_model(name: str) -> dict[str, Any]:
     """The table's numbers for one system, from MuJoCo's model compiled from its scene.xml."""
     import mujoco
 
-    from torus_bench.model.system import ARMS, BAR_BODY, JOINTS_PER_ARM, model_file
+    from torus_bench.model.system import BAR_BODY, JOINTS_PER_ARM, SYSTEM_ARMS, model_file
 
     path = model_file(name, scene=True)
     m = mujoco.MjModel.from_xml_path(str(path))
@@ -48,7 +48,7 @@ def read_model(name: str) -> dict[str, Any]:
         return m.body(n)
 
     arms: dict[str, Any] = {}
-    for arm in ARMS[name]:
+    for arm in SYSTEM_ARMS[name]:
         upper, fore = body(f"{arm}_K"), body(f"{arm}_L")
         motors = {}
         for joint in JOINTS_PER_ARM:

@@ -12,17 +12,20 @@ Everything is vectorised over the first axis (n samples); no Python loop per sam
 from __future__ import annotations
 
 from collections.abc import Mapping
-from types import MappingProxyType
 
 import numpy as np
 
 from torus_bench.errors import PathError, UnknownChoiceError
+from torus_bench.model.geometry import ARM_NAMES, arm_geometry
 
-LINK_K = 0.6136  # [m] shoulder to elbow (paper, Sec. 7)
-LINK_L = 0.5128  # [m] elbow to wrist
-BAR_LENGTH = 0.7620  # [m] workpiece H, wrist point to wrist point
-BASE_X: Mapping[str, float] = MappingProxyType({"left": -0.25, "right": 0.25})  # [m], z = 0
-ARMS: tuple[str, ...] = ("left", "right")
+# The geometry is read from the MJCF (robots/mjcf/pair/pair.xml; the paper's Sec. 7 values:
+# K = 0.6136 m, L = 0.5128 m, bar 0.7620 m, shoulders 0.5 m apart).
+_GEOMETRY = arm_geometry()
+LINK_K = _GEOMETRY.link_k  # [m] shoulder to elbow
+LINK_L = _GEOMETRY.link_l  # [m] elbow to wrist
+BAR_LENGTH = _GEOMETRY.bar_length  # [m] workpiece H, wrist point to wrist point
+BASE_X: Mapping[str, float] = _GEOMETRY.base_x  # [m], z = 0
+ARMS: tuple[str, ...] = ARM_NAMES
 
 REACH_MAX = LINK_K + LINK_L  # [m] fully stretched
 REACH_MIN = abs(LINK_K - LINK_L)  # [m] fully folded

@@ -17,7 +17,7 @@ from torus_bench.resources import mjcf_dir
 
 SYSTEMS: tuple[str, ...] = ("left", "right", "pair")
 MODEL_FOLDERS: dict[str, str] = {"left": "left_arm", "right": "right_arm", "pair": "pair"}
-ARMS: dict[str, tuple[str, ...]] = {"left": ("left",), "right": ("right",), "pair": ("left", "right")}
+SYSTEM_ARMS: dict[str, tuple[str, ...]] = {"left": ("left",), "right": ("right",), "pair": ("left", "right")}
 JOINTS_PER_ARM: tuple[str, ...] = ("theta", "phi", "psi")
 DEFAULT_GRAVITY = 9.81  # [m/s^2]
 BAR_BODY = "bar"
@@ -79,7 +79,7 @@ class System:
         import pinocchio as pin
 
         self.name = check_system_name(name)
-        self.arms = ARMS[name]
+        self.arms = SYSTEM_ARMS[name]
         self.model_path = model_file(name)
         try:
             self.mj_model = mujoco.MjModel.from_xml_path(str(model_file(name, scene=True)))

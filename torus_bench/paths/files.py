@@ -8,8 +8,6 @@ from __future__ import annotations
 
 import math
 import os
-import re
-from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -18,7 +16,7 @@ import numpy as np
 from torus_bench.errors import PathCheckError, PathError, PathFileError
 from torus_bench.model import kinematics as kin
 from torus_bench.paths.path import MAX_DEGREE, MIN_DEGREE, BSplinePath, check_path
-from torus_bench.tomlfile import parse_toml
+from torus_bench.tomlfile import Table, parse_table, read_table
 
 REQUIRED_KEYS = ("name", "control_points")
 OPTIONAL_KEYS = ("description", "degree", "elbow", "alpha_unit")
@@ -33,13 +31,7 @@ MAX_ALPHA_STEP = math.pi
 def load_path(file: str | os.PathLike[str], *, check: bool = True) -> BSplinePath:
     """Read and validate a path file; with check, also verify both arms can follow it."""
     name = os.fspath(file)
-    try:
-        text = Path(file).read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise PathFileError("no such file", file=name) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise PathFileError(f"cannot read: {exc}", file=name) from None
-    path = parse_path(text, file=name)
+    path = _from_table(read_table(Path(file), PathFileError))
     if check:
         try:
             check_path(path)
@@ -50,71 +42,54 @@ def load_path(file: str | os.PathLike[str], *, check: bool = True) -> BSplinePat
 
 def parse_path(text: str, *, file: str | None = None) -> BSplinePath:
     """Parse the text of a path file (no reachability check)."""
-    data = parse_toml(text, PathFileError, file)
-    return _from_table(data, text, file)
+    return _from_table(parse_table(text, PathFileError, file))
 
 
-def _from_table(data: Mapping[str, Any], text: str, file: str | None) -> BSplinePath:
-    def fail(reason: str, key: str | None) -> PathFileError:
-        return PathFileError(reason, file=file, line=_line_of(text, key), key=key)
-
-    allowed = REQUIRED_KEYS + OPTIONAL_KEYS
-    for key in data:
-        if key not in allowed:
-            raise fail(f"unknown key {key!r}; allowed keys: {', '.join(allowed)}", key)
-    for key in REQUIRED_KEYS:
-        if key not in data:
-            raise fail(f"missing required key {key!r}", None)
-
-    name = data["name"]
-    if not isinstance(name, str) or not name.strip():
-        raise fail(f"name must be a non-empty string, got {name!r}", "name")
-    description = data.get("description", "")
-    if not isinstance(description, str):
-        raise fail(f"description must be a string, got {description!r}", "description")
-
-    degree = data.get("degree", 3)
-    if isinstance(degree, bool) or not isinstance(degree, int):
-        raise fail(f"degree must be an integer, got {degree!r}", "degree")
+def _from_table(top: Table) -> BSplinePath:
+    top.only(REQUIRED_KEYS + OPTIONAL_KEYS)
+    top.require(*REQUIRED_KEYS)
+    name = top.string("name", nonempty=True)
+    description = top.string("description", "")
+    degree = top.integer("degree", 3)
     if not MIN_DEGREE <= degree <= MAX_DEGREE:
-        raise fail(
+        raise top.fail(
             f"degree must be from {MIN_DEGREE} to {MAX_DEGREE} (the planners need a continuous "
             f"first derivative), got {degree}", "degree",
         )
-
-    unit = data.get("alpha_unit", "rad")
+    unit = top.get("alpha_unit", "rad")
     if unit not in ALPHA_UNITS:
-        raise fail(f"alpha_unit must be one of: {', '.join(ALPHA_UNITS)}; got {unit!r}",
-                   "alpha_unit")
+        raise top.fail(f"alpha_unit must be one of: {', '.join(ALPHA_UNITS)}; got {unit!r}",
+                       "alpha_unit")
 
-    cp = _control_points(data["control_points"], degree, fail)
+    cp = _control_points(top.get("control_points"), degree, top.fail)
     cp[:, 2] *= ALPHA_UNITS[unit]
     steps = np.abs(np.diff(cp[:, 2]))
     if steps.size and steps.max() > MAX_ALPHA_STEP:
         i = int(np.argmax(steps))
-        raise fail(
+        raise top.fail(
             f"alpha jumps by {steps[i]:.4f} rad from control_points[{i}] to "
             f"control_points[{i + 1}] (more than pi): write alpha unwrapped (continuous), "
             "adding points for a large rotation", "control_points",
         )
 
     elbow: dict[str, int] = {}
-    if "elbow" in data:
-        table = data["elbow"]
-        if not isinstance(table, dict):
-            raise fail(f"elbow must be a table with keys left/right, got {table!r}", "elbow")
-        for arm, branch in table.items():
+    if "elbow" in top:
+        if not isinstance(top.get("elbow"), dict):
+            raise top.fail(f"elbow must be a table with keys left/right, got {top.get('elbow')!r}",
+                           "elbow")
+        table = top.table("elbow")
+        for arm in table:
+            branch = table.get(arm)
             if arm not in kin.ARMS:
-                raise fail(f"unknown arm {arm!r} in [elbow]; choose one of: left, right",
-                           f"elbow.{arm}")
+                raise table.fail(f"unknown arm {arm!r} in [elbow]; choose one of: left, right", arm)
             if isinstance(branch, bool) or branch not in (1, -1):
-                raise fail(f"elbow.{arm} must be +1 or -1, got {branch!r}", f"elbow.{arm}")
+                raise table.fail(f"elbow.{arm} must be +1 or -1, got {branch!r}", arm)
             elbow[arm] = int(branch)
 
     try:
         return BSplinePath(cp, degree, name=name, description=description.strip(), elbow=elbow)
     except PathError as exc:  # validated above; keep the file context if something slipped
-        raise fail(exc.reason, None) from None
+        raise top.fail(exc.reason, None) from None
 
 
 def _control_points(raw: Any, degree: int, fail: Any) -> np.ndarray:
@@ -137,34 +112,6 @@ def _control_points(raw: Any, degree: int, fail: Any) -> np.ndarray:
             f"got {len(raw)}", key,
         )
     return np.array(raw, dtype=float)
-
-
-def _line_of(text: str, key: str | None) -> int | None:
-    """1-based line where `key` (or `table.key`) is assigned, best effort."""
-    if key is None:
-        return None
-    lines = text.splitlines()
-    table, _, leaf = key.rpartition(".")
-    start = 0
-    if table:
-        header = re.compile(rf"^\s*\[\s*{re.escape(table)}\s*\]")
-        for i, line in enumerate(lines):
-            if header.match(line):
-                start = i + 1
-                break
-        dotted = re.compile(rf"^\s*{re.escape(key)}\s*=")
-        for i, line in enumerate(lines):
-            if dotted.match(line):
-                return i + 1
-    assign = re.compile(rf"^\s*[\"']?{re.escape(leaf)}[\"']?\s*=")
-    for i in range(start, len(lines)):
-        if not table and lines[i].lstrip().startswith("["):
-            break  # top-level keys end at the first table header
-        if assign.match(lines[i]):
-            return i + 1
-    if table:
-        return _line_of(text, table)
-    return None
 
 
 # --- writing: the text of a path file (report.paths writes it) ---

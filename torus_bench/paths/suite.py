@@ -8,21 +8,19 @@ Schema (docs/paths.md, "Suite files"):
 
 from __future__ import annotations
 
-import math
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
-from typing import Any
 
 from torus_bench import resources
 from torus_bench.errors import SuiteFileError, UnknownChoiceError
+from torus_bench.model.system import SYSTEMS
 from torus_bench.paths.files import load_path
 from torus_bench.paths.path import BSplinePath
-from torus_bench.tomlfile import named_file, read_toml
+from torus_bench.tomlfile import Table, named_file, read_table
 
-SYSTEMS: tuple[str, ...] = ("left", "right", "pair")
 PAPER_KEYS: tuple[str, ...] = (*SYSTEMS, "pair_force_limited")
 SUITE_KEYS = ("name", "description", "case")
 CASE_KEYS = (
@@ -76,58 +74,41 @@ def suite_file(name_or_file: str | os.PathLike[str]) -> Path:
 def load_suite(name_or_file: str | os.PathLike[str]) -> Suite:
     """Read a suite by name or file; raises UnknownChoiceError or SuiteFileError."""
     file = suite_file(name_or_file)
-    fname = os.fspath(file)
-    data = read_toml(file, SuiteFileError)
-
-    def fail(reason: str, key: str | None = None) -> SuiteFileError:
-        return SuiteFileError(reason, file=fname, key=key)
-
-    _only_keys(data, SUITE_KEYS, "", fail)
-    name = data.get("name", file.stem)
-    description = data.get("description", "")
-    if not isinstance(name, str) or not isinstance(description, str):
-        raise fail("name and description must be strings")
-    raw_cases = data.get("case", [])
-    if not isinstance(raw_cases, list) or not raw_cases:
-        raise fail("a suite needs at least one [[case]] table", "case")
-    cases = tuple(_case(i, c, file.parent, fail) for i, c in enumerate(raw_cases))
+    top = read_table(file, SuiteFileError)
+    top.only(SUITE_KEYS)
+    name = top.string("name", file.stem)
+    description = top.string("description", "")
+    if "case" not in top:
+        raise top.fail("a suite needs at least one [[case]] table", "case")
+    cases = tuple(_case(c, file.parent) for c in top.tables("case", minimum=1))
     names = [c.name for c in cases]
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup:
-        raise fail(f"duplicate case names: {', '.join(dup)}", "case")
+        raise top.fail(f"duplicate case names: {', '.join(dup)}", "case")
     return Suite(name=name, description=description.strip(), file=file, cases=cases)
 
 
-def _only_keys(table: Mapping[str, Any], allowed: tuple[str, ...], where: str, fail: Any) -> None:
-    for key in table:
-        if key not in allowed:
-            raise fail(f"unknown key {key!r}; allowed keys: {', '.join(allowed)}", where + key)
-
-
-def _case(i: int, raw: Any, folder: Path, fail: Any) -> SuiteCase:
-    where = f"case[{i}]."
-    if not isinstance(raw, dict):
-        raise fail("each case must be a table", where[:-1])
-    _only_keys(raw, CASE_KEYS, where, fail)
+def _case(raw: Table, folder: Path) -> SuiteCase:
+    raw.only(CASE_KEYS)
     if not isinstance(raw.get("path"), str):
-        raise fail("missing or non-string 'path' (a path file, relative to the suite)",
-                   where + "path")
-    path_file = (folder / raw["path"]).resolve()
+        raise raw.fail("missing or non-string 'path' (a path file, relative to the suite)", "path")
+    path_file = (folder / raw.get("path")).resolve()
     if not path_file.is_file():
-        raise fail(f"path file not found: {path_file}", where + "path")
-    name = raw.get("name", path_file.stem)
-    if not isinstance(name, str) or not name:
-        raise fail(f"name must be a non-empty string, got {name!r}", where + "name")
-    payloads = _masses(raw.get("payloads_kg"), SYSTEMS, where + "payloads_kg", fail)
+        raise raw.fail(f"path file not found: {path_file}", "path")
+    name = raw.string("name", path_file.stem, nonempty=True)
+    if not isinstance(raw.get("payloads_kg"), dict):
+        raise raw.fail(f"payloads_kg must be a table with keys among {', '.join(SYSTEMS)}",
+                       "payloads_kg")
+    payloads = _masses(raw.table("payloads_kg"), SYSTEMS)
     if not payloads:
-        raise fail("payloads_kg must name at least one system (left, right, pair)",
-                   where + "payloads_kg")
-    limit = _optional_positive(raw, "force_limit_n", where, fail)
-    limited = _optional_positive(raw, "force_limited_payload_kg", where, fail)
+        raise raw.fail("payloads_kg must name at least one system (left, right, pair)",
+                       "payloads_kg")
+    limit = raw.number("force_limit_n", positive=True) if "force_limit_n" in raw else None
+    limited = (raw.number("force_limited_payload_kg", positive=True)
+               if "force_limited_payload_kg" in raw else None)
     if (limit is None) != (limited is None):
-        raise fail("force_limit_n and force_limited_payload_kg go together", where[:-1])
-    paper = _masses(raw.get("paper_max_payload_lb", {}), PAPER_KEYS,
-                    where + "paper_max_payload_lb", fail)
+        raise raw.fail("force_limit_n and force_limited_payload_kg go together")
+    paper = _masses(raw.table("paper_max_payload_lb"), PAPER_KEYS)
     return SuiteCase(
         name=name, path_file=path_file, payloads_kg=MappingProxyType(payloads),
         force_limit_n=limit, force_limited_payload_kg=limited,
@@ -135,31 +116,10 @@ def _case(i: int, raw: Any, folder: Path, fail: Any) -> SuiteCase:
     )
 
 
-def _number(value: Any) -> float | None:
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        return None
-    return float(value)
-
-
-def _masses(raw: Any, keys: tuple[str, ...], where: str, fail: Any) -> dict[str, float]:
-    if not isinstance(raw, dict):
-        leaf = where.rsplit(".", 1)[-1]
-        raise fail(f"{leaf} must be a table with keys among {', '.join(keys)}", where)
+def _masses(table: Table, keys: tuple[str, ...]) -> dict[str, float]:
     out = {}
-    for key, value in raw.items():
+    for key in table:
         if key not in keys:
-            raise fail(f"unknown system {key!r}; choose one of: {', '.join(keys)}", where)
-        v = _number(value)
-        if v is None or v < 0:
-            raise fail(f"{key} must be a finite number >= 0, got {value!r}", where)
-        out[key] = v
+            raise table.fail(f"unknown system {key!r}; choose one of: {', '.join(keys)}", None)
+        out[key] = table.number(key, minimum=0.0)
     return out
-
-
-def _optional_positive(raw: Mapping[str, Any], key: str, where: str, fail: Any) -> float | None:
-    if key not in raw:
-        return None
-    v = _number(raw[key])
-    if v is None or v <= 0:
-        raise fail(f"{key} must be a finite number > 0, got {raw[key]!r}", where + key)
-    return v

@@ -11,7 +11,7 @@ from torus_bench.errors import LimitError
 from torus_bench.model.system import System
 from torus_bench.paths.path import WorkpiecePath
 from torus_bench.planning.lp import LPSolver
-from torus_bench.planning.planners.base import Profile, get_planner, infeasible, maximum_velocity_curve
+from torus_bench.planning.planners.base import PhaseProfile, get_planner, infeasible, maximum_velocity_curve
 from torus_bench.planning.problem import Bounds, PathDynamics, path_dynamics
 from torus_bench.planning.segments import SegmentRows, segment_rows
 from torus_bench.planning.trajectory import Trajectory, build_trajectory, segment_times
@@ -24,7 +24,7 @@ MIN_GRIDPOINTS = 3
 class Solution:
     """A planner's profile on the grid, with the problem it solved (no fine-grid check yet)."""
 
-    profile: Profile
+    profile: PhaseProfile
     dynamics: PathDynamics
     rows: SegmentRows
     bounds: Bounds
@@ -101,7 +101,7 @@ def plan(system: System, path: WorkpiecePath, *, planner: str = "ra",
     t2 = time.perf_counter()
     profile = sol.profile
     if profile.mvc is None:
-        profile = Profile(profile.planner, profile.s, profile.x, profile.u,
+        profile = PhaseProfile(profile.planner, profile.s, profile.x, profile.u,
                           maximum_velocity_curve(sol.rows, solver), profile.info)
     timings = dict(sol.timings)
     traj = build_trajectory(system, path, sol.dynamics, sol.rows, profile, sol.bounds,

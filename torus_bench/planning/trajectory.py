@@ -1,6 +1,6 @@
 """The planned motion, sampled densely, that checks itself against its bounds.
 
-From a Profile (x = s'^2 on the grid, u = s'' per segment) the trajectory is sampled `fine`
+From a PhaseProfile (x = s'^2 on the grid, u = s'' per segment) the trajectory is sampled `fine`
 times per segment (both ends included in the check). Torques and grip wrenches are
 re-evaluated there by inverse dynamics along the path (new Pinocchio calls at the fine
 samples, not interpolated coefficients). For the pair, whose torques are not unique, the
@@ -18,7 +18,7 @@ from torus_bench.errors import LimitViolation, TorusBenchError
 from torus_bench.model.system import System
 from torus_bench.paths.path import WorkpiecePath
 from torus_bench.planning.lp import LPSolver
-from torus_bench.planning.planners.base import Profile, minimax_ratios
+from torus_bench.planning.planners.base import PhaseProfile, minimax_ratios
 from torus_bench.planning.problem import Bounds, PathDynamics, path_dynamics
 from torus_bench.planning.segments import SegmentRows
 
@@ -145,7 +145,7 @@ def segment_times(s: np.ndarray, x: np.ndarray) -> np.ndarray:
     return 2.0 * np.diff(s) / denom
 
 
-def _end_distributions(pd: PathDynamics, rows: SegmentRows, profile: Profile,
+def _end_distributions(pd: PathDynamics, rows: SegmentRows, profile: PhaseProfile,
                        solver: LPSolver) -> tuple[np.ndarray, np.ndarray]:
     """w = (tau, lam) at the start (a) and end (b) of each segment: the minimax-ratio y."""
     coef = np.concatenate([pd.T, pd.Lf], axis=1)
@@ -160,7 +160,7 @@ def _end_distributions(pd: PathDynamics, rows: SegmentRows, profile: Profile,
 
 
 def build_trajectory(system: System, path: WorkpiecePath, pd: PathDynamics, rows: SegmentRows,
-                     profile: Profile, bounds: Bounds, *, fine: int = 10, solve_time: float = 0.0,
+                     profile: PhaseProfile, bounds: Bounds, *, fine: int = 10, solve_time: float = 0.0,
                      solver: LPSolver | None = None, elbow: dict[str, int] | None = None,
                      timings: dict[str, float] | None = None) -> Trajectory:
     solver = solver or LPSolver()

@@ -85,16 +85,16 @@ def write_case_files(result: CaseResult, out_dir: Path, *, record: bool = True,
         phase = fig_dir / f"{label}_phase.png"
         save_phase_plane(result.traj, phase)
         result.files["phase_plane_png"] = str(phase.relative_to(out_dir))
-        if result.replay_pd is not None:
+        if result.replay_tracking is not None:
             torques = fig_dir / f"{label}_torques.png"
-            save_replay_torques(result.traj, result.replay_pd, system.joint_names, torques,
+            save_replay_torques(result.traj, result.replay_tracking, system.joint_names, torques,
                                 title=f"{label}: {result.verdict}")
             result.files["torques_png"] = str(torques.relative_to(out_dir))
     if record:
         from torus_bench.report.recording import record_case
 
         t0 = time.perf_counter()
-        info = record_case(out_dir / f"{label}.rrd", system, result.traj, result.replay_pd,
+        info = record_case(out_dir / f"{label}.rrd", system, result.traj, result.replay_tracking,
                            title=f"{label} ({result.verdict})")
         result.timings["record_s"] = time.perf_counter() - t0
         result.files["rrd"] = f"{label}.rrd"
@@ -161,17 +161,17 @@ def report_markdown(run: SuiteRun) -> str:
             lines.append("")
         m = r.metrics
         if "replay_pd" in m:
-            pd, op, plan = m["replay_pd"], m["replay_open_loop"], m["plan"]
+            tracked, op, plan = m["replay_pd"], m["replay_open_loop"], m["plan"]
             inv = m["inverse_dynamics"]
             lines += [
                 f"- open-loop drift (planned torques only): "
                 f"{_num(op.get('joint_error_max_rad'), 1e3)} mrad max, "
                 f"{_num(op.get('final_joint_error_rad'), 1e3)} mrad at the end",
-                f"- PD: largest term {_num(pd.get('pd_ratio_max'), 100)}% of a limit; clipped "
-                f"{_num(pd.get('clipped_time_s'), 1e3)} ms of {plan['duration_s'] * 1e3:.1f} ms",
+                f"- PD: largest term {_num(tracked.get('pd_ratio_max'), 100)}% of a limit; clipped "
+                f"{_num(tracked.get('clipped_time_s'), 1e3)} ms of {plan['duration_s'] * 1e3:.1f} ms",
                 f"- active bounds >= 1 + p - d = {plan['min_active_theory']}: "
                 f"{_num(plan.get('saturated_fraction'), 100)}% of the plan's time, "
-                f"{_num(pd.get('saturated_fraction'), 100)}% of the replay's steps",
+                f"{_num(tracked.get('saturated_fraction'), 100)}% of the replay's steps",
                 f"- mj_inverse vs plan: {_num(inv['projected_max_nm'], 1, '.2e')} N m (null space "
                 f"removed), {_num(inv['full_max_nm'], 1, '.2e')} N m with the planned lam",
                 "",

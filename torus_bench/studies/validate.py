@@ -33,7 +33,7 @@ from torus_bench import resources
 from torus_bench.errors import InfeasibleError, ProfileError, TorusBenchError, UnknownChoiceError
 from torus_bench.paths.suite import Suite, SuiteCase
 from torus_bench.progress import Progress
-from torus_bench.tomlfile import named_file, read_toml
+from torus_bench.tomlfile import named_file, read_table
 
 PASS, FAIL, ERROR = "PASS", "FAIL", "ERROR"
 
@@ -60,7 +60,7 @@ class NegativeControl:
 
 
 @dataclass(frozen=True)
-class Profile:
+class ValidationProfile:
     """How to plan and replay, and the tolerances (see validation/profiles/paper.toml)."""
 
     name: str
@@ -112,75 +112,42 @@ def profile_file(name_or_file: str | os.PathLike[str]) -> Path:
     return named_file(name_or_file, profiles_dir(), "validation profile", available_profiles)
 
 
-def load_profile(name_or_file: str | os.PathLike[str]) -> Profile:
+def load_profile(name_or_file: str | os.PathLike[str]) -> ValidationProfile:
     """Read a profile by name ('paper') or file."""
     file = profile_file(name_or_file)
-    fname = os.fspath(file)
-    data = read_toml(file, ProfileError)
-
-    def fail(reason: str, key: str | None = None) -> ProfileError:
-        return ProfileError(reason, file=fname, key=key)
-
-    def table(key: str, allowed: tuple[str, ...] | None) -> dict[str, Any]:
-        value = data.get(key, {})
-        if not isinstance(value, dict):
-            raise fail("must be a table", key)
-        if allowed is not None:
-            for k in value:
-                if k not in allowed:
-                    raise fail(f"unknown key {k!r}; allowed keys: {', '.join(allowed)}", f"{key}.{k}")
-        return value
-
-    def number(value: Any, key: str, *, positive: bool = True) -> float:
-        if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-            raise fail(f"must be a finite number, got {value!r}", key)
-        if positive and value <= 0:
-            raise fail(f"must be > 0, got {value!r}", key)
-        return float(value)
-
-    allowed_top = ("name", "suite", "plan", "replay", "tolerance", "payloads_kg", "negative_control")
-    for k in data:
-        if k not in allowed_top:
-            raise fail(f"unknown key {k!r}; allowed keys: {', '.join(allowed_top)}", k)
-    plan_t = table("plan", ("planner", "gridpoints", "fine"))
-    replay_t = table("replay", ("timestep_s", "kp_nm_per_rad", "kd_nms_per_rad", "gain_scaling"))
-    tol_t = table("tolerance", tuple(TOLERANCE_KEYS))
-    payload_t = table("payloads_kg", None)
-    nc_t = table("negative_control", ("case", "system", "payload_kg", "limit_scale"))
-    scaling = replay_t.get("gain_scaling", "limit")
-    if scaling not in GAIN_SCALINGS:
-        raise fail(f"unknown gain_scaling {scaling!r}; choose one of: {', '.join(GAIN_SCALINGS)}",
-                   "replay.gain_scaling")
+    top = read_table(file, ProfileError)
+    top.only(("name", "suite", "plan", "replay", "tolerance", "payloads_kg", "negative_control"))
+    plan_t = top.table("plan", ("planner", "gridpoints", "fine"))
+    replay_t = top.table("replay", ("timestep_s", "kp_nm_per_rad", "kd_nms_per_rad", "gain_scaling"))
+    tol_t = top.table("tolerance", tuple(TOLERANCE_KEYS))
+    payload_t = top.table("payloads_kg")
+    nc_t = top.table("negative_control", ("case", "system", "payload_kg", "limit_scale"))
+    scaling = replay_t.choice("gain_scaling", GAIN_SCALINGS, "limit")
     tolerance = dict(TOLERANCE_KEYS)
-    for k, v in tol_t.items():
-        tolerance[k] = number(v, f"tolerance.{k}")
-    for key in ("gridpoints", "fine"):
-        if key in plan_t and (not isinstance(plan_t[key], int) or isinstance(plan_t[key], bool)
-                              or plan_t[key] < 1):
-            raise fail(f"must be a positive integer, got {plan_t[key]!r}", f"plan.{key}")
+    for k in tol_t:
+        tolerance[k] = tol_t.number(k, positive=True)
     payloads = {}
-    for k, v in payload_t.items():
+    for k in payload_t:
         if k.count(".") != 1:
-            raise fail(f"keys are 'case.system' (e.g. \"case1.pair\"), got {k!r}", f"payloads_kg.{k}")
-        payloads[k] = number(v, f"payloads_kg.{k}")
+            raise payload_t.fail(f"keys are 'case.system' (e.g. \"case1.pair\"), got {k!r}", k)
+        payloads[k] = payload_t.number(k, positive=True)
     control = None
-    if nc_t:
-        for k in ("case", "system", "payload_kg", "limit_scale"):
-            if k not in nc_t:
-                raise fail(f"missing key {k!r}", f"negative_control.{k}")
-        control = NegativeControl(str(nc_t["case"]), str(nc_t["system"]),
-                                  number(nc_t["payload_kg"], "negative_control.payload_kg"),
-                                  number(nc_t["limit_scale"], "negative_control.limit_scale"))
+    if nc_t.data:
+        nc_t.require("case", "system", "payload_kg", "limit_scale")
+        control = NegativeControl(str(nc_t.get("case")), str(nc_t.get("system")),
+                                  nc_t.number("payload_kg", positive=True),
+                                  nc_t.number("limit_scale", positive=True))
         if control.limit_scale <= 1.0:
-            raise fail("limit_scale must be > 1 (the control is planned with raised limits)",
-                       "negative_control.limit_scale")
-    return Profile(
-        name=str(data.get("name", file.stem)), file=file, suite=str(data.get("suite", file.stem)),
-        planner=str(plan_t.get("planner", "ra")), gridpoints=int(plan_t.get("gridpoints", 200)),
-        fine=int(plan_t.get("fine", 10)),
-        timestep_s=number(replay_t.get("timestep_s", 0.00025), "replay.timestep_s"),
-        kp=number(replay_t.get("kp_nm_per_rad", 2000.0), "replay.kp_nm_per_rad", positive=False),
-        kd=number(replay_t.get("kd_nms_per_rad", 120.0), "replay.kd_nms_per_rad", positive=False),
+            raise nc_t.fail("limit_scale must be > 1 (the control is planned with raised limits)",
+                            "limit_scale")
+    return ValidationProfile(
+        name=str(top.get("name", file.stem)), file=file, suite=str(top.get("suite", file.stem)),
+        planner=str(plan_t.get("planner", "ra")),
+        gridpoints=plan_t.integer("gridpoints", 200, minimum=1),
+        fine=plan_t.integer("fine", 10, minimum=1),
+        timestep_s=replay_t.number("timestep_s", 0.00025, positive=True),
+        kp=replay_t.number("kp_nm_per_rad", 2000.0),
+        kd=replay_t.number("kd_nms_per_rad", 120.0),
         gain_scaling=scaling,
         tolerance=tolerance, payloads_kg=payloads, negative_control=control,
     )
@@ -207,7 +174,7 @@ class RunSpec:
         return name + ("_control" if self.control else "")
 
 
-def run_specs(suite: Suite, profile: Profile) -> list[RunSpec]:
+def run_specs(suite: Suite, profile: ValidationProfile) -> list[RunSpec]:
     """The suite's cases in order: each system at its payload (profile overrides by
     'case.system'), then the pair with the force limit where the case sets one."""
     specs = []
@@ -222,7 +189,7 @@ def run_specs(suite: Suite, profile: Profile) -> list[RunSpec]:
     return specs
 
 
-def control_spec(profile: Profile) -> RunSpec | None:
+def control_spec(profile: ValidationProfile) -> RunSpec | None:
     nc = profile.negative_control
     if nc is None:
         return None
@@ -257,7 +224,7 @@ class CaseResult:
     timings: dict[str, float] = field(default_factory=dict)
     files: dict[str, str] = field(default_factory=dict)
     traj: Any = None
-    replay_pd: Any = None
+    replay_tracking: Any = None  # the replay with feedforward + PD tracking
     replay_open: Any = None
 
     @property
@@ -269,15 +236,15 @@ class CaseResult:
 
     def summary(self) -> dict[str, Any]:
         """The table's row: case, system, payload, planner, duration, errors, verdict."""
-        pd = self.metrics.get("replay_pd", {})
+        tracked = self.metrics.get("replay_pd", {})
         return {
             "label": self.spec.label, "case": self.spec.case, "system": self.spec.system,
             "payload_kg": self.spec.payload_kg, "force_limit_n": self.spec.force_limit_n,
             "planner": self.planner, "duration_s": self.metrics.get("plan", {}).get("duration_s"),
-            "joint_error_max_rad": pd.get("joint_error_max_rad"),
-            "position_error_max_m": pd.get("position_error_max_m"),
-            "torque_excess_max_nm": pd.get("torque_excess_max_nm"),
-            "grip_force_error_max_n": pd.get("grip_force_error_max_n"),
+            "joint_error_max_rad": tracked.get("joint_error_max_rad"),
+            "position_error_max_m": tracked.get("position_error_max_m"),
+            "torque_excess_max_nm": tracked.get("torque_excess_max_nm"),
+            "grip_force_error_max_n": tracked.get("grip_force_error_max_n"),
             "verdict": self.verdict,
         }
 
@@ -299,7 +266,7 @@ def _check(name: str, value: float | None, limit: float, unit: str = "", *, at_l
     return Check(name, _finite(value), limit, bool(ok), unit, detail)
 
 
-def validate_case(spec: RunSpec, suite_case: SuiteCase, profile: Profile) -> CaseResult:
+def validate_case(spec: RunSpec, suite_case: SuiteCase, profile: ValidationProfile) -> CaseResult:
     """Plan, cross-check and replay one case; never raises for a failing case (the error is
     the verdict's detail), only for programming errors outside torus-bench's own types."""
     from torus_bench.model.system import build_system
@@ -358,7 +325,7 @@ def validate_case(spec: RunSpec, suite_case: SuiteCase, profile: Profile) -> Cas
         t0 = time.perf_counter()
         rep_open = replay(system, traj, mode="open_loop", timestep=profile.timestep_s)
         result.timings["replay_open_s"] = time.perf_counter() - t0
-        result.replay_pd, result.replay_open = rep, rep_open
+        result.replay_tracking, result.replay_open = rep, rep_open
         result.metrics["replay_pd"] = rep.metrics()
         result.metrics["replay_open_loop"] = rep_open.metrics()
         result.metrics["open_loop_drift_rad"] = _finite(rep_open.joint_error_max)
@@ -415,7 +382,7 @@ def _suite_case(suite: Suite, name: str) -> SuiteCase:
 @dataclass
 class SuiteRun:
     suite: str
-    profile: Profile
+    profile: ValidationProfile
     results: list[CaseResult]
     control: CaseResult | None
     wall_time: float = 0.0
@@ -443,7 +410,7 @@ class SuiteRun:
         }
 
 
-def run_suite(suite: Suite, profile: Profile, *, progress: Progress | None = None,
+def run_suite(suite: Suite, profile: ValidationProfile, *, progress: Progress | None = None,
               with_control: bool = True, on_case: Callable[[CaseResult], None] | None = None,
               ) -> SuiteRun:
     """Validate every case of `suite` (and the negative control); `on_case` is called with

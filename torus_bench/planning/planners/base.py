@@ -1,6 +1,6 @@
-"""The planner interface: a planner turns PathDynamics into a Profile x(s) = s'^2 on the grid.
+"""The planner interface: a planner turns PathDynamics into a PhaseProfile x(s) = s'^2 on the grid.
 
-Planners are chosen by name (`get_planner`); each returns the same Profile type and raises
+Planners are chosen by name (`get_planner`); each returns the same PhaseProfile type and raises
 InfeasibleError (with s* and the blocking bounds) instead of returning a status to check.
 """
 
@@ -20,7 +20,7 @@ X_CAP = 1e6  # [1/s^2 in s units] cap on s'^2 so that no LP is unbounded
 
 
 @dataclass(frozen=True)
-class Profile:
+class PhaseProfile:
     """The planned motion in the phase plane: x = s'^2 at grid points s (n,), u = s'' per
     segment (n-1,), and the maximum velocity curve x_mvc (n,) when the planner computed it."""
 
@@ -42,7 +42,7 @@ class Planner(abc.ABC):
         self.locate = True
 
     @abc.abstractmethod
-    def plan(self, pd: PathDynamics, rows: SegmentRows) -> Profile:
+    def plan(self, pd: PathDynamics, rows: SegmentRows) -> PhaseProfile:
         """Rest-to-rest time-optimal profile; raises InfeasibleError."""
 
     def check_feasible(self, pd: PathDynamics, rows: SegmentRows) -> None:
@@ -68,10 +68,8 @@ def get_planner(name: str, solver: LPSolver | None = None) -> Planner:
     if name not in _REGISTRY:
         raise UnknownChoiceError("planner", name, planner_names())
     module, cls = _REGISTRY[name].split(":")
-    try:
-        planner_cls = getattr(importlib.import_module(module), cls)
-    except ModuleNotFoundError as exc:
-        raise UnknownChoiceError("planner", name, [p for p in _REGISTRY if p != name]) from exc
+    # a registered planner whose module is missing fails loudly (ModuleNotFoundError names it)
+    planner_cls = getattr(importlib.import_module(module), cls)
     return planner_cls(solver)
 
 

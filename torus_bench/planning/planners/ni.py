@@ -22,7 +22,13 @@ from __future__ import annotations
 import numpy as np
 
 from torus_bench.planning.lp import INF, LPResult, solve_batch
-from torus_bench.planning.planners.base import X_CAP, Planner, Profile, infeasible, maximum_velocity_curve
+from torus_bench.planning.planners.base import (
+    X_CAP,
+    PhaseProfile,
+    Planner,
+    infeasible,
+    maximum_velocity_curve,
+)
 from torus_bench.planning.problem import PathDynamics
 from torus_bench.planning.segments import SegmentRows
 
@@ -132,7 +138,7 @@ class IntegrationPlanner(Planner):
         dead = ~ok | (next_min > top_next * (1.0 + REL) + 1e-12)
         return cand, dead
 
-    def plan(self, pd: PathDynamics, rows: SegmentRows) -> Profile:
+    def plan(self, pd: PathDynamics, rows: SegmentRows) -> PhaseProfile:
         n_seg = rows.n_segments
         mvc = maximum_velocity_curve(rows, self.solver)
         # 2. backward from the goal; +inf where the backward curve could not get (it hit the MVC)
@@ -175,7 +181,7 @@ class IntegrationPlanner(Planner):
             x[-1] = 0.0
         x[-1] = 0.0
         u = np.diff(x) / (2.0 * rows.delta)
-        return Profile(self.name, pd.s.copy(), x, u, mvc=mvc,
+        return PhaseProfile(self.name, pd.s.copy(), x, u, mvc=mvc,
                        info={"switching_points": switches, "backward_curve": back})
 
     def _switch(self, pd: PathDynamics, rows: SegmentRows, x: np.ndarray, i: int,

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from torus_bench.planning.lp import INF
-from torus_bench.planning.planners.base import X_CAP, Planner, Profile, infeasible, static_ratios
+from torus_bench.planning.planners.base import X_CAP, PhaseProfile, Planner, infeasible, static_ratios
 from torus_bench.planning.problem import PathDynamics
 from torus_bench.planning.segments import SegmentRows
 
@@ -32,7 +32,7 @@ class ReachabilityPlanner(Planner):
         lb0[1] = ub0[1] = 0.0
         return self.solver.solve(np.zeros(lb.size), C, l, u, lb0, ub0).feasible
 
-    def plan(self, pd: PathDynamics, rows: SegmentRows) -> Profile:
+    def plan(self, pd: PathDynamics, rows: SegmentRows) -> PhaseProfile:
         lo, hi = self.controllable_sets(pd, rows)
         return self._forward(pd, rows, lo, hi)
 
@@ -91,7 +91,7 @@ class ReachabilityPlanner(Planner):
         return lo, hi
 
     def _forward(self, pd: PathDynamics, rows: SegmentRows, lo: np.ndarray, hi: np.ndarray
-                 ) -> Profile:
+                 ) -> PhaseProfile:
         """Greedy forward pass: the largest s'' that keeps the next state controllable."""
         solver = self.solver
         n_seg = rows.n_segments
@@ -121,5 +121,5 @@ class ReachabilityPlanner(Planner):
             u[i] = (x[i + 1] - x[i]) / (2.0 * rows.delta[i])
         x[-1] = 0.0
         u[-1] = (x[-1] - x[-2]) / (2.0 * rows.delta[-1])
-        return Profile(self.name, pd.s.copy(), x, u,
+        return PhaseProfile(self.name, pd.s.copy(), x, u,
                        info={"controllable_lo": lo, "controllable_hi": hi})

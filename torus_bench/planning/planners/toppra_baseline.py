@@ -21,7 +21,7 @@ import toppra.constraint as tc
 from toppra.algorithm.algorithm import ParameterizationReturnCode
 from toppra.constraint.linear_constraint import canlinear_colloc_to_interpolate
 
-from torus_bench.planning.planners.base import X_CAP, Planner, Profile, infeasible
+from torus_bench.planning.planners.base import X_CAP, PhaseProfile, Planner, infeasible
 from torus_bench.planning.problem import PathDynamics
 from torus_bench.planning.projection import Polygons, polygons
 from torus_bench.planning.segments import SegmentRows
@@ -58,7 +58,7 @@ class PolygonConstraint(tc.LinearConstraint):
 class ToppraPlanner(Planner):
     name = "toppra"
 
-    def plan(self, pd: PathDynamics, rows: SegmentRows) -> Profile:
+    def plan(self, pd: PathDynamics, rows: SegmentRows) -> PhaseProfile:
         t0 = time.perf_counter()
         poly = polygons(pd)
         t1 = time.perf_counter()
@@ -78,7 +78,7 @@ class ToppraPlanner(Planner):
         info = {"controllable_lo": K[:, 0], "controllable_hi": K[:, 1], "polygon_rows": poly.count,
                 "toppra_sdd": np.asarray(sdd, dtype=float),
                 "timings": {"projection": t1 - t0, "toppra": t2 - t1}}
-        return Profile(self.name, pd.s.copy(), x, u, info=info)
+        return PhaseProfile(self.name, pd.s.copy(), x, u, info=info)
 
 
 def _unit_rows(F: np.ndarray, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
