@@ -55,6 +55,7 @@ _REGISTRY: dict[str, str] = {
     "ra": "torus_bench.planners.ra:ReachabilityPlanner",
     "ni": "torus_bench.planners.ni:IntegrationPlanner",
     "toppra": "torus_bench.planners.toppra_baseline:ToppraPlanner",
+    "copp": "torus_bench.planners.copp_baseline:CoppPlanner",
 }
 
 
