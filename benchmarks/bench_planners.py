@@ -1,7 +1,7 @@
 """Solve time of the planners against the grid size, all timed in one run on the same problems.
 
     .venv/bin/python benchmarks/bench_planners.py [--quick] [--gridpoints 100,250,500,1000,2000]
-        [--repeats 3] [--planners ra,ni,toppra] [--systems left,pair,pair-F]
+        [--repeats 3] [--planners ra,ni,toppra,copp] [--systems left,pair,pair-F]
         [--case case1] [--json] [--plot FILE.png] [--save FILE.json]
 
 For each system and N, every planner solves the identical problem (paper suite case, its
@@ -11,7 +11,8 @@ to repeat) so that a busy machine slows them alike. Reported: the median solve t
 (`planning.solve`: path dynamics + segment rows, then the planner; the fine-grid check of
 `plan` is not included), its two parts, the ratio to toppra's median on the same row, and the
 duration (a check that the planners solved the same problem). `--quick`: N in {100, 250},
-2 repeats.
+2 repeats. A second table puts the planner-only medians side by side, one column per planner
+(`copp`, copp-py's TOPP2-RA, is in the default set when copp-py is installed).
 """
 
 from __future__ import annotations
@@ -48,7 +49,7 @@ class Row:
     solve_s: float  # median of dynamics + planner
     dynamics_s: float  # median: path dynamics and segment rows
     planner_s: float  # median: the planner alone
-    projection_s: float | None  # toppra only: median of its polygon projection (part of planner_s)
+    projection_s: float | None  # toppra, copp: median of the polygon projection (part of planner_s)
     ratio_to_baseline: float | None  # solve_s / toppra's solve_s on the same row
     duration_s: float | None  # None when infeasible
     times_s: tuple[float, ...]
@@ -124,6 +125,26 @@ def table(rows: Sequence[Row]) -> str:
     return "\n".join(lines)
 
 
+def side_by_side(rows: Sequence[Row]) -> str:
+    """Planner-only medians [ms], one column per planner, one line per (system, N)."""
+    planners = list(dict.fromkeys(r.planner for r in rows))
+    cells = {(r.system, r.gridpoints, r.planner): r for r in rows}
+    head = "| system | N | " + " | ".join(f"{p} planner [ms]" for p in planners) + " | projection [ms] |"
+    lines = [head, "|---|---:|" + "---:|" * (len(planners) + 1)]
+    for system, n in dict.fromkeys((r.system, r.gridpoints) for r in rows):
+        mine = [cells[system, n, p] for p in planners]
+        proj = next((r.projection_s for r in mine if r.projection_s is not None), None)
+        lines.append(f"| {system} | {n} | " + " | ".join(f"{1e3 * r.planner_s:.2f}" for r in mine)
+                     + (f" | {1e3 * proj:.2f} |" if proj is not None else " | - |"))
+    return "\n".join(lines)
+
+
+def _default_planners() -> str:
+    import importlib.util
+
+    return "ra,ni,toppra" + (",copp" if importlib.util.find_spec("copp_py") else "")
+
+
 def save_plot(rows: Sequence[Row], out: str) -> None:
     """Log-log solve time against N, one panel per system, one line per planner (dotted: the
     dynamics setup alone, the same for every planner)."""
@@ -155,7 +176,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--gridpoints", default=None, help="comma-separated N (default 100,...,2000)")
     parser.add_argument("--repeats", type=int, default=None, help="timed solves per row (default 3)")
-    parser.add_argument("--planners", default="ra,ni,toppra")
+    parser.add_argument("--planners", default=_default_planners())
     parser.add_argument("--systems", default=",".join(SYSTEMS), help="left, right, pair, pair-F")
     parser.add_argument("--case", default="case1", help="case of the paper suite (default case1)")
     parser.add_argument("--quick", action="store_true", help="N in {100, 250}, 2 repeats")
@@ -196,6 +217,9 @@ def main(argv: list[str] | None = None) -> int:
           f"{m.get('cpu')}, {m.get('nproc')} CPUs, Python {m.get('python')}, load "
           f"{m.get('loadavg')} -> {m.get('loadavg_after')}; {wall:.0f} s")
     print(table(rows))
+    print()
+    print("planner alone (median; toppra and copp include the projection):")
+    print(side_by_side(rows))
     return 0
 
 

@@ -30,6 +30,7 @@ import numpy as np
 from torus_bench.errors import InfeasibleError, SolverError
 from torus_bench.model import System, build_system
 from torus_bench.path import WorkpiecePath
+from torus_bench.payload_family import PayloadFamily
 from torus_bench.planning import check_feasible, solve
 from torus_bench.problem import Bounds, path_dynamics
 
@@ -101,20 +102,24 @@ FIXED_ROW_TOL = 1e-10  # |coefficient| of u, x, y (rows scaled by their bound) c
 
 
 def _affine_rows(system: System, path: WorkpiecePath, s: np.ndarray, bounds: Bounds,
-                 elbow: dict[str, int] | None) -> tuple[np.ndarray, np.ndarray, np.ndarray,
-                                                        tuple[str, ...], np.ndarray]:
+                 elbow: dict[str, int] | None, family: PayloadFamily | None = None
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, tuple[str, ...], np.ndarray]:
     """Rows at rest as a0 + m a1 + Py y (each scaled by its bound): (a0, a1, Py, names, fixed),
     fixed (n, r): rows whose u, x and y coefficients vanish at every payload.
 
-    Evaluated at payloads 0 and 1 kg; the y-columns must not depend on m (checked)."""
-    saved = system.payload
-    try:
-        system.set_payload(0.0)
-        pd0 = path_dynamics(system, path, s, bounds, elbow)
-        system.set_payload(1.0)
-        pd1 = path_dynamics(system, path, s, bounds, elbow)
-    finally:
-        system.set_payload(saved)
+    Evaluated at payloads 0 and 1 kg (from `family` when given, on its grid); the y-columns
+    must not depend on m (checked)."""
+    if family is not None:
+        pd0, pd1 = family.at(0.0), family.at(1.0)
+    else:
+        saved = system.payload
+        try:
+            system.set_payload(0.0)
+            pd0 = path_dynamics(system, path, s, bounds, elbow)
+            system.set_payload(1.0)
+            pd1 = path_dynamics(system, path, s, bounds, elbow)
+        finally:
+            system.set_payload(saved)
     hi = pd0.hi[None, :]
     a0 = pd0.p0 / hi
     a1 = (pd1.p0 - pd0.p0) / hi
@@ -157,12 +162,15 @@ def _capacity_lp(a0: np.ndarray, a1: np.ndarray, Py: np.ndarray) -> tuple[float,
 
 def static_capacity(system: System, path: WorkpiecePath, *, gridpoints: int = DEFAULT_GRIDPOINTS,
                     force_limit: float | None = None, moment_limit: float | None = None,
-                    elbow: dict[str, int] | None = None,
-                    s: np.ndarray | None = None) -> StaticCapacity:
-    """Static holding capacity [kg] at each pose of `path` (grid of `gridpoints`, or `s`)."""
+                    elbow: dict[str, int] | None = None, s: np.ndarray | None = None,
+                    family: PayloadFamily | None = None) -> StaticCapacity:
+    """Static holding capacity [kg] at each pose of `path` (grid of `gridpoints`, or `s`, or
+    the grid of `family`, whose dynamics are then used)."""
     bounds = Bounds.for_system(system, force_limit, moment_limit)
+    if family is not None:
+        s = family.s
     s = path.grid(int(gridpoints)) if s is None else path.check_s(s)
-    a0, a1, Py, names, fixed = _affine_rows(system, path, s, bounds, elbow)
+    a0, a1, Py, names, fixed = _affine_rows(system, path, s, bounds, elbow, family)
     caps = np.empty(s.size)
     binding: list[tuple[str, ...]] = []
     fixed_caps = np.full(s.size, np.inf)
@@ -274,8 +282,8 @@ class _Search:
     def __init__(self, system: System, path: WorkpiecePath, *, planner: str, gridpoints: int,
                  force_limit: float | None, moment_limit: float | None,
                  elbow: dict[str, int] | None, progress: Progress | None,
-                 static: StaticCapacity) -> None:
-        self.system, self.path, self.static = system, path, static
+                 static: StaticCapacity, family: PayloadFamily | None = None) -> None:
+        self.system, self.path, self.static, self.family = system, path, static, family
         self.kwargs = dict(planner=planner, gridpoints=gridpoints, force_limit=force_limit,
                            moment_limit=moment_limit, elbow=elbow)
         self.progress = progress
@@ -307,8 +315,11 @@ class _Search:
                                       s_star=fixed[0], bounds=fixed[1],
                                       planner=str(self.kwargs["planner"]))
             # s* and the blocking bounds are located once, at the end (`locate_at`)
-            check_feasible(self.system, self.path, locate=False,
-                           **self.kwargs)  # type: ignore[arg-type]
+            if self.family is not None:  # the dynamics at m without Pinocchio
+                self._check_family(m)
+            else:
+                check_feasible(self.system, self.path, locate=False,
+                               **self.kwargs)  # type: ignore[arg-type]
         except InfeasibleError as exc:
             ev = Evaluation(m, False, exc.s_star, exc.bounds, time.perf_counter() - t0,
                             "planner" if fixed is None else "statics")
@@ -325,6 +336,17 @@ class _Search:
         return ev.feasible
 
 
+    def _check_family(self, m: float) -> None:
+        """check_feasible(locate=False) on the family's dynamics at m."""
+        from torus_bench.planners.base import get_planner
+        from torus_bench.planners.segments import segment_rows
+
+        pd = self.family.at(m)  # type: ignore[union-attr]
+        chosen = get_planner(str(self.kwargs["planner"]))
+        chosen.locate = False
+        chosen.check_feasible(pd, segment_rows(pd))
+
+
 def _grid_round(m: float, tol: float) -> float:
     """Payloads on the grid of tol (0.01 kg): readable and reproducible."""
     return round(round(m / tol) * tol, 10)
@@ -334,10 +356,12 @@ def max_payload(system: str | System, path: WorkpiecePath, force_limit: float | 
                 planner: str = "ra", gridpoints: int = DEFAULT_GRIDPOINTS,
                 tol_kg: float = DEFAULT_TOL_KG, moment_limit: float | None = None,
                 elbow: dict[str, int] | None = None, progress: Progress | None = None,
-                static: StaticCapacity | None = None) -> PayloadResult:
+                static: StaticCapacity | None = None, reuse_dynamics: bool = True) -> PayloadResult:
     """Largest payload [kg] carried rest to rest along `path` in minimum time, to `tol_kg`.
 
     `system` is a name ('left', 'right', 'pair') or a System (its payload is restored after).
+    reuse_dynamics: build the path dynamics once for all payloads (torus_bench.payload_family:
+    two Pinocchio passes) and give the verdicts those; False calls path_dynamics per payload.
     Assumes that feasibility is monotone in the payload near the threshold (a heavier bar
     never helps the motors). Raises InfeasibleError if even payload 0 cannot be carried.
     """
@@ -347,12 +371,16 @@ def max_payload(system: str | System, path: WorkpiecePath, force_limit: float | 
     sysm = build_system(system) if isinstance(system, str) else system
     saved = sysm.payload
     try:
+        family = None
+        if reuse_dynamics:
+            family = PayloadFamily.build(sysm, path, path.grid(int(gridpoints)),
+                                         Bounds.for_system(sysm, force_limit, moment_limit), elbow)
         if static is None:
             static = static_capacity(sysm, path, gridpoints=gridpoints, force_limit=force_limit,
-                                     moment_limit=moment_limit, elbow=elbow)
+                                     moment_limit=moment_limit, elbow=elbow, family=family)
         search = _Search(sysm, path, planner=planner, gridpoints=gridpoints,
                          force_limit=force_limit, moment_limit=moment_limit, elbow=elbow,
-                         progress=progress, static=static)
+                         progress=progress, static=static, family=family)
         lo, hi = _bracket(search, static, tol_kg)
         while hi - lo > tol_kg * (1 + 1e-9):
             mid = _grid_round(0.5 * (lo + hi), tol_kg)

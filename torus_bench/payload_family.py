@@ -1,0 +1,78 @@
+"""The path dynamics of every payload from two Pinocchio passes.
+
+The bar is uniform with a fixed centre of mass and an inertia proportional to its mass, so its
+inertial parameters (m, m c, I) are linear in m and inverse dynamics is linear in the inertial
+parameters: the rhs columns a, b, c of `path_dynamics` are affine in m. A = [B, J^T] is
+kinematic (independent of m), hence so are its pseudo-inverse and null space, and
+w = A^+ (a u + b x + c) + N y is affine in m: T, t0, Lf, lf0 are. The grip maps G, g0 come from
+the bar's Newton-Euler, m (a_c - g) and (m L^2 / 12) alpha'', with the right hand's wrench taken
+from w: affine in m as well, and so are the bounded rows P, p0 (torque and grip rows stacked).
+Everything else (s, poses, joint samples, A, the bounds hi, the names) does not depend on m.
+
+So with pd0, pd1 at payloads m0 != m1, pd(m) = pd0 + (m - m0) / (m1 - m0) (pd1 - pd0) exactly
+(to round-off) for the affine fields: `PayloadFamily.at(m)` needs no Pinocchio.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from torus_bench.errors import SolverError
+from torus_bench.model import System, check_payload
+from torus_bench.path import WorkpiecePath
+from torus_bench.problem import Bounds, PathDynamics, path_dynamics
+
+AFFINE_FIELDS: tuple[str, ...] = ("T", "t0", "G", "g0", "Lf", "lf0", "P", "p0", "rhs")
+FIXED_ARRAYS: tuple[str, ...] = ("s", "hi", "q", "q_s", "q_ss", "X", "X_s", "X_ss", "A")
+
+
+@dataclass(frozen=True)
+class PayloadFamily:
+    """PathDynamics affine in the payload: `base` at payload 0 and `slope` (d/dm per kg) of the
+    fields in AFFINE_FIELDS."""
+
+    base: PathDynamics
+    slope: dict[str, np.ndarray]
+
+    @staticmethod
+    def build(system: System, path: WorkpiecePath, s: np.ndarray, bounds: Bounds,
+              elbow: dict[str, int] | None = None,
+              masses: tuple[float, float] = (0.0, 1.0)) -> PayloadFamily:
+        """Two path_dynamics passes (system's payload set to each mass, then restored)."""
+        m0, m1 = (check_payload(m) for m in masses)
+        if m0 == m1:
+            raise ValueError(f"two different masses are needed, got {masses!r}")
+        saved = system.payload
+        try:
+            system.set_payload(m0)
+            pd0 = path_dynamics(system, path, s, bounds, elbow)
+            system.set_payload(m1)
+            pd1 = path_dynamics(system, path, s, bounds, elbow)
+        finally:
+            system.set_payload(saved)
+        return PayloadFamily.from_pair(pd0, m0, pd1, m1)
+
+    @staticmethod
+    def from_pair(pd0: PathDynamics, m0: float, pd1: PathDynamics, m1: float) -> PayloadFamily:
+        for name in FIXED_ARRAYS:
+            # A is kinematic: its SVD (and so pinv, null space) is bit-identical in both passes
+            if not np.array_equal(getattr(pd0, name), getattr(pd1, name)):
+                raise SolverError(f"payload family: {name} depends on the payload")
+        if (pd0.k, pd0.row_names) != (pd1.k, pd1.row_names):
+            raise SolverError("payload family: the two passes have different rows")
+        slope = {f: (getattr(pd1, f) - getattr(pd0, f)) / (m1 - m0) for f in AFFINE_FIELDS}
+        base = dataclasses.replace(pd0, **{f: getattr(pd0, f) - m0 * slope[f] for f in AFFINE_FIELDS})
+        return PayloadFamily(base, slope)
+
+    @property
+    def s(self) -> np.ndarray:
+        return self.base.s
+
+    def at(self, mass: float) -> PathDynamics:
+        """The PathDynamics at payload `mass` [kg] (a linear combination, no Pinocchio)."""
+        m = check_payload(mass)
+        b = self.base
+        return dataclasses.replace(b, **{f: getattr(b, f) + m * self.slope[f] for f in AFFINE_FIELDS})
