@@ -32,6 +32,8 @@ def main() -> int:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--gridpoints", type=int, default=300)
     ap.add_argument("--planners", default="ra,toppra")
+    ap.add_argument("--no-reuse-dynamics", action="store_true",
+                    help="path dynamics per payload (Pinocchio each time) instead of a PayloadFamily")
     ap.add_argument("--optimize", action="store_true", help="also time case 1's path optimisation")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
@@ -45,7 +47,8 @@ def main() -> int:
             order = planners[rep % len(planners):] + planners[:rep % len(planners)]
             for planner in order:  # interleaved: the load hits every planner alike
                 t0 = time.perf_counter()
-                res = max_payload(system, path, force, planner=planner, gridpoints=args.gridpoints)
+                res = max_payload(system, path, force, planner=planner, gridpoints=args.gridpoints,
+                                  reuse_dynamics=not args.no_reuse_dynamics)
                 times[planner].append(time.perf_counter() - t0)
                 found[planner] = res.max_payload
         for planner in planners:
@@ -66,7 +69,8 @@ def main() -> int:
     if args.json:
         print(json.dumps({"rows": rows, "optimize": opt, "machine": machine}, indent=2))
         return 0
-    print(f"case1, N = {args.gridpoints}, median of {args.repeats}; {machine}")
+    reuse = "per payload" if args.no_reuse_dynamics else "one PayloadFamily per search"
+    print(f"case1, N = {args.gridpoints}, median of {args.repeats}, dynamics {reuse}; {machine}")
     print("| system | force limit [N] | planner | max payload [kg] | search [s] |")
     print("|---|---:|---|---:|---:|")
     for r in rows:
