@@ -17,7 +17,7 @@ from torus_bench.cli.main import main
 from torus_bench.paths.files import load_path
 from torus_bench.paths.suite import load_suite
 from torus_bench.planning import solve as planning
-from torus_bench.planning.planners.base import Planner, PhaseProfile
+from torus_bench.planning.planners.base import PhaseProfile, Planner
 from torus_bench.studies.compare import (
     Row,
     check_rows,

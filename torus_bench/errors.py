@@ -140,3 +140,8 @@ class LimitViolation(TorusBenchError):
 
 class SimulationError(TorusBenchError):
     """A trajectory that cannot be replayed in MuJoCo (payload 0, wrong system, bad gains)."""
+
+
+class MissingPackageError(TorusBenchError, ImportError):
+    """An optional package that a chosen feature needs (e.g. copp-py for planner `copp`) is not
+    installed; the message names the pip command."""

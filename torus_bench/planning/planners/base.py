@@ -55,6 +55,7 @@ _REGISTRY: dict[str, str] = {
     "ra": "torus_bench.planning.planners.ra:ReachabilityPlanner",
     "ni": "torus_bench.planning.planners.ni:IntegrationPlanner",
     "toppra": "torus_bench.planning.planners.toppra_baseline:ToppraPlanner",
+    "copp": "torus_bench.planning.planners.copp_baseline:CoppPlanner",
 }
 
 
