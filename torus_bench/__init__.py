@@ -1,3 +1,56 @@
-"""torus-bench: time-optimal motion of cooperating planar robots, validated in MuJoCo."""
+"""torus-bench: time-optimal motion of cooperating planar robots, validated in MuJoCo.
+
+The public API (`__all__`), imported lazily so that `import torus_bench.planning` stays free of
+plotting, recording and the CLI:
+
+    from torus_bench import build_system, load_path, plan, max_payload
+    system = build_system("pair", payload=20.0)             # kg
+    path = load_path("validation/paths/case1.toml")
+    traj = plan(system, path, force_limit=200.0)            # N; raises InfeasibleError
+    print(traj.duration, traj.max_ratio)                   # s, max |row|/bound on the fine grid
+    print(max_payload("pair", path, 200.0).max_payload)    # kg
+
+Layers (each subpackage's docstring says what belongs there): model, paths, planning, sim,
+studies, report, cli.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
 
 __version__ = "0.1.0"
+
+# public name -> module that defines it
+_API: dict[str, str] = {
+    "System": "torus_bench.model.system",
+    "build_system": "torus_bench.model.system",
+    "BSplinePath": "torus_bench.paths.path",
+    "load_path": "torus_bench.paths.files",
+    "load_suite": "torus_bench.paths.suite",
+    "Bounds": "torus_bench.planning.problem",
+    "plan": "torus_bench.planning.solve",
+    "solve": "torus_bench.planning.solve",
+    "Trajectory": "torus_bench.planning.trajectory",
+    "planner_names": "torus_bench.planning.planners.base",
+    "max_payload": "torus_bench.studies.payload",
+    "static_capacity": "torus_bench.studies.payload",
+    "run_compare": "torus_bench.studies.compare",
+    "load_profile": "torus_bench.studies.validate",
+    "run_suite": "torus_bench.studies.validate",
+    "TorusBenchError": "torus_bench.errors",
+    "InfeasibleError": "torus_bench.errors",
+}
+__all__ = sorted(_API)
+
+
+def __getattr__(name: str) -> Any:
+    if name in _API:
+        value = getattr(importlib.import_module(_API[name]), name)
+        globals()[name] = value  # later lookups skip __getattr__
+        return value
+    raise AttributeError(f"module 'torus_bench' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted([*globals(), *__all__])

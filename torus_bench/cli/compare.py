@@ -20,6 +20,7 @@ import argparse
 import sys
 
 from torus_bench.cli.exits import EXIT_DISAGREE, EXIT_OK
+from torus_bench.cli.output import print_json
 from torus_bench.cli.progress import progress_bar
 
 EXIT_AGREE = EXIT_OK
@@ -65,8 +66,7 @@ def _run(args: argparse.Namespace) -> int:
     if args.json:
         record = json.loads(to_json(comp))
         record["out"] = files
-        json.dump(record, sys.stdout, indent=2, allow_nan=False)
-        print()
+        print_json(record)
     else:
         sys.stdout.write(to_text(comp))
         if files:

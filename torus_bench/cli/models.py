@@ -8,9 +8,9 @@ positions. Comparing the output with the paper's Sec. 7 table is the test of the
 from __future__ import annotations
 
 import argparse
-import json
-import sys
 from typing import Any
+
+from torus_bench.cli.output import print_json
 
 LB = 0.45359237  # [kg] one pound, for the paper's payloads in lb
 SOURCE = "Larochelle & McCarthy (1991), Sec. 7 table; read back from robots/mjcf"
@@ -84,8 +84,7 @@ def _run(args: argparse.Namespace) -> int:
 
     models = [read_model(name) for name in SYSTEMS]
     if args.json:
-        json.dump({"source": SOURCE, "models": models}, sys.stdout, indent=2)
-        print()
+        print_json({"source": SOURCE, "models": models})
         return 0
     print(f"Robots of the paper ({SOURCE})")
     print(f"  {'model':<6} {'arm':<6} {'base x,z [m]':>13}  {'K [m]':>7} {'K [kg]':>7}  "

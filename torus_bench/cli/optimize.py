@@ -12,14 +12,12 @@ optimised path with the arms) and summary.json. Progress on stderr unless --quie
 from __future__ import annotations
 
 import argparse
-import json
-import sys
 
 from torus_bench.cli.exits import EXIT_INFEASIBLE
 from torus_bench.cli.exits import EXIT_OK as EXIT_FEASIBLE
 from torus_bench.cli.options import add_problem_options
+from torus_bench.cli.output import print_json
 from torus_bench.cli.progress import progress_bar
-from torus_bench.report.files import json_safe
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -75,8 +73,7 @@ def _run(args: argparse.Namespace) -> int:
         out = {"feasible": False, "system": system.name, "payload": payload, "path": args.file,
                "message": str(exc)}
         if args.json:
-            json.dump(json_safe(out), sys.stdout, indent=2, allow_nan=False)
-            print()
+            print_json(out)
         else:
             print(f"{path.name}: {system.name} at {payload:g} kg: {exc}")
         return EXIT_INFEASIBLE
@@ -93,8 +90,7 @@ def _run(args: argparse.Namespace) -> int:
 
         summary["out"] = write_outputs(args.out, res, summary)
     if args.json:
-        json.dump(json_safe(summary), sys.stdout, indent=2, allow_nan=False)
-        print()
+        print_json(summary)
     else:
         print_summary(summary)
     return EXIT_FEASIBLE

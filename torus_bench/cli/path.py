@@ -3,10 +3,9 @@
 from __future__ import annotations
 
 import argparse
-import json
 import math
-import sys
 
+from torus_bench.cli.output import print_json
 from torus_bench.errors import PathError
 
 
@@ -42,8 +41,7 @@ def _run(args: argparse.Namespace) -> int:
         out = report.to_dict()
         out.update(file=args.file, degree=path.degree, n_control_points=len(path.control_points),
                    elbow_source=chosen, systems_ok=["left", "right", "pair"], plot=args.plot)
-        json.dump(out, sys.stdout, indent=2)
-        print()
+        print_json(out)
         return 0
     deg = (math.degrees(report.alpha_min), math.degrees(report.alpha_max))
     print(f"{report.name}: {report.description}" if report.description else report.name)

@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import argparse
-import json
 import os
-import sys
+
+from torus_bench.cli.output import print_json
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -45,9 +45,8 @@ def _run(args: argparse.Namespace) -> int:
             "paper_max_payload_lb": dict(case.paper_max_payload_lb),
         })
     if args.json:
-        json.dump({"suite": suite.name, "description": suite.description,
-                   "file": _short(suite.file), "cases": rows}, sys.stdout, indent=2)
-        print()
+        print_json({"suite": suite.name, "description": suite.description,
+                   "file": _short(suite.file), "cases": rows})
         return 0
     print(f"suite {suite.name}: {suite.description}  ({_short(suite.file)})")
     print(f"  {'name':<12} {'s range':<9} {'length':>8} {'alpha [rad]':>14} {'elbow L/R':>9} "

@@ -10,14 +10,12 @@ stderr unless --quiet. Exit status 0 found, 2 the system cannot move even with p
 from __future__ import annotations
 
 import argparse
-import json
-import sys
 
 from torus_bench.cli.exits import EXIT_BAD_INPUT, EXIT_INFEASIBLE
 from torus_bench.cli.exits import EXIT_OK as EXIT_FEASIBLE
 from torus_bench.cli.options import add_problem_options
+from torus_bench.cli.output import print_json
 from torus_bench.cli.progress import progress_bar
-from torus_bench.report.files import json_safe
 
 EXIT_OK = EXIT_FEASIBLE
 __all__ = ["EXIT_BAD_INPUT", "EXIT_INFEASIBLE", "EXIT_OK", "register"]
@@ -66,15 +64,13 @@ def _run(args: argparse.Namespace) -> int:
                "max_payload": None, "max_payload_lb": None, "limiting_s": exc.s_star,
                "limiting_bounds": list(exc.bounds), "message": str(exc)}
         if args.json:
-            json.dump(json_safe(out), sys.stdout, indent=2, allow_nan=False)
-            print()
+            print_json(out)
         else:
             print(f"{path.name}: {system.name}: {exc}")
         return EXIT_INFEASIBLE
     summary = {"feasible": True, "path": args.file, **res.as_dict()}
     if args.json:
-        json.dump(json_safe(summary), sys.stdout, indent=2, allow_nan=False)
-        print()
+        print_json(summary)
     else:
         print_summary(summary)
     return EXIT_OK

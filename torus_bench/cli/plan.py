@@ -11,15 +11,14 @@ summary.json (each atomically).
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 from typing import TYPE_CHECKING
 
 from torus_bench.cli.exits import EXIT_INFEASIBLE, EXIT_OK
 from torus_bench.cli.options import add_problem_options
+from torus_bench.cli.output import print_json
 from torus_bench.errors import LimitError
-from torus_bench.report.files import json_safe
 
 if TYPE_CHECKING:
     from torus_bench.errors import InfeasibleError
@@ -150,8 +149,7 @@ def _run(args: argparse.Namespace) -> int:
 
         summary["out"] = write_plan_outputs(args.out, traj, summary, settings)
     if args.json:
-        json.dump(json_safe(summary), sys.stdout, indent=2, allow_nan=False)
-        print()
+        print_json(summary)
     else:
         print_summary(summary, traj)
     if traj is not None and not summary["within_limits"]:

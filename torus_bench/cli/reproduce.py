@@ -9,12 +9,11 @@ figures and the optimised path file. Exit status 0, 1 bad input.
 from __future__ import annotations
 
 import argparse
-import sys
 from dataclasses import replace
 
 from torus_bench.cli.exits import EXIT_OK as EXIT_FEASIBLE
+from torus_bench.cli.output import print_json
 from torus_bench.cli.progress import progress_bar
-from torus_bench.report.files import json_text
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -82,7 +81,7 @@ def _run(args: argparse.Namespace) -> int:
     rep = reproduce(settings, progress=progress, phase_planes=bool(args.out))
     files = write_report(rep, args.out) if args.out else None
     if args.json:
-        sys.stdout.write(json_text({**rep.as_dict(), "files": files}))
+        print_json({**rep.as_dict(), "files": files})
     else:
         print(report_markdown(rep, None))
         if files:

@@ -211,5 +211,11 @@ def build_system(
     name: str, payload: float = 0.0, *, gravity: float = DEFAULT_GRAVITY,
     torque_limits: np.ndarray | list[float] | None = None,
 ) -> System:
-    """Build `left`, `right` or `pair` at a payload [kg] from its MJCF."""
+    """Build `left`, `right` or `pair` at a payload [kg] from its MJCF.
+
+    Args: name of the system; payload, the bar's mass [kg] (changed in place later with
+    `set_payload`); gravity [m/s^2]; torque_limits, one per motor [N m] (default: the MJCF's).
+    Returns the System (MuJoCo and Pinocchio models). Raises UnknownChoiceError, PayloadError,
+    LimitError, ModelError.
+    """
     return System(name, payload, gravity=gravity, torque_limits=torque_limits)

@@ -2,12 +2,13 @@
 
     minimise c^T z   subject to   l <= C z <= u,   lb <= z <= ub
 
-ProxSuite (H = 0) solves these fast, but its infeasibility verdict is unreliable (see the
-stack notes). Every answer is verified (bounds and rows, to `feas_tol` scaled by the row's
-size); a doubtful one (not solved, or solved but violating) is settled by a phase-1 LP with
-slacks, which is always feasible: infeasible iff the optimal slack sum is > tol. When the
-phase-1 answer itself is doubtful, or the LP is feasible but ProxSuite could not optimise it,
-scipy's HiGHS decides. `stats` counts how often each path was taken.
+ProxSuite (H = 0) solves these fast, but its infeasibility verdict is unreliable (measured:
+with eps_primal_inf = 1e-4, 180 of 500 feasible path LPs came back infeasible; docs/planners.md,
+"LPs"). Every answer is verified (bounds and rows, to `feas_tol` scaled by the row's size);
+a doubtful one is settled: a verdict "infeasible" by a phase-1 LP with slacks, which is always
+feasible (infeasible iff its optimal slack sum is > tol); an answer that is not solved or not
+certified, or a phase-1 answer that is itself doubtful, by scipy's HiGHS. `stats` counts how
+often each path was taken (tests/test_lp.py forces each one).
 """
 
 from __future__ import annotations
@@ -175,7 +176,7 @@ class LPSolver:
                 return LPResult(True, z, float(c @ z), "proxsuite", viol)
         why = "uncertified" if ok else ("said infeasible" if said_infeasible else "not solved")
         self.stats.extra[why] = self.stats.extra.get(why, 0) + 1
-        return self._settle(c, C, l, u, lb, ub)
+        return self._settle(c, C, l, u, lb, ub, said_infeasible)
 
     def _settle(self, c: np.ndarray, C: np.ndarray, l: np.ndarray, u: np.ndarray,
                 lb: np.ndarray, ub: np.ndarray, said_infeasible: bool = False) -> LPResult:

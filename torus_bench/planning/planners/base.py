@@ -60,6 +60,7 @@ _REGISTRY: dict[str, str] = {
 
 
 def planner_names() -> tuple[str, ...]:
+    """Names of the registered planners (`ra`, `ni`, `toppra`, `copp`), for `plan(planner=...)`."""
     return tuple(_REGISTRY)
 
 

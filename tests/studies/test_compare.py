@@ -26,7 +26,7 @@ from torus_bench.studies.compare import (
     with_relative_differences,
 )
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 CASE1 = ROOT / "validation" / "paths" / "case1.toml"
 N = 100  # coarse grid: seconds, not minutes
 

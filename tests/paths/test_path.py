@@ -205,16 +205,22 @@ def test_check_path_report() -> None:
     assert report.to_dict()["arms"]["left"]["elbow"] == -1
 
 
-def test_arm_joints_is_vectorised_and_fast() -> None:
-    import time
-
+def test_arm_joints_is_vectorised(monkeypatch: pytest.MonkeyPatch) -> None:
+    """One batched IK call for all 20000 samples, not a Python loop per sample (its time is
+    measured in benchmarks/bench_dynamics.py, not asserted here)."""
     path = load_path(PATH_DIR / "case1.toml")
     arm_joints(path, "left", path.grid(10))  # build the reference once
-    s = path.grid(20000)
-    t0 = time.perf_counter()
-    a = arm_joints(path, "left", s)
+    calls: list[int] = []
+    real = kin.ik_unchecked
+
+    def counting(arm: str, wrist: np.ndarray, hand: np.ndarray, elbow: int):  # noqa: ANN202
+        calls.append(len(wrist))
+        return real(arm, wrist, hand, elbow)
+
+    monkeypatch.setattr(kin, "ik_unchecked", counting)
+    a = arm_joints(path, "left", path.grid(20000))
     assert a.q.shape == (20000, 3)
-    assert time.perf_counter() - t0 < 0.5  # ~10 ms here; no per-sample Python loop
+    assert calls == [20000]
 
 
 @pytest.mark.parametrize("bad", BAD_FILES, ids=lambda b: b.id)

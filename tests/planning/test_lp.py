@@ -85,8 +85,8 @@ def test_certified_proxsuite_answer(seed: int) -> None:
 
 
 def test_infeasible_lp_is_not_decided_by_proxsuites_status() -> None:
-    """ProxSuite calls this LP primal infeasible; the verdict is settled by a check (today
-    HiGHS, see the xfail test below), and only once."""
+    """ProxSuite calls this LP primal infeasible; the verdict is settled by a check (the
+    phase-1 LP, see the next test), and only once."""
     solver = LPSolver()
     lp = _random_lp(2, infeasible=True)
     result = solver.solve(*lp)
@@ -97,9 +97,6 @@ def test_infeasible_lp_is_not_decided_by_proxsuites_status() -> None:
     assert result.method in ("phase1", "highs") and stats.phase1 + stats.highs >= 1
 
 
-@pytest.mark.xfail(strict=True, reason="LPSolver._accept_or_settle does not pass said_infeasible "
-                   "on to _settle: ProxSuite's 'infeasible' goes straight to HiGHS and the phase-1 "
-                   "check never runs from solve() or solve_batch()")
 def test_solve_checks_proxsuites_infeasible_verdict_by_phase1() -> None:
     """The module's contract: a verdict "infeasible" is checked by the phase-1 LP (whose
     answer is certified for this LP, see test_phase1_decides_an_infeasible_lp)."""
