@@ -42,11 +42,13 @@ class Solution:
 def solve(system: System, path: WorkpiecePath, *, planner: str = "ra",
           gridpoints: int = DEFAULT_GRIDPOINTS, force_limit: float | None = None,
           moment_limit: float | None = None, elbow: dict[str, int] | None = None,
-          solver: LPSolver | None = None) -> Solution:
-    """Plan on the grid only: the profile and its duration. Raises InfeasibleError."""
+          solver: LPSolver | None = None, lp: str = "kernel") -> Solution:
+    """Plan on the grid only: the profile and its duration. Raises InfeasibleError.
+    `lp`: the LP engine of `ra` and `ni` ("kernel" or "proxsuite", planners.base.LP_ENGINES)."""
     _check_gridpoints(gridpoints)
     solver = solver or LPSolver()
     chosen = get_planner(planner, solver)
+    chosen.lp = lp
     bounds = Bounds.for_system(system, force_limit, moment_limit)
     t0 = time.perf_counter()
     pd = path_dynamics(system, path, path.grid(int(gridpoints)), bounds, elbow)
@@ -65,7 +67,7 @@ def solve(system: System, path: WorkpiecePath, *, planner: str = "ra",
 def check_feasible(system: System, path: WorkpiecePath, *, planner: str = "ra",
                    gridpoints: int = DEFAULT_GRIDPOINTS, force_limit: float | None = None,
                    moment_limit: float | None = None, elbow: dict[str, int] | None = None,
-                   solver: LPSolver | None = None, locate: bool = True) -> None:
+                   solver: LPSolver | None = None, locate: bool = True, lp: str = "kernel") -> None:
     """The feasibility verdict only (for searches): raises InfeasibleError, like `solve`;
     with locate=False its s* is where the planner failed and no bounds are named (cheaper)."""
     _check_gridpoints(gridpoints)
@@ -74,6 +76,7 @@ def check_feasible(system: System, path: WorkpiecePath, *, planner: str = "ra",
     pd = path_dynamics(system, path, path.grid(int(gridpoints)), bounds, elbow)
     chosen = get_planner(planner, solver)
     chosen.locate = locate
+    chosen.lp = lp
     chosen.check_feasible(pd, segment_rows(pd))
 
 
@@ -85,7 +88,7 @@ def _check_gridpoints(gridpoints: int) -> None:
 def plan(system: System, path: WorkpiecePath, *, planner: str = "ra",
          gridpoints: int = DEFAULT_GRIDPOINTS, force_limit: float | None = None,
          moment_limit: float | None = None, elbow: dict[str, int] | None = None,
-         fine: int = 10, solver: LPSolver | None = None) -> Trajectory:
+         fine: int = 10, solver: LPSolver | None = None, lp: str = "kernel") -> Trajectory:
     """Rest-to-rest time-optimal motion along `path` at the system's payload.
 
     `gridpoints` grid points (segments = gridpoints - 1). `solve_time` covers the dynamics
@@ -97,7 +100,7 @@ def plan(system: System, path: WorkpiecePath, *, planner: str = "ra",
         raise LimitError(f"fine must be an integer >= 1, got {fine!r}")
     solver = solver or LPSolver()
     sol = solve(system, path, planner=planner, gridpoints=gridpoints, force_limit=force_limit,
-                moment_limit=moment_limit, elbow=elbow, solver=solver)
+                moment_limit=moment_limit, elbow=elbow, solver=solver, lp=lp)
     t2 = time.perf_counter()
     profile = sol.profile
     if profile.mvc is None:

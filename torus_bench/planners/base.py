@@ -17,6 +17,9 @@ from torus_bench.planners.segments import SegmentRows
 from torus_bench.problem import PathDynamics
 
 X_CAP = 1e6  # [1/s^2 in s units] cap on s'^2 so that no LP is unbounded
+# How `ra` and `ni` solve their sequential LPs: compiled 2-variable kernels on the exact (u, x)
+# polygons (torus_bench.kernels), or the lifted LPs in (u, x, y) by ProxSuite from Python.
+LP_ENGINES = ("kernel", "proxsuite")
 
 
 @dataclass(frozen=True)
@@ -35,11 +38,23 @@ class Profile:
 class Planner(abc.ABC):
     name: str = ""
 
-    def __init__(self, solver: LPSolver | None = None) -> None:
+    def __init__(self, solver: LPSolver | None = None, lp: str = "kernel") -> None:
         self.solver = solver or LPSolver()
+        self.lp = lp
         # locate s* and the blocking bounds when infeasible (static LPs along the path); a
         # search that only needs the verdict turns it off
         self.locate = True
+
+    @property
+    def lp(self) -> str:
+        """The LP engine of the sequential passes (one of LP_ENGINES; `toppra` ignores it)."""
+        return self._lp_engine
+
+    @lp.setter
+    def lp(self, lp: str) -> None:
+        if lp not in LP_ENGINES:
+            raise UnknownChoiceError("lp", lp, LP_ENGINES)
+        self._lp_engine = lp
 
     @abc.abstractmethod
     def plan(self, pd: PathDynamics, rows: SegmentRows) -> Profile:
@@ -62,7 +77,7 @@ def planner_names() -> tuple[str, ...]:
     return tuple(_REGISTRY)
 
 
-def get_planner(name: str, solver: LPSolver | None = None) -> Planner:
+def get_planner(name: str, solver: LPSolver | None = None, lp: str = "kernel") -> Planner:
     import importlib
 
     if name not in _REGISTRY:
@@ -72,7 +87,7 @@ def get_planner(name: str, solver: LPSolver | None = None) -> Planner:
         planner_cls = getattr(importlib.import_module(module), cls)
     except ModuleNotFoundError as exc:
         raise UnknownChoiceError("planner", name, [p for p in _REGISTRY if p != name]) from exc
-    return planner_cls(solver)
+    return planner_cls(solver, lp)
 
 
 def maximum_velocity_curve(rows: SegmentRows, solver: LPSolver) -> np.ndarray:

@@ -15,12 +15,16 @@ as used by TORUS), on the same segment discretisation and LPs (ProxSuite) as `ra
    formula for s''(s, x).
 A forward curve that falls below the smallest speed at which a pose can be passed is stuck:
 the payload is too heavy (InfeasibleError with that s*).
+
+With lp = "kernel" (the default) the same passes run compiled on the exact (u, x) polygons
+(torus_bench.kernels.ni_plan), with the same margins and verdicts.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from torus_bench import kernels
 from torus_bench.lp import INF, LPResult, solve_batch
 from torus_bench.planners.base import X_CAP, Planner, Profile, infeasible, maximum_velocity_curve
 from torus_bench.planners.segments import SegmentRows
@@ -133,6 +137,8 @@ class IntegrationPlanner(Planner):
         return cand, dead
 
     def plan(self, pd: PathDynamics, rows: SegmentRows) -> Profile:
+        if self.lp == "kernel":
+            return self._plan_kernel(pd, rows)
         n_seg = rows.n_segments
         mvc = maximum_velocity_curve(rows, self.solver)
         # 2. backward from the goal; +inf where the backward curve could not get (it hit the MVC)
@@ -214,3 +220,33 @@ class IntegrationPlanner(Planner):
             return j
         raise infeasible(pd, rows, i, self, self.solver,
                          f"no switching point found after s = {pd.s[i]:.4f}")
+
+    def _plan_kernel(self, pd: PathDynamics, rows: SegmentRows) -> Profile:
+        poly = kernels.kernel_polygons(pd)
+        # the check that a segment joins two given states: rows directly for an arm, an LP
+        # (feasibility tolerance) for the pair, as in _segment_ok
+        ok_tol = 1e-9 if rows.k == 0 else self.solver.feas_tol
+        x, back, code, i, sw_i, sw_k, sw_x, n_sw = kernels.ni_plan(
+            poly.F, poly.g, poly.count, rows.delta, X_CAP, REL, MEET, ok_tol)
+        if code == kernels.NI_NO_JOIN:
+            raise infeasible(pd, rows, i, self, self.solver,
+                             f"the maximum-acceleration curve cannot join the minimum-acceleration "
+                             f"curve to the goal at s = {pd.s[i]:.4f}")
+        if code == kernels.NI_STUCK:
+            raise infeasible(pd, rows, i, self, self.solver,
+                             f"the maximum-acceleration curve is stuck at s = {pd.s[i]:.4f}")
+        if code == kernels.NI_NO_SWITCH:
+            raise infeasible(pd, rows, i, self, self.solver,
+                             f"no switching point found after s = {pd.s[i]:.4f}")
+        switches: list[dict[str, object]] = []
+        for j, kind, xj in zip(sw_i[:n_sw], sw_k[:n_sw], sw_x[:n_sw], strict=True):
+            if kind == kernels.SW_JOIN:
+                switches.append({"s": float(pd.s[j]), "kind": "max->min acceleration"})
+            else:
+                name = "tangent/singular" if kind == kernels.SW_TANGENT else "ladder"
+                switches.append({"s": float(pd.s[j]), "kind": f"switching point ({name})",
+                                 "x": float(xj)})
+        u = np.diff(x) / (2.0 * rows.delta)
+        mvc = kernels.mvc(poly.F, poly.g, poly.count, X_CAP)
+        return Profile(self.name, pd.s.copy(), x, u, mvc=mvc,
+                       info={"switching_points": switches, "backward_curve": back})

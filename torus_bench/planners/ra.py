@@ -4,17 +4,20 @@ Backward pass: the controllable sets K_i = [lo_i, hi_i] of x = s'^2 from which t
 (x = 0 at s_end) can be reached: two LPs per segment (min and max x subject to the segment's
 bounds and x + 2 d u in K_i+1). Forward pass: from x_0 = 0, the greedy largest u that keeps
 x_i+1 in K_i+1. One ProxSuite QP object is reused per LP shape; every answer is verified and
-doubtful feasibility settled by a phase-1 LP (see torus_bench.lp).
+doubtful feasibility settled by a phase-1 LP (see torus_bench.lp). With lp = "kernel" (the
+default) both passes run compiled on the exact (u, x) polygons instead (torus_bench.kernels).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from torus_bench import kernels
 from torus_bench.lp import INF
 from torus_bench.planners.base import X_CAP, Planner, Profile, infeasible, static_ratios
 from torus_bench.planners.segments import SegmentRows
 from torus_bench.problem import PathDynamics
+from torus_bench.projection import Polygons
 
 # The computed sets are shrunk by this relative margin, so that a point of K_i, even with the
 # LP's own error (~1e-8), can always reach K_i+1 in the forward pass.
@@ -33,12 +36,17 @@ class ReachabilityPlanner(Planner):
         return self.solver.solve(np.zeros(lb.size), C, l, u, lb0, ub0).feasible
 
     def plan(self, pd: PathDynamics, rows: SegmentRows) -> Profile:
+        if self.lp == "kernel":
+            return self._plan_kernel(pd, rows)
         lo, hi = self.controllable_sets(pd, rows)
         return self._forward(pd, rows, lo, hi)
 
     def check_feasible(self, pd: PathDynamics, rows: SegmentRows) -> None:
         """The verdict alone: rest-to-rest is feasible iff rest at s_start is controllable,
         so the forward pass is not needed (half of the LPs)."""
+        if self.lp == "kernel":
+            self._kernel_sets(pd, rows, kernels.kernel_polygons(pd))
+            return
         self.controllable_sets(pd, rows)
 
     def controllable_sets(self, pd: PathDynamics, rows: SegmentRows) -> tuple[np.ndarray, np.ndarray]:
@@ -122,4 +130,31 @@ class ReachabilityPlanner(Planner):
         x[-1] = 0.0
         u[-1] = (x[-1] - x[-2]) / (2.0 * rows.delta[-1])
         return Profile(self.name, pd.s.copy(), x, u,
+                       info={"controllable_lo": lo, "controllable_hi": hi})
+
+    def _kernel_sets(self, pd: PathDynamics, rows: SegmentRows, poly: Polygons
+                     ) -> tuple[np.ndarray, np.ndarray]:
+        lo, hi, code, i = kernels.ra_backward(poly.F, poly.g, poly.count, rows.delta, X_CAP,
+                                              SHRINK, NEAR_ZERO)
+        if code == kernels.RA_NO_STATE:
+            raise infeasible(pd, rows, i, self, self.solver,
+                             f"no state at s = {pd.s[i]:.4f} can reach the goal")
+        if code == kernels.RA_NO_START:
+            raise infeasible(pd, rows, 0, self, self.solver,
+                             f"cannot start from rest: controllable speeds at s_start are "
+                             f"s'^2 in [{lo[0]:.4g}, {hi[0]:.4g}]")
+        if code == kernels.RA_HALT:
+            raise infeasible(pd, rows, i, self, self.solver,
+                             f"the motion comes to a halt at s = {pd.s[i]:.4f} (s' = 0 on a segment)")
+        return lo, hi
+
+    def _plan_kernel(self, pd: PathDynamics, rows: SegmentRows) -> Profile:
+        poly = kernels.kernel_polygons(pd)
+        lo, hi = self._kernel_sets(pd, rows, poly)
+        x, u, code, i = kernels.ra_forward(poly.F, poly.g, poly.count, rows.delta, lo, hi)
+        if code != kernels.OK:
+            raise infeasible(pd, rows, i, self, self.solver,
+                             f"forward pass lost the controllable set at s = {pd.s[i]:.4f}")
+        mvc = kernels.mvc(poly.F, poly.g, poly.count, X_CAP)
+        return Profile(self.name, pd.s.copy(), x, u, mvc=mvc,
                        info={"controllable_lo": lo, "controllable_hi": hi})

@@ -1,0 +1,444 @@
+"""Compiled (numba) kernels for the sequential passes of the planners `ra` and `ni`.
+
+Everything here works on plain float64 arrays: the feasible polygon of (u, x) = (s'', s'^2) at
+each grid point, F[j] [u, x]^T <= g[j] (rows 0..count[j]-1; torus_bench.projection.polygons),
+and the segment lengths d. The feasible (u, x_i) set of segment i is exactly
+
+    S_i = {(u, x): (u, x) in Poly_i,  (u, x + 2 d_i u) in Poly_i+1,  0 <= x <= x_cap}
+
+(the free internal forces at both ends are independent, so they project out per end). Every
+segment LP of the planners is then a 2-variable LP: S_i is built by clipping a box
+(|u| <= BOX) with the half-planes (Sutherland-Hodgman), and an objective is read off its
+vertices; an LP with x fixed is an interval of u.
+
+Tolerances mirror the ProxSuite engine (torus_bench.lp.LPSolver): an LP there is feasible when
+a point violates no row by more than feas_tol = 1e-7 (rows in units of their bounds). Here a
+polygon that comes out empty is built once more with every row relaxed by FEAS, so that the
+verdict is the same up to that tolerance; the optimum itself comes from the exact polygon.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from torus_bench.problem import PathDynamics
+from torus_bench.projection import Polygons, polygons
+
+BOX = 1e8  # half-width of the starting box in u (toppra's seidel bounds u there too)
+CLIP_TOL = 1e-12  # a vertex within this (relative) of a line counts as inside
+FEAS = 1e-7  # the ProxSuite engine's feasibility tolerance (LPSolver.feas_tol), row units
+CONST = 1e-14  # a row with |coefficient of u| below this is a constant in 1-D problems
+
+# Verdict codes of the passes (0: success); the planner turns them into InfeasibleError.
+OK = 0
+RA_NO_STATE = 1  # no state at s_i can reach the goal
+RA_NO_START = 2  # rest at s_start is not controllable
+RA_HALT = 3  # only rest is controllable at an interior point
+RA_LOST = 4  # the forward pass lost the controllable set
+NI_NO_JOIN = 1  # the max-acceleration curve cannot join the min-acceleration curve to the goal
+NI_STUCK = 2  # the max-acceleration curve is stuck
+NI_NO_SWITCH = 3  # no switching point found
+SW_JOIN, SW_TANGENT, SW_LADDER = 0, 1, 2  # kinds of switching points
+
+
+def kernel_polygons(pd: PathDynamics) -> Polygons:
+    """The (u, x) polygons as the kernels take them: contiguous float64 F, g and int64 count."""
+    poly = polygons(pd)
+    return Polygons(poly.s, np.ascontiguousarray(poly.F, dtype=np.float64),
+                    np.ascontiguousarray(poly.g, dtype=np.float64),
+                    np.ascontiguousarray(poly.count, dtype=np.int64))
+
+
+# --- 2-variable LPs: polygon clipping -------------------------------------------------------
+
+@njit(cache=True)
+def _push(W: np.ndarray, m: int, u: float, x: float) -> int:
+    if m > 0 and W[m - 1, 0] == u and W[m - 1, 1] == x:
+        return m
+    if m >= W.shape[0]:
+        return m
+    W[m, 0] = u
+    W[m, 1] = x
+    return m + 1
+
+
+@njit(cache=True)
+def clip(V: np.ndarray, n: int, W: np.ndarray, a0: float, a1: float, b: float) -> int:
+    """W[:m] = the convex polygon V[:n] cut by a0 u + a1 x <= b; returns m (0: empty)."""
+    if n == 0:
+        return 0
+    if a0 == 0.0 and a1 == 0.0:  # a constant row: all or nothing
+        if b >= 0.0:
+            for k in range(n):
+                W[k, 0] = V[k, 0]
+                W[k, 1] = V[k, 1]
+            return n
+        return 0
+    m = 0
+    u1, x1 = V[0, 0], V[0, 1]
+    s1 = b - a0 * u1 - a1 * x1
+    in1 = s1 >= -CLIP_TOL * (abs(b) + abs(a0 * u1) + abs(a1 * x1))
+    for k in range(n):
+        u0, x0, s0, in0 = u1, x1, s1, in1
+        k2 = k + 1 if k + 1 < n else 0
+        u1, x1 = V[k2, 0], V[k2, 1]
+        s1 = b - a0 * u1 - a1 * x1
+        in1 = s1 >= -CLIP_TOL * (abs(b) + abs(a0 * u1) + abs(a1 * x1))
+        if in0:
+            m = _push(W, m, u0, x0)
+        if in0 != in1:
+            den = s0 - s1
+            t = s0 / den if den != 0.0 else 0.0
+            t = min(max(t, 0.0), 1.0)
+            m = _push(W, m, u0 + t * (u1 - u0), x0 + t * (x1 - x0))
+    if m > 1 and W[m - 1, 0] == W[0, 0] and W[m - 1, 1] == W[0, 1]:
+        m -= 1
+    return m
+
+
+@njit(cache=True)
+def _clip_into(V: np.ndarray, n: int, W: np.ndarray, a0: float, a1: float, b: float) -> int:
+    """V[:n] cut in place (W is scratch)."""
+    m = clip(V, n, W, a0, a1, b)
+    for k in range(m):
+        V[k, 0] = W[k, 0]
+        V[k, 1] = W[k, 1]
+    return m
+
+
+@njit(cache=True)
+def _box(V: np.ndarray, x_cap: float) -> int:
+    V[0, 0], V[0, 1] = -BOX, 0.0
+    V[1, 0], V[1, 1] = BOX, 0.0
+    V[2, 0], V[2, 1] = BOX, x_cap
+    V[3, 0], V[3, 1] = -BOX, x_cap
+    return 4
+
+
+@njit(cache=True)
+def polygon_lp(A: np.ndarray, b: np.ndarray, x_cap: float, V: np.ndarray, W: np.ndarray) -> int:
+    """V[:n] = {(u, x): A [u, x] <= b, |u| <= BOX, 0 <= x <= x_cap}; returns n (0: empty)."""
+    n = _box(V, x_cap)
+    for j in range(A.shape[0]):
+        n = _clip_into(V, n, W, A[j, 0], A[j, 1], b[j])
+        if n == 0:
+            break
+    return n
+
+
+@njit(cache=True)
+def max_dot(V: np.ndarray, n: int, cu: float, cx: float) -> tuple[float, float, float]:
+    """max of cu u + cx x over the vertices V[:n]: (value, u, x); -inf when n = 0."""
+    best, bu, bx = -np.inf, np.nan, np.nan
+    for k in range(n):
+        val = cu * V[k, 0] + cx * V[k, 1]
+        if val > best:
+            best, bu, bx = val, V[k, 0], V[k, 1]
+    return best, bu, bx
+
+
+@njit(cache=True)
+def _segment_polygon(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, d: np.ndarray, i: int,
+                     relax: float, x_cap: float, V: np.ndarray, W: np.ndarray) -> int:
+    """V[:n] = S_i (every row relaxed by `relax`)."""
+    n = _box(V, x_cap)
+    for j in range(cnt[i]):
+        n = _clip_into(V, n, W, F[i, j, 0], F[i, j, 1], g[i, j] + relax)
+        if n == 0:
+            return 0
+    two_d = 2.0 * d[i]
+    for j in range(cnt[i + 1]):
+        a0, a1 = F[i + 1, j, 0], F[i + 1, j, 1]
+        n = _clip_into(V, n, W, a0 + two_d * a1, a1, g[i + 1, j] + relax)
+        if n == 0:
+            return 0
+    return n
+
+
+@njit(cache=True)
+def _target_polygon(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, d: np.ndarray, i: int,
+                    t_lo: float, t_hi: float, x_cap: float, V: np.ndarray, W: np.ndarray) -> int:
+    """V[:n] = S_i with t_lo <= x + 2 d_i u <= t_hi; if that is empty, the same with every row
+    relaxed by FEAS (the ProxSuite engine's verdict). t_lo = -inf: no lower end."""
+    for relax in (0.0, FEAS):
+        n = _segment_polygon(F, g, cnt, d, i, relax, x_cap, V, W)
+        if n > 0 and t_hi < np.inf:
+            n = _clip_into(V, n, W, 2.0 * d[i], 1.0, t_hi + relax)
+        if n > 0 and t_lo > -np.inf:
+            n = _clip_into(V, n, W, -2.0 * d[i], -1.0, -t_lo + relax)
+        if n > 0:
+            return n
+    return 0
+
+
+@njit(cache=True)
+def _scratch(F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    cap = 2 * (2 * F.shape[1] + 8) + 8
+    return np.empty((cap, 2)), np.empty((cap, 2))
+
+
+# --- 1-D problems: x fixed, an interval of u --------------------------------------------------
+
+@njit(cache=True)
+def _u_interval(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, d: np.ndarray, i: int, x: float,
+                t_lo: float, t_hi: float, tol: float) -> tuple[float, float]:
+    """Bounds [lo, hi] on u with (u, x) in S_i and t_lo <= x + 2 d u <= t_hi, every row relaxed
+    by tol (lo > hi: empty; a constant row that fails gives (inf, -inf))."""
+    lo, hi = -np.inf, np.inf
+    two_d = 2.0 * d[i]
+    for side in range(2):
+        j_pt = i + side
+        for j in range(cnt[j_pt]):
+            a1 = F[j_pt, j, 1]
+            a0 = F[j_pt, j, 0] + (two_d * a1 if side == 1 else 0.0)
+            r = g[j_pt, j] + tol - a1 * x
+            if abs(a0) <= CONST:
+                if r < 0.0:
+                    return np.inf, -np.inf
+            elif a0 > 0.0:
+                hi = min(hi, r / a0)
+            else:
+                lo = max(lo, r / a0)
+    if t_hi < np.inf:
+        hi = min(hi, (t_hi + tol - x) / two_d)
+    if t_lo > -np.inf:
+        lo = max(lo, (t_lo - tol - x) / two_d)
+    return lo, hi
+
+
+@njit(cache=True)
+def _u_pick(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, d: np.ndarray, i: int, x: float,
+            t_lo: float, t_hi: float, upper: bool) -> tuple[bool, float]:
+    """The largest (upper) or smallest u of the exact interval; when only the interval relaxed
+    by FEAS is non-empty, its middle (the ProxSuite engine accepts such a point)."""
+    lo, hi = _u_interval(F, g, cnt, d, i, x, t_lo, t_hi, 0.0)
+    if lo <= hi:
+        return True, hi if upper else lo
+    lo, hi = _u_interval(F, g, cnt, d, i, x, t_lo, t_hi, FEAS)
+    if lo <= hi:
+        return True, 0.5 * (lo + hi)
+    return False, np.nan
+
+
+@njit(cache=True)
+def _segment_ok(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, d: np.ndarray, i: int,
+                x_i: float, x_next: float, tol: float) -> bool:
+    """Can segment i go from x_i to x_next (u fixed by both) within the rows (+ tol)?"""
+    u = (x_next - x_i) / (2.0 * d[i])
+    for j in range(cnt[i]):
+        if F[i, j, 0] * u + F[i, j, 1] * x_i > g[i, j] + tol:
+            return False
+    for j in range(cnt[i + 1]):
+        if F[i + 1, j, 0] * u + F[i + 1, j, 1] * x_next > g[i + 1, j] + tol:
+            return False
+    return True
+
+
+# --- maximum velocity curve -------------------------------------------------------------------
+
+@njit(cache=True)
+def mvc(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, x_cap: float) -> np.ndarray:
+    """max x over Poly_j with 0 <= x <= x_cap at every grid point; -1 where empty."""
+    n = F.shape[0]
+    V, W = _scratch(F)
+    out = np.empty(n)
+    for j in range(n):
+        out[j] = -1.0
+        for relax in (0.0, FEAS):
+            m = _box(V, x_cap)
+            for r in range(cnt[j]):
+                m = _clip_into(V, m, W, F[j, r, 0], F[j, r, 1], g[j, r] + relax)
+                if m == 0:
+                    break
+            if m > 0:
+                out[j] = max(max_dot(V, m, 0.0, 1.0)[0], 0.0)
+                break
+    return out
+
+
+# --- ra: reachability analysis ----------------------------------------------------------------
+
+@njit(cache=True)
+def ra_backward(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, d: np.ndarray, x_cap: float,
+                shrink: float, near_zero: float) -> tuple[np.ndarray, np.ndarray, int, int]:
+    """Controllable sets K_i = [lo_i, hi_i]: (lo, hi, code, index), mirroring
+    ReachabilityPlanner.controllable_sets (SHRINK margins, rest snapped to 0 when the lower end
+    is round-off around a feasible rest, 'halt' detection)."""
+    n_seg = d.size
+    lo = np.zeros(n_seg + 1)
+    hi = np.zeros(n_seg + 1)
+    V, W = _scratch(F)
+    for i in range(n_seg - 1, -1, -1):
+        n = _target_polygon(F, g, cnt, d, i, lo[i + 1], hi[i + 1], x_cap, V, W)
+        if n == 0:
+            return lo, hi, RA_NO_STATE, i
+        x_hi = max(max_dot(V, n, 0.0, 1.0)[0], 0.0)
+        x_lo = min(max(-max_dot(V, n, 0.0, -1.0)[0], 0.0), x_hi)
+        if 0.0 < x_lo <= near_zero * (1.0 + x_hi):
+            rl, rh = _u_interval(F, g, cnt, d, i, 0.0, lo[i + 1], hi[i + 1], FEAS)
+            if rl <= rh:
+                x_lo = 0.0  # round-off around a true zero: rest is in K_i
+        hi[i] = max(x_lo, x_hi * (1.0 - shrink))
+        lo[i] = min(hi[i], x_lo * (1.0 + shrink))
+    if lo[0] > 0.0:
+        return lo, hi, RA_NO_START, 0
+    for i in range(1, n_seg):
+        if hi[i] <= 0.0:
+            return lo, hi, RA_HALT, i
+    return lo, hi, OK, -1
+
+
+@njit(cache=True)
+def ra_forward(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, d: np.ndarray, lo: np.ndarray,
+               hi: np.ndarray) -> tuple[np.ndarray, np.ndarray, int, int]:
+    """Greedy forward pass: the largest u that keeps x_i+1 in K_i+1: (x, u, code, index)."""
+    n_seg = d.size
+    x = np.zeros(n_seg + 1)
+    u = np.zeros(n_seg)
+    for i in range(n_seg):
+        ok, ui = _u_pick(F, g, cnt, d, i, x[i], lo[i + 1], hi[i + 1], True)
+        if not ok:
+            return x, u, RA_LOST, i
+        x[i + 1] = min(max(x[i] + 2.0 * d[i] * ui, lo[i + 1]), hi[i + 1])
+        u[i] = (x[i + 1] - x[i]) / (2.0 * d[i])
+    x[-1] = 0.0
+    u[-1] = (x[-1] - x[-2]) / (2.0 * d[-1])
+    return x, u, OK, -1
+
+
+# --- ni: numerical integration with switching points ------------------------------------------
+
+@njit(cache=True)
+def _back_step(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, d: np.ndarray, i: int,
+               x_next: float, x_cap: float, V: np.ndarray, W: np.ndarray) -> float:
+    """The largest x_i from which x_i+1 = x_next is reached on segment i (nan: none)."""
+    n = _target_polygon(F, g, cnt, d, i, x_next, x_next, x_cap, V, W)
+    if n == 0:
+        return np.nan
+    return max(max_dot(V, n, 0.0, 1.0)[0], 0.0)
+
+
+@njit(cache=True)
+def _extreme(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, d: np.ndarray, i: int, cu: float,
+             cx: float, x_cap: float, V: np.ndarray, W: np.ndarray) -> tuple[float, float, float]:
+    """max cu u + cx x over S_i: (value, u, x); -inf when empty."""
+    n = _target_polygon(F, g, cnt, d, i, -np.inf, np.inf, x_cap, V, W)
+    return max_dot(V, n, cu, cx)
+
+
+@njit(cache=True)
+def ni_candidates(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, d: np.ndarray, x_cap: float,
+                  rel: float) -> tuple[np.ndarray, np.ndarray]:
+    """Switching-point candidates (cand, dead), as IntegrationPlanner._candidates."""
+    n_seg = d.size
+    V, W = _scratch(F)
+    top = np.empty(n_seg)
+    reach = np.empty(n_seg)
+    for j in range(n_seg):
+        val, _, xt = _extreme(F, g, cnt, d, j, 0.0, 1.0, x_cap, V, W)
+        top[j] = xt if val > -np.inf else -np.inf
+        val, ur, xr = _extreme(F, g, cnt, d, j, 2.0 * d[j], 1.0, x_cap, V, W)
+        reach[j] = xr + 2.0 * d[j] * ur if val > -np.inf else -np.inf
+    cand = top.copy()
+    for j in range(1, n_seg):
+        cand[j] = min(top[j], reach[j - 1])
+    dead = np.zeros(n_seg, dtype=np.bool_)
+    for j in range(n_seg):
+        if np.isfinite(cand[j]):
+            cand[j] = cand[j] * (1.0 - rel)
+        else:
+            cand[j] = -np.inf
+            dead[j] = True
+            continue
+        xs = max(cand[j], 0.0)
+        ok, umin = _u_pick(F, g, cnt, d, j, xs, -np.inf, np.inf, False)
+        next_min = xs + 2.0 * d[j] * umin if ok else np.inf
+        top_next = top[j + 1] if j + 1 < n_seg else np.inf
+        if next_min > top_next * (1.0 + rel) + 1e-12:
+            dead[j] = True
+    return cand, dead
+
+
+@njit(cache=True)
+def ni_plan(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, d: np.ndarray, x_cap: float,
+            rel: float, meet: float, ok_tol: float
+            ) -> tuple[np.ndarray, np.ndarray, int, int, np.ndarray, np.ndarray, np.ndarray, int]:
+    """IntegrationPlanner.plan's passes: (x, back, code, index, sw_index, sw_kind, sw_x, n_sw).
+
+    ok_tol: tolerance of the check that a segment can join two given states (1e-9 for an arm,
+    whose rows the ProxSuite engine tests directly; FEAS for the pair, an LP there)."""
+    n_seg = d.size
+    V, W = _scratch(F)
+    back = np.full(n_seg + 1, np.inf)
+    back[-1] = 0.0
+    for i in range(n_seg - 1, -1, -1):
+        xi = _back_step(F, g, cnt, d, i, back[i + 1], x_cap, V, W)
+        if np.isnan(xi):
+            break
+        back[i] = xi
+    x = np.zeros(n_seg + 1)
+    sw_i = np.zeros(n_seg + 1, dtype=np.int64)
+    sw_k = np.zeros(n_seg + 1, dtype=np.int64)
+    sw_x = np.zeros(n_seg + 1)
+    n_sw = 0
+    curve = np.empty(n_seg + 1)
+    have_cand = False
+    cands = np.empty(0)
+    dead = np.empty(0, dtype=np.bool_)
+    i = 0
+    while i < n_seg:
+        ok, u = _u_pick(F, g, cnt, d, i, x[i], -np.inf, np.inf, True)
+        if ok:
+            x_next = max(x[i] + 2.0 * d[i] * u, 0.0)
+            if x_next >= back[i + 1]:  # met the curve from the goal: switch to it
+                if not _segment_ok(F, g, cnt, d, i, x[i], back[i + 1], ok_tol):
+                    return x, back, NI_NO_JOIN, i, sw_i, sw_k, sw_x, n_sw
+                x[i + 1:] = back[i + 1:]
+                sw_i[n_sw], sw_k[n_sw], sw_x[n_sw] = i, SW_JOIN, np.nan
+                n_sw += 1
+                break
+            x[i + 1] = x_next
+            i += 1
+            continue
+        low, _, _ = _extreme(F, g, cnt, d, i, 0.0, -1.0, x_cap, V, W)
+        lowest = -low
+        if low == -np.inf or x[i] < lowest * (1.0 - rel):
+            return x, back, NI_STUCK, i, sw_i, sw_k, sw_x, n_sw
+        # ladder search for the switching point
+        if not have_cand:
+            cands, dead = ni_candidates(F, g, cnt, d, x_cap, rel)
+            have_cand = True
+        found = -1
+        k_end = 0
+        for j in range(i, n_seg):
+            if dead[j]:
+                continue
+            curve[j] = cands[j]
+            ok_j = False
+            k = j - 1
+            while k >= 0:
+                xk = _back_step(F, g, cnt, d, k, curve[k + 1], x_cap, V, W)
+                if np.isnan(xk):
+                    break
+                if k < i and xk >= x[k] * (1.0 - meet) and _segment_ok(F, g, cnt, d, k, x[k],
+                                                                      curve[k + 1], ok_tol):
+                    ok_j = True
+                    break
+                curve[k] = xk
+                k -= 1
+            if ok_j:
+                found = j
+                k_end = k + 1
+                break
+        if found < 0:
+            return x, back, NI_NO_SWITCH, i, sw_i, sw_k, sw_x, n_sw
+        for idx in range(k_end, found + 1):
+            x[idx] = curve[idx]
+        sw_i[n_sw] = found
+        sw_k[n_sw] = SW_TANGENT if found == i else SW_LADDER
+        sw_x[n_sw] = cands[found]
+        n_sw += 1
+        i = found
+    x[-1] = 0.0
+    return x, back, OK, -1, sw_i, sw_k, sw_x, n_sw
