@@ -11,10 +11,14 @@ segment LP of the planners is then a 2-variable LP: S_i is built by clipping a b
 (|u| <= BOX) with the half-planes (Sutherland-Hodgman), and an objective is read off its
 vertices; an LP with x fixed is an interval of u.
 
-Tolerances mirror the ProxSuite engine (torus_bench.lp.LPSolver): an LP there is feasible when
-a point violates no row by more than feas_tol = 1e-7 (rows in units of their bounds). Here a
-polygon that comes out empty is built once more with every row relaxed by FEAS, so that the
-verdict is the same up to that tolerance; the optimum itself comes from the exact polygon.
+Tolerances. Every row is relaxed by RELAX = 1e-9 (rows are in units of their bounds, O(1);
+targets on x relative to 1 + |x|): the accuracy to which the ProxSuite engine
+(torus_bench.lp.LPSolver, eps_abs = 1e-9) meets its rows. Without it, a payload exactly at a
+threshold (a pose held at exactly its limit) leaves a polygon that is a single point, and the
+exact answer (only rest is controllable there: the motion halts) differs from the ProxSuite
+engine's, which passes such a pose. The test that rest is feasible, which snaps a lower end
+that is round-off around 0 to 0, uses the engine's feasibility tolerance FEAS = 1e-7 as its
+rest LP does.
 """
 
 from __future__ import annotations
@@ -28,6 +32,7 @@ from torus_bench.projection import Polygons, polygons
 BOX = 1e8  # half-width of the starting box in u (toppra's seidel bounds u there too)
 CLIP_TOL = 1e-12  # a vertex within this (relative) of a line counts as inside
 FEAS = 1e-7  # the ProxSuite engine's feasibility tolerance (LPSolver.feas_tol), row units
+RELAX = 1e-9  # every row relaxed by this (row units; x targets by RELAX (1 + |x|))
 CONST = 1e-14  # a row with |coefficient of u| below this is a constant in 1-D problems
 
 # Verdict codes of the passes (0: success); the planner turns them into InfeasibleError.
@@ -159,17 +164,14 @@ def _segment_polygon(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, d: np.ndarra
 @njit(cache=True)
 def _target_polygon(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, d: np.ndarray, i: int,
                     t_lo: float, t_hi: float, x_cap: float, V: np.ndarray, W: np.ndarray) -> int:
-    """V[:n] = S_i with t_lo <= x + 2 d_i u <= t_hi; if that is empty, the same with every row
-    relaxed by FEAS (the ProxSuite engine's verdict). t_lo = -inf: no lower end."""
-    for relax in (0.0, FEAS):
-        n = _segment_polygon(F, g, cnt, d, i, relax, x_cap, V, W)
-        if n > 0 and t_hi < np.inf:
-            n = _clip_into(V, n, W, 2.0 * d[i], 1.0, t_hi + relax)
-        if n > 0 and t_lo > -np.inf:
-            n = _clip_into(V, n, W, -2.0 * d[i], -1.0, -t_lo + relax)
-        if n > 0:
-            return n
-    return 0
+    """V[:n] = S_i with t_lo <= x + 2 d_i u <= t_hi, rows relaxed by RELAX (t_lo = -inf,
+    t_hi = inf: no target)."""
+    n = _segment_polygon(F, g, cnt, d, i, RELAX, x_cap, V, W)
+    if n > 0 and t_hi < np.inf:
+        n = _clip_into(V, n, W, 2.0 * d[i], 1.0, t_hi + RELAX * (1.0 + abs(t_hi)))
+    if n > 0 and t_lo > -np.inf:
+        n = _clip_into(V, n, W, -2.0 * d[i], -1.0, -t_lo + RELAX * (1.0 + abs(t_lo)))
+    return n
 
 
 @njit(cache=True)
@@ -184,7 +186,7 @@ def _scratch(F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def _u_interval(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, d: np.ndarray, i: int, x: float,
                 t_lo: float, t_hi: float, tol: float) -> tuple[float, float]:
     """Bounds [lo, hi] on u with (u, x) in S_i and t_lo <= x + 2 d u <= t_hi, every row relaxed
-    by tol (lo > hi: empty; a constant row that fails gives (inf, -inf))."""
+    by tol, the target by tol (1 + |t|) (lo > hi: empty; a failing constant row: (inf, -inf))."""
     lo, hi = -np.inf, np.inf
     two_d = 2.0 * d[i]
     for side in range(2):
@@ -201,23 +203,19 @@ def _u_interval(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, d: np.ndarray, i:
             else:
                 lo = max(lo, r / a0)
     if t_hi < np.inf:
-        hi = min(hi, (t_hi + tol - x) / two_d)
+        hi = min(hi, (t_hi + tol * (1.0 + abs(t_hi)) - x) / two_d)
     if t_lo > -np.inf:
-        lo = max(lo, (t_lo - tol - x) / two_d)
+        lo = max(lo, (t_lo - tol * (1.0 + abs(t_lo)) - x) / two_d)
     return lo, hi
 
 
 @njit(cache=True)
 def _u_pick(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, d: np.ndarray, i: int, x: float,
             t_lo: float, t_hi: float, upper: bool) -> tuple[bool, float]:
-    """The largest (upper) or smallest u of the exact interval; when only the interval relaxed
-    by FEAS is non-empty, its middle (the ProxSuite engine accepts such a point)."""
-    lo, hi = _u_interval(F, g, cnt, d, i, x, t_lo, t_hi, 0.0)
+    """The largest (upper) or smallest u of the interval (rows relaxed by RELAX)."""
+    lo, hi = _u_interval(F, g, cnt, d, i, x, t_lo, t_hi, RELAX)
     if lo <= hi:
         return True, hi if upper else lo
-    lo, hi = _u_interval(F, g, cnt, d, i, x, t_lo, t_hi, FEAS)
-    if lo <= hi:
-        return True, 0.5 * (lo + hi)
     return False, np.nan
 
 
@@ -244,16 +242,12 @@ def mvc(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, x_cap: float) -> np.ndarr
     V, W = _scratch(F)
     out = np.empty(n)
     for j in range(n):
-        out[j] = -1.0
-        for relax in (0.0, FEAS):
-            m = _box(V, x_cap)
-            for r in range(cnt[j]):
-                m = _clip_into(V, m, W, F[j, r, 0], F[j, r, 1], g[j, r] + relax)
-                if m == 0:
-                    break
-            if m > 0:
-                out[j] = max(max_dot(V, m, 0.0, 1.0)[0], 0.0)
+        m = _box(V, x_cap)
+        for r in range(cnt[j]):
+            m = _clip_into(V, m, W, F[j, r, 0], F[j, r, 1], g[j, r] + RELAX)
+            if m == 0:
                 break
+        out[j] = max(max_dot(V, m, 0.0, 1.0)[0], 0.0) if m > 0 else -1.0
     return out
 
 
