@@ -26,6 +26,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from torus_bench.lp import LPSolver
 from torus_bench.problem import PathDynamics
 from torus_bench.projection import Polygons, polygons
 
@@ -53,6 +54,11 @@ def kernel_polygons(pd: PathDynamics) -> Polygons:
     return Polygons(poly.s, np.ascontiguousarray(poly.F, dtype=np.float64),
                     np.ascontiguousarray(poly.g, dtype=np.float64),
                     np.ascontiguousarray(poly.count, dtype=np.int64))
+
+
+def count_lps(solver: LPSolver, n: int) -> None:
+    """Count the segment LPs a kernel solved in the solver's statistics (key "kernel")."""
+    solver.stats.extra["kernel"] = solver.stats.extra.get("kernel", 0) + int(n)
 
 
 # --- 2-variable LPs: polygon clipping -------------------------------------------------------
@@ -357,8 +363,9 @@ def ni_candidates(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, d: np.ndarray, 
 @njit(cache=True)
 def ni_plan(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, d: np.ndarray, x_cap: float,
             rel: float, meet: float, ok_tol: float
-            ) -> tuple[np.ndarray, np.ndarray, int, int, np.ndarray, np.ndarray, np.ndarray, int]:
-    """IntegrationPlanner.plan's passes: (x, back, code, index, sw_index, sw_kind, sw_x, n_sw).
+            ) -> tuple[np.ndarray, np.ndarray, int, int, np.ndarray, np.ndarray, np.ndarray, int, int]:
+    """IntegrationPlanner.plan's passes: (x, back, code, index, sw_index, sw_kind, sw_x, n_sw,
+    n_lp), n_lp the number of segment LPs (2-D and 1-D) solved.
 
     ok_tol: tolerance of the check that a segment can join two given states (1e-9 for an arm,
     whose rows the ProxSuite engine tests directly; FEAS for the pair, an LP there)."""
@@ -366,7 +373,9 @@ def ni_plan(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, d: np.ndarray, x_cap:
     V, W = _scratch(F)
     back = np.full(n_seg + 1, np.inf)
     back[-1] = 0.0
+    n_lp = 0
     for i in range(n_seg - 1, -1, -1):
+        n_lp += 1
         xi = _back_step(F, g, cnt, d, i, back[i + 1], x_cap, V, W)
         if np.isnan(xi):
             break
@@ -382,12 +391,13 @@ def ni_plan(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, d: np.ndarray, x_cap:
     dead = np.empty(0, dtype=np.bool_)
     i = 0
     while i < n_seg:
+        n_lp += 1
         ok, u = _u_pick(F, g, cnt, d, i, x[i], -np.inf, np.inf, True)
         if ok:
             x_next = max(x[i] + 2.0 * d[i] * u, 0.0)
             if x_next >= back[i + 1]:  # met the curve from the goal: switch to it
                 if not _segment_ok(F, g, cnt, d, i, x[i], back[i + 1], ok_tol):
-                    return x, back, NI_NO_JOIN, i, sw_i, sw_k, sw_x, n_sw
+                    return x, back, NI_NO_JOIN, i, sw_i, sw_k, sw_x, n_sw, n_lp
                 x[i + 1:] = back[i + 1:]
                 sw_i[n_sw], sw_k[n_sw], sw_x[n_sw] = i, SW_JOIN, np.nan
                 n_sw += 1
@@ -398,11 +408,12 @@ def ni_plan(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, d: np.ndarray, x_cap:
         low, _, _ = _extreme(F, g, cnt, d, i, 0.0, -1.0, x_cap, V, W)
         lowest = -low
         if low == -np.inf or x[i] < lowest * (1.0 - rel):
-            return x, back, NI_STUCK, i, sw_i, sw_k, sw_x, n_sw
+            return x, back, NI_STUCK, i, sw_i, sw_k, sw_x, n_sw, n_lp
         # ladder search for the switching point
         if not have_cand:
             cands, dead = ni_candidates(F, g, cnt, d, x_cap, rel)
             have_cand = True
+            n_lp += 3 * n_seg
         found = -1
         k_end = 0
         for j in range(i, n_seg):
@@ -412,6 +423,7 @@ def ni_plan(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, d: np.ndarray, x_cap:
             ok_j = False
             k = j - 1
             while k >= 0:
+                n_lp += 1
                 xk = _back_step(F, g, cnt, d, k, curve[k + 1], x_cap, V, W)
                 if np.isnan(xk):
                     break
@@ -426,7 +438,7 @@ def ni_plan(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, d: np.ndarray, x_cap:
                 k_end = k + 1
                 break
         if found < 0:
-            return x, back, NI_NO_SWITCH, i, sw_i, sw_k, sw_x, n_sw
+            return x, back, NI_NO_SWITCH, i, sw_i, sw_k, sw_x, n_sw, n_lp
         for idx in range(k_end, found + 1):
             x[idx] = curve[idx]
         sw_i[n_sw] = found
@@ -435,4 +447,4 @@ def ni_plan(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, d: np.ndarray, x_cap:
         n_sw += 1
         i = found
     x[-1] = 0.0
-    return x, back, OK, -1, sw_i, sw_k, sw_x, n_sw
+    return x, back, OK, -1, sw_i, sw_k, sw_x, n_sw, n_lp

@@ -226,8 +226,9 @@ class IntegrationPlanner(Planner):
         # the check that a segment joins two given states: rows directly for an arm, an LP
         # (feasibility tolerance) for the pair, as in _segment_ok
         ok_tol = 1e-9 if rows.k == 0 else self.solver.feas_tol
-        x, back, code, i, sw_i, sw_k, sw_x, n_sw = kernels.ni_plan(
+        x, back, code, i, sw_i, sw_k, sw_x, n_sw, n_lp = kernels.ni_plan(
             poly.F, poly.g, poly.count, rows.delta, X_CAP, REL, MEET, ok_tol)
+        kernels.count_lps(self.solver, n_lp + pd.n)
         if code == kernels.NI_NO_JOIN:
             raise infeasible(pd, rows, i, self, self.solver,
                              f"the maximum-acceleration curve cannot join the minimum-acceleration "

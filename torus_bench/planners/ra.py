@@ -136,6 +136,7 @@ class ReachabilityPlanner(Planner):
                      ) -> tuple[np.ndarray, np.ndarray]:
         lo, hi, code, i = kernels.ra_backward(poly.F, poly.g, poly.count, rows.delta, X_CAP,
                                               SHRINK, NEAR_ZERO)
+        kernels.count_lps(self.solver, rows.n_segments)
         if code == kernels.RA_NO_STATE:
             raise infeasible(pd, rows, i, self, self.solver,
                              f"no state at s = {pd.s[i]:.4f} can reach the goal")
@@ -156,5 +157,6 @@ class ReachabilityPlanner(Planner):
             raise infeasible(pd, rows, i, self, self.solver,
                              f"forward pass lost the controllable set at s = {pd.s[i]:.4f}")
         mvc = kernels.mvc(poly.F, poly.g, poly.count, X_CAP)
+        kernels.count_lps(self.solver, rows.n_segments + pd.n)
         return Profile(self.name, pd.s.copy(), x, u, mvc=mvc,
                        info={"controllable_lo": lo, "controllable_hi": hi})
