@@ -119,22 +119,37 @@ def _clip_into(V: np.ndarray, n: int, W: np.ndarray, a0: float, a1: float, b: fl
 
 
 @njit(cache=True)
-def _box(V: np.ndarray, x_cap: float) -> int:
-    V[0, 0], V[0, 1] = -BOX, 0.0
-    V[1, 0], V[1, 1] = BOX, 0.0
-    V[2, 0], V[2, 1] = BOX, x_cap
-    V[3, 0], V[3, 1] = -BOX, x_cap
+def _box(V: np.ndarray, x_cap: float, u_lo: float = -BOX, u_hi: float = BOX) -> int:
+    V[0, 0], V[0, 1] = u_lo, 0.0
+    V[1, 0], V[1, 1] = u_hi, 0.0
+    V[2, 0], V[2, 1] = u_hi, x_cap
+    V[3, 0], V[3, 1] = u_lo, x_cap
     return 4
+
+
+@njit(cache=True)
+def _tight_box(V: np.ndarray, n: int, x_cap: float) -> int:
+    """Restart from a box just around the u-range of V[:n]: a vertex cut from an edge of length
+    L carries an error ~eps L, and the first pass (edges 2 BOX long) leaves ~1e-8 in row units."""
+    u_lo, u_hi = np.inf, -np.inf
+    for k in range(n):
+        u_lo = min(u_lo, V[k, 0])
+        u_hi = max(u_hi, V[k, 0])
+    pad = 0.1 * (u_hi - u_lo) + 1.0
+    return _box(V, x_cap, max(u_lo - pad, -BOX), min(u_hi + pad, BOX))
 
 
 @njit(cache=True)
 def polygon_lp(A: np.ndarray, b: np.ndarray, x_cap: float, V: np.ndarray, W: np.ndarray) -> int:
     """V[:n] = {(u, x): A [u, x] <= b, |u| <= BOX, 0 <= x <= x_cap}; returns n (0: empty)."""
     n = _box(V, x_cap)
-    for j in range(A.shape[0]):
-        n = _clip_into(V, n, W, A[j, 0], A[j, 1], b[j])
-        if n == 0:
-            break
+    for rep in range(2):
+        for j in range(A.shape[0]):
+            n = _clip_into(V, n, W, A[j, 0], A[j, 1], b[j])
+            if n == 0:
+                return 0
+        if rep == 0:
+            n = _tight_box(V, n, x_cap)
     return n
 
 
@@ -152,18 +167,21 @@ def max_dot(V: np.ndarray, n: int, cu: float, cx: float) -> tuple[float, float, 
 @njit(cache=True)
 def _segment_polygon(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, d: np.ndarray, i: int,
                      relax: float, x_cap: float, V: np.ndarray, W: np.ndarray) -> int:
-    """V[:n] = S_i (every row relaxed by `relax`)."""
+    """V[:n] = S_i (every row relaxed by `relax`), in two passes (see _tight_box)."""
     n = _box(V, x_cap)
-    for j in range(cnt[i]):
-        n = _clip_into(V, n, W, F[i, j, 0], F[i, j, 1], g[i, j] + relax)
-        if n == 0:
-            return 0
     two_d = 2.0 * d[i]
-    for j in range(cnt[i + 1]):
-        a0, a1 = F[i + 1, j, 0], F[i + 1, j, 1]
-        n = _clip_into(V, n, W, a0 + two_d * a1, a1, g[i + 1, j] + relax)
-        if n == 0:
-            return 0
+    for rep in range(2):
+        for j in range(cnt[i]):
+            n = _clip_into(V, n, W, F[i, j, 0], F[i, j, 1], g[i, j] + relax)
+            if n == 0:
+                return 0
+        for j in range(cnt[i + 1]):
+            a0, a1 = F[i + 1, j, 0], F[i + 1, j, 1]
+            n = _clip_into(V, n, W, a0 + two_d * a1, a1, g[i + 1, j] + relax)
+            if n == 0:
+                return 0
+        if rep == 0:
+            n = _tight_box(V, n, x_cap)
     return n
 
 
@@ -249,10 +267,15 @@ def mvc(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, x_cap: float) -> np.ndarr
     out = np.empty(n)
     for j in range(n):
         m = _box(V, x_cap)
-        for r in range(cnt[j]):
-            m = _clip_into(V, m, W, F[j, r, 0], F[j, r, 1], g[j, r] + RELAX)
+        for rep in range(2):
+            for r in range(cnt[j]):
+                m = _clip_into(V, m, W, F[j, r, 0], F[j, r, 1], g[j, r] + RELAX)
+                if m == 0:
+                    break
             if m == 0:
                 break
+            if rep == 0:
+                m = _tight_box(V, m, x_cap)
         out[j] = max(max_dot(V, m, 0.0, 1.0)[0], 0.0) if m > 0 else -1.0
     return out
 
