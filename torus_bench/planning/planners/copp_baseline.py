@@ -67,8 +67,8 @@ def failure_index(message: str, n: int) -> int:
 class CoppPlanner(Planner):
     name = "copp"
 
-    def __init__(self, solver: LPSolver | None = None) -> None:
-        super().__init__(solver)
+    def __init__(self, solver: LPSolver | None = None, lp: str = "kernel") -> None:
+        super().__init__(solver, lp)  # lp: the engine of the locating LPs only (copp solves itself)
         self.options = copp.solver.topp2_ra.Options()
 
     def _problem(self, pd: PathDynamics) -> tuple[Polygons, object, float]:
