@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from torus_bench.errors import LimitError
+from torus_bench.errors import LimitError, UnknownChoiceError
 from torus_bench.planning.problem import PathDynamics
 
 BOX = 1e8  # [u, x units] half-width of the starting box (toppra's seidel bounds u, x there too)
@@ -74,7 +74,10 @@ def polygons(pd: PathDynamics) -> Polygons:
     return row_polygons(pd) if pd.k == 0 else project(pd)
 
 
-def circuit_strips(pd: PathDynamics) -> tuple[np.ndarray, np.ndarray]:
+ENGINES: tuple[str, ...] = ("kernel", "numpy")  # compiled (projection_kernels) or the numpy reference
+
+
+def circuit_strips(pd: PathDynamics, engine: str = "kernel") -> tuple[np.ndarray, np.ndarray]:
     """All half-planes H z <= h (n, q, 2), (n, q) from the circuits of the rows' y-blocks."""
     n, r, _ = pd.P.shape
     k = pd.k
@@ -92,6 +95,11 @@ def circuit_strips(pd: PathDynamics) -> tuple[np.ndarray, np.ndarray]:
     # Subsets within the first rows (the torques) first: their polygon is a small superset
     # that retires most other candidates at once (see _edge_rows).
     subsets = np.array(sorted(itertools.combinations(range(r), k + 1), key=max))  # (q, k + 1)
+    if engine == "kernel":
+        from torus_bench.planning import projection_kernels as pk
+
+        return pk.circuit_strips(np.ascontiguousarray(Pn), np.ascontiguousarray(p0n),
+                                 np.ascontiguousarray(Py), subsets.astype(np.int64))
     M = Py[:, subsets]  # (n, q, k + 1, k)
     mu = _cofactors(M)
     norms = np.linalg.norm(M, axis=3)  # (n, q, k + 1)
@@ -124,9 +132,18 @@ def _cofactors(M: np.ndarray) -> np.ndarray:
     return mu
 
 
-def project(pd: PathDynamics) -> Polygons:
-    """The exact projection onto (u, x) of the lifted set at every sample, redundant rows removed."""
-    H, h = circuit_strips(pd)
+def project(pd: PathDynamics, engine: str = "kernel") -> Polygons:
+    """The exact projection onto (u, x) of the lifted set at every sample, redundant rows
+    removed; `engine` "kernel" (compiled, the default) or "numpy" (the reference)."""
+    if engine not in ENGINES:
+        raise UnknownChoiceError("projection engine", engine, ENGINES)
+    H, h = circuit_strips(pd, engine)
+    if engine == "kernel":
+        from torus_bench.planning import projection_kernels as pk
+
+        labels, count = pk.edge_rows(H, h)
+        edges = [None if c < 0 else labels[i, :c] for i, c in enumerate(count)]
+        return _gather(pd.s, H, h, edges)
     p = pd.T.shape[1]
     edges = _edge_rows(H, h, first=2 * math.comb(p, pd.k + 1) if p > pd.k else H.shape[1])
     return _gather(pd.s, H, h, edges)

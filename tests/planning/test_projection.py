@@ -1,0 +1,80 @@
+"""The compiled projection (planning/projection_kernels.py) against the numpy reference
+(projection.py, engine="numpy"): the same polygons, row for row, on every suite path."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from torus_bench.errors import UnknownChoiceError
+from torus_bench.model.system import build_system
+from torus_bench.paths.suite import load_suite
+from torus_bench.planning import kernels
+from torus_bench.planning.problem import Bounds, path_dynamics
+from torus_bench.planning.projection import Polygons, circuit_strips, project
+
+CASES = [(suite, c.name) for suite in ("paper", "bench") for c in load_suite(suite).cases]
+
+
+def _vertices(poly: Polygons, i: int) -> np.ndarray:
+    """The polygon's vertices (clipped to 0 <= x <= 1e6, |u| <= 1e8), by the kernels' clipper."""
+    V, W = np.empty((256, 2)), np.empty((256, 2))
+    F = np.ascontiguousarray(poly.F[i, : poly.count[i]])
+    g = np.ascontiguousarray(poly.g[i, : poly.count[i]])
+    return V[: kernels.polygon_lp(F, g, 1e6, V, W)].copy()
+
+
+def _contains(poly: Polygons, i: int, pts: np.ndarray) -> bool:
+    """Every point satisfies every row of poly at sample i (1e-9 of the row's size)."""
+    F, g = poly.F[i, : poly.count[i]], poly.g[i, : poly.count[i]]
+    slack = g[None, :] - pts @ F.T
+    size = np.abs(g)[None, :] + np.abs(pts) @ np.abs(F).T
+    return bool(np.all(slack >= -1e-9 * (1.0 + size)))
+
+
+@pytest.fixture(scope="module")
+def pair() -> object:
+    return build_system("pair")
+
+
+@pytest.mark.parametrize(("suite", "case"), CASES)
+@pytest.mark.parametrize("force_limit", [None, 200.0])
+def test_kernel_and_numpy_projection_give_the_same_polygons(pair, suite: str, case: str,
+                                                            force_limit: float | None) -> None:
+    path = load_suite(suite).case(case).load_path()
+    pair.set_payload(5.0 if force_limit else 40.0)
+    pd = path_dynamics(pair, path, path.grid(80), Bounds.for_system(pair, force_limit))
+    H_k, h_k = circuit_strips(pd, "kernel")
+    H_n, h_n = circuit_strips(pd, "numpy")
+    np.testing.assert_allclose(H_k, H_n, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(h_k, h_n, rtol=0, atol=1e-12)
+    a, b = project(pd, "kernel"), project(pd, "numpy")
+    np.testing.assert_array_equal(a.empty, b.empty)
+    # the same sets: each polygon's vertices lie in the other (rows through a vertex of the
+    # polygon, kept by one engine and not by the other, do not change the set)
+    for i in np.flatnonzero(~a.empty):
+        va, vb = _vertices(a, i), _vertices(b, i)
+        assert _contains(a, i, vb) and _contains(b, i, va), f"sample {i}"
+    assert np.abs(a.count - b.count).max() <= 1
+    # and the sets are the same where it matters: random points inside/outside agree
+    rng = np.random.default_rng(0)
+    pts = rng.uniform([-50.0, 0.0], [50.0, 60.0], size=(pd.n, 200, 2))
+    ma, mb = a.margin(pts), b.margin(pts)
+    clear = np.abs(mb) > 1e-9
+    np.testing.assert_array_equal(ma[clear] > 0, mb[clear] > 0)
+
+
+def test_empty_polygons_are_found_by_both(pair) -> None:
+    """A payload no pose can hold: every polygon is empty (0 <= -1) in both engines."""
+    path = load_suite("paper").case("case1").load_path()
+    pair.set_payload(5000.0)
+    pd = path_dynamics(pair, path, path.grid(20), Bounds.for_system(pair, None))
+    a, b = project(pd, "kernel"), project(pd, "numpy")
+    assert a.empty.all() and b.empty.all()
+
+
+def test_unknown_engine_names_the_choices(pair) -> None:
+    path = load_suite("paper").case("case1").load_path()
+    pd = path_dynamics(pair, path, path.grid(5), Bounds.for_system(pair, None))
+    with pytest.raises(UnknownChoiceError, match="choose one of: kernel, numpy"):
+        project(pd, "fortran")

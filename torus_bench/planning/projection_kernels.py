@@ -1,0 +1,204 @@
+"""Compiled (numba) kernels of the projection (torus_bench.planning.projection): the circuit
+strips of every (k + 1)-subset of rows and the pruning of those half-planes to the polygon's
+edges, one sample at a time. The numpy versions in projection.py stay as the reference
+(`project(pd, engine="numpy")`); tests/planning/test_projection.py checks that both give the
+same polygons. Rows are clipped in index order, which puts the torque-only subsets first
+(circuit subsets are sorted by their largest row).
+
+Same rules as the numpy code: a subset whose cofactor vector is below DROP_TOL of Hadamard's
+bound is rank-deficient and dropped; strips are normalised by sum |mu|; pruning clips a box
+(|u|, |x| <= BOX) by every half-plane that cuts the current polygon (Sutherland-Hodgman, each
+edge labelled with its row); a row that holds at every vertex is only tested, not clipped.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+BOX = 1e8
+DROP_TOL = 1e-9
+CLIP_TOL = 1e-12
+EDGE_TOL = 1e-9  # relative length below which an edge is a vertex
+
+
+@njit(cache=True)
+def _det3(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> float:
+    return (a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0])
+            + a[2] * (b[0] * c[1] - b[1] * c[0]))
+
+
+@njit(cache=True)
+def _minor(M: np.ndarray, skip: int, k: int, rows: np.ndarray) -> float:
+    """det of the k x k matrix M without row `skip` (M is (k + 1, k)); `rows` is scratch."""
+    if k == 0:
+        return 1.0
+    if k == 1:
+        return M[1 - skip, 0]
+    if k == 2:
+        i, j = (1, 2) if skip == 0 else ((0, 2) if skip == 1 else (0, 1))
+        return M[i, 0] * M[j, 1] - M[i, 1] * M[j, 0]
+    if k == 3:
+        i, j, m = (1, 2, 3) if skip == 0 else ((0, 2, 3) if skip == 1 else
+                                                ((0, 1, 3) if skip == 2 else (0, 1, 2)))
+        return _det3(M[i], M[j], M[m])
+    r = 0
+    for i in range(k + 1):
+        if i != skip:
+            rows[r] = M[i]
+            r += 1
+    return np.linalg.det(rows)
+
+
+@njit(cache=True)
+def circuit_strips(Pn: np.ndarray, p0n: np.ndarray, Py: np.ndarray, subsets: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """H (n, 2 q, 2), h (n, 2 q): both sides of the strip |mu^T (Pu u + Px x + p0)| <= 1 of each
+    subset (rows 2 i, 2 i + 1); dropped (rank-deficient) subsets give 0 <= 1."""
+    n = Pn.shape[0]
+    q, kp1 = subsets.shape
+    k = kp1 - 1
+    H = np.zeros((n, 2 * q, 2))
+    h = np.ones((n, 2 * q))
+    M = np.empty((kp1, k))
+    scratch = np.empty((max(k, 1), max(k, 1)))
+    mu = np.empty(kp1)
+    norms = np.empty(kp1)
+    for i in range(n):
+        for s in range(q):
+            for a in range(kp1):
+                row = subsets[s, a]
+                acc = 0.0
+                for c in range(k):
+                    M[a, c] = Py[i, row, c]
+                    acc += M[a, c] * M[a, c]
+                norms[a] = np.sqrt(acc)
+            big = 0.0
+            had = 0.0
+            for a in range(kp1):
+                mu[a] = (-1.0 if a % 2 else 1.0) * _minor(M, a, k, scratch)
+                big = max(big, abs(mu[a]))
+                prod = 1.0
+                for b in range(kp1):
+                    if b != a:
+                        prod *= norms[b]
+                had = max(had, prod)
+            if not big > DROP_TOL * had:
+                continue
+            e = 0.0
+            for a in range(kp1):
+                e += abs(mu[a])
+            cu = 0.0
+            cx = 0.0
+            d = 0.0
+            for a in range(kp1):
+                row = subsets[s, a]
+                w = mu[a] / e
+                cu += w * Pn[i, row, 0]
+                cx += w * Pn[i, row, 1]
+                d += w * p0n[i, row]
+            H[i, 2 * s, 0], H[i, 2 * s, 1], h[i, 2 * s] = cu, cx, 1.0 - d
+            H[i, 2 * s + 1, 0], H[i, 2 * s + 1, 1], h[i, 2 * s + 1] = -cu, -cx, 1.0 + d
+    return H, h
+
+
+@njit(cache=True)
+def _clip_labelled(V: np.ndarray, L: np.ndarray, m: int, W: np.ndarray, WL: np.ndarray,
+                   a0: float, a1: float, b: float, label: int) -> int:
+    """V[:m] (edge k from V[k] to V[k+1] lies on row L[k]) cut by a0 u + a1 x <= b into W, WL;
+    the new edge gets `label`. Returns the new vertex count (0: empty)."""
+    out = 0
+    for v in range(m):
+        w = v + 1 if v + 1 < m else 0
+        s0 = b - a0 * V[v, 0] - a1 * V[v, 1]
+        s1 = b - a0 * V[w, 0] - a1 * V[w, 1]
+        in0 = s0 >= -CLIP_TOL * (abs(b) + abs(a0 * V[v, 0]) + abs(a1 * V[v, 1]))
+        in1 = s1 >= -CLIP_TOL * (abs(b) + abs(a0 * V[w, 0]) + abs(a1 * V[w, 1]))
+        if in0:
+            W[out, 0], W[out, 1] = V[v, 0], V[v, 1]
+            WL[out] = L[v]
+            out += 1
+        if in0 != in1:
+            den = s0 - s1
+            t = min(max(s0 / den if den != 0.0 else 0.0, 0.0), 1.0)
+            W[out, 0] = V[v, 0] + t * (V[w, 0] - V[v, 0])
+            W[out, 1] = V[v, 1] + t * (V[w, 1] - V[v, 1])
+            WL[out] = label if in0 else L[v]
+            out += 1
+    return out
+
+
+@njit(cache=True)
+def _drop_short_edges(W: np.ndarray, WL: np.ndarray, m: int, V: np.ndarray, L: np.ndarray,
+                      eps: float) -> int:
+    """Copy W[:m] into V, dropping edges shorter than eps (a vertex on the cutting line makes
+    a zero-length edge whose row does not bound the polygon). Returns the new count."""
+    out = 0
+    for v in range(m):
+        w = v + 1 if v + 1 < m else 0
+        if m > 1 and abs(W[w, 0] - W[v, 0]) <= eps and abs(W[w, 1] - W[v, 1]) <= eps:
+            continue  # edge v -> w has no length: keep w (and its edge) only
+        V[out, 0], V[out, 1] = W[v, 0], W[v, 1]
+        L[out] = WL[v]
+        out += 1
+    return out if out > 0 else min(m, 1)
+
+
+@njit(cache=True)
+def edge_rows(H: np.ndarray, h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For each sample, the rows bounding the polygon: labels (n, q) (first count[i] valid,
+    sorted, unique) and count (n,) (-1: empty polygon)."""
+    n, q, _ = H.shape
+    labels = np.full((n, q), -1, dtype=np.int64)
+    count = np.zeros(n, dtype=np.int64)
+    cap = q + 8
+    V = np.empty((cap, 2))
+    W = np.empty((cap, 2))
+    L = np.empty(cap, dtype=np.int64)
+    WL = np.empty(cap, dtype=np.int64)
+    for i in range(n):
+        V[0, 0], V[0, 1], V[1, 0], V[1, 1] = -BOX, -BOX, BOX, -BOX
+        V[2, 0], V[2, 1], V[3, 0], V[3, 1] = BOX, BOX, -BOX, BOX
+        L[:4] = -1
+        m = 4
+        for j in range(q):
+            a0, a1, b = H[i, j, 0], H[i, j, 1], h[i, j]
+            scale = np.sqrt(a0 * a0 + a1 * a1) + abs(b)
+            if scale < 1e-300:
+                continue
+            if a0 == 0.0 and a1 == 0.0:
+                if b < 0.0:
+                    m = 0
+                    break
+                continue
+            worst = -np.inf
+            vmax = 0.0
+            for v in range(m):
+                worst = max(worst, a0 * V[v, 0] + a1 * V[v, 1] - b)
+                vmax = max(vmax, abs(V[v, 0]), abs(V[v, 1]))
+            if not worst / scale / (1.0 + vmax) > CLIP_TOL:
+                continue
+            m = _clip_labelled(V, L, m, W, WL, a0, a1, b, j)
+            m = _drop_short_edges(W, WL, m, V, L, CLIP_TOL * (1.0 + vmax))
+            if m == 0:
+                break
+        if m == 0:
+            count[i] = -1
+            continue
+        # an edge shorter than EDGE_TOL of the polygon's size is a vertex that several lines
+        # pass through: those rows do not bound the polygon (round-off leaves such slivers)
+        vmax = 0.0
+        for v in range(m):
+            vmax = max(vmax, abs(V[v, 0]), abs(V[v, 1]))
+        for v in range(m):
+            w = v + 1 if v + 1 < m else 0
+            if m > 2 and np.hypot(V[w, 0] - V[v, 0], V[w, 1] - V[v, 1]) <= EDGE_TOL * (1.0 + vmax):
+                L[v] = -1
+        seen = np.sort(L[:m])
+        c = 0
+        for v in range(m):
+            if seen[v] >= 0 and (c == 0 or labels[i, c - 1] != seen[v]):
+                labels[i, c] = seen[v]
+                c += 1
+        count[i] = c
+    return labels, count
