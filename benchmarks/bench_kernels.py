@@ -7,13 +7,14 @@ solve = path dynamics + segment rows + planner (`planning.solve`), median over `
 engines interleaved within each repeat (order rotated) so that a busy machine slows them alike.
 Systems: left, pair, pair with the case's grip-force limit (its force-limited payload). Ratios
 are to toppra's median on the same row. First the compile cost: the kernels' numba cache
-(torus_bench/__pycache__/kernels.*.nbi, *.nbc) is deleted and the first call of a fresh
+(torus_bench/planning/__pycache__/*kernels.*.nbi, *.nbc) is deleted and the first call of a fresh
 process timed, then the first call with the cache warm (--no-cold: skip).
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import statistics
 import subprocess
 import sys
@@ -50,7 +51,7 @@ print(t1 - t0, t2 - t1, t4 - t3)
 def first_call(cold: bool) -> tuple[float, float]:
     """(first ra + ni kernel solves, the same again) in a fresh process [s]."""
     if cold:
-        for f in (ROOT / "torus_bench" / "__pycache__").glob("kernels.*.nb[ic]"):
+        for f in (ROOT / "torus_bench" / "planning" / "__pycache__").glob("*kernels.*.nb[ic]"):
             f.unlink()
     out = subprocess.run([sys.executable, "-c", FIRST_CALL], capture_output=True, text=True,
                          check=True, cwd=ROOT, env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin"})
@@ -80,6 +81,8 @@ def main(argv: list[str] | None = None) -> int:
         systems.append(("pair-F", case.force_limited_payload_kg, case.force_limit_n))
     engines = [(p, lp) for p in args.planners.split(",") for lp in ("kernel", "proxsuite")]
     engines.append(("toppra", "kernel"))
+    if importlib.util.find_spec("copp_py"):
+        engines.append(("copp", "kernel"))
     n = args.gridpoints
     print(f"\ncase {case.name}, N = {n}, median of {args.repeats} (solve = dynamics + planner)")
     print(f"{'system':8s} {'planner':18s} {'solve [ms]':>11s} {'planner [ms]':>13s} "

@@ -78,3 +78,23 @@ def test_unknown_engine_names_the_choices(pair) -> None:
     pd = path_dynamics(pair, path, path.grid(5), Bounds.for_system(pair, None))
     with pytest.raises(UnknownChoiceError, match="choose one of: kernel, numpy"):
         project(pd, "fortran")
+
+
+@pytest.mark.parametrize(("suite", "case"), CASES)
+@pytest.mark.parametrize("force_limit", [None, 200.0])
+def test_static_ratios_by_circuits_equal_the_minimax_lp(pair, suite: str, case: str,
+                                                        force_limit: float | None) -> None:
+    """min over y of max |row|/bound at rest: the circuits (LP duality) against ProxSuite's
+    minimax LP with its certificate (gap 1e-4 relative): equal to 1e-7."""
+    from torus_bench.planning.lp import LPSolver
+    from torus_bench.planning.planners.base import circuit_ratios, minimax_ratios
+    from torus_bench.planning.segments import segment_rows
+
+    path = load_suite(suite).case(case).load_path()
+    pair.set_payload(30.0 if force_limit else 120.0)
+    pd = path_dynamics(pair, path, path.grid(40), Bounds.for_system(pair, force_limit))
+    rows = segment_rows(pd)
+    by_circuits = circuit_ratios(rows.Cp, rows.up)
+    by_lp = minimax_ratios(rows.Cp, rows.up, np.zeros((pd.n, 2)), LPSolver(gap_tol=1e-9))[0]
+    assert by_circuits is not None
+    np.testing.assert_allclose(by_circuits, by_lp, rtol=1e-7)

@@ -209,3 +209,26 @@ def test_cli_bad_input(argv: list[str], capsys: pytest.CaptureFixture[str]) -> N
     assert exc.value.code == 1
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "error" in err[0]
+
+
+@pytest.mark.parametrize("case", ["case1", "case2", "case3", "arch", "reach_high", "rotate"])
+@pytest.mark.parametrize("force_limit", [None, 200.0])
+def test_static_capacity_by_circuits_equals_the_highs_lp(case: str, force_limit: float | None) -> None:
+    """The pair's static capacity is computed on the compiled circuits (the 1-D projection);
+    HiGHS on the lifted LP in (m, y) is the independent answer: equal to 1e-9 relative, and
+    the rows HiGHS finds binding are among the circuits' binding rows (ties: symmetric poses
+    have several binding circuits, HiGHS names one basis)."""
+    from torus_bench.paths.suite import load_suite
+    from torus_bench.planning.problem import Bounds
+    from torus_bench.studies import payload as P
+
+    suite = "paper" if case.startswith("case") else "bench"
+    path = load_suite(suite).case(case).load_path()
+    pair = build_system("pair")
+    a0, a1, Py, _, _ = P._affine_rows(pair, path, path.grid(40), Bounds.for_system(pair, force_limit),
+                                      None)
+    caps, binding = P._capacity_circuits(a0, a1, Py)
+    for j in range(caps.size):
+        m, mask = P._capacity_lp(a0[j], a1[j], Py[j])
+        assert caps[j] == pytest.approx(m, rel=1e-9)
+        assert not np.any(mask & ~binding[j]), j

@@ -31,8 +31,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "path cannot carry the payload, 1 bad input.",
     )
     add_problem_options(p, gridpoints=DEFAULT_GRIDPOINTS, planner=None, system_default="pair",
-                        planner_help="planner inside the loop (default toppra when installed, "
-                                     "else ra)")
+                        planner_help="planner inside the loop (default ra)")
     p.add_argument("--payload", required=True, type=float, metavar="KG",
                    help="mass of the workpiece bar [kg]")
     p.add_argument("--method", default=DEFAULT_METHOD, metavar="{" + ",".join(METHODS) + "}",

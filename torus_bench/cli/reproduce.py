@@ -26,7 +26,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--quick", action="store_true",
                    help="coarse grid (N = 40), 0.05 kg, 12 optimiser calls, no MuJoCo")
-    p.add_argument("--planner", default=None, metavar="{ra,ni,toppra}",
+    p.add_argument("--planner", default=None, metavar="{ra,ni,toppra,copp}",
                    help="planner of the payload searches (default ra)")
     p.add_argument("--gridpoints", type=int, default=None, metavar="N",
                    help="grid points along the paths (default 300; 40 with --quick)")

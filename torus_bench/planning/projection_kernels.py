@@ -202,3 +202,74 @@ def edge_rows(H: np.ndarray, h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
                 c += 1
         count[i] = c
     return labels, count
+
+
+@njit(cache=True)
+def capacity_circuits(a0: np.ndarray, a1: np.ndarray, Py: np.ndarray, subsets: np.ndarray,
+                      cap: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The 1-D projection: max m over (m, y) with -1 <= a0 + m a1 + Py y <= 1, per pose.
+
+    a0, a1 (n, r), Py (n, r, k) (rows scaled by their bounds). Each circuit mu of Py's rows
+    gives |mu.a0 + m mu.a1| <= sum |mu| (Farkas, as for the 2-D projection), an interval of m;
+    the capacity is the smallest upper end (clipped to `cap`). Returns (upper (n,), lower (n,),
+    binding (n, r) bool: the rows of the circuits (their support) within 1e-9 of the smallest
+    upper end); the
+    pose cannot be held by any m in [-cap, cap] where lower > upper."""
+    n, r = a0.shape
+    q, kp1 = subsets.shape
+    k = kp1 - 1
+    upper = np.full(n, cap)
+    lower = np.full(n, -cap)
+    binding = np.zeros((n, r), dtype=np.bool_)
+    ends = np.full(q, np.inf)
+    support = np.zeros((q, kp1), dtype=np.bool_)  # rows of subset s with mu != 0
+    M = np.empty((kp1, max(k, 1)))
+    scratch = np.empty((max(k, 1), max(k, 1)))
+    mu = np.empty(kp1)
+    norms = np.empty(kp1)
+    for i in range(n):
+        for s in range(q):
+            ends[s] = np.inf
+            for a in range(kp1):
+                row = subsets[s, a]
+                acc = 0.0
+                for c in range(k):
+                    M[a, c] = Py[i, row, c]
+                    acc += M[a, c] * M[a, c]
+                norms[a] = np.sqrt(acc)
+            big, had, e = 0.0, 0.0, 0.0
+            for a in range(kp1):
+                mu[a] = (-1.0 if a % 2 else 1.0) * _minor(M, a, k, scratch)
+                big = max(big, abs(mu[a]))
+                e += abs(mu[a])
+                prod = 1.0
+                for b in range(kp1):
+                    if b != a:
+                        prod *= norms[b]
+                had = max(had, prod)
+            if not big > DROP_TOL * had:
+                continue
+            for a in range(kp1):
+                support[s, a] = abs(mu[a]) > DROP_TOL * big
+            c0, c1 = 0.0, 0.0
+            for a in range(kp1):
+                c0 += mu[a] / e * a0[i, subsets[s, a]]
+                c1 += mu[a] / e * a1[i, subsets[s, a]]
+            if abs(c1) < 1e-300:  # a constant strip: holds or not whatever m is
+                if abs(c0) > 1.0 + 1e-12:
+                    upper[i], lower[i] = -np.inf, np.inf
+                continue
+            lo_s, hi_s = (-1.0 - c0) / c1, (1.0 - c0) / c1
+            if c1 < 0:
+                lo_s, hi_s = hi_s, lo_s
+            ends[s] = hi_s
+            upper[i] = min(upper[i], hi_s)
+            lower[i] = max(lower[i], lo_s)
+        if upper[i] < cap:
+            tol = 1e-9 * max(1.0, abs(upper[i]))
+            for s in range(q):
+                if ends[s] <= upper[i] + tol:
+                    for a in range(kp1):
+                        if support[s, a]:
+                            binding[i, subsets[s, a]] = True
+    return upper, lower, binding

@@ -38,13 +38,14 @@ SIMPLEX_STEP = 0.5  # Nelder-Mead initial simplex edge [units]
 PENALTY_FACTOR = 3.0  # an unusable candidate costs this many initial durations ...
 PENALTY_SLOPE = 0.5  # ... plus this many per unit of distance from the initial path
 
+# Our own planner drives the optimiser since its passes are compiled (faster than toppra on the
+# identical problem, docs/benchmarks.md); any registered planner can be chosen instead.
+DEFAULT_PLANNER = "ra"
 
 
 def default_planner() -> str:
-    """'toppra' when it imports (on this problem ~10x faster than 'ra'), else 'ra'."""
-    import importlib.util
-
-    return "toppra" if importlib.util.find_spec("toppra") is not None else "ra"
+    """The planner in the optimiser's loop when none is given: `ra`."""
+    return DEFAULT_PLANNER
 
 
 @dataclass(frozen=True)

@@ -154,6 +154,30 @@ def _capacity_lp(a0: np.ndarray, a1: np.ndarray, Py: np.ndarray) -> tuple[float,
     return m, (np.abs(marg[:r]) + np.abs(marg[r:])) > 1e-9
 
 
+def _capacity_circuits(a0: np.ndarray, a1: np.ndarray, Py: np.ndarray
+                       ) -> tuple[np.ndarray, np.ndarray]:
+    """max m over (m, y) with -1 <= a0 + m a1 + Py y <= 1 at every pose at once, by the circuits
+    of Py's rows (planning/projection_kernels.py; `_capacity_lp` is the HiGHS form of the same
+    LP, kept as the independent check in the tests): (capacities, binding rows)."""
+    import itertools
+
+    from torus_bench.planning import projection_kernels as pk
+
+    n, r, k = Py.shape
+    scale = np.linalg.norm(Py, axis=1, keepdims=True).clip(min=1e-300)  # as the projection does
+    subsets = np.array(list(itertools.combinations(range(r), k + 1)), dtype=np.int64)
+    upper, lower, binding = pk.capacity_circuits(np.ascontiguousarray(a0), np.ascontiguousarray(a1),
+                                                 np.ascontiguousarray(Py / scale), subsets,
+                                                 STATIC_CAP_KG)
+    bad = np.flatnonzero(lower > upper * (1 + 1e-12) + 1e-12)
+    if bad.size:
+        raise SolverError(f"static capacity: no payload in [-{STATIC_CAP_KG:g}, {STATIC_CAP_KG:g}] kg "
+                          f"holds pose {int(bad[0])} (rows contradict each other)")
+    caps = np.where(upper >= STATIC_CAP_KG * (1 - 1e-9), np.inf, upper)
+    binding[~np.isfinite(caps)] = False
+    return caps, binding
+
+
 def static_capacity(system: System, path: WorkpiecePath, *, gridpoints: int = DEFAULT_GRIDPOINTS,
                     force_limit: float | None = None, moment_limit: float | None = None,
                     elbow: dict[str, int] | None = None, s: np.ndarray | None = None,
@@ -169,6 +193,8 @@ def static_capacity(system: System, path: WorkpiecePath, *, gridpoints: int = DE
     binding: list[tuple[str, ...]] = []
     fixed_caps = np.full(s.size, np.inf)
     fixed_binding: list[tuple[str, ...]] = []
+    if Py.shape[2] > 0:  # the pair: all poses at once on the compiled circuits (1-D projection)
+        lp_caps, lp_bind = _capacity_circuits(a0, a1, Py)
     for j in range(s.size):
         rows = np.flatnonzero(fixed[j])
         names_j: tuple[str, ...] = ()
@@ -180,7 +206,7 @@ def static_capacity(system: System, path: WorkpiecePath, *, gridpoints: int = DE
         if Py.shape[2] == 0:
             m, mask = _capacity_single(a0[j], a1[j])
         else:
-            m, mask = _capacity_lp(a0[j], a1[j], Py[j])
+            m, mask = lp_caps[j], lp_bind[j]
         caps[j] = m
         binding.append(tuple(names[i] for i in np.flatnonzero(mask)))
     return StaticCapacity(s=s, capacity_kg=caps, bounds=tuple(binding),

@@ -40,7 +40,7 @@ class Settings:
     planner: str = "ra"
     gridpoints: int = 300
     tol_kg: float = 0.01
-    optimise_planner: str | None = None  # default: toppra when installed
+    optimise_planner: str | None = None  # default: studies.optimize.DEFAULT_PLANNER (ra)
     optimise_budget: int = 300
     compare_methods: bool = True
     validate: bool = True

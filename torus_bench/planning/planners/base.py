@@ -146,8 +146,37 @@ def blocking_bounds(pd: PathDynamics, rows: SegmentRows, j: int, solver: LPSolve
 
 def static_ratios(pd: PathDynamics, rows: SegmentRows, solver: LPSolver,
                   gap_tol: float | None = None) -> np.ndarray:
-    """Best achievable max |row|/bound holding each grid pose at rest (>1: cannot hold)."""
+    """Best achievable max |row|/bound holding each grid pose at rest (>1: cannot hold).
+
+    By LP duality min_y max |c + Py y| = max over circuits mu of Py's rows (sum |mu| = 1) of
+    |mu^T c|, so with free internal forces the ratio is read off the compiled circuit strips
+    (exact, all poses at once); where Py loses rank (no circuits) the minimax LPs decide."""
+    if rows.k > 0:
+        ratios = circuit_ratios(rows.Cp, rows.up)
+        if ratios is not None:
+            return ratios
     return minimax_ratios(rows.Cp, rows.up, np.zeros((pd.n, 2)), solver, gap_tol)[0]
+
+
+def circuit_ratios(Cp: np.ndarray, up: np.ndarray) -> np.ndarray | None:
+    """max |row| at rest minimised over the free y, from the circuits (None: Py rank-deficient
+    somewhere, use the LP)."""
+    import itertools
+
+    from torus_bench.planning import projection_kernels as pk
+
+    n, r, nz = Cp.shape
+    k = nz - 2
+    Py = Cp[:, :, 2:]
+    Py = Py / np.linalg.norm(Py, axis=1, keepdims=True).clip(min=1e-300)
+    sv = np.linalg.svd(Py, compute_uv=False)
+    if np.any(sv[:, -1] <= 1e-9 * sv[:, 0]):
+        return None
+    subsets = np.array(list(itertools.combinations(range(r), k + 1)), dtype=np.int64)
+    _, h = pk.circuit_strips(np.ascontiguousarray(Cp[:, :, :2]), np.ascontiguousarray(1.0 - up),
+                             np.ascontiguousarray(Py), subsets)
+    # strip s: rows 2s, 2s + 1 with h = 1 -/+ mu^T c at (u, x) = 0; dropped subsets give 1, 1
+    return np.max(np.abs(1.0 - h), axis=1)
 
 
 def infeasible(pd: PathDynamics, rows: SegmentRows, from_index: int, planner: str | Planner,
