@@ -123,6 +123,13 @@ class SuiteFileError(PathFileError):
     kind = "suite"
 
 
+class LimitsFileError(DataFileError):
+    """A model folder's limits.toml (joint speed/acceleration limits, motor model) that is
+    malformed (file, line and key when known)."""
+
+    kind = "limits"
+
+
 class ProfileError(DataFileError):
     """A validation profile that is missing or malformed (file, line and key when known)."""
 

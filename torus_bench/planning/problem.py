@@ -13,7 +13,7 @@ are affine in z = (u, x, y), and the bounds are rows  -hi <= P_j z + p0_j <= hi.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -21,6 +21,14 @@ from torus_bench.errors import LimitError
 from torus_bench.model.dynamics import bar_grip_wrenches, frame_id
 from torus_bench.model.system import LOOP_SITES, System
 from torus_bench.paths.path import WorkpiecePath, arm_joints
+from torus_bench.planning.limits import (
+    LimitSpec,
+    MotionLimits,
+    joint_rows,
+    joint_samples,
+    motor_rows,
+    resolve_limits,
+)
 
 WRENCH_COMPONENTS = ("fx", "fz", "m")
 
@@ -28,26 +36,36 @@ WRENCH_COMPONENTS = ("fx", "fz", "m")
 @dataclass(frozen=True)
 class Bounds:
     """Motor limits [N m] (one per actuator) and optional grip bounds per hand:
-    `force_limit` [N] on each force component, `moment_limit` [N m] on the moment."""
+    `force_limit` [N] on each force component, `moment_limit` [N m] on the moment; joint speed
+    and acceleration limits, the motor model and the boundary speeds in `limits`
+    (torus_bench.planning.limits; None: none, peak motors, rest to rest)."""
 
     torque_limits: np.ndarray
     force_limit: float | None = None
     moment_limit: float | None = None
+    limits: MotionLimits | None = None
 
     @staticmethod
     def for_system(system: System, force_limit: float | None = None,
-                   moment_limit: float | None = None) -> Bounds:
+                   moment_limit: float | None = None,
+                   limits: LimitSpec | MotionLimits | None = None) -> Bounds:
         for name, value in (("force_limit", force_limit), ("moment_limit", moment_limit)):
             if value is not None and (not math.isfinite(value) or value <= 0):
                 raise LimitError(f"{name} must be a finite value > 0, got {value!r}")
         if system.name != "pair" and (force_limit is not None or moment_limit is not None):
             raise LimitError("grip bounds apply to the pair: a single arm holds the bar rigidly "
                              "and its grip carries the whole load")
-        return Bounds(system.torque_limits, force_limit, moment_limit)
+        return Bounds(system.torque_limits, force_limit, moment_limit, resolve_limits(system, limits))
+
+    def motion_limits(self, system: str) -> MotionLimits:
+        return self.limits if self.limits is not None else MotionLimits.none(system)
 
     def as_dict(self) -> dict[str, object]:
-        return {"torque_limits": self.torque_limits.tolist(), "force_limit": self.force_limit,
-                "moment_limit": self.moment_limit}
+        out: dict[str, object] = {"torque_limits": self.torque_limits.tolist(),
+                                  "force_limit": self.force_limit, "moment_limit": self.moment_limit}
+        if self.limits is not None:
+            out.update(self.limits.as_dict())
+        return out
 
 
 @dataclass(frozen=True)
@@ -56,7 +74,9 @@ class PathDynamics:
 
     tau = T z + t0 (n, p, 2+k); grip = G z + g0 (n, 3 h, 2+k), components (fx, fz, m) per hand
     in `hands` order, world axes, moment about the grip point; loop force lam = Lf z + lf0.
-    Bounded rows: P z + p0 in [-hi, hi], named by `row_names`.
+    Bounded rows: P z + p0 in [-hi, hi], named by `row_names`; the first `n_motor_rows` are the
+    motors' (p for peak motors, 2 p tangent cuts for `linear`, at tangent points `tangent_x`).
+    motor_s (n, p) = B^T q_s: each motor's speed per unit s'. x_start, x_end: s'^2 at the ends.
     q, q_s, q_ss are the system's generalised coordinates (n, nv); `arm_q` holds each arm's
     3 joint angles (theta, phi, psi) and derivatives. X, X_s, X_ss: workpiece pose (n, 3).
     """
@@ -85,6 +105,11 @@ class PathDynamics:
     X_ss: np.ndarray
     A: np.ndarray  # (n, nv, p + m): [B, J^T]
     rhs: np.ndarray  # (n, nv, 3): columns a, b, c
+    motor_s: np.ndarray | None = None
+    n_motor_rows: int | None = None
+    tangent_x: np.ndarray | None = None
+    x_start: float = 0.0
+    x_end: float = 0.0
 
     @property
     def n(self) -> int:
@@ -149,8 +174,10 @@ def _rnea_terms(system: System, q: np.ndarray, q_s: np.ndarray, q_ss: np.ndarray
 
 
 def path_dynamics(system: System, path: WorkpiecePath, s: np.ndarray, bounds: Bounds,
-                  elbow: dict[str, int] | None = None) -> PathDynamics:
-    """The affine maps and bounded rows at samples s of `path` for `system` at its payload."""
+                  elbow: dict[str, int] | None = None, tangent_x: np.ndarray | None = None
+                  ) -> PathDynamics:
+    """The affine maps and bounded rows at samples s of `path` for `system` at its payload;
+    `tangent_x` (n,): tangent points of the linear motor envelope's cuts (see with_tangents)."""
     s = path.check_s(s)
     p = system.n_actuators
     X, X_s, X_ss = path.evaluate(s)
@@ -172,10 +199,13 @@ def path_dynamics(system: System, path: WorkpiecePath, s: np.ndarray, bounds: Bo
     T, t0 = coef[:, :p], w0[:, :p]
     Lf, lf0 = coef[:, p:], w0[:, p:]
     G, g0 = _grip_maps(system, X, X_s, X_ss, coef, w0)
-    rows_P = [T]
-    rows_p0 = [t0]
-    hi = [bounds.torque_limits]
-    names = [f"{a} torque" for a in system.actuator_names]
+    limits = bounds.motion_limits(system.name)
+    motor_s = q_s @ system.B
+    motors = motor_rows(limits, bounds.torque_limits, system.actuator_names, T, t0, motor_s, tangent_x)
+    rows_P = [motors.P]
+    rows_p0 = [motors.p0]
+    hi = [motors.hi]
+    names = list(motors.names)
     for comp, limit in ((0, bounds.force_limit), (1, bounds.force_limit), (2, bounds.moment_limit)):
         if limit is None:
             continue
@@ -185,13 +215,34 @@ def path_dynamics(system: System, path: WorkpiecePath, s: np.ndarray, bounds: Bo
             rows_p0.append(g0[:, r:r + 1])
             hi.append(np.array([limit]))
             names.append(f"{hand} grip {WRENCH_COMPONENTS[comp]}")
+    _, jq_s, jq_ss = joint_samples(arm_q, system.arms)
+    joints = joint_rows(limits, jq_s, jq_ss, k)
+    rows_P.append(joints.P)
+    rows_p0.append(joints.p0)
+    hi.append(joints.hi)
+    names += joints.names
     return PathDynamics(
         system=system.name, s=s, k=k, T=T, t0=t0, G=G, g0=g0, Lf=Lf, lf0=lf0,
         P=np.concatenate(rows_P, axis=1), p0=np.concatenate(rows_p0, axis=1),
         hi=np.concatenate(hi).astype(float), row_names=tuple(names),
         actuators=system.actuator_names, hands=system.arms, q=q, q_s=q_s, q_ss=q_ss,
-        arm_q=arm_q, X=X, X_s=X_s, X_ss=X_ss, A=A, rhs=rhs,
+        arm_q=arm_q, X=X, X_s=X_s, X_ss=X_ss, A=A, rhs=rhs, motor_s=motor_s,
+        n_motor_rows=len(motors.names), tangent_x=None if tangent_x is None else np.asarray(tangent_x),
+        x_start=limits.start_speed ** 2, x_end=limits.end_speed ** 2,
     )
+
+
+def with_tangents(pd: PathDynamics, bounds: Bounds, x0: np.ndarray) -> PathDynamics:
+    """The same problem with the linear motor envelope cut at tangent points x0 (n,): only the
+    motor rows change (no new dynamics)."""
+    limits = bounds.motion_limits(pd.system)
+    if not limits.linear or pd.motor_s is None or pd.n_motor_rows is None:
+        raise LimitError("tangent points apply to the linear motor model only")
+    motors = motor_rows(limits, bounds.torque_limits, pd.actuators, pd.T, pd.t0, pd.motor_s, x0)
+    m = pd.n_motor_rows
+    return replace(pd, P=np.concatenate([motors.P, pd.P[:, m:]], axis=1),
+                   p0=np.concatenate([motors.p0, pd.p0[:, m:]], axis=1),
+                   tangent_x=np.asarray(x0, dtype=float).copy())
 
 
 def _grip_maps(system: System, X: np.ndarray, X_s: np.ndarray, X_ss: np.ndarray,

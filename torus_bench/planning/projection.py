@@ -13,6 +13,9 @@ determinants of k x k); when the block has rank k this is that subset's circuit,
 circuit of smaller support appears in some rank-k subset as long as Py has rank k (checked).
 Rank-deficient subsets give a cofactor vector of round-off size: dropped.
 
+Rows that do not involve y at all (joint speed and acceleration limits) are their own strips:
+they are kept out of the subsets (they would only multiply them) and added as they are.
+
 The 2 C(r, k+1) half-planes are then pruned to the polygon's edges by clipping a box, one
 half-plane at a time, vectorised over samples. For k = 0 (a single arm) the rows are the set.
 """
@@ -76,10 +79,12 @@ def polygons(pd: PathDynamics) -> Polygons:
 
 def circuit_strips(pd: PathDynamics) -> tuple[np.ndarray, np.ndarray]:
     """All half-planes H z <= h (n, q, 2), (n, q) from the circuits of the rows' y-blocks."""
-    n, r, _ = pd.P.shape
     k = pd.k
-    Pn = pd.P / pd.hi[None, :, None]
-    p0n = pd.p0 / pd.hi[None, :]
+    Pn_all = pd.P / pd.hi[None, :, None]
+    p0n_all = pd.p0 / pd.hi[None, :]
+    y_free = np.all(pd.P[:, :, 2:] == 0.0, axis=(0, 2)) if k > 0 else np.zeros(pd.n_rows, bool)
+    Pn, p0n = Pn_all[:, ~y_free], p0n_all[:, ~y_free]
+    n, r, _ = Pn.shape
     Py = Pn[:, :, 2:]
     Py = Py / np.linalg.norm(Py, axis=1, keepdims=True).clip(min=1e-300)  # y columns: unit size
     if k > 0:
@@ -104,6 +109,10 @@ def circuit_strips(pd: PathDynamics) -> tuple[np.ndarray, np.ndarray]:
     # Both sides of strip i are rows 2i, 2i + 1; dropped subsets become 0 <= 1 (never binding).
     H = np.stack([c, -c], axis=2).reshape(n, -1, 2)
     h = np.stack([np.where(keep, 1.0 - d, 1.0), np.where(keep, 1.0 + d, 1.0)], axis=2).reshape(n, -1)
+    if y_free.any():
+        c_f, d_f = Pn_all[:, y_free, :2], p0n_all[:, y_free]
+        H = np.concatenate([H, np.stack([c_f, -c_f], axis=2).reshape(n, -1, 2)], axis=1)
+        h = np.concatenate([h, np.stack([1.0 - d_f, 1.0 + d_f], axis=2).reshape(n, -1)], axis=1)
     return H, h
 
 
@@ -127,7 +136,7 @@ def _cofactors(M: np.ndarray) -> np.ndarray:
 def project(pd: PathDynamics) -> Polygons:
     """The exact projection onto (u, x) of the lifted set at every sample, redundant rows removed."""
     H, h = circuit_strips(pd)
-    p = pd.T.shape[1]
+    p = pd.n_motor_rows if pd.n_motor_rows is not None else pd.T.shape[1]
     edges = _edge_rows(H, h, first=2 * math.comb(p, pd.k + 1) if p > pd.k else H.shape[1])
     return _gather(pd.s, H, h, edges)
 

@@ -1,4 +1,14 @@
-"""One call from (system, path, bounds) to a checked Trajectory."""
+"""One call from (system, path, bounds) to a checked Trajectory.
+
+With the `linear` motor model the envelope's tangent cuts (planning.limits) are refined here,
+around any planner: plan once with `peak` motors, put each sample's tangent point at the
+planned s'^2, plan again, and repeat until the duration stops changing (REFINE_TOL). A plan
+made with cuts at x0 is feasible for the true envelope, and it is feasible again for the cuts
+at its own x (they are exact there), so after the first linear plan the durations can only
+fall (to the LPs' own tolerance). If the first tangent points (the peak plan's, capped below
+the no-load speeds) leave no feasible motion, the refinement restarts from tangents at the
+floor (nearly the peak limits at rest).
+"""
 
 from __future__ import annotations
 
@@ -7,17 +17,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from torus_bench.errors import LimitError
+from torus_bench.errors import InfeasibleError, LimitError
 from torus_bench.model.system import System
 from torus_bench.paths.path import WorkpiecePath
+from torus_bench.planning.limits import LimitSpec, MotionLimits
 from torus_bench.planning.lp import LPSolver
 from torus_bench.planning.planners.base import PhaseProfile, get_planner, infeasible, maximum_velocity_curve
-from torus_bench.planning.problem import Bounds, PathDynamics, path_dynamics
+from torus_bench.planning.problem import Bounds, PathDynamics, path_dynamics, with_tangents
 from torus_bench.planning.segments import SegmentRows, segment_rows
 from torus_bench.planning.trajectory import Trajectory, build_trajectory, segment_times
 
 DEFAULT_GRIDPOINTS = 500
 MIN_GRIDPOINTS = 3
+REFINE_TOL = 1e-7  # linear motors: stop refining the tangent points when the duration moves less
+REFINE_MAX = 30  # ... or after this many linear plans
 
 
 @dataclass(frozen=True)
@@ -42,17 +55,24 @@ class Solution:
 def solve(system: System, path: WorkpiecePath, *, planner: str = "ra",
           gridpoints: int = DEFAULT_GRIDPOINTS, force_limit: float | None = None,
           moment_limit: float | None = None, elbow: dict[str, int] | None = None,
-          solver: LPSolver | None = None) -> Solution:
-    """Plan on the grid only: the profile and its duration. Raises InfeasibleError."""
+          solver: LPSolver | None = None, limits: LimitSpec | MotionLimits | None = None) -> Solution:
+    """Plan on the grid only: the profile and its duration. Raises InfeasibleError.
+    `limits`: joint speed/acceleration limits, motor model, boundary speeds (None: the
+    system's defaults, robots/mjcf/<folder>/limits.toml)."""
     _check_gridpoints(gridpoints)
     solver = solver or LPSolver()
     chosen = get_planner(planner, solver)
-    bounds = Bounds.for_system(system, force_limit, moment_limit)
+    bounds = Bounds.for_system(system, force_limit, moment_limit, limits)
     t0 = time.perf_counter()
     pd = path_dynamics(system, path, path.grid(int(gridpoints)), bounds, elbow)
     rows = segment_rows(pd)
+    pd, rows = drop_redundant_joint_rows(pd, rows, bounds, solver)
     t1 = time.perf_counter()
-    profile = chosen.plan(pd, rows)
+    _check_boundary_speeds(pd, rows, chosen.name, solver)
+    if bounds.motion_limits(system.name).linear:
+        pd, rows, profile = _refine_tangents(system, path, pd, bounds, chosen, elbow, solver)
+    else:
+        profile = chosen.plan(pd, rows)
     t2 = time.perf_counter()
     still = np.flatnonzero((profile.x[:-1] <= 0.0) & (profile.x[1:] <= 0.0))
     if still.size:  # at the payload's threshold a planner may creep to a halt: that is stuck
@@ -62,19 +82,157 @@ def solve(system: System, path: WorkpiecePath, *, planner: str = "ra",
     return Solution(profile, pd, rows, bounds, {"dynamics": t1 - t0, "planner": t2 - t1})
 
 
+def drop_redundant_joint_rows(pd: PathDynamics, rows: SegmentRows, bounds: Bounds, solver: LPSolver
+                              ) -> tuple[PathDynamics, SegmentRows]:
+    """Joint speed/acceleration rows that cannot bind anywhere are left out of the LPs, so a
+    limit that never binds changes nothing (not even the LPs' round-off). A row cannot bind
+    when it holds over the whole feasible set of the other rows with PEAK motors (a superset
+    of every tangent cut's set): speed rows where q_s^2 x_mvc <= v^2 at every sample, x_mvc
+    that set's maximum velocity curve; acceleration rows where |q_s| max|u| + |q_ss| x_mvc
+    <= a, max|u| that set's extreme s''. The fine-grid check still judges every limit."""
+    from dataclasses import replace as _replace
+
+    from torus_bench.planning.lp import INF, solve_batch
+
+    is_joint = np.array([n.endswith((" speed", " acceleration")) for n in pd.row_names])
+    if not is_joint.any():
+        return pd, rows
+    m = pd.n_motor_rows if pd.n_motor_rows is not None else pd.T.shape[1]
+    other = ~is_joint
+    other[:m] = False
+    base = _replace(pd, P=np.concatenate([pd.T, pd.P[:, other]], axis=1),
+                    p0=np.concatenate([pd.t0, pd.p0[:, other]], axis=1),
+                    hi=np.concatenate([bounds.torque_limits, pd.hi[other]]),
+                    row_names=tuple(f"{a} torque" for a in pd.actuators)
+                    + tuple(np.array(pd.row_names)[other]), n_motor_rows=pd.T.shape[1])
+    brows = segment_rows(base)
+    mvc = np.maximum(maximum_velocity_curve(brows, solver), 0.0)
+    n, _, nz = brows.Cp.shape
+    cost = np.zeros((2 * n, nz))
+    cost[:n, 0], cost[n:, 0] = 1.0, -1.0
+    lb = np.full((2 * n, nz), -INF)
+    ub = np.full((2 * n, nz), INF)
+    lb[:, 1], ub[:, 1] = 0.0, np.tile(mvc, 2)
+    res = solve_batch(cost, np.concatenate([brows.Cp, brows.Cp]), np.concatenate([brows.lp, brows.lp]),
+                      np.concatenate([brows.up, brows.up]), lb, ub, solver)
+    u_abs = np.array([abs(r.z[0]) if r.feasible else np.inf for r in res])
+    u_abs = np.maximum(u_abs[:n], u_abs[n:]) * (1.0 + 1e-6) + 1e-9
+    keep = np.ones(pd.n_rows, bool)
+    for i in np.flatnonzero(is_joint):
+        P = pd.P[:, i]
+        reach = (P[:, 1] * mvc * (1.0 + 1e-6) if pd.row_names[i].endswith(" speed")
+                 else np.abs(P[:, 0]) * u_abs + np.abs(P[:, 1]) * mvc * (1.0 + 1e-6))
+        keep[i] = not np.all(reach <= pd.hi[i] * (1.0 - 1e-6))
+    if keep.all():
+        return pd, rows
+    out = _replace(pd, P=pd.P[:, keep], p0=pd.p0[:, keep], hi=pd.hi[keep],
+                   row_names=tuple(np.array(pd.row_names)[keep]))
+    return out, segment_rows(out)
+
+
+def _check_boundary_speeds(pd: PathDynamics, rows: SegmentRows, planner: str, solver: LPSolver) -> None:
+    """A boundary speed above the maximum velocity curve at its end cannot be met by any
+    planner: say so before planning (InfeasibleError naming the bounds that cap s' there)."""
+    for which, j, x in (("start", 0, pd.x_start), ("end", pd.n - 1, pd.x_end)):
+        if x <= 0.0:
+            continue
+        mvc = float(maximum_velocity_curve(SegmentRows(rows.delta[:0], rows.C[:0], rows.l[:0],
+                                                       rows.u[:0], rows.Cp[j:j + 1], rows.lp[j:j + 1],
+                                                       rows.up[j:j + 1], rows.k), solver)[0])
+        if x > mvc * (1.0 + 1e-9):
+            cap = "no motion at all" if mvc < 0 else f"s' <= {max(mvc, 0.0) ** 0.5:.6g} 1/s"
+            raise InfeasibleError(
+                f"{which} speed s' = {x ** 0.5:.6g} 1/s is above the maximum velocity curve at "
+                f"s = {pd.s[j]:.4f} ({cap})", s_star=float(pd.s[j]),
+                bounds=_capping_rows(pd, rows, j, x, solver), planner=planner)
+
+
+def _capping_rows(pd: PathDynamics, rows: SegmentRows, j: int, x: float, solver: LPSolver) -> list[str]:
+    """Rows that exceed their bound at s'^2 = x for the best u (and y) at sample j."""
+    from torus_bench.planning.lp import INF, solve_batch
+
+    n, r, nz = rows.Cp[j:j + 1].shape
+    ones = np.ones((1, r, 1))
+    Cy = np.delete(rows.Cp[j:j + 1], 1, axis=2)  # variables (u, y), x fixed
+    c = rows.Cp[j:j + 1, :, 1] * x + (1.0 - rows.up[j:j + 1])
+    C = np.concatenate([np.concatenate([Cy, -ones], axis=2), np.concatenate([Cy, ones], axis=2)], axis=1)
+    lo = np.concatenate([np.full((1, r), -INF), -c], axis=1)
+    hi = np.concatenate([-c, np.full((1, r), INF)], axis=1)
+    lb = np.full((1, nz), -INF)
+    lb[0, -1] = 0.0
+    cost = np.zeros((1, nz))
+    cost[0, -1] = 1.0
+    res = solve_batch(cost, C, lo, hi, lb, np.full((1, nz), INF), solver)[0]
+    if not res.feasible:
+        return []
+    z = np.insert(res.z[:-1], 1, x)
+    ratio = np.abs(rows.Cp[j] @ z + (1.0 - rows.up[j]))
+    return [pd.row_names[i] for i in np.flatnonzero(ratio >= res.z[-1] * (1 - 1e-6))]
+
+
+def _refine_tangents(system: System, path: WorkpiecePath, pd: PathDynamics, bounds: Bounds,
+                     chosen, elbow: dict[str, int] | None, solver: LPSolver
+                     ) -> tuple[PathDynamics, SegmentRows, PhaseProfile]:
+    """The linear motor envelope: tangent cuts at the planned s'^2, refined to a fixed point."""
+    from dataclasses import replace as _replace
+
+    peak_limits = _replace(bounds.motion_limits(system.name), motor_model="peak")
+    peak_pd = path_dynamics(system, path, pd.s, _replace(bounds, limits=peak_limits), elbow)
+    history: list[float] = []
+    try:
+        x0 = chosen.plan(peak_pd, segment_rows(peak_pd)).x
+        start = "peak plan"
+    except InfeasibleError:
+        x0 = np.zeros(pd.n)
+        start = "floor"
+    best: tuple[PathDynamics, SegmentRows, PhaseProfile] | None = None
+    for _ in range(REFINE_MAX):
+        cut = with_tangents(pd, bounds, x0)
+        rows = segment_rows(cut)
+        try:
+            profile = chosen.plan(cut, rows)
+        except InfeasibleError:
+            if best is not None:
+                break  # not in exact arithmetic (the last plan is feasible here): keep it
+            if start == "floor":
+                raise
+            x0, start = np.zeros(pd.n), "floor"
+            continue
+        duration = float(np.sum(segment_times(profile.s, profile.x)))
+        history.append(duration)
+        best = (cut, rows, profile)  # feasible for the true envelope; durations only fall
+        if len(history) > 1 and abs(history[-2] - duration) <= REFINE_TOL * duration:
+            break
+        x0 = profile.x
+    assert best is not None
+    cut, rows, profile = best
+    info = dict(profile.info)
+    info["motor_refinement"] = {"start": start, "durations": history, "plans": len(history),
+                                "converged": len(history) > 1
+                                and abs(history[-2] - history[-1]) <= REFINE_TOL * history[-1]}
+    return cut, rows, PhaseProfile(profile.planner, profile.s, profile.x, profile.u, profile.mvc, info)
+
+
 def check_feasible(system: System, path: WorkpiecePath, *, planner: str = "ra",
                    gridpoints: int = DEFAULT_GRIDPOINTS, force_limit: float | None = None,
                    moment_limit: float | None = None, elbow: dict[str, int] | None = None,
-                   solver: LPSolver | None = None, locate: bool = True) -> None:
+                   solver: LPSolver | None = None, locate: bool = True,
+                   limits: LimitSpec | MotionLimits | None = None) -> None:
     """The feasibility verdict only (for searches): raises InfeasibleError, like `solve`;
     with locate=False its s* is where the planner failed and no bounds are named (cheaper)."""
     _check_gridpoints(gridpoints)
     solver = solver or LPSolver()
-    bounds = Bounds.for_system(system, force_limit, moment_limit)
+    bounds = Bounds.for_system(system, force_limit, moment_limit, limits)
+    if bounds.motion_limits(system.name).linear:  # the verdict needs the refined cuts
+        solve(system, path, planner=planner, gridpoints=gridpoints, force_limit=force_limit,
+              moment_limit=moment_limit, elbow=elbow, solver=solver, limits=bounds.limits)
+        return
     pd = path_dynamics(system, path, path.grid(int(gridpoints)), bounds, elbow)
     chosen = get_planner(planner, solver)
     chosen.locate = locate
-    chosen.check_feasible(pd, segment_rows(pd))
+    rows = segment_rows(pd)
+    _check_boundary_speeds(pd, rows, chosen.name, solver)
+    chosen.check_feasible(pd, rows)
 
 
 def _check_gridpoints(gridpoints: int) -> None:
@@ -85,7 +243,8 @@ def _check_gridpoints(gridpoints: int) -> None:
 def plan(system: System, path: WorkpiecePath, *, planner: str = "ra",
          gridpoints: int = DEFAULT_GRIDPOINTS, force_limit: float | None = None,
          moment_limit: float | None = None, elbow: dict[str, int] | None = None,
-         fine: int = 10, solver: LPSolver | None = None) -> Trajectory:
+         fine: int = 10, solver: LPSolver | None = None,
+         limits: LimitSpec | MotionLimits | None = None) -> Trajectory:
     """Rest-to-rest time-optimal motion along `path` at the system's payload.
 
     `gridpoints` grid points (segments = gridpoints - 1). `solve_time` covers the dynamics
@@ -97,7 +256,7 @@ def plan(system: System, path: WorkpiecePath, *, planner: str = "ra",
         raise LimitError(f"fine must be an integer >= 1, got {fine!r}")
     solver = solver or LPSolver()
     sol = solve(system, path, planner=planner, gridpoints=gridpoints, force_limit=force_limit,
-                moment_limit=moment_limit, elbow=elbow, solver=solver)
+                moment_limit=moment_limit, elbow=elbow, solver=solver, limits=limits)
     t2 = time.perf_counter()
     profile = sol.profile
     if profile.mvc is None:

@@ -6,17 +6,22 @@ re-evaluated there by inverse dynamics along the path (new Pinocchio calls at th
 samples, not interpolated coefficients). For the pair, whose torques are not unique, the
 torque distribution at each segment end is the one with the smallest largest |row|/bound
 (an LP), linearly blended along the segment and projected back onto the equations of motion.
+
+The check judges the TRUE bounds, not the planner's rows: motors by |tau|/T (peak) or
+|tau|/T + |v|/w (the linear envelope itself, not its tangent cuts), joint speeds |q'|/v and
+accelerations |q''|/a from the motion at the fine samples (`check_row_names`).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from torus_bench.errors import LimitViolation, TorusBenchError
 from torus_bench.model.system import System
 from torus_bench.paths.path import WorkpiecePath
+from torus_bench.planning.limits import MotionLimits, envelope_ratio, joint_samples
 from torus_bench.planning.lp import LPSolver
 from torus_bench.planning.planners.base import PhaseProfile, minimax_ratios
 from torus_bench.planning.problem import Bounds, PathDynamics, path_dynamics
@@ -36,6 +41,9 @@ class Trajectory:
     arm_q: per arm (M, 3) angles theta, phi, psi [rad]; tau (M, p) [N m]; grip (M, 3 h):
     (fx [N], fz [N], m [N m]) per hand on the bar; ratios (M, r) |row|/bound of the bounded
     rows named `row_names`; active_count (M,) number of rows within ACTIVE_TOL of their bound.
+    joint_qd, joint_qdd (M, 3 per arm): speed [rad/s] and acceleration [rad/s^2] of every joint
+    in `limits.joints` order (the pair's passive right wrist included); motor_speed (M, p)
+    [rad/s] = B^T q'. `limits`: the joint limits, motor model and boundary speeds planned for.
     """
 
     planner: str
@@ -68,6 +76,31 @@ class Trajectory:
     solve_time: float
     timings: dict[str, float] = field(default_factory=dict)
     info: dict[str, object] = field(default_factory=dict)
+    joint_qd: np.ndarray | None = None
+    joint_qdd: np.ndarray | None = None
+    motor_speed: np.ndarray | None = None
+
+    @property
+    def limits(self) -> MotionLimits:
+        return self.bounds.motion_limits(self.system)
+
+    @property
+    def peak_joint_speed(self) -> np.ndarray:
+        """Largest |q_j'| per joint over the fine grid [rad/s], `limits.joints` order."""
+        return np.max(np.abs(self.joint_qd), axis=0)
+
+    @property
+    def peak_joint_acceleration(self) -> np.ndarray:
+        """Largest |q_j''| per joint over the fine grid [rad/s^2]."""
+        return np.max(np.abs(self.joint_qdd), axis=0)
+
+    @property
+    def max_joint_speed(self) -> float:
+        return float(np.max(self.peak_joint_speed))
+
+    @property
+    def max_joint_acceleration(self) -> float:
+        return float(np.max(self.peak_joint_acceleration))
 
     @property
     def max_torque_ratio(self) -> float:
@@ -95,14 +128,19 @@ class Trajectory:
         """|row| / bound (M, r) recomputed from the torques and grip wrenches this trajectory
         carries, rows in `row_names` order (the order of problem.path_dynamics). At build time
         it equals `ratios`; a trajectory whose tau or grip were changed afterwards is judged
-        by what it now commands, not by the stored ratios."""
-        cols = [np.abs(self.tau) / self.bounds.torque_limits]
+        by what it now commands, not by the stored ratios. Motors against their TRUE envelope,
+        joints against their speed and acceleration limits (see check_row_names)."""
+        lim = self.limits
+        cols = [envelope_ratio(self.tau, self.motor_speed, self.bounds.torque_limits, lim)]
         limits = (self.bounds.force_limit, self.bounds.force_limit, self.bounds.moment_limit)
         for comp, limit in enumerate(limits):
             if limit is None:
                 continue
             for h in range(len(self.hands)):
                 cols.append(np.abs(self.grip[:, 3 * h + comp:3 * h + comp + 1]) / limit)
+        vel, acc = np.isfinite(lim.velocity), np.isfinite(lim.acceleration)
+        cols.append(np.abs(self.joint_qd[:, vel]) / lim.velocity[vel])
+        cols.append(np.abs(self.joint_qdd[:, acc]) / lim.acceleration[acc])
         return np.hstack(cols)
 
     @property
@@ -195,19 +233,39 @@ def build_trajectory(system: System, path: WorkpiecePath, pd: PathDynamics, rows
         z = z_ux
     tau = fd.torques(z)
     grip = fd.grips(z)
-    ratios = fd.ratios(z)
     qd = fd.q_s * sd_f[:, None]
     qdd = fd.q_s * u_f[:, None] + fd.q_ss * x_f[:, None]
     arm_q = {arm: v[0] for arm, v in fd.arm_q.items()}
     arm_qd = {arm: v[1] * sd_f[:, None] for arm, v in fd.arm_q.items()}
+    _, jq_s, jq_ss = joint_samples(fd.arm_q, system.arms)
+    joint_qd = jq_s * sd_f[:, None]
+    joint_qdd = jq_s * u_f[:, None] + jq_ss * x_f[:, None]
     d = 3  # degrees of freedom: an arm has 3 joints, the closed pair 5 joints - 2 loop rows
     traj = Trajectory(
         planner=profile.planner, system=system.name, payload=system.payload, bounds=bounds,
         gridpoints=s_grid.size, duration=float(t_grid[-1]), grid_s=s_grid, grid_x=x_grid,
         grid_u=u_grid, mvc=profile.mvc, t=t_f, s=s_f, sd=sd_f, sdd=u_f, q=fd.q, qd=qd, qdd=qdd,
-        arm_q=arm_q, arm_qd=arm_qd, tau=tau, grip=grip, ratios=ratios, row_names=fd.row_names,
+        arm_q=arm_q, arm_qd=arm_qd, tau=tau, grip=grip, ratios=np.zeros((s_f.size, 0)),
+        row_names=check_row_names(system.actuator_names, system.arms, bounds, system.name),
         actuators=fd.actuators, hands=fd.hands,
         min_active_theory=1 + system.n_actuators - d, fine=fine, solve_time=solve_time,
-        timings=dict(timings or {}), info=dict(profile.info),
+        timings=dict(timings or {}), info=dict(profile.info), joint_qd=joint_qd,
+        joint_qdd=joint_qdd, motor_speed=qd @ system.B,
     )
-    return traj
+    return replace(traj, ratios=traj.bound_ratios())
+
+
+def check_row_names(actuators: tuple[str, ...], hands: tuple[str, ...], bounds: Bounds,
+                    system: str) -> tuple[str, ...]:
+    """Names of the fine check's columns (Trajectory.bound_ratios): motors, grip rows, joint
+    speeds, joint accelerations."""
+    lim = bounds.motion_limits(system)
+    motor = "torque envelope" if lim.linear else "torque"
+    names = [f"{a} {motor}" for a in actuators]
+    for comp, limit in ((0, bounds.force_limit), (1, bounds.force_limit), (2, bounds.moment_limit)):
+        if limit is not None:
+            names += [f"{hand} grip {('fx', 'fz', 'm')[comp]}" for hand in hands]
+    names += [f"{j} speed" for j, v in zip(lim.joints, lim.velocity, strict=True) if np.isfinite(v)]
+    names += [f"{j} acceleration" for j, a in zip(lim.joints, lim.acceleration, strict=True)
+              if np.isfinite(a)]
+    return tuple(names)

@@ -75,7 +75,7 @@ class CoppPlanner(Planner):
         t0 = time.perf_counter()
         poly = polygons(pd)
         t_proj = time.perf_counter() - t0
-        problem = copp.solver.topp2_ra.Problem(constraints(poly), (0, pd.n - 1), (0.0, 0.0))
+        problem = copp.solver.topp2_ra.Problem(constraints(poly), (0, pd.n - 1), (pd.x_start, pd.x_end))
         return poly, problem, t_proj
 
     def _fail(self, pd: PathDynamics, rows: SegmentRows, exc: Exception) -> Exception:
@@ -96,7 +96,7 @@ class CoppPlanner(Planner):
         if a.shape != (pd.n,) or not np.all(np.isfinite(a)):
             raise SolverError(f"copp returned a profile of shape {a.shape} with non-finite values")
         x = np.maximum(a, 0.0)
-        x[0] = x[-1] = 0.0
+        x[0], x[-1] = pd.x_start, pd.x_end
         u = np.diff(x) / (2.0 * np.diff(pd.s))
         info = {"polygon_rows": poly.count,
                 "timings": {"projection": t_proj, "copp": t2 - t1}}
@@ -110,9 +110,10 @@ class CoppPlanner(Planner):
         except copp.CoppError as exc:
             raise self._fail(pd, rows, exc) from exc
         lo, hi = np.asarray(reach.a_min), np.asarray(reach.a_max)
-        if lo[0] > 0.0:
+        if not lo[0] * (1.0 - 1e-9) <= pd.x_start <= hi[0] * (1.0 + 1e-9):
             raise infeasible(pd, rows, 0, self, self.solver,
-                             f"copp: cannot start from rest: s'^2 in [{lo[0]:.4g}, {hi[0]:.4g}]")
+                             f"copp: cannot start at s'^2 = {pd.x_start:.4g}: s'^2 in "
+                             f"[{lo[0]:.4g}, {hi[0]:.4g}]")
         halted = np.flatnonzero(hi[1:-1] <= 0.0)
         if halted.size:
             i = int(halted[0]) + 1

@@ -143,7 +143,7 @@ class IntegrationPlanner(Planner):
         mvc = maximum_velocity_curve(rows, self.solver)
         # 2. backward from the goal; +inf where the backward curve could not get (it hit the MVC)
         back = np.full(n_seg + 1, np.inf)
-        back[-1] = 0.0
+        back[-1] = pd.x_end  # boundary speed at the goal (0: rest)
         for i in range(n_seg - 1, -1, -1):
             xi = self._back_step(rows, i, back[i + 1])
             if xi is None:
@@ -151,6 +151,7 @@ class IntegrationPlanner(Planner):
             back[i] = xi
         # 3. forward with switching points
         x = np.zeros(n_seg + 1)
+        x[0] = pd.x_start  # boundary speed at the start (0: rest)
         switches: list[dict[str, object]] = []
         self._cand: tuple[np.ndarray, np.ndarray] | None = None  # computed when first needed
         i = 0
@@ -177,9 +178,7 @@ class IntegrationPlanner(Planner):
                 raise infeasible(pd, rows, i, self, self.solver,
                                  f"the maximum-acceleration curve is stuck at s = {pd.s[i]:.4f}")
             i = self._switch(pd, rows, x, i, switches)
-        else:
-            x[-1] = 0.0
-        x[-1] = 0.0
+        x[-1] = pd.x_end
         u = np.diff(x) / (2.0 * rows.delta)
         return PhaseProfile(self.name, pd.s.copy(), x, u, mvc=mvc,
                        info={"switching_points": switches, "backward_curve": back})

@@ -1,10 +1,10 @@
 """Planner `ra`: reachability analysis (TOPP-RA) with lifted LPs in (u, x, y) solved by ProxSuite.
 
 Backward pass: the controllable sets K_i = [lo_i, hi_i] of x = s'^2 from which the goal
-(x = 0 at s_end) can be reached: two LPs per segment (min and max x subject to the segment's
-bounds and x + 2 d u in K_i+1). Forward pass: from x_0 = 0, the greedy largest u that keeps
-x_i+1 in K_i+1. One ProxSuite QP object is reused per LP shape; every answer is verified and
-doubtful feasibility settled by a phase-1 LP (see torus_bench.planning.lp).
+(x = x_end at s_end, 0 for rest) can be reached: two LPs per segment (min and max x subject to
+the segment's bounds and x + 2 d u in K_i+1). Forward pass: from x_0 = x_start, the greedy
+largest u that keeps x_i+1 in K_i+1. One ProxSuite QP object is reused per LP shape; every
+answer is verified and doubtful feasibility settled by a phase-1 LP (see torus_bench.planning.lp).
 """
 
 from __future__ import annotations
@@ -49,6 +49,7 @@ class ReachabilityPlanner(Planner):
         nz = 2 + 2 * rows.k
         lo = np.zeros(n_seg + 1)
         hi = np.zeros(n_seg + 1)
+        lo[-1] = hi[-1] = pd.x_end  # boundary speed at the goal (0: rest)
         lb = np.full(nz, -INF)
         ub = np.full(nz, INF)
         lb[1], ub[1] = 0.0, X_CAP
@@ -79,9 +80,10 @@ class ReachabilityPlanner(Planner):
                 x_lo = 0.0  # LP round-off around a true zero: rest is in K_i, checked exactly
             hi[i] = max(x_lo, x_hi * (1.0 - SHRINK))
             lo[i] = min(hi[i], x_lo * (1.0 + SHRINK))
-        if lo[0] > 0.0:
+        if not lo[0] * (1.0 - 2.0 * SHRINK) <= pd.x_start <= hi[0] * (1.0 + 2.0 * SHRINK):
+            start = "from rest" if pd.x_start == 0.0 else f"at s' = {pd.x_start ** 0.5:.6g} 1/s"
             raise infeasible(pd, rows, 0, self, solver,
-                             f"cannot start from rest: controllable speeds at s_start are "
+                             f"cannot start {start}: controllable speeds at s_start are "
                              f"s'^2 in [{lo[0]:.4g}, {hi[0]:.4g}]")
         halted = np.flatnonzero(hi[1:-1] <= 0.0)
         if halted.size:  # only rest is controllable there: the motion would stop for good
@@ -97,6 +99,7 @@ class ReachabilityPlanner(Planner):
         n_seg = rows.n_segments
         nz = 2 + 2 * rows.k
         x = np.zeros(n_seg + 1)
+        x[0] = min(max(pd.x_start, lo[0]), hi[0])  # boundary speed (within the LP's shrink)
         u = np.zeros(n_seg)
         nzf = nz - 1  # forward LP: x_i is fixed, variables (u, y_a, y_b)
         lbf = np.full(nzf, -INF)
@@ -119,7 +122,7 @@ class ReachabilityPlanner(Planner):
             u[i] = res.z[0]
             x[i + 1] = min(max(x[i] + 2.0 * rows.delta[i] * u[i], lo[i + 1]), hi[i + 1])
             u[i] = (x[i + 1] - x[i]) / (2.0 * rows.delta[i])
-        x[-1] = 0.0
+        x[-1] = pd.x_end
         u[-1] = (x[-1] - x[-2]) / (2.0 * rows.delta[-1])
         return PhaseProfile(self.name, pd.s.copy(), x, u,
                        info={"controllable_lo": lo, "controllable_hi": hi})

@@ -65,7 +65,8 @@ class ToppraPlanner(Planner):
         path = toppra.SplineInterpolator(pd.s, pd.q)
         inst = toppra.algorithm.TOPPRA([PolygonConstraint(poly)], path, gridpoints=pd.s,
                                        solver_wrapper="seidel")
-        sdd, sd, _, K = inst.compute_parameterization(0.0, 0.0, return_data=True)
+        sdd, sd, _, K = inst.compute_parameterization(pd.x_start ** 0.5, pd.x_end ** 0.5,
+                                                      return_data=True)
         t2 = time.perf_counter()
         code = inst.problem_data.return_code
         if code != ParameterizationReturnCode.Ok or sd is None:
@@ -73,7 +74,7 @@ class ToppraPlanner(Planner):
             raise infeasible(pd, rows, i, self, self.solver,
                              f"toppra: {code.value} (gave up at s = {pd.s[i]:.4f})")
         x = np.asarray(sd, dtype=float) ** 2
-        x[-1] = 0.0
+        x[-1] = pd.x_end
         u = np.diff(x) / (2.0 * np.diff(pd.s))
         info = {"controllable_lo": K[:, 0], "controllable_hi": K[:, 1], "polygon_rows": poly.count,
                 "toppra_sdd": np.asarray(sdd, dtype=float),
