@@ -142,9 +142,8 @@ def test_start_speed_below_mvc_but_not_controllable(case1: WorkpiecePath) -> Non
     """Fast enough to be held at s = 0 but too fast to stop by the end: no planner plans it."""
     from torus_bench.planning.lp import LPSolver
     from torus_bench.planning.planners.base import maximum_velocity_curve
-    from torus_bench.planning.segments import segment_rows
-
     from torus_bench.planning.planners.ra import ReachabilityPlanner
+    from torus_bench.planning.segments import segment_rows
 
     case3 = load_path(repo_root() / "validation" / "paths" / "case3.toml")
     system = build_system("left", 4.5)

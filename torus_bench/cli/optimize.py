@@ -17,7 +17,7 @@ import sys
 
 from torus_bench.cli.exits import EXIT_INFEASIBLE
 from torus_bench.cli.exits import EXIT_OK as EXIT_FEASIBLE
-from torus_bench.cli.options import add_problem_options
+from torus_bench.cli.options import add_problem_options, limit_spec
 from torus_bench.cli.progress import progress_bar
 from torus_bench.report.files import json_safe
 
@@ -65,12 +65,12 @@ def _run(args: argparse.Namespace) -> int:
     payload = check_payload(args.payload)
     path = load_path(args.file)
     system = build_system(args.system, payload)
-    Bounds.for_system(system, args.force_limit)
+    limits = Bounds.for_system(system, args.force_limit, limits=limit_spec(args)).limits
     progress = progress_bar("optimize", args.quiet)
     try:
         res = optimize_path(system, path, payload, force_limit=args.force_limit,
                             planner=args.planner, gridpoints=args.gridpoints, method=args.method,
-                            budget=args.budget, progress=progress)
+                            budget=args.budget, progress=progress, limits=limits)
     except InfeasibleError as exc:
         out = {"feasible": False, "system": system.name, "payload": payload, "path": args.file,
                "message": str(exc)}
@@ -87,6 +87,7 @@ def _run(args: argparse.Namespace) -> int:
         "feasible": True, "path": args.file, **res.as_dict(),
         "replanned_duration": checks[0].duration,
         "replans": [c.as_dict() for c in checks], "out": None,
+        "limits": None if limits is None else limits.as_dict(),
     }
     if args.out:
         from torus_bench.report.optimize import write_outputs

@@ -23,3 +23,51 @@ def add_problem_options(p: argparse.ArgumentParser, *, gridpoints: int, planner:
                    help=planner_help)
     p.add_argument("--gridpoints", type=int, default=gridpoints, metavar="N",
                    help=f"grid points along the path (default {gridpoints})")
+    add_limit_options(p)
+
+
+def add_limit_options(p: argparse.ArgumentParser) -> None:
+    """--joint-velocity-limit, --joint-acceleration-limit, --start-speed, --end-speed,
+    --motor-model, --no-load-speed (defaults: the system's robots/mjcf/<folder>/limits.toml)."""
+    from torus_bench.model.limits import MOTOR_MODELS
+
+    p.add_argument("--joint-velocity-limit", metavar="V", default=None,
+                   help="|joint speed| <= V [rad/s]: one value for every joint or a comma list "
+                        "in the system's joint order (theta, phi, psi per arm; the pair's six "
+                        "include the passive right wrist); inf = none")
+    p.add_argument("--joint-acceleration-limit", metavar="A", default=None,
+                   help="|joint acceleration| <= A [rad/s^2], one value or a comma list as above")
+    p.add_argument("--start-speed", type=float, default=0.0, metavar="SD",
+                   help="path speed s' at the start [1/s] (default 0: from rest)")
+    p.add_argument("--end-speed", type=float, default=0.0, metavar="SD",
+                   help="path speed s' at the end [1/s] (default 0: to rest)")
+    p.add_argument("--motor-model", choices=MOTOR_MODELS, default=None,
+                   help="peak: constant torque limits; linear: |tau| <= T (1 - |speed|/W), a DC "
+                        "motor with back-EMF (default: the system's limits.toml, peak)")
+    p.add_argument("--no-load-speed", metavar="W", default=None,
+                   help="linear motors: no-load speed W [rad/s], one value or a comma list per "
+                        "motor (default: the documented guesses in the system's limits.toml)")
+
+
+def _numbers(option: str, text: str | None) -> float | tuple[float, ...] | None:
+    from torus_bench.errors import LimitError
+
+    if text is None:
+        return None
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        raise LimitError(f"{option} must be a number or comma-separated numbers, got {text!r}") from None
+    return values[0] if len(values) == 1 else values
+
+
+def limit_spec(args: argparse.Namespace):
+    """The LimitSpec the options ask for (checked; lengths are checked against the system)."""
+    from torus_bench.planning.limits import LimitSpec
+
+    return LimitSpec(joint_velocity=_numbers("--joint-velocity-limit", args.joint_velocity_limit),
+                     joint_acceleration=_numbers("--joint-acceleration-limit",
+                                                 args.joint_acceleration_limit),
+                     motor_model=args.motor_model,
+                     no_load_speed=_numbers("--no-load-speed", args.no_load_speed),
+                     start_speed=args.start_speed, end_speed=args.end_speed)

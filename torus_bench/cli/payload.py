@@ -15,7 +15,7 @@ import sys
 
 from torus_bench.cli.exits import EXIT_BAD_INPUT, EXIT_INFEASIBLE
 from torus_bench.cli.exits import EXIT_OK as EXIT_FEASIBLE
-from torus_bench.cli.options import add_problem_options
+from torus_bench.cli.options import add_problem_options, limit_spec
 from torus_bench.cli.progress import progress_bar
 from torus_bench.report.files import json_safe
 
@@ -53,14 +53,16 @@ def _run(args: argparse.Namespace) -> int:
         raise LimitError(f"--tol must be > 0 kg, got {args.tol!r}")
     path = load_path(args.file)
     system = build_system(args.system)
-    Bounds.for_system(system, args.force_limit)  # bad bounds are bad input, before any work
+    # bad bounds are bad input, before any work
+    limits = Bounds.for_system(system, args.force_limit, limits=limit_spec(args)).limits
     progress = progress_bar("payload", args.quiet)
     if progress:
         progress(0, None, f"payload search: {system.name} on {path.name}, planner {args.planner}, "
                  f"N = {args.gridpoints}")
     try:
         res = max_payload(system, path, args.force_limit, planner=args.planner,
-                          gridpoints=args.gridpoints, tol_kg=args.tol, progress=progress)
+                          gridpoints=args.gridpoints, tol_kg=args.tol, progress=progress,
+                          limits=limits)
     except InfeasibleError as exc:
         out = {"feasible": False, "system": system.name, "path": args.file,
                "max_payload": None, "max_payload_lb": None, "limiting_s": exc.s_star,

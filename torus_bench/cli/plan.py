@@ -17,7 +17,7 @@ import sys
 from typing import TYPE_CHECKING
 
 from torus_bench.cli.exits import EXIT_INFEASIBLE, EXIT_OK
-from torus_bench.cli.options import add_problem_options
+from torus_bench.cli.options import add_problem_options, limit_spec
 from torus_bench.errors import LimitError
 from torus_bench.report.files import json_safe
 
@@ -82,6 +82,12 @@ def feasible_summary(traj: Trajectory) -> dict[str, object]:
         "within_limits": traj.max_ratio <= 1.0 + CHECK_TOL,
         "check_tolerance": CHECK_TOL,
         "torque_ratio_per_motor": per_motor,
+        "max_joint_speed": traj.max_joint_speed,
+        "max_joint_acceleration": traj.max_joint_acceleration,
+        "joint_speed_per_joint": dict(zip(traj.limits.joints, traj.peak_joint_speed.tolist(), strict=True)),
+        "joint_acceleration_per_joint": dict(zip(traj.limits.joints,
+                                                 traj.peak_joint_acceleration.tolist(), strict=True)),
+        "motor_refinement": traj.info.get("motor_refinement"),
         "stuck_at": None,
         "blocking_bounds": [],
         "saturated_fraction": traj.saturated_fraction,
@@ -102,6 +108,8 @@ def infeasible_summary(exc: InfeasibleError, solve_time: float) -> dict[str, obj
         "max_force_ratio": None,
         "max_ratio": None,
         "within_limits": None,
+        "max_joint_speed": None,
+        "max_joint_acceleration": None,
         "stuck_at": exc.s_star,
         "blocking_bounds": list(exc.bounds),
         "saturated_fraction": None,
@@ -119,20 +127,23 @@ def _run(args: argparse.Namespace) -> int:
     from torus_bench.planning.solve import plan
 
     limits = parse_torque_limits(args.torque_limits)
+    spec = limit_spec(args)
     path = load_path(args.file)
     system = build_system(args.system, args.payload, gravity=args.gravity, torque_limits=limits)
+    motion = spec.resolve(system.name)  # bad limits are bad input, before any work
     solver = LPSolver()
     settings: dict[str, object] = {
         "path_file": args.file, "path_name": path.name, "system": system.name,
         "payload": system.payload, "gravity": system.gravity,
         "torque_limits": system.torque_limits.tolist(),
         "force_limit": args.force_limit, "planner": args.planner, "gridpoints": args.gridpoints,
+        **motion.as_dict(),
     }
     t0 = time.perf_counter()
     traj: Trajectory | None = None
     try:
         traj = plan(system, path, planner=args.planner, gridpoints=args.gridpoints,
-                    force_limit=args.force_limit, solver=solver)
+                    force_limit=args.force_limit, solver=solver, limits=motion)
     except InfeasibleError as exc:
         result = infeasible_summary(exc, time.perf_counter() - t0)
     else:
@@ -143,6 +154,8 @@ def _run(args: argparse.Namespace) -> int:
         "gridpoints": args.gridpoints, **result,
         "path": args.file, "path_name": path.name, "gravity": system.gravity,
         "torque_limits": system.torque_limits.tolist(), "force_limit": args.force_limit,
+        "start_speed": motion.start_speed, "end_speed": motion.end_speed,
+        "motor_model": motion.motor_model, "limits": motion.as_dict(),
         "lp": solver.stats.as_dict(), "out": None,
     }
     if args.out:
@@ -174,6 +187,17 @@ def print_summary(summary: dict[str, object], traj: Trajectory | None) -> None:
     print(f"  solve time   {traj.solve_time:.3f} s (dynamics {t.get('dynamics', math.nan):.3f} s, "
           f"planner {t.get('planner', math.nan):.3f} s; fine-grid check "
           f"{t.get('check', math.nan):.3f} s)")
+    lim = traj.limits
+    if lim.start_speed or lim.end_speed:
+        print(f"  boundary     s' = {lim.start_speed:g} 1/s at the start, {lim.end_speed:g} 1/s at the end")
+    if lim.linear:
+        ref = traj.info.get("motor_refinement") or {}
+        print(f"  motors       linear torque-speed envelope, no-load speeds "
+              f"{', '.join(f'{w:g}' for w in lim.no_load_speed)} rad/s ({ref.get('plans')} plans)")
+    print(f"  {'joint':<14} {'max speed':>11} {'limit':>8} {'max accel':>10} {'limit':>8}")
+    for j, name in enumerate(lim.joints):
+        print(f"  {name:<14} {traj.peak_joint_speed[j]:>11.4g} {lim.velocity[j]:>8.4g} "
+              f"{traj.peak_joint_acceleration[j]:>10.4g} {lim.acceleration[j]:>8.4g}")
     print(f"  {'motor':<14} {'limit [N m]':>11} {'max |tau|':>10} {'ratio':>8}")
     for k, name in enumerate(traj.actuators):
         peak = float(abs(traj.tau[:, k]).max())

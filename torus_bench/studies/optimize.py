@@ -66,6 +66,7 @@ class OptimizeResult:
     elapsed: float  # [s] wall time
     best_history: tuple[float, ...] = field(repr=False)  # best duration after each call
     message: str = ""
+    limits: object = None  # the LimitSpec/MotionLimits optimised with (None: system defaults)
 
     @property
     def reduction(self) -> float:
@@ -100,11 +101,13 @@ class _BudgetSpent(Exception):
 class _Objective:
     def __init__(self, system: System, path: BSplinePath, *, planner: str, gridpoints: int,
                  force_limit: float | None, budget: int, progress: Progress | None,
+                 limits: object = None,
                  method: str) -> None:
         self.system, self.path = system, path
         self.cp0 = np.asarray(path.control_points, dtype=float)
         self.n_interior = self.cp0.shape[0] - 2
-        self.kwargs = dict(planner=planner, gridpoints=gridpoints, force_limit=force_limit)
+        self.kwargs = dict(planner=planner, gridpoints=gridpoints, force_limit=force_limit,
+                           limits=limits)
         self.budget, self.progress, self.method = budget, progress, method
         self.cache: dict[bytes, float] = {}
         self.calls = 0
@@ -185,8 +188,8 @@ def _run_method(obj: _Objective, method: str, n: int) -> str:
 def optimize_path(system: str | System, path: BSplinePath, payload: float, *,
                   force_limit: float | None = None, planner: str | None = None,
                   gridpoints: int = DEFAULT_GRIDPOINTS, method: str = DEFAULT_METHOD,
-                  budget: int = DEFAULT_BUDGET, progress: Progress | None = None
-                  ) -> OptimizeResult:
+                  budget: int = DEFAULT_BUDGET, progress: Progress | None = None,
+                  limits: object = None) -> OptimizeResult:
     """Minimise the duration of `system` carrying `payload` [kg] over the interior control
     points of `path`. Raises InfeasibleError when the initial path cannot carry the payload."""
     if method not in METHODS:
@@ -202,7 +205,8 @@ def optimize_path(system: str | System, path: BSplinePath, payload: float, *,
     saved = sysm.payload
     sysm.set_payload(payload)
     obj = _Objective(sysm, path, planner=planner, gridpoints=int(gridpoints),
-                     force_limit=force_limit, budget=int(budget), progress=progress, method=method)
+                     force_limit=force_limit, budget=int(budget), progress=progress, method=method,
+                     limits=limits)
     try:
         obj(np.zeros(3 * obj.n_interior))  # the initial path: raises if it is infeasible
         message = _run_method(obj, method, 3 * obj.n_interior)
@@ -226,7 +230,7 @@ def optimize_path(system: str | System, path: BSplinePath, payload: float, *,
         gridpoints=int(gridpoints), method=method, initial_path=path, path=best,
         initial_duration=obj.initial, duration=min(obj.best, obj.initial),
         evaluations=obj.calls, rejected=obj.rejected, elapsed=time.perf_counter() - obj.t0,
-        best_history=tuple(obj.best_history), message=message,
+        best_history=tuple(obj.best_history), message=message, limits=limits,
     )
 
 
@@ -271,7 +275,7 @@ def replan(result: OptimizeResult, *, planner: str | None = None,
     sysm.set_payload(result.payload)
     try:
         traj = plan(sysm, path, planner=planner, gridpoints=result.gridpoints,
-                    force_limit=result.force_limit)
+                    force_limit=result.force_limit, limits=result.limits)  # type: ignore[arg-type]
     finally:
         sysm.set_payload(saved)
     return Replan(planner, result.gridpoints, traj.duration, traj.max_ratio,

@@ -157,10 +157,10 @@ def _capacity_lp(a0: np.ndarray, a1: np.ndarray, Py: np.ndarray) -> tuple[float,
 def static_capacity(system: System, path: WorkpiecePath, *, gridpoints: int = DEFAULT_GRIDPOINTS,
                     force_limit: float | None = None, moment_limit: float | None = None,
                     elbow: dict[str, int] | None = None, s: np.ndarray | None = None,
-                    family: PayloadFamily | None = None) -> StaticCapacity:
+                    family: PayloadFamily | None = None, limits: object = None) -> StaticCapacity:
     """Static holding capacity [kg] at each pose of `path` (grid of `gridpoints`, or `s`, or
     the grid of `family`, whose dynamics are then used)."""
-    bounds = Bounds.for_system(system, force_limit, moment_limit)
+    bounds = Bounds.for_system(system, force_limit, moment_limit, limits)  # type: ignore[arg-type]
     if family is not None:
         s = family.s
     s = path.grid(int(gridpoints)) if s is None else path.check_s(s)
@@ -223,6 +223,7 @@ class PayloadResult:
     static_ends_kg: float  # the smaller capacity of the two end poses (at rest there)
     history: tuple[Evaluation, ...] = field(repr=False)
     search_time: float = 0.0  # [s] wall time of the whole search, statics included
+    limits: dict[str, object] | None = None  # MotionLimits.as_dict() searched with
 
     @property
     def max_payload_lb(self) -> float:
@@ -249,6 +250,7 @@ class PayloadResult:
         return {
             "system": self.system, "path_name": self.path_name, "planner": self.planner,
             "gridpoints": self.gridpoints, "force_limit": self.force_limit, "tol_kg": self.tol_kg,
+            "limits": self.limits,
             "max_payload": self.max_payload, "max_payload_lb": self.max_payload_lb,
             "infeasible_above": self.infeasible_above,
             "limiting_s": self.limiting_s, "limiting_bounds": list(self.limiting_bounds),
@@ -276,10 +278,11 @@ class _Search:
     def __init__(self, system: System, path: WorkpiecePath, *, planner: str, gridpoints: int,
                  force_limit: float | None, moment_limit: float | None,
                  elbow: dict[str, int] | None, progress: Progress | None,
-                 static: StaticCapacity, family: PayloadFamily | None = None) -> None:
+                 static: StaticCapacity, family: PayloadFamily | None = None,
+                 limits: object = None) -> None:
         self.system, self.path, self.static, self.family = system, path, static, family
         self.kwargs = dict(planner=planner, gridpoints=gridpoints, force_limit=force_limit,
-                           moment_limit=moment_limit, elbow=elbow)
+                           moment_limit=moment_limit, elbow=elbow, limits=limits)
         self.progress = progress
         self.history: list[Evaluation] = []
         self.errors: dict[float, InfeasibleError] = {}
@@ -351,7 +354,8 @@ def max_payload(system: str | System, path: WorkpiecePath, force_limit: float | 
                 planner: str = "ra", gridpoints: int = DEFAULT_GRIDPOINTS,
                 tol_kg: float = DEFAULT_TOL_KG, moment_limit: float | None = None,
                 elbow: dict[str, int] | None = None, progress: Progress | None = None,
-                static: StaticCapacity | None = None, reuse_dynamics: bool = True) -> PayloadResult:
+                static: StaticCapacity | None = None, reuse_dynamics: bool = True,
+                limits: object = None) -> PayloadResult:
     """Largest payload [kg] carried rest to rest along `path` in minimum time, to `tol_kg`.
 
     `system` is a name ('left', 'right', 'pair') or a System (its payload is restored after).
@@ -359,23 +363,30 @@ def max_payload(system: str | System, path: WorkpiecePath, force_limit: float | 
     two Pinocchio passes) and give the verdicts those; False calls path_dynamics per payload.
     Assumes that feasibility is monotone in the payload near the threshold (a heavier bar
     never helps the motors). Raises InfeasibleError if even payload 0 cannot be carried.
+    `limits`: a LimitSpec/MotionLimits (joint limits, motor model, boundary speeds); with the
+    `linear` motor model the verdicts need the tangent refinement of `solve`, so the path
+    dynamics are rebuilt per payload (reuse_dynamics is ignored).
     """
     if not (math.isfinite(tol_kg) and tol_kg > 0):
         raise ValueError(f"tol_kg must be > 0, got {tol_kg!r}")
     t_start = time.perf_counter()
     sysm = build_system(system) if isinstance(system, str) else system
     saved = sysm.payload
+    bounds = Bounds.for_system(sysm, force_limit, moment_limit, limits)  # type: ignore[arg-type]
+    limits = bounds.limits
+    if bounds.motion_limits(sysm.name).linear:
+        reuse_dynamics = False
     try:
         family = None
         if reuse_dynamics:
-            family = PayloadFamily.build(sysm, path, path.grid(int(gridpoints)),
-                                         Bounds.for_system(sysm, force_limit, moment_limit), elbow)
+            family = PayloadFamily.build(sysm, path, path.grid(int(gridpoints)), bounds, elbow)
         if static is None:
             static = static_capacity(sysm, path, gridpoints=gridpoints, force_limit=force_limit,
-                                     moment_limit=moment_limit, elbow=elbow, family=family)
+                                     moment_limit=moment_limit, elbow=elbow, family=family,
+                                     limits=limits)
         search = _Search(sysm, path, planner=planner, gridpoints=gridpoints,
                          force_limit=force_limit, moment_limit=moment_limit, elbow=elbow,
-                         progress=progress, static=static, family=family)
+                         progress=progress, static=static, family=family, limits=limits)
         lo, hi = _bracket(search, static, tol_kg)
         while hi - lo > tol_kg * (1 + 1e-9):
             mid = _grid_round(0.5 * (lo + hi), tol_kg)
@@ -393,7 +404,7 @@ def max_payload(system: str | System, path: WorkpiecePath, force_limit: float | 
             try:
                 duration_at_max = solve(sysm, path, planner=planner, gridpoints=gridpoints,
                                         force_limit=force_limit, moment_limit=moment_limit,
-                                        elbow=elbow).duration
+                                        elbow=elbow, limits=limits).duration
                 break
             except InfeasibleError as exc:
                 if lo <= 0.0:
@@ -411,6 +422,7 @@ def max_payload(system: str | System, path: WorkpiecePath, force_limit: float | 
         static_capacity_kg=static.min_kg, static_capacity_s=static.s_min,
         static_capacity_bounds=static.bounds_min, static_ends_kg=static.ends_kg,
         history=tuple(search.history), search_time=time.perf_counter() - t_start,
+        limits=None if limits is None else limits.as_dict(),
     )
 
 
