@@ -18,6 +18,15 @@ and how far the demand went beyond the limits is kept. The step is split (`mj_st
 Motor limits are the actuators' ctrlrange: the pair's joints carry no actuatorfrcrange, since
 MuJoCo would clamp the SUM of the motors on a joint (see robots/mjcf/README.md).
 
+Motor model `linear` (a DC motor with back-EMF): for the run each actuator becomes a `general`
+one with gainprm = T, biastype affine, biasprm = (0, 0, -T/w) and ctrl in [-1, 1], so MuJoCo
+applies T ctrl - (T/w) v. The controller asks for the torque it wants (feedforward + PD) by
+ctrl = (demand + T v / w) / T, clipped to [-1, 1]: whether the torque was there is decided by
+the simulator's actuator, not by our bound. (The physical motor is asymmetric: braking against
+the motion it can give more than T (1 - |v|/w); the planner's symmetric envelope is the
+conservative side of it.) `ctrl` then logs the torque MuJoCo applied (`actuator_force`), and
+the excess is |demand - applied|.
+
 Grip wrenches from the simulation: the right hand of the pair from the `connect` equality's
 force rows (MuJoCo's force on site1, the bar's right end: the hand's force on the bar) and the
 right wrist motor's torque; the other hand (and a single arm's hand) from the bar's
@@ -120,6 +129,9 @@ class Replay:
     wall_time: float
     gains: Gains | None = None
     info: dict[str, object] = field(default_factory=dict)
+    motor_model: str = "peak"
+    no_load_speed: np.ndarray | None = None
+    qacc: np.ndarray | None = None  # (K-1, nv) MuJoCo's accelerations per step
 
     # --- tracking ---------------------------------------------------------------------
     @property
@@ -165,8 +177,9 @@ class Replay:
 
     # --- torques ----------------------------------------------------------------------
     def excess(self) -> np.ndarray:
-        """Demanded torque beyond the limits, per step and motor [N m] (>= 0)."""
-        return np.maximum(np.abs(self.demand) - self.limits, 0.0)
+        """Demanded torque the motors could not give, per step and motor [N m] (>= 0): beyond
+        the limits (peak), beyond what the back-EMF left (linear)."""
+        return np.abs(self.demand - self.ctrl)
 
     @property
     def torque_excess_max(self) -> float:
@@ -355,21 +368,43 @@ def _check_timestep(system: System, dt: float) -> None:
 
 
 def replay(system: System, traj: Trajectory, *, mode: Mode = "pd", gains: Gains | None = None,
-           timestep: float | None = None) -> Replay:
+           timestep: float | None = None, motor_model: str | None = None,
+           no_load_speed: np.ndarray | list[float] | float | None = None) -> Replay:
     """Simulate `traj` in MuJoCo from its start state, `mode` "open_loop" (planned torques
     only) or "pd" (planned torques + PD, clipped at the motor limits). The system must be the
     one the trajectory was planned for (same name and payload); its planning torque limits do
     not matter here: the motors clip at the model's ctrlrange. `timestep` [s] overrides the
-    model's for this run (at most half the loop closure's solref time constant)."""
+    model's for this run (at most half the loop closure's solref time constant).
+    `motor_model` (default: the one the trajectory was planned with) and `no_load_speed`
+    [rad/s] per motor (default: the trajectory's) choose the motors MuJoCo simulates."""
     limits = _checked_limits(system, traj, mode)
+    model, w = _motor(system, traj, motor_model, no_load_speed)
     if gains is None:
         gains = Gains.uniform(system.n_actuators)
     dt = float(system.mj_model.opt.timestep) if timestep is None else float(timestep)
     _check_timestep(system, dt)
     schedule = _schedule(system, traj, dt)
     tracking_gains = gains if mode == "pd" else None
-    run = _step_loop(system, traj, schedule, limits, tracking_gains)
-    return _outcome(system, traj, mode, schedule, run, limits, tracking_gains)
+    run = _step_loop(system, traj, schedule, limits, tracking_gains, w if model == "linear" else None)
+    return replace(_outcome(system, traj, mode, schedule, run, limits, tracking_gains),
+                   motor_model=model, no_load_speed=w, qacc=run.qacc)
+
+
+def _motor(system: System, traj: Trajectory, model: str | None,
+           no_load_speed: np.ndarray | list[float] | float | None) -> tuple[str, np.ndarray | None]:
+    from torus_bench.errors import UnknownChoiceError
+
+    planned = traj.limits
+    model = model or planned.motor_model
+    if model not in ("peak", "linear"):
+        raise UnknownChoiceError("motor model", model, ("peak", "linear"))
+    if model == "peak":
+        return model, None
+    w = planned.no_load_speed if no_load_speed is None else np.broadcast_to(
+        np.asarray(no_load_speed, dtype=float), (system.n_actuators,)).copy()
+    if w.shape != (system.n_actuators,) or not np.all(np.isfinite(w)) or np.any(w <= 0):
+        raise SimulationError(f"linear motors need a finite no-load speed > 0 per motor, got {w!r}")
+    return model, w
 
 
 def _checked_limits(system: System, traj: Trajectory, mode: str) -> np.ndarray:
@@ -448,7 +483,7 @@ class _Run:
 
 
 def _step_loop(system: System, traj: Trajectory, schedule: _Schedule, limits: np.ndarray,
-               tracking_gains: Gains | None) -> _Run:
+               tracking_gains: Gains | None, no_load_speed: np.ndarray | None = None) -> _Run:
     """Run MuJoCo from the plan's start state over the schedule, with the model's timestep and
     energy flag switched for the run and restored after. Each step is split (mj_step1, set
     ctrl, mj_step2) so that the tracking term sees the state of the step it acts on."""
@@ -479,6 +514,16 @@ def _step_loop(system: System, traj: Trajectory, schedule: _Schedule, limits: np
     m.opt.timestep = dt
     saved_enable = int(m.opt.enableflags)
     m.opt.enableflags = saved_enable | int(mujoco.mjtEnableBit.mjENBL_ENERGY)
+    linear = no_load_speed is not None
+    saved_act = tuple(np.array(a) for a in (m.actuator_gainprm, m.actuator_biastype,
+                                            m.actuator_biasprm, m.actuator_ctrlrange))
+    if linear:  # DC motors with back-EMF: T ctrl - (T / w) v, ctrl in [-1, 1]
+        m.actuator_gainprm[:, 0] = limits
+        m.actuator_biastype[:] = int(mujoco.mjtBias.mjBIAS_AFFINE)
+        m.actuator_biasprm[:, :3] = 0.0
+        m.actuator_biasprm[:, 2] = -limits / no_load_speed
+        m.actuator_ctrlrange[:] = (-1.0, 1.0)
+        lo, hi = -np.ones(p), np.ones(p)
     blowup: str | None = None
     t0 = time.perf_counter()
     step1, step2 = mujoco.mj_step1, mujoco.mj_step2
@@ -511,8 +556,13 @@ def _step_loop(system: System, traj: Trajectory, schedule: _Schedule, limits: np
                 tracking_log[k] = tracking
                 demand = demand + tracking
             demand_log[k] = demand
-            d.ctrl[:] = ctrl_log[k] = np.clip(demand, lo, hi)
+            if linear:
+                d.ctrl[:] = np.clip((demand + limits / no_load_speed * d.actuator_velocity) / limits, lo, hi)
+            else:
+                d.ctrl[:] = ctrl_log[k] = np.clip(demand, lo, hi)
             step2(m, d)  # forces and accelerations of state k, then integrate
+            if linear:
+                ctrl_log[k] = d.actuator_force  # what the motor gave
             qacc_log[k] = d.qacc
             if pair:
                 if d.nefc != 3:
@@ -524,6 +574,9 @@ def _step_loop(system: System, traj: Trajectory, schedule: _Schedule, limits: np
     finally:
         m.opt.enableflags = saved_enable
         m.opt.timestep = saved_timestep
+        for dst, src in zip((m.actuator_gainprm, m.actuator_biastype, m.actuator_biasprm,
+                             m.actuator_ctrlrange), saved_act, strict=True):
+            dst[:] = src
     return _Run(qpos=qpos, qvel=qvel, ctrl=ctrl_log, demand=demand_log, tracking=tracking_log,
                 qacc=qacc_log, loop_force=force_log, energy=energy, last=k, blowup=blowup,
                 warnings=warnings, wall_time=time.perf_counter() - t0)

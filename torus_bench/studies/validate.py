@@ -17,6 +17,14 @@ with at least 1 + p - d active bounds in the plan and in the replay.
 Every suite run also runs a negative control (the profile's `[negative_control]`): a payload
 known to be infeasible, planned with raised torque limits and replayed with the true ones. It
 must FAIL; if it passes, the validator cannot tell and the run fails.
+
+Limits (the profile's `[limits]`: joint speed/acceleration limits, motor model, no-load speeds,
+boundary speeds; schema below) are planned with, the replay runs on the motors the plan was
+made for (`linear`: velocity-biased MuJoCo actuators, so the simulator decides whether the
+torque was there), and the joint speeds and accelerations MuJoCo produced are checked against
+the limits (`joint_limit_ratio`). The `[motor_control]` negative control plans a case with
+`peak` motors and replays it on `linear` ones of the given no-load speeds, where the derating
+binds: it must FAIL too.
 """
 
 from __future__ import annotations
@@ -44,8 +52,10 @@ TOLERANCE_KEYS: dict[str, float] = {
     "plan_ratio": 1.001, "inverse_dynamics_nm": 1e-6, "joint_error_rad": 1e-3,
     "position_error_m": 1e-3, "angle_error_rad": 1e-3, "torque_excess_ratio": 0.01,
     "grip_force_n": 2.0, "grip_force_rel": 0.01, "force_limit_ratio": 1.01,
-    "loop_residual_m": 1e-4, "energy_error": 0.05,
+    "loop_residual_m": 1e-4, "energy_error": 0.05, "joint_limit_ratio": 1.01,
 }
+LIMIT_KEYS = ("joint_velocity_rad_s", "joint_acceleration_rad_s2", "motor_model",
+              "no_load_speed_rad_s", "start_speed", "end_speed")
 
 
 GAIN_SCALINGS: tuple[str, ...] = ("limit", "uniform")
@@ -57,6 +67,16 @@ class NegativeControl:
     system: str
     payload_kg: float
     limit_scale: float
+
+
+@dataclass(frozen=True)
+class MotorControl:
+    """A case planned with peak motors and replayed on linear ones: must FAIL."""
+
+    case: str
+    system: str
+    payload_kg: float
+    no_load_speed: float
 
 
 @dataclass(frozen=True)
@@ -76,6 +96,8 @@ class ValidationProfile:
     tolerance: Mapping[str, float] = field(default_factory=lambda: dict(TOLERANCE_KEYS))
     payloads_kg: Mapping[str, float] = field(default_factory=dict)
     negative_control: NegativeControl | None = None
+    limits: Any = None  # a LimitSpec (None: the systems' defaults)
+    motor_control: MotorControl | None = None
 
     def gains(self, torque_limits: Any) -> Any:
         """PD gains per motor: kp, kd as given ("uniform") or scaled by each motor's limit over
@@ -97,6 +119,8 @@ class ValidationProfile:
                        "kd_nms_per_rad": self.kd, "gain_scaling": self.gain_scaling},
             "tolerance": dict(self.tolerance), "payloads_kg": dict(self.payloads_kg),
             "negative_control": None if nc is None else nc.__dict__.copy(),
+            "limits": None if self.limits is None else self.limits.to_dict(),
+            "motor_control": None if self.motor_control is None else self.motor_control.__dict__.copy(),
         }
 
 
@@ -116,7 +140,16 @@ def load_profile(name_or_file: str | os.PathLike[str]) -> ValidationProfile:
     """Read a profile by name ('paper') or file."""
     file = profile_file(name_or_file)
     top = read_table(file, ProfileError)
-    top.only(("name", "suite", "plan", "replay", "tolerance", "payloads_kg", "negative_control"))
+    top.only(("name", "suite", "plan", "replay", "tolerance", "payloads_kg", "negative_control",
+              "limits", "motor_control"))
+    limits = _limit_spec(top.table("limits", LIMIT_KEYS))
+    mc_t = top.table("motor_control", ("case", "system", "payload_kg", "no_load_speed_rad_s"))
+    motor_control = None
+    if mc_t.data:
+        mc_t.require("case", "system", "payload_kg", "no_load_speed_rad_s")
+        motor_control = MotorControl(str(mc_t.get("case")), str(mc_t.get("system")),
+                                     mc_t.number("payload_kg", positive=True),
+                                     mc_t.number("no_load_speed_rad_s", positive=True))
     plan_t = top.table("plan", ("planner", "gridpoints", "fine"))
     replay_t = top.table("replay", ("timestep_s", "kp_nm_per_rad", "kd_nms_per_rad", "gain_scaling"))
     tol_t = top.table("tolerance", tuple(TOLERANCE_KEYS))
@@ -150,7 +183,38 @@ def load_profile(name_or_file: str | os.PathLike[str]) -> ValidationProfile:
         kd=replay_t.number("kd_nms_per_rad", 120.0),
         gain_scaling=scaling,
         tolerance=tolerance, payloads_kg=payloads, negative_control=control,
+        limits=limits, motor_control=motor_control,
     )
+
+
+def _limit_spec(t: Any) -> Any:
+    """[limits] of a profile or suite case -> LimitSpec (None when empty). Speeds and
+    accelerations: one number or a list per joint; no-load speeds likewise per motor."""
+    from torus_bench.planning.limits import LimitSpec
+
+    if not t.data:
+        return None
+
+    def values(key: str) -> Any:
+        if key not in t:
+            return None
+        v = t.get(key)
+        if isinstance(v, list):
+            if not all(isinstance(x, int | float) and not isinstance(x, bool) for x in v):
+                raise t.fail(f"{key} must be a number or a list of numbers", key)
+            return tuple(float(x) for x in v)
+        return t.number(key, positive=True)
+
+    try:
+        return LimitSpec(joint_velocity=values("joint_velocity_rad_s"),
+                         joint_acceleration=values("joint_acceleration_rad_s2"),
+                         motor_model=t.choice("motor_model", ("peak", "linear"), None)
+                         if "motor_model" in t else None,
+                         no_load_speed=values("no_load_speed_rad_s"),
+                         start_speed=t.number("start_speed", 0.0, minimum=0.0),
+                         end_speed=t.number("end_speed", 0.0, minimum=0.0))
+    except TorusBenchError as exc:
+        raise t.fail(str(exc)) from None
 
 
 # --- cases ----------------------------------------------------------------------------------
@@ -165,12 +229,15 @@ class RunSpec:
     force_limit_n: float | None = None
     limit_scale: float = 1.0
     control: bool = False
+    replay_no_load_speed: float | None = None  # motor control: plan peak, replay linear motors
 
     @property
     def label(self) -> str:
         name = f"{self.case}.{self.system}"
         if self.force_limit_n is not None:
             name += f"_f{self.force_limit_n:g}"
+        if self.replay_no_load_speed is not None:
+            return name + "_motor_control"
         return name + ("_control" if self.control else "")
 
 
@@ -187,6 +254,14 @@ def run_specs(suite: Suite, profile: ValidationProfile) -> list[RunSpec]:
                                               case.force_limited_payload_kg)
             specs.append(RunSpec(case.name, "pair", payload, case.force_limit_n))
     return specs
+
+
+def motor_control_spec(profile: ValidationProfile) -> RunSpec | None:
+    mc = profile.motor_control
+    if mc is None:
+        return None
+    return RunSpec(mc.case, mc.system, mc.payload_kg, None, 1.0, control=True,
+                   replay_no_load_speed=mc.no_load_speed)
 
 
 def control_spec(profile: ValidationProfile) -> RunSpec | None:
@@ -281,8 +356,15 @@ def validate_case(spec: RunSpec, suite_case: SuiteCase, profile: ValidationProfi
         system = build_system(spec.system, spec.payload_kg)
         check_simulable(system)
         path = suite_case.load_path()
+        limits = profile.limits
+        if spec.replay_no_load_speed is not None:  # the motor control plans with peak motors
+            from dataclasses import replace as _replace
+
+            from torus_bench.planning.limits import LimitSpec
+
+            limits = _replace(limits or LimitSpec(), motor_model="peak")
         kwargs = dict(planner=profile.planner, gridpoints=profile.gridpoints,
-                      force_limit=spec.force_limit_n, fine=profile.fine)
+                      force_limit=spec.force_limit_n, fine=profile.fine, limits=limits)
         if spec.limit_scale != 1.0:
             try:
                 plan(system, path, **kwargs)  # type: ignore[arg-type]
@@ -308,6 +390,8 @@ def validate_case(spec: RunSpec, suite_case: SuiteCase, profile: ValidationProfi
             "max_force_n": traj.max_force, "saturated_fraction": traj.saturated_fraction,
             "min_active_theory": traj.min_active_theory, "solve_time_s": traj.solve_time,
             "torque_limits_nm": traj.bounds.torque_limits.tolist(),
+            "max_joint_speed": traj.max_joint_speed,
+            "max_joint_acceleration": traj.max_joint_acceleration, "limits": traj.limits.as_dict(),
         }
         result.checks.append(_check("plan within its bounds", traj.max_ratio, tol["plan_ratio"]))
 
@@ -319,17 +403,20 @@ def validate_case(spec: RunSpec, suite_case: SuiteCase, profile: ValidationProfi
                                     tol["inverse_dynamics_nm"], "N m"))
 
         gains = profile.gains(system.model_torque_limits)
+        motor = {} if spec.replay_no_load_speed is None else {
+            "motor_model": "linear", "no_load_speed": spec.replay_no_load_speed}
         t0 = time.perf_counter()
-        rep = replay(system, traj, mode="pd", gains=gains, timestep=profile.timestep_s)
+        rep = replay(system, traj, mode="pd", gains=gains, timestep=profile.timestep_s, **motor)
         result.timings["replay_pd_s"] = time.perf_counter() - t0
         t0 = time.perf_counter()
-        rep_open = replay(system, traj, mode="open_loop", timestep=profile.timestep_s)
+        rep_open = replay(system, traj, mode="open_loop", timestep=profile.timestep_s, **motor)
         result.timings["replay_open_s"] = time.perf_counter() - t0
         result.replay_tracking, result.replay_open = rep, rep_open
         result.metrics["replay_pd"] = rep.metrics()
         result.metrics["replay_open_loop"] = rep_open.metrics()
         result.metrics["open_loop_drift_rad"] = _finite(rep_open.joint_error_max)
         result.checks += _replay_checks(rep, tol)
+        result.checks += _joint_limit_checks(system, traj, rep, tol)
         result.verdict = PASS if all(c.passed for c in result.checks) else FAIL
     except TorusBenchError as exc:  # SimulationError included
         result.verdict = ERROR
@@ -363,6 +450,34 @@ def _replay_checks(rep: Any, tol: Mapping[str, float]) -> list[Check]:
     return checks
 
 
+def _joint_limit_checks(system: Any, traj: Any, rep: Any, tol: Mapping[str, float]) -> list[Check]:
+    """MuJoCo's joint speeds and accelerations (every limited joint; the pair's passive right
+    wrist psi_r' = theta_l' + phi_l' + psi_l' - theta_r' - phi_r') against the limits."""
+    import numpy as np
+
+    lim = traj.limits
+    if not (np.isfinite(lim.velocity).any() or np.isfinite(lim.acceleration).any()):
+        return []
+
+    def six(v: np.ndarray) -> np.ndarray:
+        if system.name != "pair":
+            return v
+        return np.column_stack([v, v[:, :3].sum(axis=1) - v[:, 3] - v[:, 4]])
+
+    checks = []
+    for what, data, limit in (("speed", six(rep.qvel[:-1]), lim.velocity),
+                              ("acceleration", six(rep.qacc), lim.acceleration)):
+        on = np.isfinite(limit)
+        if on.any():
+            ratio = np.abs(data[:, on]) / limit[on]
+            worst = float(np.max(ratio)) if np.all(np.isfinite(ratio)) else math.inf
+            names = np.array(lim.joints)[on]
+            j = names[int(np.argmax(np.max(ratio, axis=0)))] if math.isfinite(worst) else ""
+            checks.append(_check(f"MuJoCo joint {what} vs limit", worst, tol["joint_limit_ratio"],
+                                 "of limit", detail=f"worst joint {j}"))
+    return checks
+
+
 # --- a suite run ------------------------------------------------------------------------------
 
 
@@ -387,11 +502,13 @@ class SuiteRun:
     control: CaseResult | None
     wall_time: float = 0.0
     out_dir: Path | None = None
+    motor_control: CaseResult | None = None
 
     @property
     def control_ok(self) -> bool:
-        """The negative control failed, as it must (True when there is no control)."""
-        return self.control is None or self.control.verdict == FAIL
+        """The negative controls failed, as they must (True when there is none)."""
+        return ((self.control is None or self.control.verdict == FAIL)
+                and (self.motor_control is None or self.motor_control.verdict == FAIL))
 
     @property
     def passed(self) -> bool:
@@ -405,7 +522,10 @@ class SuiteRun:
             "n_cases": len(self.results), "n_passed": sum(r.passed for r in self.results),
             "cases": [r.to_dict() for r in self.results],
             "negative_control": None if self.control is None else {
-                **self.control.to_dict(), "expected": FAIL, "ok": self.control_ok},
+                **self.control.to_dict(), "expected": FAIL, "ok": self.control.verdict == FAIL},
+            "motor_control": None if self.motor_control is None else {
+                **self.motor_control.to_dict(), "expected": FAIL,
+                "ok": self.motor_control.verdict == FAIL},
             "wall_time_s": self.wall_time, "versions": versions(),
         }
 
@@ -418,19 +538,23 @@ def run_suite(suite: Suite, profile: ValidationProfile, *, progress: Progress | 
     t0 = time.perf_counter()
     specs = run_specs(suite, profile)
     ctrl = control_spec(profile) if with_control else None
-    todo = specs + ([ctrl] if ctrl is not None else [])
+    mctrl = motor_control_spec(profile) if with_control else None
+    todo = specs + [c for c in (ctrl, mctrl) if c is not None]
     results: list[CaseResult] = []
-    control = None
+    control = motor_control = None
     for i, spec in enumerate(todo):
         if progress:
             progress(i, len(todo), spec.label)
         res = validate_case(spec, _suite_case(suite, spec.case), profile)
         if on_case is not None:
             on_case(res)
-        if spec.control:
+        if spec.replay_no_load_speed is not None:
+            motor_control = res
+        elif spec.control:
             control = res
         else:
             results.append(res)
     if progress:
         progress(len(todo), len(todo), "done")
-    return SuiteRun(suite.name, profile, results, control, time.perf_counter() - t0)
+    return SuiteRun(suite.name, profile, results, control, time.perf_counter() - t0,
+                    motor_control=motor_control)
