@@ -284,13 +284,16 @@ def mvc(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, x_cap: float) -> np.ndarr
 
 @njit(cache=True)
 def ra_backward(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, d: np.ndarray, x_cap: float,
-                shrink: float, near_zero: float) -> tuple[np.ndarray, np.ndarray, int, int]:
-    """Controllable sets K_i = [lo_i, hi_i]: (lo, hi, code, index), mirroring
-    ReachabilityPlanner.controllable_sets (SHRINK margins, rest snapped to 0 when the lower end
-    is round-off around a feasible rest, 'halt' detection)."""
+                shrink: float, near_zero: float, x_start: float = 0.0, x_end: float = 0.0
+                ) -> tuple[np.ndarray, np.ndarray, int, int]:
+    """Controllable sets K_i = [lo_i, hi_i] of the goal x = x_end: (lo, hi, code, index),
+    mirroring ReachabilityPlanner.controllable_sets (SHRINK margins, rest snapped to 0 when the
+    lower end is round-off around a feasible rest, 'halt' detection, x_start in K_0)."""
     n_seg = d.size
     lo = np.zeros(n_seg + 1)
     hi = np.zeros(n_seg + 1)
+    lo[n_seg] = x_end
+    hi[n_seg] = x_end
     V, W = _scratch(F)
     for i in range(n_seg - 1, -1, -1):
         n = _target_polygon(F, g, cnt, d, i, lo[i + 1], hi[i + 1], x_cap, V, W)
@@ -304,7 +307,7 @@ def ra_backward(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, d: np.ndarray, x_
                 x_lo = 0.0  # round-off around a true zero: rest is in K_i
         hi[i] = max(x_lo, x_hi * (1.0 - shrink))
         lo[i] = min(hi[i], x_lo * (1.0 + shrink))
-    if lo[0] > 0.0:
+    if not lo[0] * (1.0 - 2.0 * shrink) <= x_start <= hi[0] * (1.0 + 2.0 * shrink):
         return lo, hi, RA_NO_START, 0
     for i in range(1, n_seg):
         if hi[i] <= 0.0:
@@ -314,18 +317,21 @@ def ra_backward(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, d: np.ndarray, x_
 
 @njit(cache=True)
 def ra_forward(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, d: np.ndarray, lo: np.ndarray,
-               hi: np.ndarray) -> tuple[np.ndarray, np.ndarray, int, int]:
-    """Greedy forward pass: the largest u that keeps x_i+1 in K_i+1: (x, u, code, index)."""
+               hi: np.ndarray, x_start: float = 0.0, x_end: float = 0.0
+               ) -> tuple[np.ndarray, np.ndarray, int, int]:
+    """Greedy forward pass from x_start: the largest u that keeps x_i+1 in K_i+1:
+    (x, u, code, index)."""
     n_seg = d.size
     x = np.zeros(n_seg + 1)
     u = np.zeros(n_seg)
+    x[0] = min(max(x_start, lo[0]), hi[0])
     for i in range(n_seg):
         ok, ui = _u_pick(F, g, cnt, d, i, x[i], lo[i + 1], hi[i + 1], True)
         if not ok:
             return x, u, RA_LOST, i
         x[i + 1] = min(max(x[i] + 2.0 * d[i] * ui, lo[i + 1]), hi[i + 1])
         u[i] = (x[i + 1] - x[i]) / (2.0 * d[i])
-    x[-1] = 0.0
+    x[-1] = x_end
     u[-1] = (x[-1] - x[-2]) / (2.0 * d[-1])
     return x, u, OK, -1
 

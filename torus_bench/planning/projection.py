@@ -13,6 +13,9 @@ determinants of k x k); when the block has rank k this is that subset's circuit,
 circuit of smaller support appears in some rank-k subset as long as Py has rank k (checked).
 Rank-deficient subsets give a cofactor vector of round-off size: dropped.
 
+Rows that do not involve y at all (joint speed and acceleration limits) are their own strips:
+they are kept out of the subsets (they would only multiply them) and added as they are.
+
 The 2 C(r, k+1) half-planes are then pruned to the polygon's edges by clipping a box, one
 half-plane at a time, vectorised over samples. For k = 0 (a single arm) the rows are the set.
 """
@@ -79,10 +82,12 @@ ENGINES: tuple[str, ...] = ("kernel", "numpy")  # compiled (projection_kernels) 
 
 def circuit_strips(pd: PathDynamics, engine: str = "kernel") -> tuple[np.ndarray, np.ndarray]:
     """All half-planes H z <= h (n, q, 2), (n, q) from the circuits of the rows' y-blocks."""
-    n, r, _ = pd.P.shape
     k = pd.k
-    Pn = pd.P / pd.hi[None, :, None]
-    p0n = pd.p0 / pd.hi[None, :]
+    Pn_all = pd.P / pd.hi[None, :, None]
+    p0n_all = pd.p0 / pd.hi[None, :]
+    y_free = np.all(pd.P[:, :, 2:] == 0.0, axis=(0, 2)) if k > 0 else np.zeros(pd.n_rows, bool)
+    Pn, p0n = Pn_all[:, ~y_free], p0n_all[:, ~y_free]
+    n, r, _ = Pn.shape
     Py = Pn[:, :, 2:]
     Py = Py / np.linalg.norm(Py, axis=1, keepdims=True).clip(min=1e-300)  # y columns: unit size
     if k > 0:
@@ -98,8 +103,21 @@ def circuit_strips(pd: PathDynamics, engine: str = "kernel") -> tuple[np.ndarray
     if engine == "kernel":
         from torus_bench.planning import projection_kernels as pk
 
-        return pk.circuit_strips(np.ascontiguousarray(Pn), np.ascontiguousarray(p0n),
+        H, h = pk.circuit_strips(np.ascontiguousarray(Pn), np.ascontiguousarray(p0n),
                                  np.ascontiguousarray(Py), subsets.astype(np.int64))
+    else:
+        H, h = _circuit_strips_numpy(Pn, p0n, Py, subsets)
+    if y_free.any():  # rows without internal forces (joint limits) are half-planes as they are
+        c_f, d_f = Pn_all[:, y_free, :2], p0n_all[:, y_free]
+        H = np.concatenate([H, np.stack([c_f, -c_f], axis=2).reshape(n, -1, 2)], axis=1)
+        h = np.concatenate([h, np.stack([1.0 - d_f, 1.0 + d_f], axis=2).reshape(n, -1)], axis=1)
+    return H, h
+
+
+def _circuit_strips_numpy(Pn: np.ndarray, p0n: np.ndarray, Py: np.ndarray, subsets: np.ndarray
+                          ) -> tuple[np.ndarray, np.ndarray]:
+    """The numpy reference of projection_kernels.circuit_strips."""
+    n = Pn.shape[0]
     M = Py[:, subsets]  # (n, q, k + 1, k)
     mu = _cofactors(M)
     norms = np.linalg.norm(M, axis=3)  # (n, q, k + 1)
@@ -144,7 +162,7 @@ def project(pd: PathDynamics, engine: str = "kernel") -> Polygons:
         labels, count = pk.edge_rows(H, h)
         edges = [None if c < 0 else labels[i, :c] for i, c in enumerate(count)]
         return _gather(pd.s, H, h, edges)
-    p = pd.T.shape[1]
+    p = pd.n_motor_rows if pd.n_motor_rows is not None else pd.T.shape[1]
     edges = _edge_rows(H, h, first=2 * math.comb(p, pd.k + 1) if p > pd.k else H.shape[1])
     return _gather(pd.s, H, h, edges)
 
