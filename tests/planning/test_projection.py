@@ -98,3 +98,30 @@ def test_static_ratios_by_circuits_equal_the_minimax_lp(pair, suite: str, case: 
     by_lp = minimax_ratios(rows.Cp, rows.up, np.zeros((pd.n, 2)), LPSolver(gap_tol=1e-9))[0]
     assert by_circuits is not None
     np.testing.assert_allclose(by_circuits, by_lp, rtol=1e-7)
+
+
+@pytest.mark.parametrize(("suite", "case"), CASES[:3])
+@pytest.mark.parametrize("force_limit", [None, 200.0])
+def test_minimax_distribution_by_circuits_attains_the_lp_optimum(pair, suite: str, case: str,
+                                                                 force_limit: float | None) -> None:
+    """The pair's torque distribution (the y with the smallest largest |row|/bound at a given
+    (u, x)) from the circuits, with its second stage on the tight rows' affine set: the y it
+    returns attains the minimax LP's optimum to 1e-8, at random (u, x); and no LP was needed."""
+    from torus_bench.planning.lp import LPSolver
+    from torus_bench.planning.planners.base import minimax_by_circuits, minimax_ratios
+    from torus_bench.planning.segments import segment_rows
+
+    path = load_suite(suite).case(case).load_path()
+    pair.set_payload(20.0 if force_limit else 60.0)
+    pd = path_dynamics(pair, path, path.grid(60), Bounds.for_system(pair, force_limit))
+    rows = segment_rows(pd)
+    rng = np.random.default_rng(3)
+    fixed = np.column_stack([rng.uniform(-5.0, 5.0, pd.n), rng.uniform(0.0, 5.0, pd.n)])
+    solver = LPSolver()
+    t, y = minimax_by_circuits(rows.Cp, rows.up, fixed, solver)
+    best, _ = minimax_ratios(rows.Cp, rows.up, fixed, LPSolver(gap_tol=1e-9))
+    z = np.concatenate([fixed, y], axis=1)
+    attained = np.max(np.abs(np.einsum("nrk,nk->nr", rows.Cp, z) + 1.0 - rows.up), axis=1)
+    np.testing.assert_allclose(attained, best, rtol=1e-8)
+    np.testing.assert_allclose(t, best, rtol=1e-8)
+    assert solver.stats.solved + solver.stats.highs == 0

@@ -273,3 +273,102 @@ def capacity_circuits(a0: np.ndarray, a1: np.ndarray, Py: np.ndarray, subsets: n
                         if support[s, a]:
                             binding[i, subsets[s, a]] = True
     return upper, lower, binding
+
+
+@njit(cache=True)
+def minimax_circuits(c: np.ndarray, Py: np.ndarray, subsets: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """min over y of max_j |c_j + Py_j y| per sample, with a y attaining it, from the circuits.
+
+    c (n, r), Py (n, r, k). LP duality: the minimum t equals max over circuits mu (sum |mu| =
+    1) of |mu^T c|. Every circuit attaining t is an optimal dual vertex, so by complementary
+    slackness each row of its support sits at +-t (sign of mu_a mu^T c) in every optimal y:
+    those equations, from all circuits within 1e-9 of t, are solved for y by least squares.
+    Returns (t (n,), y (n, k), ok (n,), tight (n, r), target (n, r)): ok False where the y
+    found does not attain t (the tight rows leave y underdetermined and the minimum-norm choice
+    breaks another row): the caller solves the rest of the problem on the tight rows' affine
+    set (planners.base.minimax_by_circuits)."""
+    n, r = c.shape
+    q, kp1 = subsets.shape
+    k = kp1 - 1
+    t = np.zeros(n)
+    y = np.zeros((n, k))
+    ok = np.zeros(n, dtype=np.bool_)
+    M = np.empty((kp1, max(k, 1)))
+    scratch = np.empty((max(k, 1), max(k, 1)))
+    mus = np.zeros((q, kp1))  # signed, normalised mu of each subset (0: dropped)
+    vals = np.full(q, -1.0)
+    norms = np.empty(kp1)
+    col = np.empty(max(k, 1))
+    targets = np.zeros((n, r))
+    tights = np.zeros((n, r), dtype=np.bool_)
+    target = np.zeros(r)
+    tight = np.zeros(r, dtype=np.bool_)
+    for i in range(n):
+        for cc in range(k):  # column scales (the drop test is relative to unit columns)
+            acc = 0.0
+            for j in range(r):
+                acc += Py[i, j, cc] * Py[i, j, cc]
+            col[cc] = max(np.sqrt(acc), 1e-300)
+        best = -1.0
+        for s in range(q):
+            vals[s] = -1.0
+            for a in range(kp1):
+                acc = 0.0
+                for cc in range(k):
+                    M[a, cc] = Py[i, subsets[s, a], cc] / col[cc]
+                    acc += M[a, cc] * M[a, cc]
+                norms[a] = np.sqrt(acc)
+            big, had, e = 0.0, 0.0, 0.0
+            for a in range(kp1):
+                mus[s, a] = (-1.0 if a % 2 else 1.0) * _minor(M, a, k, scratch)
+                big = max(big, abs(mus[s, a]))
+                e += abs(mus[s, a])
+                prod = 1.0
+                for b in range(kp1):
+                    if b != a:
+                        prod *= norms[b]
+                had = max(had, prod)
+            if not big > DROP_TOL * had:
+                continue
+            v = 0.0
+            for a in range(kp1):
+                mus[s, a] = mus[s, a] / e if abs(mus[s, a]) > DROP_TOL * big else 0.0
+                v += mus[s, a] * c[i, subsets[s, a]]
+            if v < 0:
+                for a in range(kp1):
+                    mus[s, a] = -mus[s, a]
+            vals[s] = abs(v)
+            best = max(best, abs(v))
+        if best < 0:
+            continue
+        t[i] = best
+        tight[:] = False
+        for s in range(q):
+            if vals[s] >= best * (1.0 - 1e-9) - 1e-15:
+                for a in range(kp1):
+                    if mus[s, a] != 0.0:
+                        row = subsets[s, a]
+                        tight[row] = True
+                        target[row] = best if mus[s, a] > 0 else -best
+        m = 0
+        A = np.zeros((r, k))
+        rhs = np.zeros(r)
+        for j in range(r):
+            if tight[j]:
+                for cc in range(k):
+                    A[m, cc] = Py[i, j, cc]
+                rhs[m] = target[j] - c[i, j]
+                m += 1
+        sol = np.linalg.lstsq(A[:m], rhs[:m])[0]
+        worst = 0.0
+        for j in range(r):
+            val = c[i, j]
+            for cc in range(k):
+                val += Py[i, j, cc] * sol[cc]
+            worst = max(worst, abs(val))
+        y[i] = sol
+        ok[i] = worst <= best * (1.0 + 1e-9) + 1e-12
+        tights[i] = tight
+        targets[i] = target
+    return t, y, ok, tights, targets

@@ -5,7 +5,8 @@ times per segment (both ends included in the check). Torques and grip wrenches a
 re-evaluated there by inverse dynamics along the path (new Pinocchio calls at the fine
 samples, not interpolated coefficients). For the pair, whose torques are not unique, the
 torque distribution at each segment end is the one with the smallest largest |row|/bound
-(an LP), linearly blended along the segment and projected back onto the equations of motion.
+(exact, from the circuits of the rows: planners.base.minimax_by_circuits), linearly blended
+along the segment and projected back onto the equations of motion.
 
 The check judges the TRUE bounds, not the planner's rows: motors by |tau|/T (peak) or
 |tau|/T + |v|/w (the linear envelope itself, not its tangent cuts), joint speeds |q'|/v and
@@ -23,7 +24,7 @@ from torus_bench.model.system import System
 from torus_bench.paths.path import WorkpiecePath
 from torus_bench.planning.limits import MotionLimits, envelope_ratio, joint_samples
 from torus_bench.planning.lp import LPSolver
-from torus_bench.planning.planners.base import PhaseProfile, minimax_ratios
+from torus_bench.planning.planners.base import PhaseProfile, minimax_by_circuits
 from torus_bench.planning.problem import Bounds, PathDynamics, path_dynamics
 from torus_bench.planning.segments import SegmentRows
 
@@ -191,8 +192,9 @@ def _end_distributions(pd: PathDynamics, rows: SegmentRows, profile: PhaseProfil
     n_seg = rows.n_segments
     idx = np.concatenate([np.arange(n_seg), np.arange(1, n_seg + 1)])  # sample of each end
     fixed = np.stack([np.tile(profile.u, 2), profile.x[idx]], axis=1)
-    # any near-minimax y will do: the fine-grid check judges the torques actually chosen
-    _, y = minimax_ratios(rows.Cp[idx], rows.up[idx], fixed, solver, gap_tol=1e-3)
+    # the exact minimax y from the circuits (LPs only where the circuits leave y open); the
+    # fine-grid check judges the torques actually chosen
+    _, y = minimax_by_circuits(rows.Cp[idx], rows.up[idx], fixed, solver)
     w = np.einsum("nwk,nk->nw", coef[idx], np.concatenate([fixed, y], axis=1)) + w0[idx]
     return w[:n_seg], w[n_seg:]
 

@@ -134,6 +134,58 @@ def minimax_ratios(Cp: np.ndarray, up: np.ndarray, fixed: np.ndarray,
     return z[:, -1], z[:, :k]
 
 
+def minimax_by_circuits(Cp: np.ndarray, up: np.ndarray, fixed: np.ndarray, solver: LPSolver,
+                        gap_tol: float | None = 1e-3) -> tuple[np.ndarray, np.ndarray]:
+    """`minimax_ratios` (the same answer: t and a y attaining it), from the circuits
+    (projection_kernels.minimax_circuits, exact, compiled). Where the tight rows leave y
+    underdetermined, the remaining rows are minimised over the tight rows' affine set (the same
+    circuits in fewer dimensions); what is left after that (or where Py loses rank) is solved
+    by the LPs (to `gap_tol`: any y near the minimax is a valid choice, the fine-grid check
+    judges it)."""
+    n, r, nz = Cp.shape
+    if nz == 2:
+        return minimax_ratios(Cp, up, fixed, solver)
+    c = np.einsum("nrk,nk->nr", Cp[:, :, :2], fixed) + (1.0 - up)
+    t, y = _minimax_rec(c, Cp[:, :, 2:])
+    bad = np.flatnonzero(~np.isfinite(t))
+    if bad.size:
+        t[bad], y[bad] = minimax_ratios(Cp[bad], up[bad], fixed[bad], solver, gap_tol)
+    return t, y
+
+
+def _minimax_rec(c: np.ndarray, Py: np.ndarray, depth: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """min_y max |c + Py y| per sample by circuits; t = inf where unresolved."""
+    import itertools
+
+    from torus_bench.planning import projection_kernels as pk
+
+    n, r, k = Py.shape
+    subsets = np.array(list(itertools.combinations(range(r), k + 1)), dtype=np.int64)
+    t, y, ok, tight, target = pk.minimax_circuits(np.ascontiguousarray(c), np.ascontiguousarray(Py),
+                                                  subsets)
+    for i in np.flatnonzero(~ok):
+        if depth >= 3:
+            t[i] = np.inf
+            continue
+        # y = y_t + N w: the tight rows hold at +-t; minimise the other rows over w
+        A = Py[i, tight[i]]
+        y_t = np.linalg.lstsq(A, target[i, tight[i]] - c[i, tight[i]], rcond=None)[0]
+        _, sv, vt = np.linalg.svd(A)
+        rank = int(np.sum(sv > 1e-10 * sv[0])) if sv.size else 0
+        N = vt[rank:].T
+        free = ~tight[i]
+        if N.shape[1] == 0 or not free.any():
+            t[i] = np.inf
+            continue
+        c2 = (c[i, free] + Py[i, free] @ y_t)[None, :]
+        t2, w = _minimax_rec(c2, (Py[i, free] @ N)[None, :, :], depth + 1)
+        if np.isfinite(t2[0]) and t2[0] <= t[i] * (1 + 1e-9) + 1e-12:
+            y[i] = y_t + N @ w[0]
+        else:
+            t[i] = np.inf
+    return t, y
+
+
 def blocking_bounds(pd: PathDynamics, rows: SegmentRows, j: int, solver: LPSolver) -> list[str]:
     """The bounds that cannot be met holding the pose at grid point j at rest (u = x = 0):
     the rows at the minimax ratio."""
