@@ -17,7 +17,7 @@ import sys
 
 from torus_bench.cli.exits import EXIT_INFEASIBLE
 from torus_bench.cli.exits import EXIT_OK as EXIT_FEASIBLE
-from torus_bench.cli.options import add_problem_options
+from torus_bench.cli.options import add_problem_options, check_grip, grip_kwargs
 from torus_bench.cli.progress import progress_bar
 from torus_bench.report.files import json_safe
 
@@ -53,7 +53,6 @@ def _run(args: argparse.Namespace) -> int:
     from torus_bench.model.system import build_system, check_payload
     from torus_bench.paths.files import load_path
     from torus_bench.planning.planners.base import planner_names
-    from torus_bench.planning.problem import Bounds
     from torus_bench.studies.optimize import METHODS, optimize_path, replan
 
     if args.method not in METHODS:
@@ -65,10 +64,11 @@ def _run(args: argparse.Namespace) -> int:
     payload = check_payload(args.payload)
     path = load_path(args.file)
     system = build_system(args.system, payload)
-    Bounds.for_system(system, args.force_limit)
+    check_grip(system, args)
     progress = progress_bar("optimize", args.quiet)
     try:
         res = optimize_path(system, path, payload, force_limit=args.force_limit,
+                            **grip_kwargs(args),  # type: ignore[arg-type]
                             planner=args.planner, gridpoints=args.gridpoints, method=args.method,
                             budget=args.budget, progress=progress)
     except InfeasibleError as exc:
@@ -101,8 +101,9 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def print_summary(d: dict[str, object]) -> None:
-    force = d["force_limit"]
-    bound = f", grip forces <= {force:g} N" if force is not None else ""
+    from torus_bench.cli.plan import grip_text
+
+    bound = grip_text(d)
     print(f"{d['path']}: {d['system']} at {d['payload']:g} kg{bound}; {d['method']}, planner "
           f"{d['planner']}, N = {d['gridpoints']}")
     print(f"  initial duration    {d['initial_duration']:.4f} s")

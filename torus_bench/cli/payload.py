@@ -15,7 +15,7 @@ import sys
 
 from torus_bench.cli.exits import EXIT_BAD_INPUT, EXIT_INFEASIBLE
 from torus_bench.cli.exits import EXIT_OK as EXIT_FEASIBLE
-from torus_bench.cli.options import add_problem_options
+from torus_bench.cli.options import add_problem_options, check_grip, grip_kwargs
 from torus_bench.cli.progress import progress_bar
 from torus_bench.report.files import json_safe
 
@@ -46,21 +46,21 @@ def _run(args: argparse.Namespace) -> int:
     from torus_bench.errors import InfeasibleError, LimitError
     from torus_bench.model.system import build_system
     from torus_bench.paths.files import load_path
-    from torus_bench.planning.problem import Bounds
     from torus_bench.studies.payload import max_payload
 
     if not args.tol > 0:
         raise LimitError(f"--tol must be > 0 kg, got {args.tol!r}")
     path = load_path(args.file)
     system = build_system(args.system)
-    Bounds.for_system(system, args.force_limit)  # bad bounds are bad input, before any work
+    check_grip(system, args)  # bad bounds are bad input, before any work
     progress = progress_bar("payload", args.quiet)
     if progress:
         progress(0, None, f"payload search: {system.name} on {path.name}, planner {args.planner}, "
                  f"N = {args.gridpoints}")
     try:
         res = max_payload(system, path, args.force_limit, planner=args.planner,
-                          gridpoints=args.gridpoints, tol_kg=args.tol, progress=progress)
+                          gridpoints=args.gridpoints, tol_kg=args.tol, progress=progress,
+                          **grip_kwargs(args))
     except InfeasibleError as exc:
         out = {"feasible": False, "system": system.name, "path": args.file,
                "max_payload": None, "max_payload_lb": None, "limiting_s": exc.s_star,
@@ -81,8 +81,9 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def print_summary(d: dict[str, object]) -> None:
-    force = d["force_limit"]
-    bound = f", grip forces <= {force:g} N" if force is not None else ""
+    from torus_bench.cli.plan import grip_text
+
+    bound = grip_text(d)
     print(f"{d['path_name']} ({d['path']}): {d['system']}, planner {d['planner']}, "
           f"N = {d['gridpoints']}{bound}")
     print(f"  max payload      {d['max_payload']:.2f} kg ({d['max_payload_lb']:.1f} lb); "

@@ -17,7 +17,7 @@ import sys
 from typing import TYPE_CHECKING
 
 from torus_bench.cli.exits import EXIT_INFEASIBLE, EXIT_OK
-from torus_bench.cli.options import add_problem_options
+from torus_bench.cli.options import add_problem_options, check_grip, grip_kwargs
 from torus_bench.errors import LimitError
 from torus_bench.report.files import json_safe
 
@@ -82,6 +82,8 @@ def feasible_summary(traj: Trajectory) -> dict[str, object]:
         "within_limits": traj.max_ratio <= 1.0 + CHECK_TOL,
         "check_tolerance": CHECK_TOL,
         "torque_ratio_per_motor": per_motor,
+        "grip_row_peaks": traj.grip_row_peaks(),
+        "grip_utilisation": traj.grip_utilisation(),
         "stuck_at": None,
         "blocking_bounds": [],
         "saturated_fraction": traj.saturated_fraction,
@@ -104,6 +106,7 @@ def infeasible_summary(exc: InfeasibleError, solve_time: float) -> dict[str, obj
         "within_limits": None,
         "stuck_at": exc.s_star,
         "blocking_bounds": list(exc.bounds),
+        "grip_row_peaks": None,
         "saturated_fraction": None,
         "message": str(exc),
     }
@@ -121,18 +124,20 @@ def _run(args: argparse.Namespace) -> int:
     limits = parse_torque_limits(args.torque_limits)
     path = load_path(args.file)
     system = build_system(args.system, args.payload, gravity=args.gravity, torque_limits=limits)
+    check_grip(system, args)
     solver = LPSolver()
     settings: dict[str, object] = {
         "path_file": args.file, "path_name": path.name, "system": system.name,
         "payload": system.payload, "gravity": system.gravity,
         "torque_limits": system.torque_limits.tolist(),
-        "force_limit": args.force_limit, "planner": args.planner, "gridpoints": args.gridpoints,
+        "force_limit": args.force_limit, **grip_kwargs(args), "planner": args.planner,
+        "gridpoints": args.gridpoints,
     }
     t0 = time.perf_counter()
     traj: Trajectory | None = None
     try:
         traj = plan(system, path, planner=args.planner, gridpoints=args.gridpoints,
-                    force_limit=args.force_limit, solver=solver)
+                    force_limit=args.force_limit, solver=solver, **grip_kwargs(args))
     except InfeasibleError as exc:
         result = infeasible_summary(exc, time.perf_counter() - t0)
     else:
@@ -143,7 +148,7 @@ def _run(args: argparse.Namespace) -> int:
         "gridpoints": args.gridpoints, **result,
         "path": args.file, "path_name": path.name, "gravity": system.gravity,
         "torque_limits": system.torque_limits.tolist(), "force_limit": args.force_limit,
-        "lp": solver.stats.as_dict(), "out": None,
+        **grip_kwargs(args), "lp": solver.stats.as_dict(), "out": None,
     }
     if args.out:
         from torus_bench.report.trajectory import write_plan_outputs
@@ -162,8 +167,7 @@ def _run(args: argparse.Namespace) -> int:
 
 def print_summary(summary: dict[str, object], traj: Trajectory | None) -> None:
     who = f"{summary['system']} ({'two arms' if summary['system'] == 'pair' else 'one arm'})"
-    force = summary["force_limit"]
-    bound = f", grip forces <= {force:g} N" if force is not None else ""
+    bound = grip_text(summary)
     print(f"{summary['path_name']} ({summary['path']}): {who}, payload {summary['payload']:g} kg, "
           f"planner {summary['planner']}, N = {summary['gridpoints']}{bound}")
     if traj is None:
@@ -179,6 +183,8 @@ def print_summary(summary: dict[str, object], traj: Trajectory | None) -> None:
         peak = float(abs(traj.tau[:, k]).max())
         limit = float(traj.bounds.torque_limits[k])
         print(f"  {name:<14} {limit:>11.4g} {peak:>10.4g} {peak / limit:>8.5f}")
+    for name, peak in traj.grip_row_peaks().items():
+        print(f"  {name:<22} peak |row|/bound {peak:.5f}")
     if traj.max_force is not None:
         ratio = traj.max_force_ratio
         extra = f" ({ratio:.5f} of the limit)" if ratio is not None else " (unbounded)"
@@ -195,3 +201,16 @@ def print_summary(summary: dict[str, object], traj: Trajectory | None) -> None:
         out = summary["out"]
         assert isinstance(out, dict)
         print(f"  wrote        {', '.join(out.values())}")
+
+
+def grip_text(d: dict[str, object]) -> str:
+    """', cone grip (mu 0.5), F <= 200 N' for a summary's grip keys ('' when unbounded)."""
+    force, grip = d.get("force_limit"), d.get("grip", "world")
+    parts = []
+    if grip != "world":
+        parts.append(f"{grip} grip" + (f" (mu {d['friction']:g})" if d.get("friction") else ""))
+    if force is not None:
+        parts.append(f"grip forces <= {force:g} N" if grip == "world" else f"F <= {force:g} N")
+    if d.get("moment_limit") is not None:
+        parts.append(f"|m| <= {d['moment_limit']:g} N m")
+    return "".join(", " + p for p in parts)

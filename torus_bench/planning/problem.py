@@ -19,35 +19,65 @@ import numpy as np
 
 from torus_bench.errors import LimitError
 from torus_bench.model.dynamics import bar_grip_wrenches, frame_id
-from torus_bench.model.system import LOOP_SITES, System
+from torus_bench.model.system import BAR_BODY, LOOP_SITES, System
 from torus_bench.paths.path import WorkpiecePath, arm_joints
+from torus_bench.planning.grip import DEFAULT_GRIP, GripModel
 
 WRENCH_COMPONENTS = ("fx", "fz", "m")
 
 
 @dataclass(frozen=True)
 class Bounds:
-    """Motor limits [N m] (one per actuator) and optional grip bounds per hand:
-    `force_limit` [N] on each force component, `moment_limit` [N m] on the moment."""
+    """Motor limits [N m] (one per actuator) and, for the pair, the grip model's numbers
+    (planning/grip.py): `grip` model name, `force_limit` F [N], `moment_limit` M [N m],
+    `friction` mu and `pad_half_height` r [m] (cone only)."""
 
     torque_limits: np.ndarray
     force_limit: float | None = None
     moment_limit: float | None = None
+    grip: str = DEFAULT_GRIP
+    friction: float | None = None
+    pad_half_height: float | None = None
 
     @staticmethod
     def for_system(system: System, force_limit: float | None = None,
-                   moment_limit: float | None = None) -> Bounds:
+                   moment_limit: float | None = None, grip: str = DEFAULT_GRIP,
+                   friction: float | None = None, pad_half_height: float | None = None) -> Bounds:
+        """Checked bounds; `pad_half_height` (cone) defaults to the bar's half-thickness."""
         for name, value in (("force_limit", force_limit), ("moment_limit", moment_limit)):
             if value is not None and (not math.isfinite(value) or value <= 0):
                 raise LimitError(f"{name} must be a finite value > 0, got {value!r}")
-        if system.name != "pair" and (force_limit is not None or moment_limit is not None):
+        if system.name != "pair" and (force_limit is not None or moment_limit is not None
+                                      or grip != DEFAULT_GRIP or friction is not None
+                                      or pad_half_height is not None):
             raise LimitError("grip bounds apply to the pair: a single arm holds the bar rigidly "
                              "and its grip carries the whole load")
-        return Bounds(system.torque_limits, force_limit, moment_limit)
+        pad = pad_half_height
+        if grip == "cone" and pad is None:
+            pad = bar_half_thickness(system)
+        model = GripModel.make(grip, force_limit, moment_limit, friction, pad)
+        return Bounds(system.torque_limits, force_limit, moment_limit, model.name, model.friction,
+                      model.pad_half_height)
+
+    @property
+    def grip_model(self) -> GripModel:
+        return GripModel(self.grip, self.force_limit, self.moment_limit, self.friction,
+                         self.pad_half_height)
 
     def as_dict(self) -> dict[str, object]:
-        return {"torque_limits": self.torque_limits.tolist(), "force_limit": self.force_limit,
-                "moment_limit": self.moment_limit}
+        return {"torque_limits": self.torque_limits.tolist(), **self.grip_model.as_dict()}
+
+
+def bar_half_thickness(system: System) -> float:
+    """Half the bar's thickness in the plane (its box geom's z half-size) [m]: the contact
+    patch of a pad on its end face."""
+    m = system.mj_model
+    body = m.body(BAR_BODY).id
+    sizes = [float(m.geom_size[g][2]) for g in range(m.ngeom)
+             if m.geom_bodyid[g] == body and m.geom_type[g] == 6]  # mjGEOM_BOX
+    if len(sizes) != 1:
+        raise LimitError(f"{system.name}: expected one box geom on the bar, found {len(sizes)}")
+    return sizes[0]
 
 
 @dataclass(frozen=True)
@@ -56,7 +86,8 @@ class PathDynamics:
 
     tau = T z + t0 (n, p, 2+k); grip = G z + g0 (n, 3 h, 2+k), components (fx, fz, m) per hand
     in `hands` order, world axes, moment about the grip point; loop force lam = Lf z + lf0.
-    Bounded rows: P z + p0 in [-hi, hi], named by `row_names`.
+    Bounded rows: P z + p0 in [-hi, hi], named by `row_names` (motor torques, then the grip
+    model's rows, planning/grip.py: a row lo <= v <= up enters centred, p0 = v0 - (lo + up)/2).
     q, q_s, q_ss are the system's generalised coordinates (n, nv); `arm_q` holds each arm's
     3 joint angles (theta, phi, psi) and derivatives. X, X_s, X_ss: workpiece pose (n, 3).
     """
@@ -176,15 +207,12 @@ def path_dynamics(system: System, path: WorkpiecePath, s: np.ndarray, bounds: Bo
     rows_p0 = [t0]
     hi = [bounds.torque_limits]
     names = [f"{a} torque" for a in system.actuator_names]
-    for comp, limit in ((0, bounds.force_limit), (1, bounds.force_limit), (2, bounds.moment_limit)):
-        if limit is None:
-            continue
-        for h, hand in enumerate(system.arms):
-            r = 3 * h + comp
-            rows_P.append(G[:, r:r + 1])
-            rows_p0.append(g0[:, r:r + 1])
-            hi.append(np.array([limit]))
-            names.append(f"{hand} grip {WRENCH_COMPONENTS[comp]}")
+    grip_rows = bounds.grip_model.rows(X[:, 2], system.arms)
+    if grip_rows.names:  # the grip model's rows (planning/grip.py), centred: |L w - c| <= h
+        rows_P.append(np.einsum("nrc,nck->nrk", grip_rows.L, G))
+        rows_p0.append(np.einsum("nrc,nc->nr", grip_rows.L, g0) - grip_rows.centre)
+        hi.append(grip_rows.half)
+        names.extend(grip_rows.names)
     return PathDynamics(
         system=system.name, s=s, k=k, T=T, t0=t0, G=G, g0=g0, Lf=Lf, lf0=lf0,
         P=np.concatenate(rows_P, axis=1), p0=np.concatenate(rows_p0, axis=1),

@@ -1,4 +1,7 @@
-"""One call from (system, path, bounds) to a checked Trajectory."""
+"""One call from (system, path, bounds) to a checked Trajectory.
+
+Bounds: the motor limits, and for the pair a grip model (planning/grip.py): `grip` in
+GRIP_MODELS, `force_limit`, `moment_limit`, `friction` (cone)."""
 
 from __future__ import annotations
 
@@ -10,6 +13,7 @@ import numpy as np
 from torus_bench.errors import LimitError
 from torus_bench.model.system import System
 from torus_bench.paths.path import WorkpiecePath
+from torus_bench.planning.grip import DEFAULT_GRIP
 from torus_bench.planning.lp import LPSolver
 from torus_bench.planning.planners.base import PhaseProfile, get_planner, infeasible, maximum_velocity_curve
 from torus_bench.planning.problem import Bounds, PathDynamics, path_dynamics
@@ -42,12 +46,13 @@ class Solution:
 def solve(system: System, path: WorkpiecePath, *, planner: str = "ra",
           gridpoints: int = DEFAULT_GRIDPOINTS, force_limit: float | None = None,
           moment_limit: float | None = None, elbow: dict[str, int] | None = None,
-          solver: LPSolver | None = None) -> Solution:
+          solver: LPSolver | None = None, grip: str = DEFAULT_GRIP,
+          friction: float | None = None, pad_half_height: float | None = None) -> Solution:
     """Plan on the grid only: the profile and its duration. Raises InfeasibleError."""
     _check_gridpoints(gridpoints)
     solver = solver or LPSolver()
     chosen = get_planner(planner, solver)
-    bounds = Bounds.for_system(system, force_limit, moment_limit)
+    bounds = Bounds.for_system(system, force_limit, moment_limit, grip, friction, pad_half_height)
     t0 = time.perf_counter()
     pd = path_dynamics(system, path, path.grid(int(gridpoints)), bounds, elbow)
     rows = segment_rows(pd)
@@ -65,12 +70,13 @@ def solve(system: System, path: WorkpiecePath, *, planner: str = "ra",
 def check_feasible(system: System, path: WorkpiecePath, *, planner: str = "ra",
                    gridpoints: int = DEFAULT_GRIDPOINTS, force_limit: float | None = None,
                    moment_limit: float | None = None, elbow: dict[str, int] | None = None,
-                   solver: LPSolver | None = None, locate: bool = True) -> None:
+                   solver: LPSolver | None = None, locate: bool = True, grip: str = DEFAULT_GRIP,
+                   friction: float | None = None, pad_half_height: float | None = None) -> None:
     """The feasibility verdict only (for searches): raises InfeasibleError, like `solve`;
     with locate=False its s* is where the planner failed and no bounds are named (cheaper)."""
     _check_gridpoints(gridpoints)
     solver = solver or LPSolver()
-    bounds = Bounds.for_system(system, force_limit, moment_limit)
+    bounds = Bounds.for_system(system, force_limit, moment_limit, grip, friction, pad_half_height)
     pd = path_dynamics(system, path, path.grid(int(gridpoints)), bounds, elbow)
     chosen = get_planner(planner, solver)
     chosen.locate = locate
@@ -85,7 +91,8 @@ def _check_gridpoints(gridpoints: int) -> None:
 def plan(system: System, path: WorkpiecePath, *, planner: str = "ra",
          gridpoints: int = DEFAULT_GRIDPOINTS, force_limit: float | None = None,
          moment_limit: float | None = None, elbow: dict[str, int] | None = None,
-         fine: int = 10, solver: LPSolver | None = None) -> Trajectory:
+         fine: int = 10, solver: LPSolver | None = None, grip: str = DEFAULT_GRIP,
+         friction: float | None = None, pad_half_height: float | None = None) -> Trajectory:
     """Rest-to-rest time-optimal motion along `path` at the system's payload.
 
     `gridpoints` grid points (segments = gridpoints - 1). `solve_time` covers the dynamics
@@ -97,7 +104,8 @@ def plan(system: System, path: WorkpiecePath, *, planner: str = "ra",
         raise LimitError(f"fine must be an integer >= 1, got {fine!r}")
     solver = solver or LPSolver()
     sol = solve(system, path, planner=planner, gridpoints=gridpoints, force_limit=force_limit,
-                moment_limit=moment_limit, elbow=elbow, solver=solver)
+                moment_limit=moment_limit, elbow=elbow, solver=solver, grip=grip, friction=friction,
+                pad_half_height=pad_half_height)
     t2 = time.perf_counter()
     profile = sol.profile
     if profile.mvc is None:

@@ -68,6 +68,7 @@ class Trajectory:
     solve_time: float
     timings: dict[str, float] = field(default_factory=dict)
     info: dict[str, object] = field(default_factory=dict)
+    bar_angle: np.ndarray | None = None  # (M,) alpha [rad] at the fine samples: the grip rows' axes
 
     @property
     def max_torque_ratio(self) -> float:
@@ -83,9 +84,25 @@ class Trajectory:
 
     @property
     def max_force_ratio(self) -> float | None:
+        """world grip: largest |force component| / F; bar, cone: the largest grip row's
+        |row| / bound (fine grid); None without a force limit."""
         if self.bounds.force_limit is None or self.system != "pair":
             return None
+        if self.bounds.grip != "world":
+            return float(np.max(self.bound_ratios()[:, len(self.actuators):]))
         return float(self.max_force / self.bounds.force_limit)
+
+    def grip_row_peaks(self) -> dict[str, float]:
+        """Peak |row| / bound of each grip row (the grip model's rows, fine grid)."""
+        ratios = self.bound_ratios()[:, len(self.actuators):]
+        names = self.row_names[len(self.actuators):]
+        return {name: float(np.max(ratios[:, j])) for j, name in enumerate(names)}
+
+    def grip_utilisation(self) -> dict[str, float]:
+        """Physical peaks of the grip quantities (GripModel.utilisation), {} for an arm."""
+        if self.system != "pair" or self.bar_angle is None:
+            return {}
+        return self.bounds.grip_model.utilisation(self.grip, self.bar_angle, self.hands)
 
     @property
     def max_ratio(self) -> float:
@@ -97,12 +114,11 @@ class Trajectory:
         it equals `ratios`; a trajectory whose tau or grip were changed afterwards is judged
         by what it now commands, not by the stored ratios."""
         cols = [np.abs(self.tau) / self.bounds.torque_limits]
-        limits = (self.bounds.force_limit, self.bounds.force_limit, self.bounds.moment_limit)
-        for comp, limit in enumerate(limits):
-            if limit is None:
-                continue
-            for h in range(len(self.hands)):
-                cols.append(np.abs(self.grip[:, 3 * h + comp:3 * h + comp + 1]) / limit)
+        model = self.bounds.grip_model
+        if self.system == "pair" and model.bounded:
+            if self.bar_angle is None:
+                raise TorusBenchError("a pair trajectory with grip rows needs its bar angles")
+            cols.append(model.rows(self.bar_angle, self.hands).ratios(self.grip))
         return np.hstack(cols)
 
     @property
@@ -208,6 +224,6 @@ def build_trajectory(system: System, path: WorkpiecePath, pd: PathDynamics, rows
         arm_q=arm_q, arm_qd=arm_qd, tau=tau, grip=grip, ratios=ratios, row_names=fd.row_names,
         actuators=fd.actuators, hands=fd.hands,
         min_active_theory=1 + system.n_actuators - d, fine=fine, solve_time=solve_time,
-        timings=dict(timings or {}), info=dict(profile.info),
+        timings=dict(timings or {}), info=dict(profile.info), bar_angle=fd.X[:, 2].copy(),
     )
     return traj

@@ -24,6 +24,7 @@ import numpy as np
 from torus_bench.errors import InfeasibleError, LimitError, PathError, UnknownChoiceError
 from torus_bench.model.system import System, build_system
 from torus_bench.paths.path import BSplinePath, check_path
+from torus_bench.planning.grip import DEFAULT_GRIP
 from torus_bench.planning.solve import solve
 from torus_bench.progress import Progress
 
@@ -66,6 +67,10 @@ class OptimizeResult:
     elapsed: float  # [s] wall time
     best_history: tuple[float, ...] = field(repr=False)  # best duration after each call
     message: str = ""
+    grip: str = DEFAULT_GRIP  # grip model of the pair (planning/grip.py)
+    friction: float | None = None
+    moment_limit: float | None = None
+    pad_half_height: float | None = None
 
     @property
     def reduction(self) -> float:
@@ -83,6 +88,8 @@ class OptimizeResult:
     def as_dict(self) -> dict[str, object]:
         return {
             "system": self.system, "payload": self.payload, "force_limit": self.force_limit,
+            "grip": self.grip, "friction": self.friction, "moment_limit": self.moment_limit,
+            "pad_half_height": self.pad_half_height,
             "planner": self.planner, "gridpoints": self.gridpoints, "method": self.method,
             "initial_duration": self.initial_duration, "duration": self.duration,
             "reduction_percent": self.reduction_percent, "evaluations": self.evaluations,
@@ -100,11 +107,15 @@ class _BudgetSpent(Exception):
 class _Objective:
     def __init__(self, system: System, path: BSplinePath, *, planner: str, gridpoints: int,
                  force_limit: float | None, budget: int, progress: Progress | None,
-                 method: str) -> None:
+                 method: str, grip: str = DEFAULT_GRIP, friction: float | None = None,
+                 pad_half_height: float | None = None,
+                 moment_limit: float | None = None) -> None:
         self.system, self.path = system, path
         self.cp0 = np.asarray(path.control_points, dtype=float)
         self.n_interior = self.cp0.shape[0] - 2
-        self.kwargs = dict(planner=planner, gridpoints=gridpoints, force_limit=force_limit)
+        self.kwargs = dict(planner=planner, gridpoints=gridpoints, force_limit=force_limit,
+                           grip=grip, friction=friction, moment_limit=moment_limit,
+                           pad_half_height=pad_half_height)
         self.budget, self.progress, self.method = budget, progress, method
         self.cache: dict[bytes, float] = {}
         self.calls = 0
@@ -185,8 +196,10 @@ def _run_method(obj: _Objective, method: str, n: int) -> str:
 def optimize_path(system: str | System, path: BSplinePath, payload: float, *,
                   force_limit: float | None = None, planner: str | None = None,
                   gridpoints: int = DEFAULT_GRIDPOINTS, method: str = DEFAULT_METHOD,
-                  budget: int = DEFAULT_BUDGET, progress: Progress | None = None
-                  ) -> OptimizeResult:
+                  budget: int = DEFAULT_BUDGET, progress: Progress | None = None,
+                  grip: str = DEFAULT_GRIP, friction: float | None = None,
+                  pad_half_height: float | None = None,
+                  moment_limit: float | None = None) -> OptimizeResult:
     """Minimise the duration of `system` carrying `payload` [kg] over the interior control
     points of `path`. Raises InfeasibleError when the initial path cannot carry the payload."""
     if method not in METHODS:
@@ -202,7 +215,8 @@ def optimize_path(system: str | System, path: BSplinePath, payload: float, *,
     saved = sysm.payload
     sysm.set_payload(payload)
     obj = _Objective(sysm, path, planner=planner, gridpoints=int(gridpoints),
-                     force_limit=force_limit, budget=int(budget), progress=progress, method=method)
+                     force_limit=force_limit, budget=int(budget), progress=progress, method=method,
+                     grip=grip, friction=friction, pad_half_height=pad_half_height, moment_limit=moment_limit)
     try:
         obj(np.zeros(3 * obj.n_interior))  # the initial path: raises if it is infeasible
         message = _run_method(obj, method, 3 * obj.n_interior)
@@ -226,7 +240,9 @@ def optimize_path(system: str | System, path: BSplinePath, payload: float, *,
         gridpoints=int(gridpoints), method=method, initial_path=path, path=best,
         initial_duration=obj.initial, duration=min(obj.best, obj.initial),
         evaluations=obj.calls, rejected=obj.rejected, elapsed=time.perf_counter() - obj.t0,
-        best_history=tuple(obj.best_history), message=message,
+        best_history=tuple(obj.best_history), message=message, grip=grip, friction=friction,
+        pad_half_height=pad_half_height,
+        moment_limit=moment_limit,
     )
 
 
@@ -271,7 +287,9 @@ def replan(result: OptimizeResult, *, planner: str | None = None,
     sysm.set_payload(result.payload)
     try:
         traj = plan(sysm, path, planner=planner, gridpoints=result.gridpoints,
-                    force_limit=result.force_limit)
+                    force_limit=result.force_limit, grip=result.grip, friction=result.friction,
+                    pad_half_height=result.pad_half_height,
+                    moment_limit=result.moment_limit)
     finally:
         sysm.set_payload(saved)
     return Replan(planner, result.gridpoints, traj.duration, traj.max_ratio,

@@ -28,6 +28,7 @@ import numpy as np
 from torus_bench.errors import InfeasibleError, SolverError
 from torus_bench.model.system import System, build_system
 from torus_bench.paths.path import WorkpiecePath
+from torus_bench.planning.grip import DEFAULT_GRIP
 from torus_bench.planning.payload_family import PayloadFamily
 from torus_bench.planning.problem import Bounds, path_dynamics
 from torus_bench.planning.solve import check_feasible, solve
@@ -157,10 +158,11 @@ def _capacity_lp(a0: np.ndarray, a1: np.ndarray, Py: np.ndarray) -> tuple[float,
 def static_capacity(system: System, path: WorkpiecePath, *, gridpoints: int = DEFAULT_GRIDPOINTS,
                     force_limit: float | None = None, moment_limit: float | None = None,
                     elbow: dict[str, int] | None = None, s: np.ndarray | None = None,
-                    family: PayloadFamily | None = None) -> StaticCapacity:
+                    family: PayloadFamily | None = None, grip: str = DEFAULT_GRIP,
+                    friction: float | None = None, pad_half_height: float | None = None) -> StaticCapacity:
     """Static holding capacity [kg] at each pose of `path` (grid of `gridpoints`, or `s`, or
-    the grid of `family`, whose dynamics are then used)."""
-    bounds = Bounds.for_system(system, force_limit, moment_limit)
+    the grid of `family`, whose dynamics are then used), under the grip model `grip`."""
+    bounds = Bounds.for_system(system, force_limit, moment_limit, grip, friction, pad_half_height)
     if family is not None:
         s = family.s
     s = path.grid(int(gridpoints)) if s is None else path.check_s(s)
@@ -223,6 +225,9 @@ class PayloadResult:
     static_ends_kg: float  # the smaller capacity of the two end poses (at rest there)
     history: tuple[Evaluation, ...] = field(repr=False)
     search_time: float = 0.0  # [s] wall time of the whole search, statics included
+    grip: str = DEFAULT_GRIP  # the grip model (planning/grip.py)
+    friction: float | None = None
+    pad_half_height: float | None = None  # cone: None = the bar's half-thickness
 
     @property
     def max_payload_lb(self) -> float:
@@ -249,6 +254,7 @@ class PayloadResult:
         return {
             "system": self.system, "path_name": self.path_name, "planner": self.planner,
             "gridpoints": self.gridpoints, "force_limit": self.force_limit, "tol_kg": self.tol_kg,
+            "grip": self.grip, "friction": self.friction, "pad_half_height": self.pad_half_height,
             "max_payload": self.max_payload, "max_payload_lb": self.max_payload_lb,
             "infeasible_above": self.infeasible_above,
             "limiting_s": self.limiting_s, "limiting_bounds": list(self.limiting_bounds),
@@ -276,10 +282,13 @@ class _Search:
     def __init__(self, system: System, path: WorkpiecePath, *, planner: str, gridpoints: int,
                  force_limit: float | None, moment_limit: float | None,
                  elbow: dict[str, int] | None, progress: Progress | None,
-                 static: StaticCapacity, family: PayloadFamily | None = None) -> None:
+                 static: StaticCapacity, family: PayloadFamily | None = None,
+                 grip: str = DEFAULT_GRIP, friction: float | None = None,
+                 pad_half_height: float | None = None) -> None:
         self.system, self.path, self.static, self.family = system, path, static, family
         self.kwargs = dict(planner=planner, gridpoints=gridpoints, force_limit=force_limit,
-                           moment_limit=moment_limit, elbow=elbow)
+                           moment_limit=moment_limit, elbow=elbow, grip=grip, friction=friction,
+                           pad_half_height=pad_half_height)
         self.progress = progress
         self.history: list[Evaluation] = []
         self.errors: dict[float, InfeasibleError] = {}
@@ -351,7 +360,9 @@ def max_payload(system: str | System, path: WorkpiecePath, force_limit: float | 
                 planner: str = "ra", gridpoints: int = DEFAULT_GRIDPOINTS,
                 tol_kg: float = DEFAULT_TOL_KG, moment_limit: float | None = None,
                 elbow: dict[str, int] | None = None, progress: Progress | None = None,
-                static: StaticCapacity | None = None, reuse_dynamics: bool = True) -> PayloadResult:
+                static: StaticCapacity | None = None, reuse_dynamics: bool = True,
+                grip: str = DEFAULT_GRIP, friction: float | None = None,
+                pad_half_height: float | None = None) -> PayloadResult:
     """Largest payload [kg] carried rest to rest along `path` in minimum time, to `tol_kg`.
 
     `system` is a name ('left', 'right', 'pair') or a System (its payload is restored after).
@@ -369,13 +380,16 @@ def max_payload(system: str | System, path: WorkpiecePath, force_limit: float | 
         family = None
         if reuse_dynamics:
             family = PayloadFamily.build(sysm, path, path.grid(int(gridpoints)),
-                                         Bounds.for_system(sysm, force_limit, moment_limit), elbow)
+                                         Bounds.for_system(sysm, force_limit, moment_limit, grip,
+                                                           friction, pad_half_height), elbow)
         if static is None:
             static = static_capacity(sysm, path, gridpoints=gridpoints, force_limit=force_limit,
-                                     moment_limit=moment_limit, elbow=elbow, family=family)
+                                     moment_limit=moment_limit, elbow=elbow, family=family,
+                                     grip=grip, friction=friction, pad_half_height=pad_half_height)
         search = _Search(sysm, path, planner=planner, gridpoints=gridpoints,
                          force_limit=force_limit, moment_limit=moment_limit, elbow=elbow,
-                         progress=progress, static=static, family=family)
+                         progress=progress, static=static, family=family, grip=grip,
+                         friction=friction, pad_half_height=pad_half_height)
         lo, hi = _bracket(search, static, tol_kg)
         while hi - lo > tol_kg * (1 + 1e-9):
             mid = _grid_round(0.5 * (lo + hi), tol_kg)
@@ -393,7 +407,8 @@ def max_payload(system: str | System, path: WorkpiecePath, force_limit: float | 
             try:
                 duration_at_max = solve(sysm, path, planner=planner, gridpoints=gridpoints,
                                         force_limit=force_limit, moment_limit=moment_limit,
-                                        elbow=elbow).duration
+                                        elbow=elbow, grip=grip, friction=friction,
+                                        pad_half_height=pad_half_height).duration
                 break
             except InfeasibleError as exc:
                 if lo <= 0.0:
@@ -411,6 +426,7 @@ def max_payload(system: str | System, path: WorkpiecePath, force_limit: float | 
         static_capacity_kg=static.min_kg, static_capacity_s=static.s_min,
         static_capacity_bounds=static.bounds_min, static_ends_kg=static.ends_kg,
         history=tuple(search.history), search_time=time.perf_counter() - t_start,
+        grip=grip, friction=friction, pad_half_height=pad_half_height,
     )
 
 

@@ -1,0 +1,211 @@
+"""How the pair's hands hold the bar: the grip models and their linear rows in the grip wrenches.
+
+Each hand's wrench on the bar is (fx, fz, m): world-axis force [N] and the moment about its
+grip point (its bar end) [N m], the layout of `problem.PathDynamics.grips`. e = (cos a, sin a)
+is the bar's axis (from its left end to its right end), n = (-sin a, cos a) (e turned by +90
+degrees in the x-z plane). With F the force limit, M the moment limit, mu the friction:
+
+- `world`: |f_x| <= F, |f_z| <= F per hand (the bound on "squeezing and pulling" read in world
+  axes; today's behaviour and the default).
+- `bar`:   |f . e| <= F (squeeze or pull along the bar), |f . n| <= F (shear across it).
+- `cone`:  each hand presses on its end face along the axis: f_n = f . e (left), f . (-e)
+  (right); 0 <= f_n <= F (the squeeze a gripper can apply), |f . n| <= mu f_n (Coulomb
+  friction carries the part across the bar) and |m| <= r f_n: a flat pad transmits a moment
+  only by moving its centre of pressure, which stays on the contact patch of half-height r
+  (default: the bar's half-thickness, read from the MJCF; r = inf drops these rows, the
+  idealised cone whose hands carry any moment). Without that row the LP may ask a pad for a
+  moment no contact can carry.
+- every model: |m| <= M when a moment limit is given.
+
+Every row is linear in the six grip-wrench components, so it is one more bounded row of the
+path dynamics. The planners, the projection, the static capacity and the fine-grid check
+share one row form, |P z + p0| <= hi. A two-sided row lo <= v <= up is that form exactly, as
+|v - c| <= h with c = (lo + up)/2, h = (up - lo)/2 (`interval`). The cone's friction rows are
+one-sided (f . n - mu f_n <= 0); their other side is made redundant, not dropped: with
+0 <= f_n <= F and both friction rows, f . n - mu f_n >= -2 mu f_n >= -2 mu F, so
+-2 mu F <= f . n - mu f_n <= 0 is the same set (likewise the tipping rows with r). So the cone
+is the exact set, in the shared symmetric form, with no change to the planners.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from torus_bench.errors import LimitError, UnknownChoiceError
+
+GRIP_MODELS: tuple[str, ...] = ("world", "bar", "cone")
+DEFAULT_GRIP = "world"
+
+
+@dataclass(frozen=True)
+class GripRows:
+    """Rows  |L w - centre| <= half  on the grip wrenches w (n, 3 h): L (n, r, 3 h)."""
+
+    L: np.ndarray
+    centre: np.ndarray  # (r,)
+    half: np.ndarray  # (r,)
+    names: tuple[str, ...]
+
+    def values(self, grip: np.ndarray) -> np.ndarray:
+        """L w (n, r): the rows' physical values (before centring)."""
+        return np.einsum("nrc,nc->nr", self.L, grip)
+
+    def ratios(self, grip: np.ndarray) -> np.ndarray:
+        """|L w - centre| / half (n, r): <= 1 inside the model's set."""
+        return np.abs(self.values(grip) - self.centre) / self.half
+
+
+def interval(lo: float, up: float) -> tuple[float, float]:
+    """(centre, half-width) of lo <= v <= up: the symmetric form |v - c| <= h."""
+    if not (math.isfinite(lo) and math.isfinite(up) and up > lo):
+        raise LimitError(f"a bounded row needs finite lo < up, got [{lo!r}, {up!r}]")
+    return 0.5 * (lo + up), 0.5 * (up - lo)
+
+
+def check_friction(friction: float | None) -> float | None:
+    if friction is None:
+        return None
+    try:
+        mu = float(friction)
+    except (TypeError, ValueError):
+        raise LimitError(f"friction must be a number > 0, got {friction!r}") from None
+    if not (math.isfinite(mu) and mu > 0):
+        raise LimitError(f"friction must be a finite coefficient > 0, got {friction!r}")
+    return mu
+
+
+@dataclass(frozen=True)
+class GripModel:
+    """A grip model with its numbers: `name` in GRIP_MODELS, force_limit F [N], moment_limit
+    M [N m], friction mu (cone), pad_half_height r [m] (cone's tipping rows)."""
+
+    name: str = DEFAULT_GRIP
+    force_limit: float | None = None
+    moment_limit: float | None = None
+    friction: float | None = None
+    pad_half_height: float | None = None
+
+    @staticmethod
+    def make(name: str = DEFAULT_GRIP, force_limit: float | None = None,
+             moment_limit: float | None = None, friction: float | None = None,
+             pad_half_height: float | None = None) -> GripModel:
+        """Checked: friction only (and always) with `cone`; `bar` and `cone` need F."""
+        if name not in GRIP_MODELS:
+            raise UnknownChoiceError("grip model", str(name), GRIP_MODELS)
+        mu = check_friction(friction)
+        if name == "cone":
+            if mu is None:
+                raise LimitError("grip model 'cone' needs a friction coefficient (--friction MU)")
+            if force_limit is None:
+                raise LimitError("grip model 'cone' needs the squeeze a hand can apply "
+                                 "(--force-limit N)")
+            if pad_half_height is None or not (pad_half_height > 0):  # inf: no tipping rows
+                raise LimitError(f"grip model 'cone' needs a pad half-height > 0 m (inf: no "
+                                 f"moment bound from the pad), got {pad_half_height!r}")
+        else:
+            if mu is not None:
+                raise LimitError(f"--friction applies to the 'cone' grip model, not {name!r}")
+            if name == "bar" and force_limit is None:
+                raise LimitError("grip model 'bar' needs a force limit (--force-limit N)")
+            pad_half_height = None
+        return GripModel(name, force_limit, moment_limit, mu, pad_half_height)
+
+    @property
+    def bounded(self) -> bool:
+        return self.force_limit is not None or self.moment_limit is not None
+
+    def as_dict(self) -> dict[str, object]:
+        return {"grip": self.name, "force_limit": self.force_limit,
+                "moment_limit": self.moment_limit, "friction": self.friction,
+                "pad_half_height": self.pad_half_height}
+
+    def rows(self, alpha: np.ndarray, hands: tuple[str, ...]) -> GripRows:
+        """The model's rows at bar angles alpha (n,) for the hands (in grip-vector order)."""
+        alpha = np.asarray(alpha, dtype=float)
+        n, nh = alpha.size, len(hands)
+        e = np.stack([np.cos(alpha), np.sin(alpha)], axis=1)
+        nrm = np.stack([-np.sin(alpha), np.cos(alpha)], axis=1)
+        rows: list[np.ndarray] = []
+        centre: list[float] = []
+        half: list[float] = []
+        names: list[str] = []
+
+        def add(h: int, force: np.ndarray | None, moment: float, c: float, w: float, name: str) -> None:
+            L = np.zeros((n, 3 * nh))
+            if force is not None:
+                L[:, 3 * h:3 * h + 2] = force
+            L[:, 3 * h + 2] = moment
+            rows.append(L)
+            centre.append(c)
+            half.append(w)
+            names.append(f"{hands[h]} grip {name}")
+
+        F, M = self.force_limit, self.moment_limit
+        if self.name in ("world", "bar") and F is not None:
+            if self.name == "world":
+                axes = ((np.broadcast_to([1.0, 0.0], (n, 2)), "fx"),
+                        (np.broadcast_to([0.0, 1.0], (n, 2)), "fz"))
+            else:
+                axes = ((e, "f.e"), (nrm, "f.n"))
+            for direction, label in axes:
+                for h in range(nh):
+                    add(h, direction, 0.0, 0.0, F, label)
+        if self.name == "cone":
+            assert F is not None and self.friction is not None and self.pad_half_height is not None
+            mu, r = self.friction, self.pad_half_height
+            for h, hand in enumerate(hands):
+                inward = e if hand == "left" else -e  # f_n = f . inward
+                c, w = interval(0.0, F)
+                add(h, inward, 0.0, c, w, "f_n")
+                c, w = interval(-2.0 * mu * F, 0.0)
+                add(h, nrm - mu * inward, 0.0, c, w, "friction +")
+                add(h, -nrm - mu * inward, 0.0, c, w, "friction -")
+                if math.isfinite(r):
+                    c, w = interval(-2.0 * r * F, 0.0)
+                    add(h, -r * inward, 1.0, c, w, "tipping +")
+                    add(h, -r * inward, -1.0, c, w, "tipping -")
+        if M is not None:
+            for h in range(nh):
+                add(h, None, 1.0, 0.0, M, "m")
+        if not rows:
+            return GripRows(np.zeros((n, 0, 3 * nh)), np.zeros(0), np.zeros(0), ())
+        return GripRows(np.stack(rows, axis=1), np.array(centre), np.array(half), tuple(names))
+
+    def utilisation(self, grip: np.ndarray, alpha: np.ndarray, hands: tuple[str, ...]
+                    ) -> dict[str, float]:
+        """Peak of each grip row's physical quantity over samples, as a fraction of its bound:
+        |component| / F, |m| / M; cone: f_n / F, |f . n| / (mu f_n), |m| / (r f_n) (inf where
+        a pad needs friction or a moment at f_n = 0); also the smallest f_n / F."""
+        grip = np.asarray(grip, dtype=float)
+        alpha = np.asarray(alpha, dtype=float)
+        out: dict[str, float] = {}
+        e = np.stack([np.cos(alpha), np.sin(alpha)], axis=1)
+        nrm = np.stack([-np.sin(alpha), np.cos(alpha)], axis=1)
+        for h, hand in enumerate(hands):
+            f, m = grip[:, 3 * h:3 * h + 2], grip[:, 3 * h + 2]
+            if self.name == "world" and self.force_limit is not None:
+                out[f"{hand} grip fx"] = float(np.max(np.abs(f[:, 0])) / self.force_limit)
+                out[f"{hand} grip fz"] = float(np.max(np.abs(f[:, 1])) / self.force_limit)
+            if self.name == "bar":
+                assert self.force_limit is not None
+                out[f"{hand} grip f.e"] = float(np.max(np.abs(np.sum(f * e, 1))) / self.force_limit)
+                out[f"{hand} grip f.n"] = float(np.max(np.abs(np.sum(f * nrm, 1))) / self.force_limit)
+            if self.name == "cone":
+                assert self.force_limit is not None and self.friction and self.pad_half_height
+                fn = np.sum(f * (e if hand == "left" else -e), axis=1)
+                ft = np.sum(f * nrm, axis=1)
+                out[f"{hand} grip f_n"] = float(np.max(fn) / self.force_limit)
+                out[f"{hand} grip f_n min"] = float(np.min(fn) / self.force_limit)
+                pos = fn > 0
+                safe = np.where(pos, fn, 1.0)
+                fr = np.where(pos, np.abs(ft) / (self.friction * safe), np.where(ft != 0, np.inf, 0.0))
+                tp = np.where(pos, np.abs(m) / (self.pad_half_height * safe), np.where(m != 0, np.inf, 0.0))
+                out[f"{hand} grip friction"] = float(np.max(fr))
+                if math.isfinite(self.pad_half_height):
+                    out[f"{hand} grip tipping"] = float(np.max(tp))
+            if self.moment_limit is not None:
+                out[f"{hand} grip m"] = float(np.max(np.abs(m)) / self.moment_limit)
+        return out
