@@ -72,3 +72,20 @@ def test_bad_input(argv: list[str], capsys: pytest.CaptureFixture[str]) -> None:
         raise SystemExit(main(["reproduce", "--quick", "--quiet", *argv]))
     assert exc.value.code == 1
     assert len(capsys.readouterr().err.strip().splitlines()) == 1
+
+
+def test_grip_readings_of_the_paper_bound(run: tuple[dict, Path]) -> None:
+    """Case 1's pair under world, bar and cone readings of +-200 N (issue 15): world and bar
+    give 2 x 200 N / g (the vertical support alone decides), the fitted cone the paper's 20 lb
+    within the search's tolerances, mu = 0.5 more; the report has the table."""
+    d, out = run
+    g = {r["label"]: r for r in d["grip_readings"]}
+    assert set(g) == {"world", "bar", "cone, paper's payload", "cone, typical mu"}
+    cap = 2 * 200.0 / 9.81
+    assert g["world"]["max_payload"] == pytest.approx(cap, abs=0.1)
+    fitted = g["cone, paper's payload"]
+    assert fitted["grip"] == "cone" and 0.05 < fitted["friction"] < 0.5
+    assert fitted["max_payload_lb"] >= 20.0 - 0.2
+    assert g["cone, typical mu"]["friction"] == 0.5
+    assert fitted["max_payload"] < g["cone, typical mu"]["max_payload"] < g["world"]["max_payload"]
+    assert "read three ways" in (out / "report.md").read_text()

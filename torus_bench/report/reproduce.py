@@ -61,6 +61,19 @@ def report_markdown(rep: Reproduction, files: Mapping[str, str] | None = None) -
             ours, paper = rep.ratio(case, key)
             if ours is not None:
                 lines.append(f"| {case} | {KEY_LABELS[key]} | {ours:.2f} | {_fmt(paper, '.2f')} |")
+    if rep.grips:
+        lines += ["", "## Case 1: the paper's ±200 N read three ways", "",
+                  "The pair's maximum payload when the bound is on world-axis force components "
+                  "(`world`), on components along and across the bar (`bar`), or on the squeeze "
+                  "of pads pressing on the bar's end faces, with friction carrying the rest "
+                  "(`cone`). What each implies: `docs/results.md`.", "",
+                  "| grip | mu | max payload [kg] | [lb] | stuck above at s* | static min [kg] |",
+                  "|---|---:|---:|---:|---|---:|"]
+        for g in rep.grips:
+            res = g.result
+            lines.append(f"| {g.label} | {_fmt(g.friction, '.3f')} | {res.max_payload:.2f} | "
+                         f"{res.max_payload_lb:.1f} | {res.limiting_s:.3f} "
+                         f"({', '.join(res.limiting_bounds)}) | {res.static_capacity_kg:.2f} |")
     opt = rep.optimisation
     if opt is not None:
         b = opt.best

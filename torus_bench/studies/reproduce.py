@@ -29,10 +29,14 @@ ROWS: tuple[tuple[str, str, bool], ...] = (
     ("pair_force_limited", "pair", True), ("pair", "pair", False),
 )
 PAPER_FORCE_LIMIT_N = 200.0
+LB_KG = 0.45359237  # [kg/lb]
 # The paper's elapsed times at the maximum payloads (Figs. 5-7, case 1 only) [s]
 PAPER_DURATIONS_S: Mapping[tuple[str, str], float] = MappingProxyType(
     {("case1", "left"): 4.90, ("case1", "right"): 2.51, ("case1", "pair"): 1.93})
 PAPER_OPTIMISATION_PERCENT = 18.0  # case 1, pair at 218 lb
+TYPICAL_FRICTION = 0.5  # a typical dry pad-on-metal coefficient
+FRICTION_BRACKET = (0.01, 2.0)  # where the friction that gives the paper's 20 lb is sought
+FRICTION_TOL = 1e-3  # [-] width of the final friction bracket
 
 
 @dataclass(frozen=True)
@@ -46,12 +50,16 @@ class Settings:
     validate: bool = True
     force_limit_n: float = PAPER_FORCE_LIMIT_N
     cases: tuple[str, ...] = ("case1", "case2", "case3")
+    grip_readings: bool = True  # case 1's pair under the world, bar and cone grips
+    typical_friction: float = TYPICAL_FRICTION
+    friction_tol: float = FRICTION_TOL
 
     @staticmethod
     def quick() -> Settings:
-        """Coarse and short, for tests: N = 40, 0.05 kg, 12 optimiser calls, no MuJoCo."""
+        """Coarse and short, for tests: N = 40, 0.05 kg, 12 optimiser calls, no MuJoCo,
+        friction to 0.05."""
         return Settings(gridpoints=40, tol_kg=0.05, optimise_budget=12, compare_methods=False,
-                        validate=False)
+                        validate=False, friction_tol=0.05)
 
     def as_dict(self) -> dict[str, object]:
         return dict(self.__dict__)
@@ -102,6 +110,76 @@ class Optimisation:
 
 
 @dataclass(frozen=True)
+class GripReading:
+    """Case 1's pair maximum under one reading of the paper's +-200 N grip bound."""
+
+    label: str  # world, bar, cone (mu fitted to the paper), cone (typical mu)
+    grip: str
+    friction: float | None
+    result: PayloadResult
+    note: str = ""
+
+    def as_dict(self) -> dict[str, object]:
+        return {"label": self.label, "grip": self.grip, "friction": self.friction,
+                "note": self.note, **self.result.as_dict()}
+
+
+def friction_for_payload(system: object, path: object, target_kg: float, force_limit: float, *,
+                         planner: str, gridpoints: int, tol_kg: float,
+                         bracket: tuple[float, float] = FRICTION_BRACKET,
+                         tol: float = FRICTION_TOL) -> tuple[float, PayloadResult]:
+    """The smallest friction coefficient (to `tol`) whose cone grip carries `target_kg` on
+    `path` (the maximum payload grows with mu), and the payload search at it."""
+    from torus_bench.studies.payload import max_payload
+
+    def search(mu: float) -> PayloadResult:
+        return max_payload(system, path, force_limit, planner=planner,  # type: ignore[arg-type]
+                           gridpoints=gridpoints, tol_kg=tol_kg, grip="cone", friction=mu)
+
+    lo, hi = bracket
+    at_hi = search(hi)
+    if at_hi.max_payload < target_kg:
+        return hi, at_hi
+    while hi - lo > tol:
+        mid = 0.5 * (lo + hi)
+        res = search(mid)
+        if res.max_payload >= target_kg:
+            hi, at_hi = mid, res
+        else:
+            lo = mid
+    return hi, at_hi
+
+
+def grip_readings(settings: Settings, system: object, path: object, paper_kg: float | None,
+                  say: object = None) -> tuple[GripReading, ...]:
+    """Case 1's pair maximum with the paper's +-200 N read as world components, bar-frame
+    components and a squeeze limit with friction (the mu that gives the paper's 20 lb, and
+    `typical_friction`)."""
+    from torus_bench.studies.payload import max_payload
+
+    F = settings.force_limit_n
+    common = dict(planner=settings.planner, gridpoints=settings.gridpoints, tol_kg=settings.tol_kg)
+    out = []
+    for grip in ("world", "bar"):
+        res = max_payload(system, path, F, grip=grip, **common)  # type: ignore[arg-type]
+        out.append(GripReading(grip, grip, None, res))
+    if paper_kg is not None:
+        mu, res = friction_for_payload(system, path, paper_kg, F, tol=settings.friction_tol,
+                                       **common)  # type: ignore[arg-type]
+        out.append(GripReading("cone, paper's payload", "cone", mu, res,
+                               note=f"smallest mu (to {settings.friction_tol:g}) carrying "
+                                    f"{paper_kg:.3f} kg"))
+    mu = settings.typical_friction
+    res = max_payload(system, path, F, grip="cone", friction=mu, **common)  # type: ignore[arg-type]
+    out.append(GripReading("cone, typical mu", "cone", mu, res))
+    if callable(say):
+        for r in out:
+            say(f"  grip {r.label}: mu {r.friction}, {r.result.max_payload:.2f} kg "
+                f"({r.result.max_payload_lb:.1f} lb)")
+    return tuple(out)
+
+
+@dataclass(frozen=True)
 class Reproduction:
     settings: Settings
     rows: tuple[Row, ...]
@@ -110,6 +188,7 @@ class Reproduction:
     versions: Mapping[str, str | None]
     # case 1's maximal motions (left, right, pair) for the paper's Figs. 5-7; not in as_dict
     phase_planes: Mapping[str, Trajectory] = field(default_factory=dict, repr=False)
+    grips: tuple[GripReading, ...] = ()  # case 1's pair under each grip reading
 
     def row(self, case: str, key: str) -> Row | None:
         return next((r for r in self.rows if r.case == case and r.key == key), None)
@@ -135,6 +214,7 @@ class Reproduction:
         return {"settings": self.settings.as_dict(), "rows": [r.as_dict() for r in self.rows],
                 "ratios": ratios,
                 "optimisation": None if self.optimisation is None else self.optimisation.as_dict(),
+                "grip_readings": [g.as_dict() for g in self.grips],
                 "timings": dict(self.timings), "versions": dict(self.versions)}
 
 
@@ -199,6 +279,16 @@ def reproduce(settings: Settings | None = None, *, progress: Progress | None = N
             rows.append(Row(case_name, key, res, case.paper_max_payload_lb.get(paper_key),
                             PAPER_DURATIONS_S.get((case_name, key)), validation))
 
+    grips: tuple[GripReading, ...] = ()
+    if settings.grip_readings and "case1" in settings.cases:
+        case = suite.case("case1")
+        paper_lb = case.paper_max_payload_lb.get("pair_force_limited")
+        say("case1 pair: the +-200 N grip bound read as world, bar and cone grips")
+        t0 = time.perf_counter()
+        grips = grip_readings(settings, systems["pair"], case.load_path(),
+                              None if paper_lb is None else paper_lb * LB_KG, say)
+        timings["grip_readings_s"] = time.perf_counter() - t0
+
     optimisation = None
     pair_row = next((r for r in rows if r.case == "case1" and r.key == "pair"), None)
     if pair_row is not None and settings.optimise_budget > 0:
@@ -230,7 +320,7 @@ def reproduce(settings: Settings | None = None, *, progress: Progress | None = N
     timings["total_s"] = time.perf_counter() - t_start
     trajectories = _phase_planes(settings, rows) if phase_planes else {}
     return Reproduction(settings, tuple(rows), optimisation, MappingProxyType(timings),
-                        MappingProxyType(versions()), MappingProxyType(trajectories))
+                        MappingProxyType(versions()), MappingProxyType(trajectories), grips)
 
 
 def _phase_planes(settings: Settings, rows: list[Row]) -> dict[str, Trajectory]:
