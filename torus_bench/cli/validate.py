@@ -41,6 +41,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-record", action="store_true", help="do not write .rrd recordings")
     p.add_argument("--no-figures", action="store_true", help="do not write PNG figures")
     p.add_argument("--no-control", action="store_true", help="skip the negative control")
+    p.add_argument("--grip", default=None, metavar="{world,bar,cone}",
+                   help="grip model of the force-limited pair cases (default: the profile's)")
+    p.add_argument("--friction", type=float, default=None, metavar="MU",
+                   help="cone grip: friction coefficient (default: the profile's)")
+    p.add_argument("--contact", action="store_true",
+                   help="cone cases: also replay with the bar held by contact and friction "
+                        "(robots/mjcf/pair_contact), with a half-friction control that must slip")
     p.set_defaults(handler=_run)
 
 
@@ -48,13 +55,14 @@ def _run(args: argparse.Namespace) -> int:
     from torus_bench.paths.suite import load_suite
     from torus_bench.report.files import output_folder
     from torus_bench.report.validation import results_json, text_table, write_case_files, write_run
-    from torus_bench.studies.validate import available_profiles, load_profile, run_suite
+    from torus_bench.studies.validate import available_profiles, load_profile, run_suite, with_grip
 
     suite = load_suite(args.suite)
     name = args.profile
     if name is None:
         name = suite.name if suite.name in available_profiles() else "paper"
     profile = load_profile(name)
+    profile = with_grip(profile, args.grip, args.friction, args.contact)
     out = Path(args.out) if args.out else Path("runs") / (
         f"validate-{suite.name}-{time.strftime('%Y%m%d-%H%M%S')}")
     output_folder(out)

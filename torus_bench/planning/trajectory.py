@@ -170,9 +170,55 @@ def _end_distributions(pd: PathDynamics, rows: SegmentRows, profile: PhaseProfil
     idx = np.concatenate([np.arange(n_seg), np.arange(1, n_seg + 1)])  # sample of each end
     fixed = np.stack([np.tile(profile.u, 2), profile.x[idx]], axis=1)
     # any near-minimax y will do: the fine-grid check judges the torques actually chosen
-    _, y = minimax_ratios(rows.Cp[idx], rows.up[idx], fixed, solver, gap_tol=1e-3)
+    t, y = minimax_ratios(rows.Cp[idx], rows.up[idx], fixed, solver, gap_tol=1e-3)
+    if pd.n_rows > len(pd.actuators) and _grip_margin_wanted(pd):
+        y = _widest_grip_margin(rows.Cp[idx], rows.up[idx], fixed, len(pd.actuators), t, y, solver)
     w = np.einsum("nwk,nk->nw", coef[idx], np.concatenate([fixed, y], axis=1)) + w0[idx]
     return w[:n_seg], w[n_seg:]
+
+
+def _grip_margin_wanted(pd: PathDynamics) -> bool:
+    """A friction grip: its squeeze is chosen for the widest margin (see _widest_grip_margin)."""
+    return any(name.endswith("grip f_n") for name in pd.row_names)
+
+
+def _widest_grip_margin(Cp: np.ndarray, up: np.ndarray, fixed: np.ndarray, p: int, t: np.ndarray,
+                        y: np.ndarray, solver: LPSolver) -> np.ndarray:
+    """Second pass for a friction grip: with (u, x) fixed and every torque row kept within
+    max(t, 1) (the first pass's minimax), the y that minimises the largest grip row ratio, so
+    that the pads squeeze and carry with the widest margin the motors allow (the first pass
+    stops at the binding torque and may leave a pad at its friction or tipping edge). Falls
+    back to the first pass's y where the second LP does not improve it."""
+    from torus_bench.planning.lp import INF, solve_batch
+
+    n, r, nz = Cp.shape
+    k = nz - 2
+    c = np.einsum("nrk,nk->nr", Cp[:, :, :2], fixed) + (1.0 - up)
+    Cy = Cp[:, :, 2:]
+    cap = np.maximum(t, 1.0) * (1.0 + 1e-9)
+    g = r - p  # grip rows
+    zeros = np.zeros((n, p, 1))
+    ones = np.ones((n, g, 1))
+    C = np.concatenate([np.concatenate([Cy[:, :p], zeros], axis=2),
+                        np.concatenate([Cy[:, p:], -ones], axis=2),
+                        np.concatenate([Cy[:, p:], ones], axis=2)], axis=1)
+    lo = np.concatenate([-cap[:, None] - c[:, :p], np.full((n, g), -INF), -c[:, p:]], axis=1)
+    hi = np.concatenate([cap[:, None] - c[:, :p], -c[:, p:], np.full((n, g), INF)], axis=1)
+    lb = np.tile(np.concatenate([np.full(k, -INF), [0.0]]), (n, 1))
+    ub = np.full((n, k + 1), INF)
+    cost = np.zeros((n, k + 1))
+    cost[:, -1] = 1.0
+    results = solve_batch(cost, C, lo, hi, lb, ub, solver, gap_tol=1e-6)
+    out = y.copy()
+    before = np.max(np.abs(c[:, p:] + np.einsum("nrk,nk->nr", Cy[:, p:], y)), axis=1)
+    for i, res in enumerate(results):
+        if not res.feasible:
+            continue
+        yi = np.asarray(res.z[:k])
+        vals = c[i] + Cy[i] @ yi
+        if np.max(np.abs(vals[:p])) <= cap[i] * (1 + 1e-6) and np.max(np.abs(vals[p:])) < before[i]:
+            out[i] = yi
+    return out
 
 
 def build_trajectory(system: System, path: WorkpiecePath, pd: PathDynamics, rows: SegmentRows,

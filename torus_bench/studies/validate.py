@@ -32,6 +32,7 @@ from typing import Any
 from torus_bench import resources
 from torus_bench.errors import InfeasibleError, ProfileError, TorusBenchError, UnknownChoiceError
 from torus_bench.paths.suite import Suite, SuiteCase
+from torus_bench.planning.grip import GRIP_MODELS
 from torus_bench.progress import Progress
 from torus_bench.tomlfile import named_file, read_table
 
@@ -44,7 +45,7 @@ TOLERANCE_KEYS: dict[str, float] = {
     "plan_ratio": 1.001, "inverse_dynamics_nm": 1e-6, "joint_error_rad": 1e-3,
     "position_error_m": 1e-3, "angle_error_rad": 1e-3, "torque_excess_ratio": 0.01,
     "grip_force_n": 2.0, "grip_force_rel": 0.01, "force_limit_ratio": 1.01,
-    "loop_residual_m": 1e-4, "energy_error": 0.05,
+    "loop_residual_m": 1e-4, "energy_error": 0.05, "slip_m": 1e-3,
 }
 
 
@@ -76,6 +77,9 @@ class ValidationProfile:
     tolerance: Mapping[str, float] = field(default_factory=lambda: dict(TOLERANCE_KEYS))
     payloads_kg: Mapping[str, float] = field(default_factory=dict)
     negative_control: NegativeControl | None = None
+    grip: str = "world"  # grip model of the force-limited pair cases (planning/grip.py)
+    friction: float | None = None
+    contact: bool = False  # cone cases: also replay with the bar held by contact (sim/contact.py)
 
     def gains(self, torque_limits: Any) -> Any:
         """PD gains per motor: kp, kd as given ("uniform") or scaled by each motor's limit over
@@ -92,9 +96,11 @@ class ValidationProfile:
         nc = self.negative_control
         return {
             "name": self.name, "file": str(self.file) if self.file else None, "suite": self.suite,
-            "plan": {"planner": self.planner, "gridpoints": self.gridpoints, "fine": self.fine},
+            "plan": {"planner": self.planner, "gridpoints": self.gridpoints, "fine": self.fine,
+                     "grip": self.grip, "friction": self.friction},
             "replay": {"timestep_s": self.timestep_s, "kp_nm_per_rad": self.kp,
-                       "kd_nms_per_rad": self.kd, "gain_scaling": self.gain_scaling},
+                       "kd_nms_per_rad": self.kd, "gain_scaling": self.gain_scaling,
+                       "contact": self.contact},
             "tolerance": dict(self.tolerance), "payloads_kg": dict(self.payloads_kg),
             "negative_control": None if nc is None else nc.__dict__.copy(),
         }
@@ -117,8 +123,9 @@ def load_profile(name_or_file: str | os.PathLike[str]) -> ValidationProfile:
     file = profile_file(name_or_file)
     top = read_table(file, ProfileError)
     top.only(("name", "suite", "plan", "replay", "tolerance", "payloads_kg", "negative_control"))
-    plan_t = top.table("plan", ("planner", "gridpoints", "fine"))
-    replay_t = top.table("replay", ("timestep_s", "kp_nm_per_rad", "kd_nms_per_rad", "gain_scaling"))
+    plan_t = top.table("plan", ("planner", "gridpoints", "fine", "grip", "friction"))
+    replay_t = top.table("replay", ("timestep_s", "kp_nm_per_rad", "kd_nms_per_rad", "gain_scaling",
+                                    "contact"))
     tol_t = top.table("tolerance", tuple(TOLERANCE_KEYS))
     payload_t = top.table("payloads_kg")
     nc_t = top.table("negative_control", ("case", "system", "payload_kg", "limit_scale"))
@@ -150,7 +157,36 @@ def load_profile(name_or_file: str | os.PathLike[str]) -> ValidationProfile:
         kd=replay_t.number("kd_nms_per_rad", 120.0),
         gain_scaling=scaling,
         tolerance=tolerance, payloads_kg=payloads, negative_control=control,
+        grip=plan_t.choice("grip", GRIP_MODELS, "world"),
+        friction=plan_t.number("friction", positive=True) if "friction" in plan_t else None,
+        contact=_flag(replay_t, "contact"),
     )
+
+
+def with_grip(profile: ValidationProfile, grip: str | None, friction: float | None,
+              contact: bool) -> ValidationProfile:
+    """The profile with its grip model, friction and contact replay overridden (CLI options);
+    checked like the planner's options (LimitError, UnknownChoiceError)."""
+    from dataclasses import replace
+
+    from torus_bench.planning.grip import GripModel
+
+    grip = profile.grip if grip is None else grip
+    friction = profile.friction if friction is None else friction
+    if grip != "world" or friction is not None:
+        GripModel.make(grip, 1.0, None, friction, 1.0)  # the same checks as planning's
+    if contact and grip != "cone":
+        from torus_bench.errors import LimitError
+
+        raise LimitError("the contact replay needs the cone grip (--grip cone --friction MU)")
+    return replace(profile, grip=grip, friction=friction, contact=contact or profile.contact)
+
+
+def _flag(table: Any, key: str) -> bool:
+    value = table.get(key, False)
+    if not isinstance(value, bool):
+        raise table.fail(f"{key} must be true or false, got {value!r}", key)
+    return value
 
 
 # --- cases ----------------------------------------------------------------------------------
@@ -283,6 +319,8 @@ def validate_case(spec: RunSpec, suite_case: SuiteCase, profile: ValidationProfi
         path = suite_case.load_path()
         kwargs = dict(planner=profile.planner, gridpoints=profile.gridpoints,
                       force_limit=spec.force_limit_n, fine=profile.fine)
+        if spec.force_limit_n is not None and spec.system == "pair":
+            kwargs.update(grip=profile.grip, friction=profile.friction)
         if spec.limit_scale != 1.0:
             try:
                 plan(system, path, **kwargs)  # type: ignore[arg-type]
@@ -330,6 +368,10 @@ def validate_case(spec: RunSpec, suite_case: SuiteCase, profile: ValidationProfi
         result.metrics["replay_open_loop"] = rep_open.metrics()
         result.metrics["open_loop_drift_rad"] = _finite(rep_open.joint_error_max)
         result.checks += _replay_checks(rep, tol)
+        if profile.contact and traj.bounds.grip == "cone":
+            t0 = time.perf_counter()
+            result.checks += contact_checks(traj, profile, result.metrics)
+            result.timings["replay_contact_s"] = time.perf_counter() - t0
         result.verdict = PASS if all(c.passed for c in result.checks) else FAIL
     except TorusBenchError as exc:  # SimulationError included
         result.verdict = ERROR
@@ -337,6 +379,34 @@ def validate_case(spec: RunSpec, suite_case: SuiteCase, profile: ValidationProfi
     finally:
         result.timings["total_s"] = time.perf_counter() - t_start
     return result
+
+
+def contact_checks(traj: Any, profile: ValidationProfile, metrics: dict[str, Any]) -> list[Check]:
+    """The contact replay (sim/contact.py) of a cone plan: no slip (< slip_m), bar pose within
+    the tolerances, run completed; and its negative control, the same plan with MuJoCo's
+    friction at half the plan's, which must slip (else the check cannot tell)."""
+    from torus_bench.sim.contact import contact_replay
+
+    tol = profile.tolerance
+    kw = dict(timestep=profile.timestep_s, kp=profile.kp, kd=profile.kd,
+              gain_scaling=profile.gain_scaling)
+    run = contact_replay(traj, **kw)  # type: ignore[arg-type]
+    half = contact_replay(traj, friction=0.5 * float(traj.bounds.friction), **kw)  # type: ignore[arg-type]
+    metrics["replay_contact"] = run.metrics()
+    metrics["replay_contact_half_friction"] = half.metrics()
+    fe = run.force_errors()
+    detail = (f"f_n sim {metrics['replay_contact']['f_n_sim_range_n']} N vs plan "
+              f"{metrics['replay_contact']['f_n_plan_range_n']} N; max |f_n error| "
+              f"{fe['f_n']:.4g} N, |f.n error| {fe['f_t']:.4g} N")
+    return [
+        _check("contact replay completed", 1.0 if run.completed else 0.0, 1.0, at_least=True,
+               detail=run.blowup or ""),
+        _check("pad-bar slip (contact)", run.slip_max, tol["slip_m"], "m", detail=detail),
+        _check("bar position error (contact)", run.position_error_max, tol["position_error_m"], "m"),
+        _check("bar angle error (contact)", run.angle_error_max, tol["angle_error_rad"], "rad"),
+        _check("half-friction control slips", half.slip_max, tol["slip_m"], "m", at_least=True,
+               detail="the same plan with MuJoCo's friction at half the plan's must slip"),
+    ]
 
 
 def _replay_checks(rep: Any, tol: Mapping[str, float]) -> list[Check]:

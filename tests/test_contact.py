@@ -1,0 +1,77 @@
+"""The contact replay (issue 15): the bar held by the pads' contact and friction in MuJoCo
+(robots/mjcf/pair_contact, torus_bench.sim.contact), not welded.
+
+Measured and kept honest: the replay of a cone plan at its planned maximum payload does NOT
+hold the bar today (see docs/results.md, "Contact replay"): the time-optimal plan keeps the
+grip rows at their bounds (one pad's f_n at 0, the other at its squeeze and tipping limits),
+and MuJoCo's contacts lose the bar within ~0.1 s. That test is a strict xfail: it fails the
+suite the day it starts passing, so the note above gets updated.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from torus_bench.errors import SimulationError
+from torus_bench.model.system import build_system
+from torus_bench.paths.files import load_path
+from torus_bench.planning.solve import plan
+from torus_bench.sim.contact import SLIP_LIMIT_M, contact_replay
+
+CASE1 = "validation/paths/case1.toml"
+
+
+@pytest.fixture(scope="module")
+def light_plan():
+    pair = build_system("pair", 6.0)
+    return plan(pair, load_path(CASE1), gridpoints=100, force_limit=200.0, grip="cone",
+                friction=0.5, fine=4)
+
+
+def test_contact_replay_is_deterministic(light_plan) -> None:
+    a = contact_replay(light_plan).metrics()
+    b = contact_replay(light_plan).metrics()
+    a.pop("wall_time_s")
+    b.pop("wall_time_s")
+    assert a == b
+
+
+def test_first_step_contact_forces_are_the_planned_squeeze(light_plan) -> None:
+    """At t = 0 the pads' normal forces are the plan's f_n (the squeeze is in the feedforward):
+    the left pad within 1% of the plan's (measured: 199.6 N against 200.0 N at 16 kg)."""
+    r = contact_replay(light_plan)
+    assert r.f_n[0, 0] == pytest.approx(r.f_n_ref[0, 0], rel=0.01, abs=1.0)
+    assert np.all(r.f_n[0] > 0)
+
+
+def test_half_friction_control_slips(light_plan) -> None:
+    r = contact_replay(light_plan, friction=0.25)
+    assert r.friction_sim == 0.25 and r.friction_plan == 0.5
+    assert not (r.slip_max < SLIP_LIMIT_M)
+
+
+@pytest.mark.xfail(strict=True, reason="measured: the bar is lost within ~0.1 s at the planned "
+                                       "maximum (docs/results.md, Contact replay)")
+def test_contact_replay_holds_the_bar_at_the_planned_maximum() -> None:
+    from torus_bench.studies.payload import max_payload
+
+    path = load_path(CASE1)
+    pair = build_system("pair")
+    res = max_payload(pair, path, 200.0, gridpoints=200, grip="cone", friction=0.5)
+    pair.set_payload(res.max_payload)
+    traj = plan(pair, path, gridpoints=200, force_limit=200.0, grip="cone", friction=0.5)
+    r = contact_replay(traj)
+    assert r.completed and r.slip_max < SLIP_LIMIT_M
+    assert r.position_error_max < 1e-3
+
+
+def test_contact_replay_needs_a_cone_plan() -> None:
+    pair = build_system("pair", 6.0)
+    traj = plan(pair, load_path(CASE1), gridpoints=40, force_limit=200.0, fine=2)
+    with pytest.raises(SimulationError, match="cone"):
+        contact_replay(traj)
+    cone = plan(pair, load_path(CASE1), gridpoints=40, force_limit=200.0, grip="cone",
+                friction=0.5, fine=2)
+    with pytest.raises(SimulationError, match="friction"):
+        contact_replay(cone, friction=0.0)

@@ -1,0 +1,403 @@
+"""Replay a pair plan in MuJoCo with the bar held by contact and friction, not welded.
+
+Model: robots/mjcf/pair_contact (the pair's links and motors; each wrist carries a light hand
+with a flat pad whose face lies on the bar's end face; the bar is a free body of the x-z plane;
+only pad-bar contacts exist, condim 3, elliptic cone). The code sets the bar's mass and
+inertia to the plan's payload and the pads' and bar's friction to `friction` (default: the
+plan's mu, so MuJoCo's Coulomb cone is the planned one).
+
+Control, as in sim/replay.py: each motor holds the plan's torque (its mean over the step),
+which includes the planned squeeze (the internal force the LP chose through y), plus a PD on
+its joint: kp (q_ref - q) + kd (qd_ref - qd), clamped at the motor limits. The PD is MuJoCo's
+own affine actuator bias (ctrl = tau_plan + kp q_ref + kd qd_ref, bias -kp q - kd qd), so
+implicitfast integrates its damping implicitly: the hands are light (0.1 kg) and an explicit
+PD on them is unstable. The right wrist is a hinge here (psi_r = alpha + pi - theta_r - phi_r
+along the plan), so every motor acts on its own joint and the plan's torques mean what they
+mean in the welded model (a moment between forearm and hand; the hands are massless there,
+0.1 kg here: the PD carries their weight, about 1 N).
+
+The run starts at the plan's first pose, bar between the pads with zero penetration; the
+contacts take up their load within a few steps (the bar drops micrometres). Measured:
+
+- slip: the bar's end point in each pad's frame, its component along the pad face (across the
+  bar) relative to the start of the motion [m]; also along the normal and the relative angle;
+- the bar's pose against the plan's;
+- the contact force on the bar of each pad (mj_contactForce summed over the pad's contacts):
+  f_n and f . n against the plan's, and the moment about the grip point.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from torus_bench.errors import SimulationError
+from torus_bench.planning.trajectory import Trajectory
+from torus_bench.resources import repo_root
+from torus_bench.sim.reference import ReferenceSignal
+
+MODEL_FOLDER = "pair_contact"
+HANDS: tuple[str, ...] = ("left", "right")
+ARM_JOINTS: tuple[str, ...] = ("left_theta", "left_phi", "left_psi", "right_theta", "right_phi",
+                               "right_psi")
+BAR_JOINTS: tuple[str, ...] = ("bar_x", "bar_z", "bar_alpha")
+DEFAULT_TIMESTEP = 0.00025
+DEFAULT_KP = 2000.0  # [N m/rad] shoulders; the others scaled by their limit (as validate's "limit")
+DEFAULT_KD = 120.0
+SLIP_LIMIT_M = 1e-3
+# The bar's contact box is this much longer than the bar at each end [m]: MuJoCo detects a
+# contact only at negative distance (margin 0), so the pads start pressed in by this much
+# (about the penetration of the planned squeeze; README.md of pair_contact).
+PRELOAD_OVERLAP_M = 1e-7
+
+
+def model_path() -> str:
+    return str(repo_root() / "robots" / "mjcf" / MODEL_FOLDER / "scene.xml")
+
+
+@dataclass(frozen=True)
+class ContactReplay:
+    """A contact replay: times t (K,) from the motion's start;
+    per-state arrays (K, ...): pose, pose_ref (x, z, alpha); slip, normal_shift, tilt (K, 2)
+    per hand; per-step arrays (K - 1, ...): f_n, f_t, moment (per hand, the pads' contact
+    wrench on the bar in the bar frame), and the plan's f_n_ref, f_t_ref, moment_ref."""
+
+    friction_plan: float
+    friction_sim: float
+    payload: float
+    timestep: float
+    t: np.ndarray
+    pose: np.ndarray
+    pose_ref: np.ndarray
+    slip: np.ndarray
+    normal_shift: np.ndarray
+    tilt: np.ndarray
+    f_n: np.ndarray
+    f_t: np.ndarray
+    moment: np.ndarray
+    f_n_ref: np.ndarray
+    f_t_ref: np.ndarray
+    moment_ref: np.ndarray
+    joint_error: np.ndarray
+    ctrl: np.ndarray
+    demand: np.ndarray
+    limits: np.ndarray
+    lost_contact_steps: np.ndarray  # (2,) steps in which a pad touched the bar nowhere
+    blowup: str | None
+    warnings: dict[str, int]
+    wall_time: float
+    info: dict[str, object] = field(default_factory=dict)
+
+    @property
+    def completed(self) -> bool:
+        return self.blowup is None
+
+    @property
+    def slip_max(self) -> float:
+        """Largest slip of either pad along its face over the motion [m] (inf after a blow-up)."""
+        return _max(np.abs(self.slip))
+
+    @property
+    def position_error_max(self) -> float:
+        return _max(np.linalg.norm(self.pose[:, :2] - self.pose_ref[:, :2], axis=1))
+
+    @property
+    def angle_error_max(self) -> float:
+        d = self.pose[:, 2] - self.pose_ref[:, 2]
+        return _max(np.abs((d + np.pi) % (2 * np.pi) - np.pi))
+
+    @property
+    def joint_error_max(self) -> float:
+        return _max(np.abs(self.joint_error))
+
+    @property
+    def torque_excess_ratio(self) -> float:
+        return _max(np.maximum(np.abs(self.demand) - self.limits, 0.0) / self.limits)
+
+    def force_errors(self) -> dict[str, float]:
+        """Largest |sim - plan| of f_n, f . n [N] and the moment [N m] over hands and steps."""
+        return {"f_n": _max(np.abs(self.f_n - self.f_n_ref)),
+                "f_t": _max(np.abs(self.f_t - self.f_t_ref)),
+                "moment": _max(np.abs(self.moment - self.moment_ref))}
+
+    def metrics(self) -> dict[str, object]:
+        fe = self.force_errors()
+        out: dict[str, object] = {
+            "friction_plan": self.friction_plan, "friction_sim": self.friction_sim,
+            "timestep_s": self.timestep, "steps": int(len(self.t) - 1),
+            "completed": self.completed, "blowup": self.blowup,
+            "slip_max_m": self.slip_max,
+            "slip_max_per_hand_m": [_max(np.abs(self.slip[:, h])) for h in range(2)],
+            "normal_shift_max_m": _max(np.abs(self.normal_shift)),
+            "tilt_max_rad": _max(np.abs(self.tilt)),
+            "position_error_max_m": self.position_error_max,
+            "angle_error_max_rad": self.angle_error_max,
+            "joint_error_max_rad": self.joint_error_max,
+            "torque_excess_ratio": self.torque_excess_ratio,
+            "f_n_error_max_n": fe["f_n"], "f_t_error_max_n": fe["f_t"],
+            "moment_error_max_nm": fe["moment"],
+            "f_n_plan_range_n": [_min(self.f_n_ref), _max(self.f_n_ref)],
+            "f_n_sim_range_n": [_min(self.f_n), _max(self.f_n)],
+            "friction_use_max": _max(np.abs(self.f_t) / np.maximum(self.f_n, 1e-9)
+                                     / self.friction_sim),
+            "lost_contact_steps": self.lost_contact_steps.tolist(),
+            "warnings": dict(self.warnings), "wall_time_s": self.wall_time,
+        }
+        return {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
+                for k, v in out.items()}
+
+
+def _max(a: np.ndarray) -> float:
+    a = np.asarray(a, dtype=float)
+    if a.size == 0:
+        return 0.0
+    return float(np.max(a)) if np.all(np.isfinite(a)) else math.inf
+
+
+def _min(a: np.ndarray) -> float:
+    a = np.asarray(a, dtype=float)
+    return float(np.min(a)) if a.size and np.all(np.isfinite(a)) else math.nan
+
+
+def arm_angles(q: np.ndarray) -> np.ndarray:
+    """The contact model's six arm angles from the pair's q (theta_l, phi_l, psi_l, theta_r,
+    phi_r): psi_r = alpha + pi - theta_r - phi_r, alpha = theta_l + phi_l + psi_l."""
+    q = np.atleast_2d(q)
+    psi_r = q[:, 0] + q[:, 1] + q[:, 2] + np.pi - q[:, 3] - q[:, 4]
+    return np.column_stack([q, psi_r])
+
+
+def plan_contact_forces(traj: Trajectory, grip: np.ndarray, alpha: np.ndarray
+                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The plan's f_n, f . n [N] and moment [N m] per hand (n, 2) from grip wrenches (n, 6)."""
+    e = np.stack([np.cos(alpha), np.sin(alpha)], axis=1)
+    nrm = np.stack([-np.sin(alpha), np.cos(alpha)], axis=1)
+    fn = np.empty((len(grip), 2))
+    ft = np.empty((len(grip), 2))
+    for h, hand in enumerate(traj.hands):
+        f = grip[:, 3 * h:3 * h + 2]
+        fn[:, h] = np.sum(f * (e if hand == "left" else -e), axis=1)
+        ft[:, h] = np.sum(f * nrm, axis=1)
+    return fn, ft, grip[:, [2, 5]]
+
+
+class _Model:
+    """The contact model with the payload and friction set, and its ids."""
+
+    def __init__(self, payload: float, friction: float, timestep: float,
+                 overlap: float = PRELOAD_OVERLAP_M) -> None:
+        import mujoco
+
+        m = mujoco.MjModel.from_xml_path(model_path())
+        m.opt.timestep = timestep
+        bar = m.body("bar").id
+        length = 2.0 * float(m.geom("bar").size[0])
+        m.geom_size[m.geom("bar").id][0] = 0.5 * length + overlap
+        m.body_mass[bar] = payload
+        transverse = payload * length**2 / 12.0
+        m.body_inertia[bar] = [1e-4 * payload, transverse, transverse]
+        self.pads = tuple(m.geom(f"{h}_pad").id for h in HANDS)
+        self.bar_geom = m.geom("bar").id
+        for g in (*self.pads, self.bar_geom):
+            m.geom_friction[g] = [friction, 0.0, 0.0]
+        self.m = m
+        self.d = mujoco.MjData(m)
+        self.scratch = mujoco.MjData(m)
+        self.length = length
+        self.arm_qpos = np.array([m.jnt_qposadr[m.joint(j).id] for j in ARM_JOINTS])
+        self.arm_dof = np.array([m.jnt_dofadr[m.joint(j).id] for j in ARM_JOINTS])
+        self.bar_qpos = np.array([m.jnt_qposadr[m.joint(j).id] for j in BAR_JOINTS])
+        self.bar_dof = np.array([m.jnt_dofadr[m.joint(j).id] for j in BAR_JOINTS])
+        self.grip_sites = tuple(m.site(f"{h}_grip").id for h in HANDS)
+        self.end_sites = (m.site("bar_left_end").id, m.site("bar_right_end").id)
+        self.limits = np.asarray(m.actuator_forcerange[:, 1], dtype=float).copy()
+        trn = np.asarray(m.actuator_trnid[:, 0])
+        if not np.array_equal(trn, [m.joint(j).id for j in ARM_JOINTS]):
+            raise SimulationError("pair_contact: the motors must be on the arm joints in order")
+
+    def bar_pose_for(self, arm_q: np.ndarray, check: bool = True) -> np.ndarray:
+        """Bar centre (x, z) and alpha held by the hands at arm angles arm_q (6,) (on the
+        model's scratch data)."""
+        import mujoco
+
+        d = self.scratch
+        d.qpos[self.arm_qpos] = arm_q
+        mujoco.mj_kinematics(self.m, d)
+        left = d.site_xpos[self.grip_sites[0]][[0, 2]]
+        right = d.site_xpos[self.grip_sites[1]][[0, 2]]
+        alpha = float(arm_q[0] + arm_q[1] + arm_q[2])
+        e = np.array([math.cos(alpha), math.sin(alpha)])
+        if check and np.linalg.norm(right - left - self.length * e) > 1e-6:
+            raise SimulationError("pair_contact: the start pose does not hold the bar between the "
+                                  "pads (hands not a bar length apart)")
+        c = left + 0.5 * self.length * e
+        return np.array([c[0], c[1], alpha])
+
+    def relative(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per hand: the bar end point in the pad frame, (along the normal, along the face),
+        and the angle of the bar relative to the pad (kinematics must be current)."""
+        d = self.d
+        normal, face, tilt = np.empty(2), np.empty(2), np.empty(2)
+        bar_R = d.xmat[self.m.body("bar").id].reshape(3, 3)
+        bar_angle = math.atan2(bar_R[2, 0], bar_R[0, 0])
+        for h in range(2):
+            R = d.site_xmat[self.grip_sites[h]].reshape(3, 3)
+            r = R.T @ (d.site_xpos[self.end_sites[h]] - d.site_xpos[self.grip_sites[h]])
+            normal[h], face[h] = r[0], r[2]
+            hand_angle = math.atan2(R[2, 0], R[0, 0])
+            rel = bar_angle - hand_angle + (0.0 if h == 0 else math.pi)
+            tilt[h] = (rel + math.pi) % (2 * math.pi) - math.pi
+        return normal, face, tilt
+
+    def contact_wrenches(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Per pad: the world force (2,) on the bar, its moment about the grip point (the bar's
+        end point), summed over that pad's contacts, and the contact count."""
+        import mujoco
+
+        m, d = self.m, self.d
+        force = np.zeros((2, 2))
+        moment = np.zeros(2)
+        count = np.zeros(2, dtype=int)
+        buf = np.zeros(6)
+        for i in range(d.ncon):
+            c = d.contact[i]
+            pair = {int(c.geom1), int(c.geom2)}
+            for h in range(2):
+                if pair != {self.pads[h], self.bar_geom}:
+                    continue
+                mujoco.mj_contactForce(m, d, i, buf)
+                frame = np.asarray(c.frame).reshape(3, 3)
+                f_world = frame.T @ buf[:3]  # force of geom1 on geom2, world axes
+                if int(c.geom2) != self.bar_geom:
+                    f_world = -f_world
+                r = np.asarray(c.pos) - d.site_xpos[self.end_sites[h]]
+                force[h] += f_world[[0, 2]]
+                # moment about -y (counter-clockwise in x-z): r_x f_z - r_z f_x
+                moment[h] += r[0] * f_world[2] - r[2] * f_world[0]
+                count[h] += 1
+        return force, moment, count
+
+
+def contact_replay(traj: Trajectory, *, friction: float | None = None,
+                   timestep: float = DEFAULT_TIMESTEP, kp: float | np.ndarray = DEFAULT_KP,
+                   kd: float | np.ndarray = DEFAULT_KD, gain_scaling: str = "limit") -> ContactReplay:
+    """Replay the pair trajectory `traj` (planned with the cone grip) with the bar held by the
+    pads' contact. `friction`: MuJoCo's coefficient (default the plan's mu). kp, kd: PD gains
+    (per motor, or one value scaled by each motor's limit over the largest when gain_scaling
+    is "limit")."""
+    import mujoco
+
+    if traj.system != "pair":
+        raise SimulationError(f"the contact replay holds the bar with two hands: trajectory is "
+                              f"for {traj.system!r}")
+    if traj.bounds.grip != "cone" or traj.bounds.friction is None:
+        raise SimulationError("the contact replay needs a plan with the cone grip (its squeeze "
+                              f"and friction); this plan's grip is {traj.bounds.grip!r}")
+    mu_plan = float(traj.bounds.friction)
+    mu = mu_plan if friction is None else float(friction)
+    if not (math.isfinite(mu) and mu > 0):
+        raise SimulationError(f"friction must be > 0, got {friction!r}")
+    if not (math.isfinite(timestep) and timestep > 0):
+        raise SimulationError(f"timestep must be > 0 s, got {timestep!r}")
+    if traj.payload <= 0:
+        raise SimulationError("payload 0 kg: the free bar would be massless in MuJoCo")
+    model = _Model(traj.payload, mu, timestep)
+    m, d = model.m, model.d
+    limits = model.limits
+    kp_arr = np.broadcast_to(np.asarray(kp, dtype=float), (6,)).copy()
+    kd_arr = np.broadcast_to(np.asarray(kd, dtype=float), (6,)).copy()
+    if gain_scaling == "limit":
+        kp_arr, kd_arr = kp_arr * limits / limits.max(), kd_arr * limits / limits.max()
+    if not (np.all(np.isfinite(kp_arr)) and np.all(kp_arr >= 0) and np.all(np.isfinite(kd_arr))
+            and np.all(kd_arr >= 0)):
+        raise SimulationError(f"PD gains must be finite and >= 0, got kp={kp!r}, kd={kd!r}")
+    m.actuator_gainprm[:, 0] = 1.0
+    m.actuator_biasprm[:, :3] = np.column_stack([np.zeros(6), -kp_arr, -kd_arr])
+
+    signal = ReferenceSignal(traj)
+    n_steps = max(1, int(round(traj.duration / timestep)))
+    times = np.arange(n_steps + 1) * timestep
+    ref = signal.at(times)
+    # positions half a step ahead (semi-implicit Euler, as sim/replay.py)
+    q_ref = arm_angles(signal.values("q", times + 0.5 * timestep))
+    qd_ref = arm_angles(ref.qd)
+    qd_ref[:, 5] -= np.pi  # a velocity: the constant pi of psi_r does not belong to it
+    # angles as the plan's (psi_r is defined modulo 2 pi by the formula)
+    turn = 2 * np.pi * np.round((arm_angles(traj.q[0])[0, 5] - traj.arm_q["right"][0, 2])
+                                / (2 * np.pi))
+    q_ref[:, 5] -= turn
+    tau_ff = signal.step_means("tau", times[:n_steps], timestep)
+    grip_ref = signal.step_means("grip", times[:n_steps], timestep)
+    alpha_ref = signal.step_means("bar_angle", times[:n_steps], timestep)
+    fn_ref, ft_ref, mom_ref = plan_contact_forces(traj, grip_ref, alpha_ref)
+    q0 = arm_angles(traj.q[0])[0]
+    q0[5] -= turn
+    mujoco.mj_resetData(m, d)
+    pose0 = model.bar_pose_for(q0)
+    pose0[2] = float(traj.bar_angle[0]) if traj.bar_angle is not None else pose0[2]
+    pose_ref = np.empty((n_steps + 1, 3))
+    for k in range(n_steps + 1):
+        pose_ref[k] = model.bar_pose_for(q_ref[k], check=False)
+    pose_ref[:, 2] += pose0[2] - pose_ref[0, 2]  # the same branch of alpha as the bar's qpos
+    mujoco.mj_resetData(m, d)
+    d.qpos[model.arm_qpos] = q0
+    d.qvel[model.arm_dof] = qd_ref[0]
+    d.qpos[model.bar_qpos] = pose0
+    mujoco.mj_forward(m, d)
+
+    K = n_steps + 1
+    pose = np.full((K, 3), np.nan)
+    slip = np.full((K, 2), np.nan)
+    normal_shift = np.full((K, 2), np.nan)
+    tilt = np.full((K, 2), np.nan)
+    joint_error = np.full((K, 6), np.nan)
+    f_n = np.full((n_steps, 2), np.nan)
+    f_t = np.full((n_steps, 2), np.nan)
+    moment = np.full((n_steps, 2), np.nan)
+    ctrl_log = np.full((n_steps, 6), np.nan)
+    demand_log = np.full((n_steps, 6), np.nan)
+    lost = np.zeros(2, dtype=int)
+    speed_cap = 5.0 * float(np.max(np.abs(traj.qd))) + 5.0
+    blowup: str | None = None
+    t_wall = time.perf_counter()
+    step1, step2 = mujoco.mj_step1, mujoco.mj_step2
+    normal_start, face_start, tilt_start = model.relative()
+    for k in range(K):
+        step1(m, d)
+        normal, face, tl = model.relative()
+        pose[k] = d.qpos[model.bar_qpos]
+        slip[k], normal_shift[k], tilt[k] = face - face_start, normal - normal_start, tl - tilt_start
+        q = d.qpos[model.arm_qpos]
+        joint_error[k] = q - q_ref[k]
+        fastest = float(np.max(np.abs(d.qvel)))
+        if not fastest <= speed_cap:
+            blowup = f"speed {fastest:.3g} rad/s or m/s > {speed_cap:.3g} at t = {times[k]:.4f} s"
+            break
+        if k == n_steps:
+            break
+        d.ctrl[:] = tau_ff[k] + kp_arr * q_ref[k] + kd_arr * qd_ref[k]
+        demand_log[k] = tau_ff[k] + kp_arr * (q_ref[k] - q) + kd_arr * (qd_ref[k] - d.qvel[model.arm_dof])
+        step2(m, d)  # forces of state k (damping implicit), then integrate
+        ctrl_log[k] = d.actuator_force
+        force, mom, count = model.contact_wrenches()
+        lost += count == 0
+        a = pose[k, 2]
+        e = np.array([math.cos(a), math.sin(a)])
+        nrm = np.array([-math.sin(a), math.cos(a)])
+        f_n[k] = [force[0] @ e, -(force[1] @ e)]
+        f_t[k] = [force[0] @ nrm, force[1] @ nrm]
+        moment[k] = mom
+    warnings = {mujoco.mjtWarning(i).name: int(d.warning[i].number)
+                for i in range(int(mujoco.mjtWarning.mjNWARNING)) if d.warning[i].number}
+    return ContactReplay(
+        friction_plan=mu_plan, friction_sim=mu, payload=traj.payload, timestep=timestep,
+        t=times, pose=pose, pose_ref=pose_ref, slip=slip, normal_shift=normal_shift, tilt=tilt,
+        f_n=f_n, f_t=f_t, moment=moment, f_n_ref=fn_ref, f_t_ref=ft_ref, moment_ref=mom_ref,
+        joint_error=joint_error, ctrl=ctrl_log, demand=demand_log, limits=limits,
+        lost_contact_steps=lost, blowup=blowup, warnings=warnings,
+        wall_time=time.perf_counter() - t_wall,
+        info={"kp": kp_arr.tolist(), "kd": kd_arr.tolist(), "model": model_path()},
+    )
