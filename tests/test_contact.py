@@ -75,3 +75,42 @@ def test_contact_replay_needs_a_cone_plan() -> None:
                 friction=0.5, fine=2)
     with pytest.raises(SimulationError, match="friction"):
         contact_replay(cone, friction=0.0)
+
+
+def test_contact_model_loads_and_holds_still_without_warnings() -> None:
+    """The MJCF loads; unpowered from the plan's start pose for 0.2 s, MuJoCo raises no
+    warning and the state stays finite (the bar falls out of the pads, as it must)."""
+    import mujoco
+
+    from torus_bench.sim.contact import _Model, arm_angles
+
+    pair = build_system("pair", 6.0)
+    traj = plan(pair, load_path(CASE1), gridpoints=40, force_limit=200.0, grip="cone",
+                friction=0.5, fine=2)
+    model = _Model(6.0, 0.5, 0.00025)
+    q0 = arm_angles(traj.q[0])[0]
+    model.d.qpos[model.arm_qpos] = q0
+    model.d.qpos[model.bar_qpos] = model.bar_pose_for(q0)
+    for _ in range(800):
+        mujoco.mj_step(model.m, model.d)
+    assert np.all(np.isfinite(model.d.qpos))
+    assert not any(model.d.warning[i].number for i in range(int(mujoco.mjtWarning.mjNWARNING)))
+
+
+def test_validate_runs_the_contact_checks_and_their_control() -> None:
+    """validate's hook: a cone case gets the contact replay's checks and the half-friction
+    control; the verdict is what was measured (FAIL: the bar slips), the control slips."""
+    from torus_bench.paths.suite import load_suite
+    from torus_bench.studies.validate import RunSpec, load_profile, validate_case, with_grip
+
+    profile = with_grip(load_profile("paper"), "cone", 0.5, True)
+    res = validate_case(RunSpec("case1", "pair", 9.0718474, 200.0),
+                        load_suite("paper").case("case1"), profile)
+    checks = {c.name: c for c in res.checks}
+    assert {"pad-bar slip (contact)", "half-friction control slips",
+            "grip wrenches vs the cone model"} <= set(checks)
+    assert "grip force vs force limit" not in checks  # a world-axis check, not the cone's
+    assert checks["half-friction control slips"].passed
+    assert res.metrics["replay_contact"]["friction_sim"] == 0.5
+    assert res.metrics["replay_contact_half_friction"]["friction_sim"] == 0.25
+    assert res.verdict == "FAIL" and not checks["pad-bar slip (contact)"].passed

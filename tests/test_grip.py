@@ -258,3 +258,36 @@ def test_grip_on_a_single_arm_and_unknown_model_are_bad_input() -> None:
         Bounds.for_system(build_system("left", 5.0), grip="cone", friction=0.5, force_limit=200.0)
     with pytest.raises(UnknownChoiceError):
         Bounds.for_system(build_system("pair", 5.0), grip="glue", force_limit=200.0)
+
+
+@pytest.mark.parametrize("argv", [
+    ["plan", CASE1, "--system", "pair", "--payload", "5", "--grip", "cone", "--force-limit", "200"],
+    ["plan", CASE1, "--system", "pair", "--payload", "5", "--grip", "cone", "--force-limit", "200",
+     "--friction", "0"],
+    ["plan", CASE1, "--system", "pair", "--payload", "5", "--grip", "cone", "--force-limit", "200",
+     "--friction", "nan"],
+    ["plan", CASE1, "--system", "left", "--payload", "5", "--grip", "bar", "--force-limit", "200"],
+    ["payload", CASE1, "--system", "pair", "--grip", "cone", "--friction", "-1",
+     "--force-limit", "200"],
+    ["validate", "--grip", "cone", "--no-record"],
+])
+def test_bad_grip_options_are_one_line_exit_1(argv: list[str], capsys: pytest.CaptureFixture) -> None:
+    from torus_bench.cli.main import main
+
+    assert main(argv) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "error" in err[0]
+
+
+def test_plan_json_reports_grip_and_row_peaks(capsys: pytest.CaptureFixture) -> None:
+    import json
+
+    from torus_bench.cli.main import main
+
+    rc = main(["plan", CASE1, "--system", "pair", "--payload", "6", "--grip", "cone",
+               "--friction", "0.5", "--force-limit", "200", "--gridpoints", "60", "--json"])
+    d = json.loads(capsys.readouterr().out)
+    assert rc in (0,) and d["grip"] == "cone" and d["friction"] == 0.5
+    assert "right grip friction +" in d["grip_row_peaks"]
+    peaks = d["grip_row_peaks"].values()
+    assert all(v >= 0 for v in peaks) and 0.9 < max(peaks) <= d["max_ratio"] + 1e-12

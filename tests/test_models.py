@@ -16,10 +16,15 @@ from torus_bench.model.system import MODEL_FOLDERS, SYSTEMS, System, build_syste
 from torus_bench.resources import mjcf_dir
 
 FOLDERS = sorted(p for p in mjcf_dir().iterdir() if p.is_dir())
+# the contact replay's model is MuJoCo only (tests/test_contact.py loads and steps it)
+SYSTEM_FOLDERS = [p for p in FOLDERS if p.name in MODEL_FOLDERS.values()]
 
 
 def test_every_system_has_a_folder_and_every_folder_a_system() -> None:
-    assert sorted(MODEL_FOLDERS[s] for s in SYSTEMS) == [p.name for p in FOLDERS]
+    """... or is the contact replay's model (MuJoCo only, torus_bench.sim.contact)."""
+    from torus_bench.sim.contact import MODEL_FOLDER as CONTACT_FOLDER
+
+    assert sorted([*(MODEL_FOLDERS[s] for s in SYSTEMS), CONTACT_FOLDER]) == [p.name for p in FOLDERS]
     assert (mjcf_dir() / "README.md").is_file()
 
 
@@ -31,7 +36,7 @@ def test_folder_has_mjcf_scene_and_readme(folder: Path) -> None:
     assert f'<include file="{folder.name}.xml"/>' in (folder / "scene.xml").read_text()
 
 
-@pytest.mark.parametrize("folder", FOLDERS, ids=lambda p: p.name)
+@pytest.mark.parametrize("folder", SYSTEM_FOLDERS, ids=lambda p: p.name)
 def test_model_loads_in_both_engines_and_steps_without_warnings(folder: Path) -> None:
     """MuJoCo from scene.xml, Pinocchio from the model xml: same dofs; 1000 steps (1 s) of the
     unpowered model falling under gravity from a bent pose raise no d.warning."""

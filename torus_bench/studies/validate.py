@@ -367,7 +367,11 @@ def validate_case(spec: RunSpec, suite_case: SuiteCase, profile: ValidationProfi
         result.metrics["replay_pd"] = rep.metrics()
         result.metrics["replay_open_loop"] = rep_open.metrics()
         result.metrics["open_loop_drift_rad"] = _finite(rep_open.joint_error_max)
-        result.checks += _replay_checks(rep, tol)
+        checks = _replay_checks(rep, tol)
+        if traj.bounds.grip != "world" and traj.bounds.force_limit is not None:
+            checks = [c for c in checks if c.name != "grip force vs force limit"] + [
+                _grip_model_check(traj, rep, tol)]
+        result.checks += checks
         if profile.contact and traj.bounds.grip == "cone":
             t0 = time.perf_counter()
             result.checks += contact_checks(traj, profile, result.metrics)
@@ -379,6 +383,20 @@ def validate_case(spec: RunSpec, suite_case: SuiteCase, profile: ValidationProfi
     finally:
         result.timings["total_s"] = time.perf_counter() - t_start
     return result
+
+
+def _grip_model_check(traj: Any, rep: Any, tol: Mapping[str, float]) -> Check:
+    """The welded replay's simulated grip wrenches against the plan's grip model (bar, cone):
+    the largest row ratio at the simulated bar angles."""
+    import numpy as np
+
+    model = traj.bounds.grip_model
+    n = len(rep.grip)
+    ok = np.all(np.isfinite(rep.grip), axis=1) & np.isfinite(rep.pose[:n, 2])
+    ratios = model.rows(rep.pose[:n, 2][ok], traj.hands).ratios(rep.grip[ok])
+    worst = float(np.max(ratios)) if ratios.size and ok.all() else math.inf
+    return _check(f"grip wrenches vs the {model.name} model", worst, tol["force_limit_ratio"],
+                  "of bound")
 
 
 def contact_checks(traj: Any, profile: ValidationProfile, metrics: dict[str, Any]) -> list[Check]:

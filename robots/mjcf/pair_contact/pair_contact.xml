@@ -63,19 +63,20 @@
         </body>
       </body>
     </body>
-    <!-- the workpiece: 0.762 m, box cross-section 0.036 m x 0.036 m (as in ../pair/pair.xml),
-         free in the plane; mass and inertia set to the payload at run time -->
-    <body name="bar" pos="0 0 0">
-      <joint name="bar_x" type="slide" axis="1 0 0"/>
-      <joint name="bar_z" type="slide" axis="0 0 1"/>
-      <joint name="bar_alpha" type="hinge" axis="0 -1 0"/>
-      <inertial pos="0 0 0" mass="4.5359237" diaginertia="0.00045359237 0.2194797401 0.2194797401"/>
-      <geom name="bar" type="box" size="0.381 0.018 0.018" contype="0" conaffinity="1"
-            condim="3" friction="0.5 0 0" solref="0.005 1" solimp="0.99 0.999 0.0001 0.5 2"
-            rgba="0.85 0.55 0.2 1"/>
-      <site name="bar_center" pos="0 0 0"/>
-      <site name="bar_left_end" pos="-0.381 0 0"/>
-      <site name="bar_right_end" pos="0.381 0 0"/>
+      <!-- the workpiece: 0.762 m, box cross-section 0.036 m x 0.036 m (as in ../pair/pair.xml),
+           free in the plane; mass and inertia set to the payload at run time. MuJoCo only:
+           Pinocchio is not used with this model (the plan comes from ../pair). -->
+      <body name="bar" pos="0 0 0">
+        <joint name="bar_x" type="slide" axis="1 0 0"/>
+        <joint name="bar_z" type="slide" axis="0 0 1"/>
+        <joint name="bar_alpha" type="hinge" axis="0 -1 0"/>
+        <inertial pos="0 0 0" mass="4.5359237" diaginertia="0.00045359237 0.2194797401 0.2194797401"/>
+        <geom name="bar" type="box" size="0.381 0.018 0.018" contype="0" conaffinity="1"
+              condim="3" friction="0.5 0 0" solref="0.005 1" solimp="0.99 0.999 0.0001 0.5 2"
+              rgba="0.85 0.55 0.2 1"/>
+        <site name="bar_center" pos="0 0 0"/>
+        <site name="bar_left_end" pos="-0.381 0 0"/>
+        <site name="bar_right_end" pos="0.381 0 0"/>
     </body>
   </worldbody>
   <!-- Each motor: force = ctrl - kp q - kd qdot, clamped to the motor limit (forcerange). The
