@@ -15,7 +15,7 @@ import argparse
 
 from torus_bench.cli.exits import EXIT_INFEASIBLE
 from torus_bench.cli.exits import EXIT_OK as EXIT_FEASIBLE
-from torus_bench.cli.options import add_problem_options, limit_spec
+from torus_bench.cli.options import add_problem_options, check_grip, grip_kwargs, limit_spec
 from torus_bench.cli.output import print_json
 from torus_bench.cli.progress import progress_bar
 
@@ -62,10 +62,12 @@ def _run(args: argparse.Namespace) -> int:
     payload = check_payload(args.payload)
     path = load_path(args.file)
     system = build_system(args.system, payload)
+    check_grip(system, args)
     limits = Bounds.for_system(system, args.force_limit, limits=limit_spec(args)).limits
     progress = progress_bar("optimize", args.quiet)
     try:
         res = optimize_path(system, path, payload, force_limit=args.force_limit,
+                            **grip_kwargs(args),  # type: ignore[arg-type]
                             planner=args.planner, gridpoints=args.gridpoints, method=args.method,
                             budget=args.budget, progress=progress, limits=limits)
     except InfeasibleError as exc:
@@ -97,8 +99,9 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def print_summary(d: dict[str, object]) -> None:
-    force = d["force_limit"]
-    bound = f", grip forces <= {force:g} N" if force is not None else ""
+    from torus_bench.cli.plan import grip_text
+
+    bound = grip_text(d)
     print(f"{d['path']}: {d['system']} at {d['payload']:g} kg{bound}; {d['method']}, planner "
           f"{d['planner']}, N = {d['gridpoints']}")
     print(f"  initial duration    {d['initial_duration']:.4f} s")

@@ -13,7 +13,7 @@ import argparse
 
 from torus_bench.cli.exits import EXIT_BAD_INPUT, EXIT_INFEASIBLE
 from torus_bench.cli.exits import EXIT_OK as EXIT_FEASIBLE
-from torus_bench.cli.options import add_problem_options, limit_spec
+from torus_bench.cli.options import add_problem_options, check_grip, grip_kwargs, limit_spec
 from torus_bench.cli.output import print_json
 from torus_bench.cli.progress import progress_bar
 
@@ -51,7 +51,7 @@ def _run(args: argparse.Namespace) -> int:
         raise LimitError(f"--tol must be > 0 kg, got {args.tol!r}")
     path = load_path(args.file)
     system = build_system(args.system)
-    # bad bounds are bad input, before any work
+    check_grip(system, args)  # bad bounds are bad input, before any work
     limits = Bounds.for_system(system, args.force_limit, limits=limit_spec(args)).limits
     progress = progress_bar("payload", args.quiet)
     if progress:
@@ -60,7 +60,7 @@ def _run(args: argparse.Namespace) -> int:
     try:
         res = max_payload(system, path, args.force_limit, planner=args.planner,
                           gridpoints=args.gridpoints, tol_kg=args.tol, progress=progress,
-                          limits=limits)
+                          limits=limits, **grip_kwargs(args))
     except InfeasibleError as exc:
         out = {"feasible": False, "system": system.name, "path": args.file,
                "max_payload": None, "max_payload_lb": None, "limiting_s": exc.s_star,
@@ -79,8 +79,9 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def print_summary(d: dict[str, object]) -> None:
-    force = d["force_limit"]
-    bound = f", grip forces <= {force:g} N" if force is not None else ""
+    from torus_bench.cli.plan import grip_text
+
+    bound = grip_text(d)
     print(f"{d['path_name']} ({d['path']}): {d['system']}, planner {d['planner']}, "
           f"N = {d['gridpoints']}{bound}")
     print(f"  max payload      {d['max_payload']:.2f} kg ({d['max_payload_lb']:.1f} lb); "

@@ -16,7 +16,7 @@ import sys
 from typing import TYPE_CHECKING
 
 from torus_bench.cli.exits import EXIT_INFEASIBLE, EXIT_OK
-from torus_bench.cli.options import add_problem_options, limit_spec
+from torus_bench.cli.options import add_problem_options, check_grip, grip_kwargs, limit_spec
 from torus_bench.cli.output import print_json
 from torus_bench.errors import LimitError
 
@@ -87,6 +87,8 @@ def feasible_summary(traj: Trajectory) -> dict[str, object]:
         "joint_acceleration_per_joint": dict(zip(traj.limits.joints,
                                                  traj.peak_joint_acceleration.tolist(), strict=True)),
         "motor_refinement": traj.info.get("motor_refinement"),
+        "grip_row_peaks": traj.grip_row_peaks(),
+        "grip_utilisation": traj.grip_utilisation(),
         "stuck_at": None,
         "blocking_bounds": [],
         "saturated_fraction": traj.saturated_fraction,
@@ -111,6 +113,7 @@ def infeasible_summary(exc: InfeasibleError, solve_time: float) -> dict[str, obj
         "max_joint_acceleration": None,
         "stuck_at": exc.s_star,
         "blocking_bounds": list(exc.bounds),
+        "grip_row_peaks": None,
         "saturated_fraction": None,
         "message": str(exc),
     }
@@ -129,6 +132,7 @@ def _run(args: argparse.Namespace) -> int:
     spec = limit_spec(args)
     path = load_path(args.file)
     system = build_system(args.system, args.payload, gravity=args.gravity, torque_limits=limits)
+    check_grip(system, args)
     motion = spec.resolve(system.name)  # bad limits are bad input, before any work
     solver = LPSolver()
     settings: dict[str, object] = {
@@ -136,13 +140,14 @@ def _run(args: argparse.Namespace) -> int:
         "payload": system.payload, "gravity": system.gravity,
         "torque_limits": system.torque_limits.tolist(),
         "force_limit": args.force_limit, "planner": args.planner, "gridpoints": args.gridpoints,
-        **motion.as_dict(),
+        **motion.as_dict(), **grip_kwargs(args),
     }
     t0 = time.perf_counter()
     traj: Trajectory | None = None
     try:
         traj = plan(system, path, planner=args.planner, gridpoints=args.gridpoints,
-                    force_limit=args.force_limit, solver=solver, limits=motion)
+                    force_limit=args.force_limit, solver=solver, limits=motion,
+                    **grip_kwargs(args))
     except InfeasibleError as exc:
         result = infeasible_summary(exc, time.perf_counter() - t0)
     else:
@@ -155,7 +160,7 @@ def _run(args: argparse.Namespace) -> int:
         "torque_limits": system.torque_limits.tolist(), "force_limit": args.force_limit,
         "start_speed": motion.start_speed, "end_speed": motion.end_speed,
         "motor_model": motion.motor_model, "limits": motion.as_dict(),
-        "lp": solver.stats.as_dict(), "out": None,
+        **grip_kwargs(args), "lp": solver.stats.as_dict(), "out": None,
     }
     if args.out:
         from torus_bench.report.trajectory import write_plan_outputs
@@ -173,8 +178,7 @@ def _run(args: argparse.Namespace) -> int:
 
 def print_summary(summary: dict[str, object], traj: Trajectory | None) -> None:
     who = f"{summary['system']} ({'two arms' if summary['system'] == 'pair' else 'one arm'})"
-    force = summary["force_limit"]
-    bound = f", grip forces <= {force:g} N" if force is not None else ""
+    bound = grip_text(summary)
     print(f"{summary['path_name']} ({summary['path']}): {who}, payload {summary['payload']:g} kg, "
           f"planner {summary['planner']}, N = {summary['gridpoints']}{bound}")
     if traj is None:
@@ -201,6 +205,8 @@ def print_summary(summary: dict[str, object], traj: Trajectory | None) -> None:
         peak = float(abs(traj.tau[:, k]).max())
         limit = float(traj.bounds.torque_limits[k])
         print(f"  {name:<14} {limit:>11.4g} {peak:>10.4g} {peak / limit:>8.5f}")
+    for name, peak in traj.grip_row_peaks().items():
+        print(f"  {name:<22} peak |row|/bound {peak:.5f}")
     if traj.max_force is not None:
         ratio = traj.max_force_ratio
         extra = f" ({ratio:.5f} of the limit)" if ratio is not None else " (unbounded)"
@@ -217,3 +223,16 @@ def print_summary(summary: dict[str, object], traj: Trajectory | None) -> None:
         out = summary["out"]
         assert isinstance(out, dict)
         print(f"  wrote        {', '.join(out.values())}")
+
+
+def grip_text(d: dict[str, object]) -> str:
+    """', cone grip (mu 0.5), F <= 200 N' for a summary's grip keys ('' when unbounded)."""
+    force, grip = d.get("force_limit"), d.get("grip", "world")
+    parts = []
+    if grip != "world":
+        parts.append(f"{grip} grip" + (f" (mu {d['friction']:g})" if d.get("friction") else ""))
+    if force is not None:
+        parts.append(f"grip forces <= {force:g} N" if grip == "world" else f"F <= {force:g} N")
+    if d.get("moment_limit") is not None:
+        parts.append(f"|m| <= {d['moment_limit']:g} N m")
+    return "".join(", " + p for p in parts)

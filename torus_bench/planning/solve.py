@@ -8,6 +8,9 @@ at its own x (they are exact there), so after the first linear plan the duration
 fall (to the LPs' own tolerance). If the first tangent points (the peak plan's, capped below
 the no-load speeds) leave no feasible motion, the refinement restarts from tangents at the
 floor (nearly the peak limits at rest).
+
+Bounds: the motor limits, and for the pair a grip model (planning/grip.py): `grip` in
+GRIP_MODELS, `force_limit`, `moment_limit`, `friction` (cone).
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ import numpy as np
 from torus_bench.errors import InfeasibleError, LimitError
 from torus_bench.model.system import System
 from torus_bench.paths.path import WorkpiecePath
+from torus_bench.planning.grip import DEFAULT_GRIP
 from torus_bench.planning.limits import LimitSpec, MotionLimits
 from torus_bench.planning.lp import LPSolver
 from torus_bench.planning.planners.base import PhaseProfile, get_planner, infeasible, maximum_velocity_curve
@@ -56,7 +60,8 @@ def solve(system: System, path: WorkpiecePath, *, planner: str = "ra",
           gridpoints: int = DEFAULT_GRIDPOINTS, force_limit: float | None = None,
           moment_limit: float | None = None, elbow: dict[str, int] | None = None,
           solver: LPSolver | None = None, lp: str = "kernel",
-          limits: LimitSpec | MotionLimits | None = None) -> Solution:
+          limits: LimitSpec | MotionLimits | None = None, grip: str = DEFAULT_GRIP,
+          friction: float | None = None, pad_half_height: float | None = None) -> Solution:
     """Plan on the grid only: the profile and its duration. Raises InfeasibleError.
     `lp`: the LP engine of `ra` and `ni` ("kernel" or "proxsuite", planners.base.LP_ENGINES);
     `limits`: joint speed/acceleration limits, motor model, boundary speeds (None: the
@@ -65,7 +70,8 @@ def solve(system: System, path: WorkpiecePath, *, planner: str = "ra",
     solver = solver or LPSolver()
     chosen = get_planner(planner, solver)
     chosen.lp = lp
-    bounds = Bounds.for_system(system, force_limit, moment_limit, limits)
+    bounds = Bounds.for_system(system, force_limit, moment_limit, limits, grip=grip, friction=friction,
+                               pad_half_height=pad_half_height)
     t0 = time.perf_counter()
     pd = path_dynamics(system, path, path.grid(int(gridpoints)), bounds, elbow)
     rows = segment_rows(pd)
@@ -220,15 +226,18 @@ def check_feasible(system: System, path: WorkpiecePath, *, planner: str = "ra",
                    gridpoints: int = DEFAULT_GRIDPOINTS, force_limit: float | None = None,
                    moment_limit: float | None = None, elbow: dict[str, int] | None = None,
                    solver: LPSolver | None = None, locate: bool = True, lp: str = "kernel",
-                   limits: LimitSpec | MotionLimits | None = None) -> None:
+                   limits: LimitSpec | MotionLimits | None = None, grip: str = DEFAULT_GRIP,
+                   friction: float | None = None, pad_half_height: float | None = None) -> None:
     """The feasibility verdict only (for searches): raises InfeasibleError, like `solve`;
     with locate=False its s* is where the planner failed and no bounds are named (cheaper)."""
     _check_gridpoints(gridpoints)
     solver = solver or LPSolver()
-    bounds = Bounds.for_system(system, force_limit, moment_limit, limits)
+    bounds = Bounds.for_system(system, force_limit, moment_limit, limits, grip=grip, friction=friction,
+                               pad_half_height=pad_half_height)
     if bounds.motion_limits(system.name).linear:  # the verdict needs the refined cuts
         solve(system, path, planner=planner, gridpoints=gridpoints, force_limit=force_limit,
-              moment_limit=moment_limit, elbow=elbow, solver=solver, limits=bounds.limits)
+              moment_limit=moment_limit, elbow=elbow, solver=solver, limits=bounds.limits,
+              grip=grip, friction=friction, pad_half_height=pad_half_height)
         return
     pd = path_dynamics(system, path, path.grid(int(gridpoints)), bounds, elbow)
     chosen = get_planner(planner, solver)
@@ -248,7 +257,8 @@ def plan(system: System, path: WorkpiecePath, *, planner: str = "ra",
          gridpoints: int = DEFAULT_GRIDPOINTS, force_limit: float | None = None,
          moment_limit: float | None = None, elbow: dict[str, int] | None = None,
          fine: int = 10, solver: LPSolver | None = None, lp: str = "kernel",
-         limits: LimitSpec | MotionLimits | None = None) -> Trajectory:
+         limits: LimitSpec | MotionLimits | None = None, grip: str = DEFAULT_GRIP,
+         friction: float | None = None, pad_half_height: float | None = None) -> Trajectory:
     """Rest-to-rest time-optimal motion along `path` at the system's payload.
 
     `gridpoints` grid points (segments = gridpoints - 1). `solve_time` covers the dynamics
@@ -260,7 +270,8 @@ def plan(system: System, path: WorkpiecePath, *, planner: str = "ra",
         raise LimitError(f"fine must be an integer >= 1, got {fine!r}")
     solver = solver or LPSolver()
     sol = solve(system, path, planner=planner, gridpoints=gridpoints, force_limit=force_limit,
-                moment_limit=moment_limit, elbow=elbow, solver=solver, lp=lp, limits=limits)
+                moment_limit=moment_limit, elbow=elbow, solver=solver, lp=lp, limits=limits,
+                grip=grip, friction=friction, pad_half_height=pad_half_height)
     t2 = time.perf_counter()
     profile = sol.profile
     if profile.mvc is None:

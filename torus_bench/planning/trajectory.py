@@ -77,6 +77,7 @@ class Trajectory:
     solve_time: float
     timings: dict[str, float] = field(default_factory=dict)
     info: dict[str, object] = field(default_factory=dict)
+    bar_angle: np.ndarray | None = None  # (M,) alpha [rad] at the fine samples: the grip rows' axes
     joint_qd: np.ndarray | None = None
     joint_qdd: np.ndarray | None = None
     motor_speed: np.ndarray | None = None
@@ -117,9 +118,25 @@ class Trajectory:
 
     @property
     def max_force_ratio(self) -> float | None:
+        """world grip: largest |force component| / F; bar, cone: the largest grip row's
+        |row| / bound (fine grid); None without a force limit."""
         if self.bounds.force_limit is None or self.system != "pair":
             return None
+        if self.bounds.grip != "world":
+            return float(np.max(self.bound_ratios()[:, len(self.actuators):]))
         return float(self.max_force / self.bounds.force_limit)
+
+    def grip_row_peaks(self) -> dict[str, float]:
+        """Peak |row| / bound of each grip row (the grip model's rows, fine grid)."""
+        ratios = self.bound_ratios()[:, len(self.actuators):]
+        names = self.row_names[len(self.actuators):]
+        return {name: float(np.max(ratios[:, j])) for j, name in enumerate(names)}
+
+    def grip_utilisation(self) -> dict[str, float]:
+        """Physical peaks of the grip quantities (GripModel.utilisation), {} for an arm."""
+        if self.system != "pair" or self.bar_angle is None:
+            return {}
+        return self.bounds.grip_model.utilisation(self.grip, self.bar_angle, self.hands)
 
     @property
     def max_ratio(self) -> float:
@@ -130,15 +147,15 @@ class Trajectory:
         carries, rows in `row_names` order (the order of problem.path_dynamics). At build time
         it equals `ratios`; a trajectory whose tau or grip were changed afterwards is judged
         by what it now commands, not by the stored ratios. Motors against their TRUE envelope,
-        joints against their speed and acceleration limits (see check_row_names)."""
+        the grip model's rows (planning/grip.py) from the grip wrenches and bar angles, joints
+        against their speed and acceleration limits (see check_row_names)."""
         lim = self.limits
         cols = [envelope_ratio(self.tau, self.motor_speed, self.bounds.torque_limits, lim)]
-        limits = (self.bounds.force_limit, self.bounds.force_limit, self.bounds.moment_limit)
-        for comp, limit in enumerate(limits):
-            if limit is None:
-                continue
-            for h in range(len(self.hands)):
-                cols.append(np.abs(self.grip[:, 3 * h + comp:3 * h + comp + 1]) / limit)
+        model = self.bounds.grip_model
+        if self.system == "pair" and model.bounded:
+            if self.bar_angle is None:
+                raise TorusBenchError("a pair trajectory with grip rows needs its bar angles")
+            cols.append(model.rows(self.bar_angle, self.hands).ratios(self.grip))
         vel, acc = np.isfinite(lim.velocity), np.isfinite(lim.acceleration)
         cols.append(np.abs(self.joint_qd[:, vel]) / lim.velocity[vel])
         cols.append(np.abs(self.joint_qdd[:, acc]) / lim.acceleration[acc])
@@ -194,9 +211,55 @@ def _end_distributions(pd: PathDynamics, rows: SegmentRows, profile: PhaseProfil
     fixed = np.stack([np.tile(profile.u, 2), profile.x[idx]], axis=1)
     # the exact minimax y from the circuits (LPs only where the circuits leave y open); the
     # fine-grid check judges the torques actually chosen
-    _, y = minimax_by_circuits(rows.Cp[idx], rows.up[idx], fixed, solver)
+    t, y = minimax_by_circuits(rows.Cp[idx], rows.up[idx], fixed, solver)
+    if pd.n_rows > len(pd.actuators) and _grip_margin_wanted(pd):
+        y = _widest_grip_margin(rows.Cp[idx], rows.up[idx], fixed, len(pd.actuators), t, y, solver)
     w = np.einsum("nwk,nk->nw", coef[idx], np.concatenate([fixed, y], axis=1)) + w0[idx]
     return w[:n_seg], w[n_seg:]
+
+
+def _grip_margin_wanted(pd: PathDynamics) -> bool:
+    """A friction grip: its squeeze is chosen for the widest margin (see _widest_grip_margin)."""
+    return any(name.endswith("grip f_n") for name in pd.row_names)
+
+
+def _widest_grip_margin(Cp: np.ndarray, up: np.ndarray, fixed: np.ndarray, p: int, t: np.ndarray,
+                        y: np.ndarray, solver: LPSolver) -> np.ndarray:
+    """Second pass for a friction grip: with (u, x) fixed and every torque row kept within
+    max(t, 1) (the first pass's minimax), the y that minimises the largest grip row ratio, so
+    that the pads squeeze and carry with the widest margin the motors allow (the first pass
+    stops at the binding torque and may leave a pad at its friction or tipping edge). Falls
+    back to the first pass's y where the second LP does not improve it."""
+    from torus_bench.planning.lp import INF, solve_batch
+
+    n, r, nz = Cp.shape
+    k = nz - 2
+    c = np.einsum("nrk,nk->nr", Cp[:, :, :2], fixed) + (1.0 - up)
+    Cy = Cp[:, :, 2:]
+    cap = np.maximum(t, 1.0) * (1.0 + 1e-9)
+    g = r - p  # grip rows
+    zeros = np.zeros((n, p, 1))
+    ones = np.ones((n, g, 1))
+    C = np.concatenate([np.concatenate([Cy[:, :p], zeros], axis=2),
+                        np.concatenate([Cy[:, p:], -ones], axis=2),
+                        np.concatenate([Cy[:, p:], ones], axis=2)], axis=1)
+    lo = np.concatenate([-cap[:, None] - c[:, :p], np.full((n, g), -INF), -c[:, p:]], axis=1)
+    hi = np.concatenate([cap[:, None] - c[:, :p], -c[:, p:], np.full((n, g), INF)], axis=1)
+    lb = np.tile(np.concatenate([np.full(k, -INF), [0.0]]), (n, 1))
+    ub = np.full((n, k + 1), INF)
+    cost = np.zeros((n, k + 1))
+    cost[:, -1] = 1.0
+    results = solve_batch(cost, C, lo, hi, lb, ub, solver, gap_tol=1e-6)
+    out = y.copy()
+    before = np.max(np.abs(c[:, p:] + np.einsum("nrk,nk->nr", Cy[:, p:], y)), axis=1)
+    for i, res in enumerate(results):
+        if not res.feasible:
+            continue
+        yi = np.asarray(res.z[:k])
+        vals = c[i] + Cy[i] @ yi
+        if np.max(np.abs(vals[:p])) <= cap[i] * (1 + 1e-6) and np.max(np.abs(vals[p:])) < before[i]:
+            out[i] = yi
+    return out
 
 
 def build_trajectory(system: System, path: WorkpiecePath, pd: PathDynamics, rows: SegmentRows,
@@ -252,7 +315,7 @@ def build_trajectory(system: System, path: WorkpiecePath, pd: PathDynamics, rows
         actuators=fd.actuators, hands=fd.hands,
         min_active_theory=1 + system.n_actuators - d, fine=fine, solve_time=solve_time,
         timings=dict(timings or {}), info=dict(profile.info), joint_qd=joint_qd,
-        joint_qdd=joint_qdd, motor_speed=qd @ system.B,
+        joint_qdd=joint_qdd, motor_speed=qd @ system.B, bar_angle=fd.X[:, 2].copy(),
     )
     return replace(traj, ratios=traj.bound_ratios())
 
@@ -264,9 +327,9 @@ def check_row_names(actuators: tuple[str, ...], hands: tuple[str, ...], bounds: 
     lim = bounds.motion_limits(system)
     motor = "torque envelope" if lim.linear else "torque"
     names = [f"{a} {motor}" for a in actuators]
-    for comp, limit in ((0, bounds.force_limit), (1, bounds.force_limit), (2, bounds.moment_limit)):
-        if limit is not None:
-            names += [f"{hand} grip {('fx', 'fz', 'm')[comp]}" for hand in hands]
+    model = bounds.grip_model
+    if system == "pair" and model.bounded:
+        names += list(model.rows(np.zeros(1), hands).names)
     names += [f"{j} speed" for j, v in zip(lim.joints, lim.velocity, strict=True) if np.isfinite(v)]
     names += [f"{j} acceleration" for j, a in zip(lim.joints, lim.acceleration, strict=True)
               if np.isfinite(a)]

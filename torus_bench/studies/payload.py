@@ -28,6 +28,7 @@ import numpy as np
 from torus_bench.errors import InfeasibleError, SolverError
 from torus_bench.model.system import System, build_system
 from torus_bench.paths.path import WorkpiecePath
+from torus_bench.planning.grip import DEFAULT_GRIP
 from torus_bench.planning.payload_family import PayloadFamily
 from torus_bench.planning.problem import Bounds, path_dynamics
 from torus_bench.planning.solve import check_feasible, solve
@@ -181,10 +182,13 @@ def _capacity_circuits(a0: np.ndarray, a1: np.ndarray, Py: np.ndarray
 def static_capacity(system: System, path: WorkpiecePath, *, gridpoints: int = DEFAULT_GRIDPOINTS,
                     force_limit: float | None = None, moment_limit: float | None = None,
                     elbow: dict[str, int] | None = None, s: np.ndarray | None = None,
-                    family: PayloadFamily | None = None, limits: object = None) -> StaticCapacity:
+                    family: PayloadFamily | None = None, limits: object = None,
+                    grip: str = DEFAULT_GRIP, friction: float | None = None,
+                    pad_half_height: float | None = None) -> StaticCapacity:
     """Static holding capacity [kg] at each pose of `path` (grid of `gridpoints`, or `s`, or
-    the grid of `family`, whose dynamics are then used)."""
-    bounds = Bounds.for_system(system, force_limit, moment_limit, limits)  # type: ignore[arg-type]
+    the grid of `family`, whose dynamics are then used), under the grip model `grip`."""
+    bounds = Bounds.for_system(system, force_limit, moment_limit, limits,  # type: ignore[arg-type]
+                               grip=grip, friction=friction, pad_half_height=pad_half_height)
     if family is not None:
         s = family.s
     s = path.grid(int(gridpoints)) if s is None else path.check_s(s)
@@ -250,6 +254,9 @@ class PayloadResult:
     history: tuple[Evaluation, ...] = field(repr=False)
     search_time: float = 0.0  # [s] wall time of the whole search, statics included
     limits: dict[str, object] | None = None  # MotionLimits.as_dict() searched with
+    grip: str = DEFAULT_GRIP  # the grip model (planning/grip.py)
+    friction: float | None = None
+    pad_half_height: float | None = None  # cone: None = the bar's half-thickness
 
     @property
     def max_payload_lb(self) -> float:
@@ -277,6 +284,7 @@ class PayloadResult:
             "system": self.system, "path_name": self.path_name, "planner": self.planner,
             "gridpoints": self.gridpoints, "force_limit": self.force_limit, "tol_kg": self.tol_kg,
             "limits": self.limits,
+            "grip": self.grip, "friction": self.friction, "pad_half_height": self.pad_half_height,
             "max_payload": self.max_payload, "max_payload_lb": self.max_payload_lb,
             "infeasible_above": self.infeasible_above,
             "limiting_s": self.limiting_s, "limiting_bounds": list(self.limiting_bounds),
@@ -305,10 +313,12 @@ class _Search:
                  force_limit: float | None, moment_limit: float | None,
                  elbow: dict[str, int] | None, progress: Progress | None,
                  static: StaticCapacity, family: PayloadFamily | None = None,
-                 limits: object = None) -> None:
+                 limits: object = None, grip: str = DEFAULT_GRIP, friction: float | None = None,
+                 pad_half_height: float | None = None) -> None:
         self.system, self.path, self.static, self.family = system, path, static, family
         self.kwargs = dict(planner=planner, gridpoints=gridpoints, force_limit=force_limit,
-                           moment_limit=moment_limit, elbow=elbow, limits=limits)
+                           moment_limit=moment_limit, elbow=elbow, limits=limits, grip=grip,
+                           friction=friction, pad_half_height=pad_half_height)
         self.progress = progress
         self.history: list[Evaluation] = []
         self.errors: dict[float, InfeasibleError] = {}
@@ -381,7 +391,8 @@ def max_payload(system: str | System, path: WorkpiecePath, force_limit: float | 
                 tol_kg: float = DEFAULT_TOL_KG, moment_limit: float | None = None,
                 elbow: dict[str, int] | None = None, progress: Progress | None = None,
                 static: StaticCapacity | None = None, reuse_dynamics: bool = True,
-                limits: object = None) -> PayloadResult:
+                limits: object = None, grip: str = DEFAULT_GRIP, friction: float | None = None,
+                pad_half_height: float | None = None) -> PayloadResult:
     """Largest payload [kg] carried rest to rest along `path` in minimum time, to `tol_kg`.
 
     `system` is a name ('left', 'right', 'pair') or a System (its payload is restored after).
@@ -398,7 +409,8 @@ def max_payload(system: str | System, path: WorkpiecePath, force_limit: float | 
     t_start = time.perf_counter()
     sysm = build_system(system) if isinstance(system, str) else system
     saved = sysm.payload
-    bounds = Bounds.for_system(sysm, force_limit, moment_limit, limits)  # type: ignore[arg-type]
+    bounds = Bounds.for_system(sysm, force_limit, moment_limit, limits,  # type: ignore[arg-type]
+                               grip=grip, friction=friction, pad_half_height=pad_half_height)
     limits = bounds.limits
     if bounds.motion_limits(sysm.name).linear:
         reuse_dynamics = False
@@ -409,10 +421,12 @@ def max_payload(system: str | System, path: WorkpiecePath, force_limit: float | 
         if static is None:
             static = static_capacity(sysm, path, gridpoints=gridpoints, force_limit=force_limit,
                                      moment_limit=moment_limit, elbow=elbow, family=family,
-                                     limits=limits)
+                                     limits=limits, grip=grip, friction=friction,
+                                     pad_half_height=pad_half_height)
         search = _Search(sysm, path, planner=planner, gridpoints=gridpoints,
                          force_limit=force_limit, moment_limit=moment_limit, elbow=elbow,
-                         progress=progress, static=static, family=family, limits=limits)
+                         progress=progress, static=static, family=family, limits=limits,
+                         grip=grip, friction=friction, pad_half_height=pad_half_height)
         lo, hi = _bracket(search, static, tol_kg)
         while hi - lo > tol_kg * (1 + 1e-9):
             mid = _grid_round(0.5 * (lo + hi), tol_kg)
@@ -430,7 +444,8 @@ def max_payload(system: str | System, path: WorkpiecePath, force_limit: float | 
             try:
                 duration_at_max = solve(sysm, path, planner=planner, gridpoints=gridpoints,
                                         force_limit=force_limit, moment_limit=moment_limit,
-                                        elbow=elbow, limits=limits).duration
+                                        elbow=elbow, limits=limits, grip=grip, friction=friction,
+                                        pad_half_height=pad_half_height).duration
                 break
             except InfeasibleError as exc:
                 if lo <= 0.0:
@@ -449,6 +464,7 @@ def max_payload(system: str | System, path: WorkpiecePath, force_limit: float | 
         static_capacity_bounds=static.bounds_min, static_ends_kg=static.ends_kg,
         history=tuple(search.history), search_time=time.perf_counter() - t_start,
         limits=None if limits is None else limits.as_dict(),
+        grip=grip, friction=friction, pad_half_height=pad_half_height,
     )
 
 
