@@ -145,3 +145,9 @@ class SimulationError(TorusBenchError):
 class MissingPackageError(TorusBenchError, ImportError):
     """An optional package that a chosen feature needs (e.g. copp-py for planner `copp`) is not
     installed; the message names the pip command."""
+
+
+class SweepSpecError(DataFileError):
+    """A sweep spec (TOML) that is malformed or names what does not exist (file, line, key)."""
+
+    kind = "sweep spec"
