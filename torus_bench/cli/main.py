@@ -17,7 +17,7 @@ from torus_bench.errors import TorusBenchError
 
 # Order = order in `--help`.
 COMMAND_MODULES: tuple[str, ...] = ("validate", "view", "models", "paths", "path", "plan", "compare",
-                                     "payload", "optimize", "reproduce", "sweep")
+                                     "payload", "optimize", "reproduce", "sweep", "map")
 
 
 class OneLineParser(argparse.ArgumentParser):

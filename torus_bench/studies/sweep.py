@@ -182,7 +182,7 @@ def load_spec(file: str | os.PathLike[str]) -> SweepSpec:
                            "payloads")
         payloads: tuple[float, ...] = ()
     else:
-        payloads = tuple(_numbers(top, "payloads", None, minimum=0.0))
+        payloads = tuple(_numbers(top, "payloads", [], minimum=0.0))
         if not payloads:
             raise top.fail(f"study {study} needs payloads (a list of masses [kg])", "payloads")
     planner = top.choice("planner", planner_names(), DEFAULT_PLANNER, what="planner")

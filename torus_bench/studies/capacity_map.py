@@ -1,0 +1,140 @@
+"""The static holding capacity over the workspace: at every bar pose (x, z, alpha) of a grid, the
+largest payload [kg] the system can hold at rest (torques within the motor limits, the pair's
+grip forces within `force_limit`).
+
+One pose is a constant path (ArcPath with rate 0: the bar stays put), so each cell is exactly
+`studies.payload.static_capacity` at one sample: the LP in (payload, free internal forces) for
+the pair (HiGHS), the closed form for one arm. A pose an arm cannot take (out of reach, or within
+the elbow-singularity margin of paths.path.DEFAULT_MIN_SIN_PHI) is unreachable: NaN with the
+reason, never 0. For the pair the map also gives the ratio to the stronger single arm at the
+same pose (each arm holding the bar alone at its own end).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from torus_bench.errors import LimitError, PathError
+from torus_bench.model.system import System, build_system
+from torus_bench.paths.lines import GridRange
+from torus_bench.paths.path import ArcPath
+from torus_bench.progress import Progress, tell
+from torus_bench.studies.payload import static_capacity
+
+
+@dataclass(frozen=True)
+class CapacityMap:
+    """capacity[i, j] at z[i], x[j] [kg] (NaN: unreachable, `reason[i][j]` says why);
+    `bounds[i][j]` the bounds that bind there. For the pair: `single` (the stronger arm's
+    capacity at the same pose) and `ratio` = capacity / single."""
+
+    system: str
+    alpha: float
+    force_limit: float | None
+    x: np.ndarray
+    z: np.ndarray
+    capacity: np.ndarray
+    bounds: tuple[tuple[tuple[str, ...], ...], ...]
+    reason: tuple[tuple[str, ...], ...]
+    single: np.ndarray | None = None
+    ratio: np.ndarray | None = None
+
+    @property
+    def reachable(self) -> np.ndarray:
+        return ~np.isnan(self.capacity)
+
+    def best(self) -> tuple[float, float, float]:
+        """(capacity, x, z) of the strongest reachable pose."""
+        return self._at(np.nanargmax(self.capacity))
+
+    def worst(self) -> tuple[float, float, float]:
+        return self._at(np.nanargmin(self.capacity))
+
+    def _at(self, flat: int) -> tuple[float, float, float]:
+        i, j = np.unravel_index(int(flat), self.capacity.shape)
+        return float(self.capacity[i, j]), float(self.x[j]), float(self.z[i])
+
+    def as_dict(self) -> dict[str, object]:
+        def grid(a: np.ndarray | None) -> list[list[float | None]] | None:
+            if a is None:
+                return None
+            return [[float(v) if math.isfinite(v) else None for v in row] for row in a]
+
+        out: dict[str, object] = {
+            "system": self.system, "alpha": self.alpha, "force_limit": self.force_limit,
+            "x": self.x.tolist(), "z": self.z.tolist(), "capacity": grid(self.capacity),
+            "reachable_cells": int(self.reachable.sum()), "cells": int(self.capacity.size),
+            "bounds": [[list(b) for b in row] for row in self.bounds],
+            "unreachable_reason": [list(row) for row in self.reason],
+        }
+        if self.reachable.any():
+            for key, (c, x, z) in (("best", self.best()), ("worst", self.worst())):
+                out[key] = {"capacity": c, "x": x, "z": z}
+        if self.ratio is not None:
+            out["single"] = grid(self.single)
+            out["ratio"] = grid(self.ratio)
+        return out
+
+
+def pose_path(x: float, z: float, alpha: float) -> ArcPath:
+    """The bar held still at (x, z, alpha): a constant path on s in [0, 1]."""
+    return ArcPath((x, z, alpha), (x, z), rate=0.0, s_end=1.0, name=f"pose_x{x:+.3f}_z{z:+.3f}")
+
+
+def pose_capacity(system: System, x: float, z: float, alpha: float, *,
+                  force_limit: float | None = None) -> tuple[float, tuple[str, ...], str]:
+    """(capacity [kg], binding bounds, "") at one pose, or (NaN, (), reason) if unreachable."""
+    try:
+        cap = static_capacity(system, pose_path(x, z, alpha), s=np.array([0.0]),
+                              force_limit=force_limit)
+    except PathError as exc:
+        return math.nan, (), str(exc)
+    return float(cap.capacity_kg[0]), cap.bounds[0], ""
+
+
+def capacity_map(system: str | System, *, x: GridRange, z: GridRange, alpha: float = 0.0,
+                 force_limit: float | None = None, with_ratio: bool = True,
+                 progress: Progress | None = None) -> CapacityMap:
+    """The static holding capacity at every (x, z) of the grid, bar angle `alpha` [rad].
+
+    For the pair with `with_ratio`, also the single arms' maps (unbounded: they hold the bar
+    rigidly) and the ratio pair / stronger arm where the stronger arm holds more than 0 kg."""
+    if not math.isfinite(alpha):
+        raise LimitError(f"alpha must be a finite angle [rad], got {alpha!r}")
+    sysm = build_system(system) if isinstance(system, str) else system
+    from torus_bench.planning.problem import Bounds
+
+    Bounds.for_system(sysm, force_limit)  # a force limit on an arm is bad input, before any work
+    xs, zs = x.values, z.values
+    cap = np.full((zs.size, xs.size), np.nan)
+    bounds: list[list[tuple[str, ...]]] = []
+    reason: list[list[str]] = []
+    total = zs.size * xs.size * (3 if sysm.name == "pair" and with_ratio else 1)
+    done = 0
+    for i, zi in enumerate(zs):
+        bounds.append([])
+        reason.append([])
+        for j, xj in enumerate(xs):
+            c, b, why = pose_capacity(sysm, float(xj), float(zi), alpha, force_limit=force_limit)
+            cap[i, j] = c
+            bounds[i].append(b)
+            reason[i].append(why)
+            done += 1
+        tell(progress, done, total, f"{sysm.name}: z = {zi:.3f} m")
+    single = ratio = None
+    if sysm.name == "pair" and with_ratio:
+        arms = []
+        for arm in ("left", "right"):
+            arm_map = capacity_map(arm, x=x, z=z, alpha=alpha, with_ratio=False)
+            arms.append(arm_map.capacity)
+            done += cap.size
+            tell(progress, done, total, f"{arm} alone")
+        single = np.fmax(arms[0], arms[1])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = np.where(single > 0, cap / single, np.nan)
+    return CapacityMap(system=sysm.name, alpha=float(alpha), force_limit=force_limit, x=xs, z=zs,
+                       capacity=cap, bounds=tuple(tuple(r) for r in bounds),
+                       reason=tuple(tuple(r) for r in reason), single=single, ratio=ratio)
