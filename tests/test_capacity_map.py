@@ -11,7 +11,7 @@ import pytest
 from test_payload import independent_capacity, joints_at  # the independent LP, written once
 
 from torus_bench.cli.main import main
-from torus_bench.errors import LimitError
+from torus_bench.errors import LimitError, PathError
 from torus_bench.model.system import build_system
 from torus_bench.paths.lines import GridRange
 from torus_bench.studies.capacity_map import capacity_map, pose_path
@@ -98,10 +98,17 @@ def test_cli_json_indexing(capsys: pytest.CaptureFixture[str]) -> None:
     assert d["x"] == pytest.approx([-0.4, 0.1, 0.6]) and d["z"] == [0.2, 0.8]
     assert len(d["capacity"]) == 2 and len(d["capacity"][0]) == 3
     system = build_system("right")
+    reachable = 0
     for i, z in enumerate(d["z"]):
         for j, x in enumerate(d["x"]):
+            if d["capacity"][i][j] is None:  # unreachable: the arm's IK says so too
+                with pytest.raises(PathError, match="out of reach"):
+                    joints_at(system, pose_path(x, z, 0.5), 0.0)
+                continue
             ref = independent_capacity(system, joints_at(system, pose_path(x, z, 0.5), 0.0))
             assert d["capacity"][i][j] == pytest.approx(ref, rel=1e-6)
+            reachable += 1
+    assert reachable >= 3
 
 
 def test_cli_writes_figure_table_json(tmp_path, capsys: pytest.CaptureFixture[str]) -> None:
