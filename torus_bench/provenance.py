@@ -7,7 +7,7 @@ from __future__ import annotations
 VERSIONED_PACKAGES: tuple[tuple[str, str], ...] = (
     ("torus-bench", "torus_bench"), ("numpy", "numpy"), ("scipy", "scipy"), ("pin", "pinocchio"),
     ("proxsuite", "proxsuite"), ("mujoco", "mujoco"), ("toppra", "toppra"), ("numba", "numba"),
-    ("copp-py", "copp"), ("rerun-sdk", "rerun"),
+    ("copp-py", "copp"), ("rerun-sdk", "rerun"), ("distributed", "dask_distributed"), ("pyarrow", "pyarrow"),
 )
 
 
