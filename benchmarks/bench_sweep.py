@@ -9,23 +9,32 @@ so its time is mostly Dask's per-task overhead). Every task is run by `studies.s
 the rows of all three runs are checked to be equal, and each mode's workers are warmed up
 first (imports, systems built), so the times are the steady state; cluster start-up is
 reported apart. Prints tasks per second and the ratios side by side.
+
+BLAS runs on one thread here, as in every Dask worker (the nanny sets OMP_NUM_THREADS=1): the
+loop and the workers then compute the same numbers to the last bit, and the loop is the fair
+one-process reference (at a payload's feasibility threshold a multi-threaded BLAS moves a
+duration by up to ~1e-8 s).
 """
 
 from __future__ import annotations
 
-import argparse
-import json
-import math
 import os
-import platform
-import tempfile
-import time
 
-import numpy as np
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ[_var] = "1"  # before numpy is imported
 
-from torus_bench.paths.files import path_to_toml
-from torus_bench.paths.lines import GridRange, line_family
-from torus_bench.studies.sweep import SweepTask, open_client, run_sweep, run_task
+import argparse  # noqa: E402
+import json  # noqa: E402
+import math  # noqa: E402
+import platform  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from torus_bench.paths.files import path_to_toml  # noqa: E402
+from torus_bench.paths.lines import GridRange, line_family  # noqa: E402
+from torus_bench.studies.sweep import SweepTask, open_client, run_sweep, run_task  # noqa: E402
 
 
 def make_tasks(cells: int, gridpoints: int, folder: str) -> tuple[list[SweepTask], list[SweepTask]]:
@@ -75,8 +84,17 @@ def time_dask(tasks: list[SweepTask], workers: int) -> tuple[float, float, list[
 
 
 def _same(a: list[dict], b: list[dict]) -> bool:
-    key = {r["task_id"]: (r["status"], r["max_payload"], r["duration"]) for r in a}
-    return all(key[r["task_id"]] == (r["status"], r["max_payload"], r["duration"]) for r in b)
+    """Same rows: status and max payload exactly, duration to 1e-9 s (the workers run BLAS on
+    one thread, this process on several: the last bits of a sum may differ)."""
+    ref = {r["task_id"]: r for r in a}
+
+    def close(x: float | None, y: float | None) -> bool:
+        return (x is None and y is None) or (x is not None and y is not None and abs(x - y) <= 1e-9)
+
+    return len(a) == len(b) and all(
+        ref[r["task_id"]]["status"] == r["status"]
+        and ref[r["task_id"]]["max_payload"] == r["max_payload"]
+        and close(ref[r["task_id"]]["duration"], r["duration"]) for r in b)
 
 
 def main() -> int:

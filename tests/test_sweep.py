@@ -88,10 +88,16 @@ def swept(cluster, tmp_path_factory: pytest.TempPathFactory) -> dict:
             "rows": read_results(out / "results.parquet")}
 
 
+# A Dask worker runs BLAS on one thread (the nanny sets OMP_NUM_THREADS=1); so does a single run
+# here, so both compute the same numbers to the last bit (with a multi-threaded BLAS a duration
+# at a payload's feasibility threshold can move by ~1e-8 s).
+ONE_THREAD = {**os.environ, "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+
+
 def _cli(argv: list[str]) -> tuple[int, str, str]:
     """The CLI in a subprocess (exit status, stdout, stderr): what a user runs."""
     p = subprocess.run([sys.executable, "-m", "torus_bench", *argv], capture_output=True, text=True,
-                       timeout=300)
+                       timeout=300, env=ONE_THREAD)
     return p.returncode, p.stdout, p.stderr
 
 
