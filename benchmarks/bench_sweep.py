@@ -84,12 +84,15 @@ def time_dask(tasks: list[SweepTask], workers: int) -> tuple[float, float, list[
 
 
 def _same(a: list[dict], b: list[dict]) -> bool:
-    """Same rows: status and max payload exactly, duration to 1e-9 s (the workers run BLAS on
-    one thread, this process on several: the last bits of a sum may differ)."""
+    """Same rows: status and max payload exactly, duration to 1e-5 relative. The duration at the
+    maximum payload is ill-conditioned (the motion nearly stalls there): last-bit differences
+    of the arithmetic (memory alignment, the order tasks ran in a process) move it by up to
+    ~1e-6 relative; at a payload below the threshold durations agree to ~1e-16."""
     ref = {r["task_id"]: r for r in a}
 
     def close(x: float | None, y: float | None) -> bool:
-        return (x is None and y is None) or (x is not None and y is not None and abs(x - y) <= 1e-9)
+        return (x is None and y is None) or (x is not None and y is not None
+                                             and abs(x - y) <= 1e-5 * max(1.0, abs(x)))
 
     return len(a) == len(b) and all(
         ref[r["task_id"]]["status"] == r["status"]

@@ -329,4 +329,6 @@ def test_a_killed_worker_does_not_lose_its_task(tmp_path: Path) -> None:
         assert pids_before[victim] not in pids_after.values()  # the victim really died
     local = run_task(task)
     assert row["max_payload"] == local["max_payload"]
-    assert row["duration"] == pytest.approx(local["duration"], abs=1e-9)
+    # the duration at a maximum payload is ill-conditioned (the motion nearly stalls): last-bit
+    # differences between processes (BLAS threads, alignment) move it by up to ~1e-6 relative
+    assert row["duration"] == pytest.approx(local["duration"], rel=1e-5)
