@@ -41,6 +41,7 @@ def write_spec(folder: Path, body: str) -> Path:
     folder.mkdir(parents=True, exist_ok=True)
     (folder / "paths").mkdir(exist_ok=True)
     (folder / "paths" / "too_high.toml").write_text(UNREACHABLE)
+    (folder / "paths" / "broken.toml").write_text('name = "broken"\ncontrol_points = [[0.0, 0.6]]\n')
     spec = folder / "spec.toml"
     spec.write_text(textwrap.dedent(body))
     return spec
@@ -70,7 +71,7 @@ def cluster():
     from distributed import LocalCluster
 
     c = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                     dashboard_address=None)
+                     dashboard_address=None, scheduler_kwargs={"dashboard_address": "127.0.0.1:0"})
     yield c
     c.close()
 
@@ -109,8 +110,8 @@ def test_spec_tasks_and_ids(tmp_path: Path) -> None:
     for p, f in zip(spec.generated_paths(), files, strict=True):
         f.write_text(__import__("torus_bench.paths.files", fromlist=["x"]).path_to_toml(p))
     tasks = spec.tasks(files)
-    # (1 file + 4 lines) x (left, pair, pair F<=200)
-    assert len(tasks) == 5 * 3
+    # (2 files + 4 lines) x (left, pair, pair F<=200)
+    assert len(tasks) == 6 * 3
     assert len({t.task_id for t in tasks}) == len(tasks)
     assert {(t.system, t.force_limit) for t in tasks} == {("left", None), ("pair", None), ("pair", 200.0)}
     # the id follows the settings and the path's text, nothing else
@@ -180,10 +181,10 @@ def test_no_scheduler_there_is_bad_input() -> None:
 
 def test_every_task_is_a_row(swept: dict) -> None:
     rows, summary = swept["rows"], swept["summary"]
-    assert summary["tasks"] == 15 and summary["done"] == 15 and summary["skipped"] == 0
+    assert summary["tasks"] == 18 and summary["done"] == 18 and summary["skipped"] == 0
     for key in ("tasks", "done", "skipped", "failed", "elapsed", "out"):
         assert key in summary
-    assert len(rows) == 15 and len({r["task_id"] for r in rows}) == 15
+    assert len(rows) == 18 and len({r["task_id"] for r in rows}) == 18
     assert set(RESULT_COLUMNS) <= set(rows[0])
     assert {r["force_limit"] for r in rows} == {None, 200.0}
     assert all(r["study"] == "max_payload" and r["gridpoints"] == N for r in rows)
@@ -197,11 +198,14 @@ def test_every_task_is_a_row(swept: dict) -> None:
 
 def test_a_failing_task_is_an_error_row(swept: dict) -> None:
     bad = [r for r in swept["rows"] if r["path_name"] == "too_high"]
-    assert len(bad) == 3 and swept["summary"]["failed"] == 3
+    assert len(bad) == 3 and swept["summary"]["failed"] == 6
     for r in bad:
         assert r["status"] == "error" and r["error_type"] == "PathCheckError"
         assert "out of reach" in r["error"] and r["max_payload"] is None
-    good = [r for r in swept["rows"] if r["path_name"] != "too_high"]
+    broken = [r for r in swept["rows"] if r["path_name"] == "broken"]  # named by its file's stem
+    assert len(broken) == 3 and all(r["status"] == "error" and r["error_type"] == "PathFileError"
+                                    and "control_points[0]" in r["error"] for r in broken)
+    good = [r for r in swept["rows"] if r["path_name"] not in ("too_high", "broken")]
     assert all(r["status"] == "ok" and r["feasible"] and r["max_payload"] > 0 for r in good)
     assert all(r["error"] is None for r in good)
 
@@ -228,9 +232,9 @@ def test_resume_runs_nothing_again(swept: dict) -> None:
     rc, out, err = _cli(swept["argv"])
     assert rc == 0, err
     summary = json.loads(out)
-    assert summary["skipped"] == 15 and summary["done"] == 0
+    assert summary["skipped"] == 18 and summary["done"] == 0
     assert {f.name: f.stat().st_mtime_ns for f in rows_dir.glob("*.json")} == stamps
-    assert len(read_results(swept["out"] / "results.parquet")) == 15
+    assert len(read_results(swept["out"] / "results.parquet")) == 18
 
 
 def test_plan_and_compare_rows_equal_single_plans(cluster, tmp_path: Path) -> None:
@@ -308,8 +312,10 @@ def test_a_killed_worker_does_not_lose_its_task(tmp_path: Path) -> None:
     s = load_spec(spec)
     task = next(t for t in s.tasks(write_generated_paths(s.generated_paths(), tmp_path / "o"))
                 if t.system == "pair" and t.force_limit and t.line.direction > 0)
+    loopback = {"dashboard_address": "127.0.0.1:0"}
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                      dashboard_address=None) as cluster, Client(cluster, timeout=60) as client:
+                      dashboard_address=None, scheduler_kwargs=loopback) as cluster, \
+            Client(cluster, timeout=60) as client:
         pids_before = client.run(os.getpid)
         fut = client.submit(run_task, task, key="sweep-task-victim", pure=False)
         deadline = time.monotonic() + 60

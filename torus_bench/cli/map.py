@@ -72,9 +72,11 @@ def _run(args: argparse.Namespace) -> int:
         if m.ratio is not None and np.isfinite(m.ratio).any():
             r = m.ratio[np.isfinite(m.ratio)]
             print(f"  pair / stronger arm: {r.min():.2f} to {r.max():.2f} (median {np.median(r):.2f})")
-    cells = "  z \\ x   " + " ".join(f"{v:+7.2f}" for v in m.x)
-    print(cells)
-    for i in range(m.z.size - 1, -1, -1):
+    if m.x.size > 15:
+        print("  (the grid is too wide to print: --json or --out DIR for the table)")
+    else:
+        print("  z \\ x   " + " ".join(f"{v:+7.2f}" for v in m.x))
+    for i in range(m.z.size - 1 if m.x.size <= 15 else -1, -1, -1):
         vals = " ".join("      -" if math.isnan(c) else f"{c:7.1f}" for c in m.capacity[i])
         print(f"  {m.z[i]:+6.2f}  {vals}")
     if files:

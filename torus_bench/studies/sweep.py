@@ -34,7 +34,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-from torus_bench.errors import PathCheckError, PathError, SweepSpecError
+from torus_bench.errors import DataFileError, PathCheckError, PathError, SweepSpecError
 from torus_bench.paths.lines import GridRange, LineSpec, line_family
 from torus_bench.paths.path import BSplinePath
 from torus_bench.progress import Progress, tell
@@ -155,7 +155,7 @@ def _path_name(text: str, file: str) -> str:
 
     try:
         return parse_path(text, file=file).name
-    except PathError:
+    except (PathError, DataFileError):
         return Path(file).stem  # the task will report what is wrong with it
 
 
@@ -416,8 +416,11 @@ def open_client(workers: int | None = None, scheduler: str | None = None, *,
             client.close()
         return
     n = int(workers) if workers is not None else (os.cpu_count() or 1)
+    # the scheduler's HTTP server (the dashboard when asked for) on a free loopback port: the
+    # default 8787 may be another cluster's
     cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-                           dashboard_address="127.0.0.1:0" if dashboard else None)
+                           dashboard_address="127.0.0.1:0" if dashboard else None,
+                           scheduler_kwargs={"dashboard_address": "127.0.0.1:0"})
     try:
         client = Client(cluster, timeout=timeout)
         try:
