@@ -158,3 +158,16 @@ class SweepSpecError(DataFileError):
     """A sweep spec (TOML) that is malformed or names what does not exist (file, line, key)."""
 
     kind = "sweep spec"
+
+
+class LimitCheckError(InfeasibleError):
+    """A plan that the fine-grid check cannot bring within its bounds: after refining the grid
+    up to `gridpoints`, `bound` still reaches `ratio` of its limit at path parameter `s`
+    (allowed 1 + `tolerance`). An InfeasibleError: no verified plan exists on the grids tried."""
+
+    def __init__(self, bound: str, ratio: float, s: float, tolerance: float, gridpoints: int,
+                 *, planner: str | None = None) -> None:
+        self.bound, self.ratio, self.tolerance, self.gridpoints = bound, ratio, tolerance, gridpoints
+        super().__init__(f"the plan reaches {ratio:.5f} of {bound} between grid points, allowed "
+                         f"1 + {tolerance:g}, even on a refined grid of {gridpoints} points",
+                         s_star=s, bounds=(bound,), planner=planner)

@@ -61,8 +61,14 @@ def test_optimisation_and_files(run: tuple[dict, Path], capsys: pytest.CaptureFi
                repr(opt["payload"]), "--gridpoints", str(opt["gridpoints"]), "--planner",
                opt["planner"], "--json"])
     assert rc == 0
-    assert json.loads(capsys.readouterr().out)["duration"] == pytest.approx(opt["duration"],
-                                                                            rel=1e-9)
+    planned = json.loads(capsys.readouterr().out)
+    # `plan` refines the grid where the fine check needs it, as the optimiser's re-plan does:
+    # the same duration as that re-plan, and within the refinement's change of the optimiser's
+    replan = next(r for r in opt["replans"] if r["planner"] == opt["planner"])
+    assert planned["duration"] == pytest.approx(replan["duration"], rel=1e-9)
+    assert planned["within_limits"] and replan["max_ratio"] <= 1.0 + 1e-3
+    change = planned["refinement"]["duration_change"]
+    assert planned["duration"] == pytest.approx(opt["duration"], rel=abs(change) + 1e-9)
 
 
 @pytest.mark.parametrize("argv", [["--cases", "case9"], ["--planner", "xx"],

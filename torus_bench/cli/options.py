@@ -5,8 +5,9 @@ from __future__ import annotations
 import argparse
 
 
-def add_problem_options(p: argparse.ArgumentParser, *, gridpoints: int, planner: str | None,
-                        planner_help: str, system_default: str | None = None) -> None:
+def add_problem_options(p: argparse.ArgumentParser, *, gridpoints: int | None, planner: str | None,
+                        planner_help: str, system_default: str | None = None,
+                        gridpoints_help: str | None = None) -> None:
     """PATH.toml, --system, --force-limit, --grip, --friction, --moment-limit, --planner,
     --gridpoints."""
     from torus_bench.model.system import SYSTEMS
@@ -24,7 +25,7 @@ def add_problem_options(p: argparse.ArgumentParser, *, gridpoints: int, planner:
     p.add_argument("--planner", default=planner, metavar="{" + ",".join(planner_names()) + "}",
                    help=planner_help)
     p.add_argument("--gridpoints", type=int, default=gridpoints, metavar="N",
-                   help=f"grid points along the path (default {gridpoints})")
+                   help=gridpoints_help or f"grid points along the path (default {gridpoints})")
     add_limit_options(p)
 
 

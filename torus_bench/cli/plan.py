@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import sys
 from typing import TYPE_CHECKING
 
 from torus_bench.cli.exits import EXIT_INFEASIBLE, EXIT_OK
@@ -37,9 +36,12 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "along a path file, within its motor limits (and grip force bounds for "
                     "the pair). Exit status: 0 feasible, 2 infeasible, 1 bad input.",
     )
-    add_problem_options(p, gridpoints=DEFAULT_GRIDPOINTS, planner="ra",
+    add_problem_options(p, gridpoints=None, planner="ra",
                         planner_help="ra: reachability analysis (default); ni: numerical "
-                                     "integration; toppra: the baseline")
+                                     "integration; toppra, copp: the baselines",
+                        gridpoints_help=f"grid points along the path (default: {DEFAULT_GRIDPOINTS} "
+                                        "doubled until the duration converges to 0.25%; the "
+                                        "check then refines the grid where a bound is exceeded)")
     p.add_argument("--payload", required=True, type=float, metavar="KG",
                    help="mass of the workpiece bar [kg]")
     p.add_argument("--gravity", type=float, default=DEFAULT_GRAVITY, metavar="G",
@@ -96,6 +98,7 @@ def feasible_summary(traj: Trajectory) -> dict[str, object]:
         "fine": traj.fine,
         "samples": int(traj.t.size),
         "timings": dict(traj.timings),
+        "refinement": traj.info.get("refinement"),
     }
 
 
@@ -116,7 +119,18 @@ def infeasible_summary(exc: InfeasibleError, solve_time: float) -> dict[str, obj
         "grip_row_peaks": None,
         "saturated_fraction": None,
         "message": str(exc),
+        **_limit_check(exc),
     }
+
+
+def _limit_check(exc: InfeasibleError) -> dict[str, object]:
+    """A plan the fine-grid check could not bring within its bounds: where, which bound."""
+    from torus_bench.errors import LimitCheckError
+
+    if not isinstance(exc, LimitCheckError):
+        return {}
+    return {"within_limits": False, "max_ratio": exc.ratio, "violated_bound": exc.bound,
+            "violation_at_s": exc.s_star, "gridpoints_refined": exc.gridpoints}
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -155,7 +169,7 @@ def _run(args: argparse.Namespace) -> int:
     summary: dict[str, object] = {
         "feasible": result["feasible"], "duration": result["duration"],
         "planner": args.planner, "system": system.name, "payload": system.payload,
-        "gridpoints": args.gridpoints, **result,
+        "gridpoints": traj.gridpoints if traj is not None else args.gridpoints, **result,
         "path": args.file, "path_name": path.name, "gravity": system.gravity,
         "torque_limits": system.torque_limits.tolist(), "force_limit": args.force_limit,
         "start_speed": motion.start_speed, "end_speed": motion.end_speed,
@@ -170,10 +184,9 @@ def _run(args: argparse.Namespace) -> int:
         print_json(summary)
     else:
         print_summary(summary, traj)
-    if traj is not None and not summary["within_limits"]:
-        print(f"torus-bench plan: warning: the plan reaches {traj.max_ratio:.5f} of a bound on the "
-              f"fine grid (allowed 1 + {summary['check_tolerance']:g})", file=sys.stderr)
-    return EXIT_FEASIBLE if traj is not None else EXIT_INFEASIBLE
+    if traj is None or not summary["within_limits"]:  # feasible = planned AND checked
+        return EXIT_INFEASIBLE
+    return EXIT_FEASIBLE
 
 
 def print_summary(summary: dict[str, object], traj: Trajectory | None) -> None:

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from torus_bench.errors import InfeasibleError, LimitError
+from torus_bench.errors import InfeasibleError, LimitCheckError, LimitError
 from torus_bench.model.system import System
 from torus_bench.paths.path import WorkpiecePath
 from torus_bench.planning.grip import DEFAULT_GRIP
@@ -29,10 +29,21 @@ from torus_bench.planning.lp import LPSolver
 from torus_bench.planning.planners.base import PhaseProfile, get_planner, infeasible, maximum_velocity_curve
 from torus_bench.planning.problem import Bounds, PathDynamics, path_dynamics, with_tangents
 from torus_bench.planning.segments import SegmentRows, segment_rows
-from torus_bench.planning.trajectory import Trajectory, build_trajectory, segment_times
+from torus_bench.planning.trajectory import CHECK_TOL, Trajectory, build_trajectory, segment_times
 
 DEFAULT_GRIDPOINTS = 500
 MIN_GRIDPOINTS = 3
+# The default grid of `plan`: doubled from DEFAULT_GRIDPOINTS until two grids' durations agree
+# within DURATION_TOL (measured on random curved paths: the duration converges at first order
+# from above, +0.2% to +2.6% at N = 500, so the finer grid is then within ~DURATION_TOL).
+DURATION_TOL = 2.5e-3
+MAX_DEFAULT_GRIDPOINTS = 4000
+# Refinement of the fine-grid check: split the segments whose rows exceed 1 + REFINE_TARGET
+# (below CHECK_TOL, so that a round leaves a margin) until every row is within 1 + CHECK_TOL.
+REFINE_TARGET = 5e-4
+REFINE_FACTOR = 8  # the refined grid may grow to this many times the starting one ...
+MAX_REFINED_GRIDPOINTS = 20000  # ... and never beyond this
+MAX_REFINE_ROUNDS = 16
 REFINE_TOL = 1e-7  # linear motors: stop refining the tangent points when the duration moves less
 REFINE_MAX = 30  # ... or after this many linear plans
 
@@ -61,19 +72,23 @@ def solve(system: System, path: WorkpiecePath, *, planner: str = "ra",
           moment_limit: float | None = None, elbow: dict[str, int] | None = None,
           solver: LPSolver | None = None, lp: str = "kernel",
           limits: LimitSpec | MotionLimits | None = None, grip: str = DEFAULT_GRIP,
-          friction: float | None = None, pad_half_height: float | None = None) -> Solution:
+          friction: float | None = None, pad_half_height: float | None = None,
+          grid: np.ndarray | None = None) -> Solution:
     """Plan on the grid only: the profile and its duration. Raises InfeasibleError.
     `lp`: the LP engine of `ra` and `ni` ("kernel" or "proxsuite", planners.base.LP_ENGINES);
     `limits`: joint speed/acceleration limits, motor model, boundary speeds (None: the
-    system's defaults, robots/mjcf/<folder>/limits.toml)."""
-    _check_gridpoints(gridpoints)
+    system's defaults, robots/mjcf/<folder>/limits.toml); `grid`: the grid points s
+    themselves (increasing, from s_start to s_end; e.g. a refined grid), instead of
+    `gridpoints` evenly spaced ones."""
+    _check_gridpoints(gridpoints if grid is None else len(grid))
     solver = solver or LPSolver()
     chosen = get_planner(planner, solver)
     chosen.lp = lp
     bounds = Bounds.for_system(system, force_limit, moment_limit, limits, grip=grip, friction=friction,
                                pad_half_height=pad_half_height)
     t0 = time.perf_counter()
-    pd = path_dynamics(system, path, path.grid(int(gridpoints)), bounds, elbow)
+    s = path.grid(int(gridpoints)) if grid is None else _checked_grid(path, grid)
+    pd = path_dynamics(system, path, s, bounds, elbow)
     rows = segment_rows(pd)
     pd, rows = drop_redundant_joint_rows(pd, rows, bounds, solver)
     t1 = time.perf_counter()
@@ -253,35 +268,107 @@ def _check_gridpoints(gridpoints: int) -> None:
         raise LimitError(f"gridpoints must be an integer >= {MIN_GRIDPOINTS}, got {gridpoints!r}")
 
 
+def _checked_grid(path: WorkpiecePath, grid: np.ndarray) -> np.ndarray:
+    s = path.check_s(np.asarray(grid, dtype=float))
+    if not (np.all(np.diff(s) > 0) and s[0] == path.s_start and s[-1] == path.s_end):
+        raise LimitError("a grid must increase strictly from the path's s_start to its s_end")
+    return s
+
+
 def plan(system: System, path: WorkpiecePath, *, planner: str = "ra",
-         gridpoints: int = DEFAULT_GRIDPOINTS, force_limit: float | None = None,
+         gridpoints: int | None = None, force_limit: float | None = None,
          moment_limit: float | None = None, elbow: dict[str, int] | None = None,
          fine: int = 10, solver: LPSolver | None = None, lp: str = "kernel",
          limits: LimitSpec | MotionLimits | None = None, grip: str = DEFAULT_GRIP,
-         friction: float | None = None, pad_half_height: float | None = None) -> Trajectory:
-    """Rest-to-rest time-optimal motion along `path` at the system's payload.
+         friction: float | None = None, pad_half_height: float | None = None,
+         refine: bool = True, max_gridpoints: int | None = None) -> Trajectory:
+    """Time-optimal motion along `path` at the system's payload, checked on a finer grid.
 
-    `gridpoints` grid points (segments = gridpoints - 1). `solve_time` covers the dynamics
-    along the path and the planner's LPs; the maximum velocity curve (when the planner did not
-    compute it) and the fine-grid check are extra. Raises InfeasibleError (s*, blocking
-    bounds) when the payload cannot be carried.
+    The grid: `gridpoints` evenly spaced points, or by default (None) the smallest of
+    DEFAULT_GRIDPOINTS, 2x, 4x, ... whose duration agrees with the next finer grid's within
+    DURATION_TOL (the scheme converges at first order from above, so the finer one is then
+    within about that of the converged optimum; capped at MAX_DEFAULT_GRIDPOINTS). Then the
+    check: inverse dynamics at `fine` samples per segment, every bounded row; with `refine`,
+    every segment where a row exceeds 1 + REFINE_TARGET is split at its midpoint and the
+    problem planned again, until every row holds within 1 + CHECK_TOL or the grid would exceed
+    `max_gridpoints` (default: REFINE_FACTOR x the starting grid, at most MAX_REFINED_GRIDPOINTS):
+    then LimitCheckError (an InfeasibleError: where, which bound, how far).
+    `info["refinement"]` reports the grids, durations and ratios of every round.
+
+    Raises InfeasibleError (s*, blocking bounds) when the payload cannot be carried.
     """
     if isinstance(fine, bool) or int(fine) != fine or fine < 1:
         raise LimitError(f"fine must be an integer >= 1, got {fine!r}")
     solver = solver or LPSolver()
-    sol = solve(system, path, planner=planner, gridpoints=gridpoints, force_limit=force_limit,
-                moment_limit=moment_limit, elbow=elbow, solver=solver, lp=lp, limits=limits,
-                grip=grip, friction=friction, pad_half_height=pad_half_height)
-    t2 = time.perf_counter()
+    kwargs = dict(planner=planner, force_limit=force_limit, moment_limit=moment_limit,
+                  elbow=elbow, solver=solver, lp=lp, limits=limits, grip=grip, friction=friction,
+                  pad_half_height=pad_half_height)
+    t_start = time.perf_counter()
+    convergence: list[dict[str, float]] = []
+    if gridpoints is None:
+        sol, convergence = _converged_grid(system, path, kwargs)
+    else:
+        _check_gridpoints(gridpoints)
+        sol = solve(system, path, gridpoints=int(gridpoints), **kwargs)  # type: ignore[arg-type]
+    start_n = sol.profile.s.size
+    cap = max_gridpoints if max_gridpoints is not None else min(
+        MAX_REFINED_GRIDPOINTS, max(REFINE_FACTOR * start_n, start_n + 1))
+    rounds: list[dict[str, object]] = []
+    while True:
+        t2 = time.perf_counter()
+        traj = _checked(system, path, sol, fine, solver, elbow)
+        ratios = traj.bound_ratios()
+        worst = float(np.max(ratios)) if ratios.size else 0.0
+        rounds.append({"gridpoints": int(sol.profile.s.size), "duration": sol.duration,
+                       "max_ratio": worst, "check_s": time.perf_counter() - t2})
+        if worst <= 1.0 + CHECK_TOL or not refine:
+            break
+        seg = np.arange(ratios.shape[0]) // (int(fine) + 1)
+        bad = np.unique(seg[ratios.max(axis=1) > 1.0 + REFINE_TARGET])
+        s_old = sol.profile.s
+        s_new = np.union1d(s_old, 0.5 * (s_old[bad] + s_old[bad + 1]))
+        if s_new.size > cap or len(rounds) > MAX_REFINE_ROUNDS:
+            i, j = np.unravel_index(int(np.argmax(ratios)), ratios.shape)
+            raise LimitCheckError(traj.row_names[j], worst, float(traj.s[i]), CHECK_TOL,
+                                  int(s_old.size), planner=planner)
+        sol = solve(system, path, grid=s_new, **kwargs)  # type: ignore[arg-type]
+    traj.timings.update(sol.timings)
+    traj.timings["check"] = float(sum(r["check_s"] for r in rounds))  # type: ignore[misc]
+    traj.timings["total"] = time.perf_counter() - t_start
+    traj.info["lp_stats"] = solver.stats.as_dict()
+    traj.info["refinement"] = {
+        "rounds": rounds, "grid_convergence": convergence, "initial_gridpoints": start_n,
+        "gridpoints": int(sol.profile.s.size),
+        "duration_change": (rounds[-1]["duration"] - rounds[0]["duration"])  # type: ignore[operator]
+        / rounds[0]["duration"],  # type: ignore[operator]
+    }
+    return traj
+
+
+def _converged_grid(system: System, path: WorkpiecePath, kwargs: dict[str, object]
+                    ) -> tuple[Solution, list[dict[str, float]]]:
+    """The default grid: N = DEFAULT_GRIDPOINTS doubled until the duration agrees with 2N's
+    within DURATION_TOL (or 2N would pass MAX_DEFAULT_GRIDPOINTS); returns 2N's solution."""
+    n = DEFAULT_GRIDPOINTS
+    sol = solve(system, path, gridpoints=n, **kwargs)  # type: ignore[arg-type]
+    history = [{"gridpoints": float(n), "duration": sol.duration}]
+    while 2 * n <= MAX_DEFAULT_GRIDPOINTS:
+        finer = solve(system, path, gridpoints=2 * n, **kwargs)  # type: ignore[arg-type]
+        history.append({"gridpoints": float(2 * n), "duration": finer.duration})
+        change = (sol.duration - finer.duration) / finer.duration
+        sol, n = finer, 2 * n
+        if abs(change) <= DURATION_TOL:
+            break
+    return sol, history
+
+
+def _checked(system: System, path: WorkpiecePath, sol: Solution, fine: int, solver: LPSolver,
+             elbow: dict[str, int] | None) -> Trajectory:
+    """The trajectory of a solution, sampled `fine` times per segment and checked."""
     profile = sol.profile
     if profile.mvc is None:
         profile = PhaseProfile(profile.planner, profile.s, profile.x, profile.u,
-                          maximum_velocity_curve(sol.rows, solver), profile.info)
-    timings = dict(sol.timings)
-    traj = build_trajectory(system, path, sol.dynamics, sol.rows, profile, sol.bounds,
+                               maximum_velocity_curve(sol.rows, solver), profile.info)
+    return build_trajectory(system, path, sol.dynamics, sol.rows, profile, sol.bounds,
                             fine=int(fine), solve_time=sol.solve_time, solver=solver,
-                            elbow=elbow, timings=timings)
-    timings["check"] = time.perf_counter() - t2
-    traj.timings.update(timings)
-    traj.info["lp_stats"] = solver.stats.as_dict()
-    return traj
+                            elbow=elbow, timings=dict(sol.timings))
