@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -26,6 +27,9 @@ from torus_bench.model.system import System, build_system
 from torus_bench.paths.path import BSplinePath, check_path
 from torus_bench.planning.grip import DEFAULT_GRIP
 from torus_bench.planning.solve import solve
+
+if TYPE_CHECKING:
+    from torus_bench.planning.trajectory import Trajectory
 from torus_bench.progress import Progress
 
 METHODS: tuple[str, ...] = ("nelder-mead", "powell", "l-bfgs-b")
@@ -73,6 +77,10 @@ class OptimizeResult:
     friction: float | None = None
     moment_limit: float | None = None
     pad_half_height: float | None = None
+    # the chosen path's plan checked on the fine grid (refined where needed): its duration [s]
+    # and largest |row|/bound (<= 1 + 1e-3)
+    checked_duration: float = math.nan
+    checked_max_ratio: float = math.nan
 
     @property
     def reduction(self) -> float:
@@ -94,6 +102,7 @@ class OptimizeResult:
             "pad_half_height": self.pad_half_height,
             "planner": self.planner, "gridpoints": self.gridpoints, "method": self.method,
             "initial_duration": self.initial_duration, "duration": self.duration,
+            "checked_duration": self.checked_duration, "checked_max_ratio": self.checked_max_ratio,
             "reduction_percent": self.reduction_percent, "evaluations": self.evaluations,
             "rejected": self.rejected, "elapsed": self.elapsed, "message": self.message,
             "initial_control_points": self.initial_path.control_points.tolist(),
@@ -126,6 +135,7 @@ class _Objective:
         self.initial = math.inf
         self.best = math.inf
         self.best_v = np.zeros(3 * self.n_interior)
+        self.feasible: list[tuple[float, np.ndarray]] = []  # (grid duration, v) of every usable one
         self.best_history: list[float] = []
         self.t0 = time.perf_counter()
 
@@ -161,6 +171,7 @@ class _Objective:
             value = self.initial * (PENALTY_FACTOR + PENALTY_SLOPE * float(np.linalg.norm(v)))
         else:
             value = t
+            self.feasible.append((t, v.copy()))
             if not math.isfinite(self.initial):
                 self.initial = t
             if t < self.best:
@@ -172,6 +183,25 @@ class _Objective:
                           f"{self.best:.4f} s ({100 * (1 - self.best / self.initial):+.1f}%), "
                           f"{self.rejected} rejected, {time.perf_counter() - self.t0:.1f} s")
         return value
+
+
+MAX_CHECKED = 8  # candidates checked on the fine grid, fastest first, before the initial path
+
+
+def _checked_best(obj: _Objective, system: System) -> tuple[tuple[float, np.ndarray] | None, Trajectory]:
+    """The fastest candidate faster than the initial path whose plan passes the fine-grid check
+    ((grid duration, v), its checked trajectory); (None, the initial path's) when none does.
+    Raises the initial path's error if even it fails the check."""
+    from torus_bench.planning.solve import plan
+
+    kwargs = dict(obj.kwargs)
+    better = sorted((c for c in obj.feasible if c[0] < obj.initial), key=lambda c: c[0])
+    for cand in better[:MAX_CHECKED]:
+        try:
+            return cand, plan(system, obj.candidate(cand[1]), **kwargs)  # type: ignore[arg-type]
+        except InfeasibleError:
+            continue
+    return None, plan(system, obj.path, **kwargs)  # type: ignore[arg-type]
 
 
 def _run_method(obj: _Objective, method: str, n: int) -> str:
@@ -226,9 +256,18 @@ def optimize_path(system: str | System, path: BSplinePath, payload: float, *,
         message = _run_method(obj, method, 3 * obj.n_interior)
     finally:
         sysm.set_payload(saved)
+    # The answer is a CHECKED plan: the fastest candidates are planned and checked on the fine
+    # grid (refined where a bound breaks between grid points) until one passes.
+    sysm.set_payload(payload)
+    try:
+        chosen, checked = _checked_best(obj, sysm)
+    finally:
+        sysm.set_payload(saved)
     best = path
-    if obj.best < obj.initial:
-        cand = obj.candidate(obj.best_v)
+    grid_duration = obj.initial
+    if chosen is not None:
+        cand = obj.candidate(chosen[1])
+        grid_duration = chosen[0]
         best = BSplinePath(cand.control_points, cand.degree, name=f"{path.name}-optimised",
                            description=f"{path.name} with its interior control points moved "
                                        f"by torus-bench optimize ({method}, {planner}, "
@@ -242,7 +281,8 @@ def optimize_path(system: str | System, path: BSplinePath, payload: float, *,
     return OptimizeResult(
         system=sysm.name, payload=float(payload), force_limit=force_limit, planner=planner,
         gridpoints=int(gridpoints), method=method, initial_path=path, path=best,
-        initial_duration=obj.initial, duration=min(obj.best, obj.initial),
+        initial_duration=obj.initial, duration=grid_duration,
+        checked_duration=checked.duration, checked_max_ratio=checked.max_ratio,
         evaluations=obj.calls, rejected=obj.rejected, elapsed=time.perf_counter() - obj.t0,
         best_history=tuple(obj.best_history), message=message, limits=limits, grip=grip,
         friction=friction, pad_half_height=pad_half_height, moment_limit=moment_limit,

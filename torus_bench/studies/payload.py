@@ -22,6 +22,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -31,8 +32,11 @@ from torus_bench.paths.path import WorkpiecePath
 from torus_bench.planning.grip import DEFAULT_GRIP
 from torus_bench.planning.payload_family import PayloadFamily
 from torus_bench.planning.problem import Bounds, path_dynamics
-from torus_bench.planning.solve import check_feasible, solve
+from torus_bench.planning.solve import check_feasible, plan
 from torus_bench.progress import Progress
+
+if TYPE_CHECKING:
+    from torus_bench.planning.trajectory import Trajectory
 
 LB_PER_KG = 1.0 / 0.45359237
 DEFAULT_GRIDPOINTS = 400
@@ -257,6 +261,10 @@ class PayloadResult:
     grip: str = DEFAULT_GRIP  # the grip model (planning/grip.py)
     friction: float | None = None
     pad_half_height: float | None = None  # cone: None = the bar's half-thickness
+    # the checked plan at max_payload: its largest |row|/bound on the fine grid (<= 1 + 1e-3)
+    # and the grid it was planned on (refined where the check needed it)
+    max_ratio_at_max: float = math.nan
+    checked_gridpoints: int = 0
 
     @property
     def max_payload_lb(self) -> float:
@@ -297,6 +305,7 @@ class PayloadResult:
             "static_ends_kg": self.static_ends_kg,
             "dynamic_over_static": self.dynamic_over_static,
             "search_time": self.search_time,
+            "max_ratio_at_max": self.max_ratio_at_max, "checked_gridpoints": self.checked_gridpoints,
             "history": [
                 {"payload": e.payload, "feasible": e.feasible,
                  "s_star": e.s_star, "bounds": list(e.bounds), "seconds": e.seconds,
@@ -436,22 +445,17 @@ def max_payload(system: str | System, path: WorkpiecePath, force_limit: float | 
                 lo = mid
             else:
                 hi = mid
-        # The verdicts alone decided the search; the motion itself is planned once, at the
-        # end. Exactly at the threshold a verdict can say feasible while the forward pass comes
-        # to a halt (it cannot leave rest at a pose held at its limit): then step down.
-        while True:
-            sysm.set_payload(lo)
-            try:
-                duration_at_max = solve(sysm, path, planner=planner, gridpoints=gridpoints,
-                                        force_limit=force_limit, moment_limit=moment_limit,
-                                        elbow=elbow, limits=limits, grip=grip, friction=friction,
-                                        pad_half_height=pad_half_height).duration
-                break
-            except InfeasibleError as exc:
-                if lo <= 0.0:
-                    raise
-                search.errors[lo] = exc
-                hi, lo = lo, _grid_round(max(lo - tol_kg, 0.0), tol_kg)
+        # The grid verdicts decided the search; the answer is a CHECKED plan: the motion at the
+        # maximum is planned and checked on the fine grid (refined where a bound is exceeded
+        # between grid points, planning.solve.plan). Where that fails (exactly at the threshold
+        # the forward pass can halt; on a curved path a bound can break between grid points
+        # beyond what refinement repairs) the payload steps down, and the checked verdicts are
+        # bisected to tol_kg between the last checked success and failure.
+        kw = dict(planner=planner, gridpoints=gridpoints, force_limit=force_limit,
+                  moment_limit=moment_limit, elbow=elbow, limits=limits, grip=grip,
+                  friction=friction, pad_half_height=pad_half_height)
+        traj, lo, hi = _checked_maximum(sysm, path, search, lo, hi, tol_kg, kw)
+        duration_at_max = traj.duration
         err = search.locate_at(hi)
     finally:
         sysm.set_payload(saved)
@@ -465,7 +469,41 @@ def max_payload(system: str | System, path: WorkpiecePath, force_limit: float | 
         history=tuple(search.history), search_time=time.perf_counter() - t_start,
         limits=None if limits is None else limits.as_dict(),
         grip=grip, friction=friction, pad_half_height=pad_half_height,
+        max_ratio_at_max=traj.max_ratio, checked_gridpoints=traj.gridpoints,
     )
+
+
+def _checked_maximum(sysm: System, path: WorkpiecePath, search: _Search, lo: float, hi: float,
+                     tol: float, kw: dict[str, object]) -> tuple[Trajectory, float, float]:
+    """(checked plan at lo, lo, hi): lo the largest payload (to tol) whose plan passes the
+    fine-grid check, hi a failing one above it."""
+    def checked(m: float) -> Trajectory | None:
+        sysm.set_payload(m)
+        try:
+            return plan(sysm, path, **kw)  # type: ignore[arg-type]
+        except InfeasibleError as exc:
+            search.errors[m] = exc
+            return None
+
+    traj = checked(lo)
+    if traj is not None:
+        return traj, lo, hi
+    step = tol
+    while traj is None:  # step down, doubling, to a checked success
+        if lo <= 0.0:
+            raise search.errors[lo]
+        hi, lo = lo, _grid_round(max(lo - step, 0.0), tol)
+        traj, step = checked(lo), 2.0 * step
+    while hi - lo > tol * (1 + 1e-9):  # bisect the checked verdicts
+        mid = _grid_round(0.5 * (lo + hi), tol)
+        if mid <= lo or mid >= hi:
+            mid = 0.5 * (lo + hi)
+        found = checked(mid)
+        if found is not None:
+            traj, lo = found, mid
+        else:
+            hi = mid
+    return traj, lo, hi
 
 
 def _bracket(search: _Search, static: StaticCapacity, tol: float) -> tuple[float, float]:
