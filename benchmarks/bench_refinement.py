@@ -59,9 +59,9 @@ def main() -> int:
         system = build_system(name, payload)
         try:
             plan(system, path, gridpoints=args.gridpoints)  # warm-up
-            t_plain, plain = _time(lambda: plan(system, path, gridpoints=args.gridpoints,
-                                                refine=False), args.repeats)
-            t_ref, ref = _time(lambda: plan(system, path, gridpoints=args.gridpoints),
+            t_plain, plain = _time(lambda s=system, p=path: plan(s, p, gridpoints=args.gridpoints,
+                                                                 refine=False), args.repeats)
+            t_ref, ref = _time(lambda s=system, p=path: plan(s, p, gridpoints=args.gridpoints),
                                args.repeats)
         except InfeasibleError as exc:
             print(f"| {label} | {name} | {payload:.2f} | - | - | - | refused: {exc} | | |")
