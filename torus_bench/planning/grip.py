@@ -34,10 +34,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from torus_bench.errors import LimitError, UnknownChoiceError
+from torus_bench.errors import LimitError
 
-GRIP_MODELS: tuple[str, ...] = ("world", "bar", "cone")
-DEFAULT_GRIP = "world"
+# The grip models' names and checks are data (model.grip), so that suite files can check them.
+from torus_bench.model.grip import (  # noqa: F401 - GRIP_MODELS re-exported
+    DEFAULT_GRIP,
+    GRIP_MODELS,
+    check_grip_model,
+)
 
 
 @dataclass(frozen=True)
@@ -65,18 +69,6 @@ def interval(lo: float, up: float) -> tuple[float, float]:
     return 0.5 * (lo + up), 0.5 * (up - lo)
 
 
-def check_friction(friction: float | None) -> float | None:
-    if friction is None:
-        return None
-    try:
-        mu = float(friction)
-    except (TypeError, ValueError):
-        raise LimitError(f"friction must be a number > 0, got {friction!r}") from None
-    if not (math.isfinite(mu) and mu > 0):
-        raise LimitError(f"friction must be a finite coefficient > 0, got {friction!r}")
-    return mu
-
-
 @dataclass(frozen=True)
 class GripModel:
     """A grip model with its numbers: `name` in GRIP_MODELS, force_limit F [N], moment_limit
@@ -92,25 +84,10 @@ class GripModel:
     def make(name: str = DEFAULT_GRIP, force_limit: float | None = None,
              moment_limit: float | None = None, friction: float | None = None,
              pad_half_height: float | None = None) -> GripModel:
-        """Checked: friction only (and always) with `cone`; `bar` and `cone` need F."""
-        if name not in GRIP_MODELS:
-            raise UnknownChoiceError("grip model", str(name), GRIP_MODELS)
-        mu = check_friction(friction)
-        if name == "cone":
-            if mu is None:
-                raise LimitError("grip model 'cone' needs a friction coefficient (--friction MU)")
-            if force_limit is None:
-                raise LimitError("grip model 'cone' needs the squeeze a hand can apply "
-                                 "(--force-limit N)")
-            if pad_half_height is None or not (pad_half_height > 0):  # inf: no tipping rows
-                raise LimitError(f"grip model 'cone' needs a pad half-height > 0 m (inf: no "
-                                 f"moment bound from the pad), got {pad_half_height!r}")
-        else:
-            if mu is not None:
-                raise LimitError(f"--friction applies to the 'cone' grip model, not {name!r}")
-            if name == "bar" and force_limit is None:
-                raise LimitError("grip model 'bar' needs a force limit (--force-limit N)")
-            pad_half_height = None
+        """Checked (model.grip.check_grip_model): friction only (and always) with `cone`;
+        `bar` and `cone` need F."""
+        mu, pad_half_height = check_grip_model(name, force_limit, moment_limit, friction,
+                                               pad_half_height)
         return GripModel(name, force_limit, moment_limit, mu, pad_half_height)
 
     @property

@@ -23,15 +23,16 @@ Along the path a joint moves as q_j' = q_j,s s', q_j'' = q_j,s u + q_j,ss x, so
 
 from __future__ import annotations
 
-import math
-from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
 
-from torus_bench.errors import LimitError, UnknownChoiceError
-from torus_bench.model.limits import MOTOR_MODELS, load_default_limits
+from torus_bench.errors import LimitError
+
+# The limits as data (a user's LimitSpec, a system's MotionLimits, the TOML [limits] table's
+# parser) live in the model layer, so that suite files (paths) can check them too.
+from torus_bench.model.limits import LimitSpec, MotionLimits, load_default_limits
 
 if TYPE_CHECKING:
     from torus_bench.model.system import System
@@ -41,125 +42,6 @@ if TYPE_CHECKING:
 # s'^2) the cut still leaves T' >= 3/4 T (a cut at x0 beyond the no-load speed has T' <= 0).
 TANGENT_FLOOR = 1e-12
 TANGENT_CAP = 0.25
-
-
-def _values(name: str, values: float | Sequence[float] | None, names: tuple[str, ...], unit: str
-            ) -> np.ndarray | None:
-    """One value for every entry or one per entry (in `names` order); > 0 (inf = no limit)."""
-    if values is None:
-        return None
-    arr = np.atleast_1d(np.asarray(values, dtype=float)).reshape(-1)
-    if arr.size == 1:
-        arr = np.full(len(names), arr[0])
-    if arr.size != len(names):
-        raise LimitError(f"{name}: {arr.size} values for {len(names)} entries "
-                         f"({', '.join(names)}); give one value or one per entry")
-    if np.any(np.isnan(arr)) or np.any(arr <= 0):
-        raise LimitError(f"{name} must be > 0 {unit} (inf: none), got {arr.tolist()}")
-    return arr
-
-
-def _speed(name: str, value: float) -> float:
-    value = float(value)
-    if not math.isfinite(value) or value < 0:
-        raise LimitError(f"{name} must be a finite path speed >= 0 [1/s], got {value!r}")
-    return value
-
-
-@dataclass(frozen=True)
-class LimitSpec:
-    """Limits as a user gives them, before they meet a system: None = the system's default
-    (robots/mjcf/<folder>/limits.toml). Speeds/accelerations one value for every joint or one
-    per joint in the system's joint order; no-load speeds likewise per motor; boundary path
-    speeds s' [1/s] at the start and the end."""
-
-    joint_velocity: float | tuple[float, ...] | None = None
-    joint_acceleration: float | tuple[float, ...] | None = None
-    motor_model: str | None = None
-    no_load_speed: float | tuple[float, ...] | None = None
-    start_speed: float = 0.0
-    end_speed: float = 0.0
-
-    def __post_init__(self) -> None:
-        if self.motor_model is not None and self.motor_model not in MOTOR_MODELS:
-            raise UnknownChoiceError("motor model", self.motor_model, MOTOR_MODELS)
-        _speed("start speed", self.start_speed)
-        _speed("end speed", self.end_speed)
-        for name, v in (("joint velocity limit", self.joint_velocity),
-                        ("joint acceleration limit", self.joint_acceleration),
-                        ("no-load speed", self.no_load_speed)):
-            if v is not None:
-                arr = np.atleast_1d(np.asarray(v, dtype=float))
-                if np.any(np.isnan(arr)) or np.any(arr <= 0):
-                    raise LimitError(f"{name} must be > 0 (inf: none), got {arr.tolist()}")
-
-    def resolve(self, system: str) -> MotionLimits:
-        d = load_default_limits(system)
-        vel = _values("joint velocity limit", self.joint_velocity, d.joints, "rad/s")
-        acc = _values("joint acceleration limit", self.joint_acceleration, d.joints, "rad/s^2")
-        w = _values("no-load speed", self.no_load_speed, d.motors, "rad/s")
-        model = self.motor_model or d.motor_model
-        w = d.no_load_speed if w is None else w
-        if model == "linear" and not np.all(np.isfinite(w)):
-            missing = [m for m, v in zip(d.motors, w, strict=True) if not math.isfinite(v)]
-            raise LimitError(f"motor model 'linear' needs a finite no-load speed for every motor; "
-                             f"none for {', '.join(missing)} (give --no-load-speed)")
-        return MotionLimits(
-            joints=d.joints, motors=d.motors,
-            velocity=d.velocity if vel is None else vel,
-            acceleration=d.acceleration if acc is None else acc,
-            motor_model=model, no_load_speed=w,
-            start_speed=_speed("start speed", self.start_speed),
-            end_speed=_speed("end speed", self.end_speed),
-        )
-
-    def to_dict(self) -> dict[str, object]:
-        def plain(v: object) -> object:
-            return list(v) if isinstance(v, tuple) else v
-
-        return {"joint_velocity": plain(self.joint_velocity),
-                "joint_acceleration": plain(self.joint_acceleration),
-                "motor_model": self.motor_model, "no_load_speed": plain(self.no_load_speed),
-                "start_speed": self.start_speed, "end_speed": self.end_speed}
-
-
-@dataclass(frozen=True)
-class MotionLimits:
-    """Limits resolved for a system: per joint (`joints` order) speed [rad/s] and acceleration
-    [rad/s^2] limits, inf = none; motor model and per-motor no-load speeds [rad/s]; boundary
-    path speeds [1/s]."""
-
-    joints: tuple[str, ...]
-    motors: tuple[str, ...]
-    velocity: np.ndarray
-    acceleration: np.ndarray
-    motor_model: str = "peak"
-    no_load_speed: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    start_speed: float = 0.0
-    end_speed: float = 0.0
-
-    @staticmethod
-    def none(system: str) -> MotionLimits:
-        """No joint limits, peak motors, rest to rest (what torus-bench did before limits)."""
-        d = load_default_limits(system)
-        inf_j = np.full(len(d.joints), math.inf)
-        return MotionLimits(d.joints, d.motors, inf_j, inf_j.copy(), "peak",
-                            np.full(len(d.motors), math.inf))
-
-    @property
-    def linear(self) -> bool:
-        return self.motor_model == "linear"
-
-    def as_dict(self) -> dict[str, object]:
-        def finite(a: np.ndarray) -> dict[str, float | None]:
-            return {n: (float(v) if math.isfinite(v) else None) for n, v in zip(self.joints, a, strict=True)}
-
-        return {"joint_velocity_limit": finite(self.velocity),
-                "joint_acceleration_limit": finite(self.acceleration),
-                "motor_model": self.motor_model,
-                "no_load_speed": {n: (float(v) if math.isfinite(v) else None)
-                                  for n, v in zip(self.motors, self.no_load_speed, strict=True)},
-                "start_speed": self.start_speed, "end_speed": self.end_speed}
 
 
 def resolve_limits(system: System, limits: LimitSpec | MotionLimits | None) -> MotionLimits:

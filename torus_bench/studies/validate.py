@@ -39,6 +39,7 @@ from typing import Any
 
 from torus_bench import resources
 from torus_bench.errors import InfeasibleError, ProfileError, TorusBenchError, UnknownChoiceError
+from torus_bench.model.limits import limit_spec_from_table
 from torus_bench.paths.suite import Suite, SuiteCase
 from torus_bench.planning.grip import GRIP_MODELS
 from torus_bench.progress import Progress
@@ -55,8 +56,6 @@ TOLERANCE_KEYS: dict[str, float] = {
     "grip_force_n": 2.0, "grip_force_rel": 0.01, "force_limit_ratio": 1.01,
     "loop_residual_m": 1e-4, "energy_error": 0.05, "joint_limit_ratio": 1.01, "slip_m": 1e-3,
 }
-LIMIT_KEYS = ("joint_velocity_rad_s", "joint_acceleration_rad_s2", "motor_model",
-              "no_load_speed_rad_s", "start_speed", "end_speed")
 
 
 GAIN_SCALINGS: tuple[str, ...] = ("limit", "uniform")
@@ -148,7 +147,7 @@ def load_profile(name_or_file: str | os.PathLike[str]) -> ValidationProfile:
     top = read_table(file, ProfileError)
     top.only(("name", "suite", "plan", "replay", "tolerance", "payloads_kg", "negative_control",
               "limits", "motor_control"))
-    limits = _limit_spec(top.table("limits", LIMIT_KEYS))
+    limits = limit_spec_from_table(top.table("limits"))
     mc_t = top.table("motor_control", ("case", "system", "payload_kg", "no_load_speed_rad_s"))
     motor_control = None
     if mc_t.data:
@@ -195,36 +194,6 @@ def load_profile(name_or_file: str | os.PathLike[str]) -> ValidationProfile:
         friction=plan_t.number("friction", positive=True) if "friction" in plan_t else None,
         contact=_flag(replay_t, "contact"),
     )
-
-
-def _limit_spec(t: Any) -> Any:
-    """[limits] of a profile or suite case -> LimitSpec (None when empty). Speeds and
-    accelerations: one number or a list per joint; no-load speeds likewise per motor."""
-    from torus_bench.planning.limits import LimitSpec
-
-    if not t.data:
-        return None
-
-    def values(key: str) -> Any:
-        if key not in t:
-            return None
-        v = t.get(key)
-        if isinstance(v, list):
-            if not all(isinstance(x, int | float) and not isinstance(x, bool) for x in v):
-                raise t.fail(f"{key} must be a number or a list of numbers", key)
-            return tuple(float(x) for x in v)
-        return t.number(key, positive=True)
-
-    try:
-        return LimitSpec(joint_velocity=values("joint_velocity_rad_s"),
-                         joint_acceleration=values("joint_acceleration_rad_s2"),
-                         motor_model=t.choice("motor_model", ("peak", "linear"), None)
-                         if "motor_model" in t else None,
-                         no_load_speed=values("no_load_speed_rad_s"),
-                         start_speed=t.number("start_speed", 0.0, minimum=0.0),
-                         end_speed=t.number("end_speed", 0.0, minimum=0.0))
-    except TorusBenchError as exc:
-        raise t.fail(str(exc)) from None
 
 
 def with_grip(profile: ValidationProfile, grip: str | None, friction: float | None,
