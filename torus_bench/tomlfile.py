@@ -10,6 +10,7 @@ import os
 import re
 import tomllib
 from collections.abc import Callable, Iterator, Sequence
+from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
@@ -81,6 +82,69 @@ def line_of(text: str, key: str | None) -> int | None:
     return None
 
 
+_HEADER = re.compile(r"^\s*(\[\[?)\s*([A-Za-z_\"'][\w\-\"' .]*?)\s*\]\]?\s*(#.*)?$")
+_ASSIGN = re.compile(r"^\s*([A-Za-z0-9_\-\"'][\w\-\"' .]*?)\s*=(.*)$")
+
+
+@lru_cache(maxsize=32)
+def key_lines(text: str) -> dict[str, int]:
+    """1-based line of every table header and key assignment, by its full dotted key with
+    array-of-tables indices: "name", "plan.gridpoints", "case[1]", "case[1].limits",
+    "case[1].limits.start_speed" (best effort: multi-line strings and arrays are skipped)."""
+    out: dict[str, int] = {}
+    counts: dict[str, int] = {}  # array of tables -> index of its latest [[table]]
+    current, depth, in_string = "", 0, False
+    for i, line in enumerate(text.splitlines(), 1):
+        if in_string:
+            in_string = line.count('"""') % 2 == 0
+            continue
+        if depth > 0:
+            depth += _depth(line)
+            continue
+        m = _HEADER.match(line)
+        if m:
+            path = ""
+            names = [n.strip().strip("\"'") for n in m.group(2).split(".")]
+            for j, name in enumerate(names):
+                path = f"{path}.{name}" if path else name
+                if j == len(names) - 1 and m.group(1) == "[[":
+                    counts[path] = counts.get(path, -1) + 1
+                if path in counts:
+                    path = f"{path}[{counts[path]}]"
+            current = path
+            out.setdefault(path, i)
+            continue
+        m = _ASSIGN.match(line)
+        if m is None or line.lstrip().startswith("#"):
+            continue
+        key = ".".join(k.strip().strip("\"'") for k in m.group(1).split("."))
+        out.setdefault(f"{current}.{key}" if current else key, i)
+        value = m.group(2)
+        in_string = value.count('"""') % 2 == 1
+        depth = _depth(value)
+    return out
+
+
+def _depth(text: str) -> int:
+    """Brackets opened minus closed on a line, outside quoted strings (best effort)."""
+    text = re.sub(r'"(?:[^"\\]|\\.)*"|\'[^\']*\'|#.*$', "", text)
+    return text.count("[") + text.count("{") - text.count("]") - text.count("}")
+
+
+def key_line(text: str, key: str | None) -> int | None:
+    """The line of `key` (a full dotted key, see key_lines), else of the nearest table that
+    holds it, else line_of's guess."""
+    if key is None:
+        return None
+    lines = key_lines(text)
+    k = key
+    while k:
+        if k in lines:
+            return lines[k]
+        k = k.rpartition(".")[0]
+    return line_of(text, key.split("[")[0])
+
+
 _NOT_GIVEN: Any = object()
 
 
@@ -111,8 +175,8 @@ class Table:
 
     def fail(self, reason: str, key: str | None = None, *, line_key: str | None = None) -> Exception:
         full = self.key(key)
-        lookup = line_key if line_key is not None else (full.split("[")[0] if full else None)
-        return self.error(reason, file=self.file, line=line_of(self.text, lookup), key=full)
+        line = line_of(self.text, line_key) if line_key is not None else key_line(self.text, full)
+        return self.error(reason, file=self.file, line=line, key=full)
 
     def only(self, allowed: Sequence[str]) -> None:
         for key in self.data:

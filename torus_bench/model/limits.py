@@ -230,18 +230,22 @@ def limit_spec_from_table(t: Any, systems: Sequence[str] = ()) -> LimitSpec | No
             return tuple(float(x) for x in v)
         return t.number(key, positive=True)
 
+    given = dict(joint_velocity=values("joint_velocity_rad_s"),
+                 joint_acceleration=values("joint_acceleration_rad_s2"),
+                 motor_model=t.choice("motor_model", MOTOR_MODELS, None, what="motor model")
+                 if "motor_model" in t else None,
+                 no_load_speed=values("no_load_speed_rad_s"),
+                 start_speed=t.number("start_speed", 0.0, minimum=0.0),
+                 end_speed=t.number("end_speed", 0.0, minimum=0.0))
     try:
-        spec = LimitSpec(joint_velocity=values("joint_velocity_rad_s"),
-                         joint_acceleration=values("joint_acceleration_rad_s2"),
-                         motor_model=t.choice("motor_model", MOTOR_MODELS, None, what="motor model")
-                         if "motor_model" in t else None,
-                         no_load_speed=values("no_load_speed_rad_s"),
-                         start_speed=t.number("start_speed", 0.0, minimum=0.0),
-                         end_speed=t.number("end_speed", 0.0, minimum=0.0))
-        for system in systems:
-            spec.resolve(system)
+        spec = LimitSpec(**given)  # type: ignore[arg-type]
     except TorusBenchError as exc:
         raise t.fail(str(exc)) from None
+    for system in systems:
+        try:
+            spec.resolve(system)
+        except TorusBenchError as exc:
+            raise t.fail(f"{exc} (system {system})") from None
     return spec
 
 

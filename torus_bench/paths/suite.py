@@ -3,11 +3,15 @@
 Schema (docs/paths.md, "Suite files"):
     name, description
     [[case]] path (relative to the suite file), payloads_kg = {left, right, pair},
-             optional name, force_limit_n + force_limited_payload_kg, paper_max_payload_lb
+             optional name, force_limit_n + force_limited_payload_kg, paper_max_payload_lb,
+             the force-limited pair's grip model (grip, friction, pad_half_height,
+             moment_limit_nm), and [case.limits] (joint speed/acceleration limits, motor model,
+             boundary speeds: the keys of a validation profile's [limits]) for every system
 """
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -15,7 +19,9 @@ from pathlib import Path
 from types import MappingProxyType
 
 from torus_bench import resources
-from torus_bench.errors import SuiteFileError, UnknownChoiceError
+from torus_bench.errors import SuiteFileError, TorusBenchError, UnknownChoiceError
+from torus_bench.model.grip import DEFAULT_GRIP, GRIP_MODELS, check_grip_model
+from torus_bench.model.limits import LimitSpec, limit_spec_from_table
 from torus_bench.model.system import SYSTEMS
 from torus_bench.paths.files import load_path
 from torus_bench.paths.path import BSplinePath
@@ -23,9 +29,10 @@ from torus_bench.tomlfile import Table, named_file, read_table
 
 PAPER_KEYS: tuple[str, ...] = (*SYSTEMS, "pair_force_limited")
 SUITE_KEYS = ("name", "description", "case")
+GRIP_KEYS = ("grip", "friction", "pad_half_height", "moment_limit_nm")
 CASE_KEYS = (
     "path", "name", "payloads_kg", "force_limit_n", "force_limited_payload_kg",
-    "paper_max_payload_lb",
+    "paper_max_payload_lb", "limits", *GRIP_KEYS,
 )
 
 
@@ -42,6 +49,16 @@ class SuiteCase:
     paper_max_payload_lb: Mapping[str, float] = field(
         default_factory=lambda: MappingProxyType({})
     )
+    limits: LimitSpec | None = None  # [case.limits], every system of the case (None: defaults)
+    grip: str = DEFAULT_GRIP  # the force-limited pair's grip model (planning/grip.py)
+    friction: float | None = None
+    pad_half_height: float | None = None  # None: the bar's half-thickness
+    moment_limit_nm: float | None = None
+
+    def grip_kwargs(self) -> dict[str, object]:
+        """The force-limited pair's grip keyword arguments of plan / max_payload."""
+        return {"grip": self.grip, "friction": self.friction,
+                "pad_half_height": self.pad_half_height, "moment_limit": self.moment_limit_nm}
 
     def load_path(self, *, check: bool = True) -> BSplinePath:
         return load_path(self.path_file, check=check)
@@ -109,11 +126,37 @@ def _case(raw: Table, folder: Path) -> SuiteCase:
     if (limit is None) != (limited is None):
         raise raw.fail("force_limit_n and force_limited_payload_kg go together")
     paper = _masses(raw.table("paper_max_payload_lb"), PAPER_KEYS)
+    systems = sorted(set(payloads) | ({"pair"} if limit is not None else set()))
     return SuiteCase(
         name=name, path_file=path_file, payloads_kg=MappingProxyType(payloads),
         force_limit_n=limit, force_limited_payload_kg=limited,
         paper_max_payload_lb=MappingProxyType(paper),
+        limits=limit_spec_from_table(raw.table("limits"), systems), **_grip(raw, limit),
     )
+
+
+def _grip(raw: Table, force_limit: float | None) -> dict[str, object]:
+    """The force-limited pair's grip model: grip, friction, pad_half_height [m],
+    moment_limit_nm [N m], checked as the planner checks them."""
+    given = [k for k in GRIP_KEYS if k in raw]
+    if not given:
+        return {}
+    if force_limit is None:
+        raise raw.fail(f"{given[0]} is the grip model of the force-limited pair run: it needs "
+                       f"force_limit_n and force_limited_payload_kg", given[0])
+    out = {"grip": raw.choice("grip", GRIP_MODELS, DEFAULT_GRIP, what="grip model"),
+           "friction": raw.number("friction", positive=True) if "friction" in raw else None,
+           "pad_half_height": raw.number("pad_half_height", positive=True)
+           if "pad_half_height" in raw else None,
+           "moment_limit_nm": raw.number("moment_limit_nm", positive=True)
+           if "moment_limit_nm" in raw else None}
+    pad = out["pad_half_height"]
+    try:
+        check_grip_model(out["grip"], force_limit, out["moment_limit_nm"], out["friction"],  # type: ignore[arg-type]
+                         math.inf if pad is None else pad)  # type: ignore[arg-type]
+    except TorusBenchError as exc:
+        raise raw.fail(str(exc), "grip" if "grip" in raw else given[0]) from None
+    return out
 
 
 def _masses(table: Table, keys: tuple[str, ...]) -> dict[str, float]:
