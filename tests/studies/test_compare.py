@@ -196,3 +196,99 @@ def test_compare_bad_input_one_line_exit_1(args: list[str], suite_file: Path,
     out, err = capsys.readouterr()
     assert code == 1 and out == ""
     assert len(err.strip().splitlines()) == 1 and "error" in err
+
+
+OPTIONS_SUITE = f"""
+name = "options"
+
+[[case]]
+name = "free"
+path = "{CASE1.as_posix()}"
+payloads_kg = {{ left = 2.0 }}
+
+[[case]]
+name = "slow"
+path = "{CASE1.as_posix()}"
+payloads_kg = {{ left = 2.0 }}
+[case.limits]
+joint_velocity_rad_s = 6.0
+
+[[case]]
+name = "held"
+path = "{CASE1.as_posix()}"
+payloads_kg = {{ pair = 20.0 }}
+force_limit_n = 200.0
+force_limited_payload_kg = 5.0
+grip = "cone"
+friction = 0.5
+"""
+
+
+@pytest.fixture
+def options_suite(tmp_path: Path) -> Path:
+    f = tmp_path / "options.toml"
+    f.write_text(OPTIONS_SUITE, encoding="utf-8")
+    return f
+
+
+def test_case_limits_and_grip_are_the_problem_of_every_planner(options_suite: Path) -> None:
+    from torus_bench.studies.compare import row_dict, run_compare
+
+    comp = run_compare(load_suite(options_suite), gridpoints=N, repeats=1)
+    data = {"rows": [row_dict(r) for r in comp.rows]}
+    # The planners agree on every problem (feasibility, durations). The cone's rows overshoot
+    # on the fine grid by a discretisation error of the coarse grid (1.5% at N = 100, 0.17% at
+    # N = 300, like 1/N^2), the same for every planner: only those are flagged at this N.
+    assert {(d.problem, d.kind) for d in comp.disagreements} <= {("held pair F<=200N cone mu=0.5", "limit")}
+    by = {(r["problem"], r["planner"]): r for r in data["rows"]}
+    assert {p for p, _ in by} == {"free left", "slow left", "held pair", "held pair F<=200N cone mu=0.5"}
+    for planner in ("ra", "ni", "toppra"):
+        free, slow = by["free left", planner], by["slow left", planner]
+        held = by["held pair F<=200N cone mu=0.5", planner]
+        # the speed limit binds (the free plan's peak joint speed is ~10.3 rad/s): slower
+        assert slow["duration_s"] > 1.1 * free["duration_s"]
+        assert slow["limits"]["joint_velocity"] == 6.0 and free["limits"] is None
+        assert (held["grip"], held["friction"], held["force_limit_n"]) == ("cone", 0.5, 200.0)
+        assert held["status"] == "feasible" and by["held pair", planner]["grip"] == "world"
+        assert held["max_ratio"] < 1.02
+    cone = np.array([by["held pair F<=200N cone mu=0.5", p]["duration_s"] for p in ("ra", "ni", "toppra")])
+    assert np.ptp(cone) / cone.min() < 5e-3
+    # the same problem as a single plan
+    from torus_bench.model.system import build_system
+
+    traj = planning.plan(build_system("pair", 5.0), load_path(CASE1), gridpoints=N, force_limit=200.0,
+                         grip="cone", friction=0.5)
+    assert by["held pair F<=200N cone mu=0.5", "ra"]["duration_s"] == pytest.approx(traj.duration, rel=1e-9)
+
+
+def test_cli_options_override_every_case(options_suite: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, err = run_cli(["--suite", str(options_suite), "--gridpoints", str(N), "--repeats", "1",
+                              "--planners", "ra", "--json", "--quiet", "--grip", "bar",
+                              "--joint-velocity-limit", "6", "--start-speed", "0.2"], capsys)
+    assert code == 0, err
+    rows = {r["problem"]: r for r in json.loads(out)["rows"]}
+    assert set(rows) == {"free left", "slow left", "held pair", "held pair F<=200N bar"}
+    for r in rows.values():
+        assert r["limits"]["joint_velocity"] == 6.0 and r["limits"]["start_speed"] == 0.2
+    held = rows["held pair F<=200N bar"]
+    assert held["grip"] == "bar" and held["friction"] is None  # the case's friction went with its cone
+    assert rows["free left"]["duration_s"] == pytest.approx(rows["slow left"]["duration_s"], rel=1e-12)
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (["--friction", "0.5", "--grip", "world"], "applies to the 'cone'"),
+    (["--grip", "cone", "--friction", "-1"], "friction must be"),
+    (["--joint-velocity-limit", "1,2"], "2 values for 3 entries"),
+    (["--start-speed", "-1"], "start speed must be"),
+])
+def test_compare_bad_overrides_one_line_exit_1(args: list[str], message: str, options_suite: Path,
+                                               capsys: pytest.CaptureFixture[str]) -> None:
+    code = main(["compare", "--quiet", "--suite", str(options_suite), "--gridpoints", "20", *args])
+    out, err = capsys.readouterr()
+    assert code == 1 and out == "" and len(err.strip().splitlines()) == 1 and message in err, err
+
+
+def test_grip_options_need_a_force_limited_case(suite_file: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    code = main(["compare", "--quiet", "--suite", str(suite_file), "--grip", "bar"])
+    out, err = capsys.readouterr()
+    assert code == 1 and "has none (force_limit_n)" in err

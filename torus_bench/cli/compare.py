@@ -2,6 +2,11 @@
 
     torus-bench compare [--suite paper|FILE] [--planners ra,ni,toppra] [--gridpoints N]
                         [--repeats R] [--tolerance REL] [--json] [--out DIR] [--quiet]
+                        [--grip {world,bar,cone}] [--friction MU] [--moment-limit NM] ...
+                        [--joint-velocity-limit V] [--start-speed SD] [--motor-model M] ...
+
+Every planner plans the identical problem: each case with its suite's `[case.limits]` and, for
+the force-limited pair, its grip keys; the grip and limit options replace those for every case.
 
 Prints a table (or with `--json` one JSON object: torus_bench.studies.compare.Comparison.as_dict);
 `--out DIR` writes compare.json, compare.csv, compare.md and compare.png (atomically). A
@@ -20,6 +25,7 @@ import argparse
 import sys
 
 from torus_bench.cli.exits import EXIT_DISAGREE, EXIT_OK
+from torus_bench.cli.options import add_grip_options, add_limit_options, grip_overrides, limit_overrides
 from torus_bench.cli.output import print_json
 from torus_bench.cli.progress import progress_bar
 
@@ -44,6 +50,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--tolerance", type=float, default=None, metavar="REL",
                    help="allowed relative duration difference to the best planner "
                         "(default 0.005 at N >= 500, 0.005 * 500/N below)")
+    add_grip_options(p, overrides=True)
+    add_limit_options(p, overrides=True)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--out", metavar="DIR", default=None,
                    help="write compare.json, compare.csv, compare.md and compare.png")
@@ -61,7 +69,8 @@ def _run(args: argparse.Namespace) -> int:
     planners = parse_planners(args.planners)  # bad names fail before the suite is read
     suite = load_suite(args.suite)
     comp = run_compare(suite, planners, gridpoints=args.gridpoints, repeats=args.repeats,
-                       tolerance=args.tolerance, progress=progress_bar("compare", args.quiet))
+                       tolerance=args.tolerance, progress=progress_bar("compare", args.quiet),
+                       limits=limit_overrides(args), grip=grip_overrides(args))
     files = write_outputs(comp, args.out) if args.out else None
     if args.json:
         record = json.loads(to_json(comp))

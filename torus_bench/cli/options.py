@@ -28,21 +28,26 @@ def add_problem_options(p: argparse.ArgumentParser, *, gridpoints: int, planner:
     add_limit_options(p)
 
 
-def add_limit_options(p: argparse.ArgumentParser) -> None:
+def add_limit_options(p: argparse.ArgumentParser, *, overrides: bool = False) -> None:
     """--joint-velocity-limit, --joint-acceleration-limit, --start-speed, --end-speed,
-    --motor-model, --no-load-speed (defaults: the system's robots/mjcf/<folder>/limits.toml)."""
+    --motor-model, --no-load-speed (defaults: the system's robots/mjcf/<folder>/limits.toml).
+    overrides: options that replace a suite's per-case limits (read with `limit_overrides`;
+    every default None: the case's own)."""
     from torus_bench.model.limits import MOTOR_MODELS
+
+    rest = 0.0 if not overrides else None
+    case = " (default: each case's [case.limits], else the system's)" if overrides else ""
 
     p.add_argument("--joint-velocity-limit", metavar="V", default=None,
                    help="|joint speed| <= V [rad/s]: one value for every joint or a comma list "
                         "in the system's joint order (theta, phi, psi per arm; the pair's six "
-                        "include the passive right wrist); inf = none")
+                        "include the passive right wrist); inf = none" + case)
     p.add_argument("--joint-acceleration-limit", metavar="A", default=None,
                    help="|joint acceleration| <= A [rad/s^2], one value or a comma list as above")
-    p.add_argument("--start-speed", type=float, default=0.0, metavar="SD",
-                   help="path speed s' at the start [1/s] (default 0: from rest)")
-    p.add_argument("--end-speed", type=float, default=0.0, metavar="SD",
-                   help="path speed s' at the end [1/s] (default 0: to rest)")
+    p.add_argument("--start-speed", type=float, default=rest, metavar="SD",
+                   help="path speed s' at the start [1/s] " + (case or "(default 0: from rest)"))
+    p.add_argument("--end-speed", type=float, default=rest, metavar="SD",
+                   help="path speed s' at the end [1/s] " + (case or "(default 0: to rest)"))
     p.add_argument("--motor-model", choices=MOTOR_MODELS, default=None,
                    help="peak: constant torque limits; linear: |tau| <= T (1 - |speed|/W), a DC "
                         "motor with back-EMF (default: the system's limits.toml, peak)")
@@ -75,14 +80,29 @@ def limit_spec(args: argparse.Namespace):
                      start_speed=args.start_speed, end_speed=args.end_speed)
 
 
-def add_grip_options(p: argparse.ArgumentParser) -> None:
+def limit_overrides(args: argparse.Namespace) -> dict[str, object]:
+    """The LimitSpec fields the options (add_limit_options(overrides=True)) give, by name."""
+    given = {"joint_velocity": _numbers("--joint-velocity-limit", args.joint_velocity_limit),
+             "joint_acceleration": _numbers("--joint-acceleration-limit",
+                                            args.joint_acceleration_limit),
+             "motor_model": args.motor_model,
+             "no_load_speed": _numbers("--no-load-speed", args.no_load_speed),
+             "start_speed": args.start_speed, "end_speed": args.end_speed}
+    return {k: v for k, v in given.items() if v is not None}
+
+
+def add_grip_options(p: argparse.ArgumentParser, *, overrides: bool = False) -> None:
     """--grip, --friction, --pad-half-height, --moment-limit (the pair's grip model,
-    planning/grip.py)."""
+    planning/grip.py). overrides: options that replace a suite's per-case grip (read with
+    `grip_overrides`; default None: the case's own)."""
     from torus_bench.planning.grip import DEFAULT_GRIP, GRIP_MODELS
 
-    p.add_argument("--grip", default=DEFAULT_GRIP, metavar="{" + ",".join(GRIP_MODELS) + "}",
-                   help="pair only: how the hands hold the bar (default world): world = "
-                        "|f_x|, |f_z| <= F; bar = |f.e|, |f.n| <= F along/across the bar; cone "
+    p.add_argument("--grip", default=None if overrides else DEFAULT_GRIP,
+                   metavar="{" + ",".join(GRIP_MODELS) + "}",
+                   help=("the force-limited pair runs' grip model (default: each case's, else "
+                         "world): world = " if overrides else
+                         "pair only: how the hands hold the bar (default world): world = ")
+                   + "|f_x|, |f_z| <= F; bar = |f.e|, |f.n| <= F along/across the bar; cone "
                         "= pads on the end faces, 0 <= f_n <= F, |f.n| <= MU f_n (needs "
                         "--friction and --force-limit)")
     p.add_argument("--friction", type=float, default=None, metavar="MU",
@@ -99,6 +119,11 @@ def grip_kwargs(args: argparse.Namespace) -> dict[str, object]:
     """The grip keyword arguments of plan / max_payload / optimize_path from parsed options."""
     return {"grip": args.grip, "friction": args.friction, "moment_limit": args.moment_limit,
             "pad_half_height": args.pad_half_height}
+
+
+def grip_overrides(args: argparse.Namespace) -> dict[str, object]:
+    """The grip keyword arguments the options (add_grip_options(overrides=True)) give."""
+    return {k: v for k, v in grip_kwargs(args).items() if v is not None}
 
 
 def check_grip(system: object, args: argparse.Namespace) -> None:

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import csv
 import io
+import json
 import math
 import os
 from collections.abc import Sequence
@@ -34,7 +35,9 @@ def to_csv(comp: Comparison) -> str:
         line = []
         for col in CSV_COLUMNS:
             v = d[col]
-            if isinstance(v, list):
+            if isinstance(v, dict):
+                v = json.dumps(v, sort_keys=True)
+            elif isinstance(v, list):
                 v = ";".join(f"{x:.6g}" if isinstance(x, float) else str(x) for x in v)
             elif v is None or (isinstance(v, float) and not math.isfinite(v)):
                 v = ""

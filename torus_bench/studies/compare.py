@@ -1,7 +1,10 @@
 """Planners side by side on a suite: every path x system x planner on the identical problem.
 
 A *problem* is one case of a suite on one system at the suite's payload (`left`, `right`,
-`pair`, and the pair again with the grip-force limit where the case has one). Each planner
+`pair`, and the pair again with the grip-force limit where the case has one), with the case's
+joint/motor limits and boundary speeds (`[case.limits]`) and, for the force-limited pair, its
+grip model: every planner gets the identical problem. Overrides (the CLI's `--grip`,
+`--joint-velocity-limit`, ...) replace them for every case; rows record them. Each planner
 plans it on the same grid; a *row* holds what it found: duration, median solve time over the
 repeats (dynamics along the path + the planner; planners interleaved per repeat so that load
 on the machine hits them alike), the fine-grid check (max |tau|/tau_max, max |row|/bound),
@@ -25,9 +28,11 @@ import sys
 import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field, replace
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from torus_bench.errors import InfeasibleError, LimitError, TorusBenchError, UnknownChoiceError
+from torus_bench.model.grip import DEFAULT_GRIP, check_grip_model
+from torus_bench.model.limits import LimitSpec, override_limits
 from torus_bench.progress import Progress
 
 if TYPE_CHECKING:
@@ -52,31 +57,73 @@ def duration_tolerance(gridpoints: int) -> float:
 
 @dataclass(frozen=True)
 class Problem:
-    """One case of a suite on one system at one payload (and maybe the grip-force limit)."""
+    """One case of a suite on one system at one payload (and maybe the grip-force limit with
+    its grip model), with the case's limits (None: the system's defaults)."""
 
     case: str
     path_file: str
     system: str
     payload_kg: float
     force_limit_n: float | None = None
+    limits: LimitSpec | None = None
+    grip: str = DEFAULT_GRIP
+    friction: float | None = None
+    pad_half_height: float | None = None
+    moment_limit_nm: float | None = None
 
     @property
     def label(self) -> str:
-        """'case1 pair' or 'case1 pair F<=200N': unique within a suite."""
+        """'case1 pair' or 'case1 pair F<=200N' (+ ' cone mu=0.5'): unique within a suite."""
         extra = f" F<={self.force_limit_n:g}N" if self.force_limit_n is not None else ""
+        if self.grip != DEFAULT_GRIP:
+            extra += f" {self.grip}" + (f" mu={self.friction:g}" if self.friction is not None else "")
         return f"{self.case} {self.system}{extra}"
 
+    def plan_kwargs(self) -> dict[str, Any]:
+        """The bounds of plan / solve: force limit, grip model, limits."""
+        return {"force_limit": self.force_limit_n, "limits": self.limits, "grip": self.grip,
+                "friction": self.friction, "pad_half_height": self.pad_half_height,
+                "moment_limit": self.moment_limit_nm}
 
-def suite_problems(suite: Suite) -> list[Problem]:
-    """Every case x system of the suite, in suite order; the force-limited pair follows the pair."""
+
+GRIP_OVERRIDES = ("grip", "friction", "pad_half_height", "moment_limit")
+
+
+def suite_problems(suite: Suite, *, limits: Mapping[str, Any] | None = None,
+                   grip: Mapping[str, Any] | None = None) -> list[Problem]:
+    """Every case x system of the suite, in suite order; the force-limited pair follows the pair.
+
+    `limits`: LimitSpec fields that replace the cases' (`joint_velocity`, `start_speed`, ...);
+    `grip`: grip keyword arguments (GRIP_OVERRIDES) that replace the force-limited pair's (a new
+    `grip` model drops the case's friction and pad unless given too). Checked before any
+    planning: bad values raise LimitError, UnknownChoiceError."""
+    limits, grip = dict(limits or {}), dict(grip or {})
+    unknown = set(grip) - set(GRIP_OVERRIDES)
+    if unknown:
+        raise ValueError(f"unknown grip overrides {sorted(unknown)}")
+    if grip and not any(c.force_limit_n is not None for c in suite.cases):
+        raise LimitError(f"--grip, --friction, --pad-half-height and --moment-limit apply to the "
+                         f"force-limited pair runs; suite {suite.name!r} has none (force_limit_n)")
     out: list[Problem] = []
     for case in suite.cases:
+        spec = override_limits(case.limits, limits)
         for system in ("left", "right", "pair"):
             if system in case.payloads_kg:
-                out.append(Problem(case.name, str(case.path_file), system, case.payloads_kg[system]))
+                out.append(Problem(case.name, str(case.path_file), system, case.payloads_kg[system],
+                                   limits=spec))
         if case.force_limit_n is not None and case.force_limited_payload_kg is not None:
+            kw = case.grip_kwargs()
+            if "grip" in grip:
+                kw.update(friction=None, pad_half_height=None)
+            kw.update(grip)
+            check_grip_model(kw["grip"], case.force_limit_n, kw["moment_limit"], kw["friction"],
+                             math.inf if kw["pad_half_height"] is None else kw["pad_half_height"])
             out.append(Problem(case.name, str(case.path_file), "pair", case.force_limited_payload_kg,
-                               case.force_limit_n))
+                               case.force_limit_n, spec, kw["grip"], kw["friction"],
+                               kw["pad_half_height"], kw["moment_limit"]))
+    for p in out:  # lists per joint must fit the system; bad input before any work
+        if p.limits is not None:
+            p.limits.resolve(p.system)
     return out
 
 
@@ -91,6 +138,11 @@ class Row:
     planner: str
     gridpoints: int
     status: str  # one of STATUSES
+    grip: str = DEFAULT_GRIP  # the force-limited pair's grip model
+    friction: float | None = None
+    pad_half_height: float | None = None
+    moment_limit_nm: float | None = None
+    limits: LimitSpec | None = None  # joint/motor limits, boundary speeds (None: defaults)
     duration_s: float | None = None
     rel_diff: float | None = None  # (duration - best) / best over the problem's feasible rows
     solve_time_s: float = math.nan  # median over the repeats (dynamics + planner)
@@ -109,7 +161,9 @@ class Row:
 
     @property
     def problem(self) -> Problem:
-        return Problem(self.case, self.path_file, self.system, self.payload_kg, self.force_limit_n)
+        return Problem(self.case, self.path_file, self.system, self.payload_kg, self.force_limit_n,
+                       self.limits, self.grip, self.friction, self.pad_half_height,
+                       self.moment_limit_nm)
 
 
 @dataclass(frozen=True)
@@ -216,6 +270,7 @@ def row_dict(r: Row) -> dict[str, object]:
     d["solve_times_s"] = list(r.solve_times_s)
     d["blocking_bounds"] = list(r.blocking_bounds)
     d["lp_stats"] = dict(r.lp_stats)
+    d["limits"] = None if r.limits is None else r.limits.to_dict()
     return d
 
 
@@ -253,8 +308,11 @@ def parse_planners(text: str) -> tuple[str, ...]:
 
 def run_compare(suite: Suite, planners: Sequence[str] = DEFAULT_PLANNERS, *,
                 gridpoints: int = AGREEMENT_MIN_N, repeats: int = 3,
-                tolerance: float | None = None, progress: Progress | None = None) -> Comparison:
-    """Plan every problem of `suite` with every planner; see the module docstring.
+                tolerance: float | None = None, progress: Progress | None = None,
+                limits: Mapping[str, Any] | None = None,
+                grip: Mapping[str, Any] | None = None) -> Comparison:
+    """Plan every problem of `suite` with every planner; see the module docstring. `limits`,
+    `grip`: overrides of every case's limits and grip model (`suite_problems`).
 
     The first repeat plans with the fine-grid check (`planning.plan`); further repeats only
     solve on the grid (`planning.solve`) for the timing. Raises the path and model errors of
@@ -273,7 +331,7 @@ def run_compare(suite: Suite, planners: Sequence[str] = DEFAULT_PLANNERS, *,
     tol = duration_tolerance(gridpoints) if tolerance is None else float(tolerance)
     if not (math.isfinite(tol) and tol >= 0):
         raise LimitError(f"tolerance must be a finite number >= 0, got {tolerance!r}")
-    problems = suite_problems(suite)
+    problems = suite_problems(suite, limits=limits, grip=grip)
     paths = {c.name: c.load_path() for c in suite.cases}  # bad paths fail before any planning
     t_start = time.perf_counter()
     _warm_up(planners, paths[suite.cases[0].name], build_system)
@@ -287,7 +345,7 @@ def run_compare(suite: Suite, planners: Sequence[str] = DEFAULT_PLANNERS, *,
             for name in planners:
                 if progress is not None:
                     progress(done, total, f"{problem.label} {name}")
-                runs[name].append(_run_once(system, path, name, gridpoints, problem.force_limit_n,
+                runs[name].append(_run_once(system, path, name, gridpoints, problem,
                                             check=rep == 0))
                 done += 1
         rows.extend(_row(problem, name, gridpoints, runs[name]) for name in planners)
@@ -326,14 +384,14 @@ def _warm_up(planners: Sequence[str], path: object, build: Callable[..., object]
 
 
 def _run_once(system: object, path: object, planner: str, gridpoints: int,
-              force_limit: float | None, *, check: bool) -> _Run:
+              problem: Problem, *, check: bool) -> _Run:
     from torus_bench.planning.solve import plan, solve
 
     t0 = time.perf_counter()
     try:
         if check:
             traj = plan(system, path, planner=planner, gridpoints=gridpoints,  # type: ignore[arg-type]
-                        force_limit=force_limit)
+                        **problem.plan_kwargs())
             timings = traj.timings
             result: dict[str, object] = {
                 "duration_s": traj.duration, "max_torque_ratio": traj.max_torque_ratio,
@@ -343,7 +401,7 @@ def _run_once(system: object, path: object, planner: str, gridpoints: int,
             }
         else:
             sol = solve(system, path, planner=planner, gridpoints=gridpoints,  # type: ignore[arg-type]
-                        force_limit=force_limit)
+                        **problem.plan_kwargs())
             timings, result = sol.timings, {"duration_s": sol.duration}
     except InfeasibleError as exc:
         elapsed = time.perf_counter() - t0
@@ -364,7 +422,9 @@ def _row(problem: Problem, planner: str, gridpoints: int, runs: Sequence[_Run]) 
     first = runs[0]
     totals = [r.planner + (r.dynamics if math.isfinite(r.dynamics) else 0.0) for r in runs]
     common = dict(case=problem.case, system=problem.system, payload_kg=problem.payload_kg,
-                  force_limit_n=problem.force_limit_n, planner=planner, gridpoints=gridpoints,
+                  force_limit_n=problem.force_limit_n, grip=problem.grip, friction=problem.friction,
+                  pad_half_height=problem.pad_half_height, moment_limit_nm=problem.moment_limit_nm,
+                  limits=problem.limits, planner=planner, gridpoints=gridpoints,
                   path_file=problem.path_file, solve_time_s=_median(totals),
                   dynamics_time_s=_median(r.dynamics for r in runs),
                   planner_time_s=_median(r.planner for r in runs), solve_times_s=tuple(totals))
