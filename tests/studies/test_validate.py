@@ -151,3 +151,53 @@ def test_validate_exits_nonzero_when_a_case_fails(tmp_path: Path, capsys: pytest
     out = capsys.readouterr().out
     assert status == 1
     assert "FAIL" in out and "case2.left: FAIL: plan feasible" in out
+
+
+OPTIONS_SUITE = """
+name = "options"
+[[case]]
+path = "{paths}/case2.toml"
+payloads_kg = {{ left = 2.0 }}
+force_limit_n = 300.0
+force_limited_payload_kg = 5.0
+grip = "bar"
+moment_limit_nm = 200.0
+[case.limits]
+joint_velocity_rad_s = 6.0
+"""
+
+
+def test_case_limits_and_grip_are_honoured_and_motor_control_is_shown(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    _, profile = _files(tmp_path)
+    suite = tmp_path / "options.toml"
+    suite.write_text(OPTIONS_SUITE.format(paths=PATHS))
+    specs = run_specs(load_suite(suite), load_profile(profile))
+    assert [s.label for s in specs] == ["case2.left", "case2.pair_f300"]
+    assert all(s.limits is not None and s.limits.joint_velocity == 6.0 for s in specs)
+    assert specs[1].grip == {"grip": "bar", "friction": None, "pad_half_height": None,
+                             "moment_limit": 200.0}
+    # the CLI's --grip replaces the case's grip
+    from torus_bench.studies.validate import with_grip
+
+    over = run_specs(load_suite(suite), with_grip(load_profile(profile), "world", None, False))
+    assert over[1].grip is None
+
+    out = tmp_path / "run"
+    status = main(["validate", "--suite", str(suite), "--profile", str(profile), "--out", str(out),
+                   "--no-record", "--no-figures"])
+    text = capsys.readouterr().out
+    data = json.loads((out / "results.json").read_text())
+    assert status == 0, text
+    left, pair = data["cases"]
+    assert left["metrics"]["plan"]["limits"]["joint_velocity_limit"]["left_theta"] == 6.0
+    assert pair["metrics"]["plan"]["limits"]["joint_velocity_limit"]["right_psi"] == 6.0
+    assert pair["metrics"]["plan"]["grip"]["grip"] == "bar"
+    assert pair["metrics"]["plan"]["grip"]["moment_limit"] == 200.0
+    assert "grip wrenches vs the bar model" in [c["name"] for c in pair["checks"]]
+    # the motor negative control: in the text and in report.md, not only in the JSON
+    assert data["motor_control"]["verdict"] == FAIL and data["motor_control"]["ok"] is True
+    assert "motor negative control case1.left_motor_control" in text and "FAIL as expected" in text
+    report = (out / "report.md").read_text()
+    assert "## Motor negative control" in report
+    assert "`case1.left_motor_control`" in report and "### case1.left_motor_control: FAIL" in report

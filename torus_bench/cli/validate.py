@@ -87,6 +87,14 @@ def _run(args: argparse.Namespace) -> int:
             print(f"negative control {c.spec.label} ({c.spec.payload_kg:g} kg, limits x "
                   f"{c.spec.limit_scale:g} when planning): {state} "
                   f"({', '.join(c.failed_checks()) or c.error or 'no failed checks'})")
+        m = run.motor_control
+        if m is not None:
+            ok = m.verdict == "FAIL"
+            state = "FAIL as expected" if ok else "PASSED: the validator cannot tell"
+            print(f"motor negative control {m.spec.label} ({m.spec.payload_kg:g} kg, planned with "
+                  f"peak motors, replayed on linear ones with no-load speed "
+                  f"{m.spec.replay_no_load_speed:g} rad/s): {state} "
+                  f"({', '.join(m.failed_checks()) or m.error or 'no failed checks'})")
         for r in run.results:
             if not r.passed:
                 print(f"  {r.spec.label}: {r.verdict}: {', '.join(r.failed_checks()) or r.error}")

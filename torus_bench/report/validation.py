@@ -109,12 +109,12 @@ def report_markdown(run: SuiteRun) -> str:
     p = run.profile
     tol = p.tolerance
     verdict = "PASS" if run.passed else "FAIL"
-    control_text = "failed as it must" if run.control_ok else "PASSED (the validator cannot tell!)"
+    control_text = "failed as they must" if run.control_ok else "did not all fail (cannot tell!)"
     lines = [
         f"# torus-bench validate: suite `{run.suite}`, profile `{p.name}`: **{verdict}**",
         "",
         f"{sum(r.passed for r in run.results)} of {len(run.results)} cases pass; "
-        f"negative control {control_text}. "
+        f"negative controls {control_text}. "
         f"Wall time {run.wall_time:.1f} s. Planner `{p.planner}`, {p.gridpoints} grid points; replay "
         f"timestep {p.timestep_s * 1e3:g} ms, PD kp {p.kp:g} N m/rad, kd {p.kd:g} N m s/rad at the "
         f"shoulders (gain scaling: {p.gain_scaling}).",
@@ -144,11 +144,26 @@ def report_markdown(run: SuiteRun) -> str:
             "",
             markdown_table([c]),
         ]
+    lines += ["", "## Motor negative control", ""]
+    mc = run.motor_control
+    if mc is None:
+        lines.append("none in this profile")
+    else:
+        s = mc.spec
+        failed = ", ".join(mc.failed_checks()) or mc.error or "none"
+        lines += [
+            f"`{s.label}`: {s.system} on {s.case} with {s.payload_kg:g} kg, planned with `peak` "
+            f"motors and replayed on `linear` ones (no-load speed {s.replay_no_load_speed:g} rad/s, "
+            f"velocity-biased MuJoCo actuators) where the derating binds.",
+            f"Verdict **{mc.verdict}** (expected FAIL); failed checks: {failed}.",
+            "",
+            markdown_table([mc]),
+        ]
     lines += ["", "## Tolerances", "", "| check | tolerance |", "|---|---|"]
     for key, value in tol.items():
         lines.append(f"| {key} | {value:g} |")
     lines += ["", "## Cases", ""]
-    for r in run.results + ([c] if c is not None else []):
+    for r in run.results + [x for x in (c, mc) if x is not None]:
         lines += [f"### {r.spec.label}: {r.verdict}", ""]
         if r.error:
             lines += [f"Error: {r.error}", ""]

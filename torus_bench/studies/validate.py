@@ -24,7 +24,9 @@ made for (`linear`: velocity-biased MuJoCo actuators, so the simulator decides w
 torque was there), and the joint speeds and accelerations MuJoCo produced are checked against
 the limits (`joint_limit_ratio`). The `[motor_control]` negative control plans a case with
 `peak` motors and replays it on `linear` ones of the given no-load speeds, where the derating
-binds: it must FAIL too.
+binds: it must FAIL too. A suite case's `[case.limits]` replace the profile's `[limits]` for
+that case, and its grip keys (`grip`, `friction`, ...) the profile's `plan.grip` for its
+force-limited pair, unless the command line gives `--grip`/`--friction` (`with_grip`).
 """
 
 from __future__ import annotations
@@ -101,6 +103,7 @@ class ValidationProfile:
     grip: str = "world"  # grip model of the force-limited pair cases (planning/grip.py)
     friction: float | None = None
     contact: bool = False  # cone cases: also replay with the bar held by contact (sim/contact.py)
+    grip_override: bool = False  # grip/friction from the CLI: they replace the suite cases' too
 
     def gains(self, torque_limits: Any) -> Any:
         """PD gains per motor: kp, kd as given ("uniform") or scaled by each motor's limit over
@@ -204,6 +207,7 @@ def with_grip(profile: ValidationProfile, grip: str | None, friction: float | No
 
     from torus_bench.planning.grip import GripModel
 
+    given = grip is not None or friction is not None or profile.grip_override
     grip = profile.grip if grip is None else grip
     friction = profile.friction if friction is None else friction
     if grip != "world" or friction is not None:
@@ -212,7 +216,8 @@ def with_grip(profile: ValidationProfile, grip: str | None, friction: float | No
         from torus_bench.errors import LimitError
 
         raise LimitError("the contact replay needs the cone grip (--grip cone --friction MU)")
-    return replace(profile, grip=grip, friction=friction, contact=contact or profile.contact)
+    return replace(profile, grip=grip, friction=friction, contact=contact or profile.contact,
+                   grip_override=given)
 
 
 def _flag(table: Any, key: str) -> bool:
@@ -235,6 +240,8 @@ class RunSpec:
     limit_scale: float = 1.0
     control: bool = False
     replay_no_load_speed: float | None = None  # motor control: plan peak, replay linear motors
+    limits: Any = None  # the suite case's [case.limits] (None: the profile's)
+    grip: Mapping[str, Any] | None = field(default=None, hash=False)  # the case's (None: profile's)
 
     @property
     def label(self) -> str:
@@ -248,16 +255,24 @@ class RunSpec:
 
 def run_specs(suite: Suite, profile: ValidationProfile) -> list[RunSpec]:
     """The suite's cases in order: each system at its payload (profile overrides by
-    'case.system'), then the pair with the force limit where the case sets one."""
+    'case.system'), then the pair with the force limit where the case sets one. A case's
+    [case.limits] replace the profile's [limits]; its grip keys the profile's grip (unless the
+    CLI gave one: `with_grip`)."""
+    from torus_bench.model.grip import DEFAULT_GRIP
+
     specs = []
     for case in suite.cases:
         for system, payload in case.payloads_kg.items():
             payload = profile.payloads_kg.get(f"{case.name}.{system}", payload)
-            specs.append(RunSpec(case.name, system, payload))
+            specs.append(RunSpec(case.name, system, payload, limits=case.limits))
         if case.force_limit_n is not None and case.force_limited_payload_kg is not None:
             payload = profile.payloads_kg.get(f"{case.name}.pair_force_limited",
                                               case.force_limited_payload_kg)
-            specs.append(RunSpec(case.name, "pair", payload, case.force_limit_n))
+            grip = case.grip_kwargs()
+            own = grip != {"grip": DEFAULT_GRIP, "friction": None, "pad_half_height": None,
+                           "moment_limit": None}
+            specs.append(RunSpec(case.name, "pair", payload, case.force_limit_n, limits=case.limits,
+                                 grip=grip if own and not profile.grip_override else None))
     return specs
 
 
@@ -361,7 +376,7 @@ def validate_case(spec: RunSpec, suite_case: SuiteCase, profile: ValidationProfi
         system = build_system(spec.system, spec.payload_kg)
         check_simulable(system)
         path = suite_case.load_path()
-        limits = profile.limits
+        limits = spec.limits if spec.limits is not None else profile.limits
         if spec.replay_no_load_speed is not None:  # the motor control plans with peak motors
             from dataclasses import replace as _replace
 
@@ -371,7 +386,7 @@ def validate_case(spec: RunSpec, suite_case: SuiteCase, profile: ValidationProfi
         kwargs = dict(planner=profile.planner, gridpoints=profile.gridpoints,
                       force_limit=spec.force_limit_n, fine=profile.fine, limits=limits)
         if spec.force_limit_n is not None and spec.system == "pair":
-            kwargs.update(grip=profile.grip, friction=profile.friction)
+            kwargs.update(spec.grip or {"grip": profile.grip, "friction": profile.friction})
         if spec.limit_scale != 1.0:
             try:
                 plan(system, path, **kwargs)  # type: ignore[arg-type]
@@ -399,6 +414,7 @@ def validate_case(spec: RunSpec, suite_case: SuiteCase, profile: ValidationProfi
             "torque_limits_nm": traj.bounds.torque_limits.tolist(),
             "max_joint_speed": traj.max_joint_speed,
             "max_joint_acceleration": traj.max_joint_acceleration, "limits": traj.limits.as_dict(),
+            "grip": traj.bounds.grip_model.as_dict(),
         }
         result.checks.append(_check("plan within its bounds", traj.max_ratio, tol["plan_ratio"]))
 
