@@ -145,6 +145,22 @@ BAD_SPECS = [
     ('name = "a"\nstudy = "max_payload"\nsystems = ["pair"]\n[lines]\nx = [0.0, 0.1, 2]\nz = [0.6, 0.6, 1]\n'
      'directions = [0.0]\nlength = -0.1\nwidth = 2\n', "[lines.width]: unknown key 'width'"),
     ('name = "a"\nstudy = "max_payload"\nsystems = ["pair"\n', "malformed TOML"),
+    ('name = "a"\nstudy = "max_payload"\nsystems = ["pair"]\npaths = ["p.toml"]\ngrip = ["cone"]\n',
+     ":5 [grip]: grip models bound the force-limited pair rows: add force_limits"),
+    ('name = "a"\nstudy = "max_payload"\nsystems = ["pair"]\npaths = ["p.toml"]\nforce_limits = [200.0]\n'
+     'grip = ["world", "glue"]\n', ":6 [grip]: unknown grip model 'glue'"),
+    ('name = "a"\nstudy = "max_payload"\nsystems = ["pair"]\npaths = ["p.toml"]\nforce_limits = [200.0]\n'
+     'grip = ["cone"]\n', ":6 [grip]: grip model 'cone' needs friction"),
+    ('name = "a"\nstudy = "max_payload"\nsystems = ["pair"]\npaths = ["p.toml"]\nforce_limits = [200.0]\n'
+     'friction = [0.5]\n', ":6 [friction]: friction is for the 'cone' grip model"),
+    ('name = "a"\nstudy = "max_payload"\nsystems = ["pair"]\npaths = ["p.toml"]\nforce_limits = [200.0]\n'
+     'grip = ["cone"]\nfriction = [0.0]\n', ":7 [friction]: friction must hold numbers > 0"),
+    ('name = "a"\nstudy = "max_payload"\nsystems = ["pair"]\npaths = ["p.toml"]\n[limits]\nspeed = 1.0\n',
+     ":6 [limits.speed]: unknown key 'speed'"),
+    ('name = "a"\nstudy = "max_payload"\nsystems = ["left", "pair"]\npaths = ["p.toml"]\n[limits]\n'
+     'joint_velocity_rad_s = [1.0, 2.0, 3.0]\n', ":5 [limits]: joint velocity limit: 3 values for 6"),
+    ('name = "a"\nstudy = "max_payload"\nsystems = ["left"]\npaths = ["p.toml"]\n[limits]\n'
+     'start_speed = -1.0\n', ":6 [limits.start_speed]: start_speed must be a finite number >= 0"),
 ]
 
 
@@ -264,6 +280,89 @@ def test_plan_and_compare_rows_equal_single_plans(cluster, tmp_path: Path) -> No
                              "--planner", r["planner"], "--gridpoints", str(N), "--json"])
         assert rc == 0, err
         assert r["duration"] == pytest.approx(json.loads(out)["duration"], abs=1e-9)
+
+
+GRIP_SPEC = f"""\
+    name = "grips"
+    study = "max_payload"
+    paths = ["{CASE3}"]
+    systems = ["pair"]
+    force_limits = [200.0]
+    grip = ["world", "bar", "cone"]
+    friction = [0.5, 1.0]
+    gridpoints = {N}
+    tol_kg = {TOL}
+    """
+
+
+def test_spec_grips_frictions_limits_and_ids(tmp_path: Path) -> None:
+    spec = load_spec(write_spec(tmp_path, GRIP_SPEC))
+    tasks = spec.tasks()
+    assert [(t.force_limit, t.grip, t.friction) for t in tasks] == [
+        (None, None, None), (200.0, "world", None), (200.0, "bar", None), (200.0, "cone", 0.5),
+        (200.0, "cone", 1.0)]
+    assert len({t.task_id for t in tasks}) == 5
+    # the default grip and no limits keep the ids a spec without these keys had
+    text = GRIP_SPEC.replace('    grip = ["world", "bar", "cone"]\n', "")
+    text = text.replace("    friction = [0.5, 1.0]\n", "")
+    plain = load_spec(write_spec(tmp_path / "plain", text)).tasks()
+    assert [t.task_id for t in plain] == [t.task_id for t in tasks[:2]]
+    text = GRIP_SPEC + "\n    [limits]\n    joint_velocity_rad_s = 3.0\n    start_speed = 0.5\n"
+    limited = load_spec(write_spec(tmp_path / "lim", text)).tasks()
+    assert all(t.limits is not None and t.limits.joint_velocity == 3.0 for t in limited)
+    assert not {t.task_id for t in limited} & {t.task_id for t in tasks}
+    assert load_spec(tmp_path / "lim" / "spec.toml").as_dict()["limits"]["start_speed"] == 0.5
+
+
+def test_grip_and_limit_rows_equal_single_runs(cluster, tmp_path: Path) -> None:
+    spec = write_spec(tmp_path, GRIP_SPEC.replace("[0.5, 1.0]", "[0.5]"))
+    plans = write_spec(tmp_path / "plans", f"""\
+        name = "plans"
+        study = "plan"
+        paths = ["{CASE3}"]
+        systems = ["pair"]
+        force_limits = [200.0]
+        grip = ["bar"]
+        payloads = [5.0]
+        gridpoints = {N}
+
+        [limits]
+        joint_velocity_rad_s = 3.0
+        start_speed = 0.5
+        """)
+    tasks = load_spec(spec).tasks()[2:] + load_spec(plans).tasks()[1:]  # bar, cone; the bar plan
+    rows: list[dict] = []
+    from distributed import Client
+
+    with Client(cluster.scheduler_address, timeout=60) as client:
+        run_sweep(tasks, client, on_row=rows.append)
+    by = {(r["study"], r["grip"]): r for r in rows}
+    assert set(by) == {("max_payload", "bar"), ("max_payload", "cone"), ("plan", "bar")}
+    assert all(r["status"] == "ok" and r["feasible"] for r in rows)
+    for grip, extra in (("bar", []), ("cone", ["--friction", "0.5"])):
+        row = by["max_payload", grip]
+        assert row["friction"] == (0.5 if grip == "cone" else None) and row["limits"] is None
+        rc, out, err = _cli(["payload", str(CASE3), "--system", "pair", "--force-limit", "200",
+                             "--grip", grip, *extra, "--gridpoints", str(N), "--tol", str(TOL),
+                             "--json", "--quiet"])
+        assert rc == 0, err
+        single = json.loads(out)
+        assert row["max_payload"] == pytest.approx(single["max_payload"], abs=0.01)
+        assert row["duration"] == pytest.approx(single["duration_at_max"], abs=1e-9)
+    row = by["plan", "bar"]
+    assert json.loads(row["limits"])["joint_velocity"] == 3.0
+    rc, out, err = _cli(["plan", str(CASE3), "--system", "pair", "--payload", "5", "--force-limit", "200",
+                         "--grip", "bar", "--joint-velocity-limit", "3", "--start-speed", "0.5",
+                         "--gridpoints", str(N), "--json"])
+    assert rc == 0, err
+    assert row["duration"] == pytest.approx(json.loads(out)["duration"], abs=1e-9)
+    # the parquet columns
+    from torus_bench.report.sweep import write_parquet
+
+    write_parquet(rows, tmp_path / "r.parquet")
+    back = {(r["study"], r["grip"]): r for r in read_results(tmp_path / "r.parquet")}
+    assert back["max_payload", "cone"]["friction"] == 0.5
+    assert json.loads(back["plan", "bar"]["limits"])["start_speed"] == 0.5
 
 
 # --- faults ---------------------------------------------------------------------------------------

@@ -39,7 +39,7 @@ def parquet_schema() -> Any:
 
     f64, s, b, i64 = pa.float64(), pa.string(), pa.bool_(), pa.int64()
     types = {"gridpoints": i64, "feasible": b, "limiting_bounds": pa.list_(s)}
-    for col in ("force_limit", "payload", "tol_kg", "max_payload", "duration", "limiting_s",
+    for col in ("force_limit", "friction", "payload", "tol_kg", "max_payload", "duration", "limiting_s",
                 "static_capacity", "line_x", "line_z", "line_direction", "line_length",
                 "line_alpha", "elapsed"):
         types[col] = f64
@@ -171,7 +171,11 @@ def line_map_tables(rows: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
 
 def _column(row: Mapping[str, Any]) -> str:
     f = row.get("force_limit")
-    return row["system"] if f is None else f"{row['system']} F<={f:g} N"
+    if f is None:
+        return row["system"]
+    grip, mu = row.get("grip"), row.get("friction")
+    model = "" if grip in (None, "world") else f" {grip}" + (f" mu={mu:g}" if mu is not None else "")
+    return f"{row['system']} F<={f:g} N{model}"
 
 
 def save_line_map(rows: Sequence[Mapping[str, Any]], out: str | os.PathLike[str], *,

@@ -8,7 +8,11 @@ cluster by address).
   CLI writes them to DIR/paths/ (report.sweep) before `tasks()` reads them back, so every row
   names a file it can be re-run from alone.
 - `SweepSpec.tasks(path_files)`: one `SweepTask` per row; its `task_id` is a hash of the
-  settings and of the path file's text, so a re-run recognises what it has done.
+  settings and of the path file's text, so a re-run recognises what it has done. The pair's
+  force-limited rows run once per grip model of `grip` (and per friction of `friction` for
+  `cone`); `[limits]` (joint/motor limits, boundary speeds: a validation profile's keys) apply
+  to every row. Grip, friction and limits enter the hash only when not the default, so the
+  ids of sweeps made before them are unchanged.
 - `run_task(task)`: one row (a dict of RESULT_COLUMNS). Anything a task raises becomes a row
   with status "error" and the message: a bad path never stops a sweep.
 - `run_sweep(tasks, client, on_row=...)`: submits the tasks not in `done`, hands each row to
@@ -35,6 +39,8 @@ from pathlib import Path
 from typing import Any
 
 from torus_bench.errors import DataFileError, PathCheckError, PathError, SweepSpecError
+from torus_bench.model.grip import DEFAULT_GRIP, GRIP_MODELS
+from torus_bench.model.limits import LimitSpec, limit_spec_from_table
 from torus_bench.paths.lines import GridRange, LineSpec, line_family
 from torus_bench.paths.path import BSplinePath
 from torus_bench.progress import Progress, tell
@@ -48,12 +54,13 @@ DEFAULT_COMPARE_PLANNERS = ("ra", "toppra")
 ANGLE_UNITS = {"rad": 1.0, "deg": math.pi / 180.0}
 
 TOP_KEYS = ("name", "study", "paths", "systems", "force_limits", "payloads", "planner", "planners",
-            "gridpoints", "tol_kg", "lines")
+            "gridpoints", "tol_kg", "lines", "grip", "friction", "limits")
 LINE_KEYS = ("x", "z", "directions", "length", "alpha", "angle_unit")
 
 # One row per task; the parquet schema (report.sweep) has exactly these columns.
 RESULT_COLUMNS = (
-    "task_id", "study", "path_name", "path_file", "system", "force_limit", "payload", "planner",
+    "task_id", "study", "path_name", "path_file", "system", "force_limit", "grip", "friction",
+    "limits", "payload", "planner",
     "gridpoints", "tol_kg", "feasible", "max_payload", "duration", "limiting_s",
     "limiting_bounds", "static_capacity", "line_x", "line_z", "line_direction", "line_length",
     "line_alpha", "status", "error", "error_type", "message", "elapsed", "worker", "versions",
@@ -76,14 +83,29 @@ class SweepTask:
     gridpoints: int
     tol_kg: float
     line: LineSpec | None = None
+    grip: str | None = None  # the force-limited pair's grip model (None: no grip bound)
+    friction: float | None = None  # cone only
+    limits: LimitSpec | None = None  # joint/motor limits, boundary speeds (None: defaults)
 
     @property
     def settings(self) -> dict[str, Any]:
-        """What decides the row's numbers (the task id hashes it)."""
-        return {"study": self.study, "path_name": self.path_name,
-                "path_sha256": hashlib.sha256(self.path_text.encode()).hexdigest(),
-                "system": self.system, "force_limit": self.force_limit, "payload": self.payload,
-                "planner": self.planner, "gridpoints": self.gridpoints, "tol_kg": self.tol_kg}
+        """What decides the row's numbers (the task id hashes it; grip, friction and limits
+        only when set and not the default, so older sweeps keep their ids)."""
+        out = {"study": self.study, "path_name": self.path_name,
+               "path_sha256": hashlib.sha256(self.path_text.encode()).hexdigest(),
+               "system": self.system, "force_limit": self.force_limit, "payload": self.payload,
+               "planner": self.planner, "gridpoints": self.gridpoints, "tol_kg": self.tol_kg}
+        if self.grip not in (None, DEFAULT_GRIP):
+            out["grip"] = self.grip
+        if self.friction is not None:
+            out["friction"] = self.friction
+        if self.limits is not None:
+            out["limits"] = self.limits.to_dict()
+        return out
+
+    def bounds(self) -> dict[str, Any]:
+        """The keyword arguments of plan / max_payload for the row's grip and limits."""
+        return {"grip": self.grip or DEFAULT_GRIP, "friction": self.friction, "limits": self.limits}
 
     @property
     def task_id(self) -> str:
@@ -106,15 +128,22 @@ class SweepSpec:
     tol_kg: float
     lines: tuple[LineSpec, ...] = ()
     line_settings: dict[str, Any] = field(default_factory=dict)
+    grips: tuple[str, ...] = (DEFAULT_GRIP,)
+    frictions: tuple[float, ...] = ()
+    limits: LimitSpec | None = None
 
     def generated_paths(self) -> list[BSplinePath]:
         return [line.path() for line in self.lines]
 
-    def combos(self) -> list[tuple[str, float | None]]:
-        """(system, force_limit) pairs: every system unbounded, the pair also per force limit."""
-        out: list[tuple[str, float | None]] = [(s, None) for s in self.systems]
+    def combos(self) -> list[tuple[str, float | None, str | None, float | None]]:
+        """(system, force_limit, grip, friction): every system unbounded, the pair also per
+        force limit x grip model (x friction for `cone`)."""
+        out: list[tuple[str, float | None, str | None, float | None]] = [
+            (s, None, None, None) for s in self.systems]
         if "pair" in self.systems:
-            out += [("pair", f) for f in self.force_limits]
+            for f in self.force_limits:
+                for g in self.grips:
+                    out += [("pair", f, g, mu) for mu in (self.frictions if g == "cone" else (None,))]
         return out
 
     def tasks(self, generated_files: Sequence[str | os.PathLike[str]] = ()) -> list[SweepTask]:
@@ -134,11 +163,12 @@ class SweepSpec:
                 raise SweepSpecError(f"cannot read path file {file}: {exc.strerror or exc}",
                                      file=self.file) from None
             name = line.name if line is not None else _path_name(text, file)
-            for system, force in self.combos():
+            for system, force, grip, mu in self.combos():
                 for payload in payloads:
                     for planner in planners:
                         out.append(SweepTask(self.study, name, file, text, system, force, payload,
-                                             planner, self.gridpoints, self.tol_kg, line))
+                                             planner, self.gridpoints, self.tol_kg, line, grip, mu,
+                                             self.limits))
         return out
 
     def as_dict(self) -> dict[str, Any]:
@@ -147,7 +177,9 @@ class SweepSpec:
                 "force_limits": list(self.force_limits), "payloads": list(self.payloads),
                 "planner": self.planner, "planners": list(self.planners),
                 "gridpoints": self.gridpoints, "tol_kg": self.tol_kg, "lines": self.line_settings,
-                "generated_paths": len(self.lines)}
+                "generated_paths": len(self.lines), "grip": list(self.grips),
+                "friction": list(self.frictions),
+                "limits": None if self.limits is None else self.limits.to_dict()}
 
 
 def _path_name(text: str, file: str) -> str:
@@ -192,6 +224,8 @@ def load_spec(file: str | os.PathLike[str]) -> SweepSpec:
                               choices=planner_names(), what="planner"))
     gridpoints = top.integer("gridpoints", DEFAULT_GRIDPOINTS, minimum=3)
     tol_kg = top.number("tol_kg", DEFAULT_TOL_KG, positive=True)
+    grips, frictions = _grips(top, force_limits)
+    limits = limit_spec_from_table(top.table("limits"), systems)
 
     base = Path(file).resolve().parent
     path_files: list[str] = []
@@ -212,7 +246,25 @@ def load_spec(file: str | os.PathLike[str]) -> SweepSpec:
     return SweepSpec(name=name, study=study, file=os.fspath(file), path_files=tuple(path_files),
                      systems=systems, force_limits=force_limits, payloads=payloads,
                      planner=planner, planners=planners, gridpoints=gridpoints, tol_kg=tol_kg,
-                     lines=lines, line_settings=settings)
+                     lines=lines, line_settings=settings, grips=grips, frictions=frictions,
+                     limits=limits)
+
+
+def _grips(top: Table, force_limits: Sequence[float]) -> tuple[tuple[str, ...], tuple[float, ...]]:
+    """`grip` (grip models of the force-limited pair rows, default ["world"]) and `friction`
+    (the coefficients of the `cone` rows: required by it, only with it)."""
+    grips = tuple(_strings(top, "grip", default=[DEFAULT_GRIP], choices=GRIP_MODELS,
+                           what="grip model"))
+    if not grips:
+        raise top.fail("grip must name at least one grip model", "grip")
+    if "grip" in top and not force_limits:
+        raise top.fail("grip models bound the force-limited pair rows: add force_limits", "grip")
+    frictions = tuple(_numbers(top, "friction", [], positive=True))
+    if "cone" in grips and not frictions:
+        raise top.fail("grip model 'cone' needs friction = [MU, ...]", "grip")
+    if frictions and "cone" not in grips:
+        raise top.fail("friction is for the 'cone' grip model: add \"cone\" to grip", "friction")
+    return grips, frictions
 
 
 def _lines(t: Table) -> tuple[tuple[LineSpec, ...], dict[str, Any]]:
@@ -310,6 +362,8 @@ def empty_row(task: SweepTask) -> dict[str, Any]:
     row: dict[str, Any] = dict.fromkeys(RESULT_COLUMNS)
     row.update(task_id=task.task_id, study=task.study, path_name=task.path_name,
                path_file=task.path_file, system=task.system, force_limit=task.force_limit,
+               grip=task.grip, friction=task.friction,
+               limits=None if task.limits is None else json.dumps(task.limits.to_dict(), sort_keys=True),
                payload=task.payload, planner=task.planner, gridpoints=task.gridpoints,
                tol_kg=task.tol_kg, limiting_bounds=[],
                worker=f"{socket.gethostname()}:{os.getpid()}",
@@ -349,7 +403,7 @@ def _max_payload_row(row: dict[str, Any], system: Any, path: BSplinePath, task: 
     from torus_bench.studies.payload import max_payload
 
     res = max_payload(system, path, task.force_limit, planner=task.planner,
-                      gridpoints=task.gridpoints, tol_kg=task.tol_kg)
+                      gridpoints=task.gridpoints, tol_kg=task.tol_kg, **task.bounds())
     row.update(feasible=True, max_payload=res.max_payload, duration=res.duration_at_max,
                limiting_s=res.limiting_s, limiting_bounds=list(res.limiting_bounds),
                static_capacity=_finite(res.static_capacity_kg))
@@ -362,7 +416,7 @@ def _plan_row(row: dict[str, Any], system: Any, path: BSplinePath, task: SweepTa
     try:
         system.set_payload(float(task.payload))  # type: ignore[arg-type]
         traj = plan(system, path, planner=task.planner, gridpoints=task.gridpoints,
-                    force_limit=task.force_limit)
+                    force_limit=task.force_limit, **task.bounds())
     finally:
         system.set_payload(saved)
     row.update(feasible=True, duration=traj.duration)
@@ -470,6 +524,8 @@ def run_local(tasks: Sequence[SweepTask], *, on_row: Callable[[dict[str, Any]], 
 
 def _describe(row: dict[str, Any]) -> str:
     who = row["system"] + (f" F<={row['force_limit']:g}" if row["force_limit"] is not None else "")
+    if row.get("grip") not in (None, DEFAULT_GRIP):
+        who += f" {row['grip']}" + (f" mu={row['friction']:g}" if row.get("friction") is not None else "")
     if row["status"] == "error":
         what = f"error: {row['error_type']}"
     elif row["study"] == "max_payload":
