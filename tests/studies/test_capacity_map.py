@@ -89,6 +89,28 @@ def test_force_limited_pair_is_bounded_by_the_grip() -> None:
     assert np.all(m.capacity > 0.9 * 2 * 200.0 / 9.81)
 
 
+def test_cli_map_takes_the_grip_model(capsys: pytest.CaptureFixture[str]) -> None:
+    from torus_bench.studies.payload import static_capacity
+
+    rc = main(["map", "--system", "pair", "--x=-0.2:0.2:3", "--z=0.6:0.6:1", "--force-limit", "200",
+               "--grip", "cone", "--friction", "0.5", "--json", "--quiet"])
+    assert rc == 0
+    d = json.loads(capsys.readouterr().out)
+    assert (d["grip"], d["friction"], d["force_limit"]) == ("cone", 0.5, 200.0)
+    system = build_system("pair")
+    for j, x in enumerate(d["x"]):  # each cell: the static capacity of the pose under the cone
+        ref = static_capacity(system, pose_path(x, 0.6, 0.0), s=np.array([0.0]), force_limit=200.0,
+                              grip="cone", friction=0.5).capacity_kg[0]
+        assert d["capacity"][0][j] == pytest.approx(ref, rel=1e-9)
+        # a level bar held by friction: at most 2 mu F / g, and there when the torques allow
+        assert d["capacity"][0][j] <= 2 * 0.5 * 200.0 / 9.81 * (1 + 1e-9)
+    assert max(d["capacity"][0]) == pytest.approx(2 * 0.5 * 200.0 / 9.81, rel=1e-6)
+    rc = main(["map", "--system", "pair", "--x=-0.2:0.2:3", "--z=0.6:0.6:1", "--force-limit", "200",
+               "--quiet"])
+    world = capsys.readouterr().out
+    assert rc == 0 and "(cone" not in world
+
+
 def test_cli_json_indexing(capsys: pytest.CaptureFixture[str]) -> None:
     rc = main(["map", "--system", "right", "--x=-0.4:0.6:3", "--z=0.2:0.8:2", "--alpha", "0.5",
                "--json", "--quiet"])
@@ -129,6 +151,10 @@ def test_cli_writes_figure_table_json(tmp_path, capsys: pytest.CaptureFixture[st
     (["--system", "pair", "--x=0:1:0"], "count must be an integer >= 1"),
     (["--system", "left", "--force-limit", "200"], "grip bounds apply to the pair"),
     (["--system", "pair", "--alpha", "nan"], "alpha must be a finite angle"),
+    (["--system", "left", "--grip", "cone", "--friction", "0.5"], "grip bounds apply to the pair"),
+    (["--system", "pair", "--force-limit", "200", "--grip", "cone"], "needs a friction coefficient"),
+    (["--system", "pair", "--force-limit", "200", "--grip", "cone", "--friction", "0"],
+     "friction must be a finite coefficient > 0"),
     (["--system", "both"], "invalid choice"),
 ])
 def test_cli_bad_input_is_one_line(argv: list[str], message: str, capsys: pytest.CaptureFixture[str]) -> None:

@@ -18,6 +18,7 @@ DEFAULT_Z = "0.0:1.2:13"
 
 
 def register(sub: argparse._SubParsersAction) -> None:
+    from torus_bench.cli.options import add_grip_options
     from torus_bench.model.system import SYSTEMS
 
     p = sub.add_parser(
@@ -28,7 +29,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--system", required=True, choices=SYSTEMS, metavar="{" + ",".join(SYSTEMS) + "}")
     p.add_argument("--force-limit", type=float, default=None, metavar="N",
-                   help="pair only: bound on each grip force component [N] (default unbounded)")
+                   help="pair only: the grip model's force bound [N] (default unbounded)")
+    add_grip_options(p)
     p.add_argument("--alpha", type=float, default=0.0, metavar="RAD", help="bar angle [rad] (default 0)")
     p.add_argument("--x", default=DEFAULT_X, metavar="MIN:MAX:COUNT",
                    help=f"bar centre x grid [m] (default {DEFAULT_X})")
@@ -43,6 +45,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 def _run(args: argparse.Namespace) -> int:
     import numpy as np
 
+    from torus_bench.cli.options import grip_kwargs
     from torus_bench.cli.progress import progress_bar
     from torus_bench.paths.lines import GridRange
     from torus_bench.report.files import json_safe
@@ -51,7 +54,7 @@ def _run(args: argparse.Namespace) -> int:
     x = GridRange.parse(args.x, "--x")
     z = GridRange.parse(args.z, "--z")
     m = capacity_map(args.system, x=x, z=z, alpha=args.alpha, force_limit=args.force_limit,
-                     progress=progress_bar("map", args.quiet))
+                     progress=progress_bar("map", args.quiet), **grip_kwargs(args))
     files = None
     if args.out:
         from torus_bench.report.capacity_map import write_capacity_map
@@ -64,6 +67,8 @@ def _run(args: argparse.Namespace) -> int:
         print()
         return 0
     bound = f", grip <= {args.force_limit:g} N" if args.force_limit else ""
+    if args.grip != "world":
+        bound += f" ({args.grip}" + (f", mu = {args.friction:g})" if args.friction else ")")
     print(f"static capacity map: {m.system}{bound}, alpha = {m.alpha:g} rad, "
           f"{m.x.size} x {m.z.size} poses, {int(m.reachable.sum())} reachable")
     if m.reachable.any():

@@ -25,7 +25,10 @@ def _extent(m: CapacityMap) -> tuple[float, float, float, float]:
 
 def save_capacity_map(m: CapacityMap, out: str | os.PathLike[str], *, dpi: int = 120) -> None:
     """Heat map(s) of the static capacity; unreachable cells are grey (masked), not 0."""
-    panels = [(m.capacity, f"{m.system}" + (f", grip <= {m.force_limit:g} N" if m.force_limit else ""),
+    model = (m.grip or {}).get("grip", "world")
+    mu = (m.grip or {}).get("friction")
+    grip = "" if model == "world" else f" {model}" + (f" mu={mu:g}" if mu is not None else "")
+    panels = [(m.capacity, f"{m.system}" + (f", grip <= {m.force_limit:g} N{grip}" if m.force_limit else ""),
                "viridis", "capacity [kg]")]
     if m.ratio is not None:
         panels += [(m.single, "stronger single arm", "viridis", "capacity [kg]"),

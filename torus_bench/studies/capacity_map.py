@@ -14,10 +14,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from torus_bench.errors import LimitError, PathError
+from torus_bench.model.grip import DEFAULT_GRIP
 from torus_bench.model.system import System, build_system
 from torus_bench.paths.lines import GridRange
 from torus_bench.paths.path import ArcPath
@@ -41,6 +43,7 @@ class CapacityMap:
     reason: tuple[tuple[str, ...], ...]
     single: np.ndarray | None = None
     ratio: np.ndarray | None = None
+    grip: dict[str, object] | None = None  # the pair's grip model (GripModel.as_dict())
 
     @property
     def reachable(self) -> np.ndarray:
@@ -65,6 +68,9 @@ class CapacityMap:
 
         out: dict[str, object] = {
             "system": self.system, "alpha": self.alpha, "force_limit": self.force_limit,
+            "grip": (self.grip or {}).get("grip", DEFAULT_GRIP),
+            "friction": (self.grip or {}).get("friction"),
+            "moment_limit": (self.grip or {}).get("moment_limit"),
             "x": self.x.tolist(), "z": self.z.tolist(), "capacity": grid(self.capacity),
             "reachable_cells": int(self.reachable.sum()), "cells": int(self.capacity.size),
             "bounds": [[list(b) for b in row] for row in self.bounds],
@@ -85,11 +91,13 @@ def pose_path(x: float, z: float, alpha: float) -> ArcPath:
 
 
 def pose_capacity(system: System, x: float, z: float, alpha: float, *,
-                  force_limit: float | None = None) -> tuple[float, tuple[str, ...], str]:
-    """(capacity [kg], binding bounds, "") at one pose, or (NaN, (), reason) if unreachable."""
+                  force_limit: float | None = None, **grip: Any) -> tuple[float, tuple[str, ...], str]:
+    """(capacity [kg], binding bounds, "") at one pose, or (NaN, (), reason) if unreachable;
+    `grip`: the grip model's keyword arguments of static_capacity (grip, friction,
+    moment_limit, pad_half_height)."""
     try:
         cap = static_capacity(system, pose_path(x, z, alpha), s=np.array([0.0]),
-                              force_limit=force_limit)
+                              force_limit=force_limit, **grip)
     except PathError as exc:
         return math.nan, (), str(exc)
     return float(cap.capacity_kg[0]), cap.bounds[0], ""
@@ -97,8 +105,11 @@ def pose_capacity(system: System, x: float, z: float, alpha: float, *,
 
 def capacity_map(system: str | System, *, x: GridRange, z: GridRange, alpha: float = 0.0,
                  force_limit: float | None = None, with_ratio: bool = True,
-                 progress: Progress | None = None) -> CapacityMap:
-    """The static holding capacity at every (x, z) of the grid, bar angle `alpha` [rad].
+                 progress: Progress | None = None, grip: str = DEFAULT_GRIP,
+                 friction: float | None = None, moment_limit: float | None = None,
+                 pad_half_height: float | None = None) -> CapacityMap:
+    """The static holding capacity at every (x, z) of the grid, bar angle `alpha` [rad], the
+    pair's hands holding the bar by the grip model `grip` (planning/grip.py).
 
     For the pair with `with_ratio`, also the single arms' maps (unbounded: they hold the bar
     rigidly) and the ratio pair / stronger arm where the stronger arm holds more than 0 kg."""
@@ -107,7 +118,9 @@ def capacity_map(system: str | System, *, x: GridRange, z: GridRange, alpha: flo
     sysm = build_system(system) if isinstance(system, str) else system
     from torus_bench.planning.problem import Bounds
 
-    Bounds.for_system(sysm, force_limit)  # a force limit on an arm is bad input, before any work
+    kw = {"grip": grip, "friction": friction, "moment_limit": moment_limit,
+          "pad_half_height": pad_half_height}
+    bounds0 = Bounds.for_system(sysm, force_limit, **kw)  # a grip bound on an arm: bad input, now
     xs, zs = x.values, z.values
     cap = np.full((zs.size, xs.size), np.nan)
     bounds: list[list[tuple[str, ...]]] = []
@@ -118,7 +131,7 @@ def capacity_map(system: str | System, *, x: GridRange, z: GridRange, alpha: flo
         bounds.append([])
         reason.append([])
         for j, xj in enumerate(xs):
-            c, b, why = pose_capacity(sysm, float(xj), float(zi), alpha, force_limit=force_limit)
+            c, b, why = pose_capacity(sysm, float(xj), float(zi), alpha, force_limit=force_limit, **kw)
             cap[i, j] = c
             bounds[i].append(b)
             reason[i].append(why)
@@ -137,4 +150,5 @@ def capacity_map(system: str | System, *, x: GridRange, z: GridRange, alpha: flo
             ratio = np.where(single > 0, cap / single, np.nan)
     return CapacityMap(system=sysm.name, alpha=float(alpha), force_limit=force_limit, x=xs, z=zs,
                        capacity=cap, bounds=tuple(tuple(r) for r in bounds),
-                       reason=tuple(tuple(r) for r in reason), single=single, ratio=ratio)
+                       reason=tuple(tuple(r) for r in reason), single=single, ratio=ratio,
+                       grip=bounds0.grip_model.as_dict() if sysm.name == "pair" else None)
