@@ -24,7 +24,9 @@ made for (`linear`: velocity-biased MuJoCo actuators, so the simulator decides w
 torque was there), and the joint speeds and accelerations MuJoCo produced are checked against
 the limits (`joint_limit_ratio`). The `[motor_control]` negative control plans a case with
 `peak` motors and replays it on `linear` ones of the given no-load speeds, where the derating
-binds: it must FAIL too.
+binds: it must FAIL too. A suite case's `[case.limits]` replace the profile's `[limits]` for
+that case, and its grip keys (`grip`, `friction`, ...) the profile's `plan.grip` for its
+force-limited pair, unless the command line gives `--grip`/`--friction` (`with_grip`).
 """
 
 from __future__ import annotations
@@ -39,6 +41,7 @@ from typing import Any
 
 from torus_bench import resources
 from torus_bench.errors import InfeasibleError, ProfileError, TorusBenchError, UnknownChoiceError
+from torus_bench.model.limits import limit_spec_from_table
 from torus_bench.paths.suite import Suite, SuiteCase
 from torus_bench.planning.grip import GRIP_MODELS
 from torus_bench.progress import Progress
@@ -55,8 +58,6 @@ TOLERANCE_KEYS: dict[str, float] = {
     "grip_force_n": 2.0, "grip_force_rel": 0.01, "force_limit_ratio": 1.01,
     "loop_residual_m": 1e-4, "energy_error": 0.05, "joint_limit_ratio": 1.01, "slip_m": 1e-3,
 }
-LIMIT_KEYS = ("joint_velocity_rad_s", "joint_acceleration_rad_s2", "motor_model",
-              "no_load_speed_rad_s", "start_speed", "end_speed")
 
 
 GAIN_SCALINGS: tuple[str, ...] = ("limit", "uniform")
@@ -102,6 +103,7 @@ class ValidationProfile:
     grip: str = "world"  # grip model of the force-limited pair cases (planning/grip.py)
     friction: float | None = None
     contact: bool = False  # cone cases: also replay with the bar held by contact (sim/contact.py)
+    grip_override: bool = False  # grip/friction from the CLI: they replace the suite cases' too
 
     def gains(self, torque_limits: Any) -> Any:
         """PD gains per motor: kp, kd as given ("uniform") or scaled by each motor's limit over
@@ -148,7 +150,7 @@ def load_profile(name_or_file: str | os.PathLike[str]) -> ValidationProfile:
     top = read_table(file, ProfileError)
     top.only(("name", "suite", "plan", "replay", "tolerance", "payloads_kg", "negative_control",
               "limits", "motor_control"))
-    limits = _limit_spec(top.table("limits", LIMIT_KEYS))
+    limits = limit_spec_from_table(top.table("limits"))
     mc_t = top.table("motor_control", ("case", "system", "payload_kg", "no_load_speed_rad_s"))
     motor_control = None
     if mc_t.data:
@@ -197,36 +199,6 @@ def load_profile(name_or_file: str | os.PathLike[str]) -> ValidationProfile:
     )
 
 
-def _limit_spec(t: Any) -> Any:
-    """[limits] of a profile or suite case -> LimitSpec (None when empty). Speeds and
-    accelerations: one number or a list per joint; no-load speeds likewise per motor."""
-    from torus_bench.planning.limits import LimitSpec
-
-    if not t.data:
-        return None
-
-    def values(key: str) -> Any:
-        if key not in t:
-            return None
-        v = t.get(key)
-        if isinstance(v, list):
-            if not all(isinstance(x, int | float) and not isinstance(x, bool) for x in v):
-                raise t.fail(f"{key} must be a number or a list of numbers", key)
-            return tuple(float(x) for x in v)
-        return t.number(key, positive=True)
-
-    try:
-        return LimitSpec(joint_velocity=values("joint_velocity_rad_s"),
-                         joint_acceleration=values("joint_acceleration_rad_s2"),
-                         motor_model=t.choice("motor_model", ("peak", "linear"), None)
-                         if "motor_model" in t else None,
-                         no_load_speed=values("no_load_speed_rad_s"),
-                         start_speed=t.number("start_speed", 0.0, minimum=0.0),
-                         end_speed=t.number("end_speed", 0.0, minimum=0.0))
-    except TorusBenchError as exc:
-        raise t.fail(str(exc)) from None
-
-
 def with_grip(profile: ValidationProfile, grip: str | None, friction: float | None,
               contact: bool) -> ValidationProfile:
     """The profile with its grip model, friction and contact replay overridden (CLI options);
@@ -235,6 +207,7 @@ def with_grip(profile: ValidationProfile, grip: str | None, friction: float | No
 
     from torus_bench.planning.grip import GripModel
 
+    given = grip is not None or friction is not None or profile.grip_override
     grip = profile.grip if grip is None else grip
     friction = profile.friction if friction is None else friction
     if grip != "world" or friction is not None:
@@ -243,7 +216,8 @@ def with_grip(profile: ValidationProfile, grip: str | None, friction: float | No
         from torus_bench.errors import LimitError
 
         raise LimitError("the contact replay needs the cone grip (--grip cone --friction MU)")
-    return replace(profile, grip=grip, friction=friction, contact=contact or profile.contact)
+    return replace(profile, grip=grip, friction=friction, contact=contact or profile.contact,
+                   grip_override=given)
 
 
 def _flag(table: Any, key: str) -> bool:
@@ -266,6 +240,8 @@ class RunSpec:
     limit_scale: float = 1.0
     control: bool = False
     replay_no_load_speed: float | None = None  # motor control: plan peak, replay linear motors
+    limits: Any = None  # the suite case's [case.limits] (None: the profile's)
+    grip: Mapping[str, Any] | None = field(default=None, hash=False)  # the case's (None: profile's)
 
     @property
     def label(self) -> str:
@@ -279,16 +255,24 @@ class RunSpec:
 
 def run_specs(suite: Suite, profile: ValidationProfile) -> list[RunSpec]:
     """The suite's cases in order: each system at its payload (profile overrides by
-    'case.system'), then the pair with the force limit where the case sets one."""
+    'case.system'), then the pair with the force limit where the case sets one. A case's
+    [case.limits] replace the profile's [limits]; its grip keys the profile's grip (unless the
+    CLI gave one: `with_grip`)."""
+    from torus_bench.model.grip import DEFAULT_GRIP
+
     specs = []
     for case in suite.cases:
         for system, payload in case.payloads_kg.items():
             payload = profile.payloads_kg.get(f"{case.name}.{system}", payload)
-            specs.append(RunSpec(case.name, system, payload))
+            specs.append(RunSpec(case.name, system, payload, limits=case.limits))
         if case.force_limit_n is not None and case.force_limited_payload_kg is not None:
             payload = profile.payloads_kg.get(f"{case.name}.pair_force_limited",
                                               case.force_limited_payload_kg)
-            specs.append(RunSpec(case.name, "pair", payload, case.force_limit_n))
+            grip = case.grip_kwargs()
+            own = grip != {"grip": DEFAULT_GRIP, "friction": None, "pad_half_height": None,
+                           "moment_limit": None}
+            specs.append(RunSpec(case.name, "pair", payload, case.force_limit_n, limits=case.limits,
+                                 grip=grip if own and not profile.grip_override else None))
     return specs
 
 
@@ -392,7 +376,7 @@ def validate_case(spec: RunSpec, suite_case: SuiteCase, profile: ValidationProfi
         system = build_system(spec.system, spec.payload_kg)
         check_simulable(system)
         path = suite_case.load_path()
-        limits = profile.limits
+        limits = spec.limits if spec.limits is not None else profile.limits
         if spec.replay_no_load_speed is not None:  # the motor control plans with peak motors
             from dataclasses import replace as _replace
 
@@ -402,7 +386,7 @@ def validate_case(spec: RunSpec, suite_case: SuiteCase, profile: ValidationProfi
         kwargs = dict(planner=profile.planner, gridpoints=profile.gridpoints,
                       force_limit=spec.force_limit_n, fine=profile.fine, limits=limits)
         if spec.force_limit_n is not None and spec.system == "pair":
-            kwargs.update(grip=profile.grip, friction=profile.friction)
+            kwargs.update(spec.grip or {"grip": profile.grip, "friction": profile.friction})
         if spec.limit_scale != 1.0:
             try:
                 plan(system, path, **kwargs)  # type: ignore[arg-type]
@@ -430,6 +414,7 @@ def validate_case(spec: RunSpec, suite_case: SuiteCase, profile: ValidationProfi
             "torque_limits_nm": traj.bounds.torque_limits.tolist(),
             "max_joint_speed": traj.max_joint_speed,
             "max_joint_acceleration": traj.max_joint_acceleration, "limits": traj.limits.as_dict(),
+            "grip": traj.bounds.grip_model.as_dict(),
         }
         result.checks.append(_check("plan within its bounds", traj.max_ratio, tol["plan_ratio"]))
 
