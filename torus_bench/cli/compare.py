@@ -1,6 +1,6 @@
 """`torus-bench compare`: every path x system x planner of a suite on the identical problem.
 
-    torus-bench compare [--suite paper|FILE] [--planners ra,ni,toppra] [--gridpoints N]
+    torus-bench compare [--suite paper|FILE] [--planners ra,ni,toppra,copp] [--gridpoints N]
                         [--repeats R] [--tolerance REL] [--json] [--out DIR] [--quiet]
                         [--grip {world,bar,cone}] [--friction MU] [--moment-limit NM] ...
                         [--joint-velocity-limit V] [--start-speed SD] [--motor-model M] ...
@@ -41,8 +41,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--suite", default="paper", metavar="paper|FILE",
                    help="suite name (validation/suites) or suite TOML file (default: paper)")
-    p.add_argument("--planners", default="ra,ni,toppra", metavar="ra,ni,toppra",
-                   help="comma-separated planners (default: ra,ni,toppra)")
+    from torus_bench.studies.compare import DEFAULT_PLANNERS
+
+    default = ",".join(DEFAULT_PLANNERS)
+    p.add_argument("--planners", default=default, metavar="ra,ni,toppra,copp",
+                   help=f"comma-separated planners (default: {default}; copp when copp-py is "
+                        "installed)")
     p.add_argument("--gridpoints", type=int, default=500, metavar="N",
                    help="grid points along each path (default 500)")
     p.add_argument("--repeats", type=int, default=3, metavar="R",

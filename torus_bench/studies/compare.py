@@ -40,7 +40,14 @@ if TYPE_CHECKING:
 
 AGREEMENT_TOL = 5e-3  # planners' durations agree within 0.5% at N >= AGREEMENT_MIN_N
 AGREEMENT_MIN_N = 500
-DEFAULT_PLANNERS: tuple[str, ...] = ("ra", "ni", "toppra")
+def _default_planners() -> tuple[str, ...]:
+    """ra, ni, toppra, and copp (the second baseline) when copp-py is installed."""
+    import importlib.util
+
+    return ("ra", "ni", "toppra") + (("copp",) if importlib.util.find_spec("copp_py") else ())
+
+
+DEFAULT_PLANNERS: tuple[str, ...] = _default_planners()
 STATUSES = ("feasible", "infeasible", "error")
 
 
