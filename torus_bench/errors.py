@@ -24,11 +24,17 @@ class UnknownChoiceError(TorusBenchError, ValueError):
 
 
 class PayloadError(TorusBenchError, ValueError):
-    """A payload that is negative, NaN or infinite."""
+    """A payload that is negative, NaN or infinite, or above `maximum` (the largest payload the
+    planners handle, planning.prechecks.MAX_PAYLOAD_KG)."""
 
-    def __init__(self, payload: float) -> None:
+    def __init__(self, payload: float, maximum: float | None = None) -> None:
         self.payload = payload
-        super().__init__(f"payload must be a finite mass >= 0 kg, got {payload!r}")
+        self.maximum = maximum
+        if maximum is None:
+            super().__init__(f"payload must be a finite mass >= 0 kg, got {payload!r}")
+        else:
+            super().__init__(f"payload must be at most {maximum:g} kg (no system here holds more than "
+                             f"a few tens of kg), got {payload!r}")
 
 
 class LimitError(TorusBenchError, ValueError):

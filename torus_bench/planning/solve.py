@@ -23,6 +23,7 @@ from torus_bench.paths.path import WorkpiecePath
 from torus_bench.planning.limits import LimitSpec, MotionLimits
 from torus_bench.planning.lp import LPSolver
 from torus_bench.planning.planners.base import PhaseProfile, get_planner, infeasible, maximum_velocity_curve
+from torus_bench.planning.prechecks import check_ends, check_problem
 from torus_bench.planning.problem import Bounds, PathDynamics, path_dynamics, with_tangents
 from torus_bench.planning.segments import SegmentRows, segment_rows
 from torus_bench.planning.trajectory import Trajectory, build_trajectory, segment_times
@@ -62,6 +63,7 @@ def solve(system: System, path: WorkpiecePath, *, planner: str = "ra",
     `limits`: joint speed/acceleration limits, motor model, boundary speeds (None: the
     system's defaults, robots/mjcf/<folder>/limits.toml)."""
     _check_gridpoints(gridpoints)
+    check_problem(system, gridpoints, force_limit, moment_limit)  # too large to compute: at once
     solver = solver or LPSolver()
     chosen = get_planner(planner, solver)
     chosen.lp = lp
@@ -71,6 +73,7 @@ def solve(system: System, path: WorkpiecePath, *, planner: str = "ra",
     rows = segment_rows(pd)
     pd, rows = drop_redundant_joint_rows(pd, rows, bounds, solver)
     t1 = time.perf_counter()
+    check_ends(pd, rows, chosen.name, solver)  # end poses no s'' can hold: infeasible at once
     _check_boundary_speeds(pd, rows, chosen.name, solver)
     if bounds.motion_limits(system.name).linear:
         pd, rows, profile = _refine_tangents(system, path, pd, bounds, chosen, elbow, solver)
@@ -224,6 +227,7 @@ def check_feasible(system: System, path: WorkpiecePath, *, planner: str = "ra",
     """The feasibility verdict only (for searches): raises InfeasibleError, like `solve`;
     with locate=False its s* is where the planner failed and no bounds are named (cheaper)."""
     _check_gridpoints(gridpoints)
+    check_problem(system, gridpoints, force_limit, moment_limit)
     solver = solver or LPSolver()
     bounds = Bounds.for_system(system, force_limit, moment_limit, limits)
     if bounds.motion_limits(system.name).linear:  # the verdict needs the refined cuts
@@ -235,6 +239,7 @@ def check_feasible(system: System, path: WorkpiecePath, *, planner: str = "ra",
     chosen.locate = locate
     chosen.lp = lp
     rows = segment_rows(pd)
+    check_ends(pd, rows, chosen.name, solver)
     _check_boundary_speeds(pd, rows, chosen.name, solver)
     chosen.check_feasible(pd, rows)
 
