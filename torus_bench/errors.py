@@ -95,6 +95,7 @@ class InfeasibleError(TorusBenchError):
         self, message: str, *, s_star: float, bounds: Sequence[str] = (),
         planner: str | None = None,
     ) -> None:
+        self.reason = message
         self.s_star = float(s_star)
         self.bounds = tuple(bounds)
         self.planner = planner

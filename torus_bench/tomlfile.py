@@ -206,12 +206,18 @@ def _range_text(minimum: int | None, maximum: int | None) -> str:
 def read_table(file: Path, error: Callable[..., Exception]) -> Table:
     """Read, parse and wrap a TOML file; missing, unreadable or malformed files raise `error`."""
     fname = os.fspath(file)
+    if file.is_dir():
+        raise error("is a folder, not a TOML file", file=fname)
+    if file.exists() and not file.is_file():  # a FIFO or a device: reading it would block
+        raise error("not a regular file", file=fname)
     try:
         text = file.read_text(encoding="utf-8")
     except FileNotFoundError:
         raise error("no such file", file=fname) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise error(f"cannot read: {exc}", file=fname) from None
+    except UnicodeDecodeError as exc:
+        raise error(f"cannot read: not UTF-8 text ({exc.reason} at byte {exc.start})", file=fname) from None
+    except OSError as exc:
+        raise error(f"cannot read: {exc.strerror or exc}", file=fname) from None
     return Table(parse_toml(text, error, fname), text=text, file=fname, error=error)
 
 

@@ -20,6 +20,7 @@ import argparse
 import sys
 
 from torus_bench.cli.exits import EXIT_DISAGREE, EXIT_OK
+from torus_bench.cli.options import MAX_REPEATS, grid_points, integer
 from torus_bench.cli.output import print_json
 from torus_bench.cli.progress import progress_bar
 
@@ -37,10 +38,11 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="suite name (validation/suites) or suite TOML file (default: paper)")
     p.add_argument("--planners", default="ra,ni,toppra", metavar="ra,ni,toppra",
                    help="comma-separated planners (default: ra,ni,toppra)")
-    p.add_argument("--gridpoints", type=int, default=500, metavar="N",
+    p.add_argument("--gridpoints", type=grid_points, default=500, metavar="N",
                    help="grid points along each path (default 500)")
-    p.add_argument("--repeats", type=int, default=3, metavar="R",
-                   help="timed solves per planner and problem; solve time = median (default 3)")
+    p.add_argument("--repeats", type=integer(lo=1, hi=MAX_REPEATS), default=3, metavar="R",
+                   help=f"timed solves per planner and problem; solve time = median (default 3, "
+                        f"at most {MAX_REPEATS})")
     p.add_argument("--tolerance", type=float, default=None, metavar="REL",
                    help="allowed relative duration difference to the best planner "
                         "(default 0.005 at N >= 500, 0.005 * 500/N below)")

@@ -9,7 +9,9 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
+import warnings
 from typing import NoReturn
 
 from torus_bench.cli.exits import EXIT_BAD_INPUT
@@ -49,13 +51,29 @@ def main(argv: list[str] | None = None) -> int:
         parser.exit(EXIT_BAD_INPUT, f"torus-bench {args.command}: error: unrecognized arguments: "
                                     f"{' '.join(extras)}\n")
     try:
-        return int(args.handler(args))
-    except TorusBenchError as exc:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("default")
+            status = int(args.handler(args))
+        _summarise_warnings(args.command, caught)
+        return status
+    except TorusBenchError as exc:  # the error is the one line (warnings on the way are dropped)
         print(f"torus-bench {args.command}: error: {exc}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         print(f"torus-bench {args.command}: interrupted", file=sys.stderr)
         return 130
+
+
+def _summarise_warnings(command: str, caught: list[warnings.WarningMessage]) -> None:
+    """Numerical warnings (numpy overflow, invalid value) as one line, not numpy's two per call
+    site: inputs are checked so that none should occur; if one does, say where."""
+    if not caught:
+        return
+    first = caught[0]
+    where = f"{os.path.relpath(first.filename) if first.filename else '?'}:{first.lineno}"
+    more = f" and {len(caught) - 1} more" if len(caught) > 1 else ""
+    print(f"torus-bench {command}: warning: {first.category.__name__}: {first.message} ({where}){more}",
+          file=sys.stderr)
 
 
 if __name__ == "__main__":

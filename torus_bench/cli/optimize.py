@@ -15,7 +15,7 @@ import argparse
 
 from torus_bench.cli.exits import EXIT_INFEASIBLE
 from torus_bench.cli.exits import EXIT_OK as EXIT_FEASIBLE
-from torus_bench.cli.options import add_problem_options, limit_spec
+from torus_bench.cli.options import MAX_BUDGET, add_problem_options, integer, limit_spec, payload_kg
 from torus_bench.cli.output import print_json
 from torus_bench.cli.progress import progress_bar
 
@@ -32,12 +32,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     add_problem_options(p, gridpoints=DEFAULT_GRIDPOINTS, planner=None, system_default="pair",
                         planner_help="planner inside the loop (default ra)")
-    p.add_argument("--payload", required=True, type=float, metavar="KG",
+    p.add_argument("--payload", required=True, type=payload_kg, metavar="KG",
                    help="mass of the workpiece bar [kg]")
     p.add_argument("--method", default=DEFAULT_METHOD, metavar="{" + ",".join(METHODS) + "}",
                    help=f"scipy method (default {DEFAULT_METHOD}: best in our comparison)")
-    p.add_argument("--budget", type=int, default=DEFAULT_BUDGET, metavar="CALLS",
-                   help=f"planner calls allowed (default {DEFAULT_BUDGET})")
+    p.add_argument("--budget", type=integer(lo=1, hi=MAX_BUDGET), default=DEFAULT_BUDGET, metavar="CALLS",
+                   help=f"planner calls allowed (default {DEFAULT_BUDGET}, at most {MAX_BUDGET})")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--out", metavar="DIR", default=None,
                    help="write optimised.toml, paths.png and summary.json")

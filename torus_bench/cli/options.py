@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import argparse
+import math
+from collections.abc import Callable
 
 
 def add_problem_options(p: argparse.ArgumentParser, *, gridpoints: int, planner: str | None,
@@ -21,8 +23,9 @@ def add_problem_options(p: argparse.ArgumentParser, *, gridpoints: int, planner:
                         "(default: unbounded; the paper's bounded case is 200)")
     p.add_argument("--planner", default=planner, metavar="{" + ",".join(planner_names()) + "}",
                    help=planner_help)
-    p.add_argument("--gridpoints", type=int, default=gridpoints, metavar="N",
-                   help=f"grid points along the path (default {gridpoints})")
+    p.add_argument("--gridpoints", type=grid_points, default=gridpoints, metavar="N",
+                   help=f"grid points along the path (default {gridpoints}; at most "
+                        f"{max_gridpoints()}, see planning/prechecks.py)")
     add_limit_options(p)
 
 
@@ -71,3 +74,90 @@ def limit_spec(args: argparse.Namespace):
                      motor_model=args.motor_model,
                      no_load_speed=_numbers("--no-load-speed", args.no_load_speed),
                      start_speed=args.start_speed, end_speed=args.end_speed)
+
+
+# --- value checks for argparse `type=`: a bad value is one line naming the option, exit 1 ---
+
+MAX_BUDGET = 10_000  # planner calls (optimize, reproduce): 0.1-0.5 s each, hours at the maximum
+MAX_REPEATS = 100  # timed solves per planner and problem (compare)
+
+
+def payload_kg(text: str) -> float:
+    """--payload: a finite mass from 0 to prechecks.MAX_PAYLOAD_KG."""
+    from torus_bench.errors import PayloadError
+    from torus_bench.planning.prechecks import MAX_PAYLOAD_KG
+
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a mass in kg, got {text!r}") from None
+    if not (math.isfinite(value) and value >= 0):
+        raise argparse.ArgumentTypeError(str(PayloadError(value)))
+    if value > MAX_PAYLOAD_KG:
+        raise argparse.ArgumentTypeError(str(PayloadError(value, maximum=MAX_PAYLOAD_KG)))
+    return value
+
+
+def gravity(text: str) -> float:
+    """--gravity: finite, |g| <= prechecks.MAX_ABS_GRAVITY (negative: the system upside down)."""
+    from torus_bench.planning.prechecks import MAX_ABS_GRAVITY
+
+    return number(lo=-MAX_ABS_GRAVITY, hi=MAX_ABS_GRAVITY)(text)
+
+
+def max_gridpoints() -> int:
+    from torus_bench.planning.prechecks import MAX_GRIDPOINTS
+
+    return MAX_GRIDPOINTS
+
+
+def grid_points(text: str) -> int:
+    """--gridpoints: an integer from solve.MIN_GRIDPOINTS to prechecks.MAX_GRIDPOINTS."""
+    from torus_bench.planning.prechecks import grid_size_error
+    from torus_bench.planning.solve import MIN_GRIDPOINTS
+
+    n = integer(lo=MIN_GRIDPOINTS)(text)
+    why = grid_size_error(n)
+    if why is not None:
+        raise argparse.ArgumentTypeError(why)
+    return n
+
+
+def integer(lo: int | None = None, hi: int | None = None) -> Callable[[str], int]:
+    """An int in [lo, hi] (argparse type)."""
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be an integer, got {text!r}") from None
+        if (lo is not None and value < lo) or (hi is not None and value > hi):
+            raise argparse.ArgumentTypeError(f"must be an integer {_range(lo, hi)}, got {text!r}")
+        return value
+
+    return parse
+
+
+def number(lo: float | None = None, hi: float | None = None, *, lo_open: bool = False
+           ) -> Callable[[str], float]:
+    """A finite float in [lo, hi] ((lo, hi] with lo_open) (argparse type)."""
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be a number, got {text!r}") from None
+        bad = (not math.isfinite(value) or (lo is not None and (value <= lo if lo_open else value < lo))
+               or (hi is not None and value > hi))
+        if bad:
+            raise argparse.ArgumentTypeError(
+                f"must be a finite number {_range(lo, hi, lo_open=lo_open)}, got {text!r}")
+        return value
+
+    return parse
+
+
+def _range(lo: float | None, hi: float | None, *, lo_open: bool = False) -> str:
+    if lo is not None and hi is not None:
+        return f"{'>' if lo_open else '>='} {lo:g} and <= {hi:g}"
+    if lo is not None:
+        return f"{'>' if lo_open else '>='} {lo:g}"
+    return f"<= {hi:g}" if hi is not None else ""

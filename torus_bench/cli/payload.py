@@ -13,11 +13,15 @@ import argparse
 
 from torus_bench.cli.exits import EXIT_BAD_INPUT, EXIT_INFEASIBLE
 from torus_bench.cli.exits import EXIT_OK as EXIT_FEASIBLE
-from torus_bench.cli.options import add_problem_options, limit_spec
+from torus_bench.cli.options import add_problem_options, limit_spec, number
 from torus_bench.cli.output import print_json
 from torus_bench.cli.progress import progress_bar
 
 EXIT_OK = EXIT_FEASIBLE
+# --tol: the search rounds payloads to the tol grid at 10 decimals and the verdicts near the
+# maximum are not sharper than the LPs' 1e-7, so below 1e-6 kg it cannot finish; above 100 kg
+# (more than any system here holds) the bracket says nothing.
+MIN_TOL_KG, MAX_TOL_KG = 1e-6, 100.0
 __all__ = ["EXIT_BAD_INPUT", "EXIT_INFEASIBLE", "EXIT_OK", "register"]
 
 
@@ -33,22 +37,21 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     add_problem_options(p, gridpoints=DEFAULT_GRIDPOINTS, planner="ra",
                         planner_help="planner whose feasibility verdict decides (default ra)")
-    p.add_argument("--tol", type=float, default=DEFAULT_TOL_KG, metavar="KG",
-                   help=f"width of the final bracket [kg] (default {DEFAULT_TOL_KG})")
+    p.add_argument("--tol", type=number(lo=MIN_TOL_KG, hi=MAX_TOL_KG), default=DEFAULT_TOL_KG, metavar="KG",
+                   help=f"width of the final bracket [kg] (default {DEFAULT_TOL_KG}; from {MIN_TOL_KG:g} "
+                        f"to {MAX_TOL_KG:g})")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
     p.set_defaults(handler=_run)
 
 
 def _run(args: argparse.Namespace) -> int:
-    from torus_bench.errors import InfeasibleError, LimitError
+    from torus_bench.errors import InfeasibleError
     from torus_bench.model.system import build_system
     from torus_bench.paths.files import load_path
     from torus_bench.planning.problem import Bounds
     from torus_bench.studies.payload import max_payload
 
-    if not args.tol > 0:
-        raise LimitError(f"--tol must be > 0 kg, got {args.tol!r}")
     path = load_path(args.file)
     system = build_system(args.system)
     # bad bounds are bad input, before any work

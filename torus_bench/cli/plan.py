@@ -16,7 +16,7 @@ import sys
 from typing import TYPE_CHECKING
 
 from torus_bench.cli.exits import EXIT_INFEASIBLE, EXIT_OK
-from torus_bench.cli.options import add_problem_options, limit_spec
+from torus_bench.cli.options import add_problem_options, gravity, limit_spec, payload_kg
 from torus_bench.cli.output import print_json
 from torus_bench.errors import LimitError
 
@@ -40,9 +40,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_problem_options(p, gridpoints=DEFAULT_GRIDPOINTS, planner="ra",
                         planner_help="ra: reachability analysis (default); ni: numerical "
                                      "integration; toppra: the baseline")
-    p.add_argument("--payload", required=True, type=float, metavar="KG",
+    p.add_argument("--payload", required=True, type=payload_kg, metavar="KG",
                    help="mass of the workpiece bar [kg]")
-    p.add_argument("--gravity", type=float, default=DEFAULT_GRAVITY, metavar="G",
+    p.add_argument("--gravity", type=gravity, default=DEFAULT_GRAVITY, metavar="G",
                    help=f"gravity [m/s^2] (default {DEFAULT_GRAVITY})")
     p.add_argument("--torque-limits", metavar="a,b,c", default=None,
                    help="override the motor limits [N m], one per motor in model order "

@@ -12,6 +12,7 @@ import argparse
 from dataclasses import replace
 
 from torus_bench.cli.exits import EXIT_OK as EXIT_FEASIBLE
+from torus_bench.cli.options import MAX_BUDGET, grid_points, integer
 from torus_bench.cli.output import print_json
 from torus_bench.cli.progress import progress_bar
 
@@ -28,9 +29,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="coarse grid (N = 40), 0.05 kg, 12 optimiser calls, no MuJoCo")
     p.add_argument("--planner", default=None, metavar="{ra,ni,toppra,copp}",
                    help="planner of the payload searches (default ra)")
-    p.add_argument("--gridpoints", type=int, default=None, metavar="N",
+    p.add_argument("--gridpoints", type=grid_points, default=None, metavar="N",
                    help="grid points along the paths (default 300; 40 with --quick)")
-    p.add_argument("--budget", type=int, default=None, metavar="CALLS",
+    p.add_argument("--budget", type=integer(lo=0, hi=MAX_BUDGET), default=None, metavar="CALLS",
                    help="planner calls per optimisation method (default 300; 12 with --quick)")
     p.add_argument("--cases", default=None, metavar="case1,case2,case3",
                    help="which cases (default all three)")
@@ -68,6 +69,8 @@ def _run(args: argparse.Namespace) -> int:
     if args.cases is not None:
         valid = [c.name for c in load_suite("paper").cases]
         cases = tuple(c.strip() for c in args.cases.split(",") if c.strip())
+        if not cases:
+            raise UnknownChoiceError("case", args.cases, valid)
         for c in cases:
             if c not in valid:
                 raise UnknownChoiceError("case", c, valid)

@@ -10,6 +10,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+from torus_bench.cli.options import integer
 from torus_bench.errors import OutputError
 
 
@@ -23,7 +24,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("run", metavar="RUN", help=".rrd file or run folder")
     p.add_argument("--web", action="store_true",
                    help="serve the web viewer on 127.0.0.1 instead of the native viewer")
-    p.add_argument("--port", type=int, default=9090, help="web viewer port (default 9090)")
+    p.add_argument("--port", type=integer(lo=1, hi=65534), default=9090,
+                   help="web viewer port (default 9090; the gRPC proxy takes PORT + 1)")
     p.add_argument("--print-only", action="store_true",
                    help="only print the commands, do not start the viewer")
     p.set_defaults(handler=_run)

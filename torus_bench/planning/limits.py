@@ -59,10 +59,31 @@ def _values(name: str, values: float | Sequence[float] | None, names: tuple[str,
     return arr
 
 
+# Magnitudes the planners resolve (issue 12, item 5; measured on case1, the pair): joint speed
+# limits of 1e-3 rad/s plan correctly (2080 s, 10x the 1e-2 plan) but 1e-4 was called
+# infeasible (s'^2 near 1e-9, the LPs' absolute tolerance) and 1e-300 hung; acceleration limits
+# of 1e-4 rad/s^2 held, 1e-6 broke the fine check by 5%; no-load speeds 0.1 rad/s planned, 0.01
+# did not. Above 1e6 the squares overflow (1e308) and mean nothing: use inf for "none".
+# Boundary speeds: s'^2 is capped at planners.base.X_CAP = 1e6, so s' <= 1e3 1/s.
+RATE_RANGES = {"joint velocity limit": (1e-3, 1e6), "joint acceleration limit": (1e-3, 1e6),
+               "no-load speed": (0.1, 1e6)}
+MAX_BOUNDARY_SPEED = 1e3
+
+
+def _in_range(name: str, arr: np.ndarray) -> None:
+    lo, hi = RATE_RANGES[name]
+    bad = arr[np.isfinite(arr) & ((arr < lo) | (arr > hi))]
+    if bad.size:
+        raise LimitError(f"{name} must be from {lo:g} to {hi:g} (inf: none), got {bad.tolist()}")
+
+
 def _speed(name: str, value: float) -> float:
     value = float(value)
     if not math.isfinite(value) or value < 0:
         raise LimitError(f"{name} must be a finite path speed >= 0 [1/s], got {value!r}")
+    if value > MAX_BOUNDARY_SPEED:
+        raise LimitError(f"{name} must be <= {MAX_BOUNDARY_SPEED:g} 1/s (s'^2 is capped at 1e6), "
+                         f"got {value!r}")
     return value
 
 
@@ -92,6 +113,7 @@ class LimitSpec:
                 arr = np.atleast_1d(np.asarray(v, dtype=float))
                 if np.any(np.isnan(arr)) or np.any(arr <= 0):
                     raise LimitError(f"{name} must be > 0 (inf: none), got {arr.tolist()}")
+                _in_range(name, arr)
 
     def resolve(self, system: str) -> MotionLimits:
         d = load_default_limits(system)

@@ -17,6 +17,9 @@ The limits, with the numbers that decide them:
   and with 1e-300 the rows reach 1e300 and the LPs fail ("projection undefined", minimax LP
   "infeasible"); at 1e-6 a 10 N m torque is 1e7 bounds, inside the range where the LPs still
   answer (payload 1e20 kg, rows near 1e16, was answered correctly).
+- MAX_TORQUE_LIMIT: torque limits <= 1e5 N m (the models' are 452 N m at most). The planners cap
+  s'^2 at X_CAP = 1e6, which is a numerical guard, not a bound: with 1e308 N m the "optimal"
+  duration was that cap's 0.003 s on case1. At 1e5 N m the plan is about 0.02 s, clear of it.
 
 `check_ends` is exact, not a heuristic: at the first and the last grid point s'^2 is fixed (the
 boundary speeds, 0 from rest), so a motion exists only if some s'' and internal forces y meet
@@ -43,6 +46,7 @@ BYTES_PER_GRIDPOINT = 66_000  # measured, the pair with grip bounds (see above)
 MAX_PAYLOAD_KG = 1e6
 MAX_ABS_GRAVITY = 1e3
 MIN_BOUND = 1e-6
+MAX_TORQUE_LIMIT = 1e5
 ENDS_MARGIN = 1e-3
 
 
@@ -73,8 +77,14 @@ def check_problem(system: System, gridpoints: int, force_limit: float | None = N
              if 0 < v < MIN_BOUND]
     small += [f"{what} {v:g}" for what, v in (("force limit", force_limit), ("moment limit", moment_limit))
               if v is not None and 0 < v < MIN_BOUND]
+    large = [f"{a} {v:g} N m" for a, v in zip(system.actuator_names, system.torque_limits, strict=True)
+             if v > MAX_TORQUE_LIMIT]
+    if large:
+        raise LimitError(f"torque limits must be <= {MAX_TORQUE_LIMIT:g} N m (above, the planners' cap "
+                         f"on s'^2 would decide the duration), got {', '.join(large)}")
     if small:
-        raise LimitError(f"bounds must be >= {MIN_BOUND:g} (rows are divided by them), got {', '.join(small)}")
+        raise LimitError(f"bounds must be >= {MIN_BOUND:g} (rows are divided by them), "
+                         f"got {', '.join(small)}")
 
 
 def end_ratios(pd: PathDynamics, rows: SegmentRows, solver: LPSolver) -> tuple[np.ndarray, np.ndarray]:

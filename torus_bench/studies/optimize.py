@@ -113,6 +113,7 @@ class _Objective:
         self.cache: dict[bytes, float] = {}
         self.calls = 0
         self.rejected = 0
+        self.last_error: Exception | None = None
         self.initial = math.inf
         self.best = math.inf
         self.best_v = np.zeros(3 * self.n_interior)
@@ -131,7 +132,8 @@ class _Objective:
             candidate = self.candidate(v)
             check_path(candidate)  # both arms: the file must load (load_path checks the same)
             return solve(self.system, candidate, **self.kwargs).duration  # type: ignore[arg-type]
-        except (InfeasibleError, PathError, LimitError):
+        except (InfeasibleError, PathError, LimitError) as exc:
+            self.last_error = exc
             return None
 
     def __call__(self, v: np.ndarray) -> float:
@@ -145,9 +147,13 @@ class _Objective:
         t = self.duration(v)
         if t is None:
             self.rejected += 1
-            if not math.isfinite(self.initial):
-                raise InfeasibleError("the initial path cannot carry the payload",
-                                      s_star=math.nan, planner=str(self.kwargs["planner"]))
+            if not math.isfinite(self.initial):  # the initial path: its own error, with s*
+                exc = self.last_error
+                if not isinstance(exc, InfeasibleError):
+                    raise exc  # bad input (grid, bounds), not an answer
+                raise InfeasibleError(f"the initial path cannot carry the payload: {exc.reason}",
+                                      s_star=exc.s_star, bounds=exc.bounds,
+                                      planner=str(self.kwargs["planner"]))
             value = self.initial * (PENALTY_FACTOR + PENALTY_SLOPE * float(np.linalg.norm(v)))
         else:
             value = t
