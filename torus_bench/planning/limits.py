@@ -63,10 +63,11 @@ def _values(name: str, values: float | Sequence[float] | None, names: tuple[str,
 # limits of 1e-3 rad/s plan correctly (2080 s, 10x the 1e-2 plan) but 1e-4 was called
 # infeasible (s'^2 near 1e-9, the LPs' absolute tolerance) and 1e-300 hung; acceleration limits
 # of 1e-4 rad/s^2 held, 1e-6 broke the fine check by 5%; no-load speeds 0.1 rad/s planned, 0.01
-# did not. Above 1e6 the squares overflow (1e308) and mean nothing: use inf for "none".
+# did not. Above 1e12 the values mean "none" (a test plans 1e9 as equal to peak motors) and
+# near 1e154 their squares overflow: use inf for "none".
 # Boundary speeds: s'^2 is capped at planners.base.X_CAP = 1e6, so s' <= 1e3 1/s.
-RATE_RANGES = {"joint velocity limit": (1e-3, 1e6), "joint acceleration limit": (1e-3, 1e6),
-               "no-load speed": (0.1, 1e6)}
+RATE_RANGES = {"joint velocity limit": (1e-3, 1e12), "joint acceleration limit": (1e-3, 1e12),
+               "no-load speed": (0.1, 1e12)}
 MAX_BOUNDARY_SPEED = 1e3
 
 

@@ -73,8 +73,8 @@ def solve(system: System, path: WorkpiecePath, *, planner: str = "ra",
     rows = segment_rows(pd)
     pd, rows = drop_redundant_joint_rows(pd, rows, bounds, solver)
     t1 = time.perf_counter()
-    check_ends(pd, rows, chosen.name, solver)  # end poses no s'' can hold: infeasible at once
     _check_boundary_speeds(pd, rows, chosen.name, solver)
+    check_ends(pd, rows, chosen.name, solver)  # end poses no s'' can hold: infeasible at once
     if bounds.motion_limits(system.name).linear:
         pd, rows, profile = _refine_tangents(system, path, pd, bounds, chosen, elbow, solver)
     else:
@@ -239,8 +239,8 @@ def check_feasible(system: System, path: WorkpiecePath, *, planner: str = "ra",
     chosen.locate = locate
     chosen.lp = lp
     rows = segment_rows(pd)
-    check_ends(pd, rows, chosen.name, solver)
     _check_boundary_speeds(pd, rows, chosen.name, solver)
+    check_ends(pd, rows, chosen.name, solver)
     chosen.check_feasible(pd, rows)
 
 
