@@ -67,7 +67,8 @@ def test_limits_before_planning() -> None:
     with pytest.raises(PayloadError) as exc:
         check_problem(build_system("left", 2 * MAX_PAYLOAD_KG), 100)
     assert exc.value.maximum == MAX_PAYLOAD_KG
-    with pytest.raises(LimitError, match="torque limits must be <="):
-        check_problem(build_system("left", 1.0, torque_limits=[1e6, 1.0, 1.0]), 100)
+    with pytest.raises(LimitError, match="at least one torque limit must be <="):
+        check_problem(build_system("left", 1.0, torque_limits=[1e6, 1e6, 1e6]), 100)
+    check_problem(build_system("left", 1.0, torque_limits=[1e6, 1.0, 1.0]), 100)
     with pytest.raises(LimitError, match="bounds must be >="):
         check_problem(build_system("pair", 1.0), 100, force_limit=1e-9)

@@ -17,9 +17,10 @@ The limits, with the numbers that decide them:
   and with 1e-300 the rows reach 1e300 and the LPs fail ("projection undefined", minimax LP
   "infeasible"); at 1e-6 a 10 N m torque is 1e7 bounds, inside the range where the LPs still
   answer (payload 1e20 kg, rows near 1e16, was answered correctly).
-- MAX_TORQUE_LIMIT: torque limits <= 1e5 N m (the models' are 452 N m at most). The planners cap
-  s'^2 at X_CAP = 1e6, which is a numerical guard, not a bound: with 1e308 N m the "optimal"
-  duration was that cap's 0.003 s on case1. At 1e5 N m the plan is about 0.02 s, clear of it.
+- MAX_TORQUE_LIMIT: the smallest torque limit <= 1e5 N m (the models' are 452 N m at most). The
+  planners cap s'^2 at X_CAP = 1e6, a numerical guard, not a bound: with every limit 1e308 N m
+  the "optimal" duration was that cap's 0.003 s on case1; at 1e5 N m the plan is about 0.02 s,
+  clear of it. Single large limits are fine (a test frees all but the shoulder with 226 kN m).
 
 `check_ends` is exact, not a heuristic: at the first and the last grid point s'^2 is fixed (the
 boundary speeds, 0 from rest), so a motion exists only if some s'' and internal forces y meet
@@ -77,11 +78,10 @@ def check_problem(system: System, gridpoints: int, force_limit: float | None = N
              if 0 < v < MIN_BOUND]
     small += [f"{what} {v:g}" for what, v in (("force limit", force_limit), ("moment limit", moment_limit))
               if v is not None and 0 < v < MIN_BOUND]
-    large = [f"{a} {v:g} N m" for a, v in zip(system.actuator_names, system.torque_limits, strict=True)
-             if v > MAX_TORQUE_LIMIT]
-    if large:
-        raise LimitError(f"torque limits must be <= {MAX_TORQUE_LIMIT:g} N m (above, the planners' cap "
-                         f"on s'^2 would decide the duration), got {', '.join(large)}")
+    if float(np.min(system.torque_limits)) > MAX_TORQUE_LIMIT:  # one large limit is fine (tests)
+        raise LimitError(f"at least one torque limit must be <= {MAX_TORQUE_LIMIT:g} N m (with every "
+                         f"motor above it the planners' cap on s'^2 would decide the duration), got "
+                         f"{', '.join(f'{v:g}' for v in system.torque_limits)} N m")
     if small:
         raise LimitError(f"bounds must be >= {MIN_BOUND:g} (rows are divided by them), "
                          f"got {', '.join(small)}")
@@ -110,9 +110,11 @@ def end_ratios(pd: PathDynamics, rows: SegmentRows, solver: LPSolver) -> tuple[n
     return ratios, z
 
 
-def check_ends(pd: PathDynamics, rows: SegmentRows, planner: str, solver: LPSolver) -> None:
+def check_ends(pd: PathDynamics, rows: SegmentRows, planner: str, solver: LPSolver,
+               locate: bool = True) -> None:
     """InfeasibleError when the first or the last pose cannot be held at its boundary speed by
-    any s'' and internal forces (typically a payload far above the capacity)."""
+    any s'' and internal forces (typically a payload far above the capacity); with locate=False
+    no bounds are named (as the planners do for a search)."""
     if not (np.all(np.isfinite(rows.Cp[[0, -1]])) and np.all(np.isfinite(rows.up[[0, -1]]))):
         raise LimitError("the dynamics along the path are not finite (inputs too large)")
     ratios, z = end_ratios(pd, rows, solver)
@@ -120,8 +122,9 @@ def check_ends(pd: PathDynamics, rows: SegmentRows, planner: str, solver: LPSolv
         if ratios[k] > 1.0 + ENDS_MARGIN:
             value = np.abs(rows.Cp[j] @ z[k] + (1.0 - rows.up[j]))
             top = float(np.max(value))
-            blocking = [pd.row_names[i] for i in np.flatnonzero(value >= top * (1 - 1e-6))]
+            blocking = [pd.row_names[i] for i in np.flatnonzero(value >= top * (1 - 1e-6))] if locate else []
             ratio = f"{ratios[k]:.4g}" if math.isfinite(ratios[k]) else "inf"
             raise InfeasibleError(
                 f"the {which} pose cannot be held: the best s'' and internal forces there still need "
-                f"{ratio} times a bound", s_star=float(pd.s[j]), bounds=blocking, planner=planner)
+                f"{ratio} times a bound; checked before {planner} ran", s_star=float(pd.s[j]),
+                bounds=blocking, planner=planner)

@@ -240,7 +240,7 @@ def check_feasible(system: System, path: WorkpiecePath, *, planner: str = "ra",
     chosen.lp = lp
     rows = segment_rows(pd)
     _check_boundary_speeds(pd, rows, chosen.name, solver)
-    check_ends(pd, rows, chosen.name, solver)
+    check_ends(pd, rows, chosen.name, solver, locate)
     chosen.check_feasible(pd, rows)
 
 
