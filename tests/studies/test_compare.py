@@ -65,7 +65,10 @@ def test_compare_json_one_row_per_problem_and_planner(suite_file: Path, tmp_path
                               "--json", "--out", str(out_dir)], capsys)
     assert code == 0, err
     data = json.loads(out)
-    planners = ["ra", "ni", "toppra"]
+    from torus_bench.studies.compare import DEFAULT_PLANNERS
+
+    planners = list(DEFAULT_PLANNERS)  # ra, ni, toppra (+ copp when copp-py is installed)
+    assert planners[:3] == ["ra", "ni", "toppra"]
     assert data["planners"] == planners and data["gridpoints"] == N and data["agree"] is True
     assert data["disagreements"] == []
     problems = ["case1 left", "case1 pair", "heavy left"]

@@ -25,7 +25,15 @@ import argparse
 import sys
 
 from torus_bench.cli.exits import EXIT_DISAGREE, EXIT_OK
-from torus_bench.cli.options import add_grip_options, add_limit_options, grip_overrides, limit_overrides
+from torus_bench.cli.options import (
+    MAX_REPEATS,
+    add_grip_options,
+    add_limit_options,
+    grid_points,
+    grip_overrides,
+    integer,
+    limit_overrides,
+)
 from torus_bench.cli.output import print_json
 from torus_bench.cli.progress import progress_bar
 
@@ -47,10 +55,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--planners", default=default, metavar="ra,ni,toppra,copp",
                    help=f"comma-separated planners (default: {default}; copp when copp-py is "
                         "installed)")
-    p.add_argument("--gridpoints", type=int, default=500, metavar="N",
+    p.add_argument("--gridpoints", type=grid_points, default=500, metavar="N",
                    help="grid points along each path (default 500)")
-    p.add_argument("--repeats", type=int, default=3, metavar="R",
-                   help="timed solves per planner and problem; solve time = median (default 3)")
+    p.add_argument("--repeats", type=integer(lo=1, hi=MAX_REPEATS), default=3, metavar="R",
+                   help=f"timed solves per planner and problem; solve time = median (default 3, "
+                        f"at most {MAX_REPEATS})")
     p.add_argument("--tolerance", type=float, default=None, metavar="REL",
                    help="allowed relative duration difference to the best planner "
                         "(default 0.005 at N >= 500, 0.005 * 500/N below)")

@@ -15,7 +15,14 @@ import math
 from typing import TYPE_CHECKING
 
 from torus_bench.cli.exits import EXIT_INFEASIBLE, EXIT_OK
-from torus_bench.cli.options import add_problem_options, check_grip, grip_kwargs, limit_spec
+from torus_bench.cli.options import (
+    add_problem_options,
+    check_grip,
+    gravity,
+    grip_kwargs,
+    limit_spec,
+    payload_kg,
+)
 from torus_bench.cli.output import print_json
 from torus_bench.errors import LimitError
 
@@ -42,9 +49,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                         gridpoints_help=f"grid points along the path (default: {DEFAULT_GRIDPOINTS} "
                                         "doubled until the duration converges to 0.25%; the "
                                         "check then refines the grid where a bound is exceeded)")
-    p.add_argument("--payload", required=True, type=float, metavar="KG",
+    p.add_argument("--payload", required=True, type=payload_kg, metavar="KG",
                    help="mass of the workpiece bar [kg]")
-    p.add_argument("--gravity", type=float, default=DEFAULT_GRAVITY, metavar="G",
+    p.add_argument("--gravity", type=gravity, default=DEFAULT_GRAVITY, metavar="G",
                    help=f"gravity [m/s^2] (default {DEFAULT_GRAVITY})")
     p.add_argument("--torque-limits", metavar="a,b,c", default=None,
                    help="override the motor limits [N m], one per motor in model order "

@@ -27,6 +27,7 @@ from torus_bench.planning.grip import DEFAULT_GRIP
 from torus_bench.planning.limits import LimitSpec, MotionLimits
 from torus_bench.planning.lp import LPSolver
 from torus_bench.planning.planners.base import PhaseProfile, get_planner, infeasible, maximum_velocity_curve
+from torus_bench.planning.prechecks import check_ends, check_problem
 from torus_bench.planning.problem import Bounds, PathDynamics, path_dynamics, with_tangents
 from torus_bench.planning.segments import SegmentRows, segment_rows
 from torus_bench.planning.trajectory import CHECK_TOL, Trajectory, build_trajectory, segment_times
@@ -81,6 +82,7 @@ def solve(system: System, path: WorkpiecePath, *, planner: str = "ra",
     themselves (increasing, from s_start to s_end; e.g. a refined grid), instead of
     `gridpoints` evenly spaced ones."""
     _check_gridpoints(gridpoints if grid is None else len(grid))
+    check_problem(system, gridpoints if grid is None else len(grid), force_limit, moment_limit)
     solver = solver or LPSolver()
     chosen = get_planner(planner, solver)
     chosen.lp = lp
@@ -93,6 +95,7 @@ def solve(system: System, path: WorkpiecePath, *, planner: str = "ra",
     pd, rows = drop_redundant_joint_rows(pd, rows, bounds, solver)
     t1 = time.perf_counter()
     _check_boundary_speeds(pd, rows, chosen.name, solver)
+    check_ends(pd, rows, chosen.name, solver)  # end poses no s'' can hold: infeasible at once
     if bounds.motion_limits(system.name).linear:
         pd, rows, profile = _refine_tangents(system, path, pd, bounds, chosen, elbow, solver)
     else:
@@ -246,6 +249,7 @@ def check_feasible(system: System, path: WorkpiecePath, *, planner: str = "ra",
     """The feasibility verdict only (for searches): raises InfeasibleError, like `solve`;
     with locate=False its s* is where the planner failed and no bounds are named (cheaper)."""
     _check_gridpoints(gridpoints)
+    check_problem(system, gridpoints, force_limit, moment_limit)
     solver = solver or LPSolver()
     bounds = Bounds.for_system(system, force_limit, moment_limit, limits, grip=grip, friction=friction,
                                pad_half_height=pad_half_height)
@@ -260,6 +264,7 @@ def check_feasible(system: System, path: WorkpiecePath, *, planner: str = "ra",
     chosen.lp = lp
     rows = segment_rows(pd)
     _check_boundary_speeds(pd, rows, chosen.name, solver)
+    check_ends(pd, rows, chosen.name, solver, locate)
     chosen.check_feasible(pd, rows)
 
 
