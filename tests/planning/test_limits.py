@@ -210,3 +210,20 @@ def test_default_limits_are_off_with_documented_no_load_guesses() -> None:
         d = load_default_limits(name)
         assert d.motor_model == "peak" and np.all(np.isinf(d.velocity)) and np.all(np.isinf(d.acceleration))
         assert np.all(np.isfinite(d.no_load_speed)) and d.no_load_speed.size == (6 if name == "pair" else 3)
+
+
+def test_ni_joins_a_velocity_limited_arc_like_ra() -> None:
+    """Case 1, left arm, |q'| <= 5 rad/s, N = 100: the forward curve meets the goal's curve
+    tangentially on a velocity-limited arc, where the compiled ni's join test once decided on
+    round-off (infeasible at s = 0.5455 while ra and toppra planned). Now it plans, as ra."""
+    from torus_bench.paths.files import load_path
+    from torus_bench.planning.limits import LimitSpec
+    from torus_bench.planning.solve import solve
+    from torus_bench.resources import repo_root
+
+    path = load_path(repo_root() / "validation" / "paths" / "case1.toml")
+    system = build_system("left", 2.0)
+    spec = LimitSpec(joint_velocity=5.0)
+    d = {p: solve(system, path, planner=p, gridpoints=100, limits=spec).duration
+         for p in ("ra", "ni", "toppra")}
+    assert d["ni"] == pytest.approx(d["ra"], rel=1e-6) and d["toppra"] == pytest.approx(d["ra"], rel=1e-6)

@@ -236,9 +236,18 @@ class IntegrationPlanner(Planner):
             poly.F, poly.g, poly.count, rows.delta, X_CAP, REL, MEET, ok_tol)
         kernels.count_lps(self.solver, n_lp + pd.n)
         if code == kernels.NI_NO_JOIN:
-            raise infeasible(pd, rows, i, self, self.solver,
-                             f"the maximum-acceleration curve cannot join the minimum-acceleration "
-                             f"curve to the goal at s = {pd.s[i]:.4f}")
+            # Where the forward and the goal's curve meet tangentially (a velocity-limited arc
+            # of the MVC), the join test decides on round-off: the kernel's and the LPs' u
+            # differ by ~1e-9 and one of them can fail the test the other passes (case 1, left
+            # arm, |q'| <= 5 rad/s, N = 100). The LP passes decide such a problem.
+            self.solver.stats.extra["ni kernel -> lp"] = self.solver.stats.extra.get(
+                "ni kernel -> lp", 0) + 1
+            engine = self.lp
+            self.lp = "proxsuite"
+            try:
+                return self.plan(pd, rows)
+            finally:
+                self.lp = engine
         if code == kernels.NI_STUCK:
             raise infeasible(pd, rows, i, self, self.solver,
                              f"the maximum-acceleration curve is stuck at s = {pd.s[i]:.4f}")
