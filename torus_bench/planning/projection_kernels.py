@@ -51,6 +51,38 @@ def _minor(M: np.ndarray, skip: int, k: int, rows: np.ndarray) -> float:
 
 
 @njit(cache=True)
+def _circuit(Py: np.ndarray, i: int, subset: np.ndarray, col: np.ndarray, M: np.ndarray,
+             scratch: np.ndarray, norms: np.ndarray, mu: np.ndarray) -> float:
+    """The circuit of the rows `subset` of Py[i] (columns divided by `col`): mu (the signed
+    k x k cofactors, normalised to sum |mu| = 1) written into `mu`; returns the largest |mu|
+    before normalising relative to Hadamard's bound, 0 when the subset is rank-deficient
+    (below DROP_TOL: dropped)."""
+    kp1 = subset.size
+    k = kp1 - 1
+    for a in range(kp1):
+        acc = 0.0
+        for c in range(k):
+            M[a, c] = Py[i, subset[a], c] / col[c]
+            acc += M[a, c] * M[a, c]
+        norms[a] = np.sqrt(acc)
+    big, had, e = 0.0, 0.0, 0.0
+    for a in range(kp1):
+        mu[a] = (-1.0 if a % 2 else 1.0) * _minor(M, a, k, scratch)
+        big = max(big, abs(mu[a]))
+        e += abs(mu[a])
+        prod = 1.0
+        for b in range(kp1):
+            if b != a:
+                prod *= norms[b]
+        had = max(had, prod)
+    if not big > DROP_TOL * had:
+        return 0.0
+    for a in range(kp1):
+        mu[a] /= e
+    return big / e
+
+
+@njit(cache=True)
 def circuit_strips(Pn: np.ndarray, p0n: np.ndarray, Py: np.ndarray, subsets: np.ndarray
                    ) -> tuple[np.ndarray, np.ndarray]:
     """H (n, 2 q, 2), h (n, 2 q): both sides of the strip |mu^T (Pu u + Px x + p0)| <= 1 of each
@@ -64,36 +96,17 @@ def circuit_strips(Pn: np.ndarray, p0n: np.ndarray, Py: np.ndarray, subsets: np.
     scratch = np.empty((max(k, 1), max(k, 1)))
     mu = np.empty(kp1)
     norms = np.empty(kp1)
+    ones = np.ones(max(k, 1))
     for i in range(n):
         for s in range(q):
-            for a in range(kp1):
-                row = subsets[s, a]
-                acc = 0.0
-                for c in range(k):
-                    M[a, c] = Py[i, row, c]
-                    acc += M[a, c] * M[a, c]
-                norms[a] = np.sqrt(acc)
-            big = 0.0
-            had = 0.0
-            for a in range(kp1):
-                mu[a] = (-1.0 if a % 2 else 1.0) * _minor(M, a, k, scratch)
-                big = max(big, abs(mu[a]))
-                prod = 1.0
-                for b in range(kp1):
-                    if b != a:
-                        prod *= norms[b]
-                had = max(had, prod)
-            if not big > DROP_TOL * had:
+            if _circuit(Py, i, subsets[s], ones, M, scratch, norms, mu) == 0.0:
                 continue
-            e = 0.0
-            for a in range(kp1):
-                e += abs(mu[a])
             cu = 0.0
             cx = 0.0
             d = 0.0
             for a in range(kp1):
                 row = subsets[s, a]
-                w = mu[a] / e
+                w = mu[a]
                 cu += w * Pn[i, row, 0]
                 cx += w * Pn[i, row, 1]
                 d += w * p0n[i, row]
@@ -227,34 +240,19 @@ def capacity_circuits(a0: np.ndarray, a1: np.ndarray, Py: np.ndarray, subsets: n
     scratch = np.empty((max(k, 1), max(k, 1)))
     mu = np.empty(kp1)
     norms = np.empty(kp1)
+    ones = np.ones(max(k, 1))
     for i in range(n):
         for s in range(q):
             ends[s] = np.inf
-            for a in range(kp1):
-                row = subsets[s, a]
-                acc = 0.0
-                for c in range(k):
-                    M[a, c] = Py[i, row, c]
-                    acc += M[a, c] * M[a, c]
-                norms[a] = np.sqrt(acc)
-            big, had, e = 0.0, 0.0, 0.0
-            for a in range(kp1):
-                mu[a] = (-1.0 if a % 2 else 1.0) * _minor(M, a, k, scratch)
-                big = max(big, abs(mu[a]))
-                e += abs(mu[a])
-                prod = 1.0
-                for b in range(kp1):
-                    if b != a:
-                        prod *= norms[b]
-                had = max(had, prod)
-            if not big > DROP_TOL * had:
+            big = _circuit(Py, i, subsets[s], ones, M, scratch, norms, mu)
+            if big == 0.0:
                 continue
             for a in range(kp1):
                 support[s, a] = abs(mu[a]) > DROP_TOL * big
             c0, c1 = 0.0, 0.0
             for a in range(kp1):
-                c0 += mu[a] / e * a0[i, subsets[s, a]]
-                c1 += mu[a] / e * a1[i, subsets[s, a]]
+                c0 += mu[a] * a0[i, subsets[s, a]]
+                c1 += mu[a] * a1[i, subsets[s, a]]
             if abs(c1) < 1e-300:  # a constant strip: holds or not whatever m is
                 if abs(c0) > 1.0 + 1e-12:
                     upper[i], lower[i] = -np.inf, np.inf
@@ -297,6 +295,7 @@ def minimax_circuits(c: np.ndarray, Py: np.ndarray, subsets: np.ndarray
     M = np.empty((kp1, max(k, 1)))
     scratch = np.empty((max(k, 1), max(k, 1)))
     mus = np.zeros((q, kp1))  # signed, normalised mu of each subset (0: dropped)
+    mu = np.empty(kp1)
     vals = np.full(q, -1.0)
     norms = np.empty(kp1)
     col = np.empty(max(k, 1))
@@ -313,27 +312,12 @@ def minimax_circuits(c: np.ndarray, Py: np.ndarray, subsets: np.ndarray
         best = -1.0
         for s in range(q):
             vals[s] = -1.0
-            for a in range(kp1):
-                acc = 0.0
-                for cc in range(k):
-                    M[a, cc] = Py[i, subsets[s, a], cc] / col[cc]
-                    acc += M[a, cc] * M[a, cc]
-                norms[a] = np.sqrt(acc)
-            big, had, e = 0.0, 0.0, 0.0
-            for a in range(kp1):
-                mus[s, a] = (-1.0 if a % 2 else 1.0) * _minor(M, a, k, scratch)
-                big = max(big, abs(mus[s, a]))
-                e += abs(mus[s, a])
-                prod = 1.0
-                for b in range(kp1):
-                    if b != a:
-                        prod *= norms[b]
-                had = max(had, prod)
-            if not big > DROP_TOL * had:
+            big = _circuit(Py, i, subsets[s], col, M, scratch, norms, mu)
+            if big == 0.0:
                 continue
             v = 0.0
             for a in range(kp1):
-                mus[s, a] = mus[s, a] / e if abs(mus[s, a]) > DROP_TOL * big else 0.0
+                mus[s, a] = mu[a] if abs(mu[a]) > DROP_TOL * big else 0.0
                 v += mus[s, a] * c[i, subsets[s, a]]
             if v < 0:
                 for a in range(kp1):
