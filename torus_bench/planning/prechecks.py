@@ -90,7 +90,7 @@ def check_problem(system: System, gridpoints: int, force_limit: float | None = N
 def end_ratios(pd: PathDynamics, rows: SegmentRows, solver: LPSolver) -> tuple[np.ndarray, np.ndarray]:
     """min over (s'', y) of max |row| / bound at the first and last grid point with s'^2 at the
     boundary values: (ratios (2,), the minimising z = (u, x, y) per end (2, 2 + k))."""
-    from torus_bench.planning.planners.base import circuit_ratios, minimax_ratios
+    from torus_bench.planning.planners.base import minimax_by_circuits
 
     idx = np.array([0, pd.n - 1])
     Cp, up = rows.Cp[idx], rows.up[idx]
@@ -98,14 +98,12 @@ def end_ratios(pd: PathDynamics, rows: SegmentRows, solver: LPSolver) -> tuple[n
     const = Cp[:, :, 1] * x[:, None] + (1.0 - up)  # row value at u = 0, y = 0
     # (u, x) -> (0, 0) fixed; the free columns are (u, y)
     free = np.concatenate([np.zeros(Cp.shape[:2] + (2,)), Cp[:, :, :1], Cp[:, :, 2:]], axis=2)
-    with np.errstate(all="ignore"):
-        ratios = circuit_ratios(free, 1.0 - const)
+    # exact from the circuits of the free columns (compiled); LPs only where they leave it open
     try:
-        t, w = minimax_ratios(free, 1.0 - const, np.zeros((2, 2)), solver)
-    except RuntimeError:  # badly scaled beyond the LPs: no verdict here, the planners decide
+        with np.errstate(all="ignore"):
+            ratios, w = minimax_by_circuits(free, 1.0 - const, np.zeros((2, 2)), solver)
+    except (RuntimeError, np.linalg.LinAlgError):  # badly scaled: no verdict here, planners decide
         return np.zeros(2), np.zeros((2, free.shape[2] - 1))
-    if ratios is None or not np.all(np.isfinite(ratios)):
-        ratios = t
     z = np.concatenate([w[:, :1], x[:, None], w[:, 1:]], axis=1)
     return ratios, z
 

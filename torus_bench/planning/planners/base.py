@@ -164,7 +164,7 @@ def _minimax_rec(c: np.ndarray, Py: np.ndarray, depth: int = 0) -> tuple[np.ndar
     t, y, ok, tight, target = pk.minimax_circuits(np.ascontiguousarray(c), np.ascontiguousarray(Py),
                                                   subsets)
     for i in np.flatnonzero(~ok):
-        if depth >= 3:
+        if depth >= 3 or not tight[i].any():  # no circuit (Py without rank): the LP decides
             t[i] = np.inf
             continue
         # y = y_t + N w: the tight rows hold at +-t; minimise the other rows over w
