@@ -24,3 +24,22 @@ def test_unknown_command_lists_the_choices(capsys: pytest.CaptureFixture[str]) -
     assert exc.value.code == 1
     err = capsys.readouterr().err
     assert "invalid choice: 'valdate'" in err and "validate" in err
+
+
+def test_a_closed_pipe_is_not_a_traceback(monkeypatch, capsys) -> None:
+    """`torus-bench ... | head -1`: the reader goes away while the command prints; it stops
+    quietly with 128 + SIGPIPE (141), no traceback, like Unix tools."""
+    import sys
+
+    from torus_bench.cli.main import main
+
+    class ClosedPipe:
+        def write(self, text: str) -> int:
+            raise BrokenPipeError(32, "Broken pipe")
+
+        def flush(self) -> None:
+            raise BrokenPipeError(32, "Broken pipe")
+
+    monkeypatch.setattr(sys, "stdout", ClosedPipe())
+    assert main(["paths"]) == 141
+    assert capsys.readouterr().err == ""

@@ -1,7 +1,7 @@
 """The CLI's progress display on stderr, the one implementation of torus_bench.progress.Progress.
 
-With a known total: a bar, redrawn in place on a terminal, one line per step elsewhere (logs,
-CI). Without a total: the message as one line.
+With a known total: a bar, redrawn in place on a terminal, a line per 5% elsewhere (logs, CI).
+Without a total: the message as one line.
 """
 
 from __future__ import annotations
@@ -19,6 +19,7 @@ class ProgressBar:
         self.prefix = prefix
         self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
         self.t0 = time.perf_counter()
+        self._last_step = -1
 
     def __call__(self, done: int, total: int | None, message: str) -> None:
         if total is None:
@@ -32,7 +33,11 @@ class ProgressBar:
         text = f"{self.prefix} [{bar}] {done}/{total} {elapsed:5.0f} s  {message}"
         if self.tty:
             self.stream.write("\r\x1b[K" + text + ("\n" if done >= total else ""))
-        else:
+        else:  # logs: a line per 5% (and the last), not one per step of a long run
+            step = int(20 * min(frac, 1.0))
+            if step == self._last_step and done < total:
+                return
+            self._last_step = step
             self.stream.write(text + "\n")
         self.stream.flush()
 
