@@ -322,7 +322,7 @@ def plan(system: System, path: WorkpiecePath, *, planner: str = "ra",
     while True:
         t2 = time.perf_counter()
         traj = _checked(system, path, sol, fine, solver, elbow)
-        ratios = traj.bound_ratios()
+        ratios = traj.ratios  # bound_ratios() at build time
         worst = float(np.max(ratios)) if ratios.size else 0.0
         rounds.append({"gridpoints": int(sol.profile.s.size), "duration": sol.duration,
                        "max_ratio": worst, "check_s": time.perf_counter() - t2})

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -437,14 +438,7 @@ def max_payload(system: str | System, path: WorkpiecePath, force_limit: float | 
                          progress=progress, static=static, family=family, limits=limits,
                          grip=grip, friction=friction, pad_half_height=pad_half_height)
         lo, hi = _bracket(search, static, tol_kg)
-        while hi - lo > tol_kg * (1 + 1e-9):
-            mid = _grid_round(0.5 * (lo + hi), tol_kg)
-            if mid <= lo or mid >= hi:
-                mid = 0.5 * (lo + hi)
-            if search.feasible(mid):
-                lo = mid
-            else:
-                hi = mid
+        lo, hi = _bisect(lo, hi, tol_kg, search.feasible)
         # The grid verdicts decided the search; the answer is a CHECKED plan: the motion at the
         # maximum is planned and checked on the fine grid (refined where a bound is exceeded
         # between grid points, planning.solve.plan). Where that fails (exactly at the threshold
@@ -494,16 +488,30 @@ def _checked_maximum(sysm: System, path: WorkpiecePath, search: _Search, lo: flo
             raise search.errors[lo]
         hi, lo = lo, _grid_round(max(lo - step, 0.0), tol)
         traj, step = checked(lo), 2.0 * step
-    while hi - lo > tol * (1 + 1e-9):  # bisect the checked verdicts
+    best = {lo: traj}
+
+    def passes(m: float) -> bool:  # the checked verdict, keeping each passing plan
+        found = checked(m)
+        if found is not None:
+            best[m] = found
+        return found is not None
+
+    lo, hi = _bisect(lo, hi, tol, passes)
+    return best[lo], lo, hi
+
+
+def _bisect(lo: float, hi: float, tol: float, feasible: Callable[[float], bool]
+            ) -> tuple[float, float]:
+    """Bisect a feasible lo and an infeasible hi to within tol (midpoints on tol's grid)."""
+    while hi - lo > tol * (1 + 1e-9):
         mid = _grid_round(0.5 * (lo + hi), tol)
         if mid <= lo or mid >= hi:
             mid = 0.5 * (lo + hi)
-        found = checked(mid)
-        if found is not None:
-            traj, lo = found, mid
+        if feasible(mid):
+            lo = mid
         else:
             hi = mid
-    return traj, lo, hi
+    return lo, hi
 
 
 def _bracket(search: _Search, static: StaticCapacity, tol: float) -> tuple[float, float]:
