@@ -89,6 +89,43 @@ def chain_terms(system: System, q: np.ndarray, v: np.ndarray) -> ChainTerms:
     return ChainTerms(M, h, J[0:3:2], acc[0:3:2])
 
 
+def _pool(system: System):
+    """Pinocchio's ModelPool for batched calls, rebuilt when the payload changed (the pool holds
+    copies of the model; set_payload edits the system's own)."""
+    import pinocchio as pin
+
+    cached = getattr(system, "_pin_pool", None)
+    if cached is None or cached[0] != system.payload:
+        cached = (system.payload, pin.ModelPool(system.pin_model, 1))
+        system._pin_pool = cached  # type: ignore[attr-defined]
+    return cached[1]
+
+
+def rnea_batch(system: System, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+    """Inverse dynamics M a + C v + g at n samples (rows of q, v, a: (n, nv)) in one call of
+    Pinocchio's rneaInParallel (one thread: sweeps run processes side by side); (n, nv)."""
+    import pinocchio as pin
+
+    out = pin.rneaInParallel(1, _pool(system), np.asfortranarray(q.T), np.asfortranarray(v.T),
+                             np.asfortranarray(a.T))
+    return np.ascontiguousarray(out.T)
+
+
+def loop_jacobians(system: System, q: np.ndarray) -> np.ndarray:
+    """d(loop_residual)/dq at n samples (n, 2, nv): batched forward kinematics of the revolute
+    tree (model/frames.py), Pinocchio's per-sample frame Jacobians for other joint types."""
+    from torus_bench.model.frames import RevoluteTree, frame_points_and_jacobians
+
+    ids = tuple(frame_id(system, s) for s in LOOP_SITES)
+    try:
+        tree = getattr(system, "_revolute_tree", None) or RevoluteTree.of(system.pin_model)
+    except NotImplementedError:
+        return np.stack([loop_jacobian(system, qj) for qj in q])
+    system._revolute_tree = tree  # type: ignore[attr-defined]
+    _, jac = frame_points_and_jacobians(system.pin_model, tree, q, ids)
+    return (jac[:, 0] - jac[:, 1])[:, PLANAR_LINEAR, :]
+
+
 def loop_residual(system: System, q: np.ndarray) -> np.ndarray:
     """Bar right end minus right wrist point, (x, z) [m]; zero when the loop is closed."""
     import pinocchio as pin

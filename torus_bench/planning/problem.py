@@ -18,8 +18,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from torus_bench.errors import LimitError
-from torus_bench.model.dynamics import bar_grip_wrenches, frame_id
-from torus_bench.model.system import BAR_BODY, LOOP_SITES, System
+from torus_bench.model.dynamics import bar_grip_wrenches, loop_jacobians, rnea_batch
+from torus_bench.model.system import BAR_BODY, System
 from torus_bench.paths.path import WorkpiecePath, arm_joints
 from torus_bench.planning.grip import DEFAULT_GRIP, GripModel
 from torus_bench.planning.limits import (
@@ -180,31 +180,56 @@ def _joint_samples(system: System, path: WorkpiecePath, s: np.ndarray,
 
 def _rnea_terms(system: System, q: np.ndarray, q_s: np.ndarray, q_ss: np.ndarray
                 ) -> tuple[np.ndarray, np.ndarray]:
-    """rhs columns (a, b, c) per sample, and A = [B, J^T]; one Python loop over samples."""
-    import pinocchio as pin
-
-    model, data = system.pin_model, system.pin_data
+    """rhs columns (a, b, c) per sample, and A = [B, J^T]: three batched Pinocchio calls
+    (c = g, a = M q_s = rnea(q, 0, q_s) - g, b = rnea(q, q_s, q_ss) - g) and, for the pair,
+    the loop Jacobians of all samples at once."""
     n, nv = q.shape
-    zero = np.zeros(nv)
+    zero = np.zeros_like(q)
+    g = rnea_batch(system, q, zero, zero)
     rhs = np.empty((n, nv, 3))
+    rhs[:, :, 2] = g
+    rhs[:, :, 0] = rnea_batch(system, q, zero, q_s) - g
+    rhs[:, :, 1] = rnea_batch(system, q, q_s, q_ss) - g
     pair = system.name == "pair"
     A = np.empty((n, nv, system.n_actuators + (2 if pair else 0)))
     A[:, :, : system.n_actuators] = system.B
     if pair:
-        ids = tuple(frame_id(system, name) for name in LOOP_SITES)
-        rf = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-    rnea, grav = pin.rnea, pin.computeGeneralizedGravity
-    for j in range(n):
-        qj = q[j]
-        g = grav(model, data, qj)
-        rhs[j, :, 2] = g
-        rhs[j, :, 0] = rnea(model, data, qj, zero, q_s[j]) - g
-        rhs[j, :, 1] = rnea(model, data, qj, q_s[j], q_ss[j]) - g
-        if pair:
-            pin.computeJointJacobians(model, data, qj)
-            Jl = pin.getFrameJacobian(model, data, ids[0], rf) - pin.getFrameJacobian(model, data, ids[1], rf)
-            A[j, :, system.n_actuators:] = Jl[0:3:2].T
+        A[:, :, system.n_actuators:] = np.transpose(loop_jacobians(system, q), (0, 2, 1))
     return rhs, A
+
+
+RANK_TOL = 1e-9  # A = [B, J^T] loses rank where sigma_min < RANK_TOL sigma_max
+
+
+def _solutions(A: np.ndarray, rhs: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Minimum-norm solutions W = A^+ rhs (n, nw, 3) and an orthonormal null-space basis N
+    (n, nw, nw - nv) of A (n, nv, nw), full row rank (else LimitError). A constant A (an arm:
+    A = B) is decomposed once; otherwise by batched QR, A^T = Q R: A^+ = Q1 R1^-T, N = Q2
+    (a fraction of a batched SVD's cost). sigma_min / sigma_max of R1 lies within a factor nv
+    of 1 / (|R1|_F |R1^-1|_F): samples below RANK_TOL by that estimate get the exact SVD."""
+    n, nv, nw = A.shape
+    if nw < nv:
+        raise LimitError(f"{nw} actuation columns cannot produce {nv} joint accelerations")
+    if np.array_equal(A, np.broadcast_to(A[0], A.shape)):
+        U, S, Vt = np.linalg.svd(A[0])
+        if S[-1] < RANK_TOL * S[0]:
+            raise LimitError("the actuation matrix loses rank (a joint without a motor)")
+        pinv = Vt[:nv].T @ (U.T / S[:, None])
+        return pinv @ rhs, np.broadcast_to(Vt[nv:].T, (n, nw, nw - nv)).copy()
+    Q, R = np.linalg.qr(np.transpose(A, (0, 2, 1)), mode="complete")
+    R1 = R[:, :nv, :]
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        inv = np.linalg.inv(R1)
+        est = 1.0 / (np.linalg.norm(R1, axis=(1, 2)) * np.linalg.norm(inv, axis=(1, 2)))
+    suspect = ~(est >= RANK_TOL)
+    if suspect.any():
+        S = np.linalg.svd(A[suspect], compute_uv=False)
+        ratio = S[:, -1] / S[:, 0]
+        if np.any(~(ratio >= RANK_TOL)):
+            j = int(np.flatnonzero(suspect)[np.argmin(np.nan_to_num(ratio, nan=-1.0))])
+            raise LimitError(f"actuation loses rank at s = {s[j]:.4g} (loop Jacobian singular)")
+    W = Q[:, :, :nv] @ (np.transpose(inv, (0, 2, 1)) @ rhs)  # matmul: einsum is 10x slower here
+    return W, Q[:, :, nv:]
 
 
 def path_dynamics(system: System, path: WorkpiecePath, s: np.ndarray, bounds: Bounds,
@@ -217,16 +242,9 @@ def path_dynamics(system: System, path: WorkpiecePath, s: np.ndarray, bounds: Bo
     X, X_s, X_ss = path.evaluate(s)
     q, q_s, q_ss, arm_q = _joint_samples(system, path, s, elbow)
     rhs, A = _rnea_terms(system, q, q_s, q_ss)
-    # Particular solution and null space of A per sample (batched SVD).
-    U, S, Vt = np.linalg.svd(A)
+    W, N = _solutions(A, rhs, s)
     nv, nw = A.shape[1], A.shape[2]
-    rank = min(nv, nw)
-    if np.any(S[:, -1] < 1e-9 * S[:, 0]):
-        j = int(np.argmin(S[:, -1] / S[:, 0]))
-        raise LimitError(f"actuation loses rank at s = {s[j]:.4g} (loop Jacobian singular)")
-    pinv = np.einsum("nji,nj,nkj->nik", Vt[:, :rank], 1.0 / S, U[:, :, :rank])  # (n, nw, nv)
-    W = np.einsum("nwv,nvc->nwc", pinv, rhs)  # columns: u, x, constant
-    N = np.transpose(Vt[:, rank:], (0, 2, 1))  # (n, nw, k)
+    rank = nv
     k = nw - rank
     coef = np.concatenate([W[:, :, :2], N], axis=2)  # (n, nw, 2 + k): w = coef z + W[..., 2]
     w0 = W[:, :, 2]
