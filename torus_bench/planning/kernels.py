@@ -23,18 +23,23 @@ rest LP does.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from numba import njit
 
 from torus_bench.planning.lp import LPSolver
 from torus_bench.planning.problem import PathDynamics
-from torus_bench.planning.projection import Polygons, polygons
+from torus_bench.planning.projection import polygons
 
 BOX = 1e8  # half-width of the starting box in u (toppra's seidel bounds u there too)
 CLIP_TOL = 1e-12  # a vertex within this (relative) of a line counts as inside
 FEAS = 1e-7  # the ProxSuite engine's feasibility tolerance (LPSolver.feas_tol), row units
 RELAX = 1e-9  # every row relaxed by this (row units; x targets by RELAX (1 + |x|))
 CONST = 1e-14  # a row with |coefficient of u| below this is a constant in 1-D problems
+# A row whose line stays this far (relative) outside its polygon at every vertex is left out:
+# far above RELAX and FEAS, so that no relaxation the kernels use can make it bind.
+PRUNE_TOL = 1e-6
 
 # Verdict codes of the passes (0: success); the planner turns them into InfeasibleError.
 OK = 0
@@ -48,12 +53,31 @@ NI_NO_SWITCH = 3  # no switching point found
 SW_JOIN, SW_TANGENT, SW_LADDER = 0, 1, 2  # kinds of switching points
 
 
-def kernel_polygons(pd: PathDynamics) -> Polygons:
-    """The (u, x) polygons as the kernels take them: contiguous float64 F, g and int64 count."""
+@dataclass(frozen=True)
+class KernelPolygons:
+    """The (u, x) polygons as the kernels take them (contiguous float64 F, g, int64 count), rows
+    that stay PRUNE_TOL away from the polygon dropped, and each polygon's bounding box
+    box[j] = (u_lo, u_hi, x_hi) with every row relaxed by RELAX (x_hi = -1: empty; x_hi is the
+    maximum velocity curve)."""
+
+    s: np.ndarray
+    F: np.ndarray
+    g: np.ndarray
+    count: np.ndarray
+    box: np.ndarray
+
+    @property
+    def mvc(self) -> np.ndarray:
+        return self.box[:, 2].copy()
+
+
+def kernel_polygons(pd: PathDynamics, x_cap: float) -> KernelPolygons:
+    """The polygons of `pd` (projection.polygons) prepared for the kernels."""
     poly = polygons(pd)
-    return Polygons(poly.s, np.ascontiguousarray(poly.F, dtype=np.float64),
-                    np.ascontiguousarray(poly.g, dtype=np.float64),
-                    np.ascontiguousarray(poly.count, dtype=np.int64))
+    F, g, count, box = prepare(np.ascontiguousarray(poly.F, dtype=np.float64),
+                               np.ascontiguousarray(poly.g, dtype=np.float64),
+                               np.ascontiguousarray(poly.count, dtype=np.int64), x_cap)
+    return KernelPolygons(poly.s, F, g, count, box)
 
 
 def count_lps(solver: LPSolver, n: int) -> None:
@@ -165,32 +189,37 @@ def max_dot(V: np.ndarray, n: int, cu: float, cx: float) -> tuple[float, float, 
 
 
 @njit(cache=True)
-def _segment_polygon(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, d: np.ndarray, i: int,
-                     relax: float, x_cap: float, V: np.ndarray, W: np.ndarray) -> int:
-    """V[:n] = S_i (every row relaxed by `relax`), in two passes (see _tight_box)."""
-    n = _box(V, x_cap)
+def _segment_polygon(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, box: np.ndarray, d: np.ndarray,
+                     i: int, relax: float, x_cap: float, V: np.ndarray, W: np.ndarray) -> int:
+    """V[:n] = S_i (every row relaxed by `relax`), clipped from a box just around the u-ranges
+    of both polygons (S_i lies in both; see _tight_box for why not from the big box)."""
+    if box[i, 2] < 0.0 or box[i + 1, 2] < 0.0:
+        return 0
+    u_lo = max(box[i, 0], box[i + 1, 0])
+    u_hi = min(box[i, 1], box[i + 1, 1])
+    if u_lo > u_hi:  # disjoint: the rows below decide (within their relaxation)
+        u_lo, u_hi = u_hi, u_lo
+    pad = 0.1 * (u_hi - u_lo) + 1.0
+    n = _box(V, x_cap, max(u_lo - pad, -BOX), min(u_hi + pad, BOX))
     two_d = 2.0 * d[i]
-    for rep in range(2):
-        for j in range(cnt[i]):
-            n = _clip_into(V, n, W, F[i, j, 0], F[i, j, 1], g[i, j] + relax)
-            if n == 0:
-                return 0
-        for j in range(cnt[i + 1]):
-            a0, a1 = F[i + 1, j, 0], F[i + 1, j, 1]
-            n = _clip_into(V, n, W, a0 + two_d * a1, a1, g[i + 1, j] + relax)
-            if n == 0:
-                return 0
-        if rep == 0:
-            n = _tight_box(V, n, x_cap)
+    for j in range(cnt[i]):
+        n = _clip_into(V, n, W, F[i, j, 0], F[i, j, 1], g[i, j] + relax)
+        if n == 0:
+            return 0
+    for j in range(cnt[i + 1]):
+        a0, a1 = F[i + 1, j, 0], F[i + 1, j, 1]
+        n = _clip_into(V, n, W, a0 + two_d * a1, a1, g[i + 1, j] + relax)
+        if n == 0:
+            return 0
     return n
 
 
 @njit(cache=True)
-def _target_polygon(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, d: np.ndarray, i: int,
+def _target_polygon(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, box: np.ndarray, d: np.ndarray, i: int,
                     t_lo: float, t_hi: float, x_cap: float, V: np.ndarray, W: np.ndarray) -> int:
     """V[:n] = S_i with t_lo <= x + 2 d_i u <= t_hi, rows relaxed by RELAX (t_lo = -inf,
     t_hi = inf: no target)."""
-    n = _segment_polygon(F, g, cnt, d, i, RELAX, x_cap, V, W)
+    n = _segment_polygon(F, g, cnt, box, d, i, RELAX, x_cap, V, W)
     if n > 0 and t_hi < np.inf:
         n = _clip_into(V, n, W, 2.0 * d[i], 1.0, t_hi + RELAX * (1.0 + abs(t_hi)))
     if n > 0 and t_lo > -np.inf:
@@ -260,30 +289,58 @@ def _segment_ok(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, d: np.ndarray, i:
 # --- maximum velocity curve -------------------------------------------------------------------
 
 @njit(cache=True)
-def mvc(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, x_cap: float) -> np.ndarray:
-    """max x over Poly_j with 0 <= x <= x_cap at every grid point; -1 where empty."""
-    n = F.shape[0]
+def prepare(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, x_cap: float
+            ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Each polygon (rows relaxed by RELAX, 0 <= x <= x_cap) clipped once: its bounding box
+    (u_lo, u_hi, x_hi; x_hi = -1 where empty: the maximum velocity curve) and its rows without
+    those that stay PRUNE_TOL outside it (an empty polygon keeps all). (box, F, g, count)."""
+    n, r, _ = F.shape
     V, W = _scratch(F)
-    out = np.empty(n)
+    box = np.empty((n, 3))
+    F2 = np.zeros_like(F)
+    g2 = np.ones_like(g)
+    cnt2 = np.zeros(n, dtype=np.int64)
     for j in range(n):
         m = _box(V, x_cap)
         for rep in range(2):
-            for r in range(cnt[j]):
-                m = _clip_into(V, m, W, F[j, r, 0], F[j, r, 1], g[j, r] + RELAX)
+            for k in range(cnt[j]):
+                m = _clip_into(V, m, W, F[j, k, 0], F[j, k, 1], g[j, k] + RELAX)
                 if m == 0:
                     break
             if m == 0:
                 break
             if rep == 0:
                 m = _tight_box(V, m, x_cap)
-        out[j] = max(max_dot(V, m, 0.0, 1.0)[0], 0.0) if m > 0 else -1.0
-    return out
+        if m == 0:
+            box[j, 0], box[j, 1], box[j, 2] = 0.0, 0.0, -1.0
+            F2[j, : cnt[j]] = F[j, : cnt[j]]
+            g2[j, : cnt[j]] = g[j, : cnt[j]]
+            cnt2[j] = cnt[j]
+            continue
+        u_lo, u_hi, x_hi = np.inf, -np.inf, 0.0
+        for v in range(m):
+            u_lo = min(u_lo, V[v, 0])
+            u_hi = max(u_hi, V[v, 0])
+            x_hi = max(x_hi, V[v, 1])
+        box[j, 0], box[j, 1], box[j, 2] = u_lo, u_hi, x_hi
+        c = 0
+        for k in range(cnt[j]):
+            a0, a1, b = F[j, k, 0], F[j, k, 1], g[j, k] + RELAX
+            worst, scale = -np.inf, 1.0 + abs(b)
+            for v in range(m):
+                worst = max(worst, a0 * V[v, 0] + a1 * V[v, 1] - b)
+                scale = max(scale, 1.0 + abs(b) + abs(a0 * V[v, 0]) + abs(a1 * V[v, 1]))
+            if worst >= -PRUNE_TOL * scale:
+                F2[j, c, 0], F2[j, c, 1], g2[j, c] = a0, a1, g[j, k]
+                c += 1
+        cnt2[j] = c
+    return F2, g2, cnt2, box
 
 
 # --- ra: reachability analysis ----------------------------------------------------------------
 
 @njit(cache=True)
-def ra_backward(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, d: np.ndarray, x_cap: float,
+def ra_backward(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, box: np.ndarray, d: np.ndarray, x_cap: float,
                 shrink: float, near_zero: float, x_start: float = 0.0, x_end: float = 0.0
                 ) -> tuple[np.ndarray, np.ndarray, int, int]:
     """Controllable sets K_i = [lo_i, hi_i] of the goal x = x_end: (lo, hi, code, index),
@@ -296,7 +353,7 @@ def ra_backward(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, d: np.ndarray, x_
     hi[n_seg] = x_end
     V, W = _scratch(F)
     for i in range(n_seg - 1, -1, -1):
-        n = _target_polygon(F, g, cnt, d, i, lo[i + 1], hi[i + 1], x_cap, V, W)
+        n = _target_polygon(F, g, cnt, box, d, i, lo[i + 1], hi[i + 1], x_cap, V, W)
         if n == 0:
             return lo, hi, RA_NO_STATE, i
         x_hi = max(max_dot(V, n, 0.0, 1.0)[0], 0.0)
@@ -339,25 +396,25 @@ def ra_forward(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, d: np.ndarray, lo:
 # --- ni: numerical integration with switching points ------------------------------------------
 
 @njit(cache=True)
-def _back_step(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, d: np.ndarray, i: int,
+def _back_step(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, box: np.ndarray, d: np.ndarray, i: int,
                x_next: float, x_cap: float, V: np.ndarray, W: np.ndarray) -> float:
     """The largest x_i from which x_i+1 = x_next is reached on segment i (nan: none)."""
-    n = _target_polygon(F, g, cnt, d, i, x_next, x_next, x_cap, V, W)
+    n = _target_polygon(F, g, cnt, box, d, i, x_next, x_next, x_cap, V, W)
     if n == 0:
         return np.nan
     return max(max_dot(V, n, 0.0, 1.0)[0], 0.0)
 
 
 @njit(cache=True)
-def _extreme(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, d: np.ndarray, i: int, cu: float,
+def _extreme(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, box: np.ndarray, d: np.ndarray, i: int, cu: float,
              cx: float, x_cap: float, V: np.ndarray, W: np.ndarray) -> tuple[float, float, float]:
     """max cu u + cx x over S_i: (value, u, x); -inf when empty."""
-    n = _target_polygon(F, g, cnt, d, i, -np.inf, np.inf, x_cap, V, W)
+    n = _target_polygon(F, g, cnt, box, d, i, -np.inf, np.inf, x_cap, V, W)
     return max_dot(V, n, cu, cx)
 
 
 @njit(cache=True)
-def ni_candidates(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, d: np.ndarray, x_cap: float,
+def ni_candidates(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, box: np.ndarray, d: np.ndarray, x_cap: float,
                   rel: float) -> tuple[np.ndarray, np.ndarray]:
     """Switching-point candidates (cand, dead), as IntegrationPlanner._candidates."""
     n_seg = d.size
@@ -365,9 +422,9 @@ def ni_candidates(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, d: np.ndarray, 
     top = np.empty(n_seg)
     reach = np.empty(n_seg)
     for j in range(n_seg):
-        val, _, xt = _extreme(F, g, cnt, d, j, 0.0, 1.0, x_cap, V, W)
+        val, _, xt = _extreme(F, g, cnt, box, d, j, 0.0, 1.0, x_cap, V, W)
         top[j] = xt if val > -np.inf else -np.inf
-        val, ur, xr = _extreme(F, g, cnt, d, j, 2.0 * d[j], 1.0, x_cap, V, W)
+        val, ur, xr = _extreme(F, g, cnt, box, d, j, 2.0 * d[j], 1.0, x_cap, V, W)
         reach[j] = xr + 2.0 * d[j] * ur if val > -np.inf else -np.inf
     cand = top.copy()
     for j in range(1, n_seg):
@@ -390,7 +447,7 @@ def ni_candidates(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, d: np.ndarray, 
 
 
 @njit(cache=True)
-def ni_plan(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, d: np.ndarray, x_cap: float,
+def ni_plan(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, box: np.ndarray, d: np.ndarray, x_cap: float,
             rel: float, meet: float, ok_tol: float
             ) -> tuple[np.ndarray, np.ndarray, int, int, np.ndarray, np.ndarray, np.ndarray, int, int]:
     """IntegrationPlanner.plan's passes: (x, back, code, index, sw_index, sw_kind, sw_x, n_sw,
@@ -405,7 +462,7 @@ def ni_plan(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, d: np.ndarray, x_cap:
     n_lp = 0
     for i in range(n_seg - 1, -1, -1):
         n_lp += 1
-        xi = _back_step(F, g, cnt, d, i, back[i + 1], x_cap, V, W)
+        xi = _back_step(F, g, cnt, box, d, i, back[i + 1], x_cap, V, W)
         if np.isnan(xi):
             break
         back[i] = xi
@@ -434,13 +491,13 @@ def ni_plan(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, d: np.ndarray, x_cap:
             x[i + 1] = x_next
             i += 1
             continue
-        low, _, _ = _extreme(F, g, cnt, d, i, 0.0, -1.0, x_cap, V, W)
+        low, _, _ = _extreme(F, g, cnt, box, d, i, 0.0, -1.0, x_cap, V, W)
         lowest = -low
         if low == -np.inf or x[i] < lowest * (1.0 - rel):
             return x, back, NI_STUCK, i, sw_i, sw_k, sw_x, n_sw, n_lp
         # ladder search for the switching point
         if not have_cand:
-            cands, dead = ni_candidates(F, g, cnt, d, x_cap, rel)
+            cands, dead = ni_candidates(F, g, cnt, box, d, x_cap, rel)
             have_cand = True
             n_lp += 3 * n_seg
         found = -1
@@ -453,7 +510,7 @@ def ni_plan(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, d: np.ndarray, x_cap:
             k = j - 1
             while k >= 0:
                 n_lp += 1
-                xk = _back_step(F, g, cnt, d, k, curve[k + 1], x_cap, V, W)
+                xk = _back_step(F, g, cnt, box, d, k, curve[k + 1], x_cap, V, W)
                 if np.isnan(xk):
                     break
                 if k < i and xk >= x[k] * (1.0 - meet) and _segment_ok(F, g, cnt, d, k, x[k],

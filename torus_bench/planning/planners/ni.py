@@ -228,12 +228,12 @@ class IntegrationPlanner(Planner):
                          f"no switching point found after s = {pd.s[i]:.4f}")
 
     def _plan_kernel(self, pd: PathDynamics, rows: SegmentRows) -> PhaseProfile:
-        poly = kernels.kernel_polygons(pd)
+        poly = kernels.kernel_polygons(pd, X_CAP)
         # the check that a segment joins two given states: rows directly for an arm, an LP
         # (feasibility tolerance) for the pair, as in _segment_ok
         ok_tol = 1e-9 if rows.k == 0 else self.solver.feas_tol
         x, back, code, i, sw_i, sw_k, sw_x, n_sw, n_lp = kernels.ni_plan(
-            poly.F, poly.g, poly.count, rows.delta, X_CAP, REL, MEET, ok_tol)
+            poly.F, poly.g, poly.count, poly.box, rows.delta, X_CAP, REL, MEET, ok_tol)
         kernels.count_lps(self.solver, n_lp + pd.n)
         if code == kernels.NI_NO_JOIN:
             # Where the forward and the goal's curve meet tangentially (a velocity-limited arc
@@ -263,6 +263,6 @@ class IntegrationPlanner(Planner):
                 switches.append({"s": float(pd.s[j]), "kind": f"switching point ({name})",
                                  "x": float(xj)})
         u = np.diff(x) / (2.0 * rows.delta)
-        mvc = kernels.mvc(poly.F, poly.g, poly.count, X_CAP)
+        mvc = poly.mvc
         return PhaseProfile(self.name, pd.s.copy(), x, u, mvc=mvc,
                        info={"switching_points": switches, "backward_curve": back})

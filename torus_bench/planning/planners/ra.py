@@ -17,7 +17,6 @@ from torus_bench.planning import kernels
 from torus_bench.planning.lp import INF
 from torus_bench.planning.planners.base import X_CAP, PhaseProfile, Planner, infeasible, static_ratios
 from torus_bench.planning.problem import PathDynamics
-from torus_bench.planning.projection import Polygons
 from torus_bench.planning.segments import SegmentRows
 
 # The computed sets are shrunk by this relative margin, so that a point of K_i, even with the
@@ -46,7 +45,7 @@ class ReachabilityPlanner(Planner):
         """The verdict alone: rest-to-rest is feasible iff rest at s_start is controllable,
         so the forward pass is not needed (half of the LPs)."""
         if self.lp == "kernel":
-            self._kernel_sets(pd, rows, kernels.kernel_polygons(pd))
+            self._kernel_sets(pd, rows, kernels.kernel_polygons(pd, X_CAP))
             return
         self.controllable_sets(pd, rows)
 
@@ -136,9 +135,9 @@ class ReachabilityPlanner(Planner):
         return PhaseProfile(self.name, pd.s.copy(), x, u,
                        info={"controllable_lo": lo, "controllable_hi": hi})
 
-    def _kernel_sets(self, pd: PathDynamics, rows: SegmentRows, poly: Polygons
+    def _kernel_sets(self, pd: PathDynamics, rows: SegmentRows, poly: kernels.KernelPolygons
                      ) -> tuple[np.ndarray, np.ndarray]:
-        lo, hi, code, i = kernels.ra_backward(poly.F, poly.g, poly.count, rows.delta, X_CAP,
+        lo, hi, code, i = kernels.ra_backward(poly.F, poly.g, poly.count, poly.box, rows.delta, X_CAP,
                                               SHRINK, NEAR_ZERO, pd.x_start, pd.x_end)
         kernels.count_lps(self.solver, rows.n_segments)
         if code == kernels.RA_NO_STATE:
@@ -155,14 +154,14 @@ class ReachabilityPlanner(Planner):
         return lo, hi
 
     def _plan_kernel(self, pd: PathDynamics, rows: SegmentRows) -> PhaseProfile:
-        poly = kernels.kernel_polygons(pd)
+        poly = kernels.kernel_polygons(pd, X_CAP)
         lo, hi = self._kernel_sets(pd, rows, poly)
         x, u, code, i = kernels.ra_forward(poly.F, poly.g, poly.count, rows.delta, lo, hi,
                                            pd.x_start, pd.x_end)
         if code != kernels.OK:
             raise infeasible(pd, rows, i, self, self.solver,
                              f"forward pass lost the controllable set at s = {pd.s[i]:.4f}")
-        mvc = kernels.mvc(poly.F, poly.g, poly.count, X_CAP)
+        mvc = poly.mvc
         kernels.count_lps(self.solver, rows.n_segments + pd.n)
         return PhaseProfile(self.name, pd.s.copy(), x, u, mvc=mvc,
                        info={"controllable_lo": lo, "controllable_hi": hi})
