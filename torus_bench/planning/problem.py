@@ -304,17 +304,19 @@ def _grip_maps(system: System, X: np.ndarray, X_s: np.ndarray, X_ss: np.ndarray,
     pair = system.name == "pair"
     k_psi = system.actuator_index("right_psi") if pair else -1
 
-    def grips(z: np.ndarray, with_offset: bool) -> np.ndarray:
-        u, x = z[0], z[1]
-        a_com = X_s[:, :2] * u + X_ss[:, :2] * x
-        alpha_dd = X_s[:, 2] * u + X_ss[:, 2] * x
-        w = coef @ z + (w0 if with_offset else 0.0)
-        right = np.stack([w[:, p], w[:, p + 1], w[:, k_psi]], axis=1) if pair else None
+    def grips(Z: np.ndarray, with_offset: bool) -> np.ndarray:
+        """Wrenches (n, b, 3 h) for b values of z at once (rows of Z (b, nz))."""
+        u, x = Z[:, 0], Z[:, 1]
+        a_com = X_s[:, None, :2] * u[None, :, None] + X_ss[:, None, :2] * x[None, :, None]
+        alpha_dd = X_s[:, None, 2] * u[None, :] + X_ss[:, None, 2] * x[None, :]
+        w = np.einsum("nwk,bk->nbw", coef, Z) + (w0[:, None, :] if with_offset else 0.0)
+        right = np.stack([w[..., p], w[..., p + 1], w[..., k_psi]], axis=-1) if pair else None
         g = system.gravity if with_offset else 0.0
-        out = bar_grip_wrenches(m, inertia, g, system.bar.length, X[:, 2], a_com, alpha_dd,
+        alpha = np.broadcast_to(X[:, None, 2], alpha_dd.shape)
+        out = bar_grip_wrenches(m, inertia, g, system.bar.length, alpha, a_com, alpha_dd,
                                 system.arms, right)
-        return np.concatenate([out[h] for h in system.arms], axis=1)
+        return np.concatenate([out[h] for h in system.arms], axis=-1)
 
-    g0 = grips(np.zeros(nz), True)
-    G = np.stack([grips(np.eye(nz)[j], False) for j in range(nz)], axis=2)
+    g0 = grips(np.zeros((1, nz)), True)[:, 0]
+    G = np.transpose(grips(np.eye(nz), False), (0, 2, 1))
     return G, g0
