@@ -6,7 +6,9 @@
 solve = path dynamics + segment rows + planner (`planning.solve`), median over `repeats`, the
 engines interleaved within each repeat (order rotated) so that a busy machine slows them alike.
 Systems: left, pair, pair with the case's grip-force limit (its force-limited payload). Ratios
-are to toppra's median on the same row. First the compile cost: the kernels' numba cache
+are to toppra's median on the same row ("vs toppra": solve / toppra's solve; "planner vs":
+planner part / toppra's planner part, which for the pair includes the projection both use).
+First the compile cost: the kernels' numba cache
 (torus_bench/planning/__pycache__/*kernels.*.nbi, *.nbc) is deleted and the first call of a fresh
 process timed, then the first call with the cache warm (--no-cold: skip).
 """
@@ -86,7 +88,7 @@ def main(argv: list[str] | None = None) -> int:
     n = args.gridpoints
     print(f"\ncase {case.name}, N = {n}, median of {args.repeats} (solve = dynamics + planner)")
     print(f"{'system':8s} {'planner':18s} {'solve [ms]':>11s} {'planner [ms]':>13s} "
-          f"{'vs toppra':>10s} {'duration [s]':>14s}")
+          f"{'vs toppra':>10s} {'planner vs':>11s} {'duration [s]':>14s}")
     for name, payload, force in systems:
         sysm = build_system(name.split("-")[0], payload)
         for planner, lp in engines:  # warm-up (imports, compile/load, QP objects)
@@ -101,12 +103,12 @@ def main(argv: list[str] | None = None) -> int:
                 durations[(planner, lp)] = sol.duration
         med = {e: (statistics.median(t for t, _ in v), statistics.median(p for _, p in v))
                for e, v in times.items()}
-        base = med[("toppra", "kernel")][0]
+        base, base_planner = med[("toppra", "kernel")]
         for e in engines:
             label = "toppra" if e[0] == "toppra" else f"{e[0]} ({e[1]})"
             solve_s, planner_s = med[e]
             print(f"{name:8s} {label:18s} {solve_s * 1e3:11.2f} {planner_s * 1e3:13.2f} "
-                  f"{solve_s / base:10.2f} {durations[e]:14.9f}")
+                  f"{solve_s / base:10.2f} {planner_s / base_planner:11.2f} {durations[e]:14.9f}")
     return 0
 
 
