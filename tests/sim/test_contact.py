@@ -97,6 +97,27 @@ def test_contact_model_loads_and_holds_still_without_warnings() -> None:
     assert not any(model.d.warning[i].number for i in range(int(mujoco.mjtWarning.mjNWARNING)))
 
 
+def test_contact_model_moves_the_bar_with_the_payload_mass() -> None:
+    """MuJoCo's mass matrix has the payload on the free bar's rows (diag m, m, m L^2/12). The bar
+    is a "simple" body whose rows come from dof_M0, fixed at compile time: without mj_setConst
+    the bar moved with the file's 4.54 kg while gravity pulled on the payload (found when the
+    first step's accelerations disagreed with the plan's by 2 m/s^2 at 6 kg)."""
+    import mujoco
+
+    from torus_bench.sim.contact import _Model
+
+    for payload in (2.0, 16.0):
+        model = _Model(payload, 0.5, 0.00025)
+        mujoco.mj_forward(model.m, model.d)
+        M = np.zeros((model.m.nv, model.m.nv))
+        mujoco.mj_fullM(model.m, model.d, M)
+        bar = M[np.ix_(model.bar_dof, model.bar_dof)]
+        expected = np.diag([payload, payload, payload * model.length**2 / 12.0])
+        np.testing.assert_allclose(bar, expected, rtol=1e-12, atol=1e-12)
+        mujoco.mj_forward(model.m, model.d)
+        assert model.d.qfrc_bias[model.bar_dof[1]] == pytest.approx(payload * 9.81, rel=1e-12)
+
+
 def test_validate_runs_the_contact_checks_and_their_control() -> None:
     """validate's hook: a cone case gets the contact replay's checks and the half-friction
     control; the verdict is what was measured (FAIL: the bar slips), the control slips."""

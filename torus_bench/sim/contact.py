@@ -205,6 +205,10 @@ class _Model:
             m.geom_friction[g] = [friction, 0.0, 0.0]
         self.m = m
         self.d = mujoco.MjData(m)
+        # The bar is a "simple" body (sliders and a hinge at its centre of mass): MuJoCo builds
+        # its rows of M from dof_M0, fixed when the model is compiled, not from body_mass. Without
+        # this the bar moved with the file's 4.54 kg while gravity pulled on the payload.
+        mujoco.mj_setConst(m, self.d)
         self.scratch = mujoco.MjData(m)
         self.length = length
         self.arm_qpos = np.array([m.jnt_qposadr[m.joint(j).id] for j in ARM_JOINTS])
