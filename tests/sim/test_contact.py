@@ -2,10 +2,10 @@
 (robots/mjcf/pair_contact, torus_bench.sim.contact), not welded.
 
 Measured and kept honest: the replay of a cone plan at its planned maximum payload does NOT
-hold the bar today (see docs/results.md, "Contact replay"): the time-optimal plan keeps the
-grip rows at their bounds (one pad's f_n at 0, the other at its squeeze and tipping limits),
-and MuJoCo's contacts lose the bar within ~0.1 s. That test is a strict xfail: it fails the
-suite the day it starts passing, so the note above gets updated.
+hold the bar today (see docs/results.md, "Contact replay"): the pads slide from the first
+steps, whatever MuJoCo's mu (up to 4 times the plan's), contact settings or a margin on the
+plan's grip rows, and the bar is lost. That test is a strict xfail: it fails the suite the
+day it starts passing, so the note above gets updated.
 """
 
 from __future__ import annotations
@@ -39,7 +39,8 @@ def test_contact_replay_is_deterministic(light_plan) -> None:
 
 def test_first_step_contact_forces_are_the_planned_squeeze(light_plan) -> None:
     """At t = 0 the pads' normal forces are the plan's f_n (the squeeze is in the feedforward):
-    the left pad within 1% of the plan's (measured: 199.6 N against 200.0 N at 16 kg)."""
+    the left pad within 1% of the plan's (measured at 6 kg: 200.0 N against 200.0 N; the right
+    pad 71.5 N against 70.3 N)."""
     r = contact_replay(light_plan)
     assert r.f_n[0, 0] == pytest.approx(r.f_n_ref[0, 0], rel=0.01, abs=1.0)
     assert np.all(r.f_n[0] > 0)
@@ -51,7 +52,7 @@ def test_half_friction_control_slips(light_plan) -> None:
     assert not (r.slip_max < SLIP_LIMIT_M)
 
 
-@pytest.mark.xfail(strict=True, reason="measured: the bar is lost within ~0.1 s at the planned "
+@pytest.mark.xfail(strict=True, reason="measured: the pads slide and the bar is lost at the planned "
                                        "maximum (docs/results.md, Contact replay)")
 def test_contact_replay_holds_the_bar_at_the_planned_maximum() -> None:
     from torus_bench.studies.payload import max_payload

@@ -17,7 +17,11 @@ mean in the welded model (a moment between forearm and hand; the hands are massl
 0.1 kg here: the PD carries their weight, about 1 N).
 
 The run starts at the plan's first pose, bar between the pads with zero penetration; the
-contacts take up their load within a few steps (the bar drops micrometres). Measured:
+contacts take up their load within a few steps (the bar drops micrometres). The bar's mass and
+inertia are written into the model and `mj_setConst` recomputes MuJoCo's constant inertia of
+the free bar (a "simple" body: without it the bar moved with the file's mass). At t = 0 the
+contact forces are the plan's to about 1 N; the motion does not hold the bar (docs/results.md,
+"Contact replay": what was tried and measured). Measured:
 
 - slip: the bar's end point in each pad's frame, its component along the pad face (across the
   bar) relative to the start of the motion [m]; also along the normal and the relative angle;
