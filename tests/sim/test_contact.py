@@ -2,10 +2,10 @@
 (robots/mjcf/pair_contact, torus_bench.sim.contact), not welded.
 
 Measured and kept honest: the replay of a cone plan at its planned maximum payload does NOT
-hold the bar today (see docs/results.md, "Contact replay"): the time-optimal plan keeps the
-grip rows at their bounds (one pad's f_n at 0, the other at its squeeze and tipping limits),
-and MuJoCo's contacts lose the bar within ~0.1 s. That test is a strict xfail: it fails the
-suite the day it starts passing, so the note above gets updated.
+hold the bar today (see docs/results.md, "Contact replay"): the pads slide from the first
+steps, whatever MuJoCo's mu (up to 4 times the plan's), contact settings or a margin on the
+plan's grip rows, and the bar is lost. That test is a strict xfail: it fails the suite the
+day it starts passing, so the note above gets updated.
 """
 
 from __future__ import annotations
@@ -39,7 +39,8 @@ def test_contact_replay_is_deterministic(light_plan) -> None:
 
 def test_first_step_contact_forces_are_the_planned_squeeze(light_plan) -> None:
     """At t = 0 the pads' normal forces are the plan's f_n (the squeeze is in the feedforward):
-    the left pad within 1% of the plan's (measured: 199.6 N against 200.0 N at 16 kg)."""
+    the left pad within 1% of the plan's (measured at 6 kg: 200.0 N against 200.0 N; the right
+    pad 71.5 N against 70.3 N)."""
     r = contact_replay(light_plan)
     assert r.f_n[0, 0] == pytest.approx(r.f_n_ref[0, 0], rel=0.01, abs=1.0)
     assert np.all(r.f_n[0] > 0)
@@ -51,7 +52,7 @@ def test_half_friction_control_slips(light_plan) -> None:
     assert not (r.slip_max < SLIP_LIMIT_M)
 
 
-@pytest.mark.xfail(strict=True, reason="measured: the bar is lost within ~0.1 s at the planned "
+@pytest.mark.xfail(strict=True, reason="measured: the pads slide and the bar is lost at the planned "
                                        "maximum (docs/results.md, Contact replay)")
 def test_contact_replay_holds_the_bar_at_the_planned_maximum() -> None:
     from torus_bench.studies.payload import max_payload
@@ -95,6 +96,27 @@ def test_contact_model_loads_and_holds_still_without_warnings() -> None:
         mujoco.mj_step(model.m, model.d)
     assert np.all(np.isfinite(model.d.qpos))
     assert not any(model.d.warning[i].number for i in range(int(mujoco.mjtWarning.mjNWARNING)))
+
+
+def test_contact_model_moves_the_bar_with_the_payload_mass() -> None:
+    """MuJoCo's mass matrix has the payload on the free bar's rows (diag m, m, m L^2/12). The bar
+    is a "simple" body whose rows come from dof_M0, fixed at compile time: without mj_setConst
+    the bar moved with the file's 4.54 kg while gravity pulled on the payload (found when the
+    first step's accelerations disagreed with the plan's by 2 m/s^2 at 6 kg)."""
+    import mujoco
+
+    from torus_bench.sim.contact import _Model
+
+    for payload in (2.0, 16.0):
+        model = _Model(payload, 0.5, 0.00025)
+        mujoco.mj_forward(model.m, model.d)
+        M = np.zeros((model.m.nv, model.m.nv))
+        mujoco.mj_fullM(model.m, model.d, M)
+        bar = M[np.ix_(model.bar_dof, model.bar_dof)]
+        expected = np.diag([payload, payload, payload * model.length**2 / 12.0])
+        np.testing.assert_allclose(bar, expected, rtol=1e-12, atol=1e-12)
+        mujoco.mj_forward(model.m, model.d)
+        assert model.d.qfrc_bias[model.bar_dof[1]] == pytest.approx(payload * 9.81, rel=1e-12)
 
 
 def test_validate_runs_the_contact_checks_and_their_control() -> None:

@@ -17,7 +17,11 @@ mean in the welded model (a moment between forearm and hand; the hands are massl
 0.1 kg here: the PD carries their weight, about 1 N).
 
 The run starts at the plan's first pose, bar between the pads with zero penetration; the
-contacts take up their load within a few steps (the bar drops micrometres). Measured:
+contacts take up their load within a few steps (the bar drops micrometres). The bar's mass and
+inertia are written into the model and `mj_setConst` recomputes MuJoCo's constant inertia of
+the free bar (a "simple" body: without it the bar moved with the file's mass). At t = 0 the
+contact forces are the plan's to about 1 N; the motion does not hold the bar (docs/results.md,
+"Contact replay": what was tried and measured). Measured:
 
 - slip: the bar's end point in each pad's frame, its component along the pad face (across the
   bar) relative to the start of the motion [m]; also along the normal and the relative angle;
@@ -205,6 +209,10 @@ class _Model:
             m.geom_friction[g] = [friction, 0.0, 0.0]
         self.m = m
         self.d = mujoco.MjData(m)
+        # The bar is a "simple" body (sliders and a hinge at its centre of mass): MuJoCo builds
+        # its rows of M from dof_M0, fixed when the model is compiled, not from body_mass. Without
+        # this the bar moved with the file's 4.54 kg while gravity pulled on the payload.
+        mujoco.mj_setConst(m, self.d)
         self.scratch = mujoco.MjData(m)
         self.length = length
         self.arm_qpos = np.array([m.jnt_qposadr[m.joint(j).id] for j in ARM_JOINTS])
