@@ -1,14 +1,24 @@
 """Maximum payload along a path: the largest bar mass whose rest-to-rest time-optimal motion
 is feasible (the paper's Sec. 6), and the static holding capacity at every pose.
 
-Dynamic maximum: bisection on the planner's feasibility verdict (`planning.solve` raises
-InfeasibleError or returns a profile) to `tol_kg`. The planners' LP verdicts are verified
-and doubtful ones settled by HiGHS (torus_bench/lp.py), so a verdict is an answer, not a
-guess. The bracket comes from statics: every pose of the path can be held at rest with a
-payload below the smallest static capacity, so a slow enough motion exists there (a good
-first feasible guess); a moving system may pass poses it could not hold at rest, so the
-dynamic maximum can exceed that minimum, and the bracket is widened by planner evaluations
-until it holds a feasible and an infeasible payload.
+Dynamic maximum: a bracket [feasible, infeasible] of the planner's feasibility verdict
+(`planning.solve` raises InfeasibleError or returns a profile), narrowed to `tol_kg`. The
+planners' LP verdicts are verified and doubtful ones settled by HiGHS (torus_bench/lp.py), so
+a verdict is an answer, not a guess. The bracket comes from statics: every pose of the path
+can be held at rest with a payload below the smallest static capacity, so a slow enough
+motion exists there (a good first feasible guess), and often the dynamic maximum is that
+capacity (to the grid), so the payload just above it is tried next; a moving system may pass
+poses it could not hold at rest, so the dynamic maximum can exceed that minimum, and the
+bracket is widened by planner evaluations until it holds a feasible and an infeasible payload.
+
+Narrowing: bisection, except where a feasible verdict of `ra` measures how close it is to the
+threshold (`controllable_margin`: where a pose must be passed with s' above a lower end, the
+controllable set [lo, hi] closes as the payload grows, linearly near the threshold); two such
+margins give a secant estimate of the threshold, and the payload on tol's grid just below it
+is tried (then the one just above). The estimate only chooses the next payload: the bracket's
+ends are always verdicts, and a step that does not halve the bracket is followed by a
+bisection, so the answer is the same as bisection's (the largest feasible payload on tol's
+grid, when feasibility is monotone in the payload).
 
 Static capacity: at u = s'' = 0, x = s'^2 = 0 every bounded row (motor torque, grip force
 component) is affine in the payload m and in the free internal-force coordinates y, because
@@ -27,7 +37,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from torus_bench.errors import InfeasibleError, SolverError
+from torus_bench.errors import InfeasibleError, SolverError, UnknownChoiceError
 from torus_bench.model.system import System, build_system
 from torus_bench.paths.path import WorkpiecePath
 from torus_bench.planning.grip import DEFAULT_GRIP
@@ -44,6 +54,9 @@ DEFAULT_GRIDPOINTS = 400
 DEFAULT_TOL_KG = 0.01
 STATIC_CAP_KG = 1e5  # a pose whose rows never bind below this is reported as unbounded (inf)
 MAX_EVALUATIONS = 80
+# How the bracket is narrowed to tol_kg: the secant on ra's margins with bisection as the
+# safeguard (the default), or plain bisection (the reference it agrees with).
+NARROWING = ("secant", "bisect")
 
 
 
@@ -234,6 +247,9 @@ class Evaluation:
     bounds: tuple[str, ...]
     seconds: float
     by: str = "planner"  # "planner", or "statics": a motion-independent bound decided it
+    # feasible `ra` verdicts: controllable_margin (1: no lower end of a controllable set
+    # binds; -> 0 at the threshold), else None
+    margin: float | None = None
 
 
 @dataclass(frozen=True)
@@ -310,7 +326,7 @@ class PayloadResult:
             "history": [
                 {"payload": e.payload, "feasible": e.feasible,
                  "s_star": e.s_star, "bounds": list(e.bounds), "seconds": e.seconds,
-                 "by": e.by}
+                 "by": e.by, "margin": e.margin}
                 for e in self.history
             ],
         }
@@ -339,6 +355,19 @@ class _Search:
         err = self.errors[m]
         if self.history and any(e.payload == m and e.by == "statics" for e in self.history):
             return err
+        if self.family is not None:  # the same verdict, located, on the family's dynamics
+            from torus_bench.planning.planners.base import get_planner
+            from torus_bench.planning.prechecks import check_ends
+            from torus_bench.planning.segments import segment_rows
+
+            pd = self.family.at(m)
+            rows = segment_rows(pd)
+            chosen = get_planner(str(self.kwargs["planner"]))
+            try:
+                check_ends(pd, rows, chosen.name, chosen.solver)
+                chosen.check_feasible(pd, rows)
+            except InfeasibleError as exc:
+                return exc
         self.system.set_payload(m)
         try:
             check_feasible(self.system, self.path, **self.kwargs)  # type: ignore[arg-type]
@@ -347,6 +376,14 @@ class _Search:
         return err
 
     def feasible(self, m: float) -> bool:
+        return self.verdict(m)[0]
+
+    def margins(self) -> list[tuple[float, float]]:
+        """(payload, margin) of the feasible verdicts with a margin so far."""
+        return [(e.payload, e.margin) for e in self.history if e.feasible and e.margin is not None]
+
+    def verdict(self, m: float) -> tuple[bool, float | None]:
+        """(feasible at payload m, controllable_margin of a feasible `ra` verdict or None)."""
         if len(self.history) >= MAX_EVALUATIONS:
             raise SolverError(f"payload search: no bracket after {MAX_EVALUATIONS} planner calls")
         self.system.set_payload(m)
@@ -358,8 +395,9 @@ class _Search:
                                       s_star=fixed[0], bounds=fixed[1],
                                       planner=str(self.kwargs["planner"]))
             # s* and the blocking bounds are located once, at the end (`locate_at`)
+            margin = None
             if self.family is not None:  # the dynamics at m without Pinocchio
-                self._check_family(m)
+                margin = self._check_family(m)
             else:
                 check_feasible(self.system, self.path, locate=False,
                                **self.kwargs)  # type: ignore[arg-type]
@@ -368,7 +406,7 @@ class _Search:
                             "planner" if fixed is None else "statics")
             self.errors[m] = exc
         else:
-            ev = Evaluation(m, True, None, (), time.perf_counter() - t0)
+            ev = Evaluation(m, True, None, (), time.perf_counter() - t0, margin=margin)
         self.history.append(ev)
         if self.progress is not None:
             verdict = ("feasible" if ev.feasible
@@ -377,18 +415,39 @@ class _Search:
             n = len(self.history)
             self.progress(n, None, f"  [{n:2d}] {self.system.name} {m:10.4f} kg: {verdict} "
                                    f"({ev.seconds:.2f} s)")
-        return ev.feasible
+        return ev.feasible, ev.margin
 
 
-    def _check_family(self, m: float) -> None:
-        """check_feasible(locate=False) on the family's dynamics at m."""
+    def _check_family(self, m: float) -> float | None:
+        """check_feasible(locate=False) on the family's dynamics at m; `ra`'s backward pass
+        also gives the controllable_margin of a feasible verdict (the others: None)."""
         from torus_bench.planning.planners.base import get_planner
+        from torus_bench.planning.planners.ra import ReachabilityPlanner
         from torus_bench.planning.segments import segment_rows
 
         pd = self.family.at(m)  # type: ignore[union-attr]
         chosen = get_planner(str(self.kwargs["planner"]))
         chosen.locate = False
-        chosen.check_feasible(pd, segment_rows(pd))
+        rows = segment_rows(pd)
+        if isinstance(chosen, ReachabilityPlanner):
+            return controllable_margin(*chosen.sets(pd, rows))
+        chosen.check_feasible(pd, rows)
+        return None
+
+
+def controllable_margin(lo: np.ndarray, hi: np.ndarray) -> float:
+    """How far a feasible verdict is from the threshold: min over the interior grid points of
+    (hi_i - lo_i) / hi_i of the controllable sets K_i = [lo_i, hi_i] of s'^2. 1 where no lower
+    end binds; where a pose must be passed fast enough (lo_i > 0, e.g. one the system cannot
+    hold at rest), the set closes as the payload grows and the margin falls to 0 at the
+    threshold (case 1's pair, N = 400: 0.88, 0.52, 0.20, 0.052, 0.0054 at 140.5, 140.77, 141.0,
+    141.1, 141.13 kg, the threshold 141.13: linear from ~140.4 kg). Other ways to the threshold
+    (a set emptied where lo_i = 0, no start from rest) keep it at 1: no estimate, bisection."""
+    h, lo_ = hi[1:-1], lo[1:-1]
+    ok = h > 0.0
+    if not ok.any():
+        return 1.0
+    return float(np.clip(np.min((h[ok] - lo_[ok]) / h[ok]), 0.0, 1.0))
 
 
 def _grid_round(m: float, tol: float) -> float:
@@ -402,7 +461,7 @@ def max_payload(system: str | System, path: WorkpiecePath, force_limit: float | 
                 elbow: dict[str, int] | None = None, progress: Progress | None = None,
                 static: StaticCapacity | None = None, reuse_dynamics: bool = True,
                 limits: object = None, grip: str = DEFAULT_GRIP, friction: float | None = None,
-                pad_half_height: float | None = None) -> PayloadResult:
+                pad_half_height: float | None = None, narrowing: str = "secant") -> PayloadResult:
     """Largest payload [kg] carried rest to rest along `path` in minimum time, to `tol_kg`.
 
     `system` is a name ('left', 'right', 'pair') or a System (its payload is restored after).
@@ -413,9 +472,13 @@ def max_payload(system: str | System, path: WorkpiecePath, force_limit: float | 
     `limits`: a LimitSpec/MotionLimits (joint limits, motor model, boundary speeds); with the
     `linear` motor model the verdicts need the tangent refinement of `solve`, so the path
     dynamics are rebuilt per payload (reuse_dynamics is ignored).
+    `narrowing`: "secant" (estimates from `ra`'s controllable_margin where it has one,
+    bisection otherwise) or "bisect" (plain bisection); both return the same payloads.
     """
     if not (math.isfinite(tol_kg) and tol_kg > 0):
         raise ValueError(f"tol_kg must be > 0, got {tol_kg!r}")
+    if narrowing not in NARROWING:
+        raise UnknownChoiceError("narrowing", narrowing, NARROWING)
     t_start = time.perf_counter()
     sysm = build_system(system) if isinstance(system, str) else system
     saved = sysm.payload
@@ -438,7 +501,10 @@ def max_payload(system: str | System, path: WorkpiecePath, force_limit: float | 
                          progress=progress, static=static, family=family, limits=limits,
                          grip=grip, friction=friction, pad_half_height=pad_half_height)
         lo, hi = _bracket(search, static, tol_kg)
-        lo, hi = _bisect(lo, hi, tol_kg, search.feasible)
+        if narrowing == "secant":
+            lo, hi = _narrow(lo, hi, tol_kg, search.verdict, search.margins())
+        else:
+            lo, hi = _narrow(lo, hi, tol_kg, lambda m: (search.feasible(m), None))
         # The grid verdicts decided the search; the answer is a CHECKED plan: the motion at the
         # maximum is planned and checked on the fine grid (refined where a bound is exceeded
         # between grid points, planning.solve.plan). Where that fails (exactly at the threshold
@@ -496,22 +562,57 @@ def _checked_maximum(sysm: System, path: WorkpiecePath, search: _Search, lo: flo
             best[m] = found
         return found is not None
 
-    lo, hi = _bisect(lo, hi, tol, passes)
+    lo, hi = _narrow(lo, hi, tol, lambda m: (passes(m), None))
     return best[lo], lo, hi
 
 
-def _bisect(lo: float, hi: float, tol: float, feasible: Callable[[float], bool]
-            ) -> tuple[float, float]:
-    """Bisect a feasible lo and an infeasible hi to within tol (midpoints on tol's grid)."""
+def _narrow(lo: float, hi: float, tol: float,
+            verdict: Callable[[float], tuple[bool, float | None]],
+            margins: list[tuple[float, float]] | None = None) -> tuple[float, float]:
+    """Narrow a feasible lo and an infeasible hi to within tol (trial payloads on tol's grid).
+
+    verdict(m) = (feasible, margin): a margin in [0, 1) of a feasible verdict (falling to 0 at
+    the threshold, `controllable_margin`) is kept with the `margins` known before; the two
+    largest feasible payloads with a margin give a secant estimate of the threshold, and the
+    trial is the payload on tol's grid just below it (just above lo when that is lo itself).
+    Safeguards: an estimate outside (lo, hi), a margin that does not fall, or two estimated
+    trials in a row that leave more than half of the bracket, give a bisection step. The ends
+    are always verdicts: the result is bisection's when the verdict is monotone in m."""
+    known = sorted(p for p in (margins or []) if p[1] < 1.0)
+    width, estimated = hi - lo, 0
     while hi - lo > tol * (1 + 1e-9):
-        mid = _grid_round(0.5 * (lo + hi), tol)
-        if mid <= lo or mid >= hi:
-            mid = 0.5 * (lo + hi)
-        if feasible(mid):
+        mid = _secant_trial(lo, hi, tol, known) if estimated < 2 else None
+        if mid is None:
+            mid, estimated, width = _grid_round(0.5 * (lo + hi), tol), 0, hi - lo
+            if mid <= lo or mid >= hi:
+                mid = 0.5 * (lo + hi)
+        else:
+            estimated += 1
+        ok, margin = verdict(mid)
+        if ok:
             lo = mid
+            if margin is not None and margin < 1.0:
+                known = sorted([*known, (mid, margin)])
         else:
             hi = mid
+        if hi - lo <= 0.5 * width:  # the estimates earn their place: no bisection owed
+            estimated, width = 0, hi - lo
     return lo, hi
+
+
+def _secant_trial(lo: float, hi: float, tol: float, known: list[tuple[float, float]]
+                  ) -> float | None:
+    """The grid payload just below the secant root of the two largest known margins <= lo
+    (lo + tol when that root is within tol above lo), or None (no estimate inside (lo, hi))."""
+    below = [p for p in known if p[0] <= lo]
+    if len(below) < 2:
+        return None
+    (m1, r1), (m2, r2) = below[-2], below[-1]
+    if not r1 > r2:
+        return None
+    root = m2 + r2 * (m2 - m1) / (r1 - r2)
+    trial = _grid_round(max(math.floor(root / tol + 1e-9) * tol, lo + tol), tol)
+    return trial if lo < trial < hi else None
 
 
 def _bracket(search: _Search, static: StaticCapacity, tol: float) -> tuple[float, float]:
@@ -522,12 +623,17 @@ def _bracket(search: _Search, static: StaticCapacity, tol: float) -> tuple[float
     # A step of a few percent: the dynamic maximum is usually within it of the static one.
     step = max(0.02 * abs(guess), 4 * tol)
     lo_try = _grid_round(max(guess - tol, 0.0), tol)
-    # Held at rest at the end poses: when the weakest pose is one of them, the dynamic maximum
-    # is the static one (to the grid's accuracy), so try just above it first.
-    at_end = static.index_min in (0, static.s.size - 1)
+    # The dynamic maximum is often the static one to the grid's accuracy: the weakest pose is
+    # an end pose (held at rest there), or a bound that motion barely changes binds all along
+    # (the pair's 200 N grip force); so the payload just above it is tried first (on the
+    # paper suite and random curved paths 3 verdicts then decide where bisection from a 2%
+    # step took 7-8; where the motion does carry more, it costs one verdict).
     if search.feasible(lo_try):
         lo = lo_try
-        hi = _grid_round(lo + (2 * tol if at_end else step), tol)
+        hi = _grid_round(lo + 2 * tol, tol)
+        if not search.feasible(hi):
+            return lo, hi
+        lo, hi = hi, _grid_round(hi + step, tol)
         while search.feasible(hi):
             lo, step = hi, 2.0 * step
             hi = _grid_round(lo + step, tol)

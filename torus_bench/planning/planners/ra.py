@@ -45,10 +45,14 @@ class ReachabilityPlanner(Planner):
     def check_feasible(self, pd: PathDynamics, rows: SegmentRows) -> None:
         """The verdict alone: rest-to-rest is feasible iff rest at s_start is controllable,
         so the forward pass is not needed (half of the LPs)."""
+        self.sets(pd, rows)
+
+    def sets(self, pd: PathDynamics, rows: SegmentRows) -> tuple[np.ndarray, np.ndarray]:
+        """The backward pass alone, on this planner's LP engine: the controllable sets
+        K_i = [lo_i, hi_i] (a feasible verdict); raises InfeasibleError like `plan`."""
         if self.lp == "kernel":
-            self._kernel_sets(pd, rows, kernels.kernel_polygons(pd))
-            return
-        self.controllable_sets(pd, rows)
+            return self._kernel_sets(pd, rows, kernels.kernel_polygons(pd))
+        return self.controllable_sets(pd, rows)
 
     def controllable_sets(self, pd: PathDynamics, rows: SegmentRows) -> tuple[np.ndarray, np.ndarray]:
         """K_i = [lo_i, hi_i] of s'^2 at every grid point; raises InfeasibleError when the goal
