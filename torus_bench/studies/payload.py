@@ -348,6 +348,7 @@ class _Search:
         self.progress = progress
         self.history: list[Evaluation] = []
         self.errors: dict[float, InfeasibleError] = {}
+        self.reference_hi: np.ndarray | None = None  # controllable_margin's scale
 
     def locate_at(self, m: float) -> InfeasibleError:
         """The full infeasibility verdict at payload m: where the system gets stuck and which
@@ -430,24 +431,29 @@ class _Search:
         chosen.locate = False
         rows = segment_rows(pd)
         if isinstance(chosen, ReachabilityPlanner):
-            return controllable_margin(*chosen.sets(pd, rows))
+            lo, hi = chosen.sets(pd, rows)
+            if self.reference_hi is None:
+                self.reference_hi = hi
+            return controllable_margin(lo, hi, self.reference_hi)
         chosen.check_feasible(pd, rows)
         return None
 
 
-def controllable_margin(lo: np.ndarray, hi: np.ndarray) -> float:
+def controllable_margin(lo: np.ndarray, hi: np.ndarray, reference_hi: np.ndarray) -> float:
     """How far a feasible verdict is from the threshold: min over the interior grid points of
-    (hi_i - lo_i) / hi_i of the controllable sets K_i = [lo_i, hi_i] of s'^2. 1 where no lower
-    end binds; where a pose must be passed fast enough (lo_i > 0, e.g. one the system cannot
-    hold at rest), the set closes as the payload grows and the margin falls to 0 at the
-    threshold (case 1's pair, N = 400: 0.88, 0.52, 0.20, 0.052, 0.0054 at 140.5, 140.77, 141.0,
-    141.1, 141.13 kg, the threshold 141.13: linear from ~140.4 kg). Other ways to the threshold
-    (a set emptied where lo_i = 0, no start from rest) keep it at 1: no estimate, bisection."""
-    h, lo_ = hi[1:-1], lo[1:-1]
-    ok = h > 0.0
+    (hi_i - lo_i) / reference_hi_i, K_i = [lo_i, hi_i] the controllable sets of s'^2 and
+    reference_hi the upper ends at a smaller payload (the search's first feasible verdict),
+    clipped to [0, 1]. A heavier bar shrinks the sets, and at the threshold one closes: its
+    lower end meets its upper end (a pose that must be passed fast enough, e.g. one the system
+    cannot hold at rest) or the upper end falls to 0 (the motion would have to halt). Case 1's
+    pair, N = 400: 0.88, 0.52, 0.20, 0.052, 0.0054 at 140.5, 140.77, 141.0, 141.1, 141.13 kg
+    (threshold 141.13, linear from ~140.4 kg); random path 0's pair, upper end to 0: linear
+    within 2% over the last 0.3 kg."""
+    ref, h, lo_ = reference_hi[1:-1], hi[1:-1], lo[1:-1]
+    ok = ref > 0.0
     if not ok.any():
         return 1.0
-    return float(np.clip(np.min((h[ok] - lo_[ok]) / h[ok]), 0.0, 1.0))
+    return float(np.clip(np.min((h[ok] - lo_[ok]) / ref[ok]), 0.0, 1.0))
 
 
 def _grid_round(m: float, tol: float) -> float:
@@ -575,13 +581,15 @@ def _narrow(lo: float, hi: float, tol: float,
     the threshold, `controllable_margin`) is kept with the `margins` known before; the two
     largest feasible payloads with a margin give a secant estimate of the threshold, and the
     trial is the payload on tol's grid just below it (just above lo when that is lo itself).
-    Safeguards: an estimate outside (lo, hi), a margin that does not fall, or two estimated
-    trials in a row that leave more than half of the bracket, give a bisection step. The ends
-    are always verdicts: the result is bisection's when the verdict is monotone in m."""
+    Safeguards: an estimate outside (lo, hi), a margin that does not fall, or three estimated
+    trials in a row that leave more than half of the bracket give a bisection step (three:
+    the estimates approach the threshold from below, and the third is typically lo + tol,
+    the test that ends the search). The ends are always verdicts: the result is bisection's
+    when the verdict is monotone in m."""
     known = sorted(p for p in (margins or []) if p[1] < 1.0)
     width, estimated = hi - lo, 0
     while hi - lo > tol * (1 + 1e-9):
-        mid = _secant_trial(lo, hi, tol, known) if estimated < 2 else None
+        mid = _secant_trial(lo, hi, tol, known) if estimated < 3 else None
         if mid is None:
             mid, estimated, width = _grid_round(0.5 * (lo + hi), tol), 0, hi - lo
             if mid <= lo or mid >= hi:
