@@ -4,7 +4,9 @@
 
 Median wall time of `payload.max_payload` on the paper's case 1 per system (the pair with and
 without the 200 N grip bound) and planner, each planner timed in the same run on the same
-problem, and the ratio of a search to one toppra plan of the same problem (issue 11: <= 3);
+problem, and the ratio of a search to one toppra plan of the same problem (issue 11: <= 3),
+with the search's planner verdicts (PayloadResult.planner_calls: the checked plan at the
+maximum and the location of s* come on top);
 with --optimize also one run of `optimize.optimize_path` (the pair at its maximum payload,
 Nelder-Mead, the default budget and planner, N = 300; issue 11: <= 8 s).
 """
@@ -44,6 +46,7 @@ def main() -> int:
     for system, force in CASES:
         times: dict[str, list[float]] = {p: [] for p in planners}
         found: dict[str, float] = {}
+        verdicts: dict[str, int] = {}
         for rep in range(args.repeats):
             order = planners[rep % len(planners):] + planners[:rep % len(planners)]
             for planner in order:  # interleaved: the load hits every planner alike
@@ -52,6 +55,7 @@ def main() -> int:
                                   reuse_dynamics=not args.no_reuse_dynamics)
                 times[planner].append(time.perf_counter() - t0)
                 found[planner] = res.max_payload
+                verdicts[planner] = res.planner_calls
         # the yardstick: one toppra plan of the same problem at the maximum found
         sysm = build_system(system, found[planners[0]])
         plan_s = []
@@ -64,6 +68,7 @@ def main() -> int:
             med = float(np.median(times[planner]))
             rows.append({"system": system, "force_limit": force, "planner": planner,
                          "gridpoints": args.gridpoints, "max_payload": found[planner],
+                         "verdicts": verdicts[planner],
                          "median_s": med, "runs": len(times[planner]), "toppra_plan_s": one,
                          "search_over_toppra_plan": med / one})
     opt = None
@@ -81,12 +86,13 @@ def main() -> int:
         return 0
     reuse = "per payload" if args.no_reuse_dynamics else "one PayloadFamily per search"
     print(f"case1, N = {args.gridpoints}, median of {args.repeats}, dynamics {reuse}; {machine}")
-    print("| system | force limit [N] | planner | max payload [kg] | search [s] | one toppra plan [s] "
-          "| search / plan |")
-    print("|---|---:|---|---:|---:|---:|---:|")
+    print("| system | force limit [N] | planner | max payload [kg] | verdicts | search [s] "
+          "| one toppra plan [s] | search / plan |")
+    print("|---|---:|---|---:|---:|---:|---:|---:|")
     for r in rows:
         fl = "-" if r["force_limit"] is None else f"{r['force_limit']:g}"
-        print(f"| {r['system']} | {fl} | {r['planner']} | {r['max_payload']:.2f} | {r['median_s']:.3f} "
+        print(f"| {r['system']} | {fl} | {r['planner']} | {r['max_payload']:.2f} | {r['verdicts']} "
+              f"| {r['median_s']:.3f} "
               f"| {r['toppra_plan_s']:.4f} | {r['search_over_toppra_plan']:.1f} |")
     if opt is not None:
         print(f"optimisation (pair, {opt['payload']:.2f} kg): {opt['seconds']:.1f} s, "

@@ -619,6 +619,8 @@ def _secant_trial(lo: float, hi: float, tol: float, known: list[tuple[float, flo
     if not r1 > r2:
         return None
     root = m2 + r2 * (m2 - m1) / (r1 - r2)
+    if not math.isfinite(root):
+        return None
     trial = _grid_round(max(math.floor(root / tol + 1e-9) * tol, lo + tol), tol)
     return trial if lo < trial < hi else None
 
