@@ -16,9 +16,11 @@ threshold (`controllable_margin`: where a pose must be passed with s' above a lo
 controllable set [lo, hi] closes as the payload grows, linearly near the threshold); two such
 margins give a secant estimate of the threshold, and the payload on tol's grid just below it
 is tried (then the one just above). The estimate only chooses the next payload: the bracket's
-ends are always verdicts, and a step that does not halve the bracket is followed by a
-bisection, so the answer is the same as bisection's (the largest feasible payload on tol's
-grid, when feasibility is monotone in the payload).
+ends are always verdicts, and three estimated steps that together do not halve the bracket
+are followed by a bisection step, so the answer is the same as bisection's (the largest
+feasible payload on tol's grid, when feasibility is monotone in the payload) in at most about
+four times its verdicts (three estimates per halving; seen on random curved paths: at most
+4/3 of them, usually fewer).
 
 Static capacity: at u = s'' = 0, x = s'^2 = 0 every bounded row (motor torque, grip force
 component) is affine in the payload m and in the free internal-force coordinates y, because
