@@ -281,6 +281,64 @@ def path_dynamics(system: System, path: WorkpiecePath, s: np.ndarray, bounds: Bo
     )
 
 
+@dataclass(frozen=True)
+class MotionSamples:
+    """Inverse dynamics of one given motion along the path, at samples s (n,): joint samples
+    (as PathDynamics), the workpiece pose X (n, 3), w = (tau, lam) (n, p + m) and each hand's
+    grip wrench `grip` (n, 3 h; fx, fz, m about the grip point, world axes)."""
+
+    q: np.ndarray
+    q_s: np.ndarray
+    q_ss: np.ndarray
+    arm_q: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]
+    X: np.ndarray
+    w: np.ndarray
+    grip: np.ndarray
+    n_actuators: int
+
+    @property
+    def tau(self) -> np.ndarray:
+        return self.w[:, : self.n_actuators]
+
+
+def motion_dynamics(system: System, path: WorkpiecePath, s: np.ndarray, u: np.ndarray,
+                    x: np.ndarray, w_target: np.ndarray | None = None,
+                    elbow: dict[str, int] | None = None) -> MotionSamples:
+    """The torques (and loop force) that produce the motion s'' = u, s'^2 = x at samples s,
+    from inverse dynamics of the joint motion itself (one batched rnea at (q, q', q''), not
+    the planner's a u + b x + c): the solution of B tau + J^T lam = rnea closest to `w_target`
+    (n, p + m) in the 2-norm (None: the minimum-norm one; an arm's is unique). This is the
+    fine-grid check's independent evaluation."""
+    s = path.check_s(s)
+    X, X_s, X_ss = path.evaluate(s)
+    q, q_s, q_ss, arm_q = _joint_samples(system, path, s, elbow)
+    sd = np.sqrt(np.maximum(x, 0.0))[:, None]
+    rhs = rnea_batch(system, q, q_s * sd, q_s * u[:, None] + q_ss * x[:, None])
+    p = system.n_actuators
+    if system.name == "pair":
+        A = np.concatenate([np.broadcast_to(system.B, (s.size,) + system.B.shape),
+                            np.transpose(loop_jacobians(system, q), (0, 2, 1))], axis=2)
+        target = np.zeros((s.size, A.shape[2])) if w_target is None else np.asarray(w_target, float)
+        # w = target + A^T (A A^T)^-1 (rhs - A target): the closest solution to the target
+        res = rhs - np.einsum("nvw,nw->nv", A, target)
+        try:
+            y = np.linalg.solve(A @ np.transpose(A, (0, 2, 1)), res[..., None])[..., 0]
+        except np.linalg.LinAlgError as exc:
+            raise LimitError("actuation loses rank along the motion (loop Jacobian singular)") from exc
+        w = target + np.einsum("nvw,nv->nw", A, y)
+        right = np.stack([w[:, p], w[:, p + 1], w[:, system.actuator_index("right_psi")]], axis=1)
+    else:
+        w = np.linalg.solve(system.B, rhs.T).T
+        right = None
+    m = system.payload
+    a_com = X_s[:, :2] * u[:, None] + X_ss[:, :2] * x[:, None]
+    alpha_dd = X_s[:, 2] * u + X_ss[:, 2] * x
+    out = bar_grip_wrenches(m, m * system.bar.length**2 / 12.0, system.gravity, system.bar.length,
+                            X[:, 2], a_com, alpha_dd, system.arms, right)
+    grip = np.concatenate([out[h] for h in system.arms], axis=1)
+    return MotionSamples(q, q_s, q_ss, arm_q, X, w, grip, p)
+
+
 def with_tangents(pd: PathDynamics, bounds: Bounds, x0: np.ndarray) -> PathDynamics:
     """The same problem with the linear motor envelope cut at tangent points x0 (n,): only the
     motor rows change (no new dynamics)."""

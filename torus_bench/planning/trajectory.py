@@ -2,8 +2,9 @@
 
 From a PhaseProfile (x = s'^2 on the grid, u = s'' per segment) the trajectory is sampled `fine`
 times per segment (both ends included in the check). Torques and grip wrenches are
-re-evaluated there by inverse dynamics along the path (new Pinocchio calls at the fine
-samples, not interpolated coefficients). For the pair, whose torques are not unique, the
+re-evaluated there by inverse dynamics of the motion itself (problem.motion_dynamics: one
+batched Pinocchio rnea at (q, q', q'') of the fine samples, not the planner's coefficients).
+For the pair, whose torques are not unique, the
 torque distribution at each segment end is the one with the smallest largest |row|/bound
 (exact, from the circuits of the rows: planners.base.minimax_by_circuits), linearly blended
 along the segment and projected back onto the equations of motion.
@@ -25,7 +26,7 @@ from torus_bench.paths.path import WorkpiecePath
 from torus_bench.planning.limits import MotionLimits, envelope_ratio, joint_samples
 from torus_bench.planning.lp import LPSolver
 from torus_bench.planning.planners.base import PhaseProfile, minimax_by_circuits
-from torus_bench.planning.problem import Bounds, PathDynamics, path_dynamics
+from torus_bench.planning.problem import Bounds, PathDynamics, motion_dynamics
 from torus_bench.planning.segments import SegmentRows
 
 ACTIVE_TOL = 5e-3  # a bound counts as active at |row| >= (1 - 0.5%) of it
@@ -284,20 +285,13 @@ def build_trajectory(system: System, path: WorkpiecePath, pd: PathDynamics, rows
         dt = np.where(sd_i + sd_f > 0, 2.0 * (s_f - s_grid[seg]) / (sd_i + sd_f), 0.0)
     t_f = t_grid[seg] + dt
     u_f = u_grid[seg]
-    fd = path_dynamics(system, path, s_f, bounds, elbow)
-    z_ux = np.stack([u_f, x_f], axis=1)
-    if pd.k:
+    w_lin = None
+    if pd.k:  # the pair: the planned distributions at the segment ends, blended
         wa, wb = _end_distributions(pd, rows, profile, solver)
         w_lin = (1.0 - th)[:, None] * wa[seg] + th[:, None] * wb[seg]
-        coef = np.concatenate([fd.T, fd.Lf], axis=1)
-        w0 = np.concatenate([fd.t0, fd.lf0], axis=1)
-        part = np.einsum("nwk,nk->nw", coef[:, :, :2], z_ux) + w0
-        y = np.einsum("nwk,nw->nk", coef[:, :, 2:], w_lin - part)  # N orthonormal
-        z = np.concatenate([z_ux, y], axis=1)
-    else:
-        z = z_ux
-    tau = fd.torques(z)
-    grip = fd.grips(z)
+    fd = motion_dynamics(system, path, s_f, u_f, x_f, w_lin, elbow)
+    tau = fd.tau
+    grip = fd.grip
     qd = fd.q_s * sd_f[:, None]
     qdd = fd.q_s * u_f[:, None] + fd.q_ss * x_f[:, None]
     arm_q = {arm: v[0] for arm, v in fd.arm_q.items()}
@@ -312,7 +306,7 @@ def build_trajectory(system: System, path: WorkpiecePath, pd: PathDynamics, rows
         grid_u=u_grid, mvc=profile.mvc, t=t_f, s=s_f, sd=sd_f, sdd=u_f, q=fd.q, qd=qd, qdd=qdd,
         arm_q=arm_q, arm_qd=arm_qd, tau=tau, grip=grip, ratios=np.zeros((s_f.size, 0)),
         row_names=check_row_names(system.actuator_names, system.arms, bounds, system.name),
-        actuators=fd.actuators, hands=fd.hands,
+        actuators=system.actuator_names, hands=system.arms,
         min_active_theory=1 + system.n_actuators - d, fine=fine, solve_time=solve_time,
         timings=dict(timings or {}), info=dict(profile.info), joint_qd=joint_qd,
         joint_qdd=joint_qdd, motor_speed=qd @ system.B, bar_angle=fd.X[:, 2].copy(),
