@@ -9,7 +9,9 @@ joint k has column  (oR_k axis_k) x (p - o_k)  and zero off its support. Checked
 Pinocchio's getFrameJacobian in tests/model/test_frames.py (1e-12 m).
 
 Any 3-D tree of revolute joints works (no planar assumption); another joint type raises
-NotImplementedError so that callers fall back to Pinocchio's per-sample loop.
+NotImplementedError so that callers fall back to Pinocchio's per-sample loop. The pass is
+compiled (numba, cached like the planning kernels); `RevoluteTree.placements` is the numpy
+form of the same recursion.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 REVOLUTE = {"JointModelRX": (1.0, 0.0, 0.0), "JointModelRY": (0.0, 1.0, 0.0),
             "JointModelRZ": (0.0, 0.0, 1.0), "JointModelRevoluteUnaligned": None}
@@ -88,20 +91,75 @@ def _rotations(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
 def frame_points_and_jacobians(model, tree: RevoluteTree, q: np.ndarray, frames: tuple[int, ...]  # noqa: ANN001
                                ) -> tuple[np.ndarray, np.ndarray]:
     """Positions (n, f, 3) and linear Jacobians (n, f, 3, nv), world axes (Pinocchio's
-    LOCAL_WORLD_ALIGNED), of the frames with ids `frames` at samples q (n, nq)."""
-    R, p = tree.placements(q)
+    LOCAL_WORLD_ALIGNED), of the frames with ids `frames` at samples q (n, nq); compiled
+    (_frames_kernel), one pass over the tree per sample."""
+    nj = len(tree.parents)
+    parent_joint = np.array([int(model.frames[f].parentJoint) for f in frames], dtype=np.int64)
+    offset = np.array([np.array(model.frames[f].placement.translation) for f in frames], dtype=float)
+    support = np.zeros((len(frames), nj), dtype=np.bool_)
+    for a, j in enumerate(parent_joint):
+        for k in tree.support(int(j)):
+            support[a, k - 1] = True
+    idx_v = np.array([int(model.joints[k].idx_v) for k in range(1, model.njoints)], dtype=np.int64)
+    return _frames_kernel(np.ascontiguousarray(q, dtype=float), np.array(tree.parents, dtype=np.int64),
+                          tree.R0, tree.p0, tree.axis, np.array(tree.q_index, dtype=np.int64), idx_v,
+                          parent_joint, offset.reshape(-1, 3), support, int(model.nv))
+
+
+@njit(cache=True)
+def _frames_kernel(q: np.ndarray, parents: np.ndarray, R0: np.ndarray, p0: np.ndarray, axis: np.ndarray,
+                   q_index: np.ndarray, idx_v: np.ndarray, parent_joint: np.ndarray, offset: np.ndarray,
+                   support: np.ndarray, nv: int) -> tuple[np.ndarray, np.ndarray]:
     n = q.shape[0]
-    pos = np.empty((n, len(frames), 3))
-    jac = np.zeros((n, len(frames), 3, model.nv))
-    for a, fid in enumerate(frames):
-        frame = model.frames[fid]
-        j = int(frame.parentJoint)
-        if j > 0:
-            offset = np.array(frame.placement.translation)
-            pos[:, a] = p[:, j - 1] + np.einsum("nab,b->na", R[:, j - 1], offset)
-        else:
-            pos[:, a] = np.array(frame.placement.translation)
-        for k in tree.support(j):
-            w = np.einsum("nab,b->na", R[:, k - 1], tree.axis[k - 1])
-            jac[:, a, :, int(model.joints[k].idx_v)] = np.cross(w, pos[:, a] - p[:, k - 1])
+    nj = parents.size
+    nf = parent_joint.size
+    pos = np.zeros((n, nf, 3))
+    jac = np.zeros((n, nf, 3, nv))
+    R = np.empty((nj, 3, 3))
+    p = np.empty((nj, 3))
+    rot = np.empty((3, 3))
+    local = np.empty((3, 3))
+    for i in range(n):
+        for j in range(nj):
+            ax, ay, az = axis[j, 0], axis[j, 1], axis[j, 2]
+            s, c = np.sin(q[i, q_index[j]]), np.cos(q[i, q_index[j]])
+            t = 1.0 - c  # Rodrigues: c I + s [a]x + (1 - c) a a^T
+            rot[0, 0], rot[0, 1], rot[0, 2] = c + t * ax * ax, t * ax * ay - s * az, t * ax * az + s * ay
+            rot[1, 0], rot[1, 1], rot[1, 2] = t * ax * ay + s * az, c + t * ay * ay, t * ay * az - s * ax
+            rot[2, 0], rot[2, 1], rot[2, 2] = t * ax * az - s * ay, t * ay * az + s * ax, c + t * az * az
+            for a in range(3):
+                for b in range(3):
+                    local[a, b] = R0[j, a, 0] * rot[0, b] + R0[j, a, 1] * rot[1, b] + R0[j, a, 2] * rot[2, b]
+            par = parents[j] - 1
+            if par < 0:
+                for a in range(3):
+                    p[j, a] = p0[j, a]
+                    for b in range(3):
+                        R[j, a, b] = local[a, b]
+            else:
+                for a in range(3):
+                    p[j, a] = (p[par, a] + R[par, a, 0] * p0[j, 0] + R[par, a, 1] * p0[j, 1]
+                               + R[par, a, 2] * p0[j, 2])
+                    for b in range(3):
+                        R[j, a, b] = (R[par, a, 0] * local[0, b] + R[par, a, 1] * local[1, b]
+                                      + R[par, a, 2] * local[2, b])
+        for f in range(nf):
+            j = parent_joint[f] - 1
+            for a in range(3):
+                if j >= 0:
+                    pos[i, f, a] = (p[j, a] + R[j, a, 0] * offset[f, 0] + R[j, a, 1] * offset[f, 1]
+                                    + R[j, a, 2] * offset[f, 2])
+                else:
+                    pos[i, f, a] = offset[f, a]
+            for k in range(nj):
+                if not support[f, k]:
+                    continue
+                w0 = R[k, 0, 0] * axis[k, 0] + R[k, 0, 1] * axis[k, 1] + R[k, 0, 2] * axis[k, 2]
+                w1 = R[k, 1, 0] * axis[k, 0] + R[k, 1, 1] * axis[k, 1] + R[k, 1, 2] * axis[k, 2]
+                w2 = R[k, 2, 0] * axis[k, 0] + R[k, 2, 1] * axis[k, 1] + R[k, 2, 2] * axis[k, 2]
+                d0, d1, d2 = pos[i, f, 0] - p[k, 0], pos[i, f, 1] - p[k, 1], pos[i, f, 2] - p[k, 2]
+                v = idx_v[k]
+                jac[i, f, 0, v] = w1 * d2 - w2 * d1
+                jac[i, f, 1, v] = w2 * d0 - w0 * d2
+                jac[i, f, 2, v] = w0 * d1 - w1 * d0
     return pos, jac
