@@ -250,7 +250,7 @@ def _widest_grip_margin(Cp: np.ndarray, up: np.ndarray, fixed: np.ndarray, p: in
     ub = np.full((n, k + 1), INF)
     cost = np.zeros((n, k + 1))
     cost[:, -1] = 1.0
-    results = solve_batch(cost, C, lo, hi, lb, ub, solver, gap_tol=1e-6)
+    results = solve_batch(cost, C, lo, hi, lb, ub, solver, gap_tol=float("inf"))
     out = y.copy()
     before = np.max(np.abs(c[:, p:] + np.einsum("nrk,nk->nr", Cy[:, p:], y)), axis=1)
     for i, res in enumerate(results):

@@ -154,7 +154,9 @@ def minimax_by_circuits(Cp: np.ndarray, up: np.ndarray, fixed: np.ndarray, solve
 
 
 def _minimax_rec(c: np.ndarray, Py: np.ndarray, depth: int = 0) -> tuple[np.ndarray, np.ndarray]:
-    """min_y max |c + Py y| per sample by circuits; t = inf where unresolved."""
+    """min_y max |c + Py y| per sample by circuits; t = inf where unresolved. The samples
+    the circuits leave open are reduced to their tight rows' affine set and solved again,
+    grouped by the reduced problem's shape (one compiled call per shape, not per sample)."""
     import itertools
 
     from torus_bench.planning import projection_kernels as pk
@@ -163,6 +165,7 @@ def _minimax_rec(c: np.ndarray, Py: np.ndarray, depth: int = 0) -> tuple[np.ndar
     subsets = np.array(list(itertools.combinations(range(r), k + 1)), dtype=np.int64)
     t, y, ok, tight, target = pk.minimax_circuits(np.ascontiguousarray(c), np.ascontiguousarray(Py),
                                                   subsets)
+    groups: dict[tuple[int, int], list[tuple[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray]]] = {}
     for i in np.flatnonzero(~ok):
         if depth >= 3 or not tight[i].any():  # no circuit (Py without rank): the LP decides
             t[i] = np.inf
@@ -177,12 +180,17 @@ def _minimax_rec(c: np.ndarray, Py: np.ndarray, depth: int = 0) -> tuple[np.ndar
         if N.shape[1] == 0 or not free.any():
             t[i] = np.inf
             continue
-        c2 = (c[i, free] + Py[i, free] @ y_t)[None, :]
-        t2, w = _minimax_rec(c2, (Py[i, free] @ N)[None, :, :], depth + 1)
-        if np.isfinite(t2[0]) and t2[0] <= t[i] * (1 + 1e-9) + 1e-12:
-            y[i] = y_t + N @ w[0]
-        else:
-            t[i] = np.inf
+        c2 = c[i, free] + Py[i, free] @ y_t
+        Py2 = Py[i, free] @ N
+        groups.setdefault(Py2.shape, []).append((i, y_t, N, c2, Py2))
+    for members in groups.values():
+        t2, w = _minimax_rec(np.stack([m[3] for m in members]), np.stack([m[4] for m in members]),
+                             depth + 1)
+        for (i, y_t, N, _, _), t2_i, w_i in zip(members, t2, w, strict=True):
+            if np.isfinite(t2_i) and t2_i <= t[i] * (1 + 1e-9) + 1e-12:
+                y[i] = y_t + N @ w_i
+            else:
+                t[i] = np.inf
     return t, y
 
 
