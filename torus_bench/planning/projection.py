@@ -22,6 +22,7 @@ half-plane at a time, vectorised over samples. For k = 0 (a single arm) the rows
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 from dataclasses import dataclass
@@ -85,26 +86,21 @@ def circuit_strips(pd: PathDynamics, engine: str = "kernel") -> tuple[np.ndarray
     k = pd.k
     Pn_all = pd.P / pd.hi[None, :, None]
     p0n_all = pd.p0 / pd.hi[None, :]
-    y_free = np.all(pd.P[:, :, 2:] == 0.0, axis=(0, 2)) if k > 0 else np.zeros(pd.n_rows, bool)
+    y_free = _y_free(pd)
     Pn, p0n = Pn_all[:, ~y_free], p0n_all[:, ~y_free]
     n, r, _ = Pn.shape
     Py = Pn[:, :, 2:]
     Py = Py / np.linalg.norm(Py, axis=1, keepdims=True).clip(min=1e-300)  # y columns: unit size
     if k > 0:
-        sv = np.linalg.svd(Py, compute_uv=False)
-        bad = sv[:, -1] <= RANK_TOL * sv[:, 0]
-        if np.any(bad):
-            j = int(np.argmax(bad))
-            raise LimitError(f"the free internal forces at s = {pd.s[j]:.4g} are not all seen by "
-                             f"a bounded row (rank of the row block < {k}): projection undefined")
+        _check_rank(pd.s, rank_deficient(Py, screen=engine == "kernel"), k)
     # Subsets within the first rows (the torques) first: their polygon is a small superset
     # that retires most other candidates at once (see _edge_rows).
-    subsets = np.array(sorted(itertools.combinations(range(r), k + 1), key=max))  # (q, k + 1)
+    subsets = circuit_subsets(r, k)  # (q, k + 1)
     if engine == "kernel":
         from torus_bench.planning import projection_kernels as pk
 
         H, h = pk.circuit_strips(np.ascontiguousarray(Pn), np.ascontiguousarray(p0n),
-                                 np.ascontiguousarray(Py), subsets.astype(np.int64))
+                                 np.ascontiguousarray(Py), subsets)
     else:
         H, h = _circuit_strips_numpy(Pn, p0n, Py, subsets)
     if y_free.any():  # rows without internal forces (joint limits) are half-planes as they are
@@ -112,6 +108,47 @@ def circuit_strips(pd: PathDynamics, engine: str = "kernel") -> tuple[np.ndarray
         H = np.concatenate([H, np.stack([c_f, -c_f], axis=2).reshape(n, -1, 2)], axis=1)
         h = np.concatenate([h, np.stack([1.0 - d_f, 1.0 + d_f], axis=2).reshape(n, -1)], axis=1)
     return H, h
+
+
+def _y_free(pd: PathDynamics) -> np.ndarray:
+    """Rows (r,) that involve no y at any sample (joint limits); none for k = 0."""
+    return np.all(pd.P[:, :, 2:] == 0.0, axis=(0, 2)) if pd.k > 0 else np.zeros(pd.n_rows, bool)
+
+
+@functools.cache
+def circuit_subsets(r: int, k: int) -> np.ndarray:
+    """The (k + 1)-subsets of r rows (q, k + 1) int64, each sorted, ordered by their largest row
+    (stable: lexicographic within), so that the subsets of the first rows come first. Cached:
+    do not write into it."""
+    return np.array(sorted(itertools.combinations(range(r), k + 1), key=max),
+                    dtype=np.int64).reshape(-1, k + 1)
+
+
+def rank_deficient(Py: np.ndarray, screen: bool = True) -> np.ndarray:
+    """Per sample, whether Py (n, r, k) (unit columns) has rank < k: smallest singular value
+    <= RANK_TOL * largest. With `screen`, the compiled Cauchy-Binet bound
+    (projection_kernels.rank_unsure) certifies full rank where it can and the SVD decides only
+    the rest (the same verdicts; the SVD of every sample cost 1.6 ms at N = 500)."""
+    bad = np.zeros(Py.shape[0], dtype=bool)
+    if Py.shape[2] == 0:
+        return bad
+    unsure = np.ones(Py.shape[0], dtype=bool)
+    if screen:
+        from torus_bench.planning import projection_kernels as pk
+
+        unsure = pk.rank_unsure(np.ascontiguousarray(Py, dtype=np.float64))
+    if unsure.any():
+        sv = np.linalg.svd(Py[unsure], compute_uv=False)
+        bad[unsure] = sv[:, -1] <= RANK_TOL * sv[:, 0]
+    return bad
+
+
+def _check_rank(s: np.ndarray, bad: np.ndarray, k: int) -> None:
+    """LimitError at the first sample where the y-block lost rank."""
+    if np.any(bad):
+        j = int(np.argmax(bad))
+        raise LimitError(f"the free internal forces at s = {s[j]:.4g} are not all seen by "
+                         f"a bounded row (rank of the row block < {k}): projection undefined")
 
 
 def _circuit_strips_numpy(Pn: np.ndarray, p0n: np.ndarray, Py: np.ndarray, subsets: np.ndarray
@@ -155,16 +192,33 @@ def project(pd: PathDynamics, engine: str = "kernel") -> Polygons:
     removed; `engine` "kernel" (compiled, the default) or "numpy" (the reference)."""
     if engine not in ENGINES:
         raise UnknownChoiceError("projection engine", engine, ENGINES)
-    H, h = circuit_strips(pd, engine)
     if engine == "kernel":
-        from torus_bench.planning import projection_kernels as pk
-
-        labels, count = pk.edge_rows(H, h)
-        edges = [None if c < 0 else labels[i, :c] for i, c in enumerate(count)]
-        return _gather(pd.s, H, h, edges)
+        return _project_kernel(pd)
+    H, h = circuit_strips(pd, engine)
     p = pd.n_motor_rows if pd.n_motor_rows is not None else pd.T.shape[1]
     edges = _edge_rows(H, h, first=2 * math.comb(p, pd.k + 1) if p > pd.k else H.shape[1])
     return _gather(pd.s, H, h, edges)
+
+
+def _project_kernel(pd: PathDynamics) -> Polygons:
+    """project() on the fused kernel (projection_kernels.project_polygons): circuits, pruning
+    and gather in one compiled pass; the samples whose rank the kernel's screen leaves open are
+    decided by the SVD here, as circuit_strips decides them."""
+    from torus_bench.planning import projection_kernels as pk
+
+    y_free = _y_free(pd)
+    used, free = np.flatnonzero(~y_free), np.flatnonzero(y_free)
+    P = np.ascontiguousarray(pd.P, dtype=np.float64)
+    p0 = np.ascontiguousarray(pd.p0, dtype=np.float64)
+    hi = np.ascontiguousarray(pd.hi, dtype=np.float64)
+    F, g, count, unsure = pk.project_polygons(P, p0, hi, used, free, circuit_subsets(used.size, pd.k))
+    if pd.k > 0 and unsure.any():
+        Py = P[unsure][:, used, 2:] / hi[None, used, None]
+        Py = Py / np.linalg.norm(Py, axis=1, keepdims=True).clip(min=1e-300)
+        bad = np.zeros(pd.n, dtype=bool)
+        bad[unsure] = rank_deficient(Py, screen=False)
+        _check_rank(pd.s, bad, pd.k)
+    return Polygons(pd.s.copy(), F, g, count)
 
 
 def _edge_rows(H: np.ndarray, h: np.ndarray, first: int) -> list[np.ndarray | None]:

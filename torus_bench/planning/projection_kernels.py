@@ -18,6 +18,7 @@ from numba import njit
 
 BOX = 1e8
 DROP_TOL = 1e-9
+RANK_TOL = 1e-9  # as projection.RANK_TOL (the fused kernel's rank screen)
 CLIP_TOL = 1e-12
 EDGE_TOL = 1e-9  # relative length below which an edge is a vertex
 
@@ -356,3 +357,273 @@ def minimax_circuits(c: np.ndarray, Py: np.ndarray, subsets: np.ndarray
         tights[i] = tight
         targets[i] = target
     return t, y, ok, tights, targets
+
+
+# --- the fused projection: circuits and pruning in one pass per sample ------------------------
+
+RANK_SCREEN = 3.0  # sqrt(det Py^T Py) > RANK_SCREEN * RANK_TOL certifies rank 3 (see _triples)
+
+
+@njit(cache=True)
+def _triple_index(r: int, subsets: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """For k = 3: the (a < b < c) triples of r rows grouped by their pair (b, c): pairs (p, 2),
+    for each pair the first triple start (p + 1) (triple t of pair p is (a, b, c), a = t -
+    start[p]), and for each 4-subset (a, b, c, d) the triples of its four cofactors
+    tri (q, 4): (b, c, d), (a, c, d), (a, b, d), (a, b, c)."""
+    npair = r * (r - 1) // 2
+    pairs = np.empty((npair, 2), dtype=np.int64)
+    start = np.empty(npair + 1, dtype=np.int64)
+    idx3 = np.full((r, r, r), -1, dtype=np.int64)
+    p, t = 0, 0
+    for b in range(r):
+        for c in range(b + 1, r):
+            pairs[p, 0], pairs[p, 1] = b, c
+            start[p] = t
+            for a in range(b):
+                idx3[a, b, c] = t
+                t += 1
+            p += 1
+    start[npair] = t
+    q = subsets.shape[0]
+    tri = np.empty((q, 4), dtype=np.int64)
+    for s in range(q):
+        a, b, c, d = subsets[s, 0], subsets[s, 1], subsets[s, 2], subsets[s, 3]
+        tri[s, 0], tri[s, 1] = idx3[b, c, d], idx3[a, c, d]
+        tri[s, 2], tri[s, 3] = idx3[a, b, d], idx3[a, b, c]
+    return pairs, start, tri
+
+
+@njit(cache=True)
+def _triples(Y: np.ndarray, pairs: np.ndarray, start: np.ndarray, det: np.ndarray) -> float:
+    """det[t] = det(Y[a], Y[b], Y[c]) for every triple (the same arithmetic as _det3: the cross
+    product b x c once per pair, dotted with each a < b). Returns sum det^2 = det(Y^T Y)
+    (Cauchy-Binet). With unit columns, sum sv^2 = 3 bounds sv_1 <= sqrt(3) and sv_1 sv_2 <= 3/2,
+    so sv_3 / sv_1 >= sqrt(det Y^T Y) / 2.6: above RANK_SCREEN * RANK_TOL the rank is certified
+    (each det is exact to ~1e-16 absolute, far below the 3e-9 at stake)."""
+    gram = 0.0
+    for p in range(pairs.shape[0]):
+        b, c = pairs[p, 0], pairs[p, 1]
+        x0 = Y[b, 1] * Y[c, 2] - Y[b, 2] * Y[c, 1]
+        x1 = Y[b, 0] * Y[c, 2] - Y[b, 2] * Y[c, 0]
+        x2 = Y[b, 0] * Y[c, 1] - Y[b, 1] * Y[c, 0]
+        t = start[p]
+        for a in range(b):
+            v = Y[a, 0] * x0 - Y[a, 1] * x1 + Y[a, 2] * x2
+            det[t] = v
+            gram += v * v
+            t += 1
+    return gram
+
+
+@njit(cache=True)
+def _extent(V: np.ndarray, m: int) -> float:
+    vmax = 0.0
+    for v in range(m):
+        vmax = max(vmax, abs(V[v, 0]), abs(V[v, 1]))
+    return vmax
+
+
+@njit(cache=True)
+def _offer(V: np.ndarray, L: np.ndarray, m: int, W: np.ndarray, WL: np.ndarray, a0: float,
+           a1: float, b: float, label: int, worst: float, vmax: float) -> int:
+    """edge_rows' step for one half-plane a z <= b whose largest a z - b over the polygon's
+    vertices is `worst`: clip when it cuts. Returns the new vertex count (0: empty)."""
+    if a0 == 0.0 and a1 == 0.0:
+        return 0 if (abs(b) >= 1e-300 and b < 0.0) else m
+    if not worst > 0.0:  # holds at every vertex (the test below is then false too)
+        return m
+    scale = np.sqrt(a0 * a0 + a1 * a1) + abs(b)
+    if scale < 1e-300 or not worst / scale / (1.0 + vmax) > CLIP_TOL:
+        return m
+    m = _clip_labelled(V, L, m, W, WL, a0, a1, b, label)
+    return _drop_short_edges(W, WL, m, V, L, CLIP_TOL * (1.0 + vmax))
+
+
+@njit(cache=True)
+def _strip(V: np.ndarray, L: np.ndarray, m: int, W: np.ndarray, WL: np.ndarray, cu: float,
+           cx: float, d: float, label: int) -> int:
+    """Both sides of |cu u + cx x + d| <= 1 (rows `label`, `label` + 1) offered to the polygon
+    in that order, as edge_rows offers rows 2 s and 2 s + 1. Returns the vertex count."""
+    hi_v, lo_v = -np.inf, np.inf
+    for v in range(m):
+        val = cu * V[v, 0] + cx * V[v, 1]
+        hi_v = max(hi_v, val)
+        lo_v = min(lo_v, val)
+    vmax = _extent(V, m)
+    b = 1.0 - d
+    m1 = _offer(V, L, m, W, WL, cu, cx, b, label, hi_v - b, vmax)
+    if m1 == 0:
+        return 0
+    if m1 != m or hi_v - b > 0.0:  # clipped (or may have): the vertices changed
+        lo_v = np.inf
+        for v in range(m1):
+            lo_v = min(lo_v, cu * V[v, 0] + cx * V[v, 1])
+        vmax = _extent(V, m1)
+    b = 1.0 + d
+    return _offer(V, L, m1, W, WL, -cu, -cx, b, label + 1, -lo_v - b, vmax)
+
+
+@njit(cache=True)
+def project_polygons(P: np.ndarray, p0: np.ndarray, hi: np.ndarray, used: np.ndarray,
+                     free: np.ndarray, subsets: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The polygons of projection.project in one pass per sample: circuit_strips, edge_rows and
+    the gather fused, with the same arithmetic (the same rows, bit for bit).
+
+    P (n, r, 2 + k), p0 (n, r), hi (r,) the raw rows; `used` the rows with y (their
+    (k + 1)-subsets `subsets`, sorted by their largest row), `free` those without (their own
+    strips, offered last). Each strip is offered to the clipped box as soon as it is made, so
+    the torque-only subsets shrink the polygon first and most later strips are only tested
+    against a few vertices. For k = 3 the C(r, 3) triple determinants are made once per sample
+    and each circuit's four cofactors read from them.
+
+    Returns F (n, m, 2), g (n, m), count (n,) as projection.Polygons holds them (an empty
+    polygon is the single row 0 <= -1), and unsure (n,): samples whose rank of the unit-column
+    y-block the screen of _triples does not certify (all samples for k not 3): the caller
+    decides them with the SVD (RANK_TOL)."""
+    n = P.shape[0]
+    r, nf = used.size, free.size
+    q, kp1 = subsets.shape
+    k = kp1 - 1
+    nrows = 2 * q + 2 * nf
+    cap = nrows + 8
+    if k == 3:
+        pairs, start, tri = _triple_index(r, subsets)
+    else:
+        pairs, start, tri = np.zeros((0, 2), np.int64), np.zeros(1, np.int64), np.zeros((q, 4), np.int64)
+    det = np.empty(max(start[-1], 1))
+    Pu, Px, d0 = np.empty(r), np.empty(r), np.empty(r)
+    Y = np.empty((r, max(k, 1)))
+    norms = np.empty(r)
+    col = np.empty(max(k, 1))
+    SU, SX, SD = np.empty(q + nf), np.empty(q + nf), np.empty(q + nf)
+    M = np.empty((kp1, max(k, 1)))
+    scratch = np.empty((max(k, 1), max(k, 1)))
+    mu = np.empty(kp1)
+    mnorms = np.empty(kp1)
+    ones = np.ones(max(k, 1))
+    V, W = np.empty((cap, 2)), np.empty((cap, 2))
+    L, WL = np.empty(cap, dtype=np.int64), np.empty(cap, dtype=np.int64)
+    width = 16
+    EF = np.zeros((n, width, 2))
+    Eg = np.ones((n, width))
+    count = np.zeros(n, dtype=np.int64)
+    unsure = np.zeros(n, dtype=np.bool_)
+    for i in range(n):
+        for a in range(r):  # the rows scaled by their bounds, the y columns to unit size
+            j = used[a]
+            Pu[a], Px[a], d0[a] = P[i, j, 0] / hi[j], P[i, j, 1] / hi[j], p0[i, j] / hi[j]
+        for c in range(k):
+            acc = 0.0
+            for a in range(r):
+                v = P[i, used[a], 2 + c] / hi[used[a]]
+                acc += v * v
+            col[c] = max(np.sqrt(acc), 1e-300)
+        for a in range(r):
+            acc = 0.0
+            for c in range(k):
+                Y[a, c] = P[i, used[a], 2 + c] / hi[used[a]] / col[c]
+                acc += Y[a, c] * Y[a, c]
+            norms[a] = np.sqrt(acc)
+        if k == 3:
+            unsure[i] = not np.sqrt(_triples(Y, pairs, start, det)) > RANK_SCREEN * RANK_TOL
+        else:
+            unsure[i] = k > 0
+        V[0, 0], V[0, 1], V[1, 0], V[1, 1] = -BOX, -BOX, BOX, -BOX
+        V[2, 0], V[2, 1], V[3, 0], V[3, 1] = BOX, BOX, -BOX, BOX
+        L[:4] = -1
+        m = 4
+        for s in range(q):
+            if k == 3:  # _circuit's arithmetic on the triple table
+                big, had, e = 0.0, 0.0, 0.0
+                for a in range(4):
+                    v = det[tri[s, a]]
+                    mu[a] = -v if a % 2 else v
+                    big = max(big, abs(mu[a]))
+                    e += abs(mu[a])
+                    prod = 1.0
+                    for b in range(4):
+                        if b != a:
+                            prod *= norms[subsets[s, b]]
+                    had = max(had, prod)
+                if not big > DROP_TOL * had:
+                    continue
+                for a in range(4):
+                    mu[a] /= e
+            elif _circuit(Y[None], 0, subsets[s], ones, M, scratch, mnorms, mu) == 0.0:
+                continue
+            cu, cx, d = 0.0, 0.0, 0.0
+            for a in range(kp1):
+                row = subsets[s, a]
+                w = mu[a]
+                cu += w * Pu[row]
+                cx += w * Px[row]
+                d += w * d0[row]
+            SU[s], SX[s], SD[s] = cu, cx, d
+            m = _strip(V, L, m, W, WL, cu, cx, d, 2 * s)
+            if m == 0:
+                break
+        if m > 0:
+            for f in range(nf):  # rows without y: half-planes as they are
+                j = free[f]
+                cu, cx, d = P[i, j, 0] / hi[j], P[i, j, 1] / hi[j], p0[i, j] / hi[j]
+                SU[q + f], SX[q + f], SD[q + f] = cu, cx, d
+                m = _strip(V, L, m, W, WL, cu, cx, d, 2 * q + 2 * f)
+                if m == 0:
+                    break
+        if m == 0:  # empty polygon: 0 <= -1
+            Eg[i, 0] = -1.0
+            count[i] = 1
+            continue
+        # as edge_rows: an edge shorter than EDGE_TOL of the polygon's size is a vertex
+        vmax = _extent(V, m)
+        for v in range(m):
+            w = v + 1 if v + 1 < m else 0
+            if m > 2 and np.hypot(V[w, 0] - V[v, 0], V[w, 1] - V[v, 1]) <= EDGE_TOL * (1.0 + vmax):
+                L[v] = -1
+        seen = np.sort(L[:m])
+        c = 0
+        last = -1
+        for v in range(m):
+            lab = seen[v]
+            if lab >= 0 and lab != last:
+                if c == width:  # grow the output
+                    width *= 2
+                    EF2, Eg2 = np.zeros((n, width, 2)), np.ones((n, width))
+                    EF2[:, :c] = EF
+                    Eg2[:, :c] = Eg
+                    EF, Eg = EF2, Eg2
+                st = lab // 2
+                if lab % 2 == 0:
+                    EF[i, c, 0], EF[i, c, 1], Eg[i, c] = SU[st], SX[st], 1.0 - SD[st]
+                else:
+                    EF[i, c, 0], EF[i, c, 1], Eg[i, c] = -SU[st], -SX[st], 1.0 + SD[st]
+                last = lab
+                c += 1
+        count[i] = c
+    m_out = 1
+    for i in range(n):
+        m_out = max(m_out, count[i])
+    F = np.zeros((n, m_out, 2))
+    g = np.ones((n, m_out))
+    for i in range(n):
+        for c in range(count[i]):
+            F[i, c, 0], F[i, c, 1], g[i, c] = EF[i, c, 0], EF[i, c, 1], Eg[i, c]
+    return F, g, count, unsure
+
+
+@njit(cache=True)
+def rank_unsure(Py: np.ndarray) -> np.ndarray:
+    """Samples of Py (n, r, k), unit columns, whose rank k the screen of _triples does not
+    certify (every sample for k not 3): the SVD decides those."""
+    n, r, k = Py.shape
+    unsure = np.ones(n, dtype=np.bool_)
+    if k != 3:
+        return unsure
+    pairs, start, _ = _triple_index(r, np.zeros((0, 4), np.int64))
+    det = np.empty(max(start[-1], 1))
+    Y = np.empty((r, 3))
+    for i in range(n):
+        Y[:, :] = Py[i]
+        unsure[i] = not np.sqrt(_triples(Y, pairs, start, det)) > RANK_SCREEN * RANK_TOL
+    return unsure
