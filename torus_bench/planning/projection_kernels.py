@@ -416,51 +416,31 @@ def _triples(Y: np.ndarray, pairs: np.ndarray, start: np.ndarray, det: np.ndarra
 
 
 @njit(cache=True)
-def _extent(V: np.ndarray, m: int) -> float:
-    vmax = 0.0
-    for v in range(m):
-        vmax = max(vmax, abs(V[v, 0]), abs(V[v, 1]))
-    return vmax
+def _cuts(a0: float, a1: float, b: float, worst: float, vmax: float) -> bool:
+    """edge_rows' test of a z <= b, a != 0, whose largest a z - b over the vertices is `worst`
+    (<= 0: holds at every vertex, and the test is false too)."""
+    if not worst > 0.0:
+        return False
+    scale = np.sqrt(a0 * a0 + a1 * a1) + abs(b)
+    return scale >= 1e-300 and worst / scale / (1.0 + vmax) > CLIP_TOL
 
 
 @njit(cache=True)
-def _offer(V: np.ndarray, L: np.ndarray, m: int, W: np.ndarray, WL: np.ndarray, a0: float,
-           a1: float, b: float, label: int, worst: float, vmax: float) -> int:
-    """edge_rows' step for one half-plane a z <= b whose largest a z - b over the polygon's
-    vertices is `worst`: clip when it cuts. Returns the new vertex count (0: empty)."""
-    if a0 == 0.0 and a1 == 0.0:
-        return 0 if (abs(b) >= 1e-300 and b < 0.0) else m
-    if not worst > 0.0:  # holds at every vertex (the test below is then false too)
-        return m
-    scale = np.sqrt(a0 * a0 + a1 * a1) + abs(b)
-    if scale < 1e-300 or not worst / scale / (1.0 + vmax) > CLIP_TOL:
-        return m
+def _cut(V: np.ndarray, L: np.ndarray, m: int, W: np.ndarray, WL: np.ndarray, a0: float,
+         a1: float, b: float, label: int, vmax: float) -> int:
+    """edge_rows' clip: V[:m] cut by a z <= b (new edge `label`), short edges dropped."""
     m = _clip_labelled(V, L, m, W, WL, a0, a1, b, label)
     return _drop_short_edges(W, WL, m, V, L, CLIP_TOL * (1.0 + vmax))
 
 
 @njit(cache=True)
-def _strip(V: np.ndarray, L: np.ndarray, m: int, W: np.ndarray, WL: np.ndarray, cu: float,
-           cx: float, d: float, label: int) -> int:
-    """Both sides of |cu u + cx x + d| <= 1 (rows `label`, `label` + 1) offered to the polygon
-    in that order, as edge_rows offers rows 2 s and 2 s + 1. Returns the vertex count."""
-    hi_v, lo_v = -np.inf, np.inf
+def _bbox(V: np.ndarray, m: int) -> tuple[float, float, float, float]:
+    """(u_min, u_max, x_min, x_max) of the vertices V[:m]."""
+    u0, u1, x0, x1 = np.inf, -np.inf, np.inf, -np.inf
     for v in range(m):
-        val = cu * V[v, 0] + cx * V[v, 1]
-        hi_v = max(hi_v, val)
-        lo_v = min(lo_v, val)
-    vmax = _extent(V, m)
-    b = 1.0 - d
-    m1 = _offer(V, L, m, W, WL, cu, cx, b, label, hi_v - b, vmax)
-    if m1 == 0:
-        return 0
-    if m1 != m or hi_v - b > 0.0:  # clipped (or may have): the vertices changed
-        lo_v = np.inf
-        for v in range(m1):
-            lo_v = min(lo_v, cu * V[v, 0] + cx * V[v, 1])
-        vmax = _extent(V, m1)
-    b = 1.0 + d
-    return _offer(V, L, m1, W, WL, -cu, -cx, b, label + 1, -lo_v - b, vmax)
+        u0, u1 = min(u0, V[v, 0]), max(u1, V[v, 0])
+        x0, x1 = min(x0, V[v, 1]), max(x1, V[v, 1])
+    return u0, u1, x0, x1
 
 
 @njit(cache=True)
@@ -533,50 +513,80 @@ def project_polygons(P: np.ndarray, p0: np.ndarray, hi: np.ndarray, used: np.nda
         V[2, 0], V[2, 1], V[3, 0], V[3, 1] = BOX, BOX, -BOX, BOX
         L[:4] = -1
         m = 4
-        for s in range(q):
-            if k == 3:  # _circuit's arithmetic on the triple table
-                big, had, e = 0.0, 0.0, 0.0
-                for a in range(4):
-                    v = det[tri[s, a]]
-                    mu[a] = -v if a % 2 else v
-                    big = max(big, abs(mu[a]))
-                    e += abs(mu[a])
-                    prod = 1.0
-                    for b in range(4):
-                        if b != a:
-                            prod *= norms[subsets[s, b]]
-                    had = max(had, prod)
-                if not big > DROP_TOL * had:
-                    continue
-                for a in range(4):
-                    mu[a] /= e
-            elif _circuit(Y[None], 0, subsets[s], ones, M, scratch, mnorms, mu) == 0.0:
-                continue
-            cu, cx, d = 0.0, 0.0, 0.0
-            for a in range(kp1):
-                row = subsets[s, a]
-                w = mu[a]
-                cu += w * Pu[row]
-                cx += w * Px[row]
-                d += w * d0[row]
-            SU[s], SX[s], SD[s] = cu, cx, d
-            m = _strip(V, L, m, W, WL, cu, cx, d, 2 * s)
-            if m == 0:
-                break
-        if m > 0:
-            for f in range(nf):  # rows without y: half-planes as they are
-                j = free[f]
+        u0, u1, x0, x1 = -BOX, BOX, -BOX, BOX  # the polygon's bounding box
+        vmax = BOX
+        for s in range(q + nf):
+            if s >= q:  # rows without y: half-planes as they are, after all the circuits
+                j = free[s - q]
                 cu, cx, d = P[i, j, 0] / hi[j], P[i, j, 1] / hi[j], p0[i, j] / hi[j]
-                SU[q + f], SX[q + f], SD[q + f] = cu, cx, d
-                m = _strip(V, L, m, W, WL, cu, cx, d, 2 * q + 2 * f)
+            else:
+                if k == 3:  # _circuit's arithmetic on the triple table
+                    big, had, e = 0.0, 0.0, 0.0
+                    for a in range(4):
+                        v = det[tri[s, a]]
+                        mu[a] = -v if a % 2 else v
+                        big = max(big, abs(mu[a]))
+                        e += abs(mu[a])
+                        prod = 1.0
+                        for b in range(4):
+                            if b != a:
+                                prod *= norms[subsets[s, b]]
+                        had = max(had, prod)
+                    if not big > DROP_TOL * had:
+                        continue
+                    for a in range(4):
+                        mu[a] /= e
+                elif _circuit(Y[None], 0, subsets[s], ones, M, scratch, mnorms, mu) == 0.0:
+                    continue
+                cu, cx, d = 0.0, 0.0, 0.0
+                for a in range(kp1):
+                    row = subsets[s, a]
+                    w = mu[a]
+                    cu += w * Pu[row]
+                    cx += w * Px[row]
+                    d += w * d0[row]
+            SU[s], SX[s], SD[s] = cu, cx, d
+            # Rows 2 s (cu u + cx x <= 1 - d) and 2 s + 1 (-cu u - cx x <= 1 + d) in that order,
+            # as edge_rows offers them. The bounding box's corners bound cu u + cx x over the
+            # vertices exactly (rounding is monotone), so a strip clear of the box is passed
+            # without visiting the vertices.
+            b1, b2 = 1.0 - d, 1.0 + d
+            if cu == 0.0 and cx == 0.0:  # a constant row: 0 <= 1 -/+ d
+                if (abs(b1) >= 1e-300 and b1 < 0.0) or (abs(b2) >= 1e-300 and b2 < 0.0):
+                    m = 0
+                    break
+                continue
+            top = cu * (u1 if cu >= 0.0 else u0) + cx * (x1 if cx >= 0.0 else x0)
+            bot = cu * (u0 if cu >= 0.0 else u1) + cx * (x0 if cx >= 0.0 else x1)
+            if not (top - b1 > 0.0 or -bot - b2 > 0.0):
+                continue
+            hi_v, lo_v = -np.inf, np.inf
+            for v in range(m):
+                val = cu * V[v, 0] + cx * V[v, 1]
+                hi_v = max(hi_v, val)
+                lo_v = min(lo_v, val)
+            if _cuts(cu, cx, b1, hi_v - b1, vmax):
+                m = _cut(V, L, m, W, WL, cu, cx, b1, 2 * s, vmax)
                 if m == 0:
                     break
+                u0, u1, x0, x1 = _bbox(V, m)
+                vmax = max(-u0, u1, -x0, x1)
+                lo_v = np.inf
+                for v in range(m):
+                    lo_v = min(lo_v, cu * V[v, 0] + cx * V[v, 1])
+            if _cuts(-cu, -cx, b2, -lo_v - b2, vmax):
+                m = _cut(V, L, m, W, WL, -cu, -cx, b2, 2 * s + 1, vmax)
+                if m == 0:
+                    break
+                u0, u1, x0, x1 = _bbox(V, m)
+                vmax = max(-u0, u1, -x0, x1)
         if m == 0:  # empty polygon: 0 <= -1
             Eg[i, 0] = -1.0
             count[i] = 1
             continue
         # as edge_rows: an edge shorter than EDGE_TOL of the polygon's size is a vertex
-        vmax = _extent(V, m)
+        u0, u1, x0, x1 = _bbox(V, m)
+        vmax = max(-u0, u1, -x0, x1)
         for v in range(m):
             w = v + 1 if v + 1 < m else 0
             if m > 2 and np.hypot(V[w, 0] - V[v, 0], V[w, 1] - V[v, 1]) <= EDGE_TOL * (1.0 + vmax):
