@@ -206,9 +206,9 @@ def _project_kernel(pd: PathDynamics) -> Polygons:
     decided by the SVD here, as circuit_strips decides them."""
     from torus_bench.planning import projection_kernels as pk
 
-    y_free = _y_free(pd)
-    used, free = np.flatnonzero(~y_free), np.flatnonzero(y_free)
     P = np.ascontiguousarray(pd.P, dtype=np.float64)
+    y_free = pk.y_free_rows(P) if pd.k > 0 else np.zeros(pd.n_rows, bool)  # as _y_free, compiled
+    used, free = np.flatnonzero(~y_free), np.flatnonzero(y_free)
     p0 = np.ascontiguousarray(pd.p0, dtype=np.float64)
     hi = np.ascontiguousarray(pd.hi, dtype=np.float64)
     F, g, count, unsure = pk.project_polygons(P, p0, hi, used, free, circuit_subsets(used.size, pd.k))

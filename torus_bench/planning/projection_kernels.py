@@ -361,6 +361,7 @@ def minimax_circuits(c: np.ndarray, Py: np.ndarray, subsets: np.ndarray
 
 # --- the fused projection: circuits and pruning in one pass per sample ------------------------
 
+HADAMARD_CAP = 6.0  # > 3^(3/2): the largest product of three row norms of a unit-column (r, 3) block
 RANK_SCREEN = 3.0  # sqrt(det Py^T Py) > RANK_SCREEN * RANK_TOL certifies rank 3 (see _triples)
 
 
@@ -484,6 +485,7 @@ def project_polygons(P: np.ndarray, p0: np.ndarray, hi: np.ndarray, used: np.nda
     ones = np.ones(max(k, 1))
     V, W = np.empty((cap, 2)), np.empty((cap, 2))
     L, WL = np.empty(cap, dtype=np.int64), np.empty(cap, dtype=np.int64)
+    new = np.empty(cap, dtype=np.int64)
     width = 16
     EF = np.zeros((n, width, 2))
     Eg = np.ones((n, width))
@@ -515,25 +517,32 @@ def project_polygons(P: np.ndarray, p0: np.ndarray, hi: np.ndarray, used: np.nda
         m = 4
         u0, u1, x0, x1 = -BOX, BOX, -BOX, BOX  # the polygon's bounding box
         vmax = BOX
+        eps_min = np.inf  # the smallest eps of the short-edge tests so far (the box's edges: long)
         for s in range(q + nf):
             if s >= q:  # rows without y: half-planes as they are, after all the circuits
                 j = free[s - q]
                 cu, cx, d = P[i, j, 0] / hi[j], P[i, j, 1] / hi[j], p0[i, j] / hi[j]
             else:
                 if k == 3:  # _circuit's arithmetic on the triple table
-                    big, had, e = 0.0, 0.0, 0.0
+                    big, e = 0.0, 0.0
                     for a in range(4):
                         v = det[tri[s, a]]
                         mu[a] = -v if a % 2 else v
                         big = max(big, abs(mu[a]))
                         e += abs(mu[a])
-                        prod = 1.0
-                        for b in range(4):
-                            if b != a:
-                                prod *= norms[subsets[s, b]]
-                        had = max(had, prod)
-                    if not big > DROP_TOL * had:
-                        continue
+                    # Hadamard's bound is below HADAMARD_CAP (unit columns: every row norm is
+                    # at most sqrt(3) + round-off), so a cofactor above DROP_TOL * HADAMARD_CAP
+                    # passes the drop test without it
+                    if not big > DROP_TOL * HADAMARD_CAP:
+                        had = 0.0
+                        for a in range(4):
+                            prod = 1.0
+                            for b in range(4):
+                                if b != a:
+                                    prod *= norms[subsets[s, b]]
+                            had = max(had, prod)
+                        if not big > DROP_TOL * had:
+                            continue
                     for a in range(4):
                         mu[a] /= e
                 elif _circuit(Y[None], 0, subsets[s], ones, M, scratch, mnorms, mu) == 0.0:
@@ -565,21 +574,69 @@ def project_polygons(P: np.ndarray, p0: np.ndarray, hi: np.ndarray, used: np.nda
                 val = cu * V[v, 0] + cx * V[v, 1]
                 hi_v = max(hi_v, val)
                 lo_v = min(lo_v, val)
-            if _cuts(cu, cx, b1, hi_v - b1, vmax):
-                m = _cut(V, L, m, W, WL, cu, cx, b1, 2 * s, vmax)
-                if m == 0:
-                    break
-                u0, u1, x0, x1 = _bbox(V, m)
-                vmax = max(-u0, u1, -x0, x1)
-                lo_v = np.inf
+            for side in range(2):
+                if side == 0:
+                    a0, a1, b, worst, label = cu, cx, b1, hi_v - b1, 2 * s
+                else:
+                    a0, a1, b, worst, label = -cu, -cx, b2, -lo_v - b2, 2 * s + 1
+                if not _cuts(a0, a1, b, worst, vmax):
+                    continue
+                # _clip_labelled (the same arithmetic, each vertex's slack computed once)
+                # into W, the crossing points marked new
+                s1 = b - a0 * V[0, 0] - a1 * V[0, 1]
+                in1 = s1 >= -CLIP_TOL * (abs(b) + abs(a0 * V[0, 0]) + abs(a1 * V[0, 1]))
+                s_first, in_first = s1, in1
+                out, nnew = 0, 0
                 for v in range(m):
-                    lo_v = min(lo_v, cu * V[v, 0] + cx * V[v, 1])
-            if _cuts(-cu, -cx, b2, -lo_v - b2, vmax):
-                m = _cut(V, L, m, W, WL, -cu, -cx, b2, 2 * s + 1, vmax)
+                    s0, in0 = s1, in1
+                    w = v + 1 if v + 1 < m else 0
+                    if w == 0:
+                        s1, in1 = s_first, in_first
+                    else:
+                        s1 = b - a0 * V[w, 0] - a1 * V[w, 1]
+                        in1 = s1 >= -CLIP_TOL * (abs(b) + abs(a0 * V[w, 0]) + abs(a1 * V[w, 1]))
+                    if in0:
+                        W[out, 0], W[out, 1] = V[v, 0], V[v, 1]
+                        WL[out] = L[v]
+                        out += 1
+                    if in0 != in1:
+                        den = s0 - s1
+                        t = min(max(s0 / den if den != 0.0 else 0.0, 0.0), 1.0)
+                        W[out, 0] = V[v, 0] + t * (V[w, 0] - V[v, 0])
+                        W[out, 1] = V[v, 1] + t * (V[w, 1] - V[v, 1])
+                        WL[out] = label if in0 else L[v]
+                        new[nnew] = out
+                        nnew += 1
+                        out += 1
+                # _drop_short_edges: an edge between two old vertices passed that test before
+                # with an eps at least this one (eps_min), so only edges at a crossing point
+                # can fail it; when none does the drop copies W as it is: swap the buffers.
+                eps = CLIP_TOL * (1.0 + vmax)
+                short = eps > eps_min or out == 0
+                if not short and out > 1:
+                    for a in range(nnew):
+                        j = new[a]
+                        for v in (j - 1 if j > 0 else out - 1, j):
+                            w = v + 1 if v + 1 < out else 0
+                            if abs(W[w, 0] - W[v, 0]) <= eps and abs(W[w, 1] - W[v, 1]) <= eps:
+                                short = True
+                eps_min = min(eps_min, eps)
+                if short:
+                    m = _drop_short_edges(W, WL, out, V, L, eps)
+                else:
+                    for v in range(out):
+                        V[v, 0], V[v, 1], L[v] = W[v, 0], W[v, 1], WL[v]
+                    m = out
                 if m == 0:
                     break
                 u0, u1, x0, x1 = _bbox(V, m)
                 vmax = max(-u0, u1, -x0, x1)
+                if side == 0:
+                    lo_v = np.inf
+                    for v in range(m):
+                        lo_v = min(lo_v, cu * V[v, 0] + cx * V[v, 1])
+            if m == 0:
+                break
         if m == 0:  # empty polygon: 0 <= -1
             Eg[i, 0] = -1.0
             count[i] = 1
@@ -620,6 +677,20 @@ def project_polygons(P: np.ndarray, p0: np.ndarray, hi: np.ndarray, used: np.nda
         for c in range(count[i]):
             F[i, c, 0], F[i, c, 1], g[i, c] = EF[i, c, 0], EF[i, c, 1], Eg[i, c]
     return F, g, count, unsure
+
+
+@njit(cache=True)
+def y_free_rows(P: np.ndarray) -> np.ndarray:
+    """Rows (r,) of P (n, r, 2 + k) whose y-part is 0 at every sample (joint limits)."""
+    n, r, nz = P.shape
+    free = np.ones(r, dtype=np.bool_)
+    for i in range(n):
+        for j in range(r):
+            if free[j]:
+                for c in range(2, nz):
+                    if P[i, j, c] != 0.0:
+                        free[j] = False
+    return free
 
 
 @njit(cache=True)
