@@ -3,15 +3,28 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 
 from torus_bench.errors import UnknownChoiceError
+from torus_bench.model.limits import LimitSpec
 from torus_bench.model.system import build_system
+from torus_bench.paths.random import random_path
 from torus_bench.paths.suite import load_suite
 from torus_bench.planning import kernels
-from torus_bench.planning.problem import Bounds, path_dynamics
-from torus_bench.planning.projection import Polygons, circuit_strips, project
+from torus_bench.planning import projection_kernels as pk
+from torus_bench.planning.problem import Bounds, PathDynamics, path_dynamics
+from torus_bench.planning.projection import (
+    RANK_TOL,
+    Polygons,
+    _gather,
+    circuit_strips,
+    project,
+    rank_deficient,
+)
+from torus_bench.studies.payload import static_capacity
 
 CASES = [(suite, c.name) for suite in ("paper", "bench") for c in load_suite(suite).cases]
 
@@ -125,3 +138,65 @@ def test_minimax_distribution_by_circuits_attains_the_lp_optimum(pair, suite: st
     np.testing.assert_allclose(attained, best, rtol=1e-8)
     np.testing.assert_allclose(t, best, rtol=1e-8)
     assert solver.stats.solved + solver.stats.highs == 0
+
+
+# --- the fused kernel (projection_kernels.project_polygons) against the two-pass kernels -----
+
+GRIPS: dict[str, dict[str, object]] = {
+    "torques": {},
+    "world": {"force_limit": 200.0},
+    "world+moment": {"force_limit": 200.0, "moment_limit": 15.0},
+    "bar": {"grip": "bar", "force_limit": 200.0},
+    "bar+moment": {"grip": "bar", "force_limit": 200.0, "moment_limit": 15.0},
+    "cone": {"grip": "cone", "friction": 0.5, "force_limit": 200.0},
+    "cone+moment": {"grip": "cone", "friction": 0.5, "force_limit": 200.0, "moment_limit": 15.0},
+    "world+joints": {"force_limit": 200.0, "limits": LimitSpec(joint_velocity=3.0, joint_acceleration=30.0)},
+}
+PATHS = [f"paper:{c.name}" for c in load_suite("paper").cases] + [f"random:{seed}" for seed in range(10)]
+
+
+def _two_pass(pd: PathDynamics) -> Polygons:
+    """The projection as the kernels made it before the fused pass: every strip materialised
+    (projection_kernels.circuit_strips), pruned by edge_rows, gathered in Python."""
+    H, h = circuit_strips(pd, "kernel")
+    labels, count = pk.edge_rows(H, h)
+    return _gather(pd.s, H, h, [None if c < 0 else labels[i, :c] for i, c in enumerate(count)])
+
+
+@pytest.mark.parametrize("grip", list(GRIPS))
+@pytest.mark.parametrize("name", PATHS)
+def test_fused_kernel_gives_the_two_pass_polygons(pair, name: str, grip: str) -> None:
+    """The same edge rows at every sample, F and g bit for bit, the same empties: paper cases
+    (N = 100 and 500) and random curved paths (N = 100), every grip model with and without a
+    moment limit, payloads low, just below the smallest static capacity (the narrowest
+    polygons) and just above it (some poses empty)."""
+    kind, key = name.split(":")
+    path = load_suite("paper").case(key).load_path() if kind == "paper" else random_path(int(key))
+    bounds = Bounds.for_system(pair, **GRIPS[grip])  # type: ignore[arg-type]
+    pair.set_payload(1.0)
+    extra = {k: v for k, v in GRIPS[grip].items() if k != "limits"}
+    cap = static_capacity(pair, path, gridpoints=100, **extra).capacity_kg  # type: ignore[arg-type]
+    near = float(np.min(cap[np.isfinite(cap)])) if np.isfinite(cap).any() else 100.0
+    grids = (100, 500) if kind == "paper" else (100,)
+    for payload, n in itertools.product((2.0, 0.97 * near, 1.03 * near), grids):
+        pair.set_payload(max(payload, 0.1))
+        pd = path_dynamics(pair, path, path.grid(n), bounds)
+        old, new = _two_pass(pd), project(pd)
+        np.testing.assert_array_equal(new.count, old.count, err_msg=f"{payload:.4g} kg, N = {n}")
+        np.testing.assert_array_equal(new.empty, old.empty)
+        np.testing.assert_array_equal(new.F, old.F)
+        np.testing.assert_array_equal(new.g, old.g)
+
+
+def test_rank_screen_agrees_with_the_svd() -> None:
+    """The compiled rank screen only certifies full rank where the SVD finds it too: random
+    blocks with a column made dependent at 1e-6 .. 1e-12 (around RANK_TOL = 1e-9)."""
+    rng = np.random.default_rng(5)
+    Py = rng.normal(size=(400, 10, 3))
+    Py[:, :, 2] = Py[:, :, 0] + 10.0 ** rng.uniform(-12, -6, size=(400, 1)) * rng.normal(size=(400, 10))
+    Py /= np.linalg.norm(Py, axis=1, keepdims=True)
+    sv = np.linalg.svd(Py, compute_uv=False)
+    by_svd = sv[:, -1] <= RANK_TOL * sv[:, 0]
+    assert 50 < by_svd.sum() < 350  # both verdicts occur
+    np.testing.assert_array_equal(rank_deficient(Py), by_svd)
+    assert not np.any(~pk.rank_unsure(Py) & by_svd)
