@@ -213,18 +213,16 @@ def static_ratios(pd: PathDynamics, rows: SegmentRows, solver: LPSolver,
 def circuit_ratios(Cp: np.ndarray, up: np.ndarray) -> np.ndarray | None:
     """max |row| at rest minimised over the free y, from the circuits (None: Py rank-deficient
     somewhere, use the LP)."""
-    import itertools
-
     from torus_bench.planning import projection_kernels as pk
+    from torus_bench.planning.projection import circuit_subsets, rank_deficient
 
     n, r, nz = Cp.shape
     k = nz - 2
     Py = Cp[:, :, 2:]
     Py = Py / np.linalg.norm(Py, axis=1, keepdims=True).clip(min=1e-300)
-    sv = np.linalg.svd(Py, compute_uv=False)
-    if np.any(sv[:, -1] <= 1e-9 * sv[:, 0]):
+    if np.any(rank_deficient(Py)):
         return None
-    subsets = np.array(list(itertools.combinations(range(r), k + 1)), dtype=np.int64)
+    subsets = circuit_subsets(r, k)  # the order does not matter for the largest |mu^T c|
     _, h = pk.circuit_strips(np.ascontiguousarray(Cp[:, :, :2]), np.ascontiguousarray(1.0 - up),
                              np.ascontiguousarray(Py), subsets)
     # strip s: rows 2s, 2s + 1 with h = 1 -/+ mu^T c at (u, x) = 0; dropped subsets give 1, 1
