@@ -623,18 +623,21 @@ def project_polygons(P: np.ndarray, p0: np.ndarray, hi: np.ndarray, used: np.nda
                 eps_min = min(eps_min, eps)
                 if short:
                     m = _drop_short_edges(W, WL, out, V, L, eps)
-                else:
-                    for v in range(out):
-                        V[v, 0], V[v, 1], L[v] = W[v, 0], W[v, 1], WL[v]
-                    m = out
-                if m == 0:
-                    break
-                u0, u1, x0, x1 = _bbox(V, m)
-                vmax = max(-u0, u1, -x0, x1)
-                if side == 0:
+                    if m == 0:
+                        break
+                    u0, u1, x0, x1 = _bbox(V, m)
                     lo_v = np.inf
                     for v in range(m):
                         lo_v = min(lo_v, cu * V[v, 0] + cx * V[v, 1])
+                else:  # copy back, the bounding box and the lower side's extreme on the way
+                    u0, u1, x0, x1, lo_v = np.inf, -np.inf, np.inf, -np.inf, np.inf
+                    for v in range(out):
+                        wu, wx = W[v, 0], W[v, 1]
+                        V[v, 0], V[v, 1], L[v] = wu, wx, WL[v]
+                        u0, u1, x0, x1 = min(u0, wu), max(u1, wu), min(x0, wx), max(x1, wx)
+                        lo_v = min(lo_v, cu * wu + cx * wx)
+                    m = out
+                vmax = max(-u0, u1, -x0, x1)
             if m == 0:
                 break
         if m == 0:  # empty polygon: 0 <= -1
