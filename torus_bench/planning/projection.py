@@ -206,13 +206,17 @@ def _project_kernel(pd: PathDynamics) -> Polygons:
     decided by the SVD here, as circuit_strips decides them."""
     from torus_bench.planning import projection_kernels as pk
 
+    if pd.k != 3:  # the fused kernel is written for the pair's y in R^3: the two-pass kernels
+        H, h = circuit_strips(pd, "kernel")
+        labels, count = pk.edge_rows(H, h)
+        return _gather(pd.s, H, h, [None if c < 0 else labels[i, :c] for i, c in enumerate(count)])
     P = np.ascontiguousarray(pd.P, dtype=np.float64)
-    y_free = pk.y_free_rows(P) if pd.k > 0 else np.zeros(pd.n_rows, bool)  # as _y_free, compiled
+    y_free = pk.y_free_rows(P)  # as _y_free, compiled
     used, free = np.flatnonzero(~y_free), np.flatnonzero(y_free)
     p0 = np.ascontiguousarray(pd.p0, dtype=np.float64)
     hi = np.ascontiguousarray(pd.hi, dtype=np.float64)
     F, g, count, unsure = pk.project_polygons(P, p0, hi, used, free, circuit_subsets(used.size, pd.k))
-    if pd.k > 0 and unsure.any():
+    if unsure.any():
         Py = P[unsure][:, used, 2:] / hi[None, used, None]
         Py = Py / np.linalg.norm(Py, axis=1, keepdims=True).clip(min=1e-300)
         bad = np.zeros(pd.n, dtype=bool)

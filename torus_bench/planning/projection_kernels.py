@@ -452,40 +452,36 @@ def project_polygons(P: np.ndarray, p0: np.ndarray, hi: np.ndarray, used: np.nda
     the gather fused, with the same arithmetic (the same rows, bit for bit).
 
     P (n, r, 2 + k), p0 (n, r), hi (r,) the raw rows; `used` the rows with y (their
-    (k + 1)-subsets `subsets`, sorted by their largest row), `free` those without (their own
-    strips, offered last). Each strip is offered to the clipped box as soon as it is made, so
-    the torque-only subsets shrink the polygon first and most later strips are only tested
-    against a few vertices. For k = 3 the C(r, 3) triple determinants are made once per sample
-    and each circuit's four cofactors read from them.
+    4-subsets `subsets`, sorted by their largest row), `free` those without (their own strips,
+    offered last). k = 3 only (the pair; projection.project takes the two-pass kernels for
+    other k): the C(r, 3) triple determinants are made once per sample and each circuit's four
+    cofactors read from them. Each strip is offered to the clipped box as soon as it is made,
+    so the torque-only subsets shrink the polygon first and most later strips are only tested
+    against the polygon's bounding box.
 
     Returns F (n, m, 2), g (n, m), count (n,) as projection.Polygons holds them (an empty
     polygon is the single row 0 <= -1), and unsure (n,): samples whose rank of the unit-column
-    y-block the screen of _triples does not certify (all samples for k not 3): the caller
-    decides them with the SVD (RANK_TOL)."""
+    y-block the screen of _triples does not certify: the caller decides them with the SVD
+    (RANK_TOL)."""
     n = P.shape[0]
     r, nf = used.size, free.size
     q, kp1 = subsets.shape
-    k = kp1 - 1
-    nrows = 2 * q + 2 * nf
-    cap = nrows + 8
-    if k == 3:
-        pairs, start, tri = _triple_index(r, subsets)
-    else:
-        pairs, start, tri = np.zeros((0, 2), np.int64), np.zeros(1, np.int64), np.zeros((q, 4), np.int64)
+    k = 3
+    if kp1 != 4 or P.shape[2] != 5:
+        raise ValueError("project_polygons: k = 3 only (4-subsets of the rows, 5 columns)")
+    cap = 2 * q + 2 * nf + 8
+    pairs, start, tri = _triple_index(r, subsets)
     det = np.empty(max(start[-1], 1))
     Pu, Px, d0 = np.empty(r), np.empty(r), np.empty(r)
-    Y = np.empty((r, max(k, 1)))
+    Y = np.empty((r, k))
     norms = np.empty(r)
-    col = np.empty(max(k, 1))
+    col = np.empty(k)
     SU, SX, SD = np.empty(q + nf), np.empty(q + nf), np.empty(q + nf)
-    M = np.empty((kp1, max(k, 1)))
-    scratch = np.empty((max(k, 1), max(k, 1)))
-    mu = np.empty(kp1)
-    mnorms = np.empty(kp1)
-    ones = np.ones(max(k, 1))
+    mu = np.empty(4)
     V, W = np.empty((cap, 2)), np.empty((cap, 2))
     L, WL = np.empty(cap, dtype=np.int64), np.empty(cap, dtype=np.int64)
     new = np.empty(cap, dtype=np.int64)
+    seen = np.empty(cap, dtype=np.int64)
     width = 16
     EF = np.zeros((n, width, 2))
     Eg = np.ones((n, width))
@@ -507,13 +503,10 @@ def project_polygons(P: np.ndarray, p0: np.ndarray, hi: np.ndarray, used: np.nda
                 Y[a, c] = P[i, used[a], 2 + c] / hi[used[a]] / col[c]
                 acc += Y[a, c] * Y[a, c]
             norms[a] = np.sqrt(acc)
-        if k == 3:
-            unsure[i] = not np.sqrt(_triples(Y, pairs, start, det)) > RANK_SCREEN * RANK_TOL
-        else:
-            unsure[i] = k > 0
+        unsure[i] = not np.sqrt(_triples(Y, pairs, start, det)) > RANK_SCREEN * RANK_TOL
         V[0, 0], V[0, 1], V[1, 0], V[1, 1] = -BOX, -BOX, BOX, -BOX
         V[2, 0], V[2, 1], V[3, 0], V[3, 1] = BOX, BOX, -BOX, BOX
-        L[:4] = -1
+        L[0], L[1], L[2], L[3] = -1, -1, -1, -1
         m = 4
         u0, u1, x0, x1 = -BOX, BOX, -BOX, BOX  # the polygon's bounding box
         vmax = BOX
@@ -523,32 +516,30 @@ def project_polygons(P: np.ndarray, p0: np.ndarray, hi: np.ndarray, used: np.nda
                 j = free[s - q]
                 cu, cx, d = P[i, j, 0] / hi[j], P[i, j, 1] / hi[j], p0[i, j] / hi[j]
             else:
-                if k == 3:  # _circuit's arithmetic on the triple table
-                    big, e = 0.0, 0.0
+                # _circuit's arithmetic on the triple table
+                big, e = 0.0, 0.0
+                for a in range(4):
+                    v = det[tri[s, a]]
+                    mu[a] = -v if a % 2 else v
+                    big = max(big, abs(mu[a]))
+                    e += abs(mu[a])
+                # Hadamard's bound is below HADAMARD_CAP (unit columns: every row norm is
+                # at most sqrt(3) + round-off), so a cofactor above DROP_TOL * HADAMARD_CAP
+                # passes the drop test without it
+                if not big > DROP_TOL * HADAMARD_CAP:
+                    had = 0.0
                     for a in range(4):
-                        v = det[tri[s, a]]
-                        mu[a] = -v if a % 2 else v
-                        big = max(big, abs(mu[a]))
-                        e += abs(mu[a])
-                    # Hadamard's bound is below HADAMARD_CAP (unit columns: every row norm is
-                    # at most sqrt(3) + round-off), so a cofactor above DROP_TOL * HADAMARD_CAP
-                    # passes the drop test without it
-                    if not big > DROP_TOL * HADAMARD_CAP:
-                        had = 0.0
-                        for a in range(4):
-                            prod = 1.0
-                            for b in range(4):
-                                if b != a:
-                                    prod *= norms[subsets[s, b]]
-                            had = max(had, prod)
-                        if not big > DROP_TOL * had:
-                            continue
-                    for a in range(4):
-                        mu[a] /= e
-                elif _circuit(Y[None], 0, subsets[s], ones, M, scratch, mnorms, mu) == 0.0:
-                    continue
+                        prod = 1.0
+                        for b in range(4):
+                            if b != a:
+                                prod *= norms[subsets[s, b]]
+                        had = max(had, prod)
+                    if not big > DROP_TOL * had:
+                        continue
+                for a in range(4):
+                    mu[a] /= e
                 cu, cx, d = 0.0, 0.0, 0.0
-                for a in range(kp1):
+                for a in range(4):
                     row = subsets[s, a]
                     w = mu[a]
                     cu += w * Pu[row]
@@ -651,18 +642,26 @@ def project_polygons(P: np.ndarray, p0: np.ndarray, hi: np.ndarray, used: np.nda
             w = v + 1 if v + 1 < m else 0
             if m > 2 and np.hypot(V[w, 0] - V[v, 0], V[w, 1] - V[v, 1]) <= EDGE_TOL * (1.0 + vmax):
                 L[v] = -1
-        seen = np.sort(L[:m])
+        for v in range(m):  # the labels sorted (insertion: a few dozen at most; np.sort compiles slowly)
+            lab = L[v]
+            a = v
+            while a > 0 and seen[a - 1] > lab:
+                seen[a] = seen[a - 1]
+                a -= 1
+            seen[a] = lab
         c = 0
         last = -1
         for v in range(m):
             lab = seen[v]
             if lab >= 0 and lab != last:
-                if c == width:  # grow the output
-                    width *= 2
-                    EF2, Eg2 = np.zeros((n, width, 2)), np.ones((n, width))
-                    EF2[:, :c] = EF
-                    Eg2[:, :c] = Eg
+                if c == width:  # grow the output (loops, not slices: they compile faster)
+                    EF2, Eg2 = np.zeros((n, 2 * width, 2)), np.ones((n, 2 * width))
+                    for i2 in range(n):
+                        for c2 in range(width):
+                            EF2[i2, c2, 0], EF2[i2, c2, 1] = EF[i2, c2, 0], EF[i2, c2, 1]
+                            Eg2[i2, c2] = Eg[i2, c2]
                     EF, Eg = EF2, Eg2
+                    width *= 2
                 st = lab // 2
                 if lab % 2 == 0:
                     EF[i, c, 0], EF[i, c, 1], Eg[i, c] = SU[st], SX[st], 1.0 - SD[st]
