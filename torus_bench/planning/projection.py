@@ -18,6 +18,8 @@ they are kept out of the subsets (they would only multiply them) and added as th
 
 The 2 C(r, k+1) half-planes are then pruned to the polygon's edges by clipping a box, one
 half-plane at a time, vectorised over samples. For k = 0 (a single arm) the rows are the set.
+The default engine does all of it compiled, one sample at a time, each strip pruned as soon as
+it is made (projection_kernels.project_polygons; docs/benchmarks.md for the times).
 """
 
 from __future__ import annotations

@@ -1,9 +1,14 @@
-"""Compiled (numba) kernels of the projection (torus_bench.planning.projection): the circuit
-strips of every (k + 1)-subset of rows and the pruning of those half-planes to the polygon's
-edges, one sample at a time. The numpy versions in projection.py stay as the reference
-(`project(pd, engine="numpy")`); tests/planning/test_projection.py checks that both give the
-same polygons. Rows are clipped in index order, which puts the torque-only subsets first
-(circuit subsets are sorted by their largest row).
+"""Compiled (numba) kernels of the projection (torus_bench.planning.projection).
+
+`project_polygons` (the pair, k = 3) makes the polygons in one pass per sample: the circuits
+from a table of triple determinants, each strip offered to the clipped box as soon as it is
+made, the edge rows written out as F, g. The two-pass kernels it replaced for project() stay:
+`circuit_strips` (every strip materialised; circuit_strips(pd), the static ratios of
+planners.base) and `edge_rows` (its pruning; project() for k other than 3), and they are the
+fused kernel's reference in tests/planning/test_projection.py (the same rows, bit for bit).
+The numpy versions in projection.py stay as the reference (`project(pd, engine="numpy")`).
+Rows are clipped in index order, which puts the torque-only subsets first (circuit subsets
+are sorted by their largest row).
 
 Same rules as the numpy code: a subset whose cofactor vector is below DROP_TOL of Hadamard's
 bound is rank-deficient and dropped; strips are normalised by sum |mu|; pruning clips a box
