@@ -432,14 +432,6 @@ def _cuts(a0: float, a1: float, b: float, worst: float, vmax: float) -> bool:
 
 
 @njit(cache=True)
-def _cut(V: np.ndarray, L: np.ndarray, m: int, W: np.ndarray, WL: np.ndarray, a0: float,
-         a1: float, b: float, label: int, vmax: float) -> int:
-    """edge_rows' clip: V[:m] cut by a z <= b (new edge `label`), short edges dropped."""
-    m = _clip_labelled(V, L, m, W, WL, a0, a1, b, label)
-    return _drop_short_edges(W, WL, m, V, L, CLIP_TOL * (1.0 + vmax))
-
-
-@njit(cache=True)
 def _bbox(V: np.ndarray, m: int) -> tuple[float, float, float, float]:
     """(u_min, u_max, x_min, x_max) of the vertices V[:m]."""
     u0, u1, x0, x1 = np.inf, -np.inf, np.inf, -np.inf
