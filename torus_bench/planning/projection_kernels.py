@@ -1,9 +1,14 @@
-"""Compiled (numba) kernels of the projection (torus_bench.planning.projection): the circuit
-strips of every (k + 1)-subset of rows and the pruning of those half-planes to the polygon's
-edges, one sample at a time. The numpy versions in projection.py stay as the reference
-(`project(pd, engine="numpy")`); tests/planning/test_projection.py checks that both give the
-same polygons. Rows are clipped in index order, which puts the torque-only subsets first
-(circuit subsets are sorted by their largest row).
+"""Compiled (numba) kernels of the projection (torus_bench.planning.projection).
+
+`project_polygons` (the pair, k = 3) makes the polygons in one pass per sample: the circuits
+from a table of triple determinants, each strip offered to the clipped box as soon as it is
+made, the edge rows written out as F, g. The two-pass kernels it replaced for project() stay:
+`circuit_strips` (every strip materialised; circuit_strips(pd), the static ratios of
+planners.base) and `edge_rows` (its pruning; project() for k other than 3), and they are the
+fused kernel's reference in tests/planning/test_projection.py (the same rows, bit for bit).
+The numpy versions in projection.py stay as the reference (`project(pd, engine="numpy")`).
+Rows are clipped in index order, which puts the torque-only subsets first (circuit subsets
+are sorted by their largest row).
 
 Same rules as the numpy code: a subset whose cofactor vector is below DROP_TOL of Hadamard's
 bound is rank-deficient and dropped; strips are normalised by sum |mu|; pruning clips a box
@@ -18,6 +23,7 @@ from numba import njit
 
 BOX = 1e8
 DROP_TOL = 1e-9
+RANK_TOL = 1e-9  # as projection.RANK_TOL (the fused kernel's rank screen)
 CLIP_TOL = 1e-12
 EDGE_TOL = 1e-9  # relative length below which an edge is a vertex
 
@@ -356,3 +362,348 @@ def minimax_circuits(c: np.ndarray, Py: np.ndarray, subsets: np.ndarray
         tights[i] = tight
         targets[i] = target
     return t, y, ok, tights, targets
+
+
+# --- the fused projection: circuits and pruning in one pass per sample ------------------------
+
+HADAMARD_CAP = 6.0  # > 3^(3/2): the largest product of three row norms of a unit-column (r, 3) block
+RANK_SCREEN = 3.0  # sqrt(det Py^T Py) > RANK_SCREEN * RANK_TOL certifies rank 3 (see _triples)
+
+
+@njit(cache=True)
+def _triple_index(r: int, subsets: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """For k = 3: the (a < b < c) triples of r rows grouped by their pair (b, c): pairs (p, 2),
+    for each pair the first triple start (p + 1) (triple t of pair p is (a, b, c), a = t -
+    start[p]), and for each 4-subset (a, b, c, d) the triples of its four cofactors
+    tri (q, 4): (b, c, d), (a, c, d), (a, b, d), (a, b, c)."""
+    npair = r * (r - 1) // 2
+    pairs = np.empty((npair, 2), dtype=np.int64)
+    start = np.empty(npair + 1, dtype=np.int64)
+    idx3 = np.full((r, r, r), -1, dtype=np.int64)
+    p, t = 0, 0
+    for b in range(r):
+        for c in range(b + 1, r):
+            pairs[p, 0], pairs[p, 1] = b, c
+            start[p] = t
+            for a in range(b):
+                idx3[a, b, c] = t
+                t += 1
+            p += 1
+    start[npair] = t
+    q = subsets.shape[0]
+    tri = np.empty((q, 4), dtype=np.int64)
+    for s in range(q):
+        a, b, c, d = subsets[s, 0], subsets[s, 1], subsets[s, 2], subsets[s, 3]
+        tri[s, 0], tri[s, 1] = idx3[b, c, d], idx3[a, c, d]
+        tri[s, 2], tri[s, 3] = idx3[a, b, d], idx3[a, b, c]
+    return pairs, start, tri
+
+
+@njit(cache=True)
+def _triples(Y: np.ndarray, pairs: np.ndarray, start: np.ndarray, det: np.ndarray) -> float:
+    """det[t] = det(Y[a], Y[b], Y[c]) for every triple (the same arithmetic as _det3: the cross
+    product b x c once per pair, dotted with each a < b). Returns sum det^2 = det(Y^T Y)
+    (Cauchy-Binet). With unit columns, sum sv^2 = 3 bounds sv_1 <= sqrt(3) and sv_1 sv_2 <= 3/2,
+    so sv_3 / sv_1 >= sqrt(det Y^T Y) / 2.6: above RANK_SCREEN * RANK_TOL the rank is certified
+    (each det is exact to ~1e-16 absolute, far below the 3e-9 at stake)."""
+    gram = 0.0
+    for p in range(pairs.shape[0]):
+        b, c = pairs[p, 0], pairs[p, 1]
+        x0 = Y[b, 1] * Y[c, 2] - Y[b, 2] * Y[c, 1]
+        x1 = Y[b, 0] * Y[c, 2] - Y[b, 2] * Y[c, 0]
+        x2 = Y[b, 0] * Y[c, 1] - Y[b, 1] * Y[c, 0]
+        t = start[p]
+        for a in range(b):
+            v = Y[a, 0] * x0 - Y[a, 1] * x1 + Y[a, 2] * x2
+            det[t] = v
+            gram += v * v
+            t += 1
+    return gram
+
+
+@njit(cache=True)
+def _cuts(a0: float, a1: float, b: float, worst: float, vmax: float) -> bool:
+    """edge_rows' test of a z <= b, a != 0, whose largest a z - b over the vertices is `worst`
+    (<= 0: holds at every vertex, and the test is false too)."""
+    if not worst > 0.0:
+        return False
+    scale = np.sqrt(a0 * a0 + a1 * a1) + abs(b)
+    return scale >= 1e-300 and worst / scale / (1.0 + vmax) > CLIP_TOL
+
+
+@njit(cache=True)
+def _bbox(V: np.ndarray, m: int) -> tuple[float, float, float, float]:
+    """(u_min, u_max, x_min, x_max) of the vertices V[:m]."""
+    u0, u1, x0, x1 = np.inf, -np.inf, np.inf, -np.inf
+    for v in range(m):
+        u0, u1 = min(u0, V[v, 0]), max(u1, V[v, 0])
+        x0, x1 = min(x0, V[v, 1]), max(x1, V[v, 1])
+    return u0, u1, x0, x1
+
+
+@njit(cache=True)
+def project_polygons(P: np.ndarray, p0: np.ndarray, hi: np.ndarray, used: np.ndarray,
+                     free: np.ndarray, subsets: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The polygons of projection.project in one pass per sample: circuit_strips, edge_rows and
+    the gather fused, with the same arithmetic (the same rows, bit for bit).
+
+    P (n, r, 2 + k), p0 (n, r), hi (r,) the raw rows; `used` the rows with y (their
+    4-subsets `subsets`, sorted by their largest row), `free` those without (their own strips,
+    offered last). k = 3 only (the pair; projection.project takes the two-pass kernels for
+    other k): the C(r, 3) triple determinants are made once per sample and each circuit's four
+    cofactors read from them. Each strip is offered to the clipped box as soon as it is made,
+    so the torque-only subsets shrink the polygon first and most later strips are only tested
+    against the polygon's bounding box.
+
+    Returns F (n, m, 2), g (n, m), count (n,) as projection.Polygons holds them (an empty
+    polygon is the single row 0 <= -1), and unsure (n,): samples whose rank of the unit-column
+    y-block the screen of _triples does not certify: the caller decides them with the SVD
+    (RANK_TOL)."""
+    n = P.shape[0]
+    r, nf = used.size, free.size
+    q, kp1 = subsets.shape
+    k = 3
+    if kp1 != 4 or P.shape[2] != 5:
+        raise ValueError("project_polygons: k = 3 only (4-subsets of the rows, 5 columns)")
+    cap = 2 * q + 2 * nf + 8
+    pairs, start, tri = _triple_index(r, subsets)
+    det = np.empty(max(start[-1], 1))
+    Pu, Px, d0 = np.empty(r), np.empty(r), np.empty(r)
+    Y = np.empty((r, k))
+    norms = np.empty(r)
+    col = np.empty(k)
+    SU, SX, SD = np.empty(q + nf), np.empty(q + nf), np.empty(q + nf)
+    mu = np.empty(4)
+    V, W = np.empty((cap, 2)), np.empty((cap, 2))
+    L, WL = np.empty(cap, dtype=np.int64), np.empty(cap, dtype=np.int64)
+    new = np.empty(cap, dtype=np.int64)
+    seen = np.empty(cap, dtype=np.int64)
+    width = 16
+    EF = np.zeros((n, width, 2))
+    Eg = np.ones((n, width))
+    count = np.zeros(n, dtype=np.int64)
+    unsure = np.zeros(n, dtype=np.bool_)
+    for i in range(n):
+        for a in range(r):  # the rows scaled by their bounds, the y columns to unit size
+            j = used[a]
+            Pu[a], Px[a], d0[a] = P[i, j, 0] / hi[j], P[i, j, 1] / hi[j], p0[i, j] / hi[j]
+        for c in range(k):
+            acc = 0.0
+            for a in range(r):
+                v = P[i, used[a], 2 + c] / hi[used[a]]
+                acc += v * v
+            col[c] = max(np.sqrt(acc), 1e-300)
+        for a in range(r):
+            acc = 0.0
+            for c in range(k):
+                Y[a, c] = P[i, used[a], 2 + c] / hi[used[a]] / col[c]
+                acc += Y[a, c] * Y[a, c]
+            norms[a] = np.sqrt(acc)
+        unsure[i] = not np.sqrt(_triples(Y, pairs, start, det)) > RANK_SCREEN * RANK_TOL
+        V[0, 0], V[0, 1], V[1, 0], V[1, 1] = -BOX, -BOX, BOX, -BOX
+        V[2, 0], V[2, 1], V[3, 0], V[3, 1] = BOX, BOX, -BOX, BOX
+        L[0], L[1], L[2], L[3] = -1, -1, -1, -1
+        m = 4
+        u0, u1, x0, x1 = -BOX, BOX, -BOX, BOX  # the polygon's bounding box
+        vmax = BOX
+        eps_min = np.inf  # the smallest eps of the short-edge tests so far (the box's edges: long)
+        for s in range(q + nf):
+            if s >= q:  # rows without y: half-planes as they are, after all the circuits
+                j = free[s - q]
+                cu, cx, d = P[i, j, 0] / hi[j], P[i, j, 1] / hi[j], p0[i, j] / hi[j]
+            else:
+                # _circuit's arithmetic on the triple table
+                big, e = 0.0, 0.0
+                for a in range(4):
+                    v = det[tri[s, a]]
+                    mu[a] = -v if a % 2 else v
+                    big = max(big, abs(mu[a]))
+                    e += abs(mu[a])
+                # Hadamard's bound is below HADAMARD_CAP (unit columns: every row norm is
+                # at most sqrt(3) + round-off), so a cofactor above DROP_TOL * HADAMARD_CAP
+                # passes the drop test without it
+                if not big > DROP_TOL * HADAMARD_CAP:
+                    had = 0.0
+                    for a in range(4):
+                        prod = 1.0
+                        for b in range(4):
+                            if b != a:
+                                prod *= norms[subsets[s, b]]
+                        had = max(had, prod)
+                    if not big > DROP_TOL * had:
+                        continue
+                for a in range(4):
+                    mu[a] /= e
+                cu, cx, d = 0.0, 0.0, 0.0
+                for a in range(4):
+                    row = subsets[s, a]
+                    w = mu[a]
+                    cu += w * Pu[row]
+                    cx += w * Px[row]
+                    d += w * d0[row]
+            SU[s], SX[s], SD[s] = cu, cx, d
+            # Rows 2 s (cu u + cx x <= 1 - d) and 2 s + 1 (-cu u - cx x <= 1 + d) in that order,
+            # as edge_rows offers them. The bounding box's corners bound cu u + cx x over the
+            # vertices exactly (rounding is monotone), so a strip clear of the box is passed
+            # without visiting the vertices.
+            b1, b2 = 1.0 - d, 1.0 + d
+            if cu == 0.0 and cx == 0.0:  # a constant row: 0 <= 1 -/+ d
+                if (abs(b1) >= 1e-300 and b1 < 0.0) or (abs(b2) >= 1e-300 and b2 < 0.0):
+                    m = 0
+                    break
+                continue
+            top = cu * (u1 if cu >= 0.0 else u0) + cx * (x1 if cx >= 0.0 else x0)
+            bot = cu * (u0 if cu >= 0.0 else u1) + cx * (x0 if cx >= 0.0 else x1)
+            if not (top - b1 > 0.0 or -bot - b2 > 0.0):
+                continue
+            hi_v, lo_v = -np.inf, np.inf
+            for v in range(m):
+                val = cu * V[v, 0] + cx * V[v, 1]
+                hi_v = max(hi_v, val)
+                lo_v = min(lo_v, val)
+            for side in range(2):
+                if side == 0:
+                    a0, a1, b, worst, label = cu, cx, b1, hi_v - b1, 2 * s
+                else:
+                    a0, a1, b, worst, label = -cu, -cx, b2, -lo_v - b2, 2 * s + 1
+                if not _cuts(a0, a1, b, worst, vmax):
+                    continue
+                # _clip_labelled (the same arithmetic, each vertex's slack computed once)
+                # into W, the crossing points marked new
+                s1 = b - a0 * V[0, 0] - a1 * V[0, 1]
+                in1 = s1 >= -CLIP_TOL * (abs(b) + abs(a0 * V[0, 0]) + abs(a1 * V[0, 1]))
+                s_first, in_first = s1, in1
+                out, nnew = 0, 0
+                for v in range(m):
+                    s0, in0 = s1, in1
+                    w = v + 1 if v + 1 < m else 0
+                    if w == 0:
+                        s1, in1 = s_first, in_first
+                    else:
+                        s1 = b - a0 * V[w, 0] - a1 * V[w, 1]
+                        in1 = s1 >= -CLIP_TOL * (abs(b) + abs(a0 * V[w, 0]) + abs(a1 * V[w, 1]))
+                    if in0:
+                        W[out, 0], W[out, 1] = V[v, 0], V[v, 1]
+                        WL[out] = L[v]
+                        out += 1
+                    if in0 != in1:
+                        den = s0 - s1
+                        t = min(max(s0 / den if den != 0.0 else 0.0, 0.0), 1.0)
+                        W[out, 0] = V[v, 0] + t * (V[w, 0] - V[v, 0])
+                        W[out, 1] = V[v, 1] + t * (V[w, 1] - V[v, 1])
+                        WL[out] = label if in0 else L[v]
+                        new[nnew] = out
+                        nnew += 1
+                        out += 1
+                # _drop_short_edges: an edge between two old vertices passed that test before
+                # with an eps at least this one (eps_min), so only edges at a crossing point
+                # can fail it; when none does the drop copies W as it is: swap the buffers.
+                eps = CLIP_TOL * (1.0 + vmax)
+                short = eps > eps_min or out == 0
+                if not short and out > 1:
+                    for a in range(nnew):
+                        j = new[a]
+                        for v in (j - 1 if j > 0 else out - 1, j):
+                            w = v + 1 if v + 1 < out else 0
+                            if abs(W[w, 0] - W[v, 0]) <= eps and abs(W[w, 1] - W[v, 1]) <= eps:
+                                short = True
+                eps_min = min(eps_min, eps)
+                if short:
+                    m = _drop_short_edges(W, WL, out, V, L, eps)
+                    if m == 0:
+                        break
+                    u0, u1, x0, x1 = _bbox(V, m)
+                    lo_v = np.inf
+                    for v in range(m):
+                        lo_v = min(lo_v, cu * V[v, 0] + cx * V[v, 1])
+                else:  # copy back, the bounding box and the lower side's extreme on the way
+                    u0, u1, x0, x1, lo_v = np.inf, -np.inf, np.inf, -np.inf, np.inf
+                    for v in range(out):
+                        wu, wx = W[v, 0], W[v, 1]
+                        V[v, 0], V[v, 1], L[v] = wu, wx, WL[v]
+                        u0, u1, x0, x1 = min(u0, wu), max(u1, wu), min(x0, wx), max(x1, wx)
+                        lo_v = min(lo_v, cu * wu + cx * wx)
+                    m = out
+                vmax = max(-u0, u1, -x0, x1)
+            if m == 0:
+                break
+        if m == 0:  # empty polygon: 0 <= -1
+            Eg[i, 0] = -1.0
+            count[i] = 1
+            continue
+        # as edge_rows: an edge shorter than EDGE_TOL of the polygon's size is a vertex
+        u0, u1, x0, x1 = _bbox(V, m)
+        vmax = max(-u0, u1, -x0, x1)
+        for v in range(m):
+            w = v + 1 if v + 1 < m else 0
+            if m > 2 and np.hypot(V[w, 0] - V[v, 0], V[w, 1] - V[v, 1]) <= EDGE_TOL * (1.0 + vmax):
+                L[v] = -1
+        for v in range(m):  # the labels sorted (insertion: a few dozen at most; np.sort compiles slowly)
+            lab = L[v]
+            a = v
+            while a > 0 and seen[a - 1] > lab:
+                seen[a] = seen[a - 1]
+                a -= 1
+            seen[a] = lab
+        c = 0
+        last = -1
+        for v in range(m):
+            lab = seen[v]
+            if lab >= 0 and lab != last:
+                if c == width:  # grow the output (loops, not slices: they compile faster)
+                    EF2, Eg2 = np.zeros((n, 2 * width, 2)), np.ones((n, 2 * width))
+                    for i2 in range(n):
+                        for c2 in range(width):
+                            EF2[i2, c2, 0], EF2[i2, c2, 1] = EF[i2, c2, 0], EF[i2, c2, 1]
+                            Eg2[i2, c2] = Eg[i2, c2]
+                    EF, Eg = EF2, Eg2
+                    width *= 2
+                st = lab // 2
+                if lab % 2 == 0:
+                    EF[i, c, 0], EF[i, c, 1], Eg[i, c] = SU[st], SX[st], 1.0 - SD[st]
+                else:
+                    EF[i, c, 0], EF[i, c, 1], Eg[i, c] = -SU[st], -SX[st], 1.0 + SD[st]
+                last = lab
+                c += 1
+        count[i] = c
+    m_out = 1
+    for i in range(n):
+        m_out = max(m_out, count[i])
+    F = np.zeros((n, m_out, 2))
+    g = np.ones((n, m_out))
+    for i in range(n):
+        for c in range(count[i]):
+            F[i, c, 0], F[i, c, 1], g[i, c] = EF[i, c, 0], EF[i, c, 1], Eg[i, c]
+    return F, g, count, unsure
+
+
+@njit(cache=True)
+def y_free_rows(P: np.ndarray) -> np.ndarray:
+    """Rows (r,) of P (n, r, 2 + k) whose y-part is 0 at every sample (joint limits)."""
+    n, r, nz = P.shape
+    free = np.ones(r, dtype=np.bool_)
+    for i in range(n):
+        for j in range(r):
+            if free[j]:
+                for c in range(2, nz):
+                    if P[i, j, c] != 0.0:
+                        free[j] = False
+    return free
+
+
+@njit(cache=True)
+def rank_unsure(Py: np.ndarray) -> np.ndarray:
+    """Samples of Py (n, r, k), unit columns, whose rank k the screen of _triples does not
+    certify (every sample for k not 3): the SVD decides those."""
+    n, r, k = Py.shape
+    unsure = np.ones(n, dtype=np.bool_)
+    if k != 3:
+        return unsure
+    pairs, start, _ = _triple_index(r, np.zeros((0, 4), np.int64))
+    det = np.empty(max(start[-1], 1))
+    Y = np.empty((r, 3))
+    for i in range(n):
+        Y[:, :] = Py[i]
+        unsure[i] = not np.sqrt(_triples(Y, pairs, start, det)) > RANK_SCREEN * RANK_TOL
+    return unsure
