@@ -21,7 +21,8 @@ contacts take up their load within a few steps (the bar drops micrometres). The 
 inertia are written into the model and `mj_setConst` recomputes MuJoCo's constant inertia of
 the free bar (a "simple" body: without it the bar moved with the file's mass). At t = 0 the
 contact forces are the plan's to about 1 N; the motion does not hold the bar (docs/results.md,
-"Contact replay": what was tried and measured). Measured:
+"Contact replay": what was tried and measured; MuJoCo's own creep on a minimal grip is measured
+in tests/sim/test_contact_softness.py and is not what moves the bar here). Measured:
 
 - slip: the bar's end point in each pad's frame, its component along the pad face (across the
   bar) relative to the start of the motion [m]; also along the normal and the relative angle;
