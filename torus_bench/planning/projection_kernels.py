@@ -309,6 +309,16 @@ def minimax_circuits(c: np.ndarray, Py: np.ndarray, subsets: np.ndarray
     tights = np.zeros((n, r), dtype=np.bool_)
     target = np.zeros(r)
     tight = np.zeros(r, dtype=np.bool_)
+    Y = np.empty((r, 3))
+    rnorm = np.empty(r)
+    if k == 3:
+        pairs, start, tri = _triple_index(r, subsets)
+        det = np.empty(max(start[-1], 1))
+    else:
+        pairs = np.zeros((0, 2), dtype=np.int64)
+        start = np.zeros(1, dtype=np.int64)
+        tri = np.zeros((0, 4), dtype=np.int64)
+        det = np.empty(1)
     for i in range(n):
         for cc in range(k):  # column scales (the drop test is relative to unit columns)
             acc = 0.0
@@ -316,11 +326,37 @@ def minimax_circuits(c: np.ndarray, Py: np.ndarray, subsets: np.ndarray
                 acc += Py[i, j, cc] * Py[i, j, cc]
             col[cc] = max(np.sqrt(acc), 1e-300)
         best = -1.0
+        if k == 3:  # the C(r, 3) determinants once, each circuit's cofactors read from them
+            for j in range(r):
+                acc = 0.0
+                for cc in range(3):
+                    Y[j, cc] = Py[i, j, cc] / col[cc]
+                    acc += Y[j, cc] * Y[j, cc]
+                rnorm[j] = np.sqrt(acc)
+            _triples(Y, pairs, start, det)
         for s in range(q):
             vals[s] = -1.0
-            big = _circuit(Py, i, subsets[s], col, M, scratch, norms, mu)
-            if big == 0.0:
-                continue
+            if k == 3:  # as _circuit, inline (array-passing helpers are slow here)
+                big, e, had = 0.0, 0.0, 0.0
+                for a in range(4):
+                    m_a = det[tri[s, a]]
+                    mu[a] = -m_a if a % 2 else m_a
+                    big = max(big, abs(m_a))
+                    e += abs(m_a)
+                    prod = 1.0
+                    for b2 in range(4):
+                        if b2 != a:
+                            prod *= rnorm[subsets[s, b2]]
+                    had = max(had, prod)
+                if not big > DROP_TOL * had:
+                    continue
+                for a in range(4):
+                    mu[a] /= e
+                big = big / e
+            else:
+                big = _circuit(Py, i, subsets[s], col, M, scratch, norms, mu)
+                if big == 0.0:
+                    continue
             v = 0.0
             for a in range(kp1):
                 mus[s, a] = mu[a] if abs(mu[a]) > DROP_TOL * big else 0.0

@@ -7,6 +7,8 @@ InfeasibleError (with s* and the blocking bounds) instead of returning a status 
 from __future__ import annotations
 
 import abc
+import functools
+import itertools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -153,16 +155,21 @@ def minimax_by_circuits(Cp: np.ndarray, up: np.ndarray, fixed: np.ndarray, solve
     return t, y
 
 
+@functools.cache
+def _lexicographic_subsets(r: int, k: int) -> np.ndarray:
+    """The (k + 1)-subsets of r rows in itertools order (the minimax's ties are resolved in
+    this order). Cached: do not write into it."""
+    return np.array(list(itertools.combinations(range(r), k + 1)), dtype=np.int64).reshape(-1, k + 1)
+
+
 def _minimax_rec(c: np.ndarray, Py: np.ndarray, depth: int = 0) -> tuple[np.ndarray, np.ndarray]:
     """min_y max |c + Py y| per sample by circuits; t = inf where unresolved. The samples
     the circuits leave open are reduced to their tight rows' affine set and solved again,
     grouped by the reduced problem's shape (one compiled call per shape, not per sample)."""
-    import itertools
-
     from torus_bench.planning import projection_kernels as pk
 
     n, r, k = Py.shape
-    subsets = np.array(list(itertools.combinations(range(r), k + 1)), dtype=np.int64)
+    subsets = _lexicographic_subsets(r, k)
     t, y, ok, tight, target = pk.minimax_circuits(np.ascontiguousarray(c), np.ascontiguousarray(Py),
                                                   subsets)
     groups: dict[tuple[int, int], list[tuple[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray]]] = {}
