@@ -247,12 +247,43 @@ def capacity_circuits(a0: np.ndarray, a1: np.ndarray, Py: np.ndarray, subsets: n
     mu = np.empty(kp1)
     norms = np.empty(kp1)
     ones = np.ones(max(k, 1))
+    rnorm = np.empty(r)
+    if k == 3:  # the C(r, 3) determinants once per pose (see minimax_circuits)
+        pairs, start, tri = _triple_index(r, subsets)
+        det = np.empty(max(start[-1], 1))
+    else:
+        pairs = np.zeros((0, 2), dtype=np.int64)
+        start = np.zeros(1, dtype=np.int64)
+        tri = np.zeros((0, 4), dtype=np.int64)
+        det = np.empty(1)
     for i in range(n):
+        if k == 3:
+            for j in range(r):
+                rnorm[j] = np.sqrt(Py[i, j, 0] ** 2 + Py[i, j, 1] ** 2 + Py[i, j, 2] ** 2)
+            _triples(Py[i], pairs, start, det)
         for s in range(q):
             ends[s] = np.inf
-            big = _circuit(Py, i, subsets[s], ones, M, scratch, norms, mu)
-            if big == 0.0:
-                continue
+            if k == 3:  # as _circuit, inline
+                big, e, had = 0.0, 0.0, 0.0
+                for a in range(4):
+                    m_a = det[tri[s, a]]
+                    mu[a] = -m_a if a % 2 else m_a
+                    big = max(big, abs(m_a))
+                    e += abs(m_a)
+                    prod = 1.0
+                    for b2 in range(4):
+                        if b2 != a:
+                            prod *= rnorm[subsets[s, b2]]
+                    had = max(had, prod)
+                if not big > DROP_TOL * had:
+                    continue
+                for a in range(4):
+                    mu[a] /= e
+                big = big / e
+            else:
+                big = _circuit(Py, i, subsets[s], ones, M, scratch, norms, mu)
+                if big == 0.0:
+                    continue
             for a in range(kp1):
                 support[s, a] = abs(mu[a]) > DROP_TOL * big
             c0, c1 = 0.0, 0.0
