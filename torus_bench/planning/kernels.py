@@ -292,8 +292,9 @@ def _segment_ok(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, d: np.ndarray, i:
 def prepare(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, x_cap: float
             ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Each polygon (rows relaxed by RELAX, 0 <= x <= x_cap) clipped once: its bounding box
-    (u_lo, u_hi, x_hi; x_hi = -1 where empty: the maximum velocity curve) and its rows without
-    those that stay PRUNE_TOL outside it (an empty polygon keeps all). (box, F, g, count)."""
+    (u_lo, u_hi, x_hi; x_hi = -1 where empty: the maximum velocity curve, to ~1e-8 relative)
+    and its rows without those that stay PRUNE_TOL outside it (an empty polygon keeps all).
+    Returns (F, g, count, box)."""
     n, r, _ = F.shape
     V, W = _scratch(F)
     box = np.empty((n, 3))
@@ -301,16 +302,13 @@ def prepare(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, x_cap: float
     g2 = np.ones_like(g)
     cnt2 = np.zeros(n, dtype=np.int64)
     for j in range(n):
+        # one pass from the big box: its vertices carry ~1e-8 of round-off (see _tight_box),
+        # far inside the box's padding and PRUNE_TOL; emptiness is decided in this pass anyway
         m = _box(V, x_cap)
-        for rep in range(2):
-            for k in range(cnt[j]):
-                m = _clip_into(V, m, W, F[j, k, 0], F[j, k, 1], g[j, k] + RELAX)
-                if m == 0:
-                    break
+        for k in range(cnt[j]):
+            m = _clip_into(V, m, W, F[j, k, 0], F[j, k, 1], g[j, k] + RELAX)
             if m == 0:
                 break
-            if rep == 0:
-                m = _tight_box(V, m, x_cap)
         if m == 0:
             box[j, 0], box[j, 1], box[j, 2] = 0.0, 0.0, -1.0
             F2[j, : cnt[j]] = F[j, : cnt[j]]
