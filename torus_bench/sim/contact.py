@@ -53,6 +53,8 @@ DEFAULT_TIMESTEP = 0.00025
 DEFAULT_KP = 2000.0  # [N m/rad] shoulders; the others scaled by their limit (as validate's "limit")
 DEFAULT_KD = 120.0
 SLIP_LIMIT_M = 1e-3
+CONTROLS: tuple[str, ...] = ("joint", "motion", "bar", "bar+motion")
+BAR_OMEGA = 30.0  # [rad/s] bandwidth of the bar-pose PD (controls "bar", "bar+motion"), damping ratio 1
 # The bar's contact box is this much longer than the bar at each end [m]: MuJoCo detects a
 # contact only at negative distance (margin 0), so the pads start pressed in by this much
 # (about the penetration of the planned squeeze; README.md of pair_contact).
@@ -193,11 +195,20 @@ class _Model:
     """The contact model with the payload and friction set, and its ids."""
 
     def __init__(self, payload: float, friction: float, timestep: float,
-                 overlap: float = PRELOAD_OVERLAP_M) -> None:
+                 overlap: float = PRELOAD_OVERLAP_M, hand_inertia: float | None = None,
+                 impratio: float | None = None, hand_mass: float | None = None) -> None:
         import mujoco
 
         m = mujoco.MjModel.from_xml_path(model_path())
         m.opt.timestep = timestep
+        if impratio is not None:
+            m.opt.impratio = impratio
+        if hand_inertia is not None:
+            for h in HANDS:
+                m.body_inertia[m.body(f"{h}_hand").id] = hand_inertia
+        if hand_mass is not None:
+            for h in HANDS:
+                m.body_mass[m.body(f"{h}_hand").id] = hand_mass
         bar = m.body("bar").id
         length = 2.0 * float(m.geom("bar").size[0])
         m.geom_size[m.geom("bar").id][0] = 0.5 * length + overlap
@@ -223,6 +234,9 @@ class _Model:
         self.grip_sites = tuple(m.site(f"{h}_grip").id for h in HANDS)
         self.end_sites = (m.site("bar_left_end").id, m.site("bar_right_end").id)
         self.limits = np.asarray(m.actuator_forcerange[:, 1], dtype=float).copy()
+        self.bar_body = m.body("bar").id
+        self.B = np.zeros((m.nv, 6))
+        self.B[self.arm_dof, np.arange(6)] = 1.0
         trn = np.asarray(m.actuator_trnid[:, 0])
         if not np.array_equal(trn, [m.joint(j).id for j in ARM_JOINTS]):
             raise SimulationError("pair_contact: the motors must be on the arm joints in order")
@@ -261,6 +275,53 @@ class _Model:
             tilt[h] = (rel + math.pi) % (2 * math.pi) - math.pi
         return normal, face, tilt
 
+    def grasp_jacobian(self) -> np.ndarray:
+        """(6, nv): per hand, the velocity (x, z, angle about -y) of the pad's grip frame minus
+        that of the bar's end frame: the rows a rigid grasp would hold at zero."""
+        import mujoco
+
+        m, d = self.m, self.d
+        out = np.empty((6, m.nv))
+        jp, jr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
+        for h in range(2):
+            mujoco.mj_jacSite(m, d, jp, jr, self.grip_sites[h])
+            hand = np.vstack([jp[0], jp[2], -jr[1]])
+            mujoco.mj_jacSite(m, d, jp, jr, self.end_sites[h])
+            out[3 * h:3 * h + 3] = hand - np.vstack([jp[0], jp[2], -jr[1]])
+        return out
+
+    def motion_projector(self) -> tuple[np.ndarray, np.ndarray]:
+        """For the current state (after mj_step1), as if the pads were welded to the bar:
+        T_int (6, 3), the motor torques that produce no acceleration (only internal force), and
+        the (6, 6) map P that removes from a torque its internal-force effect and keeps its
+        effect on the motion: the grip wrenches of P tau lie in the span of G^T (G: the bar's
+        net wrench from the two grip wrenches), the accelerations are those of tau."""
+        import mujoco
+
+        m, d = self.m, self.d
+        M = np.zeros((m.nv, m.nv))
+        mujoco.mj_fullM(m, d, M)
+        J = self.grasp_jacobian()
+        Minv_JT = np.linalg.solve(M, J.T)
+        Minv_B = np.linalg.solve(M, self.B)
+        Lam = np.linalg.inv(J @ Minv_JT)
+        lam_tau = Lam @ (J @ Minv_B)  # grip reaction per unit motor torque (6, 6)
+        qdd_tau = Minv_B - Minv_JT @ lam_tau  # accelerations per unit motor torque (nv, 6)
+        _, _, Vt = np.linalg.svd(qdd_tau)
+        T_int = Vt[3:].T
+        G = J[:, self.bar_dof].T  # (3, 6): net generalised force on the bar
+        P_int = np.eye(6) - np.linalg.pinv(G) @ G
+        C = P_int @ lam_tau
+        CT = C @ T_int
+        P = np.eye(6) - T_int @ np.linalg.lstsq(CT, C, rcond=None)[0]
+        # rigid-grasp motion map: arm velocities = S_arm v_bar; bar-space inertia S^T M S
+        Ja = J[:, self.arm_dof]
+        S = np.zeros((m.nv, 3))
+        S[self.arm_dof] = -np.linalg.solve(Ja, J[:, self.bar_dof])
+        S[self.bar_dof] = np.eye(3)
+        self.last_S, self.last_Mbar = S, S.T @ M @ S
+        return T_int, P
+
     def contact_wrenches(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Per pad: the world force (2,) on the bar, its moment about the grip point (the bar's
         end point), summed over that pad's contacts, and the contact count."""
@@ -292,7 +353,9 @@ class _Model:
 
 def contact_replay(traj: Trajectory, *, friction: float | None = None,
                    timestep: float = DEFAULT_TIMESTEP, kp: float | np.ndarray = DEFAULT_KP,
-                   kd: float | np.ndarray = DEFAULT_KD, gain_scaling: str = "limit") -> ContactReplay:
+                   kd: float | np.ndarray = DEFAULT_KD, gain_scaling: str = "limit",
+                   control: str = "joint", hand_inertia: float | None = None,
+                   impratio: float | None = None, hand_mass: float | None = None) -> ContactReplay:
     """Replay the pair trajectory `traj` (planned with the cone grip) with the bar held by the
     pads' contact. `friction`: MuJoCo's coefficient (default the plan's mu). kp, kd: PD gains
     (per motor, or one value scaled by each motor's limit over the largest when gain_scaling
@@ -313,7 +376,10 @@ def contact_replay(traj: Trajectory, *, friction: float | None = None,
         raise SimulationError(f"timestep must be > 0 s, got {timestep!r}")
     if traj.payload <= 0:
         raise SimulationError("payload 0 kg: the free bar would be massless in MuJoCo")
-    model = _Model(traj.payload, mu, timestep)
+    if control not in CONTROLS:
+        raise SimulationError(f"unknown control {control!r}; choose one of: {', '.join(CONTROLS)}")
+    model = _Model(traj.payload, mu, timestep, hand_inertia=hand_inertia, impratio=impratio,
+                   hand_mass=hand_mass)
     m, d = model.m, model.d
     limits = model.limits
     kp_arr = np.broadcast_to(np.asarray(kp, dtype=float), (6,)).copy()
@@ -324,7 +390,10 @@ def contact_replay(traj: Trajectory, *, friction: float | None = None,
             and np.all(kd_arr >= 0)):
         raise SimulationError(f"PD gains must be finite and >= 0, got kp={kp!r}, kd={kd!r}")
     m.actuator_gainprm[:, 0] = 1.0
-    m.actuator_biasprm[:, :3] = np.column_stack([np.zeros(6), -kp_arr, -kd_arr])
+    if control == "joint":
+        m.actuator_biasprm[:, :3] = np.column_stack([np.zeros(6), -kp_arr, -kd_arr])
+    else:
+        m.actuator_biasprm[:, :3] = 0.0
 
     signal = ReferenceSignal(traj)
     n_steps = max(1, int(round(traj.duration / timestep)))
@@ -351,6 +420,7 @@ def contact_replay(traj: Trajectory, *, friction: float | None = None,
     for k in range(n_steps + 1):
         pose_ref[k] = model.bar_pose_for(q_ref[k], check=False)
     pose_ref[:, 2] += pose0[2] - pose_ref[0, 2]  # the same branch of alpha as the bar's qpos
+    bar_vel_ref = np.gradient(pose_ref, timestep, axis=0)
     mujoco.mj_resetData(m, d)
     d.qpos[model.arm_qpos] = q0
     d.qvel[model.arm_dof] = qd_ref[0]
@@ -387,8 +457,20 @@ def contact_replay(traj: Trajectory, *, friction: float | None = None,
             break
         if k == n_steps:
             break
-        d.ctrl[:] = tau_ff[k] + kp_arr * q_ref[k] + kd_arr * qd_ref[k]
-        demand_log[k] = tau_ff[k] + kp_arr * (q_ref[k] - q) + kd_arr * (qd_ref[k] - d.qvel[model.arm_dof])
+        tau_pd = kp_arr * (q_ref[k] - q) + kd_arr * (qd_ref[k] - d.qvel[model.arm_dof])
+        if control == "joint":
+            d.ctrl[:] = tau_ff[k] + kp_arr * q_ref[k] + kd_arr * qd_ref[k]
+        else:
+            _, P = model.motion_projector()
+            tau_pd = P @ tau_pd if control != "bar" else np.zeros(6)
+            if control.startswith("bar"):
+                e = pose_ref[k] - pose[k]
+                ed = bar_vel_ref[k] - d.qvel[model.bar_dof]
+                F = model.last_Mbar @ (BAR_OMEGA**2 * e + 2.0 * BAR_OMEGA * ed)
+                St = model.last_S[model.arm_dof].T  # (3, 6): generalised bar force of tau
+                tau_pd = tau_pd + P @ np.linalg.lstsq(St, F, rcond=None)[0]
+            d.ctrl[:] = tau_ff[k] + tau_pd
+        demand_log[k] = tau_ff[k] + tau_pd
         step2(m, d)  # forces of state k (damping implicit), then integrate
         ctrl_log[k] = d.actuator_force
         force, mom, count = model.contact_wrenches()
