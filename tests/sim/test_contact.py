@@ -136,3 +136,31 @@ def test_validate_runs_the_contact_checks_and_their_control() -> None:
     assert res.metrics["replay_contact"]["friction_sim"] == 0.5
     assert res.metrics["replay_contact_half_friction"]["friction_sim"] == 0.25
     assert res.verdict == "FAIL" and not checks["pad-bar slip (contact)"].passed
+
+
+def test_motion_projector_removes_internal_force_and_keeps_the_motion() -> None:
+    """Known answers for the "motion" control's projection at the start pose (pads treated as
+    welded): the internal torques T_int produce no acceleration; P removes them (P T_int = 0),
+    keeps any torque's accelerations, and leaves grip reactions without internal part."""
+    import mujoco
+
+    from torus_bench.sim.contact import _Model, arm_angles
+
+    pair = build_system("pair", 6.0)
+    traj = plan(pair, load_path(CASE1), gridpoints=40, force_limit=200.0, grip="cone",
+                friction=0.5, fine=2)
+    model = _Model(6.0, 0.5, 0.00025, hand_inertia=5e-3)
+    q0 = arm_angles(traj.q[0])[0]
+    model.d.qpos[model.arm_qpos] = q0
+    model.d.qpos[model.bar_qpos] = model.bar_pose_for(q0)
+    mujoco.mj_step1(model.m, model.d)
+    T_int, P = model.motion_projector()
+    maps = model.last_maps
+    scale = np.abs(maps["qdd_tau"]).max()
+    np.testing.assert_allclose(maps["qdd_tau"] @ T_int, 0.0, atol=1e-9 * scale)
+    np.testing.assert_allclose(P @ T_int, 0.0, atol=1e-9)
+    tau = np.random.default_rng(0).normal(size=6) * model.limits
+    np.testing.assert_allclose(maps["qdd_tau"] @ (P @ tau), maps["qdd_tau"] @ tau,
+                               atol=1e-9 * scale * np.abs(tau).max())
+    internal = maps["P_int"] @ maps["lam_tau"] @ (P @ tau)
+    assert np.abs(internal).max() < 1e-9 * np.abs(maps["lam_tau"] @ tau).max()

@@ -16,6 +16,16 @@ along the plan), so every motor acts on its own joint and the plan's torques mea
 mean in the welded model (a moment between forearm and hand; the hands are massless there,
 0.1 kg here: the PD carries their weight, about 1 N).
 
+Other controls (`control`, measured, none holds the bar; docs/results.md, "Third attempt"):
+"motion" projects the joint PD onto the closed chain's motion space (explicit, per step: with
+the pads treated as welded, the torques T_int that produce no acceleration are subtracted so
+that the PD's torque changes no internal grip force and keeps its accelerations;
+`_Model.motion_projector`); "bar" replaces the joint PD by a PD on the free bar's measured
+pose (bandwidth BAR_OMEGA, bar-space inertia S^T M S, mapped to torques through the same
+projection); "bar+motion" adds both. They are explicit: with the file's hands (5e-5 kg m^2)
+"motion" blows up; run them with `hand_inertia=5e-3` (and `impratio=100`). `hand_mass`,
+`hand_inertia` and `impratio` override the MJCF's values for such measurements.
+
 The run starts at the plan's first pose, bar between the pads with zero penetration; the
 contacts take up their load within a few steps (the bar drops micrometres). The bar's mass and
 inertia are written into the model and `mj_setConst` recomputes MuJoCo's constant inertia of
@@ -320,6 +330,7 @@ class _Model:
         S[self.arm_dof] = -np.linalg.solve(Ja, J[:, self.bar_dof])
         S[self.bar_dof] = np.eye(3)
         self.last_S, self.last_Mbar = S, S.T @ M @ S
+        self.last_maps = {"qdd_tau": qdd_tau, "lam_tau": lam_tau, "P_int": P_int}
         return T_int, P
 
     def contact_wrenches(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -359,7 +370,9 @@ def contact_replay(traj: Trajectory, *, friction: float | None = None,
     """Replay the pair trajectory `traj` (planned with the cone grip) with the bar held by the
     pads' contact. `friction`: MuJoCo's coefficient (default the plan's mu). kp, kd: PD gains
     (per motor, or one value scaled by each motor's limit over the largest when gain_scaling
-    is "limit")."""
+    is "limit"). control: one of CONTROLS ("joint", MuJoCo's implicit joint PD, the default;
+    the others explicit, see the module docstring). hand_inertia [kg m^2], hand_mass [kg],
+    impratio: override the MJCF's values (None: the file's)."""
     import mujoco
 
     if traj.system != "pair":
