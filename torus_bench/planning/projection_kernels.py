@@ -89,6 +89,30 @@ def _circuit(Py: np.ndarray, i: int, subset: np.ndarray, col: np.ndarray, M: np.
 
 
 @njit(cache=True)
+def _circuit3(det: np.ndarray, tri: np.ndarray, rnorm: np.ndarray, subsets: np.ndarray, s: int,
+              mu: np.ndarray) -> float:
+    """_circuit for k = 3 from the table of triple determinants `det` (_triples; tri from
+    _triple_index) and the rows' norms: mu (normalised) written into `mu`; returns the largest
+    |mu| relative to sum |mu|, 0 when the subset is rank-deficient (dropped)."""
+    big, e, had = 0.0, 0.0, 0.0
+    for a in range(4):
+        m_a = det[tri[s, a]]
+        mu[a] = -m_a if a % 2 else m_a
+        big = max(big, abs(m_a))
+        e += abs(m_a)
+        prod = 1.0
+        for b in range(4):
+            if b != a:
+                prod *= rnorm[subsets[s, b]]
+        had = max(had, prod)
+    if not big > DROP_TOL * had:
+        return 0.0
+    for a in range(4):
+        mu[a] /= e
+    return big / e
+
+
+@njit(cache=True)
 def circuit_strips(Pn: np.ndarray, p0n: np.ndarray, Py: np.ndarray, subsets: np.ndarray
                    ) -> tuple[np.ndarray, np.ndarray]:
     """H (n, 2 q, 2), h (n, 2 q): both sides of the strip |mu^T (Pu u + Px x + p0)| <= 1 of each
@@ -263,27 +287,12 @@ def capacity_circuits(a0: np.ndarray, a1: np.ndarray, Py: np.ndarray, subsets: n
             _triples(Py[i], pairs, start, det)
         for s in range(q):
             ends[s] = np.inf
-            if k == 3:  # as _circuit, inline
-                big, e, had = 0.0, 0.0, 0.0
-                for a in range(4):
-                    m_a = det[tri[s, a]]
-                    mu[a] = -m_a if a % 2 else m_a
-                    big = max(big, abs(m_a))
-                    e += abs(m_a)
-                    prod = 1.0
-                    for b2 in range(4):
-                        if b2 != a:
-                            prod *= rnorm[subsets[s, b2]]
-                    had = max(had, prod)
-                if not big > DROP_TOL * had:
-                    continue
-                for a in range(4):
-                    mu[a] /= e
-                big = big / e
+            if k == 3:
+                big = _circuit3(det, tri, rnorm, subsets, s, mu)
             else:
                 big = _circuit(Py, i, subsets[s], ones, M, scratch, norms, mu)
-                if big == 0.0:
-                    continue
+            if big == 0.0:
+                continue
             for a in range(kp1):
                 support[s, a] = abs(mu[a]) > DROP_TOL * big
             c0, c1 = 0.0, 0.0
@@ -367,27 +376,12 @@ def minimax_circuits(c: np.ndarray, Py: np.ndarray, subsets: np.ndarray
             _triples(Y, pairs, start, det)
         for s in range(q):
             vals[s] = -1.0
-            if k == 3:  # as _circuit, inline (array-passing helpers are slow here)
-                big, e, had = 0.0, 0.0, 0.0
-                for a in range(4):
-                    m_a = det[tri[s, a]]
-                    mu[a] = -m_a if a % 2 else m_a
-                    big = max(big, abs(m_a))
-                    e += abs(m_a)
-                    prod = 1.0
-                    for b2 in range(4):
-                        if b2 != a:
-                            prod *= rnorm[subsets[s, b2]]
-                    had = max(had, prod)
-                if not big > DROP_TOL * had:
-                    continue
-                for a in range(4):
-                    mu[a] /= e
-                big = big / e
+            if k == 3:
+                big = _circuit3(det, tri, rnorm, subsets, s, mu)
             else:
                 big = _circuit(Py, i, subsets[s], col, M, scratch, norms, mu)
-                if big == 0.0:
-                    continue
+            if big == 0.0:
+                continue
             v = 0.0
             for a in range(kp1):
                 mus[s, a] = mu[a] if abs(mu[a]) > DROP_TOL * big else 0.0
