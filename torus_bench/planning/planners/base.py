@@ -203,8 +203,8 @@ def _minimax_rec(c: np.ndarray, Py: np.ndarray, depth: int = 0) -> tuple[np.ndar
 
 def blocking_bounds(pd: PathDynamics, rows: SegmentRows, j: int, solver: LPSolver) -> list[str]:
     """The bounds that cannot be met holding the pose at grid point j at rest (u = x = 0):
-    the rows at the minimax ratio."""
-    t_, y_ = minimax_ratios(rows.Cp[j:j + 1], rows.up[j:j + 1], np.zeros((1, 2)), solver)
+    the rows at the minimax ratio (from the circuits; LPs only where they leave y open)."""
+    t_, y_ = minimax_by_circuits(rows.Cp[j:j + 1], rows.up[j:j + 1], np.zeros((1, 2)), solver)
     t = float(t_[0])
     z = np.concatenate([[0.0, 0.0], y_[0]])
     ratio = np.abs(rows.Cp[j] @ z + (1.0 - rows.up[j]))
