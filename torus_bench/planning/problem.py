@@ -190,12 +190,19 @@ def _rnea_terms(system: System, q: np.ndarray, q_s: np.ndarray, q_ss: np.ndarray
     rhs[:, :, 2] = g
     rhs[:, :, 0] = rnea_batch(system, q, zero, q_s) - g
     rhs[:, :, 1] = rnea_batch(system, q, q_s, q_ss) - g
+    return rhs, _actuation(system, q)
+
+
+def _actuation(system: System, q: np.ndarray) -> np.ndarray:
+    """A = [B, J^T] (n, nv, p + m) at samples q: the generalised forces of the motors and, for
+    the pair, of the loop force."""
+    n, nv = q.shape
     pair = system.name == "pair"
     A = np.empty((n, nv, system.n_actuators + (2 if pair else 0)))
     A[:, :, : system.n_actuators] = system.B
     if pair:
         A[:, :, system.n_actuators:] = np.transpose(loop_jacobians(system, q), (0, 2, 1))
-    return rhs, A
+    return A
 
 
 RANK_TOL = 1e-9  # A = [B, J^T] loses rank where sigma_min < RANK_TOL sigma_max
@@ -243,9 +250,7 @@ def path_dynamics(system: System, path: WorkpiecePath, s: np.ndarray, bounds: Bo
     q, q_s, q_ss, arm_q = _joint_samples(system, path, s, elbow)
     rhs, A = _rnea_terms(system, q, q_s, q_ss)
     W, N = _solutions(A, rhs, s)
-    nv, nw = A.shape[1], A.shape[2]
-    rank = nv
-    k = nw - rank
+    k = A.shape[2] - A.shape[1]  # free internal-force coordinates (A has full row rank)
     coef = np.concatenate([W[:, :, :2], N], axis=2)  # (n, nw, 2 + k): w = coef z + W[..., 2]
     w0 = W[:, :, 2]
     T, t0 = coef[:, :p], w0[:, :p]
@@ -316,8 +321,7 @@ def motion_dynamics(system: System, path: WorkpiecePath, s: np.ndarray, u: np.nd
     rhs = rnea_batch(system, q, q_s * sd, q_s * u[:, None] + q_ss * x[:, None])
     p = system.n_actuators
     if system.name == "pair":
-        A = np.concatenate([np.broadcast_to(system.B, (s.size,) + system.B.shape),
-                            np.transpose(loop_jacobians(system, q), (0, 2, 1))], axis=2)
+        A = _actuation(system, q)
         target = np.zeros((s.size, A.shape[2])) if w_target is None else np.asarray(w_target, float)
         # w = target + A^T (A A^T)^-1 (rhs - A target): the closest solution to the target
         res = rhs - np.einsum("nvw,nw->nv", A, target)
