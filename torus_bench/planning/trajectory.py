@@ -4,10 +4,10 @@ From a PhaseProfile (x = s'^2 on the grid, u = s'' per segment) the trajectory i
 times per segment (both ends included in the check). Torques and grip wrenches are
 re-evaluated there by inverse dynamics of the motion itself (problem.motion_dynamics: one
 batched Pinocchio rnea at (q, q', q'') of the fine samples, not the planner's coefficients).
-For the pair, whose torques are not unique, the
-torque distribution at each segment end is the one with the smallest largest |row|/bound
-(exact, from the circuits of the rows: planners.base.minimax_by_circuits), linearly blended
-along the segment and projected back onto the equations of motion.
+For the pair, whose torques are not unique, the torque distribution at each segment end is
+the one with the smallest largest |row|/bound (exact, from the circuits of the rows:
+planners.base.minimax_by_circuits), linearly blended along the segment and projected back
+onto the equations of motion (the closest solution of them).
 
 The check judges the TRUE bounds, not the planner's rows: motors by |tau|/T (peak) or
 |tau|/T + |v|/w (the linear envelope itself, not its tangent cuts), joint speeds |q'|/v and
