@@ -7,9 +7,10 @@ and the segment lengths d. The feasible (u, x_i) set of segment i is exactly
     S_i = {(u, x): (u, x) in Poly_i,  (u, x + 2 d_i u) in Poly_i+1,  0 <= x <= x_cap}
 
 (the free internal forces at both ends are independent, so they project out per end). Every
-segment LP of the planners is then a 2-variable LP: S_i is built by clipping a box
-(|u| <= BOX) with the half-planes (Sutherland-Hodgman), and an objective is read off its
-vertices; an LP with x fixed is an interval of u.
+segment LP of the planners is then a 2-variable LP: S_i is built by clipping a box with the
+half-planes (Sutherland-Hodgman), and an objective is read off its vertices; an LP with x
+fixed is an interval of u. `prepare` clips each polygon once up front (from |u| <= BOX): its
+bounding box starts every S_i close around its u-range, and rows that cannot bind are dropped.
 
 Tolerances. Every row is relaxed by RELAX = 1e-9 (rows are in units of their bounds, O(1);
 targets on x relative to 1 + |x|): the accuracy to which the ProxSuite engine
