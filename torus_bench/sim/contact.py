@@ -63,7 +63,11 @@ DEFAULT_TIMESTEP = 0.00025
 DEFAULT_KP = 2000.0  # [N m/rad] shoulders; the others scaled by their limit (as validate's "limit")
 DEFAULT_KD = 120.0
 SLIP_LIMIT_M = 1e-3
-CONTROLS: tuple[str, ...] = ("joint", "motion", "bar", "bar+motion")
+CONTROLS: tuple[str, ...] = ("joint", "motion", "bar", "bar+motion", "grasp")
+GRASP_GAIN = 0.1  # fraction of the internal-force error corrected per step (control "grasp"; 2: unstable)
+GRASP_INTEGRAL = 20.0  # [1/s] integral gain on the internal-force error (control "grasp")
+GRASP_STIFFNESS = 0.3  # fraction of the joint PD's internal part kept (control "grasp"; 0: drifts)
+SQUEEZE_FLOOR_N = 5.0  # [N] least normal force per pad in the grasp's set point
 BAR_OMEGA = 30.0  # [rad/s] bandwidth of the bar-pose PD (controls "bar", "bar+motion"), damping ratio 1
 # The bar's contact box is this much longer than the bar at each end [m]: MuJoCo detects a
 # contact only at negative distance (margin 0), so the pads start pressed in by this much
@@ -190,15 +194,34 @@ def arm_angles(q: np.ndarray) -> np.ndarray:
 def plan_contact_forces(traj: Trajectory, grip: np.ndarray, alpha: np.ndarray
                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The plan's f_n, f . n [N] and moment [N m] per hand (n, 2) from grip wrenches (n, 6)."""
+    return plan_contact_forces_for(traj.hands, grip, alpha)
+
+
+def plan_contact_forces_for(hands: tuple[str, ...], grip: np.ndarray, alpha: np.ndarray
+                            ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """f_n, f . n [N] and moment [N m] per hand (n, 2) from grip wrenches (n, 6) of `hands`."""
     e = np.stack([np.cos(alpha), np.sin(alpha)], axis=1)
     nrm = np.stack([-np.sin(alpha), np.cos(alpha)], axis=1)
     fn = np.empty((len(grip), 2))
     ft = np.empty((len(grip), 2))
-    for h, hand in enumerate(traj.hands):
+    for h, hand in enumerate(hands):
         f = grip[:, 3 * h:3 * h + 2]
         fn[:, h] = np.sum(f * (e if hand == "left" else -e), axis=1)
         ft[:, h] = np.sum(f * nrm, axis=1)
     return fn, ft, grip[:, [2, 5]]
+
+
+def squeezed(grip: np.ndarray, alpha: np.ndarray, hands: tuple[str, ...], floor: float
+             ) -> np.ndarray:
+    """Grip wrenches (n, 6) with both pads' normal forces raised by the same amount where the
+    smaller is below `floor` [N] (an internal squeeze along the bar: the net wrench unchanged)."""
+    fn, _, _ = plan_contact_forces_for(hands, grip, alpha)
+    lift = np.maximum(floor - fn.min(axis=1), 0.0)
+    e = np.stack([np.cos(alpha), np.sin(alpha)], axis=1)
+    out = np.array(grip, dtype=float, copy=True)
+    for h, hand in enumerate(hands):
+        out[:, 3 * h:3 * h + 2] += (lift[:, None] * (e if hand == "left" else -e))
+    return out
 
 
 class _Model:
@@ -333,6 +356,15 @@ class _Model:
         self.last_maps = {"qdd_tau": qdd_tau, "lam_tau": lam_tau, "P_int": P_int}
         return T_int, P
 
+    def internal_torque(self, change: np.ndarray, T_int: np.ndarray) -> np.ndarray:
+        """Motor torque (6,) along the internal directions T_int (6, 3) whose internal grip
+        wrench, with the pads treated as welded, is the internal part of `change` (6,: per
+        hand the force on the bar (x, z) and its moment about the grip point, as
+        contact_wrenches); after motion_projector for the same state."""
+        maps = self.last_maps
+        C = maps["P_int"] @ maps["lam_tau"] @ T_int  # (6, 3), rank 3
+        return T_int @ np.linalg.lstsq(C, maps["P_int"] @ change, rcond=None)[0]
+
     def contact_wrenches(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Per pad: the world force (2,) on the bar, its moment about the grip point (the bar's
         end point), summed over that pad's contacts, and the contact count."""
@@ -366,7 +398,10 @@ def contact_replay(traj: Trajectory, *, friction: float | None = None,
                    timestep: float = DEFAULT_TIMESTEP, kp: float | np.ndarray = DEFAULT_KP,
                    kd: float | np.ndarray = DEFAULT_KD, gain_scaling: str = "limit",
                    control: str = "joint", hand_inertia: float | None = None,
-                   impratio: float | None = None, hand_mass: float | None = None) -> ContactReplay:
+                   impratio: float | None = None, hand_mass: float | None = None,
+                   grasp_gain: float = GRASP_GAIN, grasp_integral: float = GRASP_INTEGRAL,
+                   squeeze_floor: float = SQUEEZE_FLOOR_N,
+                   grasp_stiffness: float = GRASP_STIFFNESS) -> ContactReplay:
     """Replay the pair trajectory `traj` (planned with the cone grip) with the bar held by the
     pads' contact. `friction`: MuJoCo's coefficient (default the plan's mu). kp, kd: PD gains
     (per motor, or one value scaled by each motor's limit over the largest when gain_scaling
@@ -452,6 +487,9 @@ def contact_replay(traj: Trajectory, *, friction: float | None = None,
     ctrl_log = np.full((n_steps, 6), np.nan)
     demand_log = np.full((n_steps, 6), np.nan)
     lost = np.zeros(2, dtype=int)
+    grip_set = squeezed(grip_ref, alpha_ref, traj.hands, squeeze_floor)
+    grip_meas = grip_set[0].copy()  # the pads' wrench of the previous step (none before t = 0)
+    grip_int = np.zeros(6)
     speed_cap = 5.0 * float(np.max(np.abs(traj.qd))) + 5.0
     blowup: str | None = None
     t_wall = time.perf_counter()
@@ -474,8 +512,17 @@ def contact_replay(traj: Trajectory, *, friction: float | None = None,
         if control == "joint":
             d.ctrl[:] = tau_ff[k] + kp_arr * q_ref[k] + kd_arr * qd_ref[k]
         else:
-            _, P = model.motion_projector()
-            tau_pd = P @ tau_pd if control != "bar" else np.zeros(6)
+            T_int, P = model.motion_projector()
+            if control == "grasp":
+                # motion directions: the joint PD; internal ones: a force loop on the pads'
+                # measured wrench (one step old) plus a fraction of the PD's internal part
+                err = model.last_maps["P_int"] @ (grip_set[k] - grip_meas)
+                grip_int += err * timestep
+                tau_pd = (P @ tau_pd + grasp_stiffness * (tau_pd - P @ tau_pd)
+                          + model.internal_torque(grasp_gain * err + grasp_integral * grip_int,
+                                                  T_int))
+            else:
+                tau_pd = P @ tau_pd if control != "bar" else np.zeros(6)
             if control.startswith("bar"):
                 e = pose_ref[k] - pose[k]
                 ed = bar_vel_ref[k] - d.qvel[model.bar_dof]
@@ -488,6 +535,7 @@ def contact_replay(traj: Trajectory, *, friction: float | None = None,
         ctrl_log[k] = d.actuator_force
         force, mom, count = model.contact_wrenches()
         lost += count == 0
+        grip_meas = np.concatenate([force[0], mom[:1], force[1], mom[1:]])
         a = pose[k, 2]
         e = np.array([math.cos(a), math.sin(a)])
         nrm = np.array([-math.sin(a), math.cos(a)])
