@@ -164,3 +164,68 @@ def test_motion_projector_removes_internal_force_and_keeps_the_motion() -> None:
                                atol=1e-9 * scale * np.abs(tau).max())
     internal = maps["P_int"] @ maps["lam_tau"] @ (P @ tau)
     assert np.abs(internal).max() < 1e-9 * np.abs(maps["lam_tau"] @ tau).max()
+
+
+def test_squeezed_raises_both_pads_and_keeps_the_net_wrench() -> None:
+    """The grasp's set point: where the smaller planned f_n is below the floor, both pads'
+    f_n rise by the same amount (an internal squeeze along the bar), the forces' sum and the
+    moments unchanged; elsewhere the plan's wrenches as they are."""
+    from torus_bench.sim.contact import plan_contact_forces_for, squeezed
+
+    alpha = np.array([0.3, -1.2])
+    e = np.stack([np.cos(alpha), np.sin(alpha)], axis=1)
+    nrm = np.stack([-np.sin(alpha), np.cos(alpha)], axis=1)
+    # left f_n 40 / 2 N, right 1 / 60 N, shears and moments arbitrary
+    grip = np.column_stack([40 * e[:, 0] + 3 * nrm[:, 0], 40 * e[:, 1] + 3 * nrm[:, 1], [0.2, -0.1],
+                            -1 * e[:, 0] - 4 * nrm[:, 0], -1 * e[:, 1] - 4 * nrm[:, 1], [0.05, 0.3]])
+    grip[1, :2] = 2 * e[1] + 3 * nrm[1]
+    grip[1, 3:5] = -60 * e[1] - 4 * nrm[1]
+    out = squeezed(grip, alpha, ("left", "right"), 5.0)
+    fn, ft, mom = plan_contact_forces_for(("left", "right"), out, alpha)
+    np.testing.assert_allclose(fn, [[44.0, 5.0], [5.0, 63.0]], atol=1e-12)
+    np.testing.assert_allclose(ft, [[3.0, -4.0], [3.0, -4.0]], atol=1e-12)
+    np.testing.assert_allclose(mom, grip[:, [2, 5]], atol=0)
+    np.testing.assert_allclose(out[:, :2] + out[:, 3:5], grip[:, :2] + grip[:, 3:5], atol=1e-12)
+    np.testing.assert_array_equal(squeezed(grip, alpha, ("left", "right"), 0.5), grip)
+
+
+def test_internal_torque_changes_only_the_internal_grip_force() -> None:
+    """The grasp's force loop at the start pose (pads treated as welded): the torque asked for
+    an internal change produces that internal grip wrench (squeeze, shear pair, moments), no
+    acceleration, and nothing for a change that is a net wrench on the bar."""
+    import mujoco
+
+    from torus_bench.sim.contact import _Model, arm_angles
+
+    pair = build_system("pair", 6.0)
+    traj = plan(pair, load_path(CASE1), gridpoints=40, force_limit=200.0, grip="cone",
+                friction=0.5, fine=2)
+    model = _Model(6.0, 0.5, 0.00025, hand_inertia=5e-3)
+    q0 = arm_angles(traj.q[0])[0]
+    model.d.qpos[model.arm_qpos] = q0
+    model.d.qpos[model.bar_qpos] = model.bar_pose_for(q0)
+    mujoco.mj_step1(model.m, model.d)
+    T_int, _ = model.motion_projector()
+    maps = model.last_maps
+    change = np.random.default_rng(1).normal(size=6) * [10, 10, 0.5, 10, 10, 0.5]
+    tau = model.internal_torque(change, T_int)
+    np.testing.assert_allclose(maps["P_int"] @ maps["lam_tau"] @ tau, maps["P_int"] @ change,
+                               atol=1e-9 * np.abs(change).max())
+    scale = np.abs(maps["qdd_tau"]).max() * np.abs(tau).max()
+    np.testing.assert_allclose(maps["qdd_tau"] @ tau, 0.0, atol=1e-9 * scale)
+    net = change - maps["P_int"] @ change
+    np.testing.assert_allclose(model.internal_torque(net, T_int), 0.0, atol=1e-9 * np.abs(tau).max())
+
+
+def test_grasp_control_is_deterministic_and_its_half_friction_control_slips(light_plan) -> None:
+    """control="grasp" (hands 5e-3 kg m^2, impratio 100, as measured in docs/results.md,
+    "Fourth attempt"): same metrics twice; at half the plan's friction it slips (measured
+    102 / 861 mm). It does not hold the bar at the plan's friction either (8.6 / 10.7 mm)."""
+    kw = {"control": "grasp", "hand_inertia": 5e-3, "impratio": 100.0}
+    a = contact_replay(light_plan, **kw).metrics()
+    b = contact_replay(light_plan, **kw).metrics()
+    a.pop("wall_time_s")
+    b.pop("wall_time_s")
+    assert a == b and a["completed"]
+    half = contact_replay(light_plan, friction=0.25, **kw)
+    assert not (half.slip_max < SLIP_LIMIT_M)

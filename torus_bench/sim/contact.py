@@ -551,5 +551,5 @@ def contact_replay(traj: Trajectory, *, friction: float | None = None,
         joint_error=joint_error, ctrl=ctrl_log, demand=demand_log, limits=limits,
         lost_contact_steps=lost, blowup=blowup, warnings=warnings,
         wall_time=time.perf_counter() - t_wall,
-        info={"kp": kp_arr.tolist(), "kd": kd_arr.tolist(), "model": model_path()},
+        info={"kp": kp_arr.tolist(), "kd": kd_arr.tolist(), "model": model_path(), "control": control},
     )
