@@ -3,8 +3,9 @@
 
 Measured and kept honest: the replay of a cone plan at its planned maximum payload does NOT
 hold the bar today (see docs/results.md, "Contact replay"): the pads slide from the first
-steps, whatever MuJoCo's mu (up to 4 times the plan's), contact settings or a margin on the
-plan's grip rows, and the bar is lost. That test is a strict xfail: it fails the suite the
+steps, whatever MuJoCo's mu (up to 4 times the plan's), contact settings, a margin on the
+plan's grip rows or the controller (joint PD, motion-space PD, a grasp force loop), and the
+bar is lost. That test is a strict xfail: it fails the suite the
 day it starts passing, so the note above gets updated.
 """
 

@@ -22,8 +22,13 @@ the pads treated as welded, the torques T_int that produce no acceleration are s
 that the PD's torque changes no internal grip force and keeps its accelerations;
 `_Model.motion_projector`); "bar" replaces the joint PD by a PD on the free bar's measured
 pose (bandwidth BAR_OMEGA, bar-space inertia S^T M S, mapped to torques through the same
-projection); "bar+motion" adds both. They are explicit: with the file's hands (5e-5 kg m^2)
-"motion" blows up; run them with `hand_inertia=5e-3` (and `impratio=100`). `hand_mass`,
+projection); "bar+motion" adds both; "grasp" (docs/results.md, "Fourth attempt") keeps
+"motion"'s PD in the motion directions, `grasp_stiffness` of the PD's internal part, and adds
+a force loop in the internal directions: the pads' measured wrench (contact_wrenches, one step
+old) against the plan's grip wrench raised to a least squeeze (`squeezed`, `squeeze_floor`),
+its internal part times `grasp_gain` (+ `grasp_integral` times its integral) mapped to torques
+along T_int (`_Model.internal_torque`). They are explicit: with the file's hands (5e-5 kg m^2)
+"motion" and "grasp" blow up; run them with `hand_inertia=5e-3` (and `impratio=100`). `hand_mass`,
 `hand_inertia` and `impratio` override the MJCF's values for such measurements.
 
 The run starts at the plan's first pose, bar between the pads with zero penetration; the
@@ -407,7 +412,8 @@ def contact_replay(traj: Trajectory, *, friction: float | None = None,
     (per motor, or one value scaled by each motor's limit over the largest when gain_scaling
     is "limit"). control: one of CONTROLS ("joint", MuJoCo's implicit joint PD, the default;
     the others explicit, see the module docstring). hand_inertia [kg m^2], hand_mass [kg],
-    impratio: override the MJCF's values (None: the file's)."""
+    impratio: override the MJCF's values (None: the file's). grasp_gain (per step),
+    grasp_integral [1/s], squeeze_floor [N], grasp_stiffness: control "grasp" only."""
     import mujoco
 
     if traj.system != "pair":
