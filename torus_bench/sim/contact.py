@@ -196,12 +196,6 @@ def arm_angles(q: np.ndarray) -> np.ndarray:
     return np.column_stack([q, psi_r])
 
 
-def plan_contact_forces(traj: Trajectory, grip: np.ndarray, alpha: np.ndarray
-                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The plan's f_n, f . n [N] and moment [N m] per hand (n, 2) from grip wrenches (n, 6)."""
-    return plan_contact_forces_for(traj.hands, grip, alpha)
-
-
 def plan_contact_forces_for(hands: tuple[str, ...], grip: np.ndarray, alpha: np.ndarray
                             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """f_n, f . n [N] and moment [N m] per hand (n, 2) from grip wrenches (n, 6) of `hands`."""
@@ -464,7 +458,7 @@ def contact_replay(traj: Trajectory, *, friction: float | None = None,
     tau_ff = signal.step_means("tau", times[:n_steps], timestep)
     grip_ref = signal.step_means("grip", times[:n_steps], timestep)
     alpha_ref = signal.step_means("bar_angle", times[:n_steps], timestep)
-    fn_ref, ft_ref, mom_ref = plan_contact_forces(traj, grip_ref, alpha_ref)
+    fn_ref, ft_ref, mom_ref = plan_contact_forces_for(traj.hands, grip_ref, alpha_ref)
     q0 = arm_angles(traj.q[0])[0]
     q0[5] -= turn
     mujoco.mj_resetData(m, d)
