@@ -139,10 +139,8 @@ def test_validate_runs_the_contact_checks_and_their_control() -> None:
     assert res.verdict == "FAIL" and not checks["pad-bar slip (contact)"].passed
 
 
-def test_motion_projector_removes_internal_force_and_keeps_the_motion() -> None:
-    """Known answers for the "motion" control's projection at the start pose (pads treated as
-    welded): the internal torques T_int produce no acceleration; P removes them (P T_int = 0),
-    keeps any torque's accelerations, and leaves grip reactions without internal part."""
+def _start_pose_model():
+    """The contact model (6 kg, heavy hands) at a light cone plan's first pose, after mj_step1."""
     import mujoco
 
     from torus_bench.sim.contact import _Model, arm_angles
@@ -155,6 +153,14 @@ def test_motion_projector_removes_internal_force_and_keeps_the_motion() -> None:
     model.d.qpos[model.arm_qpos] = q0
     model.d.qpos[model.bar_qpos] = model.bar_pose_for(q0)
     mujoco.mj_step1(model.m, model.d)
+    return model
+
+
+def test_motion_projector_removes_internal_force_and_keeps_the_motion() -> None:
+    """Known answers for the "motion" control's projection at the start pose (pads treated as
+    welded): the internal torques T_int produce no acceleration; P removes them (P T_int = 0),
+    keeps any torque's accelerations, and leaves grip reactions without internal part."""
+    model = _start_pose_model()
     T_int, P = model.motion_projector()
     maps = model.last_maps
     scale = np.abs(maps["qdd_tau"]).max()
@@ -194,18 +200,7 @@ def test_internal_torque_changes_only_the_internal_grip_force() -> None:
     """The grasp's force loop at the start pose (pads treated as welded): the torque asked for
     an internal change produces that internal grip wrench (squeeze, shear pair, moments), no
     acceleration, and nothing for a change that is a net wrench on the bar."""
-    import mujoco
-
-    from torus_bench.sim.contact import _Model, arm_angles
-
-    pair = build_system("pair", 6.0)
-    traj = plan(pair, load_path(CASE1), gridpoints=40, force_limit=200.0, grip="cone",
-                friction=0.5, fine=2)
-    model = _Model(6.0, 0.5, 0.00025, hand_inertia=5e-3)
-    q0 = arm_angles(traj.q[0])[0]
-    model.d.qpos[model.arm_qpos] = q0
-    model.d.qpos[model.bar_qpos] = model.bar_pose_for(q0)
-    mujoco.mj_step1(model.m, model.d)
+    model = _start_pose_model()
     T_int, _ = model.motion_projector()
     maps = model.last_maps
     change = np.random.default_rng(1).normal(size=6) * [10, 10, 0.5, 10, 10, 0.5]
