@@ -24,6 +24,22 @@ def check_friction(friction: float | None) -> float | None:
     return mu
 
 
+def check_friction_reserve(reserve: float | None, name: str) -> float:
+    """The cone's friction reserve: the fraction of mu f_n a plan leaves unused (0 <= reserve
+    < 1; None: 0). Only the `cone` model has friction rows to hold it back from."""
+    if reserve is None:
+        return 0.0
+    try:
+        value = float(reserve)
+    except (TypeError, ValueError):
+        raise LimitError(f"friction reserve must be a number in [0, 1), got {reserve!r}") from None
+    if not (math.isfinite(value) and 0.0 <= value < 1.0):
+        raise LimitError(f"friction reserve must be a fraction in [0, 1), got {reserve!r}")
+    if value > 0.0 and name != "cone":
+        raise LimitError(f"--friction-reserve applies to the 'cone' grip model, not {name!r}")
+    return value
+
+
 def check_grip_model(name: str, force_limit: float | None, moment_limit: float | None,
                      friction: float | None, pad_half_height: float | None
                      ) -> tuple[float | None, float | None]:

@@ -10,7 +10,9 @@ degrees in the x-z plane). With F the force limit, M the moment limit, mu the fr
 - `bar`:   |f . e| <= F (squeeze or pull along the bar), |f . n| <= F (shear across it).
 - `cone`:  each hand presses on its end face along the axis: f_n = f . e (left), f . (-e)
   (right); 0 <= f_n <= F (the squeeze a gripper can apply), |f . n| <= mu f_n (Coulomb
-  friction carries the part across the bar) and |m| <= r f_n: a flat pad transmits a moment
+  friction carries the part across the bar; with a friction reserve rho the plan keeps
+  |f . n| <= (1 - rho) mu f_n, leaving rho mu f_n for what the plan does not model) and
+  |m| <= r f_n: a flat pad transmits a moment
   only by moving its centre of pressure, which stays on the contact patch of half-height r
   (default: the bar's half-thickness, read from the MJCF; r = inf drops these rows, the
   idealised cone whose hands carry any moment). Without that row the LP may ask a pad for a
@@ -40,6 +42,7 @@ from torus_bench.errors import LimitError
 from torus_bench.model.grip import (  # noqa: F401 - GRIP_MODELS re-exported
     DEFAULT_GRIP,
     GRIP_MODELS,
+    check_friction_reserve,
     check_grip_model,
 )
 
@@ -72,23 +75,32 @@ def interval(lo: float, up: float) -> tuple[float, float]:
 @dataclass(frozen=True)
 class GripModel:
     """A grip model with its numbers: `name` in GRIP_MODELS, force_limit F [N], moment_limit
-    M [N m], friction mu (cone), pad_half_height r [m] (cone's tipping rows)."""
+    M [N m], friction mu (cone), pad_half_height r [m] (cone's tipping rows), friction_reserve
+    rho (cone: the rows hold |f . n| <= (1 - rho) mu f_n)."""
 
     name: str = DEFAULT_GRIP
     force_limit: float | None = None
     moment_limit: float | None = None
     friction: float | None = None
     pad_half_height: float | None = None
+    friction_reserve: float = 0.0
 
     @staticmethod
     def make(name: str = DEFAULT_GRIP, force_limit: float | None = None,
              moment_limit: float | None = None, friction: float | None = None,
-             pad_half_height: float | None = None) -> GripModel:
+             pad_half_height: float | None = None,
+             friction_reserve: float | None = None) -> GripModel:
         """Checked (model.grip.check_grip_model): friction only (and always) with `cone`;
-        `bar` and `cone` need F."""
+        `bar` and `cone` need F; a friction reserve only with `cone`."""
         mu, pad_half_height = check_grip_model(name, force_limit, moment_limit, friction,
                                                pad_half_height)
-        return GripModel(name, force_limit, moment_limit, mu, pad_half_height)
+        reserve = check_friction_reserve(friction_reserve, name)
+        return GripModel(name, force_limit, moment_limit, mu, pad_half_height, reserve)
+
+    @property
+    def planned_friction(self) -> float | None:
+        """The friction coefficient the cone's rows use: (1 - reserve) mu."""
+        return None if self.friction is None else (1.0 - self.friction_reserve) * self.friction
 
     @property
     def bounded(self) -> bool:
@@ -97,7 +109,7 @@ class GripModel:
     def as_dict(self) -> dict[str, object]:
         return {"grip": self.name, "force_limit": self.force_limit,
                 "moment_limit": self.moment_limit, "friction": self.friction,
-                "pad_half_height": self.pad_half_height}
+                "pad_half_height": self.pad_half_height, "friction_reserve": self.friction_reserve}
 
     def rows(self, alpha: np.ndarray, hands: tuple[str, ...]) -> GripRows:
         """The model's rows at bar angles alpha (n,) for the hands (in grip-vector order)."""
@@ -132,7 +144,8 @@ class GripModel:
                     add(h, direction, 0.0, 0.0, F, label)
         if self.name == "cone":
             assert F is not None and self.friction is not None and self.pad_half_height is not None
-            mu, r = self.friction, self.pad_half_height
+            mu, r = self.planned_friction, self.pad_half_height
+            assert mu is not None
             for h, hand in enumerate(hands):
                 inward = e if hand == "left" else -e  # f_n = f . inward
                 c, w = interval(0.0, F)
@@ -178,7 +191,9 @@ class GripModel:
                 out[f"{hand} grip f_n min"] = float(np.min(fn) / self.force_limit)
                 pos = fn > 0
                 safe = np.where(pos, fn, 1.0)
-                fr = np.where(pos, np.abs(ft) / (self.friction * safe), np.where(ft != 0, np.inf, 0.0))
+                assert self.planned_friction is not None
+                fr = np.where(pos, np.abs(ft) / (self.planned_friction * safe),
+                              np.where(ft != 0, np.inf, 0.0))
                 tp = np.where(pos, np.abs(m) / (self.pad_half_height * safe), np.where(m != 0, np.inf, 0.0))
                 out[f"{hand} grip friction"] = float(np.max(fr))
                 if math.isfinite(self.pad_half_height):

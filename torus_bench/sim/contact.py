@@ -64,7 +64,7 @@ HANDS: tuple[str, ...] = ("left", "right")
 ARM_JOINTS: tuple[str, ...] = ("left_theta", "left_phi", "left_psi", "right_theta", "right_phi",
                                "right_psi")
 BAR_JOINTS: tuple[str, ...] = ("bar_x", "bar_z", "bar_alpha")
-DEFAULT_TIMESTEP = 0.00025
+DEFAULT_TIMESTEP = 0.0001  # [s] the MJCF's: the contacts' time constant (0.2 ms) needs <= half
 DEFAULT_KP = 2000.0  # [N m/rad] shoulders; the others scaled by their limit (as validate's "limit")
 DEFAULT_KD = 120.0
 SLIP_LIMIT_M = 1e-3
@@ -77,7 +77,7 @@ BAR_OMEGA = 30.0  # [rad/s] bandwidth of the bar-pose PD (controls "bar", "bar+m
 # The bar's contact box is this much longer than the bar at each end [m]: MuJoCo detects a
 # contact only at negative distance (margin 0), so the pads start pressed in by this much
 # (about the penetration of the planned squeeze; README.md of pair_contact).
-PRELOAD_OVERLAP_M = 1e-7
+PRELOAD_OVERLAP_M = 1e-8
 
 
 def model_path() -> str:
@@ -93,6 +93,7 @@ class ContactReplay:
 
     friction_plan: float
     friction_sim: float
+    friction_reserve: float  # the plan's: its rows held |f . n| <= (1 - reserve) mu f_n
     payload: float
     timestep: float
     t: np.ndarray
@@ -153,7 +154,7 @@ class ContactReplay:
         fe = self.force_errors()
         out: dict[str, object] = {
             "friction_plan": self.friction_plan, "friction_sim": self.friction_sim,
-            "timestep_s": self.timestep, "steps": int(len(self.t) - 1),
+            "friction_reserve": self.friction_reserve, "timestep_s": self.timestep, "steps": int(len(self.t) - 1),
             "completed": self.completed, "blowup": self.blowup,
             "slip_max_m": self.slip_max,
             "slip_max_per_hand_m": [_max(np.abs(self.slip[:, h])) for h in range(2)],
@@ -545,7 +546,9 @@ def contact_replay(traj: Trajectory, *, friction: float | None = None,
     warnings = {mujoco.mjtWarning(i).name: int(d.warning[i].number)
                 for i in range(int(mujoco.mjtWarning.mjNWARNING)) if d.warning[i].number}
     return ContactReplay(
-        friction_plan=mu_plan, friction_sim=mu, payload=traj.payload, timestep=timestep,
+        friction_plan=mu_plan, friction_sim=mu,
+        friction_reserve=float(traj.bounds.friction_reserve), payload=traj.payload,
+        timestep=timestep,
         t=times, pose=pose, pose_ref=pose_ref, slip=slip, normal_shift=normal_shift, tilt=tilt,
         f_n=f_n, f_t=f_t, moment=moment, f_n_ref=fn_ref, f_t_ref=ft_ref, moment_ref=mom_ref,
         joint_error=joint_error, ctrl=ctrl_log, demand=demand_log, limits=limits,

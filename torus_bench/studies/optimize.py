@@ -77,6 +77,7 @@ class OptimizeResult:
     friction: float | None = None
     moment_limit: float | None = None
     pad_half_height: float | None = None
+    friction_reserve: float | None = None
     # the chosen path's plan checked on the fine grid (refined where needed): its duration [s]
     # and largest |row|/bound (<= 1 + 1e-3)
     checked_duration: float = math.nan
@@ -99,7 +100,7 @@ class OptimizeResult:
         return {
             "system": self.system, "payload": self.payload, "force_limit": self.force_limit,
             "grip": self.grip, "friction": self.friction, "moment_limit": self.moment_limit,
-            "pad_half_height": self.pad_half_height,
+            "pad_half_height": self.pad_half_height, "friction_reserve": self.friction_reserve,
             "planner": self.planner, "gridpoints": self.gridpoints, "method": self.method,
             "initial_duration": self.initial_duration, "duration": self.duration,
             "checked_duration": self.checked_duration, "checked_max_ratio": self.checked_max_ratio,
@@ -121,13 +122,14 @@ class _Objective:
                  limits: object = None,
                  method: str, grip: str = DEFAULT_GRIP, friction: float | None = None,
                  pad_half_height: float | None = None,
-                 moment_limit: float | None = None) -> None:
+                 moment_limit: float | None = None,
+                 friction_reserve: float | None = None) -> None:
         self.system, self.path = system, path
         self.cp0 = np.asarray(path.control_points, dtype=float)
         self.n_interior = self.cp0.shape[0] - 2
         self.kwargs = dict(planner=planner, gridpoints=gridpoints, force_limit=force_limit,
                            limits=limits, grip=grip, friction=friction, moment_limit=moment_limit,
-                           pad_half_height=pad_half_height)
+                           pad_half_height=pad_half_height, friction_reserve=friction_reserve)
         self.budget, self.progress, self.method = budget, progress, method
         self.cache: dict[bytes, float] = {}
         self.calls = 0
@@ -238,7 +240,8 @@ def optimize_path(system: str | System, path: BSplinePath, payload: float, *,
                   budget: int = DEFAULT_BUDGET, progress: Progress | None = None,
                   limits: object = None, grip: str = DEFAULT_GRIP, friction: float | None = None,
                   pad_half_height: float | None = None,
-                  moment_limit: float | None = None) -> OptimizeResult:
+                  moment_limit: float | None = None,
+                  friction_reserve: float | None = None) -> OptimizeResult:
     """Minimise the duration of `system` carrying `payload` [kg] over the interior control
     points of `path`. Raises InfeasibleError when the initial path cannot carry the payload."""
     if method not in METHODS:
@@ -256,7 +259,7 @@ def optimize_path(system: str | System, path: BSplinePath, payload: float, *,
     obj = _Objective(sysm, path, planner=planner, gridpoints=int(gridpoints),
                      force_limit=force_limit, budget=int(budget), progress=progress, method=method,
                      limits=limits, grip=grip, friction=friction, pad_half_height=pad_half_height,
-                     moment_limit=moment_limit)
+                     moment_limit=moment_limit, friction_reserve=friction_reserve)
     try:
         obj(np.zeros(3 * obj.n_interior))  # the initial path: raises if it is infeasible
         message = _run_method(obj, method, 3 * obj.n_interior)
@@ -292,6 +295,7 @@ def optimize_path(system: str | System, path: BSplinePath, payload: float, *,
         evaluations=obj.calls, rejected=obj.rejected, elapsed=time.perf_counter() - obj.t0,
         best_history=tuple(obj.best_history), message=message, limits=limits, grip=grip,
         friction=friction, pad_half_height=pad_half_height, moment_limit=moment_limit,
+        friction_reserve=friction_reserve,
     )
 
 
@@ -338,7 +342,8 @@ def replan(result: OptimizeResult, *, planner: str | None = None,
         traj = plan(sysm, path, planner=planner, gridpoints=result.gridpoints,
                     force_limit=result.force_limit, limits=result.limits,  # type: ignore[arg-type]
                     grip=result.grip, friction=result.friction,
-                    pad_half_height=result.pad_half_height, moment_limit=result.moment_limit)
+                    pad_half_height=result.pad_half_height, moment_limit=result.moment_limit,
+                    friction_reserve=result.friction_reserve)
     finally:
         sysm.set_payload(saved)
     return Replan(planner, result.gridpoints, traj.duration, traj.max_ratio,

@@ -102,6 +102,7 @@ class ValidationProfile:
     motor_control: MotorControl | None = None
     grip: str = "world"  # grip model of the force-limited pair cases (planning/grip.py)
     friction: float | None = None
+    friction_reserve: float | None = None  # cone: fraction of mu f_n the plans leave unused
     contact: bool = False  # cone cases: also replay with the bar held by contact (sim/contact.py)
     grip_override: bool = False  # grip/friction from the CLI: they replace the suite cases' too
 
@@ -121,7 +122,8 @@ class ValidationProfile:
         return {
             "name": self.name, "file": str(self.file) if self.file else None, "suite": self.suite,
             "plan": {"planner": self.planner, "gridpoints": self.gridpoints, "fine": self.fine,
-                     "grip": self.grip, "friction": self.friction},
+                     "grip": self.grip, "friction": self.friction,
+                     "friction_reserve": self.friction_reserve},
             "replay": {"timestep_s": self.timestep_s, "kp_nm_per_rad": self.kp,
                        "kd_nms_per_rad": self.kd, "gain_scaling": self.gain_scaling,
                        "contact": self.contact},
@@ -158,7 +160,8 @@ def load_profile(name_or_file: str | os.PathLike[str]) -> ValidationProfile:
         motor_control = MotorControl(str(mc_t.get("case")), str(mc_t.get("system")),
                                      mc_t.number("payload_kg", positive=True),
                                      mc_t.number("no_load_speed_rad_s", positive=True))
-    plan_t = top.table("plan", ("planner", "gridpoints", "fine", "grip", "friction"))
+    plan_t = top.table("plan", ("planner", "gridpoints", "fine", "grip", "friction",
+                                "friction_reserve"))
     replay_t = top.table("replay", ("timestep_s", "kp_nm_per_rad", "kd_nms_per_rad", "gain_scaling",
                                     "contact"))
     tol_t = top.table("tolerance", tuple(TOLERANCE_KEYS))
@@ -195,29 +198,34 @@ def load_profile(name_or_file: str | os.PathLike[str]) -> ValidationProfile:
         limits=limits, motor_control=motor_control,
         grip=plan_t.choice("grip", GRIP_MODELS, "world"),
         friction=plan_t.number("friction", positive=True) if "friction" in plan_t else None,
+        friction_reserve=(plan_t.number("friction_reserve", minimum=0.0)
+                          if "friction_reserve" in plan_t else None),
         contact=_flag(replay_t, "contact"),
     )
 
 
 def with_grip(profile: ValidationProfile, grip: str | None, friction: float | None,
-              contact: bool) -> ValidationProfile:
-    """The profile with its grip model, friction and contact replay overridden (CLI options);
-    checked like the planner's options (LimitError, UnknownChoiceError)."""
+              contact: bool, friction_reserve: float | None = None) -> ValidationProfile:
+    """The profile with its grip model, friction, friction reserve and contact replay
+    overridden (CLI options); checked like the planner's options (LimitError,
+    UnknownChoiceError)."""
     from dataclasses import replace
 
     from torus_bench.planning.grip import GripModel
 
-    given = grip is not None or friction is not None or profile.grip_override
+    given = (grip is not None or friction is not None or friction_reserve is not None
+             or profile.grip_override)
     grip = profile.grip if grip is None else grip
     friction = profile.friction if friction is None else friction
-    if grip != "world" or friction is not None:
-        GripModel.make(grip, 1.0, None, friction, 1.0)  # the same checks as planning's
+    reserve = profile.friction_reserve if friction_reserve is None else friction_reserve
+    if grip != "world" or friction is not None or reserve is not None:
+        GripModel.make(grip, 1.0, None, friction, 1.0, reserve)  # the same checks as planning's
     if contact and grip != "cone":
         from torus_bench.errors import LimitError
 
         raise LimitError("the contact replay needs the cone grip (--grip cone --friction MU)")
-    return replace(profile, grip=grip, friction=friction, contact=contact or profile.contact,
-                   grip_override=given)
+    return replace(profile, grip=grip, friction=friction, friction_reserve=reserve,
+                   contact=contact or profile.contact, grip_override=given)
 
 
 def _flag(table: Any, key: str) -> bool:
@@ -270,7 +278,7 @@ def run_specs(suite: Suite, profile: ValidationProfile) -> list[RunSpec]:
                                               case.force_limited_payload_kg)
             grip = case.grip_kwargs()
             own = grip != {"grip": DEFAULT_GRIP, "friction": None, "pad_half_height": None,
-                           "moment_limit": None}
+                           "friction_reserve": None, "moment_limit": None}
             specs.append(RunSpec(case.name, "pair", payload, case.force_limit_n, limits=case.limits,
                                  grip=grip if own and not profile.grip_override else None))
     return specs
@@ -386,7 +394,8 @@ def validate_case(spec: RunSpec, suite_case: SuiteCase, profile: ValidationProfi
         kwargs = dict(planner=profile.planner, gridpoints=profile.gridpoints,
                       force_limit=spec.force_limit_n, fine=profile.fine, limits=limits)
         if spec.force_limit_n is not None and spec.system == "pair":
-            kwargs.update(spec.grip or {"grip": profile.grip, "friction": profile.friction})
+            kwargs.update(spec.grip or {"grip": profile.grip, "friction": profile.friction,
+                                        "friction_reserve": profile.friction_reserve})
         if spec.limit_scale != 1.0:
             try:
                 plan(system, path, **kwargs)  # type: ignore[arg-type]
@@ -459,10 +468,14 @@ def validate_case(spec: RunSpec, suite_case: SuiteCase, profile: ValidationProfi
 
 def _grip_model_check(traj: Any, rep: Any, tol: Mapping[str, float]) -> Check:
     """The welded replay's simulated grip wrenches against the plan's grip model (bar, cone):
-    the largest row ratio at the simulated bar angles."""
+    the largest row ratio at the simulated bar angles. A cone's friction reserve is a margin of
+    the plan, kept for what the plan does not model: the replay is judged against the physical
+    cone (the full mu f_n), the plan itself against its reserve ("plan within its bounds")."""
+    from dataclasses import replace
+
     import numpy as np
 
-    model = traj.bounds.grip_model
+    model = replace(traj.bounds.grip_model, friction_reserve=0.0)
     n = len(rep.grip)
     ok = np.all(np.isfinite(rep.grip), axis=1) & np.isfinite(rep.pose[:n, 2])
     ratios = model.rows(rep.pose[:n, 2][ok], traj.hands).ratios(rep.grip[ok])
@@ -478,8 +491,8 @@ def contact_checks(traj: Any, profile: ValidationProfile, metrics: dict[str, Any
     from torus_bench.sim.contact import contact_replay
 
     tol = profile.tolerance
-    kw = dict(timestep=profile.timestep_s, kp=profile.kp, kd=profile.kd,
-              gain_scaling=profile.gain_scaling)
+    # the contact model's own timestep (robots/mjcf/pair_contact: its stiff contacts need 0.1 ms)
+    kw = dict(kp=profile.kp, kd=profile.kd, gain_scaling=profile.gain_scaling)
     run = contact_replay(traj, **kw)  # type: ignore[arg-type]
     half = contact_replay(traj, friction=0.5 * float(traj.bounds.friction), **kw)  # type: ignore[arg-type]
     metrics["replay_contact"] = run.metrics()

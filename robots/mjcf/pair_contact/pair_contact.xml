@@ -7,8 +7,10 @@
 <mujoco model="pair_contact">
   <compiler angle="radian" autolimits="true"/>
   <!-- elliptic cone: |f_t| <= mu f_n exactly (the pyramid is exact too in the plane, but
-       elliptic leaves no doubt); timestep and solver settings: README.md -->
-  <option timestep="0.00025" gravity="0 0 -9.81" integrator="implicitfast" cone="elliptic"
+       elliptic leaves no doubt); timestep 0.1 ms because the contacts' time constant
+       (solref 0.2 ms) must be at least two steps; why so stiff, and the hands' inertia:
+       README.md -->
+  <option timestep="0.0001" gravity="0 0 -9.81" integrator="implicitfast" cone="elliptic"
           impratio="1" iterations="200" tolerance="1e-12"/>
   <default>
     <joint type="hinge" axis="0 -1 0" damping="0" armature="0" frictionloss="0"/>
@@ -17,7 +19,7 @@
     <!-- pads: only pad-bar contacts exist (pad contype 1 / conaffinity 0, bar 0 / 1) -->
     <default class="pad">
       <geom type="box" contype="1" conaffinity="0" condim="3" friction="0.5 0 0"
-            solref="0.005 1" solimp="0.99 0.999 0.0001 0.5 2"
+            solref="0.0002 1" solimp="0.99 0.999 0.0001 0.5 2"
             rgba="0.2 0.7 0.3 1"/>
     </default>
   </default>
@@ -37,7 +39,7 @@
                grip point, the pad lies behind it (x < 0) -->
           <body name="left_hand" pos="0.5128 0 0">
             <joint name="left_psi"/>
-            <inertial pos="-0.005 0 0" mass="0.1" diaginertia="5e-5 5e-5 5e-5"/>
+            <inertial pos="-0.005 0 0" mass="0.1" diaginertia="5e-3 5e-3 5e-3"/>
             <geom name="left_pad" class="pad" pos="-0.005 0 0" size="0.005 0.03 0.03"/>
             <site name="left_grip" pos="0 0 0"/>
           </body>
@@ -56,7 +58,7 @@
                its left end -->
           <body name="right_hand" pos="0.5128 0 0">
             <joint name="right_psi"/>
-            <inertial pos="-0.005 0 0" mass="0.1" diaginertia="5e-5 5e-5 5e-5"/>
+            <inertial pos="-0.005 0 0" mass="0.1" diaginertia="5e-3 5e-3 5e-3"/>
             <geom name="right_pad" class="pad" pos="-0.005 0 0" size="0.005 0.03 0.03"/>
             <site name="right_grip" pos="0 0 0"/>
           </body>
@@ -72,7 +74,7 @@
         <joint name="bar_alpha" type="hinge" axis="0 -1 0"/>
         <inertial pos="0 0 0" mass="4.5359237" diaginertia="0.00045359237 0.2194797401 0.2194797401"/>
         <geom name="bar" type="box" size="0.381 0.018 0.018" contype="0" conaffinity="1"
-              condim="3" friction="0.5 0 0" solref="0.005 1" solimp="0.99 0.999 0.0001 0.5 2"
+              condim="3" friction="0.5 0 0" solref="0.0002 1" solimp="0.99 0.999 0.0001 0.5 2"
               rgba="0.85 0.55 0.2 1"/>
         <site name="bar_center" pos="0 0 0"/>
         <site name="bar_left_end" pos="-0.381 0 0"/>
