@@ -1,12 +1,13 @@
 """The contact replay (issue 15): the bar held by the pads' contact and friction in MuJoCo
 (robots/mjcf/pair_contact, torus_bench.sim.contact), not welded.
 
-Measured and kept honest: the replay of a cone plan at its planned maximum payload does NOT
-hold the bar today (see docs/results.md, "Contact replay"): the pads slide from the first
-steps, whatever MuJoCo's mu (up to 4 times the plan's), contact settings, a margin on the
-plan's grip rows or the controller (joint PD, motion-space PD, a grasp force loop), and the
-bar is lost. That test is a strict xfail: it fails the suite the
-day it starts passing, so the note above gets updated.
+What must hold: at the planned maximum payload of a cone plan on case 1 the bar does not slip
+(< 1 mm) and keeps its pose (< 1 mm, < 1 mrad); the same plan with MuJoCo's friction at half the
+plan's slips; same result twice. It holds for plans with a friction reserve (the plan keeps
+|f . n| <= 0.9 mu f_n; MuJoCo's mu is the plan's mu); a time-optimal plan without one holds the
+pads at impending slip wherever friction binds, and slips (measured: the test below asserts it,
+so that the reason for the reserve stays measured). Random curved paths at their own maxima:
+the same (docs/results.md, "Contact replay": 14 of 14 seeds measured).
 """
 
 from __future__ import annotations
@@ -18,16 +19,81 @@ from torus_bench.errors import SimulationError
 from torus_bench.model.system import build_system
 from torus_bench.paths.files import load_path
 from torus_bench.planning.solve import plan
-from torus_bench.sim.contact import SLIP_LIMIT_M, contact_replay
+from torus_bench.sim.contact import DEFAULT_TIMESTEP, SLIP_LIMIT_M, contact_replay
 
 CASE1 = "validation/paths/case1.toml"
+RESERVE = 0.1  # the plans' friction reserve: |f . n| <= (1 - RESERVE) mu f_n
+POSE_LIMIT_M, ANGLE_LIMIT_RAD = 1e-3, 1e-3  # validate's position_error_m, angle_error_rad
 
 
 @pytest.fixture(scope="module")
 def light_plan():
     pair = build_system("pair", 6.0)
     return plan(pair, load_path(CASE1), gridpoints=100, force_limit=200.0, grip="cone",
-                friction=0.5, fine=4)
+                friction=0.5, fine=4, friction_reserve=RESERVE)
+
+
+def _at_maximum(path, reserve: float):
+    """The checked cone plan (mu 0.5, F 200 N, N = 200) at the path's planned maximum payload."""
+    from torus_bench.studies.payload import max_payload
+
+    res = max_payload(build_system("pair"), path, 200.0, gridpoints=200, grip="cone",
+                      friction=0.5, friction_reserve=reserve)
+    pair = build_system("pair", res.max_payload)
+    return plan(pair, path, gridpoints=200, force_limit=200.0, grip="cone", friction=0.5,
+                friction_reserve=reserve)
+
+
+@pytest.fixture(scope="module")
+def case1_maximum():
+    return _at_maximum(load_path(CASE1), RESERVE)
+
+
+def _holds(r) -> bool:
+    return (r.completed and r.slip_max < SLIP_LIMIT_M and r.position_error_max < POSE_LIMIT_M
+            and r.angle_error_max < ANGLE_LIMIT_RAD)
+
+
+def test_contact_replay_holds_the_bar_at_the_planned_maximum(case1_maximum) -> None:
+    """Case 1 at its planned maximum with the reserve (15.52 kg; 16.23 kg without): measured
+    slip 0.06 / 0.11 mm, bar 0.11 mm and 0.08 mrad off the plan; MuJoCo's friction = the plan's
+    mu. The half-friction control drops the bar (slip 2.3 / 2.8 m)."""
+    assert case1_maximum.payload > 15.0
+    r = contact_replay(case1_maximum)
+    assert r.friction_sim == r.friction_plan == 0.5 and r.friction_reserve == RESERVE
+    assert _holds(r), r.metrics()
+    half = contact_replay(case1_maximum, friction=0.25)
+    assert not (half.slip_max < SLIP_LIMIT_M)
+
+
+def test_contact_replay_at_the_maximum_is_deterministic(case1_maximum) -> None:
+    a = contact_replay(case1_maximum).metrics()
+    b = contact_replay(case1_maximum).metrics()
+    a.pop("wall_time_s")
+    b.pop("wall_time_s")
+    assert a == b
+
+
+def test_a_plan_without_friction_reserve_slips_at_its_maximum() -> None:
+    """The time-optimal plan at reserve 0 holds both pads' friction rows at the bound for most
+    of the motion (impending slip): the bar slides (measured 7.9 mm at 16.23 kg). The
+    validator can fail on a real plan, and the reserve is not decoration."""
+    traj = _at_maximum(load_path(CASE1), 0.0)
+    r = contact_replay(traj)
+    assert r.completed and r.slip_max > SLIP_LIMIT_M
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_contact_replay_holds_random_paths_at_their_maximum(seed: int) -> None:
+    """Curved paths nobody picked (paths/random.py, the first seeds): the plan at each path's
+    own maximum holds the bar; its half-friction control slips."""
+    from torus_bench.paths.random import random_path
+
+    traj = _at_maximum(random_path(seed), RESERVE)
+    r = contact_replay(traj)
+    assert _holds(r), (seed, r.metrics())
+    half = contact_replay(traj, friction=0.25)
+    assert not (half.slip_max < SLIP_LIMIT_M)
 
 
 def test_contact_replay_is_deterministic(light_plan) -> None:
@@ -40,32 +106,20 @@ def test_contact_replay_is_deterministic(light_plan) -> None:
 
 def test_first_step_contact_forces_are_the_planned_squeeze(light_plan) -> None:
     """At t = 0 the pads' normal forces are the plan's f_n (the squeeze is in the feedforward):
-    the left pad within 1% of the plan's (measured at 6 kg: 200.0 N against 200.0 N; the right
-    pad 71.5 N against 70.3 N)."""
+    the left pad within 1% of the plan's (measured at 6 kg: 200.8 N against 200.0 N; the right
+    pad 74.0 N against 73.4 N)."""
     r = contact_replay(light_plan)
     assert r.f_n[0, 0] == pytest.approx(r.f_n_ref[0, 0], rel=0.01, abs=1.0)
     assert np.all(r.f_n[0] > 0)
 
 
-def test_half_friction_control_slips(light_plan) -> None:
+def test_light_plan_holds_and_its_half_friction_control_slips(light_plan) -> None:
+    """6 kg (measured: slip 0.20 / 0.26 mm, bar 0.41 mm, 0.58 mrad; without the hands'
+    feedforward the bar is 1.06 mm off); half friction: 354 / 228 mm."""
+    assert _holds(contact_replay(light_plan))
     r = contact_replay(light_plan, friction=0.25)
     assert r.friction_sim == 0.25 and r.friction_plan == 0.5
     assert not (r.slip_max < SLIP_LIMIT_M)
-
-
-@pytest.mark.xfail(strict=True, reason="measured: the pads slide and the bar is lost at the planned "
-                                       "maximum (docs/results.md, Contact replay)")
-def test_contact_replay_holds_the_bar_at_the_planned_maximum() -> None:
-    from torus_bench.studies.payload import max_payload
-
-    path = load_path(CASE1)
-    pair = build_system("pair")
-    res = max_payload(pair, path, 200.0, gridpoints=200, grip="cone", friction=0.5)
-    pair.set_payload(res.max_payload)
-    traj = plan(pair, path, gridpoints=200, force_limit=200.0, grip="cone", friction=0.5)
-    r = contact_replay(traj)
-    assert r.completed and r.slip_max < SLIP_LIMIT_M
-    assert r.position_error_max < 1e-3
 
 
 def test_contact_replay_needs_a_cone_plan() -> None:
@@ -89,11 +143,11 @@ def test_contact_model_loads_and_holds_still_without_warnings() -> None:
     pair = build_system("pair", 6.0)
     traj = plan(pair, load_path(CASE1), gridpoints=40, force_limit=200.0, grip="cone",
                 friction=0.5, fine=2)
-    model = _Model(6.0, 0.5, 0.00025)
+    model = _Model(6.0, 0.5, DEFAULT_TIMESTEP)
     q0 = arm_angles(traj.q[0])[0]
     model.d.qpos[model.arm_qpos] = q0
     model.d.qpos[model.bar_qpos] = model.bar_pose_for(q0)
-    for _ in range(800):
+    for _ in range(2000):
         mujoco.mj_step(model.m, model.d)
     assert np.all(np.isfinite(model.d.qpos))
     assert not any(model.d.warning[i].number for i in range(int(mujoco.mjtWarning.mjNWARNING)))
@@ -109,7 +163,7 @@ def test_contact_model_moves_the_bar_with_the_payload_mass() -> None:
     from torus_bench.sim.contact import _Model
 
     for payload in (2.0, 16.0):
-        model = _Model(payload, 0.5, 0.00025)
+        model = _Model(payload, 0.5, DEFAULT_TIMESTEP)
         mujoco.mj_forward(model.m, model.d)
         M = np.zeros((model.m.nv, model.m.nv))
         mujoco.mj_fullM(model.m, model.d, M)
@@ -122,21 +176,29 @@ def test_contact_model_moves_the_bar_with_the_payload_mass() -> None:
 
 def test_validate_runs_the_contact_checks_and_their_control() -> None:
     """validate's hook: a cone case gets the contact replay's checks and the half-friction
-    control; the verdict is what was measured (FAIL: the bar slips), the control slips."""
+    control. With the profile's friction reserve 0.1 the contact checks pass (measured at the
+    paper's 9.07 kg: slip 0.23 mm, bar 0.76 mm and 0.59 mrad); without a reserve the same case
+    fails them (slip 10.9 mm); the control slips in both."""
     from torus_bench.paths.suite import load_suite
     from torus_bench.studies.validate import RunSpec, load_profile, validate_case, with_grip
 
-    profile = with_grip(load_profile("paper"), "cone", 0.5, True)
-    res = validate_case(RunSpec("case1", "pair", 9.0718474, 200.0),
-                        load_suite("paper").case("case1"), profile)
-    checks = {c.name: c for c in res.checks}
-    assert {"pad-bar slip (contact)", "half-friction control slips",
-            "grip wrenches vs the cone model"} <= set(checks)
+    case = load_suite("paper").case("case1")
+    spec = RunSpec("case1", "pair", 9.0718474, 200.0)
+    contact = ("contact replay completed", "pad-bar slip (contact)",
+               "bar position error (contact)", "bar angle error (contact)",
+               "half-friction control slips")
+    held = validate_case(spec, case, with_grip(load_profile("paper"), "cone", 0.5, True, 0.1))
+    checks = {c.name: c for c in held.checks}
+    assert {*contact, "grip wrenches vs the cone model"} <= set(checks)
     assert "grip force vs force limit" not in checks  # a world-axis check, not the cone's
+    assert all(checks[name].passed for name in contact), [checks[n] for n in contact]
+    assert held.metrics["replay_contact"]["friction_sim"] == 0.5
+    assert held.metrics["replay_contact"]["friction_reserve"] == 0.1
+    assert held.metrics["replay_contact_half_friction"]["friction_sim"] == 0.25
+    bare = validate_case(spec, case, with_grip(load_profile("paper"), "cone", 0.5, True))
+    checks = {c.name: c for c in bare.checks}
+    assert bare.verdict == "FAIL" and not checks["pad-bar slip (contact)"].passed
     assert checks["half-friction control slips"].passed
-    assert res.metrics["replay_contact"]["friction_sim"] == 0.5
-    assert res.metrics["replay_contact_half_friction"]["friction_sim"] == 0.25
-    assert res.verdict == "FAIL" and not checks["pad-bar slip (contact)"].passed
 
 
 def _start_pose_model():
@@ -148,7 +210,7 @@ def _start_pose_model():
     pair = build_system("pair", 6.0)
     traj = plan(pair, load_path(CASE1), gridpoints=40, force_limit=200.0, grip="cone",
                 friction=0.5, fine=2)
-    model = _Model(6.0, 0.5, 0.00025, hand_inertia=5e-3)
+    model = _Model(6.0, 0.5, DEFAULT_TIMESTEP)
     q0 = arm_angles(traj.q[0])[0]
     model.d.qpos[model.arm_qpos] = q0
     model.d.qpos[model.bar_qpos] = model.bar_pose_for(q0)
@@ -214,10 +276,9 @@ def test_internal_torque_changes_only_the_internal_grip_force() -> None:
 
 
 def test_grasp_control_is_deterministic_and_its_half_friction_control_slips(light_plan) -> None:
-    """control="grasp" (hands 5e-3 kg m^2, impratio 100, as measured in docs/results.md,
-    "Fourth attempt"): same metrics twice; at half the plan's friction it slips (measured
-    102 / 861 mm). It does not hold the bar at the plan's friction either (8.6 / 10.7 mm)."""
-    kw = {"control": "grasp", "hand_inertia": 5e-3, "impratio": 100.0}
+    """control="grasp" (impratio 100, as measured in docs/results.md, "Fourth attempt"): same
+    metrics twice; at half the plan's friction it slips (the bar dropped)."""
+    kw = {"control": "grasp", "impratio": 100.0}
     a = contact_replay(light_plan, **kw).metrics()
     b = contact_replay(light_plan, **kw).metrics()
     a.pop("wall_time_s")

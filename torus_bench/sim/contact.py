@@ -2,42 +2,47 @@
 
 Model: robots/mjcf/pair_contact (the pair's links and motors; each wrist carries a light hand
 with a flat pad whose face lies on the bar's end face; the bar is a free body of the x-z plane;
-only pad-bar contacts exist, condim 3, elliptic cone). The code sets the bar's mass and
-inertia to the plan's payload and the pads' and bar's friction to `friction` (default: the
-plan's mu, so MuJoCo's Coulomb cone is the planned one).
+only pad-bar contacts exist, condim 3, elliptic cone, stiff: solref 0.2 ms at a 0.1 ms step).
+The code sets the bar's mass and inertia to the plan's payload and the pads' and bar's friction
+to `friction` (default: the plan's mu, so MuJoCo's Coulomb cone is the physical one the plan
+was made for; a plan with a friction reserve R kept |f . n| <= (1 - R) mu f_n).
 
 Control, as in sim/replay.py: each motor holds the plan's torque (its mean over the step),
-which includes the planned squeeze (the internal force the LP chose through y), plus a PD on
-its joint: kp (q_ref - q) + kd (qd_ref - qd), clamped at the motor limits. The PD is MuJoCo's
-own affine actuator bias (ctrl = tau_plan + kp q_ref + kd qd_ref, bias -kp q - kd qd), so
-implicitfast integrates its damping implicitly: the hands are light (0.1 kg) and an explicit
-PD on them is unstable. The right wrist is a hinge here (psi_r = alpha + pi - theta_r - phi_r
-along the plan), so every motor acts on its own joint and the plan's torques mean what they
-mean in the welded model (a moment between forearm and hand; the hands are massless there,
-0.1 kg here: the PD carries their weight, about 1 N).
+which includes the planned squeeze (the internal force the LP chose through y), plus the
+torques that move the model's hands (0.1 kg, 5e-3 kg m^2; the plan's hands are massless:
+`_Model.hands_torques`, MuJoCo's inverse dynamics of the hands alone along the reference),
+plus a PD on its joint: kp (q_ref - q) + kd (qd_ref - qd), clamped at the motor limits. The PD
+is MuJoCo's own affine actuator bias (ctrl = tau_ff + kp q_ref + kd qd_ref, bias -kp q - kd qd),
+so implicitfast integrates its damping implicitly. The right wrist is a hinge here
+(psi_r = alpha + pi - theta_r - phi_r along the plan), so every motor acts on its own joint
+and the plan's torques mean what they mean in the welded model.
 
-Other controls (`control`, measured, none holds the bar; docs/results.md, "Third attempt"):
-"motion" projects the joint PD onto the closed chain's motion space (explicit, per step: with
-the pads treated as welded, the torques T_int that produce no acceleration are subtracted so
-that the PD's torque changes no internal grip force and keeps its accelerations;
-`_Model.motion_projector`); "bar" replaces the joint PD by a PD on the free bar's measured
-pose (bandwidth BAR_OMEGA, bar-space inertia S^T M S, mapped to torques through the same
-projection); "bar+motion" adds both; "grasp" (docs/results.md, "Fourth attempt") keeps
-"motion"'s PD in the motion directions, `grasp_stiffness` of the PD's internal part, and adds
-a force loop in the internal directions: the pads' measured wrench (contact_wrenches, one step
-old) against the plan's grip wrench raised to a least squeeze (`squeezed`, `squeeze_floor`),
-its internal part times `grasp_gain` (+ `grasp_integral` times its integral) mapped to torques
-along T_int (`_Model.internal_torque`). They are explicit: with the file's hands (5e-5 kg m^2)
-"motion" and "grasp" blow up; run them with `hand_inertia=5e-3` (and `impratio=100`). `hand_mass`,
-`hand_inertia` and `impratio` override the MJCF's values for such measurements.
+What holds the bar (docs/results.md, "Contact replay"): the contact's stiffness and a friction
+reserve in the plan. MuJoCo's soft contact lets a pressed pad creep along the face at a rate
+proportional to the contacts' time constant (measured 1.53 / 0.71 / 0.30 mm over case 1 at
+2 / 1 / 0.5 ms), hence 0.2 ms; light hands (5e-5 kg m^2) let the pads tip and chatter, hence
+5e-3 kg m^2. A time-optimal plan without a reserve holds the friction rows at their bound
+(impending slip) wherever friction limits the motion, and every disturbance then slides the
+bar (case 1 at its maximum: 7.9 mm); with a reserve of 0.1 the bar holds (0.06 / 0.11 mm at the
+planned maximum 15.52 kg).
 
-The run starts at the plan's first pose, bar between the pads with zero penetration; the
-contacts take up their load within a few steps (the bar drops micrometres). The bar's mass and
+Other controls (`control`, measured in docs/results.md, "Third/Fourth attempt", with the
+earlier, softer model): "motion" projects the joint PD onto the closed chain's motion space
+(explicit, per step: with the pads treated as welded, the torques T_int that produce no
+acceleration are subtracted; `_Model.motion_projector`); "bar" replaces the joint PD by a PD on
+the free bar's measured pose (bandwidth BAR_OMEGA, bar-space inertia S^T M S, through the same
+projection); "bar+motion" adds both; "grasp" keeps "motion"'s PD in the motion directions,
+`grasp_stiffness` of the PD's internal part, and adds a force loop in the internal directions:
+the pads' measured wrench (contact_wrenches, one step old) against the plan's grip wrench
+raised to a least squeeze (`squeezed`, `squeeze_floor`), its internal part times `grasp_gain`
+(+ `grasp_integral` times its integral) mapped to torques along T_int
+(`_Model.internal_torque`). `hand_mass`, `hand_inertia` and `impratio` override the MJCF's
+values for such measurements.
+
+The run starts at the plan's first pose, bar between the pads with the preload overlap
+(PRELOAD_OVERLAP_M); the contacts take up their load within a few steps. The bar's mass and
 inertia are written into the model and `mj_setConst` recomputes MuJoCo's constant inertia of
-the free bar (a "simple" body: without it the bar moved with the file's mass). At t = 0 the
-contact forces are the plan's to about 1 N; the motion does not hold the bar (docs/results.md,
-"Contact replay": what was tried and measured; MuJoCo's own creep on a minimal grip is measured
-in tests/sim/test_contact_softness.py and is not what moves the bar here). Measured:
+the free bar (a "simple" body: without it the bar moved with the file's mass). Measured:
 
 - slip: the bar's end point in each pad's frame, its component along the pad face (across the
   bar) relative to the start of the motion [m]; also along the normal and the relative angle;
@@ -76,7 +81,8 @@ SQUEEZE_FLOOR_N = 5.0  # [N] least normal force per pad in the grasp's set point
 BAR_OMEGA = 30.0  # [rad/s] bandwidth of the bar-pose PD (controls "bar", "bar+motion"), damping ratio 1
 # The bar's contact box is this much longer than the bar at each end [m]: MuJoCo detects a
 # contact only at negative distance (margin 0), so the pads start pressed in by this much
-# (about the penetration of the planned squeeze; README.md of pair_contact).
+# (about the penetration of the planned squeeze with the stiff contacts: at 6 kg the first
+# step's f_n is 199.9 N against the planned 200.0 N; 1e-7 m gave 210 N).
 PRELOAD_OVERLAP_M = 1e-8
 
 
@@ -154,7 +160,8 @@ class ContactReplay:
         fe = self.force_errors()
         out: dict[str, object] = {
             "friction_plan": self.friction_plan, "friction_sim": self.friction_sim,
-            "friction_reserve": self.friction_reserve, "timestep_s": self.timestep, "steps": int(len(self.t) - 1),
+            "friction_reserve": self.friction_reserve, "timestep_s": self.timestep,
+            "steps": int(len(self.t) - 1),
             "completed": self.completed, "blowup": self.blowup,
             "slip_max_m": self.slip_max,
             "slip_max_per_hand_m": [_max(np.abs(self.slip[:, h])) for h in range(2)],
@@ -273,6 +280,30 @@ class _Model:
         trn = np.asarray(m.actuator_trnid[:, 0])
         if not np.array_equal(trn, [m.joint(j).id for j in ARM_JOINTS]):
             raise SimulationError("pair_contact: the motors must be on the arm joints in order")
+
+    def hands_torques(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
+        """(K, 6) motor torques that move the hands alone (their mass and inertia, which the
+        plan's massless hands lack) along arm angles, rates and accelerations (K, 6): MuJoCo's
+        inverse dynamics on a copy of the model where only the hands have mass, no contacts."""
+        import copy
+
+        import mujoco
+
+        m = copy.copy(self.m)
+        keep = {m.body(f"{h}_hand").id for h in HANDS} | {self.bar_body}  # bar: decoupled
+        for b in range(m.nbody):
+            if b not in keep:
+                m.body_mass[b] = 0.0
+                m.body_inertia[b] = 0.0
+        m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
+        d = mujoco.MjData(m)
+        mujoco.mj_setConst(m, d)
+        out = np.empty((len(q), 6))
+        for k in range(len(q)):
+            d.qpos[self.arm_qpos], d.qvel[self.arm_dof], d.qacc[self.arm_dof] = q[k], qd[k], qdd[k]
+            mujoco.mj_inverse(m, d)
+            out[k] = d.qfrc_inverse[self.arm_dof]
+        return out
 
     def bar_pose_for(self, arm_q: np.ndarray, check: bool = True) -> np.ndarray:
         """Bar centre (x, z) and alpha held by the hands at arm angles arm_q (6,) (on the
@@ -401,14 +432,17 @@ def contact_replay(traj: Trajectory, *, friction: float | None = None,
                    impratio: float | None = None, hand_mass: float | None = None,
                    grasp_gain: float = GRASP_GAIN, grasp_integral: float = GRASP_INTEGRAL,
                    squeeze_floor: float = SQUEEZE_FLOOR_N,
-                   grasp_stiffness: float = GRASP_STIFFNESS) -> ContactReplay:
+                   grasp_stiffness: float = GRASP_STIFFNESS,
+                   hands_feedforward: bool = True) -> ContactReplay:
     """Replay the pair trajectory `traj` (planned with the cone grip) with the bar held by the
     pads' contact. `friction`: MuJoCo's coefficient (default the plan's mu). kp, kd: PD gains
     (per motor, or one value scaled by each motor's limit over the largest when gain_scaling
     is "limit"). control: one of CONTROLS ("joint", MuJoCo's implicit joint PD, the default;
     the others explicit, see the module docstring). hand_inertia [kg m^2], hand_mass [kg],
     impratio: override the MJCF's values (None: the file's). grasp_gain (per step),
-    grasp_integral [1/s], squeeze_floor [N], grasp_stiffness: control "grasp" only."""
+    grasp_integral [1/s], squeeze_floor [N], grasp_stiffness: control "grasp" only.
+    hands_feedforward: add the torques that move the model's hands along the plan (the plan's
+    hands are massless; without it the bar's pose is off by up to 1.06 mm at 6 kg)."""
     import mujoco
 
     if traj.system != "pair":
@@ -457,6 +491,14 @@ def contact_replay(traj: Trajectory, *, friction: float | None = None,
                                 / (2 * np.pi))
     q_ref[:, 5] -= turn
     tau_ff = signal.step_means("tau", times[:n_steps], timestep)
+    if hands_feedforward:  # the model's hands have mass and inertia, the plan's do not
+        mid = times[:n_steps] + 0.5 * timestep
+        rates = [arm_angles(signal.values(name, mid)) for name in ("qd", "qdd")]
+        for r in rates:
+            r[:, 5] -= np.pi  # derivatives: the constant of psi_r does not belong to them
+        q_mid = arm_angles(signal.values("q", mid))
+        q_mid[:, 5] -= turn
+        tau_ff = tau_ff + model.hands_torques(q_mid, rates[0], rates[1])
     grip_ref = signal.step_means("grip", times[:n_steps], timestep)
     alpha_ref = signal.step_means("bar_angle", times[:n_steps], timestep)
     fn_ref, ft_ref, mom_ref = plan_contact_forces_for(traj.hands, grip_ref, alpha_ref)
