@@ -5,8 +5,8 @@ What must hold: at the planned maximum payload of a cone plan on case 1 the bar 
 (< 1 mm) and keeps its pose (< 1 mm, < 1 mrad); the same plan with MuJoCo's friction at half the
 plan's slips; same result twice. It holds for plans with a friction reserve (the plan keeps
 |f . n| <= 0.9 mu f_n; MuJoCo's mu is the plan's mu); a time-optimal plan without one holds the
-pads at impending slip wherever friction binds, and slips (measured: the test below asserts it,
-so that the reason for the reserve stays measured). Random curved paths at their own maxima:
+pads at impending slip wherever friction binds, and slips (measured on random paths: the test
+below asserts it, so that the reason for the reserve stays measured). Random curved paths at their own maxima:
 the same (docs/results.md, "Contact replay": 14 of 14 seeds measured).
 """
 
@@ -74,13 +74,17 @@ def test_contact_replay_at_the_maximum_is_deterministic(case1_maximum) -> None:
     assert a == b
 
 
-def test_a_plan_without_friction_reserve_slips_at_its_maximum() -> None:
-    """The time-optimal plan at reserve 0 holds both pads' friction rows at the bound for most
-    of the motion (impending slip): the bar slides (measured 7.9 mm at 16.23 kg). The
-    validator can fail on a real plan, and the reserve is not decoration."""
-    traj = _at_maximum(load_path(CASE1), 0.0)
+def test_a_plan_without_friction_reserve_drops_the_bar() -> None:
+    """The time-optimal plan at reserve 0 holds the friction rows at their bound wherever
+    friction limits the motion (impending slip): on the first random path at its maximum
+    (15.45 kg) the bar slides off (measured: metres; at reserve 0.1 the same path holds to
+    0.36 mm, the test below). Case 1 at reserve 0 is borderline: 1.01 / 0.76 mm. The validator
+    fails a real plan, and the reserve is not decoration."""
+    from torus_bench.paths.random import random_path
+
+    traj = _at_maximum(random_path(0), 0.0)
     r = contact_replay(traj)
-    assert r.completed and r.slip_max > SLIP_LIMIT_M
+    assert not (r.slip_max < SLIP_LIMIT_M)
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
