@@ -250,7 +250,10 @@ def grip_text(d: dict[str, object]) -> str:
     force, grip = d.get("force_limit"), d.get("grip", "world")
     parts = []
     if grip != "world":
-        parts.append(f"{grip} grip" + (f" (mu {d['friction']:g})" if d.get("friction") else ""))
+        reserve = d.get("friction_reserve")
+        mu = (f" (mu {d['friction']:g}" + (f", reserve {reserve:g})" if reserve else ")")
+              if d.get("friction") else "")
+        parts.append(f"{grip} grip" + mu)
     if force is not None:
         parts.append(f"grip forces <= {force:g} N" if grip == "world" else f"F <= {force:g} N")
     if d.get("moment_limit") is not None:
