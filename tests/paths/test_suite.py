@@ -51,7 +51,7 @@ def test_case_limits_and_grip(tmp_path: Path) -> None:
     assert limited.limits.joint_velocity == 2.0 and limited.limits.start_speed == 0.1
     assert limited.limits.joint_acceleration == (50.0, 60.0, 70.0, 50.0, 60.0, 70.0)
     assert limited.grip_kwargs() == {"grip": "cone", "friction": 0.5, "pad_half_height": None,
-                                     "friction_reserve": None, "moment_limit": 30.0}
+                                     "grip_reserve": None, "moment_limit": 30.0}
 
 
 @pytest.mark.parametrize(("old", "new", "line", "key", "message"), [

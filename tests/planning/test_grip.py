@@ -247,10 +247,10 @@ def test_fine_grid_check_holds_for_grip_rows_and_can_fail() -> None:
     (dict(grip="cone", friction=math.nan, force_limit=200.0), "friction"),
     (dict(grip="cone", friction=0.5), "force-limit"),
     (dict(grip="world", friction=0.5), "cone"),
-    (dict(grip="cone", friction=0.5, force_limit=200.0, friction_reserve=-0.1), "reserve"),
-    (dict(grip="cone", friction=0.5, force_limit=200.0, friction_reserve=1.0), "reserve"),
-    (dict(grip="cone", friction=0.5, force_limit=200.0, friction_reserve=math.nan), "reserve"),
-    (dict(grip="bar", force_limit=200.0, friction_reserve=0.1), "cone"),
+    (dict(grip="cone", friction=0.5, force_limit=200.0, grip_reserve=-0.1), "reserve"),
+    (dict(grip="cone", friction=0.5, force_limit=200.0, grip_reserve=1.0), "reserve"),
+    (dict(grip="cone", friction=0.5, force_limit=200.0, grip_reserve=math.nan), "reserve"),
+    (dict(grip="bar", force_limit=200.0, grip_reserve=0.1), "cone"),
 ])
 def test_bad_grip_inputs(kwargs: dict, match: str) -> None:
     pair = build_system("pair", 5.0)
@@ -276,11 +276,11 @@ def test_grip_on_a_single_arm_and_unknown_model_are_bad_input() -> None:
      "--force-limit", "200"],
     ["validate", "--grip", "cone", "--no-record"],
     ["plan", CASE1, "--system", "pair", "--payload", "5", "--grip", "cone", "--force-limit", "200",
-     "--friction", "0.5", "--friction-reserve", "1"],
+     "--friction", "0.5", "--grip-reserve", "1"],
     ["plan", CASE1, "--system", "pair", "--payload", "5", "--grip", "world", "--force-limit", "200",
-     "--friction-reserve", "0.1"],
-    ["plan", CASE1, "--system", "left", "--payload", "5", "--friction-reserve", "0.1"],
-    ["validate", "--grip", "cone", "--friction", "0.5", "--friction-reserve", "-0.2", "--no-record"],
+     "--grip-reserve", "0.1"],
+    ["plan", CASE1, "--system", "left", "--payload", "5", "--grip-reserve", "0.1"],
+    ["validate", "--grip", "cone", "--friction", "0.5", "--grip-reserve", "-0.2", "--no-record"],
 ])
 def test_bad_grip_options_are_one_line_exit_1(argv: list[str], capsys: pytest.CaptureFixture) -> None:
     from torus_bench.cli.main import main
@@ -304,41 +304,49 @@ def test_plan_json_reports_grip_and_row_peaks(capsys: pytest.CaptureFixture) -> 
     assert all(v >= 0 for v in peaks) and 0.9 < max(peaks) <= d["max_ratio"] + 1e-12
 
 
-def test_friction_reserve_is_the_cone_at_the_reduced_coefficient() -> None:
-    """A reserve R plans with the rows |f . n| <= (1 - R) mu f_n: the same durations, grip
-    wrenches and static capacities as the cone at mu (1 - R) without a reserve; the rows' peaks
-    are reported against the reduced bound; the bounds record mu and R (not the product)."""
+def test_grip_reserve_is_the_cone_with_reduced_friction_and_pad() -> None:
+    """A reserve R plans with the rows |f . n| <= (1 - R) mu f_n and |m| <= (1 - R) r f_n: the
+    same durations, grip wrenches and static capacities as the cone at mu (1 - R) and pad
+    half-height r (1 - R) without a reserve; the rows' peaks are reported against the reduced
+    bounds; the bounds record mu, r and R (not the products)."""
     path = load_path(CASE1)
     pair = build_system("pair", 8.0)
     kept = plan(pair, path, gridpoints=120, force_limit=200.0, grip="cone", friction=0.5,
-                friction_reserve=0.2, fine=4)
-    same = plan(pair, path, gridpoints=120, force_limit=200.0, grip="cone", friction=0.4, fine=4)
+                grip_reserve=0.2, fine=4)
+    same = plan(pair, path, gridpoints=120, force_limit=200.0, grip="cone", friction=0.4,
+                pad_half_height=0.8 * PAD, fine=4)
     assert kept.duration == pytest.approx(same.duration, rel=1e-12)
     np.testing.assert_allclose(kept.grip, same.grip, rtol=0, atol=1e-9)
-    assert kept.bounds.friction == 0.5 and kept.bounds.friction_reserve == 0.2
-    assert kept.bounds.as_dict()["friction_reserve"] == 0.2
+    assert kept.bounds.friction == 0.5 and kept.bounds.grip_reserve == 0.2
+    assert kept.bounds.pad_half_height == PAD
+    assert kept.bounds.as_dict()["grip_reserve"] == 0.2
     util = kept.bounds.grip_model.utilisation(kept.grip, kept.bar_angle, kept.hands)
-    assert max(util["left grip friction"], util["right grip friction"]) > 0.99
+    assert max(util["left grip friction"], util["right grip friction"],
+               util["left grip tipping"], util["right grip tipping"]) > 0.99
     full = plan(pair, path, gridpoints=120, force_limit=200.0, grip="cone", friction=0.5, fine=4)
     assert full.duration < kept.duration  # the reserve costs time: it is live
     a = static_capacity(pair, path, gridpoints=9, force_limit=200.0, grip="cone", friction=0.5,
-                        friction_reserve=0.2)
-    b = static_capacity(pair, path, gridpoints=9, force_limit=200.0, grip="cone", friction=0.4)
+                        grip_reserve=0.2)
+    b = static_capacity(pair, path, gridpoints=9, force_limit=200.0, grip="cone", friction=0.4,
+                        pad_half_height=0.8 * PAD)
     np.testing.assert_allclose(a.capacity_kg, b.capacity_kg, rtol=1e-12)
+    # judged with the full contact (a simulation's yardstick), the plan has room left
+    full_rows = kept.bounds.grip_model.without_reserve().rows(kept.bar_angle, kept.hands)
+    assert 0.5 < float(np.max(full_rows.ratios(kept.grip))) <= 1.0 + 1e-9
 
 
-def test_suite_friction_reserve_is_checked_with_file_and_key(tmp_path) -> None:
+def test_suite_grip_reserve_is_checked_with_file_and_key(tmp_path) -> None:
     from torus_bench.errors import TorusBenchError
     from torus_bench.paths.suite import load_suite
 
     root = Path(__file__).resolve().parents[2]
     body = (f'name = "r"\n[[case]]\nname = "c1"\npath = "{root / CASE1}"\n'
             'payloads_kg = {{ pair = 5.0 }}\nforce_limit_n = 200.0\nforce_limited_payload_kg = 5.0\n'
-            'grip = "cone"\nfriction = 0.5\nfriction_reserve = {}\n')
+            'grip = "cone"\nfriction = 0.5\ngrip_reserve = {}\n')
     good = tmp_path / "good.toml"
     good.write_text(body.format(0.1), encoding="utf-8")
-    assert load_suite(good).cases[0].grip_kwargs()["friction_reserve"] == 0.1
+    assert load_suite(good).cases[0].grip_kwargs()["grip_reserve"] == 0.1
     bad = tmp_path / "bad.toml"
     bad.write_text(body.format(1.5), encoding="utf-8")
-    with pytest.raises(TorusBenchError, match=r"bad\.toml.*friction_reserve"):
+    with pytest.raises(TorusBenchError, match=r"bad\.toml.*grip_reserve"):
         load_suite(bad)

@@ -3,7 +3,7 @@
 
 What must hold: at the planned maximum payload of a cone plan on case 1 the bar does not slip
 (< 1 mm) and keeps its pose (< 1 mm, < 1 mrad); the same plan with MuJoCo's friction at half the
-plan's slips; same result twice. It holds for plans with a friction reserve (the plan keeps
+plan's slips; same result twice. It holds for plans with a grip reserve (the plan keeps
 |f . n| <= 0.9 mu f_n; MuJoCo's mu is the plan's mu); a time-optimal plan without one holds the
 pads at impending slip wherever friction binds, and slips (measured on random paths: the test
 below asserts it, so that the reason for the reserve stays measured). Random curved paths at their own maxima:
@@ -22,7 +22,7 @@ from torus_bench.planning.solve import plan
 from torus_bench.sim.contact import DEFAULT_TIMESTEP, SLIP_LIMIT_M, contact_replay
 
 CASE1 = "validation/paths/case1.toml"
-RESERVE = 0.1  # the plans' friction reserve: |f . n| <= (1 - RESERVE) mu f_n
+RESERVE = 0.1  # the plans' grip reserve: |f . n| <= (1 - RESERVE) mu f_n
 POSE_LIMIT_M, ANGLE_LIMIT_RAD = 1e-3, 1e-3  # validate's position_error_m, angle_error_rad
 
 
@@ -30,7 +30,7 @@ POSE_LIMIT_M, ANGLE_LIMIT_RAD = 1e-3, 1e-3  # validate's position_error_m, angle
 def light_plan():
     pair = build_system("pair", 6.0)
     return plan(pair, load_path(CASE1), gridpoints=100, force_limit=200.0, grip="cone",
-                friction=0.5, fine=4, friction_reserve=RESERVE)
+                friction=0.5, fine=4, grip_reserve=RESERVE)
 
 
 def _at_maximum(path, reserve: float):
@@ -38,10 +38,10 @@ def _at_maximum(path, reserve: float):
     from torus_bench.studies.payload import max_payload
 
     res = max_payload(build_system("pair"), path, 200.0, gridpoints=200, grip="cone",
-                      friction=0.5, friction_reserve=reserve)
+                      friction=0.5, grip_reserve=reserve)
     pair = build_system("pair", res.max_payload)
     return plan(pair, path, gridpoints=200, force_limit=200.0, grip="cone", friction=0.5,
-                friction_reserve=reserve)
+                grip_reserve=reserve)
 
 
 @pytest.fixture(scope="module")
@@ -60,7 +60,7 @@ def test_contact_replay_holds_the_bar_at_the_planned_maximum(case1_maximum) -> N
     mu. The half-friction control drops the bar (slip 2.3 / 2.8 m)."""
     assert case1_maximum.payload > 15.0
     r = contact_replay(case1_maximum)
-    assert r.friction_sim == r.friction_plan == 0.5 and r.friction_reserve == RESERVE
+    assert r.friction_sim == r.friction_plan == 0.5 and r.grip_reserve == RESERVE
     assert _holds(r), r.metrics()
     half = contact_replay(case1_maximum, friction=0.25)
     assert not (half.slip_max < SLIP_LIMIT_M)
@@ -74,7 +74,7 @@ def test_contact_replay_at_the_maximum_is_deterministic(case1_maximum) -> None:
     assert a == b
 
 
-def test_a_plan_without_friction_reserve_drops_the_bar() -> None:
+def test_a_plan_without_grip_reserve_drops_the_bar() -> None:
     """The time-optimal plan at reserve 0 holds the friction rows at their bound wherever
     friction limits the motion (impending slip): on the first random path at its maximum
     (15.45 kg) the bar slides off (measured: metres; at reserve 0.1 the same path holds to
@@ -180,7 +180,7 @@ def test_contact_model_moves_the_bar_with_the_payload_mass() -> None:
 
 def test_validate_runs_the_contact_checks_and_their_control() -> None:
     """validate's hook: a cone case gets the contact replay's checks and the half-friction
-    control. With the profile's friction reserve 0.1 the contact checks pass (measured at the
+    control. With the profile's grip reserve 0.1 the contact checks pass (measured at the
     paper's 9.07 kg: slip 0.23 mm, bar 0.76 mm and 0.59 mrad); without a reserve the same case
     fails them (slip 10.9 mm); the control slips in both."""
     from torus_bench.paths.suite import load_suite
@@ -197,7 +197,7 @@ def test_validate_runs_the_contact_checks_and_their_control() -> None:
     assert "grip force vs force limit" not in checks  # a world-axis check, not the cone's
     assert all(checks[name].passed for name in contact), [checks[n] for n in contact]
     assert held.metrics["replay_contact"]["friction_sim"] == 0.5
-    assert held.metrics["replay_contact"]["friction_reserve"] == 0.1
+    assert held.metrics["replay_contact"]["grip_reserve"] == 0.1
     assert held.metrics["replay_contact_half_friction"]["friction_sim"] == 0.25
     bare = validate_case(spec, case, with_grip(load_profile("paper"), "cone", 0.5, True))
     checks = {c.name: c for c in bare.checks}

@@ -176,7 +176,7 @@ def test_case_limits_and_grip_are_honoured_and_motor_control_is_shown(
     assert [s.label for s in specs] == ["case2.left", "case2.pair_f300"]
     assert all(s.limits is not None and s.limits.joint_velocity == 6.0 for s in specs)
     assert specs[1].grip == {"grip": "bar", "friction": None, "pad_half_height": None,
-                             "friction_reserve": None, "moment_limit": 200.0}
+                             "grip_reserve": None, "moment_limit": 200.0}
     # the CLI's --grip replaces the case's grip
     from torus_bench.studies.validate import with_grip
 

@@ -96,7 +96,7 @@ def limit_overrides(args: argparse.Namespace) -> dict[str, object]:
 
 
 def add_grip_options(p: argparse.ArgumentParser, *, overrides: bool = False) -> None:
-    """--grip, --friction, --pad-half-height, --friction-reserve, --moment-limit (the pair's grip model,
+    """--grip, --friction, --pad-half-height, --grip-reserve, --moment-limit (the pair's grip,
     planning/grip.py). overrides: options that replace a suite's per-case grip (read with
     `grip_overrides`; default None: the case's own)."""
     from torus_bench.planning.grip import DEFAULT_GRIP, GRIP_MODELS
@@ -115,10 +115,11 @@ def add_grip_options(p: argparse.ArgumentParser, *, overrides: bool = False) -> 
                    help="cone grip: half-height of the pad's contact patch [m]; a pad carries "
                         "|m| <= this x f_n (default: the bar's half-thickness, 0.018 m; inf: "
                         "no such bound)")
-    p.add_argument("--friction-reserve", type=float, default=None, metavar="R",
-                   help="cone grip: fraction of the friction MU f_n the plan leaves unused, "
-                        "0 <= R < 1 (default 0): |f.n| <= (1 - R) MU f_n; a plan at R = 0 "
-                        "holds the pads at impending slip wherever friction binds")
+    p.add_argument("--grip-reserve", type=float, default=None, metavar="R",
+                   help="cone grip: fraction of the pads' friction and tipping capacity the "
+                        "plan leaves unused, 0 <= R < 1 (default 0): |f.n| <= (1 - R) MU f_n, "
+                        "|m| <= (1 - R) r f_n; at R = 0 a time-optimal plan holds the pads at "
+                        "impending slip wherever the grip binds")
     p.add_argument("--moment-limit", type=float, default=None, metavar="NM",
                    help="pair only: bound on each hand's grip moment [N m] (any grip model)")
 
@@ -126,7 +127,7 @@ def add_grip_options(p: argparse.ArgumentParser, *, overrides: bool = False) -> 
 def grip_kwargs(args: argparse.Namespace) -> dict[str, object]:
     """The grip keyword arguments of plan / max_payload / optimize_path from parsed options."""
     return {"grip": args.grip, "friction": args.friction, "moment_limit": args.moment_limit,
-            "pad_half_height": args.pad_half_height, "friction_reserve": args.friction_reserve}
+            "pad_half_height": args.pad_half_height, "grip_reserve": args.grip_reserve}
 
 
 def grip_overrides(args: argparse.Namespace) -> dict[str, object]:

@@ -250,7 +250,7 @@ def grip_text(d: dict[str, object]) -> str:
     force, grip = d.get("force_limit"), d.get("grip", "world")
     parts = []
     if grip != "world":
-        reserve = d.get("friction_reserve")
+        reserve = d.get("grip_reserve")
         mu = (f" (mu {d['friction']:g}" + (f", reserve {reserve:g})" if reserve else ")")
               if d.get("friction") else "")
         parts.append(f"{grip} grip" + mu)

@@ -45,9 +45,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="grip model of the force-limited pair cases (default: the profile's)")
     p.add_argument("--friction", type=float, default=None, metavar="MU",
                    help="cone grip: friction coefficient (default: the profile's)")
-    p.add_argument("--friction-reserve", type=float, default=None, metavar="R",
-                   help="cone grip: fraction of MU f_n the plans leave unused, 0 <= R < 1 "
-                        "(default: the profile's, else 0); the contact replay needs one")
+    p.add_argument("--grip-reserve", type=float, default=None, metavar="R",
+                   help="cone grip: fraction of the pads' friction and tipping capacity the "
+                        "plans leave unused, 0 <= R < 1 (default: the profile's, else 0); the "
+                        "contact replay needs one (0.1 holds the bar)")
     p.add_argument("--contact", action="store_true",
                    help="cone cases: also replay with the bar held by contact and friction "
                         "(robots/mjcf/pair_contact), with a half-friction control that must slip")
@@ -65,7 +66,7 @@ def _run(args: argparse.Namespace) -> int:
     if name is None:
         name = suite.name if suite.name in available_profiles() else "paper"
     profile = load_profile(name)
-    profile = with_grip(profile, args.grip, args.friction, args.contact, args.friction_reserve)
+    profile = with_grip(profile, args.grip, args.friction, args.contact, args.grip_reserve)
     out = Path(args.out) if args.out else Path("runs") / (
         f"validate-{suite.name}-{time.strftime('%Y%m%d-%H%M%S')}")
     output_folder(out)

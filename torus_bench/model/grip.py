@@ -24,19 +24,20 @@ def check_friction(friction: float | None) -> float | None:
     return mu
 
 
-def check_friction_reserve(reserve: float | None, name: str) -> float:
-    """The cone's friction reserve: the fraction of mu f_n a plan leaves unused (0 <= reserve
-    < 1; None: 0). Only the `cone` model has friction rows to hold it back from."""
+def check_grip_reserve(reserve: float | None, name: str) -> float:
+    """The cone's grip reserve: the fraction of the pads' friction (mu f_n) and tipping (r f_n)
+    capacity a plan leaves unused (0 <= reserve < 1; None: 0). Only the `cone` model has those
+    rows."""
     if reserve is None:
         return 0.0
     try:
         value = float(reserve)
     except (TypeError, ValueError):
-        raise LimitError(f"friction reserve must be a number in [0, 1), got {reserve!r}") from None
+        raise LimitError(f"grip reserve must be a number in [0, 1), got {reserve!r}") from None
     if not (math.isfinite(value) and 0.0 <= value < 1.0):
-        raise LimitError(f"friction reserve must be a fraction in [0, 1), got {reserve!r}")
+        raise LimitError(f"grip reserve must be a fraction in [0, 1), got {reserve!r}")
     if value > 0.0 and name != "cone":
-        raise LimitError(f"--friction-reserve applies to the 'cone' grip model, not {name!r}")
+        raise LimitError(f"--grip-reserve applies to the 'cone' grip model, not {name!r}")
     return value
 
 

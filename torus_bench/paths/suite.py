@@ -20,7 +20,7 @@ from types import MappingProxyType
 
 from torus_bench import resources
 from torus_bench.errors import SuiteFileError, TorusBenchError, UnknownChoiceError
-from torus_bench.model.grip import DEFAULT_GRIP, GRIP_MODELS, check_friction_reserve, check_grip_model
+from torus_bench.model.grip import DEFAULT_GRIP, GRIP_MODELS, check_grip_model, check_grip_reserve
 from torus_bench.model.limits import LimitSpec, limit_spec_from_table
 from torus_bench.model.system import SYSTEMS
 from torus_bench.paths.files import load_path
@@ -29,7 +29,7 @@ from torus_bench.tomlfile import Table, named_file, read_table
 
 PAPER_KEYS: tuple[str, ...] = (*SYSTEMS, "pair_force_limited")
 SUITE_KEYS = ("name", "description", "case")
-GRIP_KEYS = ("grip", "friction", "pad_half_height", "friction_reserve", "moment_limit_nm")
+GRIP_KEYS = ("grip", "friction", "pad_half_height", "grip_reserve", "moment_limit_nm")
 CASE_KEYS = (
     "path", "name", "payloads_kg", "force_limit_n", "force_limited_payload_kg",
     "paper_max_payload_lb", "limits", *GRIP_KEYS,
@@ -53,14 +53,14 @@ class SuiteCase:
     grip: str = DEFAULT_GRIP  # the force-limited pair's grip model (planning/grip.py)
     friction: float | None = None
     pad_half_height: float | None = None  # None: the bar's half-thickness
-    friction_reserve: float | None = None  # cone: fraction of mu f_n left unused (None: 0)
+    grip_reserve: float | None = None  # cone: fraction of mu f_n left unused (None: 0)
     moment_limit_nm: float | None = None
 
     def grip_kwargs(self) -> dict[str, object]:
         """The force-limited pair's grip keyword arguments of plan / max_payload."""
         return {"grip": self.grip, "friction": self.friction,
                 "pad_half_height": self.pad_half_height,
-                "friction_reserve": self.friction_reserve, "moment_limit": self.moment_limit_nm}
+                "grip_reserve": self.grip_reserve, "moment_limit": self.moment_limit_nm}
 
     def load_path(self, *, check: bool = True) -> BSplinePath:
         return load_path(self.path_file, check=check)
@@ -139,7 +139,7 @@ def _case(raw: Table, folder: Path) -> SuiteCase:
 
 def _grip(raw: Table, force_limit: float | None) -> dict[str, object]:
     """The force-limited pair's grip model: grip, friction, pad_half_height [m],
-    friction_reserve, moment_limit_nm [N m], checked as the planner checks them."""
+    grip_reserve, moment_limit_nm [N m], checked as the planner checks them."""
     given = [k for k in GRIP_KEYS if k in raw]
     if not given:
         return {}
@@ -150,7 +150,7 @@ def _grip(raw: Table, force_limit: float | None) -> dict[str, object]:
            "friction": raw.number("friction", positive=True) if "friction" in raw else None,
            "pad_half_height": raw.number("pad_half_height", positive=True)
            if "pad_half_height" in raw else None,
-           "friction_reserve": raw.number("friction_reserve") if "friction_reserve" in raw else None,
+           "grip_reserve": raw.number("grip_reserve") if "grip_reserve" in raw else None,
            "moment_limit_nm": raw.number("moment_limit_nm", positive=True)
            if "moment_limit_nm" in raw else None}
     pad = out["pad_half_height"]
@@ -160,9 +160,9 @@ def _grip(raw: Table, force_limit: float | None) -> dict[str, object]:
     except TorusBenchError as exc:
         raise raw.fail(str(exc), "grip" if "grip" in raw else given[0]) from None
     try:
-        check_friction_reserve(out["friction_reserve"], str(out["grip"]))  # type: ignore[arg-type]
+        check_grip_reserve(out["grip_reserve"], str(out["grip"]))  # type: ignore[arg-type]
     except TorusBenchError as exc:
-        raise raw.fail(str(exc), "friction_reserve") from None
+        raise raw.fail(str(exc), "grip_reserve") from None
     return out
 
 

@@ -10,13 +10,14 @@ degrees in the x-z plane). With F the force limit, M the moment limit, mu the fr
 - `bar`:   |f . e| <= F (squeeze or pull along the bar), |f . n| <= F (shear across it).
 - `cone`:  each hand presses on its end face along the axis: f_n = f . e (left), f . (-e)
   (right); 0 <= f_n <= F (the squeeze a gripper can apply), |f . n| <= mu f_n (Coulomb
-  friction carries the part across the bar; with a friction reserve rho the plan keeps
-  |f . n| <= (1 - rho) mu f_n, leaving rho mu f_n for what the plan does not model) and
-  |m| <= r f_n: a flat pad transmits a moment
+  friction carries the part across the bar) and |m| <= r f_n: a flat pad transmits a moment
   only by moving its centre of pressure, which stays on the contact patch of half-height r
   (default: the bar's half-thickness, read from the MJCF; r = inf drops these rows, the
   idealised cone whose hands carry any moment). Without that row the LP may ask a pad for a
-  moment no contact can carry.
+  moment no contact can carry. With a grip reserve rho the plan keeps |f . n| <= (1 - rho) mu
+  f_n and |m| <= (1 - rho) r f_n: the pads away from impending slip and impending tipping, the
+  rest of the contact's capacity left for what the plan does not model (the fine-grid check
+  holds the plan to the reduced rows; a simulation is judged against the full ones).
 - every model: |m| <= M when a moment limit is given.
 
 Every row is linear in the six grip-wrench components, so it is one more bounded row of the
@@ -31,6 +32,7 @@ is the exact set, in the shared symmetric form, with no change to the planners.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -42,8 +44,8 @@ from torus_bench.errors import LimitError
 from torus_bench.model.grip import (  # noqa: F401 - GRIP_MODELS re-exported
     DEFAULT_GRIP,
     GRIP_MODELS,
-    check_friction_reserve,
     check_grip_model,
+    check_grip_reserve,
 )
 
 
@@ -75,32 +77,42 @@ def interval(lo: float, up: float) -> tuple[float, float]:
 @dataclass(frozen=True)
 class GripModel:
     """A grip model with its numbers: `name` in GRIP_MODELS, force_limit F [N], moment_limit
-    M [N m], friction mu (cone), pad_half_height r [m] (cone's tipping rows), friction_reserve
-    rho (cone: the rows hold |f . n| <= (1 - rho) mu f_n)."""
+    M [N m], friction mu (cone), pad_half_height r [m] (cone's tipping rows), grip_reserve
+    rho (cone: the rows hold |f . n| <= (1 - rho) mu f_n, |m| <= (1 - rho) r f_n)."""
 
     name: str = DEFAULT_GRIP
     force_limit: float | None = None
     moment_limit: float | None = None
     friction: float | None = None
     pad_half_height: float | None = None
-    friction_reserve: float = 0.0
+    grip_reserve: float = 0.0
 
     @staticmethod
     def make(name: str = DEFAULT_GRIP, force_limit: float | None = None,
              moment_limit: float | None = None, friction: float | None = None,
              pad_half_height: float | None = None,
-             friction_reserve: float | None = None) -> GripModel:
+             grip_reserve: float | None = None) -> GripModel:
         """Checked (model.grip.check_grip_model): friction only (and always) with `cone`;
-        `bar` and `cone` need F; a friction reserve only with `cone`."""
+        `bar` and `cone` need F; a grip reserve only with `cone`."""
         mu, pad_half_height = check_grip_model(name, force_limit, moment_limit, friction,
                                                pad_half_height)
-        reserve = check_friction_reserve(friction_reserve, name)
+        reserve = check_grip_reserve(grip_reserve, name)
         return GripModel(name, force_limit, moment_limit, mu, pad_half_height, reserve)
 
     @property
     def planned_friction(self) -> float | None:
         """The friction coefficient the cone's rows use: (1 - reserve) mu."""
-        return None if self.friction is None else (1.0 - self.friction_reserve) * self.friction
+        return None if self.friction is None else (1.0 - self.grip_reserve) * self.friction
+
+    @property
+    def planned_pad_half_height(self) -> float | None:
+        """The centre of pressure's reach the cone's tipping rows use: (1 - reserve) r."""
+        r = self.pad_half_height
+        return None if r is None else (1.0 - self.grip_reserve) * r
+
+    def without_reserve(self) -> GripModel:
+        """The same contact with its full capacity (what a simulation is judged against)."""
+        return dataclasses.replace(self, grip_reserve=0.0)
 
     @property
     def bounded(self) -> bool:
@@ -109,7 +121,7 @@ class GripModel:
     def as_dict(self) -> dict[str, object]:
         return {"grip": self.name, "force_limit": self.force_limit,
                 "moment_limit": self.moment_limit, "friction": self.friction,
-                "pad_half_height": self.pad_half_height, "friction_reserve": self.friction_reserve}
+                "pad_half_height": self.pad_half_height, "grip_reserve": self.grip_reserve}
 
     def rows(self, alpha: np.ndarray, hands: tuple[str, ...]) -> GripRows:
         """The model's rows at bar angles alpha (n,) for the hands (in grip-vector order)."""
@@ -144,8 +156,8 @@ class GripModel:
                     add(h, direction, 0.0, 0.0, F, label)
         if self.name == "cone":
             assert F is not None and self.friction is not None and self.pad_half_height is not None
-            mu, r = self.planned_friction, self.pad_half_height
-            assert mu is not None
+            mu, r = self.planned_friction, self.planned_pad_half_height
+            assert mu is not None and r is not None
             for h, hand in enumerate(hands):
                 inward = e if hand == "left" else -e  # f_n = f . inward
                 c, w = interval(0.0, F)
@@ -194,7 +206,9 @@ class GripModel:
                 assert self.planned_friction is not None
                 fr = np.where(pos, np.abs(ft) / (self.planned_friction * safe),
                               np.where(ft != 0, np.inf, 0.0))
-                tp = np.where(pos, np.abs(m) / (self.pad_half_height * safe), np.where(m != 0, np.inf, 0.0))
+                reach = self.planned_pad_half_height
+                assert reach is not None
+                tp = np.where(pos, np.abs(m) / (reach * safe), np.where(m != 0, np.inf, 0.0))
                 out[f"{hand} grip friction"] = float(np.max(fr))
                 if math.isfinite(self.pad_half_height):
                     out[f"{hand} grip tipping"] = float(np.max(tp))

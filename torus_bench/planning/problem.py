@@ -38,7 +38,7 @@ WRENCH_COMPONENTS = ("fx", "fz", "m")
 class Bounds:
     """Motor limits [N m] (one per actuator); for the pair the grip model's numbers
     (planning/grip.py): `grip` model name, `force_limit` F [N], `moment_limit` M [N m],
-    `friction` mu, `pad_half_height` r [m] and `friction_reserve` (cone only); joint speed and acceleration
+    `friction` mu, `pad_half_height` r [m] and `grip_reserve` (cone only); joint speed and acceleration
     limits, the motor model and the boundary speeds in `limits` (torus_bench.planning.limits;
     None: none, peak motors, rest to rest)."""
 
@@ -49,14 +49,14 @@ class Bounds:
     grip: str = DEFAULT_GRIP
     friction: float | None = None
     pad_half_height: float | None = None
-    friction_reserve: float = 0.0
+    grip_reserve: float = 0.0
 
     @staticmethod
     def for_system(system: System, force_limit: float | None = None,
                    moment_limit: float | None = None,
                    limits: LimitSpec | MotionLimits | None = None, *, grip: str = DEFAULT_GRIP,
                    friction: float | None = None, pad_half_height: float | None = None,
-                   friction_reserve: float | None = None) -> Bounds:
+                   grip_reserve: float | None = None) -> Bounds:
         """Checked bounds; `pad_half_height` (cone) defaults to the bar's half-thickness."""
         for name, value in (("force_limit", force_limit), ("moment_limit", moment_limit)):
             if value is not None and (not math.isfinite(value) or value <= 0):
@@ -64,17 +64,17 @@ class Bounds:
         if system.name != "pair" and (force_limit is not None or moment_limit is not None
                                       or grip != DEFAULT_GRIP or friction is not None
                                       or pad_half_height is not None
-                                      or friction_reserve not in (None, 0.0)):
+                                      or grip_reserve not in (None, 0.0)):
             raise LimitError("grip bounds apply to the pair: a single arm holds the bar rigidly "
                              "and its grip carries the whole load")
         pad = pad_half_height
         if grip == "cone" and pad is None:
             pad = bar_half_thickness(system)
-        model = GripModel.make(grip, force_limit, moment_limit, friction, pad, friction_reserve)
+        model = GripModel.make(grip, force_limit, moment_limit, friction, pad, grip_reserve)
         return Bounds(system.torque_limits, force_limit, moment_limit,
                       resolve_limits(system, limits), grip=model.name, friction=model.friction,
                       pad_half_height=model.pad_half_height,
-                      friction_reserve=model.friction_reserve)
+                      grip_reserve=model.grip_reserve)
 
     def motion_limits(self, system: str) -> MotionLimits:
         return self.limits if self.limits is not None else MotionLimits.none(system)
@@ -82,7 +82,7 @@ class Bounds:
     @property
     def grip_model(self) -> GripModel:
         return GripModel(self.grip, self.force_limit, self.moment_limit, self.friction,
-                         self.pad_half_height, self.friction_reserve)
+                         self.pad_half_height, self.grip_reserve)
 
     def as_dict(self) -> dict[str, object]:
         out: dict[str, object] = {"torque_limits": self.torque_limits.tolist(),

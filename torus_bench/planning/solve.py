@@ -74,7 +74,7 @@ def solve(system: System, path: WorkpiecePath, *, planner: str = "ra",
           solver: LPSolver | None = None, lp: str = "kernel",
           limits: LimitSpec | MotionLimits | None = None, grip: str = DEFAULT_GRIP,
           friction: float | None = None, pad_half_height: float | None = None,
-          friction_reserve: float | None = None, grid: np.ndarray | None = None) -> Solution:
+          grip_reserve: float | None = None, grid: np.ndarray | None = None) -> Solution:
     """Plan on the grid only: the profile and its duration. Raises InfeasibleError.
     `lp`: the LP engine of `ra` and `ni` ("kernel" or "proxsuite", planners.base.LP_ENGINES);
     `limits`: joint speed/acceleration limits, motor model, boundary speeds (None: the
@@ -87,7 +87,7 @@ def solve(system: System, path: WorkpiecePath, *, planner: str = "ra",
     chosen = get_planner(planner, solver)
     chosen.lp = lp
     bounds = Bounds.for_system(system, force_limit, moment_limit, limits, grip=grip, friction=friction,
-                               pad_half_height=pad_half_height, friction_reserve=friction_reserve)
+                               pad_half_height=pad_half_height, grip_reserve=grip_reserve)
     t0 = time.perf_counter()
     s = path.grid(int(gridpoints)) if grid is None else _checked_grid(path, grid)
     pd = path_dynamics(system, path, s, bounds, elbow)
@@ -246,19 +246,19 @@ def check_feasible(system: System, path: WorkpiecePath, *, planner: str = "ra",
                    solver: LPSolver | None = None, locate: bool = True, lp: str = "kernel",
                    limits: LimitSpec | MotionLimits | None = None, grip: str = DEFAULT_GRIP,
                    friction: float | None = None, pad_half_height: float | None = None,
-                   friction_reserve: float | None = None) -> None:
+                   grip_reserve: float | None = None) -> None:
     """The feasibility verdict only (for searches): raises InfeasibleError, like `solve`;
     with locate=False its s* is where the planner failed and no bounds are named (cheaper)."""
     _check_gridpoints(gridpoints)
     check_problem(system, gridpoints, force_limit, moment_limit)
     solver = solver or LPSolver()
     bounds = Bounds.for_system(system, force_limit, moment_limit, limits, grip=grip, friction=friction,
-                               pad_half_height=pad_half_height, friction_reserve=friction_reserve)
+                               pad_half_height=pad_half_height, grip_reserve=grip_reserve)
     if bounds.motion_limits(system.name).linear:  # the verdict needs the refined cuts
         solve(system, path, planner=planner, gridpoints=gridpoints, force_limit=force_limit,
               moment_limit=moment_limit, elbow=elbow, solver=solver, limits=bounds.limits,
               grip=grip, friction=friction, pad_half_height=pad_half_height,
-              friction_reserve=friction_reserve)
+              grip_reserve=grip_reserve)
         return
     pd = path_dynamics(system, path, path.grid(int(gridpoints)), bounds, elbow)
     chosen = get_planner(planner, solver)
@@ -288,7 +288,7 @@ def plan(system: System, path: WorkpiecePath, *, planner: str = "ra",
          fine: int = 10, solver: LPSolver | None = None, lp: str = "kernel",
          limits: LimitSpec | MotionLimits | None = None, grip: str = DEFAULT_GRIP,
          friction: float | None = None, pad_half_height: float | None = None,
-         friction_reserve: float | None = None, refine: bool = True,
+         grip_reserve: float | None = None, refine: bool = True,
          max_gridpoints: int | None = None) -> Trajectory:
     """Time-optimal motion along `path` at the system's payload, checked on a finer grid.
 
@@ -310,7 +310,7 @@ def plan(system: System, path: WorkpiecePath, *, planner: str = "ra",
     solver = solver or LPSolver()
     kwargs = dict(planner=planner, force_limit=force_limit, moment_limit=moment_limit,
                   elbow=elbow, solver=solver, lp=lp, limits=limits, grip=grip, friction=friction,
-                  pad_half_height=pad_half_height, friction_reserve=friction_reserve)
+                  pad_half_height=pad_half_height, grip_reserve=grip_reserve)
     t_start = time.perf_counter()
     convergence: list[dict[str, float]] = []
     if gridpoints is None:

@@ -5,7 +5,8 @@ with a flat pad whose face lies on the bar's end face; the bar is a free body of
 only pad-bar contacts exist, condim 3, elliptic cone, stiff: solref 0.2 ms at a 0.1 ms step).
 The code sets the bar's mass and inertia to the plan's payload and the pads' and bar's friction
 to `friction` (default: the plan's mu, so MuJoCo's Coulomb cone is the physical one the plan
-was made for; a plan with a friction reserve R kept |f . n| <= (1 - R) mu f_n).
+was made for; a plan with a grip reserve R kept |f . n| <= (1 - R) mu f_n and
+|m| <= (1 - R) r f_n).
 
 Control, as in sim/replay.py: each motor holds the plan's torque (its mean over the step),
 which includes the planned squeeze (the internal force the LP chose through y), plus the
@@ -99,7 +100,7 @@ class ContactReplay:
 
     friction_plan: float
     friction_sim: float
-    friction_reserve: float  # the plan's: its rows held |f . n| <= (1 - reserve) mu f_n
+    grip_reserve: float  # the plan's: its rows held (1 - reserve) of the friction and tipping
     payload: float
     timestep: float
     t: np.ndarray
@@ -160,7 +161,7 @@ class ContactReplay:
         fe = self.force_errors()
         out: dict[str, object] = {
             "friction_plan": self.friction_plan, "friction_sim": self.friction_sim,
-            "friction_reserve": self.friction_reserve, "timestep_s": self.timestep,
+            "grip_reserve": self.grip_reserve, "timestep_s": self.timestep,
             "steps": int(len(self.t) - 1),
             "completed": self.completed, "blowup": self.blowup,
             "slip_max_m": self.slip_max,
@@ -589,7 +590,7 @@ def contact_replay(traj: Trajectory, *, friction: float | None = None,
                 for i in range(int(mujoco.mjtWarning.mjNWARNING)) if d.warning[i].number}
     return ContactReplay(
         friction_plan=mu_plan, friction_sim=mu,
-        friction_reserve=float(traj.bounds.friction_reserve), payload=traj.payload,
+        grip_reserve=float(traj.bounds.grip_reserve), payload=traj.payload,
         timestep=timestep,
         t=times, pose=pose, pose_ref=pose_ref, slip=slip, normal_shift=normal_shift, tilt=tilt,
         f_n=f_n, f_t=f_t, moment=moment, f_n_ref=fn_ref, f_t_ref=ft_ref, moment_ref=mom_ref,

@@ -94,7 +94,7 @@ def pose_capacity(system: System, x: float, z: float, alpha: float, *,
                   force_limit: float | None = None, **grip: Any) -> tuple[float, tuple[str, ...], str]:
     """(capacity [kg], binding bounds, "") at one pose, or (NaN, (), reason) if unreachable;
     `grip`: the grip model's keyword arguments of static_capacity (grip, friction,
-    moment_limit, pad_half_height, friction_reserve)."""
+    moment_limit, pad_half_height, grip_reserve)."""
     try:
         cap = static_capacity(system, pose_path(x, z, alpha), s=np.array([0.0]),
                               force_limit=force_limit, **grip)
@@ -108,7 +108,7 @@ def capacity_map(system: str | System, *, x: GridRange, z: GridRange, alpha: flo
                  progress: Progress | None = None, grip: str = DEFAULT_GRIP,
                  friction: float | None = None, moment_limit: float | None = None,
                  pad_half_height: float | None = None,
-                 friction_reserve: float | None = None) -> CapacityMap:
+                 grip_reserve: float | None = None) -> CapacityMap:
     """The static holding capacity at every (x, z) of the grid, bar angle `alpha` [rad], the
     pair's hands holding the bar by the grip model `grip` (planning/grip.py).
 
@@ -120,7 +120,7 @@ def capacity_map(system: str | System, *, x: GridRange, z: GridRange, alpha: flo
     from torus_bench.planning.problem import Bounds
 
     kw = {"grip": grip, "friction": friction, "moment_limit": moment_limit,
-          "pad_half_height": pad_half_height, "friction_reserve": friction_reserve}
+          "pad_half_height": pad_half_height, "grip_reserve": grip_reserve}
     bounds0 = Bounds.for_system(sysm, force_limit, **kw)  # a grip bound on an arm: bad input, now
     xs, zs = x.values, z.values
     cap = np.full((zs.size, xs.size), np.nan)

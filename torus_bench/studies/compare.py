@@ -31,7 +31,7 @@ from dataclasses import asdict, dataclass, field, replace
 from typing import TYPE_CHECKING, Any
 
 from torus_bench.errors import InfeasibleError, LimitError, TorusBenchError, UnknownChoiceError
-from torus_bench.model.grip import DEFAULT_GRIP, check_friction_reserve, check_grip_model
+from torus_bench.model.grip import DEFAULT_GRIP, check_grip_model, check_grip_reserve
 from torus_bench.model.limits import LimitSpec, override_limits
 from torus_bench.progress import Progress
 
@@ -77,7 +77,7 @@ class Problem:
     friction: float | None = None
     pad_half_height: float | None = None
     moment_limit_nm: float | None = None
-    friction_reserve: float | None = None
+    grip_reserve: float | None = None
 
     @property
     def label(self) -> str:
@@ -85,17 +85,17 @@ class Problem:
         extra = f" F<={self.force_limit_n:g}N" if self.force_limit_n is not None else ""
         if self.grip != DEFAULT_GRIP:
             extra += f" {self.grip}" + (f" mu={self.friction:g}" if self.friction is not None else "")
-            extra += f" reserve={self.friction_reserve:g}" if self.friction_reserve else ""
+            extra += f" reserve={self.grip_reserve:g}" if self.grip_reserve else ""
         return f"{self.case} {self.system}{extra}"
 
     def plan_kwargs(self) -> dict[str, Any]:
         """The bounds of plan / solve: force limit, grip model, limits."""
         return {"force_limit": self.force_limit_n, "limits": self.limits, "grip": self.grip,
                 "friction": self.friction, "pad_half_height": self.pad_half_height,
-                "moment_limit": self.moment_limit_nm, "friction_reserve": self.friction_reserve}
+                "moment_limit": self.moment_limit_nm, "grip_reserve": self.grip_reserve}
 
 
-GRIP_OVERRIDES = ("grip", "friction", "pad_half_height", "moment_limit", "friction_reserve")
+GRIP_OVERRIDES = ("grip", "friction", "pad_half_height", "moment_limit", "grip_reserve")
 
 
 def suite_problems(suite: Suite, *, limits: Mapping[str, Any] | None = None,
@@ -123,14 +123,14 @@ def suite_problems(suite: Suite, *, limits: Mapping[str, Any] | None = None,
         if case.force_limit_n is not None and case.force_limited_payload_kg is not None:
             kw = case.grip_kwargs()
             if "grip" in grip:
-                kw.update(friction=None, pad_half_height=None, friction_reserve=None)
+                kw.update(friction=None, pad_half_height=None, grip_reserve=None)
             kw.update(grip)
             check_grip_model(kw["grip"], case.force_limit_n, kw["moment_limit"], kw["friction"],
                              math.inf if kw["pad_half_height"] is None else kw["pad_half_height"])
-            check_friction_reserve(kw["friction_reserve"], kw["grip"])
+            check_grip_reserve(kw["grip_reserve"], kw["grip"])
             out.append(Problem(case.name, str(case.path_file), "pair", case.force_limited_payload_kg,
                                case.force_limit_n, spec, kw["grip"], kw["friction"],
-                               kw["pad_half_height"], kw["moment_limit"], kw["friction_reserve"]))
+                               kw["pad_half_height"], kw["moment_limit"], kw["grip_reserve"]))
     for p in out:  # lists per joint must fit the system; bad input before any work
         if p.limits is not None:
             p.limits.resolve(p.system)
@@ -152,7 +152,7 @@ class Row:
     friction: float | None = None
     pad_half_height: float | None = None
     moment_limit_nm: float | None = None
-    friction_reserve: float | None = None
+    grip_reserve: float | None = None
     limits: LimitSpec | None = None  # joint/motor limits, boundary speeds (None: defaults)
     duration_s: float | None = None
     rel_diff: float | None = None  # (duration - best) / best over the problem's feasible rows
@@ -174,7 +174,7 @@ class Row:
     def problem(self) -> Problem:
         return Problem(self.case, self.path_file, self.system, self.payload_kg, self.force_limit_n,
                        self.limits, self.grip, self.friction, self.pad_half_height,
-                       self.moment_limit_nm, self.friction_reserve)
+                       self.moment_limit_nm, self.grip_reserve)
 
 
 @dataclass(frozen=True)
@@ -435,7 +435,7 @@ def _row(problem: Problem, planner: str, gridpoints: int, runs: Sequence[_Run]) 
     common = dict(case=problem.case, system=problem.system, payload_kg=problem.payload_kg,
                   force_limit_n=problem.force_limit_n, grip=problem.grip, friction=problem.friction,
                   pad_half_height=problem.pad_half_height, moment_limit_nm=problem.moment_limit_nm,
-                  friction_reserve=problem.friction_reserve, limits=problem.limits,
+                  grip_reserve=problem.grip_reserve, limits=problem.limits,
                   planner=planner, gridpoints=gridpoints,
                   path_file=problem.path_file, solve_time_s=_median(totals),
                   dynamics_time_s=_median(r.dynamics for r in runs),

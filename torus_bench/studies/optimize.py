@@ -77,7 +77,7 @@ class OptimizeResult:
     friction: float | None = None
     moment_limit: float | None = None
     pad_half_height: float | None = None
-    friction_reserve: float | None = None
+    grip_reserve: float | None = None
     # the chosen path's plan checked on the fine grid (refined where needed): its duration [s]
     # and largest |row|/bound (<= 1 + 1e-3)
     checked_duration: float = math.nan
@@ -100,7 +100,7 @@ class OptimizeResult:
         return {
             "system": self.system, "payload": self.payload, "force_limit": self.force_limit,
             "grip": self.grip, "friction": self.friction, "moment_limit": self.moment_limit,
-            "pad_half_height": self.pad_half_height, "friction_reserve": self.friction_reserve,
+            "pad_half_height": self.pad_half_height, "grip_reserve": self.grip_reserve,
             "planner": self.planner, "gridpoints": self.gridpoints, "method": self.method,
             "initial_duration": self.initial_duration, "duration": self.duration,
             "checked_duration": self.checked_duration, "checked_max_ratio": self.checked_max_ratio,
@@ -123,13 +123,13 @@ class _Objective:
                  method: str, grip: str = DEFAULT_GRIP, friction: float | None = None,
                  pad_half_height: float | None = None,
                  moment_limit: float | None = None,
-                 friction_reserve: float | None = None) -> None:
+                 grip_reserve: float | None = None) -> None:
         self.system, self.path = system, path
         self.cp0 = np.asarray(path.control_points, dtype=float)
         self.n_interior = self.cp0.shape[0] - 2
         self.kwargs = dict(planner=planner, gridpoints=gridpoints, force_limit=force_limit,
                            limits=limits, grip=grip, friction=friction, moment_limit=moment_limit,
-                           pad_half_height=pad_half_height, friction_reserve=friction_reserve)
+                           pad_half_height=pad_half_height, grip_reserve=grip_reserve)
         self.budget, self.progress, self.method = budget, progress, method
         self.cache: dict[bytes, float] = {}
         self.calls = 0
@@ -241,7 +241,7 @@ def optimize_path(system: str | System, path: BSplinePath, payload: float, *,
                   limits: object = None, grip: str = DEFAULT_GRIP, friction: float | None = None,
                   pad_half_height: float | None = None,
                   moment_limit: float | None = None,
-                  friction_reserve: float | None = None) -> OptimizeResult:
+                  grip_reserve: float | None = None) -> OptimizeResult:
     """Minimise the duration of `system` carrying `payload` [kg] over the interior control
     points of `path`. Raises InfeasibleError when the initial path cannot carry the payload."""
     if method not in METHODS:
@@ -259,7 +259,7 @@ def optimize_path(system: str | System, path: BSplinePath, payload: float, *,
     obj = _Objective(sysm, path, planner=planner, gridpoints=int(gridpoints),
                      force_limit=force_limit, budget=int(budget), progress=progress, method=method,
                      limits=limits, grip=grip, friction=friction, pad_half_height=pad_half_height,
-                     moment_limit=moment_limit, friction_reserve=friction_reserve)
+                     moment_limit=moment_limit, grip_reserve=grip_reserve)
     try:
         obj(np.zeros(3 * obj.n_interior))  # the initial path: raises if it is infeasible
         message = _run_method(obj, method, 3 * obj.n_interior)
@@ -295,7 +295,7 @@ def optimize_path(system: str | System, path: BSplinePath, payload: float, *,
         evaluations=obj.calls, rejected=obj.rejected, elapsed=time.perf_counter() - obj.t0,
         best_history=tuple(obj.best_history), message=message, limits=limits, grip=grip,
         friction=friction, pad_half_height=pad_half_height, moment_limit=moment_limit,
-        friction_reserve=friction_reserve,
+        grip_reserve=grip_reserve,
     )
 
 
@@ -343,7 +343,7 @@ def replan(result: OptimizeResult, *, planner: str | None = None,
                     force_limit=result.force_limit, limits=result.limits,  # type: ignore[arg-type]
                     grip=result.grip, friction=result.friction,
                     pad_half_height=result.pad_half_height, moment_limit=result.moment_limit,
-                    friction_reserve=result.friction_reserve)
+                    grip_reserve=result.grip_reserve)
     finally:
         sysm.set_payload(saved)
     return Replan(planner, result.gridpoints, traj.duration, traj.max_ratio,

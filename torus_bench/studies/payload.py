@@ -205,12 +205,12 @@ def static_capacity(system: System, path: WorkpiecePath, *, gridpoints: int = DE
                     family: PayloadFamily | None = None, limits: object = None,
                     grip: str = DEFAULT_GRIP, friction: float | None = None,
                     pad_half_height: float | None = None,
-                    friction_reserve: float | None = None) -> StaticCapacity:
+                    grip_reserve: float | None = None) -> StaticCapacity:
     """Static holding capacity [kg] at each pose of `path` (grid of `gridpoints`, or `s`, or
     the grid of `family`, whose dynamics are then used), under the grip model `grip`."""
     bounds = Bounds.for_system(system, force_limit, moment_limit, limits,  # type: ignore[arg-type]
                                grip=grip, friction=friction, pad_half_height=pad_half_height,
-                               friction_reserve=friction_reserve)
+                               grip_reserve=grip_reserve)
     if family is not None:
         s = family.s
     s = path.grid(int(gridpoints)) if s is None else path.check_s(s)
@@ -282,7 +282,7 @@ class PayloadResult:
     grip: str = DEFAULT_GRIP  # the grip model (planning/grip.py)
     friction: float | None = None
     pad_half_height: float | None = None  # cone: None = the bar's half-thickness
-    friction_reserve: float | None = None  # cone: the fraction of mu f_n left unused
+    grip_reserve: float | None = None  # cone: the fraction of mu f_n left unused
     # the checked plan at max_payload: its largest |row|/bound on the fine grid (<= 1 + 1e-3)
     # and the grid it was planned on (refined where the check needed it)
     max_ratio_at_max: float = math.nan
@@ -315,7 +315,7 @@ class PayloadResult:
             "gridpoints": self.gridpoints, "force_limit": self.force_limit, "tol_kg": self.tol_kg,
             "limits": self.limits,
             "grip": self.grip, "friction": self.friction, "pad_half_height": self.pad_half_height,
-            "friction_reserve": self.friction_reserve,
+            "grip_reserve": self.grip_reserve,
             "max_payload": self.max_payload, "max_payload_lb": self.max_payload_lb,
             "infeasible_above": self.infeasible_above,
             "limiting_s": self.limiting_s, "limiting_bounds": list(self.limiting_bounds),
@@ -347,12 +347,12 @@ class _Search:
                  static: StaticCapacity, family: PayloadFamily | None = None,
                  limits: object = None, grip: str = DEFAULT_GRIP, friction: float | None = None,
                  pad_half_height: float | None = None,
-                 friction_reserve: float | None = None) -> None:
+                 grip_reserve: float | None = None) -> None:
         self.system, self.path, self.static, self.family = system, path, static, family
         self.kwargs = dict(planner=planner, gridpoints=gridpoints, force_limit=force_limit,
                            moment_limit=moment_limit, elbow=elbow, limits=limits, grip=grip,
                            friction=friction, pad_half_height=pad_half_height,
-                           friction_reserve=friction_reserve)
+                           grip_reserve=grip_reserve)
         self.progress = progress
         self.history: list[Evaluation] = []
         self.errors: dict[float, InfeasibleError] = {}
@@ -475,7 +475,7 @@ def max_payload(system: str | System, path: WorkpiecePath, force_limit: float | 
                 elbow: dict[str, int] | None = None, progress: Progress | None = None,
                 static: StaticCapacity | None = None, reuse_dynamics: bool = True,
                 limits: object = None, grip: str = DEFAULT_GRIP, friction: float | None = None,
-                pad_half_height: float | None = None, friction_reserve: float | None = None,
+                pad_half_height: float | None = None, grip_reserve: float | None = None,
                 narrowing: str = "secant") -> PayloadResult:
     """Largest payload [kg] carried rest to rest along `path` in minimum time, to `tol_kg`.
 
@@ -499,7 +499,7 @@ def max_payload(system: str | System, path: WorkpiecePath, force_limit: float | 
     saved = sysm.payload
     bounds = Bounds.for_system(sysm, force_limit, moment_limit, limits,  # type: ignore[arg-type]
                                grip=grip, friction=friction, pad_half_height=pad_half_height,
-                               friction_reserve=friction_reserve)
+                               grip_reserve=grip_reserve)
     limits = bounds.limits
     if bounds.motion_limits(sysm.name).linear:
         reuse_dynamics = False
@@ -512,12 +512,12 @@ def max_payload(system: str | System, path: WorkpiecePath, force_limit: float | 
                                      moment_limit=moment_limit, elbow=elbow, family=family,
                                      limits=limits, grip=grip, friction=friction,
                                      pad_half_height=pad_half_height,
-                                     friction_reserve=friction_reserve)
+                                     grip_reserve=grip_reserve)
         search = _Search(sysm, path, planner=planner, gridpoints=gridpoints,
                          force_limit=force_limit, moment_limit=moment_limit, elbow=elbow,
                          progress=progress, static=static, family=family, limits=limits,
                          grip=grip, friction=friction, pad_half_height=pad_half_height,
-                         friction_reserve=friction_reserve)
+                         grip_reserve=grip_reserve)
         lo, hi = _bracket(search, static, tol_kg)
         if narrowing == "secant":
             lo, hi = _narrow(lo, hi, tol_kg, search.verdict, search.margins())
@@ -532,7 +532,7 @@ def max_payload(system: str | System, path: WorkpiecePath, force_limit: float | 
         kw = dict(planner=planner, gridpoints=gridpoints, force_limit=force_limit,
                   moment_limit=moment_limit, elbow=elbow, limits=limits, grip=grip,
                   friction=friction, pad_half_height=pad_half_height,
-                  friction_reserve=friction_reserve)
+                  grip_reserve=grip_reserve)
         traj, lo, hi = _checked_maximum(sysm, path, search, lo, hi, tol_kg, kw)
         duration_at_max = traj.duration
         err = search.locate_at(hi)
@@ -548,7 +548,7 @@ def max_payload(system: str | System, path: WorkpiecePath, force_limit: float | 
         history=tuple(search.history), search_time=time.perf_counter() - t_start,
         limits=None if limits is None else limits.as_dict(),
         grip=grip, friction=friction, pad_half_height=pad_half_height,
-        friction_reserve=bounds.friction_reserve if grip == "cone" else None,
+        grip_reserve=bounds.grip_reserve if grip == "cone" else None,
         max_ratio_at_max=traj.max_ratio, checked_gridpoints=traj.gridpoints,
     )
 

@@ -102,7 +102,7 @@ class ValidationProfile:
     motor_control: MotorControl | None = None
     grip: str = "world"  # grip model of the force-limited pair cases (planning/grip.py)
     friction: float | None = None
-    friction_reserve: float | None = None  # cone: fraction of mu f_n the plans leave unused
+    grip_reserve: float | None = None  # cone: fraction of mu f_n the plans leave unused
     contact: bool = False  # cone cases: also replay with the bar held by contact (sim/contact.py)
     grip_override: bool = False  # grip/friction from the CLI: they replace the suite cases' too
 
@@ -123,7 +123,7 @@ class ValidationProfile:
             "name": self.name, "file": str(self.file) if self.file else None, "suite": self.suite,
             "plan": {"planner": self.planner, "gridpoints": self.gridpoints, "fine": self.fine,
                      "grip": self.grip, "friction": self.friction,
-                     "friction_reserve": self.friction_reserve},
+                     "grip_reserve": self.grip_reserve},
             "replay": {"timestep_s": self.timestep_s, "kp_nm_per_rad": self.kp,
                        "kd_nms_per_rad": self.kd, "gain_scaling": self.gain_scaling,
                        "contact": self.contact},
@@ -161,7 +161,7 @@ def load_profile(name_or_file: str | os.PathLike[str]) -> ValidationProfile:
                                      mc_t.number("payload_kg", positive=True),
                                      mc_t.number("no_load_speed_rad_s", positive=True))
     plan_t = top.table("plan", ("planner", "gridpoints", "fine", "grip", "friction",
-                                "friction_reserve"))
+                                "grip_reserve"))
     replay_t = top.table("replay", ("timestep_s", "kp_nm_per_rad", "kd_nms_per_rad", "gain_scaling",
                                     "contact"))
     tol_t = top.table("tolerance", tuple(TOLERANCE_KEYS))
@@ -198,33 +198,33 @@ def load_profile(name_or_file: str | os.PathLike[str]) -> ValidationProfile:
         limits=limits, motor_control=motor_control,
         grip=plan_t.choice("grip", GRIP_MODELS, "world"),
         friction=plan_t.number("friction", positive=True) if "friction" in plan_t else None,
-        friction_reserve=(plan_t.number("friction_reserve", minimum=0.0)
-                          if "friction_reserve" in plan_t else None),
+        grip_reserve=(plan_t.number("grip_reserve", minimum=0.0)
+                          if "grip_reserve" in plan_t else None),
         contact=_flag(replay_t, "contact"),
     )
 
 
 def with_grip(profile: ValidationProfile, grip: str | None, friction: float | None,
-              contact: bool, friction_reserve: float | None = None) -> ValidationProfile:
-    """The profile with its grip model, friction, friction reserve and contact replay
+              contact: bool, grip_reserve: float | None = None) -> ValidationProfile:
+    """The profile with its grip model, friction, grip reserve and contact replay
     overridden (CLI options); checked like the planner's options (LimitError,
     UnknownChoiceError)."""
     from dataclasses import replace
 
     from torus_bench.planning.grip import GripModel
 
-    given = (grip is not None or friction is not None or friction_reserve is not None
+    given = (grip is not None or friction is not None or grip_reserve is not None
              or profile.grip_override)
     grip = profile.grip if grip is None else grip
     friction = profile.friction if friction is None else friction
-    reserve = profile.friction_reserve if friction_reserve is None else friction_reserve
+    reserve = profile.grip_reserve if grip_reserve is None else grip_reserve
     if grip != "world" or friction is not None or reserve is not None:
         GripModel.make(grip, 1.0, None, friction, 1.0, reserve)  # the same checks as planning's
     if contact and grip != "cone":
         from torus_bench.errors import LimitError
 
         raise LimitError("the contact replay needs the cone grip (--grip cone --friction MU)")
-    return replace(profile, grip=grip, friction=friction, friction_reserve=reserve,
+    return replace(profile, grip=grip, friction=friction, grip_reserve=reserve,
                    contact=contact or profile.contact, grip_override=given)
 
 
@@ -278,7 +278,7 @@ def run_specs(suite: Suite, profile: ValidationProfile) -> list[RunSpec]:
                                               case.force_limited_payload_kg)
             grip = case.grip_kwargs()
             own = grip != {"grip": DEFAULT_GRIP, "friction": None, "pad_half_height": None,
-                           "friction_reserve": None, "moment_limit": None}
+                           "grip_reserve": None, "moment_limit": None}
             specs.append(RunSpec(case.name, "pair", payload, case.force_limit_n, limits=case.limits,
                                  grip=grip if own and not profile.grip_override else None))
     return specs
@@ -395,7 +395,7 @@ def validate_case(spec: RunSpec, suite_case: SuiteCase, profile: ValidationProfi
                       force_limit=spec.force_limit_n, fine=profile.fine, limits=limits)
         if spec.force_limit_n is not None and spec.system == "pair":
             kwargs.update(spec.grip or {"grip": profile.grip, "friction": profile.friction,
-                                        "friction_reserve": profile.friction_reserve})
+                                        "grip_reserve": profile.grip_reserve})
         if spec.limit_scale != 1.0:
             try:
                 plan(system, path, **kwargs)  # type: ignore[arg-type]
@@ -468,14 +468,13 @@ def validate_case(spec: RunSpec, suite_case: SuiteCase, profile: ValidationProfi
 
 def _grip_model_check(traj: Any, rep: Any, tol: Mapping[str, float]) -> Check:
     """The welded replay's simulated grip wrenches against the plan's grip model (bar, cone):
-    the largest row ratio at the simulated bar angles. A cone's friction reserve is a margin of
+    the largest row ratio at the simulated bar angles. A cone's grip reserve is a margin of
     the plan, kept for what the plan does not model: the replay is judged against the physical
-    cone (the full mu f_n), the plan itself against its reserve ("plan within its bounds")."""
-    from dataclasses import replace
-
+    cone (the full mu f_n and r f_n), the plan itself against its reserve ("plan within its
+    bounds")."""
     import numpy as np
 
-    model = replace(traj.bounds.grip_model, friction_reserve=0.0)
+    model = traj.bounds.grip_model.without_reserve()
     n = len(rep.grip)
     ok = np.all(np.isfinite(rep.grip), axis=1) & np.isfinite(rep.pose[:n, 2])
     ratios = model.rows(rep.pose[:n, 2][ok], traj.hands).ratios(rep.grip[ok])
