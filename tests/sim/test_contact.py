@@ -4,10 +4,11 @@
 What must hold: at the planned maximum payload of a cone plan on case 1 the bar does not slip
 (< 1 mm) and keeps its pose (< 1 mm, < 1 mrad); the same plan with MuJoCo's friction at half the
 plan's slips; same result twice. It holds for plans with a grip reserve (the plan keeps
-|f . n| <= 0.9 mu f_n; MuJoCo's mu is the plan's mu); a time-optimal plan without one holds the
-pads at impending slip wherever friction binds, and slips (measured on random paths: the test
-below asserts it, so that the reason for the reserve stays measured). Random curved paths at their own maxima:
-the same (docs/results.md, "Contact replay": 14 of 14 seeds measured).
+|f . n| <= 0.9 mu f_n and |m| <= 0.9 r f_n; MuJoCo's mu is the plan's mu); a time-optimal plan
+without one holds the pads at impending slip wherever the grip binds, and slips (measured on
+random paths: the test below asserts it, so that the reason for the reserve stays measured).
+Random curved paths at their own maxima: the same (docs/results.md, "Contact replay": 14 of
+14 seeds measured).
 """
 
 from __future__ import annotations
@@ -55,9 +56,9 @@ def _holds(r) -> bool:
 
 
 def test_contact_replay_holds_the_bar_at_the_planned_maximum(case1_maximum) -> None:
-    """Case 1 at its planned maximum with the reserve (15.52 kg; 16.23 kg without): measured
-    slip 0.06 / 0.11 mm, bar 0.11 mm and 0.08 mrad off the plan; MuJoCo's friction = the plan's
-    mu. The half-friction control drops the bar (slip 2.3 / 2.8 m)."""
+    """Case 1 at its planned maximum with the reserve (15.41 kg; 16.23 kg without): measured
+    slip 0.05 / 0.12 mm, bar 0.11 mm and 0.07 mrad off the plan; MuJoCo's friction = the plan's
+    mu. The half-friction control drops the bar (slip 2.2 / 2.7 m)."""
     assert case1_maximum.payload > 15.0
     r = contact_replay(case1_maximum)
     assert r.friction_sim == r.friction_plan == 0.5 and r.grip_reserve == RESERVE
@@ -78,7 +79,7 @@ def test_a_plan_without_grip_reserve_drops_the_bar() -> None:
     """The time-optimal plan at reserve 0 holds the friction rows at their bound wherever
     friction limits the motion (impending slip): on the first random path at its maximum
     (15.45 kg) the bar slides off (measured: metres; at reserve 0.1 the same path holds to
-    0.36 mm, the test below). Case 1 at reserve 0 is borderline: 1.01 / 0.76 mm. The validator
+    0.34 mm, the test below). Case 1 at reserve 0 is borderline: 1.01 / 0.76 mm. The validator
     fails a real plan, and the reserve is not decoration."""
     from torus_bench.paths.random import random_path
 
@@ -111,15 +112,15 @@ def test_contact_replay_is_deterministic(light_plan) -> None:
 def test_first_step_contact_forces_are_the_planned_squeeze(light_plan) -> None:
     """At t = 0 the pads' normal forces are the plan's f_n (the squeeze is in the feedforward):
     the left pad within 1% of the plan's (measured at 6 kg: 200.8 N against 200.0 N; the right
-    pad 74.0 N against 73.4 N)."""
+    pad 74.6 N against 73.9 N)."""
     r = contact_replay(light_plan)
     assert r.f_n[0, 0] == pytest.approx(r.f_n_ref[0, 0], rel=0.01, abs=1.0)
     assert np.all(r.f_n[0] > 0)
 
 
 def test_light_plan_holds_and_its_half_friction_control_slips(light_plan) -> None:
-    """6 kg (measured: slip 0.20 / 0.26 mm, bar 0.41 mm, 0.58 mrad; without the hands'
-    feedforward the bar is 1.06 mm off); half friction: 354 / 228 mm."""
+    """6 kg (measured: slip 0.19 / 0.25 mm, bar 0.41 mm, 0.58 mrad; without the hands'
+    feedforward the bar is 1.03 mm off); half friction: 357 / 233 mm."""
     assert _holds(contact_replay(light_plan))
     r = contact_replay(light_plan, friction=0.25)
     assert r.friction_sim == 0.25 and r.friction_plan == 0.5
@@ -181,8 +182,9 @@ def test_contact_model_moves_the_bar_with_the_payload_mass() -> None:
 def test_validate_runs_the_contact_checks_and_their_control() -> None:
     """validate's hook: a cone case gets the contact replay's checks and the half-friction
     control. With the profile's grip reserve 0.1 the contact checks pass (measured at the
-    paper's 9.07 kg: slip 0.23 mm, bar 0.76 mm and 0.59 mrad); without a reserve the same case
-    fails them (slip 10.9 mm); the control slips in both."""
+    paper's 9.07 kg: slip 0.22 mm, bar 0.28 mm and 0.18 mrad); without a reserve the same case
+    fails them (slip 1.7 mm); the control slips in both. With the reserve the whole case
+    passes (the welded replay's grip wrenches at 1.0016 of the full cone's rows)."""
     from torus_bench.paths.suite import load_suite
     from torus_bench.studies.validate import RunSpec, load_profile, validate_case, with_grip
 
@@ -196,6 +198,7 @@ def test_validate_runs_the_contact_checks_and_their_control() -> None:
     assert {*contact, "grip wrenches vs the cone model"} <= set(checks)
     assert "grip force vs force limit" not in checks  # a world-axis check, not the cone's
     assert all(checks[name].passed for name in contact), [checks[n] for n in contact]
+    assert held.verdict == "PASS", [c for c in held.checks if not c.passed]
     assert held.metrics["replay_contact"]["friction_sim"] == 0.5
     assert held.metrics["replay_contact"]["grip_reserve"] == 0.1
     assert held.metrics["replay_contact_half_friction"]["friction_sim"] == 0.25

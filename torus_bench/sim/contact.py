@@ -24,8 +24,8 @@ proportional to the contacts' time constant (measured 1.53 / 0.71 / 0.30 mm over
 2 / 1 / 0.5 ms), hence 0.2 ms; light hands (5e-5 kg m^2) let the pads tip and chatter, hence
 5e-3 kg m^2. A time-optimal plan without a reserve holds the friction rows at their bound
 (impending slip) wherever friction limits the motion, and every disturbance then slides the
-bar (case 1 at its maximum: 7.9 mm); with a reserve of 0.1 the bar holds (0.06 / 0.11 mm at the
-planned maximum 15.52 kg).
+bar (case 1 at its maximum: 1.01 mm; random paths: the bar drops); with a grip reserve of 0.1
+the bar holds (case 1 at its planned maximum 15.41 kg: 0.05 / 0.12 mm).
 
 Other controls (`control`, measured in docs/results.md, "Third/Fourth attempt", with the
 earlier, softer model): "motion" projects the joint PD onto the closed chain's motion space
