@@ -86,7 +86,8 @@ def test_grip_readings_of_the_paper_bound(run: tuple[dict, Path]) -> None:
     within the search's tolerances, mu = 0.5 more; the report has the table."""
     d, out = run
     g = {r["label"]: r for r in d["grip_readings"]}
-    assert set(g) == {"world", "bar", "cone, paper's payload", "cone, typical mu"}
+    assert set(g) == {"world", "bar", "cone, paper's payload", "cone, typical mu",
+                      "cone, typical mu, grip reserve"}
     cap = 2 * 200.0 / 9.81
     assert g["world"]["max_payload"] == pytest.approx(cap, abs=0.1)
     fitted = g["cone, paper's payload"]
@@ -94,4 +95,7 @@ def test_grip_readings_of_the_paper_bound(run: tuple[dict, Path]) -> None:
     assert fitted["max_payload_lb"] >= 20.0 - 0.2
     assert g["cone, typical mu"]["friction"] == 0.5
     assert fitted["max_payload"] < g["cone, typical mu"]["max_payload"] < g["world"]["max_payload"]
+    held = g["cone, typical mu, grip reserve"]
+    assert held["grip_reserve"] == 0.1 and held["friction"] == 0.5
+    assert held["max_payload"] < g["cone, typical mu"]["max_payload"]
     assert "read three ways" in (out / "report.md").read_text()

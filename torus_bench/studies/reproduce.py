@@ -53,6 +53,8 @@ class Settings:
     grip_readings: bool = True  # case 1's pair under the world, bar and cone grips
     typical_friction: float = TYPICAL_FRICTION
     friction_tol: float = FRICTION_TOL
+    # the reading a contact replay holds: the typical mu with this grip reserve (docs/results.md)
+    held_grip_reserve: float = 0.1
 
     @staticmethod
     def quick() -> Settings:
@@ -113,7 +115,7 @@ class Optimisation:
 class GripReading:
     """Case 1's pair maximum under one reading of the paper's +-200 N grip bound."""
 
-    label: str  # world, bar, cone (mu fitted to the paper), cone (typical mu)
+    label: str  # world, bar, cone (mu fitted to the paper), cone (typical mu), cone held
     grip: str
     friction: float | None
     result: PayloadResult
@@ -154,7 +156,7 @@ def grip_readings(settings: Settings, system: object, path: object, paper_kg: fl
                   say: object = None) -> tuple[GripReading, ...]:
     """Case 1's pair maximum with the paper's +-200 N read as world components, bar-frame
     components and a squeeze limit with friction (the mu that gives the paper's 20 lb, and
-    `typical_friction`)."""
+    `typical_friction`, also with the grip reserve `held_grip_reserve`)."""
     from torus_bench.studies.payload import max_payload
 
     F = settings.force_limit_n
@@ -172,6 +174,12 @@ def grip_readings(settings: Settings, system: object, path: object, paper_kg: fl
     mu = settings.typical_friction
     res = max_payload(system, path, F, grip="cone", friction=mu, **common)  # type: ignore[arg-type]
     out.append(GripReading("cone, typical mu", "cone", mu, res))
+    reserve = settings.held_grip_reserve
+    res = max_payload(system, path, F, grip="cone", friction=mu,  # type: ignore[arg-type]
+                      grip_reserve=reserve, **common)
+    out.append(GripReading("cone, typical mu, grip reserve", "cone", mu, res,
+                           note=f"reserve {reserve:g} of the friction and tipping capacity: "
+                                "the plans a contact replay holds without slip"))
     if callable(say):
         for r in out:
             say(f"  grip {r.label}: mu {r.friction}, {r.result.max_payload:.2f} kg "
