@@ -155,6 +155,11 @@ BAD_SPECS = [
      'friction = [0.5]\n', ":6 [friction]: friction is for the 'cone' grip model"),
     ('name = "a"\nstudy = "max_payload"\nsystems = ["pair"]\npaths = ["p.toml"]\nforce_limits = [200.0]\n'
      'grip = ["cone"]\nfriction = [0.0]\n', ":7 [friction]: friction must hold numbers > 0"),
+    ('name = "a"\nstudy = "max_payload"\nsystems = ["pair"]\npaths = ["p.toml"]\nforce_limits = [200.0]\n'
+     'grip = ["bar"]\ngrip_reserve = 0.1\n', ":7 [grip_reserve]: grip_reserve is for the 'cone' grip model"),
+    ('name = "a"\nstudy = "max_payload"\nsystems = ["pair"]\npaths = ["p.toml"]\nforce_limits = [200.0]\n'
+     'grip = ["cone"]\nfriction = [0.5]\ngrip_reserve = 1.5\n',
+     ":8 [grip_reserve]: grip reserve must be a fraction in [0, 1)"),
     ('name = "a"\nstudy = "max_payload"\nsystems = ["pair"]\npaths = ["p.toml"]\n[limits]\nspeed = 1.0\n',
      ":6 [limits.speed]: unknown key 'speed'"),
     ('name = "a"\nstudy = "max_payload"\nsystems = ["left", "pair"]\npaths = ["p.toml"]\n[limits]\n'
@@ -312,6 +317,27 @@ def test_spec_grips_frictions_limits_and_ids(tmp_path: Path) -> None:
     assert all(t.limits is not None and t.limits.joint_velocity == 3.0 for t in limited)
     assert not {t.task_id for t in limited} & {t.task_id for t in tasks}
     assert load_spec(tmp_path / "lim" / "spec.toml").as_dict()["limits"]["start_speed"] == 0.5
+
+
+def test_grip_reserve_rows_and_ids(tmp_path: Path) -> None:
+    """A spec's grip_reserve goes to its cone rows only (the world and bar rows keep their ids),
+    changes the cone rows' ids, and the row is the single run's (`payload --grip-reserve`)."""
+    base = load_spec(write_spec(tmp_path / "base", GRIP_SPEC.replace("[0.5, 1.0]", "[0.5]"))).tasks()
+    kept = load_spec(write_spec(tmp_path / "kept", GRIP_SPEC.replace("[0.5, 1.0]", "[0.5]")
+                                + "    grip_reserve = 0.1\n")).tasks()
+    assert [t.grip_reserve for t in kept] == [None, None, None, 0.1]
+    assert [t.task_id for t in kept[:3]] == [t.task_id for t in base[:3]]
+    assert kept[3].task_id != base[3].task_id
+    row = run_task(kept[3])
+    assert row["status"] == "ok" and row["grip_reserve"] == 0.1, row
+    rc, out, err = _cli(["payload", str(CASE3), "--system", "pair", "--force-limit", "200",
+                         "--grip", "cone", "--friction", "0.5", "--grip-reserve", "0.1",
+                         "--gridpoints", str(N), "--tol", str(TOL), "--json", "--quiet"])
+    assert rc == 0, err
+    single = json.loads(out)
+    assert single["grip_reserve"] == 0.1
+    assert row["max_payload"] == pytest.approx(single["max_payload"], abs=0.01)
+    assert row["max_payload"] < run_task(base[3])["max_payload"]
 
 
 def test_grip_and_limit_rows_equal_single_runs(cluster, tmp_path: Path) -> None:

@@ -39,9 +39,9 @@ def parquet_schema() -> Any:
 
     f64, s, b, i64 = pa.float64(), pa.string(), pa.bool_(), pa.int64()
     types = {"gridpoints": i64, "feasible": b, "limiting_bounds": pa.list_(s)}
-    for col in ("force_limit", "friction", "payload", "tol_kg", "max_payload", "duration", "limiting_s",
-                "static_capacity", "line_x", "line_z", "line_direction", "line_length",
-                "line_alpha", "elapsed"):
+    for col in ("force_limit", "friction", "grip_reserve", "payload", "tol_kg", "max_payload",
+                "duration", "limiting_s", "static_capacity", "line_x", "line_z", "line_direction",
+                "line_length", "line_alpha", "elapsed"):
         types[col] = f64
     return pa.schema([(c, types.get(c, s)) for c in RESULT_COLUMNS])
 

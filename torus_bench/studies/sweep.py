@@ -38,8 +38,8 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-from torus_bench.errors import DataFileError, PathCheckError, PathError, SweepSpecError
-from torus_bench.model.grip import DEFAULT_GRIP, GRIP_MODELS
+from torus_bench.errors import DataFileError, LimitError, PathCheckError, PathError, SweepSpecError
+from torus_bench.model.grip import DEFAULT_GRIP, GRIP_MODELS, check_grip_reserve
 from torus_bench.model.limits import LimitSpec, limit_spec_from_table
 from torus_bench.paths.lines import GridRange, LineSpec, line_family
 from torus_bench.paths.path import BSplinePath
@@ -54,13 +54,13 @@ DEFAULT_COMPARE_PLANNERS = ("ra", "toppra")
 ANGLE_UNITS = {"rad": 1.0, "deg": math.pi / 180.0}
 
 TOP_KEYS = ("name", "study", "paths", "systems", "force_limits", "payloads", "planner", "planners",
-            "gridpoints", "tol_kg", "lines", "grip", "friction", "limits")
+            "gridpoints", "tol_kg", "lines", "grip", "friction", "grip_reserve", "limits")
 LINE_KEYS = ("x", "z", "directions", "length", "alpha", "angle_unit")
 
 # One row per task; the parquet schema (report.sweep) has exactly these columns.
 RESULT_COLUMNS = (
     "task_id", "study", "path_name", "path_file", "system", "force_limit", "grip", "friction",
-    "limits", "payload", "planner",
+    "grip_reserve", "limits", "payload", "planner",
     "gridpoints", "tol_kg", "feasible", "max_payload", "duration", "limiting_s",
     "limiting_bounds", "static_capacity", "line_x", "line_z", "line_direction", "line_length",
     "line_alpha", "status", "error", "error_type", "message", "elapsed", "worker", "versions",
@@ -86,6 +86,7 @@ class SweepTask:
     grip: str | None = None  # the force-limited pair's grip model (None: no grip bound)
     friction: float | None = None  # cone only
     limits: LimitSpec | None = None  # joint/motor limits, boundary speeds (None: defaults)
+    grip_reserve: float | None = None  # cone only: the plans' grip reserve
 
     @property
     def settings(self) -> dict[str, Any]:
@@ -99,13 +100,16 @@ class SweepTask:
             out["grip"] = self.grip
         if self.friction is not None:
             out["friction"] = self.friction
+        if self.grip_reserve:
+            out["grip_reserve"] = self.grip_reserve
         if self.limits is not None:
             out["limits"] = self.limits.to_dict()
         return out
 
     def bounds(self) -> dict[str, Any]:
         """The keyword arguments of plan / max_payload for the row's grip and limits."""
-        return {"grip": self.grip or DEFAULT_GRIP, "friction": self.friction, "limits": self.limits}
+        return {"grip": self.grip or DEFAULT_GRIP, "friction": self.friction,
+                "grip_reserve": self.grip_reserve, "limits": self.limits}
 
     @property
     def task_id(self) -> str:
@@ -131,6 +135,7 @@ class SweepSpec:
     grips: tuple[str, ...] = (DEFAULT_GRIP,)
     frictions: tuple[float, ...] = ()
     limits: LimitSpec | None = None
+    grip_reserve: float | None = None  # the cone rows' grip reserve
 
     def generated_paths(self) -> list[BSplinePath]:
         return [line.path() for line in self.lines]
@@ -168,7 +173,8 @@ class SweepSpec:
                     for planner in planners:
                         out.append(SweepTask(self.study, name, file, text, system, force, payload,
                                              planner, self.gridpoints, self.tol_kg, line, grip, mu,
-                                             self.limits))
+                                             self.limits,
+                                             self.grip_reserve if grip == "cone" else None))
         return out
 
     def as_dict(self) -> dict[str, Any]:
@@ -178,7 +184,7 @@ class SweepSpec:
                 "planner": self.planner, "planners": list(self.planners),
                 "gridpoints": self.gridpoints, "tol_kg": self.tol_kg, "lines": self.line_settings,
                 "generated_paths": len(self.lines), "grip": list(self.grips),
-                "friction": list(self.frictions),
+                "friction": list(self.frictions), "grip_reserve": self.grip_reserve,
                 "limits": None if self.limits is None else self.limits.to_dict()}
 
 
@@ -225,6 +231,15 @@ def load_spec(file: str | os.PathLike[str]) -> SweepSpec:
     gridpoints = top.integer("gridpoints", DEFAULT_GRIDPOINTS, minimum=3)
     tol_kg = top.number("tol_kg", DEFAULT_TOL_KG, positive=True)
     grips, frictions = _grips(top, force_limits)
+    reserve = None
+    if "grip_reserve" in top:
+        if "cone" not in grips:
+            raise top.fail("grip_reserve is for the 'cone' grip model: add \"cone\" to grip",
+                           "grip_reserve")
+        try:
+            reserve = check_grip_reserve(top.number("grip_reserve"), "cone")
+        except LimitError as exc:
+            raise top.fail(str(exc), "grip_reserve") from None
     limits = limit_spec_from_table(top.table("limits"), systems)
 
     base = Path(file).resolve().parent
@@ -247,7 +262,7 @@ def load_spec(file: str | os.PathLike[str]) -> SweepSpec:
                      systems=systems, force_limits=force_limits, payloads=payloads,
                      planner=planner, planners=planners, gridpoints=gridpoints, tol_kg=tol_kg,
                      lines=lines, line_settings=settings, grips=grips, frictions=frictions,
-                     limits=limits)
+                     limits=limits, grip_reserve=reserve)
 
 
 def _grips(top: Table, force_limits: Sequence[float]) -> tuple[tuple[str, ...], tuple[float, ...]]:
@@ -268,8 +283,6 @@ def _grips(top: Table, force_limits: Sequence[float]) -> tuple[tuple[str, ...], 
 
 
 def _lines(t: Table) -> tuple[tuple[LineSpec, ...], dict[str, Any]]:
-    from torus_bench.errors import LimitError
-
     t.require("x", "z", "directions", "length")
     unit = ANGLE_UNITS[t.choice("angle_unit", tuple(ANGLE_UNITS), "rad", what="angle_unit")]
     ranges = {}
@@ -362,7 +375,7 @@ def empty_row(task: SweepTask) -> dict[str, Any]:
     row: dict[str, Any] = dict.fromkeys(RESULT_COLUMNS)
     row.update(task_id=task.task_id, study=task.study, path_name=task.path_name,
                path_file=task.path_file, system=task.system, force_limit=task.force_limit,
-               grip=task.grip, friction=task.friction,
+               grip=task.grip, friction=task.friction, grip_reserve=task.grip_reserve,
                limits=None if task.limits is None else json.dumps(task.limits.to_dict(), sort_keys=True),
                payload=task.payload, planner=task.planner, gridpoints=task.gridpoints,
                tol_kg=task.tol_kg, limiting_bounds=[],
@@ -526,6 +539,7 @@ def _describe(row: dict[str, Any]) -> str:
     who = row["system"] + (f" F<={row['force_limit']:g}" if row["force_limit"] is not None else "")
     if row.get("grip") not in (None, DEFAULT_GRIP):
         who += f" {row['grip']}" + (f" mu={row['friction']:g}" if row.get("friction") is not None else "")
+        who += f" reserve={row['grip_reserve']:g}" if row.get("grip_reserve") else ""
     if row["status"] == "error":
         what = f"error: {row['error_type']}"
     elif row["study"] == "max_payload":
