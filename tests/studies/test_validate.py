@@ -9,6 +9,7 @@ from pathlib import Path
 import pytest
 
 from torus_bench.cli.main import main
+from torus_bench.errors import TorusBenchError
 from torus_bench.paths.suite import load_suite
 from torus_bench.resources import repo_root
 from torus_bench.studies.validate import (
@@ -201,3 +202,18 @@ def test_case_limits_and_grip_are_honoured_and_motor_control_is_shown(
     report = (out / "report.md").read_text()
     assert "## Motor negative control" in report
     assert "`case1.left_motor_control`" in report and "### case1.left_motor_control: FAIL" in report
+
+
+def test_profile_grip_reserve_is_read_and_checked(tmp_path) -> None:
+    from torus_bench.studies.validate import load_profile
+
+    good = tmp_path / "good.toml"
+    good.write_text('name = "g"\nsuite = "paper"\n[plan]\ngrip = "cone"\nfriction = 0.5\n'
+                    'grip_reserve = 0.1\n', encoding="utf-8")
+    profile = load_profile(good)
+    assert profile.grip_reserve == 0.1 and profile.to_dict()["plan"]["grip_reserve"] == 0.1
+    bad = tmp_path / "bad.toml"
+    bad.write_text('name = "b"\nsuite = "paper"\n[plan]\ngrip = "cone"\nfriction = 0.5\n'
+                   'grip_reserve = 1.2\n', encoding="utf-8")
+    with pytest.raises(TorusBenchError, match=r"bad\.toml:6 \[plan\.grip_reserve\]"):
+        load_profile(bad)

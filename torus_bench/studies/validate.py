@@ -198,10 +198,22 @@ def load_profile(name_or_file: str | os.PathLike[str]) -> ValidationProfile:
         limits=limits, motor_control=motor_control,
         grip=plan_t.choice("grip", GRIP_MODELS, "world"),
         friction=plan_t.number("friction", positive=True) if "friction" in plan_t else None,
-        grip_reserve=(plan_t.number("grip_reserve", minimum=0.0)
-                          if "grip_reserve" in plan_t else None),
+        grip_reserve=_reserve(plan_t),
         contact=_flag(replay_t, "contact"),
     )
+
+
+def _reserve(plan_t: Any) -> float | None:
+    """[plan] grip_reserve, checked as the planner checks it (a fraction in [0, 1); it applies
+    to the cone cases, so any profile grip may carry it for them)."""
+    from torus_bench.model.grip import check_grip_reserve
+
+    if "grip_reserve" not in plan_t:
+        return None
+    try:
+        return check_grip_reserve(plan_t.number("grip_reserve"), "cone")
+    except TorusBenchError as exc:
+        raise plan_t.fail(str(exc), "grip_reserve") from None
 
 
 def with_grip(profile: ValidationProfile, grip: str | None, friction: float | None,
