@@ -89,3 +89,33 @@ def test_view_without_a_display_is_one_line(tmp_path: Path, monkeypatch: pytest.
     assert main(["view", str(tmp_path)]) == 1
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "no display" in err[0] and "--web" in err[0]
+
+
+def test_contact_replay_is_recorded_and_drawn(tmp_path: Path) -> None:
+    """A cone case's contact replay: its pads' forces (plan and MuJoCo) and slips are in the
+    recording, sample for sample, and its figure is written."""
+    from torus_bench.report.figures import save_contact_replay
+    from torus_bench.sim.contact import contact_replay
+
+    system = build_system("pair", 6.0)
+    traj = plan(system, load_path(repo_root() / "validation" / "paths" / "case1.toml"), gridpoints=60,
+                force_limit=200.0, grip="cone", friction=0.5, grip_reserve=0.1, fine=2, refine=False)
+    contact = contact_replay(traj)
+    info = record_case(tmp_path / "c.rrd", system, traj, None, contact=contact)
+    data = read_recording(tmp_path / "c.rrd")
+    for hand in ("left", "right"):
+        assert {f"contact/{hand}/f_n/planned", f"contact/{hand}/f_n/sim",
+                f"contact/{hand}/f_t/sim", f"contact/{hand}/slip_mm"} <= set(data)
+    t, v = scalar_series(data["contact/right/f_n/sim"])
+    assert t.size == contact.f_n.shape[0] and np.array_equal(v, contact.f_n[:, 1])
+    t, v = scalar_series(data["contact/left/slip_mm"])
+    assert np.allclose(v, 1e3 * contact.slip[:, 0])
+    assert info.entities["contact/left/f_n/planned"] == contact.f_n.shape[0]
+    save_contact_replay(contact, tmp_path / "c.png")
+    assert (tmp_path / "c.png").stat().st_size > 10_000
+    # the running means the figure draws: the valid part, each the mean of its window
+    n = int(round(1e-3 / contact.timestep))
+    mean = contact.windowed("f_n_ref")
+    assert mean.shape[0] == contact.f_n.shape[0] - n + 1
+    np.testing.assert_allclose(mean[[0, -1]], [contact.f_n_ref[:n].mean(axis=0),
+                                               contact.f_n_ref[-n:].mean(axis=0)], rtol=1e-12)

@@ -157,6 +157,44 @@ def save_replay_torques(traj: Any, rep: Any, joint_names: tuple[str, ...], out: 
     save_figure(fig, out, dpi=dpi)
 
 
+def save_contact_replay(rep: Any, out: str | os.PathLike[str], *, title: str = "",
+                        dpi: int = 110) -> None:
+    """The contact replay (sim/contact.py) per pad: the normal force f_n and the force across
+    the bar f . n that MuJoCo's contacts carried against the plan's, the moment about the grip
+    point, and the slip along the pad face with the +-1 mm limit."""
+    from torus_bench.sim.contact import FORCE_WINDOW_S, HANDS, SLIP_LIMIT_M
+
+    rows = (("f_n", "f_n_ref", "f_n [N]", 1.0), ("f_t", "f_t_ref", "f . n [N]", 1.0),
+            ("moment", "moment_ref", "moment [N m]", 1.0))
+    fig = new_figure((10.0, 1.9 * (len(rows) + 1) + 0.7))
+    axes = fig.subplots(len(rows) + 1, len(HANDS), sharex=True, squeeze=False)
+    t = rep.t[:-1]
+    for col, hand in enumerate(HANDS):
+        for row, (sim, plan, label, scale) in enumerate(rows):
+            ax = axes[row, col]
+            ax.plot(t, scale * getattr(rep, sim)[:, col], color="#9ecae1", lw=0.4,
+                    label="MuJoCo contact, per step")
+            ax.plot(t, scale * getattr(rep, plan)[:, col], color="0.45", lw=1.8, label="plan")
+            mean = rep.windowed(sim, FORCE_WINDOW_S)
+            ax.plot(t[len(t) - len(mean):], scale * mean[:, col], color="C0", lw=0.9,
+                    label=f"MuJoCo, {1e3 * FORCE_WINDOW_S:g} ms mean")
+            ax.set_ylabel(f"{hand} {label}", fontsize=8)
+            ax.grid(True, lw=0.3)
+            if row == 0:
+                ax.legend(fontsize=7, loc="best")
+        ax = axes[len(rows), col]
+        ax.plot(rep.t, 1e3 * rep.slip[:, col], color="C0", lw=0.9, label="slip along the face")
+        for sign in (1.0, -1.0):
+            ax.axhline(sign * 1e3 * SLIP_LIMIT_M, color="C3", lw=0.8, ls="--")
+        ax.set_ylabel(f"{hand} slip [mm]", fontsize=8)
+        ax.set_xlabel("t [s]")
+        ax.grid(True, lw=0.3)
+    fig.suptitle(title or (f"contact replay, {rep.payload:g} kg, MuJoCo mu {rep.friction_sim:g} "
+                           f"(plan {rep.friction_plan:g}, grip reserve {rep.grip_reserve:g})"),
+                 fontsize=9)
+    save_figure(fig, out, dpi=dpi)
+
+
 def save_payload_bars(cases: Sequence[str], systems: Sequence[str],
                       ours_lb: Mapping[tuple[str, str], float],
                       paper_lb: Mapping[tuple[str, str], float],

@@ -112,7 +112,7 @@ def _arm_joints(system: System, arm: str) -> list[str]:
 
 
 def _blueprint(system: System, traj: Any, rep: Any | None, world_box: tuple[np.ndarray, np.ndarray],
-               phase_box: tuple[np.ndarray, np.ndarray]) -> Any:
+               phase_box: tuple[np.ndarray, np.ndarray], contact: Any | None = None) -> Any:
     """Left: the arms in the x-z plane, the phase plane, a short key. Right: joint angles per
     arm and the tracking error; one torque plot per motor (grid); grip wrenches per hand and
     the active-bound count. All time series share the timeline."""
@@ -179,6 +179,13 @@ def _blueprint(system: System, traj: Any, rep: Any | None, world_box: tuple[np.n
         rows = [[joints[a] for a in arms]]
         rows += [[torques[f"{a}_{j}"] for a in arms] for j in ("theta", "phi", "psi")]
         rows += [[grips[a] for a in arms if a in grips], [tracking.get(a) for a in arms]]
+        if contact is not None:
+            rows += [[rrb.TimeSeriesView(
+                origin=f"contact/{hand}", plot_legend=legend,
+                name=f"{hand} pad, bar held by contact (MuJoCo mu {contact.friction_sim:g}): f_n, "
+                     f"f.n [N] plan and MuJoCo; slip [mm], peak "
+                     f"{1e3 * float(np.nanmax(np.abs(contact.slip[:, h]))):.3g}")
+                for h, hand in enumerate(("left", "right"))]]
     else:
         a = arms[0]
         rows = [[joints[a], tracking.get(a)], [torques[f"{a}_theta"], torques[f"{a}_phi"]],
@@ -213,8 +220,10 @@ def _description(title: str, system: System, traj: Any, rep: Any | None) -> str:
 
 
 def record_case(path: str | os.PathLike[str], system: System, traj: Any, rep: Any | None = None,
-                *, title: str = "", frame_rate: float = FRAME_RATE) -> RecordingInfo:
-    """Write the recording of one case (plan `traj`, replay `rep` or None) to `path` (.rrd)."""
+                *, title: str = "", frame_rate: float = FRAME_RATE,
+                contact: Any | None = None) -> RecordingInfo:
+    """Write the recording of one case (plan `traj`, replay `rep` or None) to `path` (.rrd);
+    `contact`: the case's contact replay (sim/contact.py), logged under contact/."""
     import rerun as rr
 
     from torus_bench.sim.reference import ReferenceSignal
@@ -236,7 +245,8 @@ def record_case(path: str | os.PathLike[str], system: System, traj: Any, rep: An
     rec = rr.RecordingStream("torus_bench", recording_id=title or target.stem)
     log = _Log(rec)
     with atomic_path(target) as tmp:
-        rec.save(str(tmp), default_blueprint=_blueprint(system, traj, rep, world_box, phase.box))
+        rec.save(str(tmp), default_blueprint=_blueprint(system, traj, rep, world_box, phase.box,
+                                                        contact))
         _log_case_text(log, title or target.stem, system, traj, rep)
         _log_joints(log, system, traj, rep)
         if rep is not None:
@@ -244,6 +254,8 @@ def record_case(path: str | os.PathLike[str], system: System, traj: Any, rep: An
         _log_torques(log, system, traj, rep)
         _log_grips(log, traj, rep)
         _log_saturation(log, traj, rep)
+        if contact is not None:
+            _log_contact(log, contact)
         _log_phase_plane(log, phase, traj)
         _log_world(log, system, planned)
         _log_frames(log, frames, planned, simulated, phase, ref)
@@ -388,6 +400,23 @@ def _log_grips(log: _Log, traj: Any, rep: Any | None) -> None:
                 for sign, name in ((1.0, "bound_hi"), (-1.0, "bound_lo")):
                     log.style(f"{base}/{name}", LIMIT_RGBA, f"force limit ±{bound:g} N", 1.2)
                     log.series(f"{base}/{name}", ends, np.full(2, sign * bound))
+
+
+def _log_contact(log: _Log, rep: Any) -> None:
+    """contact/<hand>/{f_n,f_t}/{planned,sim}, contact/<hand>/slip_mm: the pads' contact forces
+    on the bar against the plan's, and the slip along each pad face [mm]."""
+    t = rep.t[:-1]
+    for h, hand in enumerate(("left", "right")):
+        for name, sim, plan, rgb in (("f_n", rep.f_n, rep.f_n_ref, (31, 119, 180)),
+                                     ("f_t", rep.f_t, rep.f_t_ref, (255, 127, 14))):
+            base = f"contact/{hand}/{name}"
+            label = "f_n" if name == "f_n" else "f.n"
+            log.planned_style(f"{base}/planned", rgb, f"{label} plan [N]")
+            log.series(f"{base}/planned", t, plan[:, h])
+            log.sim_style(f"{base}/sim", rgb, f"{label} MuJoCo [N]")
+            log.series(f"{base}/sim", t, np.nan_to_num(sim[:, h]))
+        log.sim_style(f"contact/{hand}/slip_mm", (214, 39, 40), "slip [mm]")
+        log.series(f"contact/{hand}/slip_mm", rep.t, 1e3 * np.nan_to_num(rep.slip[:, h]))
 
 
 def _log_saturation(log: _Log, traj: Any, rep: Any | None) -> None:

@@ -90,12 +90,20 @@ def write_case_files(result: CaseResult, out_dir: Path, *, record: bool = True,
             save_replay_torques(result.traj, result.replay_tracking, system.joint_names, torques,
                                 title=f"{label}: {result.verdict}")
             result.files["torques_png"] = str(torques.relative_to(out_dir))
+        if result.replay_contact is not None:
+            from torus_bench.report.figures import save_contact_replay
+
+            contact = fig_dir / f"{label}_contact.png"
+            save_contact_replay(result.replay_contact, contact, title=f"{label}: contact replay "
+                                f"(MuJoCo mu {result.replay_contact.friction_sim:g}, grip reserve "
+                                f"{result.replay_contact.grip_reserve:g}): {result.verdict}")
+            result.files["contact_png"] = str(contact.relative_to(out_dir))
     if record:
         from torus_bench.report.recording import record_case
 
         t0 = time.perf_counter()
         info = record_case(out_dir / f"{label}.rrd", system, result.traj, result.replay_tracking,
-                           title=f"{label} ({result.verdict})")
+                           title=f"{label} ({result.verdict})", contact=result.replay_contact)
         result.timings["record_s"] = time.perf_counter() - t0
         result.files["rrd"] = f"{label}.rrd"
         result.metrics["recording"] = {"frames": info.frames, "entities": len(info.entities)}

@@ -74,6 +74,7 @@ DEFAULT_TIMESTEP = 0.0001  # [s] the MJCF's: the contacts' time constant (0.2 ms
 DEFAULT_KP = 2000.0  # [N m/rad] shoulders; the others scaled by their limit (as validate's "limit")
 DEFAULT_KD = 120.0
 SLIP_LIMIT_M = 1e-3
+FORCE_WINDOW_S = 1e-3  # [s] running mean of the contact forces compared with the plan's
 CONTROLS: tuple[str, ...] = ("joint", "motion", "bar", "bar+motion", "grasp")
 GRASP_GAIN = 0.1  # fraction of the internal-force error corrected per step (control "grasp"; 2: unstable)
 GRASP_INTEGRAL = 20.0  # [1/s] integral gain on the internal-force error (control "grasp")
@@ -157,8 +158,25 @@ class ContactReplay:
                 "f_t": _max(np.abs(self.f_t - self.f_t_ref)),
                 "moment": _max(np.abs(self.moment - self.moment_ref))}
 
+    def windowed(self, name: str, window: float = FORCE_WINDOW_S) -> np.ndarray:
+        """A per-step array (f_n, f_t, moment or their _ref) as running means over `window` [s]
+        (valid part only): the stiff contacts chatter at the step scale (a pad's force swings by
+        up to ~250 N between steps), their impulses over a millisecond are what moves the bar."""
+        values = np.asarray(getattr(self, name), dtype=float)
+        n = max(1, int(round(window / self.timestep)))
+        if len(values) < n:
+            return np.empty((0, values.shape[1]))
+        c = np.cumsum(np.vstack([np.zeros((1, values.shape[1])), np.nan_to_num(values)]), axis=0)
+        return (c[n:] - c[:-n]) / n
+
+    def windowed_force_errors(self, window: float = FORCE_WINDOW_S) -> dict[str, float]:
+        """force_errors of the running means over `window` [s]."""
+        return {k: _max(np.abs(self.windowed(s, window) - self.windowed(f"{s}_ref", window)))
+                for k, s in (("f_n", "f_n"), ("f_t", "f_t"), ("moment", "moment"))}
+
     def metrics(self) -> dict[str, object]:
         fe = self.force_errors()
+        fw = self.windowed_force_errors()
         out: dict[str, object] = {
             "friction_plan": self.friction_plan, "friction_sim": self.friction_sim,
             "grip_reserve": self.grip_reserve, "timestep_s": self.timestep,
@@ -174,6 +192,8 @@ class ContactReplay:
             "torque_excess_ratio": self.torque_excess_ratio,
             "f_n_error_max_n": fe["f_n"], "f_t_error_max_n": fe["f_t"],
             "moment_error_max_nm": fe["moment"],
+            "force_window_s": FORCE_WINDOW_S, "f_n_error_windowed_max_n": fw["f_n"],
+            "f_t_error_windowed_max_n": fw["f_t"], "moment_error_windowed_max_nm": fw["moment"],
             "f_n_plan_range_n": [_min(self.f_n_ref), _max(self.f_n_ref)],
             "f_n_sim_range_n": [_min(self.f_n), _max(self.f_n)],
             "friction_use_max": _max(np.abs(self.f_t) / np.maximum(self.f_n, 1e-9)

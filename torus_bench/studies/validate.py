@@ -341,6 +341,7 @@ class CaseResult:
     traj: Any = None
     replay_tracking: Any = None  # the replay with feedforward + PD tracking
     replay_open: Any = None
+    replay_contact: Any = None  # the contact replay (sim/contact.py), cone cases with `contact`
 
     @property
     def passed(self) -> bool:
@@ -467,7 +468,8 @@ def validate_case(spec: RunSpec, suite_case: SuiteCase, profile: ValidationProfi
         result.checks += _joint_limit_checks(system, traj, rep, tol)
         if profile.contact and traj.bounds.grip == "cone":
             t0 = time.perf_counter()
-            result.checks += contact_checks(traj, profile, result.metrics)
+            checks, result.replay_contact = contact_checks(traj, profile, result.metrics)
+            result.checks += checks
             result.timings["replay_contact_s"] = time.perf_counter() - t0
         result.verdict = PASS if all(c.passed for c in result.checks) else FAIL
     except TorusBenchError as exc:  # SimulationError included
@@ -495,10 +497,12 @@ def _grip_model_check(traj: Any, rep: Any, tol: Mapping[str, float]) -> Check:
                   "of bound")
 
 
-def contact_checks(traj: Any, profile: ValidationProfile, metrics: dict[str, Any]) -> list[Check]:
+def contact_checks(traj: Any, profile: ValidationProfile,
+                   metrics: dict[str, Any]) -> tuple[list[Check], Any]:
     """The contact replay (sim/contact.py) of a cone plan: no slip (< slip_m), bar pose within
     the tolerances, run completed; and its negative control, the same plan with MuJoCo's
-    friction at half the plan's, which must slip (else the check cannot tell)."""
+    friction at half the plan's, which must slip (else the check cannot tell). Returns the
+    checks and the replay (kept for the recording and the figure)."""
     from torus_bench.sim.contact import contact_replay
 
     tol = profile.tolerance
@@ -511,7 +515,10 @@ def contact_checks(traj: Any, profile: ValidationProfile, metrics: dict[str, Any
     fe = run.force_errors()
     detail = (f"f_n sim {metrics['replay_contact']['f_n_sim_range_n']} N vs plan "
               f"{metrics['replay_contact']['f_n_plan_range_n']} N; max |f_n error| "
-              f"{fe['f_n']:.4g} N, |f.n error| {fe['f_t']:.4g} N")
+              f"{fe['f_n']:.4g} N, |f.n error| {fe['f_t']:.4g} N; the plan's grip reserve "
+              f"{run.grip_reserve:g}")
+    if run.grip_reserve == 0.0:
+        detail += " (without one a time-optimal plan holds the pads at impending slip: --grip-reserve)"
     return [
         _check("contact replay completed", 1.0 if run.completed else 0.0, 1.0, at_least=True,
                detail=run.blowup or ""),
@@ -520,7 +527,7 @@ def contact_checks(traj: Any, profile: ValidationProfile, metrics: dict[str, Any
         _check("bar angle error (contact)", run.angle_error_max, tol["angle_error_rad"], "rad"),
         _check("half-friction control slips", half.slip_max, tol["slip_m"], "m", at_least=True,
                detail="the same plan with MuJoCo's friction at half the plan's must slip"),
-    ]
+    ], run
 
 
 def _replay_checks(rep: Any, tol: Mapping[str, float]) -> list[Check]:
