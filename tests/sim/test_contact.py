@@ -79,7 +79,7 @@ def test_a_plan_without_grip_reserve_drops_the_bar() -> None:
     """The time-optimal plan at reserve 0 holds the friction rows at their bound wherever
     friction limits the motion (impending slip): on the first random path at its maximum
     (15.45 kg) the bar slides off (measured: metres; at reserve 0.1 the same path holds to
-    0.34 mm, the test below). Case 1 at reserve 0 is borderline: 1.01 / 0.76 mm. The validator
+    0.34 mm, the test below). Case 1 at reserve 0 is borderline: 0.98 / 0.71 mm. The validator
     fails a real plan, and the reserve is not decoration."""
     from torus_bench.paths.random import random_path
 
@@ -112,7 +112,7 @@ def test_contact_replay_is_deterministic(light_plan) -> None:
 def test_first_step_contact_forces_are_the_planned_squeeze(light_plan) -> None:
     """At t = 0 the pads' normal forces are the plan's f_n (the squeeze is in the feedforward):
     the left pad within 1% of the plan's (measured at 6 kg: 200.8 N against 200.0 N; the right
-    pad 74.6 N against 73.9 N)."""
+    pad 74.5 N against 73.9 N)."""
     r = contact_replay(light_plan)
     assert r.f_n[0, 0] == pytest.approx(r.f_n_ref[0, 0], rel=0.01, abs=1.0)
     assert np.all(r.f_n[0] > 0)
@@ -120,7 +120,7 @@ def test_first_step_contact_forces_are_the_planned_squeeze(light_plan) -> None:
 
 def test_light_plan_holds_and_its_half_friction_control_slips(light_plan) -> None:
     """6 kg (measured: slip 0.19 / 0.25 mm, bar 0.41 mm, 0.58 mrad; without the hands'
-    feedforward the bar is 1.03 mm off); half friction: 357 / 233 mm."""
+    feedforward the bar is 1.03 mm off); half friction: 358 / 230 mm."""
     assert _holds(contact_replay(light_plan))
     r = contact_replay(light_plan, friction=0.25)
     assert r.friction_sim == 0.25 and r.friction_plan == 0.5
@@ -292,4 +292,26 @@ def test_grasp_control_is_deterministic_and_its_half_friction_control_slips(ligh
     b.pop("wall_time_s")
     assert a == b and a["completed"]
     half = contact_replay(light_plan, friction=0.25, **kw)
+    assert not (half.slip_max < SLIP_LIMIT_M)
+
+
+@pytest.mark.parametrize("draw", [0, 1, 2])
+def test_contact_replay_holds_random_bounds_at_their_maximum(draw: int) -> None:
+    """Random path, friction and squeeze limit (the first draws of a seeded generator): mu in
+    [0.3, 1], F in [100, 300] N. Draw 0 (mu 0.72, F 194 N) is a 53 s plan that crawls through
+    a near-static bottleneck: with impratio 1 MuJoCo's friction crept 3.65 mm there; the
+    model's impratio 100 holds it to 0.01 mm (docs/results.md)."""
+    from torus_bench.paths.random import random_path
+    from torus_bench.studies.payload import max_payload
+
+    rng = np.random.default_rng(1000 + draw)
+    seed, mu, F = int(rng.integers(100, 10000)), float(rng.uniform(0.3, 1.0)), float(rng.uniform(100, 300))
+    path = random_path(seed)
+    res = max_payload(build_system("pair"), path, F, gridpoints=200, grip="cone", friction=mu,
+                      grip_reserve=RESERVE)
+    traj = plan(build_system("pair", res.max_payload), path, gridpoints=200, force_limit=F,
+                grip="cone", friction=mu, grip_reserve=RESERVE)
+    r = contact_replay(traj)
+    assert _holds(r), (draw, r.metrics())
+    half = contact_replay(traj, friction=0.5 * mu)
     assert not (half.slip_max < SLIP_LIMIT_M)

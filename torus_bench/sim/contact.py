@@ -2,7 +2,8 @@
 
 Model: robots/mjcf/pair_contact (the pair's links and motors; each wrist carries a light hand
 with a flat pad whose face lies on the bar's end face; the bar is a free body of the x-z plane;
-only pad-bar contacts exist, condim 3, elliptic cone, stiff: solref 0.2 ms at a 0.1 ms step).
+only pad-bar contacts exist, condim 3, elliptic cone, stiff: solref 0.2 ms at a 0.1 ms step,
+impratio 100).
 The code sets the bar's mass and inertia to the plan's payload and the pads' and bar's friction
 to `friction` (default: the plan's mu, so MuJoCo's Coulomb cone is the physical one the plan
 was made for; a plan with a grip reserve R kept |f . n| <= (1 - R) mu f_n and
@@ -22,10 +23,11 @@ What holds the bar (docs/results.md, "Contact replay"): the contact's stiffness 
 reserve in the plan. MuJoCo's soft contact lets a pressed pad creep along the face at a rate
 proportional to the contacts' time constant (measured 1.53 / 0.71 / 0.30 mm over case 1 at
 2 / 1 / 0.5 ms), hence 0.2 ms; light hands (5e-5 kg m^2) let the pads tip and chatter, hence
-5e-3 kg m^2. A time-optimal plan without a reserve holds the friction rows at their bound
+5e-3 kg m^2; impratio 100 stops the friction's creep under a steady load (a 53 s plan: 3.65 ->
+0.01 mm). A time-optimal plan without a reserve holds the friction rows at their bound
 (impending slip) wherever friction limits the motion, and every disturbance then slides the
-bar (case 1 at its maximum: 1.01 mm; random paths: the bar drops); with a grip reserve of 0.1
-the bar holds (case 1 at its planned maximum 15.41 kg: 0.05 / 0.12 mm).
+bar (case 1 at its maximum only just holds, 0.98 mm; random paths: the bar drops); with a grip
+reserve of 0.1 the bar holds (case 1 at its planned maximum 15.41 kg: 0.05 / 0.12 mm).
 
 Other controls (`control`, measured in docs/results.md, "Third/Fourth attempt", with the
 earlier, softer model): "motion" projects the joint PD onto the closed chain's motion space

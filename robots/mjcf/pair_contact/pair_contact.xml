@@ -11,7 +11,7 @@
        (solref 0.2 ms) must be at least two steps; why so stiff, and the hands' inertia:
        README.md -->
   <option timestep="0.0001" gravity="0 0 -9.81" integrator="implicitfast" cone="elliptic"
-          impratio="1" iterations="200" tolerance="1e-12"/>
+          impratio="100" iterations="200" tolerance="1e-12"/>
   <default>
     <joint type="hinge" axis="0 -1 0" damping="0" armature="0" frictionloss="0"/>
     <geom contype="0" conaffinity="0" group="1"/>
