@@ -217,3 +217,32 @@ def test_profile_grip_reserve_is_read_and_checked(tmp_path) -> None:
                    'grip_reserve = 1.2\n', encoding="utf-8")
     with pytest.raises(TorusBenchError, match=r"bad\.toml:6 \[plan\.grip_reserve\]"):
         load_profile(bad)
+
+
+def test_contact_flag_takes_a_suite_cases_own_cone_grip(tmp_path) -> None:
+    """`validate --contact` on a suite whose force-limited case brings its own cone grip (and
+    reserve) is accepted and replays that case by contact; an explicit non-cone --grip with
+    --contact is still bad input."""
+    from torus_bench.errors import LimitError
+    from torus_bench.studies.validate import load_profile, with_grip
+
+    suite = tmp_path / "cone.toml"
+    suite.write_text(
+        'name = "cone"\n[[case]]\nname = "case1"\n'
+        f'path = "{repo_root() / "validation" / "paths" / "case1.toml"}"\n'
+        'payloads_kg = { left = 4.53592 }\nforce_limit_n = 200.0\n'
+        'force_limited_payload_kg = 9.0718474\ngrip = "cone"\nfriction = 0.5\ngrip_reserve = 0.1\n',
+        encoding="utf-8")
+    profile = load_profile("paper")
+    assert with_grip(profile, None, None, True, suite_has_cone=True).contact
+    with pytest.raises(LimitError, match="cone"):
+        with_grip(profile, "world", None, True, suite_has_cone=True)
+    with pytest.raises(LimitError, match="cone"):
+        with_grip(profile, None, None, True)
+    out = tmp_path / "run"
+    assert main(["validate", "--suite", str(suite), "--profile", "paper", "--contact", "--out",
+                 str(out), "--no-record", "--no-figures", "--no-control", "--json"]) == 0
+    cases = {c["label"]: c for c in json.loads((out / "results.json").read_text())["cases"]}
+    checks = {ch["name"]: ch for ch in cases["case1.pair_f200"]["checks"]}
+    assert checks["pad-bar slip (contact)"]["passed"]
+    assert cases["case1.pair_f200"]["metrics"]["replay_contact"]["grip_reserve"] == 0.1

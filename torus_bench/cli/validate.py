@@ -66,7 +66,9 @@ def _run(args: argparse.Namespace) -> int:
     if name is None:
         name = suite.name if suite.name in available_profiles() else "paper"
     profile = load_profile(name)
-    profile = with_grip(profile, args.grip, args.friction, args.contact, args.grip_reserve)
+    cone = any(c.grip == "cone" and c.force_limit_n is not None for c in suite.cases)
+    profile = with_grip(profile, args.grip, args.friction, args.contact, args.grip_reserve,
+                        suite_has_cone=cone)
     out = Path(args.out) if args.out else Path("runs") / (
         f"validate-{suite.name}-{time.strftime('%Y%m%d-%H%M%S')}")
     output_folder(out)

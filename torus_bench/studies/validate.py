@@ -217,10 +217,12 @@ def _reserve(plan_t: Any) -> float | None:
 
 
 def with_grip(profile: ValidationProfile, grip: str | None, friction: float | None,
-              contact: bool, grip_reserve: float | None = None) -> ValidationProfile:
+              contact: bool, grip_reserve: float | None = None, *,
+              suite_has_cone: bool = False) -> ValidationProfile:
     """The profile with its grip model, friction, grip reserve and contact replay
     overridden (CLI options); checked like the planner's options (LimitError,
-    UnknownChoiceError)."""
+    UnknownChoiceError). `suite_has_cone`: a suite case brings its own cone grip, so the
+    contact replay has something to replay even when the profile's grip is not the cone."""
     from dataclasses import replace
 
     from torus_bench.planning.grip import GripModel
@@ -232,7 +234,7 @@ def with_grip(profile: ValidationProfile, grip: str | None, friction: float | No
     reserve = profile.grip_reserve if grip_reserve is None else grip_reserve
     if grip != "world" or friction is not None or reserve is not None:
         GripModel.make(grip, 1.0, None, friction, 1.0, reserve)  # the same checks as planning's
-    if contact and grip != "cone":
+    if contact and grip != "cone" and not (suite_has_cone and not given):
         from torus_bench.errors import LimitError
 
         raise LimitError("the contact replay needs the cone grip (--grip cone --friction MU)")
