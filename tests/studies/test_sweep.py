@@ -393,6 +393,12 @@ def test_grip_and_limit_rows_equal_single_runs(cluster, tmp_path: Path) -> None:
 
 # --- faults ---------------------------------------------------------------------------------------
 
+def _rows_written(out: Path) -> list[Path]:
+    """The row files a run has finished: not the hidden temp file of a row being written (a
+    SIGKILL can leave one behind; pathlib's "*" matches hidden names)."""
+    return [f for f in (out / "rows").glob("*.json") if not f.name.startswith(".")]
+
+
 def test_killed_run_resumes_with_every_row_once(tmp_path: Path) -> None:
     spec = write_spec(tmp_path, MAX_PAYLOAD_SPEC.replace('paths = ["paths/*.toml"]\n    ', ""))
     out = tmp_path / "out"
@@ -402,14 +408,14 @@ def test_killed_run_resumes_with_every_row_once(tmp_path: Path) -> None:
                             start_new_session=True)
     try:
         deadline = time.monotonic() + 180
-        while len(list((out / "rows").glob("*.json"))) < 3:
+        while len(_rows_written(out)) < 3:
             assert proc.poll() is None, proc.communicate()
             assert time.monotonic() < deadline, "no rows written"
             time.sleep(0.05)
     finally:
         os.killpg(proc.pid, signal.SIGKILL)  # the CLI, its cluster and its worker at once
         proc.communicate()
-    done_before = len(list((out / "rows").glob("*.json")))
+    done_before = len(_rows_written(out))
     assert 3 <= done_before < 12, "the run was not killed half-way"
     # the killed run's results.parquet (when it got to write one) is whole, never half-written
     if (out / "results.parquet").exists():
