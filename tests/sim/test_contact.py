@@ -156,6 +156,10 @@ def test_contact_model_loads_and_holds_still_without_warnings() -> None:
         mujoco.mj_step(model.m, model.d)
     assert np.all(np.isfinite(model.d.qpos))
     assert not any(model.d.warning[i].number for i in range(int(mujoco.mjtWarning.mjNWARNING)))
+    # the replay's default step is the file's (its contacts' 0.2 ms need at least two steps)
+    from torus_bench.sim.contact import model_path
+
+    assert mujoco.MjModel.from_xml_path(model_path()).opt.timestep == DEFAULT_TIMESTEP
 
 
 def test_contact_model_moves_the_bar_with_the_payload_mass() -> None:

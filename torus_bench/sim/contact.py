@@ -19,7 +19,7 @@ so implicitfast integrates its damping implicitly. The right wrist is a hinge he
 (psi_r = alpha + pi - theta_r - phi_r along the plan), so every motor acts on its own joint
 and the plan's torques mean what they mean in the welded model.
 
-What holds the bar (docs/results.md, "Contact replay"): the contact's stiffness and a friction
+What holds the bar (docs/results.md, "Contact replay"): the contact's stiffness and a grip
 reserve in the plan. MuJoCo's soft contact lets a pressed pad creep along the face at a rate
 proportional to the contacts' time constant (measured 1.53 / 0.71 / 0.30 mm over case 1 at
 2 / 1 / 0.5 ms), hence 0.2 ms; light hands (5e-5 kg m^2) let the pads tip and chatter, hence
@@ -173,8 +173,8 @@ class ContactReplay:
 
     def windowed_force_errors(self, window: float = FORCE_WINDOW_S) -> dict[str, float]:
         """force_errors of the running means over `window` [s]."""
-        return {k: _max(np.abs(self.windowed(s, window) - self.windowed(f"{s}_ref", window)))
-                for k, s in (("f_n", "f_n"), ("f_t", "f_t"), ("moment", "moment"))}
+        return {k: _max(np.abs(self.windowed(k, window) - self.windowed(f"{k}_ref", window)))
+                for k in ("f_n", "f_t", "moment")}
 
     def metrics(self) -> dict[str, object]:
         fe = self.force_errors()
@@ -225,6 +225,13 @@ def arm_angles(q: np.ndarray) -> np.ndarray:
     q = np.atleast_2d(q)
     psi_r = q[:, 0] + q[:, 1] + q[:, 2] + np.pi - q[:, 3] - q[:, 4]
     return np.column_stack([q, psi_r])
+
+
+def arm_rates(qd: np.ndarray) -> np.ndarray:
+    """arm_angles for rates or accelerations of the pair's q: without psi_r's constant pi."""
+    out = arm_angles(qd)
+    out[:, 5] -= np.pi
+    return out
 
 
 def plan_contact_forces_for(hands: tuple[str, ...], grip: np.ndarray, alpha: np.ndarray
@@ -507,8 +514,7 @@ def contact_replay(traj: Trajectory, *, friction: float | None = None,
     ref = signal.at(times)
     # positions half a step ahead (semi-implicit Euler, as sim/replay.py)
     q_ref = arm_angles(signal.values("q", times + 0.5 * timestep))
-    qd_ref = arm_angles(ref.qd)
-    qd_ref[:, 5] -= np.pi  # a velocity: the constant pi of psi_r does not belong to it
+    qd_ref = arm_rates(ref.qd)
     # angles as the plan's (psi_r is defined modulo 2 pi by the formula)
     turn = 2 * np.pi * np.round((arm_angles(traj.q[0])[0, 5] - traj.arm_q["right"][0, 2])
                                 / (2 * np.pi))
@@ -516,12 +522,10 @@ def contact_replay(traj: Trajectory, *, friction: float | None = None,
     tau_ff = signal.step_means("tau", times[:n_steps], timestep)
     if hands_feedforward:  # the model's hands have mass and inertia, the plan's do not
         mid = times[:n_steps] + 0.5 * timestep
-        rates = [arm_angles(signal.values(name, mid)) for name in ("qd", "qdd")]
-        for r in rates:
-            r[:, 5] -= np.pi  # derivatives: the constant of psi_r does not belong to them
         q_mid = arm_angles(signal.values("q", mid))
         q_mid[:, 5] -= turn
-        tau_ff = tau_ff + model.hands_torques(q_mid, rates[0], rates[1])
+        tau_ff = tau_ff + model.hands_torques(q_mid, arm_rates(signal.values("qd", mid)),
+                                              arm_rates(signal.values("qdd", mid)))
     grip_ref = signal.step_means("grip", times[:n_steps], timestep)
     alpha_ref = signal.step_means("bar_angle", times[:n_steps], timestep)
     fn_ref, ft_ref, mom_ref = plan_contact_forces_for(traj.hands, grip_ref, alpha_ref)
