@@ -53,7 +53,7 @@ class SuiteCase:
     grip: str = DEFAULT_GRIP  # the force-limited pair's grip model (planning/grip.py)
     friction: float | None = None
     pad_half_height: float | None = None  # None: the bar's half-thickness
-    grip_reserve: float | None = None  # cone: fraction of mu f_n left unused (None: 0)
+    grip_reserve: float | None = None  # cone: share of friction/tipping left unused
     moment_limit_nm: float | None = None
 
     def grip_kwargs(self) -> dict[str, object]:

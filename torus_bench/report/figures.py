@@ -164,19 +164,18 @@ def save_contact_replay(rep: Any, out: str | os.PathLike[str], *, title: str = "
     point, and the slip along the pad face with the +-1 mm limit."""
     from torus_bench.sim.contact import FORCE_WINDOW_S, HANDS, SLIP_LIMIT_M
 
-    rows = (("f_n", "f_n_ref", "f_n [N]", 1.0), ("f_t", "f_t_ref", "f . n [N]", 1.0),
-            ("moment", "moment_ref", "moment [N m]", 1.0))
+    rows = (("f_n", "f_n [N]"), ("f_t", "f . n [N]"), ("moment", "moment [N m]"))
     fig = new_figure((10.0, 1.9 * (len(rows) + 1) + 0.7))
     axes = fig.subplots(len(rows) + 1, len(HANDS), sharex=True, squeeze=False)
     t = rep.t[:-1]
     for col, hand in enumerate(HANDS):
-        for row, (sim, plan, label, scale) in enumerate(rows):
+        for row, (sim, label) in enumerate(rows):
             ax = axes[row, col]
-            ax.plot(t, scale * getattr(rep, sim)[:, col], color="#9ecae1", lw=0.4,
+            ax.plot(t, getattr(rep, sim)[:, col], color="#9ecae1", lw=0.4,
                     label="MuJoCo contact, per step")
-            ax.plot(t, scale * getattr(rep, plan)[:, col], color="0.45", lw=1.8, label="plan")
+            ax.plot(t, getattr(rep, f"{sim}_ref")[:, col], color="0.45", lw=1.8, label="plan")
             mean = rep.windowed(sim, FORCE_WINDOW_S)
-            ax.plot(t[len(t) - len(mean):], scale * mean[:, col], color="C0", lw=0.9,
+            ax.plot(t[len(t) - len(mean):], mean[:, col], color="C0", lw=0.9,
                     label=f"MuJoCo, {1e3 * FORCE_WINDOW_S:g} ms mean")
             ax.set_ylabel(f"{hand} {label}", fontsize=8)
             ax.grid(True, lw=0.3)

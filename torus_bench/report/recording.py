@@ -28,6 +28,7 @@ import numpy as np
 
 from torus_bench.model.system import System
 from torus_bench.report.files import atomic_path
+from torus_bench.sim.contact import HANDS as CONTACT_HANDS  # the pads' order in a ContactReplay
 
 TIMELINE = "time"
 FRAME_RATE = 100.0  # [1/s] 3-D frames of the arms
@@ -47,6 +48,7 @@ PLANNED_RGBA = (185, 185, 185, 255)  # 3-D: the planned arms, a wide light-grey 
 SIM_RGBA = {"left": (31, 90, 180, 255), "right": (30, 140, 60, 255), "bar": (230, 130, 20, 255)}
 PHASE_RGBA = {"trajectory": (31, 119, 180, 255), "mvc": (214, 39, 40, 255),
               "controllable": (120, 120, 120, 255), "axes": (90, 90, 90, 255)}
+
 
 
 def _band(rgb: tuple[int, ...]) -> tuple[int, int, int, int]:
@@ -185,7 +187,7 @@ def _blueprint(system: System, traj: Any, rep: Any | None, world_box: tuple[np.n
                 name=f"{hand} pad, bar held by contact (MuJoCo mu {contact.friction_sim:g}): f_n, "
                      f"f.n [N] plan and MuJoCo; slip [mm], peak "
                      f"{1e3 * float(np.nanmax(np.abs(contact.slip[:, h]))):.3g}")
-                for h, hand in enumerate(("left", "right"))]]
+                for h, hand in enumerate(CONTACT_HANDS)]]
     else:
         a = arms[0]
         rows = [[joints[a], tracking.get(a)], [torques[f"{a}_theta"], torques[f"{a}_phi"]],
@@ -406,7 +408,7 @@ def _log_contact(log: _Log, rep: Any) -> None:
     """contact/<hand>/{f_n,f_t}/{planned,sim}, contact/<hand>/slip_mm: the pads' contact forces
     on the bar against the plan's, and the slip along each pad face [mm]."""
     t = rep.t[:-1]
-    for h, hand in enumerate(("left", "right")):
+    for h, hand in enumerate(CONTACT_HANDS):
         for name, sim, plan, rgb in (("f_n", rep.f_n, rep.f_n_ref, (31, 119, 180)),
                                      ("f_t", rep.f_t, rep.f_t_ref, (255, 127, 14))):
             base = f"contact/{hand}/{name}"

@@ -282,7 +282,7 @@ class PayloadResult:
     grip: str = DEFAULT_GRIP  # the grip model (planning/grip.py)
     friction: float | None = None
     pad_half_height: float | None = None  # cone: None = the bar's half-thickness
-    grip_reserve: float | None = None  # cone: the fraction of mu f_n left unused
+    grip_reserve: float | None = None  # cone: share of friction/tipping left unused
     # the checked plan at max_payload: its largest |row|/bound on the fine grid (<= 1 + 1e-3)
     # and the grid it was planned on (refined where the check needed it)
     max_ratio_at_max: float = math.nan

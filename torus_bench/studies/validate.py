@@ -102,7 +102,7 @@ class ValidationProfile:
     motor_control: MotorControl | None = None
     grip: str = "world"  # grip model of the force-limited pair cases (planning/grip.py)
     friction: float | None = None
-    grip_reserve: float | None = None  # cone: fraction of mu f_n the plans leave unused
+    grip_reserve: float | None = None  # cone: share of friction/tipping left unused
     contact: bool = False  # cone cases: also replay with the bar held by contact (sim/contact.py)
     grip_override: bool = False  # grip/friction from the CLI: they replace the suite cases' too
 
