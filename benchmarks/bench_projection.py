@@ -104,7 +104,7 @@ def main(argv: list[str] | None = None) -> int:
     parts_out: list[str] = []
     pair = build_system("pair")
     for name, payload, grip in systems:
-        pair.set_payload(payload)
+        pair = pair.with_payload(payload)
         pd = path_dynamics(pair, path, path.grid(n), Bounds.for_system(pair, **grip))  # type: ignore[arg-type]
         fused = proj.project(pd)
         old = two_pass(pd)

@@ -56,45 +56,39 @@ def test_mass_matrix_and_bias_match_mujoco(
     systems: dict[str, System], rng: np.random.Generator, name: str
 ) -> None:
     """M(q) (pin.crba via chain_terms) vs mujoco.mj_fullM, and h(q, v) (Pinocchio nle) vs
-    d.qfrc_bias, on 50 random states per payload; payloads 0, 5 and 100 kg set IN PLACE with
-    System.set_payload (no re-parse). Tolerance: ||diff|| <= 1e-9 ||MuJoCo value|| (relative,
+    d.qfrc_bias, on 50 random states per payload; payloads 0, 5 and 100 kg made with
+    System.with_payload (model copies, no re-parse). Tolerance: ||diff|| <= 1e-9 ||MuJoCo value|| (relative,
     Frobenius / Euclidean norm; + 1e-12 N m absolute for h near zero)."""
     system = systems[name]
     bar = system.mj_model.body("bar").id
     worst = 0.0
-    try:
-        for payload in (0.0, 5.0, 100.0):
-            system.set_payload(payload)
-            assert system.mj_model.body_mass[bar] == payload  # MuJoCo's model follows
-            assert system.pin_model.inertias[system.pin_model.getJointId(
-                system.joint_names[2])].mass == payload
-            for _ in range(N_STATES):
-                q = rng.uniform(-np.pi, np.pi, system.nv)
-                v = rng.uniform(-3.0, 3.0, system.nv)
-                terms = dyn.chain_terms(system, q, v)
-                M_mj, h_mj = mujoco_terms(system, q, v)
-                err_M = np.linalg.norm(terms.M - M_mj) / np.linalg.norm(M_mj)
-                err_h = np.linalg.norm(terms.h - h_mj) / (np.linalg.norm(h_mj) + 1e-12)
-                assert err_M < 1e-9, (payload, q)
-                assert err_h < 1e-9, (payload, q, v)
-                worst = max(worst, err_M, err_h)
-    finally:
-        system.set_payload(5.0)
+    for payload in (0.0, 5.0, 100.0):
+        system = systems[name].with_payload(payload)
+        assert system.mj_model.body_mass[bar] == payload  # MuJoCo's model follows
+        assert system.pin_model.inertias[system.pin_model.getJointId(
+            system.joint_names[2])].mass == payload
+        for _ in range(N_STATES):
+            q = rng.uniform(-np.pi, np.pi, system.nv)
+            v = rng.uniform(-3.0, 3.0, system.nv)
+            terms = dyn.chain_terms(system, q, v)
+            M_mj, h_mj = mujoco_terms(system, q, v)
+            err_M = np.linalg.norm(terms.M - M_mj) / np.linalg.norm(M_mj)
+            err_h = np.linalg.norm(terms.h - h_mj) / (np.linalg.norm(h_mj) + 1e-12)
+            assert err_M < 1e-9, (payload, q)
+            assert err_h < 1e-9, (payload, q, v)
+            worst = max(worst, err_M, err_h)
+    assert systems[name].payload == 5.0  # the fixture's system is a value: untouched
     print(f"{name}: worst relative M/h difference {worst:.2e}")
 
 
 def test_payload_changes_dynamics(systems: dict[str, System]) -> None:
-    """An in-place payload change reaches both engines: the wrist's gravity torque of the
-    stretched left arm grows by exactly dm g H/2 [N m] (1e-9 N m)."""
-    system = systems["left"]
+    """A payload change reaches both engines: the wrist's gravity torque of the stretched
+    left arm grows by exactly dm g H/2 [N m] (1e-9 N m)."""
     q = np.zeros(3)
-    try:
-        system.set_payload(5.0)
-        h5, h5_mj = dyn.chain_terms(system, q, q).h, mujoco_terms(system, q, q)[1]
-        system.set_payload(12.0)
-        h12, h12_mj = dyn.chain_terms(system, q, q).h, mujoco_terms(system, q, q)[1]
-    finally:
-        system.set_payload(5.0)
+    system = systems["left"].with_payload(5.0)
+    h5, h5_mj = dyn.chain_terms(system, q, q).h, mujoco_terms(system, q, q)[1]
+    system = system.with_payload(12.0)
+    h12, h12_mj = dyn.chain_terms(system, q, q).h, mujoco_terms(system, q, q)[1]
     expected = 7.0 * G * H / 2
     assert h12[2] - h5[2] == pytest.approx(expected, abs=1e-9)
     assert h12_mj[2] - h5_mj[2] == pytest.approx(expected, abs=1e-9)
@@ -223,28 +217,24 @@ def test_constrained_forward_dynamics_reproduces_a(
     point constraint's y row is void in the plane) gives back a to 1e-8 rad/s^2, and the
     constraint force equals our loop force lam to 1e-6 N; our forward_dynamics round trip
     also to 1e-8 rad/s^2."""
-    system = systems["pair"]
-    system.set_payload(payload)
+    system = systems["pair"].with_payload(payload)
     models, datas = _pinocchio_constraint_dynamics(system)
     worst_pin = worst_ours = 0.0
-    try:
-        for i in range(2 * len(PAIR_POSES)):
-            q, v, a = random_closed_state(system, rng, i)
-            inv = dyn.inverse_dynamics(system, q, v, a)
-            assert inv.residual < 1e-9
-            y = None if i < len(PAIR_POSES) else rng.normal(scale=20.0, size=inv.N.shape[1])
-            tau, lam = inv.torques(y), inv.loop_force(y)
-            prox = pin.ProximalSettings(1e-14, 1e-10, 100)
-            a_pin = pin.constraintDynamics(system.pin_model, system.pin_data, q, v, system.B @ tau,
-                                           models, datas, prox)
-            worst_pin = max(worst_pin, float(np.abs(a_pin - a).max()))
-            force = np.asarray(datas[0].contact_force.linear)
-            np.testing.assert_allclose(force[[0, 2]], lam, rtol=0, atol=1e-6)
-            a_ours, lam_ours = dyn.forward_dynamics(system, q, v, tau)
-            worst_ours = max(worst_ours, float(np.abs(a_ours - a).max()))
-            np.testing.assert_allclose(lam_ours, lam, rtol=0, atol=1e-6)
-    finally:
-        system.set_payload(5.0)
+    for i in range(2 * len(PAIR_POSES)):
+        q, v, a = random_closed_state(system, rng, i)
+        inv = dyn.inverse_dynamics(system, q, v, a)
+        assert inv.residual < 1e-9
+        y = None if i < len(PAIR_POSES) else rng.normal(scale=20.0, size=inv.N.shape[1])
+        tau, lam = inv.torques(y), inv.loop_force(y)
+        prox = pin.ProximalSettings(1e-14, 1e-10, 100)
+        a_pin = pin.constraintDynamics(system.pin_model, system.pin_data, q, v, system.B @ tau,
+                                       models, datas, prox)
+        worst_pin = max(worst_pin, float(np.abs(a_pin - a).max()))
+        force = np.asarray(datas[0].contact_force.linear)
+        np.testing.assert_allclose(force[[0, 2]], lam, rtol=0, atol=1e-6)
+        a_ours, lam_ours = dyn.forward_dynamics(system, q, v, tau)
+        worst_ours = max(worst_ours, float(np.abs(a_ours - a).max()))
+        np.testing.assert_allclose(lam_ours, lam, rtol=0, atol=1e-6)
     assert worst_pin < 1e-8
     assert worst_ours < 1e-8
     print(f"payload {payload}: a error Pinocchio {worst_pin:.2e}, ours {worst_ours:.2e} rad/s^2")

@@ -54,8 +54,8 @@ def test_loop_jacobians_match_the_per_sample_ones() -> None:
 
 
 def test_rnea_batch_matches_rnea_and_follows_the_payload() -> None:
-    """rneaInParallel on a pool of model copies: after set_payload the pool must be rebuilt,
-    or the batch would use the old bar (the second comparison catches that)."""
+    """rneaInParallel on a pool of model copies: the system at another payload has its own
+    pool, or the batch would use the old bar (the second comparison catches that)."""
     pair = build_system("pair", 5.0)
     rng = np.random.default_rng(2)
     q, v, a = (rng.normal(size=(30, pair.nv)) for _ in range(3))
@@ -65,7 +65,7 @@ def test_rnea_batch_matches_rnea_and_follows_the_payload() -> None:
 
     before = rnea_batch(pair, q, v, a)
     assert np.abs(before - ref()).max() < 1e-10
-    pair.set_payload(80.0)
+    pair = pair.with_payload(80.0)
     after = rnea_batch(pair, q, v, a)
     assert np.abs(after - ref()).max() < 1e-10
     assert np.abs(after - before).max() > 1.0  # 75 kg more on the bar changes the torques

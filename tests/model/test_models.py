@@ -88,9 +88,9 @@ def left() -> System:
 
 
 @pytest.mark.parametrize("payload", [-0.5, math.nan, math.inf])
-def test_bad_payload_in_place_keeps_the_old_one(left: System, payload: float) -> None:
+def test_bad_payload_for_a_new_value_keeps_the_old_one(left: System, payload: float) -> None:
     with pytest.raises(PayloadError):
-        left.set_payload(payload)
+        left.with_payload(payload)
     assert left.payload == 5.0
     assert left.mj_model.body("bar").mass[0] == 5.0
 
@@ -124,9 +124,9 @@ def test_wrong_number_of_torque_limits(limits: list[float]) -> None:
         build_system("left", torque_limits=limits)
 
 
-def test_wrong_number_of_torque_limits_in_place(left: System) -> None:
+def test_wrong_number_of_torque_limits_for_a_new_value(left: System) -> None:
     with pytest.raises(LimitError, match="3 motors"):
-        left.set_torque_limits([1.0] * 6)
+        left.with_torque_limits([1.0] * 6)
     with pytest.raises(LimitError):
-        left.set_torque_limits([452.0, -226.0, 67.8])
+        left.with_torque_limits([452.0, -226.0, 67.8])
     np.testing.assert_array_equal(left.torque_limits, [452.0, 226.0, 67.8])

@@ -101,7 +101,7 @@ def cantilever() -> tuple[object, object, float]:
 @pytest.mark.parametrize("planner", ["ra", "ni"])
 def test_same_verdict_exactly_at_the_threshold(planner: str, cantilever: tuple) -> None:
     sysm, path, m = cantilever
-    sysm.set_payload(m)
+    sysm = sysm.with_payload(m)
     # both pass (the motion creeps into the end pose: its duration there is set by round-off)
     for lp in ("kernel", "proxsuite"):
         assert solve(sysm, path, planner=planner, gridpoints=60, lp=lp).duration > 0.0
@@ -112,7 +112,7 @@ def test_same_verdict_exactly_at_the_threshold(planner: str, cantilever: tuple) 
 @pytest.mark.parametrize("planner", ["ra", "ni"])
 def test_infeasible_payload_raises_in_both(planner: str, cantilever: tuple) -> None:
     sysm, path, m = cantilever
-    sysm.set_payload(m * 1.001)
+    sysm = sysm.with_payload(m * 1.001)
     errors = []
     for lp in ("kernel", "proxsuite"):
         with pytest.raises(InfeasibleError) as info:

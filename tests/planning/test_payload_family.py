@@ -28,9 +28,9 @@ def test_family_equals_path_dynamics(name: str, force_limit: float | None, case1
     bounds = Bounds.for_system(system, force_limit=force_limit)
     s = case1.grid(80)
     family = PayloadFamily.build(system, case1, s, bounds)
-    assert system.payload == 7.0  # restored
+    assert system.payload == 7.0  # a value: untouched
     for m in rng.uniform(0.0, 300.0, size=5):
-        system.set_payload(m)
+        system = system.with_payload(m)
         want = path_dynamics(system, case1, s, bounds)
         got = family.at(m)
         for f in AFFINE_FIELDS + FIXED_ARRAYS:

@@ -107,7 +107,7 @@ def test_closed_form_shoulder_only_rest_to_rest(planner: str) -> None:
         pytest.skip(f"planner {planner!r} not available")
     system = build_system("left", ARC_PAYLOAD, gravity=0.0)
     limits = system.torque_limits * np.array([1.0, 1000.0, 1000.0])
-    system.set_torque_limits(limits)
+    system = system.with_torque_limits(limits)
     path = shoulder_arc()
     inertia = shoulder_inertia(Q0[1], Q0[2], ARC_PAYLOAD)
     # the derivation against Pinocchio's mass matrix at a pose of the arc (rounding of the

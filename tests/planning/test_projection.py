@@ -55,7 +55,7 @@ def pair() -> object:
 def test_kernel_and_numpy_projection_give_the_same_polygons(pair, suite: str, case: str,
                                                             force_limit: float | None) -> None:
     path = load_suite(suite).case(case).load_path()
-    pair.set_payload(5.0 if force_limit else 40.0)
+    pair = pair.with_payload(5.0 if force_limit else 40.0)
     pd = path_dynamics(pair, path, path.grid(80), Bounds.for_system(pair, force_limit))
     H_k, h_k = circuit_strips(pd, "kernel")
     H_n, h_n = circuit_strips(pd, "numpy")
@@ -80,7 +80,7 @@ def test_kernel_and_numpy_projection_give_the_same_polygons(pair, suite: str, ca
 def test_empty_polygons_are_found_by_both(pair) -> None:
     """A payload no pose can hold: every polygon is empty (0 <= -1) in both engines."""
     path = load_suite("paper").case("case1").load_path()
-    pair.set_payload(5000.0)
+    pair = pair.with_payload(5000.0)
     pd = path_dynamics(pair, path, path.grid(20), Bounds.for_system(pair, None))
     a, b = project(pd, "kernel"), project(pd, "numpy")
     assert a.empty.all() and b.empty.all()
@@ -104,7 +104,7 @@ def test_static_ratios_by_circuits_equal_the_minimax_lp(pair, suite: str, case: 
     from torus_bench.planning.segments import segment_rows
 
     path = load_suite(suite).case(case).load_path()
-    pair.set_payload(30.0 if force_limit else 120.0)
+    pair = pair.with_payload(30.0 if force_limit else 120.0)
     pd = path_dynamics(pair, path, path.grid(40), Bounds.for_system(pair, force_limit))
     rows = segment_rows(pd)
     by_circuits = circuit_ratios(rows.Cp, rows.up)
@@ -125,7 +125,7 @@ def test_minimax_distribution_by_circuits_attains_the_lp_optimum(pair, suite: st
     from torus_bench.planning.segments import segment_rows
 
     path = load_suite(suite).case(case).load_path()
-    pair.set_payload(20.0 if force_limit else 60.0)
+    pair = pair.with_payload(20.0 if force_limit else 60.0)
     pd = path_dynamics(pair, path, path.grid(60), Bounds.for_system(pair, force_limit))
     rows = segment_rows(pd)
     rng = np.random.default_rng(3)
@@ -173,13 +173,13 @@ def test_fused_kernel_gives_the_two_pass_polygons(pair, name: str, grip: str) ->
     kind, key = name.split(":")
     path = load_suite("paper").case(key).load_path() if kind == "paper" else random_path(int(key))
     bounds = Bounds.for_system(pair, **GRIPS[grip])  # type: ignore[arg-type]
-    pair.set_payload(1.0)
+    pair = pair.with_payload(1.0)
     extra = {k: v for k, v in GRIPS[grip].items() if k != "limits"}
     cap = static_capacity(pair, path, gridpoints=100, **extra).capacity_kg  # type: ignore[arg-type]
     near = float(np.min(cap[np.isfinite(cap)])) if np.isfinite(cap).any() else 100.0
     grids = (100, 500) if kind == "paper" else (100,)
     for payload, n in itertools.product((2.0, 0.97 * near, 1.03 * near), grids):
-        pair.set_payload(max(payload, 0.1))
+        pair = pair.with_payload(max(payload, 0.1))
         pd = path_dynamics(pair, path, path.grid(n), bounds)
         old, new = _two_pass(pd), project(pd)
         np.testing.assert_array_equal(new.count, old.count, err_msg=f"{payload:.4g} kg, N = {n}")

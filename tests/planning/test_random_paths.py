@@ -42,7 +42,7 @@ def test_random_curved_path(systems, seed: int) -> None:
     worst = 0.0
     for name, system in systems.items():
         for payload in _payloads(system, path):
-            system.set_payload(payload)
+            system = system.with_payload(payload)
             try:
                 traj = plan(system, path, gridpoints=N)
             except InfeasibleError as exc:  # refused: must say where and why
@@ -65,7 +65,7 @@ def test_refined_durations_converge(systems, seed: int) -> None:
     """The default grid (doubled until the duration settles) against twice that grid."""
     path = random_path(seed)
     system = systems["pair"]
-    system.set_payload(0.9 * max_payload(system, path, gridpoints=120, tol_kg=0.05).max_payload)
+    system = system.with_payload(0.9 * max_payload(system, path, gridpoints=120, tol_kg=0.05).max_payload)
     traj = plan(system, path)
     finer = plan(system, path, gridpoints=2 * traj.gridpoints, fine=4)
     assert abs(traj.duration - finer.duration) / finer.duration <= 3e-3
@@ -77,7 +77,7 @@ def test_refinement_repairs_a_violation_between_grid_points(systems) -> None:
     refined plan holds, on a grid only a little larger, at nearly the same duration."""
     path = random_path(2)
     pair = systems["pair"]
-    pair.set_payload(0.5 * static_capacity(pair, path, gridpoints=60).min_kg)
+    pair = pair.with_payload(0.5 * static_capacity(pair, path, gridpoints=60).min_kg)
     plain = plan(pair, path, gridpoints=500, refine=False)
     print(f"before refinement: max |row|/bound {plain.max_ratio:.5f} at N = 500")
     assert plain.max_ratio > 1.005
@@ -96,9 +96,9 @@ def test_max_payload_on_a_curved_path_is_a_checked_plan(systems) -> None:
     pair = systems["pair"]
     res = max_payload(pair, path, gridpoints=200, tol_kg=0.01)
     assert res.max_ratio_at_max <= 1.0 + CHECK_TOL
-    pair.set_payload(res.max_payload)
+    pair = pair.with_payload(res.max_payload)
     assert plan(pair, path, gridpoints=200).max_ratio <= 1.0 + CHECK_TOL
-    pair.set_payload(res.max_payload + 0.05)
+    pair = pair.with_payload(res.max_payload + 0.05)
     with pytest.raises(InfeasibleError):
         plan(pair, path, gridpoints=200)
 

@@ -71,15 +71,11 @@ def test_static_torques_hold_the_pair(
     solref 0.002 s / solimp 0.9999). Must hold: loop residual < 1e-5 m, no d.warning, bar centre
     moves < 1e-3 m, PD torque < 0.5% of each motor's limit, feedforward inside the limits
     (ctrlrange would clip it otherwise)."""
-    system = systems["pair"]
-    system.set_payload(payload)
-    try:
-        q0 = pair_configuration(pose)
-        tau = holding_torques(system, q0)
-        assert np.all(np.abs(tau) < system.torque_limits)
-        result = hold(system, q0, tau)
-    finally:
-        system.set_payload(5.0)
+    system = systems["pair"].with_payload(payload)
+    q0 = pair_configuration(pose)
+    tau = holding_torques(system, q0)
+    assert np.all(np.abs(tau) < system.torque_limits)
+    result = hold(system, q0, tau)
     print(f"payload {payload} pose {pose}: loop {result.loop_residual:.1e} m, bar "
           f"{result.bar_motion:.1e} m, PD/limit {result.pd_fraction.max():.1e}")
     assert result.warnings == 0

@@ -38,7 +38,7 @@ def results(case1: BSplinePath) -> dict[str, object]:
 
 def feasible(system: System, path: BSplinePath, m: float, planner: str = "ra",
              force_limit: float | None = None, gridpoints: int = N) -> bool:
-    system.set_payload(m)
+    system = system.with_payload(m)
     try:
         solve(system, path, planner=planner, gridpoints=gridpoints, force_limit=force_limit)
     except InfeasibleError:
@@ -53,7 +53,7 @@ def test_max_payload_is_a_threshold(name: str, case1: BSplinePath, results: dict
     assert feasible(system, case1, res.max_payload)
     assert not feasible(system, case1, res.max_payload + 0.05)
     assert res.infeasible_above - res.max_payload <= 0.01 + 1e-9
-    system.set_payload(res.max_payload)
+    system = system.with_payload(res.max_payload)
     assert res.duration_at_max == pytest.approx(solve(system, case1, gridpoints=N).duration,
                                                 rel=1e-9)
     assert res.max_payload_lb == pytest.approx(res.max_payload / 0.45359237)
@@ -115,13 +115,10 @@ def independent_capacity(system: System, q: np.ndarray) -> float:
     from torus_bench.model.dynamics import frame_id
     from torus_bench.model.system import LOOP_SITES
 
+    at0, at1 = system.with_payload(0.0), system.with_payload(1.0)
+    g0 = pin.computeGeneralizedGravity(at0.pin_model, at0.pin_data, q).copy()
+    g1 = pin.computeGeneralizedGravity(at1.pin_model, at1.pin_data, q).copy() - g0
     model, data = system.pin_model, system.pin_data
-    saved = system.payload
-    system.set_payload(0.0)
-    g0 = pin.computeGeneralizedGravity(model, data, q).copy()
-    system.set_payload(1.0)
-    g1 = pin.computeGeneralizedGravity(model, data, q).copy() - g0
-    system.set_payload(saved)
     B, lim = system.B, system.torque_limits
     p = B.shape[1]
     if system.name == "pair":

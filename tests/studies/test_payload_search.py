@@ -126,9 +126,9 @@ def test_maximum_is_feasible_and_tol_above_is_not(name: str, force: float | None
     for seed in SEEDS[:4]:
         res = searches[name, force, seed][0]
         path = random_path(seed)
-        system.set_payload(res.max_payload)
+        system = system.with_payload(res.max_payload)
         traj = plan(system, path, gridpoints=N, force_limit=force)
         assert traj.duration == pytest.approx(res.duration_at_max, rel=1e-6)
-        system.set_payload(res.max_payload + TOL)
+        system = system.with_payload(res.max_payload + TOL)
         with pytest.raises(InfeasibleError):
             plan(system, path, gridpoints=N, force_limit=force)

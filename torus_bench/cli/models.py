@@ -96,7 +96,7 @@ def _run(args: argparse.Namespace) -> int:
             print(f"  {model['system']:<6} {arm:<6} {bx:>+6.3f},{bz:>+6.3f}  "
                   f"{a['K']['length_m']:>7.4f} {a['K']['mass_kg']:>7.2f}  "
                   f"{a['L']['length_m']:>7.4f} {a['L']['mass_kg']:>7.2f}  {lim}")
-    print(f"  {'model':<6} workpiece H (the bar; its mass is the payload, changed in place)")
+    print(f"  {'model':<6} workpiece H (the bar; its mass is the payload)")
     for model in models:
         b = model["bar"]
         print(f"  {model['system']:<6} length {b['length_m']:.4f} m, default payload "

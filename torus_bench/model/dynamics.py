@@ -90,15 +90,14 @@ def chain_terms(system: System, q: np.ndarray, v: np.ndarray) -> ChainTerms:
 
 
 def _pool(system: System):
-    """Pinocchio's ModelPool for batched calls, rebuilt when the payload changed (the pool holds
-    copies of the model; set_payload edits the system's own)."""
+    """Pinocchio's ModelPool for batched calls: this thread's own (a pool holds Data, scratch
+    that two threads must not share), made once per system and thread."""
     import pinocchio as pin
 
-    cached = getattr(system, "_pin_pool", None)
-    if cached is None or cached[0] != system.payload:
-        cached = (system.payload, pin.ModelPool(system.pin_model, 1))
-        system._pin_pool = cached  # type: ignore[attr-defined]
-    return cached[1]
+    pool = getattr(system.scratch, "pin_pool", None)
+    if pool is None:
+        pool = system.scratch.pin_pool = pin.ModelPool(system.pin_model, 1)
+    return pool
 
 
 def rnea_batch(system: System, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:

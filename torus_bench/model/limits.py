@@ -68,13 +68,17 @@ def load_default_limits(system: str) -> DefaultLimits:
     file = limits_file(system)
     inf_j, inf_m = np.full(len(joints), math.inf), np.full(len(motors), math.inf)
     if not file.is_file():
-        return DefaultLimits(system, joints, motors, inf_j, inf_j.copy(), "peak", inf_m, str(file))
+        for arr in (inf_j, inf_m):
+            arr.setflags(write=False)
+        return DefaultLimits(system, joints, motors, inf_j, inf_j, "peak", inf_m, str(file))
     top = read_table(file, LimitsFileError)
     top.only(("joint_velocity_rad_s", "joint_acceleration_rad_s2", "motor"))
 
     def per_name(table_key: str, names: tuple[str, ...], table=top) -> np.ndarray:
         sub = table.table(table_key, names)
-        return np.array([sub.number(n, positive=True) if n in sub else math.inf for n in names])
+        out = np.array([sub.number(n, positive=True) if n in sub else math.inf for n in names])
+        out.setflags(write=False)  # cached and shared: a write would reach every caller
+        return out
 
     motor = top.table("motor", ("model", "no_load_speed_rad_s"))
     return DefaultLimits(

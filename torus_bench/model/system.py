@@ -1,14 +1,22 @@
 """Systems `left`, `right` and `pair`: one MJCF gives both the MuJoCo and the Pinocchio model.
 
-The workpiece (the paper's link H) is the bar body; its mass is the payload and is changed in
-place in both engines (no re-parse), because the payload search changes it hundreds of times.
+A `System` is a value: its payload (the bar's mass, the paper's link H), gravity and motor
+limits are fixed when it is made; `with_payload`, `with_torque_limits` and `with_gravity`
+return new systems. The MJCF is parsed once per process into a read-only template; each
+system holds its own copy of the Pinocchio model (13 us) and, made on first use, of the MuJoCo
+model (1.3 ms: planning never needs it). Scratch space (`pin_data`, `mj_data`, the rnea pool)
+is per thread, so any number of threads can plan on one system at once.
 """
 
 from __future__ import annotations
 
+import copy
 import math
+import threading
 from dataclasses import dataclass
+from functools import cache
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -29,12 +37,14 @@ LOOP_SITES: tuple[str, str] = ("bar_right_end", "right_wrist")
 
 
 def check_system_name(name: str) -> str:
+    """`name` if it is a known system; UnknownChoiceError naming the choices otherwise."""
     if name not in SYSTEMS:
         raise UnknownChoiceError("system", name, SYSTEMS)
     return name
 
 
 def check_payload(payload: float) -> float:
+    """The payload as a float [kg]; PayloadError unless finite and >= 0."""
     try:
         value = float(payload)
     except (TypeError, ValueError):
@@ -42,6 +52,17 @@ def check_payload(payload: float) -> float:
     if not math.isfinite(value) or value < 0.0:
         raise PayloadError(payload)
     return value
+
+
+def check_gravity(gravity: float) -> float:
+    """Gravity [m/s^2] as a float; LimitError unless finite."""
+    try:
+        g = float(gravity)
+    except (TypeError, ValueError):
+        raise LimitError(f"gravity must be a number, got {gravity!r}") from None
+    if not math.isfinite(g):
+        raise LimitError(f"gravity must be finite, got {g}")
+    return g
 
 
 def model_file(name: str, scene: bool = False) -> Path:
@@ -61,6 +82,121 @@ class BarGeometry:
     com_local: np.ndarray  # (3,) centre of mass in the bar body frame [m]
 
 
+def bar_inertia_diag(length: float, mass: float) -> np.ndarray:
+    """Principal inertia (axial, transverse, transverse) of the bar [kg m^2]."""
+    transverse = mass * length**2 / 12.0  # uniform slender rod
+    return np.array([BAR_AXIAL_INERTIA_PER_KG * mass, transverse, transverse])
+
+
+def _read_only(a: np.ndarray) -> np.ndarray:
+    a = np.array(a, dtype=float)
+    a.setflags(write=False)
+    return a
+
+
+@dataclass(frozen=True)
+class _Template:
+    """What one MJCF gives, parsed once per process and never written to: systems copy the
+    models before they set their payload and gravity."""
+
+    name: str
+    model_path: Path
+    mj_model: Any
+    pin_model: Any
+    joint_names: tuple[str, ...]
+    actuator_names: tuple[str, ...]
+    model_torque_limits: np.ndarray
+    B: np.ndarray
+    bar_mj: int
+    bar_joint: int
+    bar: BarGeometry
+
+
+_TEMPLATE_LOCK = threading.Lock()
+
+
+@cache
+def _template_at(name: str, model_path: Path, scene_path: Path) -> _Template:
+    import mujoco
+    import pinocchio as pin
+
+    try:
+        mj_model = mujoco.MjModel.from_xml_path(str(scene_path))
+        pin_model = pin.buildModelFromMJCF(str(model_path))
+    except (ValueError, RuntimeError) as exc:
+        raise ModelError(f"cannot load {model_path}: {exc}") from exc
+    nv = int(pin_model.nv)
+    if mj_model.nv != nv:
+        raise ModelError(f"{name}: MuJoCo has {mj_model.nv} dofs, Pinocchio {nv} "
+                         "(does the MJCF keep every body under one root?)")
+    joint_names = tuple(pin_model.names[1:])
+    mj_joints = tuple(mj_model.joint(i).name for i in range(mj_model.njnt))
+    if mj_joints != joint_names:
+        raise ModelError(f"{name}: joint order differs: MuJoCo {mj_joints}, Pinocchio {joint_names}")
+    actuator_names = tuple(mj_model.actuator(i).name for i in range(mj_model.nu))
+    limits = np.array([mj_model.actuator_ctrlrange[i, 1] for i in range(mj_model.nu)])
+    _check_limits_agree(name, mj_model, pin_model, joint_names, actuator_names, limits)
+    bar_mj = mj_model.body(BAR_BODY).id
+    bar = BarGeometry(length=2.0 * float(mj_model.body_ipos[bar_mj][0]),
+                      com_local=_read_only(mj_model.body_ipos[bar_mj]))
+    return _Template(
+        name=name, model_path=model_path, mj_model=mj_model, pin_model=pin_model,
+        joint_names=joint_names, actuator_names=actuator_names,
+        model_torque_limits=_read_only(limits), B=_read_only(_actuation_matrix(mj_model, nv)),
+        bar_mj=bar_mj, bar_joint=int(pin_model.frames[pin_model.getFrameId(BAR_BODY)].parentJoint),
+        bar=bar,
+    )
+
+
+def _template(name: str) -> _Template:
+    with _TEMPLATE_LOCK:  # two threads building the first system parse the MJCF once
+        return _template_at(check_system_name(name), model_file(name), model_file(name, scene=True))
+
+
+def _check_limits_agree(name: str, mj_model: Any, pin_model: Any, joints: tuple[str, ...],
+                        actuators: tuple[str, ...], limits: np.ndarray) -> None:
+    """Where a joint has an actuatorfrcrange (what Pinocchio reads as effortLimit), it must
+    match its motor's ctrlrange. The pair's joints have none: several motors act on each."""
+    for j, joint in enumerate(joints):
+        if joint in actuators and mj_model.jnt_actfrclimited[j]:
+            k = actuators.index(joint)
+            pin_limit = float(pin_model.effortLimit[j])
+            if not math.isclose(pin_limit, limits[k], rel_tol=1e-12):
+                raise ModelError(f"{name}: {joint} limit {pin_limit} N m in actuatorfrcrange, "
+                                 f"{limits[k]} in ctrlrange")
+
+
+def _actuation_matrix(mj_model: Any, nv: int) -> np.ndarray:
+    import mujoco
+
+    d = mujoco.MjData(mj_model)
+    mujoco.mj_forward(mj_model, d)
+    B = np.zeros((nv, mj_model.nu))
+    moment = d.actuator_moment  # sparse rows in MuJoCo >= 3.1
+    if moment.ndim == 2:
+        B[:] = moment.T
+    else:
+        for k in range(mj_model.nu):
+            adr, n = d.moment_rowadr[k], d.moment_rownnz[k]
+            B[d.moment_colind[adr:adr + n], k] = moment[adr:adr + n]
+    return B
+
+
+def check_torque_limits(name: str, limits: np.ndarray | list[float] | tuple[float, ...]) -> np.ndarray:
+    """One finite limit > 0 [N m] per motor of system `name`, as a read-only array."""
+    t = _template(name)
+    try:
+        arr = np.asarray(limits, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise LimitError(f"torque limits must be numbers, got {limits!r}") from None
+    if arr.shape != (len(t.actuator_names),):
+        raise LimitError(f"{name} has {len(t.actuator_names)} motors "
+                         f"({', '.join(t.actuator_names)}); got {arr.size} torque limits")
+    if not np.all(np.isfinite(arr)) or np.any(arr <= 0):
+        raise LimitError(f"torque limits must be finite and > 0 N m, got {arr.tolist()}")
+    return _read_only(arr)
+
+
 class System:
     """A robot system at a payload: MuJoCo (`mj_model`, `mj_data`) and Pinocchio (`pin_model`,
     `pin_data`) built from one MJCF; joints, actuators, limits and the actuation matrix B.
@@ -69,153 +205,207 @@ class System:
     left theta, phi, psi, right theta, phi); actuators are the 3 or 6 motors. B (nv x p) maps
     motor torques to generalised forces; for the pair the right wrist motor acts through a
     fixed tendon (see robots/mjcf/pair/pair.xml).
+
+    A value: payload, gravity and torque limits never change (`with_payload` and its siblings
+    make new systems); its models are its own and must not be written to (a replay that changes
+    the MuJoCo options works on `copy.copy(system.mj_model)`); `pin_data`, `mj_data` and
+    `scratch` are per thread.
     """
 
     def __init__(
         self, name: str, payload: float = 0.0, *, gravity: float = DEFAULT_GRAVITY,
         torque_limits: np.ndarray | list[float] | None = None,
     ) -> None:
-        import mujoco
         import pinocchio as pin
 
-        self.name = check_system_name(name)
-        self.arms = SYSTEM_ARMS[name]
-        self.model_path = model_file(name)
-        try:
-            self.mj_model = mujoco.MjModel.from_xml_path(str(model_file(name, scene=True)))
-            self.pin_model = pin.buildModelFromMJCF(str(self.model_path))
-        except (ValueError, RuntimeError) as exc:
-            raise ModelError(f"cannot load {self.model_path}: {exc}") from exc
-        self.mj_data = mujoco.MjData(self.mj_model)
-        self.pin_data = self.pin_model.createData()
-        self.nv = int(self.pin_model.nv)
-        if self.mj_model.nv != self.nv:
-            raise ModelError(
-                f"{name}: MuJoCo has {self.mj_model.nv} dofs, Pinocchio {self.nv} "
-                "(does the MJCF keep every body under one root?)"
-            )
-        self.joint_names = tuple(self.pin_model.names[1:])
-        mj_joints = tuple(self.mj_model.joint(i).name for i in range(self.mj_model.njnt))
-        if mj_joints != self.joint_names:
-            raise ModelError(f"{name}: joint order differs: MuJoCo {mj_joints}, Pinocchio "
-                             f"{self.joint_names}")
-        self.actuator_names = tuple(self.mj_model.actuator(i).name for i in range(self.mj_model.nu))
-        self.n_actuators = len(self.actuator_names)
-        self.model_torque_limits = np.array(
-            [self.mj_model.actuator_ctrlrange[i, 1] for i in range(self.n_actuators)]
-        )
-        self._check_limits_agree()
-        self.B = self._actuation_matrix()
-        self._bar_mj = self.mj_model.body(BAR_BODY).id
-        self._bar_joint = int(self.pin_model.frames[self.pin_model.getFrameId(BAR_BODY)].parentJoint)
-        self.bar = BarGeometry(
-            length=2.0 * float(self.mj_model.body_ipos[self._bar_mj][0]),
-            com_local=self.mj_model.body_ipos[self._bar_mj].copy(),
-        )
-        self._torque_limits = self.model_torque_limits.copy()
-        if torque_limits is not None:
-            self.set_torque_limits(torque_limits)
-        self._gravity = DEFAULT_GRAVITY
-        self.set_gravity(gravity)
-        self._payload = -1.0
-        self.set_payload(payload)
+        t = _template(name)
+        self._t = t
+        self._payload = check_payload(payload)
+        self._gravity = check_gravity(gravity)
+        self._torque_limits = (t.model_torque_limits if torque_limits is None
+                               else check_torque_limits(name, torque_limits))
+        pm = t.pin_model.copy()
+        pm.inertias[t.bar_joint] = pin.Inertia(self._payload, t.bar.com_local.copy(),
+                                               np.diag(self.bar_inertia_diag(self._payload)))
+        pm.gravity.linear = np.array([0.0, 0.0, -self._gravity])
+        self._pin_model = pm
+        self._mj_model: Any = None
+        self._mj_lock = threading.Lock()
+        self._local = threading.local()
 
-    # --- limits -------------------------------------------------------------------------
-    def _check_limits_agree(self) -> None:
-        """Where a joint has an actuatorfrcrange (what Pinocchio reads as effortLimit), it must
-        match its motor's ctrlrange. The pair's joints have none: several motors act on each."""
-        for j, joint in enumerate(self.joint_names):
-            if joint in self.actuator_names and self.mj_model.jnt_actfrclimited[j]:
-                k = self.actuator_names.index(joint)
-                pin_limit = float(self.pin_model.effortLimit[j])
-                if not math.isclose(pin_limit, self.model_torque_limits[k], rel_tol=1e-12):
-                    raise ModelError(f"{self.name}: {joint} limit {pin_limit} N m in "
-                                     f"actuatorfrcrange, {self.model_torque_limits[k]} in ctrlrange")
+    # --- what the MJCF says ---------------------------------------------------------------
+    @property
+    def name(self) -> str:
+        """left, right or pair."""
+        return self._t.name
 
-    def _actuation_matrix(self) -> np.ndarray:
-        import mujoco
+    @property
+    def arms(self) -> tuple[str, ...]:
+        """The arms holding the bar."""
+        return SYSTEM_ARMS[self._t.name]
 
-        m, d = self.mj_model, self.mj_data
-        mujoco.mj_forward(m, d)
-        B = np.zeros((self.nv, self.n_actuators))
-        moment = d.actuator_moment  # sparse rows in MuJoCo >= 3.1
-        if moment.ndim == 2:
-            B[:] = moment.T
-        else:
-            for k in range(self.n_actuators):
-                adr, n = d.moment_rowadr[k], d.moment_rownnz[k]
-                B[d.moment_colind[adr:adr + n], k] = moment[adr:adr + n]
-        return B
+    @property
+    def model_path(self) -> Path:
+        """The MJCF file."""
+        return self._t.model_path
+
+    @property
+    def nv(self) -> int:
+        """Number of generalised velocities."""
+        return int(self._pin_model.nv)
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        return self._t.joint_names
+
+    @property
+    def actuator_names(self) -> tuple[str, ...]:
+        return self._t.actuator_names
+
+    @property
+    def n_actuators(self) -> int:
+        return len(self._t.actuator_names)
+
+    @property
+    def B(self) -> np.ndarray:
+        """Actuation matrix (nv x p), read-only."""
+        return self._t.B
+
+    @property
+    def bar(self) -> BarGeometry:
+        """The bar's geometry."""
+        return self._t.bar
+
+    @property
+    def model_torque_limits(self) -> np.ndarray:
+        """The MJCF's motor limits (ctrlrange) [N m] (a copy)."""
+        return self._t.model_torque_limits.copy()
+
+    # --- the value's settings -------------------------------------------------------------
+    @property
+    def payload(self) -> float:
+        """Mass of the workpiece bar [kg]."""
+        return self._payload
+
+    @property
+    def gravity(self) -> float:
+        """Gravity [m/s^2] along -z."""
+        return self._gravity
 
     @property
     def torque_limits(self) -> np.ndarray:
         """Symmetric motor limits [N m], one per actuator (a copy)."""
         return self._torque_limits.copy()
 
-    def set_torque_limits(self, limits: np.ndarray | list[float]) -> None:
-        arr = np.asarray(limits, dtype=float).reshape(-1)
-        if arr.shape != (self.n_actuators,):
-            raise LimitError(f"{self.name} has {self.n_actuators} motors "
-                             f"({', '.join(self.actuator_names)}); got {arr.size} torque limits")
-        if not np.all(np.isfinite(arr)) or np.any(arr <= 0):
-            raise LimitError(f"torque limits must be finite and > 0 N m, got {arr.tolist()}")
-        self._torque_limits = arr
+    def with_payload(self, payload: float) -> System:
+        """This system carrying `payload` [kg] (self when it already does).
 
-    @property
-    def gravity(self) -> float:
-        return self._gravity
-
-    def set_gravity(self, g: float) -> None:
-        g = float(g)
-        if not math.isfinite(g):
-            raise LimitError(f"gravity must be finite, got {g}")
-        self._gravity = g
-        self.pin_model.gravity.linear = np.array([0.0, 0.0, -g])
-        self.mj_model.opt.gravity[:] = (0.0, 0.0, -g)
-
-    # --- payload ------------------------------------------------------------------------
-    @property
-    def payload(self) -> float:
-        """Mass of the workpiece bar [kg]."""
-        return self._payload
-
-    def bar_inertia_diag(self, mass: float) -> np.ndarray:
-        transverse = mass * self.bar.length**2 / 12.0  # uniform slender rod
-        return np.array([BAR_AXIAL_INERTIA_PER_KG * mass, transverse, transverse])
-
-    def set_payload(self, payload: float) -> None:
-        """Change the bar mass in both engines, in place (about 10 us)."""
-        import pinocchio as pin
-
+        Raises PayloadError unless payload is finite and >= 0."""
         mass = check_payload(payload)
         if mass == self._payload:
-            return
-        diag = self.bar_inertia_diag(mass)
-        self.pin_model.inertias[self._bar_joint] = pin.Inertia(mass, self.bar.com_local, np.diag(diag))
-        self.mj_model.body_mass[self._bar_mj] = mass
-        self.mj_model.body_inertia[self._bar_mj] = diag
-        self._payload = mass
+            return self
+        return System(self.name, mass, gravity=self._gravity, torque_limits=self._torque_limits)
+
+    def with_torque_limits(self, limits: np.ndarray | list[float] | None) -> System:
+        """This system with motor limits `limits` [N m] (None: the MJCF's). Raises LimitError."""
+        return System(self.name, self._payload, gravity=self._gravity, torque_limits=limits)
+
+    def with_gravity(self, gravity: float) -> System:
+        """This system under gravity `gravity` [m/s^2]. Raises LimitError unless finite."""
+        return System(self.name, self._payload, gravity=gravity, torque_limits=self._torque_limits)
+
+    def bar_inertia_diag(self, mass: float) -> np.ndarray:
+        """Principal inertia of the bar at mass `mass` [kg m^2]."""
+        return bar_inertia_diag(self.bar.length, mass)
+
+    # --- models and scratch ---------------------------------------------------------------
+    @property
+    def pin_model(self) -> Any:
+        """Pinocchio model at this payload and gravity (this system's own; never write to it)."""
+        return self._pin_model
+
+    @property
+    def mj_model(self) -> Any:
+        """MuJoCo model at this payload and gravity (this system's own, made on first use; never
+        write to it: copy it first)."""
+        if self._mj_model is None:
+            with self._mj_lock:
+                if self._mj_model is None:
+                    m = copy.copy(self._t.mj_model)
+                    bar = self._t.bar_mj
+                    m.body_mass[bar] = self._payload
+                    m.body_inertia[bar] = self.bar_inertia_diag(self._payload)
+                    m.opt.gravity[:] = (0.0, 0.0, -self._gravity)
+                    self._mj_model = m
+        return self._mj_model
+
+    def mujoco_copy(self) -> tuple[Any, Any]:
+        """(model, data): a copy of `mj_model` and a new MjData for it, for a run that changes
+        the model's options or parameters (a replay's timestep, its motors)."""
+        import mujoco
+
+        m = copy.copy(self.mj_model)
+        return m, mujoco.MjData(m)
+
+    @property
+    def scratch(self) -> threading.local:
+        """A namespace of this thread's own (caches of per-thread work space)."""
+        return self._local
+
+    @property
+    def pin_data(self) -> Any:
+        """Pinocchio Data of this thread."""
+        data = getattr(self._local, "pin_data", None)
+        if data is None:
+            data = self._local.pin_data = self._pin_model.createData()
+        return data
+
+    @property
+    def mj_data(self) -> Any:
+        """MuJoCo MjData of this thread, for `mj_model`."""
+        import mujoco
+
+        data = getattr(self._local, "mj_data", None)
+        if data is None:
+            data = self._local.mj_data = mujoco.MjData(self.mj_model)
+        return data
 
     # --- helpers ------------------------------------------------------------------------
     def actuator_index(self, name: str) -> int:
+        """Index of motor `name`; UnknownChoiceError naming the motors otherwise."""
         if name not in self.actuator_names:
             raise UnknownChoiceError("actuator", name, self.actuator_names)
         return self.actuator_names.index(name)
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        # a value travels as its settings (Dask, multiprocessing); the models are rebuilt
+        return (_rebuild, (self.name, self._payload, self._gravity, tuple(self._torque_limits)))
 
     def __repr__(self) -> str:
         return (f"System({self.name!r}, payload={self._payload:g} kg, nv={self.nv}, "
                 f"actuators={self.n_actuators})")
 
 
+def _rebuild(name: str, payload: float, gravity: float, torque_limits: tuple[float, ...]) -> System:
+    return System(name, payload, gravity=gravity, torque_limits=list(torque_limits))
+
+
 def build_system(
     name: str, payload: float = 0.0, *, gravity: float = DEFAULT_GRAVITY,
     torque_limits: np.ndarray | list[float] | None = None,
 ) -> System:
-    """Build `left`, `right` or `pair` at a payload [kg] from its MJCF.
+    """Build `left`, `right` or `pair` at a payload from its MJCF (parsed once per process).
 
-    Args: name of the system; payload, the bar's mass [kg] (changed in place later with
-    `set_payload`); gravity [m/s^2]; torque_limits, one per motor [N m] (default: the MJCF's).
-    Returns the System (MuJoCo and Pinocchio models). Raises UnknownChoiceError, PayloadError,
-    LimitError, ModelError.
+    Args:
+        name: the system, one of SYSTEMS.
+        payload: the bar's mass [kg]; `System.with_payload` gives the system at another.
+        gravity: [m/s^2] along -z.
+        torque_limits: one per motor [N m] (default: the MJCF's ctrlrange).
+
+    Returns:
+        The System, a value: MuJoCo and Pinocchio models of its own.
+
+    Raises:
+        UnknownChoiceError, PayloadError, LimitError, ModelError.
     """
     return System(name, payload, gravity=gravity, torque_limits=torque_limits)

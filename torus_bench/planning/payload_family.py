@@ -41,18 +41,13 @@ class PayloadFamily:
     def build(system: System, path: WorkpiecePath, s: np.ndarray, bounds: Bounds,
               elbow: dict[str, int] | None = None,
               masses: tuple[float, float] = (0.0, 1.0)) -> PayloadFamily:
-        """Two path_dynamics passes (system's payload set to each mass, then restored)."""
+        """Two path_dynamics passes, on the system at each mass (new values: `system` is not
+        touched)."""
         m0, m1 = (check_payload(m) for m in masses)
         if m0 == m1:
             raise ValueError(f"two different masses are needed, got {masses!r}")
-        saved = system.payload
-        try:
-            system.set_payload(m0)
-            pd0 = path_dynamics(system, path, s, bounds, elbow)
-            system.set_payload(m1)
-            pd1 = path_dynamics(system, path, s, bounds, elbow)
-        finally:
-            system.set_payload(saved)
+        pd0 = path_dynamics(system.with_payload(m0), path, s, bounds, elbow)
+        pd1 = path_dynamics(system.with_payload(m1), path, s, bounds, elbow)
         return PayloadFamily.from_pair(pd0, m0, pd1, m1)
 
     @staticmethod

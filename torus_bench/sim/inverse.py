@@ -53,10 +53,8 @@ def mujoco_inverse(system: System, q: np.ndarray, qd: np.ndarray, qdd: np.ndarra
     wrist)/dq (x, z rows) from `mj_jacSite`."""
     import mujoco
 
-    m = system.mj_model
-    d = mujoco.MjData(m)
-    saved = int(m.opt.disableflags)
-    m.opt.disableflags = saved | int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
+    m, d = system.mujoco_copy()  # its own: the constraints are switched off for this pass
+    m.opt.disableflags = int(m.opt.disableflags) | int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
     pair = system.name == "pair"
     sites = tuple(m.site(name).id for name in LOOP_SITES) if pair else ()
     n = len(q)
@@ -64,17 +62,14 @@ def mujoco_inverse(system: System, q: np.ndarray, qd: np.ndarray, qdd: np.ndarra
     jac = np.zeros((n, 2, system.nv))
     jp_a = np.zeros((3, system.nv))
     jp_b = np.zeros((3, system.nv))
-    try:
-        for k in range(n):
-            d.qpos[:], d.qvel[:], d.qacc[:] = q[k], qd[k], qdd[k]
-            mujoco.mj_inverse(m, d)
-            forces[k] = d.qfrc_inverse
-            if pair:
-                mujoco.mj_jacSite(m, d, jp_a, None, sites[0])
-                mujoco.mj_jacSite(m, d, jp_b, None, sites[1])
-                jac[k] = (jp_a - jp_b)[[0, 2]]
-    finally:
-        m.opt.disableflags = saved
+    for k in range(n):
+        d.qpos[:], d.qvel[:], d.qacc[:] = q[k], qd[k], qdd[k]
+        mujoco.mj_inverse(m, d)
+        forces[k] = d.qfrc_inverse
+        if pair:
+            mujoco.mj_jacSite(m, d, jp_a, None, sites[0])
+            mujoco.mj_jacSite(m, d, jp_b, None, sites[1])
+            jac[k] = (jp_a - jp_b)[[0, 2]]
     return forces, jac
 
 

@@ -484,14 +484,14 @@ class _Run:
 
 def _step_loop(system: System, traj: Trajectory, schedule: _Schedule, limits: np.ndarray,
                tracking_gains: Gains | None, no_load_speed: np.ndarray | None = None) -> _Run:
-    """Run MuJoCo from the plan's start state over the schedule, with the model's timestep and
-    energy flag switched for the run and restored after. Each step is split (mj_step1, set
+    """Run MuJoCo from the plan's start state over the schedule, on a copy of the model with
+    the run's timestep, energy flag and motors. Each step is split (mj_step1, set
     ctrl, mj_step2) so that the tracking term sees the state of the step it acts on."""
     import time
 
     import mujoco
 
-    m, d = system.mj_model, system.mj_data
+    m, d = system.mujoco_copy()  # its own: the run sets the timestep, energy flag and motors
     dt, times, n_steps = schedule.dt, schedule.times, schedule.n_steps
     tau_ff, length_ref, speed_ref = schedule.tau_ff, schedule.length_ref, schedule.speed_ref
     speed_cap = schedule.speed_cap
@@ -510,13 +510,9 @@ def _step_loop(system: System, traj: Trajectory, schedule: _Schedule, limits: np
     energy = np.full(K, np.nan)
     lo, hi = -limits, limits
 
-    saved_timestep = float(m.opt.timestep)
     m.opt.timestep = dt
-    saved_enable = int(m.opt.enableflags)
-    m.opt.enableflags = saved_enable | int(mujoco.mjtEnableBit.mjENBL_ENERGY)
+    m.opt.enableflags = int(m.opt.enableflags) | int(mujoco.mjtEnableBit.mjENBL_ENERGY)
     linear = no_load_speed is not None
-    saved_act = tuple(np.array(a) for a in (m.actuator_gainprm, m.actuator_biastype,
-                                            m.actuator_biasprm, m.actuator_ctrlrange))
     if linear:  # DC motors with back-EMF: T ctrl - (T / w) v, ctrl in [-1, 1]
         m.actuator_gainprm[:, 0] = limits
         m.actuator_biastype[:] = int(mujoco.mjtBias.mjBIAS_AFFINE)
@@ -527,56 +523,49 @@ def _step_loop(system: System, traj: Trajectory, schedule: _Schedule, limits: np
     blowup: str | None = None
     t0 = time.perf_counter()
     step1, step2 = mujoco.mj_step1, mujoco.mj_step2
-    try:
-        mujoco.mj_resetData(m, d)
-        d.qpos[:] = traj.q[0]
-        d.qvel[:] = traj.qd[0]
-        mujoco.mj_forward(m, d)
-        if not np.allclose(d.actuator_length, d.qpos @ B, atol=1e-9):
-            raise SimulationError("actuator lengths are not B^T q: a motor is not on a joint or "
-                                  "a fixed tendon")
-        rows = _connect_rows(system, d)[[0, 2]] if pair else None
-        k = 0
-        for k in range(K):
-            step1(m, d)  # positions and velocities of state k
-            qpos[k], qvel[k] = d.qpos, d.qvel
-            energy[k] = d.energy[0] + d.energy[1]
-            fastest = float(np.max(np.abs(qvel[k])))
-            if not (fastest <= speed_cap):  # also catches NaN
-                blowup = (f"state not finite at t = {times[k]:.4f} s" if not np.isfinite(fastest)
-                          else f"joint speed {fastest:.3g} rad/s > {speed_cap:.3g} at t = "
-                               f"{times[k]:.4f} s")
-                break
-            if k == n_steps:
-                break
-            demand = tau_ff[k]
-            if tracking_gains is not None:
-                tracking = (tracking_gains.kp * (length_ref[k] - d.actuator_length)
-                            + tracking_gains.kd * (speed_ref[k] - d.actuator_velocity))
-                tracking_log[k] = tracking
-                demand = demand + tracking
-            demand_log[k] = demand
-            if linear:
-                d.ctrl[:] = np.clip((demand + limits / no_load_speed * d.actuator_velocity) / limits, lo, hi)
-            else:
-                d.ctrl[:] = ctrl_log[k] = np.clip(demand, lo, hi)
-            step2(m, d)  # forces and accelerations of state k, then integrate
-            if linear:
-                ctrl_log[k] = d.actuator_force  # what the motor gave
-            qacc_log[k] = d.qacc
-            if pair:
-                if d.nefc != 3:
-                    raise SimulationError(f"expected only the loop closure's 3 constraint rows, "
-                                          f"found {d.nefc} at t = {times[k]:.4f} s")
-                force_log[k] = d.efc_force[rows]
-        warnings = {mujoco.mjtWarning(i).name: int(d.warning[i].number)
-                    for i in range(int(mujoco.mjtWarning.mjNWARNING)) if d.warning[i].number}
-    finally:
-        m.opt.enableflags = saved_enable
-        m.opt.timestep = saved_timestep
-        for dst, src in zip((m.actuator_gainprm, m.actuator_biastype, m.actuator_biasprm,
-                             m.actuator_ctrlrange), saved_act, strict=True):
-            dst[:] = src
+    mujoco.mj_resetData(m, d)
+    d.qpos[:] = traj.q[0]
+    d.qvel[:] = traj.qd[0]
+    mujoco.mj_forward(m, d)
+    if not np.allclose(d.actuator_length, d.qpos @ B, atol=1e-9):
+        raise SimulationError("actuator lengths are not B^T q: a motor is not on a joint or "
+                              "a fixed tendon")
+    rows = _connect_rows(system, d)[[0, 2]] if pair else None
+    k = 0
+    for k in range(K):
+        step1(m, d)  # positions and velocities of state k
+        qpos[k], qvel[k] = d.qpos, d.qvel
+        energy[k] = d.energy[0] + d.energy[1]
+        fastest = float(np.max(np.abs(qvel[k])))
+        if not (fastest <= speed_cap):  # also catches NaN
+            blowup = (f"state not finite at t = {times[k]:.4f} s" if not np.isfinite(fastest)
+                      else f"joint speed {fastest:.3g} rad/s > {speed_cap:.3g} at t = "
+                           f"{times[k]:.4f} s")
+            break
+        if k == n_steps:
+            break
+        demand = tau_ff[k]
+        if tracking_gains is not None:
+            tracking = (tracking_gains.kp * (length_ref[k] - d.actuator_length)
+                        + tracking_gains.kd * (speed_ref[k] - d.actuator_velocity))
+            tracking_log[k] = tracking
+            demand = demand + tracking
+        demand_log[k] = demand
+        if linear:
+            d.ctrl[:] = np.clip((demand + limits / no_load_speed * d.actuator_velocity) / limits, lo, hi)
+        else:
+            d.ctrl[:] = ctrl_log[k] = np.clip(demand, lo, hi)
+        step2(m, d)  # forces and accelerations of state k, then integrate
+        if linear:
+            ctrl_log[k] = d.actuator_force  # what the motor gave
+        qacc_log[k] = d.qacc
+        if pair:
+            if d.nefc != 3:
+                raise SimulationError(f"expected only the loop closure's 3 constraint rows, "
+                                      f"found {d.nefc} at t = {times[k]:.4f} s")
+            force_log[k] = d.efc_force[rows]
+    warnings = {mujoco.mjtWarning(i).name: int(d.warning[i].number)
+                for i in range(int(mujoco.mjtWarning.mjNWARNING)) if d.warning[i].number}
     return _Run(qpos=qpos, qvel=qvel, ctrl=ctrl_log, demand=demand_log, tracking=tracking_log,
                 qacc=qacc_log, loop_force=force_log, energy=energy, last=k, blowup=blowup,
                 warnings=warnings, wall_time=time.perf_counter() - t0)

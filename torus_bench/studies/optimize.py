@@ -253,25 +253,16 @@ def optimize_path(system: str | System, path: BSplinePath, payload: float, *,
     if isinstance(budget, bool) or int(budget) != budget or budget < 1:
         raise LimitError(f"budget must be an integer >= 1, got {budget!r}")
     planner = planner or default_planner()
-    sysm = build_system(system) if isinstance(system, str) else system
-    saved = sysm.payload
-    sysm.set_payload(payload)
+    sysm = (build_system(system) if isinstance(system, str) else system).with_payload(payload)
     obj = _Objective(sysm, path, planner=planner, gridpoints=int(gridpoints),
                      force_limit=force_limit, budget=int(budget), progress=progress, method=method,
                      limits=limits, grip=grip, friction=friction, pad_half_height=pad_half_height,
                      moment_limit=moment_limit, grip_reserve=grip_reserve)
-    try:
-        obj(np.zeros(3 * obj.n_interior))  # the initial path: raises if it is infeasible
-        message = _run_method(obj, method, 3 * obj.n_interior)
-    finally:
-        sysm.set_payload(saved)
+    obj(np.zeros(3 * obj.n_interior))  # the initial path: raises if it is infeasible
+    message = _run_method(obj, method, 3 * obj.n_interior)
     # The answer is a CHECKED plan: the fastest candidates are planned and checked on the fine
     # grid (refined where a bound breaks between grid points) until one passes.
-    sysm.set_payload(payload)
-    try:
-        chosen, checked = _checked_best(obj, sysm)
-    finally:
-        sysm.set_payload(saved)
+    chosen, checked = _checked_best(obj, sysm)
     best = path
     grid_duration = obj.initial
     if chosen is not None:
@@ -335,16 +326,11 @@ def replan(result: OptimizeResult, *, planner: str | None = None,
     path = parse_path(path_to_toml(result.path))
     check_path(path)
     planner = planner or result.planner
-    sysm = system or build_system(result.system)
-    saved = sysm.payload
-    sysm.set_payload(result.payload)
-    try:
-        traj = plan(sysm, path, planner=planner, gridpoints=result.gridpoints,
-                    force_limit=result.force_limit, limits=result.limits,  # type: ignore[arg-type]
-                    grip=result.grip, friction=result.friction,
-                    pad_half_height=result.pad_half_height, moment_limit=result.moment_limit,
-                    grip_reserve=result.grip_reserve)
-    finally:
-        sysm.set_payload(saved)
+    sysm = (system or build_system(result.system)).with_payload(result.payload)
+    traj = plan(sysm, path, planner=planner, gridpoints=result.gridpoints,
+                force_limit=result.force_limit, limits=result.limits,  # type: ignore[arg-type]
+                grip=result.grip, friction=result.friction,
+                pad_half_height=result.pad_half_height, moment_limit=result.moment_limit,
+                grip_reserve=result.grip_reserve)
     return Replan(planner, result.gridpoints, traj.duration, traj.max_ratio,
                   traj.max_ratio <= 1.0 + CHECK_TOL)

@@ -127,14 +127,8 @@ def _affine_rows(system: System, path: WorkpiecePath, s: np.ndarray, bounds: Bou
     if family is not None:
         pd0, pd1 = family.at(0.0), family.at(1.0)
     else:
-        saved = system.payload
-        try:
-            system.set_payload(0.0)
-            pd0 = path_dynamics(system, path, s, bounds, elbow)
-            system.set_payload(1.0)
-            pd1 = path_dynamics(system, path, s, bounds, elbow)
-        finally:
-            system.set_payload(saved)
+        pd0 = path_dynamics(system.with_payload(0.0), path, s, bounds, elbow)
+        pd1 = path_dynamics(system.with_payload(1.0), path, s, bounds, elbow)
     hi = pd0.hi[None, :]
     a0 = pd0.p0 / hi
     a1 = (pd1.p0 - pd0.p0) / hi
@@ -339,7 +333,7 @@ class PayloadResult:
 
 
 class _Search:
-    """Planner calls with a log; the system's payload is changed in place."""
+    """Planner calls with a log, each on `system` at its payload (a new value)."""
 
     def __init__(self, system: System, path: WorkpiecePath, *, planner: str, gridpoints: int,
                  force_limit: float | None, moment_limit: float | None,
@@ -377,9 +371,9 @@ class _Search:
                 chosen.check_feasible(pd, rows)
             except InfeasibleError as exc:
                 return exc
-        self.system.set_payload(m)
         try:
-            check_feasible(self.system, self.path, **self.kwargs)  # type: ignore[arg-type]
+            check_feasible(self.system.with_payload(m), self.path,
+                           **self.kwargs)  # type: ignore[arg-type]
         except InfeasibleError as exc:
             return exc
         return err
@@ -395,7 +389,6 @@ class _Search:
         """(feasible at payload m, controllable_margin of a feasible `ra` verdict or None)."""
         if len(self.history) >= MAX_EVALUATIONS:
             raise SolverError(f"payload search: no bracket after {MAX_EVALUATIONS} planner calls")
-        self.system.set_payload(m)
         t0 = time.perf_counter()
         fixed = self.static.fixed_violation(m)
         try:
@@ -408,7 +401,7 @@ class _Search:
             if self.family is not None:  # the dynamics at m without Pinocchio
                 margin = self._check_family(m)
             else:
-                check_feasible(self.system, self.path, locate=False,
+                check_feasible(self.system.with_payload(m), self.path, locate=False,
                                **self.kwargs)  # type: ignore[arg-type]
         except InfeasibleError as exc:
             ev = Evaluation(m, False, exc.s_star, exc.bounds, time.perf_counter() - t0,
@@ -479,7 +472,7 @@ def max_payload(system: str | System, path: WorkpiecePath, force_limit: float | 
                 narrowing: str = "secant") -> PayloadResult:
     """Largest payload [kg] carried rest to rest along `path` in minimum time, to `tol_kg`.
 
-    `system` is a name ('left', 'right', 'pair') or a System (its payload is restored after).
+    `system` is a name ('left', 'right', 'pair') or a System (at any payload: the search makes its own).
     reuse_dynamics: build the path dynamics once for all payloads (torus_bench.payload_family:
     two Pinocchio passes) and give the verdicts those; False calls path_dynamics per payload.
     Assumes that feasibility is monotone in the payload near the threshold (a heavier bar
@@ -496,48 +489,44 @@ def max_payload(system: str | System, path: WorkpiecePath, force_limit: float | 
         raise UnknownChoiceError("narrowing", narrowing, NARROWING)
     t_start = time.perf_counter()
     sysm = build_system(system) if isinstance(system, str) else system
-    saved = sysm.payload
     bounds = Bounds.for_system(sysm, force_limit, moment_limit, limits,  # type: ignore[arg-type]
                                grip=grip, friction=friction, pad_half_height=pad_half_height,
                                grip_reserve=grip_reserve)
     limits = bounds.limits
     if bounds.motion_limits(sysm.name).linear:
         reuse_dynamics = False
-    try:
-        family = None
-        if reuse_dynamics:
-            family = PayloadFamily.build(sysm, path, path.grid(int(gridpoints)), bounds, elbow)
-        if static is None:
-            static = static_capacity(sysm, path, gridpoints=gridpoints, force_limit=force_limit,
-                                     moment_limit=moment_limit, elbow=elbow, family=family,
-                                     limits=limits, grip=grip, friction=friction,
-                                     pad_half_height=pad_half_height,
-                                     grip_reserve=grip_reserve)
-        search = _Search(sysm, path, planner=planner, gridpoints=gridpoints,
-                         force_limit=force_limit, moment_limit=moment_limit, elbow=elbow,
-                         progress=progress, static=static, family=family, limits=limits,
-                         grip=grip, friction=friction, pad_half_height=pad_half_height,
-                         grip_reserve=grip_reserve)
-        lo, hi = _bracket(search, static, tol_kg)
-        if narrowing == "secant":
-            lo, hi = _narrow(lo, hi, tol_kg, search.verdict, search.margins())
-        else:
-            lo, hi = _narrow(lo, hi, tol_kg, lambda m: (search.feasible(m), None))
-        # The grid verdicts decided the search; the answer is a CHECKED plan: the motion at the
-        # maximum is planned and checked on the fine grid (refined where a bound is exceeded
-        # between grid points, planning.solve.plan). Where that fails (exactly at the threshold
-        # the forward pass can halt; on a curved path a bound can break between grid points
-        # beyond what refinement repairs) the payload steps down, and the checked verdicts are
-        # bisected to tol_kg between the last checked success and failure.
-        kw = dict(planner=planner, gridpoints=gridpoints, force_limit=force_limit,
-                  moment_limit=moment_limit, elbow=elbow, limits=limits, grip=grip,
-                  friction=friction, pad_half_height=pad_half_height,
-                  grip_reserve=grip_reserve)
-        traj, lo, hi = _checked_maximum(sysm, path, search, lo, hi, tol_kg, kw)
-        duration_at_max = traj.duration
-        err = search.locate_at(hi)
-    finally:
-        sysm.set_payload(saved)
+    family = None
+    if reuse_dynamics:
+        family = PayloadFamily.build(sysm, path, path.grid(int(gridpoints)), bounds, elbow)
+    if static is None:
+        static = static_capacity(sysm, path, gridpoints=gridpoints, force_limit=force_limit,
+                                 moment_limit=moment_limit, elbow=elbow, family=family,
+                                 limits=limits, grip=grip, friction=friction,
+                                 pad_half_height=pad_half_height,
+                                 grip_reserve=grip_reserve)
+    search = _Search(sysm, path, planner=planner, gridpoints=gridpoints,
+                     force_limit=force_limit, moment_limit=moment_limit, elbow=elbow,
+                     progress=progress, static=static, family=family, limits=limits,
+                     grip=grip, friction=friction, pad_half_height=pad_half_height,
+                     grip_reserve=grip_reserve)
+    lo, hi = _bracket(search, static, tol_kg)
+    if narrowing == "secant":
+        lo, hi = _narrow(lo, hi, tol_kg, search.verdict, search.margins())
+    else:
+        lo, hi = _narrow(lo, hi, tol_kg, lambda m: (search.feasible(m), None))
+    # The grid verdicts decided the search; the answer is a CHECKED plan: the motion at the
+    # maximum is planned and checked on the fine grid (refined where a bound is exceeded
+    # between grid points, planning.solve.plan). Where that fails (exactly at the threshold
+    # the forward pass can halt; on a curved path a bound can break between grid points
+    # beyond what refinement repairs) the payload steps down, and the checked verdicts are
+    # bisected to tol_kg between the last checked success and failure.
+    kw = dict(planner=planner, gridpoints=gridpoints, force_limit=force_limit,
+              moment_limit=moment_limit, elbow=elbow, limits=limits, grip=grip,
+              friction=friction, pad_half_height=pad_half_height,
+              grip_reserve=grip_reserve)
+    traj, lo, hi = _checked_maximum(sysm, path, search, lo, hi, tol_kg, kw)
+    duration_at_max = traj.duration
+    err = search.locate_at(hi)
     return PayloadResult(
         system=sysm.name, path_name=getattr(path, "name", "path"), planner=planner,
         gridpoints=int(gridpoints), force_limit=force_limit, tol_kg=tol_kg,
@@ -558,9 +547,8 @@ def _checked_maximum(sysm: System, path: WorkpiecePath, search: _Search, lo: flo
     """(checked plan at lo, lo, hi): lo the largest payload (to tol) whose plan passes the
     fine-grid check, hi a failing one above it."""
     def checked(m: float) -> Trajectory | None:
-        sysm.set_payload(m)
         try:
-            return plan(sysm, path, **kw)  # type: ignore[arg-type]
+            return plan(sysm.with_payload(m), path, **kw)  # type: ignore[arg-type]
         except InfeasibleError as exc:
             search.errors[m] = exc
             return None

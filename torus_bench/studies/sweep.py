@@ -345,15 +345,13 @@ def _numbers(t: Table, key: str, default: Any, *, positive: bool = False,
 
 # --- one task -----------------------------------------------------------------------------
 
-_SYSTEMS: dict[str, Any] = {}  # per worker process: built once, payload restored after each task
-
-
 def _system(name: str) -> Any:
+    """The system at payload 0: a value (a task makes its own at another payload, so tasks
+    on the threads of one worker share nothing they change); the MJCF is parsed once per
+    process."""
     from torus_bench.model.system import build_system
 
-    if name not in _SYSTEMS:
-        _SYSTEMS[name] = build_system(name)
-    return _SYSTEMS[name]
+    return build_system(name)
 
 
 def _load(task: SweepTask) -> BSplinePath:
@@ -425,13 +423,9 @@ def _max_payload_row(row: dict[str, Any], system: Any, path: BSplinePath, task: 
 def _plan_row(row: dict[str, Any], system: Any, path: BSplinePath, task: SweepTask) -> None:
     from torus_bench.planning.solve import plan
 
-    saved = system.payload
-    try:
-        system.set_payload(float(task.payload))  # type: ignore[arg-type]
-        traj = plan(system, path, planner=task.planner, gridpoints=task.gridpoints,
-                    force_limit=task.force_limit, **task.bounds())
-    finally:
-        system.set_payload(saved)
+    traj = plan(system.with_payload(float(task.payload)), path,  # type: ignore[arg-type]
+                planner=task.planner, gridpoints=task.gridpoints, force_limit=task.force_limit,
+                **task.bounds())
     row.update(feasible=True, duration=traj.duration)
 
 

@@ -418,7 +418,7 @@ def validate_case(spec: RunSpec, suite_case: SuiteCase, profile: ValidationProfi
             except InfeasibleError:
                 known_infeasible = True
             result.metrics["infeasible_at_true_limits"] = known_infeasible
-            system.set_torque_limits(system.model_torque_limits * spec.limit_scale)
+            system = system.with_torque_limits(system.model_torque_limits * spec.limit_scale)
         t0 = time.perf_counter()
         try:
             traj = plan(system, path, **kwargs)  # type: ignore[arg-type]
