@@ -178,3 +178,10 @@ class LimitCheckError(InfeasibleError):
         super().__init__(f"the plan reaches {ratio:.5f} of {bound} between grid points, allowed "
                          f"1 + {tolerance:g}, even on a refined grid of {gridpoints} points",
                          s_star=s, bounds=(bound,), planner=planner)
+
+
+class SystemFileError(DataFileError):
+    """A system file (robots/systems/*.toml: arms from URDF, bases, grasps, the object) that is
+    malformed or names what its URDF does not have (file, line and key when known)."""
+
+    kind = "system"

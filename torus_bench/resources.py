@@ -26,3 +26,26 @@ def mjcf_dir() -> Path:
 
 def suites_dir() -> Path:
     return repo_root() / "validation" / "suites"
+
+
+def systems_dir() -> Path:
+    """robots/systems: the system files of URDF arms (panda, panda-pair, ...)."""
+    return repo_root() / "robots" / "systems"
+
+
+def robot_data_dir() -> Path:
+    """example-robot-data's `robots/` folder (URDFs and meshes, installed by pip, offline)."""
+    from importlib import metadata
+
+    from torus_bench.errors import MissingPackageError
+
+    try:
+        dist = metadata.distribution("example-robot-data")
+    except metadata.PackageNotFoundError:
+        raise MissingPackageError("the URDF arms need example-robot-data: "
+                                  "pip install example-robot-data") from None
+    folder = Path(str(dist.locate_file("cmeel.prefix/share/example-robot-data/robots")))
+    if not folder.is_dir():
+        raise MissingPackageError(f"example-robot-data is installed but {folder} is missing: "
+                                  "pip install --force-reinstall example-robot-data")
+    return folder

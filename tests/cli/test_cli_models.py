@@ -69,3 +69,15 @@ def test_readable_table(capsys: pytest.CaptureFixture[str]) -> None:
 def test_json_via_main(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["models", "--json"]) == 0
     assert len(json.loads(capsys.readouterr().out)["models"]) == 3
+
+
+def test_urdf_systems_are_listed_with_their_limits(table: dict) -> None:
+    """The system files' arms, read back from the built models: the Panda's URDF limits and
+    Franka's published acceleration limits (robots/systems/panda.toml)."""
+    systems = {m["system"]: m for m in table["urdf_systems"]}
+    assert {"panda", "panda-pair"} <= set(systems)
+    arm = systems["panda"]["arms"]["arm"]
+    assert arm["effort_n_m"] == [87.0] * 4 + [12.0] * 3
+    assert arm["velocity_rad_s"] == [2.175] * 4 + [2.61] * 3
+    assert arm["acceleration_rad_s2"] == [15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0]
+    assert sorted(systems["panda-pair"]["arms"]) == ["left", "right"]

@@ -1,4 +1,5 @@
-"""`torus-bench models [--json]`: the paper's robot table, read back from the loaded MJCF models.
+"""`torus-bench models [--json]`: the paper's robot table, read back from the loaded MJCF models,
+and the URDF systems of robots/systems with their limits.
 
 Nothing here is retyped from the paper: lengths are distances between bodies and sites, masses
 are MuJoCo's `body_mass`, limits the motors' `ctrlrange`, base positions the shoulders' world
@@ -79,12 +80,35 @@ def read_model(name: str) -> dict[str, Any]:
     return out
 
 
+def read_urdf_system(name: str) -> dict[str, Any]:
+    """One system file's arms and limits, read back from the built Pinocchio model."""
+    from torus_bench.model.spatial import build_spatial_system
+
+    system = build_spatial_system(name)
+    lower, upper = system.position_limits
+    arms = {}
+    for arm, idx in system.arm_joints.items():
+        ix = list(idx)
+        arms[arm] = {
+            "joints": [system.joint_names[i] for i in ix],
+            "effort_n_m": system.torque_limits[ix].tolist(),
+            "velocity_rad_s": system.velocity_limits[ix].tolist(),
+            "acceleration_rad_s2": [None if a == float("inf") else a
+                                    for a in system.acceleration_limits[ix].tolist()],
+            "range_rad": [[lo, hi] for lo, hi in zip(lower[ix].tolist(), upper[ix].tolist(), strict=True)],
+        }
+    return {"system": system.name, "file": system.file, "arms": arms,
+            "object": {"size_m": system.object_size.tolist(), "default_payload_kg": system.payload}}
+
+
 def _run(args: argparse.Namespace) -> int:
     from torus_bench.model.system import SYSTEMS
+    from torus_bench.model.system_file import system_file_names
 
     models = [read_model(name) for name in SYSTEMS]
+    urdf = [read_urdf_system(name) for name in system_file_names()]
     if args.json:
-        print_json({"source": SOURCE, "models": models})
+        print_json({"source": SOURCE, "models": models, "urdf_systems": urdf})
         return 0
     print(f"Robots of the paper ({SOURCE})")
     print(f"  {'model':<6} {'arm':<6} {'base x,z [m]':>13}  {'K [m]':>7} {'K [kg]':>7}  "
@@ -106,4 +130,16 @@ def _run(args: argparse.Namespace) -> int:
             print(f"  {model['system']}: base spacing {model['base_spacing_m']:.4f} m")
     gravities = sorted({model["gravity_m_s2"] for model in models})
     print(f"  gravity {', '.join(f'{g:g}' for g in gravities)} m/s^2 along -z")
+    if urdf:
+        print("URDF systems (robots/systems; example-robot-data's URDFs): per arm, joints, "
+              "effort [N m] / velocity [rad/s] / acceleration [rad/s^2] limits")
+    for model in urdf:
+        size = " x ".join(f"{x:g}" for x in model["object"]["size_m"])
+        print(f"  {model['system']}: box {size} m, default payload "
+              f"{model['object']['default_payload_kg']:g} kg")
+        for arm, a in model["arms"].items():
+            acc = ", ".join("-" if x is None else f"{x:g}" for x in a["acceleration_rad_s2"])
+            print(f"    {arm:<6} {len(a['joints'])} joints  effort "
+                  f"{', '.join(f'{x:g}' for x in a['effort_n_m'])}  velocity "
+                  f"{', '.join(f'{x:g}' for x in a['velocity_rad_s'])}  acceleration {acc}")
     return 0
