@@ -25,6 +25,8 @@ from pathlib import Path
 
 from torus_bench.model.system import build_system
 from torus_bench.paths.suite import load_suite
+from torus_bench.planning.bounds import Bounds
+from torus_bench.planning.options import PlanOptions
 from torus_bench.planning.solve import solve
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -92,13 +94,15 @@ def main(argv: list[str] | None = None) -> int:
     for name, payload, force in systems:
         sysm = build_system(name.split("-")[0], payload)
         for planner, lp in engines:  # warm-up (imports, compile/load, QP objects)
-            solve(sysm, path, planner=planner, gridpoints=n, force_limit=force, lp=lp)
+            solve(sysm, path, Bounds.for_system(sysm, force), planner=planner, gridpoints=n,
+                  options=PlanOptions(lp=lp))
         times: dict[tuple[str, str], list[tuple[float, float]]] = {e: [] for e in engines}
         durations: dict[tuple[str, str], float] = {}
         for r in range(args.repeats):
             for planner, lp in engines[r % len(engines):] + engines[:r % len(engines)]:
                 t0 = time.perf_counter()
-                sol = solve(sysm, path, planner=planner, gridpoints=n, force_limit=force, lp=lp)
+                sol = solve(sysm, path, Bounds.for_system(sysm, force), planner=planner, gridpoints=n,
+                            options=PlanOptions(lp=lp))
                 times[(planner, lp)].append((time.perf_counter() - t0, sol.timings["planner"]))
                 durations[(planner, lp)] = sol.duration
         med = {e: (statistics.median(t for t, _ in v), statistics.median(p for _, p in v))

@@ -23,9 +23,10 @@ import numpy as np
 
 from torus_bench.model.system import build_system
 from torus_bench.paths.suite import load_suite
+from torus_bench.planning.bounds import Bounds
 from torus_bench.planning.solve import solve
 from torus_bench.studies.optimize import optimize_path
-from torus_bench.studies.payload import DEFAULT_GRIDPOINTS, max_payload
+from torus_bench.studies.payload import DEFAULT_GRIDPOINTS, SearchSettings, max_payload
 
 CASES = [("left", None), ("pair", None), ("pair", 200.0)]
 
@@ -51,8 +52,9 @@ def main() -> int:
             order = planners[rep % len(planners):] + planners[:rep % len(planners)]
             for planner in order:  # interleaved: the load hits every planner alike
                 t0 = time.perf_counter()
-                res = max_payload(system, path, force, planner=planner, gridpoints=args.gridpoints,
-                                  reuse_dynamics=not args.no_reuse_dynamics)
+                settings = SearchSettings(planner=planner, gridpoints=args.gridpoints,
+                                          reuse_dynamics=not args.no_reuse_dynamics)
+                res = max_payload(system, path, Bounds.for_system(system, force), settings=settings)
                 times[planner].append(time.perf_counter() - t0)
                 found[planner] = res.max_payload
                 verdicts[planner] = res.planner_calls
@@ -61,7 +63,8 @@ def main() -> int:
         plan_s = []
         for _ in range(max(3, args.repeats)):
             t0 = time.perf_counter()
-            solve(sysm, path, planner="toppra", gridpoints=args.gridpoints, force_limit=force)
+            solve(sysm, path, Bounds.for_system(sysm, force), planner="toppra",
+                  gridpoints=args.gridpoints)
             plan_s.append(time.perf_counter() - t0)
         one = float(np.median(plan_s))
         for planner in planners:
@@ -73,7 +76,7 @@ def main() -> int:
                          "search_over_toppra_plan": med / one})
     opt = None
     if args.optimize:
-        pair_max = max_payload("pair", path, None, gridpoints=300).max_payload  # at the loop's N
+        pair_max = max_payload("pair", path, gridpoints=300).max_payload  # at the loop's N
         t0 = time.perf_counter()
         result = optimize_path(build_system("pair"), path, pair_max, gridpoints=300)
         opt = {"payload": pair_max, "seconds": time.perf_counter() - t0,

@@ -29,6 +29,7 @@ from torus_bench.errors import InfeasibleError
 from torus_bench.model.system import System, build_system
 from torus_bench.paths.path import WorkpiecePath
 from torus_bench.paths.suite import SuiteCase, load_suite
+from torus_bench.planning.bounds import Bounds
 from torus_bench.planning.solve import solve
 from torus_bench.studies.compare import machine_info, parse_planners
 
@@ -72,7 +73,7 @@ def time_once(system: System, path: WorkpiecePath, planner: str, n: int,
     projection None unless the planner reports it (toppra)."""
     t0 = time.perf_counter()
     try:
-        sol = solve(system, path, planner=planner, gridpoints=n, force_limit=force_limit)
+        sol = solve(system, path, Bounds.for_system(system, force_limit), planner=planner, gridpoints=n)
     except InfeasibleError:
         return 0.0, time.perf_counter() - t0, None, None
     parts = sol.profile.info.get("timings", {})

@@ -13,6 +13,7 @@ from torus_bench.errors import InfeasibleError
 from torus_bench.model.system import System, build_system
 from torus_bench.paths.path import WorkpiecePath
 from torus_bench.paths.suite import load_suite
+from torus_bench.planning.bounds import Bounds
 from torus_bench.planning.projection import polygons
 from torus_bench.planning.solve import Solution, check_feasible, solve
 
@@ -40,8 +41,8 @@ def solutions() -> dict[tuple[str, str], dict[str, Solution]]:
     for suite, case_name in CASES:
         for system in SYSTEMS:
             sysm, path, force_limit = problem(suite, case_name, system)
-            out[case_name, system] = {p: solve(sysm, path, planner=p, gridpoints=N,
-                                               force_limit=force_limit) for p in PLANNERS}
+            out[case_name, system] = {p: solve(sysm, path, Bounds.for_system(sysm, force_limit),
+                                               planner=p, gridpoints=N) for p in PLANNERS}
     return out
 
 
@@ -89,22 +90,23 @@ def test_infeasible_raises_like_ra(name: str, payload: float, force_limit: float
     errors = {}
     for planner in ("copp", "ra"):
         with pytest.raises(InfeasibleError) as info:
-            solve(system, path, planner=planner, gridpoints=200, force_limit=force_limit)
+            solve(system, path, Bounds.for_system(system, force_limit), planner=planner, gridpoints=200)
         errors[planner] = info.value
     err = errors["copp"]
     assert err.planner == "copp" and "copp" in str(err)
     assert err.s_star == pytest.approx(errors["ra"].s_star, abs=0.02)
     assert err.bounds
     with pytest.raises(InfeasibleError) as quick:
-        check_feasible(system, path, planner="copp", gridpoints=200, force_limit=force_limit,
-                       locate=False)
+        check_feasible(system, path, Bounds.for_system(system, force_limit), planner="copp",
+                       gridpoints=200, locate=False)
     assert quick.value.planner == "copp" and not quick.value.bounds
 
 
 def test_check_feasible_passes_where_plan_succeeds() -> None:
     path = load_suite("paper").case("case1").load_path()
-    check_feasible(build_system("pair", 9.0), path, planner="copp", gridpoints=200,
-                   force_limit=FORCE_LIMIT)
+    check_feasible(build_system("pair", 9.0), path,
+                   Bounds.for_system(build_system("pair", 9.0), FORCE_LIMIT), planner="copp",
+                   gridpoints=200)
 
 
 def test_failure_index() -> None:

@@ -20,7 +20,7 @@ from torus_bench.errors import LimitError, LimitViolation, UnknownChoiceError
 from torus_bench.model.system import build_system
 from torus_bench.paths.files import load_path
 from torus_bench.paths.path import BSplinePath, arm_joints
-from torus_bench.planning.problem import Bounds
+from torus_bench.planning.bounds import Bounds
 from torus_bench.planning.solve import plan, solve
 from torus_bench.studies.payload import static_capacity
 
@@ -125,7 +125,8 @@ def test_statics_match_an_independent_lp(model: str, F: float | None, mu: float 
     pair = build_system("pair", 5.0)
     s = np.linspace(path.s_range[0], path.s_range[1], 6) if hasattr(path, "s_range") else \
         path.grid(6)
-    st = static_capacity(pair, path, s=s, force_limit=F, moment_limit=M, grip=model, friction=mu)
+    st = static_capacity(pair, path, Bounds.for_system(pair, F, moment_limit=M, grip=model, friction=mu),
+                         s=s)
     X, _, _ = path.evaluate(s)
     qs = {arm: arm_joints(path, arm, s).q for arm in ("left", "right")}
     for j in range(s.size):
@@ -158,8 +159,9 @@ def test_cone_with_huge_friction_and_squeeze_is_the_unbounded_pair_that_only_pus
     pair = build_system("pair", 20.0)
     s = path.grid(9)
     free = static_capacity(pair, path, s=s)
-    cone = static_capacity(pair, path, s=s, force_limit=1e6, grip="cone", friction=1e3,
-                           pad_half_height=math.inf)
+    cone = static_capacity(pair, path,
+                           Bounds.for_system(pair, 1e6, grip="cone", friction=1e3, pad_half_height=math.inf),
+                           s=s)
     assert np.all(cone.capacity_kg <= free.capacity_kg * (1 + 1e-9))
     X, _, _ = path.evaluate(s)
     qs = {arm: arm_joints(path, arm, s).q for arm in ("left", "right")}
@@ -176,27 +178,28 @@ def test_cone_with_huge_friction_and_squeeze_is_the_unbounded_pair_that_only_pus
     # 0.2183 s for the push-only cone): the cone can only be slower
     level = _level_path()
     a = solve(pair, level, gridpoints=80).duration
-    b = solve(pair, level, gridpoints=80, force_limit=1e6, grip="cone", friction=1e3,
-              pad_half_height=math.inf).duration
+    b = solve(pair, level,
+              Bounds.for_system(pair, 1e6, grip="cone", friction=1e3, pad_half_height=math.inf),
+              gridpoints=80).duration
     assert b >= a * (1 - 1e-9)
     # a realistic cone is far from it (the comparison can fail)
-    real = static_capacity(pair, path, s=s, force_limit=200.0, grip="cone", friction=0.5)
+    real = static_capacity(pair, path, Bounds.for_system(pair, 200.0, grip="cone", friction=0.5), s=s)
     assert real.min_kg < 0.5 * free.min_kg
 
 
 def test_bar_grip_on_a_level_bar_is_the_world_grip() -> None:
     path = _level_path()
     pair = build_system("pair", 20.0)
-    w = static_capacity(pair, path, gridpoints=15, force_limit=150.0)
-    b = static_capacity(pair, path, gridpoints=15, force_limit=150.0, grip="bar")
+    w = static_capacity(pair, path, Bounds.for_system(pair, 150.0), gridpoints=15)
+    b = static_capacity(pair, path, Bounds.for_system(pair, 150.0, grip="bar"), gridpoints=15)
     np.testing.assert_allclose(b.capacity_kg, w.capacity_kg, rtol=1e-9)
-    tw = solve(pair, path, gridpoints=80, force_limit=150.0).duration
-    tb = solve(pair, path, gridpoints=80, force_limit=150.0, grip="bar").duration
+    tw = solve(pair, path, Bounds.for_system(pair, 150.0), gridpoints=80).duration
+    tb = solve(pair, path, Bounds.for_system(pair, 150.0, grip="bar"), gridpoints=80).duration
     assert tb == pytest.approx(tw, rel=1e-9)
     # on a tilted bar the two differ (case 1 at its start pose tilts)
     tilted = load_path(CASE1)
-    w1 = static_capacity(pair, tilted, gridpoints=15, force_limit=150.0)
-    b1 = static_capacity(pair, tilted, gridpoints=15, force_limit=150.0, grip="bar")
+    w1 = static_capacity(pair, tilted, Bounds.for_system(pair, 150.0), gridpoints=15)
+    b1 = static_capacity(pair, tilted, Bounds.for_system(pair, 150.0, grip="bar"), gridpoints=15)
     assert np.max(np.abs(b1.capacity_kg - w1.capacity_kg)) > 1e-3
 
 
@@ -204,7 +207,7 @@ def test_bar_grip_on_a_level_bar_is_the_world_grip() -> None:
 def test_cone_on_a_level_bar_carries_two_mu_f_over_g(mu: float, F: float) -> None:
     path = _level_path()
     pair = build_system("pair", 5.0)
-    st = static_capacity(pair, path, gridpoints=9, force_limit=F, grip="cone", friction=mu)
+    st = static_capacity(pair, path, Bounds.for_system(pair, F, grip="cone", friction=mu), gridpoints=9)
     np.testing.assert_allclose(st.capacity_kg, 2 * mu * F / pair.gravity, rtol=1e-6)
     assert all(not any("torque" in b for b in bounds) for bounds in st.bounds)
 
@@ -215,8 +218,8 @@ def test_cone_on_a_level_bar_carries_two_mu_f_over_g(mu: float, F: float) -> Non
 def test_planners_agree_per_grip_model(grip: str, F: float, mu: float | None, payload: float) -> None:
     path = load_path(CASE1)
     pair = build_system("pair", payload)
-    durations = {name: solve(pair, path, planner=name, gridpoints=200, force_limit=F, grip=grip,
-                             friction=mu).duration for name in ("ra", "ni", "toppra")}
+    durations = {name: solve(pair, path, Bounds.for_system(pair, F, grip=grip, friction=mu),
+                             planner=name, gridpoints=200).duration for name in ("ra", "ni", "toppra")}
     ref = durations["ra"]
     for t in durations.values():
         assert abs(t - ref) <= 5e-3 * ref, (grip, durations)
@@ -227,7 +230,8 @@ def test_fine_grid_check_holds_for_grip_rows_and_can_fail() -> None:
 
     path = load_path(CASE1)
     pair = build_system("pair", 10.0)
-    traj = plan(pair, path, gridpoints=300, force_limit=200.0, grip="cone", friction=0.5, fine=4)
+    traj = plan(pair, path, Bounds.for_system(pair, 200.0, grip="cone", friction=0.5), gridpoints=300,
+                fine=4)
     traj.check()
     peaks = traj.grip_row_peaks()
     assert set(peaks) >= {"left grip f_n", "right grip friction +", "left grip tipping -"}
@@ -311,10 +315,11 @@ def test_grip_reserve_is_the_cone_with_reduced_friction_and_pad() -> None:
     bounds; the bounds record mu, r and R (not the products)."""
     path = load_path(CASE1)
     pair = build_system("pair", 8.0)
-    kept = plan(pair, path, gridpoints=120, force_limit=200.0, grip="cone", friction=0.5,
-                grip_reserve=0.2, fine=4)
-    same = plan(pair, path, gridpoints=120, force_limit=200.0, grip="cone", friction=0.4,
-                pad_half_height=0.8 * PAD, fine=4)
+    kept = plan(pair, path, Bounds.for_system(pair, 200.0, grip="cone", friction=0.5, grip_reserve=0.2),
+                gridpoints=120, fine=4)
+    same = plan(pair, path,
+                Bounds.for_system(pair, 200.0, grip="cone", friction=0.4, pad_half_height=0.8 * PAD),
+                gridpoints=120, fine=4)
     assert kept.duration == pytest.approx(same.duration, rel=1e-12)
     np.testing.assert_allclose(kept.grip, same.grip, rtol=0, atol=1e-9)
     assert kept.bounds.friction == 0.5 and kept.bounds.grip_reserve == 0.2
@@ -323,12 +328,15 @@ def test_grip_reserve_is_the_cone_with_reduced_friction_and_pad() -> None:
     util = kept.bounds.grip_model.utilisation(kept.grip, kept.bar_angle, kept.hands)
     assert max(util["left grip friction"], util["right grip friction"],
                util["left grip tipping"], util["right grip tipping"]) > 0.99
-    full = plan(pair, path, gridpoints=120, force_limit=200.0, grip="cone", friction=0.5, fine=4)
+    full = plan(pair, path, Bounds.for_system(pair, 200.0, grip="cone", friction=0.5), gridpoints=120,
+                fine=4)
     assert full.duration < kept.duration  # the reserve costs time: it is live
-    a = static_capacity(pair, path, gridpoints=9, force_limit=200.0, grip="cone", friction=0.5,
-                        grip_reserve=0.2)
-    b = static_capacity(pair, path, gridpoints=9, force_limit=200.0, grip="cone", friction=0.4,
-                        pad_half_height=0.8 * PAD)
+    a = static_capacity(pair, path,
+                        Bounds.for_system(pair, 200.0, grip="cone", friction=0.5, grip_reserve=0.2),
+                        gridpoints=9)
+    b = static_capacity(pair, path,
+                        Bounds.for_system(pair, 200.0, grip="cone", friction=0.4, pad_half_height=0.8 * PAD),
+                        gridpoints=9)
     np.testing.assert_allclose(a.capacity_kg, b.capacity_kg, rtol=1e-12)
     # judged with the full contact (a simulation's yardstick), the plan has room left
     full_rows = kept.bounds.grip_model.without_reserve().rows(kept.bar_angle, kept.hands)

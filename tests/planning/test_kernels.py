@@ -18,6 +18,7 @@ from torus_bench.model.system import build_system
 from torus_bench.paths.files import load_path
 from torus_bench.paths.suite import load_suite
 from torus_bench.planning import kernels
+from torus_bench.planning.options import PlanOptions
 from torus_bench.planning.planners.base import X_CAP, get_planner
 from torus_bench.planning.problem import Bounds, PathDynamics, path_dynamics
 from torus_bench.planning.segments import SegmentRows, segment_rows
@@ -104,9 +105,10 @@ def test_same_verdict_exactly_at_the_threshold(planner: str, cantilever: tuple) 
     sysm = sysm.with_payload(m)
     # both pass (the motion creeps into the end pose: its duration there is set by round-off)
     for lp in ("kernel", "proxsuite"):
-        assert solve(sysm, path, planner=planner, gridpoints=60, lp=lp).duration > 0.0
+        assert solve(sysm, path, planner=planner, gridpoints=60, options=PlanOptions(lp=lp)).duration > 0.0
     for lp in ("kernel", "proxsuite"):
-        check_feasible(sysm, path, planner=planner, gridpoints=60, lp=lp, locate=False)
+        check_feasible(sysm, path, planner=planner, gridpoints=60, locate=False,
+                       options=PlanOptions(lp=lp))
 
 
 @pytest.mark.parametrize("planner", ["ra", "ni"])
@@ -116,10 +118,11 @@ def test_infeasible_payload_raises_in_both(planner: str, cantilever: tuple) -> N
     errors = []
     for lp in ("kernel", "proxsuite"):
         with pytest.raises(InfeasibleError) as info:
-            solve(sysm, path, planner=planner, gridpoints=60, lp=lp)
+            solve(sysm, path, planner=planner, gridpoints=60, options=PlanOptions(lp=lp))
         errors.append(info.value)
         with pytest.raises(InfeasibleError):
-            check_feasible(sysm, path, planner=planner, gridpoints=60, lp=lp, locate=False)
+            check_feasible(sysm, path, planner=planner, gridpoints=60, locate=False,
+                           options=PlanOptions(lp=lp))
     assert errors[0].s_star == pytest.approx(errors[1].s_star)
     assert errors[0].bounds == errors[1].bounds and any("psi" in b for b in errors[0].bounds)
 

@@ -13,8 +13,9 @@ from torus_bench.model.limits import limit_joints, load_default_limits
 from torus_bench.model.system import build_system
 from torus_bench.paths.files import load_path
 from torus_bench.paths.path import WorkpiecePath, arm_joints
+from torus_bench.planning.bounds import Bounds
 from torus_bench.planning.limits import LimitSpec
-from torus_bench.planning.problem import Bounds, path_dynamics
+from torus_bench.planning.problem import path_dynamics
 from torus_bench.planning.solve import plan, solve
 from torus_bench.planning.trajectory import segment_times
 from torus_bench.resources import repo_root
@@ -62,7 +63,7 @@ def test_known_answer_toppra_native_constraints(native: dict, spec: LimitSpec, c
     system = build_system("left", 4.5)
     expected = toppra_native(system, case1, 500, **native)
     free = solve(system, case1, gridpoints=500).duration
-    got = solve(system, case1, gridpoints=500, limits=spec).duration
+    got = solve(system, case1, Bounds.for_system(system, limits=spec), gridpoints=500).duration
     assert got == pytest.approx(expected, rel=5e-3)
     assert abs(got - free) > 0.01 * free  # the bound changes the answer: the comparison means something
 
@@ -70,7 +71,8 @@ def test_known_answer_toppra_native_constraints(native: dict, spec: LimitSpec, c
 def test_loose_velocity_limit_changes_nothing(case1: WorkpiecePath) -> None:
     system = build_system("left", 4.5)
     free = solve(system, case1, gridpoints=100).duration
-    loose = solve(system, case1, gridpoints=100, limits=LimitSpec(joint_velocity=1e4)).duration
+    loose = solve(system, case1, Bounds.for_system(system, limits=LimitSpec(joint_velocity=1e4)),
+                  gridpoints=100).duration
     assert loose == pytest.approx(free, rel=1e-9, abs=0)
 
 
@@ -80,7 +82,7 @@ def test_binding_limit_peak_equals_limit(kind: str, case1: WorkpiecePath) -> Non
     free = plan(system, case1, gridpoints=200)
     limit = 0.5 * (free.max_joint_speed if kind == "speed" else free.max_joint_acceleration)
     spec = LimitSpec(joint_velocity=limit) if kind == "speed" else LimitSpec(joint_acceleration=limit)
-    traj = plan(system, case1, gridpoints=200, limits=spec)
+    traj = plan(system, case1, Bounds.for_system(system, limits=spec), gridpoints=200)
     peak = traj.max_joint_speed if kind == "speed" else traj.max_joint_acceleration
     assert traj.duration > 1.02 * free.duration
     assert peak == pytest.approx(limit, rel=1e-3)
@@ -102,7 +104,8 @@ def test_pair_limits_all_six_joints_including_passive_wrist(case1: WorkpiecePath
     limit = 0.6 * free.peak_joint_speed[j]
     v = [math.inf] * 6
     v[j] = limit
-    traj = plan(system, case1, gridpoints=100, limits=LimitSpec(joint_velocity=tuple(v)))
+    traj = plan(system, case1, Bounds.for_system(system, limits=LimitSpec(joint_velocity=tuple(v))),
+                gridpoints=100)
     assert traj.peak_joint_speed[j] == pytest.approx(limit, rel=1e-3)
     assert traj.duration > free.duration
     traj.check()
@@ -116,7 +119,7 @@ def test_pair_limits_all_six_joints_including_passive_wrist(case1: WorkpiecePath
 def test_planners_agree_with_each_new_bound(system_name: str, spec: LimitSpec, case1: WorkpiecePath) -> None:
     system = build_system(system_name, 4.5 if system_name == "left" else 20.0)
     n = 100 if system_name == "left" else 40
-    d = {p: solve(system, case1, planner=p, gridpoints=n, limits=spec).duration
+    d = {p: solve(system, case1, Bounds.for_system(system, limits=spec), planner=p, gridpoints=n).duration
          for p in ("ra", "ni", "toppra", "copp")}
     for p in ("ni", "toppra", "copp"):
         assert d[p] == pytest.approx(d["ra"], rel=5e-3), d
@@ -124,7 +127,9 @@ def test_planners_agree_with_each_new_bound(system_name: str, spec: LimitSpec, c
 
 def test_boundary_speeds_are_kept(case1: WorkpiecePath) -> None:
     system = build_system("left", 4.5)
-    traj = plan(system, case1, gridpoints=100, limits=LimitSpec(start_speed=0.7, end_speed=0.3))
+    traj = plan(system, case1,
+                Bounds.for_system(system, limits=LimitSpec(start_speed=0.7, end_speed=0.3)),
+                gridpoints=100)
     assert traj.sd[0] == pytest.approx(0.7, rel=1e-9) and traj.sd[-1] == pytest.approx(0.3, rel=1e-9)
     assert np.linalg.norm(traj.qd[0]) > 0.1 and np.linalg.norm(traj.qd[-1]) > 0.05  # moving
     traj.check()
@@ -134,7 +139,8 @@ def test_start_speed_above_mvc_is_infeasible_with_reason(case1: WorkpiecePath) -
     system = build_system("left", 4.5)
     for planner in ("ra", "toppra"):
         with pytest.raises(InfeasibleError, match="above the maximum velocity curve") as info:
-            solve(system, case1, planner=planner, gridpoints=50, limits=LimitSpec(start_speed=100.0))
+            solve(system, case1, Bounds.for_system(system, limits=LimitSpec(start_speed=100.0)),
+                  planner=planner, gridpoints=50)
         assert info.value.s_star == pytest.approx(0.0) and info.value.bounds
 
 
@@ -155,16 +161,19 @@ def test_start_speed_below_mvc_but_not_controllable(case1: WorkpiecePath) -> Non
     start = math.sqrt(0.5 * (hi0 + mvc0))
     for planner in ("ra", "ni", "toppra", "copp"):
         with pytest.raises(InfeasibleError):
-            solve(system, case3, planner=planner, gridpoints=50, limits=LimitSpec(start_speed=start))
+            solve(system, case3, Bounds.for_system(system, limits=LimitSpec(start_speed=start)),
+                  planner=planner, gridpoints=50)
     with pytest.raises(InfeasibleError, match="controllable"):
-        solve(system, case3, gridpoints=50, limits=LimitSpec(start_speed=start))
+        solve(system, case3, Bounds.for_system(system, limits=LimitSpec(start_speed=start)),
+              gridpoints=50)
 
 
 def test_linear_motor_with_huge_no_load_speed_equals_peak(case1: WorkpiecePath) -> None:
     system = build_system("left", 4.5)
     peak = solve(system, case1, gridpoints=100).duration
-    linear = solve(system, case1, gridpoints=100,
-                   limits=LimitSpec(motor_model="linear", no_load_speed=1e9)).duration
+    linear = solve(system, case1,
+                   Bounds.for_system(system, limits=LimitSpec(motor_model="linear", no_load_speed=1e9)),
+                   gridpoints=100).duration
     assert linear == pytest.approx(peak, rel=2e-6)
 
 
@@ -172,7 +181,7 @@ def test_linear_motor_grows_duration_and_keeps_true_envelope(case1: WorkpiecePat
     system = build_system("left", 4.5)
     spec = LimitSpec(motor_model="linear", no_load_speed=(15.0, 20.0, 30.0))
     peak = plan(system, case1, gridpoints=100)
-    traj = plan(system, case1, gridpoints=100, limits=spec)
+    traj = plan(system, case1, Bounds.for_system(system, limits=spec), gridpoints=100)
     assert traj.duration > 1.05 * peak.duration
     traj.check()  # against the TRUE envelope |tau|/T + |v|/w <= 1
     lim = traj.limits
@@ -224,6 +233,6 @@ def test_ni_joins_a_velocity_limited_arc_like_ra() -> None:
     path = load_path(repo_root() / "validation" / "paths" / "case1.toml")
     system = build_system("left", 2.0)
     spec = LimitSpec(joint_velocity=5.0)
-    d = {p: solve(system, path, planner=p, gridpoints=100, limits=spec).duration
+    d = {p: solve(system, path, Bounds.for_system(system, limits=spec), planner=p, gridpoints=100).duration
          for p in ("ra", "ni", "toppra")}
     assert d["ni"] == pytest.approx(d["ra"], rel=1e-6) and d["toppra"] == pytest.approx(d["ra"], rel=1e-6)

@@ -8,9 +8,10 @@ import pytest
 
 from torus_bench.model.system import build_system
 from torus_bench.paths.suite import load_suite
+from torus_bench.planning.bounds import Bounds
 from torus_bench.planning.payload_family import AFFINE_FIELDS, FIXED_ARRAYS, PayloadFamily
-from torus_bench.planning.problem import Bounds, path_dynamics
-from torus_bench.studies.payload import max_payload
+from torus_bench.planning.problem import path_dynamics
+from torus_bench.studies.payload import SearchSettings, max_payload
 
 CASES = [("left", None), ("right", None), ("pair", None), ("pair", 200.0)]
 RTOL = 1e-9
@@ -69,8 +70,9 @@ SEARCHES = [("case1", "left", None), ("case1", "pair", None), ("case1", "pair", 
 def test_search_with_family_finds_the_same_maximum(case_name: str, name: str,
                                                    force_limit: float | None) -> None:
     path = load_suite("paper").case(case_name).load_path()
-    with_family = max_payload(name, path, force_limit, gridpoints=100)
-    without = max_payload(name, path, force_limit, gridpoints=100, reuse_dynamics=False)
+    with_family = max_payload(name, path, Bounds.for_system(name, force_limit), gridpoints=100)
+    without = max_payload(name, path, Bounds.for_system(name, force_limit),
+                          settings=SearchSettings(gridpoints=100, reuse_dynamics=False))
     assert with_family.max_payload == pytest.approx(without.max_payload, abs=0.01)
     assert with_family.infeasible_above == pytest.approx(without.infeasible_above, abs=0.01)
     assert with_family.limiting_bounds == without.limiting_bounds

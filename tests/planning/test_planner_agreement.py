@@ -14,6 +14,7 @@ import pytest
 from torus_bench.model.system import build_system
 from torus_bench.paths.path import BSplinePath
 from torus_bench.paths.suite import load_suite
+from torus_bench.planning.bounds import Bounds
 from torus_bench.planning.solve import solve
 
 N = 500
@@ -29,9 +30,9 @@ def test_ra_and_ni_agree(suite: str, case: str, system: str, payload: float,
                          force_limit: float | None) -> None:
     path = load_suite(suite).case(case).load_path()
     sysm = build_system(system, payload)
-    ra = solve(sysm, path, planner="ra", gridpoints=N, force_limit=force_limit)
-    ni = solve(sysm, path, planner="ni", gridpoints=N, force_limit=force_limit)
-    tp = solve(sysm, path, planner="toppra", gridpoints=N, force_limit=force_limit)
+    ra = solve(sysm, path, Bounds.for_system(sysm, force_limit), planner="ra", gridpoints=N)
+    ni = solve(sysm, path, Bounds.for_system(sysm, force_limit), planner="ni", gridpoints=N)
+    tp = solve(sysm, path, Bounds.for_system(sysm, force_limit), planner="toppra", gridpoints=N)
     assert ra.duration > 0
     for other in (ni, tp):
         assert abs(other.duration - ra.duration) <= TOL * ra.duration, (ra.duration, other.duration)
@@ -53,6 +54,6 @@ def test_agree_where_the_mvc_jumps_at_knots(system: str, payload: float,
     _, x_s, x_ss = path.evaluate(np.array([1.0 - 1e-9, 1.0 + 1e-9]))
     assert np.max(np.abs(x_ss[1] - x_ss[0])) > 1e-2  # the second derivative really jumps
     sysm = build_system(system, payload)
-    durations = [solve(sysm, path, planner=p, gridpoints=N, force_limit=force_limit).duration
+    durations = [solve(sysm, path, Bounds.for_system(sysm, force_limit), planner=p, gridpoints=N).duration
                  for p in ("ra", "ni", "toppra")]
     assert max(durations) - min(durations) <= TOL * durations[0], durations

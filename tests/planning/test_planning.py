@@ -21,6 +21,7 @@ from torus_bench.model.kinematics import BAR_LENGTH, LINK_K, LINK_L, forward_kin
 from torus_bench.model.system import System, build_system
 from torus_bench.paths.files import load_path
 from torus_bench.paths.path import ArcPath, BSplinePath, arm_joints
+from torus_bench.planning.bounds import Bounds
 from torus_bench.planning.planners.base import get_planner
 from torus_bench.planning.solve import plan
 from torus_bench.planning.trajectory import ACTIVE_TOL, CHECK_TOL, Trajectory
@@ -57,7 +58,8 @@ def case1_plans() -> dict[tuple[str, float | None], tuple[System, Trajectory]]:
     for name, payload, limit in (("left", ARM_PAYLOAD, None), ("right", ARM_PAYLOAD, None),
                                  ("pair", PAIR_PAYLOAD, None), ("pair", PAIR_PAYLOAD, FORCE_LIMIT)):
         system = build_system(name, payload)
-        out[(name, limit)] = (system, plan(system, case1(), gridpoints=N_CHECK, force_limit=limit))
+        out[(name, limit)] = (system, plan(system, case1(), Bounds.for_system(system, limit),
+                                           gridpoints=N_CHECK))
     return out
 
 
@@ -318,12 +320,13 @@ def test_too_few_gridpoints(gridpoints: float, left_arm: System) -> None:
 @pytest.mark.parametrize("limit", [-200.0, 0.0, float("nan"), float("inf")])
 def test_bad_force_limit(limit: float) -> None:
     with pytest.raises(LimitError, match="force_limit"):
-        plan(build_system("pair", 1.0), case1(), gridpoints=10, force_limit=limit)
+        plan(build_system("pair", 1.0), case1(), Bounds.for_system(build_system("pair", 1.0), limit),
+             gridpoints=10)
 
 
 def test_force_limit_on_a_single_arm(left_arm: System) -> None:
     with pytest.raises(LimitError, match="pair"):
-        plan(left_arm, case1(), gridpoints=10, force_limit=200.0)
+        plan(left_arm, case1(), Bounds.for_system(left_arm, 200.0), gridpoints=10)
 
 
 def test_unknown_planner(left_arm: System) -> None:

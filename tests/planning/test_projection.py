@@ -175,7 +175,8 @@ def test_fused_kernel_gives_the_two_pass_polygons(pair, name: str, grip: str) ->
     bounds = Bounds.for_system(pair, **GRIPS[grip])  # type: ignore[arg-type]
     pair = pair.with_payload(1.0)
     extra = {k: v for k, v in GRIPS[grip].items() if k != "limits"}
-    cap = static_capacity(pair, path, gridpoints=100, **extra).capacity_kg  # type: ignore[arg-type]
+    cap = static_capacity(pair, path, Bounds.for_system(pair, **extra),  # type: ignore[arg-type]
+                          gridpoints=100).capacity_kg
     near = float(np.min(cap[np.isfinite(cap)])) if np.isfinite(cap).any() else 100.0
     grids = (100, 500) if kind == "paper" else (100,)
     for payload, n in itertools.product((2.0, 0.97 * near, 1.03 * near), grids):

@@ -11,7 +11,8 @@ from torus_bench.errors import InfeasibleError
 from torus_bench.model.system import System, build_system
 from torus_bench.paths.files import load_path
 from torus_bench.paths.path import WorkpiecePath
-from torus_bench.planning.problem import Bounds, PathDynamics, path_dynamics
+from torus_bench.planning.bounds import Bounds
+from torus_bench.planning.problem import PathDynamics, path_dynamics
 from torus_bench.planning.projection import Polygons, circuit_strips, polygons
 from torus_bench.planning.solve import plan, solve
 from torus_bench.resources import repo_root
@@ -101,7 +102,8 @@ def durations(case1: WorkpiecePath) -> dict[tuple[str, float | None], dict[str, 
         system = build_system(name, 5.0)
         n = 500 if name != "pair" else 300
         out[name, force_limit] = {
-            planner: solve(system, case1, planner=planner, gridpoints=n, force_limit=force_limit)
+            planner: solve(system, case1, Bounds.for_system(system, force_limit), planner=planner,
+                           gridpoints=n)
             for planner in ("toppra", "ra")}
     return out
 
@@ -124,8 +126,8 @@ def test_toppra_duration_agrees_with_ra(name: str, force_limit: float | None,
 @pytest.mark.parametrize(("name", "n", "force_limit"), [("left", 200, None), ("pair", 100, 200.0)])
 def test_toppra_trajectory_keeps_its_limits(name: str, n: int, force_limit: float | None,
                                             case1: WorkpiecePath) -> None:
-    traj = plan(build_system(name, 5.0), case1, planner="toppra", gridpoints=n,
-                force_limit=force_limit)
+    traj = plan(build_system(name, 5.0), case1, Bounds.for_system(build_system(name, 5.0), force_limit),
+                planner="toppra", gridpoints=n)
     traj.check()
     assert traj.max_ratio > 0.999  # time-optimal: some bound is reached
 
@@ -137,7 +139,7 @@ def test_infeasible_raises_like_ra(name: str, payload: float, force_limit: float
     errors = {}
     for planner in ("toppra", "ra"):
         with pytest.raises(InfeasibleError) as info:
-            solve(system, case1, planner=planner, gridpoints=200, force_limit=force_limit)
+            solve(system, case1, Bounds.for_system(system, force_limit), planner=planner, gridpoints=200)
         errors[planner] = info.value
     err = errors["toppra"]
     assert err.planner == "toppra" and "toppra" in str(err)

@@ -9,6 +9,7 @@ import pytest
 
 from torus_bench.model.system import build_system
 from torus_bench.paths.files import load_path
+from torus_bench.planning.bounds import Bounds
 from torus_bench.planning.solve import plan
 from torus_bench.report.recording import read_recording, record_case, scalar_series
 from torus_bench.resources import repo_root
@@ -19,7 +20,7 @@ from torus_bench.sim.replay import replay
 def pair_case():
     system = build_system("pair", 9.0718474)
     path = load_path(repo_root() / "validation" / "paths" / "case2.toml")
-    traj = plan(system, path, gridpoints=60, force_limit=300.0)
+    traj = plan(system, path, Bounds.for_system(system, 300.0), gridpoints=60)
     rep = replay(system, traj, timestep=0.0005)
     return system, traj, rep
 
@@ -98,8 +99,9 @@ def test_contact_replay_is_recorded_and_drawn(tmp_path: Path) -> None:
     from torus_bench.sim.contact import contact_replay
 
     system = build_system("pair", 6.0)
-    traj = plan(system, load_path(repo_root() / "validation" / "paths" / "case1.toml"), gridpoints=60,
-                force_limit=200.0, grip="cone", friction=0.5, grip_reserve=0.1, fine=2, refine=False)
+    traj = plan(system, load_path(repo_root() / "validation" / "paths" / "case1.toml"),
+                Bounds.for_system(system, 200.0, grip="cone", friction=0.5, grip_reserve=0.1),
+                gridpoints=60, fine=2, refine=False)
     contact = contact_replay(traj)
     info = record_case(tmp_path / "c.rrd", system, traj, None, contact=contact)
     data = read_recording(tmp_path / "c.rrd")

@@ -19,6 +19,7 @@ import pytest
 from torus_bench.errors import SimulationError
 from torus_bench.model.system import build_system
 from torus_bench.paths.files import load_path
+from torus_bench.planning.bounds import Bounds
 from torus_bench.planning.solve import plan
 from torus_bench.sim.contact import DEFAULT_TIMESTEP, SLIP_LIMIT_M, contact_replay
 
@@ -30,19 +31,21 @@ POSE_LIMIT_M, ANGLE_LIMIT_RAD = 1e-3, 1e-3  # validate's position_error_m, angle
 @pytest.fixture(scope="module")
 def light_plan():
     pair = build_system("pair", 6.0)
-    return plan(pair, load_path(CASE1), gridpoints=100, force_limit=200.0, grip="cone",
-                friction=0.5, fine=4, grip_reserve=RESERVE)
+    return plan(pair, load_path(CASE1),
+                Bounds.for_system(pair, 200.0, grip="cone", friction=0.5, grip_reserve=RESERVE),
+                gridpoints=100, fine=4)
 
 
 def _at_maximum(path, reserve: float):
     """The checked cone plan (mu 0.5, F 200 N, N = 200) at the path's planned maximum payload."""
     from torus_bench.studies.payload import max_payload
 
-    res = max_payload(build_system("pair"), path, 200.0, gridpoints=200, grip="cone",
-                      friction=0.5, grip_reserve=reserve)
+    res = max_payload("pair", path, Bounds.for_system("pair", 200.0, grip="cone", friction=0.5,
+                                                      grip_reserve=reserve), gridpoints=200)
     pair = build_system("pair", res.max_payload)
-    return plan(pair, path, gridpoints=200, force_limit=200.0, grip="cone", friction=0.5,
-                grip_reserve=reserve)
+    return plan(pair, path,
+                Bounds.for_system(pair, 200.0, grip="cone", friction=0.5, grip_reserve=reserve),
+                gridpoints=200)
 
 
 @pytest.fixture(scope="module")
@@ -129,11 +132,11 @@ def test_light_plan_holds_and_its_half_friction_control_slips(light_plan) -> Non
 
 def test_contact_replay_needs_a_cone_plan() -> None:
     pair = build_system("pair", 6.0)
-    traj = plan(pair, load_path(CASE1), gridpoints=40, force_limit=200.0, fine=2)
+    traj = plan(pair, load_path(CASE1), Bounds.for_system(pair, 200.0), gridpoints=40, fine=2)
     with pytest.raises(SimulationError, match="cone"):
         contact_replay(traj)
-    cone = plan(pair, load_path(CASE1), gridpoints=40, force_limit=200.0, grip="cone",
-                friction=0.5, fine=2)
+    cone = plan(pair, load_path(CASE1), Bounds.for_system(pair, 200.0, grip="cone", friction=0.5),
+                gridpoints=40, fine=2)
     with pytest.raises(SimulationError, match="friction"):
         contact_replay(cone, friction=0.0)
 
@@ -146,8 +149,8 @@ def test_contact_model_loads_and_holds_still_without_warnings() -> None:
     from torus_bench.sim.contact import _Model, arm_angles
 
     pair = build_system("pair", 6.0)
-    traj = plan(pair, load_path(CASE1), gridpoints=40, force_limit=200.0, grip="cone",
-                friction=0.5, fine=2)
+    traj = plan(pair, load_path(CASE1), Bounds.for_system(pair, 200.0, grip="cone", friction=0.5),
+                gridpoints=40, fine=2)
     model = _Model(6.0, 0.5, DEFAULT_TIMESTEP)
     q0 = arm_angles(traj.q[0])[0]
     model.d.qpos[model.arm_qpos] = q0
@@ -219,8 +222,8 @@ def _start_pose_model():
     from torus_bench.sim.contact import _Model, arm_angles
 
     pair = build_system("pair", 6.0)
-    traj = plan(pair, load_path(CASE1), gridpoints=40, force_limit=200.0, grip="cone",
-                friction=0.5, fine=2)
+    traj = plan(pair, load_path(CASE1), Bounds.for_system(pair, 200.0, grip="cone", friction=0.5),
+                gridpoints=40, fine=2)
     model = _Model(6.0, 0.5, DEFAULT_TIMESTEP)
     q0 = arm_angles(traj.q[0])[0]
     model.d.qpos[model.arm_qpos] = q0
@@ -311,10 +314,9 @@ def test_contact_replay_holds_random_bounds_at_their_maximum(draw: int) -> None:
     rng = np.random.default_rng(1000 + draw)
     seed, mu, F = int(rng.integers(100, 10000)), float(rng.uniform(0.3, 1.0)), float(rng.uniform(100, 300))
     path = random_path(seed)
-    res = max_payload(build_system("pair"), path, F, gridpoints=200, grip="cone", friction=mu,
-                      grip_reserve=RESERVE)
-    traj = plan(build_system("pair", res.max_payload), path, gridpoints=200, force_limit=F,
-                grip="cone", friction=mu, grip_reserve=RESERVE)
+    bounds = Bounds.for_system("pair", F, grip="cone", friction=mu, grip_reserve=RESERVE)
+    res = max_payload("pair", path, bounds, gridpoints=200)
+    traj = plan(build_system("pair", res.max_payload), path, bounds, gridpoints=200)
     r = contact_replay(traj)
     assert _holds(r), (draw, r.metrics())
     half = contact_replay(traj, friction=0.5 * mu)

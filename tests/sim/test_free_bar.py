@@ -10,6 +10,7 @@ import numpy as np
 
 from torus_bench.model.system import build_system
 from torus_bench.paths.files import load_path
+from torus_bench.planning.bounds import Bounds
 from torus_bench.planning.solve import plan
 from torus_bench.resources import repo_root
 
@@ -21,7 +22,7 @@ def _free_bar_error(scale: float, horizon: float = 0.1) -> float:
     free MuJoCo bar driven by `scale` x the plan's grip wrenches (gravity unscaled)."""
     pair = build_system("pair", 6.0)
     path = load_path(CASE1)
-    tr = plan(pair, path, gridpoints=200, force_limit=200.0, grip="cone", friction=0.5)
+    tr = plan(pair, path, Bounds.for_system(pair, 200.0, grip="cone", friction=0.5), gridpoints=200)
     length = pair.bar.length
     X, _, _ = path.evaluate(tr.s)
     t, idx = np.unique(tr.t, return_index=True)  # a segment join appears twice

@@ -8,6 +8,7 @@ import pytest
 from torus_bench.errors import SimulationError
 from torus_bench.model.system import System, build_system
 from torus_bench.paths.files import load_path
+from torus_bench.planning.bounds import Bounds
 from torus_bench.planning.solve import plan
 from torus_bench.planning.trajectory import Trajectory
 from torus_bench.resources import repo_root
@@ -36,7 +37,7 @@ def planned() -> dict[str, tuple[System, Trajectory]]:
         "pair": ("pair", 9.0718474, "case1", 200.0),
     }.items():
         system = build_system(name, payload)
-        out[key] = (system, plan(system, _path(case), gridpoints=GRID, force_limit=limit))
+        out[key] = (system, plan(system, _path(case), Bounds.for_system(system, limit), gridpoints=GRID))
     return out
 
 

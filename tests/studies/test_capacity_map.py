@@ -14,6 +14,7 @@ from torus_bench.cli.main import main
 from torus_bench.errors import LimitError, PathError
 from torus_bench.model.system import build_system
 from torus_bench.paths.lines import GridRange
+from torus_bench.planning.bounds import Bounds
 from torus_bench.studies.capacity_map import capacity_map, pose_path
 
 X = GridRange(-0.6, 0.6, 5)
@@ -82,8 +83,8 @@ def test_pair_ratio_to_the_stronger_arm(pair_map) -> None:
 
 
 def test_force_limited_pair_is_bounded_by_the_grip() -> None:
-    m = capacity_map("pair", x=GridRange(-0.2, 0.2, 3), z=GridRange(0.6, 0.6, 1), force_limit=200.0,
-                     with_ratio=False)
+    m = capacity_map("pair", Bounds.for_system("pair", 200.0), x=GridRange(-0.2, 0.2, 3),
+                     z=GridRange(0.6, 0.6, 1), with_ratio=False)
     # both hands push up at most 200 N each: the bar weighs at most 400 N
     assert np.all(m.capacity <= 2 * 200.0 / 9.81 + 1e-6)
     assert np.all(m.capacity > 0.9 * 2 * 200.0 / 9.81)
@@ -99,8 +100,9 @@ def test_cli_map_takes_the_grip_model(capsys: pytest.CaptureFixture[str]) -> Non
     assert (d["grip"], d["friction"], d["force_limit"]) == ("cone", 0.5, 200.0)
     system = build_system("pair")
     for j, x in enumerate(d["x"]):  # each cell: the static capacity of the pose under the cone
-        ref = static_capacity(system, pose_path(x, 0.6, 0.0), s=np.array([0.0]), force_limit=200.0,
-                              grip="cone", friction=0.5).capacity_kg[0]
+        ref = static_capacity(system, pose_path(x, 0.6, 0.0),
+                              Bounds.for_system(system, 200.0, grip="cone", friction=0.5),
+                              s=np.array([0.0])).capacity_kg[0]
         assert d["capacity"][0][j] == pytest.approx(ref, rel=1e-9)
         # a level bar held by friction: at most 2 mu F / g, and there when the torques allow
         assert d["capacity"][0][j] <= 2 * 0.5 * 200.0 / 9.81 * (1 + 1e-9)

@@ -17,6 +17,7 @@ from torus_bench.cli.main import main
 from torus_bench.paths.files import load_path
 from torus_bench.paths.suite import load_suite
 from torus_bench.planning import solve as planning
+from torus_bench.planning.bounds import Bounds
 from torus_bench.planning.planners.base import PhaseProfile, Planner
 from torus_bench.studies.compare import (
     Row,
@@ -259,8 +260,9 @@ def test_case_limits_and_grip_are_the_problem_of_every_planner(options_suite: Pa
     # the same problem as a single plan
     from torus_bench.model.system import build_system
 
-    traj = planning.plan(build_system("pair", 5.0), load_path(CASE1), gridpoints=N, force_limit=200.0,
-                         grip="cone", friction=0.5)
+    traj = planning.plan(build_system("pair", 5.0), load_path(CASE1),
+                         Bounds.for_system(build_system("pair", 5.0), 200.0, grip="cone", friction=0.5),
+                         gridpoints=N)
     assert by["held pair F<=200N cone mu=0.5", "ra"]["duration_s"] == pytest.approx(traj.duration, rel=1e-9)
 
 

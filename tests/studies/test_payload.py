@@ -17,6 +17,7 @@ from torus_bench.errors import InfeasibleError, LimitError
 from torus_bench.model.system import System, build_system
 from torus_bench.paths.files import load_path
 from torus_bench.paths.path import BSplinePath, arm_joints
+from torus_bench.planning.bounds import Bounds
 from torus_bench.planning.solve import solve
 from torus_bench.resources import repo_root
 from torus_bench.studies.payload import kg_to_lb, max_payload, static_capacity
@@ -40,7 +41,8 @@ def feasible(system: System, path: BSplinePath, m: float, planner: str = "ra",
              force_limit: float | None = None, gridpoints: int = N) -> bool:
     system = system.with_payload(m)
     try:
-        solve(system, path, planner=planner, gridpoints=gridpoints, force_limit=force_limit)
+        solve(system, path, Bounds.for_system(system, force_limit), planner=planner,
+              gridpoints=gridpoints)
     except InfeasibleError:
         return False
     return True
@@ -95,7 +97,7 @@ def test_planners_agree_ni(name: str, case1: BSplinePath, results: dict) -> None
 
 
 def test_force_limited_pair(case1: BSplinePath) -> None:
-    res = max_payload("pair", case1, 200.0, gridpoints=40, tol_kg=0.05)
+    res = max_payload("pair", case1, Bounds.for_system("pair", 200.0), gridpoints=40, tol_kg=0.05)
     system = build_system("pair")
     assert feasible(system, case1, res.max_payload, force_limit=200.0, gridpoints=40)
     assert not feasible(system, case1, res.max_payload + 0.05, force_limit=200.0, gridpoints=40)
@@ -178,7 +180,7 @@ def test_static_capacity_of_the_pair_matches_independent_lp(case1: BSplinePath) 
 
 def test_force_limit_on_an_arm_is_bad_input(case1: BSplinePath) -> None:
     with pytest.raises(LimitError):
-        max_payload("left", case1, 200.0, gridpoints=N)
+        max_payload("left", case1, Bounds.for_system("left", 200.0), gridpoints=N)
 
 
 # --- CLI -------------------------------------------------------------------------------------
@@ -217,7 +219,7 @@ def test_static_capacity_by_circuits_equals_the_highs_lp(case: str, force_limit:
     have several binding circuits, HiGHS names one basis)."""
     from torus_bench.paths.suite import load_suite
     from torus_bench.planning.problem import Bounds
-    from torus_bench.studies import payload as P
+    from torus_bench.planning import statics as P
 
     suite = "paper" if case.startswith("case") else "bench"
     path = load_suite(suite).case(case).load_path()

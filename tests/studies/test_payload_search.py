@@ -13,6 +13,7 @@ import pytest
 from torus_bench.errors import InfeasibleError, UnknownChoiceError
 from torus_bench.model.system import build_system
 from torus_bench.paths.random import random_path
+from torus_bench.planning.bounds import Bounds
 from torus_bench.planning.solve import plan
 from torus_bench.studies import payload as P
 from torus_bench.studies.payload import controllable_margin, max_payload
@@ -87,7 +88,7 @@ def test_controllable_margin_known_answers() -> None:
 
 def test_unknown_narrowing_is_bad_input() -> None:
     with pytest.raises(UnknownChoiceError, match="secant, bisect"):
-        max_payload("left", random_path(0), gridpoints=N, narrowing="newton")
+        max_payload("left", random_path(0), settings=P.SearchSettings(gridpoints=N, narrowing="newton"))
 
 
 @pytest.fixture(scope="module")
@@ -96,8 +97,11 @@ def searches() -> dict[tuple[str, float | None, int], tuple[P.PayloadResult, P.P
     for seed in SEEDS:
         path = random_path(seed)
         for name, force in CONFIGS:
-            out[name, force, seed] = (max_payload(name, path, force, gridpoints=N),
-                                      max_payload(name, path, force, gridpoints=N, narrowing="bisect"))
+            out[name, force, seed] = (max_payload(name, path, Bounds.for_system(name, force),
+                                                  gridpoints=N),
+                                      max_payload(name, path, Bounds.for_system(name, force),
+                                                  settings=P.SearchSettings(gridpoints=N,
+                                                                            narrowing="bisect")))
     return out
 
 
@@ -127,8 +131,8 @@ def test_maximum_is_feasible_and_tol_above_is_not(name: str, force: float | None
         res = searches[name, force, seed][0]
         path = random_path(seed)
         system = system.with_payload(res.max_payload)
-        traj = plan(system, path, gridpoints=N, force_limit=force)
+        traj = plan(system, path, Bounds.for_system(system, force), gridpoints=N)
         assert traj.duration == pytest.approx(res.duration_at_max, rel=1e-6)
         system = system.with_payload(res.max_payload + TOL)
         with pytest.raises(InfeasibleError):
-            plan(system, path, gridpoints=N, force_limit=force)
+            plan(system, path, Bounds.for_system(system, force), gridpoints=N)

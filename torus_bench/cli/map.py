@@ -45,16 +45,18 @@ def register(sub: argparse._SubParsersAction) -> None:
 def _run(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from torus_bench.cli.options import grip_kwargs
+    from torus_bench.cli.options import bounds_from_args
     from torus_bench.cli.progress import progress_bar
+    from torus_bench.model.system import build_system
     from torus_bench.paths.lines import GridRange
     from torus_bench.report.files import json_safe
     from torus_bench.studies.capacity_map import capacity_map
 
     x = GridRange.parse(args.x, "--x")
     z = GridRange.parse(args.z, "--z")
-    m = capacity_map(args.system, x=x, z=z, alpha=args.alpha, force_limit=args.force_limit,
-                     progress=progress_bar("map", args.quiet), **grip_kwargs(args))
+    system = build_system(args.system)
+    m = capacity_map(system, bounds_from_args(system, args), x=x, z=z, alpha=args.alpha,
+                     progress=progress_bar("map", args.quiet))
     files = None
     if args.out:
         from torus_bench.report.capacity_map import write_capacity_map

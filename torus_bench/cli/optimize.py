@@ -18,8 +18,7 @@ from torus_bench.cli.exits import EXIT_OK as EXIT_FEASIBLE
 from torus_bench.cli.options import (
     MAX_BUDGET,
     add_problem_options,
-    check_grip,
-    grip_kwargs,
+    bounds_from_args,
     integer,
     limit_spec,
     payload_kg,
@@ -58,7 +57,6 @@ def _run(args: argparse.Namespace) -> int:
     from torus_bench.model.system import build_system, check_payload
     from torus_bench.paths.files import load_path
     from torus_bench.planning.planners.base import planner_names
-    from torus_bench.planning.problem import Bounds
     from torus_bench.studies.optimize import METHODS, optimize_path, replan
 
     if args.method not in METHODS:
@@ -70,14 +68,13 @@ def _run(args: argparse.Namespace) -> int:
     payload = check_payload(args.payload)
     path = load_path(args.file)
     system = build_system(args.system, payload)
-    check_grip(system, args)
-    limits = Bounds.for_system(system, args.force_limit, limits=limit_spec(args)).limits
+    bounds = bounds_from_args(system, args, limit_spec(args))  # bad input before any work
+    limits = bounds.limits
     progress = progress_bar("optimize", args.quiet)
     try:
-        res = optimize_path(system, path, payload, force_limit=args.force_limit,
-                            **grip_kwargs(args),  # type: ignore[arg-type]
-                            planner=args.planner, gridpoints=args.gridpoints, method=args.method,
-                            budget=args.budget, progress=progress, limits=limits)
+        res = optimize_path(system, path, payload, bounds, planner=args.planner,
+                            gridpoints=args.gridpoints, method=args.method, budget=args.budget,
+                            progress=progress)
     except InfeasibleError as exc:
         out = {"feasible": False, "system": system.name, "payload": payload, "path": args.file,
                "message": str(exc)}

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import math
 from collections.abc import Callable
+from typing import Any
 
 
 def add_problem_options(p: argparse.ArgumentParser, *, gridpoints: int | None, planner: str | None,
@@ -135,11 +136,13 @@ def grip_overrides(args: argparse.Namespace) -> dict[str, object]:
     return {k: v for k, v in grip_kwargs(args).items() if v is not None}
 
 
-def check_grip(system: object, args: argparse.Namespace) -> None:
-    """Bad grip options are bad input, before any work (raises LimitError, UnknownChoiceError)."""
-    from torus_bench.planning.problem import Bounds
+def bounds_from_args(system: Any, args: argparse.Namespace, limits: Any = None) -> Any:
+    """The one place the command line's bounds become a Bounds value (planning.bounds): the
+    force limit, the grip options, `limits` (a LimitSpec/MotionLimits; None: the system's
+    defaults). Bad options are bad input, before any work (LimitError, UnknownChoiceError)."""
+    from torus_bench.planning.bounds import Bounds
 
-    Bounds.for_system(system, args.force_limit, **grip_kwargs(args))  # type: ignore[arg-type]
+    return Bounds.for_system(system, args.force_limit, limits=limits, **grip_kwargs(args))
 
 
 # --- value checks for argparse `type=`: a bad value is one line naming the option, exit 1 ---

@@ -13,7 +13,7 @@ import argparse
 
 from torus_bench.cli.exits import EXIT_BAD_INPUT, EXIT_INFEASIBLE
 from torus_bench.cli.exits import EXIT_OK as EXIT_FEASIBLE
-from torus_bench.cli.options import add_problem_options, check_grip, grip_kwargs, limit_spec, number
+from torus_bench.cli.options import add_problem_options, bounds_from_args, limit_spec, number
 from torus_bench.cli.output import print_json
 from torus_bench.cli.progress import progress_bar
 
@@ -49,21 +49,18 @@ def _run(args: argparse.Namespace) -> int:
     from torus_bench.errors import InfeasibleError
     from torus_bench.model.system import build_system
     from torus_bench.paths.files import load_path
-    from torus_bench.planning.problem import Bounds
     from torus_bench.studies.payload import max_payload
 
     path = load_path(args.file)
     system = build_system(args.system)
-    check_grip(system, args)  # bad bounds are bad input, before any work
-    limits = Bounds.for_system(system, args.force_limit, limits=limit_spec(args)).limits
+    bounds = bounds_from_args(system, args, limit_spec(args))  # bad input before any work
     progress = progress_bar("payload", args.quiet)
     if progress:
         progress(0, None, f"payload search: {system.name} on {path.name}, planner {args.planner}, "
                  f"N = {args.gridpoints}")
     try:
-        res = max_payload(system, path, args.force_limit, planner=args.planner,
-                          gridpoints=args.gridpoints, tol_kg=args.tol, progress=progress,
-                          limits=limits, **grip_kwargs(args))
+        res = max_payload(system, path, bounds, planner=args.planner,
+                          gridpoints=args.gridpoints, tol_kg=args.tol, progress=progress)
     except InfeasibleError as exc:
         out = {"feasible": False, "system": system.name, "path": args.file,
                "max_payload": None, "max_payload_lb": None, "limiting_s": exc.s_star,

@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING
 from torus_bench.cli.exits import EXIT_INFEASIBLE, EXIT_OK
 from torus_bench.cli.options import (
     add_problem_options,
-    check_grip,
+    bounds_from_args,
     gravity,
     grip_kwargs,
     limit_spec,
@@ -147,14 +147,15 @@ def _run(args: argparse.Namespace) -> int:
     from torus_bench.model.system import build_system
     from torus_bench.paths.files import load_path
     from torus_bench.planning.lp import LPSolver
+    from torus_bench.planning.options import PlanOptions
     from torus_bench.planning.solve import plan
 
     limits = parse_torque_limits(args.torque_limits)
     spec = limit_spec(args)
     path = load_path(args.file)
     system = build_system(args.system, args.payload, gravity=args.gravity, torque_limits=limits)
-    check_grip(system, args)
     motion = spec.resolve(system.name)  # bad limits are bad input, before any work
+    bounds = bounds_from_args(system, args, motion)
     solver = LPSolver()
     settings: dict[str, object] = {
         "path_file": args.file, "path_name": path.name, "system": system.name,
@@ -166,9 +167,8 @@ def _run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     traj: Trajectory | None = None
     try:
-        traj = plan(system, path, planner=args.planner, gridpoints=args.gridpoints,
-                    force_limit=args.force_limit, solver=solver, limits=motion,
-                    **grip_kwargs(args))
+        traj = plan(system, path, bounds, planner=args.planner, gridpoints=args.gridpoints,
+                    options=PlanOptions(solver=solver))
     except InfeasibleError as exc:
         result = infeasible_summary(exc, time.perf_counter() - t0)
     else:

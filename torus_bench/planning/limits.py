@@ -23,7 +23,6 @@ Along the path a joint moves as q_j' = q_j,s s', q_j'' = q_j,s u + q_j,ss x, so
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -33,6 +32,7 @@ from torus_bench.errors import LimitError
 # The limits as data (a user's LimitSpec, a system's MotionLimits, the TOML [limits] table's
 # parser) live in the model layer, so that suite files (paths) can check them too.
 from torus_bench.model.limits import LimitSpec, MotionLimits, load_default_limits
+from torus_bench.planning.bounds.base import Rows
 
 if TYPE_CHECKING:
     from torus_bench.model.system import System
@@ -58,40 +58,6 @@ def joint_samples(arm_q: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]], a
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(q, q_s, q_ss) of every limited joint (n, 3 per arm), in `limit_joints` order."""
     return tuple(np.hstack([arm_q[a][i] for a in arms]) for i in range(3))  # type: ignore[return-value]
-
-
-@dataclass(frozen=True)
-class Rows:
-    """A block of bounded rows: P (n, r, 2+k), p0 (n, r), hi (r,), names."""
-
-    P: np.ndarray
-    p0: np.ndarray
-    hi: np.ndarray
-    names: tuple[str, ...]
-
-
-def joint_rows(limits: MotionLimits, q_s: np.ndarray, q_ss: np.ndarray, k: int) -> Rows:
-    """Joint speed rows |q_s^2 x| <= v^2 and acceleration rows |q_s u + q_ss x| <= a for every
-    joint with a finite limit (speed rows first)."""
-    n = q_s.shape[0]
-    blocks, his, names = [], [], []
-    for j in np.flatnonzero(np.isfinite(limits.velocity)):
-        P = np.zeros((n, 1, 2 + k))
-        P[:, 0, 1] = q_s[:, j] ** 2
-        blocks.append(P)
-        his.append(limits.velocity[j] ** 2)
-        names.append(f"{limits.joints[j]} speed")
-    for j in np.flatnonzero(np.isfinite(limits.acceleration)):
-        P = np.zeros((n, 1, 2 + k))
-        P[:, 0, 0] = q_s[:, j]
-        P[:, 0, 1] = q_ss[:, j]
-        blocks.append(P)
-        his.append(limits.acceleration[j])
-        names.append(f"{limits.joints[j]} acceleration")
-    if not blocks:
-        return Rows(np.zeros((n, 0, 2 + k)), np.zeros((n, 0)), np.zeros(0), ())
-    P = np.concatenate(blocks, axis=1)
-    return Rows(P, np.zeros((n, P.shape[1])), np.array(his, dtype=float), tuple(names))
 
 
 def no_load_x(limits: MotionLimits, motor_s: np.ndarray) -> np.ndarray:
@@ -133,13 +99,3 @@ def motor_rows(limits: MotionLimits, torque_limits: np.ndarray, actuators: tuple
         p0[:, off:off + p] = t0 * scale
     names = tuple(f"{a} torque envelope{s}" for s in ("+", "-") for a in actuators)
     return Rows(P, p0, np.concatenate([torque_limits, torque_limits]).astype(float), names)
-
-
-def envelope_ratio(tau: np.ndarray, motor_speed: np.ndarray, torque_limits: np.ndarray,
-                   limits: MotionLimits) -> np.ndarray:
-    """The TRUE motor bound as a ratio (M, p): |tau|/T (peak) or |tau|/T + |v|/w (linear,
-    <= 1 iff |tau| <= T (1 - |v|/w))."""
-    ratio = np.abs(tau) / torque_limits[None, :]
-    if limits.linear:
-        ratio = ratio + np.abs(motor_speed) / limits.no_load_speed[None, :]
-    return ratio

@@ -38,6 +38,7 @@ import numpy as np
 
 from torus_bench.errors import InfeasibleError, LimitError, PayloadError
 from torus_bench.model.system import System
+from torus_bench.planning.bounds import Bounds
 from torus_bench.planning.lp import LPSolver
 from torus_bench.planning.problem import PathDynamics
 from torus_bench.planning.segments import SegmentRows
@@ -64,9 +65,10 @@ def _gb(n: int) -> str:
     return f"{n * BYTES_PER_GRIDPOINT / 1e9:.3g}"
 
 
-def check_problem(system: System, gridpoints: int, force_limit: float | None = None,
-                  moment_limit: float | None = None) -> None:
+def check_problem(system: System, gridpoints: int, bounds: Bounds | None = None) -> None:
     """Sizes and magnitudes that no planner can handle: LimitError / PayloadError at once."""
+    force_limit = None if bounds is None else bounds.force_limit
+    moment_limit = None if bounds is None else bounds.moment_limit
     why = grid_size_error(int(gridpoints))
     if why is not None:
         raise LimitError(f"gridpoints: {why}")

@@ -12,7 +12,6 @@ are affine in z = (u, x, y), and the bounds are rows  -hi <= P_j z + p0_j <= hi.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -21,75 +20,10 @@ from torus_bench.errors import LimitError
 from torus_bench.model.dynamics import bar_grip_wrenches, loop_jacobians, rnea_batch
 from torus_bench.model.system import BAR_BODY, System
 from torus_bench.paths.path import WorkpiecePath, arm_joints
-from torus_bench.planning.grip import DEFAULT_GRIP, GripModel
-from torus_bench.planning.limits import (
-    LimitSpec,
-    MotionLimits,
-    joint_rows,
-    joint_samples,
-    motor_rows,
-    resolve_limits,
-)
+from torus_bench.planning.bounds import Bounds, MotorTorques, PathTerms
+from torus_bench.planning.limits import joint_samples
 
 WRENCH_COMPONENTS = ("fx", "fz", "m")
-
-
-@dataclass(frozen=True)
-class Bounds:
-    """Motor limits [N m] (one per actuator); for the pair the grip model's numbers
-    (planning/grip.py): `grip` model name, `force_limit` F [N], `moment_limit` M [N m],
-    `friction` mu, `pad_half_height` r [m] and `grip_reserve` (cone only); joint speed and acceleration
-    limits, the motor model and the boundary speeds in `limits` (torus_bench.planning.limits;
-    None: none, peak motors, rest to rest)."""
-
-    torque_limits: np.ndarray
-    force_limit: float | None = None
-    moment_limit: float | None = None
-    limits: MotionLimits | None = None
-    grip: str = DEFAULT_GRIP
-    friction: float | None = None
-    pad_half_height: float | None = None
-    grip_reserve: float = 0.0
-
-    @staticmethod
-    def for_system(system: System, force_limit: float | None = None,
-                   moment_limit: float | None = None,
-                   limits: LimitSpec | MotionLimits | None = None, *, grip: str = DEFAULT_GRIP,
-                   friction: float | None = None, pad_half_height: float | None = None,
-                   grip_reserve: float | None = None) -> Bounds:
-        """Checked bounds; `pad_half_height` (cone) defaults to the bar's half-thickness."""
-        for name, value in (("force_limit", force_limit), ("moment_limit", moment_limit)):
-            if value is not None and (not math.isfinite(value) or value <= 0):
-                raise LimitError(f"{name} must be a finite value > 0, got {value!r}")
-        if system.name != "pair" and (force_limit is not None or moment_limit is not None
-                                      or grip != DEFAULT_GRIP or friction is not None
-                                      or pad_half_height is not None
-                                      or grip_reserve not in (None, 0.0)):
-            raise LimitError("grip bounds apply to the pair: a single arm holds the bar rigidly "
-                             "and its grip carries the whole load")
-        pad = pad_half_height
-        if grip == "cone" and pad is None:
-            pad = bar_half_thickness(system)
-        model = GripModel.make(grip, force_limit, moment_limit, friction, pad, grip_reserve)
-        return Bounds(system.torque_limits, force_limit, moment_limit,
-                      resolve_limits(system, limits), grip=model.name, friction=model.friction,
-                      pad_half_height=model.pad_half_height,
-                      grip_reserve=model.grip_reserve)
-
-    def motion_limits(self, system: str) -> MotionLimits:
-        return self.limits if self.limits is not None else MotionLimits.none(system)
-
-    @property
-    def grip_model(self) -> GripModel:
-        return GripModel(self.grip, self.force_limit, self.moment_limit, self.friction,
-                         self.pad_half_height, self.grip_reserve)
-
-    def as_dict(self) -> dict[str, object]:
-        out: dict[str, object] = {"torque_limits": self.torque_limits.tolist(),
-                                  **self.grip_model.as_dict()}
-        if self.limits is not None:
-            out.update(self.limits.as_dict())
-        return out
 
 
 def bar_half_thickness(system: System) -> float:
@@ -262,30 +196,23 @@ def path_dynamics(system: System, path: WorkpiecePath, s: np.ndarray, bounds: Bo
     G, g0 = _grip_maps(system, X, X_s, X_ss, coef, w0)
     limits = bounds.motion_limits(system.name)
     motor_s = q_s @ system.B
-    motors = motor_rows(limits, bounds.torque_limits, system.actuator_names, T, t0, motor_s, tangent_x)
-    rows_P = [motors.P]
-    rows_p0 = [motors.p0]
-    hi = [motors.hi]
-    names = list(motors.names)
-    grip_rows = bounds.grip_model.rows(X[:, 2], system.arms)
-    if grip_rows.names:  # the grip model's rows (planning/grip.py), centred: |L w - c| <= h
-        rows_P.append(np.einsum("nrc,nck->nrk", grip_rows.L, G))
-        rows_p0.append(np.einsum("nrc,nc->nr", grip_rows.L, g0) - grip_rows.centre)
-        hi.append(grip_rows.half)
-        names.extend(grip_rows.names)
     _, jq_s, jq_ss = joint_samples(arm_q, system.arms)
-    joints = joint_rows(limits, jq_s, jq_ss, k)
-    rows_P.append(joints.P)
-    rows_p0.append(joints.p0)
-    hi.append(joints.hi)
-    names += joints.names
+    terms = PathTerms(T=T, t0=t0, G=G, g0=g0, alpha=X[:, 2], hands=system.arms, joint_q_s=jq_s,
+                      joint_q_ss=jq_ss, motor_s=motor_s,
+                      tangent_x=None if tangent_x is None else np.asarray(tangent_x, dtype=float))
+    items = bounds.items(system.name, system.actuator_names, system.arms)
+    blocks = [bound.rows(terms) for bound in items]
+    n_motor_rows = sum(len(r.names) for r, bound in zip(blocks, items, strict=True)
+                       if isinstance(bound, MotorTorques))
+    names = [name for r in blocks for name in r.names]
     return PathDynamics(
         system=system.name, s=s, k=k, T=T, t0=t0, G=G, g0=g0, Lf=Lf, lf0=lf0,
-        P=np.concatenate(rows_P, axis=1), p0=np.concatenate(rows_p0, axis=1),
-        hi=np.concatenate(hi).astype(float), row_names=tuple(names),
+        P=np.concatenate([r.P for r in blocks], axis=1),
+        p0=np.concatenate([r.p0 for r in blocks], axis=1),
+        hi=np.concatenate([r.hi for r in blocks]).astype(float), row_names=tuple(names),
         actuators=system.actuator_names, hands=system.arms, q=q, q_s=q_s, q_ss=q_ss,
         arm_q=arm_q, X=X, X_s=X_s, X_ss=X_ss, A=A, rhs=rhs, motor_s=motor_s,
-        n_motor_rows=len(motors.names), tangent_x=None if tangent_x is None else np.asarray(tangent_x),
+        n_motor_rows=n_motor_rows, tangent_x=None if tangent_x is None else np.asarray(tangent_x),
         x_start=limits.start_speed ** 2, x_end=limits.end_speed ** 2,
     )
 
@@ -353,7 +280,12 @@ def with_tangents(pd: PathDynamics, bounds: Bounds, x0: np.ndarray) -> PathDynam
     limits = bounds.motion_limits(pd.system)
     if not limits.linear or pd.motor_s is None or pd.n_motor_rows is None:
         raise LimitError("tangent points apply to the linear motor model only")
-    motors = motor_rows(limits, bounds.torque_limits, pd.actuators, pd.T, pd.t0, pd.motor_s, x0)
+    motor = next(b for b in bounds.items(pd.system, pd.actuators, pd.hands)
+                 if isinstance(b, MotorTorques))
+    empty = np.zeros((pd.n, 0))
+    motors = motor.rows(PathTerms(T=pd.T, t0=pd.t0, G=pd.G, g0=pd.g0, alpha=pd.X[:, 2],
+                                  hands=pd.hands, joint_q_s=empty, joint_q_ss=empty,
+                                  motor_s=pd.motor_s, tangent_x=np.asarray(x0, dtype=float)))
     m = pd.n_motor_rows
     return replace(pd, P=np.concatenate([motors.P, pd.P[:, m:]], axis=1),
                    p0=np.concatenate([motors.p0, pd.p0[:, m:]], axis=1),

@@ -16,19 +16,19 @@ GRIP_MODELS, `force_limit`, `moment_limit`, `friction` (cone).
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from torus_bench.errors import InfeasibleError, LimitCheckError, LimitError
 from torus_bench.model.system import System
 from torus_bench.paths.path import WorkpiecePath
-from torus_bench.planning.grip import DEFAULT_GRIP
-from torus_bench.planning.limits import LimitSpec, MotionLimits
+from torus_bench.planning.bounds import Bounds, BoundsLike
 from torus_bench.planning.lp import LPSolver
+from torus_bench.planning.options import PlanOptions
 from torus_bench.planning.planners.base import PhaseProfile, get_planner, infeasible, maximum_velocity_curve
 from torus_bench.planning.prechecks import check_ends, check_problem
-from torus_bench.planning.problem import Bounds, PathDynamics, path_dynamics, with_tangents
+from torus_bench.planning.problem import PathDynamics, path_dynamics, with_tangents
 from torus_bench.planning.segments import SegmentRows, segment_rows
 from torus_bench.planning.trajectory import CHECK_TOL, Trajectory, build_trajectory, segment_times
 
@@ -68,26 +68,35 @@ class Solution:
         return self.timings["dynamics"] + self.timings["planner"]
 
 
-def solve(system: System, path: WorkpiecePath, *, planner: str = "ra",
-          gridpoints: int = DEFAULT_GRIDPOINTS, force_limit: float | None = None,
-          moment_limit: float | None = None, elbow: dict[str, int] | None = None,
-          solver: LPSolver | None = None, lp: str = "kernel",
-          limits: LimitSpec | MotionLimits | None = None, grip: str = DEFAULT_GRIP,
-          friction: float | None = None, pad_half_height: float | None = None,
-          grip_reserve: float | None = None, grid: np.ndarray | None = None) -> Solution:
-    """Plan on the grid only: the profile and its duration. Raises InfeasibleError.
-    `lp`: the LP engine of `ra` and `ni` ("kernel" or "proxsuite", planners.base.LP_ENGINES);
-    `limits`: joint speed/acceleration limits, motor model, boundary speeds (None: the
-    system's defaults, robots/mjcf/<folder>/limits.toml); `grid`: the grid points s
-    themselves (increasing, from s_start to s_end; e.g. a refined grid), instead of
-    `gridpoints` evenly spaced ones."""
+def solve(system: System, path: WorkpiecePath, bounds: BoundsLike = None, *, planner: str = "ra",
+          gridpoints: int = DEFAULT_GRIDPOINTS, grid: np.ndarray | None = None,
+          options: PlanOptions | None = None) -> Solution:
+    """Plan on the grid only: the profile and its duration (no fine-grid check).
+
+    Args:
+        system: the system at its payload.
+        path: the workpiece path.
+        bounds: a Bounds value, a sequence of Bound objects, or None (the system's motors and
+            default joint limits; planning.bounds).
+        planner: a registered planner (planners.base.planner_names()).
+        gridpoints: evenly spaced grid points; `grid`: the points s themselves instead
+            (increasing, from s_start to s_end; e.g. a refined grid).
+        options: elbow branches, LP solver and engine (PlanOptions).
+
+    Returns:
+        The Solution (profile, dynamics, rows, bounds, timings).
+
+    Raises:
+        InfeasibleError (s*, the blocking bounds), LimitError, PayloadError.
+    """
+    options = options or PlanOptions()
     _check_gridpoints(gridpoints if grid is None else len(grid))
-    check_problem(system, gridpoints if grid is None else len(grid), force_limit, moment_limit)
-    solver = solver or LPSolver()
+    bounds = as_bounds(system, bounds)
+    check_problem(system, gridpoints if grid is None else len(grid), bounds)
+    solver = options.solver or LPSolver()
+    elbow = options.elbow
     chosen = get_planner(planner, solver)
-    chosen.lp = lp
-    bounds = Bounds.for_system(system, force_limit, moment_limit, limits, grip=grip, friction=friction,
-                               pad_half_height=pad_half_height, grip_reserve=grip_reserve)
+    chosen.lp = options.lp
     t0 = time.perf_counter()
     s = path.grid(int(gridpoints)) if grid is None else _checked_grid(path, grid)
     pd = path_dynamics(system, path, s, bounds, elbow)
@@ -201,10 +210,8 @@ def _refine_tangents(system: System, path: WorkpiecePath, pd: PathDynamics, boun
                      chosen, elbow: dict[str, int] | None, solver: LPSolver
                      ) -> tuple[PathDynamics, SegmentRows, PhaseProfile]:
     """The linear motor envelope: tangent cuts at the planned s'^2, refined to a fixed point."""
-    from dataclasses import replace as _replace
 
-    peak_limits = _replace(bounds.motion_limits(system.name), motor_model="peak")
-    peak_pd = path_dynamics(system, path, pd.s, _replace(bounds, limits=peak_limits), elbow)
+    peak_pd = path_dynamics(system, path, pd.s, bounds.with_motor_model(system.name, "peak"), elbow)
     history: list[float] = []
     try:
         x0 = chosen.plan(peak_pd, segment_rows(peak_pd)).x
@@ -240,26 +247,23 @@ def _refine_tangents(system: System, path: WorkpiecePath, pd: PathDynamics, boun
     return cut, rows, PhaseProfile(profile.planner, profile.s, profile.x, profile.u, profile.mvc, info)
 
 
-def check_feasible(system: System, path: WorkpiecePath, *, planner: str = "ra",
-                   gridpoints: int = DEFAULT_GRIDPOINTS, force_limit: float | None = None,
-                   moment_limit: float | None = None, elbow: dict[str, int] | None = None,
-                   solver: LPSolver | None = None, locate: bool = True, lp: str = "kernel",
-                   limits: LimitSpec | MotionLimits | None = None, grip: str = DEFAULT_GRIP,
-                   friction: float | None = None, pad_half_height: float | None = None,
-                   grip_reserve: float | None = None) -> None:
+def check_feasible(system: System, path: WorkpiecePath, bounds: BoundsLike = None, *,
+                   planner: str = "ra", gridpoints: int = DEFAULT_GRIDPOINTS, locate: bool = True,
+                   options: PlanOptions | None = None) -> None:
     """The feasibility verdict only (for searches): raises InfeasibleError, like `solve`;
-    with locate=False its s* is where the planner failed and no bounds are named (cheaper)."""
+    with locate=False its s* is where the planner failed and no bounds are named (cheaper).
+    Arguments as `solve`."""
+    options = options or PlanOptions()
     _check_gridpoints(gridpoints)
-    check_problem(system, gridpoints, force_limit, moment_limit)
-    solver = solver or LPSolver()
-    bounds = Bounds.for_system(system, force_limit, moment_limit, limits, grip=grip, friction=friction,
-                               pad_half_height=pad_half_height, grip_reserve=grip_reserve)
+    bounds = as_bounds(system, bounds)
+    check_problem(system, gridpoints, bounds)
+    solver = options.solver or LPSolver()
+    options = replace(options, solver=solver)
     if bounds.motion_limits(system.name).linear:  # the verdict needs the refined cuts
-        solve(system, path, planner=planner, gridpoints=gridpoints, force_limit=force_limit,
-              moment_limit=moment_limit, elbow=elbow, solver=solver, limits=bounds.limits,
-              grip=grip, friction=friction, pad_half_height=pad_half_height,
-              grip_reserve=grip_reserve)
+        solve(system, path, bounds, planner=planner, gridpoints=gridpoints, options=options)
         return
+    elbow = options.elbow
+    lp = options.lp
     pd = path_dynamics(system, path, path.grid(int(gridpoints)), bounds, elbow)
     chosen = get_planner(planner, solver)
     chosen.locate = locate
@@ -268,6 +272,37 @@ def check_feasible(system: System, path: WorkpiecePath, *, planner: str = "ra",
     _check_boundary_speeds(pd, rows, chosen.name, solver)
     check_ends(pd, rows, chosen.name, solver, locate)
     chosen.check_feasible(pd, rows)
+
+
+def dynamics_verdict(pd: PathDynamics, *, planner: str = "ra", locate: bool = False,
+                     options: PlanOptions | None = None) -> tuple[np.ndarray, np.ndarray] | None:
+    """The feasibility verdict of `planner` on given path dynamics (e.g. a PayloadFamily's at
+    one payload, no Pinocchio): raises InfeasibleError. With `locate`, the end poses are
+    checked first and the error names s* and the blocking bounds; without, `ra` returns its
+    controllable sets (lo, hi) of s'^2 per grid point (how close the verdict is to the
+    threshold), other planners None.
+
+    Raises:
+        InfeasibleError, UnknownChoiceError (planner).
+    """
+    from torus_bench.planning.planners.ra import ReachabilityPlanner
+
+    options = options or PlanOptions()
+    rows = segment_rows(pd)
+    chosen = get_planner(planner, options.solver)
+    chosen.lp = options.lp
+    chosen.locate = locate
+    if locate:
+        check_ends(pd, rows, chosen.name, chosen.solver)
+    elif isinstance(chosen, ReachabilityPlanner):
+        return chosen.sets(pd, rows)
+    chosen.check_feasible(pd, rows)
+    return None
+
+
+def as_bounds(system: System, bounds: BoundsLike) -> Bounds:
+    """`bounds` as one Bounds value for `system` (Bounds.of)."""
+    return Bounds.of(system, bounds)
 
 
 def _check_gridpoints(gridpoints: int) -> None:
@@ -282,14 +317,9 @@ def _checked_grid(path: WorkpiecePath, grid: np.ndarray) -> np.ndarray:
     return s
 
 
-def plan(system: System, path: WorkpiecePath, *, planner: str = "ra",
-         gridpoints: int | None = None, force_limit: float | None = None,
-         moment_limit: float | None = None, elbow: dict[str, int] | None = None,
-         fine: int = 10, solver: LPSolver | None = None, lp: str = "kernel",
-         limits: LimitSpec | MotionLimits | None = None, grip: str = DEFAULT_GRIP,
-         friction: float | None = None, pad_half_height: float | None = None,
-         grip_reserve: float | None = None, refine: bool = True,
-         max_gridpoints: int | None = None) -> Trajectory:
+def plan(system: System, path: WorkpiecePath, bounds: BoundsLike = None, *, planner: str = "ra",
+         gridpoints: int | None = None, fine: int = 10, refine: bool = True,
+         options: PlanOptions | None = None) -> Trajectory:
     """Time-optimal motion along `path` at the system's payload, checked on a finer grid.
 
     The grid: `gridpoints` evenly spaced points, or by default (None) the smallest of
@@ -299,25 +329,43 @@ def plan(system: System, path: WorkpiecePath, *, planner: str = "ra",
     check: inverse dynamics at `fine` samples per segment, every bounded row; with `refine`,
     every segment where a row exceeds 1 + REFINE_TARGET is split at its midpoint and the
     problem planned again, until every row holds within 1 + CHECK_TOL or the grid would exceed
-    `max_gridpoints` (default: REFINE_FACTOR x the starting grid, at most MAX_REFINED_GRIDPOINTS):
-    then LimitCheckError (an InfeasibleError: where, which bound, how far).
-    `info["refinement"]` reports the grids, durations and ratios of every round.
+    `options.max_gridpoints` (default: REFINE_FACTOR x the starting grid, at most
+    MAX_REFINED_GRIDPOINTS): then LimitCheckError (an InfeasibleError: where, which bound, how
+    far). `info["refinement"]` reports the grids, durations and ratios of every round.
 
-    Raises InfeasibleError (s*, blocking bounds) when the payload cannot be carried.
+    Args:
+        system: the system at its payload.
+        path: the workpiece path.
+        bounds: a Bounds value, a sequence of Bound objects, or None (the system's motors and
+            default joint limits).
+        planner: a registered planner (planners.base.planner_names()).
+        gridpoints: the planning grid (None: converged, see above).
+        fine: check samples per segment; refine: split segments where the check fails.
+        options: elbow branches, LP solver and engine, refinement cap (PlanOptions).
+
+    Returns:
+        The checked Trajectory.
+
+    Raises:
+        InfeasibleError (s*, blocking bounds) when the payload cannot be carried; its subclass
+        LimitCheckError when the check cannot be met; LimitError, PayloadError for bad input.
     """
     if isinstance(fine, bool) or int(fine) != fine or fine < 1:
         raise LimitError(f"fine must be an integer >= 1, got {fine!r}")
-    solver = solver or LPSolver()
-    kwargs = dict(planner=planner, force_limit=force_limit, moment_limit=moment_limit,
-                  elbow=elbow, solver=solver, lp=lp, limits=limits, grip=grip, friction=friction,
-                  pad_half_height=pad_half_height, grip_reserve=grip_reserve)
+    options = options or PlanOptions()
+    solver = options.solver or LPSolver()
+    options = replace(options, solver=solver)
+    bounds = as_bounds(system, bounds)
+    elbow = options.elbow
+    max_gridpoints = options.max_gridpoints
+    kwargs = dict(planner=planner, options=options)
     t_start = time.perf_counter()
     convergence: list[dict[str, float]] = []
     if gridpoints is None:
-        sol, convergence = _converged_grid(system, path, kwargs)
+        sol, convergence = _converged_grid(system, path, bounds, kwargs)
     else:
         _check_gridpoints(gridpoints)
-        sol = solve(system, path, gridpoints=int(gridpoints), **kwargs)  # type: ignore[arg-type]
+        sol = solve(system, path, bounds, gridpoints=int(gridpoints), **kwargs)  # type: ignore[arg-type]
     start_n = sol.profile.s.size
     cap = max_gridpoints if max_gridpoints is not None else min(
         MAX_REFINED_GRIDPOINTS, max(REFINE_FACTOR * start_n, start_n + 1))
@@ -339,7 +387,7 @@ def plan(system: System, path: WorkpiecePath, *, planner: str = "ra",
             i, j = np.unravel_index(int(np.argmax(ratios)), ratios.shape)
             raise LimitCheckError(traj.row_names[j], worst, float(traj.s[i]), CHECK_TOL,
                                   int(s_old.size), planner=planner)
-        sol = solve(system, path, grid=s_new, **kwargs)  # type: ignore[arg-type]
+        sol = solve(system, path, bounds, grid=s_new, **kwargs)  # type: ignore[arg-type]
     traj.timings.update(sol.timings)
     traj.timings["check"] = float(sum(r["check_s"] for r in rounds))  # type: ignore[misc]
     traj.timings["total"] = time.perf_counter() - t_start
@@ -353,15 +401,15 @@ def plan(system: System, path: WorkpiecePath, *, planner: str = "ra",
     return traj
 
 
-def _converged_grid(system: System, path: WorkpiecePath, kwargs: dict[str, object]
+def _converged_grid(system: System, path: WorkpiecePath, bounds: Bounds, kwargs: dict[str, object]
                     ) -> tuple[Solution, list[dict[str, float]]]:
     """The default grid: N = DEFAULT_GRIDPOINTS doubled until the duration agrees with 2N's
     within DURATION_TOL (or 2N would pass MAX_DEFAULT_GRIDPOINTS); returns 2N's solution."""
     n = DEFAULT_GRIDPOINTS
-    sol = solve(system, path, gridpoints=n, **kwargs)  # type: ignore[arg-type]
+    sol = solve(system, path, bounds, gridpoints=n, **kwargs)  # type: ignore[arg-type]
     history = [{"gridpoints": float(n), "duration": sol.duration}]
     while 2 * n <= MAX_DEFAULT_GRIDPOINTS:
-        finer = solve(system, path, gridpoints=2 * n, **kwargs)  # type: ignore[arg-type]
+        finer = solve(system, path, bounds, gridpoints=2 * n, **kwargs)  # type: ignore[arg-type]
         history.append({"gridpoints": float(2 * n), "duration": finer.duration})
         change = (sol.duration - finer.duration) / finer.duration
         sol, n = finer, 2 * n

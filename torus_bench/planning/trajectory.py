@@ -23,10 +23,11 @@ import numpy as np
 from torus_bench.errors import LimitViolation, TorusBenchError
 from torus_bench.model.system import System
 from torus_bench.paths.path import WorkpiecePath
-from torus_bench.planning.limits import MotionLimits, envelope_ratio, joint_samples
+from torus_bench.planning.bounds import Bounds, CheckSamples
+from torus_bench.planning.limits import MotionLimits, joint_samples
 from torus_bench.planning.lp import LPSolver
 from torus_bench.planning.planners.base import PhaseProfile, minimax_by_circuits
-from torus_bench.planning.problem import Bounds, PathDynamics, motion_dynamics
+from torus_bench.planning.problem import PathDynamics, motion_dynamics
 from torus_bench.planning.segments import SegmentRows
 
 ACTIVE_TOL = 5e-3  # a bound counts as active at |row| >= (1 - 0.5%) of it
@@ -150,17 +151,11 @@ class Trajectory:
         by what it now commands, not by the stored ratios. Motors against their TRUE envelope,
         the grip model's rows (planning/grip.py) from the grip wrenches and bar angles, joints
         against their speed and acceleration limits (see check_row_names)."""
-        lim = self.limits
-        cols = [envelope_ratio(self.tau, self.motor_speed, self.bounds.torque_limits, lim)]
-        model = self.bounds.grip_model
-        if self.system == "pair" and model.bounded:
-            if self.bar_angle is None:
-                raise TorusBenchError("a pair trajectory with grip rows needs its bar angles")
-            cols.append(model.rows(self.bar_angle, self.hands).ratios(self.grip))
-        vel, acc = np.isfinite(lim.velocity), np.isfinite(lim.acceleration)
-        cols.append(np.abs(self.joint_qd[:, vel]) / lim.velocity[vel])
-        cols.append(np.abs(self.joint_qdd[:, acc]) / lim.acceleration[acc])
-        return np.hstack(cols)
+        motion = CheckSamples(tau=self.tau, motor_speed=self.motor_speed, grip=self.grip,
+                              bar_angle=self.bar_angle, hands=self.hands, joint_qd=self.joint_qd,
+                              joint_qdd=self.joint_qdd)
+        items = self.bounds.items(self.system, self.actuators, self.hands)
+        return np.hstack([bound.ratios(motion) for bound in items])
 
     @property
     def active(self) -> np.ndarray:
@@ -316,15 +311,7 @@ def build_trajectory(system: System, path: WorkpiecePath, pd: PathDynamics, rows
 
 def check_row_names(actuators: tuple[str, ...], hands: tuple[str, ...], bounds: Bounds,
                     system: str) -> tuple[str, ...]:
-    """Names of the fine check's columns (Trajectory.bound_ratios): motors, grip rows, joint
-    speeds, joint accelerations."""
-    lim = bounds.motion_limits(system)
-    motor = "torque envelope" if lim.linear else "torque"
-    names = [f"{a} {motor}" for a in actuators]
-    model = bounds.grip_model
-    if system == "pair" and model.bounded:
-        names += list(model.rows(np.zeros(1), hands).names)
-    names += [f"{j} speed" for j, v in zip(lim.joints, lim.velocity, strict=True) if np.isfinite(v)]
-    names += [f"{j} acceleration" for j, a in zip(lim.joints, lim.acceleration, strict=True)
-              if np.isfinite(a)]
-    return tuple(names)
+    """Names of the fine check's columns (Trajectory.bound_ratios), in the bounds' order: motors,
+    grip rows, joint speeds, joint accelerations, then any further bounds."""
+    return tuple(name for bound in bounds.items(system, actuators, hands)
+                 for name in bound.check_names(tuple(hands)))

@@ -3,7 +3,7 @@ largest payload [kg] the system can hold at rest (torques within the motor limit
 grip forces within `force_limit`).
 
 One pose is a constant path (ArcPath with rate 0: the bar stays put), so each cell is exactly
-`studies.payload.static_capacity` at one sample: the LP in (payload, free internal forces) for
+`planning.statics.static_capacity` at one sample: the LP in (payload, free internal forces) for
 the pair (HiGHS), the closed form for one arm. A pose an arm cannot take (out of reach, or within
 the elbow-singularity margin of paths.path.DEFAULT_MIN_SIN_PHI) is unreachable: NaN with the
 reason, never 0. For the pair the map also gives the ratio to the stronger single arm at the
@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
@@ -23,8 +22,9 @@ from torus_bench.model.grip import DEFAULT_GRIP
 from torus_bench.model.system import System, build_system
 from torus_bench.paths.lines import GridRange
 from torus_bench.paths.path import ArcPath
+from torus_bench.planning.bounds import Bounds, BoundsLike
+from torus_bench.planning.statics import static_capacity
 from torus_bench.progress import Progress, tell
-from torus_bench.studies.payload import static_capacity
 
 
 @dataclass(frozen=True)
@@ -90,38 +90,41 @@ def pose_path(x: float, z: float, alpha: float) -> ArcPath:
     return ArcPath((x, z, alpha), (x, z), rate=0.0, s_end=1.0, name=f"pose_x{x:+.3f}_z{z:+.3f}")
 
 
-def pose_capacity(system: System, x: float, z: float, alpha: float, *,
-                  force_limit: float | None = None, **grip: Any) -> tuple[float, tuple[str, ...], str]:
+def pose_capacity(system: System, x: float, z: float, alpha: float, bounds: Bounds | None = None
+                  ) -> tuple[float, tuple[str, ...], str]:
     """(capacity [kg], binding bounds, "") at one pose, or (NaN, (), reason) if unreachable;
-    `grip`: the grip model's keyword arguments of static_capacity (grip, friction,
-    moment_limit, pad_half_height, grip_reserve)."""
+    `bounds` (None: the system's defaults) as planning.statics.static_capacity takes them."""
     try:
-        cap = static_capacity(system, pose_path(x, z, alpha), s=np.array([0.0]),
-                              force_limit=force_limit, **grip)
+        cap = static_capacity(system, pose_path(x, z, alpha), bounds, s=np.array([0.0]))
     except PathError as exc:
         return math.nan, (), str(exc)
     return float(cap.capacity_kg[0]), cap.bounds[0], ""
 
 
-def capacity_map(system: str | System, *, x: GridRange, z: GridRange, alpha: float = 0.0,
-                 force_limit: float | None = None, with_ratio: bool = True,
-                 progress: Progress | None = None, grip: str = DEFAULT_GRIP,
-                 friction: float | None = None, moment_limit: float | None = None,
-                 pad_half_height: float | None = None,
-                 grip_reserve: float | None = None) -> CapacityMap:
-    """The static holding capacity at every (x, z) of the grid, bar angle `alpha` [rad], the
-    pair's hands holding the bar by the grip model `grip` (planning/grip.py).
+def capacity_map(system: str | System, bounds: BoundsLike = None, *, x: GridRange, z: GridRange,
+                 alpha: float = 0.0, with_ratio: bool = True,
+                 progress: Progress | None = None) -> CapacityMap:
+    """The static holding capacity at every (x, z) of the grid, bar angle `alpha` [rad].
 
-    For the pair with `with_ratio`, also the single arms' maps (unbounded: they hold the bar
-    rigidly) and the ratio pair / stronger arm where the stronger arm holds more than 0 kg."""
+    Args:
+        system: a name or a System.
+        bounds: a Bounds value, a sequence of Bound objects or None (the defaults): the pair's
+            grip model among them (planning/grip.py).
+        x, z: the grid [m]; alpha: the bar angle [rad].
+        with_ratio: for the pair, also the single arms' maps (unbounded: they hold the bar
+            rigidly) and the ratio pair / stronger arm where that arm holds more than 0 kg.
+        progress: called after each cell.
+
+    Returns:
+        The CapacityMap (NaN and the reason where a pose is unreachable).
+
+    Raises:
+        LimitError for a bad angle or bounds.
+    """
     if not math.isfinite(alpha):
         raise LimitError(f"alpha must be a finite angle [rad], got {alpha!r}")
     sysm = build_system(system) if isinstance(system, str) else system
-    from torus_bench.planning.problem import Bounds
-
-    kw = {"grip": grip, "friction": friction, "moment_limit": moment_limit,
-          "pad_half_height": pad_half_height, "grip_reserve": grip_reserve}
-    bounds0 = Bounds.for_system(sysm, force_limit, **kw)  # a grip bound on an arm: bad input, now
+    bounds0 = Bounds.of(sysm, bounds)  # a grip bound on an arm: bad input, now
     xs, zs = x.values, z.values
     cap = np.full((zs.size, xs.size), np.nan)
     bounds: list[list[tuple[str, ...]]] = []
@@ -132,7 +135,7 @@ def capacity_map(system: str | System, *, x: GridRange, z: GridRange, alpha: flo
         bounds.append([])
         reason.append([])
         for j, xj in enumerate(xs):
-            c, b, why = pose_capacity(sysm, float(xj), float(zi), alpha, force_limit=force_limit, **kw)
+            c, b, why = pose_capacity(sysm, float(xj), float(zi), alpha, bounds0)
             cap[i, j] = c
             bounds[i].append(b)
             reason[i].append(why)
@@ -149,7 +152,7 @@ def capacity_map(system: str | System, *, x: GridRange, z: GridRange, alpha: flo
         single = np.fmax(arms[0], arms[1])
         with np.errstate(divide="ignore", invalid="ignore"):
             ratio = np.where(single > 0, cap / single, np.nan)
-    return CapacityMap(system=sysm.name, alpha=float(alpha), force_limit=force_limit, x=xs, z=zs,
+    return CapacityMap(system=sysm.name, alpha=float(alpha), force_limit=bounds0.force_limit, x=xs, z=zs,
                        capacity=cap, bounds=tuple(tuple(r) for r in bounds),
                        reason=tuple(tuple(r) for r in reason), single=single, ratio=ratio,
                        grip=bounds0.grip_model.as_dict() if sysm.name == "pair" else None)

@@ -33,6 +33,8 @@ from typing import TYPE_CHECKING, Any
 from torus_bench.errors import InfeasibleError, LimitError, TorusBenchError, UnknownChoiceError
 from torus_bench.model.grip import DEFAULT_GRIP, check_grip_model, check_grip_reserve
 from torus_bench.model.limits import LimitSpec, override_limits
+from torus_bench.model.system import System
+from torus_bench.planning.bounds import Bounds
 from torus_bench.progress import Progress
 
 if TYPE_CHECKING:
@@ -88,11 +90,13 @@ class Problem:
             extra += f" reserve={self.grip_reserve:g}" if self.grip_reserve else ""
         return f"{self.case} {self.system}{extra}"
 
-    def plan_kwargs(self) -> dict[str, Any]:
-        """The bounds of plan / solve: force limit, grip model, limits."""
-        return {"force_limit": self.force_limit_n, "limits": self.limits, "grip": self.grip,
-                "friction": self.friction, "pad_half_height": self.pad_half_height,
-                "moment_limit": self.moment_limit_nm, "grip_reserve": self.grip_reserve}
+    def bounds(self, system: System) -> Bounds:
+        """The problem's bounds for `system`: force limit, grip model, limits. Raises
+        LimitError, UnknownChoiceError."""
+        return Bounds.for_system(system, self.force_limit_n, self.moment_limit_nm, self.limits,
+                                 grip=self.grip, friction=self.friction,
+                                 pad_half_height=self.pad_half_height,
+                                 grip_reserve=self.grip_reserve)
 
 
 GRIP_OVERRIDES = ("grip", "friction", "pad_half_height", "moment_limit", "grip_reserve")
@@ -401,8 +405,8 @@ def _run_once(system: object, path: object, planner: str, gridpoints: int,
     t0 = time.perf_counter()
     try:
         if check:
-            traj = plan(system, path, planner=planner, gridpoints=gridpoints,  # type: ignore[arg-type]
-                        **problem.plan_kwargs())
+            traj = plan(system, path, problem.bounds(system), planner=planner,  # type: ignore[arg-type]
+                        gridpoints=gridpoints)
             timings = traj.timings
             result: dict[str, object] = {
                 "duration_s": traj.duration, "max_torque_ratio": traj.max_torque_ratio,
@@ -411,8 +415,8 @@ def _run_once(system: object, path: object, planner: str, gridpoints: int,
                 "lp_stats": dict(traj.info.get("lp_stats", {})),  # type: ignore[call-overload]
             }
         else:
-            sol = solve(system, path, planner=planner, gridpoints=gridpoints,  # type: ignore[arg-type]
-                        **problem.plan_kwargs())
+            sol = solve(system, path, problem.bounds(system), planner=planner,  # type: ignore[arg-type]
+                        gridpoints=gridpoints)
             timings, result = sol.timings, {"duration_s": sol.duration}
     except InfeasibleError as exc:
         elapsed = time.perf_counter() - t0

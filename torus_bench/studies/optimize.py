@@ -25,7 +25,8 @@ import numpy as np
 from torus_bench.errors import InfeasibleError, LimitError, PathError, UnknownChoiceError
 from torus_bench.model.system import System, build_system
 from torus_bench.paths.path import BSplinePath, check_path
-from torus_bench.planning.grip import DEFAULT_GRIP
+from torus_bench.planning.bounds import Bounds, BoundsLike
+from torus_bench.planning.grip import GripModel
 from torus_bench.planning.solve import solve
 
 if TYPE_CHECKING:
@@ -72,16 +73,20 @@ class OptimizeResult:
     elapsed: float  # [s] wall time
     best_history: tuple[float, ...] = field(repr=False)  # best duration after each call
     message: str = ""
-    limits: object = None  # the LimitSpec/MotionLimits optimised with (None: system defaults)
-    grip: str = DEFAULT_GRIP  # grip model of the pair (planning/grip.py)
-    friction: float | None = None
-    moment_limit: float | None = None
-    pad_half_height: float | None = None
-    grip_reserve: float | None = None
+    bounds: Bounds | None = None  # the bounds optimised with (None: the system's defaults)
     # the chosen path's plan checked on the fine grid (refined where needed): its duration [s]
     # and largest |row|/bound (<= 1 + 1e-3)
     checked_duration: float = math.nan
     checked_max_ratio: float = math.nan
+
+    @property
+    def limits(self) -> object:
+        """The joint limits, motor model and boundary speeds optimised with (MotionLimits)."""
+        return None if self.bounds is None else self.bounds.limits
+
+    @property
+    def grip_model(self) -> GripModel:
+        return GripModel() if self.bounds is None else self.bounds.grip_model
 
     @property
     def reduction(self) -> float:
@@ -99,8 +104,10 @@ class OptimizeResult:
     def as_dict(self) -> dict[str, object]:
         return {
             "system": self.system, "payload": self.payload, "force_limit": self.force_limit,
-            "grip": self.grip, "friction": self.friction, "moment_limit": self.moment_limit,
-            "pad_half_height": self.pad_half_height, "grip_reserve": self.grip_reserve,
+            "grip": self.grip_model.name, "friction": self.grip_model.friction,
+            "moment_limit": self.grip_model.moment_limit,
+            "pad_half_height": self.grip_model.pad_half_height,
+            "grip_reserve": self.grip_model.grip_reserve if self.grip_model.name == "cone" else None,
             "planner": self.planner, "gridpoints": self.gridpoints, "method": self.method,
             "initial_duration": self.initial_duration, "duration": self.duration,
             "checked_duration": self.checked_duration, "checked_max_ratio": self.checked_max_ratio,
@@ -117,19 +124,12 @@ class _BudgetSpent(Exception):
 
 
 class _Objective:
-    def __init__(self, system: System, path: BSplinePath, *, planner: str, gridpoints: int,
-                 force_limit: float | None, budget: int, progress: Progress | None,
-                 limits: object = None,
-                 method: str, grip: str = DEFAULT_GRIP, friction: float | None = None,
-                 pad_half_height: float | None = None,
-                 moment_limit: float | None = None,
-                 grip_reserve: float | None = None) -> None:
-        self.system, self.path = system, path
+    def __init__(self, system: System, path: BSplinePath, bounds: Bounds, *, planner: str,
+                 gridpoints: int, budget: int, progress: Progress | None, method: str) -> None:
+        self.system, self.path, self.bounds = system, path, bounds
         self.cp0 = np.asarray(path.control_points, dtype=float)
         self.n_interior = self.cp0.shape[0] - 2
-        self.kwargs = dict(planner=planner, gridpoints=gridpoints, force_limit=force_limit,
-                           limits=limits, grip=grip, friction=friction, moment_limit=moment_limit,
-                           pad_half_height=pad_half_height, grip_reserve=grip_reserve)
+        self.planner, self.gridpoints = planner, gridpoints
         self.budget, self.progress, self.method = budget, progress, method
         self.cache: dict[bytes, float] = {}
         self.calls = 0
@@ -153,7 +153,8 @@ class _Objective:
         try:
             candidate = self.candidate(v)
             check_path(candidate)  # both arms: the file must load (load_path checks the same)
-            return solve(self.system, candidate, **self.kwargs).duration  # type: ignore[arg-type]
+            return solve(self.system, candidate, self.bounds, planner=self.planner,
+                         gridpoints=self.gridpoints).duration
         except (InfeasibleError, PathError, LimitError) as exc:
             self.last_error = exc
             return None
@@ -175,7 +176,7 @@ class _Objective:
                     raise exc  # bad input (grid, bounds), not an answer
                 raise InfeasibleError(f"the initial path cannot carry the payload: {exc.reason}",
                                       s_star=exc.s_star, bounds=exc.bounds,
-                                      planner=str(self.kwargs["planner"]))
+                                      planner=self.planner)
             value = self.initial * (PENALTY_FACTOR + PENALTY_SLOPE * float(np.linalg.norm(v)))
         else:
             value = t
@@ -202,14 +203,14 @@ def _checked_best(obj: _Objective, system: System) -> tuple[tuple[float, np.ndar
     Raises the initial path's error if even it fails the check."""
     from torus_bench.planning.solve import plan
 
-    kwargs = dict(obj.kwargs)
     better = sorted((c for c in obj.feasible if c[0] < obj.initial), key=lambda c: c[0])
     for cand in better[:MAX_CHECKED]:
         try:
-            return cand, plan(system, obj.candidate(cand[1]), **kwargs)  # type: ignore[arg-type]
+            return cand, plan(system, obj.candidate(cand[1]), obj.bounds, planner=obj.planner,
+                              gridpoints=obj.gridpoints)
         except InfeasibleError:
             continue
-    return None, plan(system, obj.path, **kwargs)  # type: ignore[arg-type]
+    return None, plan(system, obj.path, obj.bounds, planner=obj.planner, gridpoints=obj.gridpoints)
 
 
 def _run_method(obj: _Objective, method: str, n: int) -> str:
@@ -234,16 +235,26 @@ def _run_method(obj: _Objective, method: str, n: int) -> str:
     return str(res.message)
 
 
-def optimize_path(system: str | System, path: BSplinePath, payload: float, *,
-                  force_limit: float | None = None, planner: str | None = None,
+def optimize_path(system: str | System, path: BSplinePath, payload: float,
+                  bounds: BoundsLike = None, *, planner: str | None = None,
                   gridpoints: int = DEFAULT_GRIDPOINTS, method: str = DEFAULT_METHOD,
-                  budget: int = DEFAULT_BUDGET, progress: Progress | None = None,
-                  limits: object = None, grip: str = DEFAULT_GRIP, friction: float | None = None,
-                  pad_half_height: float | None = None,
-                  moment_limit: float | None = None,
-                  grip_reserve: float | None = None) -> OptimizeResult:
+                  budget: int = DEFAULT_BUDGET, progress: Progress | None = None) -> OptimizeResult:
     """Minimise the duration of `system` carrying `payload` [kg] over the interior control
-    points of `path`. Raises InfeasibleError when the initial path cannot carry the payload."""
+    points of `path`.
+
+    Args:
+        system: a name or a System; path: a B-spline path with interior control points.
+        payload: [kg]; bounds: a Bounds value, a sequence of Bound objects or None.
+        planner: the planner in the loop (None: `ra`); gridpoints: its grid.
+        method: one of METHODS; budget: planner calls; progress: called every 10 calls.
+
+    Returns:
+        The OptimizeResult, its chosen path's plan checked on the fine grid.
+
+    Raises:
+        InfeasibleError when the initial path cannot carry the payload; PathError,
+        LimitError, UnknownChoiceError for bad input.
+    """
     if method not in METHODS:
         raise UnknownChoiceError("method", method, METHODS)
     if not isinstance(path, BSplinePath):
@@ -254,10 +265,9 @@ def optimize_path(system: str | System, path: BSplinePath, payload: float, *,
         raise LimitError(f"budget must be an integer >= 1, got {budget!r}")
     planner = planner or default_planner()
     sysm = (build_system(system) if isinstance(system, str) else system).with_payload(payload)
-    obj = _Objective(sysm, path, planner=planner, gridpoints=int(gridpoints),
-                     force_limit=force_limit, budget=int(budget), progress=progress, method=method,
-                     limits=limits, grip=grip, friction=friction, pad_half_height=pad_half_height,
-                     moment_limit=moment_limit, grip_reserve=grip_reserve)
+    bounds = Bounds.of(sysm, bounds)
+    obj = _Objective(sysm, path, bounds, planner=planner, gridpoints=int(gridpoints),
+                     budget=int(budget), progress=progress, method=method)
     obj(np.zeros(3 * obj.n_interior))  # the initial path: raises if it is infeasible
     message = _run_method(obj, method, 3 * obj.n_interior)
     # The answer is a CHECKED plan: the fastest candidates are planned and checked on the fine
@@ -279,14 +289,12 @@ def optimize_path(system: str | System, path: BSplinePath, payload: float, *,
                  f"({100 * (1 - obj.best / obj.initial):.1f}% faster) in {obj.calls} calls, "
                  f"{time.perf_counter() - obj.t0:.1f} s")
     return OptimizeResult(
-        system=sysm.name, payload=float(payload), force_limit=force_limit, planner=planner,
+        system=sysm.name, payload=float(payload), force_limit=bounds.force_limit, planner=planner,
         gridpoints=int(gridpoints), method=method, initial_path=path, path=best,
         initial_duration=obj.initial, duration=grid_duration,
         checked_duration=checked.duration, checked_max_ratio=checked.max_ratio,
         evaluations=obj.calls, rejected=obj.rejected, elapsed=time.perf_counter() - obj.t0,
-        best_history=tuple(obj.best_history), message=message, limits=limits, grip=grip,
-        friction=friction, pad_half_height=pad_half_height, moment_limit=moment_limit,
-        grip_reserve=grip_reserve,
+        best_history=tuple(obj.best_history), message=message, bounds=bounds,
     )
 
 
@@ -327,10 +335,6 @@ def replan(result: OptimizeResult, *, planner: str | None = None,
     check_path(path)
     planner = planner or result.planner
     sysm = (system or build_system(result.system)).with_payload(result.payload)
-    traj = plan(sysm, path, planner=planner, gridpoints=result.gridpoints,
-                force_limit=result.force_limit, limits=result.limits,  # type: ignore[arg-type]
-                grip=result.grip, friction=result.friction,
-                pad_half_height=result.pad_half_height, moment_limit=result.moment_limit,
-                grip_reserve=result.grip_reserve)
+    traj = plan(sysm, path, result.bounds, planner=planner, gridpoints=result.gridpoints)
     return Replan(planner, result.gridpoints, traj.duration, traj.max_ratio,
                   traj.max_ratio <= 1.0 + CHECK_TOL)

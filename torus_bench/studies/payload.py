@@ -42,19 +42,19 @@ import numpy as np
 from torus_bench.errors import InfeasibleError, SolverError, UnknownChoiceError
 from torus_bench.model.system import System, build_system
 from torus_bench.paths.path import WorkpiecePath
+from torus_bench.planning.bounds import Bounds, BoundsLike
 from torus_bench.planning.grip import DEFAULT_GRIP
+from torus_bench.planning.options import PlanOptions
 from torus_bench.planning.payload_family import PayloadFamily
-from torus_bench.planning.problem import Bounds, path_dynamics
-from torus_bench.planning.solve import check_feasible, plan
+from torus_bench.planning.solve import check_feasible, dynamics_verdict, plan
+from torus_bench.planning.statics import DEFAULT_GRIDPOINTS, StaticCapacity, static_capacity
 from torus_bench.progress import Progress
 
 if TYPE_CHECKING:
     from torus_bench.planning.trajectory import Trajectory
 
 LB_PER_KG = 1.0 / 0.45359237
-DEFAULT_GRIDPOINTS = 400
 DEFAULT_TOL_KG = 0.01
-STATIC_CAP_KG = 1e5  # a pose whose rows never bind below this is reported as unbounded (inf)
 MAX_EVALUATIONS = 80
 # How the bracket is narrowed to tol_kg: the secant on ra's margins with bisection as the
 # safeguard (the default), or plain bisection (the reference it agrees with).
@@ -64,173 +64,6 @@ NARROWING = ("secant", "bisect")
 
 def kg_to_lb(kg: float) -> float:
     return kg * LB_PER_KG
-
-
-# --- statics ------------------------------------------------------------------------------
-
-@dataclass(frozen=True)
-class StaticCapacity:
-    """Largest payload [kg] each grid pose can hold at rest (np.inf: not limited below
-    STATIC_CAP_KG; negative: cannot hold even the empty bar), with the binding bounds."""
-
-    s: np.ndarray
-    capacity_kg: np.ndarray
-    bounds: tuple[tuple[str, ...], ...]
-    # Capacity from the rows no motion can change (their u, x and y coefficients vanish, e.g.
-    # the wrist torque holding a level bar that does not rotate): above it no planner is needed.
-    fixed_capacity_kg: np.ndarray | None = None
-    fixed_bounds: tuple[tuple[str, ...], ...] = ()
-
-    def fixed_violation(self, m: float) -> tuple[float, tuple[str, ...]] | None:
-        """(s, bounds) of a pose whose motion-independent rows cannot carry m, else None."""
-        if self.fixed_capacity_kg is None:
-            return None
-        bad = np.flatnonzero(self.fixed_capacity_kg < m)
-        if bad.size == 0:
-            return None
-        j = int(bad[np.argmin(self.fixed_capacity_kg[bad])])
-        return float(self.s[j]), self.fixed_bounds[j]
-
-    @property
-    def index_min(self) -> int:
-        return int(np.argmin(self.capacity_kg))
-
-    @property
-    def min_kg(self) -> float:
-        return float(self.capacity_kg[self.index_min])
-
-    @property
-    def s_min(self) -> float:
-        return float(self.s[self.index_min])
-
-    @property
-    def bounds_min(self) -> tuple[str, ...]:
-        return self.bounds[self.index_min]
-
-    @property
-    def ends_kg(self) -> float:
-        """The smaller capacity of the two end poses, where the motion is at rest."""
-        return float(min(self.capacity_kg[0], self.capacity_kg[-1]))
-
-
-FIXED_ROW_TOL = 1e-10  # |coefficient| of u, x, y (rows scaled by their bound) counted as 0
-
-
-def _affine_rows(system: System, path: WorkpiecePath, s: np.ndarray, bounds: Bounds,
-                 elbow: dict[str, int] | None, family: PayloadFamily | None = None
-                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, tuple[str, ...], np.ndarray]:
-    """Rows at rest as a0 + m a1 + Py y (each scaled by its bound): (a0, a1, Py, names, fixed),
-    fixed (n, r): rows whose u, x and y coefficients vanish at every payload.
-
-    Evaluated at payloads 0 and 1 kg (from `family` when given, on its grid); the y-columns
-    must not depend on m (checked)."""
-    if family is not None:
-        pd0, pd1 = family.at(0.0), family.at(1.0)
-    else:
-        pd0 = path_dynamics(system.with_payload(0.0), path, s, bounds, elbow)
-        pd1 = path_dynamics(system.with_payload(1.0), path, s, bounds, elbow)
-    hi = pd0.hi[None, :]
-    a0 = pd0.p0 / hi
-    a1 = (pd1.p0 - pd0.p0) / hi
-    Py0 = pd0.P[:, :, 2:] / hi[:, :, None]
-    Py1 = pd1.P[:, :, 2:] / hi[:, :, None]
-    if not np.allclose(Py0, Py1, rtol=1e-9, atol=1e-12):
-        raise SolverError("static capacity: the internal-force directions depend on the payload")
-    coef = np.maximum(np.abs(pd0.P / hi[:, :, None]).max(axis=2),
-                      np.abs(pd1.P / hi[:, :, None]).max(axis=2))
-    return a0, a1, Py0, pd0.row_names, coef < FIXED_ROW_TOL
-
-
-def _capacity_single(a0: np.ndarray, a1: np.ndarray) -> tuple[float, np.ndarray]:
-    """max m with -1 <= a0 + m a1 <= 1 (rows of one pose): (m, binding rows mask)."""
-    with np.errstate(divide="ignore", invalid="ignore"):
-        up = np.where(a1 > 0, (1.0 - a0) / a1, np.where(a1 < 0, (-1.0 - a0) / a1, np.inf))
-    m = float(np.min(up))
-    return m, up <= m + 1e-9 * max(1.0, abs(m))
-
-
-def _capacity_lp(a0: np.ndarray, a1: np.ndarray, Py: np.ndarray) -> tuple[float, np.ndarray]:
-    """max m over (m, y) with -1 <= a0 + m a1 + Py y <= 1 (HiGHS): (m, binding rows mask)."""
-    from scipy.optimize import linprog
-
-    k = Py.shape[1]
-    A = np.hstack([a1[:, None], Py])
-    res = linprog(np.r_[-1.0, np.zeros(k)], A_ub=np.vstack([A, -A]),
-                  b_ub=np.r_[1.0 - a0, 1.0 + a0],
-                  bounds=[(-STATIC_CAP_KG, STATIC_CAP_KG)] + [(None, None)] * k, method="highs")
-    if res.status != 0:
-        raise SolverError(f"static capacity LP: HiGHS failed: {res.message}")
-    m = float(res.x[0])
-    if m >= STATIC_CAP_KG * (1 - 1e-9):
-        return math.inf, np.zeros(a0.size, dtype=bool)
-    # binding rows: those with a nonzero multiplier (the ones that stop m from growing)
-    marg = np.asarray(res.ineqlin.marginals)
-    r = a0.size
-    return m, (np.abs(marg[:r]) + np.abs(marg[r:])) > 1e-9
-
-
-def _capacity_circuits(a0: np.ndarray, a1: np.ndarray, Py: np.ndarray
-                       ) -> tuple[np.ndarray, np.ndarray]:
-    """max m over (m, y) with -1 <= a0 + m a1 + Py y <= 1 at every pose at once, by the circuits
-    of Py's rows (planning/projection_kernels.py; `_capacity_lp` is the HiGHS form of the same
-    LP, kept as the independent check in the tests): (capacities, binding rows)."""
-    import itertools
-
-    from torus_bench.planning import projection_kernels as pk
-
-    n, r, k = Py.shape
-    scale = np.linalg.norm(Py, axis=1, keepdims=True).clip(min=1e-300)  # as the projection does
-    subsets = np.array(list(itertools.combinations(range(r), k + 1)), dtype=np.int64)
-    upper, lower, binding = pk.capacity_circuits(np.ascontiguousarray(a0), np.ascontiguousarray(a1),
-                                                 np.ascontiguousarray(Py / scale), subsets,
-                                                 STATIC_CAP_KG)
-    bad = np.flatnonzero(lower > upper * (1 + 1e-12) + 1e-12)
-    if bad.size:
-        raise SolverError(f"static capacity: no payload in [-{STATIC_CAP_KG:g}, {STATIC_CAP_KG:g}] kg "
-                          f"holds pose {int(bad[0])} (rows contradict each other)")
-    caps = np.where(upper >= STATIC_CAP_KG * (1 - 1e-9), np.inf, upper)
-    binding[~np.isfinite(caps)] = False
-    return caps, binding
-
-
-def static_capacity(system: System, path: WorkpiecePath, *, gridpoints: int = DEFAULT_GRIDPOINTS,
-                    force_limit: float | None = None, moment_limit: float | None = None,
-                    elbow: dict[str, int] | None = None, s: np.ndarray | None = None,
-                    family: PayloadFamily | None = None, limits: object = None,
-                    grip: str = DEFAULT_GRIP, friction: float | None = None,
-                    pad_half_height: float | None = None,
-                    grip_reserve: float | None = None) -> StaticCapacity:
-    """Static holding capacity [kg] at each pose of `path` (grid of `gridpoints`, or `s`, or
-    the grid of `family`, whose dynamics are then used), under the grip model `grip`."""
-    bounds = Bounds.for_system(system, force_limit, moment_limit, limits,  # type: ignore[arg-type]
-                               grip=grip, friction=friction, pad_half_height=pad_half_height,
-                               grip_reserve=grip_reserve)
-    if family is not None:
-        s = family.s
-    s = path.grid(int(gridpoints)) if s is None else path.check_s(s)
-    a0, a1, Py, names, fixed = _affine_rows(system, path, s, bounds, elbow, family)
-    caps = np.empty(s.size)
-    binding: list[tuple[str, ...]] = []
-    fixed_caps = np.full(s.size, np.inf)
-    fixed_binding: list[tuple[str, ...]] = []
-    if Py.shape[2] > 0:  # the pair: all poses at once on the compiled circuits (1-D projection)
-        lp_caps, lp_bind = _capacity_circuits(a0, a1, Py)
-    for j in range(s.size):
-        rows = np.flatnonzero(fixed[j])
-        names_j: tuple[str, ...] = ()
-        if rows.size:
-            m, mask = _capacity_single(a0[j, rows], a1[j, rows])
-            fixed_caps[j] = m
-            names_j = tuple(names[rows[i]] for i in np.flatnonzero(mask))
-        fixed_binding.append(names_j)
-        if Py.shape[2] == 0:
-            m, mask = _capacity_single(a0[j], a1[j])
-        else:
-            m, mask = lp_caps[j], lp_bind[j]
-        caps[j] = m
-        binding.append(tuple(names[i] for i in np.flatnonzero(mask)))
-    return StaticCapacity(s=s, capacity_kg=caps, bounds=tuple(binding),
-                          fixed_capacity_kg=fixed_caps, fixed_bounds=tuple(fixed_binding))
 
 
 # --- dynamic maximum ----------------------------------------------------------------------
@@ -335,22 +168,21 @@ class PayloadResult:
 class _Search:
     """Planner calls with a log, each on `system` at its payload (a new value)."""
 
-    def __init__(self, system: System, path: WorkpiecePath, *, planner: str, gridpoints: int,
-                 force_limit: float | None, moment_limit: float | None,
-                 elbow: dict[str, int] | None, progress: Progress | None,
-                 static: StaticCapacity, family: PayloadFamily | None = None,
-                 limits: object = None, grip: str = DEFAULT_GRIP, friction: float | None = None,
-                 pad_half_height: float | None = None,
-                 grip_reserve: float | None = None) -> None:
-        self.system, self.path, self.static, self.family = system, path, static, family
-        self.kwargs = dict(planner=planner, gridpoints=gridpoints, force_limit=force_limit,
-                           moment_limit=moment_limit, elbow=elbow, limits=limits, grip=grip,
-                           friction=friction, pad_half_height=pad_half_height,
-                           grip_reserve=grip_reserve)
+    def __init__(self, system: System, path: WorkpiecePath, bounds: Bounds, *, settings: SearchSettings,
+                 static: StaticCapacity, family: PayloadFamily | None,
+                 progress: Progress | None) -> None:
+        self.system, self.path, self.bounds = system, path, bounds
+        self.settings, self.static, self.family = settings, static, family
+        self.planner = settings.planner
+        self.options = PlanOptions(elbow=settings.elbow)
         self.progress = progress
         self.history: list[Evaluation] = []
         self.errors: dict[float, InfeasibleError] = {}
         self.reference_hi: np.ndarray | None = None  # controllable_margin's scale
+
+    def _check(self, m: float, locate: bool) -> None:
+        check_feasible(self.system.with_payload(m), self.path, self.bounds, planner=self.planner,
+                       gridpoints=self.settings.gridpoints, locate=locate, options=self.options)
 
     def locate_at(self, m: float) -> InfeasibleError:
         """The full infeasibility verdict at payload m: where the system gets stuck and which
@@ -359,21 +191,12 @@ class _Search:
         if self.history and any(e.payload == m and e.by == "statics" for e in self.history):
             return err
         if self.family is not None:  # the same verdict, located, on the family's dynamics
-            from torus_bench.planning.planners.base import get_planner
-            from torus_bench.planning.prechecks import check_ends
-            from torus_bench.planning.segments import segment_rows
-
-            pd = self.family.at(m)
-            rows = segment_rows(pd)
-            chosen = get_planner(str(self.kwargs["planner"]))
             try:
-                check_ends(pd, rows, chosen.name, chosen.solver)
-                chosen.check_feasible(pd, rows)
+                dynamics_verdict(self.family.at(m), planner=self.planner, locate=True)
             except InfeasibleError as exc:
                 return exc
         try:
-            check_feasible(self.system.with_payload(m), self.path,
-                           **self.kwargs)  # type: ignore[arg-type]
+            self._check(m, locate=True)
         except InfeasibleError as exc:
             return exc
         return err
@@ -394,15 +217,13 @@ class _Search:
         try:
             if fixed is not None:
                 raise InfeasibleError("a bound no motion can change is exceeded at rest",
-                                      s_star=fixed[0], bounds=fixed[1],
-                                      planner=str(self.kwargs["planner"]))
+                                      s_star=fixed[0], bounds=fixed[1], planner=self.planner)
             # s* and the blocking bounds are located once, at the end (`locate_at`)
             margin = None
             if self.family is not None:  # the dynamics at m without Pinocchio
                 margin = self._check_family(m)
             else:
-                check_feasible(self.system.with_payload(m), self.path, locate=False,
-                               **self.kwargs)  # type: ignore[arg-type]
+                self._check(m, locate=False)
         except InfeasibleError as exc:
             ev = Evaluation(m, False, exc.s_star, exc.bounds, time.perf_counter() - t0,
                             "planner" if fixed is None else "statics")
@@ -419,25 +240,16 @@ class _Search:
                                    f"({ev.seconds:.2f} s)")
         return ev.feasible, ev.margin
 
-
     def _check_family(self, m: float) -> float | None:
-        """check_feasible(locate=False) on the family's dynamics at m; `ra`'s backward pass
-        also gives the controllable_margin of a feasible verdict (the others: None)."""
-        from torus_bench.planning.planners.base import get_planner
-        from torus_bench.planning.planners.ra import ReachabilityPlanner
-        from torus_bench.planning.segments import segment_rows
-
-        pd = self.family.at(m)  # type: ignore[union-attr]
-        chosen = get_planner(str(self.kwargs["planner"]))
-        chosen.locate = False
-        rows = segment_rows(pd)
-        if isinstance(chosen, ReachabilityPlanner):
-            lo, hi = chosen.sets(pd, rows)
-            if self.reference_hi is None:
-                self.reference_hi = hi
-            return controllable_margin(lo, hi, self.reference_hi)
-        chosen.check_feasible(pd, rows)
-        return None
+        """The verdict (locate=False) on the family's dynamics at m; `ra`'s backward pass also
+        gives the controllable_margin of a feasible verdict (the others: None)."""
+        sets = dynamics_verdict(self.family.at(m), planner=self.planner)  # type: ignore[union-attr]
+        if sets is None:
+            return None
+        lo, hi = sets
+        if self.reference_hi is None:
+            self.reference_hi = hi
+        return controllable_margin(lo, hi, self.reference_hi)
 
 
 def controllable_margin(lo: np.ndarray, hi: np.ndarray, reference_hi: np.ndarray) -> float:
@@ -462,55 +274,77 @@ def _grid_round(m: float, tol: float) -> float:
     return round(round(m / tol) * tol, 10)
 
 
-def max_payload(system: str | System, path: WorkpiecePath, force_limit: float | None = None, *,
+@dataclass(frozen=True)
+class SearchSettings:
+    """How the payload search plans: `planner` on `gridpoints` points, to `tol_kg` [kg];
+    elbow branches; `narrowing` "secant" (estimates from `ra`'s controllable_margin where it
+    has one, bisection otherwise) or "bisect" (plain bisection), both give the same payloads;
+    `reuse_dynamics`: build the path dynamics once for all payloads (planning.payload_family:
+    two Pinocchio passes; ignored with linear motors, whose verdicts need the tangent
+    refinement of `solve`)."""
+
+    planner: str = "ra"
+    gridpoints: int = DEFAULT_GRIDPOINTS
+    tol_kg: float = DEFAULT_TOL_KG
+    elbow: dict[str, int] | None = None
+    narrowing: str = "secant"
+    reuse_dynamics: bool = True
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.tol_kg) and self.tol_kg > 0):
+            raise ValueError(f"tol_kg must be > 0, got {self.tol_kg!r}")
+        if self.narrowing not in NARROWING:
+            raise UnknownChoiceError("narrowing", self.narrowing, NARROWING)
+
+
+def max_payload(system: str | System, path: WorkpiecePath, bounds: BoundsLike = None, *,
                 planner: str = "ra", gridpoints: int = DEFAULT_GRIDPOINTS,
-                tol_kg: float = DEFAULT_TOL_KG, moment_limit: float | None = None,
-                elbow: dict[str, int] | None = None, progress: Progress | None = None,
-                static: StaticCapacity | None = None, reuse_dynamics: bool = True,
-                limits: object = None, grip: str = DEFAULT_GRIP, friction: float | None = None,
-                pad_half_height: float | None = None, grip_reserve: float | None = None,
-                narrowing: str = "secant") -> PayloadResult:
+                tol_kg: float = DEFAULT_TOL_KG, progress: Progress | None = None,
+                static: StaticCapacity | None = None,
+                settings: SearchSettings | None = None) -> PayloadResult:
     """Largest payload [kg] carried rest to rest along `path` in minimum time, to `tol_kg`.
 
-    `system` is a name ('left', 'right', 'pair') or a System (at any payload: the search makes its own).
-    reuse_dynamics: build the path dynamics once for all payloads (torus_bench.payload_family:
-    two Pinocchio passes) and give the verdicts those; False calls path_dynamics per payload.
     Assumes that feasibility is monotone in the payload near the threshold (a heavier bar
-    never helps the motors). Raises InfeasibleError if even payload 0 cannot be carried.
-    `limits`: a LimitSpec/MotionLimits (joint limits, motor model, boundary speeds); with the
-    `linear` motor model the verdicts need the tangent refinement of `solve`, so the path
-    dynamics are rebuilt per payload (reuse_dynamics is ignored).
-    `narrowing`: "secant" (estimates from `ra`'s controllable_margin where it has one,
-    bisection otherwise) or "bisect" (plain bisection); both return the same payloads.
+    never helps the motors).
+
+    Args:
+        system: a name ('left', 'right', 'pair') or a System (at any payload: the search makes
+            its own).
+        path: the workpiece path.
+        bounds: a Bounds value, a sequence of Bound objects, or None (the system's defaults).
+        planner, gridpoints, tol_kg: the planner, its grid and the answer's resolution [kg]
+            (shorthands of `settings`' fields; `settings` wins where given).
+        progress: called with each verdict.
+        static: the path's static capacity if already known (planning.statics).
+        settings: SearchSettings (elbow, narrowing, reuse_dynamics).
+
+    Returns:
+        The PayloadResult: the maximum, the infeasible payload above it, where and why.
+
+    Raises:
+        InfeasibleError if even payload 0 cannot be carried; LimitError, ValueError,
+        UnknownChoiceError for bad settings.
     """
-    if not (math.isfinite(tol_kg) and tol_kg > 0):
-        raise ValueError(f"tol_kg must be > 0, got {tol_kg!r}")
-    if narrowing not in NARROWING:
-        raise UnknownChoiceError("narrowing", narrowing, NARROWING)
+    if isinstance(bounds, int | float) and not isinstance(bounds, bool):
+        raise TypeError("max_payload's third argument is the bounds (planning.bounds.Bounds, "
+                        "e.g. Bounds.for_system(system, force_limit=200.0)), not a number")
+    settings = settings or SearchSettings(planner=planner, gridpoints=int(gridpoints), tol_kg=tol_kg)
     t_start = time.perf_counter()
     sysm = build_system(system) if isinstance(system, str) else system
-    bounds = Bounds.for_system(sysm, force_limit, moment_limit, limits,  # type: ignore[arg-type]
-                               grip=grip, friction=friction, pad_half_height=pad_half_height,
-                               grip_reserve=grip_reserve)
-    limits = bounds.limits
-    if bounds.motion_limits(sysm.name).linear:
-        reuse_dynamics = False
+    bounds = Bounds.of(sysm, bounds)
+    tol_kg = settings.tol_kg
+    reuse = settings.reuse_dynamics and not bounds.motion_limits(sysm.name).linear
     family = None
-    if reuse_dynamics:
-        family = PayloadFamily.build(sysm, path, path.grid(int(gridpoints)), bounds, elbow)
+    if reuse:
+        family = PayloadFamily.build(sysm, path, path.grid(int(settings.gridpoints)), bounds,
+                                     settings.elbow)
     if static is None:
-        static = static_capacity(sysm, path, gridpoints=gridpoints, force_limit=force_limit,
-                                 moment_limit=moment_limit, elbow=elbow, family=family,
-                                 limits=limits, grip=grip, friction=friction,
-                                 pad_half_height=pad_half_height,
-                                 grip_reserve=grip_reserve)
-    search = _Search(sysm, path, planner=planner, gridpoints=gridpoints,
-                     force_limit=force_limit, moment_limit=moment_limit, elbow=elbow,
-                     progress=progress, static=static, family=family, limits=limits,
-                     grip=grip, friction=friction, pad_half_height=pad_half_height,
-                     grip_reserve=grip_reserve)
+        static = static_capacity(sysm, path, bounds, gridpoints=settings.gridpoints,
+                                 family=family, elbow=settings.elbow)
+    search = _Search(sysm, path, bounds, settings=settings, static=static, family=family,
+                     progress=progress)
     lo, hi = _bracket(search, static, tol_kg)
-    if narrowing == "secant":
+    if settings.narrowing == "secant":
         lo, hi = _narrow(lo, hi, tol_kg, search.verdict, search.margins())
     else:
         lo, hi = _narrow(lo, hi, tol_kg, lambda m: (search.feasible(m), None))
@@ -520,35 +354,33 @@ def max_payload(system: str | System, path: WorkpiecePath, force_limit: float | 
     # the forward pass can halt; on a curved path a bound can break between grid points
     # beyond what refinement repairs) the payload steps down, and the checked verdicts are
     # bisected to tol_kg between the last checked success and failure.
-    kw = dict(planner=planner, gridpoints=gridpoints, force_limit=force_limit,
-              moment_limit=moment_limit, elbow=elbow, limits=limits, grip=grip,
-              friction=friction, pad_half_height=pad_half_height,
-              grip_reserve=grip_reserve)
-    traj, lo, hi = _checked_maximum(sysm, path, search, lo, hi, tol_kg, kw)
-    duration_at_max = traj.duration
+    traj, lo, hi = _checked_maximum(search, lo, hi, tol_kg)
     err = search.locate_at(hi)
+    model = bounds.grip_model
     return PayloadResult(
-        system=sysm.name, path_name=getattr(path, "name", "path"), planner=planner,
-        gridpoints=int(gridpoints), force_limit=force_limit, tol_kg=tol_kg,
+        system=sysm.name, path_name=getattr(path, "name", "path"), planner=settings.planner,
+        gridpoints=int(settings.gridpoints), force_limit=bounds.force_limit, tol_kg=tol_kg,
         max_payload=lo, infeasible_above=hi, limiting_s=err.s_star, limiting_bounds=err.bounds,
-        duration_at_max=duration_at_max,
+        duration_at_max=traj.duration,
         static_capacity_kg=static.min_kg, static_capacity_s=static.s_min,
         static_capacity_bounds=static.bounds_min, static_ends_kg=static.ends_kg,
         history=tuple(search.history), search_time=time.perf_counter() - t_start,
-        limits=None if limits is None else limits.as_dict(),
-        grip=grip, friction=friction, pad_half_height=pad_half_height,
-        grip_reserve=bounds.grip_reserve if grip == "cone" else None,
+        limits=None if bounds.limits is None else bounds.limits.as_dict(),
+        grip=model.name, friction=model.friction, pad_half_height=model.pad_half_height,
+        grip_reserve=model.grip_reserve if model.name == "cone" else None,
         max_ratio_at_max=traj.max_ratio, checked_gridpoints=traj.gridpoints,
     )
 
 
-def _checked_maximum(sysm: System, path: WorkpiecePath, search: _Search, lo: float, hi: float,
-                     tol: float, kw: dict[str, object]) -> tuple[Trajectory, float, float]:
+def _checked_maximum(search: _Search, lo: float, hi: float, tol: float
+                     ) -> tuple[Trajectory, float, float]:
     """(checked plan at lo, lo, hi): lo the largest payload (to tol) whose plan passes the
     fine-grid check, hi a failing one above it."""
     def checked(m: float) -> Trajectory | None:
         try:
-            return plan(sysm.with_payload(m), path, **kw)  # type: ignore[arg-type]
+            return plan(search.system.with_payload(m), search.path, search.bounds,
+                        planner=search.planner, gridpoints=search.settings.gridpoints,
+                        options=search.options)
         except InfeasibleError as exc:
             search.errors[m] = exc
             return None

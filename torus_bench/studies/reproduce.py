@@ -15,6 +15,7 @@ from dataclasses import dataclass, field, replace
 from types import MappingProxyType
 from typing import TYPE_CHECKING
 
+from torus_bench.planning.bounds import Bounds
 from torus_bench.progress import Progress
 from torus_bench.provenance import versions
 from torus_bench.studies.optimize import METHODS, OptimizeResult, Replan
@@ -135,8 +136,9 @@ def friction_for_payload(system: object, path: object, target_kg: float, force_l
     from torus_bench.studies.payload import max_payload
 
     def search(mu: float) -> PayloadResult:
-        return max_payload(system, path, force_limit, planner=planner,  # type: ignore[arg-type]
-                           gridpoints=gridpoints, tol_kg=tol_kg, grip="cone", friction=mu)
+        bounds = Bounds.for_system(system, force_limit, grip="cone", friction=mu)  # type: ignore[arg-type]
+        return max_payload(system, path, bounds, planner=planner,  # type: ignore[arg-type]
+                           gridpoints=gridpoints, tol_kg=tol_kg)
 
     lo, hi = bracket
     at_hi = search(hi)
@@ -163,7 +165,8 @@ def grip_readings(settings: Settings, system: object, path: object, paper_kg: fl
     common = dict(planner=settings.planner, gridpoints=settings.gridpoints, tol_kg=settings.tol_kg)
     out = []
     for grip in ("world", "bar"):
-        res = max_payload(system, path, F, grip=grip, **common)  # type: ignore[arg-type]
+        res = max_payload(system, path, Bounds.for_system(system, F, grip=grip),  # type: ignore[arg-type]
+                          **common)
         out.append(GripReading(grip, grip, None, res))
     if paper_kg is not None:
         mu, res = friction_for_payload(system, path, paper_kg, F, tol=settings.friction_tol,
@@ -172,11 +175,12 @@ def grip_readings(settings: Settings, system: object, path: object, paper_kg: fl
                                note=f"smallest mu (to {settings.friction_tol:g}) carrying "
                                     f"{paper_kg:.3f} kg"))
     mu = settings.typical_friction
-    res = max_payload(system, path, F, grip="cone", friction=mu, **common)  # type: ignore[arg-type]
+    res = max_payload(system, path, Bounds.for_system(system, F, grip="cone", friction=mu),  # type: ignore[arg-type]
+                      **common)
     out.append(GripReading("cone, typical mu", "cone", mu, res))
     reserve = settings.held_grip_reserve
-    res = max_payload(system, path, F, grip="cone", friction=mu,  # type: ignore[arg-type]
-                      grip_reserve=reserve, **common)
+    res = max_payload(system, path, Bounds.for_system(system, F, grip="cone", friction=mu,  # type: ignore[arg-type]
+                                                      grip_reserve=reserve), **common)
     out.append(GripReading("cone, typical mu, grip reserve", "cone", mu, res,
                            note=f"reserve {reserve:g} of the friction and tipping capacity: "
                                 "the plans a contact replay holds without slip"))
@@ -268,7 +272,8 @@ def reproduce(settings: Settings | None = None, *, progress: Progress | None = N
             say(f"{case_name} {key}: maximum payload (planner {settings.planner}, "
                 f"N = {settings.gridpoints})")
             t0 = time.perf_counter()
-            res = max_payload(systems[system], path, force, planner=settings.planner,
+            res = max_payload(systems[system], path, Bounds.for_system(systems[system], force),
+                              planner=settings.planner,
                               gridpoints=settings.gridpoints, tol_kg=settings.tol_kg,
                               progress=progress)
             timings[f"{case_name}.{key}.payload_s"] = time.perf_counter() - t0

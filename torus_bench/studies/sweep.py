@@ -106,10 +106,13 @@ class SweepTask:
             out["limits"] = self.limits.to_dict()
         return out
 
-    def bounds(self) -> dict[str, Any]:
-        """The keyword arguments of plan / max_payload for the row's grip and limits."""
-        return {"grip": self.grip or DEFAULT_GRIP, "friction": self.friction,
-                "grip_reserve": self.grip_reserve, "limits": self.limits}
+    def bounds(self, system: Any) -> Any:
+        """The row's bounds for `system` (planning.bounds.Bounds): force limit, grip, limits."""
+        from torus_bench.planning.bounds import Bounds
+
+        return Bounds.for_system(system, self.force_limit, None, self.limits,
+                                 grip=self.grip or DEFAULT_GRIP, friction=self.friction,
+                                 grip_reserve=self.grip_reserve)
 
     @property
     def task_id(self) -> str:
@@ -413,8 +416,8 @@ def run_task(task: SweepTask) -> dict[str, Any]:
 def _max_payload_row(row: dict[str, Any], system: Any, path: BSplinePath, task: SweepTask) -> None:
     from torus_bench.studies.payload import max_payload
 
-    res = max_payload(system, path, task.force_limit, planner=task.planner,
-                      gridpoints=task.gridpoints, tol_kg=task.tol_kg, **task.bounds())
+    res = max_payload(system, path, task.bounds(system), planner=task.planner,
+                      gridpoints=task.gridpoints, tol_kg=task.tol_kg)
     row.update(feasible=True, max_payload=res.max_payload, duration=res.duration_at_max,
                limiting_s=res.limiting_s, limiting_bounds=list(res.limiting_bounds),
                static_capacity=_finite(res.static_capacity_kg))
@@ -423,9 +426,8 @@ def _max_payload_row(row: dict[str, Any], system: Any, path: BSplinePath, task: 
 def _plan_row(row: dict[str, Any], system: Any, path: BSplinePath, task: SweepTask) -> None:
     from torus_bench.planning.solve import plan
 
-    traj = plan(system.with_payload(float(task.payload)), path,  # type: ignore[arg-type]
-                planner=task.planner, gridpoints=task.gridpoints, force_limit=task.force_limit,
-                **task.bounds())
+    traj = plan(system.with_payload(float(task.payload)), path, task.bounds(system),
+                planner=task.planner, gridpoints=task.gridpoints)
     row.update(feasible=True, duration=traj.duration)
 
 

@@ -388,6 +388,7 @@ def validate_case(spec: RunSpec, suite_case: SuiteCase, profile: ValidationProfi
     """Plan, cross-check and replay one case; never raises for a failing case (the error is
     the verdict's detail), only for programming errors outside torus-bench's own types."""
     from torus_bench.model.system import build_system
+    from torus_bench.planning.bounds import Bounds
     from torus_bench.planning.solve import plan
     from torus_bench.sim.inverse import inverse_check
     from torus_bench.sim.replay import check_simulable, replay
@@ -406,14 +407,19 @@ def validate_case(spec: RunSpec, suite_case: SuiteCase, profile: ValidationProfi
             from torus_bench.planning.limits import LimitSpec
 
             limits = _replace(limits or LimitSpec(), motor_model="peak")
-        kwargs = dict(planner=profile.planner, gridpoints=profile.gridpoints,
-                      force_limit=spec.force_limit_n, fine=profile.fine, limits=limits)
+        grip: dict[str, Any] = {}
         if spec.force_limit_n is not None and spec.system == "pair":
-            kwargs.update(spec.grip or {"grip": profile.grip, "friction": profile.friction,
-                                        "grip_reserve": profile.grip_reserve})
+            grip = dict(spec.grip or {"grip": profile.grip, "friction": profile.friction,
+                                      "grip_reserve": profile.grip_reserve})
+
+        def planned(system: Any) -> Any:  # the case's bounds for `system` (its torque limits)
+            bounds = Bounds.for_system(system, spec.force_limit_n, None, limits, **grip)
+            return plan(system, path, bounds, planner=profile.planner,
+                        gridpoints=profile.gridpoints, fine=profile.fine)
+
         if spec.limit_scale != 1.0:
             try:
-                plan(system, path, **kwargs)  # type: ignore[arg-type]
+                planned(system)
                 known_infeasible = False
             except InfeasibleError:
                 known_infeasible = True
@@ -421,7 +427,7 @@ def validate_case(spec: RunSpec, suite_case: SuiteCase, profile: ValidationProfi
             system = system.with_torque_limits(system.model_torque_limits * spec.limit_scale)
         t0 = time.perf_counter()
         try:
-            traj = plan(system, path, **kwargs)  # type: ignore[arg-type]
+            traj = planned(system)
         except InfeasibleError as exc:
             result.timings["plan_s"] = time.perf_counter() - t0
             result.checks.append(Check("plan feasible", None, 0.0, False, detail=str(exc)))
