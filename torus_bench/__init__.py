@@ -3,12 +3,13 @@
 The public API (`__all__`), imported lazily so that `import torus_bench.planning` stays free of
 plotting, recording and the CLI:
 
-    from torus_bench import build_system, load_path, plan, max_payload
+    from torus_bench import Bounds, build_system, load_path, plan, max_payload
     system = build_system("pair", payload=20.0)             # kg
     path = load_path("validation/paths/case1.toml")
-    traj = plan(system, path, force_limit=200.0)            # N; raises InfeasibleError
+    bounds = Bounds.for_system(system, force_limit=200.0)  # N: the grip bound, with the motors'
+    traj = plan(system, path, bounds)                      # raises InfeasibleError
     print(traj.duration, traj.max_ratio)                   # s, max |row|/bound on the fine grid
-    print(max_payload("pair", path, 200.0).max_payload)    # kg
+    print(max_payload("pair", path, bounds).max_payload)   # kg
 
 Layers (each subpackage's docstring says what belongs there): model, paths, planning, sim,
 studies, report, cli.
@@ -28,13 +29,15 @@ _API: dict[str, str] = {
     "BSplinePath": "torus_bench.paths.path",
     "load_path": "torus_bench.paths.files",
     "load_suite": "torus_bench.paths.suite",
-    "Bounds": "torus_bench.planning.problem",
+    "Bound": "torus_bench.planning.bounds",
+    "Bounds": "torus_bench.planning.bounds",
+    "PlanOptions": "torus_bench.planning.options",
     "plan": "torus_bench.planning.solve",
     "solve": "torus_bench.planning.solve",
     "Trajectory": "torus_bench.planning.trajectory",
     "planner_names": "torus_bench.planning.planners.base",
     "max_payload": "torus_bench.studies.payload",
-    "static_capacity": "torus_bench.studies.payload",
+    "static_capacity": "torus_bench.planning.statics",
     "run_compare": "torus_bench.studies.compare",
     "load_profile": "torus_bench.studies.validate",
     "run_suite": "torus_bench.studies.validate",

@@ -71,4 +71,4 @@ def test_limits_before_planning() -> None:
         check_problem(build_system("left", 1.0, torque_limits=[1e6, 1e6, 1e6]), 100)
     check_problem(build_system("left", 1.0, torque_limits=[1e6, 1.0, 1.0]), 100)
     with pytest.raises(LimitError, match="bounds must be >="):
-        check_problem(build_system("pair", 1.0), 100, force_limit=1e-9)
+        check_problem(build_system("pair", 1.0), 100, Bounds.for_system("pair", 1e-9))

@@ -218,8 +218,8 @@ def test_static_capacity_by_circuits_equals_the_highs_lp(case: str, force_limit:
     the rows HiGHS finds binding are among the circuits' binding rows (ties: symmetric poses
     have several binding circuits, HiGHS names one basis)."""
     from torus_bench.paths.suite import load_suite
-    from torus_bench.planning.problem import Bounds
     from torus_bench.planning import statics as P
+    from torus_bench.planning.problem import Bounds
 
     suite = "paper" if case.startswith("case") else "bench"
     path = load_suite(suite).case(case).load_path()
