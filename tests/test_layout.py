@@ -147,3 +147,40 @@ def test_planning_imports_no_plotting_recording_or_cli(heavy: str) -> None:
     code = f"import sys, torus_bench.planning; print({heavy!r} in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False", f"importing torus_bench.planning imports {heavy}"
+
+
+# The planning internals a study must not reach into: studies call planning's public functions
+# (torus_bench.planning.__all__: plan, check, the blocking bounds, static capacity).
+PLANNING_INTERNALS = ("torus_bench.planning.planners", "torus_bench.planning.kernels",
+                      "torus_bench.planning.lp", "torus_bench.planning.projection_kernels")
+
+
+def _internal_imports(file: Path) -> list[tuple[int, str]]:
+    """Imports of planning internals in `file`, including `from torus_bench.planning import
+    kernels` (a module named as a name)."""
+    out = []
+    for line, module in _imports(file):
+        if module.startswith(PLANNING_INTERNALS):
+            out.append((line, module))
+    for node in ast.walk(ast.parse(file.read_text())):
+        if isinstance(node, ast.ImportFrom) and node.module == "torus_bench.planning":
+            out += [(node.lineno, f"torus_bench.planning.{a.name}") for a in node.names
+                    if f"torus_bench.planning.{a.name}".startswith(PLANNING_INTERNALS)]
+    return out
+
+
+def test_studies_use_the_planning_door_only() -> None:
+    bad = [f"{f.relative_to(PKG)}:{line} imports {module}"
+           for f in _modules() if _part(f) == "studies"
+           for line, module in _internal_imports(f)]
+    assert not bad, "\n".join(bad)
+
+
+def test_the_door_check_can_fail(tmp_path: Path) -> None:
+    study = tmp_path / "study.py"
+    study.write_text("from torus_bench.planning import kernels\n"
+                     "from torus_bench.planning.planners.ra import ReachabilityPlanner\n"
+                     "from torus_bench.planning.lp import LPSolver\n")
+    assert [m for _, m in _internal_imports(study)] == [
+        "torus_bench.planning.planners.ra", "torus_bench.planning.lp",
+        "torus_bench.planning.kernels"]

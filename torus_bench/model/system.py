@@ -409,3 +409,15 @@ def build_system(
         UnknownChoiceError, PayloadError, LimitError, ModelError.
     """
     return System(name, payload, gravity=gravity, torque_limits=torque_limits)
+
+
+def bar_half_thickness(system: System) -> float:
+    """Half the bar's thickness in the plane (its box geom's z half-size) [m]: the contact
+    patch of a pad on its end face."""
+    m = system.mj_model
+    body = m.body(BAR_BODY).id
+    sizes = [float(m.geom_size[g][2]) for g in range(m.ngeom)
+             if m.geom_bodyid[g] == body and m.geom_type[g] == 6]  # mjGEOM_BOX
+    if len(sizes) != 1:
+        raise LimitError(f"{system.name}: expected one box geom on the bar, found {len(sizes)}")
+    return sizes[0]

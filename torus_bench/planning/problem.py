@@ -18,24 +18,12 @@ import numpy as np
 
 from torus_bench.errors import LimitError
 from torus_bench.model.dynamics import bar_grip_wrenches, loop_jacobians, rnea_batch
-from torus_bench.model.system import BAR_BODY, System
+from torus_bench.model.system import System
 from torus_bench.paths.path import WorkpiecePath, arm_joints
 from torus_bench.planning.bounds import Bounds, MotorTorques, PathTerms
 from torus_bench.planning.limits import joint_samples
 
 WRENCH_COMPONENTS = ("fx", "fz", "m")
-
-
-def bar_half_thickness(system: System) -> float:
-    """Half the bar's thickness in the plane (its box geom's z half-size) [m]: the contact
-    patch of a pad on its end face."""
-    m = system.mj_model
-    body = m.body(BAR_BODY).id
-    sizes = [float(m.geom_size[g][2]) for g in range(m.ngeom)
-             if m.geom_bodyid[g] == body and m.geom_type[g] == 6]  # mjGEOM_BOX
-    if len(sizes) != 1:
-        raise LimitError(f"{system.name}: expected one box geom on the bar, found {len(sizes)}")
-    return sizes[0]
 
 
 @dataclass(frozen=True)

@@ -308,7 +308,7 @@ def machine_info() -> dict[str, object]:
 
 def parse_planners(text: str) -> tuple[str, ...]:
     """'ra,ni,toppra' -> ('ra', 'ni', 'toppra'); unknown names raise UnknownChoiceError."""
-    from torus_bench.planning.planners.base import planner_names
+    from torus_bench.planning import planner_names
 
     names = tuple(p.strip() for p in text.split(",") if p.strip())
     if not names:

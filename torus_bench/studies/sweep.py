@@ -205,7 +205,7 @@ def _path_name(text: str, file: str) -> str:
 def load_spec(file: str | os.PathLike[str]) -> SweepSpec:
     """Read and check a sweep spec; paths and globs are relative to the spec's folder."""
     from torus_bench.model.system import SYSTEMS
-    from torus_bench.planning.planners import planner_names
+    from torus_bench.planning import planner_names
 
     top = read_table(Path(file), SweepSpecError)
     top.only(TOP_KEYS)

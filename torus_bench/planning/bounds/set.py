@@ -70,9 +70,8 @@ class Bounds:
         Raises:
             LimitError (a bad number, a grip bound on a single arm), UnknownChoiceError.
         """
-        from torus_bench.model.system import build_system
+        from torus_bench.model.system import bar_half_thickness, build_system
         from torus_bench.planning.limits import resolve_limits
-        from torus_bench.planning.problem import bar_half_thickness
 
         if isinstance(system, str):
             system = build_system(system)
