@@ -78,7 +78,7 @@ def main() -> int:
     if args.optimize:
         pair_max = max_payload("pair", path, gridpoints=300).max_payload  # at the loop's N
         t0 = time.perf_counter()
-        result = optimize_path(build_system("pair"), path, pair_max, gridpoints=300)
+        result = optimize_path(build_system("pair", pair_max), path, gridpoints=300)
         opt = {"payload": pair_max, "seconds": time.perf_counter() - t0,
                "initial_duration": result.initial_duration, "duration": result.duration,
                "reduction_percent": result.reduction_percent}

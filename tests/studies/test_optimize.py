@@ -31,7 +31,7 @@ def case1() -> BSplinePath:
 
 @pytest.fixture(scope="module")
 def result(case1: BSplinePath):  # noqa: ANN201
-    return optimize_path("left", case1, 10.0, planner="ra", gridpoints=N, budget=25)
+    return optimize_path(build_system("left", 10.0), case1, planner="ra", gridpoints=N, budget=25)
 
 
 def test_never_slower_and_end_poses_fixed(result, case1: BSplinePath) -> None:  # noqa: ANN001
@@ -57,7 +57,7 @@ def test_path_file_replans_to_reported_duration(result, tmp_path) -> None:  # no
 
 def test_improves_the_pair_with_toppra_and_compares_methods(case1: BSplinePath) -> None:
     for method in ("nelder-mead", "powell", "l-bfgs-b"):
-        res = optimize_path("pair", case1, 100.0, planner="toppra", gridpoints=N, budget=20,
+        res = optimize_path(build_system("pair", 100.0), case1, planner="toppra", gridpoints=N, budget=20,
                             method=method)
         assert res.duration <= res.initial_duration
         assert res.method == method
@@ -70,7 +70,7 @@ def test_unreachable_candidates_are_penalised_not_raised(case1: BSplinePath,
     import torus_bench.studies.optimize as opt
 
     monkeypatch.setattr(opt, "SCALE", np.array([1.0, 1.0, 1.0]))
-    res = optimize_path("right", case1, 5.0, planner="ra", gridpoints=N, budget=15,
+    res = optimize_path(build_system("right", 5.0), case1, planner="ra", gridpoints=N, budget=15,
                         method="nelder-mead")
     assert res.rejected > 0
     assert res.duration <= res.initial_duration
@@ -79,12 +79,12 @@ def test_unreachable_candidates_are_penalised_not_raised(case1: BSplinePath,
 
 def test_infeasible_initial_path_raises(case1: BSplinePath) -> None:
     with pytest.raises(InfeasibleError):
-        optimize_path("left", case1, 30.0, planner="ra", gridpoints=N, budget=5)
+        optimize_path(build_system("left", 30.0), case1, planner="ra", gridpoints=N, budget=5)
 
 
 def test_unknown_method(case1: BSplinePath) -> None:
     with pytest.raises(UnknownChoiceError, match="nelder-mead"):
-        optimize_path("left", case1, 1.0, method="dfp")
+        optimize_path(build_system("left", 1.0), case1, method="dfp")
 
 
 def test_toml_round_trip_is_exact(case1: BSplinePath) -> None:

@@ -20,7 +20,7 @@ from torus_bench.paths.path import BSplinePath, arm_joints
 from torus_bench.planning.bounds import Bounds
 from torus_bench.planning.solve import solve
 from torus_bench.resources import repo_root
-from torus_bench.studies.payload import kg_to_lb, max_payload, static_capacity
+from torus_bench.studies.payload import SearchSettings, kg_to_lb, max_payload, static_capacity
 
 N = 60  # grid points: the threshold property holds at any N; small keeps the tests fast
 CASE1 = repo_root() / "validation" / "paths" / "case1.toml"
@@ -163,7 +163,7 @@ def test_short_path_approaches_static_capacity(name: str, pose: tuple[float, flo
     static = static_capacity(system, path, gridpoints=20)
     assert static.capacity_kg[0] == pytest.approx(cap_start, rel=1e-6)
     assert static.capacity_kg[-1] == pytest.approx(cap_end, rel=1e-6)
-    res = max_payload(system, path, gridpoints=20, static=static)
+    res = max_payload(system, path, settings=SearchSettings(gridpoints=20, static=static))
     capacity = min(cap_start, cap_end)
     assert res.max_payload == pytest.approx(capacity, abs=0.02 + 1e-3 * capacity)
     assert res.static_capacity_kg == pytest.approx(static.min_kg)

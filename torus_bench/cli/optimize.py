@@ -72,7 +72,7 @@ def _run(args: argparse.Namespace) -> int:
     limits = bounds.limits
     progress = progress_bar("optimize", args.quiet)
     try:
-        res = optimize_path(system, path, payload, bounds, planner=args.planner,
+        res = optimize_path(system, path, bounds, planner=args.planner,
                             gridpoints=args.gridpoints, method=args.method, budget=args.budget,
                             progress=progress)
     except InfeasibleError as exc:

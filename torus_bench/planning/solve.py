@@ -16,7 +16,7 @@ GRIP_MODELS, `force_limit`, `moment_limit`, `friction` (cone).
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, replace
+from dataclasses import replace
 
 import numpy as np
 
@@ -30,7 +30,7 @@ from torus_bench.planning.planners.base import PhaseProfile, get_planner, infeas
 from torus_bench.planning.prechecks import check_ends, check_problem
 from torus_bench.planning.problem import PathDynamics, path_dynamics, with_tangents
 from torus_bench.planning.segments import SegmentRows, segment_rows
-from torus_bench.planning.trajectory import CHECK_TOL, Trajectory, build_trajectory, segment_times
+from torus_bench.planning.trajectory import CHECK_TOL, Solution, Trajectory, build_trajectory, segment_times
 
 DEFAULT_GRIDPOINTS = 500
 MIN_GRIDPOINTS = 3
@@ -47,25 +47,6 @@ MAX_REFINED_GRIDPOINTS = 20000  # ... and never beyond this
 MAX_REFINE_ROUNDS = 16
 REFINE_TOL = 1e-7  # linear motors: stop refining the tangent points when the duration moves less
 REFINE_MAX = 30  # ... or after this many linear plans
-
-
-@dataclass(frozen=True)
-class Solution:
-    """A planner's profile on the grid, with the problem it solved (no fine-grid check yet)."""
-
-    profile: PhaseProfile
-    dynamics: PathDynamics
-    rows: SegmentRows
-    bounds: Bounds
-    timings: dict[str, float]
-
-    @property
-    def duration(self) -> float:
-        return float(np.sum(segment_times(self.profile.s, self.profile.x)))
-
-    @property
-    def solve_time(self) -> float:
-        return self.timings["dynamics"] + self.timings["planner"]
 
 
 def solve(system: System, path: WorkpiecePath, bounds: BoundsLike = None, *, planner: str = "ra",
@@ -425,6 +406,5 @@ def _checked(system: System, path: WorkpiecePath, sol: Solution, fine: int, solv
     if profile.mvc is None:
         profile = PhaseProfile(profile.planner, profile.s, profile.x, profile.u,
                                maximum_velocity_curve(sol.rows, solver), profile.info)
-    return build_trajectory(system, path, sol.dynamics, sol.rows, profile, sol.bounds,
-                            fine=int(fine), solve_time=sol.solve_time, solver=solver,
-                            elbow=elbow, timings=dict(sol.timings))
+    return build_trajectory(system, path, replace(sol, profile=profile), fine=int(fine),
+                            options=PlanOptions(elbow=elbow, solver=solver))

@@ -26,6 +26,7 @@ from torus_bench.paths.path import WorkpiecePath
 from torus_bench.planning.bounds import Bounds, CheckSamples
 from torus_bench.planning.limits import MotionLimits, joint_samples
 from torus_bench.planning.lp import LPSolver
+from torus_bench.planning.options import PlanOptions
 from torus_bench.planning.planners.base import PhaseProfile, minimax_by_circuits
 from torus_bench.planning.problem import PathDynamics, motion_dynamics
 from torus_bench.planning.segments import SegmentRows
@@ -197,6 +198,25 @@ def segment_times(s: np.ndarray, x: np.ndarray) -> np.ndarray:
     return 2.0 * np.diff(s) / denom
 
 
+@dataclass(frozen=True)
+class Solution:
+    """A planner's profile on the grid, with the problem it solved (no fine-grid check yet)."""
+
+    profile: PhaseProfile
+    dynamics: PathDynamics
+    rows: SegmentRows
+    bounds: Bounds
+    timings: dict[str, float]
+
+    @property
+    def duration(self) -> float:
+        return float(np.sum(segment_times(self.profile.s, self.profile.x)))
+
+    @property
+    def solve_time(self) -> float:
+        return self.timings["dynamics"] + self.timings["planner"]
+
+
 def _end_distributions(pd: PathDynamics, rows: SegmentRows, profile: PhaseProfile,
                        solver: LPSolver) -> tuple[np.ndarray, np.ndarray]:
     """w = (tau, lam) at the start (a) and end (b) of each segment: the minimax-ratio y."""
@@ -258,11 +278,15 @@ def _widest_grip_margin(Cp: np.ndarray, up: np.ndarray, fixed: np.ndarray, p: in
     return out
 
 
-def build_trajectory(system: System, path: WorkpiecePath, pd: PathDynamics, rows: SegmentRows,
-                     profile: PhaseProfile, bounds: Bounds, *, fine: int = 10, solve_time: float = 0.0,
-                     solver: LPSolver | None = None, elbow: dict[str, int] | None = None,
-                     timings: dict[str, float] | None = None) -> Trajectory:
-    solver = solver or LPSolver()
+def build_trajectory(system: System, path: WorkpiecePath, sol: Solution, *, fine: int = 10,
+                     options: PlanOptions | None = None) -> Trajectory:
+    """The trajectory of a solution, sampled `fine` times per segment, with its bounds' ratios
+    on those samples (by inverse dynamics of the motion itself)."""
+    options = options or PlanOptions()
+    solver = options.solver or LPSolver()
+    elbow = options.elbow
+    pd, rows, profile, bounds = sol.dynamics, sol.rows, sol.profile, sol.bounds
+    solve_time, timings = sol.solve_time, sol.timings
     s_grid, x_grid, u_grid = profile.s, profile.x, profile.u
     n_seg = u_grid.size
     seg_t = segment_times(s_grid, x_grid)

@@ -235,16 +235,16 @@ def _run_method(obj: _Objective, method: str, n: int) -> str:
     return str(res.message)
 
 
-def optimize_path(system: str | System, path: BSplinePath, payload: float,
-                  bounds: BoundsLike = None, *, planner: str | None = None,
+def optimize_path(system: str | System, path: BSplinePath, bounds: BoundsLike = None, *,
+                  planner: str | None = None,
                   gridpoints: int = DEFAULT_GRIDPOINTS, method: str = DEFAULT_METHOD,
                   budget: int = DEFAULT_BUDGET, progress: Progress | None = None) -> OptimizeResult:
-    """Minimise the duration of `system` carrying `payload` [kg] over the interior control
-    points of `path`.
+    """Minimise the duration of `system` (at its payload) over the interior control points of
+    `path`.
 
     Args:
-        system: a name or a System; path: a B-spline path with interior control points.
-        payload: [kg]; bounds: a Bounds value, a sequence of Bound objects or None.
+        system: a System at its payload, or a name (payload 0); path: a B-spline path with
+            interior control points; bounds: a Bounds value, a sequence of Bound objects or None.
         planner: the planner in the loop (None: `ra`); gridpoints: its grid.
         method: one of METHODS; budget: planner calls; progress: called every 10 calls.
 
@@ -264,7 +264,8 @@ def optimize_path(system: str | System, path: BSplinePath, payload: float,
     if isinstance(budget, bool) or int(budget) != budget or budget < 1:
         raise LimitError(f"budget must be an integer >= 1, got {budget!r}")
     planner = planner or default_planner()
-    sysm = (build_system(system) if isinstance(system, str) else system).with_payload(payload)
+    sysm = build_system(system) if isinstance(system, str) else system
+    payload = sysm.payload
     bounds = Bounds.of(sysm, bounds)
     obj = _Objective(sysm, path, bounds, planner=planner, gridpoints=int(gridpoints),
                      budget=int(budget), progress=progress, method=method)
@@ -298,12 +299,13 @@ def optimize_path(system: str | System, path: BSplinePath, payload: float,
     )
 
 
-def compare_methods(system: str | System, path: BSplinePath, payload: float, *,
+def compare_methods(system: str | System, path: BSplinePath, *,
                     methods: tuple[str, ...] = METHODS, progress: Progress | None = None,
                     **kwargs: object) -> dict[str, OptimizeResult]:
-    """Run each method with the same budget and settings: {method: result}."""
+    """Run each method with the same budget and settings (optimize_path's keyword arguments)
+    on `system` at its payload: {method: result}."""
     sysm = build_system(system) if isinstance(system, str) else system
-    return {m: optimize_path(sysm, path, payload, method=m, progress=progress, **kwargs)  # type: ignore[arg-type]
+    return {m: optimize_path(sysm, path, method=m, progress=progress, **kwargs)  # type: ignore[arg-type]
             for m in methods}
 
 

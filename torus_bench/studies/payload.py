@@ -289,6 +289,7 @@ class SearchSettings:
     elbow: dict[str, int] | None = None
     narrowing: str = "secant"
     reuse_dynamics: bool = True
+    static: StaticCapacity | None = None  # the path's static capacity if already known
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.tol_kg) and self.tol_kg > 0):
@@ -300,7 +301,6 @@ class SearchSettings:
 def max_payload(system: str | System, path: WorkpiecePath, bounds: BoundsLike = None, *,
                 planner: str = "ra", gridpoints: int = DEFAULT_GRIDPOINTS,
                 tol_kg: float = DEFAULT_TOL_KG, progress: Progress | None = None,
-                static: StaticCapacity | None = None,
                 settings: SearchSettings | None = None) -> PayloadResult:
     """Largest payload [kg] carried rest to rest along `path` in minimum time, to `tol_kg`.
 
@@ -315,8 +315,7 @@ def max_payload(system: str | System, path: WorkpiecePath, bounds: BoundsLike = 
         planner, gridpoints, tol_kg: the planner, its grid and the answer's resolution [kg]
             (shorthands of `settings`' fields; `settings` wins where given).
         progress: called with each verdict.
-        static: the path's static capacity if already known (planning.statics).
-        settings: SearchSettings (elbow, narrowing, reuse_dynamics).
+        settings: SearchSettings (elbow, narrowing, reuse_dynamics, a known static capacity).
 
     Returns:
         The PayloadResult: the maximum, the infeasible payload above it, where and why.
@@ -338,6 +337,7 @@ def max_payload(system: str | System, path: WorkpiecePath, bounds: BoundsLike = 
     if reuse:
         family = PayloadFamily.build(sysm, path, path.grid(int(settings.gridpoints)), bounds,
                                      settings.elbow)
+    static = settings.static
     if static is None:
         static = static_capacity(sysm, path, bounds, gridpoints=settings.gridpoints,
                                  family=family, elbow=settings.elbow)

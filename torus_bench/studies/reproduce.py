@@ -19,7 +19,7 @@ from torus_bench.planning.bounds import Bounds
 from torus_bench.progress import Progress
 from torus_bench.provenance import versions
 from torus_bench.studies.optimize import METHODS, OptimizeResult, Replan
-from torus_bench.studies.payload import PayloadResult
+from torus_bench.studies.payload import PayloadResult, SearchSettings
 
 if TYPE_CHECKING:
     from torus_bench.planning.trajectory import Trajectory
@@ -128,8 +128,7 @@ class GripReading:
 
 
 def friction_for_payload(system: object, path: object, target_kg: float, force_limit: float, *,
-                         planner: str, gridpoints: int, tol_kg: float,
-                         bracket: tuple[float, float] = FRICTION_BRACKET,
+                         settings: object, bracket: tuple[float, float] = FRICTION_BRACKET,
                          tol: float = FRICTION_TOL) -> tuple[float, PayloadResult]:
     """The smallest friction coefficient (to `tol`) whose cone grip carries `target_kg` on
     `path` (the maximum payload grows with mu), and the payload search at it."""
@@ -137,8 +136,7 @@ def friction_for_payload(system: object, path: object, target_kg: float, force_l
 
     def search(mu: float) -> PayloadResult:
         bounds = Bounds.for_system(system, force_limit, grip="cone", friction=mu)  # type: ignore[arg-type]
-        return max_payload(system, path, bounds, planner=planner,  # type: ignore[arg-type]
-                           gridpoints=gridpoints, tol_kg=tol_kg)
+        return max_payload(system, path, bounds, settings=settings)  # type: ignore[arg-type]
 
     lo, hi = bracket
     at_hi = search(hi)
@@ -170,7 +168,7 @@ def grip_readings(settings: Settings, system: object, path: object, paper_kg: fl
         out.append(GripReading(grip, grip, None, res))
     if paper_kg is not None:
         mu, res = friction_for_payload(system, path, paper_kg, F, tol=settings.friction_tol,
-                                       **common)  # type: ignore[arg-type]
+                                       settings=SearchSettings(**common))  # type: ignore[arg-type]
         out.append(GripReading("cone, paper's payload", "cone", mu, res,
                                note=f"smallest mu (to {settings.friction_tol:g}) carrying "
                                     f"{paper_kg:.3f} kg"))
@@ -313,12 +311,12 @@ def reproduce(settings: Settings | None = None, *, progress: Progress | None = N
         if settings.compare_methods:
             say(f"case1 pair: path optimisation at {payload:.2f} kg, methods {', '.join(METHODS)}"
                 f" ({settings.optimise_budget} planner calls each)")
-            methods = compare_methods(systems["pair"], path, payload, progress=progress,
+            methods = compare_methods(systems["pair"].with_payload(payload), path, progress=progress,
                                       **kwargs)  # type: ignore[arg-type]
         else:
             say(f"case1 pair: path optimisation at {payload:.2f} kg (nelder-mead, "
                 f"{settings.optimise_budget} planner calls)")
-            methods = {"nelder-mead": optimize_path(systems["pair"], path, payload,
+            methods = {"nelder-mead": optimize_path(systems["pair"].with_payload(payload), path,
                                                     method="nelder-mead", progress=progress,
                                                     **kwargs)}  # type: ignore[arg-type]
         timings["optimisation_s"] = time.perf_counter() - t0
