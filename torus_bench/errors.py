@@ -6,7 +6,14 @@ from collections.abc import Sequence
 
 
 class TorusBenchError(Exception):
-    """Root of every error torus-bench raises on purpose."""
+    """Root of every error torus-bench raises on purpose.
+
+    Args:
+        The message (subclasses take the data they carry: s*, bounds, file:line).
+
+    Raises:
+        (an exception type)
+    """
 
 
 class ModelError(TorusBenchError):
@@ -89,6 +96,13 @@ class InfeasibleError(TorusBenchError):
     """No motion along the path satisfies the bounds: the system gets stuck at s_star.
 
     `bounds` names the bound(s) that block it (e.g. "left_psi torque", "right grip fz").
+
+    Args:
+        message: why; s_star: where on the path; bounds: the blocking bounds' names;
+        planner: which planner said so.
+
+    Raises:
+        (an exception type: plan, solve, max_payload raise it)
     """
 
     def __init__(

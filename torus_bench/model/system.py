@@ -210,6 +210,15 @@ class System:
     make new systems); its models are its own and must not be written to (a replay that changes
     the MuJoCo options works on `copy.copy(system.mj_model)`); `pin_data`, `mj_data` and
     `scratch` are per thread.
+
+    Args:
+        name: 'left', 'right' or 'pair'.
+        payload: the bar's mass [kg].
+        gravity: [m/s^2] along -z.
+        torque_limits: one per motor [N m] (None: the MJCF's ctrlrange).
+
+    Raises:
+        UnknownChoiceError, PayloadError, LimitError, ModelError.
     """
 
     def __init__(

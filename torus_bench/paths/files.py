@@ -29,7 +29,19 @@ MAX_ALPHA_STEP = math.pi
 
 
 def load_path(file: str | os.PathLike[str], *, check: bool = True) -> BSplinePath:
-    """Read and validate a path file; with check, also verify both arms can follow it."""
+    """Read and validate a path file (format: docs/paths.md).
+
+    Args:
+        file: the TOML path file.
+        check: also verify that both arms can follow it (reach, singularity margin, jumps).
+
+    Returns:
+        The BSplinePath.
+
+    Raises:
+        PathFileError (file:line [key]: a malformed file), PathCheckError (s, arm: a path an
+        arm cannot follow).
+    """
     name = os.fspath(file)
     path = _from_table(read_table(Path(file), PathFileError))
     if check:

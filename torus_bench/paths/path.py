@@ -108,6 +108,14 @@ class BSplinePath(WorkpiecePath):
 
     Interior knots at the integers, s in [0, n_ctrl - degree]: a clamped cubic with 6 control
     points is the paper's three connected segments with s in [0, 3].
+
+    Args:
+        control_points: (n, 3) poses (x [m], z [m], alpha [rad]).
+        degree: 2 to 5.
+        name, description: for reports; elbow: {arm: +1 or -1} branches the path asks for.
+
+    Raises:
+        PathError for a bad degree, shape or a non-finite control point.
     """
 
     def __init__(

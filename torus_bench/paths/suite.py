@@ -91,7 +91,17 @@ def suite_file(name_or_file: str | os.PathLike[str]) -> Path:
 
 
 def load_suite(name_or_file: str | os.PathLike[str]) -> Suite:
-    """Read a suite by name or file; raises UnknownChoiceError or SuiteFileError."""
+    """Read a suite of cases (paths, systems, payloads, bounds).
+
+    Args:
+        name_or_file: a name in validation/suites ('paper', 'bench') or a .toml file.
+
+    Returns:
+        The Suite.
+
+    Raises:
+        UnknownChoiceError (no such name), SuiteFileError (file:line [key]).
+    """
     file = suite_file(name_or_file)
     top = read_table(file, SuiteFileError)
     top.only(SUITE_KEYS)

@@ -48,6 +48,12 @@ class Trajectory:
     joint_qd, joint_qdd (M, 3 per arm): speed [rad/s] and acceleration [rad/s^2] of every joint
     in `limits.joints` order (the pair's passive right wrist included); motor_speed (M, p)
     [rad/s] = B^T q'. `limits`: the joint limits, motor model and boundary speeds planned for.
+
+    Args:
+        The fields above; `planning.plan` makes it (build_trajectory), checked.
+
+    Raises:
+        Nothing on construction; `check()` raises LimitViolation.
     """
 
     planner: str

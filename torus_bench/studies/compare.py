@@ -326,13 +326,26 @@ def run_compare(suite: Suite, planners: Sequence[str] = DEFAULT_PLANNERS, *,
                 tolerance: float | None = None, progress: Progress | None = None,
                 limits: Mapping[str, Any] | None = None,
                 grip: Mapping[str, Any] | None = None) -> Comparison:
-    """Plan every problem of `suite` with every planner; see the module docstring. `limits`,
-    `grip`: overrides of every case's limits and grip model (`suite_problems`).
+    """Plan every problem of `suite` with every planner; see the module docstring.
 
     The first repeat plans with the fine-grid check (`planning.plan`); further repeats only
-    solve on the grid (`planning.solve`) for the timing. Raises the path and model errors of
-    bad input; infeasibility is an answer (a row), and so is any other TorusBenchError of a
-    planner (status 'error', which fails the check).
+    solve on the grid (`planning.solve`) for the timing.
+
+    Args:
+        suite: the cases (paths, systems, payloads).
+        planners: registered planner names.
+        gridpoints: the grid of every plan; repeats: timed solves per planner and problem.
+        tolerance: allowed relative duration difference (None: `duration_tolerance`).
+        progress: called per planner call.
+        limits, grip: overrides of every case's limits and grip model (`suite_problems`).
+
+    Returns:
+        The Comparison: a row per problem and planner, and the disagreements.
+
+    Raises:
+        The path and model errors of bad input (LimitError, UnknownChoiceError, PathError).
+        Infeasibility is an answer (a row), and so is any other TorusBenchError of a planner
+        (status 'error', which fails the check).
     """
     from torus_bench.model.system import build_system
     from torus_bench.planning.solve import MIN_GRIDPOINTS

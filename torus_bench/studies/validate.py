@@ -147,7 +147,17 @@ def profile_file(name_or_file: str | os.PathLike[str]) -> Path:
 
 
 def load_profile(name_or_file: str | os.PathLike[str]) -> ValidationProfile:
-    """Read a profile by name ('paper') or file."""
+    """Read a validation profile (tolerances, planner settings, replay settings).
+
+    Args:
+        name_or_file: a name in validation/profiles ('paper') or a .toml file.
+
+    Returns:
+        The ValidationProfile.
+
+    Raises:
+        UnknownChoiceError (no such name), ProfileError (file:line [key]: a malformed file).
+    """
     file = profile_file(name_or_file)
     top = read_table(file, ProfileError)
     top.only(("name", "suite", "plan", "replay", "tolerance", "payloads_kg", "negative_control",
@@ -645,8 +655,20 @@ class SuiteRun:
 def run_suite(suite: Suite, profile: ValidationProfile, *, progress: Progress | None = None,
               with_control: bool = True, on_case: Callable[[CaseResult], None] | None = None,
               ) -> SuiteRun:
-    """Validate every case of `suite` (and the negative control); `on_case` is called with
-    each result as soon as it is known (e.g. to write its files)."""
+    """Validate every case of `suite` in MuJoCo (and the negative controls).
+
+    Args:
+        suite: the cases; profile: tolerances and settings (load_profile).
+        progress: called per case; with_control: also run the negative controls.
+        on_case: called with each result as soon as it is known (e.g. to write its files).
+
+    Returns:
+        The SuiteRun: every case's verdict, checks and metrics.
+
+    Raises:
+        Bad input (PathError, LimitError, ProfileError) before any case runs; a failing case
+        is a verdict, not an exception.
+    """
     t0 = time.perf_counter()
     specs = run_specs(suite, profile)
     ctrl = control_spec(profile) if with_control else None

@@ -78,7 +78,15 @@ class Bound(abc.ABC):
     """One kind of bound. Subclasses are frozen dataclasses that check their numbers when made.
 
     `order` places a bound's rows among the others (motors 0, grips 10, joint speeds 20,
-    joint accelerations 30; a new kind takes a number of its own)."""
+    joint accelerations 30; a new kind takes a number of its own). A plan takes any number of
+    them (`plan(system, path, [bound, ...])` or `Bounds.with_extra`).
+
+    Args:
+        A subclass's fields (its numbers).
+
+    Raises:
+        LimitError from a subclass whose numbers are bad.
+    """
 
     order: int = 100
 

@@ -36,7 +36,14 @@ class Bounds:
     `friction` mu, `pad_half_height` r [m] and `grip_reserve` (cone only); joint speed and
     acceleration limits, the motor model and the boundary speeds in `limits`
     (torus_bench.planning.limits; None: none, peak motors, rest to rest); `extra`: further
-    Bound objects (a new kind of bound needs nothing else)."""
+    Bound objects (a new kind of bound needs nothing else).
+
+    Args:
+        The fields above; build it with `Bounds.for_system` (checked) or `Bounds.of`.
+
+    Raises:
+        Nothing itself: the builders raise LimitError and UnknownChoiceError.
+    """
 
     torque_limits: np.ndarray
     force_limit: float | None = None

@@ -77,7 +77,17 @@ _REGISTRY: dict[str, str] = {
 
 
 def planner_names() -> tuple[str, ...]:
-    """Names of the registered planners (`ra`, `ni`, `toppra`, `copp`), for `plan(planner=...)`."""
+    """Names of the registered planners, for `plan(planner=...)`.
+
+    Args:
+        none.
+
+    Returns:
+        ('ra', 'ni', 'toppra', 'copp'): a planner may still need its optional package.
+
+    Raises:
+        nothing.
+    """
     return tuple(_REGISTRY)
 
 
