@@ -89,16 +89,38 @@ def test_a_plan_without_grip_reserve_drops_the_bar() -> None:
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
-def test_contact_replay_holds_random_paths_at_their_maximum(seed: int) -> None:
-    """Curved paths nobody picked (paths/random.py, the first seeds): the plan at each path's
-    own maximum holds the bar; its half-friction control slips."""
+def test_validate_contact_passes_random_paths_at_their_maximum(tmp_path, seed: int) -> None:
+    """`validate --contact` (the API) on curved paths nobody picked (paths/random.py, the first
+    seeds), each at its own planned maximum (cone, mu 0.5, 200 N, grip reserve 0.1, the payload
+    search at the profile's 200 grid points): PASS, the bar held, and each half-friction
+    control counts as slipped, also when it loses the bar so fast that the replay stops at
+    its blow-up guard (seed 1, measured: "speed 13.2 rad/s > 13.2 at t = 1.43 s"; on main that
+    read "did not slip" and failed the case, as on every held-out path of issue 20)."""
+    from torus_bench.paths.files import path_to_toml
     from torus_bench.paths.random import random_path
+    from torus_bench.paths.suite import SuiteCase
+    from torus_bench.studies.payload import max_payload
+    from torus_bench.studies.validate import RunSpec, load_profile, validate_case, with_grip
 
-    traj = _at_maximum(random_path(seed), RESERVE)
-    r = contact_replay(traj)
-    assert _holds(r), (seed, r.metrics())
-    half = contact_replay(traj, friction=0.25)
-    assert not (half.slip_max < SLIP_LIMIT_M)
+    path = random_path(seed)
+    profile = with_grip(load_profile("paper"), "cone", 0.5, True, RESERVE)
+    res = max_payload(build_system("pair"), path, 200.0, gridpoints=profile.gridpoints,
+                      grip="cone", friction=0.5, grip_reserve=RESERVE)
+    file = tmp_path / f"random{seed}.toml"
+    file.write_text(path_to_toml(path), encoding="utf-8")
+    case = SuiteCase(name=f"random{seed}", path_file=file, payloads_kg={})
+    result = validate_case(RunSpec(case.name, "pair", res.max_payload, 200.0), case, profile)
+    checks = {c.name: c for c in result.checks}
+    assert result.verdict == "PASS", (seed, res.max_payload, [c for c in result.checks
+                                                              if not c.passed])
+    assert checks["half-friction control slips"].passed
+    assert checks["MuJoCo warnings (contact)"].passed
+    held = result.metrics["replay_contact"]
+    assert held["completed"] and held["slip_max_m"] < 0.5 * SLIP_LIMIT_M  # by a margin
+    half = result.metrics["replay_contact_half_friction"]
+    assert not half["completed"] or half["slip_max_m"] >= SLIP_LIMIT_M
+    if seed == 1:  # the control that blows up, counted as slipped
+        assert not half["completed"], half
 
 
 def test_contact_replay_is_deterministic(light_plan) -> None:

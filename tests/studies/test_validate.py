@@ -246,3 +246,115 @@ def test_contact_flag_takes_a_suite_cases_own_cone_grip(tmp_path) -> None:
     checks = {ch["name"]: ch for ch in cases["case1.pair_f200"]["checks"]}
     assert checks["pad-bar slip (contact)"]["passed"]
     assert cases["case1.pair_f200"]["metrics"]["replay_contact"]["grip_reserve"] == 0.1
+
+
+# --- issue 20: verdicts that are right on any path ---------------------------------------------
+
+def _contact(slip_m: float, blowup: str | None, *, steps: int = 20):
+    """A synthetic ContactReplay: both pads slide linearly to `slip_m`; after a blow-up the
+    second half of the states was never reached (NaN), as in sim/contact.py."""
+    import numpy as np
+
+    from torus_bench.sim.contact import ContactReplay
+
+    K = steps + 1
+    slip = np.linspace(0.0, slip_m, K)[:, None].repeat(2, axis=1)
+    pose = np.zeros((K, 3))
+    if blowup is not None:
+        slip[K // 2:] = np.nan
+        pose[K // 2:] = np.nan
+    z2, zs = np.zeros((K, 2)), np.zeros((steps, 2))
+    return ContactReplay(
+        friction_plan=0.5, friction_sim=0.5, grip_reserve=0.1, payload=10.0, timestep=1e-4,
+        t=np.arange(K) * 1e-4, pose=pose, pose_ref=np.zeros((K, 3)), slip=slip, normal_shift=z2,
+        tilt=z2, f_n=zs + 100.0, f_t=zs, moment=zs, f_n_ref=zs + 100.0, f_t_ref=zs, moment_ref=zs,
+        joint_error=np.zeros((K, 6)), ctrl=np.zeros((steps, 6)), demand=np.zeros((steps, 6)),
+        limits=np.ones(6), lost_contact_steps=np.zeros(2, dtype=int), blowup=blowup,
+        warnings={}, wall_time=0.0)
+
+
+def _contact_checks_with(monkeypatch, held, half):
+    """contact_checks on a stand-in plan with the two replays given (held: MuJoCo's friction
+    = the plan's; half: the control)."""
+    from types import SimpleNamespace
+
+    import torus_bench.sim.contact as contact
+    from torus_bench.studies.validate import contact_checks
+
+    monkeypatch.setattr(contact, "contact_replay",
+                        lambda traj, friction=None, **kw: held if friction is None else half)
+    traj = SimpleNamespace(bounds=SimpleNamespace(friction=0.5))
+    checks, _ = contact_checks(traj, PAPER, {})
+    return {c.name: c for c in checks}
+
+
+BLOWUP = "speed 12.8 rad/s or m/s > 12.8 at t = 1.4000 s"
+
+
+def test_a_half_friction_control_that_blows_up_has_slipped(monkeypatch) -> None:
+    """The control loses the bar so fast that the replay stops at its blow-up guard (as on
+    held-out paths: `completed: false`, slip None): it slipped. On main it read "did not slip"
+    and failed every case."""
+    checks = _contact_checks_with(monkeypatch, _contact(1e-5, None), _contact(2e-4, BLOWUP))
+    half = checks["half-friction control slips"]
+    assert half.passed and "blow-up guard" in half.detail
+    assert half.value is not None and half.value < PAPER.tolerance["slip_m"]  # slid little yet
+    assert all(c.passed for c in checks.values()), [c for c in checks.values() if not c.passed]
+
+
+def test_the_half_friction_control_must_slip_and_a_blown_up_replay_fails(monkeypatch) -> None:
+    """The control's check can fail (it held: 0.5 mm < 1 mm, completed), and a positive
+    replay that blows up fails (completed, slip) even when its control blew up too."""
+    held = _contact_checks_with(monkeypatch, _contact(1e-5, None), _contact(5e-4, None))
+    assert not held["half-friction control slips"].passed
+    slid = _contact_checks_with(monkeypatch, _contact(1e-5, None), _contact(2e-3, None))
+    assert slid["half-friction control slips"].passed
+    blown = _contact_checks_with(monkeypatch, _contact(1e-5, BLOWUP), _contact(2e-4, BLOWUP))
+    assert not blown["contact replay completed"].passed
+    assert not blown["pad-bar slip (contact)"].passed
+
+
+def _random_case(tmp_path: Path, seed: int):
+    from torus_bench.paths.files import path_to_toml
+    from torus_bench.paths.random import random_path
+    from torus_bench.paths.suite import SuiteCase
+
+    file = tmp_path / f"random{seed}.toml"
+    file.write_text(path_to_toml(random_path(seed)), encoding="utf-8")
+    return SuiteCase(name=f"random{seed}", path_file=file, payloads_kg={})
+
+
+# Light payloads are the fast motions where the welded replay's grip error at 0.25 ms is
+# largest (on main: 4.8 / 4.5 N against 2 N at 1 kg and 200 N on these seeds); heavy ones
+# just under the pair's maxima there (200 N: 39.95 kg on every seed; unbounded: 116 to 135 kg).
+@pytest.mark.parametrize("seed", [7, 19])
+def test_welded_grip_force_check_holds_on_random_paths(tmp_path: Path, seed: int) -> None:
+    case = _random_case(tmp_path, seed)
+    for payload, limit in ((1.0, 200.0), (1.0, None), (38.0, 200.0), (110.0, None)):
+        result = validate_case(RunSpec(case.name, "pair", payload, limit), case, FAST)
+        checks = {c.name: c for c in result.checks}
+        grip = checks["grip force sim vs plan"]
+        assert grip.passed, (seed, payload, limit, grip)
+        # by a margin: the extrapolated error is well inside the tolerance
+        assert grip.value < 0.5 * grip.limit, (seed, payload, limit, grip)
+        assert result.verdict == PASS, (seed, payload, limit, result.failed_checks())
+
+
+def test_welded_grip_force_check_can_fail(tmp_path: Path) -> None:
+    """A plan whose grip forces are off by 3% of its largest one (4x the 1% tolerance): the
+    error is there at every step size, the extrapolated check fails."""
+    from torus_bench.model.system import build_system
+    from torus_bench.planning.solve import plan
+    from torus_bench.sim.replay import replay
+    from torus_bench.studies.validate import grip_force_check
+
+    case = _random_case(tmp_path, 7)
+    system = build_system("pair", 1.0)
+    traj = plan(system, case.load_path(), gridpoints=60, fine=10)
+    gains = FAST.gains(system.model_torque_limits)
+    reps = [replay(system, traj, gains=gains, timestep=dt)
+            for dt in (FAST.timestep_s, 0.5 * FAST.timestep_s)]
+    assert grip_force_check(*reps, FAST.tolerance).passed
+    off = [replace(r, grip_ref=r.grip_ref + 0.03 * r.grip_force_scale) for r in reps]
+    check = grip_force_check(*off, FAST.tolerance)
+    assert not check.passed and check.value > 2.0 * check.limit

@@ -197,6 +197,7 @@ def report_markdown(run: SuiteRun) -> str:
                 f"{_num(tracked.get('saturated_fraction'), 100)}% of the replay's steps",
                 f"- mj_inverse vs plan: {_num(inv['projected_max_nm'], 1, '.2e')} N m (null space "
                 f"removed), {_num(inv['full_max_nm'], 1, '.2e')} N m with the planned lam",
+                "- MuJoCo warnings: " + _warnings_text(m),
                 "",
             ]
         if "phase_plane_png" in r.files:
@@ -208,6 +209,27 @@ def report_markdown(run: SuiteRun) -> str:
             lines += ["", f"Recording: `{r.files['rrd']}` (`torus-bench view {where}`)"]
         lines.append("")
     return "\n".join(lines)
+
+
+WARNING_RUNS: tuple[tuple[str, str], ...] = (
+    ("replay_pd", "welded"), ("replay_pd_half_step", "welded, half step"),
+    ("replay_open_loop", "open loop"), ("inverse_dynamics", "inverse dynamics"),
+    ("replay_contact", "contact"), ("replay_contact_half_friction", "half-friction control"),
+)
+
+
+def _warnings_text(metrics: dict[str, Any]) -> str:
+    """Each replay's MuJoCo warning count and their distinct texts (from results.json's
+    metrics): what MuJoCo said, here instead of MUJOCO_LOG.TXT."""
+    parts = []
+    for key, name in WARNING_RUNS:
+        run = metrics.get(key)
+        if not run:
+            continue
+        texts = run.get("warning_messages", [])
+        count = run.get("warning_count", len(texts))
+        parts.append(f"{name} {count}" + (f" ({'; '.join(texts[:3])})" if texts else ""))
+    return ", ".join(parts)
 
 
 def _num(value: Any, scale: float, spec: str = ".3g") -> str:

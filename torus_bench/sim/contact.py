@@ -65,6 +65,7 @@ import numpy as np
 from torus_bench.errors import SimulationError
 from torus_bench.planning.trajectory import Trajectory
 from torus_bench.resources import repo_root
+from torus_bench.sim.mujoco_warnings import capturing, warning_count
 from torus_bench.sim.reference import ReferenceSignal
 
 MODEL_FOLDER = "pair_contact"
@@ -127,10 +128,30 @@ class ContactReplay:
     warnings: dict[str, int]
     wall_time: float
     info: dict[str, object] = field(default_factory=dict)
+    warning_messages: tuple[str, ...] = ()  # text of MuJoCo's warnings in the run
 
     @property
     def completed(self) -> bool:
         return self.blowup is None
+
+    @property
+    def warning_count(self) -> int:
+        """MuJoCo's warnings in the run (0: none counted and none reported)."""
+        return warning_count(self.warnings, self.warning_messages)
+
+    @property
+    def slip_reached(self) -> float:
+        """Largest slip of either pad over the states the run reached [m] (finite also after
+        a blow-up: how far the bar had slid when the run stopped)."""
+        a = np.abs(self.slip)
+        a = a[np.isfinite(a)]
+        return float(np.max(a)) if a.size else 0.0
+
+    def slipped(self, limit: float = SLIP_LIMIT_M) -> bool:
+        """The pads lost the bar: it slid `limit` [m] or more, or the run stopped at the
+        blow-up guard (the same plan and model with only the friction changed: what runs away
+        is the bar the friction no longer holds)."""
+        return not self.completed or not self.slip_max < limit
 
     @property
     def slip_max(self) -> float:
@@ -184,7 +205,7 @@ class ContactReplay:
             "grip_reserve": self.grip_reserve, "timestep_s": self.timestep,
             "steps": int(len(self.t) - 1),
             "completed": self.completed, "blowup": self.blowup,
-            "slip_max_m": self.slip_max,
+            "slip_max_m": self.slip_max, "slip_reached_m": self.slip_reached,
             "slip_max_per_hand_m": [_max(np.abs(self.slip[:, h])) for h in range(2)],
             "normal_shift_max_m": _max(np.abs(self.normal_shift)),
             "tilt_max_rad": _max(np.abs(self.tilt)),
@@ -201,7 +222,8 @@ class ContactReplay:
             "friction_use_max": _max(np.abs(self.f_t) / np.maximum(self.f_n, 1e-9)
                                      / self.friction_sim),
             "lost_contact_steps": self.lost_contact_steps.tolist(),
-            "warnings": dict(self.warnings), "wall_time_s": self.wall_time,
+            "warnings": dict(self.warnings), "warning_count": self.warning_count,
+            "warning_messages": list(self.warning_messages), "wall_time_s": self.wall_time,
         }
         return {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
                 for k, v in out.items()}
@@ -326,8 +348,12 @@ class _Model:
                 m.body_mass[b] = 0.0
                 m.body_inertia[b] = 0.0
         m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
+        # no mj_setConst here: it evaluates the model at qpos0, where each arm is stretched
+        # (singular) and, with only the hands carrying mass, MuJoCo warned "Inertia matrix is
+        # too close to singular ... at DOF 3" on every contact replay; the torques are the
+        # same without it (measured: 5e-16 N m on random states; the bar, the one simple body,
+        # keeps its mass and is decoupled from the arms)
         d = mujoco.MjData(m)
-        mujoco.mj_setConst(m, d)
         out = np.empty((len(q), 6))
         for k in range(len(q)):
             d.qpos[self.arm_qpos], d.qvel[self.arm_dof], d.qacc[self.arm_dof] = q[k], qd[k], qdd[k]
@@ -455,6 +481,7 @@ class _Model:
         return force, moment, count
 
 
+@capturing
 def contact_replay(traj: Trajectory, *, friction: float | None = None,
                    timestep: float = DEFAULT_TIMESTEP, kp: float | np.ndarray = DEFAULT_KP,
                    kd: float | np.ndarray = DEFAULT_KD, gain_scaling: str = "limit",
@@ -472,7 +499,9 @@ def contact_replay(traj: Trajectory, *, friction: float | None = None,
     impratio: override the MJCF's values (None: the file's). grasp_gain (per step),
     grasp_integral [1/s], squeeze_floor [N], grasp_stiffness: control "grasp" only.
     hands_feedforward: add the torques that move the model's hands along the plan (the plan's
-    hands are massless; without it the bar's pose is off by up to 1.06 mm at 6 kg)."""
+    hands are massless; without it the bar's pose is off by up to 1.06 mm at 6 kg).
+    MuJoCo's warnings during the run (also of the helper data of `hands_torques`) are in the
+    result (`warnings`, `warning_messages`), not in MUJOCO_LOG.TXT."""
     import mujoco
 
     if traj.system != "pair":

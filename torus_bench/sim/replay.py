@@ -46,6 +46,7 @@ from torus_bench.model.dynamics import bar_grip_wrenches, bar_motion
 from torus_bench.model.kinematics import wrap_angle
 from torus_bench.model.system import LOOP_SITES, System
 from torus_bench.planning.trajectory import ACTIVE_TOL, Trajectory
+from torus_bench.sim.mujoco_warnings import capturing, warning_count
 from torus_bench.sim.reference import Reference, ReferenceSignal
 
 Mode = Literal["open_loop", "pd"]
@@ -101,6 +102,8 @@ class Replay:
     demand (K-1, p) feedforward + PD before clipping, tracking (K-1, p) the PD part [N m];
     grip, grip_ref (K-1, 3 h) hands' wrenches on the bar from MuJoCo and from the plan;
     active (K-1,) motors (and grip rows) within ACTIVE_TOL of their bound.
+    warnings: MuJoCo's warning counters of the run's data by type; warning_messages: the text
+    of every warning MuJoCo reported during the replay (sim/mujoco_warnings.py).
     """
 
     mode: str
@@ -132,6 +135,7 @@ class Replay:
     motor_model: str = "peak"
     no_load_speed: np.ndarray | None = None
     qacc: np.ndarray | None = None  # (K-1, nv) MuJoCo's accelerations per step
+    warning_messages: tuple[str, ...] = ()
 
     # --- tracking ---------------------------------------------------------------------
     @property
@@ -238,7 +242,8 @@ class Replay:
 
     @property
     def warning_count(self) -> int:
-        return int(sum(self.warnings.values()))
+        """MuJoCo's warnings in the run (0: none counted and none reported)."""
+        return warning_count(self.warnings, self.warning_messages)
 
     @property
     def saturated_fraction(self) -> float:
@@ -263,6 +268,7 @@ class Replay:
             "grip_moment_error_max_nm": self.grip_moment_error_max,
             "grip_force_scale_n": self.grip_force_scale, "grip_force_max_n": self.grip_force_max,
             "loop_residual_max_m": self.loop_residual_max, "warnings": dict(self.warnings),
+            "warning_count": self.warning_count, "warning_messages": list(self.warning_messages),
             "energy_error": self.energy_error, "saturated_fraction": self.saturated_fraction,
             "wall_time_s": self.wall_time,
         }
@@ -367,6 +373,7 @@ def _check_timestep(system: System, dt: float) -> None:
                 f"{timeconst:g} s: MuJoCo would soften the closure; use <= {0.5 * timeconst:g} s")
 
 
+@capturing
 def replay(system: System, traj: Trajectory, *, mode: Mode = "pd", gains: Gains | None = None,
            timestep: float | None = None, motor_model: str | None = None,
            no_load_speed: np.ndarray | list[float] | float | None = None) -> Replay:
@@ -376,7 +383,9 @@ def replay(system: System, traj: Trajectory, *, mode: Mode = "pd", gains: Gains 
     not matter here: the motors clip at the model's ctrlrange. `timestep` [s] overrides the
     model's for this run (at most half the loop closure's solref time constant).
     `motor_model` (default: the one the trajectory was planned with) and `no_load_speed`
-    [rad/s] per motor (default: the trajectory's) choose the motors MuJoCo simulates."""
+    [rad/s] per motor (default: the trajectory's) choose the motors MuJoCo simulates.
+    MuJoCo's warnings during the run are in the result (`warnings`, `warning_messages`), not
+    in MUJOCO_LOG.TXT."""
     limits = _checked_limits(system, traj, mode)
     model, w = _motor(system, traj, motor_model, no_load_speed)
     if gains is None:

@@ -57,7 +57,10 @@ TOLERANCE_KEYS: dict[str, float] = {
     "position_error_m": 1e-3, "angle_error_rad": 1e-3, "torque_excess_ratio": 0.01,
     "grip_force_n": 2.0, "grip_force_rel": 0.01, "force_limit_ratio": 1.01,
     "loop_residual_m": 1e-4, "energy_error": 0.05, "joint_limit_ratio": 1.01, "slip_m": 1e-3,
+    "mujoco_warnings": 0.0,
 }
+# tolerances that may be 0 (a count); the others must be > 0
+ZERO_TOLERANCES: tuple[str, ...] = ("mujoco_warnings",)
 
 
 GAIN_SCALINGS: tuple[str, ...] = ("limit", "uniform")
@@ -170,7 +173,8 @@ def load_profile(name_or_file: str | os.PathLike[str]) -> ValidationProfile:
     scaling = replay_t.choice("gain_scaling", GAIN_SCALINGS, "limit")
     tolerance = dict(TOLERANCE_KEYS)
     for k in tol_t:
-        tolerance[k] = tol_t.number(k, positive=True)
+        tolerance[k] = (tol_t.number(k, minimum=0.0) if k in ZERO_TOLERANCES
+                        else tol_t.number(k, positive=True))
     payloads = {}
     for k in payload_t:
         if k.count(".") != 1:
@@ -390,6 +394,7 @@ def validate_case(spec: RunSpec, suite_case: SuiteCase, profile: ValidationProfi
     from torus_bench.model.system import build_system
     from torus_bench.planning.solve import plan
     from torus_bench.sim.inverse import inverse_check
+    from torus_bench.sim.mujoco_warnings import captured as captured_warnings
     from torus_bench.sim.replay import check_simulable, replay
 
     tol = profile.tolerance
@@ -443,9 +448,11 @@ def validate_case(spec: RunSpec, suite_case: SuiteCase, profile: ValidationProfi
         result.checks.append(_check("plan within its bounds", traj.max_ratio, tol["plan_ratio"]))
 
         t0 = time.perf_counter()
-        inv = inverse_check(system, traj)
+        with captured_warnings() as inverse_warnings:
+            inv = inverse_check(system, traj)
         result.timings["inverse_s"] = time.perf_counter() - t0
-        result.metrics["inverse_dynamics"] = inv.metrics()
+        result.metrics["inverse_dynamics"] = {**inv.metrics(),
+                                              "warning_messages": list(inverse_warnings)}
         result.checks.append(_check("mj_inverse vs plan (null space removed)", inv.projected_max,
                                     tol["inverse_dynamics_nm"], "N m"))
 
@@ -458,14 +465,21 @@ def validate_case(spec: RunSpec, suite_case: SuiteCase, profile: ValidationProfi
         t0 = time.perf_counter()
         rep_open = replay(system, traj, mode="open_loop", timestep=profile.timestep_s, **motor)
         result.timings["replay_open_s"] = time.perf_counter() - t0
+        t0 = time.perf_counter()  # the grip check's second step size (grip_force_check)
+        rep_half = replay(system, traj, mode="pd", gains=gains, timestep=0.5 * profile.timestep_s,
+                          **motor)
+        result.timings["replay_pd_half_step_s"] = time.perf_counter() - t0
         result.replay_tracking, result.replay_open = rep, rep_open
         result.metrics["replay_pd"] = rep.metrics()
         result.metrics["replay_open_loop"] = rep_open.metrics()
+        result.metrics["replay_pd_half_step"] = rep_half.metrics()
         result.metrics["open_loop_drift_rad"] = _finite(rep_open.joint_error_max)
-        checks = _replay_checks(rep, tol)
+        checks = _replay_checks(rep, tol, rep_half)
+        checks.append(_warnings_check("MuJoCo warnings (inverse dynamics)", {}, inverse_warnings,
+                                      tol))
         if traj.bounds.grip != "world" and traj.bounds.force_limit is not None:
             checks = [c for c in checks if c.name != "grip force vs force limit"] + [
-                _grip_model_check(traj, rep, tol)]
+                _grip_model_check(traj, rep, tol, extrapolated_grips(rep, rep_half))]
         result.checks += checks
         result.checks += _joint_limit_checks(system, traj, rep, tol)
         if profile.contact and traj.bounds.grip == "cone":
@@ -482,18 +496,18 @@ def validate_case(spec: RunSpec, suite_case: SuiteCase, profile: ValidationProfi
     return result
 
 
-def _grip_model_check(traj: Any, rep: Any, tol: Mapping[str, float]) -> Check:
-    """The welded replay's simulated grip wrenches against the plan's grip model (bar, cone):
-    the largest row ratio at the simulated bar angles. A cone's grip reserve is a margin of
-    the plan, kept for what the plan does not model: the replay is judged against the physical
-    cone (the full mu f_n and r f_n), the plan itself against its reserve ("plan within its
-    bounds")."""
+def _grip_model_check(traj: Any, rep: Any, tol: Mapping[str, float], grips: Any) -> Check:
+    """The welded replay's simulated grip wrenches (extrapolated to step 0:
+    `extrapolated_grips`) against the plan's grip model (bar, cone): the largest row ratio at
+    the simulated bar angles. A cone's grip reserve is a margin of the plan, kept for what the
+    plan does not model: the replay is judged against the physical cone (the full mu f_n and
+    r f_n), the plan itself against its reserve ("plan within its bounds")."""
     import numpy as np
 
     model = traj.bounds.grip_model.without_reserve()
-    n = len(rep.grip)
-    ok = np.all(np.isfinite(rep.grip), axis=1) & np.isfinite(rep.pose[:n, 2])
-    ratios = model.rows(rep.pose[:n, 2][ok], traj.hands).ratios(rep.grip[ok])
+    n = len(grips)
+    ok = np.all(np.isfinite(grips), axis=1) & np.isfinite(rep.pose[:n, 2])
+    ratios = model.rows(rep.pose[:n, 2][ok], traj.hands).ratios(grips[ok])
     worst = float(np.max(ratios)) if ratios.size and ok.all() else math.inf
     return _check(f"grip wrenches vs the {model.name} model", worst, tol["force_limit_ratio"],
                   "of bound")
@@ -502,9 +516,12 @@ def _grip_model_check(traj: Any, rep: Any, tol: Mapping[str, float]) -> Check:
 def contact_checks(traj: Any, profile: ValidationProfile,
                    metrics: dict[str, Any]) -> tuple[list[Check], Any]:
     """The contact replay (sim/contact.py) of a cone plan: no slip (< slip_m), bar pose within
-    the tolerances, run completed; and its negative control, the same plan with MuJoCo's
-    friction at half the plan's, which must slip (else the check cannot tell). Returns the
-    checks and the replay (kept for the recording and the figure)."""
+    the tolerances, run completed, no MuJoCo warning (the profile's `mujoco_warnings`); and its
+    negative control, the same plan with MuJoCo's friction at half the plan's, which must lose
+    the bar (else the check cannot tell): it slips slip_m or more, or it is lost so fast that
+    the run stops at its blow-up guard (`ContactReplay.slipped`: only the friction differs
+    from the replay that held, so what ran away is the bar). Returns the checks and the replay
+    (kept for the recording and the figure)."""
     from torus_bench.sim.contact import contact_replay
 
     tol = profile.tolerance
@@ -521,38 +538,119 @@ def contact_checks(traj: Any, profile: ValidationProfile,
               f"{run.grip_reserve:g}")
     if run.grip_reserve == 0.0:
         detail += " (without one a time-optimal plan holds the pads at impending slip: --grip-reserve)"
+    if half.completed:
+        half_detail = (f"slid {half.slip_reached:.4g} m; the same plan with MuJoCo's friction at "
+                       "half the plan's must slip")
+    else:
+        half_detail = (f"the bar was lost: the run stopped at its blow-up guard ({half.blowup}) "
+                       f"after sliding {half.slip_reached:.4g} m; a control that loses the bar "
+                       "has slipped")
+    half_check = Check("half-friction control slips", _finite(half.slip_reached), tol["slip_m"],
+                       half.slipped(tol["slip_m"]), "m", half_detail)
     return [
         _check("contact replay completed", 1.0 if run.completed else 0.0, 1.0, at_least=True,
                detail=run.blowup or ""),
+        _warnings_check("MuJoCo warnings (contact)", run.warnings, run.warning_messages, tol),
         _check("pad-bar slip (contact)", run.slip_max, tol["slip_m"], "m", detail=detail),
         _check("bar position error (contact)", run.position_error_max, tol["position_error_m"], "m"),
         _check("bar angle error (contact)", run.angle_error_max, tol["angle_error_rad"], "rad"),
-        _check("half-friction control slips", half.slip_max, tol["slip_m"], "m", at_least=True,
-               detail="the same plan with MuJoCo's friction at half the plan's must slip"),
+        half_check,
     ], run
 
 
-def _replay_checks(rep: Any, tol: Mapping[str, float]) -> list[Check]:
+def _warnings_check(name: str, counts: Mapping[str, int], messages: Any,
+                    tol: Mapping[str, float]) -> Check:
+    """MuJoCo's warnings of a run (its data's counters and the text MuJoCo reported, see
+    sim/mujoco_warnings.py) against the profile's `mujoco_warnings` (a count, default 0)."""
+    from torus_bench.sim.mujoco_warnings import warning_count
+
+    texts = list(dict.fromkeys(messages))  # each distinct text once, in order
+    parts = [f"{k} x{v}" for k, v in counts.items()] + texts[:3]
+    if len(texts) > 3:
+        parts.append(f"... {len(texts) - 3} more")
+    return _check(name, float(warning_count(dict(counts), list(messages))),
+                  tol["mujoco_warnings"], detail="; ".join(parts))
+
+
+def extrapolated_grips(rep: Any, rep_half: Any) -> Any:
+    """The simulated grip wrenches (n, 3 h) extrapolated to step 0 per profile step: the
+    plan's step means plus e0 = 2 e(dt/2) - e(dt) (Richardson), e = sim - plan of each replay
+    against its own step means, e(dt/2) its two half steps averaged. (Each replay against its
+    own reference: the step means of a force that jumps inside a step differ between the two
+    grids by more than the error looked for.)
+
+    The welded replay's grip forces carry an error first order in its step (semi-implicit
+    Euler; measured on random paths at 1 kg, where the motions are fastest, against the plan:
+    15.4 / 6.9 / 4.1 / 2.1 N at 0.5 / 0.25 / 0.125 / 0.0625 ms on seed 19, the same at 200 and
+    400 grid points, smooth over milliseconds, not spikes at switches), so at the profile's
+    step the error is the replay's, not the plan's. Extrapolated, it is <= 0.6 N where the
+    0.25 ms replay was off by up to 6.9 N (seeds 7, 9, 19, 28 at 1 kg, unbounded and 200 N);
+    a plan whose grip forces are wrong stays wrong at every step and still fails."""
+    import numpy as np
+
+    n = min(len(rep.grip), len(rep_half.grip) // 2)
+    fine = rep_half.grip_error()
+    e0 = (fine[0:2 * n:2] + fine[1:2 * n:2]) - rep.grip_error()[:n]  # 2 x the pairs' mean - e(dt)
+    return np.asarray(rep.grip_ref[:n]) + e0
+
+
+def _force_columns(grips: Any) -> list[int]:
+    return [c for c in range(grips.shape[1]) if c % 3 != 2]  # (fx, fz) of each hand
+
+
+def grip_force_check(rep: Any, rep_half: Any, tol: Mapping[str, float]) -> Check:
+    """Simulated (extrapolated to step 0: `extrapolated_grips`) against planned grip forces,
+    within max(grip_force_n, grip_force_rel x the largest planned force)."""
+    import numpy as np
+
+    limit = max(tol["grip_force_n"], tol["grip_force_rel"] * rep.grip_force_scale)
+    g0 = extrapolated_grips(rep, rep_half)
+    cols = _force_columns(g0)
+    e0 = (g0 - rep.grip_ref[:len(g0)])[:, cols]
+    value = float(np.max(np.abs(e0))) if e0.size and np.all(np.isfinite(e0)) else math.inf
+    detail = (f"extrapolated to step 0 from {rep.timestep * 1e3:g} ms "
+              f"({rep.grip_force_error_max:.4g} N) and {rep_half.timestep * 1e3:g} ms "
+              f"({rep_half.grip_force_error_max:.4g} N)")
+    return _check("grip force sim vs plan", value, limit, "N", detail=detail)
+
+
+def _force_limit_check(rep: Any, rep_half: Any, tol: Mapping[str, float]) -> Check:
+    """The largest simulated grip force component (extrapolated to step 0, as the grip error
+    check) against the force limit."""
+    import numpy as np
+
+    g0 = extrapolated_grips(rep, rep_half)
+    forces = np.abs(g0[:, _force_columns(g0)])
+    worst = float(np.max(forces)) if forces.size and np.all(np.isfinite(forces)) else math.inf
+    return _check("grip force vs force limit", worst / rep.force_limit, tol["force_limit_ratio"],
+                  "of limit", detail=f"{worst:.4g} N extrapolated to step 0 "
+                  f"({rep.grip_force_max:.4g} N at {rep.timestep * 1e3:g} ms), limit "
+                  f"{rep.force_limit:g} N")
+
+
+def _replay_checks(rep: Any, tol: Mapping[str, float], rep_half: Any) -> list[Check]:
+    counts = dict(rep.warnings)
+    for k, v in rep_half.warnings.items():
+        counts[k] = counts.get(k, 0) + v
     checks = [
         _check("simulation completed", 1.0 if rep.completed else 0.0, 1.0, at_least=True,
                detail=rep.blowup or ""),
-        _check("MuJoCo warnings", float(rep.warning_count), 0.0,
-               detail=", ".join(f"{k} x{v}" for k, v in rep.warnings.items())),
+        _check("simulation at half the step completed", 1.0 if rep_half.completed else 0.0, 1.0,
+               at_least=True, detail=rep_half.blowup or ""),
+        _warnings_check("MuJoCo warnings", counts,
+                        (*rep.warning_messages, *rep_half.warning_messages), tol),
         _check("energy balance", rep.energy_error, tol["energy_error"]),
         _check("joint tracking error", rep.joint_error_max, tol["joint_error_rad"], "rad"),
         _check("bar position error", rep.position_error_max, tol["position_error_m"], "m"),
         _check("bar angle error", rep.angle_error_max, tol["angle_error_rad"], "rad"),
         _check("torque demanded beyond limits", rep.torque_excess_ratio, tol["torque_excess_ratio"],
                "of limit", detail=f"{rep.torque_excess_max:.4g} N m, clipped {rep.clipped_time:.4g} s"),
-        _check("grip force sim vs plan", rep.grip_force_error_max,
-               max(tol["grip_force_n"], tol["grip_force_rel"] * rep.grip_force_scale), "N"),
+        grip_force_check(rep, rep_half, tol),
     ]
     if rep.system == "pair":
         checks.append(_check("loop closure", rep.loop_residual_max, tol["loop_residual_m"], "m"))
     if rep.force_limit is not None:
-        checks.append(_check("grip force vs force limit", rep.grip_force_max / rep.force_limit,
-                             tol["force_limit_ratio"], "of limit",
-                             detail=f"{rep.grip_force_max:.4g} N, limit {rep.force_limit:g} N"))
+        checks.append(_force_limit_check(rep, rep_half, tol))
     return checks
 
 
