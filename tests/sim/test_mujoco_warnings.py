@@ -12,7 +12,6 @@ from torus_bench.model.system import build_system
 from torus_bench.paths.files import load_path
 from torus_bench.planning.solve import plan
 from torus_bench.resources import repo_root
-from torus_bench.sim import mujoco_warnings
 
 CASE1 = repo_root() / "validation" / "paths" / "case1.toml"
 # A bar of 1e-12 kg: the left arm's wrist then moves almost nothing, MuJoCo's accelerations
@@ -35,6 +34,8 @@ def _nan_model():
 
 def test_capture_collects_text_and_restores_the_previous_callback(tmp_path, monkeypatch) -> None:
     import mujoco
+
+    from torus_bench.sim import mujoco_warnings
 
     monkeypatch.chdir(tmp_path)
     seen: list[str] = []
@@ -60,6 +61,8 @@ def test_capture_collects_text_and_restores_the_previous_callback(tmp_path, monk
 def test_capture_is_per_thread(tmp_path, monkeypatch) -> None:
     """The callback is process-global; each thread's capture gets its own warnings only."""
     import mujoco
+
+    from torus_bench.sim import mujoco_warnings
 
     monkeypatch.chdir(tmp_path)
     got: dict[int, list[str]] = {}
@@ -95,7 +98,7 @@ def test_welded_replay_reports_a_warning_with_its_text(tiny_left_plan, tmp_path,
     monkeypatch.chdir(tmp_path)
     r = replay(build_system("left", TINY_KG), tiny_left_plan, timestep=0.001)
     assert r.warning_count >= 1
-    assert any("QACC" in text for text in r.warning_messages), r.warning_messages
+    assert any("huge value in QACC" in text for text in r.warning_messages), r.warning_messages
     metrics = r.metrics()
     assert metrics["warning_count"] >= 1 and metrics["warning_messages"]
     assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
@@ -116,10 +119,11 @@ def test_validation_fails_a_case_whose_replay_warned(tmp_path, monkeypatch) -> N
     case = SuiteCase(name="case1", path_file=CASE1, payloads_kg={})
     result = validate_case(RunSpec("case1", "left", TINY_KG), case, profile)
     check = {c.name: c for c in result.checks}["MuJoCo warnings"]
-    assert not check.passed and check.value >= 1 and "QACC" in check.detail
+    text = "huge value in QACC"  # MuJoCo's own text, not only the counter's name
+    assert not check.passed and check.value >= 1 and text in check.detail
     run = SuiteRun("tiny", profile, [result], None)
-    assert "QACC" in results_json(run)
-    assert "QACC" in report_markdown(run)
+    assert text in results_json(run)
+    assert text in report_markdown(run)
     lenient = replace(profile, tolerance={**profile.tolerance, "mujoco_warnings": 1e6})
     again = validate_case(RunSpec("case1", "left", TINY_KG), case, lenient)
     assert {c.name: c for c in again.checks}["MuJoCo warnings"].passed
@@ -162,6 +166,8 @@ def test_no_mujoco_log_is_committed() -> None:
 
 
 def test_distinct_messages_are_capped() -> None:
+    from torus_bench.sim import mujoco_warnings
+
     texts = [f"w{i}" for i in range(mujoco_warnings.MAX_MESSAGES + 5)] * 2
     out = mujoco_warnings.distinct(texts)
     assert len(out) == mujoco_warnings.MAX_MESSAGES + 1 and out[-1].startswith("... and 5 more")

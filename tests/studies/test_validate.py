@@ -293,18 +293,16 @@ BLOWUP = "speed 12.8 rad/s or m/s > 12.8 at t = 1.4000 s"
 
 def test_a_half_friction_control_that_blows_up_has_slipped(monkeypatch) -> None:
     """The control loses the bar so fast that the replay stops at its blow-up guard (as on
-    held-out paths: `completed: false`, slip None): it slipped. On main it read "did not slip"
-    and failed every case."""
+    held-out paths: `completed: false`, slip None): it slipped, and the case passes (on main
+    it read "did not slip" and failed every case). The check can still fail (a control that
+    completes with 0.5 mm < 1 mm has not slipped), and a replay with the plan's friction that
+    blows up fails (completed, slip) even when its control blew up too."""
     checks = _contact_checks_with(monkeypatch, _contact(1e-5, None), _contact(2e-4, BLOWUP))
     half = checks["half-friction control slips"]
     assert half.passed and "blow-up guard" in half.detail
     assert half.value is not None and half.value < PAPER.tolerance["slip_m"]  # slid little yet
     assert all(c.passed for c in checks.values()), [c for c in checks.values() if not c.passed]
 
-
-def test_the_half_friction_control_must_slip_and_a_blown_up_replay_fails(monkeypatch) -> None:
-    """The control's check can fail (it held: 0.5 mm < 1 mm, completed), and a positive
-    replay that blows up fails (completed, slip) even when its control blew up too."""
     held = _contact_checks_with(monkeypatch, _contact(1e-5, None), _contact(5e-4, None))
     assert not held["half-friction control slips"].passed
     slid = _contact_checks_with(monkeypatch, _contact(1e-5, None), _contact(2e-3, None))

@@ -8,8 +8,13 @@ the validation profile (validation/profiles/<name>.toml):
   internal-force term (`inverse_dynamics_nm`);
 - replayed with feedforward + PD, clipped at the motor limits: joint, bar position and bar
   angle tracking errors; the torque the PD asked for beyond the limits; simulated against
-  planned grip forces; grip forces against the force limit; loop closure; MuJoCo warnings;
-  blow-ups (NaN, runaway speeds, energy balance).
+  planned grip forces and grip forces against the force limit or grip model (extrapolated to
+  step 0 from a second replay at half the step: the replay's grip error is first order in its
+  step, `extrapolated_grips`); loop closure; MuJoCo warnings (counted and with their text,
+  sim/mujoco_warnings.py; the profile's `mujoco_warnings`); blow-ups (NaN, runaway speeds,
+  energy balance);
+- cone cases with `contact`: the contact replay holds the bar (`contact_checks`), and its
+  half-friction control loses it (it slides, or it runs away to the blow-up guard).
 
 Reported without a verdict: the open-loop drift, the time spent clipped, the share of time
 with at least 1 + p - d active bounds in the plan and in the replay.
