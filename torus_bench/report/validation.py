@@ -131,7 +131,9 @@ def report_markdown(run: SuiteRun) -> str:
         "",
         "track: max |q - q_ref| over joints and time (feedforward + PD, clipped at the motor "
         "limits); bar: max distance of the bar centre from the planned one; excess: torque the "
-        "PD asked for beyond a limit; grip err: max |f_MuJoCo - f_plan| of any grip force.",
+        "PD asked for beyond a limit; grip err: max |f_MuJoCo - f_plan| of any grip force, "
+        "extrapolated to step 0 from the replays at the step and at half of it (the replay's "
+        "grip error is first order in its step; the replay's own in the case's metrics).",
         "",
         "## Negative control",
         "",

@@ -371,7 +371,9 @@ class CaseResult:
             "joint_error_max_rad": tracked.get("joint_error_max_rad"),
             "position_error_max_m": tracked.get("position_error_max_m"),
             "torque_excess_max_nm": tracked.get("torque_excess_max_nm"),
-            "grip_force_error_max_n": tracked.get("grip_force_error_max_n"),
+            # the error the grip check judges (extrapolated to step 0), else the replay's own
+            "grip_force_error_max_n": self.metrics.get("grip_force_error_step0_n",
+                                                       tracked.get("grip_force_error_max_n")),
             "verdict": self.verdict,
         }
 
@@ -480,6 +482,8 @@ def validate_case(spec: RunSpec, suite_case: SuiteCase, profile: ValidationProfi
         result.metrics["replay_pd_half_step"] = rep_half.metrics()
         result.metrics["open_loop_drift_rad"] = _finite(rep_open.joint_error_max)
         checks = _replay_checks(rep, tol, rep_half)
+        result.metrics["grip_force_error_step0_n"] = next(
+            c.value for c in checks if c.name == "grip force sim vs plan")
         checks.append(_warnings_check("MuJoCo warnings (inverse dynamics)", {}, inverse_warnings,
                                       tol))
         if traj.bounds.grip != "world" and traj.bounds.force_limit is not None:
