@@ -323,7 +323,7 @@ def _random_case(tmp_path: Path, seed: int):
 
 
 # Light payloads are the fast motions where the welded replay's grip error at 0.25 ms is
-# largest (on main: 4.8 / 4.5 N against 2 N at 1 kg and 200 N on these seeds); heavy ones
+# largest (on main, 60 grid points: 4.5 / 4.1 N against 2 N at 1 kg and 200 N); heavy ones
 # just under the pair's maxima there (200 N: 39.95 kg on every seed; unbounded: 116 to 135 kg).
 @pytest.mark.parametrize("seed", [7, 19])
 def test_welded_grip_force_check_holds_on_random_paths(tmp_path: Path, seed: int) -> None:
