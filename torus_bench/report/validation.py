@@ -131,7 +131,9 @@ def report_markdown(run: SuiteRun) -> str:
         "",
         "track: max |q - q_ref| over joints and time (feedforward + PD, clipped at the motor "
         "limits); bar: max distance of the bar centre from the planned one; excess: torque the "
-        "PD asked for beyond a limit; grip err: max |f_MuJoCo - f_plan| of any grip force.",
+        "PD asked for beyond a limit; grip err: max |f_MuJoCo - f_plan| of any grip force, "
+        "extrapolated to step 0 from the replays at the step and at half of it (the replay's "
+        "grip error is first order in its step; the replay's own in the case's metrics).",
         "",
         "## Negative control",
         "",
@@ -197,6 +199,7 @@ def report_markdown(run: SuiteRun) -> str:
                 f"{_num(tracked.get('saturated_fraction'), 100)}% of the replay's steps",
                 f"- mj_inverse vs plan: {_num(inv['projected_max_nm'], 1, '.2e')} N m (null space "
                 f"removed), {_num(inv['full_max_nm'], 1, '.2e')} N m with the planned lam",
+                "- MuJoCo warnings: " + _warnings_text(m),
                 "",
             ]
         if "phase_plane_png" in r.files:
@@ -208,6 +211,27 @@ def report_markdown(run: SuiteRun) -> str:
             lines += ["", f"Recording: `{r.files['rrd']}` (`torus-bench view {where}`)"]
         lines.append("")
     return "\n".join(lines)
+
+
+WARNING_RUNS: tuple[tuple[str, str], ...] = (
+    ("replay_pd", "welded"), ("replay_pd_half_step", "welded, half step"),
+    ("replay_open_loop", "open loop"), ("inverse_dynamics", "inverse dynamics"),
+    ("replay_contact", "contact"), ("replay_contact_half_friction", "half-friction control"),
+)
+
+
+def _warnings_text(metrics: dict[str, Any]) -> str:
+    """Each replay's MuJoCo warning count and their distinct texts (from results.json's
+    metrics): what MuJoCo said, here instead of MUJOCO_LOG.TXT."""
+    parts = []
+    for key, name in WARNING_RUNS:
+        run = metrics.get(key)
+        if not run:
+            continue
+        texts = run.get("warning_messages", [])
+        count = run.get("warning_count", len(texts))
+        parts.append(f"{name} {count}" + (f" ({'; '.join(texts[:3])})" if texts else ""))
+    return ", ".join(parts)
 
 
 def _num(value: Any, scale: float, spec: str = ".3g") -> str:
