@@ -40,8 +40,10 @@ def _at_maximum(path, reserve: float):
     """The checked cone plan (mu 0.5, F 200 N, N = 200) at the path's planned maximum payload."""
     from torus_bench.studies.payload import max_payload
 
-    res = max_payload("pair", path, Bounds.for_system("pair", 200.0, grip="cone", friction=0.5,
-                                                      grip_reserve=reserve), gridpoints=200)
+    res = max_payload("pair", path,
+                      Bounds.for_system("pair", Bounds.for_system("pair", 200.0, grip="cone", friction=0.5,
+                                                      grip_reserve=reserve)),
+                      gridpoints=200)
     pair = build_system("pair", res.max_payload)
     return plan(pair, path,
                 Bounds.for_system(pair, 200.0, grip="cone", friction=0.5, grip_reserve=reserve),
@@ -107,8 +109,9 @@ def test_validate_contact_passes_random_paths_at_their_maximum(tmp_path, seed: i
 
     path = random_path(seed)
     profile = with_grip(load_profile("paper"), "cone", 0.5, True, RESERVE)
-    res = max_payload(build_system("pair"), path, 200.0, gridpoints=profile.gridpoints,
-                      grip="cone", friction=0.5, grip_reserve=RESERVE)
+    res = max_payload("pair", path,
+                      Bounds.for_system("pair", 200.0, grip="cone", friction=0.5, grip_reserve=RESERVE),
+                      gridpoints=profile.gridpoints)
     file = tmp_path / f"random{seed}.toml"
     file.write_text(path_to_toml(path), encoding="utf-8")
     case = SuiteCase(name=f"random{seed}", path_file=file, payloads_kg={})
@@ -337,7 +340,7 @@ def test_contact_replay_holds_random_bounds_at_their_maximum(draw: int) -> None:
     seed, mu, F = int(rng.integers(100, 10000)), float(rng.uniform(0.3, 1.0)), float(rng.uniform(100, 300))
     path = random_path(seed)
     bounds = Bounds.for_system("pair", F, grip="cone", friction=mu, grip_reserve=RESERVE)
-    res = max_payload("pair", path, bounds, gridpoints=200)
+    res = max_payload("pair", path, Bounds.for_system("pair", bounds), gridpoints=200)
     traj = plan(build_system("pair", res.max_payload), path, bounds, gridpoints=200)
     r = contact_replay(traj)
     assert _holds(r), (draw, r.metrics())

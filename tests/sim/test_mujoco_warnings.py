@@ -10,6 +10,7 @@ import pytest
 
 from torus_bench.model.system import build_system
 from torus_bench.paths.files import load_path
+from torus_bench.planning.bounds import Bounds
 from torus_bench.planning.solve import plan
 from torus_bench.resources import repo_root
 
@@ -141,8 +142,9 @@ def test_contact_replay_reports_a_warning_and_the_hands_feedforward_none(tmp_pat
     monkeypatch.chdir(tmp_path)
     from torus_bench.sim.contact import contact_replay
 
-    traj = plan(build_system("pair", 6.0), load_path(CASE1), gridpoints=30, force_limit=200.0,
-                grip="cone", friction=0.5, fine=2)
+    traj = plan(build_system("pair", 6.0), load_path(CASE1),
+                Bounds.for_system(build_system("pair", 6.0), 200.0, grip="cone", friction=0.5),
+                gridpoints=30, fine=2)
     bad = contact_replay(traj, hand_mass=1e-14, hand_inertia=1e-14)
     assert bad.warning_count >= 1 and any("QACC" in t for t in bad.warning_messages)
     assert bad.metrics()["warning_messages"]
