@@ -42,6 +42,12 @@ if TYPE_CHECKING:
 # s'^2) the cut still leaves T' >= 3/4 T (a cut at x0 beyond the no-load speed has T' <= 0).
 TANGENT_FLOOR = 1e-12
 TANGENT_CAP = 0.25
+# A tangent point known to be a speed the motion really has (a boundary speed, a linear plan's
+# s'^2) may go up to the no-load s'^2 itself: there the cut is exact up to the no-load speed
+# (T' >= T/2), and beyond it the cut at the no-load s'^2 admits no torque at all, as the
+# envelope does (T'(1 - x/x_nl) < 0). The cap of 1/4 is for guesses (the peak plan's s'^2,
+# which may pass the no-load speed, where T' <= 0).
+EXACT_CAP = 1.0
 
 
 def resolve_limits(system: System, limits: LimitSpec | MotionLimits | None) -> MotionLimits:
@@ -101,22 +107,28 @@ def no_load_x(limits: MotionLimits, motor_s: np.ndarray) -> np.ndarray:
         return (limits.no_load_speed[None, :] / np.abs(motor_s)) ** 2
 
 
-def tangent_points(limits: MotionLimits, motor_s: np.ndarray, x0: np.ndarray) -> np.ndarray:
+def tangent_points(limits: MotionLimits, motor_s: np.ndarray, x0: np.ndarray,
+                   cap: float | np.ndarray = TANGENT_CAP) -> np.ndarray:
     """Per sample and motor the tangent point actually used: x0 clipped to
-    [TANGENT_FLOOR, TANGENT_CAP] x the motor's no-load s'^2."""
+    [TANGENT_FLOOR, cap] x the motor's no-load s'^2 (`cap` a number or one per sample, at most
+    EXACT_CAP)."""
     xnl = no_load_x(limits, motor_s)
-    return np.clip(np.asarray(x0, dtype=float)[:, None], TANGENT_FLOOR * xnl, TANGENT_CAP * xnl)
+    x0 = np.asarray(x0, dtype=float)
+    cap = np.minimum(np.broadcast_to(np.asarray(cap, dtype=float), x0.shape), EXACT_CAP)
+    return np.clip(x0[:, None], TANGENT_FLOOR * xnl, cap[:, None] * xnl)
 
 
 def motor_rows(limits: MotionLimits, torque_limits: np.ndarray, actuators: tuple[str, ...],
-               T: np.ndarray, t0: np.ndarray, motor_s: np.ndarray, x0: np.ndarray | None) -> Rows:
+               T: np.ndarray, t0: np.ndarray, motor_s: np.ndarray, x0: np.ndarray | None,
+               cap: float | np.ndarray = TANGENT_CAP) -> Rows:
     """The motor rows: |tau_k| <= T_k (peak) or the tangent cuts of the linear envelope at
-    tangent points x0 (n,) (`linear`; x0 None: the floor, i.e. nearly the peak rows at rest)."""
+    tangent points x0 (n,) (`linear`; x0 None: the floor, i.e. nearly the peak rows at rest),
+    clipped as `tangent_points` does with `cap`."""
     if not limits.linear:
         return Rows(T, t0, np.asarray(torque_limits, dtype=float),
                     tuple(f"{a} torque" for a in actuators))
     n, p, nz = T.shape
-    xt = tangent_points(limits, motor_s, np.zeros(n) if x0 is None else x0)  # (n, p)
+    xt = tangent_points(limits, motor_s, np.zeros(n) if x0 is None else np.asarray(x0, float), cap)
     c = torque_limits[None, :] * np.abs(motor_s) / limits.no_load_speed[None, :]  # (n, p)
     root = np.sqrt(xt)
     with np.errstate(divide="ignore", invalid="ignore"):

@@ -23,6 +23,7 @@ from torus_bench.model.system import BAR_BODY, System
 from torus_bench.paths.path import WorkpiecePath, arm_joints
 from torus_bench.planning.grip import DEFAULT_GRIP, GripModel
 from torus_bench.planning.limits import (
+    TANGENT_CAP,
     LimitSpec,
     MotionLimits,
     joint_rows,
@@ -347,13 +348,15 @@ def motion_dynamics(system: System, path: WorkpiecePath, s: np.ndarray, u: np.nd
     return MotionSamples(q, q_s, q_ss, arm_q, X, w, grip, p)
 
 
-def with_tangents(pd: PathDynamics, bounds: Bounds, x0: np.ndarray) -> PathDynamics:
-    """The same problem with the linear motor envelope cut at tangent points x0 (n,): only the
-    motor rows change (no new dynamics)."""
+def with_tangents(pd: PathDynamics, bounds: Bounds, x0: np.ndarray,
+                  cap: float | np.ndarray = TANGENT_CAP) -> PathDynamics:
+    """The same problem with the linear motor envelope cut at tangent points x0 (n,), clipped
+    at `cap` (a number or one per sample) x each motor's no-load s'^2 (limits.tangent_points):
+    only the motor rows change (no new dynamics)."""
     limits = bounds.motion_limits(pd.system)
     if not limits.linear or pd.motor_s is None or pd.n_motor_rows is None:
         raise LimitError("tangent points apply to the linear motor model only")
-    motors = motor_rows(limits, bounds.torque_limits, pd.actuators, pd.T, pd.t0, pd.motor_s, x0)
+    motors = motor_rows(limits, bounds.torque_limits, pd.actuators, pd.T, pd.t0, pd.motor_s, x0, cap)
     m = pd.n_motor_rows
     return replace(pd, P=np.concatenate([motors.P, pd.P[:, m:]], axis=1),
                    p0=np.concatenate([motors.p0, pd.p0[:, m:]], axis=1),

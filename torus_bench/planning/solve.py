@@ -24,7 +24,7 @@ from torus_bench.errors import InfeasibleError, LimitCheckError, LimitError
 from torus_bench.model.system import System
 from torus_bench.paths.path import WorkpiecePath
 from torus_bench.planning.grip import DEFAULT_GRIP
-from torus_bench.planning.limits import LimitSpec, MotionLimits
+from torus_bench.planning.limits import EXACT_CAP, TANGENT_CAP, LimitSpec, MotionLimits, motor_rows
 from torus_bench.planning.lp import LPSolver
 from torus_bench.planning.planners.base import PhaseProfile, get_planner, infeasible, maximum_velocity_curve
 from torus_bench.planning.prechecks import check_ends, check_problem
@@ -47,6 +47,10 @@ MAX_REFINED_GRIDPOINTS = 20000  # ... and never beyond this
 MAX_REFINE_ROUNDS = 16
 REFINE_TOL = 1e-7  # linear motors: stop refining the tangent points when the duration moves less
 REFINE_MAX = 30  # ... or after this many linear plans
+# The true envelope's MVC at an end (for the message of a boundary speed above it): stop the
+# tangent iterations when s'^2 rises less than this (relative), or after this many.
+ENVELOPE_TOL = 1e-10
+ENVELOPE_ITERATIONS = 50
 
 
 @dataclass(frozen=True)
@@ -94,9 +98,13 @@ def solve(system: System, path: WorkpiecePath, *, planner: str = "ra",
     rows = segment_rows(pd)
     pd, rows = drop_redundant_joint_rows(pd, rows, bounds, solver)
     t1 = time.perf_counter()
-    _check_boundary_speeds(pd, rows, chosen.name, solver)
-    check_ends(pd, rows, chosen.name, solver)  # end poses no s'' can hold: infeasible at once
-    if bounds.motion_limits(system.name).linear:
+    linear = bounds.motion_limits(system.name).linear
+    # linear motors: the ends judged on cuts at their own boundary speeds, exact there
+    ends_pd = with_tangents(pd, bounds, *_boundary_tangents(pd)) if linear else pd
+    ends_rows = segment_rows(ends_pd) if linear else rows
+    _check_boundary_speeds(ends_pd, ends_rows, chosen.name, solver, bounds if linear else None)
+    check_ends(ends_pd, ends_rows, chosen.name, solver)  # end poses no s'' can hold: infeasible at once
+    if linear:
         pd, rows, profile = _refine_tangents(system, path, pd, bounds, chosen, elbow, solver)
     else:
         profile = chosen.plan(pd, rows)
@@ -157,21 +165,65 @@ def drop_redundant_joint_rows(pd: PathDynamics, rows: SegmentRows, bounds: Bound
     return out, segment_rows(out)
 
 
-def _check_boundary_speeds(pd: PathDynamics, rows: SegmentRows, planner: str, solver: LPSolver) -> None:
+def _check_boundary_speeds(pd: PathDynamics, rows: SegmentRows, planner: str, solver: LPSolver,
+                           bounds: Bounds | None = None) -> None:
     """A boundary speed above the maximum velocity curve at its end cannot be met by any
-    planner: say so before planning (InfeasibleError naming the bounds that cap s' there)."""
+    planner: say so before planning (InfeasibleError naming the bounds that cap s' there).
+    Linear motors (`bounds` given): `pd` must have its ends' cuts at the boundary speeds
+    (_boundary_tangents), so the verdict at x is the true envelope's (the cut is exact at x and
+    conservative elsewhere: x is under the cut's MVC iff some s'' meets the envelope at x);
+    the cap named is the true envelope's MVC there (_envelope_mvc)."""
     for which, j, x in (("start", 0, pd.x_start), ("end", pd.n - 1, pd.x_end)):
         if x <= 0.0:
             continue
-        mvc = float(maximum_velocity_curve(SegmentRows(rows.delta[:0], rows.C[:0], rows.l[:0],
-                                                       rows.u[:0], rows.Cp[j:j + 1], rows.lp[j:j + 1],
-                                                       rows.up[j:j + 1], rows.k), solver)[0])
+        mvc = _point_mvc(rows.Cp[j:j + 1], rows.lp[j:j + 1], rows.up[j:j + 1], rows.k, solver)
         if x > mvc * (1.0 + 1e-9):
+            if bounds is not None and mvc > 0.0:
+                mvc = _envelope_mvc(pd, bounds, j, mvc, solver)
             cap = "no motion at all" if mvc < 0 else f"s' <= {max(mvc, 0.0) ** 0.5:.6g} 1/s"
             raise InfeasibleError(
                 f"{which} speed s' = {x ** 0.5:.6g} 1/s is above the maximum velocity curve at "
                 f"s = {pd.s[j]:.4f} ({cap})", s_star=float(pd.s[j]),
                 bounds=_capping_rows(pd, rows, j, x, solver), planner=planner)
+
+
+def _boundary_tangents(pd: PathDynamics) -> tuple[np.ndarray, np.ndarray]:
+    """Tangent points and caps that cut the linear envelope at the boundary speeds at the first
+    and last sample (exact there, up to the no-load speed: limits.EXACT_CAP), the floor between."""
+    x0 = np.zeros(pd.n)
+    x0[0], x0[-1] = pd.x_start, pd.x_end
+    cap = np.full(pd.n, TANGENT_CAP)
+    cap[[0, -1]] = EXACT_CAP
+    return x0, cap
+
+
+def _point_mvc(Cp: np.ndarray, lp: np.ndarray, up: np.ndarray, k: int, solver: LPSolver) -> float:
+    """The maximum velocity curve of one sample's scaled rows (1, r, 2 + k)."""
+    empty = np.zeros((0,) + Cp.shape[1:])
+    return float(maximum_velocity_curve(SegmentRows(np.zeros(0), empty, lp[:0], up[:0], Cp, lp, up, k),
+                                        solver)[0])
+
+
+def _envelope_mvc(pd: PathDynamics, bounds: Bounds, j: int, x: float, solver: LPSolver) -> float:
+    """The TRUE linear envelope's maximum velocity curve at sample j, from a feasible s'^2 x
+    below it: cut at x, take that cut's MVC, cut there, ... Each MVC is feasible for the
+    envelope (the cuts are conservative) and for the next cut (exact at its own x), so the
+    iterates rise to a point where the cut touches the envelope with its slope (sequential
+    linearisation of sqrt: quadratic once the binding rows settle)."""
+    limits = bounds.motion_limits(pd.system)
+    m = pd.n_motor_rows
+    assert pd.motor_s is not None and m is not None
+    other = pd.P[j:j + 1, m:] / pd.hi[None, m:, None], pd.p0[j:j + 1, m:] / pd.hi[None, m:]
+    for _ in range(ENVELOPE_ITERATIONS):
+        motors = motor_rows(limits, bounds.torque_limits, pd.actuators, pd.T[j:j + 1], pd.t0[j:j + 1],
+                            pd.motor_s[j:j + 1], np.array([x]), EXACT_CAP)
+        Cp = np.concatenate([motors.P / motors.hi[None, :, None], other[0]], axis=1)
+        p0 = np.concatenate([motors.p0 / motors.hi[None, :], other[1]], axis=1)
+        nxt = _point_mvc(Cp, -1.0 - p0, 1.0 - p0, pd.k, solver)
+        if not nxt > x * (1.0 + ENVELOPE_TOL):
+            return max(x, nxt)
+        x = nxt
+    return x
 
 
 def _capping_rows(pd: PathDynamics, rows: SegmentRows, j: int, x: float, solver: LPSolver) -> list[str]:
@@ -265,7 +317,7 @@ def check_feasible(system: System, path: WorkpiecePath, *, planner: str = "ra",
     chosen.locate = locate
     chosen.lp = lp
     rows = segment_rows(pd)
-    _check_boundary_speeds(pd, rows, chosen.name, solver)
+    _check_boundary_speeds(pd, rows, chosen.name, solver)  # peak motors only here (linear: solve)
     check_ends(pd, rows, chosen.name, solver, locate)
     chosen.check_feasible(pd, rows)
 
