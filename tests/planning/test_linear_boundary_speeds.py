@@ -1,0 +1,295 @@
+"""Boundary speeds with linear (DC) motors are judged against the TRUE torque-speed envelope
+|tau_k| <= T_k (1 - |m_k| s' / w_k), not against its tangent cuts (issue 20, item 4).
+
+The reference is written here, independently of planning.limits' cuts: at an end sample the
+torques are affine in z = (u, x, y) (PathDynamics.T, t0 of a PEAK-motor problem: the dynamics,
+no envelope), so for a fixed x = s'^2 the true envelope is a set of linear rows in (u, y) and
+"some s'' (and internal forces) meets every row at x" is one LP (scipy's HiGHS). The largest
+such x is found by a dense scan of x up to the peak motors' MVC (the envelope is inside the
+peak box) and bisection between the last feasible and the first infeasible scan point.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.optimize import linprog
+
+from torus_bench.errors import InfeasibleError
+from torus_bench.model.system import build_system
+from torus_bench.paths.random import random_path
+from torus_bench.planning.limits import LimitSpec
+from torus_bench.planning.problem import Bounds, PathDynamics, path_dynamics
+from torus_bench.planning.solve import plan, solve
+from torus_bench.planning.trajectory import CHECK_TOL
+
+N = 40  # grid points of the plans and of the reference (the same grid: the same scheme)
+EDGE_TOL = 1e-4  # relative resolution of each controllable set's edge in the reference
+INSIDE, OUTSIDE = 0.97, 1.03  # test speeds s' as fractions of the reference's largest s' at an end
+SCAN = 200  # scan points of x per end sample
+PAYLOAD = {"left": 2.0, "right": 2.0, "pair": 10.0}  # [kg]
+
+
+def _rows_at(pd: PathDynamics, torque_limits: np.ndarray, w: np.ndarray, j: int, x: float
+             ) -> tuple[np.ndarray, np.ndarray]:
+    """A v <= b over v = (u, y) at sample j and s'^2 = x: the true envelope, the other rows."""
+    p = pd.T.shape[1]
+    motor_cap = torque_limits * (1.0 - np.abs(pd.motor_s[j]) * np.sqrt(x) / w)  # may be < 0
+    Tv = np.delete(pd.T[j], 1, axis=1)  # tau = Tv v + (T_x x + t0)
+    tc = pd.T[j, :, 1] * x + pd.t0[j]
+    Pv = np.delete(pd.P[j, p:], 1, axis=1)  # the non-motor rows (grip, joints) of the problem
+    pc = pd.P[j, p:, 1] * x + pd.p0[j, p:]
+    A = np.concatenate([Tv, -Tv, Pv, -Pv])
+    b = np.concatenate([motor_cap - tc, motor_cap + tc, pd.hi[p:] - pc, pd.hi[p:] + pc])
+    return A, b
+
+
+def _feasible(pd: PathDynamics, torque_limits: np.ndarray, w: np.ndarray, j: int, x: float) -> bool:
+    A, b = _rows_at(pd, torque_limits, w, j, x)
+    res = linprog(np.zeros(A.shape[1]), A_ub=A, b_ub=b, bounds=[(None, None)] * A.shape[1],
+                  method="highs")
+    return res.status == 0
+
+
+def _peak_mvc(pd: PathDynamics, j: int) -> float:
+    """max x over the peak problem's rows at sample j (an upper bound of the envelope's)."""
+    nz = pd.P.shape[2]
+    A = np.concatenate([pd.P[j], -pd.P[j]])
+    b = np.concatenate([pd.hi - pd.p0[j], pd.hi + pd.p0[j]])
+    c = np.zeros(nz)
+    c[1] = -1.0
+    res = linprog(c, A_ub=A, b_ub=b, bounds=[(None, None), (0.0, 1e6)] + [(None, None)] * (nz - 2),
+                  method="highs")
+    assert res.status == 0
+    return float(res.x[1])
+
+
+def reference_max_x(pd: PathDynamics, torque_limits: np.ndarray, w: np.ndarray, j: int) -> float:
+    """The largest s'^2 at sample j at which some s'' meets the true envelope (and the rest)."""
+    top = _peak_mvc(pd, j)
+    xs = np.linspace(0.0, top, SCAN + 1)
+    ok = np.array([_feasible(pd, torque_limits, w, j, x) for x in xs])
+    assert ok[0], "the end pose must be holdable at rest"
+    i = int(np.flatnonzero(ok)[-1])
+    assert ok[:i + 1].all(), "the envelope's speeds at this sample are one interval"
+    lo, hi = xs[i], xs[min(i + 1, SCAN)]
+    for _ in range(50):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if _feasible(pd, torque_limits, w, j, mid) else (lo, mid)
+    return lo
+
+
+def _segment_feasible(pd: PathDynamics, torque_limits: np.ndarray, w: np.ndarray, j: int, step: int,
+                      x: float, nxt: tuple[float, float], outer: bool) -> bool:
+    """Can a segment of the planners' scheme (segments.py: one s'' for the segment, every row
+    at both of its samples) leave sample j at s'^2 = x and arrive at sample j + step with s'^2
+    x' = x + step 2 d u in [nxt]? At fixed x the near rows are linear in (u, y_a); the far
+    envelope |tau'| <= T (1 - |m'| sqrt(x') / w) is not, so sqrt(x') is bounded on the x' range
+    [z1, z2] the near rows and [nxt] allow: by its chord (below sqrt: a relaxation, `outer`) or
+    its tangent at the midpoint (above sqrt: a restriction). Both are LPs in (u, y_a, y_b)."""
+    A, b = _rows_at(pd, torque_limits, w, j, x)
+    k = A.shape[1] - 1
+    if k == 0:  # one arm: the near rows are intervals of u
+        a = A[:, 0]
+        if np.any(b[a == 0.0] < 0.0):
+            return False
+        u_rng = [float(np.max(b[a < 0] / a[a < 0], initial=-np.inf)),
+                 float(np.min(b[a > 0] / a[a > 0], initial=np.inf))]
+        if u_rng[0] > u_rng[1]:
+            return False
+    else:
+        c = np.zeros(A.shape[1])
+        u_rng = []
+        for sign in (1.0, -1.0):
+            c[0] = sign
+            res = linprog(c, A_ub=A, b_ub=b, bounds=[(None, None)] * A.shape[1], method="highs")
+            if res.status != 0:
+                return False
+            u_rng.append(float(res.x[0]))
+    d = abs(pd.s[j + step] - pd.s[j])
+    ends = sorted((x + step * 2.0 * d * u_rng[0], x + step * 2.0 * d * u_rng[1]))
+    z1, z2 = max(ends[0], nxt[0], 0.0), min(ends[1], nxt[1])
+    if z1 > z2:
+        return False
+    r1, r2 = np.sqrt(z1), np.sqrt(z2)
+    if outer:  # sqrt(x') >= chord: alpha + beta x'
+        beta = (r2 - r1) / (z2 - z1) if z2 > z1 else 0.0
+        alpha = r1 - beta * z1
+    elif z2 > z1:  # sqrt(x') <= tangent at the midpoint
+        zm = 0.5 * (z1 + z2)
+        beta = 0.5 / np.sqrt(zm)
+        alpha = 0.5 * np.sqrt(zm)
+    else:  # x' pinned: sqrt exactly
+        alpha, beta = r1, 0.0
+    # far rows at x' = x + e u (e = step 2 d): variables v = (u, y_a, y_b)
+    e = step * 2.0 * d
+    f = j + step
+    p = pd.T.shape[1]
+    m = np.abs(pd.motor_s[f]) / w * torque_limits  # T |m| / w per motor
+    tau_u = pd.T[f, :, 0] + pd.T[f, :, 1] * e
+    tau_c = pd.T[f, :, 1] * x + pd.t0[f]
+    cap_c = torque_limits - m * (alpha + beta * x)  # cap = cap_c - m beta e u
+    cap_u = -m * beta * e
+    Ty = pd.T[f, :, 2:]
+    P_u = pd.P[f, p:, 0] + pd.P[f, p:, 1] * e
+    P_c = pd.P[f, p:, 1] * x + pd.p0[f, p:]
+    Py = pd.P[f, p:, 2:]
+    rows_far = np.concatenate([
+        np.column_stack([tau_u - cap_u, np.zeros((p, k)), Ty]),
+        np.column_stack([-tau_u - cap_u, np.zeros((p, k)), -Ty]),
+        np.column_stack([P_u, np.zeros((P_u.size, k)), Py]),
+        np.column_stack([-P_u, np.zeros((P_u.size, k)), -Py])])
+    b_far = np.concatenate([cap_c - tau_c, cap_c + tau_c, pd.hi[p:] - P_c, pd.hi[p:] + P_c])
+    rows_near = np.column_stack([A, np.zeros((A.shape[0], k))])
+    # x' in [z1, z2]
+    rows_x = np.zeros((2, 1 + 2 * k))
+    rows_x[0, 0], rows_x[1, 0] = e, -e
+    b_x = np.array([z2 - x, x - z1])
+    res = linprog(np.zeros(1 + 2 * k), A_ub=np.concatenate([rows_near, rows_far, rows_x]),
+                  b_ub=np.concatenate([b, b_far, b_x]), bounds=[(None, None)] * (1 + 2 * k),
+                  method="highs")
+    return res.status == 0
+
+
+def _edge(test, start: float, top: bool, limit: float) -> float:
+    """The upper (top) or lower end of the interval of x where test(x) holds, found from
+    `start` by galloping steps (x 1.02, 1.02^2, 1.02^4, ...) and bisection to EDGE_TOL
+    relative; the search stays in [1e-9, limit] (at its bounds: limit or 0); -1: nothing holds."""
+    x = max(start, 1e-9)
+    state = bool(test(x))
+    up = top == state  # from a good start walk outward, from a bad one inward
+    good, bad = (x, None) if state else (None, x)
+    f = 1.02
+    while good is None or bad is None:
+        x = x * f if up else x / f
+        f *= f
+        if x > limit or x < 1e-9:
+            if good is None:
+                return -1.0
+            return limit if top else 0.0
+        if test(x):
+            good = x
+        else:
+            bad = x
+    while abs(good - bad) > EDGE_TOL * good:
+        mid = 0.5 * (good + bad)
+        good, bad = (mid, bad) if test(mid) else (good, mid)
+    return good
+
+
+def reference_threshold(pd: PathDynamics, torque_limits: np.ndarray, w: np.ndarray, which: str,
+                        x_other: float, outer: bool) -> float:
+    """The largest s'^2 at the `which` end from which (start) or to which (end) the planners'
+    scheme has a motion to or from s'^2 = x_other at the other end under the true envelope:
+    the controllable sets K_j = [lo_j, hi_j] from the other end, segment by segment
+    (_segment_feasible; the end is the same on the time-reversed motion: rigid-body torques
+    are reversible and the envelope is symmetric in speed). `outer`: with the relaxation (an
+    upper bound of the true threshold), else with the restriction (a lower bound)."""
+    n = pd.n
+    order = range(n - 2, -1, -1) if which == "start" else range(1, n)
+    step = 1 if which == "start" else -1
+    lo = hi = x_other
+    for near in order:
+        nxt = (lo, hi)
+
+        def ok(x: float, near: int = near, nxt: tuple[float, float] = nxt) -> bool:
+            return _segment_feasible(pd, torque_limits, w, near, step, x, nxt, outer)
+
+        new_hi = _edge(ok, max(hi, 1e-6), True, 1e6)
+        if new_hi < 0.0:
+            return -1.0
+        lo = 0.0 if ok(0.0) else _edge(ok, max(lo, 1e-6), False, new_hi)
+        hi = new_hi
+    return hi
+
+
+def _case(seed: int, name: str) -> tuple:
+    """Path, system, the resolved linear limits and the peak problem's dynamics at the grid."""
+    path = random_path(seed)
+    system = build_system(name, payload=PAYLOAD[name])
+    bounds = Bounds.for_system(system, limits=LimitSpec(motor_model="linear"))
+    limits = bounds.motion_limits(system.name)
+    peak = Bounds.for_system(system, limits=LimitSpec(motor_model="peak"))
+    pd = path_dynamics(system, path, path.grid(N), peak)
+    return path, system, limits, pd
+
+
+CASES = [(3, "left"), (11, "left"), (5, "right"), (8, "pair")]
+
+
+@pytest.mark.parametrize(("seed", "name"), CASES, ids=[f"{n}-{s}" for s, n in CASES])
+def test_boundary_speed_verdicts_match_the_true_envelope(seed: int, name: str) -> None:
+    """At each end: a speed 3% inside the reference's threshold (its restriction) plans, keeps the
+    true envelope on the fine grid and takes no less time than peak motors; 3% outside (its
+    relaxation) is refused; 3% above the envelope's MVC at that end is refused before planning,
+    naming that MVC (within 1e-4), and 3% below it is not refused for being above it. The
+    other end at a random speed (for the start) or at rest (for the end): one side each."""
+    path, system, limits, pd = _case(seed, name)
+    w, T = limits.no_load_speed, system.torque_limits
+    rng = np.random.default_rng(seed)
+    end_thr = [reference_threshold(pd, T, w, "end", 0.0, outer) ** 0.5 for outer in (False, True)]
+    x_end = (float(rng.uniform(0.1, 0.6)) * end_thr[0]) ** 2
+    start_thr = [reference_threshold(pd, T, w, "start", x_end, outer) ** 0.5 for outer in (False, True)]
+    assert start_thr[1] - start_thr[0] <= 2e-3 * start_thr[1]  # the reference's bracket is tight
+    assert end_thr[1] - end_thr[0] <= 2e-3 * end_thr[1]
+    for which, thr, other in (("start", start_thr, x_end ** 0.5), ("end", end_thr, 0.0)):
+        speeds = {which: INSIDE * thr[0], "end" if which == "start" else "start": other}
+        traj = plan(system, path, gridpoints=N, limits=LimitSpec(motor_model="linear", **_speeds(speeds)))
+        traj.check()  # every bound within 1 + 1e-3 on the fine grid, motors on their envelope ...
+        true = np.abs(traj.tau) / T + np.abs(traj.motor_speed) / w  # ... which is this, here
+        assert traj.max_ratio <= 1.0 + CHECK_TOL and np.max(true) <= 1.0 + CHECK_TOL
+        assert traj.info["motor_refinement"]["converged"]
+        boundary = traj.grid_x[0 if which == "start" else -1] ** 0.5
+        assert boundary == pytest.approx(speeds[which], rel=1e-6)
+        peak = plan(system, path, gridpoints=N, limits=LimitSpec(motor_model="peak", **_speeds(speeds)))
+        assert traj.duration >= peak.duration * (1.0 - 1e-6)  # the envelope is inside the peak box
+
+        speeds[which] = OUTSIDE * thr[1]
+        with pytest.raises(InfeasibleError):
+            solve(system, path, gridpoints=N, limits=LimitSpec(motor_model="linear", **_speeds(speeds)))
+
+        j = 0 if which == "start" else pd.n - 1
+        mvc = reference_max_x(pd, T, w, j) ** 0.5
+        speeds[which] = OUTSIDE * mvc
+        above = f"{which} speed .* above the maximum velocity curve"
+        with pytest.raises(InfeasibleError, match=above) as exc:
+            solve(system, path, gridpoints=N, limits=LimitSpec(motor_model="linear", **_speeds(speeds)))
+        cap = float(str(exc.value).split("s' <= ")[1].split(" ")[0])
+        assert cap == pytest.approx(mvc, rel=1e-4)
+        assert exc.value.s_star == pytest.approx(pd.s[j])
+        speeds[which] = INSIDE * mvc
+        try:
+            solve(system, path, gridpoints=N, limits=LimitSpec(motor_model="linear", **_speeds(speeds)))
+        except InfeasibleError as err:  # not controllable from there is fine; above the MVC is not
+            assert "above the maximum velocity curve" not in str(err)
+
+
+def _speeds(speeds: dict[str, float]) -> dict[str, float]:
+    return {"start_speed": speeds["start"], "end_speed": speeds["end"]}
+
+
+def test_reference_tells_the_envelope_from_peak_motors() -> None:
+    """Negative control of the reference: with the peak box instead of the envelope (no-load
+    speeds infinite) the scan finds a larger s' at both ends, so it does judge the envelope."""
+    _, system, limits, pd = _case(3, "left")
+    for j in (0, pd.n - 1):
+        linear = reference_max_x(pd, system.torque_limits, limits.no_load_speed, j)
+        peak = reference_max_x(pd, system.torque_limits, np.full(3, np.inf), j)
+        assert linear < 0.99 * peak and peak == pytest.approx(_peak_mvc(pd, j), rel=1e-6)
+
+
+def test_readme_linear_motor_example_plans() -> None:
+    """The README's example: left, 5 kg, joint speeds <= 3 rad/s, DC motors, s'(0) = 0.5 1/s:
+    it plans (main refused it at s' <= 0.055 1/s, the floor cuts' MVC), and like peak motors."""
+    from torus_bench.paths.files import load_path
+    from torus_bench.resources import repo_root
+
+    path = load_path(repo_root() / "validation" / "paths" / "case1.toml")
+    system = build_system("left", payload=5.0)
+    durations = {}
+    for model in ("linear", "peak"):
+        spec = LimitSpec(joint_velocity=3.0, motor_model=model, start_speed=0.5)
+        traj = plan(system, path, gridpoints=200, limits=spec)
+        traj.check()
+        durations[model] = traj.duration
+    assert durations["peak"] * (1.0 - 1e-6) <= durations["linear"] <= durations["peak"] * 1.05
