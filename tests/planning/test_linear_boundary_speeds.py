@@ -26,6 +26,13 @@ from torus_bench.planning.trajectory import CHECK_TOL
 N = 40  # grid points of the plans and of the reference (the same grid: the same scheme)
 EDGE_TOL = 1e-4  # relative resolution of each controllable set's edge in the reference
 INSIDE, OUTSIDE = 0.97, 1.03  # test speeds s' as fractions of the reference's largest s' at an end
+# `plan` refines the grid where its fine-grid check needs it, and a grid's threshold moves with
+# the grid (measured on these cases: N = 40, 80, 160, 320 move it by up to 6%): its trajectory
+# is checked at this fraction of the N-point threshold instead.
+FINE_FRACTION = 0.8
+# planner vs the reference's duration on the same grid: measured within 2.3e-4 (the cuts'
+# fixed point vs the reference's greedy pass on its midpoint tangents)
+DURATION_REL = 1e-3
 SCAN = 200  # scan points of x per end sample
 PAYLOAD = {"left": 2.0, "right": 2.0, "pair": 10.0}  # [kg]
 
@@ -79,24 +86,25 @@ def reference_max_x(pd: PathDynamics, torque_limits: np.ndarray, w: np.ndarray, 
     return lo
 
 
-def _segment_feasible(pd: PathDynamics, torque_limits: np.ndarray, w: np.ndarray, j: int, step: int,
-                      x: float, nxt: tuple[float, float], outer: bool) -> bool:
-    """Can a segment of the planners' scheme (segments.py: one s'' for the segment, every row
-    at both of its samples) leave sample j at s'^2 = x and arrive at sample j + step with s'^2
-    x' = x + step 2 d u in [nxt]? At fixed x the near rows are linear in (u, y_a); the far
-    envelope |tau'| <= T (1 - |m'| sqrt(x') / w) is not, so sqrt(x') is bounded on the x' range
-    [z1, z2] the near rows and [nxt] allow: by its chord (below sqrt: a relaxation, `outer`) or
-    its tangent at the midpoint (above sqrt: a restriction). Both are LPs in (u, y_a, y_b)."""
+def _segment(pd: PathDynamics, torque_limits: np.ndarray, w: np.ndarray, j: int, step: int,
+             x: float, nxt: tuple[float, float], outer: bool) -> float | None:
+    """The largest s'^2 x' (None: none) at which a segment of the planners' scheme (segments.py:
+    one s'' for the segment, every row at both of its samples) that leaves sample j at s'^2 = x
+    arrives at sample j + step, x' = x + step 2 d u in [nxt]. At fixed x the near rows are
+    linear in (u, y_a); the far envelope |tau'| <= T (1 - |m'| sqrt(x') / w) is not, so
+    sqrt(x') is bounded on the x' range [z1, z2] the near rows and [nxt] allow: by its chord
+    (below sqrt: a relaxation, `outer`) or its tangent at the midpoint (above sqrt: a
+    restriction). Both are LPs in (u, y_a, y_b)."""
     A, b = _rows_at(pd, torque_limits, w, j, x)
     k = A.shape[1] - 1
     if k == 0:  # one arm: the near rows are intervals of u
         a = A[:, 0]
         if np.any(b[a == 0.0] < 0.0):
-            return False
+            return None
         u_rng = [float(np.max(b[a < 0] / a[a < 0], initial=-np.inf)),
                  float(np.min(b[a > 0] / a[a > 0], initial=np.inf))]
         if u_rng[0] > u_rng[1]:
-            return False
+            return None
     else:
         c = np.zeros(A.shape[1])
         u_rng = []
@@ -104,13 +112,13 @@ def _segment_feasible(pd: PathDynamics, torque_limits: np.ndarray, w: np.ndarray
             c[0] = sign
             res = linprog(c, A_ub=A, b_ub=b, bounds=[(None, None)] * A.shape[1], method="highs")
             if res.status != 0:
-                return False
+                return None
             u_rng.append(float(res.x[0]))
     d = abs(pd.s[j + step] - pd.s[j])
     ends = sorted((x + step * 2.0 * d * u_rng[0], x + step * 2.0 * d * u_rng[1]))
     z1, z2 = max(ends[0], nxt[0], 0.0), min(ends[1], nxt[1])
     if z1 > z2:
-        return False
+        return None
     r1, r2 = np.sqrt(z1), np.sqrt(z2)
     if outer:  # sqrt(x') >= chord: alpha + beta x'
         beta = (r2 - r1) / (z2 - z1) if z2 > z1 else 0.0
@@ -145,29 +153,25 @@ def _segment_feasible(pd: PathDynamics, torque_limits: np.ndarray, w: np.ndarray
     rows_x = np.zeros((2, 1 + 2 * k))
     rows_x[0, 0], rows_x[1, 0] = e, -e
     b_x = np.array([z2 - x, x - z1])
-    res = linprog(np.zeros(1 + 2 * k), A_ub=np.concatenate([rows_near, rows_far, rows_x]),
+    cost = np.zeros(1 + 2 * k)
+    cost[0] = -e  # max x' = x + e u
+    res = linprog(cost, A_ub=np.concatenate([rows_near, rows_far, rows_x]),
                   b_ub=np.concatenate([b, b_far, b_x]), bounds=[(None, None)] * (1 + 2 * k),
                   method="highs")
-    return res.status == 0
+    return float(x + e * res.x[0]) if res.status == 0 else None
 
 
-def _edge(test, start: float, top: bool, limit: float) -> float:
-    """The upper (top) or lower end of the interval of x where test(x) holds, found from
-    `start` by galloping steps (x 1.02, 1.02^2, 1.02^4, ...) and bisection to EDGE_TOL
-    relative; the search stays in [1e-9, limit] (at its bounds: limit or 0); -1: nothing holds."""
-    x = max(start, 1e-9)
-    state = bool(test(x))
-    up = top == state  # from a good start walk outward, from a bad one inward
-    good, bad = (x, None) if state else (None, x)
-    f = 1.02
-    while good is None or bad is None:
-        x = x * f if up else x / f
+def _edge(test, good: float, top: bool, limit: float) -> float:
+    """The upper (top) or lower end of the interval of x where test(x) holds, from a point
+    `good` inside it: galloping steps outward (x 1.02, 1.02^2, 1.02^4, ...) to a point outside,
+    then bisection to EDGE_TOL relative; the search stays in [1e-9, limit]."""
+    x, bad, f = good, None, 1.02
+    while bad is None:
+        x = min(x * f, limit) if top else max(x / f, 1e-9)
         f *= f
-        if x > limit or x < 1e-9:
-            if good is None:
-                return -1.0
-            return limit if top else 0.0
         if test(x):
+            if x in (limit, 1e-9):
+                return limit if top else 0.0
             good = x
         else:
             bad = x
@@ -177,41 +181,76 @@ def _edge(test, start: float, top: bool, limit: float) -> float:
     return good
 
 
-def reference_threshold(pd: PathDynamics, torque_limits: np.ndarray, w: np.ndarray, which: str,
-                        x_other: float, outer: bool) -> float:
-    """The largest s'^2 at the `which` end from which (start) or to which (end) the planners'
-    scheme has a motion to or from s'^2 = x_other at the other end under the true envelope:
-    the controllable sets K_j = [lo_j, hi_j] from the other end, segment by segment
-    (_segment_feasible; the end is the same on the time-reversed motion: rigid-body torques
-    are reversible and the envelope is symmetric in speed). `outer`: with the relaxation (an
-    upper bound of the true threshold), else with the restriction (a lower bound)."""
+def _inside(test, lo: float, hi: float) -> float | None:
+    """A point where test holds, looked for around [lo, hi] (the next sample's set: a
+    controllable set moves little from one sample to the next): its middle, then 64 points
+    over [lo / 2, 2 hi] and 0; None if none holds."""
+    for x in (0.5 * (lo + hi), *np.linspace(0.5 * lo, 2.0 * hi, 64), 0.0):
+        if test(x):
+            return float(x)
+    return None
+
+
+def controllable_sets(pd: PathDynamics, torque_limits: np.ndarray, w: np.ndarray, which: str,
+                      x_other: float, outer: bool) -> tuple[np.ndarray, np.ndarray]:
+    """(lo, hi) per sample: the s'^2 from which (which = "start") the planners' scheme has a
+    motion to s'^2 = x_other at the end, or (which = "end") that it reaches from x_other at the
+    start, under the true envelope, segment by segment (_segment; the end's pass is the same on
+    the time-reversed motion: rigid-body torques are reversible and the envelope symmetric in
+    speed). `outer`: with the relaxation (upper bounds of the true sets' tops), else with the
+    restriction (lower bounds)."""
     n = pd.n
     order = range(n - 2, -1, -1) if which == "start" else range(1, n)
     step = 1 if which == "start" else -1
-    lo = hi = x_other
+    lo, hi = np.full(n, np.nan), np.full(n, np.nan)
+    lo[order[0] + step] = hi[order[0] + step] = x_other
     for near in order:
-        nxt = (lo, hi)
+        nxt = (lo[near + step], hi[near + step])
 
         def ok(x: float, near: int = near, nxt: tuple[float, float] = nxt) -> bool:
-            return _segment_feasible(pd, torque_limits, w, near, step, x, nxt, outer)
+            return _segment(pd, torque_limits, w, near, step, x, nxt, outer) is not None
 
-        new_hi = _edge(ok, max(hi, 1e-6), True, 1e6)
-        if new_hi < 0.0:
-            return -1.0
-        lo = 0.0 if ok(0.0) else _edge(ok, max(lo, 1e-6), False, new_hi)
-        hi = new_hi
-    return hi
+        good = _inside(ok, *nxt)
+        if good is None:
+            return lo, hi  # nothing from here on: NaN
+        hi[near] = _edge(ok, max(good, 1e-9), True, 1e6)
+        lo[near] = 0.0 if ok(0.0) else _edge(ok, good, False, hi[near])
+    return lo, hi
+
+
+def reference_threshold(pd: PathDynamics, torque_limits: np.ndarray, w: np.ndarray, which: str,
+                        x_other: float, outer: bool) -> float:
+    """The largest s'^2 at the `which` end with a motion to or from x_other at the other."""
+    _, hi = controllable_sets(pd, torque_limits, w, which, x_other, outer)
+    return float(hi[0] if which == "start" else hi[-1])
+
+
+def reference_duration(pd: PathDynamics, torque_limits: np.ndarray, w: np.ndarray, x_start: float,
+                       sets: tuple[np.ndarray, np.ndarray]) -> float:
+    """The time-optimal duration of the planners' scheme from x_start into the restriction's
+    controllable sets of the end (TOPP-RA's greedy forward pass: the largest s'^2 each segment
+    can reach inside the next set), each segment's time 2 d / (s'_i + s'_i+1)."""
+    lo, hi = sets
+    x, total = x_start, 0.0
+    for j in range(pd.n - 1):
+        nxt = _segment(pd, torque_limits, w, j, 1, x, (lo[j + 1], hi[j + 1]), False)
+        assert nxt is not None, f"the reference's forward pass is stuck at sample {j}"
+        total += 2.0 * (pd.s[j + 1] - pd.s[j]) / (np.sqrt(x) + np.sqrt(max(nxt, 0.0)))
+        x = max(nxt, 0.0)
+    return total
 
 
 def _case(seed: int, name: str) -> tuple:
-    """Path, system, the resolved linear limits and the peak problem's dynamics at the grid."""
+    """Path, system, no-load speeds (the defaults x a seeded factor in [0.35, 1]: slower motors
+    reach their envelope's curved part, up to ~3/4 of the no-load speed at an end) and the
+    peak problem's dynamics at the grid."""
     path = random_path(seed)
     system = build_system(name, payload=PAYLOAD[name])
-    bounds = Bounds.for_system(system, limits=LimitSpec(motor_model="linear"))
-    limits = bounds.motion_limits(system.name)
+    default = Bounds.for_system(system, limits=LimitSpec(motor_model="linear")).motion_limits(system.name)
+    w = default.no_load_speed * float(np.random.default_rng(seed).uniform(0.35, 1.0))
     peak = Bounds.for_system(system, limits=LimitSpec(motor_model="peak"))
     pd = path_dynamics(system, path, path.grid(N), peak)
-    return path, system, limits, pd
+    return path, system, w, pd
 
 
 CASES = [(3, "left"), (11, "left"), (5, "right"), (8, "pair")]
@@ -219,61 +258,74 @@ CASES = [(3, "left"), (11, "left"), (5, "right"), (8, "pair")]
 
 @pytest.mark.parametrize(("seed", "name"), CASES, ids=[f"{n}-{s}" for s, n in CASES])
 def test_boundary_speed_verdicts_match_the_true_envelope(seed: int, name: str) -> None:
-    """At each end: a speed 3% inside the reference's threshold (its restriction) plans, keeps the
-    true envelope on the fine grid and takes no less time than peak motors; 3% outside (its
-    relaxation) is refused; 3% above the envelope's MVC at that end is refused before planning,
-    naming that MVC (within 1e-4), and 3% below it is not refused for being above it. The
-    other end at a random speed (for the start) or at rest (for the end): one side each."""
-    path, system, limits, pd = _case(seed, name)
-    w, T = limits.no_load_speed, system.torque_limits
-    rng = np.random.default_rng(seed)
-    end_thr = [reference_threshold(pd, T, w, "end", 0.0, outer) ** 0.5 for outer in (False, True)]
+    """At each end, on the reference's grid: a speed 3% inside the reference's threshold (its
+    restriction) plans, no faster than peak motors (and for the start, with the reference's
+    duration within DURATION_REL); 3% outside (its relaxation) is refused; 3% above the envelope's MVC at that
+    end is refused before planning, naming that MVC (within 1e-4), and 3% below it is not
+    refused for being above it. The other end at a random speed (for the start) or at rest
+    (for the end). Then `plan` (fine-grid check and grid refinement) at FINE_FRACTION of the
+    threshold: its trajectory keeps the true envelope on the fine grid."""
+    path, system, w, pd = _case(seed, name)
+    T = system.torque_limits
+    rng = np.random.default_rng(seed + 1)
+    inner, outer = (controllable_sets(pd, T, w, "end", 0.0, o) for o in (False, True))
+    end_thr = (inner[1][-1] ** 0.5, outer[1][-1] ** 0.5)
     x_end = (float(rng.uniform(0.1, 0.6)) * end_thr[0]) ** 2
-    start_thr = [reference_threshold(pd, T, w, "start", x_end, outer) ** 0.5 for outer in (False, True)]
-    assert start_thr[1] - start_thr[0] <= 2e-3 * start_thr[1]  # the reference's bracket is tight
-    assert end_thr[1] - end_thr[0] <= 2e-3 * end_thr[1]
+    inner, outer = (controllable_sets(pd, T, w, "start", x_end, o) for o in (False, True))
+    start_thr = (inner[1][0] ** 0.5, outer[1][0] ** 0.5)
+    start_sets = inner
+    for thr in (start_thr, end_thr):  # the reference's bracket is tight (to its bisection's 1e-4)
+        assert thr[0] * (1.0 - 2e-4) <= thr[1] <= thr[0] * (1.0 + 2e-3)
     for which, thr, other in (("start", start_thr, x_end ** 0.5), ("end", end_thr, 0.0)):
         speeds = {which: INSIDE * thr[0], "end" if which == "start" else "start": other}
-        traj = plan(system, path, gridpoints=N, limits=LimitSpec(motor_model="linear", **_speeds(speeds)))
+        sol = solve(system, path, gridpoints=N, limits=_spec("linear", w, speeds))
+        assert sol.profile.info["motor_refinement"]["converged"]
+        boundary = sol.profile.x[0 if which == "start" else -1] ** 0.5
+        assert boundary == pytest.approx(speeds[which], rel=1e-6)
+        if which == "start":  # both ends moving; the sets of that end speed are at hand
+            ref = reference_duration(pd, T, w, speeds["start"] ** 2, start_sets)
+            assert sol.duration == pytest.approx(ref, rel=DURATION_REL)
+        peak = solve(system, path, gridpoints=N, limits=_spec("peak", w, speeds))
+        assert sol.duration >= peak.duration * (1.0 - 1e-6)  # the envelope is inside the peak box
+
+        speeds[which] = FINE_FRACTION * thr[0]
+        traj = plan(system, path, gridpoints=N, limits=_spec("linear", w, speeds))
         traj.check()  # every bound within 1 + 1e-3 on the fine grid, motors on their envelope ...
         true = np.abs(traj.tau) / T + np.abs(traj.motor_speed) / w  # ... which is this, here
         assert traj.max_ratio <= 1.0 + CHECK_TOL and np.max(true) <= 1.0 + CHECK_TOL
-        assert traj.info["motor_refinement"]["converged"]
-        boundary = traj.grid_x[0 if which == "start" else -1] ** 0.5
-        assert boundary == pytest.approx(speeds[which], rel=1e-6)
-        peak = plan(system, path, gridpoints=N, limits=LimitSpec(motor_model="peak", **_speeds(speeds)))
-        assert traj.duration >= peak.duration * (1.0 - 1e-6)  # the envelope is inside the peak box
+        assert traj.grid_x[0 if which == "start" else -1] ** 0.5 == pytest.approx(speeds[which], rel=1e-6)
 
         speeds[which] = OUTSIDE * thr[1]
         with pytest.raises(InfeasibleError):
-            solve(system, path, gridpoints=N, limits=LimitSpec(motor_model="linear", **_speeds(speeds)))
+            solve(system, path, gridpoints=N, limits=_spec("linear", w, speeds))
 
         j = 0 if which == "start" else pd.n - 1
         mvc = reference_max_x(pd, T, w, j) ** 0.5
         speeds[which] = OUTSIDE * mvc
         above = f"{which} speed .* above the maximum velocity curve"
         with pytest.raises(InfeasibleError, match=above) as exc:
-            solve(system, path, gridpoints=N, limits=LimitSpec(motor_model="linear", **_speeds(speeds)))
+            solve(system, path, gridpoints=N, limits=_spec("linear", w, speeds))
         cap = float(str(exc.value).split("s' <= ")[1].split(" ")[0])
         assert cap == pytest.approx(mvc, rel=1e-4)
         assert exc.value.s_star == pytest.approx(pd.s[j])
         speeds[which] = INSIDE * mvc
         try:
-            solve(system, path, gridpoints=N, limits=LimitSpec(motor_model="linear", **_speeds(speeds)))
+            solve(system, path, gridpoints=N, limits=_spec("linear", w, speeds))
         except InfeasibleError as err:  # not controllable from there is fine; above the MVC is not
             assert "above the maximum velocity curve" not in str(err)
 
 
-def _speeds(speeds: dict[str, float]) -> dict[str, float]:
-    return {"start_speed": speeds["start"], "end_speed": speeds["end"]}
+def _spec(model: str, w: np.ndarray, speeds: dict[str, float]) -> LimitSpec:
+    return LimitSpec(motor_model=model, no_load_speed=tuple(w), start_speed=speeds["start"],
+                     end_speed=speeds["end"])
 
 
 def test_reference_tells_the_envelope_from_peak_motors() -> None:
     """Negative control of the reference: with the peak box instead of the envelope (no-load
     speeds infinite) the scan finds a larger s' at both ends, so it does judge the envelope."""
-    _, system, limits, pd = _case(3, "left")
+    _, system, w, pd = _case(3, "left")
     for j in (0, pd.n - 1):
-        linear = reference_max_x(pd, system.torque_limits, limits.no_load_speed, j)
+        linear = reference_max_x(pd, system.torque_limits, w, j)
         peak = reference_max_x(pd, system.torque_limits, np.full(3, np.inf), j)
         assert linear < 0.99 * peak and peak == pytest.approx(_peak_mvc(pd, j), rel=1e-6)
 

@@ -37,9 +37,10 @@ from torus_bench.model.limits import LimitSpec, MotionLimits, load_default_limit
 if TYPE_CHECKING:
     from torus_bench.model.system import System
 
-# Tangent points are kept in [TANGENT_FLOOR, TANGENT_CAP] x (w_k / |m_k|)^2 per motor: at the
-# floor the cut gives up T sqrt(1e-12)/2 = 5e-7 T at rest; at the cap (a quarter of the no-load
-# s'^2) the cut still leaves T' >= 3/4 T (a cut at x0 beyond the no-load speed has T' <= 0).
+# Tangent points guessed (the peak plan's s'^2) are kept in [TANGENT_FLOOR, TANGENT_CAP] x
+# (w_k / |m_k|)^2 per motor: at the floor the cut gives up T sqrt(1e-12)/2 = 5e-7 T at rest; at
+# the cap (a quarter of the no-load s'^2) the cut still leaves T' >= 3/4 T (a cut at x0 beyond
+# the no-load speed has T' <= 0).
 TANGENT_FLOOR = 1e-12
 TANGENT_CAP = 0.25
 # A tangent point known to be a speed the motion really has (a boundary speed, a linear plan's

@@ -4,10 +4,12 @@ With the `linear` motor model the envelope's tangent cuts (planning.limits) are 
 around any planner: plan once with `peak` motors, put each sample's tangent point at the
 planned s'^2, plan again, and repeat until the duration stops changing (REFINE_TOL). A plan
 made with cuts at x0 is feasible for the true envelope, and it is feasible again for the cuts
-at its own x (they are exact there), so after the first linear plan the durations can only
-fall (to the LPs' own tolerance). If the first tangent points (the peak plan's, capped below
-the no-load speeds) leave no feasible motion, the refinement restarts from tangents at the
-floor (nearly the peak limits at rest).
+at its own x (they are exact there, up to the no-load speed), so after the first linear plan
+the durations can only fall (to the LPs' own tolerance). If the first tangent points (the peak
+plan's, capped at a quarter of the no-load s'^2) leave no feasible motion, the refinement
+tries them capped at the no-load s'^2, then tangents at the floor (nearly the peak limits at
+rest); the first and last sample's cuts sit at the boundary speeds throughout. The boundary
+speeds are judged before planning on cuts at those speeds, which equal the envelope there.
 
 Bounds: the motor limits, and for the pair a grip model (planning/grip.py): `grip` in
 GRIP_MODELS, `force_limit`, `moment_limit`, `friction` (cone).
@@ -178,7 +180,7 @@ def _check_boundary_speeds(pd: PathDynamics, rows: SegmentRows, planner: str, so
             continue
         mvc = _point_mvc(rows.Cp[j:j + 1], rows.lp[j:j + 1], rows.up[j:j + 1], rows.k, solver)
         if x > mvc * (1.0 + 1e-9):
-            if bounds is not None and mvc > 0.0:
+            if bounds is not None and mvc >= 0.0:
                 mvc = _envelope_mvc(pd, bounds, j, mvc, solver)
             cap = "no motion at all" if mvc < 0 else f"s' <= {max(mvc, 0.0) ** 0.5:.6g} 1/s"
             raise InfeasibleError(
@@ -252,30 +254,43 @@ def _capping_rows(pd: PathDynamics, rows: SegmentRows, j: int, x: float, solver:
 def _refine_tangents(system: System, path: WorkpiecePath, pd: PathDynamics, bounds: Bounds,
                      chosen, elbow: dict[str, int] | None, solver: LPSolver
                      ) -> tuple[PathDynamics, SegmentRows, PhaseProfile]:
-    """The linear motor envelope: tangent cuts at the planned s'^2, refined to a fixed point."""
+    """The linear motor envelope: tangent cuts at the planned s'^2, refined to a fixed point.
+    The first cuts: at the peak plan's s'^2 capped at TANGENT_CAP, then (if they leave no
+    motion) capped at the no-load s'^2, then the floor; the ends always at their boundary
+    speeds (_boundary_tangents). Later cuts sit at a linear plan's s'^2, a speed the motors
+    really run at: exact up to the no-load speed (EXACT_CAP)."""
     from dataclasses import replace as _replace
 
     peak_limits = _replace(bounds.motion_limits(system.name), motor_model="peak")
     peak_pd = path_dynamics(system, path, pd.s, _replace(bounds, limits=peak_limits), elbow)
-    history: list[float] = []
+    ends, _ = _boundary_tangents(pd)
+    starts: list[tuple[str, np.ndarray, float]] = []
     try:
-        x0 = chosen.plan(peak_pd, segment_rows(peak_pd)).x
-        start = "peak plan"
+        x_peak = chosen.plan(peak_pd, segment_rows(peak_pd)).x
+        starts += [("peak plan", x_peak, TANGENT_CAP), ("peak plan, no-load cap", x_peak, EXACT_CAP)]
     except InfeasibleError:
-        x0 = np.zeros(pd.n)
-        start = "floor"
+        pass
+    starts.append(("floor", ends, TANGENT_CAP))
+    history: list[float] = []
     best: tuple[PathDynamics, SegmentRows, PhaseProfile] | None = None
+    start, x0, guess_cap = starts.pop(0)
     for _ in range(REFINE_MAX):
-        cut = with_tangents(pd, bounds, x0)
+        cap: float | np.ndarray = EXACT_CAP
+        if best is None:  # a guess: the ends at their boundary speeds, capped at the no-load s'^2
+            x0 = x0.copy()
+            x0[[0, -1]] = ends[[0, -1]]
+            cap = np.full(pd.n, guess_cap)
+            cap[[0, -1]] = EXACT_CAP
+        cut = with_tangents(pd, bounds, x0, cap)
         rows = segment_rows(cut)
         try:
             profile = chosen.plan(cut, rows)
         except InfeasibleError:
             if best is not None:
                 break  # not in exact arithmetic (the last plan is feasible here): keep it
-            if start == "floor":
+            if not starts:
                 raise
-            x0, start = np.zeros(pd.n), "floor"
+            start, x0, guess_cap = starts.pop(0)
             continue
         duration = float(np.sum(segment_times(profile.s, profile.x)))
         history.append(duration)
