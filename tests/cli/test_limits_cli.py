@@ -88,3 +88,39 @@ def test_payload_with_velocity_limit(capsys: pytest.CaptureFixture[str]) -> None
     assert data["duration_at_max"] > free["duration_at_max"]
     code, _, err = run([*argv, "--joint-velocity-limit", "0"], capsys)
     assert code == 1 and "must be > 0" in err
+
+
+README_LINEAR = ["plan", CASE1, "--system", "left", "--payload", "5", "--joint-velocity-limit", "3",
+                 "--motor-model", "linear", "--start-speed", "0.5"]
+
+
+def test_readme_linear_motor_example_exits_0(capsys: pytest.CaptureFixture[str]) -> None:
+    """The README's DC-motor example plans (main refused it: its precheck judged the envelope by
+    the cuts at the floor, s' <= 0.055 1/s), as it does with peak motors, and no faster."""
+    durations = {}
+    for model in ("linear", "peak"):
+        argv = [a if a != "linear" else model for a in README_LINEAR]
+        code, out, _ = run([*argv, "--json"], capsys)
+        data = json.loads(out)
+        assert code == 0 and data["within_limits"] is True and data["start_speed"] == 0.5
+        durations[model] = data["duration"]
+    assert durations["peak"] * (1 - 1e-6) <= durations["linear"] <= 1.05 * durations["peak"]
+
+
+@pytest.mark.parametrize(("which", "outside", "cap"), [("start", 16.5, "16.1422"), ("end", 27.0, "26.1934")])
+def test_boundary_speed_above_the_true_envelope_exit_2(which: str, outside: float, cap: str,
+                                                       capsys: pytest.CaptureFixture[str]) -> None:
+    """Case 1, left, 5 kg, DC motors (no joint limits): the envelope's MVC at the start is
+    s' = 16.1422 1/s and at the end 26.1934 (tests/planning/test_linear_boundary_speeds.py
+    checks such caps against an independent reference). 2% above: exit 2 with the message
+    naming that cap; 10% below the start's: it plans; peak motors plan 2% above it."""
+    base = ["plan", CASE1, "--system", "left", "--payload", "5", "--gridpoints", "200",
+            "--motor-model", "linear"]
+    code, out, _ = run([*base, f"--{which}-speed", str(outside)], capsys)
+    assert code == 2 and f"{which} speed s' = {outside:g} 1/s is above the maximum velocity curve" in out
+    assert f"(s' <= {cap} 1/s)" in out
+    if which == "start":
+        code, out, _ = run([*base, "--start-speed", "14.5"], capsys)
+        assert code == 0 and "duration" in out
+        code, out, _ = run([*base[:-1], "peak", "--start-speed", str(outside)], capsys)
+        assert code == 0 and "duration" in out
