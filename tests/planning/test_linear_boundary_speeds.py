@@ -1,12 +1,19 @@
 """Boundary speeds with linear (DC) motors are judged against the TRUE torque-speed envelope
 |tau_k| <= T_k (1 - |m_k| s' / w_k), not against its tangent cuts (issue 20, item 4).
 
-The reference is written here, independently of planning.limits' cuts: at an end sample the
-torques are affine in z = (u, x, y) (PathDynamics.T, t0 of a PEAK-motor problem: the dynamics,
-no envelope), so for a fixed x = s'^2 the true envelope is a set of linear rows in (u, y) and
-"some s'' (and internal forces) meets every row at x" is one LP (scipy's HiGHS). The largest
-such x is found by a dense scan of x up to the peak motors' MVC (the envelope is inside the
-peak box) and bisection between the last feasible and the first infeasible scan point.
+The reference is written here, independently of planning.limits' cuts. The torques are affine
+in z = (u, x, y) (PathDynamics.T, t0 of a PEAK-motor problem: the dynamics, no envelope), so
+at a fixed x = s'^2 the true envelope is a set of linear rows in (u, y):
+
+- the maximum velocity curve at an end: "some s'' (and internal forces) meets every row at x"
+  is one LP (scipy's HiGHS); a dense scan of x up to the peak motors' MVC (the envelope is
+  inside the peak box), then bisection between the last feasible and first infeasible point;
+- whether a speed at an end can be planned at all: the controllable sets of the planners'
+  discretisation (segments.py) on the same grid, segment by segment, with the far sample's
+  sqrt(x') bounded on the segment's x' range by its chord (a relaxation) and by a tangent (a
+  restriction): LPs that bracket the true threshold (measured within 2e-3; a 3% margin);
+- the duration of a planned motion: TOPP-RA's greedy forward pass through the restriction's
+  sets (the planners agree with it within 2.3e-4 on these cases; DURATION_REL).
 """
 
 from __future__ import annotations
@@ -328,6 +335,26 @@ def test_reference_tells_the_envelope_from_peak_motors() -> None:
         linear = reference_max_x(pd, system.torque_limits, w, j)
         peak = reference_max_x(pd, system.torque_limits, np.full(3, np.inf), j)
         assert linear < 0.99 * peak and peak == pytest.approx(_peak_mvc(pd, j), rel=1e-6)
+
+
+def test_reference_agrees_with_ra_on_peak_motors() -> None:
+    """Known answer for the reference's controllable sets and forward pass: with peak motors
+    (no-load speeds infinite: no sqrt, the bracket closes) the planners' scheme is all LPs and
+    ra solves it exactly, so ra plans 0.1% below the reference's start threshold, refuses 0.1%
+    above it, and takes the reference's time (within 2 EDGE_TOL: the sets' edges are found from
+    inside to EDGE_TOL, so the reference is slower by up to that; measured 3.2e-5)."""
+    path, system, _, pd = _case(3, "left")
+    T, w = system.torque_limits, np.full(3, np.inf)
+    lo, hi = controllable_sets(pd, T, w, "start", 0.0, False)
+    x0 = float(hi[0])
+    assert controllable_sets(pd, T, w, "start", 0.0, True)[1][0] == pytest.approx(x0, rel=2e-4)
+    speeds = {"start": 0.999 * x0 ** 0.5, "end": 0.0}
+    sol = solve(system, path, gridpoints=N, limits=_spec("peak", w, speeds))
+    ref = reference_duration(pd, T, w, speeds["start"] ** 2, (lo, hi))
+    assert ref * (1.0 - 2.0 * EDGE_TOL) <= sol.duration <= ref
+    speeds["start"] = 1.001 * x0 ** 0.5
+    with pytest.raises(InfeasibleError):
+        solve(system, path, gridpoints=N, limits=_spec("peak", w, speeds))
 
 
 def test_readme_linear_motor_example_plans() -> None:
