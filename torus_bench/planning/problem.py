@@ -21,7 +21,7 @@ from torus_bench.model.dynamics import bar_grip_wrenches, loop_jacobians, rnea_b
 from torus_bench.model.system import System
 from torus_bench.paths.path import WorkpiecePath, arm_joints
 from torus_bench.planning.bounds import Bounds, MotorTorques, PathTerms
-from torus_bench.planning.limits import joint_samples
+from torus_bench.planning.limits import TANGENT_CAP, joint_samples
 
 WRENCH_COMPONENTS = ("fx", "fz", "m")
 
@@ -262,9 +262,11 @@ def motion_dynamics(system: System, path: WorkpiecePath, s: np.ndarray, u: np.nd
     return MotionSamples(q, q_s, q_ss, arm_q, X, w, grip, p)
 
 
-def with_tangents(pd: PathDynamics, bounds: Bounds, x0: np.ndarray) -> PathDynamics:
-    """The same problem with the linear motor envelope cut at tangent points x0 (n,): only the
-    motor rows change (no new dynamics)."""
+def with_tangents(pd: PathDynamics, bounds: Bounds, x0: np.ndarray,
+                  cap: float | np.ndarray = TANGENT_CAP) -> PathDynamics:
+    """The same problem with the linear motor envelope cut at tangent points x0 (n,), clipped
+    at `cap` (a number or one per sample) x each motor's no-load s'^2 (limits.tangent_points):
+    only the motor rows change (no new dynamics)."""
     limits = bounds.motion_limits(pd.system)
     if not limits.linear or pd.motor_s is None or pd.n_motor_rows is None:
         raise LimitError("tangent points apply to the linear motor model only")
@@ -273,7 +275,8 @@ def with_tangents(pd: PathDynamics, bounds: Bounds, x0: np.ndarray) -> PathDynam
     empty = np.zeros((pd.n, 0))
     motors = motor.rows(PathTerms(T=pd.T, t0=pd.t0, G=pd.G, g0=pd.g0, alpha=pd.X[:, 2],
                                   hands=pd.hands, joint_q_s=empty, joint_q_ss=empty,
-                                  motor_s=pd.motor_s, tangent_x=np.asarray(x0, dtype=float)))
+                                  motor_s=pd.motor_s, tangent_x=np.asarray(x0, dtype=float),
+                                  tangent_cap=cap))
     m = pd.n_motor_rows
     return replace(pd, P=np.concatenate([motors.P, pd.P[:, m:]], axis=1),
                    p0=np.concatenate([motors.p0, pd.p0[:, m:]], axis=1),

@@ -37,7 +37,8 @@ class PathTerms:
     T, t0: motor torques tau = T z + t0 (n, p, 2+k), (n, p); G, g0: grip wrenches (n, 3 h, 2+k),
     (n, 3 h) of `hands`; alpha (n,): the workpiece angle (the grip models' axes); joint_q_s,
     joint_q_ss (n, j): path derivatives of the limited joints; motor_s (n, p) = B^T q_s (each
-    motor's speed per unit s'); tangent_x (n,) or None: the linear envelope's tangent points."""
+    motor's speed per unit s'); tangent_x (n,) or None: the linear envelope's tangent points,
+    clipped at tangent_cap (a number or one per sample) x each motor's no-load s'^2."""
 
     T: np.ndarray
     t0: np.ndarray
@@ -49,6 +50,7 @@ class PathTerms:
     joint_q_ss: np.ndarray
     motor_s: np.ndarray
     tangent_x: np.ndarray | None = None
+    tangent_cap: float | np.ndarray | None = None  # None: planning.limits.TANGENT_CAP
 
     @property
     def n(self) -> int:

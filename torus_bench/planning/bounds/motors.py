@@ -43,11 +43,12 @@ class MotorTorques(Bound):
         return self.model == "linear"
 
     def rows(self, terms: PathTerms) -> Rows:
-        from torus_bench.planning.limits import motor_rows
+        from torus_bench.planning.limits import TANGENT_CAP, motor_rows
 
+        cap = TANGENT_CAP if terms.tangent_cap is None else terms.tangent_cap
         # motor_rows reads `linear` and `no_load_speed`, which this bound carries
         return motor_rows(self, self.torque_limits, self.actuators, terms.T, terms.t0,  # type: ignore[arg-type]
-                          terms.motor_s, terms.tangent_x)
+                          terms.motor_s, terms.tangent_x, cap)
 
     def check_names(self, hands: tuple[str, ...]) -> tuple[str, ...]:
         motor = "torque envelope" if self.linear else "torque"
