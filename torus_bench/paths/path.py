@@ -9,17 +9,24 @@ unwrapped, after checking the whole path on a dense grid (reach, singularity, ju
 from __future__ import annotations
 
 import abc
-import math
 import weakref
 from collections.abc import Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
 
 import numpy as np
-from scipy.interpolate import BSpline
 
 from torus_bench.errors import PathError
 from torus_bench.model import kinematics as kin
+from torus_bench.paths.spline import (  # noqa: F401 (CHECK_SAMPLES_*: re-exported)
+    CHECK_SAMPLES_MIN,
+    CHECK_SAMPLES_PER_UNIT_S,
+    MAX_DEGREE,
+    MIN_DEGREE,
+    ParametrisedPath,
+    check_degree,
+    clamped_spline,
+)
 
 # Elbow branch preferred when a path does not say: "elbows out", mirror images of each other
 # (left phi < 0, right phi > 0). With the workpiece above and between the shoulders this puts
@@ -33,24 +40,13 @@ DEFAULT_ELBOW: Mapping[str, int] = MappingProxyType({"left": -1, "right": 1})
 # are amplified by up to 1 / |sin phi| (20x at 0.05) compared with a well-bent elbow.
 DEFAULT_MIN_SIN_PHI = 0.05
 
-# Reference grid for the whole-path checks: at least this many samples, more for long paths.
-CHECK_SAMPLES_MIN = 2001
-CHECK_SAMPLES_PER_UNIT_S = 400
-
 # A step of the reference grid is a jump when the joint change differs from the trapezoid of
 # q_s by more than this (smooth motion: error ~ ds^3 q_sss / 12, i.e. ~1e-9 rad here).
 _JUMP_TOL_RAD = 1e-3
 
-MIN_DEGREE, MAX_DEGREE = 2, 5
 
-
-class WorkpiecePath(abc.ABC):
+class WorkpiecePath(ParametrisedPath):
     """The bar's pose X(s) = (x [m], z [m], alpha [rad]) for s in [s_start, s_end]."""
-
-    name: str
-    description: str = ""
-    s_start: float
-    s_end: float
 
     @abc.abstractmethod
     def _evaluate(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -70,31 +66,6 @@ class WorkpiecePath(abc.ABC):
             if bad.any():
                 raise PathError(f"workpiece {what} is not finite", s=float(s[np.argmax(bad)]))
         return x, x_s, x_ss
-
-    def check_s(self, s: np.ndarray) -> np.ndarray:
-        s = np.atleast_1d(np.asarray(s, dtype=float))
-        if s.ndim != 1:
-            raise PathError(f"s must be a 1-D array, got shape {s.shape}")
-        if not np.isfinite(s).all():
-            raise PathError("s must be finite", s=float(s[~np.isfinite(s)][0]))
-        tol = 1e-12 * max(1.0, abs(self.s_end - self.s_start))
-        outside = (s < self.s_start - tol) | (s > self.s_end + tol)
-        if outside.any():
-            raise PathError(
-                f"s outside the path's range [{self.s_start:g}, {self.s_end:g}]",
-                s=float(s[np.argmax(outside)]),
-            )
-        return np.clip(s, self.s_start, self.s_end)
-
-    def grid(self, n: int) -> np.ndarray:
-        """n evenly spaced values of s from s_start to s_end."""
-        return np.linspace(self.s_start, self.s_end, n)
-
-    def check_grid(self) -> np.ndarray:
-        """The dense grid the whole-path checks run on."""
-        span = self.s_end - self.s_start
-        n = max(CHECK_SAMPLES_MIN, int(math.ceil(span * CHECK_SAMPLES_PER_UNIT_S)) + 1)
-        return self.grid(n)
 
     def hand_poses(
         self, arm: str, s: np.ndarray
@@ -119,13 +90,7 @@ class BSplinePath(WorkpiecePath):
         description: str = "",
         elbow: Mapping[str, int] | None = None,
     ) -> None:
-        if isinstance(degree, bool) or not isinstance(degree, int | np.integer):
-            raise PathError(f"degree must be an integer, got {degree!r}")
-        if not MIN_DEGREE <= degree <= MAX_DEGREE:
-            raise PathError(
-                f"degree must be from {MIN_DEGREE} to {MAX_DEGREE} (the planners need a "
-                f"continuous first derivative), got {degree}"
-            )
+        degree = check_degree(degree)
         cp = np.asarray(control_points, dtype=float)
         if cp.ndim != 2 or cp.shape[1] != 3:
             raise PathError(f"control points must have shape (n, 3), got {cp.shape}")
@@ -149,11 +114,8 @@ class BSplinePath(WorkpiecePath):
         self._elbow = MappingProxyType(elbow)
         n_seg = cp.shape[0] - degree
         self.s_start, self.s_end = 0.0, float(n_seg)
-        knots = np.concatenate([
-            np.zeros(degree), np.arange(n_seg + 1, dtype=float), np.full(degree, float(n_seg))
-        ])
-        self.knots = knots
-        self._spline = BSpline(knots, cp, degree, extrapolate=False)
+        self._spline = clamped_spline(cp, degree)
+        self.knots = self._spline.t
         self._d1 = self._spline.derivative(1)
         self._d2 = self._spline.derivative(2)
 
