@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from torus_bench.errors import ModelError
+from torus_bench.errors import ModelError, UnknownChoiceError
 from torus_bench.model.system import DEFAULT_GRAVITY, check_gravity, check_payload
 from torus_bench.model.system_file import SystemFile, load_system_file, system_file_path
 from torus_bench.model.urdf import mujoco_arm, pinocchio_arm, pose_matrix
@@ -152,6 +152,21 @@ class SpatialSystem:
     def arm_joints(self) -> dict[str, tuple[int, ...]]:
         """Indices into q of each arm's joints."""
         return dict(self._t.arm_joints)
+
+    def hand_frame(self, arm: str) -> str:
+        """Pinocchio frame of `arm`'s hand (the system file's hand_frame, prefixed)."""
+        return f"{arm}_{self._arm_spec(arm).hand_frame}"
+
+    def object_frame(self, arm: str) -> str:
+        """Pinocchio frame where `arm`'s grasp puts the object: `object` for the first arm,
+        `object@<arm>` for the others."""
+        return OBJECT_FRAME if self._arm_spec(arm) is self._t.spec.arms[0] else grasp_frame(arm)
+
+    def _arm_spec(self, arm: str) -> Any:
+        for spec in self._t.spec.arms:
+            if spec.name == arm:
+                return spec
+        raise UnknownChoiceError("arm", arm, self.arms)
 
     @property
     def nv(self) -> int:
