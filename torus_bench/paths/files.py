@@ -19,7 +19,10 @@ from torus_bench.paths.path import MAX_DEGREE, MIN_DEGREE, BSplinePath, check_pa
 from torus_bench.tomlfile import Table, parse_table, read_table
 
 REQUIRED_KEYS = ("name", "control_points")
-OPTIONAL_KEYS = ("description", "degree", "elbow", "alpha_unit")
+OPTIONAL_KEYS = ("description", "degree", "elbow", "alpha_unit", "kind")
+# Path kinds of a path file's `kind` key: planar (the default) here, the others in
+# paths/spatial_files.py.
+KINDS = ("planar", "joint", "se3")
 ALPHA_UNITS = {"rad": 1.0, "deg": math.pi / 180.0}
 
 # Consecutive control points whose alpha differs by more than this are almost certainly an
@@ -46,6 +49,10 @@ def parse_path(text: str, *, file: str | None = None) -> BSplinePath:
 
 
 def _from_table(top: Table) -> BSplinePath:
+    kind = top.choice("kind", KINDS, "planar")
+    if kind != "planar":
+        raise top.fail(f"a {kind!r} path is a spatial path, not a planar one: read it with "
+                       "torus_bench.paths.spatial_files.load_spatial_path", "kind")
     top.only(REQUIRED_KEYS + OPTIONAL_KEYS)
     top.require(*REQUIRED_KEYS)
     name = top.string("name", nonempty=True)
