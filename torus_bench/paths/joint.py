@@ -8,6 +8,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
+from scipy.interpolate import BSpline, PPoly
 
 from torus_bench.errors import PathError
 from torus_bench.paths.spline import ParametrisedPath, check_degree, clamped_spline
@@ -16,8 +17,8 @@ from torus_bench.paths.spline import ParametrisedPath, check_degree, clamped_spl
 class JointPath(ParametrisedPath):
     """q(s): joint angles [rad] (one column per joint), clamped uniform B-spline of `degree`.
 
-    The curve lies in the convex hull of its control points, so control points inside a box of
-    joint ranges keep the whole curve inside it: `check_joint_ranges` checks exactly that.
+    `check_joint_ranges` checks the curve itself against joint ranges, exactly (each joint's
+    extremes from the roots of its derivative on every polynomial piece).
     """
 
     def __init__(self, control_points: np.ndarray, degree: int = 3, *, name: str = "joint",
@@ -60,21 +61,37 @@ class JointPath(ParametrisedPath):
                 f"s=[{self.s_start:g}, {self.s_end:g}])")
 
 
+def extremes(path: JointPath) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The exact minimum and maximum of every joint over the whole path and where they are:
+    (q_min, s_min, q_max, s_max), each (joints,), from the roots of q_s per polynomial piece."""
+    n = path.n_joints
+    out = np.empty((4, n))
+    spline = path._spline
+    for j in range(n):
+        piece = BSpline(spline.t, spline.c[:, j], spline.k, extrapolate=False)
+        roots = PPoly.from_spline(piece.derivative()).roots(extrapolate=False)
+        s = np.concatenate([[path.s_start, path.s_end], np.unique(spline.t),
+                            roots[np.isfinite(roots)]])
+        s = s[(s >= path.s_start) & (s <= path.s_end)]
+        q = piece(s)
+        i_min, i_max = int(np.argmin(q)), int(np.argmax(q))
+        out[:, j] = q[i_min], s[i_min], q[i_max], s[i_max]
+    return out[0], out[1], out[2], out[3]
+
+
 def check_joint_ranges(path: JointPath, lower: np.ndarray, upper: np.ndarray,
                        joint_names: Sequence[str], *, arm: str | None = None) -> None:
-    """PathError (joint, s, reason) unless every control point lies in [lower, upper] (then
-    the whole curve does: convex hull) and the path has one column per joint."""
+    """PathError (joint, s, reason) unless the path has one column per joint and every joint
+    stays in [lower, upper] along the whole curve (exact: `extremes`)."""
     lower, upper = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
     if path.n_joints != len(joint_names):
         raise PathError(f"the path has {path.n_joints} joint columns, the system "
                         f"{len(joint_names)} joints ({', '.join(joint_names)})", arm=arm)
-    cp = path.control_points
-    below, above = cp < lower, cp > upper
-    bad = below | above
-    if bad.any():
-        i, j = np.argwhere(bad)[0]
-        side = "below its lower" if below[i, j] else "above its upper"
-        limit = lower[j] if below[i, j] else upper[j]
-        raise PathError(
-            f"joint {joint_names[j]} leaves its range: control_points[{i}] = {cp[i, j]:.6g} rad "
-            f"is {side} limit {limit:.6g} rad", s=float(path.greville()[i]), arm=arm)
+    q_min, s_min, q_max, s_max = extremes(path)
+    for j, name in enumerate(joint_names):
+        if q_min[j] < lower[j]:
+            raise PathError(f"joint {name} leaves its range: {q_min[j]:.6g} rad is below its "
+                            f"lower limit {lower[j]:.6g} rad", s=float(s_min[j]), arm=arm)
+        if q_max[j] > upper[j]:
+            raise PathError(f"joint {name} leaves its range: {q_max[j]:.6g} rad is above its "
+                            f"upper limit {upper[j]:.6g} rad", s=float(s_max[j]), arm=arm)
