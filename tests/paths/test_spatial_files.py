@@ -138,3 +138,14 @@ def test_planar_files_stay_as_they_are(tmp_path: Path) -> None:
     with pytest.raises(PathFileError, match=r"j.toml:1 \[kind\]: a 'joint' path is a spatial "
                        "path, not a planar one"):
         load_path(joint)
+
+
+def test_docs_example_runs(monkeypatch: pytest.MonkeyPatch) -> None:
+    # The spatial API example in docs/paths.md must keep working.
+    text = (repo_root() / "docs" / "paths.md").read_text()
+    section = text.split("## Spatial paths", 1)[1]
+    block = section.split("```python\n", 1)[1].split("```", 1)[0]
+    monkeypatch.chdir(repo_root())
+    scope: dict[str, object] = {}
+    exec(compile(block, "docs/paths.md", "exec"), scope)
+    assert scope["js"].q.shape == (301, 14)  # type: ignore[attr-defined]

@@ -16,6 +16,7 @@ smallest singular value.
 
 from __future__ import annotations
 
+import threading
 import weakref
 from dataclasses import dataclass
 from typing import Any
@@ -320,6 +321,8 @@ def _check_spline(a: _Arm, path: ObjectPath, spline: BSpline, settings: IKSettin
 
 _CACHE: weakref.WeakKeyDictionary[ObjectPath, dict[tuple[str, str, IKSettings], ArmJointPath]]
 _CACHE = weakref.WeakKeyDictionary()
+# Threads planning on one path wait for one IK instead of each solving it (same answer).
+_LOCK = threading.RLock()
 
 
 def arm_path(path: ObjectPath, system: Any, arm: str, settings: IKSettings | None = None
@@ -344,12 +347,13 @@ def arm_path(path: ObjectPath, system: Any, arm: str, settings: IKSettings | Non
     if arm not in system.arms:
         raise PathError(f"unknown arm {arm!r}; choose one of: {', '.join(system.arms)}", arm=arm)
     key = (system.file, arm, settings)
-    cache = _CACHE.setdefault(path, {})
-    if key not in cache:
-        a = _Arm(system, arm)
-        n_seg = int(round(path.s_end - path.s_start))
-        s = np.linspace(path.s_start, path.s_end, n_seg * settings.samples_per_segment + 1)
-        q = _march(a, path, s, settings)
-        spline = _piecewise_quintic(s, q, settings.samples_per_segment)
-        cache[key] = _check_spline(a, path, spline, settings, len(s))
-    return cache[key]
+    with _LOCK:
+        cache = _CACHE.setdefault(path, {})
+        if key not in cache:
+            a = _Arm(system, arm)
+            n_seg = int(round(path.s_end - path.s_start))
+            s = np.linspace(path.s_start, path.s_end, n_seg * settings.samples_per_segment + 1)
+            q = _march(a, path, s, settings)
+            spline = _piecewise_quintic(s, q, settings.samples_per_segment)
+            cache[key] = _check_spline(a, path, spline, settings, len(s))
+        return cache[key]

@@ -8,6 +8,7 @@ far each further arm's `object@<arm>` frame lies from the first arm's `object` f
 
 from __future__ import annotations
 
+import threading
 import weakref
 from dataclasses import dataclass
 from typing import Any
@@ -42,19 +43,21 @@ def check_spatial_path(path: JointPath | ObjectPath, system: Any,
         arm = system.arms[0] if len(system.arms) == 1 else None
         check_joint_ranges(path, lower, upper, system.joint_names, arm=arm)
         return
-    done = _CHECKED.setdefault(path, set())
     key = (system.file, settings or IKSettings())
-    if key in done:
-        return
-    for arm in system.arms:
-        arm_path(path, system, arm, settings)
-    check_loop_closure(path, system, settings=settings)
-    done.add(key)
+    with _LOCK:
+        done = _CHECKED.setdefault(path, set())
+        if key in done:
+            return
+        for arm in system.arms:
+            arm_path(path, system, arm, settings)
+        check_loop_closure(path, system, settings=settings)
+        done.add(key)
 
 
 # Object paths already checked, per path object (dropped with it), system file and settings.
 _CHECKED: weakref.WeakKeyDictionary[ObjectPath, set[tuple[str, IKSettings]]]
 _CHECKED = weakref.WeakKeyDictionary()
+_LOCK = threading.Lock()
 
 
 def system_joints(path: JointPath | ObjectPath, system: Any, s: np.ndarray,
