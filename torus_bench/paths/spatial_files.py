@@ -66,6 +66,18 @@ def load_spatial_path(file: str | os.PathLike[str], system: Any = None, *, check
     return path
 
 
+def path_kind(file: str | os.PathLike[str]) -> str:
+    """The kind of a path file ("planar", "joint" or "se3"); PathFileError if it has none of
+    them or cannot be read."""
+    return read_table(Path(file), PathFileError).choice("kind", KINDS, "planar")
+
+
+def file_system(file: str | os.PathLike[str]) -> str | None:
+    """The `system` a spatial path file names (None when it names none)."""
+    top = read_table(Path(file), PathFileError)
+    return top.string("system", nonempty=True) if "system" in top else None
+
+
 def parse_spatial_path(text: str, *, file: str | None = None,
                        system: Any = None) -> JointPath | ObjectPath:
     """Parse the text of a joint or se3 path file (no reachability check); with `system`, also
