@@ -158,3 +158,30 @@ def test_start_angles_pick_the_branch_and_bad_ones_are_refused(pair) -> None:  #
     short = ObjectPath(auto.positions, auto.rotations, 3, start={"right": [0.0] * 6})
     with pytest.raises(PathError, match=r"right arm, s = 0: \[start\] gives 6 joint angles"):
         arm_path(short, pair, "right")
+
+
+def test_the_joint_path_is_a_function_of_s_not_of_the_ik_grid(pair, curve) -> None:  # type: ignore[no-untyped-def]
+    # the redundancy is resolved by a condition at each s (posture), not by integrating along
+    # the samples: a different sample spacing gives the same q(s) up to interpolation error
+    s = _off_knots(curve, 97)
+    a = arm_path(curve, pair, "right").evaluate(s)
+    b = arm_path(curve, pair, "right", IKSettings(samples_per_segment=70)).evaluate(s)
+    assert np.abs(a[0] - b[0]).max() < 1e-9 and np.abs(a[2] - b[2]).max() < 1e-5
+    # the posture condition itself: no self-motion brings q closer to the start posture
+    from torus_bench.paths.ik import _Arm
+
+    arm = _Arm(pair, "right", arm_path(curve, pair, "right").evaluate(0.0)[0][0])  # q_post
+    worst = max(np.abs(arm.posture_residual(q)).max() for q in a[0])
+    assert worst < 1e-9
+    assert np.abs(arm.posture_residual(a[0][0] + 0.01)).max() > 1e-4  # it can fail
+
+
+def test_a_step_that_jumps_is_halved_then_refused(pair, curve, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    from torus_bench.paths import ik
+
+    path = ObjectPath(curve.positions, curve.rotations, 3)  # a new object: no cached IK
+    monkeypatch.setattr(ik, "MAX_CORRECTION_RAD", 1e-12)  # every correction "jumps"
+    monkeypatch.setattr(ik, "MAX_HALVINGS", 1)
+    with pytest.raises(PathError, match=r"left arm, s = 0.005: the IK leaves its branch: .* "
+                       r"steps of 0.005 in s"):
+        arm_path(path, pair, "left")

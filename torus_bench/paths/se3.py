@@ -10,11 +10,12 @@ angles per arm pick the IK's branch at s = 0 (paths/ik.py).
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from types import MappingProxyType
 
 import numpy as np
+from scipy.interpolate import BSpline
 
 from torus_bench.errors import PathError
 from torus_bench.paths import so3
@@ -101,6 +102,28 @@ class ObjectPath(ParametrisedPath):
         rot, w, w_s = so3.angular_rates(self._r(s), self._r1(s), self._r2(s))
         return PoseSamples(s=s, p=self._p(s), p_s=self._p1(s), p_ss=self._p2(s), R=rot, w=w,
                            w_s=w_s)
+
+    def piece(self, j: int) -> Callable[[np.ndarray], PoseSamples]:
+        """The pose along the j-th polynomial piece (s in [j, j + 1]) continued as that same
+        polynomial beyond its ends: for interpolating a function of it there without the jump
+        of higher derivatives at the knots (s not range-checked)."""
+        if not 0 <= j < self.s_end:
+            raise PathError(f"piece {j} outside the path's {int(self.s_end)} pieces")
+
+        def local(spline: BSpline) -> BSpline:
+            i, k = j + self.degree, self.degree  # the knot interval [t_i, t_i+1] = [j, j + 1]
+            return BSpline.construct_fast(spline.t[i - k:i + k + 2], spline.c[i - k:i + 1], k,
+                                          extrapolate=True)
+
+        p, r = local(self._p), local(self._r)
+        p1, p2, r1, r2 = p.derivative(1), p.derivative(2), r.derivative(1), r.derivative(2)
+
+        def pose(s: np.ndarray) -> PoseSamples:
+            s = np.atleast_1d(np.asarray(s, dtype=float))
+            rot, w, w_s = so3.angular_rates(r(s), r1(s), r2(s))
+            return PoseSamples(s=s, p=p(s), p_s=p1(s), p_ss=p2(s), R=rot, w=w, w_s=w_s)
+
+        return pose
 
     def rotation_vectors(self, s: np.ndarray) -> np.ndarray:
         """r(s) (n, 3) [rad]: the spline of rotation vectors itself."""
