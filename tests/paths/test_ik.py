@@ -88,9 +88,10 @@ def test_joint_paths_are_continuous_at_the_knots(pair, curve) -> None:  # type: 
     eps = 1e-9
     for knot in (1.0, 2.0):
         before, after = (system_joints(curve, pair, [knot + d]) for d in (-eps, eps))
-        assert np.abs(after.q - before.q).max() < 1e-7
-        assert np.abs(after.q_s - before.q_s).max() < 1e-6
-        assert np.abs(after.q_ss - before.q_ss).max() < 1e-3
+        # measured ~1e-11 / 1e-9: each piece's spline also fits samples beyond its ends
+        assert np.abs(after.q - before.q).max() < 1e-8
+        assert np.abs(after.q_s - before.q_s).max() < 1e-8
+        assert np.abs(after.q_ss - before.q_ss).max() < 1e-6
 
 
 def test_the_loop_closes_and_the_check_can_fail(pair, curve, monkeypatch) -> None:  # type: ignore[no-untyped-def]
