@@ -1,10 +1,12 @@
-"""MuJoCo's soft contact on a minimal squeeze grip (issue 15: is the contact replay's slip
+"""A measurement, not a test: MuJoCo's soft contact on a minimal squeeze grip (issue 15: is the contact replay's slip
 MuJoCo's softness or the plan and controller?). A free bar of the x-z plane (0.762 m, the
 pair's cross-section) between two 10 mm x 60 mm x 60 mm pads with the pair_contact model's
 contact settings (condim 3, elliptic cone, solref 0.005 s, solimp 0.99 0.999 0.0001,
 implicitfast, dt 0.25 ms, 200 N squeeze, mu 0.5). No arm, no plan.
 
-Measured (this machine, MuJoCo 4.0.1), asserted with a margin of about 2x:
+    .venv/bin/python benchmarks/bench_contact_softness.py
+
+Measured (this machine, MuJoCo 4.0.1; the run prints its own numbers):
 
 - static hold, left pad fixed, right pad pressed by a 200 N motor, 16 kg bar (friction use
   (m g / 2) / (mu F) = 0.78): the bar creeps down at a constant 1.22 mm/s with impratio 1,
@@ -21,10 +23,8 @@ Measured (this machine, MuJoCo 4.0.1), asserted with a margin of about 2x:
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
-import pytest
-
-mujoco = pytest.importorskip("mujoco")
 
 _CONTACT = ('solref="0.005 1" solimp="{solimp} 0.0001 0.5 2" friction="0.5 0 0" condim="3"')
 _OPTION = ('<option timestep="0.00025" gravity="0 0 -9.81" integrator="implicitfast" '
@@ -100,20 +100,16 @@ def carried_slip(pad: float, mass: float = 6.0, **kw: float) -> float:
     return worst
 
 
-def test_static_squeeze_creeps_at_a_rate_set_by_impratio() -> None:
-    """The held bar sinks at a constant speed inside the cone (use 0.78): 1.22 mm/s at impratio 1,
-    0.011 mm/s at 100; noslip_iterations does not change it."""
-    v1 = static_creep(16.0)
-    v100 = static_creep(16.0, impratio=100.0)
-    assert 0.6e-3 < v1 < 2.5e-3
-    assert v100 < 0.03e-3 and v1 / v100 > 50
-    assert static_creep(16.0, noslip=50) == pytest.approx(v1, rel=1e-9)
+def main() -> None:
+    print("static hold, 16 kg bar, 200 N squeeze, mu 0.5 (friction use 0.78): creep [mm/s]")
+    for impratio in (1.0, 10.0, 100.0):
+        print(f"  impratio {impratio:5g}: {1e3 * static_creep(16.0, impratio=impratio):.4f}")
+    print(f"  impratio     1, noslip_iterations 50: {1e3 * static_creep(16.0, noslip=50):.4f}")
+    print("carried along z = 0.05 sin(10 t) for 1 s, 6 kg bar (friction use <= 0.44): slip [mm]")
+    for pad, impratio in ((0.1, 1.0), (0.1, 100.0), (1.0, 1.0), (10.0, 1.0), (0.01, 1.0)):
+        print(f"  pads {pad:5g} kg, impratio {impratio:5g}: "
+              f"{1e3 * carried_slip(pad, impratio=impratio):.3f}")
 
 
-def test_light_pads_carrying_a_heavy_bar_slip_inside_the_cone() -> None:
-    """Carried at friction use <= 0.44, the bar slips 2.6 mm on 0.1 kg pads and 0.05 mm on 10 kg
-    pads; impratio 100 does not cure the light pads (1.9 mm)."""
-    light = carried_slip(0.1)
-    assert light > 1.5e-3
-    assert carried_slip(0.1, impratio=100.0) > 1e-3
-    assert carried_slip(10.0) < 0.15e-3
+if __name__ == "__main__":
+    main()
