@@ -1,7 +1,7 @@
 """A measurement, not a test: MuJoCo's soft contact on a minimal squeeze grip (issue 15: is
 the contact replay's slip MuJoCo's softness or the plan and controller?). A free bar of the
-x-z plane (0.762 m, the pair's cross-section) between two 10 mm x 60 mm x 60 mm pads with the pair_contact model's
-contact settings (condim 3, elliptic cone, solref 0.005 s, solimp 0.99 0.999 0.0001,
+x-z plane (0.762 m, the pair's cross-section) between two 10 mm x 60 mm x 60 mm pads with
+the pair_contact model's contact settings (condim 3, elliptic cone, solref 0.005 s, solimp 0.99 0.999 0.0001,
 implicitfast, dt 0.25 ms, 200 N squeeze, mu 0.5). No arm, no plan.
 
     .venv/bin/python benchmarks/bench_contact_softness.py
