@@ -29,18 +29,9 @@ proportional to the contacts' time constant (measured 1.53 / 0.71 / 0.30 mm over
 bar (case 1 at its maximum only just holds, 0.98 mm; random paths: the bar drops); with a grip
 reserve of 0.1 the bar holds (case 1 at its planned maximum 15.41 kg: 0.05 / 0.12 mm).
 
-Other controls (`control`, measured in docs/results.md, "Third/Fourth attempt", with the
-earlier, softer model): "motion" projects the joint PD onto the closed chain's motion space
-(explicit, per step: with the pads treated as welded, the torques T_int that produce no
-acceleration are subtracted; `_Model.motion_projector`); "bar" replaces the joint PD by a PD on
-the free bar's measured pose (bandwidth BAR_OMEGA, bar-space inertia S^T M S, through the same
-projection); "bar+motion" adds both; "grasp" keeps "motion"'s PD in the motion directions,
-`grasp_stiffness` of the PD's internal part, and adds a force loop in the internal directions:
-the pads' measured wrench (contact_wrenches, one step old) against the plan's grip wrench
-raised to a least squeeze (`squeezed`, `squeeze_floor`), its internal part times `grasp_gain`
-(+ `grasp_integral` times its integral) mapped to torques along T_int
-(`_Model.internal_torque`). `hand_mass`, `hand_inertia` and `impratio` override the MJCF's
-values for such measurements.
+Other controls (`control`: "motion", "grasp"; sim/contact_control.py, measured in
+docs/results.md, "Third/Fourth attempt", with the earlier, softer model). `hand_mass`,
+`hand_inertia` and `impratio` override the MJCF's values for such measurements.
 
 The run starts at the plan's first pose, bar between the pads with the preload overlap
 (PRELOAD_OVERLAP_M); the contacts take up their load within a few steps. The bar's mass and
@@ -62,11 +53,20 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from torus_bench.errors import SimulationError
+from torus_bench.errors import SimulationError, UnknownChoiceError
 from torus_bench.planning.trajectory import Trajectory
 from torus_bench.resources import repo_root
-from torus_bench.sim.mujoco_warnings import capturing, warning_count
+from torus_bench.sim.contact_control import (
+    CONTROLS,
+    GRASP_GAIN,
+    GRASP_INTEGRAL,
+    GRASP_STIFFNESS,
+    SQUEEZE_FLOOR_N,
+    make_control,
+)
+from torus_bench.sim.mujoco_warnings import capturing, counters, warning_count
 from torus_bench.sim.reference import ReferenceSignal
+from torus_bench.sim.replay import BLOWUP_SPEED_FACTOR, BLOWUP_SPEED_MARGIN
 
 MODEL_FOLDER = "pair_contact"
 HANDS: tuple[str, ...] = ("left", "right")
@@ -78,12 +78,6 @@ DEFAULT_KP = 2000.0  # [N m/rad] shoulders; the others scaled by their limit (as
 DEFAULT_KD = 120.0
 SLIP_LIMIT_M = 1e-3
 FORCE_WINDOW_S = 1e-3  # [s] running mean of the contact forces compared with the plan's
-CONTROLS: tuple[str, ...] = ("joint", "motion", "bar", "bar+motion", "grasp")
-GRASP_GAIN = 0.1  # fraction of the internal-force error corrected per step (control "grasp"; 2: unstable)
-GRASP_INTEGRAL = 20.0  # [1/s] integral gain on the internal-force error (control "grasp")
-GRASP_STIFFNESS = 0.3  # fraction of the joint PD's internal part kept (control "grasp"; 0: drifts)
-SQUEEZE_FLOOR_N = 5.0  # [N] least normal force per pad in the grasp's set point
-BAR_OMEGA = 30.0  # [rad/s] bandwidth of the bar-pose PD (controls "bar", "bar+motion"), damping ratio 1
 # The bar's contact box is this much longer than the bar at each end [m]: MuJoCo detects a
 # contact only at negative distance (margin 0), so the pads start pressed in by this much
 # (about the penetration of the planned squeeze with the stiff contacts: at 6 kg the first
@@ -434,12 +428,6 @@ class _Model:
         C = P_int @ lam_tau
         CT = C @ T_int
         P = np.eye(6) - T_int @ np.linalg.lstsq(CT, C, rcond=None)[0]
-        # rigid-grasp motion map: arm velocities = S_arm v_bar; bar-space inertia S^T M S
-        Ja = J[:, self.arm_dof]
-        S = np.zeros((m.nv, 3))
-        S[self.arm_dof] = -np.linalg.solve(Ja, J[:, self.bar_dof])
-        S[self.bar_dof] = np.eye(3)
-        self.last_S, self.last_Mbar = S, S.T @ M @ S
         self.last_maps = {"qdd_tau": qdd_tau, "lam_tau": lam_tau, "P_int": P_int}
         return T_int, P
 
@@ -518,8 +506,6 @@ def contact_replay(traj: Trajectory, *, friction: float | None = None,
         raise SimulationError(f"timestep must be > 0 s, got {timestep!r}")
     if traj.payload <= 0:
         raise SimulationError("payload 0 kg: the free bar would be massless in MuJoCo")
-    if control not in CONTROLS:
-        raise SimulationError(f"unknown control {control!r}; choose one of: {', '.join(CONTROLS)}")
     model = _Model(traj.payload, mu, timestep, hand_inertia=hand_inertia, impratio=impratio,
                    hand_mass=hand_mass)
     m, d = model.m, model.d
@@ -531,8 +517,10 @@ def contact_replay(traj: Trajectory, *, friction: float | None = None,
     if not (np.all(np.isfinite(kp_arr)) and np.all(kp_arr >= 0) and np.all(np.isfinite(kd_arr))
             and np.all(kd_arr >= 0)):
         raise SimulationError(f"PD gains must be finite and >= 0, got kp={kp!r}, kd={kd!r}")
+    if control not in CONTROLS:
+        raise UnknownChoiceError("contact control", control, CONTROLS)
     m.actuator_gainprm[:, 0] = 1.0
-    if control == "joint":
+    if control == "joint":  # the implicit PD lives in MuJoCo's actuators
         m.actuator_biasprm[:, :3] = np.column_stack([np.zeros(6), -kp_arr, -kd_arr])
     else:
         m.actuator_biasprm[:, :3] = 0.0
@@ -567,7 +555,6 @@ def contact_replay(traj: Trajectory, *, friction: float | None = None,
     for k in range(n_steps + 1):
         pose_ref[k] = model.bar_pose_for(q_ref[k], check=False)
     pose_ref[:, 2] += pose0[2] - pose_ref[0, 2]  # the same branch of alpha as the bar's qpos
-    bar_vel_ref = np.gradient(pose_ref, timestep, axis=0)
     mujoco.mj_resetData(m, d)
     d.qpos[model.arm_qpos] = q0
     d.qvel[model.arm_dof] = qd_ref[0]
@@ -586,10 +573,10 @@ def contact_replay(traj: Trajectory, *, friction: float | None = None,
     ctrl_log = np.full((n_steps, 6), np.nan)
     demand_log = np.full((n_steps, 6), np.nan)
     lost = np.zeros(2, dtype=int)
-    grip_set = squeezed(grip_ref, alpha_ref, traj.hands, squeeze_floor)
-    grip_meas = grip_set[0].copy()  # the pads' wrench of the previous step (none before t = 0)
-    grip_int = np.zeros(6)
-    speed_cap = 5.0 * float(np.max(np.abs(traj.qd))) + 5.0
+    controller = make_control(control, squeezed(grip_ref, alpha_ref, traj.hands, squeeze_floor),
+                              timestep, gain=grasp_gain, integral=grasp_integral,
+                              stiffness=grasp_stiffness)
+    speed_cap = BLOWUP_SPEED_FACTOR * float(np.max(np.abs(traj.qd))) + BLOWUP_SPEED_MARGIN
     blowup: str | None = None
     t_wall = time.perf_counter()
     step1, step2 = mujoco.mj_step1, mujoco.mj_step2
@@ -608,41 +595,24 @@ def contact_replay(traj: Trajectory, *, friction: float | None = None,
         if k == n_steps:
             break
         tau_pd = kp_arr * (q_ref[k] - q) + kd_arr * (qd_ref[k] - d.qvel[model.arm_dof])
-        if control == "joint":
+        if controller.implicit:
             d.ctrl[:] = tau_ff[k] + kp_arr * q_ref[k] + kd_arr * qd_ref[k]
         else:
-            T_int, P = model.motion_projector()
-            if control == "grasp":
-                # motion directions: the joint PD; internal ones: a force loop on the pads'
-                # measured wrench (one step old) plus a fraction of the PD's internal part
-                err = model.last_maps["P_int"] @ (grip_set[k] - grip_meas)
-                grip_int += err * timestep
-                tau_pd = (P @ tau_pd + grasp_stiffness * (tau_pd - P @ tau_pd)
-                          + model.internal_torque(grasp_gain * err + grasp_integral * grip_int,
-                                                  T_int))
-            else:
-                tau_pd = P @ tau_pd if control != "bar" else np.zeros(6)
-            if control.startswith("bar"):
-                e = pose_ref[k] - pose[k]
-                ed = bar_vel_ref[k] - d.qvel[model.bar_dof]
-                F = model.last_Mbar @ (BAR_OMEGA**2 * e + 2.0 * BAR_OMEGA * ed)
-                St = model.last_S[model.arm_dof].T  # (3, 6): generalised bar force of tau
-                tau_pd = tau_pd + P @ np.linalg.lstsq(St, F, rcond=None)[0]
+            tau_pd = controller.torque(model, k, tau_pd)
             d.ctrl[:] = tau_ff[k] + tau_pd
         demand_log[k] = tau_ff[k] + tau_pd
         step2(m, d)  # forces of state k (damping implicit), then integrate
         ctrl_log[k] = d.actuator_force
         force, mom, count = model.contact_wrenches()
         lost += count == 0
-        grip_meas = np.concatenate([force[0], mom[:1], force[1], mom[1:]])
+        controller.observe(np.concatenate([force[0], mom[:1], force[1], mom[1:]]))
         a = pose[k, 2]
         e = np.array([math.cos(a), math.sin(a)])
         nrm = np.array([-math.sin(a), math.cos(a)])
         f_n[k] = [force[0] @ e, -(force[1] @ e)]
         f_t[k] = [force[0] @ nrm, force[1] @ nrm]
         moment[k] = mom
-    warnings = {mujoco.mjtWarning(i).name: int(d.warning[i].number)
-                for i in range(int(mujoco.mjtWarning.mjNWARNING)) if d.warning[i].number}
+    warnings = counters(d)
     return ContactReplay(
         friction_plan=mu_plan, friction_sim=mu,
         grip_reserve=float(traj.bounds.grip_reserve), payload=traj.payload,

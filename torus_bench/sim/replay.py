@@ -46,7 +46,7 @@ from torus_bench.model.dynamics import bar_grip_wrenches, bar_motion
 from torus_bench.model.kinematics import wrap_angle
 from torus_bench.model.system import LOOP_SITES, System
 from torus_bench.planning.trajectory import ACTIVE_TOL, Trajectory
-from torus_bench.sim.mujoco_warnings import capturing, warning_count
+from torus_bench.sim.mujoco_warnings import capturing, counters, warning_count
 from torus_bench.sim.reference import Reference, ReferenceSignal
 
 Mode = Literal["open_loop", "pd"]
@@ -573,8 +573,7 @@ def _step_loop(system: System, traj: Trajectory, schedule: _Schedule, limits: np
                 raise SimulationError(f"expected only the loop closure's 3 constraint rows, "
                                       f"found {d.nefc} at t = {times[k]:.4f} s")
             force_log[k] = d.efc_force[rows]
-    warnings = {mujoco.mjtWarning(i).name: int(d.warning[i].number)
-                for i in range(int(mujoco.mjtWarning.mjNWARNING)) if d.warning[i].number}
+    warnings = counters(d)
     return _Run(qpos=qpos, qvel=qvel, ctrl=ctrl_log, demand=demand_log, tracking=tracking_log,
                 qacc=qacc_log, loop_force=force_log, energy=energy, last=k, blowup=blowup,
                 warnings=warnings, wall_time=time.perf_counter() - t0)
