@@ -54,6 +54,16 @@ def loop_velocity_basis(J: np.ndarray) -> np.ndarray:
     return Vt[J.shape[0]:].T
 
 
+@pytest.fixture(scope="session", autouse=True)
+def compiled_kernels() -> None:
+    """Compile (or load) the planners' numba kernels before any test: the first plan of a
+    fresh clone compiles them (~1 min of CPU, longer under load), and no test's time-out or
+    subprocess may pay for that. On a warm cache this loads them (~1 s)."""
+    from torus_bench.studies.warmup import compile_kernels
+
+    compile_kernels()
+
+
 @pytest.fixture(scope="session")
 def systems() -> Iterator[dict[str, System]]:
     yield {name: build_system(name, payload=5.0) for name in ("left", "right", "pair")}

@@ -26,7 +26,9 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 DOC = ROOT / "docs" / "bad_inputs.md"
 CASE1 = "validation/paths/case1.toml"
-TIME_LIMIT_S = 20.0  # subprocess startup + imports on a loaded 2-core machine; the work is < 1 s
+# A hang guard: subprocess startup + imports took 3-8 s on the loaded 2-core VM (the work is
+# < 1 s); the numba kernels are compiled before any test (tests/conftest.py), never in here.
+TIME_LIMIT_S = 60.0
 BEGIN, END = "<!-- begin table: tests/cli/test_bad_inputs.py -->", "<!-- end table -->"
 
 

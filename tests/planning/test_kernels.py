@@ -88,31 +88,38 @@ def test_unknown_lp_engine() -> None:
         get_planner("ra", lp="simplex")
 
 
+# Payloads a stated margin inside and outside the threshold: at the threshold itself the
+# verdict is round-off (ProxSuite said infeasible there on one CPU and feasible on another,
+# the kernel feasible with a 1051 s creep into the end pose). At 1e-3 both engines agree on
+# every side with durations within 1e-6 of each other (4.9729 s); at 1e-7 inside they still
+# agree on the verdict, but the creep's duration differs by 5e-3.
+THRESHOLD_MARGIN = 1e-3
+
+
 @pytest.fixture(scope="module")
-def cantilever() -> tuple[object, object, float]:
-    """The left arm on case 1: the end pose (level bar, at rest) is held at exactly the wrist
-    limit by this payload: the threshold, exactly."""
+def cantilever() -> tuple[object, float]:
+    """The left arm on case 1 and the payload [kg] that holds its end pose (level bar, at
+    rest) at exactly the wrist limit: the threshold."""
     path = load_path(CASE1)
-    sysm = build_system("left")
-    cap = static_capacity(sysm, path, gridpoints=60)
-    return sysm, path, float(cap.capacity_kg[-1])
+    cap = static_capacity(build_system("left"), path, gridpoints=60)
+    return path, float(cap.capacity_kg[-1])
 
 
 @pytest.mark.parametrize("planner", ["ra", "ni"])
-def test_same_verdict_exactly_at_the_threshold(planner: str, cantilever: tuple) -> None:
-    sysm, path, m = cantilever
-    sysm = sysm.with_payload(m)
-    # both pass (the motion creeps into the end pose: its duration there is set by round-off)
-    for lp in ("kernel", "proxsuite"):
-        assert solve(sysm, path, planner=planner, gridpoints=60, lp=lp).duration > 0.0
+def test_same_verdict_just_inside_the_threshold(planner: str, cantilever: tuple) -> None:
+    path, m = cantilever
+    sysm = build_system("left", payload=m * (1.0 - THRESHOLD_MARGIN))
+    durations = [solve(sysm, path, planner=planner, gridpoints=60, lp=lp).duration
+                 for lp in ("kernel", "proxsuite")]
+    assert durations[0] == pytest.approx(durations[1], rel=REL), durations
     for lp in ("kernel", "proxsuite"):
         check_feasible(sysm, path, planner=planner, gridpoints=60, lp=lp, locate=False)
 
 
 @pytest.mark.parametrize("planner", ["ra", "ni"])
-def test_infeasible_payload_raises_in_both(planner: str, cantilever: tuple) -> None:
-    sysm, path, m = cantilever
-    sysm = sysm.with_payload(m * 1.001)
+def test_infeasible_just_outside_the_threshold_in_both(planner: str, cantilever: tuple) -> None:
+    path, m = cantilever
+    sysm = build_system("left", payload=m * (1.0 + THRESHOLD_MARGIN))
     errors = []
     for lp in ("kernel", "proxsuite"):
         with pytest.raises(InfeasibleError) as info:

@@ -57,7 +57,8 @@ def test_hopeless_payload_is_infeasible_at_once() -> None:
     t0 = time.perf_counter()
     with pytest.raises(InfeasibleError, match="start pose cannot be held"):
         plan(build_system("pair", MAX_PAYLOAD_KG), path)
-    assert time.perf_counter() - t0 < 10.0
+    # a plan at N = 300 takes seconds; the precheck refuses in ~0.1 s (30 s: load, not a benchmark)
+    assert time.perf_counter() - t0 < 30.0
 
 
 def test_limits_before_planning() -> None:

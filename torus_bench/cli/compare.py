@@ -35,7 +35,7 @@ from torus_bench.cli.options import (
     limit_overrides,
 )
 from torus_bench.cli.output import print_json
-from torus_bench.cli.progress import progress_bar
+from torus_bench.cli.progress import compile_planners, progress_bar
 
 EXIT_AGREE = EXIT_OK
 
@@ -81,6 +81,7 @@ def _run(args: argparse.Namespace) -> int:
 
     planners = parse_planners(args.planners)  # bad names fail before the suite is read
     suite = load_suite(args.suite)
+    compile_planners(args.quiet)
     comp = run_compare(suite, planners, gridpoints=args.gridpoints, repeats=args.repeats,
                        tolerance=args.tolerance, progress=progress_bar("compare", args.quiet),
                        limits=limit_overrides(args), grip=grip_overrides(args))

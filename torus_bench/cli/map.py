@@ -46,13 +46,14 @@ def _run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from torus_bench.cli.options import grip_kwargs
-    from torus_bench.cli.progress import progress_bar
+    from torus_bench.cli.progress import compile_planners, progress_bar
     from torus_bench.paths.lines import GridRange
     from torus_bench.report.files import json_safe
     from torus_bench.studies.capacity_map import capacity_map
 
     x = GridRange.parse(args.x, "--x")
     z = GridRange.parse(args.z, "--z")
+    compile_planners(args.quiet)
     m = capacity_map(args.system, x=x, z=z, alpha=args.alpha, force_limit=args.force_limit,
                      progress=progress_bar("map", args.quiet), **grip_kwargs(args))
     files = None

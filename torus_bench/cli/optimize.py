@@ -25,7 +25,7 @@ from torus_bench.cli.options import (
     payload_kg,
 )
 from torus_bench.cli.output import print_json
-from torus_bench.cli.progress import progress_bar
+from torus_bench.cli.progress import compile_planners, progress_bar
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -72,6 +72,7 @@ def _run(args: argparse.Namespace) -> int:
     system = build_system(args.system, payload)
     check_grip(system, args)
     limits = Bounds.for_system(system, args.force_limit, limits=limit_spec(args)).limits
+    compile_planners(args.quiet)
     progress = progress_bar("optimize", args.quiet)
     try:
         res = optimize_path(system, path, payload, force_limit=args.force_limit,

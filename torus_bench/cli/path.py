@@ -34,8 +34,13 @@ def _run(args: argparse.Namespace) -> int:
         raise PathCheckError(exc.reason, s=exc.s, arm=exc.arm, file=args.file) from None
     chosen = {a.arm: ("file" if a.arm in path.elbow else "auto") for a in report.arms}
     if args.plot:
+        from pathlib import Path
+
+        from torus_bench.report.files import output_folder
         from torus_bench.report.paths import save_path_figure
 
+        if not Path(args.plot).parent.exists():  # `--plot runs/case1.png` in a fresh folder
+            output_folder(Path(args.plot).parent)
         save_path_figure(path, args.plot, {a.arm: a.elbow for a in report.arms})
     if args.json:
         out = report.to_dict()

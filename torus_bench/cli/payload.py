@@ -15,7 +15,7 @@ from torus_bench.cli.exits import EXIT_BAD_INPUT, EXIT_INFEASIBLE
 from torus_bench.cli.exits import EXIT_OK as EXIT_FEASIBLE
 from torus_bench.cli.options import add_problem_options, check_grip, grip_kwargs, limit_spec, number
 from torus_bench.cli.output import print_json
-from torus_bench.cli.progress import progress_bar
+from torus_bench.cli.progress import compile_planners, progress_bar
 
 EXIT_OK = EXIT_FEASIBLE
 # --tol: the search rounds payloads to the tol grid at 10 decimals and the verdicts near the
@@ -56,6 +56,7 @@ def _run(args: argparse.Namespace) -> int:
     system = build_system(args.system)
     check_grip(system, args)  # bad bounds are bad input, before any work
     limits = Bounds.for_system(system, args.force_limit, limits=limit_spec(args)).limits
+    compile_planners(args.quiet)
     progress = progress_bar("payload", args.quiet)
     if progress:
         progress(0, None, f"payload search: {system.name} on {path.name}, planner {args.planner}, "

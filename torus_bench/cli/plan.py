@@ -24,6 +24,7 @@ from torus_bench.cli.options import (
     payload_kg,
 )
 from torus_bench.cli.output import print_json
+from torus_bench.cli.progress import compile_planners
 from torus_bench.errors import LimitError
 
 if TYPE_CHECKING:
@@ -155,6 +156,7 @@ def _run(args: argparse.Namespace) -> int:
     system = build_system(args.system, args.payload, gravity=args.gravity, torque_limits=limits)
     check_grip(system, args)
     motion = spec.resolve(system.name)  # bad limits are bad input, before any work
+    compile_planners()
     solver = LPSolver()
     settings: dict[str, object] = {
         "path_file": args.file, "path_name": path.name, "system": system.name,

@@ -45,3 +45,16 @@ class ProgressBar:
 def progress_bar(prefix: str, quiet: bool) -> ProgressBar | None:
     """The bar for a subcommand, or None with --quiet."""
     return None if quiet else ProgressBar(prefix)
+
+
+def compile_planners(quiet: bool = False) -> None:
+    """Before a subcommand's first plan: on a cold numba cache (the first run after an
+    install) compile the planners now and say so on stderr, instead of sitting silently at
+    the first step for ~30 s; on a warm cache nothing (reading the cache index takes ~1 ms)."""
+    from torus_bench.studies.warmup import compile_kernels, kernels_cached
+
+    if kernels_cached():
+        return
+    bar = None if quiet else ProgressBar("torus-bench")
+    compile_kernels(None if bar is None else
+                    lambda done, total, message: bar(done, total, f"torus-bench: {message}"))

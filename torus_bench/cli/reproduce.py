@@ -14,7 +14,7 @@ from dataclasses import replace
 from torus_bench.cli.exits import EXIT_OK as EXIT_FEASIBLE
 from torus_bench.cli.options import MAX_BUDGET, grid_points, integer
 from torus_bench.cli.output import print_json
-from torus_bench.cli.progress import progress_bar
+from torus_bench.cli.progress import compile_planners, progress_bar
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -80,6 +80,7 @@ def _run(args: argparse.Namespace) -> int:
     if args.no_compare:
         changes["compare_methods"] = False
     settings = replace(settings, **changes)  # type: ignore[arg-type]
+    compile_planners(args.quiet)
     progress = progress_bar("reproduce", args.quiet)
     rep = reproduce(settings, progress=progress, phase_planes=bool(args.out))
     files = write_report(rep, args.out) if args.out else None

@@ -1,9 +1,10 @@
-"""`torus-bench sweep SPEC.toml --out DIR`: a study over every combination a spec names, on Dask.
+"""`torus-bench sweep SPEC.toml [--out DIR]`: a study over every combination a spec names, on Dask.
 
-Files in DIR: results.parquet (one row per task), rows/<task_id>.json (each written the moment
-its task ends), paths/ (the generated `[lines]` family), sweep.json (spec, versions, counts),
-map.png (a max_payload `[lines]` sweep). Re-running the same command skips the tasks that have
-a row. With `--json` one summary object: tasks, done, skipped, failed, elapsed, out, ...
+Files in DIR (default runs/<the spec's name>): results.parquet (one row per task),
+rows/<task_id>.json (each written the moment its task ends), paths/ (the generated `[lines]`
+family), sweep.json (spec, versions, counts), map.png (a max_payload `[lines]` sweep).
+Re-running the same command skips the tasks that have a row. With `--json` one summary
+object: tasks, done, skipped, failed, elapsed, out, ...
 Exit status 0 (error rows are results, counted in `failed`), 1 bad input or no cluster.
 """
 
@@ -13,9 +14,10 @@ import argparse
 import json
 import logging
 import sys
+from pathlib import Path
 
 from torus_bench.cli.exits import EXIT_OK
-from torus_bench.cli.progress import progress_bar
+from torus_bench.cli.progress import compile_planners, progress_bar
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -28,7 +30,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "re-run of the same command skips the tasks already done.",
     )
     p.add_argument("spec", metavar="SPEC.toml", help="sweep spec (TOML; see the README, 'Sweeps')")
-    p.add_argument("--out", required=True, metavar="DIR", help="output folder (created)")
+    p.add_argument("--out", default=None, metavar="DIR",
+                   help="output folder (created; default: runs/<the spec's name>, so that the "
+                        "same command resumes)")
     p.add_argument("--workers", type=int, default=None, metavar="N",
                    help="worker processes of the embedded cluster (default: one per core)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
@@ -44,16 +48,22 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
+    from torus_bench.errors import OutputError
     from torus_bench.provenance import versions
     from torus_bench.report.files import json_safe
     from torus_bench.report.sweep import SweepWriter, write_generated_paths, write_line_map
     from torus_bench.studies.sweep import SweepRun, load_spec, open_client, run_sweep
 
     spec = load_spec(args.spec)
-    files = write_generated_paths(spec.generated_paths(), args.out) if spec.lines else []
+    out = args.out
+    if out is None:
+        if Path(spec.name).name != spec.name or spec.name in (".", ".."):
+            raise OutputError(f"the spec's name {spec.name!r} is not a folder name: give --out DIR")
+        out = str(Path("runs") / spec.name)
+    files = write_generated_paths(spec.generated_paths(), out) if spec.lines else []
     tasks = spec.tasks(files)
     meta = {"spec": spec.as_dict(), "versions": versions()}
-    writer = SweepWriter(args.out, [t.task_id for t in tasks], metadata=meta)
+    writer = SweepWriter(out, [t.task_id for t in tasks], metadata=meta)
     done = writer.done(retry_errors=args.retry_errors)
     progress = progress_bar("sweep", args.quiet)
     for name in ("distributed", "bokeh", "tornado"):  # their INFO lines are not our progress
@@ -61,6 +71,8 @@ def _run(args: argparse.Namespace) -> int:
     if all(t.task_id in done for t in tasks):  # nothing to run: no cluster to start
         run = SweepRun(tasks=len(tasks), skipped=len(tasks))
     else:
+        if args.scheduler is None:  # the embedded workers share this machine's cache
+            compile_planners(args.quiet)
         with open_client(args.workers, args.scheduler, dashboard=args.dashboard) as client:
             if args.dashboard:
                 print(f"Dask dashboard: {client.dashboard_link}", file=sys.stderr)

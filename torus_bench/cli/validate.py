@@ -14,7 +14,7 @@ import sys
 import time
 from pathlib import Path
 
-from torus_bench.cli.progress import progress_bar
+from torus_bench.cli.progress import compile_planners, progress_bar
 
 EXIT_PASS, EXIT_FAIL = 0, 1
 
@@ -72,6 +72,7 @@ def _run(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else Path("runs") / (
         f"validate-{suite.name}-{time.strftime('%Y%m%d-%H%M%S')}")
     output_folder(out)
+    compile_planners()
 
     def on_case(result: object) -> None:
         write_case_files(result, out, record=not args.no_record,  # type: ignore[arg-type]

@@ -1,0 +1,72 @@
+"""The planners' numba kernels, compiled once: whether the on-disk cache holds them, and the
+one small job that fills it.
+
+The kernels (planning/kernels.py, planning/projection_kernels.py) are `njit(cache=True)`: the
+first plan after an install (or after a kernel's source changes) compiles them, ~24-40 s on a
+loaded 2-core machine; later processes load them from `__pycache__` in ~0.5 s. The CLI asks
+`kernels_cached()` before its work and, on a cold cache, runs `compile_kernels` with a
+message, so a first run says why it waits; the tests compile first (tests/conftest.py), so
+that no time-out pays the compile.
+"""
+
+from __future__ import annotations
+
+import time
+
+from torus_bench.progress import Progress, tell
+
+# The kernels called from Python that compile_kernels reaches; their callees compile (and are
+# cached) with them. A kernel missing here compiles silently on its first use instead.
+ENTRY_POINTS: tuple[tuple[str, str], ...] = (
+    ("kernels", "ra_backward"), ("kernels", "ra_forward"), ("kernels", "ni_plan"),
+    ("projection_kernels", "project_polygons"), ("projection_kernels", "y_free_rows"),
+    ("projection_kernels", "minimax_circuits"), ("projection_kernels", "capacity_circuits"),
+)
+
+
+def _dispatchers() -> list[object]:
+    from torus_bench.planning import kernels, projection_kernels
+
+    modules = {"kernels": kernels, "projection_kernels": projection_kernels}
+    return [getattr(modules[m], name) for m, name in ENTRY_POINTS]
+
+
+def kernels_cached() -> bool:
+    """Whether every entry point has a compiled version in numba's on-disk cache that matches
+    its current source and numba version (reads the cache's index files, compiles nothing).
+    Unknown (a numba whose cache internals differ) counts as cached: no false alarm."""
+    for dispatcher in _dispatchers():
+        try:
+            index = dispatcher._cache._cache_file._load_index()  # type: ignore[attr-defined]
+        except AttributeError:
+            return True
+        except Exception:  # an unreadable or corrupt index: numba recompiles, so do we
+            return False
+        if not index:
+            return False
+    return True
+
+
+def compile_kernels(progress: Progress | None = None) -> float:
+    """Compile (or load) every entry point by planning a few coarse motions: `ra` and `ni` on
+    the left arm and on the pair with a 200 N grip bound, and one static capacity. Returns the
+    seconds it took. Tells `progress` before and after."""
+    from torus_bench.model.system import build_system
+    from torus_bench.paths.files import load_path
+    from torus_bench.planning.solve import plan
+    from torus_bench.resources import repo_root
+    from torus_bench.studies.payload import static_capacity
+
+    # measured: 45-50 s of CPU on the 2-core VM (53 s at load 2, 117 s wall at load 6)
+    tell(progress, 0, None, "compiling the planners' numba kernels, once after an install "
+                            "(about 1 min, more under load; later runs load them in ~0.5 s) ...")
+    t0 = time.perf_counter()
+    path = load_path(repo_root() / "validation" / "paths" / "case1.toml")
+    for planner in ("ra", "ni"):
+        plan(build_system("left", payload=2.0), path, planner=planner, gridpoints=40)
+        plan(build_system("pair", payload=20.0), path, force_limit=200.0, planner=planner,
+             gridpoints=40)
+    static_capacity(build_system("pair", payload=0.0), path, gridpoints=5)
+    seconds = time.perf_counter() - t0
+    tell(progress, 1, None, f"compiled the planners in {seconds:.1f} s (cached for later runs)")
+    return seconds
