@@ -50,7 +50,8 @@ def progress_bar(prefix: str, quiet: bool) -> ProgressBar | None:
 def compile_planners(quiet: bool = False) -> None:
     """Before a subcommand's first plan: on a cold numba cache (the first run after an
     install) compile the planners now and say so on stderr, instead of sitting silently at
-    the first step for ~30 s; on a warm cache nothing (reading the cache index takes ~1 ms)."""
+    the first step for a minute; on a warm cache nothing (reading the cache index: 46 ms
+    at a load of 13)."""
     from torus_bench.studies.warmup import compile_kernels, kernels_cached
 
     if kernels_cached():

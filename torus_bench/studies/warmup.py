@@ -2,11 +2,11 @@
 one small job that fills it.
 
 The kernels (planning/kernels.py, planning/projection_kernels.py) are `njit(cache=True)`: the
-first plan after an install (or after a kernel's source changes) compiles them, ~24-40 s on a
-loaded 2-core machine; later processes load them from `__pycache__` in ~0.5 s. The CLI asks
-`kernels_cached()` before its work and, on a cold cache, runs `compile_kernels` with a
-message, so a first run says why it waits; the tests compile first (tests/conftest.py), so
-that no time-out pays the compile.
+first plan after an install (or after a kernel's source changes) compiles them: 45-50 s of
+CPU on the 2-core VM, 53 s wall at a load of 2, 117 s at 6, 370 s at 14; later processes load
+them from `__pycache__` in ~0.5 s. The CLI asks `kernels_cached()` before its work and, on a
+cold cache, runs `compile_kernels` with a message, so a first run says why it waits; the
+tests compile first (tests/conftest.py), so that no time-out pays the compile.
 """
 
 from __future__ import annotations
@@ -32,17 +32,21 @@ def _dispatchers() -> list[object]:
 
 
 def kernels_cached() -> bool:
-    """Whether every entry point has a compiled version in numba's on-disk cache that matches
-    its current source and numba version (reads the cache's index files, compiles nothing).
-    Unknown (a numba whose cache internals differ) counts as cached: no false alarm."""
+    """Whether every entry point has a compiled version in numba's on-disk cache that numba
+    would load: same numba version and source file (the index's stamp), same bytecode and CPU
+    (the entry's key, recomputed as numba does). Reads the cache's index files, compiles
+    nothing. Unknown (a numba whose cache internals differ) counts as cached: no false alarm."""
     for dispatcher in _dispatchers():
         try:
-            index = dispatcher._cache._cache_file._load_index()  # type: ignore[attr-defined]
+            cache = dispatcher._cache  # type: ignore[attr-defined]
+            codegen = dispatcher.targetctx.codegen()  # type: ignore[attr-defined]
+            index = cache._cache_file._load_index()
+            keys = [cache._index_key(key[0], codegen) for key in index]
         except AttributeError:
             return True
         except Exception:  # an unreadable or corrupt index: numba recompiles, so do we
             return False
-        if not index:
+        if not any(key == want for key, want in zip(index, keys, strict=True)):
             return False
     return True
 
@@ -57,7 +61,6 @@ def compile_kernels(progress: Progress | None = None) -> float:
     from torus_bench.resources import repo_root
     from torus_bench.studies.payload import static_capacity
 
-    # measured: 45-50 s of CPU on the 2-core VM (53 s at load 2, 117 s wall at load 6)
     tell(progress, 0, None, "compiling the planners' numba kernels, once after an install "
                             "(about 1 min, more under load; later runs load them in ~0.5 s) ...")
     t0 = time.perf_counter()
