@@ -82,12 +82,22 @@ def test_path_json_and_plot(tmp_path: Path, capsys: pytest.CaptureFixture[str]) 
     assert [p.name for p in tmp_path.iterdir()] == ["arch.png"]  # no temp file left
 
 
-def test_plot_into_missing_folder_is_one_line(tmp_path: Path,
-                                              capsys: pytest.CaptureFixture[str]) -> None:
+def test_plot_into_missing_folder_creates_it(tmp_path: Path,
+                                             capsys: pytest.CaptureFixture[str]) -> None:
+    """As --out does (the README's `--plot runs/case1.png` works in a fresh folder)."""
+    png = tmp_path / "no" / "such" / "dir.png"
+    code, _, err = _run(["path", str(PATH_DIR / "case2.toml"), "--plot", str(png)], capsys)
+    assert code == 0, err
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_plot_where_no_folder_can_be_is_one_line(tmp_path: Path,
+                                                 capsys: pytest.CaptureFixture[str]) -> None:
+    (tmp_path / "file").write_text("a file, not a folder")
     code, _, err = _run(["path", str(PATH_DIR / "case2.toml"), "--plot",
-                         str(tmp_path / "no" / "such" / "dir.png")], capsys)
+                         str(tmp_path / "file" / "sub" / "dir.png")], capsys)
     assert code == 1
-    assert err.count("\n") == 1 and "cannot write" in err
+    assert err.count("\n") == 1 and "cannot create output folder" in err, err
 
 
 def test_paths_lists_the_paper_suite(capsys: pytest.CaptureFixture[str]) -> None:
