@@ -6,9 +6,10 @@ A command that takes minutes runs as a coarse variant listed in VARIANTS (its RE
 what runs); every other command runs as is. A README command with no entry, or an entry whose
 command left the README, fails `test_every_readme_command_has_an_entry`. The setup commands
 (venv + pip install) are not run: they must be `.ci/run`'s. The test command itself is not run
-either (it is this suite). `python -m pytest -q tests/test_readme.py` alone takes ~1.5 min on
-the 2-core VM under load (most of it `reproduce --quick`, the contact replay and the sweeps'
-Dask start-ups).
+either (it is this suite). Measured on the 2-core VM: the commands take 73 s of CPU in all
+(`reproduce --quick` 16 s, the contact validation 10 s, the two other validations 5 s each,
+the sweeps 7 + 3 s, ~1-2 s of start-up for each of the rest), 227 s wall at a load of 9 and
+589 s at 13; run with `-s` to see each command's time.
 
 The temporary folder holds a symlink `validation -> <checkout>/validation`, so that the README's
 relative paths (validation/paths/case1.toml) resolve; the commands' outputs land in the folder
