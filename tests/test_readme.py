@@ -284,7 +284,8 @@ class Ran:
 
 
 @pytest.fixture(scope="module")
-def ran(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[dict[str, Ran], Path, str, str]]:
+def ran(tmp_path_factory: pytest.TempPathFactory
+        ) -> Iterator[tuple[dict[str, Ran], Path, str | None, str | None]]:
     """Run every README command in README order in one temporary folder: (results by README
     command, the folder, the checkout's state before, after)."""
     work = tmp_path_factory.mktemp("readme")
@@ -300,7 +301,9 @@ def ran(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[dict[str, Ra
            f"{os.environ.get('PATH', '')}", "TORUS_BENCH_ROOT": str(ROOT), "MPLBACKEND": "Agg",
            "DISPLAY": ":readme-test", "RERUN_ARGS": str(work / "rerun_args.txt")}
     port = free_port()
-    before = checkout_state(ROOT)
+    is_git = subprocess.run(["git", "rev-parse", "--is-inside-work-tree"], cwd=ROOT,
+                            capture_output=True).returncode == 0
+    before = checkout_state(ROOT) if is_git else None
     results: dict[str, Ran] = {}
     daemons: list[subprocess.Popen] = []
     try:
@@ -329,7 +332,7 @@ def ran(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[dict[str, Ra
         print(f"{r.seconds:6.1f} s ({r.cpu_seconds:5.1f} s CPU)  exit {r.status}  {r.command}")
     print(f"{sum(r.seconds for r in results.values()):6.1f} s "
           f"({sum(r.cpu_seconds for r in results.values()):5.1f} s CPU) in all")
-    yield results, work, before, checkout_state(ROOT)
+    yield results, work, before, checkout_state(ROOT) if is_git else None
 
 
 def readme_runnable() -> list[str]:
@@ -351,6 +354,8 @@ def test_readme_command_exits_as_documented(command: str, ran: tuple) -> None:
 
 def test_readme_commands_leave_the_checkout_alone(ran: tuple) -> None:
     _, _, before, after = ran
+    if before is None:
+        pytest.skip("not a git checkout (an unpacked sdist): nothing to compare")
     assert after == before, f"a README command wrote into the checkout:\n{after}"
 
 
