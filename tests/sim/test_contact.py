@@ -41,8 +41,7 @@ def _at_maximum(path, reserve: float):
     from torus_bench.studies.payload import max_payload
 
     res = max_payload("pair", path,
-                      Bounds.for_system("pair", Bounds.for_system("pair", 200.0, grip="cone", friction=0.5,
-                                                      grip_reserve=reserve)),
+                      Bounds.for_system("pair", 200.0, grip="cone", friction=0.5, grip_reserve=reserve),
                       gridpoints=200)
     pair = build_system("pair", res.max_payload)
     return plan(pair, path,
@@ -340,7 +339,7 @@ def test_contact_replay_holds_random_bounds_at_their_maximum(draw: int) -> None:
     seed, mu, F = int(rng.integers(100, 10000)), float(rng.uniform(0.3, 1.0)), float(rng.uniform(100, 300))
     path = random_path(seed)
     bounds = Bounds.for_system("pair", F, grip="cone", friction=mu, grip_reserve=RESERVE)
-    res = max_payload("pair", path, Bounds.for_system("pair", bounds), gridpoints=200)
+    res = max_payload("pair", path, bounds, gridpoints=200)
     traj = plan(build_system("pair", res.max_payload), path, bounds, gridpoints=200)
     r = contact_replay(traj)
     assert _holds(r), (draw, r.metrics())

@@ -46,7 +46,7 @@ def _run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from torus_bench.cli.options import bounds_from_args
-    from torus_bench.cli.progress import progress_bar
+    from torus_bench.cli.progress import compile_planners, progress_bar
     from torus_bench.model.system import build_system
     from torus_bench.paths.lines import GridRange
     from torus_bench.report.files import json_safe
@@ -54,6 +54,7 @@ def _run(args: argparse.Namespace) -> int:
 
     x = GridRange.parse(args.x, "--x")
     z = GridRange.parse(args.z, "--z")
+    compile_planners(args.quiet)
     system = build_system(args.system)
     m = capacity_map(system, bounds_from_args(system, args), x=x, z=z, alpha=args.alpha,
                      progress=progress_bar("map", args.quiet))

@@ -24,7 +24,7 @@ from torus_bench.cli.options import (
     payload_kg,
 )
 from torus_bench.cli.output import print_json
-from torus_bench.cli.progress import progress_bar
+from torus_bench.cli.progress import compile_planners, progress_bar
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -70,6 +70,7 @@ def _run(args: argparse.Namespace) -> int:
     system = build_system(args.system, payload)
     bounds = bounds_from_args(system, args, limit_spec(args))  # bad input before any work
     limits = bounds.limits
+    compile_planners(args.quiet)
     progress = progress_bar("optimize", args.quiet)
     try:
         res = optimize_path(system, path, bounds, planner=args.planner,

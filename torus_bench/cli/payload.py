@@ -15,7 +15,7 @@ from torus_bench.cli.exits import EXIT_BAD_INPUT, EXIT_INFEASIBLE
 from torus_bench.cli.exits import EXIT_OK as EXIT_FEASIBLE
 from torus_bench.cli.options import add_problem_options, bounds_from_args, limit_spec, number
 from torus_bench.cli.output import print_json
-from torus_bench.cli.progress import progress_bar
+from torus_bench.cli.progress import compile_planners, progress_bar
 
 EXIT_OK = EXIT_FEASIBLE
 # --tol: the search rounds payloads to the tol grid at 10 decimals and the verdicts near the
@@ -54,6 +54,7 @@ def _run(args: argparse.Namespace) -> int:
     path = load_path(args.file)
     system = build_system(args.system)
     bounds = bounds_from_args(system, args, limit_spec(args))  # bad input before any work
+    compile_planners(args.quiet)
     progress = progress_bar("payload", args.quiet)
     if progress:
         progress(0, None, f"payload search: {system.name} on {path.name}, planner {args.planner}, "

@@ -45,3 +45,17 @@ class ProgressBar:
 def progress_bar(prefix: str, quiet: bool) -> ProgressBar | None:
     """The bar for a subcommand, or None with --quiet."""
     return None if quiet else ProgressBar(prefix)
+
+
+def compile_planners(quiet: bool = False) -> None:
+    """Before a subcommand's first plan: on a cold numba cache (the first run after an
+    install) compile the planners now and say so on stderr, instead of sitting silently at
+    the first step for a minute; on a warm cache nothing (reading the cache index: 46 ms
+    at a load of 13)."""
+    from torus_bench.planning.warmup import compile_kernels, kernels_cached
+
+    if kernels_cached():
+        return
+    bar = None if quiet else ProgressBar("torus-bench")
+    compile_kernels(None if bar is None else
+                    lambda done, total, message: bar(done, total, f"torus-bench: {message}"))
