@@ -1,4 +1,4 @@
-"""The planners' compiled kernels: the cold-cache check (studies/warmup.py) says "cached" once
+"""The planners' compiled kernels: the cold-cache check (planning/warmup.py) says "cached" once
 compile_kernels has run (tests/conftest.py runs it first), and "not cached" on an empty numba
 cache, without compiling anything."""
 
