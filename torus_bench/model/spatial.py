@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from torus_bench.errors import ModelError, UnknownChoiceError
-from torus_bench.model.system import DEFAULT_GRAVITY, check_gravity, check_payload
+from torus_bench.model.system import DEFAULT_GRAVITY, ModelValue, check_gravity, check_payload
 from torus_bench.model.system_file import SystemFile, load_system_file, system_file_path
 from torus_bench.model.urdf import mujoco_arm, pinocchio_arm, pose_matrix
 
@@ -113,7 +113,7 @@ def _template_at(path: Path, mtime_ns: int) -> _SpatialTemplate:
     )
 
 
-class SpatialSystem:
+class SpatialSystem(ModelValue):
     """URDF arms holding one box, at a payload: Pinocchio (`pin_model`, per-thread `pin_data`)
     and MuJoCo (`mj_model`, made on first use); joint limits from the URDFs and the file.
 
@@ -135,9 +135,7 @@ class SpatialSystem:
         model.appendBodyToJoint(t.object_joint, box, t.object_placement)
         model.gravity.linear = np.array([0.0, 0.0, -self._gravity])
         self._pin_model = model
-        self._mj_model: Any = None
-        self._mj_lock = threading.Lock()
-        self._local = threading.local()
+        self._init_scratch()
 
     @property
     def name(self) -> str:
@@ -238,43 +236,7 @@ class SpatialSystem:
     def with_gravity(self, gravity: float) -> SpatialSystem:
         return SpatialSystem(self._source, self._payload, gravity=gravity)
 
-    @property
-    def pin_model(self) -> Any:
-        """Pinocchio model at this payload (this system's own; never write to it)."""
-        return self._pin_model
-
-    @property
-    def pin_data(self) -> Any:
-        """Pinocchio Data of this thread."""
-        data = getattr(self._local, "pin_data", None)
-        if data is None:
-            data = self._local.pin_data = self._pin_model.createData()
-        return data
-
-    @property
-    def scratch(self) -> threading.local:
-        return self._local
-
-    @property
-    def mj_model(self) -> Any:
-        """MuJoCo model at this payload (this system's own, made on first use; never write to
-        it: copy it first)."""
-        if self._mj_model is None:
-            with self._mj_lock:
-                if self._mj_model is None:
-                    self._mj_model = self._compile()
-        return self._mj_model
-
-    def mujoco_copy(self) -> tuple[Any, Any]:
-        """(model, data): a copy of `mj_model` and a new MjData, for a run that changes it."""
-        import copy
-
-        import mujoco
-
-        m = copy.copy(self.mj_model)
-        return m, mujoco.MjData(m)
-
-    def _compile(self) -> Any:
+    def _make_mj_model(self) -> Any:
         import mujoco
 
         spec = self._t.spec

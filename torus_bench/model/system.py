@@ -197,7 +197,69 @@ def check_torque_limits(name: str, limits: np.ndarray | list[float] | tuple[floa
     return _read_only(arr)
 
 
-class System:
+class ModelValue:
+    """What a system value holds of the engines: its own Pinocchio model, per-thread scratch
+    (`pin_data`, `scratch`), and its own MuJoCo model made on first use (`_make_mj_model`).
+    Subclasses set `_pin_model` and call `_init_scratch()` in their constructor."""
+
+    _pin_model: Any
+
+    def _init_scratch(self) -> None:
+        self._mj_model: Any = None
+        self._mj_lock = threading.Lock()
+        self._local = threading.local()
+
+    def _make_mj_model(self) -> Any:
+        raise NotImplementedError
+
+    @property
+    def pin_model(self) -> Any:
+        """Pinocchio model at this payload and gravity (this system's own; never write to it)."""
+        return self._pin_model
+
+    @property
+    def pin_data(self) -> Any:
+        """Pinocchio Data of this thread."""
+        data = getattr(self._local, "pin_data", None)
+        if data is None:
+            data = self._local.pin_data = self._pin_model.createData()
+        return data
+
+    @property
+    def scratch(self) -> threading.local:
+        """A namespace of this thread's own (caches of per-thread work space)."""
+        return self._local
+
+    @property
+    def mj_model(self) -> Any:
+        """MuJoCo model at this payload and gravity (this system's own, made on first use; never
+        write to it: copy it first)."""
+        if self._mj_model is None:
+            with self._mj_lock:
+                if self._mj_model is None:
+                    self._mj_model = self._make_mj_model()
+        return self._mj_model
+
+    @property
+    def mj_data(self) -> Any:
+        """MuJoCo MjData of this thread, for `mj_model`."""
+        import mujoco
+
+        data = getattr(self._local, "mj_data", None)
+        if data is None:
+            data = self._local.mj_data = mujoco.MjData(self.mj_model)
+        return data
+
+    def mujoco_copy(self) -> tuple[Any, Any]:
+        """(model, data): a copy of `mj_model` and a new MjData for it, for a run that changes
+        the model's options or parameters (a replay's timestep, its motors)."""
+        import mujoco
+
+        m = copy.copy(self.mj_model)
+        return m, mujoco.MjData(m)
+
+
+class System(ModelValue):
     """A robot system at a payload: MuJoCo (`mj_model`, `mj_data`) and Pinocchio (`pin_model`,
     `pin_data`) built from one MJCF; joints, actuators, limits and the actuation matrix B.
 
@@ -238,9 +300,7 @@ class System:
                                                np.diag(self.bar_inertia_diag(self._payload)))
         pm.gravity.linear = np.array([0.0, 0.0, -self._gravity])
         self._pin_model = pm
-        self._mj_model: Any = None
-        self._mj_lock = threading.Lock()
-        self._local = threading.local()
+        self._init_scratch()
 
     # --- what the MJCF says ---------------------------------------------------------------
     @property
@@ -327,57 +387,13 @@ class System:
         """Principal inertia of the bar at mass `mass` [kg m^2]."""
         return bar_inertia_diag(self.bar.length, mass)
 
-    # --- models and scratch ---------------------------------------------------------------
-    @property
-    def pin_model(self) -> Any:
-        """Pinocchio model at this payload and gravity (this system's own; never write to it)."""
-        return self._pin_model
-
-    @property
-    def mj_model(self) -> Any:
-        """MuJoCo model at this payload and gravity (this system's own, made on first use; never
-        write to it: copy it first)."""
-        if self._mj_model is None:
-            with self._mj_lock:
-                if self._mj_model is None:
-                    m = copy.copy(self._t.mj_model)
-                    bar = self._t.bar_mj
-                    m.body_mass[bar] = self._payload
-                    m.body_inertia[bar] = self.bar_inertia_diag(self._payload)
-                    m.opt.gravity[:] = (0.0, 0.0, -self._gravity)
-                    self._mj_model = m
-        return self._mj_model
-
-    def mujoco_copy(self) -> tuple[Any, Any]:
-        """(model, data): a copy of `mj_model` and a new MjData for it, for a run that changes
-        the model's options or parameters (a replay's timestep, its motors)."""
-        import mujoco
-
-        m = copy.copy(self.mj_model)
-        return m, mujoco.MjData(m)
-
-    @property
-    def scratch(self) -> threading.local:
-        """A namespace of this thread's own (caches of per-thread work space)."""
-        return self._local
-
-    @property
-    def pin_data(self) -> Any:
-        """Pinocchio Data of this thread."""
-        data = getattr(self._local, "pin_data", None)
-        if data is None:
-            data = self._local.pin_data = self._pin_model.createData()
-        return data
-
-    @property
-    def mj_data(self) -> Any:
-        """MuJoCo MjData of this thread, for `mj_model`."""
-        import mujoco
-
-        data = getattr(self._local, "mj_data", None)
-        if data is None:
-            data = self._local.mj_data = mujoco.MjData(self.mj_model)
-        return data
+    def _make_mj_model(self) -> Any:
+        m = copy.copy(self._t.mj_model)
+        bar = self._t.bar_mj
+        m.body_mass[bar] = self._payload
+        m.body_inertia[bar] = self.bar_inertia_diag(self._payload)
+        m.opt.gravity[:] = (0.0, 0.0, -self._gravity)
+        return m
 
     # --- helpers ------------------------------------------------------------------------
     def actuator_index(self, name: str) -> int:
