@@ -5,13 +5,13 @@ initial and optimised path side by side (like its Fig. 8). Figures via report.fi
 from __future__ import annotations
 
 import os
-from collections.abc import Mapping
 
 import numpy as np
 
 from torus_bench.model import kinematics as kin
 from torus_bench.paths.files import path_to_toml
 from torus_bench.paths.path import BSplinePath, WorkpiecePath, arm_joints
+from torus_bench.report.colours import ARM_COLOURS, BAR_COLOUR
 from torus_bench.report.figures import new_figure, save_figure
 from torus_bench.report.files import write_text_atomic
 
@@ -34,7 +34,7 @@ def save_path_figure(
         ax.plot(base[0] + kin.REACH_MAX * np.cos(ring), base[1] + kin.REACH_MAX * np.sin(ring),
                 color="0.85", lw=0.8, zorder=0)
         wrist, _, _ = path.hand_poses(arm, s_dense)
-        ax.plot(wrist[:, 0], wrist[:, 1], color="C0" if arm == "left" else "C3", lw=0.8,
+        ax.plot(wrist[:, 0], wrist[:, 1], color=ARM_COLOURS[arm], lw=0.8,
                 alpha=0.6)
         ax.plot(*base, marker="^", ms=12, color="k", zorder=5)
 
@@ -47,7 +47,7 @@ def save_path_figure(
         xc, zc, a = x_show[k]
         ends = np.array([[xc - half * np.cos(a), zc - half * np.sin(a)],
                          [xc + half * np.cos(a), zc + half * np.sin(a)]])
-        ax.plot(ends[:, 0], ends[:, 1], color="goldenrod", lw=5, alpha=shade,
+        ax.plot(ends[:, 0], ends[:, 1], color=BAR_COLOUR, lw=5, alpha=shade,
                 solid_capstyle="butt", label=f"bar at s = {sk:g}")
         drawn.append(ends)
         for arm in kin.ARMS:
@@ -56,7 +56,7 @@ def save_path_figure(
             wrist, _ = kin.forward_kinematics(arm, q)
             pts = np.array([kin.base_xz(arm), elb, wrist[0]])
             drawn.append(pts)
-            ax.plot(pts[:, 0], pts[:, 1], "-o", color="C0" if arm == "left" else "C3", lw=2.5,
+            ax.plot(pts[:, 0], pts[:, 1], "-o", color=ARM_COLOURS[arm], lw=2.5,
                     ms=4, alpha=shade)
 
     # Frame what was drawn (the reach circles would make the arms small).
@@ -71,9 +71,6 @@ def save_path_figure(
     ax.grid(True, lw=0.3)
     ax.legend(loc="lower center", fontsize=8, ncols=2)
     save_figure(fig, out, dpi=dpi)
-
-
-ARM_COLOURS: Mapping[str, str] = {"left": "C0", "right": "C3"}
 
 
 def _draw_pose(ax, path: BSplinePath, s: float, *, alpha: float, lw: float,  # noqa: ANN001
@@ -113,13 +110,13 @@ def save_path_comparison(initial: BSplinePath, optimised: BSplinePath,
         drawn.append(x[:, :2])
     # ghost bars along the optimised path, like the paper's Fig. 8
     for s in np.linspace(optimised.s_start, optimised.s_end, 9)[1:-1]:
-        drawn += _draw_pose(ax, optimised, float(s), alpha=0.3, lw=0.6, bar_colour="goldenrod",
+        drawn += _draw_pose(ax, optimised, float(s), alpha=0.3, lw=0.6, bar_colour=BAR_COLOUR,
                             arms=False)
     mid_i = 0.5 * (initial.s_start + initial.s_end)
     drawn += _draw_pose(ax, initial, mid_i, alpha=0.3, lw=0.8, bar_colour="0.5")
     for s, shade in zip((optimised.s_start, 0.5 * (optimised.s_start + optimised.s_end),
                          optimised.s_end), (0.45, 0.75, 1.0), strict=True):
-        drawn += _draw_pose(ax, optimised, float(s), alpha=shade, lw=1.2, bar_colour="goldenrod")
+        drawn += _draw_pose(ax, optimised, float(s), alpha=shade, lw=1.2, bar_colour=BAR_COLOUR)
     for arm in kin.ARMS:
         ax.plot(*kin.base_xz(arm), marker="^", ms=12, color="k", zorder=5)
     pts = np.vstack(drawn)

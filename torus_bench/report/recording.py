@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from torus_bench.model.system import System
+from torus_bench.report.colours import ARM_RGB, BAR_RGB, LIMIT_RGB
 from torus_bench.report.files import atomic_path
 from torus_bench.sim.contact import HANDS as CONTACT_HANDS  # the pads' order in a ContactReplay
 
@@ -43,9 +44,15 @@ GHOST_RADIUS, SIM_RADIUS = 0.016, 0.008  # [m] so the simulated arm stays in fro
 # replay). Each joint (and its motor) has its own hue; bounds and limits are red everywhere.
 JOINT_RGB = {"theta": (31, 119, 180), "phi": (255, 127, 14), "psi": (44, 160, 44)}
 GRIP_RGB = {"fx": (31, 119, 180), "fz": (255, 127, 14), "m": (148, 103, 189)}
-LIMIT_RGBA = (214, 39, 40, 255)
+LIMIT_RGBA = (*LIMIT_RGB, 255)
 PLANNED_RGBA = (185, 185, 185, 255)  # 3-D: the planned arms, a wide light-grey ghost
-SIM_RGBA = {"left": (31, 90, 180, 255), "right": (30, 140, 60, 255), "bar": (230, 130, 20, 255)}
+# the arms' colours of every figure (report/colours.py): left blue, right red, bar goldenrod
+SIM_RGBA = {**{arm: (*rgb, 255) for arm, rgb in ARM_RGB.items()}, "bar": (*BAR_RGB, 255)}
+_COLOUR_NAME = {"left": "blue", "right": "red"}
+PAD_RGBA = (60, 60, 60, 255)  # the contact replay's pads, dark grey
+# the pads of robots/mjcf/pair_contact: a box 10 mm deep behind the face, 60 mm across
+PAD_DEPTH, PAD_HALF_WIDTH = 0.010, 0.030  # [m]
+VIEW_NAME_MAX = 56  # characters of a view name Rerun shows whole in a 1400 px wide window
 PHASE_RGBA = {"trajectory": (31, 119, 180, 255), "mvc": (214, 39, 40, 255),
               "controllable": (120, 120, 120, 255), "axes": (90, 90, 90, 255)}
 
@@ -115,9 +122,12 @@ def _arm_joints(system: System, arm: str) -> list[str]:
 
 def _blueprint(system: System, traj: Any, rep: Any | None, world_box: tuple[np.ndarray, np.ndarray],
                phase_box: tuple[np.ndarray, np.ndarray], contact: Any | None = None) -> Any:
-    """Left: the arms in the x-z plane, the phase plane, a short key. Right: joint angles per
-    arm and the tracking error; one torque plot per motor (grid); grip wrenches per hand and
-    the active-bound count. All time series share the timeline."""
+    """Left: the arms in the x-z plane, the phase plane, the active-bound count, the case text.
+    Right: joint angles per arm and the tracking error; one torque plot per motor (grid); grip
+    wrenches per hand; with a contact replay the pads' forces and slip. All time series share
+    the timeline, which the time panel opens on. Rerun's plots have no axis titles: the unit
+    and the colour key are in each view's name, short enough (VIEW_NAME_MAX characters) to be
+    read whole at 1400 px; the case text repeats the key."""
     import rerun as rr
     import rerun.blueprint as rrb
 
@@ -131,13 +141,12 @@ def _blueprint(system: System, traj: Any, rep: Any | None, world_box: tuple[np.n
                                  eye_controls=rrb.EyeControls3D(position=position, look_target=target,
                                                                 eye_up=(0.0, 0.0, 1.0)))
 
-    legend = rrb.PlotLegend(corner=rrb.Corner2D.RightTop)
+    # legends hidden: Rerun draws them over the data, in a corner; the names carry the key
     no_legend = rrb.PlotLegend(visible=False)
-    sim = "MuJoCo" if rep is not None else "no replay"
-    key = "theta blue, phi orange, psi green"
+    key = "θ blue, φ orange, ψ green"
     joints = {arm: rrb.TimeSeriesView(origin="joints", plot_legend=no_legend,
                                       contents=[f"$origin/{j}/**" for j in _arm_joints(system, arm)],
-                                      name=f"{arm} arm joint angles [rad]: {key}")
+                                      name=f"{arm} joint angles [rad]: {key}")
               for arm in system.arms}
     tracking = {}
     if rep is not None:  # the peak in the name: small plots show no labels on their y axis
@@ -147,12 +156,12 @@ def _blueprint(system: System, traj: Any, rep: Any | None, world_box: tuple[np.n
             tracking[arm] = rrb.TimeSeriesView(
                 origin="tracking", plot_legend=no_legend,
                 contents=[f"$origin/{system.joint_names[c]}" for c in cols],
-                name=f"{arm} arm tracking error [mrad], peak {float(np.max(err[:, cols])):.3g}: {key}")
+                name=f"{arm} tracking error [mrad], peak {float(np.max(err[:, cols])):.3g}")
     limits = system.model_torque_limits
     torques = {
         motor: rrb.TimeSeriesView(origin=f"torque/{motor}", plot_legend=no_legend,
-                                  name=f"{motor} torque [N m]: plan {np.min(traj.tau[:, k]):.3g} to "
-                                       f"{np.max(traj.tau[:, k]):.3g}, limits ±{float(limits[k]):g} red",
+                                  name=f"{motor} torque [N m]: {np.min(traj.tau[:, k]):.3g} to "
+                                       f"{np.max(traj.tau[:, k]):.3g}, limit ±{float(limits[k]):g}",
                                   axis_y=rrb.ScalarAxis(range=(-1.1 * float(limits[k]),
                                                                1.1 * float(limits[k]))))
         for k, motor in enumerate(traj.actuators)
@@ -167,13 +176,12 @@ def _blueprint(system: System, traj: Any, rep: Any | None, world_box: tuple[np.n
         pad = 0.08 * max(hi - lo, 1.0)
         grips[hand] = rrb.TimeSeriesView(
             origin=f"grip/{hand}", plot_legend=no_legend, axis_y=rrb.ScalarAxis(range=(lo - pad, hi + pad)),
-            name=f"{hand} hand's wrench on the bar: fx [N] blue, fz [N] orange, m [N m] purple"
-                 + (f"; force limit ±{bound:g} N red" if bound is not None else ""))
+            name=f"{hand} grip: fx blue, fz orange [N], m purple [N m]" if bound is None
+            else f"{hand} grip: fx blue, fz orange [N] (±{bound:g} red), m [N m]")
     n_max = int(max(np.max(traj.active_count, initial=0), traj.min_active_theory,
                     np.max(rep.active, initial=0) if rep is not None else 0))
-    saturation = rrb.TimeSeriesView(origin="saturation", plot_legend=legend,
-                                    name=f"active bounds (theory: at least 1 + p - d = "
-                                         f"{traj.min_active_theory})",
+    saturation = rrb.TimeSeriesView(origin="saturation", plot_legend=no_legend,
+                                    name=f"active bounds; theory ≥ 1 + p - d = {traj.min_active_theory} red",
                                     axis_y=rrb.ScalarAxis(range=(-0.2, n_max + 0.5)))
     # Two plot columns at most: narrower plots lose their time-axis labels (steps of 10^n).
     arms = list(system.arms)
@@ -182,24 +190,27 @@ def _blueprint(system: System, traj: Any, rep: Any | None, world_box: tuple[np.n
         rows += [[torques[f"{a}_{j}"] for a in arms] for j in ("theta", "phi", "psi")]
         rows += [[grips[a] for a in arms if a in grips], [tracking.get(a) for a in arms]]
         if contact is not None:
+            rows += [[rrb.TimeSeriesView(origin=f"contact/{hand}", plot_legend=no_legend,
+                                         contents=["$origin/f_n/**", "$origin/f_t/**"],
+                                         name=f"{hand} pad force [N]: f_n blue, f.n orange")
+                      for hand in CONTACT_HANDS]]
             rows += [[rrb.TimeSeriesView(
-                origin=f"contact/{hand}", plot_legend=legend,
-                name=f"{hand} pad, bar held by contact (MuJoCo mu {contact.friction_sim:g}): f_n, "
-                     f"f.n [N] plan and MuJoCo; slip [mm], peak "
-                     f"{1e3 * float(np.nanmax(np.abs(contact.slip[:, h]))):.3g}")
+                origin=f"contact/{hand}", plot_legend=no_legend, contents=["$origin/slip_mm"],
+                name=f"{hand} pad slip [mm], peak {1e3 * float(np.nanmax(np.abs(contact.slip[:, h]))):.3g}")
                 for h, hand in enumerate(CONTACT_HANDS)]]
     else:
         a = arms[0]
         rows = [[joints[a], tracking.get(a)], [torques[f"{a}_theta"], torques[f"{a}_phi"]],
                 [torques[f"{a}_psi"], *grips.values()]]
     plots = [rrb.Horizontal(*views) for row in rows if (views := [v for v in row if v is not None])]
+    arm_key = ", ".join(f"{arm} {_COLOUR_NAME[arm]}" for arm in arms)
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Vertical(
-                xz_view("world", f"x-z plane [m]: {sim} in colour, plan as grey ghost",
-                        world_box, 0.1, 1.2),
-                xz_view("phase", "phase plane s' over s: trajectory blue, MVC red, "
-                        "controllable grey", phase_box, 0.1, 1.2),
+                xz_view("world", f"x-z [m]: MuJoCo {arm_key}; plan grey" if rep is not None
+                        else f"x-z [m]: plan, {arm_key}", world_box, 0.1, 1.2),
+                xz_view("phase", "phase plane s' [1/s] over s: plan blue, MVC red", phase_box,
+                        0.1, 1.2),
                 saturation,
                 rrb.TextDocumentView(origin="description", name="case"),
                 row_shares=[3.0, 2.5, 1.3, 0.9],
@@ -207,17 +218,48 @@ def _blueprint(system: System, traj: Any, rep: Any | None, world_box: tuple[np.n
             rrb.Vertical(*plots),
             column_shares=[1, 2],
         ),
+        rrb.TimePanel(timeline=TIMELINE, state="collapsed"),  # open on the motion's time
         collapse_panels=True,
     )
 
 
-def _description(title: str, system: System, traj: Any, rep: Any | None) -> str:
+def view_names(blueprint: Any) -> list[str]:
+    """The names of every view of a blueprint (for tests: each must be read whole)."""
+    out: list[str] = []
+
+    def walk(part: Any) -> None:
+        if hasattr(part, "contents") and isinstance(part.contents, list | tuple):
+            for c in part.contents:
+                walk(c)
+        if hasattr(part, "origin") and getattr(part, "name", None) is not None:
+            out.append(str(part.name))
+
+    walk(blueprint.root_container)
+    return out
+
+
+def _description(title: str, system: System, traj: Any, rep: Any | None,
+                 contact: Any | None = None) -> str:
     lines = [f"**{title}**: {traj.system}, payload {traj.payload:g} kg, planner {traj.planner}, "
-             f"T = {traj.duration:.4f} s" + (f", force limit {traj.bounds.force_limit:g} N"
-                                             if traj.bounds.force_limit is not None else ""),
-             "Plots: pale band = plan, thin line = MuJoCo (feedforward + PD), red = limits."]
+             f"N = {traj.gridpoints}, T = {traj.duration:.4f} s"
+             + (f", force limit {traj.bounds.force_limit:g} N" if traj.bounds.force_limit is not None
+                else ""),
+             "Plots: pale band = plan, thin line = MuJoCo (feedforward + PD), red = limits and "
+             "bounds; joints and motors θ blue, φ orange, ψ green; grip fx blue, fz orange, "
+             "m purple. Time [s] from the start of the motion.",
+             "Phase plane: the trajectory (blue), the maximum velocity curve (red; drawn along the "
+             "top edge where it is off the top), the upper end of the controllable set (grey)."]
     if rep is None:
-        lines[-1] = "Plan only (no replay). Plots: pale band = plan, red = limits and bounds."
+        lines[1] = ("Plan only (no replay). Plots: pale band = plan, red = limits and bounds. "
+                    "Time [s] from the start of the motion.")
+    if "right_psi" in traj.actuators and "right_psi" not in system.joint_names:
+        lines.append("The pair has no right_psi joint: the right wrist is the chain's closing "
+                     "link, so right_psi appears as a torque, not as a joint angle.")
+    if contact is not None:
+        lines.append(f"Contact replay: the bar held by the pads' friction (MuJoCo mu "
+                     f"{contact.friction_sim:g}, plan mu {contact.friction_plan:g}, grip reserve "
+                     f"{contact.grip_reserve:g}); x-z view: the pads dark grey, that replay's bar "
+                     f"black.")
     return "\n\n".join(lines)
 
 
@@ -245,11 +287,15 @@ def record_case(path: str | os.PathLike[str], system: System, traj: Any, rep: An
     phase = _PhasePlane.of(traj)
 
     rec = rr.RecordingStream("torus_bench", recording_id=title or target.stem)
+    # only the motion's own time: without these the viewer opened on the log clock (dates of
+    # 1696 to 2243 with every plot empty) until it had read the whole file
+    rec.set_log_time_enabled(False)
+    rec.set_log_tick_enabled(False)
     log = _Log(rec)
     with atomic_path(target) as tmp:
         rec.save(str(tmp), default_blueprint=_blueprint(system, traj, rep, world_box, phase.box,
                                                         contact))
-        _log_case_text(log, title or target.stem, system, traj, rep)
+        _log_case_text(log, title or target.stem, system, traj, rep, contact)
         _log_joints(log, system, traj, rep)
         if rep is not None:
             _log_tracking_error(log, system, rep)
@@ -261,6 +307,8 @@ def record_case(path: str | os.PathLike[str], system: System, traj: Any, rep: An
         _log_phase_plane(log, phase, traj)
         _log_world(log, system, planned)
         _log_frames(log, frames, planned, simulated, phase, ref)
+        if contact is not None:
+            _log_pads(log, frames, planned, contact)
         rec.flush()
         rec.disconnect()
     return RecordingInfo(target, log.entities, int(frames.size))
@@ -330,19 +378,23 @@ class _PhasePlane:
         return np.column_stack([PHASE_WIDTH * (s - self.s0) / (self.s1 - self.s0), np.zeros_like(s),
                                 sd / self.top])
 
-    def strips(self, s: np.ndarray, sd: np.ndarray) -> list[np.ndarray]:
-        """The curve split where it is undefined or leaves the view (above the shown top)."""
+    def strips(self, s: np.ndarray, sd: np.ndarray, *, clip: bool = False) -> list[np.ndarray]:
+        """The curve split where it is undefined and, unless `clip` (then drawn along the top
+        edge, so the curve stays in one piece), where it leaves the view (above the shown top)."""
+        if clip:
+            sd = np.minimum(sd, self.top)
         ok = np.isfinite(sd) & (sd <= self.top * (1.0 + 1e-9))
         cuts = np.flatnonzero(np.diff(ok.astype(int))) + 1
         pieces = zip(np.split(s, cuts), np.split(sd, cuts), np.split(ok, cuts), strict=True)
         return [self.xyz(a, b) for a, b, k in pieces if k[0] and a.size > 1]
 
 
-def _log_case_text(log: _Log, title: str, system: System, traj: Any, rep: Any | None) -> None:
+def _log_case_text(log: _Log, title: str, system: System, traj: Any, rep: Any | None,
+                   contact: Any | None) -> None:
     """The "case" text panel."""
     import rerun as rr
 
-    log.rec.log("description", rr.TextDocument(_description(title, system, traj, rep),
+    log.rec.log("description", rr.TextDocument(_description(title, system, traj, rep, contact),
                                                media_type=rr.MediaType.MARKDOWN), static=True)
 
 
@@ -445,7 +497,8 @@ def _log_phase_plane(log: _Log, phase: _PhasePlane, traj: Any) -> None:
     log.count("phase/trajectory")
     if phase.mvc is not None:
         ok = np.isfinite(phase.mvc)
-        rec.log("phase/mvc", rr.LineStrips3D(phase.strips(s_grid, phase.mvc),
+        # clipped at the top: cut there, the curve looked like two curves (a bug)
+        rec.log("phase/mvc", rr.LineStrips3D(phase.strips(s_grid, phase.mvc, clip=True),
                                              colors=[PHASE_RGBA["mvc"]], radii=[0.006]), static=True)
         log.count("phase/mvc")
         if not ok.all():
@@ -453,6 +506,7 @@ def _log_phase_plane(log: _Log, phase: _PhasePlane, traj: Any) -> None:
                                                   colors=[PHASE_RGBA["mvc"]], radii=[0.012]),
                     static=True)
     hi = traj.info.get("controllable_hi") if isinstance(traj.info, dict) else None
+    ctrl_sd = None
     if isinstance(hi, np.ndarray) and hi.shape == s_grid.shape:
         ctrl_sd = np.sqrt(np.maximum(hi, 0.0))
         rec.log("phase/controllable_hi", rr.LineStrips3D(phase.strips(s_grid, ctrl_sd),
@@ -540,3 +594,37 @@ def scalar_series(batches: list[Any]) -> tuple[np.ndarray, np.ndarray]:
     t_all, v_all = np.concatenate(times), np.concatenate(values)
     order = np.argsort(t_all, kind="stable")
     return t_all[order], v_all[order]
+
+
+def _pad_outline(end: np.ndarray, outward: np.ndarray) -> np.ndarray:
+    """Closed outline (5, 3) in the x-z plane of a pad whose face is at the bar end `end` (3,),
+    the pad lying behind the face along `outward` (a unit vector of the x-z plane)."""
+    across = np.array([-outward[2], 0.0, outward[0]])
+    face = [end + PAD_HALF_WIDTH * across, end - PAD_HALF_WIDTH * across]
+    back = [p + PAD_DEPTH * outward for p in face[::-1]]
+    return np.array([*face, *back, face[0]])
+
+
+def _log_pads(log: _Log, frames: np.ndarray, planned: dict[str, np.ndarray], rep: Any) -> None:
+    """world/contact/{left_pad,right_pad,bar} at the frame times: the pads on the planned bar
+    ends (they follow the hands, which track the plan) and the bar as the contact replay moved
+    it (its centre pose (x, z, alpha) at the frame's nearest state), so a slip shows."""
+    import rerun as rr
+
+    rec = log.rec
+    idx = np.clip(np.round(frames / rep.timestep).astype(int), 0, len(rep.t) - 1)
+    half = 0.5 * float(np.linalg.norm(planned["bar"][0, 1] - planned["bar"][0, 0]))
+    for f, t in enumerate(frames):
+        rec.set_time(TIMELINE, duration=float(t))
+        left_end, right_end = planned["bar"][f, 0], planned["bar"][f, 1]
+        u = (right_end - left_end) / max(float(np.linalg.norm(right_end - left_end)), 1e-12)
+        for name, end, outward in (("left_pad", left_end, -u), ("right_pad", right_end, u)):
+            rec.log(f"world/contact/{name}", rr.LineStrips3D([_pad_outline(end, outward)],
+                                                             colors=[PAD_RGBA], radii=[0.005]))
+            log.count(f"world/contact/{name}")
+        x, z, a = (float(v) for v in np.nan_to_num(rep.pose[idx[f]]))
+        d = np.array([np.cos(a), 0.0, np.sin(a)]) * half
+        c = np.array([x, -0.01, z])  # just in front of the other bars
+        rec.log("world/contact/bar", rr.LineStrips3D([[c - d, c + d]], colors=[(20, 20, 20, 255)],
+                                                     radii=[0.003]))
+        log.count("world/contact/bar")
