@@ -13,8 +13,10 @@ import numpy as np
 
 from torus_bench.report.figures import new_figure, save_figure
 from torus_bench.report.files import output_folder, write_json, write_text_atomic
-from torus_bench.report.sweep import draw_shoulders
+from torus_bench.report.sweep import draw_shoulders, heat_panel, marker_legend
 from torus_bench.studies.capacity_map import CapacityMap
+
+UNREACHABLE_GREY = "0.85"
 
 
 def _extent(m: CapacityMap) -> tuple[float, float, float, float]:
@@ -25,6 +27,8 @@ def _extent(m: CapacityMap) -> tuple[float, float, float, float]:
 
 def save_capacity_map(m: CapacityMap, out: str | os.PathLike[str], *, dpi: int = 120) -> None:
     """Heat map(s) of the static capacity; unreachable cells are grey (masked), not 0."""
+    from matplotlib.patches import Patch
+
     model = (m.grip or {}).get("grip", "world")
     mu = (m.grip or {}).get("friction")
     grip = "" if model == "world" else f" {model}" + (f" mu={mu:g}" if mu is not None else "")
@@ -32,20 +36,21 @@ def save_capacity_map(m: CapacityMap, out: str | os.PathLike[str], *, dpi: int =
                "viridis", "capacity [kg]")]
     if m.ratio is not None:
         panels += [(m.single, "stronger single arm", "viridis", "capacity [kg]"),
-                   (m.ratio, "pair / stronger single arm", "magma", "ratio")]
+                   (m.ratio, "pair / stronger single arm", "magma", "ratio [-]")]
     fig = new_figure((4.4 * len(panels) + 0.4, 4.2))
     axes = fig.subplots(1, len(panels), squeeze=False)[0]
     for ax, (grid, title, cmap, label) in zip(axes, panels, strict=True):
-        ax.set_facecolor("0.85")
-        img = ax.imshow(np.ma.masked_invalid(grid), origin="lower", extent=_extent(m), cmap=cmap,
-                        aspect="equal", interpolation="nearest")
-        fig.colorbar(img, ax=ax, shrink=0.8, label=label)
+        ax.set_facecolor(UNREACHABLE_GREY)
+        const = heat_panel(fig, ax, grid, _extent(m), cmap=cmap, label=label,
+                           unit=" kg" if label.endswith("[kg]") else "")
         draw_shoulders(ax)
-        ax.set_title(title, fontsize=9)
+        ax.set_title(title + (f"\n{const}" if const else ""), fontsize=9)
         ax.set_xlabel("x [m]")
         ax.set_ylabel("z [m]")
-    fig.suptitle(f"Static holding capacity, bar angle {m.alpha:g} rad ({math.degrees(m.alpha):.1f} "
-                 "deg); grey: unreachable", fontsize=9)
+    unreachable = Patch(facecolor=UNREACHABLE_GREY, edgecolor="0.5", label="unreachable pose")
+    marker_legend(fig, list(axes), [unreachable] if np.isnan(m.capacity).any() else [])
+    fig.suptitle(f"Static holding capacity over the bar centre (x, z), bar angle {m.alpha:g} rad "
+                 f"({math.degrees(m.alpha):.1f} deg)", fontsize=9)
     save_figure(fig, out, dpi=dpi)
 
 

@@ -13,7 +13,7 @@ from dataclasses import fields
 
 import numpy as np
 
-from torus_bench.report.figures import new_figure, save_figure
+from torus_bench.report.figures import legend_once, new_figure, save_figure
 from torus_bench.report.files import json_text, write_text_atomic
 from torus_bench.studies.compare import Comparison, Row, row_dict
 
@@ -141,14 +141,15 @@ def save_bar_chart(comp: Comparison, out: str | os.PathLike[str], *, dpi: int = 
         ax_s.bar(xs, np.where(np.isfinite(sol), sol, np.nan), width, label=name, color=f"C{j}")
         bad = ~np.isfinite(dur)
         if bad.any():
-            ax_t.plot(xs[bad], np.zeros(int(bad.sum())), "x", color="k", ms=7)
+            ax_t.plot(xs[bad], np.zeros(int(bad.sum())), "x", color="k", ms=7, ls="none",
+                      label="infeasible or failed")
     finite = [r.duration_s for r in comp.rows if r.duration_s is not None]
     ax_t.set_ylim(0.0, 1.25 * max(finite) if finite else 1.0)  # room for the legend
     ax_t.set_ylabel("duration [s]")
     ax_t.set_title(f"suite {comp.suite}, N = {comp.gridpoints}: "
                    + ("planners agree" if comp.agree else f"{len(comp.disagreements)} disagreement(s)")
-                   + " (x = infeasible or failed)", fontsize=9)
-    ax_t.legend(fontsize=8, ncols=k, loc="upper center")
+                   + "; duration and solve time per planner and problem", fontsize=9)
+    legend_once(ax_t, fontsize=8, ncols=k + 1, loc="upper center")
     ax_t.grid(True, axis="y", lw=0.3)
     ax_s.set_yscale("log")
     ax_s.set_ylabel(f"solve time [s], median of {comp.repeats}")

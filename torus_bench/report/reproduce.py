@@ -123,7 +123,9 @@ def write_report(rep: Reproduction, out: str | os.PathLike[str]) -> dict[str, st
     ours = {(r.case, r.key): r.result.max_payload_lb for r in rep.rows}
     paper = {(r.case, r.key): float(r.paper_lb) for r in rep.rows if r.paper_lb}
     files["payloads_png"] = str(folder / REPORT_FILES["payloads_png"])
-    save_payload_bars(cases, keys, ours, paper, files["payloads_png"])
+    words = {"left": "left arm", "right": "right arm", "pair": "pair, grips unbounded",
+             "pair_force_limited": f"pair, grips ±{rep.settings.force_limit_n:g} N"}
+    save_payload_bars(cases, keys, ours, paper, files["payloads_png"], names=words)
     if rep.optimisation is not None:
         b = rep.optimisation.best
         files["paths_png"] = str(folder / REPORT_FILES["paths_png"])
@@ -140,7 +142,7 @@ def write_report(rep: Reproduction, out: str | os.PathLike[str]) -> dict[str, st
     files["report_md"] = str(folder / REPORT_FILES["report_md"])
     for key, traj in rep.phase_planes.items():
         files[f"phase_{key}"] = str(folder / f"case1_{key}_phase_plane.png")
-        save_phase_plane(traj, files[f"phase_{key}"])
+        save_phase_plane(traj, files[f"phase_{key}"], case="case 1")
     write_json(files["results_json"], {**rep.as_dict(), "files": files})
     write_text_atomic(files["report_md"], report_markdown(rep, files))
     return files

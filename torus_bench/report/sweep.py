@@ -181,11 +181,12 @@ def _column(row: Mapping[str, Any]) -> str:
 def save_line_map(rows: Sequence[Mapping[str, Any]], out: str | os.PathLike[str], *,
                   title: str = "", dpi: int = 110) -> dict[str, Any]:
     """Heat maps of max payload along short moves: one row per direction; columns each system,
-    and pair / stronger single arm. Returns the tables (line_map_tables)."""
+    and pair / stronger single arm. A panel whose value is the same in every cell says so in
+    its title and gets no colour bar. Returns the tables (line_map_tables)."""
     tables = line_map_tables(rows)
     x, z, dirs = tables["x"], tables["z"], tables["directions"]
     panels = [c for c in tables["columns"]] + (["ratio"] if (dirs[0], "ratio") in tables["grids"] else [])
-    fig = new_figure((3.3 * len(panels) + 0.6, 2.9 * len(dirs) + 0.8))
+    fig = new_figure((3.3 * len(panels) + 0.6, 2.9 * len(dirs) + 1.2))
     axes = fig.subplots(len(dirs), len(panels), squeeze=False)
     dx = (x[1] - x[0]) if x.size > 1 else 0.1
     dz = (z[1] - z[0]) if z.size > 1 else 0.1
@@ -194,30 +195,64 @@ def save_line_map(rows: Sequence[Mapping[str, Any]], out: str | os.PathLike[str]
         for j, c in enumerate(panels):
             ax = axes[i, j]
             grid = tables["grids"][d, c]
-            img = ax.imshow(np.ma.masked_invalid(grid), origin="lower", extent=extent, aspect="equal",
-                            cmap="viridis" if c != "ratio" else "magma", interpolation="nearest")
-            fig.colorbar(img, ax=ax, shrink=0.8, label="kg" if c != "ratio" else "pair / single")
+            ratio = c == "ratio"
+            const = heat_panel(fig, ax, grid, extent, cmap="magma" if ratio else "viridis",
+                               label="pair / single [-]" if ratio else "max payload [kg]",
+                               unit="" if ratio else " kg")
             for k, xv in enumerate(x):
                 for m, zv in enumerate(z):
                     if not math.isfinite(grid[m, k]):
-                        ax.plot(xv, zv, "x", color="0.6", ms=4)
-            ax.set_title(f"{'pair / stronger arm' if c == 'ratio' else c}, "
-                         f"move at {math.degrees(d):g} deg", fontsize=8)
+                        ax.plot(xv, zv, "x", color="0.6", ms=4, label=NO_ANSWER)
+            ax.set_title(f"{'pair / stronger arm' if ratio else c}, "
+                         f"move at {math.degrees(d):g} deg" + (f"\n{const}" if const else ""), fontsize=8)
             ax.set_xlabel("x [m]", fontsize=8)
             ax.set_ylabel("z [m]", fontsize=8)
             ax.tick_params(labelsize=7)
             draw_shoulders(ax)
-    fig.suptitle(title or "Maximum payload along short moves (x: no answer, e.g. out of reach)",
-                 fontsize=9)
+    marker_legend(fig, list(axes.ravel()))
+    fig.suptitle(title or "Maximum payload along short moves of the bar centre", fontsize=9)
     save_figure(fig, out, dpi=dpi)
     return tables
+
+
+NO_ANSWER = "no answer (e.g. out of reach)"
+SHOULDER = "shoulder (arm base)"
+
+
+def heat_panel(fig: Any, ax: Any, grid: np.ndarray, extent: tuple[float, float, float, float], *,
+               cmap: str, label: str, unit: str) -> str:
+    """One heat map with its colour bar; a grid whose finite cells all hold one value gets no
+    colour bar (its scale would carry no information) and the text it returns instead
+    ("constant 18.13 kg"); empty: the panel has a scale."""
+    finite = grid[np.isfinite(grid)]
+    const = finite.size > 0 and float(np.ptp(finite)) <= 1e-9 * max(1.0, float(np.max(np.abs(finite))))
+    img = ax.imshow(np.ma.masked_invalid(grid), origin="lower", extent=extent, aspect="equal",
+                    cmap=cmap, interpolation="nearest",
+                    **({"vmin": finite[0] - 1.0, "vmax": finite[0] + 1.0} if const else {}))
+    if const:
+        return f"constant {finite[0]:.4g}{unit}"
+    fig.colorbar(img, ax=ax, shrink=0.8, label=label)
+    return ""
+
+
+def marker_legend(fig: Any, axes: Sequence[Any], extra: Sequence[Any] = ()) -> None:
+    """One legend below the panels for the markers they share (shoulders, cells without an
+    answer) and any `extra` handles."""
+    handles: dict[str, Any] = {}
+    for ax in axes:
+        for h, lab in zip(*ax.get_legend_handles_labels(), strict=True):
+            handles.setdefault(lab, h)
+    for h in extra:
+        handles.setdefault(h.get_label(), h)
+    fig.legend(list(handles.values()), list(handles), loc="outside lower center", fontsize=8,
+               ncols=max(1, len(handles)))
 
 
 def draw_shoulders(ax: Any) -> None:
     from torus_bench.model import kinematics as kin
 
     for arm in kin.ARMS:
-        ax.plot(*kin.base_xz(arm), marker="^", color="k", ms=6)
+        ax.plot(*kin.base_xz(arm), marker="^", color="k", ms=6, ls="none", label=SHOULDER)
 
 
 def write_line_map(rows: Sequence[Mapping[str, Any]], out: str | os.PathLike[str], *,

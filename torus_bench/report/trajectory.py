@@ -166,8 +166,9 @@ def write_plan_outputs(out: str | os.PathLike[str], traj: Trajectory | None,
 
         write_npz(traj, out / PLAN_FILES["trajectory_npz"], settings)
         write_csv(traj, out / PLAN_FILES["trajectory_csv"], settings)
-        save_phase_plane(traj, out / PLAN_FILES["phase_plane_png"])
-        save_torques(traj, out / PLAN_FILES["torques_png"])
+        case = str(summary.get("path_name") or "")  # the path's name: what was planned
+        save_phase_plane(traj, out / PLAN_FILES["phase_plane_png"], case=case)
+        save_torques(traj, out / PLAN_FILES["torques_png"], case=case)
         written = {k: str(out / v) for k, v in PLAN_FILES.items()}
     else:
         written = {"summary_json": str(out / PLAN_FILES["summary_json"])}

@@ -83,7 +83,7 @@ def write_case_files(result: CaseResult, out_dir: Path, *, record: bool = True,
         fig_dir = out_dir / "figures"
         fig_dir.mkdir(parents=True, exist_ok=True)
         phase = fig_dir / f"{label}_phase.png"
-        save_phase_plane(result.traj, phase)
+        save_phase_plane(result.traj, phase, case=f"{label} ({result.verdict})")
         result.files["phase_plane_png"] = str(phase.relative_to(out_dir))
         if result.replay_tracking is not None:
             torques = fig_dir / f"{label}_torques.png"
