@@ -59,7 +59,8 @@ def _run(args: argparse.Namespace) -> int:
     progress = progress_bar("payload", args.quiet)
     if progress:
         progress(0, None, f"payload search: {system.name} on {path.name}, planner {args.planner}, "
-                 f"N = {args.gridpoints}")
+                 f"N = {args.gridpoints} (set-up first: statics and the payload family; each "
+                 f"step's own time in brackets)")
     try:
         res = max_payload(system, path, args.force_limit, planner=args.planner,
                           gridpoints=args.gridpoints, tol_kg=args.tol, progress=progress,
@@ -96,5 +97,9 @@ def print_summary(d: dict[str, object]) -> None:
     print(f"  static capacity  {d['static_capacity_kg']:.2f} kg ({d['static_capacity_lb']:.1f} lb)"
           f" at s = {d['static_capacity_s']:.4f} ({sb}); max / static = "
           f"{d['dynamic_over_static']:.4f}")
+    steps = sum(float(e["seconds"]) for e in d.get("history") or [])  # type: ignore[union-attr]
+    total = float(d["search_time"])  # type: ignore[arg-type]
     print(f"  search           {d['evaluations']} payloads tried ({d['planner_calls']} by the "
-          f"planner), {d['search_time']:.2f} s")
+          f"planner) in {total:.2f} s: the verdicts {steps:.2f} s (the seconds after each step "
+          f"above), the set-up {max(total - steps, 0.0):.2f} s (statics, the dynamics' payload "
+          f"family; a fresh install's first run also compiles the planners)")

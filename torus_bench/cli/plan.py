@@ -199,8 +199,12 @@ def _run(args: argparse.Namespace) -> int:
 def print_summary(summary: dict[str, object], traj: Trajectory | None) -> None:
     who = f"{summary['system']} ({'two arms' if summary['system'] == 'pair' else 'one arm'})"
     bound = grip_text(summary)
+    from torus_bench.planning.solve import DEFAULT_GRIDPOINTS
+
+    n = summary["gridpoints"]
+    grid = f"N = {n}" if n is not None else f"N = {DEFAULT_GRIDPOINTS} and finer (the default grid)"
     print(f"{summary['path_name']} ({summary['path']}): {who}, payload {summary['payload']:g} kg, "
-          f"planner {summary['planner']}, N = {summary['gridpoints']}{bound}")
+          f"planner {summary['planner']}, {grid}{bound}")
     if traj is None:
         print(f"  {summary['message']}")
         return
@@ -227,22 +231,61 @@ def print_summary(summary: dict[str, object], traj: Trajectory | None) -> None:
         print(f"  {name:<14} {limit:>11.4g} {peak:>10.4g} {peak / limit:>8.5f}")
     for name, peak in traj.grip_row_peaks().items():
         print(f"  {name:<22} peak |row|/bound {peak:.5f}")
+    tol = summary["check_tolerance"]
     if traj.max_force is not None:
-        ratio = traj.max_force_ratio
-        extra = f" ({ratio:.5f} of the limit)" if ratio is not None else " (unbounded)"
-        print(f"  max grip force {traj.max_force:.2f} N{extra}")
+        for line in grip_force_lines(traj, float(tol)):  # type: ignore[arg-type]
+            print("  " + line)
     verdict = "within" if summary["within_limits"] else "OUTSIDE"
     print(f"  fine-grid check: max |row|/bound = {traj.max_ratio:.6f} ({verdict} 1 + "
-          f"{summary['check_tolerance']:g}), {traj.t.size} samples")
+          f"{tol:g}, the check's tolerance), {traj.t.size} samples")
     print(f"  saturated    {100.0 * traj.saturated_fraction:.1f}% of the time with >= "
           f"{traj.min_active_theory} active bound(s)")
     lp = summary["lp"]
     assert isinstance(lp, dict)
-    print("  LPs          " + ", ".join(f"{k} {v}" for k, v in lp.items()))
+    print("  LPs          " + lp_text(lp))
     if summary["out"]:
         out = summary["out"]
         assert isinstance(out, dict)
         print(f"  wrote        {', '.join(out.values())}")
+
+
+def grip_force_lines(traj: Trajectory, tol: float) -> list[str]:
+    """The largest grip force and what it is measured against. A world grip bounds each force
+    component by F, so the two compare; a bar or cone grip bounds other rows (the components
+    along and across the bar, or each pad's squeeze f_n with friction and tipping in
+    proportion), so the largest world component may exceed F while every row holds."""
+    b = traj.bounds
+    force = f"max grip force {traj.max_force:.2f} N (largest |fx|, |fz| of a hand, world axes)"
+    ratio = traj.max_force_ratio
+    if b.force_limit is None or ratio is None:
+        return [force + ", unbounded"]
+    if b.grip == "world":
+        return [force + f": {ratio:.5f} of the limit {b.force_limit:g} N"]
+    what = ("each pad's squeeze f_n <= F (friction, tipping in proportion)" if b.grip == "cone"
+            else "the force along and across the bar, each <= F")
+    over = f", within the check's 1 + {tol:g}" if ratio > 1 else ""
+    return [force + f": not what the {b.grip} grip bounds",
+            f"grip bound   {what}, F = {b.force_limit:g} N: rows peak at {ratio:.5f} of their "
+            f"bounds{over}"]
+
+
+def lp_text(lp: dict[str, object]) -> str:
+    """The LP counts in words: who answered each LP, and that a doubtful ProxSuite answer was
+    re-solved by HiGHS (so 'uncertified' and 'not solved' are not failures of the plan)."""
+    d = dict(lp)
+    parts = [f"{d.pop('proxsuite', 0)} by ProxSuite (certified)"]
+    if "kernel" in d:
+        parts.append(f"{d.pop('kernel')} segment LPs by the compiled kernels")
+    highs = d.pop("highs", 0)
+    doubtful = {k: d.pop(k) for k in ("uncertified", "not solved", "said infeasible") if k in d}
+    if highs or doubtful:
+        why = ", ".join(f"{k} {v}" for k, v in doubtful.items())
+        parts.append(f"{highs} re-solved by HiGHS" + (f" (ProxSuite's answer {why})" if why else ""))
+    phase1, infeasible = d.pop("phase1", 0), d.pop("infeasible", 0)
+    if phase1 or infeasible:
+        parts.append(f"{phase1} phase-1 checks of an infeasible verdict ({infeasible} confirmed)")
+    parts += [f"{k} {v}" for k, v in d.items()]
+    return "; ".join(parts)
 
 
 def grip_text(d: dict[str, object]) -> str:

@@ -147,12 +147,17 @@ def reach_reason(arm: str, wrist_xz: np.ndarray) -> str:
     if r > REACH_MAX:
         return (
             f"out of reach: wrist {r:.4f} m from the shoulder, beyond K + L = {REACH_MAX:.4f} m "
-            f"by {r - REACH_MAX:.4f} m"
+            f"by {_metres(r - REACH_MAX)}"
         )
     return (
         f"out of reach: wrist {r:.4f} m from the shoulder, inside K - L = {REACH_MIN:.4f} m "
-        f"by {REACH_MIN - r:.4f} m"
+        f"by {_metres(REACH_MIN - r)}"
     )
+
+
+def _metres(d: float) -> str:
+    """A distance that reads as non-zero however small: 0.0123 m, 3.2e-05 m."""
+    return f"{d:.4f} m" if d >= 1e-3 else f"{d:.2g} m"
 
 
 def reach_margin(arm: str, wrist_xz: np.ndarray) -> np.ndarray:
