@@ -26,8 +26,24 @@ class OneLineParser(argparse.ArgumentParser):
     """Bad options are bad input: one line on stderr and exit 1, for every subcommand (not
     argparse's usage block and status 2, which `plan` and `payload` use for "infeasible")."""
 
+    def parse_known_args(self, args=None, namespace=None):  # type: ignore[no-untyped-def, override]
+        self._seen = list(sys.argv[1:] if args is None else args)  # for error()'s suggestion
+        return super().parse_known_args(args, namespace)
+
     def error(self, message: str) -> NoReturn:
-        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message}\n")
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message}{self._near_options()}\n")
+
+    def _near_options(self) -> str:
+        """' (--paylod: did you mean --payload?)' for the misspelt options of this command line:
+        argparse reports a misspelt required option only as missing."""
+        import difflib
+
+        known = [o for a in self._actions for o in a.option_strings if o.startswith("--")]
+        typos = dict.fromkeys(a.split("=", 1)[0] for a in getattr(self, "_seen", [])
+                              if a.startswith("--") and a.split("=", 1)[0] not in known)
+        hints = [f"{t}: did you mean {m[0]}?" for t in typos
+                 if (m := difflib.get_close_matches(t, known, n=1, cutoff=0.75))]
+        return f" ({'; '.join(hints)})" if hints else ""
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -60,7 +60,11 @@ def web_url(port: int = 9090) -> str:
 
 
 def _run(args: argparse.Namespace) -> int:
+    from torus_bench.report.recording import check_recording
+
     files = recordings(Path(args.run))
+    for f in files:  # a garbage file is bad input: one line, exit 1, not an empty viewer
+        check_recording(f)
     native, web = commands(files, args.port)
     print("native viewer:  " + shlex.join(native))
     print("in a browser:   " + shlex.join(web))

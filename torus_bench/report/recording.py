@@ -565,6 +565,33 @@ def _log_frames(log: _Log, frames: np.ndarray, planned: dict[str, np.ndarray],
                                          colors=[PHASE_RGBA["trajectory"]], radii=[0.02]))
         log.count("phase/now")
 
+def check_recording(path: str | os.PathLike[str]) -> int:
+    """The number of data chunks of a readable .rrd; OutputError with the reason in one line
+    when it is not a Rerun recording (an empty or foreign file, or one without data), so that
+    `view` refuses it instead of opening an empty viewer. Reads the whole file (~30 ms for a
+    validate case)."""
+    import warnings
+
+    # Rerun's own log would add a line per broken frame: the one line is ours (if Rerun was
+    # imported before, its logger is already set and this changes nothing)
+    os.environ.setdefault("RUST_LOG", "error")
+    import rerun as rr
+
+    from torus_bench.errors import OutputError
+
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # "no footer": still readable, by a whole-file scan
+            n = sum(1 for _ in rr.chunk.RrdReader(str(path)).stream().to_chunks())
+    except (RuntimeError, ValueError, OSError) as exc:
+        reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        reason = reason.replace(f"Failed to read RRD file at {path}: ", "")
+        raise OutputError(f"{path}: not a readable Rerun recording ({reason})") from None
+    if n == 0:
+        raise OutputError(f"{path}: a Rerun recording without any data")
+    return n
+
+
 def read_recording(path: str | os.PathLike[str]) -> dict[str, list[Any]]:
     """The data chunks of an .rrd grouped by entity path (no leading '/'; pyarrow record
     batches), for tests and inspection, via `rr.chunk.RrdReader(path).stream().to_chunks()`."""

@@ -303,8 +303,10 @@ def machine_info() -> dict[str, object]:
 
 
 def parse_planners(text: str) -> tuple[str, ...]:
-    """'ra,ni,toppra' -> ('ra', 'ni', 'toppra'); unknown names raise UnknownChoiceError."""
-    from torus_bench.planning.planners.base import planner_names
+    """'ra,ni,toppra' -> ('ra', 'ni', 'toppra'); unknown names raise UnknownChoiceError, a
+    planner whose package is missing MissingPackageError: before any work, as `plan` does,
+    not as an error row per problem."""
+    from torus_bench.planning.planners.base import planner_names, require_planner
 
     names = tuple(p.strip() for p in text.split(",") if p.strip())
     if not names:
@@ -314,6 +316,7 @@ def parse_planners(text: str) -> tuple[str, ...]:
     for p in names:
         if p not in planner_names():
             raise UnknownChoiceError("planner", p, planner_names())
+        require_planner(p)
     return names
 
 

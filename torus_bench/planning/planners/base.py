@@ -81,6 +81,16 @@ def planner_names() -> tuple[str, ...]:
     return tuple(_REGISTRY)
 
 
+def require_planner(name: str) -> None:
+    """Raise before any work if planner `name` is unknown or cannot load (a baseline whose
+    package is missing raises MissingPackageError naming it)."""
+    import importlib
+
+    if name not in _REGISTRY:
+        raise UnknownChoiceError("planner", name, planner_names())
+    importlib.import_module(_REGISTRY[name].split(":")[0])
+
+
 def get_planner(name: str, solver: LPSolver | None = None, lp: str = "kernel") -> Planner:
     import importlib
 

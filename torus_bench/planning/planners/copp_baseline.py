@@ -15,7 +15,7 @@ of s_i with (u_i, x_i) and of s_i+1 with (u_i, x_i + 2 d_i u_i), the Interpolati
 toppra and the segment rows of `ra` (torus_bench.planning.segments). The durations agree with
 `ra` to about 1e-6 (ra shrinks each controllable set by 1e-7); see tests/test_copp_baseline.py.
 
-copp-py is optional (`pip install 'torus-bench[copp]'`); without it `get_planner("copp")`
+copp-py is a dependency of the package; should it be missing, `get_planner("copp")`
 raises MissingPackageError naming the package. copp's infeasibility reports (CoppError) become
 InfeasibleError; any other CoppError is a SolverError.
 """
@@ -41,8 +41,8 @@ try:
     import copp_py as copp
 except ModuleNotFoundError as exc:
     raise MissingPackageError(
-        f"planner 'copp' needs the optional package {PACKAGE!r} (import name copp_py), which is "
-        f"not installed: pip install {PACKAGE}  (or: pip install 'torus-bench[copp]')") from exc
+        f"planner 'copp' needs the package {PACKAGE!r} (import name copp_py), which is "
+        f"not installed: pip install {PACKAGE}") from exc
 
 _INDEX = re.compile(r"(?:idx_s\s*=\s*|index\s+)(\d+)")
 
