@@ -58,7 +58,13 @@ def register(sub: argparse._SubParsersAction) -> None:
 def _run(args: argparse.Namespace) -> int:
     from torus_bench.paths.suite import load_suite
     from torus_bench.report.files import output_folder
-    from torus_bench.report.validation import results_json, text_table, write_case_files, write_run
+    from torus_bench.report.validation import (
+        contact_note,
+        results_json,
+        text_table,
+        write_case_files,
+        write_run,
+    )
     from torus_bench.studies.validate import available_profiles, load_profile, run_suite, with_grip
 
     suite = load_suite(args.suite)
@@ -85,8 +91,13 @@ def _run(args: argparse.Namespace) -> int:
     else:
         print(f"suite {suite.name} ({len(run.results)} cases), profile {profile.name}: "
               f"planner {profile.planner}, N = {profile.gridpoints}, replay dt "
-              f"{profile.timestep_s * 1e3:g} ms")
+              f"{profile.timestep_s * 1e3:g} ms" + _grip_header(profile))
         print(text_table(run.results))
+        note = contact_note(run.results, profile.tolerance["slip_m"])
+        if note:
+            import textwrap
+
+            print(textwrap.fill(note, width=110))
         c = run.control
         if c is not None:
             state = "FAIL as expected" if run.control_ok else "PASSED: the validator cannot tell"
@@ -108,3 +119,20 @@ def _run(args: argparse.Namespace) -> int:
               f"{len(run.results)} cases in {run.wall_time:.1f} s; run folder {out}")
         print(f"  report {out / 'report.md'}; recordings: torus-bench view {out}")
     return EXIT_PASS if run.passed else EXIT_FAIL
+
+
+def _grip_header(profile: object) -> str:
+    """'; grip cone, mu 0.5, reserve 0.1; contact replay on' for what the run varied ('' for
+    the profile's world grip without a contact replay)."""
+    grip = getattr(profile, "grip", "world")
+    parts = []
+    if grip != "world" or getattr(profile, "grip_override", False):
+        text = f"grip of the force-limited cases {grip}"
+        if grip == "cone":
+            mu, reserve = getattr(profile, "friction", None), getattr(profile, "grip_reserve", None)
+            text += (f", mu {mu:g}" if mu is not None else "") + f", reserve {reserve or 0.0:g}"
+        parts.append(text)
+    if getattr(profile, "contact", False):
+        parts.append("contact replay on (cone cases: the bar held by the pads' friction, and a "
+                     "half-friction control)")
+    return "".join("; " + p for p in parts)

@@ -44,13 +44,47 @@ def _fmt(key: str, value: Any) -> str:
     return str(value)
 
 
+# with a contact replay (validate --contact) the table also shows what it varied: each case's
+# grip model and the pads' slip, the run's and its half-friction control's
+CONTACT_COLUMNS: tuple[tuple[str, str], ...] = (
+    ("grip", "grip"), ("slip [mm]", "slip_max_m"), ("half-mu slip [mm]", "half_slip_max_m"),
+)
+
+
+def _columns(results: list[CaseResult]) -> tuple[tuple[str, str], ...]:
+    if not any("replay_contact" in r.metrics for r in results):
+        return TABLE_COLUMNS
+    return TABLE_COLUMNS[:-1] + CONTACT_COLUMNS + TABLE_COLUMNS[-1:]
+
+
+def _row(r: CaseResult) -> dict[str, Any]:
+    row = dict(r.summary())
+    b = r.traj.bounds if r.traj is not None else None
+    if b is None or b.force_limit is None:
+        row["grip"] = None
+    elif b.grip == "cone":
+        row["grip"] = f"cone mu {b.friction:g} R {b.grip_reserve:g}"
+    else:
+        row["grip"] = b.grip
+    row["slip_max_m"] = r.metrics.get("replay_contact", {}).get("slip_max_m")
+    row["half_slip_max_m"] = r.metrics.get("replay_contact_half_friction", {}).get("slip_max_m")
+    return row
+
+
+def _cell(key: str, value: Any) -> str:
+    if key in ("slip_max_m", "half_slip_max_m") and value is not None:
+        return f"{1e3 * value:.3g}"
+    return _fmt(key, value)
+
+
 def table_rows(results: list[CaseResult]) -> list[list[str]]:
-    return [[_fmt(key, r.summary().get(key)) for _, key in TABLE_COLUMNS] for r in results]
+    cols = _columns(results)
+    return [[_cell(key, _row(r).get(key)) for _, key in cols] for r in results]
 
 
 def text_table(results: list[CaseResult]) -> str:
     """The table printed by the command (fixed-width columns)."""
-    header = [h for h, _ in TABLE_COLUMNS]
+    header = [h for h, _ in _columns(results)]
     rows = table_rows(results)
     widths = [max(len(header[i]), *(len(r[i]) for r in rows)) if rows else len(header[i])
               for i in range(len(header))]
@@ -60,8 +94,29 @@ def text_table(results: list[CaseResult]) -> str:
     return "\n".join(lines)
 
 
+def contact_note(results: list[CaseResult], slip_limit_m: float) -> str:
+    """What the contact columns mean and why a per-step force far above the plan's passes
+    ('' without a contact replay)."""
+    cases = [r for r in results if "replay_contact" in r.metrics]
+    if not cases:
+        return ""
+    m = cases[0].metrics["replay_contact"]
+    window = 1e3 * float(m.get("force_window_s") or 1e-3)
+    per_step = max((r.metrics["replay_contact"].get("f_n_error_max_n") or 0.0) for r in cases)
+    mean = max((r.metrics["replay_contact"].get("f_n_error_windowed_max_n") or 0.0) for r in cases)
+    return (f"contact replay: the bar held by the pads' friction (no welds); slip: the largest "
+            f"slip of a pad along its face (must stay below {1e3 * slip_limit_m:g} mm); half-mu "
+            f"slip: the same plan with MuJoCo's friction at half the plan's mu, a control that "
+            f"must slip (at least {1e3 * slip_limit_m:g} mm), else the slip check could not "
+            f"tell. The stiff contacts chatter from step to step (per-step f_n off the plan by "
+            f"up to {per_step:.4g} N, also above the {cases[0].traj.bounds.force_limit:g} N "
+            f"squeeze limit), so the forces are compared as {window:g} ms means (off by at most "
+            f"{mean:.4g} N) and the verdict rests on the slip and the bar's pose, not on a "
+            f"per-step force.")
+
+
 def markdown_table(results: list[CaseResult]) -> str:
-    header = [h for h, _ in TABLE_COLUMNS]
+    header = [h for h, _ in _columns(results)]
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for row in table_rows(results):
         lines.append("| " + " | ".join(f"**{c}**" if c in ("FAIL", "ERROR") else c for c in row) + " |")
@@ -133,6 +188,7 @@ def report_markdown(run: SuiteRun) -> str:
         "limits); bar: max distance of the bar centre from the planned one; excess: torque the "
         "PD asked for beyond a limit; grip err: max |f_MuJoCo - f_plan| of any grip force.",
         "",
+        *([note, ""] if (note := contact_note(run.results, tol["slip_m"])) else []),
         "## Negative control",
         "",
     ]
