@@ -37,7 +37,7 @@ def save_capacity_map(m: CapacityMap, out: str | os.PathLike[str], *, dpi: int =
     if m.ratio is not None:
         panels += [(m.single, "stronger single arm", "viridis", "capacity [kg]"),
                    (m.ratio, "pair / stronger single arm", "magma", "ratio [-]")]
-    fig = new_figure((4.4 * len(panels) + 0.4, 4.2))
+    fig = new_figure((4.4 * len(panels) + 0.4, 5.0))
     axes = fig.subplots(1, len(panels), squeeze=False)[0]
     for ax, (grid, title, cmap, label) in zip(axes, panels, strict=True):
         ax.set_facecolor(UNREACHABLE_GREY)

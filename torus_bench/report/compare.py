@@ -146,7 +146,7 @@ def save_bar_chart(comp: Comparison, out: str | os.PathLike[str], *, dpi: int = 
     finite = [r.duration_s for r in comp.rows if r.duration_s is not None]
     ax_t.set_ylim(0.0, 1.25 * max(finite) if finite else 1.0)  # room for the legend
     ax_t.set_ylabel("duration [s]")
-    ax_t.set_title(f"suite {comp.suite}, N = {comp.gridpoints}: "
+    fig.suptitle(f"suite {comp.suite}, N = {comp.gridpoints}: "
                    + ("planners agree" if comp.agree else f"{len(comp.disagreements)} disagreement(s)")
                    + "; duration and solve time per planner and problem", fontsize=9)
     legend_once(ax_t, fontsize=8, ncols=k + 1, loc="upper center")

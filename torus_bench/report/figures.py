@@ -145,7 +145,7 @@ def save_torques(traj: Trajectory, out: str | os.PathLike[str], *, case: str = "
             legend_once(ax, fontsize=7, loc="best")
             ax.grid(True, lw=0.3)
         axes[-1, col].set_xlabel("t [s]")
-    legend_once(fig, axes=[a for a in axes[:3].ravel()], fontsize=8, ncols=2, loc="outside upper center")
+    legend_once(fig, axes=[a for a in axes[:3].ravel()], fontsize=8, ncols=2, loc="outside lower center")
     fig.suptitle(_title(traj, case) + f"; max |tau|/limit = {traj.max_torque_ratio:.4f}", fontsize=9)
     save_figure(fig, out, dpi=dpi)
 
@@ -188,7 +188,7 @@ def save_replay_torques(traj: Any, rep: Any, joint_names: tuple[str, ...], out: 
         ax.set_xlabel("t [s]")
         ax.grid(True, lw=0.3)
         ax.legend(fontsize=7, loc="best")
-    legend_once(fig, axes=list(axes[:3].ravel()), fontsize=8, ncols=3, loc="outside upper center")
+    legend_once(fig, axes=list(axes[:3].ravel()), fontsize=8, ncols=3, loc="outside lower center")
     fig.suptitle(title or f"{traj.system}, payload {traj.payload:g} kg: replay", fontsize=9)
     save_figure(fig, out, dpi=dpi)
 
