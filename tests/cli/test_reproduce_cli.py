@@ -18,11 +18,36 @@ def run(tmp_path_factory: pytest.TempPathFactory) -> tuple[dict, Path]:
     import contextlib
     import io
 
+    from torus_bench.report.figure_check import saved_figures
+
     buf = io.StringIO()
-    with contextlib.redirect_stdout(buf):
+    with contextlib.redirect_stdout(buf), saved_figures() as figures:
         rc = main(["reproduce", "--quick", "--json", "--out", str(out), "--quiet"])
     assert rc == 0
+    FIGURES.update(figures)
     return json.loads(buf.getvalue()), out
+
+
+FIGURES: dict[str, object] = {}  # the Figures the run above saved, by file name
+
+
+def test_figures_read_at_a_glance(run: tuple[dict, Path]) -> None:
+    """Every figure (report/figure_check.py); the payload bars name the systems in words, the
+    legend off the bars (below the axes) and room above the tallest bar; phase planes with
+    the case in the title."""
+    from torus_bench.report.figure_check import figure_problems
+
+    assert {"max_payloads.png", "case1_optimised.png", "case1_pair_phase_plane.png"} <= set(FIGURES)
+    problems = {name: p for name, fig in FIGURES.items() if (p := figure_problems(fig))}
+    assert not problems, problems
+    bars = FIGURES["max_payloads.png"]
+    assert not bars.axes[0].get_legend() and len(bars.legends) == 1  # a figure legend, below
+    labels = [t.get_text() for t in bars.legends[0].get_texts()]
+    assert "pair, grips ±200 N, ours" in labels and not any("_" in t for t in labels), labels
+    ax = bars.axes[0]
+    tallest = max(p.get_height() for p in ax.patches if p.get_height() == p.get_height())
+    assert ax.get_ylim()[1] >= 1.5 * tallest  # a log axis: well clear of the top
+    assert FIGURES["case1_pair_phase_plane.png"].axes[0].get_title().startswith("phase plane: case 1")
 
 
 def test_table_rows_and_paper_numbers(run: tuple[dict, Path]) -> None:

@@ -8,36 +8,17 @@ from __future__ import annotations
 
 import contextlib
 import io
-from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 import pytest
 
 from torus_bench.cli.main import main
-from torus_bench.report.figure_check import figure_problems
+from torus_bench.report.figure_check import figure_problems, saved_figures
 from torus_bench.report.figures import new_figure
 from torus_bench.resources import repo_root
 
 PATHS = repo_root() / "validation" / "paths"
-
-
-@contextlib.contextmanager
-def saved_figures() -> Iterator[dict[str, Any]]:
-    """The matplotlib Figures saved meanwhile, by file name (every PNG goes through savefig)."""
-    from matplotlib.figure import Figure
-
-    saved: dict[str, Any] = {}
-    original = Figure.savefig
-
-    def record(self: Any, fname: Any, *args: Any, **kwargs: Any) -> Any:
-        # report.files.atomic_path's temp file: .<name>.<random>.tmp<suffix>
-        saved[Path(str(fname)).name[1:].split(".tmp")[0].rsplit(".", 1)[0]] = self
-        return original(self, fname, *args, **kwargs)
-
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(Figure, "savefig", record)
-        yield saved
 
 
 def assert_readable(figures: dict[str, Any], expected: int) -> None:

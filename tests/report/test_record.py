@@ -59,6 +59,49 @@ def test_recording_reads_back(pair_case, tmp_path: Path) -> None:
     assert t.size == rep.t.size and np.allclose(v, 1e3 * (rep.qpos[:, 0] - rep.ref.q[:, 0]))
 
 
+def test_recording_has_only_the_motion_time(pair_case, tmp_path: Path) -> None:
+    """No log clock (log_time, log_tick): the viewer can open on nothing but the motion's own
+    time, which the blueprint's time panel names; every view name is short enough to be read
+    whole at 1400 px; the arms have the colours of the PNGs (report/colours.py)."""
+    from torus_bench.report.colours import ARM_RGB
+    from torus_bench.report.recording import (
+        TIMELINE,
+        VIEW_NAME_MAX,
+        _blueprint,
+        _PhasePlane,
+        view_names,
+    )
+
+    system, traj, rep = pair_case
+    record_case(tmp_path / "case.rrd", system, traj, rep, title="test")
+    columns = {name for batches in read_recording(tmp_path / "case.rrd").values() for b in batches
+               for name in b.schema.names if ":" not in name and not name.startswith("rerun.")}
+    assert columns == {TIMELINE}, columns
+    box = (np.zeros(2), np.ones(2))
+    bp = _blueprint(system, traj, rep, box, _PhasePlane.of(traj).box)
+    assert bp.time_panel.timeline == TIMELINE
+    names = view_names(bp)
+    assert len(names) == 16 and "left joint angles [rad]: θ blue, φ orange, ψ green" in names
+    long = [n for n in names if len(n) > VIEW_NAME_MAX]
+    assert not long, long
+    data = read_recording(tmp_path / "case.rrd")
+    right = data["world/sim/right_arm"][0]
+    colour = right.column("LineStrips3D:colors").to_pylist()[0][0]  # 0xRRGGBBAA
+    assert colour == int.from_bytes(bytes((*ARM_RGB["right"], 255)), "big")
+
+
+def test_mvc_is_one_curve_in_the_phase_plane(pair_case) -> None:
+    """Where the MVC is off the top of the view it runs along the edge: one strip, not the
+    pieces that looked like two curves (a cut there stays a cut without the clip)."""
+    from torus_bench.report.recording import _PhasePlane
+
+    _, traj, _ = pair_case
+    phase = _PhasePlane.of(traj)
+    assert np.any(phase.mvc > phase.top * 1.01)  # the MVC leaves this view
+    assert len(phase.strips(phase.s_grid, phase.mvc, clip=True)) == 1
+    assert len(phase.strips(phase.s_grid, phase.mvc)) > 1
+
+
 def test_recording_without_replay(tmp_path: Path) -> None:
     system = build_system("left", 2.0)
     traj = plan(system, load_path(repo_root() / "validation" / "paths" / "case2.toml"), gridpoints=40)
@@ -68,10 +111,21 @@ def test_recording_without_replay(tmp_path: Path) -> None:
     assert sum(b.num_rows for b in data["world/planned/bar"]) == info.frames
 
 
+def _tiny_recording(path: Path) -> None:
+    import rerun as rr
+
+    rec = rr.RecordingStream("torus_bench", recording_id="tiny")
+    rec.save(str(path))
+    rec.set_time("time", duration=0.0)
+    rec.log("x", rr.Scalars(1.0))
+    rec.flush()
+    rec.disconnect()
+
+
 def test_view_prints_the_commands(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     from torus_bench.cli.main import main
 
-    (tmp_path / "a.rrd").write_bytes(b"")
+    _tiny_recording(tmp_path / "a.rrd")
     assert main(["view", str(tmp_path), "--print-only"]) == 0
     out = capsys.readouterr().out
     assert "a.rrd" in out and "--web-viewer" in out and "127.0.0.1" in out
@@ -83,12 +137,28 @@ def test_view_without_a_display_is_one_line(tmp_path: Path, monkeypatch: pytest.
     """No screen: one clear line and exit 1, not the native viewer's window error."""
     from torus_bench.cli.main import main
 
-    (tmp_path / "a.rrd").write_bytes(b"")
+    _tiny_recording(tmp_path / "a.rrd")
     for var in ("DISPLAY", "WAYLAND_DISPLAY", "WAYLAND_SOCKET"):
         monkeypatch.delenv(var, raising=False)
     assert main(["view", str(tmp_path)]) == 1
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "no display" in err[0] and "--web" in err[0]
+
+
+@pytest.mark.parametrize("content", [b"", b"garbage" * 20, b"RRF2" + bytes(60)])
+def test_view_refuses_what_is_not_a_recording(tmp_path: Path, content: bytes,
+                                              capsys: pytest.CaptureFixture[str]) -> None:
+    """An empty, a foreign or a broken .rrd: one line, exit 1 (not an empty viewer); a folder
+    with one such file among good ones too."""
+    from torus_bench.cli.main import main
+
+    (tmp_path / "bad.rrd").write_bytes(content)
+    assert main(["view", str(tmp_path / "bad.rrd"), "--print-only"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "bad.rrd: not a readable Rerun recording" in err[0], err
+    _tiny_recording(tmp_path / "good.rrd")
+    assert main(["view", str(tmp_path), "--print-only"]) == 1
+    assert main(["view", str(tmp_path / "good.rrd"), "--print-only"]) == 0
 
 
 def test_contact_replay_is_recorded_and_drawn(tmp_path: Path) -> None:
@@ -111,6 +181,8 @@ def test_contact_replay_is_recorded_and_drawn(tmp_path: Path) -> None:
     t, v = scalar_series(data["contact/left/slip_mm"])
     assert np.allclose(v, 1e3 * contact.slip[:, 0])
     assert info.entities["contact/left/f_n/planned"] == contact.f_n.shape[0]
+    for pad in ("left_pad", "right_pad", "bar"):  # the pads and the held bar in the x-z view
+        assert info.entities[f"world/contact/{pad}"] == info.frames
     save_contact_replay(contact, tmp_path / "c.png")
     assert (tmp_path / "c.png").stat().st_size > 10_000
     # the running means the figure draws: the valid part, each the mean of its window

@@ -2,11 +2,15 @@
 a title (the figure's or each panel's), axis labels with a unit in brackets (a categorical or
 shared axis excepted), every line and marker named in a legend, every heat map with a colour
 bar or a title that gives its one value. `figure_problems(fig)` lists what is missing (empty:
-readable); the tests run it on the figures every command writes."""
+readable); `saved_figures()` collects the Figures a command saves, so the tests run the check
+on the figures every command writes."""
 
 from __future__ import annotations
 
+import contextlib
 import re
+from collections.abc import Iterator
+from pathlib import Path
 from typing import Any
 
 UNIT = re.compile(r"\[[^\]]+\]")
@@ -63,3 +67,25 @@ def figure_problems(fig: Any) -> list[str]:
             elif im.colorbar is not None and not UNIT.search(im.colorbar.ax.get_ylabel()):
                 problems.append(f"{name}: colour bar without a unit")
     return problems
+
+
+@contextlib.contextmanager
+def saved_figures() -> Iterator[dict[str, Any]]:
+    """The matplotlib Figures saved meanwhile (every PNG of report/ goes through
+    Figure.savefig), by the name of the file they were written to."""
+    from unittest import mock
+
+    from matplotlib.figure import Figure
+
+    saved: dict[str, Any] = {}
+    original = Figure.savefig
+
+    def record(fig: Any, fname: Any, *args: Any, **kwargs: Any) -> Any:
+        name = Path(str(fname)).name
+        if name.startswith(".") and ".tmp" in name:  # report.files.atomic_path's temp file:
+            name = name[1:].split(".tmp")[0].rsplit(".", 1)[0]  # .<name>.<random>.tmp<suffix>
+        saved[name] = fig
+        return original(fig, fname, *args, **kwargs)
+
+    with mock.patch.object(Figure, "savefig", record):
+        yield saved
