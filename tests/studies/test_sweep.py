@@ -247,6 +247,25 @@ def test_rows_equal_single_runs(swept: dict, pick: int) -> None:
     assert row["limiting_bounds"] == single["limiting_bounds"]
 
 
+def test_map_figure_reads_at_a_glance(swept: dict, tmp_path: Path) -> None:
+    """The sweep's map.png, drawn again from its rows as the sweep draws it: every panel titled,
+    axes with units, the shoulders and the cells without an answer in a legend; the single arm
+    (one value on every cell of this grid) without a colour bar, its value in the title."""
+    from torus_bench.report.figure_check import figure_problems, saved_figures
+    from torus_bench.report.sweep import NO_ANSWER, SHOULDER, write_line_map
+
+    with saved_figures() as figs:
+        assert write_line_map(swept["rows"], tmp_path) is not None
+    fig = figs["map.png"]
+    assert not figure_problems(fig), figure_problems(fig)
+    left = [ax for ax in fig.axes if ax.get_title().startswith("left,")]
+    assert left and all("constant" in ax.get_title() and ax.images[0].colorbar is None for ax in left)
+    labels = {t.get_text() for t in fig.legends[0].get_texts()}
+    assert SHOULDER in labels, labels
+    if any(r["status"] != "ok" for r in swept["rows"] if r.get("line_x") is not None):
+        assert NO_ANSWER in labels, labels
+
+
 def test_resume_runs_nothing_again(swept: dict) -> None:
     rows_dir = swept["out"] / "rows"
     stamps = {f.name: f.stat().st_mtime_ns for f in rows_dir.glob("*.json")}
