@@ -74,6 +74,7 @@ def test_payload_search_time_is_split(capsys: pytest.CaptureFixture[str]) -> Non
     total, steps, setup = (float(v) for v in m.groups())
     assert abs(steps + setup - total) <= 0.011  # three numbers rounded to 0.01
     assert "each step's own time in brackets" in err
+    assert "(0.00 s)" not in err and "(< 0.005 s)" in err, err  # a verdict on the family: ~1 ms
 
 
 def test_out_of_reach_by_a_hair_is_not_zero() -> None:

@@ -16,6 +16,7 @@ from torus_bench.cli.exits import EXIT_OK as EXIT_FEASIBLE
 from torus_bench.cli.options import add_problem_options, check_grip, grip_kwargs, limit_spec, number
 from torus_bench.cli.output import print_json
 from torus_bench.cli.progress import progress_bar
+from torus_bench.progress import Progress
 
 EXIT_OK = EXIT_FEASIBLE
 # --tol: the search rounds payloads to the tol grid at 10 decimals and the verdicts near the
@@ -56,7 +57,7 @@ def _run(args: argparse.Namespace) -> int:
     system = build_system(args.system)
     check_grip(system, args)  # bad bounds are bad input, before any work
     limits = Bounds.for_system(system, args.force_limit, limits=limit_spec(args)).limits
-    progress = progress_bar("payload", args.quiet)
+    progress = _readable_steps(progress_bar("payload", args.quiet))
     if progress:
         progress(0, None, f"payload search: {system.name} on {path.name}, planner {args.planner}, "
                  f"N = {args.gridpoints} (set-up first: statics and the payload family; each "
@@ -80,6 +81,19 @@ def _run(args: argparse.Namespace) -> int:
     else:
         print_summary(summary)
     return EXIT_OK
+
+
+def _readable_steps(bar: Progress | None) -> Progress | None:
+    """A step that took under 5 ms reads "(< 0.005 s)", not "(0.00 s)" (a verdict on the
+    payload family takes about a millisecond; the search's time went into its set-up)."""
+    if bar is None:
+        return None
+
+    def report(done: int, total: int | None, message: str) -> None:
+        bar(done, total, message[:-len("(0.00 s)")] + "(< 0.005 s)" if message.endswith("(0.00 s)")
+            else message)
+
+    return report
 
 
 def print_summary(d: dict[str, object]) -> None:
