@@ -132,6 +132,7 @@ def save_torques(traj: Trajectory, out: str | os.PathLike[str], *, case: str = "
             ax = axes[row, col]
             ax.plot(traj.t, traj.tau[:, k], color="C0", lw=1.2, label="planned torque")
             _limit_lines(ax, float(limits[k]), "motor limit (±, per motor)")
+            ax.set_ylim(-1.12 * float(limits[k]), 1.12 * float(limits[k]))  # limits off the frame
             ax.set_ylabel(f"{name} [N m]\nlimit ±{float(limits[k]):g}", fontsize=8)
             ax.grid(True, lw=0.3)
         if pair:
@@ -173,6 +174,8 @@ def save_replay_torques(traj: Any, rep: Any, joint_names: tuple[str, ...], out: 
             ax.plot(rep.t[:-1], rep.ctrl[:, k], color="C0", lw=0.9,
                     label="applied in MuJoCo (feedforward + PD, clipped)")
             _limit_lines(ax, limit, "motor limit (±, value on each y label)")
+            lo, hi = ax.get_ylim()  # the limits off the frame; a PD peak beyond them stays shown
+            ax.set_ylim(min(lo, -1.12 * limit), max(hi, 1.12 * limit))
             ax.set_ylabel(f"{name} [N m]\nlimit ±{limit:g}", fontsize=8)
             ax.grid(True, lw=0.3)
         ax = axes[3, col]
