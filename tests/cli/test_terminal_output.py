@@ -166,3 +166,34 @@ def test_validate_header_names_grip_and_contact() -> None:
 @pytest.fixture(autouse=True)
 def _here(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
     monkeypatch.chdir(tmp_path)  # nothing a command writes by default lands in the checkout
+
+
+def test_compare_prints_an_error_once(monkeypatch: pytest.MonkeyPatch, tmp_path: Path,
+                                      capsys: pytest.CaptureFixture[str]) -> None:
+    """Rows that fail alike point to one note under the table instead of repeating the message
+    in a column as wide as the message."""
+    import torus_bench.planning.solve as solve_module
+    from torus_bench.errors import SolverError
+
+    real_plan, real_solve = solve_module.plan, solve_module.solve
+
+    def failing(real):  # noqa: ANN001, ANN202
+        def call(*args, planner: str = "ra", **kwargs):  # noqa: ANN002, ANN003, ANN202
+            if planner == "toppra":
+                raise SolverError("the baseline broke down " + "in a long way " * 8)
+            return real(*args, planner=planner, **kwargs)
+        return call
+
+    monkeypatch.setattr(solve_module, "plan", failing(real_plan))
+    monkeypatch.setattr(solve_module, "solve", failing(real_solve))
+    suite = tmp_path / "one.toml"
+    suite.write_text(f'name = "one"\n[[case]]\npath = "{CASE2.as_posix()}"\n'
+                     'payloads_kg = { left = 2.0, right = 2.0 }\n', encoding="utf-8")
+    code, out, _ = _run(["compare", "--quiet", "--suite", str(suite), "--gridpoints", "40",
+                         "--repeats", "1", "--planners", "ra,toppra"], capsys)
+    assert code == 3
+    assert out.count("the baseline broke down") == 1, out  # once, under the table
+    assert "  case2 left: error: toppra: [1] above" in out
+    rows = [line for line in out.splitlines() if " toppra " in line]
+    assert len(rows) == 2 and all(line.rstrip().endswith("error [1]") for line in rows), rows
+    assert "  [1] SolverError: the baseline broke down" in out

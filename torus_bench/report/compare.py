@@ -10,6 +10,7 @@ import math
 import os
 from collections.abc import Sequence
 from dataclasses import fields
+from typing import Any
 
 import numpy as np
 
@@ -54,7 +55,9 @@ def _fmt(value: float | None, spec: str, scale: float = 1.0) -> str:
     return format(value * scale, spec)
 
 
-def _table(comp: Comparison) -> tuple[list[str], list[list[str]]]:
+def _table(comp: Comparison, errors: list[str] | None = None) -> tuple[list[str], list[list[str]]]:
+    """The table's head and rows; with `errors` (a list to fill), an error row's status is a
+    note number into it (each distinct message once) instead of the message itself."""
     head = ["problem", "payload [kg]", "planner", "duration [s]", "vs best", "solve [ms]",
             "planner [ms]", "max tau ratio", "max ratio", "saturated", "status"]
     body = []
@@ -63,6 +66,10 @@ def _table(comp: Comparison) -> tuple[list[str], list[list[str]]]:
             status = "ok"
         elif r.status == "infeasible":
             status = f"infeasible at s* = {r.stuck_at:.4f}"
+        elif errors is not None:
+            if r.message not in errors:
+                errors.append(str(r.message))
+            status = f"error [{errors.index(str(r.message)) + 1}]"
         else:
             status = f"error: {r.message}"
         body.append([
@@ -74,14 +81,22 @@ def _table(comp: Comparison) -> tuple[list[str], list[list[str]]]:
     return head, body
 
 
-def _verdict(comp: Comparison) -> list[str]:
+def _verdict(comp: Comparison, errors: Sequence[str] = ()) -> list[str]:
+    """The verdict lines; an error whose message is a note of the table (`errors`) by its
+    number."""
     n_problems = len(comp.problems())
     if comp.agree:
         return [f"agree: {len(comp.planners)} planners on {n_problems} problems, durations within "
                 f"{100 * comp.tolerance:.3g}% of the best, every plan within 1 + "
                 f"{comp.limit_tolerance:g} of its bounds"]
+    def detail(d: Any) -> str:
+        for k, message in enumerate(errors, 1):
+            if d.kind == "error" and d.detail.endswith(": " + message):
+                return d.detail[:-len(message)] + f"[{k}] above"
+        return str(d.detail)
+
     return [f"DISAGREE ({len(comp.disagreements)}): "] + [
-        f"  {d.problem}: {d.kind}: {d.detail}" for d in comp.disagreements]
+        f"  {d.problem}: {d.kind}: {detail(d)}" for d in comp.disagreements]
 
 
 def _header(comp: Comparison) -> str:
@@ -102,8 +117,10 @@ def to_markdown(comp: Comparison) -> str:
 
 
 def to_text(comp: Comparison) -> str:
-    """A fixed-width table for a terminal, then the verdict."""
-    head, body = _table(comp)
+    """A fixed-width table for a terminal (an error row points to its message, printed once
+    below the table), then the verdict."""
+    errors: list[str] = []
+    head, body = _table(comp, errors)
     widths = [max(len(head[i]), *(len(b[i]) for b in body)) if body else len(head[i])
               for i in range(len(head))]
     left = {0, 2, len(head) - 1}
@@ -114,7 +131,8 @@ def to_text(comp: Comparison) -> str:
 
     out = [_header(comp), line(head), line(["-" * w for w in widths])]
     out += [line(b) for b in body]
-    out += _verdict(comp)
+    out += [f"  [{k}] {message}" for k, message in enumerate(errors, 1)]
+    out += _verdict(comp, errors)
     return "\n".join(out) + "\n"
 
 
