@@ -183,8 +183,14 @@ def test_contact_replay_is_recorded_and_drawn(tmp_path: Path) -> None:
     assert info.entities["contact/left/f_n/planned"] == contact.f_n.shape[0]
     for pad in ("left_pad", "right_pad", "bar"):  # the pads and the held bar in the x-z view
         assert info.entities[f"world/contact/{pad}"] == info.frames
-    save_contact_replay(contact, tmp_path / "c.png")
+    from torus_bench.report.figure_check import figure_problems, saved_figures
+
+    with saved_figures() as figs:
+        save_contact_replay(contact, tmp_path / "c.png", force_limit=200.0)
     assert (tmp_path / "c.png").stat().st_size > 10_000
+    fig = figs["c.png"]  # read at a glance, the squeeze limit on the f_n panels
+    assert not figure_problems(fig), figure_problems(fig)
+    assert any(line.get_label() == "squeeze limit F = 200 N" for line in fig.axes[0].lines)
     # the running means the figure draws: the valid part, each the mean of its window
     n = int(round(1e-3 / contact.timestep))
     mean = contact.windowed("f_n_ref")

@@ -197,10 +197,11 @@ def save_replay_torques(traj: Any, rep: Any, joint_names: tuple[str, ...], out: 
 
 
 def save_contact_replay(rep: Any, out: str | os.PathLike[str], *, title: str = "",
-                        dpi: int = 110) -> None:
+                        force_limit: float | None = None, dpi: int = 110) -> None:
     """The contact replay (sim/contact.py) per pad: the normal force f_n and the force across
     the bar f . n that MuJoCo's contacts carried against the plan's, the moment about the grip
-    point, and the slip along the pad face with the +-1 mm limit."""
+    point, and the slip along the pad face with the +-1 mm limit; `force_limit`: the plan's
+    squeeze limit F, drawn on the f_n panels."""
     from torus_bench.sim.contact import FORCE_WINDOW_S, HANDS, SLIP_LIMIT_M
 
     rows = (("f_n", "f_n [N]"), ("f_t", "f . n [N]"), ("moment", "moment [N m]"))
@@ -216,6 +217,9 @@ def save_contact_replay(rep: Any, out: str | os.PathLike[str], *, title: str = "
             mean = rep.windowed(sim, FORCE_WINDOW_S)
             ax.plot(t[len(t) - len(mean):], mean[:, col], color="C0", lw=0.9,
                     label=f"MuJoCo, {1e3 * FORCE_WINDOW_S:g} ms mean")
+            if sim == "f_n" and force_limit is not None:
+                ax.axhline(force_limit, color=LIMIT_COLOUR, lw=0.9, ls="--",
+                           label=f"squeeze limit F = {force_limit:g} N")
             ax.set_ylabel(f"{hand} {label}", fontsize=8)
             ax.grid(True, lw=0.3)
             if row == 0:
@@ -227,9 +231,10 @@ def save_contact_replay(rep: Any, out: str | os.PathLike[str], *, title: str = "
         ax.set_ylabel(f"{hand} slip [mm]", fontsize=8)
         ax.set_xlabel("t [s]")
         ax.grid(True, lw=0.3)
-    fig.suptitle(title or (f"contact replay, {rep.payload:g} kg, MuJoCo mu {rep.friction_sim:g} "
-                           f"(plan {rep.friction_plan:g}, grip reserve {rep.grip_reserve:g})"),
-                 fontsize=9)
+    fig.suptitle((title or (f"contact replay, {rep.payload:g} kg, MuJoCo mu {rep.friction_sim:g} "
+                            f"(plan {rep.friction_plan:g}, grip reserve {rep.grip_reserve:g})"))
+                 + f"\nthe stiff contacts chatter from step to step; their {1e3 * FORCE_WINDOW_S:g} ms "
+                   "means are what follows the plan", fontsize=9)
     save_figure(fig, out, dpi=dpi)
 
 

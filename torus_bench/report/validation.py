@@ -151,7 +151,8 @@ def write_case_files(result: CaseResult, out_dir: Path, *, record: bool = True,
             contact = fig_dir / f"{label}_contact.png"
             save_contact_replay(result.replay_contact, contact, title=f"{label}: contact replay "
                                 f"(MuJoCo mu {result.replay_contact.friction_sim:g}, grip reserve "
-                                f"{result.replay_contact.grip_reserve:g}): {result.verdict}")
+                                f"{result.replay_contact.grip_reserve:g}): {result.verdict}",
+                                force_limit=result.traj.bounds.force_limit)
             result.files["contact_png"] = str(contact.relative_to(out_dir))
     if record:
         from torus_bench.report.recording import record_case
