@@ -59,6 +59,7 @@ def _run(args: argparse.Namespace) -> int:
     from torus_bench.paths.suite import load_suite
     from torus_bench.report.files import output_folder
     from torus_bench.report.validation import (
+        COLUMN_NOTE,
         contact_note,
         results_json,
         text_table,
@@ -93,11 +94,11 @@ def _run(args: argparse.Namespace) -> int:
               f"planner {profile.planner}, N = {profile.gridpoints}, replay dt "
               f"{profile.timestep_s * 1e3:g} ms" + _grip_header(profile))
         print(text_table(run.results))
-        note = contact_note(run.results, profile.tolerance["slip_m"])
-        if note:
-            import textwrap
+        import textwrap
 
-            print(textwrap.fill(note, width=110))
+        for note in (COLUMN_NOTE, contact_note(run.results, profile.tolerance["slip_m"])):
+            if note:
+                print(textwrap.fill(note, width=110))
         c = run.control
         if c is not None:
             state = "FAIL as expected" if run.control_ok else "PASSED: the validator cannot tell"

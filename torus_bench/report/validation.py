@@ -44,6 +44,11 @@ def _fmt(key: str, value: Any) -> str:
     return str(value)
 
 
+COLUMN_NOTE = (
+    "track: max |q - q_ref| over joints and time (feedforward + PD, clipped at the motor "
+    "limits); bar: max distance of the bar centre from the planned one; excess: torque the "
+    "PD asked for beyond a limit; grip err: max |f_MuJoCo - f_plan| of any grip force.")
+
 # with a contact replay (validate --contact) the table also shows what it varied: each case's
 # grip model and the pads' slip, the run's and its half-friction control's
 CONTACT_COLUMNS: tuple[tuple[str, str], ...] = (
@@ -185,9 +190,7 @@ def report_markdown(run: SuiteRun) -> str:
         "",
         markdown_table(run.results),
         "",
-        "track: max |q - q_ref| over joints and time (feedforward + PD, clipped at the motor "
-        "limits); bar: max distance of the bar centre from the planned one; excess: torque the "
-        "PD asked for beyond a limit; grip err: max |f_MuJoCo - f_plan| of any grip force.",
+        COLUMN_NOTE,
         "",
         *([note, ""] if (note := contact_note(run.results, tol["slip_m"])) else []),
         "## Negative control",
