@@ -57,10 +57,12 @@ def test_validate_figures_read_at_a_glance(small_suite: tuple[Path, Path], tmp_p
     """Phase planes (titled with the case, s with its unit) and replay torques (limits in the
     legend, the pair's right_psi named) of a one-arm case and the pair."""
     suite, profile = small_suite
-    with saved_figures() as figs:
-        assert _quiet(["validate", "--suite", str(suite), "--profile", str(profile), "--out",
-                       str(tmp_path), "--no-record", "--no-control"]) == 0
+    buf = io.StringIO()
+    with saved_figures() as figs, contextlib.redirect_stdout(buf):
+        assert main(["validate", "--suite", str(suite), "--profile", str(profile), "--out",
+                     str(tmp_path), "--no-record", "--no-control"]) == 0
     assert_readable(figs, 6)
+    assert "grip err: max |f_MuJoCo - f_plan|" in buf.getvalue().replace("\n", " ")  # columns told
     phase = figs["case2.pair_phase.png"].axes[0]
     assert "case2.pair" in phase.get_title() and phase.get_xlabel() == "path parameter s [-]"
     legend = {t.get_text() for t in figs["case2.pair_torques.png"].legends[0].get_texts()}
