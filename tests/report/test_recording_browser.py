@@ -186,7 +186,9 @@ def chromium() -> Iterator[int]:
            "--remote-debugging-address=127.0.0.1", "--remote-debugging-port=0",
            f"--user-data-dir={profile}", "--no-first-run", "--no-default-browser-check",
            "--disable-background-networking", "--disable-component-update", "--disable-sync",
-           "--disable-default-apps", "--disable-extensions", "about:blank"]
+           "--disable-default-apps", "--disable-extensions",
+           # the page asks for web fonts: resolve no host but this machine's (offline anyway)
+           "--host-resolver-rules=MAP * ~NOTFOUND, EXCLUDE 127.0.0.1", "about:blank"]
     try:
         with _process(cmd):  # type: ignore[list-item]
             port_file = Path(profile) / "DevToolsActivePort"
