@@ -16,6 +16,7 @@ from torus_bench.cli.exits import EXIT_OK as EXIT_FEASIBLE
 from torus_bench.cli.options import add_problem_options, bounds_from_args, limit_spec, number
 from torus_bench.cli.output import print_json
 from torus_bench.cli.progress import compile_planners, progress_bar
+from torus_bench.progress import Progress
 
 EXIT_OK = EXIT_FEASIBLE
 # --tol: the search rounds payloads to the tol grid at 10 decimals and the verdicts near the
@@ -55,10 +56,11 @@ def _run(args: argparse.Namespace) -> int:
     system = build_system(args.system)
     bounds = bounds_from_args(system, args, limit_spec(args))  # bad input before any work
     compile_planners(args.quiet)
-    progress = progress_bar("payload", args.quiet)
+    progress = _readable_steps(progress_bar("payload", args.quiet))
     if progress:
         progress(0, None, f"payload search: {system.name} on {path.name}, planner {args.planner}, "
-                 f"N = {args.gridpoints}")
+                 f"N = {args.gridpoints} (set-up first: statics and the payload family; each "
+                 f"step's own time in brackets)")
     try:
         res = max_payload(system, path, bounds, planner=args.planner,
                           gridpoints=args.gridpoints, tol_kg=args.tol, progress=progress)
@@ -79,6 +81,19 @@ def _run(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _readable_steps(bar: Progress | None) -> Progress | None:
+    """A step that took under 5 ms reads "(< 0.005 s)", not "(0.00 s)" (a verdict on the
+    payload family takes about a millisecond; the search's time went into its set-up)."""
+    if bar is None:
+        return None
+
+    def report(done: int, total: int | None, message: str) -> None:
+        bar(done, total, message[:-len("(0.00 s)")] + "(< 0.005 s)" if message.endswith("(0.00 s)")
+            else message)
+
+    return report
+
+
 def print_summary(d: dict[str, object]) -> None:
     from torus_bench.cli.plan import grip_text
 
@@ -94,5 +109,9 @@ def print_summary(d: dict[str, object]) -> None:
     print(f"  static capacity  {d['static_capacity_kg']:.2f} kg ({d['static_capacity_lb']:.1f} lb)"
           f" at s = {d['static_capacity_s']:.4f} ({sb}); max / static = "
           f"{d['dynamic_over_static']:.4f}")
+    steps = sum(float(e["seconds"]) for e in d.get("history") or [])  # type: ignore[union-attr]
+    total = float(d["search_time"])  # type: ignore[arg-type]
     print(f"  search           {d['evaluations']} payloads tried ({d['planner_calls']} by the "
-          f"planner), {d['search_time']:.2f} s")
+          f"planner) in {total:.2f} s: the verdicts {steps:.2f} s (the seconds after each step "
+          f"above), the set-up {max(total - steps, 0.0):.2f} s (statics, the dynamics' payload "
+          f"family; a fresh install's first run also compiles the planners)")

@@ -30,6 +30,7 @@ _API: dict[str, str] = {
     "dynamics_verdict": "torus_bench.planning.solve",
     "plan": "torus_bench.planning.solve",
     "planner_names": "torus_bench.planning.planners.base",
+    "require_planner": "torus_bench.planning.planners.base",
     "solve": "torus_bench.planning.solve",
     "static_capacity": "torus_bench.planning.statics",
 }

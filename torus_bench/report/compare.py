@@ -10,10 +10,11 @@ import math
 import os
 from collections.abc import Sequence
 from dataclasses import fields
+from typing import Any
 
 import numpy as np
 
-from torus_bench.report.figures import new_figure, save_figure
+from torus_bench.report.figures import legend_once, new_figure, save_figure
 from torus_bench.report.files import json_text, write_text_atomic
 from torus_bench.studies.compare import Comparison, Row, row_dict
 
@@ -54,7 +55,9 @@ def _fmt(value: float | None, spec: str, scale: float = 1.0) -> str:
     return format(value * scale, spec)
 
 
-def _table(comp: Comparison) -> tuple[list[str], list[list[str]]]:
+def _table(comp: Comparison, errors: list[str] | None = None) -> tuple[list[str], list[list[str]]]:
+    """The table's head and rows; with `errors` (a list to fill), an error row's status is a
+    note number into it (each distinct message once) instead of the message itself."""
     head = ["problem", "payload [kg]", "planner", "duration [s]", "vs best", "solve [ms]",
             "planner [ms]", "max tau ratio", "max ratio", "saturated", "status"]
     body = []
@@ -63,6 +66,10 @@ def _table(comp: Comparison) -> tuple[list[str], list[list[str]]]:
             status = "ok"
         elif r.status == "infeasible":
             status = f"infeasible at s* = {r.stuck_at:.4f}"
+        elif errors is not None:
+            if r.message not in errors:
+                errors.append(str(r.message))
+            status = f"error [{errors.index(str(r.message)) + 1}]"
         else:
             status = f"error: {r.message}"
         body.append([
@@ -74,14 +81,22 @@ def _table(comp: Comparison) -> tuple[list[str], list[list[str]]]:
     return head, body
 
 
-def _verdict(comp: Comparison) -> list[str]:
+def _verdict(comp: Comparison, errors: Sequence[str] = ()) -> list[str]:
+    """The verdict lines; an error whose message is a note of the table (`errors`) by its
+    number."""
     n_problems = len(comp.problems())
     if comp.agree:
         return [f"agree: {len(comp.planners)} planners on {n_problems} problems, durations within "
                 f"{100 * comp.tolerance:.3g}% of the best, every plan within 1 + "
                 f"{comp.limit_tolerance:g} of its bounds"]
+    def detail(d: Any) -> str:
+        for k, message in enumerate(errors, 1):
+            if d.kind == "error" and d.detail.endswith(": " + message):
+                return d.detail[:-len(message)] + f"[{k}] above"
+        return str(d.detail)
+
     return [f"DISAGREE ({len(comp.disagreements)}): "] + [
-        f"  {d.problem}: {d.kind}: {d.detail}" for d in comp.disagreements]
+        f"  {d.problem}: {d.kind}: {detail(d)}" for d in comp.disagreements]
 
 
 def _header(comp: Comparison) -> str:
@@ -102,8 +117,10 @@ def to_markdown(comp: Comparison) -> str:
 
 
 def to_text(comp: Comparison) -> str:
-    """A fixed-width table for a terminal, then the verdict."""
-    head, body = _table(comp)
+    """A fixed-width table for a terminal (an error row points to its message, printed once
+    below the table), then the verdict."""
+    errors: list[str] = []
+    head, body = _table(comp, errors)
     widths = [max(len(head[i]), *(len(b[i]) for b in body)) if body else len(head[i])
               for i in range(len(head))]
     left = {0, 2, len(head) - 1}
@@ -114,7 +131,8 @@ def to_text(comp: Comparison) -> str:
 
     out = [_header(comp), line(head), line(["-" * w for w in widths])]
     out += [line(b) for b in body]
-    out += _verdict(comp)
+    out += [f"  [{k}] {message}" for k, message in enumerate(errors, 1)]
+    out += _verdict(comp, errors)
     return "\n".join(out) + "\n"
 
 
@@ -141,14 +159,15 @@ def save_bar_chart(comp: Comparison, out: str | os.PathLike[str], *, dpi: int = 
         ax_s.bar(xs, np.where(np.isfinite(sol), sol, np.nan), width, label=name, color=f"C{j}")
         bad = ~np.isfinite(dur)
         if bad.any():
-            ax_t.plot(xs[bad], np.zeros(int(bad.sum())), "x", color="k", ms=7)
+            ax_t.plot(xs[bad], np.zeros(int(bad.sum())), "x", color="k", ms=7, ls="none",
+                      label="infeasible or failed")
     finite = [r.duration_s for r in comp.rows if r.duration_s is not None]
     ax_t.set_ylim(0.0, 1.25 * max(finite) if finite else 1.0)  # room for the legend
     ax_t.set_ylabel("duration [s]")
-    ax_t.set_title(f"suite {comp.suite}, N = {comp.gridpoints}: "
+    fig.suptitle(f"suite {comp.suite}, N = {comp.gridpoints}: "
                    + ("planners agree" if comp.agree else f"{len(comp.disagreements)} disagreement(s)")
-                   + " (x = infeasible or failed)", fontsize=9)
-    ax_t.legend(fontsize=8, ncols=k, loc="upper center")
+                   + "; duration and solve time per planner and problem", fontsize=9)
+    legend_once(ax_t, fontsize=8, ncols=k + 1, loc="upper center")
     ax_t.grid(True, axis="y", lw=0.3)
     ax_s.set_yscale("log")
     ax_s.set_ylabel(f"solve time [s], median of {comp.repeats}")
