@@ -1,0 +1,169 @@
+"""Planning for URDF systems (issue 22, first slice): one arm of a SpatialSystem along a joint
+path, on the same rows, planners and bound objects as the planar systems.
+
+Along q(s) with u = s'', x = s'^2 the arm's torques are tau = a u + b x + c with a = M q_s,
+b = M q_ss + C(q, q_s) q_s, c = g(q) (three batched Pinocchio passes, as problem.py), every
+joint with its own motor (B = I, k = 0 free coordinates). The bounds are the URDF's efforts,
+its velocity limits and the system file's acceleration limits, as bound objects
+(planning/bounds): motor torques, joint speeds, joint accelerations. The plan is checked on a
+grid `fine` times finer by inverse dynamics of the motion itself (rnea at (q, q', q'')) and
+the grid refined where a bound breaks between grid points, as planning.solve.plan does.
+The pair of arms holding the box (6 internal-wrench coordinates) is not planned here yet.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from torus_bench.errors import LimitError
+from torus_bench.model.dynamics import rnea_batch
+from torus_bench.model.limits import MotionLimits
+from torus_bench.model.spatial import SpatialSystem
+from torus_bench.paths.joint import JointPath
+from torus_bench.planning.bounds import Bounds, CheckSamples, MotorTorques, PathTerms
+from torus_bench.planning.planners.base import get_planner
+from torus_bench.planning.problem import PathDynamics
+from torus_bench.planning.segments import segment_rows
+from torus_bench.planning.trajectory import segment_times
+
+DEFAULT_GRIDPOINTS = 1000
+
+
+def spatial_bounds(system: SpatialSystem) -> Bounds:
+    """The system's own limits as Bounds: URDF efforts (peak motors), URDF velocity limits,
+    the system file's acceleration limits (inf: none), rest to rest."""
+    n = system.nv
+    limits = MotionLimits(joints=system.joint_names, motors=system.actuator_names,
+                          velocity=system.velocity_limits, acceleration=system.acceleration_limits,
+                          motor_model="peak", no_load_speed=np.full(n, math.inf))
+    return Bounds(system.torque_limits, limits=limits)
+
+
+def spatial_path_dynamics(system: SpatialSystem, path: JointPath, s: np.ndarray,
+                          bounds: Bounds) -> PathDynamics:
+    """The rows at samples s of a joint path for one arm (k = 0)."""
+    if len(system.arms) != 1:
+        raise LimitError(f"{system.name}: planning two arms holding the box is not built yet; "
+                         "one arm on a joint path is")
+    if not isinstance(path, JointPath) or path.n_joints != system.nv:
+        raise LimitError(f"{system.name} plans joint paths of {system.nv} joints")
+    s = path.check_s(s)
+    q, q_s, q_ss = path.evaluate(s)
+    n, nv = q.shape
+    zero = np.zeros_like(q)
+    g = rnea_batch(system, q, zero, zero)
+    rhs = np.empty((n, nv, 3))
+    rhs[:, :, 2] = g
+    rhs[:, :, 0] = rnea_batch(system, q, zero, q_s) - g
+    rhs[:, :, 1] = rnea_batch(system, q, q_s, q_ss) - g
+    T, t0 = rhs[:, :, :2].copy(), rhs[:, :, 2].copy()
+    none = np.zeros((n, 0, 2))
+    terms = PathTerms(T=T, t0=t0, G=none, g0=np.zeros((n, 0)), alpha=np.zeros(n), hands=system.arms,
+                      joint_q_s=q_s, joint_q_ss=q_ss, motor_s=q_s)
+    items = bounds.items(system.name, system.actuator_names, system.arms)
+    blocks = [b.rows(terms) for b in items]
+    lim = bounds.motion_limits(system.name)
+    X = np.zeros((n, 3))
+    return PathDynamics(
+        system=system.name, s=s, k=0, T=T, t0=t0, G=none, g0=np.zeros((n, 0)), Lf=none,
+        lf0=np.zeros((n, 0)), P=np.concatenate([r.P for r in blocks], axis=1),
+        p0=np.concatenate([r.p0 for r in blocks], axis=1),
+        hi=np.concatenate([r.hi for r in blocks]).astype(float),
+        row_names=tuple(name for r in blocks for name in r.names), actuators=system.actuator_names,
+        hands=system.arms, q=q, q_s=q_s, q_ss=q_ss, arm_q={system.arms[0]: (q, q_s, q_ss)},
+        X=X, X_s=X, X_ss=X, A=np.broadcast_to(np.eye(nv), (n, nv, nv)).copy(), rhs=rhs,
+        motor_s=q_s, n_motor_rows=sum(len(r.names) for r, b in zip(blocks, items, strict=True)
+                                      if isinstance(b, MotorTorques)),
+        x_start=lim.start_speed ** 2, x_end=lim.end_speed ** 2,
+    )
+
+
+@dataclass(frozen=True)
+class SpatialPlan:
+    """A time-optimal motion of one URDF arm along a joint path: the planning grid's s, x = s'^2
+    and u = s'' per segment, the duration [s], and the fine-grid check: the largest |row|/bound
+    of every true bound (`max_ratio`, at `worst`) by inverse dynamics at `fine` samples per
+    segment."""
+
+    planner: str
+    s: np.ndarray
+    x: np.ndarray
+    u: np.ndarray
+    duration: float
+    max_ratio: float
+    worst: str
+    fine: int
+
+    def as_dict(self) -> dict[str, object]:
+        return {"planner": self.planner, "gridpoints": int(self.s.size), "duration": self.duration,
+                "max_ratio": self.max_ratio, "worst": self.worst, "fine": self.fine}
+
+
+def plan_spatial(system: SpatialSystem, path: JointPath, bounds: Bounds | None = None, *,
+                 planner: str = "ra", gridpoints: int = DEFAULT_GRIDPOINTS,
+                 fine: int = 10) -> SpatialPlan:
+    """Plan one URDF arm along a joint path and check the plan on a finer grid.
+
+    Args:
+        system: a one-arm SpatialSystem (e.g. build_spatial_system("panda")).
+        path: a JointPath with one column per joint.
+        bounds: None: the system's own limits (spatial_bounds).
+        planner: a registered planner; gridpoints: the planning grid; fine: check samples per
+            segment.
+
+    Returns:
+        The SpatialPlan.
+
+    Raises:
+        InfeasibleError (s*, blocking bounds), LimitError (a pair, a path of other joints).
+    """
+    from torus_bench.errors import LimitCheckError
+    from torus_bench.planning.solve import MAX_REFINE_ROUNDS, REFINE_FACTOR, REFINE_TARGET
+    from torus_bench.planning.trajectory import CHECK_TOL
+
+    bounds = bounds or spatial_bounds(system)
+    grid = path.grid(int(gridpoints))
+    for _ in range(MAX_REFINE_ROUNDS + 1):
+        pd = spatial_path_dynamics(system, path, grid, bounds)
+        profile = get_planner(planner).plan(pd, segment_rows(pd))
+        seg_ratio, names = fine_check(system, path, bounds, profile.s, profile.x, profile.u, fine)
+        worst = float(seg_ratio.max())
+        if worst <= 1.0 + CHECK_TOL:
+            break
+        # as planning.solve.plan: split every segment where a bound exceeds 1 + REFINE_TARGET
+        bad = np.flatnonzero(seg_ratio.max(axis=1) > 1.0 + REFINE_TARGET)
+        refined = np.union1d(grid, 0.5 * (grid[bad] + grid[bad + 1]))
+        if refined.size > REFINE_FACTOR * int(gridpoints):
+            i, j = np.unravel_index(int(np.argmax(seg_ratio)), seg_ratio.shape)
+            raise LimitCheckError(names[j], worst, float(grid[i]), CHECK_TOL, int(grid.size),
+                                  planner=planner)
+        grid = refined
+    j = int(np.argmax(seg_ratio.max(axis=0)))
+    duration = float(np.sum(segment_times(profile.s, profile.x)))
+    return SpatialPlan(profile.planner, profile.s, profile.x, profile.u, duration, worst, names[j],
+                       int(fine))
+
+
+def fine_check(system: SpatialSystem, path: JointPath, bounds: Bounds, s: np.ndarray,
+               x: np.ndarray, u: np.ndarray, fine: int) -> tuple[np.ndarray, list[str]]:
+    """(the largest |row|/bound per segment and bound (N, r), the bounds' names) of the true
+    bounds on `fine` + 1 samples per segment of the profile (x on the grid s, u per segment),
+    by rnea of the motion itself."""
+    theta = np.linspace(0.0, 1.0, fine + 1)
+    seg = np.repeat(np.arange(u.size), fine + 1)
+    s_f = s[seg] + np.tile(theta, u.size) * (s[seg + 1] - s[seg])
+    x_f = np.maximum(x[seg] + 2.0 * u[seg] * (s_f - s[seg]), 0.0)
+    u_f = u[seg]
+    q, q_s, q_ss = path.evaluate(np.clip(s_f, s[0], s[-1]))
+    qd = q_s * np.sqrt(x_f)[:, None]
+    qdd = q_s * u_f[:, None] + q_ss * x_f[:, None]
+    tau = rnea_batch(system, q, qd, qdd)
+    motion = CheckSamples(tau=tau, motor_speed=qd, grip=np.zeros((s_f.size, 0)), bar_angle=None,
+                          hands=system.arms, joint_qd=qd, joint_qdd=qdd)
+    items = bounds.items(system.name, system.actuator_names, system.arms)
+    ratios = np.hstack([b.ratios(motion) for b in items])
+    names = [n for b in items for n in b.check_names(system.arms)]
+    return ratios.reshape(u.size, fine + 1, -1).max(axis=1), names
