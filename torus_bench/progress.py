@@ -18,3 +18,12 @@ def tell(progress: Progress | None, done: int, total: int | None, message: str) 
     """Call `progress` when there is one (studies run silently without)."""
     if progress is not None:
         progress(done, total, message)
+
+
+def duration_text(seconds: float) -> str:
+    """A rough duration for messages about how long something would take: '40 min', '17 days'."""
+    if seconds < 120:
+        return f"{seconds:.0f} s"
+    if seconds < 7200:
+        return f"{seconds / 60:.0f} min"
+    return f"{seconds / 3600:.0f} h" if seconds < 2 * 86400 else f"{seconds / 86400:.0f} days"

@@ -27,6 +27,7 @@ import sys
 from torus_bench.cli.exits import EXIT_DISAGREE, EXIT_OK
 from torus_bench.cli.options import (
     MAX_REPEATS,
+    REPEATS_COST,
     add_grip_options,
     add_limit_options,
     grid_points,
@@ -57,7 +58,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "installed)")
     p.add_argument("--gridpoints", type=grid_points, default=500, metavar="N",
                    help="grid points along each path (default 500)")
-    p.add_argument("--repeats", type=integer(lo=1, hi=MAX_REPEATS), default=3, metavar="R",
+    p.add_argument("--repeats", type=integer(lo=1, hi=MAX_REPEATS, cost=REPEATS_COST), default=3, metavar="R",
                    help=f"timed solves per planner and problem; solve time = median (default 3, "
                         f"at most {MAX_REPEATS})")
     p.add_argument("--tolerance", type=float, default=None, metavar="REL",

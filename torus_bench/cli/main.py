@@ -3,6 +3,11 @@
 Each subcommand lives in `torus_bench/cli/<name>.py` and exposes `register(subparsers)`; its
 handler returns the exit status (torus_bench.cli.exits). A new subcommand is a new module here
 and its name in COMMAND_MODULES; each module imports its heavy parts inside its handler.
+
+`torus-bench` alone prints the help (the list of subcommands) on stdout and exits 0;
+`torus-bench --version` prints the installed package's version. Ctrl-C (SIGINT) anywhere, from
+the imports on, is one line `torus-bench COMMAND: interrupted` and exit status 130 (128 +
+SIGINT); what was written before is whole (report/files.py writes atomically).
 """
 
 from __future__ import annotations
@@ -14,7 +19,7 @@ import sys
 import warnings
 from typing import NoReturn
 
-from torus_bench.cli.exits import EXIT_BAD_INPUT
+from torus_bench.cli.exits import EXIT_BAD_INPUT, EXIT_OK
 from torus_bench.errors import TorusBenchError
 
 # Order = order in `--help`.
@@ -35,6 +40,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="torus-bench",
         description="Time-optimal motion of cooperating planar robots (TORUS rebuilt).",
     )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {package_version()}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=OneLineParser)
     sub.required = True
     for name in COMMAND_MODULES:
@@ -44,13 +50,48 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args, extras = parser.parse_known_args(argv)
-    if extras:  # name the subcommand whose options these are not
-        parser.exit(EXIT_BAD_INPUT, f"torus-bench {args.command}: error: unrecognized arguments: "
-                                    f"{' '.join(extras)}\n")
+def package_version() -> str:
+    """The installed distribution's version (importlib.metadata), else the source's."""
+    from importlib import metadata
+
     try:
+        return metadata.version("torus-bench")
+    except metadata.PackageNotFoundError:  # run from a checkout that is not installed
+        from torus_bench import __version__
+
+        return __version__
+
+
+EXIT_INTERRUPTED = 130  # 128 + SIGINT, as shells report a command stopped by Ctrl-C
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    # the subcommand's name for the one line of an interrupt that comes before argparse is done
+    command = next((a for a in argv if not a.startswith("-")), None)
+    try:
+        parser = build_parser()
+        if not argv:  # bare `torus-bench`: what there is to run
+            parser.print_help()
+            return EXIT_OK
+        args, extras = parser.parse_known_args(argv)
+        command = args.command
+        if extras:  # name the subcommand whose options these are not
+            parser.exit(EXIT_BAD_INPUT, f"torus-bench {args.command}: error: unrecognized "
+                                        f"arguments: {' '.join(extras)}\n")
+        return _run(args)
+    except KeyboardInterrupt:
+        who = f"torus-bench {command}" if command else "torus-bench"
+        end_bar = "\n" if getattr(sys.stderr, "isatty", lambda: False)() else ""  # a bar's line
+        print(f"{end_bar}{who}: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+
+
+def _run(args: argparse.Namespace) -> int:
+    from torus_bench.cli.options import check_output
+
+    try:
+        check_output(args)  # --out before any work, for every subcommand that takes it
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("default")
             status = int(args.handler(args))
@@ -59,9 +100,6 @@ def main(argv: list[str] | None = None) -> int:
     except TorusBenchError as exc:  # the error is the one line (warnings on the way are dropped)
         print(f"torus-bench {args.command}: error: {exc}", file=sys.stderr)
         return 1
-    except KeyboardInterrupt:
-        print(f"torus-bench {args.command}: interrupted", file=sys.stderr)
-        return 130
     except BrokenPipeError:  # the reader went away (`| head`): stop quietly, as Unix tools do
         try:  # so that the interpreter's final flush of stdout cannot fail either
             os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())

@@ -16,6 +16,7 @@ import argparse
 from torus_bench.cli.exits import EXIT_INFEASIBLE
 from torus_bench.cli.exits import EXIT_OK as EXIT_FEASIBLE
 from torus_bench.cli.options import (
+    BUDGET_COST,
     MAX_BUDGET,
     add_problem_options,
     check_grip,
@@ -44,7 +45,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="mass of the workpiece bar [kg]")
     p.add_argument("--method", default=DEFAULT_METHOD, metavar="{" + ",".join(METHODS) + "}",
                    help=f"scipy method (default {DEFAULT_METHOD}: best in our comparison)")
-    p.add_argument("--budget", type=integer(lo=1, hi=MAX_BUDGET), default=DEFAULT_BUDGET, metavar="CALLS",
+    p.add_argument("--budget", type=integer(lo=1, hi=MAX_BUDGET, cost=BUDGET_COST),
+                   default=DEFAULT_BUDGET, metavar="CALLS",
                    help=f"planner calls allowed (default {DEFAULT_BUDGET}, at most {MAX_BUDGET})")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--out", metavar="DIR", default=None,

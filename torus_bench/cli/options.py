@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import math
 from collections.abc import Callable
+from dataclasses import dataclass
 
 
 def add_problem_options(p: argparse.ArgumentParser, *, gridpoints: int | None, planner: str | None,
@@ -144,8 +145,47 @@ def check_grip(system: object, args: argparse.Namespace) -> None:
 
 # --- value checks for argparse `type=`: a bad value is one line naming the option, exit 1 ---
 
-MAX_BUDGET = 10_000  # planner calls (optimize, reproduce): 0.1-0.5 s each, hours at the maximum
+MAX_BUDGET = 10_000  # planner calls (optimize, reproduce)
+CALL_S = 0.5  # one planner call in the optimiser: 0.1-0.5 s (case 1, pair, N = 100-300)
 MAX_REPEATS = 100  # timed solves per planner and problem (compare)
+REPEAT_S = 1.7  # one repeat of the paper suite at N = 500: 40 timed solves, all planners (measured)
+
+
+@dataclass(frozen=True)
+class Cost:
+    """What one unit of a count costs (time [s] or memory [MB]), for the message of a cap."""
+
+    basis: str  # e.g. "up to 0.5 s per planner call"
+    seconds: float = 0.0
+    megabytes: float = 0.0
+
+    def of(self, n: int) -> str:
+        if self.megabytes:
+            return f"would need about {n * self.megabytes / 1e3:.1f} GB"
+        from torus_bench.progress import duration_text
+
+        return f"would take about {duration_text(n * self.seconds)}"
+
+
+BUDGET_COST = Cost(f"up to {CALL_S:g} s per planner call", seconds=CALL_S)
+REPEATS_COST = Cost(f"{REPEAT_S:g} s per repeat of the paper suite at N = 500", seconds=REPEAT_S)
+
+
+def workers_cost() -> Cost:
+    from torus_bench.studies.sweep import WORKER_MEMORY_MB
+
+    return Cost(f"about {WORKER_MEMORY_MB} MB per worker process", megabytes=WORKER_MEMORY_MB)
+
+
+def check_output(args: argparse.Namespace) -> None:
+    """Every subcommand's `--out DIR`, before any work (torus_bench.cli.main calls it): created
+    if missing and writable, else one line (OutputError). A folder that cannot be written
+    fails now, not after minutes of computing what would go into it."""
+    out = getattr(args, "out", None)
+    if out is not None:
+        from torus_bench.report.files import output_folder
+
+        output_folder(out)
 
 
 def payload_kg(text: str) -> float:
@@ -189,15 +229,21 @@ def grid_points(text: str) -> int:
     return n
 
 
-def integer(lo: int | None = None, hi: int | None = None) -> Callable[[str], int]:
-    """An int in [lo, hi] (argparse type)."""
+def integer(lo: int | None = None, hi: int | None = None, *,
+            cost: Cost | None = None) -> Callable[[str], int]:
+    """An int in [lo, hi] (argparse type); `cost`: what each unit needs (time, memory), said
+    in the message with the total when n is above hi."""
     def parse(text: str) -> int:
         try:
             value = int(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"must be an integer, got {text!r}") from None
         if (lo is not None and value < lo) or (hi is not None and value > hi):
-            raise argparse.ArgumentTypeError(f"must be an integer {_range(lo, hi)}, got {text!r}")
+            need = ""
+            if cost is not None and hi is not None and value > hi:
+                need = f" ({cost.basis}: {value} {cost.of(value)}, {hi} {cost.of(hi)})"
+            raise argparse.ArgumentTypeError(f"must be an integer {_range(lo, hi)}{need}, "
+                                             f"got {text!r}")
         return value
 
     return parse

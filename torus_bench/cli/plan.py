@@ -47,7 +47,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                         planner_help="ra: reachability analysis (default); ni: numerical "
                                      "integration; toppra, copp: the baselines",
                         gridpoints_help=f"grid points along the path (default: {DEFAULT_GRIDPOINTS} "
-                                        "doubled until the duration converges to 0.25%; the "
+                                        "doubled until the duration converges to 0.25%%; the "
                                         "check then refines the grid where a bound is exceeded)")
     p.add_argument("--payload", required=True, type=payload_kg, metavar="KG",
                    help="mass of the workpiece bar [kg]")

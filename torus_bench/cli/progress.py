@@ -1,11 +1,14 @@
 """The CLI's progress display on stderr, the one implementation of torus_bench.progress.Progress.
 
-With a known total: a bar, redrawn in place on a terminal, a line per 5% elsewhere (logs, CI).
-Without a total: the message as one line.
+With a known total: a bar, redrawn in place on a terminal, a line per 5% elsewhere (logs, CI),
+and there also a line at least every HEARTBEAT_S while steps finish, so that a long run (a
+50 000-pose map: 5% is 2 min) is never silent for long. Without a total: the message as one
+line.
 """
 
 from __future__ import annotations
 
+import math
 import sys
 import time
 from typing import TextIO
@@ -13,6 +16,7 @@ from typing import TextIO
 
 class ProgressBar:
     WIDTH = 28
+    HEARTBEAT_S = 5.0  # a log: a line at least this often (while steps finish)
 
     def __init__(self, prefix: str, stream: TextIO | None = None) -> None:
         self.stream = stream if stream is not None else sys.stderr  # looked up now, not at import
@@ -20,6 +24,7 @@ class ProgressBar:
         self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
         self.t0 = time.perf_counter()
         self._last_step = -1
+        self._last_write = -math.inf
 
     def __call__(self, done: int, total: int | None, message: str) -> None:
         if total is None:
@@ -27,18 +32,18 @@ class ProgressBar:
             self.stream.flush()
             return
         frac = done / total if total else 1.0
-        fill = int(round(self.WIDTH * min(frac, 1.0)))
-        bar = "#" * fill + "." * (self.WIDTH - fill)
-        elapsed = time.perf_counter() - self.t0
-        text = f"{self.prefix} [{bar}] {done}/{total} {elapsed:5.0f} s  {message}"
-        if self.tty:
-            self.stream.write("\r\x1b[K" + text + ("\n" if done >= total else ""))
-        else:  # logs: a line per 5% (and the last), not one per step of a long run
+        now = time.perf_counter()
+        last = done >= total
+        if not self.tty:  # logs: a line per 5% (and the last), not one per step of a long run
             step = int(20 * min(frac, 1.0))
-            if step == self._last_step and done < total:
+            if step == self._last_step and not last and now - self._last_write < self.HEARTBEAT_S:
                 return
             self._last_step = step
-            self.stream.write(text + "\n")
+        self._last_write = now
+        fill = int(round(self.WIDTH * min(frac, 1.0)))
+        bar = "#" * fill + "." * (self.WIDTH - fill)
+        text = f"{self.prefix} [{bar}] {done}/{total} {now - self.t0:5.0f} s  {message}"
+        self.stream.write("\r\x1b[K" + text + ("\n" if last else "") if self.tty else text + "\n")
         self.stream.flush()
 
 

@@ -12,7 +12,7 @@ import argparse
 from dataclasses import replace
 
 from torus_bench.cli.exits import EXIT_OK as EXIT_FEASIBLE
-from torus_bench.cli.options import MAX_BUDGET, grid_points, integer
+from torus_bench.cli.options import BUDGET_COST, MAX_BUDGET, grid_points, integer
 from torus_bench.cli.output import print_json
 from torus_bench.cli.progress import progress_bar
 
@@ -31,7 +31,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="planner of the payload searches (default ra)")
     p.add_argument("--gridpoints", type=grid_points, default=None, metavar="N",
                    help="grid points along the paths (default 300; 40 with --quick)")
-    p.add_argument("--budget", type=integer(lo=0, hi=MAX_BUDGET), default=None, metavar="CALLS",
+    p.add_argument("--budget", type=integer(lo=0, hi=MAX_BUDGET, cost=BUDGET_COST), default=None,
+                   metavar="CALLS",
                    help="planner calls per optimisation method (default 300; 12 with --quick)")
     p.add_argument("--cases", default=None, metavar="case1,case2,case3",
                    help="which cases (default all three)")

@@ -15,10 +15,13 @@ import logging
 import sys
 
 from torus_bench.cli.exits import EXIT_OK
+from torus_bench.cli.options import integer, workers_cost
 from torus_bench.cli.progress import progress_bar
 
 
 def register(sub: argparse._SubParsersAction) -> None:
+    from torus_bench.studies.sweep import MAX_WORKERS
+
     p = sub.add_parser(
         "sweep", help="run a study over paths x systems x bounds on Dask (resumable)",
         description="Run max_payload, plan or compare over every combination of paths (files, "
@@ -29,8 +32,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("spec", metavar="SPEC.toml", help="sweep spec (TOML; see the README, 'Sweeps')")
     p.add_argument("--out", required=True, metavar="DIR", help="output folder (created)")
-    p.add_argument("--workers", type=int, default=None, metavar="N",
-                   help="worker processes of the embedded cluster (default: one per core)")
+    p.add_argument("--workers", type=integer(lo=1, hi=MAX_WORKERS, cost=workers_cost()),
+                   default=None, metavar="N",
+                   help="worker processes of the embedded cluster (default: one per core; at most "
+                        f"{MAX_WORKERS})")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="run on an existing Dask cluster, e.g. tcp://10.0.0.5:8786 (its workers "
                         "need torus-bench installed)")

@@ -23,8 +23,25 @@ from torus_bench.model.grip import DEFAULT_GRIP
 from torus_bench.model.system import System, build_system
 from torus_bench.paths.lines import GridRange
 from torus_bench.paths.path import ArcPath
-from torus_bench.progress import Progress, tell
+from torus_bench.progress import Progress, duration_text, tell
 from torus_bench.studies.payload import static_capacity
+
+# The largest grid a map may have. One pose took 13 ms for an arm and 17-25 ms for the pair
+# (its LP; world, 200 N and cone grips), measured on 200 poses at load 8 on 2 cores: about
+# POSE_S for the pair with its ratio to both arms. MAX_CELLS poses then take about 40 min;
+# the README's 41 x 33 map is 1353.
+POSE_S = 0.05
+MAX_CELLS = 50_000
+
+
+def map_size_error(cells: int) -> str | None:
+    """Why a map of `cells` poses is too large to compute (None: it is not)."""
+    if cells <= MAX_CELLS:
+        return None
+    return (f"{cells} poses is more than the {MAX_CELLS} a map may have (about "
+            f"{POSE_S * 1e3:.0f} ms per pose for the pair and its ratio: {cells} would take "
+            f"about {duration_text(cells * POSE_S)}, {MAX_CELLS} about "
+            f"{duration_text(MAX_CELLS * POSE_S)})")
 
 
 @dataclass(frozen=True)
@@ -116,6 +133,8 @@ def capacity_map(system: str | System, *, x: GridRange, z: GridRange, alpha: flo
     rigidly) and the ratio pair / stronger arm where the stronger arm holds more than 0 kg."""
     if not math.isfinite(alpha):
         raise LimitError(f"alpha must be a finite angle [rad], got {alpha!r}")
+    if (why := map_size_error(int(x.count) * int(z.count))) is not None:  # before any work
+        raise LimitError(f"the (x, z) grid: {why}")
     sysm = build_system(system) if isinstance(system, str) else system
     from torus_bench.planning.problem import Bounds
 
@@ -123,29 +142,16 @@ def capacity_map(system: str | System, *, x: GridRange, z: GridRange, alpha: flo
           "pad_half_height": pad_half_height, "grip_reserve": grip_reserve}
     bounds0 = Bounds.for_system(sysm, force_limit, **kw)  # a grip bound on an arm: bad input, now
     xs, zs = x.values, z.values
-    cap = np.full((zs.size, xs.size), np.nan)
-    bounds: list[list[tuple[str, ...]]] = []
-    reason: list[list[str]] = []
-    total = zs.size * xs.size * (3 if sysm.name == "pair" and with_ratio else 1)
-    done = 0
-    for i, zi in enumerate(zs):
-        bounds.append([])
-        reason.append([])
-        for j, xj in enumerate(xs):
-            c, b, why = pose_capacity(sysm, float(xj), float(zi), alpha, force_limit=force_limit, **kw)
-            cap[i, j] = c
-            bounds[i].append(b)
-            reason[i].append(why)
-            done += 1
-        tell(progress, done, total, f"{sysm.name}: z = {zi:.3f} m")
+    ratio_too = sysm.name == "pair" and with_ratio
+    total = zs.size * xs.size * (3 if ratio_too else 1)
+    cap, bounds, reason = _grid(sysm, xs, zs, alpha, force_limit, kw, progress, 0, total)
     single = ratio = None
-    if sysm.name == "pair" and with_ratio:
+    if ratio_too:
         arms = []
-        for arm in ("left", "right"):
-            arm_map = capacity_map(arm, x=x, z=z, alpha=alpha, with_ratio=False)
-            arms.append(arm_map.capacity)
-            done += cap.size
-            tell(progress, done, total, f"{arm} alone")
+        for k, arm in enumerate(("left", "right"), start=1):
+            arm_kw = {**dict.fromkeys(kw), "grip": DEFAULT_GRIP}  # each arm holds the bar rigidly
+            arms.append(_grid(build_system(arm), xs, zs, alpha, None, arm_kw, progress,
+                              k * cap.size, total)[0])
         single = np.fmax(arms[0], arms[1])
         with np.errstate(divide="ignore", invalid="ignore"):
             ratio = np.where(single > 0, cap / single, np.nan)
@@ -153,3 +159,25 @@ def capacity_map(system: str | System, *, x: GridRange, z: GridRange, alpha: flo
                        capacity=cap, bounds=tuple(tuple(r) for r in bounds),
                        reason=tuple(tuple(r) for r in reason), single=single, ratio=ratio,
                        grip=bounds0.grip_model.as_dict() if sysm.name == "pair" else None)
+
+
+def _grid(system: System, xs: np.ndarray, zs: np.ndarray, alpha: float, force_limit: float | None,
+          grip: dict[str, Any], progress: Progress | None, done: int, total: int
+          ) -> tuple[np.ndarray, list[list[tuple[str, ...]]], list[list[str]]]:
+    """(capacity, bounds, reasons) of one system over the grid; progress after every pose
+    (the CLI draws it at most every few seconds in a log), counted from `done` of `total`."""
+    cap = np.full((zs.size, xs.size), np.nan)
+    bounds: list[list[tuple[str, ...]]] = []
+    reason: list[list[str]] = []
+    for i, zi in enumerate(zs):
+        bounds.append([])
+        reason.append([])
+        for j, xj in enumerate(xs):
+            c, b, why = pose_capacity(system, float(xj), float(zi), alpha, force_limit=force_limit,
+                                      **grip)
+            cap[i, j] = c
+            bounds[i].append(b)
+            reason[i].append(why)
+            done += 1
+            tell(progress, done, total, f"{system.name}: x = {xj:+.3f} m, z = {zi:+.3f} m")
+    return cap, bounds, reason

@@ -28,6 +28,7 @@ from __future__ import annotations
 import contextlib
 import glob
 import hashlib
+import itertools
 import json
 import math
 import os
@@ -43,7 +44,7 @@ from torus_bench.model.grip import DEFAULT_GRIP, GRIP_MODELS, check_grip_reserve
 from torus_bench.model.limits import LimitSpec, limit_spec_from_table
 from torus_bench.paths.lines import GridRange, LineSpec, line_family
 from torus_bench.paths.path import BSplinePath
-from torus_bench.progress import Progress, tell
+from torus_bench.progress import Progress, duration_text, tell
 from torus_bench.tomlfile import Table, read_table
 
 STUDIES = ("max_payload", "plan", "compare")
@@ -52,6 +53,28 @@ DEFAULT_GRIDPOINTS = 300
 DEFAULT_TOL_KG = 0.01
 DEFAULT_COMPARE_PLANNERS = ("ra", "toppra")
 ANGLE_UNITS = {"rad": 1.0, "deg": math.pi / 180.0}
+
+# Caps on what a spec or an option can ask for, measured on the 2-core dev machine (load 2-7):
+# a max_payload task of 0.15 m moves at N = 60, tol 0.05 kg took 0.19-0.85 s (median 0.4 s,
+# 36 rows, kernels compiled), finer grids and plans of long paths longer. MAX_TASKS at
+# TASK_S each is about 14 core-hours, 400 times the README's lines sweep (240 tasks); the
+# main process keeps every row (a few kB) and writes a row file per task.
+TASK_S = 0.5
+MAX_TASKS = 100_000
+# A worker process held 340-490 MB (RSS after its tasks, the pair and one arm built): 256 of
+# them need about 125 GB, more than any one machine here; a bigger cluster is --scheduler's.
+WORKER_MEMORY_MB = 500
+MAX_WORKERS = 256
+
+
+def task_count_error(tasks: int) -> str | None:
+    """Why a sweep of `tasks` tasks is too large to run (None: it is not)."""
+    if tasks <= MAX_TASKS:
+        return None
+    return (f"{tasks} tasks is more than the {MAX_TASKS} a sweep may have (about {TASK_S:g} s "
+            f"each on one core at N = 60, more on finer grids: {tasks} would take about "
+            f"{duration_text(tasks * TASK_S)} on one core, {MAX_TASKS} about "
+            f"{duration_text(MAX_TASKS * TASK_S)})")
 
 TOP_KEYS = ("name", "study", "paths", "systems", "force_limits", "payloads", "planner", "planners",
             "gridpoints", "tol_kg", "lines", "grip", "friction", "grip_reserve", "limits")
@@ -151,6 +174,13 @@ class SweepSpec:
                     out += [("pair", f, g, mu) for mu in (self.frictions if g == "cone" else (None,))]
         return out
 
+    @property
+    def task_count(self) -> int:
+        """len(self.tasks(...)), without reading a file."""
+        return ((len(self.path_files) + len(self.lines)) * len(self.combos())
+                * (len(self.payloads) if self.study != "max_payload" else 1)
+                * (len(self.planners) if self.study == "compare" else 1))
+
     def tasks(self, generated_files: Sequence[str | os.PathLike[str]] = ()) -> list[SweepTask]:
         """One task per row: every path x (system, bound) x payload (plan, compare) x planner
         (compare). `generated_files`: where the `[lines]` paths were written, in their order."""
@@ -229,6 +259,10 @@ def load_spec(file: str | os.PathLike[str]) -> SweepSpec:
     planners = tuple(_strings(top, "planners", default=list(DEFAULT_COMPARE_PLANNERS),
                               choices=planner_names(), what="planner"))
     gridpoints = top.integer("gridpoints", DEFAULT_GRIDPOINTS, minimum=3)
+    from torus_bench.planning.prechecks import grid_size_error
+
+    if (why := grid_size_error(gridpoints)) is not None:
+        raise top.fail(f"gridpoints: {why}", "gridpoints")
     tol_kg = top.number("tol_kg", DEFAULT_TOL_KG, positive=True)
     grips, frictions = _grips(top, force_limits)
     reserve = None
@@ -258,11 +292,14 @@ def load_spec(file: str | os.PathLike[str]) -> SweepSpec:
         lines, settings = _lines(top.table("lines", LINE_KEYS))
     if not path_files and not lines:
         raise top.fail("a sweep needs paths = [...] or a [lines] table", None)
-    return SweepSpec(name=name, study=study, file=os.fspath(file), path_files=tuple(path_files),
+    spec = SweepSpec(name=name, study=study, file=os.fspath(file), path_files=tuple(path_files),
                      systems=systems, force_limits=force_limits, payloads=payloads,
                      planner=planner, planners=planners, gridpoints=gridpoints, tol_kg=tol_kg,
                      lines=lines, line_settings=settings, grips=grips, frictions=frictions,
                      limits=limits, grip_reserve=reserve)
+    if (why := task_count_error(spec.task_count)) is not None:
+        raise top.fail(why, None)
+    return spec
 
 
 def _grips(top: Table, force_limits: Sequence[float]) -> tuple[tuple[str, ...], tuple[float, ...]]:
@@ -300,6 +337,10 @@ def _lines(t: Table) -> tuple[tuple[LineSpec, ...], dict[str, Any]]:
     directions = [d * unit for d in _numbers(t, "directions", None)]
     if not directions:
         raise t.fail("directions must list at least one angle", "directions")
+    # each line is at least one task: refuse a family too large before building it
+    lines = ranges["x"].count * ranges["z"].count * len(directions)
+    if (why := task_count_error(lines)) is not None:
+        raise t.fail(f"[lines] x, z, directions: {lines} lines: {why}", "x")
     length = t.number("length", positive=True)
     alpha = t.number("alpha", 0.0) * unit
     settings = {"x": [ranges["x"].start, ranges["x"].stop, ranges["x"].count],
@@ -457,18 +498,138 @@ class SweepRun:
         return asdict(self)
 
 
+# Closing the embedded cluster: a graceful close normally takes ~1 s; a busy or confused nanny
+# (distributed once hung > 10 min after a KeyboardInterrupt) is cut off after this, and worker
+# processes still alive then are killed (after KILL_WAIT_S for SIGTERM, then SIGKILL).
+CLOSE_TIMEOUT_S = 10.0
+KILL_WAIT_S = 3.0
+QUIET_KILL_S = 1.0  # after an interrupt: a graceful close of idle workers takes ~0.3 s
+# tasks handed to the cluster at a time: enough that no worker waits for the next one
+IN_FLIGHT_PER_WORKER, MIN_IN_FLIGHT = 4, 16
+
+
+@contextlib.contextmanager
+def _sigint_deferred() -> Iterator[list[int]]:
+    """Inside: SIGINT is blocked in this thread and a SIGINT that arrives is recorded (the
+    yielded list gets its number), not raised; the caller raises KeyboardInterrupt afterwards.
+
+    Why: threads and processes started inside inherit the blocked mask, so the embedded
+    cluster's event loop and every worker process it spawns (restarts too) never see SIGINT. A
+    terminal's Ctrl-C goes to the whole process group; the workers used to raise
+    KeyboardInterrupt each (tracebacks on stderr, a nanny that hung) while this process alone
+    can shut them down in order. Recording instead of raising keeps a Ctrl-C during start-up
+    from leaving a half-built cluster nobody closes."""
+    import signal
+    import threading
+    from multiprocessing import resource_tracker
+
+    # multiprocessing starts its resource tracker with the first process and then UNBLOCKs
+    # SIGINT in the thread that spawned it (not restoring the mask): start it now, unmasked
+    resource_tracker.ensure_running()
+    pending: list[int] = []
+    main = threading.current_thread() is threading.main_thread()
+    old = signal.getsignal(signal.SIGINT) if main else None
+    if main:
+        signal.signal(signal.SIGINT, lambda signum, frame: pending.append(signum))
+    mask = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield pending
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, mask)  # a blocked SIGINT is handled now
+        if main:
+            signal.signal(signal.SIGINT, old)
+
+
+def _worker_processes(cluster: Any) -> list[Any]:
+    """The cluster's worker processes and their children (psutil.Process), as far as known."""
+    import psutil  # a dependency of distributed
+
+    out = []
+    for nanny in list(getattr(cluster, "workers", {}).values()):
+        pid = getattr(getattr(getattr(nanny, "process", None), "process", None), "pid", None)
+        if pid is None:
+            continue
+        try:
+            proc = psutil.Process(pid)
+            out += [proc, *proc.children(recursive=True)]
+        except psutil.Error:
+            continue  # gone already
+    return out
+
+
+def _close_cluster(client: Any, cluster: Any, *, quiet: bool) -> None:
+    """Close the client and the embedded cluster within CLOSE_TIMEOUT_S, then kill any worker
+    process left. quiet (after an interrupt or an error): distributed's loggers are silenced
+    during the shutdown (its warnings about cancelled tasks and closing comms are noise then),
+    a further SIGINT does not cut the shutdown short, and workers still alive after
+    QUIET_KILL_S are killed (their tasks are worthless now: rows are written by this process;
+    a worker busy in a task otherwise holds the close up until the nanny kills it, ~4 s)."""
+    import logging
+    import threading
+
+    with contextlib.ExitStack() as stack:
+        if quiet:
+            stack.enter_context(_sigint_deferred())
+            dist = logging.getLogger("distributed")
+            stack.callback(dist.setLevel, dist.level)
+            dist.setLevel(logging.CRITICAL + 1)
+        procs = _worker_processes(cluster)
+        if quiet:
+            killer = threading.Timer(QUIET_KILL_S, _kill, (procs,))
+            killer.daemon = True
+            killer.start()
+            stack.callback(killer.cancel)
+        try:
+            for part in (client, cluster):
+                if part is None:
+                    continue
+                try:
+                    part.close(timeout=CLOSE_TIMEOUT_S)
+                except Exception:  # noqa: BLE001 - a close that fails or times out: kill below
+                    if not quiet:
+                        raise
+        finally:
+            _kill(procs + _worker_processes(cluster))  # and a worker restarted meanwhile
+
+
+def _kill(procs: list[Any]) -> None:
+    """SIGTERM the processes still alive, SIGKILL those alive KILL_WAIT_S later."""
+    import psutil
+
+    alive = []
+    for p in procs:
+        with contextlib.suppress(psutil.Error):
+            if p.is_running() and p.status() != psutil.STATUS_ZOMBIE:
+                alive.append(p)
+    for sig in ("terminate", "kill"):
+        for p in alive:
+            with contextlib.suppress(psutil.Error):
+                getattr(p, sig)()
+        _, alive = psutil.wait_procs(alive, timeout=KILL_WAIT_S)
+        if not alive:
+            return
+
+
 @contextlib.contextmanager
 def open_client(workers: int | None = None, scheduler: str | None = None, *,
                 dashboard: bool = False, timeout: float = 60.0) -> Iterator[Any]:
     """A distributed.Client: on the cluster at `scheduler` (tcp://HOST:PORT), or on a new
     in-process LocalCluster on 127.0.0.1 with `workers` processes (default: one per core),
-    one thread each (the planners are CPU-bound Python). Everything started is shut down."""
+    one thread each (the planners are CPU-bound Python). Everything started is shut down,
+    also on KeyboardInterrupt: quietly, within about CLOSE_TIMEOUT_S + 2 KILL_WAIT_S, and no
+    worker process is left (the workers ignore SIGINT: see _sigint_deferred)."""
+    import logging
+
     from distributed import Client, LocalCluster
 
     from torus_bench.errors import LimitError
 
     if workers is not None and (isinstance(workers, bool) or int(workers) != workers or workers < 1):
         raise LimitError(f"workers must be an integer >= 1, got {workers!r}")
+    if workers is not None and workers > MAX_WORKERS:
+        raise LimitError(f"workers must be at most {MAX_WORKERS} (each worker process holds "
+                         f"about {WORKER_MEMORY_MB} MB: {workers} would need about "
+                         f"{workers * WORKER_MEMORY_MB / 1000:.1f} GB), got {workers}")
     if scheduler is not None:
         if workers is not None:
             raise LimitError("--workers is for the embedded cluster; an existing cluster "
@@ -483,19 +644,27 @@ def open_client(workers: int | None = None, scheduler: str | None = None, *,
             client.close()
         return
     n = int(workers) if workers is not None else (os.cpu_count() or 1)
-    # the scheduler's HTTP server (the dashboard when asked for) on a free loopback port: the
-    # default 8787 may be another cluster's
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-                           dashboard_address="127.0.0.1:0" if dashboard else None,
-                           scheduler_kwargs={"dashboard_address": "127.0.0.1:0"})
-    try:
-        client = Client(cluster, timeout=timeout)
+    with _sigint_deferred() as interrupted:
+        # the scheduler's HTTP server (the dashboard when asked for) on a free loopback port:
+        # the default 8787 may be another cluster's. silence_logs: the workers' WARNING lines
+        # (a cancelled task, a closing comm) are not our progress; errors still show
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+                               dashboard_address="127.0.0.1:0" if dashboard else None,
+                               scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
+                               silence_logs=logging.ERROR)
         try:
-            yield client
-        finally:
-            client.close()
+            client = Client(cluster, timeout=timeout)
+        except BaseException:  # e.g. the scheduler did not answer in time
+            _close_cluster(None, cluster, quiet=True)
+            raise
+    ok = False
+    try:
+        if interrupted:  # Ctrl-C during the start: now that there is a cluster to close
+            raise KeyboardInterrupt
+        yield client
+        ok = True
     finally:
-        cluster.close()
+        _close_cluster(client, cluster, quiet=not ok)
 
 
 def run_sweep(tasks: Sequence[SweepTask], client: Any, *,
@@ -514,17 +683,33 @@ def run_sweep(tasks: Sequence[SweepTask], client: Any, *,
                    scheduler=str(info.get("address", "")))
     tell(progress, 0, len(todo), f"{len(todo)} tasks ({run.skipped} done before) on "
                                  f"{run.workers} workers")
-    futures = client.map(run_task, todo, key=[f"sweep-task-{i}" for i in ids], pure=False)
+    # a bounded window of tasks on the cluster, not all at once: cancelling 78 000 futures
+    # after a Ctrl-C kept the client's event loop busy for minutes (and the process alive)
+    window = max(IN_FLIGHT_PER_WORKER * run.workers, MIN_IN_FLIGHT)
+    queue = iter(todo)
+    in_flight: set[Any] = set()
+    finished = as_completed()
+
+    def submit(n: int) -> None:
+        for task in itertools.islice(queue, n):
+            fut = client.submit(run_task, task, key=f"sweep-task-{task.task_id}", pure=False)
+            in_flight.add(fut)
+            finished.add(fut)
+
     try:
-        for fut in as_completed(futures):
+        submit(window)
+        for fut in finished:
             row = fut.result()
+            in_flight.discard(fut)
             on_row(row)
             run.done += 1
             run.failed += row["status"] == "error"
             tell(progress, run.done, len(todo), _describe(row))
             fut.release()
+            submit(1)
     finally:
-        client.cancel(futures)
+        if in_flight:
+            client.cancel(list(in_flight))
     run.elapsed = time.perf_counter() - t0
     return run
 
