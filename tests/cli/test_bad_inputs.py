@@ -114,7 +114,35 @@ CASES: tuple[Case, ...] = (
     Case("path-folder", ("path", "<tmp>/dir"), 1, "folder"),
     Case("path-plot-proc", ("path", CASE1, "--plot", "/proc/nope.png"), 1, "/proc/nope.png"),
     Case("paths-suite-binary", ("paths", "--suite", "<tmp>/binary.toml"), 1, "UTF-8"),
+    # counts a user can type are capped (issue 20, item 5); --out is checked before any work
+    Case("map-grid-huge", ("map", "--system", "pair", "--x=-1:1:100000", "--z=-0.4:1.2:33"), 1,
+         "3300000 poses", True),
+    Case("map-out-under-file", ("map", "--system", "left", "--out", "<tmp>/x.txt/map"), 1,
+         "x.txt/map"),
+    Case("reproduce-out-under-file", ("reproduce", "--quick", "--out", "<tmp>/x.txt/r"), 1,
+         "x.txt/r", True),
+    Case("sweep-workers-huge", ("sweep", "<tmp>/sweep.toml", "--out", "<tmp>/sweep", "--workers",
+                                "100000"), 1, "--workers"),
+    Case("sweep-lines-huge", ("sweep", "<tmp>/sweep_lines.toml", "--out", "<tmp>/sweep"), 1,
+         "400000 lines"),
+    Case("sweep-tasks-huge", ("sweep", "<tmp>/sweep_tasks.toml", "--out", "<tmp>/sweep"), 1,
+         "200000 tasks"),
+    Case("sweep-gridpoints-huge", ("sweep", "<tmp>/sweep_grid.toml", "--out", "<tmp>/sweep"), 1,
+         "gridpoints"),
 )
+
+SWEEP = """name = "caps"
+study = "max_payload"
+systems = ["left", "right", "pair"]
+force_limits = [200.0]
+gridpoints = 60
+
+[lines]
+x = [-0.5, 0.5, 3]
+z = [0.2, 1.0, 2]
+directions = [0.0]
+length = 0.2
+"""
 
 
 def make_fixtures(tmp: Path) -> None:
@@ -122,6 +150,14 @@ def make_fixtures(tmp: Path) -> None:
     (tmp / "binary.toml").write_bytes(b"\xff\xfe\x00garbage")
     (tmp / "empty.toml").write_text("")
     (tmp / "x.txt").write_text("not a recording\n")
+    (tmp / "sweep.toml").write_text(SWEEP)
+    # 400 x 500 x 2 = 400 000 lines; 250 x 200 = 50 000 lines x 4 rows = 200 000 tasks
+    (tmp / "sweep_lines.toml").write_text(SWEEP.replace("0.5, 3]", "0.5, 400]")
+                                          .replace("1.0, 2]", "1.0, 500]")
+                                          .replace("[0.0]", "[0.0, 1.0]"))
+    (tmp / "sweep_tasks.toml").write_text(SWEEP.replace("0.5, 3]", "0.5, 250]")
+                                          .replace("1.0, 2]", "1.0, 200]"))
+    (tmp / "sweep_grid.toml").write_text(SWEEP.replace("gridpoints = 60", "gridpoints = 3000000"))
     if not (tmp / "fifo.toml").exists():
         os.mkfifo(tmp / "fifo.toml")
 
