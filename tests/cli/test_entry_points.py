@@ -62,7 +62,7 @@ def test_bare_command_lists_the_subcommands_and_exits_0() -> None:
                           timeout=120, cwd=ROOT)
     assert proc.returncode == 0, proc.stderr
     assert proc.stderr == ""
-    for command, sub in _subparsers().items():
+    for command in SUBCOMMANDS:
         assert f"    {command} " in proc.stdout or f"    {command}\n" in proc.stdout, command
     assert "usage: torus-bench" in proc.stdout
 

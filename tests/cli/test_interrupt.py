@@ -139,7 +139,13 @@ def _check(run: Run, command: str, status: int, out: Path | None) -> None:
 
 
 def _importing(run: Run) -> bool:
-    return time.monotonic() - run.t0 > 0.3  # the interpreter is up, torus_bench is importing
+    """Inside torus_bench's imports: numpy's core is loaded (cli/main.py imports none itself;
+    its parser's modules do, in main()), not yet in the interpreter's own start (a SIGINT
+    there is Python's "Fatal Python error: init_import_site", out of any program's reach)."""
+    try:
+        return "_multiarray_umath" in Path(f"/proc/{run.proc.pid}/maps").read_text()
+    except OSError:
+        return False
 
 
 def _working(run: Run) -> bool:
