@@ -203,3 +203,29 @@ def test_single_process_commands_interrupted(command: str, moment: str, compiled
     run.wait_for(lambda: ready(run), moment)
     status, _ = run.interrupt()
     _check(run, command, status, out)
+
+
+def _raise_wrapped(args: object) -> int:
+    try:
+        raise KeyboardInterrupt
+    except KeyboardInterrupt as exc:  # as a C extension's init does when Ctrl-C hits it
+        raise ImportError("initialization failed") from exc
+
+
+def test_an_interrupted_import_is_an_interrupt(monkeypatch: pytest.MonkeyPatch,
+                                               capsys: pytest.CaptureFixture[str]) -> None:
+    """Ctrl-C during `import mujoco` surfaces as "ImportError: initialization failed" from a
+    KeyboardInterrupt: still the one line and 130; a plain ImportError stays an error."""
+    from torus_bench.cli import models
+    from torus_bench.cli.main import main
+
+    monkeypatch.setattr(models, "_run", _raise_wrapped)
+    assert main(["models"]) == 130
+    assert capsys.readouterr().err == "torus-bench models: interrupted\n"
+
+    def plain(args: object) -> int:
+        raise ImportError("no such module")
+
+    monkeypatch.setattr(models, "_run", plain)
+    with pytest.raises(ImportError):
+        main(["models"])

@@ -13,6 +13,7 @@ SIGINT); what was written before is whole (report/files.py writes atomically).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import os
 import sys
@@ -66,6 +67,7 @@ EXIT_INTERRUPTED = 130  # 128 + SIGINT, as shells report a command stopped by Ct
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv_given = argv is not None  # else: the process's own command line
     argv = sys.argv[1:] if argv is None else list(argv)
     # the subcommand's name for the one line of an interrupt that comes before argparse is done
     command = next((a for a in argv if not a.startswith("-")), None)
@@ -80,11 +82,34 @@ def main(argv: list[str] | None = None) -> int:
             parser.exit(EXIT_BAD_INPUT, f"torus-bench {args.command}: error: unrecognized "
                                         f"arguments: {' '.join(extras)}\n")
         return _run(args)
-    except KeyboardInterrupt:
+    except BaseException as exc:
+        if isinstance(exc, SystemExit) or not _interrupted(exc):
+            raise
         who = f"torus-bench {command}" if command else "torus-bench"
         end_bar = "\n" if getattr(sys.stderr, "isatty", lambda: False)() else ""  # a bar's line
         print(f"{end_bar}{who}: interrupted", file=sys.stderr)
-        return EXIT_INTERRUPTED
+        if argv_given:
+            return EXIT_INTERRUPTED
+        # the process's own command line: end it here. CPython marks a KeyboardInterrupt that
+        # passed through C code running Python (an extension's init, e.g. `import mujoco`) as
+        # unhandled even when caught, and at exit kills itself with SIGINT (status -2, not
+        # 130). What this run started is closed by now (the sweep's cluster included).
+        for stream in (sys.stdout, sys.stderr):
+            with contextlib.suppress(Exception):
+                stream.flush()
+        os._exit(EXIT_INTERRUPTED)
+
+
+def _interrupted(exc: BaseException | None) -> bool:
+    """A KeyboardInterrupt, or an error it caused: a C extension's init interrupted by Ctrl-C
+    raises "ImportError: initialization failed" from it."""
+    seen: set[int] = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, KeyboardInterrupt):
+            return True
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return False
 
 
 def _run(args: argparse.Namespace) -> int:
