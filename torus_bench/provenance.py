@@ -22,3 +22,14 @@ def versions() -> dict[str, str | None]:
         except metadata.PackageNotFoundError:
             out[label] = None
     return out
+
+
+def package_version() -> str:
+    """torus-bench's installed version (`torus-bench --version`); the package is meant to be
+    installed from its checkout (`pip install -e .`), so a missing one says so."""
+    from importlib import metadata
+
+    try:
+        return metadata.version("torus-bench")
+    except metadata.PackageNotFoundError:
+        return "unknown (not installed: pip install -e .)"

@@ -74,15 +74,16 @@ def test_version_is_the_installed_distribution() -> None:
     assert proc.stdout.strip() == f"torus-bench {metadata.version('torus-bench')}"
 
 
-def test_version_falls_back_to_the_source(monkeypatch: pytest.MonkeyPatch) -> None:
-    import torus_bench
-    from torus_bench.cli import main as cli_main
+def test_version_says_when_not_installed(monkeypatch: pytest.MonkeyPatch) -> None:
+    from torus_bench.provenance import package_version
+
+    assert package_version() == metadata.version("torus-bench")
 
     def missing(name: str) -> str:
         raise metadata.PackageNotFoundError(name)
 
     monkeypatch.setattr(metadata, "version", missing)
-    assert cli_main.package_version() == torus_bench.__version__
+    assert package_version().startswith("unknown (not installed")
 
 
 # --- --out before any work ---------------------------------------------------------------------

@@ -5,7 +5,7 @@ handler returns the exit status (torus_bench.cli.exits). A new subcommand is a n
 and its name in COMMAND_MODULES; each module imports its heavy parts inside its handler.
 
 `torus-bench` alone prints the help (the list of subcommands) on stdout and exits 0;
-`torus-bench --version` prints the installed package's version. Ctrl-C (SIGINT) anywhere, from
+`torus-bench --version` prints the installed package's version (provenance.py). Ctrl-C (SIGINT) anywhere, from
 the imports on, is one line `torus-bench COMMAND: interrupted` and exit status 130 (128 +
 SIGINT); what was written before is whole (report/files.py writes atomically).
 """
@@ -41,6 +41,8 @@ def build_parser() -> argparse.ArgumentParser:
         prog="torus-bench",
         description="Time-optimal motion of cooperating planar robots (TORUS rebuilt).",
     )
+    from torus_bench.provenance import package_version
+
     parser.add_argument("--version", action="version", version=f"%(prog)s {package_version()}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=OneLineParser)
     sub.required = True
@@ -49,18 +51,6 @@ def build_parser() -> argparse.ArgumentParser:
         module = importlib.import_module(f"torus_bench.cli.{name}")
         module.register(sub)
     return parser
-
-
-def package_version() -> str:
-    """The installed distribution's version (importlib.metadata), else the source's."""
-    from importlib import metadata
-
-    try:
-        return metadata.version("torus-bench")
-    except metadata.PackageNotFoundError:  # run from a checkout that is not installed
-        from torus_bench import __version__
-
-        return __version__
 
 
 EXIT_INTERRUPTED = 130  # 128 + SIGINT, as shells report a command stopped by Ctrl-C
