@@ -91,11 +91,15 @@ class Run:
             assert time.monotonic() - self.t0 < START_S, f"no {what} within {START_S} s"
             time.sleep(0.02)
 
-    def interrupt(self) -> tuple[int, float]:
-        """SIGINT to the process group (a terminal's Ctrl-C): (exit status, seconds to exit)."""
+    def interrupt(self, group: bool = True) -> tuple[int, float]:
+        """SIGINT to the process group (a terminal's Ctrl-C), or to the CLI's process alone
+        (`kill -INT PID`): (exit status, seconds to exit)."""
         self.descendants()
         t = time.monotonic()
-        os.killpg(self.proc.pid, signal.SIGINT)
+        if group:
+            os.killpg(self.proc.pid, signal.SIGINT)
+        else:
+            os.kill(self.proc.pid, signal.SIGINT)
         try:
             status = self.proc.wait(timeout=EXIT_S)
         except subprocess.TimeoutExpired:
@@ -169,19 +173,20 @@ def _row_written(out: Path) -> Callable[[Run], bool]:
         if (out / "rows").is_dir() else False
 
 
-@pytest.mark.parametrize("moment", ["importing", "cluster-starting", "working"])
+@pytest.mark.parametrize("moment", ["importing", "cluster-starting", "working", "working-pid"])
 def test_sweep_interrupted(moment: str, compiled: None, tmp_path: Path) -> None:
+    """working-pid: SIGINT to the CLI alone; its workers never see it and must be closed."""
     pytest.importorskip("distributed")
     spec = tmp_path / "spec.toml"
     spec.write_text(SPEC)
     out = tmp_path / "out"
     run = Run(["sweep", str(spec), "--out", str(out), "--workers", "2"], tmp_path)
     ready = {"importing": _importing, "cluster-starting": _cluster_starting,
-             "working": _row_written(out)}[moment]
+             "working": _row_written(out), "working-pid": _row_written(out)}[moment]
     run.wait_for(lambda: ready(run), moment)
     if moment != "importing":
         assert _cluster_starting(run), "no worker process to leave behind: the test proves nothing"
-    status, seconds = run.interrupt()
+    status, seconds = run.interrupt(group=moment != "working-pid")
     _check(run, "sweep", status, out)
 
 
