@@ -536,8 +536,8 @@ def _sigint_deferred() -> Iterator[list[int]]:
         yield pending
     finally:
         signal.pthread_sigmask(signal.SIG_SETMASK, mask)  # a blocked SIGINT is handled now
-        if main:
-            signal.signal(signal.SIGINT, old)
+        if main:  # None: a handler installed from C, which Python cannot put back
+            signal.signal(signal.SIGINT, old if old is not None else signal.default_int_handler)
 
 
 def _worker_processes(cluster: Any) -> list[Any]:
