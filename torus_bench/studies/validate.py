@@ -435,7 +435,7 @@ def validate_case(spec: RunSpec, suite_case: SuiteCase, profile: ValidationProfi
                                       "grip_reserve": profile.grip_reserve})
 
         def planned(system: Any) -> Any:  # the case's bounds for `system` (its torque limits)
-            bounds = Bounds.for_system(system, spec.force_limit_n, None, limits, **grip)
+            bounds = Bounds.for_system(system, spec.force_limit_n, limits=limits, **grip)
             return plan(system, path, bounds, planner=profile.planner,
                         gridpoints=profile.gridpoints, fine=profile.fine)
 
