@@ -38,6 +38,7 @@ def _frame_ids(system: System) -> dict[str, int]:
     if cache is None:
         model = system.pin_model
         cache = {f.name: i for i, f in enumerate(model.frames)}
+        # a constant of the model, kept on the System, which declares no attribute for it
         system._frame_ids = cache  # type: ignore[attr-defined]
     return cache
 
@@ -59,7 +60,7 @@ def _cache(system: System) -> dict:
         upper = np.ravel_multi_index(np.tril_indices(n, -1)[::-1], (n, n))
         ids = tuple(frame_id(system, s) for s in LOOP_SITES) if system.name == "pair" else ()
         cache = {"lower": lower, "upper": upper, "loop_ids": ids, "zero_v": np.zeros(n)}
-        system._dyn_cache = cache  # type: ignore[attr-defined]
+        system._dyn_cache = cache  # type: ignore[attr-defined]  # as _frame_ids
     return cache
 
 
@@ -120,7 +121,7 @@ def loop_jacobians(system: System, q: np.ndarray) -> np.ndarray:
         tree = getattr(system, "_revolute_tree", None) or RevoluteTree.of(system.pin_model)
     except NotImplementedError:
         return np.stack([loop_jacobian(system, qj) for qj in q])
-    system._revolute_tree = tree  # type: ignore[attr-defined]
+    system._revolute_tree = tree  # type: ignore[attr-defined]  # as _frame_ids
     _, jac = frame_points_and_jacobians(system.pin_model, tree, q, ids)
     return (jac[:, 0] - jac[:, 1])[:, PLANAR_LINEAR, :]
 

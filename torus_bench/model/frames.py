@@ -43,14 +43,13 @@ class RevoluteTree:
             kind = joint.shortname()
             if kind not in REVOLUTE or joint.nq != 1:
                 raise NotImplementedError(f"joint {model.names[j]!r} is {kind}: only revolute joints")
-            axis = REVOLUTE[kind]
-            if axis is None:
-                axis = np.asarray(joint.extract().axis, dtype=float)
+            fixed = REVOLUTE[kind]  # None: an unaligned joint carries its own axis
+            axis = np.asarray(joint.extract().axis if fixed is None else fixed, dtype=float)
             placement = model.jointPlacements[j]
             parents.append(int(model.parents[j]))
             R0.append(np.array(placement.rotation))
             p0.append(np.array(placement.translation))
-            axes.append(np.asarray(axis, dtype=float) / np.linalg.norm(axis))
+            axes.append(axis / np.linalg.norm(axis))
             idx.append(int(joint.idx_q))
         return RevoluteTree(tuple(parents), np.array(R0), np.array(p0), np.array(axes), tuple(idx))
 

@@ -24,7 +24,7 @@ import numpy as np
 from torus_bench.errors import LimitError, LimitsFileError, TorusBenchError, UnknownChoiceError
 from torus_bench.model.system import JOINTS_PER_ARM, MODEL_FOLDERS, SYSTEM_ARMS, check_system_name
 from torus_bench.resources import mjcf_dir
-from torus_bench.tomlfile import read_table
+from torus_bench.tomlfile import Table, read_table
 
 MOTOR_MODELS: tuple[str, ...] = ("peak", "linear")
 LIMITS_FILE = "limits.toml"
@@ -238,7 +238,7 @@ LIMIT_KEYS = ("joint_velocity_rad_s", "joint_acceleration_rad_s2", "motor_model"
               "no_load_speed_rad_s", "start_speed", "end_speed")
 
 
-def limit_spec_from_table(t: Any, systems: Sequence[str] = ()) -> LimitSpec | None:
+def limit_spec_from_table(t: Table, systems: Sequence[str] = ()) -> LimitSpec | None:
     """A TOML [limits] table (a tomlfile.Table, keys LIMIT_KEYS) -> LimitSpec (None when
     empty). Speeds and accelerations: one number or a list per joint; no-load speeds likewise
     per motor. With `systems`, the lists are also checked against each system's joints.
@@ -247,7 +247,7 @@ def limit_spec_from_table(t: Any, systems: Sequence[str] = ()) -> LimitSpec | No
     if not t.data:
         return None
 
-    def values(key: str) -> Any:
+    def values(key: str) -> float | tuple[float, ...] | None:
         if key not in t:
             return None
         v = t.get(key)
@@ -257,15 +257,18 @@ def limit_spec_from_table(t: Any, systems: Sequence[str] = ()) -> LimitSpec | No
             return tuple(float(x) for x in v)
         return t.number(key, positive=True)
 
-    given = dict(joint_velocity=values("joint_velocity_rad_s"),
-                 joint_acceleration=values("joint_acceleration_rad_s2"),
-                 motor_model=t.choice("motor_model", MOTOR_MODELS, None, what="motor model")
-                 if "motor_model" in t else None,
-                 no_load_speed=values("no_load_speed_rad_s"),
-                 start_speed=t.number("start_speed", 0.0, minimum=0.0),
-                 end_speed=t.number("end_speed", 0.0, minimum=0.0))
+    # Read in this order (the first bad key is the one reported), checked together below.
+    joint_velocity = values("joint_velocity_rad_s")
+    joint_acceleration = values("joint_acceleration_rad_s2")
+    motor_model = (t.choice("motor_model", MOTOR_MODELS, None, what="motor model")
+                   if "motor_model" in t else None)
+    no_load_speed = values("no_load_speed_rad_s")
+    start_speed = t.number("start_speed", 0.0, minimum=0.0)
+    end_speed = t.number("end_speed", 0.0, minimum=0.0)
     try:
-        spec = LimitSpec(**given)  # type: ignore[arg-type]
+        spec = LimitSpec(joint_velocity=joint_velocity, joint_acceleration=joint_acceleration,
+                         motor_model=motor_model, no_load_speed=no_load_speed,
+                         start_speed=start_speed, end_speed=end_speed)
     except TorusBenchError as exc:
         raise t.fail(str(exc)) from None
     for system in systems:

@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from torus_bench.errors import ModelError, UnknownChoiceError
 from torus_bench.model.system import DEFAULT_GRAVITY, ModelValue, check_gravity, check_payload
@@ -48,7 +49,7 @@ def _quat_wxyz(rotation: np.ndarray) -> list[float]:
     return [q.w, q.x, q.y, q.z]
 
 
-def _read_only(a: np.ndarray) -> np.ndarray:
+def _read_only(a: npt.ArrayLike) -> np.ndarray:
     a = np.array(a, dtype=float)
     a.setflags(write=False)
     return a
@@ -293,6 +294,7 @@ class SpatialSystem(ModelValue):
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         if state.get("_gravity_arg", DEFAULT_GRAVITY) != self._gravity:
+            # rebuilt in place at the pickled gravity (mypy: __init__ on an instance is unsound)
             self.__init__(self._source, self._payload, gravity=state["_gravity_arg"])  # type: ignore[misc]
 
     def __repr__(self) -> str:

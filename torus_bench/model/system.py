@@ -48,7 +48,7 @@ def check_payload(payload: float) -> float:
     try:
         value = float(payload)
     except (TypeError, ValueError):
-        raise PayloadError(payload) from None  # type: ignore[arg-type]
+        raise PayloadError(payload) from None
     if not math.isfinite(value) or value < 0.0:
         raise PayloadError(payload)
     return value

@@ -17,6 +17,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
+from typing import TypedDict
 
 from torus_bench import resources
 from torus_bench.errors import SuiteFileError, TorusBenchError, UnknownChoiceError
@@ -147,7 +148,17 @@ def _case(raw: Table, folder: Path) -> SuiteCase:
     )
 
 
-def _grip(raw: Table, force_limit: float | None) -> dict[str, object]:
+class _Grip(TypedDict, total=False):
+    """The grip fields of a SuiteCase as a case table gives them (none when it names no grip key)."""
+
+    grip: str
+    friction: float | None
+    pad_half_height: float | None
+    grip_reserve: float | None
+    moment_limit_nm: float | None
+
+
+def _grip(raw: Table, force_limit: float | None) -> _Grip:
     """The force-limited pair's grip model: grip, friction, pad_half_height [m],
     grip_reserve, moment_limit_nm [N m], checked as the planner checks them."""
     given = [k for k in GRIP_KEYS if k in raw]
@@ -156,21 +167,21 @@ def _grip(raw: Table, force_limit: float | None) -> dict[str, object]:
     if force_limit is None:
         raise raw.fail(f"{given[0]} is the grip model of the force-limited pair run: it needs "
                        f"force_limit_n and force_limited_payload_kg", given[0])
-    out = {"grip": raw.choice("grip", GRIP_MODELS, DEFAULT_GRIP, what="grip model"),
-           "friction": raw.number("friction", positive=True) if "friction" in raw else None,
-           "pad_half_height": raw.number("pad_half_height", positive=True)
-           if "pad_half_height" in raw else None,
-           "grip_reserve": raw.number("grip_reserve") if "grip_reserve" in raw else None,
-           "moment_limit_nm": raw.number("moment_limit_nm", positive=True)
-           if "moment_limit_nm" in raw else None}
+    out = _Grip(grip=raw.choice("grip", GRIP_MODELS, DEFAULT_GRIP, what="grip model"),
+                friction=raw.number("friction", positive=True) if "friction" in raw else None,
+                pad_half_height=raw.number("pad_half_height", positive=True)
+                if "pad_half_height" in raw else None,
+                grip_reserve=raw.number("grip_reserve") if "grip_reserve" in raw else None,
+                moment_limit_nm=raw.number("moment_limit_nm", positive=True)
+                if "moment_limit_nm" in raw else None)
     pad = out["pad_half_height"]
     try:
-        check_grip_model(out["grip"], force_limit, out["moment_limit_nm"], out["friction"],  # type: ignore[arg-type]
-                         math.inf if pad is None else pad)  # type: ignore[arg-type]
+        check_grip_model(out["grip"], force_limit, out["moment_limit_nm"], out["friction"],
+                         math.inf if pad is None else pad)
     except TorusBenchError as exc:
         raise raw.fail(str(exc), "grip" if "grip" in raw else given[0]) from None
     try:
-        check_grip_reserve(out["grip_reserve"], str(out["grip"]))  # type: ignore[arg-type]
+        check_grip_reserve(out["grip_reserve"], out["grip"])
     except TorusBenchError as exc:
         raise raw.fail(str(exc), "grip_reserve") from None
     return out

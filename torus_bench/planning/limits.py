@@ -64,7 +64,8 @@ def resolve_limits(system: System, limits: LimitSpec | MotionLimits | None) -> M
 def joint_samples(arm_q: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]], arms: tuple[str, ...]
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(q, q_s, q_ss) of every limited joint (n, 3 per arm), in `limit_joints` order."""
-    return tuple(np.hstack([arm_q[a][i] for a in arms]) for i in range(3))  # type: ignore[return-value]
+    q, q_s, q_ss = (np.hstack([arm_q[a][i] for a in arms]) for i in range(3))
+    return q, q_s, q_ss
 
 
 def no_load_x(limits: MotionLimits, motor_s: np.ndarray) -> np.ndarray:

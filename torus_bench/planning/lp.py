@@ -14,6 +14,7 @@ often each path was taken (tests/test_lp.py forces each one).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -31,6 +32,12 @@ class LPResult:
     value: float  # c^T z, +inf when infeasible
     method: str  # "proxsuite", "phase1", "highs", "constant row"
     violation: float = 0.0  # worst scaled violation of the returned point
+
+    @property
+    def point(self) -> np.ndarray:
+        """z of a feasible result; callers ask only after checking `feasible`."""
+        assert self.z is not None, f"an infeasible LP ({self.method}) has no point"
+        return self.z
 
 
 @dataclass
@@ -64,13 +71,13 @@ class LPSolver:
         self.rho = rho
         self.eps_abs = eps_abs
         self.max_iter = max_iter
-        self._qps: dict[tuple[int, int], object] = {}
+        self._qps: dict[tuple[int, int], Any] = {}  # proxqp.dense.QP objects (untyped)
         self._last_infeasible = False
         self.stats = LPStats()
 
-    def configure(self, qp: object) -> None:
+    def configure(self, qp: Any) -> None:  # a proxqp.dense.QP (untyped)
         """The settings every QP object gets (single or in a batch)."""
-        st = qp.settings  # type: ignore[attr-defined]
+        st = qp.settings
         st.eps_abs = self.eps_abs
         st.eps_rel = 0.0
         st.verbose = False
@@ -83,7 +90,7 @@ class LPSolver:
         st.eps_primal_inf = 1e-10
         st.eps_dual_inf = 1e-10
 
-    def _qp(self, n: int, m: int) -> tuple[object, bool]:
+    def _qp(self, n: int, m: int) -> tuple[Any, bool]:
         from proxsuite import proxqp
 
         key = (n, m)

@@ -143,7 +143,7 @@ def drop_redundant_joint_rows(pd: PathDynamics, rows: SegmentRows, bounds: Bound
     lb[:, 1], ub[:, 1] = 0.0, np.tile(mvc, 2)
     res = solve_batch(cost, np.concatenate([brows.Cp, brows.Cp]), np.concatenate([brows.lp, brows.lp]),
                       np.concatenate([brows.up, brows.up]), lb, ub, solver)
-    u_abs = np.array([abs(r.z[0]) if r.feasible else np.inf for r in res])
+    u_abs = np.array([abs(r.point[0]) if r.feasible else np.inf for r in res])
     u_abs = np.maximum(u_abs[:n], u_abs[n:]) * (1.0 + 1e-6) + 1e-9
     keep = np.ones(pd.n_rows, bool)
     for i in np.flatnonzero(is_joint):
@@ -237,9 +237,9 @@ def _capping_rows(pd: PathDynamics, rows: SegmentRows, j: int, x: float, solver:
     res = solve_batch(cost, C, lo, hi, lb, np.full((1, nz), INF), solver)[0]
     if not res.feasible:
         return []
-    z = np.insert(res.z[:-1], 1, x)
+    z = np.insert(res.point[:-1], 1, x)
     ratio = np.abs(rows.Cp[j] @ z + (1.0 - rows.up[j]))
-    return [pd.row_names[i] for i in np.flatnonzero(ratio >= res.z[-1] * (1 - 1e-6))]
+    return [pd.row_names[i] for i in np.flatnonzero(ratio >= res.point[-1] * (1 - 1e-6))]
 
 
 def _refine_tangents(system: System, path: WorkpiecePath, pd: PathDynamics, bounds: Bounds,
@@ -406,18 +406,17 @@ def plan(system: System, path: WorkpiecePath, bounds: BoundsLike = None, *, plan
     bounds = as_bounds(system, bounds)
     elbow = options.elbow
     max_gridpoints = options.max_gridpoints
-    kwargs = dict(planner=planner, options=options)
     t_start = time.perf_counter()
     convergence: list[dict[str, float]] = []
     if gridpoints is None:
-        sol, convergence = _converged_grid(system, path, bounds, kwargs)
+        sol, convergence = _converged_grid(system, path, bounds, planner, options)
     else:
         _check_gridpoints(gridpoints)
-        sol = solve(system, path, bounds, gridpoints=int(gridpoints), **kwargs)  # type: ignore[arg-type]
+        sol = solve(system, path, bounds, planner=planner, gridpoints=int(gridpoints), options=options)
     start_n = sol.profile.s.size
     cap = max_gridpoints if max_gridpoints is not None else min(
         MAX_REFINED_GRIDPOINTS, max(REFINE_FACTOR * start_n, start_n + 1))
-    rounds: list[dict[str, object]] = []
+    rounds: list[dict[str, float]] = []  # gridpoints an int
     while True:
         t2 = time.perf_counter()
         traj = _checked(system, path, sol, fine, solver, elbow)
@@ -435,29 +434,28 @@ def plan(system: System, path: WorkpiecePath, bounds: BoundsLike = None, *, plan
             i, j = np.unravel_index(int(np.argmax(ratios)), ratios.shape)
             raise LimitCheckError(traj.row_names[j], worst, float(traj.s[i]), CHECK_TOL,
                                   int(s_old.size), planner=planner)
-        sol = solve(system, path, bounds, grid=s_new, **kwargs)  # type: ignore[arg-type]
+        sol = solve(system, path, bounds, planner=planner, grid=s_new, options=options)
     traj.timings.update(sol.timings)
-    traj.timings["check"] = float(sum(r["check_s"] for r in rounds))  # type: ignore[misc]
+    traj.timings["check"] = float(sum(r["check_s"] for r in rounds))
     traj.timings["total"] = time.perf_counter() - t_start
     traj.info["lp_stats"] = solver.stats.as_dict()
     traj.info["refinement"] = {
         "rounds": rounds, "grid_convergence": convergence, "initial_gridpoints": start_n,
         "gridpoints": int(sol.profile.s.size),
-        "duration_change": (rounds[-1]["duration"] - rounds[0]["duration"])  # type: ignore[operator]
-        / rounds[0]["duration"],  # type: ignore[operator]
+        "duration_change": (rounds[-1]["duration"] - rounds[0]["duration"]) / rounds[0]["duration"],
     }
     return traj
 
 
-def _converged_grid(system: System, path: WorkpiecePath, bounds: Bounds, kwargs: dict[str, object]
-                    ) -> tuple[Solution, list[dict[str, float]]]:
+def _converged_grid(system: System, path: WorkpiecePath, bounds: Bounds, planner: str,
+                    options: PlanOptions) -> tuple[Solution, list[dict[str, float]]]:
     """The default grid: N = DEFAULT_GRIDPOINTS doubled until the duration agrees with 2N's
     within DURATION_TOL (or 2N would pass MAX_DEFAULT_GRIDPOINTS); returns 2N's solution."""
     n = DEFAULT_GRIDPOINTS
-    sol = solve(system, path, bounds, gridpoints=n, **kwargs)  # type: ignore[arg-type]
+    sol = solve(system, path, bounds, planner=planner, gridpoints=n, options=options)
     history = [{"gridpoints": float(n), "duration": sol.duration}]
     while 2 * n <= MAX_DEFAULT_GRIDPOINTS:
-        finer = solve(system, path, bounds, gridpoints=2 * n, **kwargs)  # type: ignore[arg-type]
+        finer = solve(system, path, bounds, planner=planner, gridpoints=2 * n, options=options)
         history.append({"gridpoints": float(2 * n), "duration": finer.duration})
         change = (sol.duration - finer.duration) / finer.duration
         sol, n = finer, 2 * n

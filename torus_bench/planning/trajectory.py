@@ -84,12 +84,12 @@ class Trajectory:
     min_active_theory: int
     fine: int
     solve_time: float
+    joint_qd: np.ndarray
+    joint_qdd: np.ndarray
+    motor_speed: np.ndarray
     timings: dict[str, float] = field(default_factory=dict)
     info: dict[str, object] = field(default_factory=dict)
     bar_angle: np.ndarray | None = None  # (M,) alpha [rad] at the fine samples: the grip rows' axes
-    joint_qd: np.ndarray | None = None
-    joint_qdd: np.ndarray | None = None
-    motor_speed: np.ndarray | None = None
 
     @property
     def limits(self) -> MotionLimits:
@@ -133,7 +133,9 @@ class Trajectory:
             return None
         if self.bounds.grip != "world":
             return float(np.max(self.bound_ratios()[:, len(self.actuators):]))
-        return float(self.max_force / self.bounds.force_limit)
+        force = self.max_force
+        assert force is not None, "a pair's trajectory has grip forces"
+        return float(force / self.bounds.force_limit)
 
     def grip_row_peaks(self) -> dict[str, float]:
         """Peak |row| / bound of each grip row (the grip model's rows, fine grid)."""
@@ -277,7 +279,7 @@ def _widest_grip_margin(Cp: np.ndarray, up: np.ndarray, fixed: np.ndarray, p: in
     for i, res in enumerate(results):
         if not res.feasible:
             continue
-        yi = np.asarray(res.z[:k])
+        yi = np.asarray(res.point[:k])
         vals = c[i] + Cy[i] @ yi
         if np.max(np.abs(vals[:p])) <= cap[i] * (1 + 1e-6) and np.max(np.abs(vals[p:])) < before[i]:
             out[i] = yi

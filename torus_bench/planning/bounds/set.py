@@ -187,8 +187,8 @@ class Bounds:
                                   **self.grip_model.as_dict()}
         if self.limits is not None:
             out.update(self.limits.as_dict())
-        for bound in self.extra:
-            out.setdefault("extra", []).append({"kind": type(bound).__name__, **bound.as_dict()})  # type: ignore[union-attr]
+        if self.extra:
+            out["extra"] = [{"kind": type(bound).__name__, **bound.as_dict()} for bound in self.extra]
         return out
 
 

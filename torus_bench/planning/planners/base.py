@@ -123,7 +123,7 @@ def maximum_velocity_curve(rows: SegmentRows, solver: LPSolver) -> np.ndarray:
     lb[:, 1] = 0.0
     ub[:, 1] = X_CAP
     results = solve_batch(cost, rows.Cp, rows.lp, rows.up, lb, ub, solver)
-    return np.array([res.z[1] if res.feasible else -1.0 for res in results])
+    return np.array([res.point[1] if res.feasible else -1.0 for res in results])
 
 
 def minimax_ratios(Cp: np.ndarray, up: np.ndarray, fixed: np.ndarray,
@@ -193,7 +193,7 @@ def _minimax_rec(c: np.ndarray, Py: np.ndarray, depth: int = 0) -> tuple[np.ndar
     t, y, ok, tight, target = pk.minimax_circuits(np.ascontiguousarray(c), np.ascontiguousarray(Py),
                                                   subsets)
     groups: dict[tuple[int, int], list[tuple[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray]]] = {}
-    for i in np.flatnonzero(~ok):
+    for i in np.flatnonzero(~ok).tolist():  # Python ints, as the groups hold
         if depth >= 3 or not tight[i].any():  # no circuit (Py without rank): the LP decides
             t[i] = np.inf
             continue

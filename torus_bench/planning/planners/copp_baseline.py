@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import re
 import time
+from typing import Any
 
 import numpy as np
 
@@ -44,6 +45,9 @@ except ModuleNotFoundError as exc:
         f"planner 'copp' needs the package {PACKAGE!r} (import name copp_py), which is "
         f"not installed: pip install {PACKAGE}") from exc
 
+# _UNEXPORTED: copp-py 0.2.3's stub of copp_py.solver.topp2_ra imports Problem and Options without
+# re-exporting them (no `X as X`), though the module's runtime __all__ lists both: mypy sees no such
+# attributes. The two ignores below say so (attr-defined); Any where the type would be named.
 _INDEX = re.compile(r"(?:idx_s\s*=\s*|index\s+)(\d+)")
 
 
@@ -69,13 +73,14 @@ class CoppPlanner(Planner):
 
     def __init__(self, solver: LPSolver | None = None, lp: str = "kernel") -> None:
         super().__init__(solver, lp)  # lp: the engine of the locating LPs only (copp solves itself)
-        self.options = copp.solver.topp2_ra.Options()
+        self.options = copp.solver.topp2_ra.Options()  # type: ignore[attr-defined]  # _UNEXPORTED
 
-    def _problem(self, pd: PathDynamics) -> tuple[Polygons, object, float]:
+    def _problem(self, pd: PathDynamics) -> tuple[Polygons, Any, float]:  # Any: see _UNEXPORTED
         t0 = time.perf_counter()
         poly = polygons(pd)
         t_proj = time.perf_counter() - t0
-        problem = copp.solver.topp2_ra.Problem(constraints(poly), (0, pd.n - 1), (pd.x_start, pd.x_end))
+        problem = copp.solver.topp2_ra.Problem(  # type: ignore[attr-defined]  # _UNEXPORTED
+            constraints(poly), (0, pd.n - 1), (pd.x_start, pd.x_end))
         return poly, problem, t_proj
 
     def _fail(self, pd: PathDynamics, rows: SegmentRows, exc: Exception) -> Exception:

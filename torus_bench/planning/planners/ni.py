@@ -68,7 +68,7 @@ class IntegrationPlanner(Planner):
         c[0] = -1.0
         res = self.solver.solve(c, C, rows.l[i] - shift, rows.u[i] - shift,
                                 np.full(nz - 1, -INF), np.full(nz - 1, INF))
-        return float(res.z[0]) if res.feasible else None
+        return float(res.point[0]) if res.feasible else None
 
     def _back_step(self, rows: SegmentRows, i: int, x_next: float) -> float | None:
         """Integrate minimum acceleration backward over segment i: the largest x_i from which
@@ -79,7 +79,7 @@ class IntegrationPlanner(Planner):
         c = np.zeros(nz)
         c[1] = -1.0
         res = self._lp(rows, i, c, step, x_next, x_next)
-        return float(res.z[1]) if res.feasible else None
+        return float(res.point[1]) if res.feasible else None
 
     def _segment_ok(self, rows: SegmentRows, i: int, x_i: float, x_next: float) -> bool:
         """Can segment i go from s'^2 = x_i to x_next (u fixed by both) within the bounds?"""
@@ -100,7 +100,7 @@ class IntegrationPlanner(Planner):
         c = np.zeros(nz)
         c[1] = -sign
         res = self._lp(rows, i, c)
-        return float(res.z[1]) if res.feasible else None
+        return float(res.point[1]) if res.feasible else None
 
     def _candidates(self, rows: SegmentRows) -> tuple[np.ndarray, np.ndarray]:
         """Switching-point candidates on the MVC, for every grid point at once (parallel LPs).
@@ -121,8 +121,8 @@ class IntegrationPlanner(Planner):
         both = solve_batch(np.concatenate([c_top, c_reach]), np.concatenate([rows.C, rows.C]),
                            np.concatenate([rows.l, rows.l]), np.concatenate([rows.u, rows.u]),
                            np.concatenate([lb, lb]), np.concatenate([ub, ub]), self.solver)
-        top = np.array([r.z[1] if r.feasible else -np.inf for r in both[:n_seg]])
-        reach = np.array([r.z[1] + 2.0 * rows.delta[j] * r.z[0] if r.feasible else -np.inf
+        top = np.array([r.point[1] if r.feasible else -np.inf for r in both[:n_seg]])
+        reach = np.array([r.point[1] + 2.0 * rows.delta[j] * r.point[0] if r.feasible else -np.inf
                           for j, r in enumerate(both[n_seg:])])
         cand = top.copy()
         cand[1:] = np.minimum(top[1:], reach[:-1])
@@ -136,7 +136,7 @@ class IntegrationPlanner(Planner):
         c_u[:, 0] = 1.0
         res = solve_batch(c_u, Cf, rows.l - shift, rows.u - shift, np.full((n_seg, nz - 1), -INF),
                           np.full((n_seg, nz - 1), INF), self.solver)
-        next_min = np.array([xs[j] + 2.0 * rows.delta[j] * r.z[0] if r.feasible else np.inf
+        next_min = np.array([xs[j] + 2.0 * rows.delta[j] * r.point[0] if r.feasible else np.inf
                              for j, r in enumerate(res)])
         top_next = np.append(top[1:], np.inf)
         dead = ~ok | (next_min > top_next * (1.0 + REL) + 1e-12)

@@ -82,12 +82,12 @@ class ReachabilityPlanner(Planner):
             if not top.feasible:
                 raise infeasible(pd, rows, i, self, solver,
                                  f"no state at s = {pd.s[i]:.4f} can reach the goal")
-            x_hi = top.z[1]
+            x_hi = top.point[1]
             if lo[i + 1] == 0.0 and holdable[i] and holdable[i + 1]:
                 x_lo = 0.0
             else:
                 bottom = solver.solve(-c_max, C, l_, u_, lb, ub)
-                x_lo = min(bottom.z[1], x_hi) if bottom.feasible else x_hi
+                x_lo = min(bottom.point[1], x_hi) if bottom.feasible else x_hi
             if 0.0 < x_lo <= NEAR_ZERO * (1.0 + x_hi) and self._rest_ok(C, l_, u_, lb, ub):
                 x_lo = 0.0  # LP round-off around a true zero: rest is in K_i, checked exactly
             hi[i] = max(x_lo, x_hi * (1.0 - SHRINK))
@@ -131,7 +131,7 @@ class ReachabilityPlanner(Planner):
             if not res.feasible:
                 raise infeasible(pd, rows, i, self, solver,
                                  f"forward pass lost the controllable set at s = {pd.s[i]:.4f}")
-            u[i] = res.z[0]
+            u[i] = res.point[0]
             x[i + 1] = min(max(x[i] + 2.0 * rows.delta[i] * u[i], lo[i + 1]), hi[i + 1])
             u[i] = (x[i + 1] - x[i]) / (2.0 * rows.delta[i])
         x[-1] = pd.x_end
