@@ -202,7 +202,7 @@ def test_check_path_report() -> None:
     assert report.alpha_min == report.alpha_max == 0.0
     by_arm = {a.arm: a for a in report.arms}
     assert by_arm["left"].min_sin_phi == pytest.approx(by_arm["right"].min_sin_phi)  # mirror
-    assert report.to_dict()["arms"]["left"]["elbow"] == -1
+    assert report.as_dict()["arms"]["left"]["elbow"] == -1
 
 
 def test_arm_joints_is_vectorised(monkeypatch: pytest.MonkeyPatch) -> None:

@@ -211,7 +211,7 @@ def test_profile_grip_reserve_is_read_and_checked(tmp_path) -> None:
     good.write_text('name = "g"\nsuite = "paper"\n[plan]\ngrip = "cone"\nfriction = 0.5\n'
                     'grip_reserve = 0.1\n', encoding="utf-8")
     profile = load_profile(good)
-    assert profile.grip_reserve == 0.1 and profile.to_dict()["plan"]["grip_reserve"] == 0.1
+    assert profile.grip_reserve == 0.1 and profile.as_dict()["plan"]["grip_reserve"] == 0.1
     bad = tmp_path / "bad.toml"
     bad.write_text('name = "b"\nsuite = "paper"\n[plan]\ngrip = "cone"\nfriction = 0.5\n'
                    'grip_reserve = 1.2\n', encoding="utf-8")

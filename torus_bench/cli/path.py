@@ -54,7 +54,7 @@ def _run(args: argparse.Namespace) -> int:
             output_folder(Path(args.plot).parent)
         save_path_figure(path, args.plot, {a.arm: a.elbow for a in report.arms})
     if args.json:
-        out = report.to_dict()
+        out = report.as_dict()
         out.update(file=args.file, degree=path.degree, n_control_points=len(path.control_points),
                    elbow_source=chosen, systems_ok=["left", "right", "pair"], plot=args.plot)
         print_json(out)

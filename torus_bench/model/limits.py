@@ -184,7 +184,7 @@ class LimitSpec:
             end_speed=_speed("end speed", self.end_speed),
         )
 
-    def to_dict(self) -> dict[str, object]:
+    def as_dict(self) -> dict[str, object]:
         def plain(v: object) -> object:
             return list(v) if isinstance(v, tuple) else v
 

@@ -377,7 +377,7 @@ class PathReport:
     alpha_max: float
     arms: tuple[ArmReport, ...]
 
-    def to_dict(self) -> dict[str, object]:
+    def as_dict(self) -> dict[str, object]:
         return {
             "name": self.name,
             "description": self.description,

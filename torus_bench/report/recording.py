@@ -78,7 +78,7 @@ class RecordingInfo:
     entities: dict[str, int] = field(default_factory=dict)
     frames: int = 0
 
-    def to_dict(self) -> dict[str, object]:
+    def as_dict(self) -> dict[str, object]:
         return {"path": str(self.path), "frames": self.frames, "entities": dict(self.entities)}
 
 

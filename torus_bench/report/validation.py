@@ -173,7 +173,7 @@ def write_case_files(result: CaseResult, out_dir: Path, *, record: bool = True,
 
 
 def results_json(run: SuiteRun) -> str:
-    return json.dumps(json_safe(run.to_dict()), indent=2, allow_nan=False) + "\n"
+    return json.dumps(json_safe(run.as_dict()), indent=2, allow_nan=False) + "\n"
 
 
 def report_markdown(run: SuiteRun) -> str:

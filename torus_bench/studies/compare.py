@@ -285,7 +285,7 @@ def row_dict(r: Row) -> dict[str, object]:
     d["solve_times_s"] = list(r.solve_times_s)
     d["blocking_bounds"] = list(r.blocking_bounds)
     d["lp_stats"] = dict(r.lp_stats)
-    d["limits"] = None if r.limits is None else r.limits.to_dict()
+    d["limits"] = None if r.limits is None else r.limits.as_dict()
     return d
 
 

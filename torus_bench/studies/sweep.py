@@ -126,7 +126,7 @@ class SweepTask:
         if self.grip_reserve:
             out["grip_reserve"] = self.grip_reserve
         if self.limits is not None:
-            out["limits"] = self.limits.to_dict()
+            out["limits"] = self.limits.as_dict()
         return out
 
     def bounds(self, system: Any) -> Any:
@@ -218,7 +218,7 @@ class SweepSpec:
                 "gridpoints": self.gridpoints, "tol_kg": self.tol_kg, "lines": self.line_settings,
                 "generated_paths": len(self.lines), "grip": list(self.grips),
                 "friction": list(self.frictions), "grip_reserve": self.grip_reserve,
-                "limits": None if self.limits is None else self.limits.to_dict()}
+                "limits": None if self.limits is None else self.limits.as_dict()}
 
 
 def _path_name(text: str, file: str) -> str:
@@ -418,7 +418,7 @@ def empty_row(task: SweepTask) -> dict[str, Any]:
     row.update(task_id=task.task_id, study=task.study, path_name=task.path_name,
                path_file=task.path_file, system=task.system, force_limit=task.force_limit,
                grip=task.grip, friction=task.friction, grip_reserve=task.grip_reserve,
-               limits=None if task.limits is None else json.dumps(task.limits.to_dict(), sort_keys=True),
+               limits=None if task.limits is None else json.dumps(task.limits.as_dict(), sort_keys=True),
                payload=task.payload, planner=task.planner, gridpoints=task.gridpoints,
                tol_kg=task.tol_kg, limiting_bounds=[],
                worker=f"{socket.gethostname()}:{os.getpid()}",

@@ -125,7 +125,7 @@ class ValidationProfile:
         scale = limits / limits.max() if self.gain_scaling == "limit" else np.ones_like(limits)
         return Gains.of(limits.size, self.kp * scale, self.kd * scale)
 
-    def to_dict(self) -> dict[str, object]:
+    def as_dict(self) -> dict[str, object]:
         nc = self.negative_control
         return {
             "name": self.name, "file": str(self.file) if self.file else None, "suite": self.suite,
@@ -137,7 +137,7 @@ class ValidationProfile:
                        "contact": self.contact},
             "tolerance": dict(self.tolerance), "payloads_kg": dict(self.payloads_kg),
             "negative_control": None if nc is None else nc.__dict__.copy(),
-            "limits": None if self.limits is None else self.limits.to_dict(),
+            "limits": None if self.limits is None else self.limits.as_dict(),
             "motor_control": None if self.motor_control is None else self.motor_control.__dict__.copy(),
         }
 
@@ -341,7 +341,7 @@ class Check:
     unit: str = ""
     detail: str = ""
 
-    def to_dict(self) -> dict[str, object]:
+    def as_dict(self) -> dict[str, object]:
         return {"name": self.name, "value": self.value, "limit": self.limit, "passed": self.passed,
                 "unit": self.unit, "detail": self.detail}
 
@@ -387,10 +387,10 @@ class CaseResult:
             "verdict": self.verdict,
         }
 
-    def to_dict(self) -> dict[str, Any]:
+    def as_dict(self) -> dict[str, Any]:
         out = self.summary()
         out.update(control=self.spec.control, limit_scale=self.spec.limit_scale,
-                   checks=[c.to_dict() for c in self.checks], failed=self.failed_checks(),
+                   checks=[c.as_dict() for c in self.checks], failed=self.failed_checks(),
                    metrics=self.metrics, error=self.error, timings=self.timings, files=self.files)
         return out
 
@@ -743,17 +743,17 @@ class SuiteRun:
     def passed(self) -> bool:
         return all(r.passed for r in self.results) and self.control_ok
 
-    def to_dict(self) -> dict[str, Any]:
+    def as_dict(self) -> dict[str, Any]:
         from torus_bench.provenance import versions
 
         return {
-            "suite": self.suite, "profile": self.profile.to_dict(), "passed": self.passed,
+            "suite": self.suite, "profile": self.profile.as_dict(), "passed": self.passed,
             "n_cases": len(self.results), "n_passed": sum(r.passed for r in self.results),
-            "cases": [r.to_dict() for r in self.results],
+            "cases": [r.as_dict() for r in self.results],
             "negative_control": None if self.control is None else {
-                **self.control.to_dict(), "expected": FAIL, "ok": self.control.verdict == FAIL},
+                **self.control.as_dict(), "expected": FAIL, "ok": self.control.verdict == FAIL},
             "motor_control": None if self.motor_control is None else {
-                **self.motor_control.to_dict(), "expected": FAIL,
+                **self.motor_control.as_dict(), "expected": FAIL,
                 "ok": self.motor_control.verdict == FAIL},
             "wall_time_s": self.wall_time, "versions": versions(),
         }
