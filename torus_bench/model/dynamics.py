@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from torus_bench.model.frames import RevoluteTree, frame_points_and_jacobians
 from torus_bench.model.system import LOOP_SITES, System
 
 PLANAR_LINEAR = (0, 2)  # rows of a world 3-vector that live in the x-z plane
@@ -114,8 +115,6 @@ def rnea_batch(system: System, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> n
 def loop_jacobians(system: System, q: np.ndarray) -> np.ndarray:
     """d(loop_residual)/dq at n samples (n, 2, nv): batched forward kinematics of the revolute
     tree (model/frames.py), Pinocchio's per-sample frame Jacobians for other joint types."""
-    from torus_bench.model.frames import RevoluteTree, frame_points_and_jacobians
-
     ids = tuple(frame_id(system, s) for s in LOOP_SITES)
     try:
         tree = getattr(system, "_revolute_tree", None) or RevoluteTree.of(system.pin_model)

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import lru_cache
 from typing import Any
 
@@ -284,6 +284,4 @@ def override_limits(base: LimitSpec | None, overrides: dict[str, Any]) -> LimitS
     again); no overrides: `base` itself."""
     if not overrides:
         return base
-    from dataclasses import replace
-
     return replace(base or LimitSpec(), **overrides)
