@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+from importlib import metadata
+
 # distribution name -> the name results record it under
 VERSIONED_PACKAGES: tuple[tuple[str, str], ...] = (
     ("torus-bench", "torus_bench"), ("numpy", "numpy"), ("scipy", "scipy"), ("pin", "pinocchio"),
@@ -13,8 +15,6 @@ VERSIONED_PACKAGES: tuple[tuple[str, str], ...] = (
 
 def versions() -> dict[str, str | None]:
     """Installed versions of torus-bench and the libraries it stands on (None if missing)."""
-    from importlib import metadata
-
     out: dict[str, str | None] = {}
     for dist, label in VERSIONED_PACKAGES:
         try:

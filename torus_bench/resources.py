@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import os
+from importlib import metadata
 from pathlib import Path
 
-from torus_bench.errors import ModelError
+from torus_bench.errors import MissingPackageError, ModelError
 
 
 def repo_root() -> Path:
@@ -35,10 +36,6 @@ def systems_dir() -> Path:
 
 def robot_data_dir() -> Path:
     """example-robot-data's `robots/` folder (URDFs and meshes, installed by pip, offline)."""
-    from importlib import metadata
-
-    from torus_bench.errors import MissingPackageError
-
     try:
         dist = metadata.distribution("example-robot-data")
     except metadata.PackageNotFoundError:

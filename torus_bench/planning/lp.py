@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from scipy.optimize import linprog
 
 from torus_bench.errors import SolverError
 
@@ -225,8 +226,6 @@ class LPSolver:
 
     def _highs(self, c: np.ndarray, C: np.ndarray, l: np.ndarray, u: np.ndarray,
                lb: np.ndarray, ub: np.ndarray) -> LPResult:
-        from scipy.optimize import linprog
-
         self.stats.highs += 1
         rows_u = u < INF
         rows_l = l > -INF

@@ -40,6 +40,7 @@ from torus_bench.errors import InfeasibleError, LimitError, PayloadError
 from torus_bench.model.system import System
 from torus_bench.planning.bounds import Bounds
 from torus_bench.planning.lp import LPSolver
+from torus_bench.planning.planners.base import minimax_by_circuits
 from torus_bench.planning.problem import PathDynamics
 from torus_bench.planning.segments import SegmentRows
 
@@ -92,8 +93,6 @@ def check_problem(system: System, gridpoints: int, bounds: Bounds | None = None)
 def end_ratios(pd: PathDynamics, rows: SegmentRows, solver: LPSolver) -> tuple[np.ndarray, np.ndarray]:
     """min over (s'', y) of max |row| / bound at the first and last grid point with s'^2 at the
     boundary values: (ratios (2,), the minimising z = (u, x, y) per end (2, 2 + k))."""
-    from torus_bench.planning.planners.base import minimax_by_circuits
-
     idx = np.array([0, pd.n - 1])
     Cp, up = rows.Cp[idx], rows.up[idx]
     x = np.array([pd.x_start, pd.x_end])

@@ -32,6 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from torus_bench.errors import LimitError, UnknownChoiceError
+from torus_bench.planning import projection_kernels as pk
 from torus_bench.planning.problem import PathDynamics
 
 BOX = 1e8  # [u, x units] half-width of the starting box (toppra's seidel bounds u, x there too)
@@ -99,8 +100,6 @@ def circuit_strips(pd: PathDynamics, engine: str = "kernel") -> tuple[np.ndarray
     # that retires most other candidates at once (see _edge_rows).
     subsets = circuit_subsets(r, k)  # (q, k + 1)
     if engine == "kernel":
-        from torus_bench.planning import projection_kernels as pk
-
         H, h = pk.circuit_strips(np.ascontiguousarray(Pn), np.ascontiguousarray(p0n),
                                  np.ascontiguousarray(Py), subsets)
     else:
@@ -136,8 +135,6 @@ def rank_deficient(Py: np.ndarray, screen: bool = True) -> np.ndarray:
         return bad
     unsure = np.ones(Py.shape[0], dtype=bool)
     if screen:
-        from torus_bench.planning import projection_kernels as pk
-
         unsure = pk.rank_unsure(np.ascontiguousarray(Py, dtype=np.float64))
     if unsure.any():
         sv = np.linalg.svd(Py[unsure], compute_uv=False)
@@ -206,8 +203,6 @@ def _project_kernel(pd: PathDynamics) -> Polygons:
     """project() on the fused kernel (projection_kernels.project_polygons): circuits, pruning
     and gather in one compiled pass; the samples whose rank the kernel's screen leaves open are
     decided by the SVD here, as circuit_strips decides them."""
-    from torus_bench.planning import projection_kernels as pk
-
     if pd.k != 3:  # the fused kernel is written for the pair's y in R^3: the two-pass kernels
         H, h = circuit_strips(pd, "kernel")
         labels, count = pk.edge_rows(H, h)

@@ -27,9 +27,10 @@ from torus_bench.model.system import System
 from torus_bench.paths.path import WorkpiecePath
 from torus_bench.planning.bounds import Bounds, BoundsLike
 from torus_bench.planning.limits import EXACT_CAP, TANGENT_CAP, motor_rows
-from torus_bench.planning.lp import LPSolver
+from torus_bench.planning.lp import INF, LPSolver, solve_batch
 from torus_bench.planning.options import PlanOptions
 from torus_bench.planning.planners.base import PhaseProfile, get_planner, infeasible, maximum_velocity_curve
+from torus_bench.planning.planners.ra import ReachabilityPlanner
 from torus_bench.planning.prechecks import check_ends, check_problem
 from torus_bench.planning.problem import PathDynamics, path_dynamics, with_tangents
 from torus_bench.planning.segments import SegmentRows, segment_rows
@@ -118,17 +119,13 @@ def drop_redundant_joint_rows(pd: PathDynamics, rows: SegmentRows, bounds: Bound
     of every tangent cut's set): speed rows where q_s^2 x_mvc <= v^2 at every sample, x_mvc
     that set's maximum velocity curve; acceleration rows where |q_s| max|u| + |q_ss| x_mvc
     <= a, max|u| that set's extreme s''. The fine-grid check still judges every limit."""
-    from dataclasses import replace as _replace
-
-    from torus_bench.planning.lp import INF, solve_batch
-
     is_joint = np.array([n.endswith((" speed", " acceleration")) for n in pd.row_names])
     if not is_joint.any():
         return pd, rows
     m = pd.n_motor_rows if pd.n_motor_rows is not None else pd.T.shape[1]
     other = ~is_joint
     other[:m] = False
-    base = _replace(pd, P=np.concatenate([pd.T, pd.P[:, other]], axis=1),
+    base = replace(pd, P=np.concatenate([pd.T, pd.P[:, other]], axis=1),
                     p0=np.concatenate([pd.t0, pd.p0[:, other]], axis=1),
                     hi=np.concatenate([bounds.torque_limits, pd.hi[other]]),
                     row_names=tuple(f"{a} torque" for a in pd.actuators)
@@ -153,7 +150,7 @@ def drop_redundant_joint_rows(pd: PathDynamics, rows: SegmentRows, bounds: Bound
         keep[i] = not np.all(reach <= pd.hi[i] * (1.0 - 1e-6))
     if keep.all():
         return pd, rows
-    out = _replace(pd, P=pd.P[:, keep], p0=pd.p0[:, keep], hi=pd.hi[keep],
+    out = replace(pd, P=pd.P[:, keep], p0=pd.p0[:, keep], hi=pd.hi[keep],
                    row_names=tuple(np.array(pd.row_names)[keep]))
     return out, segment_rows(out)
 
@@ -221,8 +218,6 @@ def _envelope_mvc(pd: PathDynamics, bounds: Bounds, j: int, x: float, solver: LP
 
 def _capping_rows(pd: PathDynamics, rows: SegmentRows, j: int, x: float, solver: LPSolver) -> list[str]:
     """Rows that exceed their bound at s'^2 = x for the best u (and y) at sample j."""
-    from torus_bench.planning.lp import INF, solve_batch
-
     n, r, nz = rows.Cp[j:j + 1].shape
     ones = np.ones((1, r, 1))
     Cy = np.delete(rows.Cp[j:j + 1], 1, axis=2)  # variables (u, y), x fixed
@@ -333,8 +328,6 @@ def dynamics_verdict(pd: PathDynamics, *, planner: str = "ra", locate: bool = Fa
     Raises:
         InfeasibleError, UnknownChoiceError (planner).
     """
-    from torus_bench.planning.planners.ra import ReachabilityPlanner
-
     options = options or PlanOptions()
     rows = segment_rows(pd)
     chosen = get_planner(planner, options.solver)

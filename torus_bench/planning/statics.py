@@ -9,14 +9,17 @@ free columns for the pair (projection_kernels), HiGHS as the independent check.
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.optimize import linprog
 
 from torus_bench.errors import SolverError
 from torus_bench.model.system import System
 from torus_bench.paths.path import WorkpiecePath
+from torus_bench.planning import projection_kernels as pk
 from torus_bench.planning.bounds import BoundsLike
 from torus_bench.planning.bounds.set import Bounds
 from torus_bench.planning.payload_family import PayloadFamily
@@ -109,8 +112,6 @@ def _capacity_single(a0: np.ndarray, a1: np.ndarray) -> tuple[float, np.ndarray]
 
 def _capacity_lp(a0: np.ndarray, a1: np.ndarray, Py: np.ndarray) -> tuple[float, np.ndarray]:
     """max m over (m, y) with -1 <= a0 + m a1 + Py y <= 1 (HiGHS): (m, binding rows mask)."""
-    from scipy.optimize import linprog
-
     k = Py.shape[1]
     A = np.hstack([a1[:, None], Py])
     res = linprog(np.r_[-1.0, np.zeros(k)], A_ub=np.vstack([A, -A]),
@@ -132,10 +133,6 @@ def _capacity_circuits(a0: np.ndarray, a1: np.ndarray, Py: np.ndarray
     """max m over (m, y) with -1 <= a0 + m a1 + Py y <= 1 at every pose at once, by the circuits
     of Py's rows (planning/projection_kernels.py; `_capacity_lp` is the HiGHS form of the same
     LP, kept as the independent check in the tests): (capacities, binding rows)."""
-    import itertools
-
-    from torus_bench.planning import projection_kernels as pk
-
     n, r, k = Py.shape
     scale = np.linalg.norm(Py, axis=1, keepdims=True).clip(min=1e-300)  # as the projection does
     subsets = np.array(list(itertools.combinations(range(r), k + 1)), dtype=np.int64)

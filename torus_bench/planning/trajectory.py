@@ -25,7 +25,7 @@ from torus_bench.model.system import System
 from torus_bench.paths.path import WorkpiecePath
 from torus_bench.planning.bounds import Bounds, CheckSamples
 from torus_bench.planning.limits import MotionLimits, joint_samples
-from torus_bench.planning.lp import LPSolver
+from torus_bench.planning.lp import INF, LPSolver, solve_batch
 from torus_bench.planning.options import PlanOptions
 from torus_bench.planning.planners.base import PhaseProfile, minimax_by_circuits
 from torus_bench.planning.problem import PathDynamics, motion_dynamics
@@ -254,8 +254,6 @@ def _widest_grip_margin(Cp: np.ndarray, up: np.ndarray, fixed: np.ndarray, p: in
     that the pads squeeze and carry with the widest margin the motors allow (the first pass
     stops at the binding torque and may leave a pad at its friction or tipping edge). Falls
     back to the first pass's y where the second LP does not improve it."""
-    from torus_bench.planning.lp import INF, solve_batch
-
     n, r, nz = Cp.shape
     k = nz - 2
     c = np.einsum("nrk,nk->nr", Cp[:, :, :2], fixed) + (1.0 - up)

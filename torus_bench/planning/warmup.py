@@ -13,7 +13,14 @@ from __future__ import annotations
 
 import time
 
+from torus_bench.model.system import build_system
+from torus_bench.paths.files import load_path
+from torus_bench.planning import kernels, projection_kernels
+from torus_bench.planning.bounds import Bounds
+from torus_bench.planning.solve import plan
+from torus_bench.planning.statics import static_capacity
 from torus_bench.progress import Progress, tell
+from torus_bench.resources import repo_root
 
 # The kernels called from Python that compile_kernels reaches; their callees compile (and are
 # cached) with them. A kernel missing here compiles silently on its first use instead.
@@ -25,8 +32,6 @@ ENTRY_POINTS: tuple[tuple[str, str], ...] = (
 
 
 def _dispatchers() -> list[object]:
-    from torus_bench.planning import kernels, projection_kernels
-
     modules = {"kernels": kernels, "projection_kernels": projection_kernels}
     return [getattr(modules[m], name) for m, name in ENTRY_POINTS]
 
@@ -55,13 +60,6 @@ def compile_kernels(progress: Progress | None = None) -> float:
     """Compile (or load) every entry point by planning a few coarse motions: `ra` and `ni` on
     the left arm and on the pair with a 200 N grip bound, and one static capacity. Returns the
     seconds it took. Tells `progress` before and after."""
-    from torus_bench.model.system import build_system
-    from torus_bench.paths.files import load_path
-    from torus_bench.planning.bounds import Bounds
-    from torus_bench.planning.solve import plan
-    from torus_bench.planning.statics import static_capacity
-    from torus_bench.resources import repo_root
-
     tell(progress, 0, None, "compiling the planners' numba kernels, once after an install "
                             "(about 1 min, more under load; later runs load them in ~0.5 s) ...")
     t0 = time.perf_counter()

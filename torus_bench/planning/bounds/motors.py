@@ -43,6 +43,7 @@ class MotorTorques(Bound):
         return self.model == "linear"
 
     def rows(self, terms: PathTerms) -> Rows:
+        # here: planning.limits imports planning.bounds.base, which runs this package's __init__
         from torus_bench.planning.limits import TANGENT_CAP, motor_rows
 
         cap = TANGENT_CAP if terms.tangent_cap is None else terms.tangent_cap

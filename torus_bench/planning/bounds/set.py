@@ -12,21 +12,18 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from torus_bench.errors import LimitError
 from torus_bench.model.limits import LimitSpec, MotionLimits
+from torus_bench.model.system import System, bar_half_thickness, build_system
 from torus_bench.planning.bounds.base import Bound
 from torus_bench.planning.bounds.boundary import BoundarySpeeds
 from torus_bench.planning.bounds.grip import GripWrenches
 from torus_bench.planning.bounds.joints import JointAccelerations, JointSpeeds
 from torus_bench.planning.bounds.motors import MotorTorques
 from torus_bench.planning.grip import DEFAULT_GRIP, GripModel
-
-if TYPE_CHECKING:
-    from torus_bench.model.system import System
 
 
 @dataclass(frozen=True)
@@ -77,7 +74,7 @@ class Bounds:
         Raises:
             LimitError (a bad number, a grip bound on a single arm), UnknownChoiceError.
         """
-        from torus_bench.model.system import bar_half_thickness, build_system
+        # here: planning.limits imports planning.bounds.base, which runs this package's __init__
         from torus_bench.planning.limits import resolve_limits
 
         if isinstance(system, str):

@@ -8,14 +8,17 @@ from __future__ import annotations
 
 import abc
 import functools
+import importlib
 import itertools
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from torus_bench.errors import InfeasibleError, UnknownChoiceError
+from torus_bench.planning import projection_kernels as pk
 from torus_bench.planning.lp import INF, LPSolver, solve_batch
 from torus_bench.planning.problem import PathDynamics
+from torus_bench.planning.projection import circuit_subsets, rank_deficient
 from torus_bench.planning.segments import SegmentRows
 
 X_CAP = 1e6  # [1/s^2 in s units] cap on s'^2 so that no LP is unbounded
@@ -94,16 +97,12 @@ def planner_names() -> tuple[str, ...]:
 def require_planner(name: str) -> None:
     """Raise before any work if planner `name` is unknown or cannot load (a baseline whose
     package is missing raises MissingPackageError naming it)."""
-    import importlib
-
     if name not in _REGISTRY:
         raise UnknownChoiceError("planner", name, planner_names())
     importlib.import_module(_REGISTRY[name].split(":")[0])
 
 
 def get_planner(name: str, solver: LPSolver | None = None, lp: str = "kernel") -> Planner:
-    import importlib
-
     if name not in _REGISTRY:
         raise UnknownChoiceError("planner", name, planner_names())
     module, cls = _REGISTRY[name].split(":")
@@ -186,8 +185,6 @@ def _minimax_rec(c: np.ndarray, Py: np.ndarray, depth: int = 0) -> tuple[np.ndar
     """min_y max |c + Py y| per sample by circuits; t = inf where unresolved. The samples
     the circuits leave open are reduced to their tight rows' affine set and solved again,
     grouped by the reduced problem's shape (one compiled call per shape, not per sample)."""
-    from torus_bench.planning import projection_kernels as pk
-
     n, r, k = Py.shape
     subsets = _lexicographic_subsets(r, k)
     t, y, ok, tight, target = pk.minimax_circuits(np.ascontiguousarray(c), np.ascontiguousarray(Py),
@@ -248,9 +245,6 @@ def static_ratios(pd: PathDynamics, rows: SegmentRows, solver: LPSolver,
 def circuit_ratios(Cp: np.ndarray, up: np.ndarray) -> np.ndarray | None:
     """max |row| at rest minimised over the free y, from the circuits (None: Py rank-deficient
     somewhere, use the LP)."""
-    from torus_bench.planning import projection_kernels as pk
-    from torus_bench.planning.projection import circuit_subsets, rank_deficient
-
     n, r, nz = Cp.shape
     k = nz - 2
     Py = Cp[:, :, 2:]
