@@ -47,6 +47,7 @@ the free bar (a "simple" body: without it the bar moved with the file's mass). M
 
 from __future__ import annotations
 
+import copy
 import math
 import time
 from dataclasses import dataclass, field
@@ -331,8 +332,6 @@ class _Model:
         """(K, 6) motor torques that move the hands alone (their mass and inertia, which the
         plan's massless hands lack) along arm angles, rates and accelerations (K, 6): MuJoCo's
         inverse dynamics on a copy of the model where only the hands have mass, no contacts."""
-        import copy
-
         import mujoco
 
         m = copy.copy(self.m)

@@ -36,12 +36,13 @@ Newton-Euler equations with MuJoCo's accelerations.
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, field, replace
 from typing import Literal
 
 import numpy as np
 
-from torus_bench.errors import SimulationError
+from torus_bench.errors import SimulationError, UnknownChoiceError
 from torus_bench.model.dynamics import bar_grip_wrenches, bar_motion
 from torus_bench.model.kinematics import wrap_angle
 from torus_bench.model.system import LOOP_SITES, System
@@ -401,8 +402,6 @@ def replay(system: System, traj: Trajectory, *, mode: Mode = "pd", gains: Gains 
 
 def _motor(system: System, traj: Trajectory, model: str | None,
            no_load_speed: np.ndarray | list[float] | float | None) -> tuple[str, np.ndarray | None]:
-    from torus_bench.errors import UnknownChoiceError
-
     planned = traj.limits
     model = model or planned.motor_model
     if model not in ("peak", "linear"):
@@ -419,8 +418,6 @@ def _motor(system: System, traj: Trajectory, model: str | None,
 def _checked_limits(system: System, traj: Trajectory, mode: str) -> np.ndarray:
     """The replay's input checks; returns the motor limits (the actuators' symmetric ctrlrange)."""
     if mode not in MODES:
-        from torus_bench.errors import UnknownChoiceError
-
         raise UnknownChoiceError("replay mode", mode, MODES)
     if traj.system != system.name:
         raise SimulationError(f"trajectory planned for {traj.system!r}, system is {system.name!r}")
@@ -496,8 +493,6 @@ def _step_loop(system: System, traj: Trajectory, schedule: _Schedule, limits: np
     """Run MuJoCo from the plan's start state over the schedule, on a copy of the model with
     the run's timestep, energy flag and motors. Each step is split (mj_step1, set
     ctrl, mj_step2) so that the tracking term sees the state of the step it acts on."""
-    import time
-
     import mujoco
 
     m, d = system.mujoco_copy()  # its own: the run sets the timestep, energy flag and motors
