@@ -20,6 +20,7 @@ torus_bench.report.compare; the planning core is imported inside `run_compare`.
 
 from __future__ import annotations
 
+import importlib.util
 import math
 import os
 import platform
@@ -33,8 +34,11 @@ from typing import TYPE_CHECKING, Any
 from torus_bench.errors import InfeasibleError, LimitError, TorusBenchError, UnknownChoiceError
 from torus_bench.model.grip import DEFAULT_GRIP, check_grip_model, check_grip_reserve
 from torus_bench.model.limits import LimitSpec, override_limits
-from torus_bench.model.system import System
+from torus_bench.model.system import System, build_system
+from torus_bench.planning import planner_names, require_planner
 from torus_bench.planning.bounds import Bounds
+from torus_bench.planning.solve import MIN_GRIDPOINTS, plan, solve
+from torus_bench.planning.trajectory import CHECK_TOL
 from torus_bench.progress import Progress
 
 if TYPE_CHECKING:
@@ -44,8 +48,6 @@ AGREEMENT_TOL = 5e-3  # planners' durations agree within 0.5% at N >= AGREEMENT_
 AGREEMENT_MIN_N = 500
 def _default_planners() -> tuple[str, ...]:
     """ra, ni, toppra, and copp (the second baseline) when copp-py is installed."""
-    import importlib.util
-
     return ("ra", "ni", "toppra") + (("copp",) if importlib.util.find_spec("copp_py") else ())
 
 
@@ -211,7 +213,7 @@ def check_rows(rows: Sequence[Row], tolerance: float,
     Relative differences are recomputed from the durations.
     """
     if limit_tol is None:
-        from torus_bench.planning.trajectory import CHECK_TOL as limit_tol
+        limit_tol = CHECK_TOL
     out: list[Disagreement] = []
     rows = with_relative_differences(rows)
     by_problem: dict[Problem, list[Row]] = {}
@@ -310,8 +312,6 @@ def parse_planners(text: str) -> tuple[str, ...]:
     """'ra,ni,toppra' -> ('ra', 'ni', 'toppra'); unknown names raise UnknownChoiceError, a
     planner whose package is missing MissingPackageError: before any work, as `plan` does,
     not as an error row per problem."""
-    from torus_bench.planning import planner_names, require_planner
-
     names = tuple(p.strip() for p in text.split(",") if p.strip())
     if not names:
         raise LimitError(f"--planners needs at least one planner, got {text!r}")
@@ -350,10 +350,6 @@ def run_compare(suite: Suite, planners: Sequence[str] = DEFAULT_PLANNERS, *,
         Infeasibility is an answer (a row), and so is any other TorusBenchError of a planner
         (status 'error', which fails the check).
     """
-    from torus_bench.model.system import build_system
-    from torus_bench.planning.solve import MIN_GRIDPOINTS
-    from torus_bench.planning.trajectory import CHECK_TOL
-
     if isinstance(gridpoints, bool) or int(gridpoints) != gridpoints or gridpoints < MIN_GRIDPOINTS:
         raise LimitError(f"gridpoints must be an integer >= {MIN_GRIDPOINTS}, got {gridpoints!r}")
     if isinstance(repeats, bool) or int(repeats) != repeats or repeats < 1:
@@ -404,8 +400,6 @@ class _Run:
 def _warm_up(planners: Sequence[str], path: object, build: Callable[..., object]) -> None:
     """Import each planner's modules and touch its code paths once on a tiny grid, so that the
     first timed call does not pay for imports (toppra's import alone is ~0.5 s)."""
-    from torus_bench.planning.solve import solve
-
     system = build("left", 0.0)
     for name in planners:
         try:
@@ -416,8 +410,6 @@ def _warm_up(planners: Sequence[str], path: object, build: Callable[..., object]
 
 def _run_once(system: object, path: object, planner: str, gridpoints: int,
               problem: Problem, *, check: bool) -> _Run:
-    from torus_bench.planning.solve import plan, solve
-
     t0 = time.perf_counter()
     try:
         if check:

@@ -24,10 +24,12 @@ import numpy as np
 
 from torus_bench.errors import InfeasibleError, LimitError, PathError, UnknownChoiceError
 from torus_bench.model.system import System, build_system
+from torus_bench.paths.files import parse_path, path_to_toml
 from torus_bench.paths.path import BSplinePath, check_path
 from torus_bench.planning.bounds import Bounds, BoundsLike
 from torus_bench.planning.grip import GripModel
-from torus_bench.planning.solve import solve
+from torus_bench.planning.solve import plan, solve
+from torus_bench.planning.trajectory import CHECK_TOL
 
 if TYPE_CHECKING:
     from torus_bench.planning.trajectory import Trajectory
@@ -201,8 +203,6 @@ def _checked_best(obj: _Objective, system: System) -> tuple[tuple[float, np.ndar
     """The fastest candidate faster than the initial path whose plan passes the fine-grid check
     ((grid duration, v), its checked trajectory); (None, the initial path's) when none does.
     Raises the initial path's error if even it fails the check."""
-    from torus_bench.planning.solve import plan
-
     better = sorted((c for c in obj.feasible if c[0] < obj.initial), key=lambda c: c[0])
     for cand in better[:MAX_CHECKED]:
         try:
@@ -214,6 +214,7 @@ def _checked_best(obj: _Objective, system: System) -> tuple[tuple[float, np.ndar
 
 
 def _run_method(obj: _Objective, method: str, n: int) -> str:
+    # here: scipy's Bounds would shadow planning.bounds.Bounds at module level
     from scipy.optimize import Bounds, minimize
 
     x0 = np.zeros(n)
@@ -329,10 +330,6 @@ def replan(result: OptimizeResult, *, planner: str | None = None,
            system: System | None = None) -> Replan:
     """Write the optimised path as a path file's text, read it back as `load_path` would
     (parse + check), and plan it at the result's payload (by `planner`, default the result's)."""
-    from torus_bench.paths.files import parse_path, path_to_toml
-    from torus_bench.planning.solve import plan
-    from torus_bench.planning.trajectory import CHECK_TOL
-
     path = parse_path(path_to_toml(result.path))
     check_path(path)
     planner = planner or result.planner

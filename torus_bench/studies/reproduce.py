@@ -15,11 +15,22 @@ from dataclasses import dataclass, field, replace
 from types import MappingProxyType
 from typing import TYPE_CHECKING
 
+from torus_bench.model.system import build_system
+from torus_bench.paths.suite import load_suite
 from torus_bench.planning.bounds import Bounds
+from torus_bench.planning.solve import plan
 from torus_bench.progress import Progress
 from torus_bench.provenance import versions
-from torus_bench.studies.optimize import METHODS, OptimizeResult, Replan
-from torus_bench.studies.payload import PayloadResult, SearchSettings
+from torus_bench.studies.optimize import (
+    METHODS,
+    OptimizeResult,
+    Replan,
+    compare_methods,
+    optimize_path,
+    replan,
+)
+from torus_bench.studies.payload import PayloadResult, SearchSettings, max_payload
+from torus_bench.studies.validate import RunSpec, load_profile, validate_case
 
 if TYPE_CHECKING:
     from torus_bench.planning.trajectory import Trajectory
@@ -132,8 +143,6 @@ def friction_for_payload(system: object, path: object, target_kg: float, force_l
                          tol: float = FRICTION_TOL) -> tuple[float, PayloadResult]:
     """The smallest friction coefficient (to `tol`) whose cone grip carries `target_kg` on
     `path` (the maximum payload grows with mu), and the payload search at it."""
-    from torus_bench.studies.payload import max_payload
-
     def search(mu: float) -> PayloadResult:
         bounds = Bounds.for_system(system, force_limit, grip="cone", friction=mu)  # type: ignore[arg-type]
         return max_payload(system, path, bounds, settings=settings)  # type: ignore[arg-type]
@@ -157,8 +166,6 @@ def grip_readings(settings: Settings, system: object, path: object, paper_kg: fl
     """Case 1's pair maximum with the paper's +-200 N read as world components, bar-frame
     components and a squeeze limit with friction (the mu that gives the paper's 20 lb, and
     `typical_friction`, also with the grip reserve `held_grip_reserve`)."""
-    from torus_bench.studies.payload import max_payload
-
     F = settings.force_limit_n
     common = dict(planner=settings.planner, gridpoints=settings.gridpoints, tol_kg=settings.tol_kg)
     out = []
@@ -231,8 +238,6 @@ class Reproduction:
 def _validate(case: str, suite_case: object, system: str, payload: float,
               force_limit: float | None, settings: Settings) -> Validation:
     """Replay the maximal motion in MuJoCo with the `paper` validation profile (our grid)."""
-    from torus_bench.studies.validate import RunSpec, load_profile, validate_case
-
     profile = replace(load_profile("paper"), planner=settings.planner,
                       gridpoints=settings.gridpoints)
     res = validate_case(RunSpec(case, system, payload, force_limit), suite_case,  # type: ignore[arg-type]
@@ -247,11 +252,6 @@ def reproduce(settings: Settings | None = None, *, progress: Progress | None = N
               phase_planes: bool = False) -> Reproduction:
     """Run every maximum-payload search of the table, the MuJoCo checks and the optimisation;
     with `phase_planes`, also plan case 1's maximal motions again for the phase-plane figures."""
-    from torus_bench.model.system import build_system
-    from torus_bench.paths.suite import load_suite
-    from torus_bench.studies.optimize import compare_methods, optimize_path, replan
-    from torus_bench.studies.payload import max_payload
-
     settings = settings or Settings()
     def say(message: str) -> None:
         if progress is not None:
@@ -336,10 +336,6 @@ def reproduce(settings: Settings | None = None, *, progress: Progress | None = N
 
 def _phase_planes(settings: Settings, rows: list[Row]) -> dict[str, Trajectory]:
     """The paper's Figs. 5-7: case 1's maximal motions (left, right, pair), planned again."""
-    from torus_bench.model.system import build_system
-    from torus_bench.paths.suite import load_suite
-    from torus_bench.planning.solve import plan
-
     if "case1" not in settings.cases:
         return {}
     path = load_suite("paper").case("case1").load_path()

@@ -30,21 +30,42 @@ import glob
 import hashlib
 import itertools
 import json
+import logging
 import math
 import os
+import signal
 import socket
+import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import asdict, dataclass, field
+from multiprocessing import resource_tracker
 from pathlib import Path
 from typing import Any
 
-from torus_bench.errors import DataFileError, LimitError, PathCheckError, PathError, SweepSpecError
+import psutil  # a dependency of distributed
+
+from torus_bench.errors import (
+    DataFileError,
+    InfeasibleError,
+    LimitError,
+    PathCheckError,
+    PathError,
+    SweepSpecError,
+)
 from torus_bench.model.grip import DEFAULT_GRIP, GRIP_MODELS, check_grip_reserve
 from torus_bench.model.limits import LimitSpec, limit_spec_from_table
+from torus_bench.model.system import SYSTEMS, build_system
+from torus_bench.paths.files import parse_path
 from torus_bench.paths.lines import GridRange, LineSpec, line_family
-from torus_bench.paths.path import BSplinePath
+from torus_bench.paths.path import BSplinePath, check_path
+from torus_bench.planning import planner_names
+from torus_bench.planning.bounds import Bounds
+from torus_bench.planning.prechecks import grid_size_error
+from torus_bench.planning.solve import plan
 from torus_bench.progress import Progress, duration_text, tell
+from torus_bench.provenance import versions
+from torus_bench.studies.payload import max_payload
 from torus_bench.tomlfile import Table, read_table
 
 STUDIES = ("max_payload", "plan", "compare")
@@ -131,8 +152,6 @@ class SweepTask:
 
     def bounds(self, system: Any) -> Any:
         """The row's bounds for `system` (planning.bounds.Bounds): force limit, grip, limits."""
-        from torus_bench.planning.bounds import Bounds
-
         return Bounds.for_system(system, self.force_limit, None, self.limits,
                                  grip=self.grip or DEFAULT_GRIP, friction=self.friction,
                                  grip_reserve=self.grip_reserve)
@@ -222,8 +241,6 @@ class SweepSpec:
 
 
 def _path_name(text: str, file: str) -> str:
-    from torus_bench.paths.files import parse_path
-
     try:
         return parse_path(text, file=file).name
     except (PathError, DataFileError):
@@ -234,9 +251,6 @@ def _path_name(text: str, file: str) -> str:
 
 def load_spec(file: str | os.PathLike[str]) -> SweepSpec:
     """Read and check a sweep spec; paths and globs are relative to the spec's folder."""
-    from torus_bench.model.system import SYSTEMS
-    from torus_bench.planning import planner_names
-
     top = read_table(Path(file), SweepSpecError)
     top.only(TOP_KEYS)
     name = top.string("name", nonempty=True)
@@ -262,8 +276,6 @@ def load_spec(file: str | os.PathLike[str]) -> SweepSpec:
     planners = tuple(_strings(top, "planners", default=list(DEFAULT_COMPARE_PLANNERS),
                               choices=planner_names(), what="planner"))
     gridpoints = top.integer("gridpoints", DEFAULT_GRIDPOINTS, minimum=3)
-    from torus_bench.planning.prechecks import grid_size_error
-
     if (why := grid_size_error(gridpoints)) is not None:
         raise top.fail(f"gridpoints: {why}", "gridpoints")
     tol_kg = top.number("tol_kg", DEFAULT_TOL_KG, positive=True)
@@ -393,16 +405,11 @@ def _system(name: str) -> Any:
     """The system at payload 0: a value (a task makes its own at another payload, so tasks
     on the threads of one worker share nothing they change); the MJCF is parsed once per
     process."""
-    from torus_bench.model.system import build_system
-
     return build_system(name)
 
 
 def _load(task: SweepTask) -> BSplinePath:
     """The path as `load_path(task.path_file)` would give it, from the text the task carries."""
-    from torus_bench.paths.files import parse_path
-    from torus_bench.paths.path import check_path
-
     path = parse_path(task.path_text, file=task.path_file)
     try:
         check_path(path)
@@ -412,8 +419,6 @@ def _load(task: SweepTask) -> BSplinePath:
 
 
 def empty_row(task: SweepTask) -> dict[str, Any]:
-    from torus_bench.provenance import versions
-
     row: dict[str, Any] = dict.fromkeys(RESULT_COLUMNS)
     row.update(task_id=task.task_id, study=task.study, path_name=task.path_name,
                path_file=task.path_file, system=task.system, force_limit=task.force_limit,
@@ -431,8 +436,6 @@ def empty_row(task: SweepTask) -> dict[str, Any]:
 
 def run_task(task: SweepTask) -> dict[str, Any]:
     """The row of one task; never raises for what the task itself gets wrong (error row)."""
-    from torus_bench.errors import InfeasibleError
-
     t0 = time.perf_counter()
     row = empty_row(task)
     try:
@@ -455,8 +458,6 @@ def run_task(task: SweepTask) -> dict[str, Any]:
 
 
 def _max_payload_row(row: dict[str, Any], system: Any, path: BSplinePath, task: SweepTask) -> None:
-    from torus_bench.studies.payload import max_payload
-
     res = max_payload(system, path, task.bounds(system), planner=task.planner,
                       gridpoints=task.gridpoints, tol_kg=task.tol_kg)
     row.update(feasible=True, max_payload=res.max_payload, duration=res.duration_at_max,
@@ -465,8 +466,6 @@ def _max_payload_row(row: dict[str, Any], system: Any, path: BSplinePath, task: 
 
 
 def _plan_row(row: dict[str, Any], system: Any, path: BSplinePath, task: SweepTask) -> None:
-    from torus_bench.planning.solve import plan
-
     traj = plan(system.with_payload(float(task.payload)), path, task.bounds(system),
                 planner=task.planner, gridpoints=task.gridpoints)
     row.update(feasible=True, duration=traj.duration)
@@ -515,9 +514,6 @@ def _sigint_deferred() -> Iterator[list[int]]:
     KeyboardInterrupt each (tracebacks on stderr, a nanny that hung) while this process alone
     can shut them down in order. Recording instead of raising keeps a Ctrl-C during start-up
     from leaving a half-built cluster nobody closes."""
-    import signal
-    import threading
-    from multiprocessing import resource_tracker
 
     # multiprocessing starts its resource tracker with the first process and then UNBLOCKs
     # SIGINT in the thread that spawned it (not restoring the mask): start it now, unmasked
@@ -538,8 +534,6 @@ def _sigint_deferred() -> Iterator[list[int]]:
 
 def _worker_processes(cluster: Any) -> list[Any]:
     """The cluster's worker processes and their children (psutil.Process), as far as known."""
-    import psutil  # a dependency of distributed
-
     out = []
     for nanny in list(getattr(cluster, "workers", {}).values()):
         pid = getattr(getattr(getattr(nanny, "process", None), "process", None), "pid", None)
@@ -560,9 +554,6 @@ def _close_cluster(client: Any, cluster: Any, *, quiet: bool) -> None:
     a further SIGINT does not cut the shutdown short, and workers still alive after
     QUIET_KILL_S are killed (their tasks are worthless now: rows are written by this process;
     a worker busy in a task otherwise holds the close up until the nanny kills it, ~4 s)."""
-    import logging
-    import threading
-
     with contextlib.ExitStack() as stack:
         if quiet:
             stack.enter_context(_sigint_deferred())
@@ -590,8 +581,6 @@ def _close_cluster(client: Any, cluster: Any, *, quiet: bool) -> None:
 
 def _kill(procs: list[Any]) -> None:
     """SIGTERM the processes still alive, SIGKILL those alive KILL_WAIT_S later."""
-    import psutil
-
     alive = []
     for p in procs:
         with contextlib.suppress(psutil.Error):
@@ -614,11 +603,8 @@ def open_client(workers: int | None = None, scheduler: str | None = None, *,
     one thread each (the planners are CPU-bound Python). Everything started is shut down,
     also on KeyboardInterrupt: quietly, within about CLOSE_TIMEOUT_S + 2 KILL_WAIT_S, and no
     worker process is left (the workers ignore SIGINT: see _sigint_deferred)."""
-    import logging
-
     from distributed import Client, LocalCluster
 
-    from torus_bench.errors import LimitError
 
     if workers is not None and (isinstance(workers, bool) or int(workers) != workers or workers < 1):
         raise LimitError(f"workers must be an integer >= 1, got {workers!r}")

@@ -40,16 +40,29 @@ import math
 import os
 import time
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from torus_bench import resources
-from torus_bench.errors import InfeasibleError, ProfileError, TorusBenchError, UnknownChoiceError
+from torus_bench.errors import InfeasibleError, LimitError, ProfileError, TorusBenchError, UnknownChoiceError
+from torus_bench.model.grip import DEFAULT_GRIP, check_grip_reserve
 from torus_bench.model.limits import limit_spec_from_table
+from torus_bench.model.system import build_system
 from torus_bench.paths.suite import Suite, SuiteCase
-from torus_bench.planning.grip import GRIP_MODELS
+from torus_bench.planning.bounds import Bounds
+from torus_bench.planning.grip import GRIP_MODELS, GripModel
+from torus_bench.planning.limits import LimitSpec
+from torus_bench.planning.solve import plan
 from torus_bench.progress import Progress
+from torus_bench.provenance import versions
+from torus_bench.sim.contact import contact_replay
+from torus_bench.sim.inverse import inverse_check
+from torus_bench.sim.mujoco_warnings import captured as captured_warnings
+from torus_bench.sim.mujoco_warnings import warning_count
+from torus_bench.sim.replay import Gains, check_simulable, replay
 from torus_bench.tomlfile import named_file, read_table
 
 PASS, FAIL, ERROR = "PASS", "FAIL", "ERROR"
@@ -117,10 +130,6 @@ class ValidationProfile:
     def gains(self, torque_limits: Any) -> Any:
         """PD gains per motor: kp, kd as given ("uniform") or scaled by each motor's limit over
         the strongest one ("limit": the wrist gets 67.8/452 of the shoulder's gains)."""
-        import numpy as np
-
-        from torus_bench.sim.replay import Gains
-
         limits = np.asarray(torque_limits, dtype=float)
         scale = limits / limits.max() if self.gain_scaling == "limit" else np.ones_like(limits)
         return Gains.of(limits.size, self.kp * scale, self.kd * scale)
@@ -225,8 +234,6 @@ def load_profile(name_or_file: str | os.PathLike[str]) -> ValidationProfile:
 def _reserve(plan_t: Any) -> float | None:
     """[plan] grip_reserve, checked as the planner checks it (a fraction in [0, 1); it applies
     to the cone cases, so any profile grip may carry it for them)."""
-    from torus_bench.model.grip import check_grip_reserve
-
     if "grip_reserve" not in plan_t:
         return None
     try:
@@ -242,10 +249,6 @@ def with_grip(profile: ValidationProfile, grip: str | None, friction: float | No
     overridden (CLI options); checked like the planner's options (LimitError,
     UnknownChoiceError). `suite_has_cone`: a suite case brings its own cone grip, so the
     contact replay has something to replay even when the profile's grip is not the cone."""
-    from dataclasses import replace
-
-    from torus_bench.planning.grip import GripModel
-
     given = (grip is not None or friction is not None or grip_reserve is not None
              or profile.grip_override)
     grip = profile.grip if grip is None else grip
@@ -254,8 +257,6 @@ def with_grip(profile: ValidationProfile, grip: str | None, friction: float | No
     if grip != "world" or friction is not None or reserve is not None:
         GripModel.make(grip, 1.0, None, friction, 1.0, reserve)  # the same checks as planning's
     if contact and grip != "cone" and not (suite_has_cone and not given):
-        from torus_bench.errors import LimitError
-
         raise LimitError("the contact replay needs the cone grip (--grip cone --friction MU)")
     return replace(profile, grip=grip, friction=friction, grip_reserve=reserve,
                    contact=contact or profile.contact, grip_override=given)
@@ -299,8 +300,6 @@ def run_specs(suite: Suite, profile: ValidationProfile) -> list[RunSpec]:
     'case.system'), then the pair with the force limit where the case sets one. A case's
     [case.limits] replace the profile's [limits]; its grip keys the profile's grip (unless the
     CLI gave one: `with_grip`)."""
-    from torus_bench.model.grip import DEFAULT_GRIP
-
     specs = []
     for case in suite.cases:
         for system, payload in case.payloads_kg.items():
@@ -408,13 +407,6 @@ def _check(name: str, value: float | None, limit: float, unit: str = "", *, at_l
 def validate_case(spec: RunSpec, suite_case: SuiteCase, profile: ValidationProfile) -> CaseResult:
     """Plan, cross-check and replay one case; never raises for a failing case (the error is
     the verdict's detail), only for programming errors outside torus-bench's own types."""
-    from torus_bench.model.system import build_system
-    from torus_bench.planning.bounds import Bounds
-    from torus_bench.planning.solve import plan
-    from torus_bench.sim.inverse import inverse_check
-    from torus_bench.sim.mujoco_warnings import captured as captured_warnings
-    from torus_bench.sim.replay import check_simulable, replay
-
     tol = profile.tolerance
     result = CaseResult(spec=spec, planner=profile.planner, verdict=ERROR)
     t_start = time.perf_counter()
@@ -424,11 +416,7 @@ def validate_case(spec: RunSpec, suite_case: SuiteCase, profile: ValidationProfi
         path = suite_case.load_path()
         limits = spec.limits if spec.limits is not None else profile.limits
         if spec.replay_no_load_speed is not None:  # the motor control plans with peak motors
-            from dataclasses import replace as _replace
-
-            from torus_bench.planning.limits import LimitSpec
-
-            limits = _replace(limits or LimitSpec(), motor_model="peak")
+            limits = replace(limits or LimitSpec(), motor_model="peak")
         grip: dict[str, Any] = {}
         if spec.force_limit_n is not None and spec.system == "pair":
             grip = dict(spec.grip or {"grip": profile.grip, "friction": profile.friction,
@@ -527,8 +515,6 @@ def _grip_model_check(traj: Any, rep: Any, tol: Mapping[str, float], grips: Any)
     the simulated bar angles. A cone's grip reserve is a margin of the plan, kept for what the
     plan does not model: the replay is judged against the physical cone (the full mu f_n and
     r f_n), the plan itself against its reserve ("plan within its bounds")."""
-    import numpy as np
-
     model = traj.bounds.grip_model.without_reserve()
     n = len(grips)
     ok = np.all(np.isfinite(grips), axis=1) & np.isfinite(rep.pose[:n, 2])
@@ -547,8 +533,6 @@ def contact_checks(traj: Any, profile: ValidationProfile,
     the run stops at its blow-up guard (`ContactReplay.slipped`: only the friction differs
     from the replay that held, so what ran away is the bar). Returns the checks and the replay
     (kept for the recording and the figure)."""
-    from torus_bench.sim.contact import contact_replay
-
     tol = profile.tolerance
     # the contact model's own timestep (robots/mjcf/pair_contact: its stiff contacts need 0.1 ms)
     kw = dict(kp=profile.kp, kd=profile.kd, gain_scaling=profile.gain_scaling)
@@ -587,8 +571,6 @@ def _warnings_check(name: str, counts: Mapping[str, int], messages: Any,
                     tol: Mapping[str, float]) -> Check:
     """MuJoCo's warnings of a run (its data's counters and the text MuJoCo reported, see
     sim/mujoco_warnings.py) against the profile's `mujoco_warnings` (a count, default 0)."""
-    from torus_bench.sim.mujoco_warnings import warning_count
-
     texts = list(dict.fromkeys(messages))  # each distinct text once, in order
     parts = [f"{k} x{v}" for k, v in counts.items()] + texts[:3]
     if len(texts) > 3:
@@ -611,8 +593,6 @@ def extrapolated_grips(rep: Any, rep_half: Any) -> Any:
     step the error is the replay's, not the plan's. Extrapolated, it is <= 0.6 N where the
     0.25 ms replay was off by up to 6.9 N (seeds 7, 9, 19, 28 at 1 kg, unbounded and 200 N);
     a plan whose grip forces are wrong stays wrong at every step and still fails."""
-    import numpy as np
-
     n = min(len(rep.grip), len(rep_half.grip) // 2)
     fine = rep_half.grip_error()
     e0 = (fine[0:2 * n:2] + fine[1:2 * n:2]) - rep.grip_error()[:n]  # 2 x the pairs' mean - e(dt)
@@ -626,8 +606,6 @@ def _force_columns(grips: Any) -> list[int]:
 def grip_force_check(rep: Any, rep_half: Any, tol: Mapping[str, float]) -> Check:
     """Simulated (extrapolated to step 0: `extrapolated_grips`) against planned grip forces,
     within max(grip_force_n, grip_force_rel x the largest planned force)."""
-    import numpy as np
-
     limit = max(tol["grip_force_n"], tol["grip_force_rel"] * rep.grip_force_scale)
     g0 = extrapolated_grips(rep, rep_half)
     cols = _force_columns(g0)
@@ -642,8 +620,6 @@ def grip_force_check(rep: Any, rep_half: Any, tol: Mapping[str, float]) -> Check
 def _force_limit_check(rep: Any, rep_half: Any, tol: Mapping[str, float]) -> Check:
     """The largest simulated grip force component (extrapolated to step 0, as the grip error
     check) against the force limit."""
-    import numpy as np
-
     g0 = extrapolated_grips(rep, rep_half)
     forces = np.abs(g0[:, _force_columns(g0)])
     worst = float(np.max(forces)) if forces.size and np.all(np.isfinite(forces)) else math.inf
@@ -682,8 +658,6 @@ def _replay_checks(rep: Any, tol: Mapping[str, float], rep_half: Any) -> list[Ch
 def _joint_limit_checks(system: Any, traj: Any, rep: Any, tol: Mapping[str, float]) -> list[Check]:
     """MuJoCo's joint speeds and accelerations (every limited joint; the pair's passive right
     wrist psi_r' = theta_l' + phi_l' + psi_l' - theta_r' - phi_r') against the limits."""
-    import numpy as np
-
     lim = traj.limits
     if not (np.isfinite(lim.velocity).any() or np.isfinite(lim.acceleration).any()):
         return []
@@ -744,8 +718,6 @@ class SuiteRun:
         return all(r.passed for r in self.results) and self.control_ok
 
     def as_dict(self) -> dict[str, Any]:
-        from torus_bench.provenance import versions
-
         return {
             "suite": self.suite, "profile": self.profile.as_dict(), "passed": self.passed,
             "n_cases": len(self.results), "n_passed": sum(r.passed for r in self.results),
