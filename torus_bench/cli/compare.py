@@ -22,6 +22,7 @@ as every planner finds them infeasible.
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 
 from torus_bench.cli.exits import EXIT_DISAGREE, EXIT_OK
@@ -37,6 +38,9 @@ from torus_bench.cli.options import (
 )
 from torus_bench.cli.output import print_json
 from torus_bench.cli.progress import compile_planners, progress_bar
+from torus_bench.paths.suite import load_suite
+from torus_bench.report.compare import to_json, to_text, write_outputs
+from torus_bench.studies.compare import DEFAULT_PLANNERS, parse_planners, run_compare
 
 EXIT_AGREE = EXIT_OK
 
@@ -50,8 +54,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--suite", default="paper", metavar="paper|FILE",
                    help="suite name (validation/suites) or suite TOML file (default: paper)")
-    from torus_bench.studies.compare import DEFAULT_PLANNERS
-
     default = ",".join(DEFAULT_PLANNERS)
     p.add_argument("--planners", default=default, metavar="ra,ni,toppra,copp",
                    help=f"comma-separated planners (default: {default}; copp when copp-py is "
@@ -74,11 +76,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    import json
-
-    from torus_bench.paths.suite import load_suite
-    from torus_bench.report.compare import to_json, to_text, write_outputs
-    from torus_bench.studies.compare import parse_planners, run_compare
 
     planners = parse_planners(args.planners)  # bad names fail before the suite is read
     suite = load_suite(args.suite)

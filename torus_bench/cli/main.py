@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import difflib
 import importlib
 import os
 import sys
@@ -42,8 +43,6 @@ class OneLineParser(argparse.ArgumentParser):
     def _near_options(self) -> str:
         """' (--paylod: did you mean --payload?)' for the misspelt options of this command line:
         argparse reports a misspelt required option only as missing."""
-        import difflib
-
         known = [o for a in self._actions for o in a.option_strings if o.startswith("--")]
         typos = dict.fromkeys(a.split("=", 1)[0] for a in getattr(self, "_seen", [])
                               if a.startswith("--") and a.split("=", 1)[0] not in known)
@@ -57,6 +56,8 @@ def build_parser() -> argparse.ArgumentParser:
         prog="torus-bench",
         description="Time-optimal motion of cooperating planar robots (TORUS rebuilt).",
     )
+    # here: inside main's try, as the subcommands' imports: a Ctrl-C while they load is the
+    # one-line interrupt (this module's own top imports stay light: stdlib, exits, errors)
     from torus_bench.provenance import package_version
 
     parser.add_argument("--version", action="version", version=f"%(prog)s {package_version()}")
@@ -119,6 +120,7 @@ def _interrupted(exc: BaseException | None) -> bool:
 
 
 def _run(args: argparse.Namespace) -> int:
+    # here: as package_version in build_parser (a Ctrl-C while it loads the planning layer)
     from torus_bench.cli.options import check_output
 
     try:

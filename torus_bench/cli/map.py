@@ -13,14 +13,21 @@ import json
 import math
 import sys
 
+import numpy as np
+
+from torus_bench.cli.options import add_grip_options, bounds_from_args
+from torus_bench.cli.progress import compile_planners, progress_bar
+from torus_bench.model.system import SYSTEMS, build_system
+from torus_bench.paths.lines import GridRange
+from torus_bench.report.capacity_map import write_capacity_map
+from torus_bench.report.files import json_safe
+from torus_bench.studies.capacity_map import capacity_map
+
 DEFAULT_X = "-0.8:0.8:17"
 DEFAULT_Z = "0.0:1.2:13"
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from torus_bench.cli.options import add_grip_options
-    from torus_bench.model.system import SYSTEMS
-
     p = sub.add_parser(
         "map", help="static holding capacity over an (x, z) grid of bar poses (heat map)",
         description="The largest payload each bar pose of a grid can hold at rest (one LP per "
@@ -43,14 +50,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    import numpy as np
-
-    from torus_bench.cli.options import bounds_from_args
-    from torus_bench.cli.progress import compile_planners, progress_bar
-    from torus_bench.model.system import build_system
-    from torus_bench.paths.lines import GridRange
-    from torus_bench.report.files import json_safe
-    from torus_bench.studies.capacity_map import capacity_map
 
     x = GridRange.parse(args.x, "--x")
     z = GridRange.parse(args.z, "--z")
@@ -60,8 +59,6 @@ def _run(args: argparse.Namespace) -> int:
                      progress=progress_bar("map", args.quiet))
     files = None
     if args.out:
-        from torus_bench.report.capacity_map import write_capacity_map
-
         files = write_capacity_map(m, args.out)
     if args.json:
         out = m.as_dict()

@@ -11,7 +11,12 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+import numpy as np
+
 from torus_bench.cli.output import print_json
+from torus_bench.model.spatial import build_spatial_system
+from torus_bench.model.system import BAR_BODY, JOINTS_PER_ARM, SYSTEM_ARMS, SYSTEMS, model_file
+from torus_bench.model.system_file import system_file_names
 
 LB = 0.45359237  # [kg] one pound, for the paper's payloads in lb
 SOURCE = "Larochelle & McCarthy (1991), Sec. 7 table; read back from robots/mjcf"
@@ -29,8 +34,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _distance(a: Any, b: Any) -> float:
-    import numpy as np
-
     return float(np.linalg.norm(np.asarray(a) - np.asarray(b)))
 
 
@@ -38,7 +41,6 @@ def read_model(name: str) -> dict[str, Any]:
     """The table's numbers for one system, from MuJoCo's model compiled from its scene.xml."""
     import mujoco
 
-    from torus_bench.model.system import BAR_BODY, JOINTS_PER_ARM, SYSTEM_ARMS, model_file
 
     path = model_file(name, scene=True)
     m = mujoco.MjModel.from_xml_path(str(path))
@@ -82,8 +84,6 @@ def read_model(name: str) -> dict[str, Any]:
 
 def read_urdf_system(name: str) -> dict[str, Any]:
     """One system file's arms and limits, read back from the built Pinocchio model."""
-    from torus_bench.model.spatial import build_spatial_system
-
     system = build_spatial_system(name)
     lower, upper = system.position_limits
     arms = {}
@@ -102,9 +102,6 @@ def read_urdf_system(name: str) -> dict[str, Any]:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from torus_bench.model.system import SYSTEMS
-    from torus_bench.model.system_file import system_file_names
-
     models = [read_model(name) for name in SYSTEMS]
     urdf = [read_urdf_system(name) for name in system_file_names()]
     if args.json:

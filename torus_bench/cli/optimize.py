@@ -25,12 +25,24 @@ from torus_bench.cli.options import (
     payload_kg,
 )
 from torus_bench.cli.output import print_json
+from torus_bench.cli.plan import grip_text
 from torus_bench.cli.progress import compile_planners, progress_bar
+from torus_bench.errors import InfeasibleError, LimitError, UnknownChoiceError
+from torus_bench.model.system import build_system, check_payload
+from torus_bench.paths.files import load_path
+from torus_bench.planning.planners.base import planner_names
+from torus_bench.report.optimize import write_outputs
+from torus_bench.studies.optimize import (
+    DEFAULT_BUDGET,
+    DEFAULT_GRIDPOINTS,
+    DEFAULT_METHOD,
+    METHODS,
+    optimize_path,
+    replan,
+)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from torus_bench.studies.optimize import DEFAULT_BUDGET, DEFAULT_GRIDPOINTS, DEFAULT_METHOD, METHODS
-
     p = sub.add_parser(
         "optimize", help="minimise the duration over the path's interior control points",
         description="Move the interior B-spline control points of a path (end poses fixed) to "
@@ -55,12 +67,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from torus_bench.errors import InfeasibleError, LimitError, UnknownChoiceError
-    from torus_bench.model.system import build_system, check_payload
-    from torus_bench.paths.files import load_path
-    from torus_bench.planning.planners.base import planner_names
-    from torus_bench.studies.optimize import METHODS, optimize_path, replan
-
     if args.method not in METHODS:
         raise UnknownChoiceError("method", args.method, METHODS)
     if args.planner is not None and args.planner not in planner_names():
@@ -96,8 +102,6 @@ def _run(args: argparse.Namespace) -> int:
         "limits": None if limits is None else limits.as_dict(),
     }
     if args.out:
-        from torus_bench.report.optimize import write_outputs
-
         summary["out"] = write_outputs(args.out, res, summary)
     if args.json:
         print_json(summary)
@@ -107,8 +111,6 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def print_summary(d: dict[str, object]) -> None:
-    from torus_bench.cli.plan import grip_text
-
     bound = grip_text(d)
     print(f"{d['path']}: {d['system']} at {d['payload']:g} kg{bound}; {d['method']}, planner "
           f"{d['planner']}, N = {d['gridpoints']}")

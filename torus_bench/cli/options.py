@@ -8,15 +8,25 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+from torus_bench.errors import LimitError, PayloadError
+from torus_bench.model.limits import MOTOR_MODELS
+from torus_bench.model.system import SYSTEMS
+from torus_bench.planning.bounds import Bounds
+from torus_bench.planning.grip import DEFAULT_GRIP, GRIP_MODELS
+from torus_bench.planning.limits import LimitSpec
+from torus_bench.planning.planners import planner_names
+from torus_bench.planning.prechecks import MAX_ABS_GRAVITY, MAX_GRIDPOINTS, MAX_PAYLOAD_KG, grid_size_error
+from torus_bench.planning.solve import MIN_GRIDPOINTS
+from torus_bench.progress import duration_text
+from torus_bench.report.files import output_folder
+from torus_bench.studies.sweep import WORKER_MEMORY_MB
+
 
 def add_problem_options(p: argparse.ArgumentParser, *, gridpoints: int | None, planner: str | None,
                         planner_help: str, system_default: str | None = None,
                         gridpoints_help: str | None = None) -> None:
     """PATH.toml, --system, --force-limit, --grip, --friction, --moment-limit, --planner,
     --gridpoints."""
-    from torus_bench.model.system import SYSTEMS
-    from torus_bench.planning.planners import planner_names
-
     p.add_argument("file", metavar="PATH.toml", help="path file (TOML, see docs/paths.md)")
     p.add_argument("--system", required=system_default is None, default=system_default,
                    metavar="{" + ",".join(SYSTEMS) + "}",
@@ -39,8 +49,6 @@ def add_limit_options(p: argparse.ArgumentParser, *, overrides: bool = False) ->
     --motor-model, --no-load-speed (defaults: the system's robots/mjcf/<folder>/limits.toml).
     overrides: options that replace a suite's per-case limits (read with `limit_overrides`;
     every default None: the case's own)."""
-    from torus_bench.model.limits import MOTOR_MODELS
-
     rest = 0.0 if not overrides else None
     case = " (default: each case's [case.limits], else the system's)" if overrides else ""
 
@@ -63,8 +71,6 @@ def add_limit_options(p: argparse.ArgumentParser, *, overrides: bool = False) ->
 
 
 def _numbers(option: str, text: str | None) -> float | tuple[float, ...] | None:
-    from torus_bench.errors import LimitError
-
     if text is None:
         return None
     try:
@@ -76,8 +82,6 @@ def _numbers(option: str, text: str | None) -> float | tuple[float, ...] | None:
 
 def limit_spec(args: argparse.Namespace):
     """The LimitSpec the options ask for (checked; lengths are checked against the system)."""
-    from torus_bench.planning.limits import LimitSpec
-
     return LimitSpec(joint_velocity=_numbers("--joint-velocity-limit", args.joint_velocity_limit),
                      joint_acceleration=_numbers("--joint-acceleration-limit",
                                                  args.joint_acceleration_limit),
@@ -101,8 +105,6 @@ def add_grip_options(p: argparse.ArgumentParser, *, overrides: bool = False) -> 
     """--grip, --friction, --pad-half-height, --grip-reserve, --moment-limit (the pair's grip,
     planning/grip.py). overrides: options that replace a suite's per-case grip (read with
     `grip_overrides`; default None: the case's own)."""
-    from torus_bench.planning.grip import DEFAULT_GRIP, GRIP_MODELS
-
     p.add_argument("--grip", default=None if overrides else DEFAULT_GRIP,
                    metavar="{" + ",".join(GRIP_MODELS) + "}",
                    help=("the force-limited pair runs' grip model (default: each case's, else "
@@ -141,8 +143,6 @@ def bounds_from_args(system: Any, args: argparse.Namespace, limits: Any = None) 
     """The one place the command line's bounds become a Bounds value (planning.bounds): the
     force limit, the grip options, `limits` (a LimitSpec/MotionLimits; None: the system's
     defaults). Bad options are bad input, before any work (LimitError, UnknownChoiceError)."""
-    from torus_bench.planning.bounds import Bounds
-
     return Bounds.for_system(system, args.force_limit, limits=limits, **grip_kwargs(args))
 
 
@@ -165,8 +165,6 @@ class Cost:
     def of(self, n: int) -> str:
         if self.megabytes:
             return f"would need about {n * self.megabytes / 1e3:.1f} GB"
-        from torus_bench.progress import duration_text
-
         return f"would take about {duration_text(n * self.seconds)}"
 
 
@@ -175,8 +173,6 @@ REPEATS_COST = Cost(f"{REPEAT_S:g} s per repeat of the paper suite at N = 500", 
 
 
 def workers_cost() -> Cost:
-    from torus_bench.studies.sweep import WORKER_MEMORY_MB
-
     return Cost(f"about {WORKER_MEMORY_MB} MB per worker process", megabytes=WORKER_MEMORY_MB)
 
 
@@ -186,16 +182,11 @@ def check_output(args: argparse.Namespace) -> None:
     fails now, not after minutes of computing what would go into it."""
     out = getattr(args, "out", None)
     if out is not None:
-        from torus_bench.report.files import output_folder
-
         output_folder(out)
 
 
 def payload_kg(text: str) -> float:
     """--payload: a finite mass from 0 to prechecks.MAX_PAYLOAD_KG."""
-    from torus_bench.errors import PayloadError
-    from torus_bench.planning.prechecks import MAX_PAYLOAD_KG
-
     try:
         value = float(text)
     except ValueError:
@@ -209,22 +200,15 @@ def payload_kg(text: str) -> float:
 
 def gravity(text: str) -> float:
     """--gravity: finite, |g| <= prechecks.MAX_ABS_GRAVITY (negative: the system upside down)."""
-    from torus_bench.planning.prechecks import MAX_ABS_GRAVITY
-
     return number(lo=-MAX_ABS_GRAVITY, hi=MAX_ABS_GRAVITY)(text)
 
 
 def max_gridpoints() -> int:
-    from torus_bench.planning.prechecks import MAX_GRIDPOINTS
-
     return MAX_GRIDPOINTS
 
 
 def grid_points(text: str) -> int:
     """--gridpoints: an integer from solve.MIN_GRIDPOINTS to prechecks.MAX_GRIDPOINTS."""
-    from torus_bench.planning.prechecks import grid_size_error
-    from torus_bench.planning.solve import MIN_GRIDPOINTS
-
     n = integer(lo=MIN_GRIDPOINTS)(text)
     why = grid_size_error(n)
     if why is not None:

@@ -5,9 +5,17 @@ from __future__ import annotations
 
 import argparse
 import math
+from pathlib import Path
 
 from torus_bench.cli.output import print_json
-from torus_bench.errors import PathError
+from torus_bench.errors import PathCheckError, PathError
+from torus_bench.model.spatial import build_spatial_system
+from torus_bench.paths.files import load_path
+from torus_bench.paths.path import check_path
+from torus_bench.paths.spatial_files import file_system, load_spatial_path, path_kind
+from torus_bench.paths.spatial_report import spatial_path_report
+from torus_bench.report.files import output_folder
+from torus_bench.report.paths import save_path_figure
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -27,17 +35,11 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from torus_bench.errors import PathCheckError
-    from torus_bench.paths.files import load_path
-    from torus_bench.paths.spatial_files import path_kind
-
     if path_kind(args.file) != "planar":
         return _run_spatial(args)
     if args.system is not None:
         raise PathError("--system applies to spatial path files (kind joint / se3) only: a "
                         "planar file is checked for left, right and pair")
-    from torus_bench.paths.path import check_path
-
     path = load_path(args.file, check=False)
     try:
         report = check_path(path)
@@ -45,11 +47,6 @@ def _run(args: argparse.Namespace) -> int:
         raise PathCheckError(exc.reason, s=exc.s, arm=exc.arm, file=args.file) from None
     chosen = {a.arm: ("file" if a.arm in path.elbow else "auto") for a in report.arms}
     if args.plot:
-        from pathlib import Path
-
-        from torus_bench.report.files import output_folder
-        from torus_bench.report.paths import save_path_figure
-
         if not Path(args.plot).parent.exists():  # `--plot runs/case1.png` in a fresh folder
             output_folder(Path(args.plot).parent)
         save_path_figure(path, args.plot, {a.arm: a.elbow for a in report.arms})
@@ -80,11 +77,6 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _run_spatial(args: argparse.Namespace) -> int:
-    from torus_bench.errors import PathCheckError
-    from torus_bench.model.spatial import build_spatial_system
-    from torus_bench.paths.spatial_files import file_system, load_spatial_path
-    from torus_bench.paths.spatial_report import spatial_path_report
-
     if args.plot:
         raise PathError("--plot draws planar paths only")
     name = args.system or file_system(args.file)

@@ -6,6 +6,8 @@ import argparse
 import os
 
 from torus_bench.cli.output import print_json
+from torus_bench.paths.path import check_path
+from torus_bench.paths.suite import load_suite
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -22,9 +24,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from torus_bench.paths.path import check_path
-    from torus_bench.paths.suite import load_suite
-
     suite = load_suite(args.suite)
     rows = []
     for case in suite.cases:

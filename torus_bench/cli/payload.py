@@ -15,8 +15,13 @@ from torus_bench.cli.exits import EXIT_BAD_INPUT, EXIT_INFEASIBLE
 from torus_bench.cli.exits import EXIT_OK as EXIT_FEASIBLE
 from torus_bench.cli.options import add_problem_options, bounds_from_args, limit_spec, number
 from torus_bench.cli.output import print_json
+from torus_bench.cli.plan import grip_text
 from torus_bench.cli.progress import compile_planners, progress_bar
+from torus_bench.errors import InfeasibleError
+from torus_bench.model.system import build_system
+from torus_bench.paths.files import load_path
 from torus_bench.progress import Progress
+from torus_bench.studies.payload import DEFAULT_GRIDPOINTS, DEFAULT_TOL_KG, max_payload
 
 EXIT_OK = EXIT_FEASIBLE
 # --tol: the search rounds payloads to the tol grid at 10 decimals and the verdicts near the
@@ -27,8 +32,6 @@ __all__ = ["EXIT_BAD_INPUT", "EXIT_INFEASIBLE", "EXIT_OK", "register"]
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from torus_bench.studies.payload import DEFAULT_GRIDPOINTS, DEFAULT_TOL_KG
-
     p = sub.add_parser(
         "payload", help="maximum payload of a system along a path (bisection on feasibility)",
         description="The largest bar mass for which the rest-to-rest time-optimal motion along "
@@ -47,11 +50,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from torus_bench.errors import InfeasibleError
-    from torus_bench.model.system import build_system
-    from torus_bench.paths.files import load_path
-    from torus_bench.studies.payload import max_payload
-
     path = load_path(args.file)
     system = build_system(args.system)
     bounds = bounds_from_args(system, args, limit_spec(args))  # bad input before any work
@@ -95,8 +93,6 @@ def _readable_steps(bar: Progress | None) -> Progress | None:
 
 
 def print_summary(d: dict[str, object]) -> None:
-    from torus_bench.cli.plan import grip_text
-
     bound = grip_text(d)
     print(f"{d['path_name']} ({d['path']}): {d['system']}, planner {d['planner']}, "
           f"N = {d['gridpoints']}{bound}")

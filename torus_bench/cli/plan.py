@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import time
 from typing import TYPE_CHECKING
 
 from torus_bench.cli.exits import EXIT_INFEASIBLE, EXIT_OK
@@ -25,19 +26,22 @@ from torus_bench.cli.options import (
 )
 from torus_bench.cli.output import print_json
 from torus_bench.cli.progress import compile_planners
-from torus_bench.errors import LimitError
+from torus_bench.errors import InfeasibleError, LimitCheckError, LimitError
+from torus_bench.model.system import DEFAULT_GRAVITY, build_system
+from torus_bench.paths.files import load_path
+from torus_bench.planning.lp import LPSolver
+from torus_bench.planning.options import PlanOptions
+from torus_bench.planning.solve import DEFAULT_GRIDPOINTS, plan
+from torus_bench.planning.trajectory import CHECK_TOL
+from torus_bench.report.trajectory import write_plan_outputs
 
 if TYPE_CHECKING:
-    from torus_bench.errors import InfeasibleError
     from torus_bench.planning.trajectory import Trajectory
 
 EXIT_FEASIBLE = EXIT_OK
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from torus_bench.model.system import DEFAULT_GRAVITY
-    from torus_bench.planning.solve import DEFAULT_GRIDPOINTS
-
     p = sub.add_parser(
         "plan", help="time-optimal rest-to-rest motion of a system along a path",
         description="Plan the minimum-time rest-to-rest motion of a system carrying a payload "
@@ -76,8 +80,6 @@ def parse_torque_limits(text: str | None) -> list[float] | None:
 
 def feasible_summary(traj: Trajectory) -> dict[str, object]:
     """The JSON fields that describe a found trajectory."""
-    from torus_bench.planning.trajectory import CHECK_TOL
-
     per_motor = {a: float(r) for a, r in zip(
         traj.actuators, (abs(traj.tau) / traj.bounds.torque_limits).max(axis=0), strict=True)}
     return {
@@ -133,8 +135,6 @@ def infeasible_summary(exc: InfeasibleError, solve_time: float) -> dict[str, obj
 
 def _limit_check(exc: InfeasibleError) -> dict[str, object]:
     """A plan the fine-grid check could not bring within its bounds: where, which bound."""
-    from torus_bench.errors import LimitCheckError
-
     if not isinstance(exc, LimitCheckError):
         return {}
     return {"within_limits": False, "max_ratio": exc.ratio, "violated_bound": exc.bound,
@@ -142,15 +142,6 @@ def _limit_check(exc: InfeasibleError) -> dict[str, object]:
 
 
 def _run(args: argparse.Namespace) -> int:
-    import time
-
-    from torus_bench.errors import InfeasibleError
-    from torus_bench.model.system import build_system
-    from torus_bench.paths.files import load_path
-    from torus_bench.planning.lp import LPSolver
-    from torus_bench.planning.options import PlanOptions
-    from torus_bench.planning.solve import plan
-
     limits = parse_torque_limits(args.torque_limits)
     spec = limit_spec(args)
     path = load_path(args.file)
@@ -186,8 +177,6 @@ def _run(args: argparse.Namespace) -> int:
         **grip_kwargs(args), "lp": solver.stats.as_dict(), "out": None,
     }
     if args.out:
-        from torus_bench.report.trajectory import write_plan_outputs
-
         summary["out"] = write_plan_outputs(args.out, traj, summary, settings)
     if args.json:
         print_json(summary)
@@ -201,8 +190,6 @@ def _run(args: argparse.Namespace) -> int:
 def print_summary(summary: dict[str, object], traj: Trajectory | None) -> None:
     who = f"{summary['system']} ({'two arms' if summary['system'] == 'pair' else 'one arm'})"
     bound = grip_text(summary)
-    from torus_bench.planning.solve import DEFAULT_GRIDPOINTS
-
     n = summary["gridpoints"]
     grid = f"N = {n}" if n is not None else f"N = {DEFAULT_GRIDPOINTS} and finer (the default grid)"
     print(f"{summary['path_name']} ({summary['path']}): {who}, payload {summary['payload']:g} kg, "

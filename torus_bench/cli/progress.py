@@ -13,6 +13,8 @@ import sys
 import time
 from typing import TextIO
 
+from torus_bench.planning.warmup import compile_kernels, kernels_cached
+
 
 class ProgressBar:
     WIDTH = 28
@@ -57,8 +59,6 @@ def compile_planners(quiet: bool = False) -> None:
     install) compile the planners now and say so on stderr, instead of sitting silently at
     the first step for a minute; on a warm cache nothing (reading the cache index: 46 ms
     at a load of 13)."""
-    from torus_bench.planning.warmup import compile_kernels, kernels_cached
-
     if kernels_cached():
         return
     bar = None if quiet else ProgressBar("torus-bench")

@@ -15,6 +15,11 @@ from torus_bench.cli.exits import EXIT_OK as EXIT_FEASIBLE
 from torus_bench.cli.options import BUDGET_COST, MAX_BUDGET, grid_points, integer
 from torus_bench.cli.output import print_json
 from torus_bench.cli.progress import compile_planners, progress_bar
+from torus_bench.errors import LimitError, UnknownChoiceError
+from torus_bench.paths.suite import load_suite
+from torus_bench.planning.planners.base import planner_names
+from torus_bench.report.reproduce import report_markdown, write_report
+from torus_bench.studies.reproduce import Settings, reproduce
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -47,12 +52,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from torus_bench.errors import LimitError, UnknownChoiceError
-    from torus_bench.paths.suite import load_suite
-    from torus_bench.planning.planners.base import planner_names
-    from torus_bench.report.reproduce import report_markdown, write_report
-    from torus_bench.studies.reproduce import Settings, reproduce
-
     settings = Settings.quick() if args.quick else Settings()
     changes: dict[str, object] = {}
     if args.planner is not None:

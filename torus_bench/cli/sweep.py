@@ -19,11 +19,14 @@ from pathlib import Path
 from torus_bench.cli.exits import EXIT_OK
 from torus_bench.cli.options import integer, workers_cost
 from torus_bench.cli.progress import compile_planners, progress_bar
+from torus_bench.errors import OutputError
+from torus_bench.provenance import versions
+from torus_bench.report.files import json_safe
+from torus_bench.report.sweep import SweepWriter, write_generated_paths, write_line_map
+from torus_bench.studies.sweep import MAX_WORKERS, SweepRun, load_spec, open_client, run_sweep
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from torus_bench.studies.sweep import MAX_WORKERS
-
     p = sub.add_parser(
         "sweep", help="run a study over paths x systems x bounds on Dask (resumable)",
         description="Run max_payload, plan or compare over every combination of paths (files, "
@@ -53,12 +56,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from torus_bench.errors import OutputError
-    from torus_bench.provenance import versions
-    from torus_bench.report.files import json_safe
-    from torus_bench.report.sweep import SweepWriter, write_generated_paths, write_line_map
-    from torus_bench.studies.sweep import SweepRun, load_spec, open_client, run_sweep
-
     spec = load_spec(args.spec)
     out = args.out
     if out is None:

@@ -11,10 +11,22 @@ from __future__ import annotations
 
 import argparse
 import sys
+import textwrap
 import time
 from pathlib import Path
 
 from torus_bench.cli.progress import compile_planners, progress_bar
+from torus_bench.paths.suite import load_suite
+from torus_bench.report.files import output_folder
+from torus_bench.report.validation import (
+    COLUMN_NOTE,
+    contact_note,
+    results_json,
+    text_table,
+    write_case_files,
+    write_run,
+)
+from torus_bench.studies.validate import available_profiles, load_profile, run_suite, with_grip
 
 EXIT_PASS, EXIT_FAIL = 0, 1
 
@@ -56,18 +68,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from torus_bench.paths.suite import load_suite
-    from torus_bench.report.files import output_folder
-    from torus_bench.report.validation import (
-        COLUMN_NOTE,
-        contact_note,
-        results_json,
-        text_table,
-        write_case_files,
-        write_run,
-    )
-    from torus_bench.studies.validate import available_profiles, load_profile, run_suite, with_grip
-
     suite = load_suite(args.suite)
     name = args.profile
     if name is None:
@@ -95,8 +95,6 @@ def _run(args: argparse.Namespace) -> int:
               f"planner {profile.planner}, N = {profile.gridpoints}, replay dt "
               f"{profile.timestep_s * 1e3:g} ms" + _grip_header(profile))
         print(text_table(run.results))
-        import textwrap
-
         for note in (COLUMN_NOTE, contact_note(run.results, profile.tolerance["slip_m"])):
             if note:
                 print(textwrap.fill(note, width=110))

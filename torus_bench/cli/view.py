@@ -12,6 +12,7 @@ from pathlib import Path
 
 from torus_bench.cli.options import integer
 from torus_bench.errors import OutputError
+from torus_bench.report.recording import check_recording
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -60,8 +61,6 @@ def web_url(port: int = 9090) -> str:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from torus_bench.report.recording import check_recording
-
     files = recordings(Path(args.run))
     for f in files:  # a garbage file is bad input: one line, exit 1, not an empty viewer
         check_recording(f)

@@ -17,7 +17,8 @@ from typing import Any
 import numpy as np
 
 from torus_bench.errors import PathCheckError, PathError, PathFileError
-from torus_bench.paths.files import KINDS
+from torus_bench.model.spatial import build_spatial_system
+from torus_bench.paths.files import KINDS, load_path
 from torus_bench.paths.ik import IKSettings
 from torus_bench.paths.joint import JointPath
 from torus_bench.paths.path import BSplinePath
@@ -48,13 +49,9 @@ def load_spatial_path(file: str | os.PathLike[str], system: Any = None, *, check
     name = os.fspath(file)
     top = read_table(Path(file), PathFileError)
     if top.choice("kind", KINDS, "planar") == "planar":
-        from torus_bench.paths.files import load_path
-
         return load_path(file, check=check)
     path, system_name = _from_table(top)
     if system is None and system_name is not None:
-        from torus_bench.model.spatial import build_spatial_system
-
         system = build_spatial_system(system_name)
     if system is not None:
         _against_system(top, path, system)

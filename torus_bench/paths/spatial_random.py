@@ -18,6 +18,7 @@ import numpy as np
 from scipy.interpolate import make_interp_spline
 
 from torus_bench.errors import PathError
+from torus_bench.model.spatial import build_spatial_system
 from torus_bench.paths.ik import arm_path
 from torus_bench.paths.joint import JointPath, extremes
 from torus_bench.paths.se3 import ObjectPath
@@ -44,8 +45,6 @@ def random_joint_path(seed: int, system: Any = None, *, n_waypoints: int | None 
                       ) -> JointPath:
     """A joint path of `system` (a SpatialSystem, default one Panda) from `seed`."""
     if system is None:
-        from torus_bench.model.spatial import build_spatial_system
-
         system = build_spatial_system("panda")
     lower, upper = system.position_limits
     mid, half = 0.5 * (lower + upper), 0.5 * RANGE_FRACTION * (upper - lower)
@@ -70,8 +69,6 @@ def random_object_path(seed: int, system: Any = None, *, n_ctrl: int | None = No
                        ) -> ObjectPath:
     """A reachable object path of `system` (default: the panda-pair) from `seed`."""
     if system is None:
-        from torus_bench.model.spatial import build_spatial_system
-
         system = build_spatial_system("panda-pair")
     rng = np.random.default_rng(seed)
     n = int(n_ctrl) if n_ctrl is not None else int(rng.integers(*CONTROL_POINTS))

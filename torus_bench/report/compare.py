@@ -10,10 +10,12 @@ import math
 import os
 from collections.abc import Sequence
 from dataclasses import fields
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from torus_bench.errors import OutputError
 from torus_bench.report.figures import legend_once, new_figure, save_figure
 from torus_bench.report.files import json_text, write_text_atomic
 from torus_bench.studies.compare import Comparison, Row, row_dict
@@ -183,10 +185,6 @@ OUT_FILES: dict[str, str] = {
 
 def write_outputs(comp: Comparison, out: str | os.PathLike[str]) -> dict[str, str]:
     """compare.json, .csv, .md and .png into folder `out` (created), each atomically."""
-    from pathlib import Path
-
-    from torus_bench.errors import OutputError
-
     folder = Path(out)
     try:
         folder.mkdir(parents=True, exist_ok=True)

@@ -12,6 +12,7 @@ import re
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
+from unittest import mock
 
 UNIT = re.compile(r"\[[^\]]+\]")
 
@@ -73,8 +74,6 @@ def figure_problems(fig: Any) -> list[str]:
 def saved_figures() -> Iterator[dict[str, Any]]:
     """The matplotlib Figures saved meanwhile (every PNG of report/ goes through
     Figure.savefig), by the name of the file they were written to."""
-    from unittest import mock
-
     from matplotlib.figure import Figure
 
     saved: dict[str, Any] = {}

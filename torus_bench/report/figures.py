@@ -18,6 +18,7 @@ import numpy as np
 from torus_bench.planning.trajectory import Trajectory
 from torus_bench.report.colours import LIMIT_RGB, hex_colour
 from torus_bench.report.files import atomic_path
+from torus_bench.sim.contact import FORCE_WINDOW_S, HANDS, SLIP_LIMIT_M
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -202,8 +203,6 @@ def save_contact_replay(rep: Any, out: str | os.PathLike[str], *, title: str = "
     the bar f . n that MuJoCo's contacts carried against the plan's, the moment about the grip
     point, and the slip along the pad face with the +-1 mm limit; `force_limit`: the plan's
     squeeze limit F, drawn on the f_n panels."""
-    from torus_bench.sim.contact import FORCE_WINDOW_S, HANDS, SLIP_LIMIT_M
-
     rows = (("f_n", "f_n [N]"), ("f_t", "f . n [N]"), ("moment", "moment [N m]"))
     fig = new_figure((10.0, 1.9 * (len(rows) + 1) + 0.7))
     axes = fig.subplots(len(rows) + 1, len(HANDS), sharex=True, squeeze=False)

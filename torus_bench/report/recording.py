@@ -20,16 +20,19 @@ z = s' scaled so that both span [0, 1] (the view's name says so).
 from __future__ import annotations
 
 import os
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from torus_bench.errors import OutputError
 from torus_bench.model.system import System
 from torus_bench.report.colours import ARM_RGB, BAR_RGB, LIMIT_RGB
 from torus_bench.report.files import atomic_path
 from torus_bench.sim.contact import HANDS as CONTACT_HANDS  # the pads' order in a ContactReplay
+from torus_bench.sim.reference import ReferenceSignal
 
 TIMELINE = "time"
 FRAME_RATE = 100.0  # [1/s] 3-D frames of the arms
@@ -270,7 +273,6 @@ def record_case(path: str | os.PathLike[str], system: System, traj: Any, rep: An
     `contact`: the case's contact replay (sim/contact.py), logged under contact/."""
     import rerun as rr
 
-    from torus_bench.sim.reference import ReferenceSignal
 
     target = Path(path)
     # geometry first: the blueprint's cameras frame it
@@ -570,14 +572,11 @@ def check_recording(path: str | os.PathLike[str]) -> int:
     when it is not a Rerun recording (an empty or foreign file, or one without data), so that
     `view` refuses it instead of opening an empty viewer. Reads the whole file (~30 ms for a
     validate case)."""
-    import warnings
-
     # Rerun's own log would add a line per broken frame: the one line is ours (if Rerun was
     # imported before, its logger is already set and this changes nothing)
     os.environ.setdefault("RUST_LOG", "error")
     import rerun as rr
 
-    from torus_bench.errors import OutputError
 
     try:
         with warnings.catch_warnings():

@@ -9,7 +9,9 @@ from collections.abc import Mapping
 from pathlib import Path
 from types import MappingProxyType
 
+from torus_bench.report.figures import save_payload_bars, save_phase_plane
 from torus_bench.report.files import output_folder, write_json, write_text_atomic
+from torus_bench.report.paths import save_path_comparison, write_path_file
 from torus_bench.studies.payload import kg_to_lb
 from torus_bench.studies.reproduce import PAPER_OPTIMISATION_PERCENT, ROWS, Reproduction
 
@@ -113,9 +115,6 @@ def _name(file: str) -> str:
 
 def write_report(rep: Reproduction, out: str | os.PathLike[str]) -> dict[str, str]:
     """Write report.md, results.json, the figures and the optimised path file into `out`."""
-    from torus_bench.report.figures import save_payload_bars, save_phase_plane
-    from torus_bench.report.paths import save_path_comparison, write_path_file
-
     folder = output_folder(out)
     files: dict[str, str] = {}
     cases = rep.settings.cases

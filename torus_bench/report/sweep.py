@@ -21,6 +21,8 @@ from typing import Any
 import numpy as np
 
 from torus_bench.errors import OutputError
+from torus_bench.model import kinematics as kin
+from torus_bench.paths.files import path_to_toml
 from torus_bench.paths.path import BSplinePath
 from torus_bench.report.figures import new_figure, save_figure
 from torus_bench.report.files import atomic_path, output_folder, write_json
@@ -68,8 +70,6 @@ def read_results(file: str | os.PathLike[str]) -> list[dict[str, Any]]:
 
 def write_generated_paths(paths: Iterable[BSplinePath], out: str | os.PathLike[str]) -> list[Path]:
     """Each generated path as DIR/paths/<name>.toml (rewritten only when its text changed)."""
-    from torus_bench.paths.files import path_to_toml
-
     folder = output_folder(Path(out) / PATHS_FOLDER)
     files = []
     for path in paths:
@@ -249,8 +249,6 @@ def marker_legend(fig: Any, axes: Sequence[Any], extra: Sequence[Any] = ()) -> N
 
 
 def draw_shoulders(ax: Any) -> None:
-    from torus_bench.model import kinematics as kin
-
     for arm in kin.ARMS:
         ax.plot(*kin.base_xz(arm), marker="^", color="k", ms=6, ls="none", label=SHOULDER)
 

@@ -22,6 +22,7 @@ import numpy as np
 
 from torus_bench.planning.trajectory import Trajectory
 from torus_bench.provenance import versions
+from torus_bench.report.figures import save_phase_plane, save_torques
 from torus_bench.report.files import atomic_path, json_safe, output_folder, write_json, write_text_atomic
 
 FORMAT = "torus-bench trajectory"
@@ -162,8 +163,6 @@ def write_plan_outputs(out: str | os.PathLike[str], traj: Trajectory | None,
     out = output_folder(out)
     written: dict[str, str] = {}
     if traj is not None:
-        from torus_bench.report.figures import save_phase_plane, save_torques
-
         write_npz(traj, out / PLAN_FILES["trajectory_npz"], settings)
         write_csv(traj, out / PLAN_FILES["trajectory_csv"], settings)
         case = str(summary.get("path_name") or "")  # the path's name: what was planned

@@ -16,7 +16,10 @@ import time
 from pathlib import Path
 from typing import Any
 
+from torus_bench.model.system import build_system
+from torus_bench.report.figures import save_contact_replay, save_phase_plane, save_replay_torques
 from torus_bench.report.files import json_safe, write_text_atomic
+from torus_bench.report.recording import record_case
 from torus_bench.studies.validate import CaseResult, SuiteRun
 
 TABLE_COLUMNS: tuple[tuple[str, str], ...] = (
@@ -135,13 +138,9 @@ def write_case_files(result: CaseResult, out_dir: Path, *, record: bool = True,
     """The case's .rrd and figures (when it was planned); paths go into result.files."""
     if result.traj is None:
         return
-    from torus_bench.model.system import build_system
-
     label = result.spec.label
     system = build_system(result.spec.system, result.spec.payload_kg)
     if figures:
-        from torus_bench.report.figures import save_phase_plane, save_replay_torques
-
         fig_dir = out_dir / "figures"
         fig_dir.mkdir(parents=True, exist_ok=True)
         phase = fig_dir / f"{label}_phase.png"
@@ -153,8 +152,6 @@ def write_case_files(result: CaseResult, out_dir: Path, *, record: bool = True,
                                 title=f"{label}: {result.verdict}")
             result.files["torques_png"] = str(torques.relative_to(out_dir))
         if result.replay_contact is not None:
-            from torus_bench.report.figures import save_contact_replay
-
             contact = fig_dir / f"{label}_contact.png"
             save_contact_replay(result.replay_contact, contact, title=f"{label}: contact replay "
                                 f"(MuJoCo mu {result.replay_contact.friction_sim:g}, grip reserve "
@@ -162,8 +159,6 @@ def write_case_files(result: CaseResult, out_dir: Path, *, record: bool = True,
                                 force_limit=result.traj.bounds.force_limit)
             result.files["contact_png"] = str(contact.relative_to(out_dir))
     if record:
-        from torus_bench.report.recording import record_case
-
         t0 = time.perf_counter()
         info = record_case(out_dir / f"{label}.rrd", system, result.traj, result.replay_tracking,
                            title=f"{label} ({result.verdict})", contact=result.replay_contact)
