@@ -184,3 +184,42 @@ def test_the_door_check_can_fail(tmp_path: Path) -> None:
     assert [m for _, m in _internal_imports(study)] == [
         "torus_bench.planning.planners.ra", "torus_bench.planning.lp",
         "torus_bench.planning.kernels"]
+
+
+# The import rule of torus_bench/__init__.py: only these may be imported inside a function
+# without a reason; any other function-level import carries a `# here: <why>` comment above it.
+LAZY_ALLOWED = {"matplotlib", "rerun", "toppra", "copp_py", "dask", "distributed", "pyarrow",
+                "mujoco", "pinocchio", "proxsuite"}
+
+
+def _unexplained_local_imports(file: Path) -> list[int]:
+    src = file.read_text()
+    lines = src.splitlines()
+    tree = ast.parse(src, str(file))
+    module_level = {id(n) for top in tree.body if not isinstance(top, ast.FunctionDef | ast.AsyncFunctionDef
+                                                                    | ast.ClassDef)
+                    for n in ast.walk(top)}
+    bad = []
+    for node in ast.walk(tree):
+        if not isinstance(node, ast.Import | ast.ImportFrom) or id(node) in module_level:
+            continue
+        names = [a.name for a in node.names] if isinstance(node, ast.Import) else [node.module or ""]
+        if all(n.split(".")[0] in LAZY_ALLOWED for n in names):
+            continue
+        above = lines[node.lineno - 2].strip() if node.lineno >= 2 else ""
+        if not above.startswith("# here:"):
+            bad.append(node.lineno)
+    return bad
+
+
+def test_imports_inside_functions_are_heavy_or_explained() -> None:
+    bad = [f"{f.relative_to(PKG)}:{line}" for f in _modules() for line in _unexplained_local_imports(f)]
+    assert not bad, ("imports inside functions that are not heavy optional parts and carry no "
+                     "'# here: <why>' comment (torus_bench/__init__.py):\n" + "\n".join(bad))
+
+
+def test_the_local_import_check_can_fail(tmp_path: Path) -> None:
+    src = tmp_path / "m.py"
+    src.write_text("def f():\n    import json\n    import mujoco\n\n"
+                   "def g():\n    # here: a cycle through the package's __init__\n    import json\n")
+    assert _unexplained_local_imports(src) == [2]

@@ -13,6 +13,15 @@ plotting, recording and the CLI:
 
 Layers (each subpackage's docstring says what belongs there): model, paths, planning, sim,
 studies, report, cli.
+
+Imports are at the top of each module, except the heavy optional parts: matplotlib, rerun,
+toppra, copp_py, dask/distributed and pyarrow are imported inside the function that needs them
+(or at the top of a module that is itself loaded on demand: the toppra and copp planners, by
+the planner registry); so are mujoco, pinocchio and proxsuite, where a module must stay
+importable without paying for them (model/, sim/, planning/lp.py, report/, cli/: building a
+path, reading a file or parsing the CLI loads none of them). Any other import inside a
+function breaks an import cycle and says why in a `# here: <why>` comment above it.
+tests/test_layout.py checks this rule.
 """
 
 from __future__ import annotations
