@@ -387,7 +387,7 @@ def _check_spline(a: _Arm, path: ObjectPath, spline: PieceSpline, settings: IKSe
                             f"(allowed {tol:g}): more samples per segment needed",
                             s=float(s[i]), arm=a.arm)
     margin = np.minimum(q - a.lower, a.upper - q)
-    i, j = np.unravel_index(int(np.argmin(margin)), margin.shape)
+    i, j = (int(v) for v in np.unravel_index(int(np.argmin(margin)), margin.shape))
     _check_limits(a, q[i], float(s[i]), settings.limit_margin_rad)
     sigma = _sigma_min(hand_jac)
     k = int(np.argmin(sigma))

@@ -81,8 +81,8 @@ class ObjectPath(ParametrisedPath):
                 f"rotations[{i}] and rotations[{i + 1}] differ by {steps[i]:.4f} rad (more than "
                 "pi): write the rotation vectors continuous, adding points for a large turn")
         starts: dict[str, tuple[float, ...]] = {}
-        for arm, q in (start or {}).items():
-            q = np.asarray(q, dtype=float)
+        for arm, given in (start or {}).items():
+            q = np.asarray(given, dtype=float)
             if q.ndim != 1 or q.size == 0 or not np.isfinite(q).all():
                 raise PathError(f"start angles of arm {arm!r} must be finite numbers, got "
                                 f"{q.tolist()}", arm=arm)

@@ -28,7 +28,7 @@ def hat(v: np.ndarray) -> np.ndarray:
 
 
 def _series(t: np.ndarray, coef: list[float]) -> np.ndarray:
-    return sum(c * t**k for k, c in enumerate(coef))
+    return np.asarray(sum(c * t**k for k, c in enumerate(coef)))  # the same array (typed)
 
 
 def _coefficients(theta: np.ndarray) -> tuple[np.ndarray, ...]:
