@@ -89,7 +89,7 @@ def _run_spatial(args: argparse.Namespace) -> int:
     except PathError as exc:  # name the file as load_spatial_path(check=True) would
         raise PathCheckError(exc.reason, s=exc.s, arm=exc.arm, file=args.file) from None
     if args.json:
-        print_json({"file": args.file, **report.to_dict()})
+        print_json({"file": args.file, **report.as_dict()})
         return 0
     print(f"{report.name}: {report.description}" if report.description else report.name)
     print(f"  file        {args.file}  (kind {report.kind}, system {report.system})")

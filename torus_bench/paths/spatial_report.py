@@ -42,7 +42,7 @@ class SpatialPathReport:
     loop_closure_m: float | None = None
     loop_closure_rad: float | None = None
 
-    def to_dict(self) -> dict[str, object]:
+    def as_dict(self) -> dict[str, object]:
         out = {k: v for k, v in self.__dict__.items() if k != "arms"}
         out["arms"] = {a.arm: {k: v for k, v in a.__dict__.items() if k != "arm"}
                        for a in self.arms}
