@@ -13,7 +13,7 @@ import sys
 import time
 from typing import TextIO
 
-from torus_bench.planning.warmup import compile_kernels, kernels_cached
+from torus_bench.planning import warmup
 
 
 class ProgressBar:
@@ -59,8 +59,8 @@ def compile_planners(quiet: bool = False) -> None:
     install) compile the planners now and say so on stderr, instead of sitting silently at
     the first step for a minute; on a warm cache nothing (reading the cache index: 46 ms
     at a load of 13)."""
-    if kernels_cached():
+    if warmup.kernels_cached():  # looked up when called: the tests replace it
         return
     bar = None if quiet else ProgressBar("torus-bench")
-    compile_kernels(None if bar is None else
-                    lambda done, total, message: bar(done, total, f"torus-bench: {message}"))
+    warmup.compile_kernels(None if bar is None else
+                           lambda done, total, message: bar(done, total, f"torus-bench: {message}"))
