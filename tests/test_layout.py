@@ -206,8 +206,11 @@ def _unexplained_local_imports(file: Path) -> list[int]:
         names = [a.name for a in node.names] if isinstance(node, ast.Import) else [node.module or ""]
         if all(n.split(".")[0] in LAZY_ALLOWED for n in names):
             continue
-        above = lines[node.lineno - 2].strip() if node.lineno >= 2 else ""
-        if not above.startswith("# here:"):
+        k, comments = node.lineno - 2, []  # the comment lines right above the import
+        while k >= 0 and lines[k].strip().startswith("#"):
+            comments.append(lines[k].strip())
+            k -= 1
+        if not any(c.startswith("# here:") for c in comments):
             bad.append(node.lineno)
     return bad
 
@@ -221,5 +224,6 @@ def test_imports_inside_functions_are_heavy_or_explained() -> None:
 def test_the_local_import_check_can_fail(tmp_path: Path) -> None:
     src = tmp_path / "m.py"
     src.write_text("def f():\n    import json\n    import mujoco\n\n"
-                   "def g():\n    # here: a cycle through the package's __init__\n    import json\n")
-    assert _unexplained_local_imports(src) == [2]
+                   "def g():\n    # here: a cycle through the package's __init__\n    # (its second line)\n"
+                   "    import json\n\ndef h():\n    # a comment, no reason\n    import json\n")
+    assert _unexplained_local_imports(src) == [2, 12]

@@ -27,8 +27,6 @@ def versions() -> dict[str, str | None]:
 def package_version() -> str:
     """torus-bench's installed version (`torus-bench --version`); the package is meant to be
     installed from its checkout (`pip install -e .`), so a missing one says so."""
-    from importlib import metadata
-
     try:
         return metadata.version("torus-bench")
     except metadata.PackageNotFoundError:

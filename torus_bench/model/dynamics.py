@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from torus_bench.model.frames import RevoluteTree, frame_points_and_jacobians
-from torus_bench.model.system import LOOP_SITES, System
+from torus_bench.model.system import LOOP_SITES, ModelValue, System
 
 PLANAR_LINEAR = (0, 2)  # rows of a world 3-vector that live in the x-z plane
 
@@ -91,7 +91,7 @@ def chain_terms(system: System, q: np.ndarray, v: np.ndarray) -> ChainTerms:
     return ChainTerms(M, h, J[0:3:2], acc[0:3:2])
 
 
-def _pool(system: System):
+def _pool(system: ModelValue):  # noqa: ANN202 (a pinocchio.ModelPool)
     """Pinocchio's ModelPool for batched calls: this thread's own (a pool holds Data, scratch
     that two threads must not share), made once per system and thread."""
     import pinocchio as pin
@@ -102,7 +102,7 @@ def _pool(system: System):
     return pool
 
 
-def rnea_batch(system: System, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+def rnea_batch(system: ModelValue, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
     """Inverse dynamics M a + C v + g at n samples (rows of q, v, a: (n, nv)) in one call of
     Pinocchio's rneaInParallel (one thread: sweeps run processes side by side); (n, nv)."""
     import pinocchio as pin

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from torus_bench.errors import LimitError
+from torus_bench.errors import LimitCheckError, LimitError
 from torus_bench.model.dynamics import rnea_batch
 from torus_bench.model.limits import MotionLimits
 from torus_bench.model.spatial import SpatialSystem
@@ -27,7 +27,8 @@ from torus_bench.planning.bounds import Bounds, CheckSamples, MotorTorques, Path
 from torus_bench.planning.planners.base import get_planner
 from torus_bench.planning.problem import PathDynamics
 from torus_bench.planning.segments import segment_rows
-from torus_bench.planning.trajectory import segment_times
+from torus_bench.planning.solve import MAX_REFINE_ROUNDS, REFINE_FACTOR, REFINE_TARGET
+from torus_bench.planning.trajectory import CHECK_TOL, segment_times
 
 DEFAULT_GRIDPOINTS = 1000
 
@@ -120,10 +121,6 @@ def plan_spatial(system: SpatialSystem, path: JointPath, bounds: Bounds | None =
     Raises:
         InfeasibleError (s*, blocking bounds), LimitError (a pair, a path of other joints).
     """
-    from torus_bench.errors import LimitCheckError
-    from torus_bench.planning.solve import MAX_REFINE_ROUNDS, REFINE_FACTOR, REFINE_TARGET
-    from torus_bench.planning.trajectory import CHECK_TOL
-
     bounds = bounds or spatial_bounds(system)
     grid = path.grid(int(gridpoints))
     for _ in range(MAX_REFINE_ROUNDS + 1):
@@ -137,7 +134,7 @@ def plan_spatial(system: SpatialSystem, path: JointPath, bounds: Bounds | None =
         bad = np.flatnonzero(seg_ratio.max(axis=1) > 1.0 + REFINE_TARGET)
         refined = np.union1d(grid, 0.5 * (grid[bad] + grid[bad + 1]))
         if refined.size > REFINE_FACTOR * int(gridpoints):
-            i, j = np.unravel_index(int(np.argmax(seg_ratio)), seg_ratio.shape)
+            i, j = (int(v) for v in np.unravel_index(int(np.argmax(seg_ratio)), seg_ratio.shape))
             raise LimitCheckError(names[j], worst, float(grid[i]), CHECK_TOL, int(grid.size),
                                   planner=planner)
         grid = refined
