@@ -18,7 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from torus_bench.model.system import LOOP_SITES, System
+from torus_bench.model.frames import RevoluteTree, frame_points_and_jacobians
+from torus_bench.model.system import LOOP_SITES, ModelValue, System
 
 PLANAR_LINEAR = (0, 2)  # rows of a world 3-vector that live in the x-z plane
 
@@ -38,6 +39,7 @@ def _frame_ids(system: System) -> dict[str, int]:
     if cache is None:
         model = system.pin_model
         cache = {f.name: i for i, f in enumerate(model.frames)}
+        # a constant of the model, kept on the System, which declares no attribute for it
         system._frame_ids = cache  # type: ignore[attr-defined]
     return cache
 
@@ -59,7 +61,7 @@ def _cache(system: System) -> dict:
         upper = np.ravel_multi_index(np.tril_indices(n, -1)[::-1], (n, n))
         ids = tuple(frame_id(system, s) for s in LOOP_SITES) if system.name == "pair" else ()
         cache = {"lower": lower, "upper": upper, "loop_ids": ids, "zero_v": np.zeros(n)}
-        system._dyn_cache = cache  # type: ignore[attr-defined]
+        system._dyn_cache = cache  # type: ignore[attr-defined]  # as _frame_ids
     return cache
 
 
@@ -89,7 +91,7 @@ def chain_terms(system: System, q: np.ndarray, v: np.ndarray) -> ChainTerms:
     return ChainTerms(M, h, J[0:3:2], acc[0:3:2])
 
 
-def _pool(system: System):
+def _pool(system: ModelValue):  # noqa: ANN202 (a pinocchio.ModelPool)
     """Pinocchio's ModelPool for batched calls: this thread's own (a pool holds Data, scratch
     that two threads must not share), made once per system and thread."""
     import pinocchio as pin
@@ -100,7 +102,7 @@ def _pool(system: System):
     return pool
 
 
-def rnea_batch(system: System, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+def rnea_batch(system: ModelValue, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
     """Inverse dynamics M a + C v + g at n samples (rows of q, v, a: (n, nv)) in one call of
     Pinocchio's rneaInParallel (one thread: sweeps run processes side by side); (n, nv)."""
     import pinocchio as pin
@@ -113,14 +115,12 @@ def rnea_batch(system: System, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> n
 def loop_jacobians(system: System, q: np.ndarray) -> np.ndarray:
     """d(loop_residual)/dq at n samples (n, 2, nv): batched forward kinematics of the revolute
     tree (model/frames.py), Pinocchio's per-sample frame Jacobians for other joint types."""
-    from torus_bench.model.frames import RevoluteTree, frame_points_and_jacobians
-
     ids = tuple(frame_id(system, s) for s in LOOP_SITES)
     try:
         tree = getattr(system, "_revolute_tree", None) or RevoluteTree.of(system.pin_model)
     except NotImplementedError:
         return np.stack([loop_jacobian(system, qj) for qj in q])
-    system._revolute_tree = tree  # type: ignore[attr-defined]
+    system._revolute_tree = tree  # type: ignore[attr-defined]  # as _frame_ids
     _, jac = frame_points_and_jacobians(system.pin_model, tree, q, ids)
     return (jac[:, 0] - jac[:, 1])[:, PLANAR_LINEAR, :]
 
