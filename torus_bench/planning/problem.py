@@ -13,6 +13,7 @@ are affine in z = (u, x, y), and the bounds are rows  -hi <= P_j z + p0_j <= hi.
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 
@@ -104,11 +105,10 @@ def _joint_samples(system: System, path: WorkpiecePath, s: np.ndarray,
     return parts[0], parts[1], parts[2], arm_q
 
 
-def _rnea_terms(system: System, q: np.ndarray, q_s: np.ndarray, q_ss: np.ndarray
-                ) -> tuple[np.ndarray, np.ndarray]:
-    """rhs columns (a, b, c) per sample, and A = [B, J^T]: three batched Pinocchio calls
-    (c = g, a = M q_s = rnea(q, 0, q_s) - g, b = rnea(q, q_s, q_ss) - g) and, for the pair,
-    the loop Jacobians of all samples at once."""
+def rhs_terms(system: Any, q: np.ndarray, q_s: np.ndarray, q_ss: np.ndarray) -> np.ndarray:
+    """The rhs columns (a, b, c) (n, nv, 3) of tau = a u + b x + c along q(s), for any system
+    value with a Pinocchio model (planar or URDF): three batched calls (c = g,
+    a = M q_s = rnea(q, 0, q_s) - g, b = rnea(q, q_s, q_ss) - g)."""
     n, nv = q.shape
     zero = np.zeros_like(q)
     g = rnea_batch(system, q, zero, zero)
@@ -116,7 +116,14 @@ def _rnea_terms(system: System, q: np.ndarray, q_s: np.ndarray, q_ss: np.ndarray
     rhs[:, :, 2] = g
     rhs[:, :, 0] = rnea_batch(system, q, zero, q_s) - g
     rhs[:, :, 1] = rnea_batch(system, q, q_s, q_ss) - g
-    return rhs, _actuation(system, q)
+    return rhs
+
+
+def _rnea_terms(system: System, q: np.ndarray, q_s: np.ndarray, q_ss: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """rhs columns (a, b, c) per sample (rhs_terms), and A = [B, J^T] (for the pair with the
+    loop Jacobians of all samples at once)."""
+    return rhs_terms(system, q, q_s, q_ss), _actuation(system, q)
 
 
 def _actuation(system: System, q: np.ndarray) -> np.ndarray:

@@ -25,7 +25,7 @@ from torus_bench.model.spatial import SpatialSystem
 from torus_bench.paths.joint import JointPath
 from torus_bench.planning.bounds import Bounds, CheckSamples, MotorTorques, PathTerms
 from torus_bench.planning.planners.base import get_planner
-from torus_bench.planning.problem import PathDynamics
+from torus_bench.planning.problem import PathDynamics, rhs_terms
 from torus_bench.planning.segments import segment_rows
 from torus_bench.planning.solve import MAX_REFINE_ROUNDS, REFINE_FACTOR, REFINE_TARGET
 from torus_bench.planning.trajectory import CHECK_TOL, segment_times
@@ -54,12 +54,7 @@ def spatial_path_dynamics(system: SpatialSystem, path: JointPath, s: np.ndarray,
     s = path.check_s(s)
     q, q_s, q_ss = path.evaluate(s)
     n, nv = q.shape
-    zero = np.zeros_like(q)
-    g = rnea_batch(system, q, zero, zero)
-    rhs = np.empty((n, nv, 3))
-    rhs[:, :, 2] = g
-    rhs[:, :, 0] = rnea_batch(system, q, zero, q_s) - g
-    rhs[:, :, 1] = rnea_batch(system, q, q_s, q_ss) - g
+    rhs = rhs_terms(system, q, q_s, q_ss)
     T, t0 = rhs[:, :, :2].copy(), rhs[:, :, 2].copy()
     none = np.zeros((n, 0, 2))
     terms = PathTerms(T=T, t0=t0, G=none, g0=np.zeros((n, 0)), alpha=np.zeros(n), hands=system.arms,
