@@ -192,7 +192,8 @@ def test_sweep_interrupted(moment: str, compiled: None, tmp_path: Path) -> None:
 
 CASES = {
     "validate": ["validate", "--no-record", "--no-control", "--out", "OUT"],
-    "reproduce": ["reproduce", "--quick", "--out", "OUT"],
+    # the whole table (minutes): --quick could end before a signal sent at its first line lands
+    "reproduce": ["reproduce", "--out", "OUT"],
     "map": ["map", "--system", "pair", "--x=-0.8:0.8:60", "--z=0:1.2:40", "--out", "OUT"],
 }
 

@@ -49,8 +49,9 @@ SAME = ("status", "feasible", "max_payload", "duration", "limiting_s", "limiting
 
 
 def _popen(args: list[str], log: Path) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-m", *args], stdout=log.open("w"), stderr=subprocess.STDOUT,
-                            env=ONE_THREAD, start_new_session=True)
+    with log.open("w") as sink:  # the child keeps its own copy of the descriptor
+        return subprocess.Popen([sys.executable, "-m", *args], stdout=sink, stderr=subprocess.STDOUT,
+                                env=ONE_THREAD, start_new_session=True)
 
 
 def _stop(proc: subprocess.Popen) -> None:

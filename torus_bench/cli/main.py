@@ -127,6 +127,10 @@ def _run(args: argparse.Namespace) -> int:
         check_output(args)  # --out before any work, for every subcommand that takes it
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("default")
+            # an unclosed file is reported where the garbage collector happens to run, often in
+            # a library far from the leak: not a numerical warning of this command (seen: a
+            # scipy.sparse line, in a test process that had leaked a log file elsewhere)
+            warnings.simplefilter("ignore", ResourceWarning)
             status = int(args.handler(args))
         _summarise_warnings(args.command, caught)
         return status
