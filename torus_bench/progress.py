@@ -9,13 +9,17 @@ from __future__ import annotations
 
 from typing import Protocol
 
+from torus_bench.interrupts import raise_if_requested
+
 
 class Progress(Protocol):
     def __call__(self, done: int, total: int | None, message: str) -> None: ...
 
 
 def tell(progress: Progress | None, done: int, total: int | None, message: str) -> None:
-    """Call `progress` when there is one (studies run silently without)."""
+    """Call `progress` when there is one (studies run silently without); a Ctrl-C that was
+    swallowed on the way (see interrupts.py) is raised here, at the next step of the run."""
+    raise_if_requested()
     if progress is not None:
         progress(done, total, message)
 

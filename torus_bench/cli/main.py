@@ -23,6 +23,7 @@ from typing import NoReturn
 
 from torus_bench.cli.exits import EXIT_BAD_INPUT, EXIT_OK
 from torus_bench.errors import TorusBenchError
+from torus_bench.interrupts import raise_if_requested, recording
 
 # Order = order in `--help`.
 COMMAND_MODULES: tuple[str, ...] = ("validate", "view", "models", "paths", "path", "plan", "compare",
@@ -78,6 +79,11 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     # the subcommand's name for the one line of an interrupt that comes before argparse is done
     command = next((a for a in argv if not a.startswith("-")), None)
+    with recording():
+        return _main(argv, argv_given, command)
+
+
+def _main(argv: list[str], argv_given: bool, command: str | None) -> int:
     try:
         parser = build_parser()
         if not argv:  # bare `torus-bench`: what there is to run
@@ -88,7 +94,9 @@ def main(argv: list[str] | None = None) -> int:
         if extras:  # name the subcommand whose options these are not
             parser.exit(EXIT_BAD_INPUT, f"torus-bench {args.command}: error: unrecognized "
                                         f"arguments: {' '.join(extras)}\n")
-        return _run(args)
+        status = _run(args)
+        raise_if_requested()  # a Ctrl-C swallowed on the way (interrupts.py) is not a success
+        return status
     except BaseException as exc:
         if isinstance(exc, SystemExit) or not _interrupted(exc):
             raise
