@@ -17,6 +17,7 @@ import numpy as np
 
 from torus_bench.cli.options import add_grip_options, bounds_from_args
 from torus_bench.cli.progress import compile_planners, progress_bar
+from torus_bench.cli.spatial import refuse_spatial, spatial_names
 from torus_bench.model.system import SYSTEMS, build_system
 from torus_bench.paths.lines import GridRange
 from torus_bench.report.capacity_map import write_capacity_map
@@ -34,7 +35,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "pose; unreachable poses are marked, not zero); for the pair also the ratio "
                     "to the stronger single arm. Ranges: --x=MIN:MAX:COUNT [m].",
     )
-    p.add_argument("--system", required=True, choices=SYSTEMS, metavar="{" + ",".join(SYSTEMS) + "}")
+    p.add_argument("--system", required=True, type=_system, metavar="{" + ",".join(SYSTEMS) + "}",
+                   help="a planar system (the map is of the paper's x, z plane)")
     p.add_argument("--force-limit", type=float, default=None, metavar="N",
                    help="pair only: the grip model's force bound [N] (default unbounded)")
     add_grip_options(p)
@@ -49,7 +51,15 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(handler=_run)
 
 
+def _system(text: str) -> str:
+    """--system: a planar system; a URDF system's name passes, for refuse_spatial's line."""
+    if text in SYSTEMS or text.endswith(".toml") or text in spatial_names():
+        return text
+    raise argparse.ArgumentTypeError(f"invalid choice: {text!r} (choose from {', '.join(SYSTEMS)})")
+
+
 def _run(args: argparse.Namespace) -> int:
+    refuse_spatial("map", args.system)  # the map is of bar poses in the paper's x, z plane
 
     x = GridRange.parse(args.x, "--x")
     z = GridRange.parse(args.z, "--z")

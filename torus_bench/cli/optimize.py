@@ -27,6 +27,7 @@ from torus_bench.cli.options import (
 from torus_bench.cli.output import print_json
 from torus_bench.cli.plan import grip_text
 from torus_bench.cli.progress import compile_planners, progress_bar
+from torus_bench.cli.spatial import check_planar_file, refuse_spatial
 from torus_bench.errors import InfeasibleError, LimitError, UnknownChoiceError
 from torus_bench.model.system import build_system, check_payload
 from torus_bench.paths.files import load_path
@@ -67,12 +68,14 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
+    refuse_spatial("optimize", args.system)  # object-path control points: not built yet
     if args.method not in METHODS:
         raise UnknownChoiceError("method", args.method, METHODS)
     if args.planner is not None and args.planner not in planner_names():
         raise UnknownChoiceError("planner", args.planner, planner_names())
     if args.budget < 1:
         raise LimitError(f"--budget must be >= 1 planner call, got {args.budget}")
+    check_planar_file(args.file, args.system)
     payload = check_payload(args.payload)
     path = load_path(args.file)
     system = build_system(args.system, payload)

@@ -26,6 +26,7 @@ from torus_bench.cli.options import (
 )
 from torus_bench.cli.output import print_json
 from torus_bench.cli.progress import compile_planners
+from torus_bench.cli.spatial import check_planar_file, is_spatial, run_plan
 from torus_bench.errors import InfeasibleError, LimitCheckError, LimitError
 from torus_bench.model.system import DEFAULT_GRAVITY, build_system
 from torus_bench.paths.files import load_path
@@ -142,6 +143,9 @@ def _limit_check(exc: InfeasibleError) -> dict[str, object]:
 
 
 def _run(args: argparse.Namespace) -> int:
+    if is_spatial(args):  # a URDF system (robots/systems): cli/spatial.py
+        return run_plan(args)
+    check_planar_file(args.file, args.system)
     limits = parse_torque_limits(args.torque_limits)
     spec = limit_spec(args)
     path = load_path(args.file)

@@ -14,12 +14,15 @@ import argparse
 import json
 import logging
 import sys
+import tomllib
 from pathlib import Path
 
 from torus_bench.cli.exits import EXIT_OK
 from torus_bench.cli.options import integer, workers_cost
 from torus_bench.cli.progress import compile_planners, progress_bar
-from torus_bench.errors import OutputError
+from torus_bench.cli.spatial import refuse_spatial, spatial_names
+from torus_bench.errors import LimitError, OutputError
+from torus_bench.model.system import SYSTEMS
 from torus_bench.provenance import versions
 from torus_bench.report.files import json_safe
 from torus_bench.report.sweep import SweepWriter, write_generated_paths, write_line_map
@@ -55,7 +58,24 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(handler=_run)
 
 
+def _refuse_spatial_systems(spec_file: str) -> None:
+    """A spec naming a URDF system: one line saying that sweeps are planar (before the spec
+    reader, whose message would only call the name unknown)."""
+    try:
+        systems = tomllib.loads(Path(spec_file).read_text(encoding="utf-8")).get("systems")
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
+        return  # load_spec says what is wrong with the file, with its line
+    for name in systems if isinstance(systems, list) else ():
+        if isinstance(name, str) and name not in SYSTEMS and (name.endswith(".toml")
+                                                              or name in spatial_names()):
+            try:
+                refuse_spatial("sweep", name)
+            except LimitError as exc:
+                raise LimitError(f"{spec_file} [systems]: {exc}") from None
+
+
 def _run(args: argparse.Namespace) -> int:
+    _refuse_spatial_systems(args.spec)
     spec = load_spec(args.spec)
     out = args.out
     if out is None:
