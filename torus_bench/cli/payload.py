@@ -52,7 +52,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def _run(args: argparse.Namespace) -> int:
     if is_spatial(args):  # a URDF system (robots/systems): cli/spatial.py
-        return run_payload(args)
+        return run_payload(args, _readable_steps(progress_bar("payload", args.quiet)))
     check_planar_file(args.file, args.system)
     path = load_path(args.file)
     system = build_system(args.system)

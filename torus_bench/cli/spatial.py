@@ -18,7 +18,7 @@ from typing import Any
 
 from torus_bench.cli.exits import EXIT_INFEASIBLE, EXIT_OK
 from torus_bench.cli.output import print_json
-from torus_bench.cli.progress import compile_planners, progress_bar
+from torus_bench.cli.progress import compile_planners
 from torus_bench.errors import InfeasibleError, LimitCheckError, LimitError, PathError, UnknownChoiceError
 from torus_bench.model.spatial import SpatialSystem, build_spatial_system
 from torus_bench.model.system import DEFAULT_GRAVITY, SYSTEMS
@@ -28,6 +28,7 @@ from torus_bench.planning.grip import DEFAULT_GRIP
 from torus_bench.planning.spatial import DEFAULT_GRIDPOINTS as SPATIAL_GRIDPOINTS
 from torus_bench.planning.spatial import plan_spatial
 from torus_bench.planning.trajectory import CHECK_TOL
+from torus_bench.progress import Progress
 from torus_bench.report.spatial import write_spatial_plan_outputs
 from torus_bench.studies.spatial import (
     bound_peaks,
@@ -210,7 +211,8 @@ def _print_plan(d: dict[str, Any], system: SpatialSystem, bounds: Bounds) -> Non
     peaks = d["bound_ratios"]
     if peaks:
         table, rest = _by_joint(peaks, system.joint_names)
-        print(f"  {'joint':<22} " + " ".join(f"{k:>7} {'limit':>8}" for k in ("speed", "accel",
+        w = max(22, *(len(n) for n in system.joint_names))
+        print(f"  {'joint':<{w}} " + " ".join(f"{k:>7} {'limit':>8}" for k in ("speed", "accel",
                                                                               "torque"))
               + "   (peak |value| / limit on the fine grid; limits in rad/s, rad/s^2, N m)")
         for j, name in enumerate(system.joint_names):
@@ -219,9 +221,9 @@ def _print_plan(d: dict[str, Any], system: SpatialSystem, bounds: Bounds) -> Non
                      (row.get("torque"), bounds.torque_limits[j])]
             text = " ".join(f"{'-' if r is None else f'{r:.4f}':>7} {_limit(v):>8}"
                             for r, v in cells)
-            print(f"  {name:<22} {text}")
+            print(f"  {name:<{w}} {text}")
         for name, ratio in rest.items():
-            print(f"  {name:<22} peak |row|/bound {ratio:.5f}")
+            print(f"  {name:<{w}} peak |row|/bound {ratio:.5f}")
     verdict = "within" if d["within_limits"] else "OUTSIDE"
     print(f"  fine-grid check: max |row|/bound = {d['max_ratio']:.6f} at {d['worst_bound']} "
           f"({verdict} 1 + {d['check_tolerance']:g}), {d['fine']} samples per segment of "
@@ -236,11 +238,11 @@ def _limit(v: float) -> str:
 
 # --- payload ---------------------------------------------------------------------------------
 
-def run_payload(args: argparse.Namespace) -> int:
-    """`torus-bench payload PATH --system <URDF system>`: the exit status (0, 2)."""
+def run_payload(args: argparse.Namespace, progress: Progress | None) -> int:
+    """`torus-bench payload PATH --system <URDF system>` with `progress` (the planar payload's
+    display; None: quiet): the exit status (0, 2)."""
     system, path, bounds = _problem(args, None)
     compile_planners(args.quiet)
-    progress = progress_bar("payload", args.quiet)
     if progress:
         progress(0, None, f"payload search: {system.name} on {path.name}, planner {args.planner}, "
                  f"N = {args.gridpoints} (bisection on checked plans; each step's own time in "
