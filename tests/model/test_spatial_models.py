@@ -105,7 +105,7 @@ def _engines_agree(system, rng: np.random.Generator, states: int = 20) -> float:
     return worst
 
 
-@pytest.mark.parametrize("name", ["panda", "panda-pair", "panda-ur5"])
+@pytest.mark.parametrize("name", ["panda", "panda-pair", "panda-ur5", "ur5-pair"])
 @pytest.mark.parametrize("payload", [0.0, 2.5, 12.0])
 def test_pinocchio_and_mujoco_agree(name: str, payload: float, panda_ur5: Path) -> None:
     """M and bias to 1e-9 relative, object frames to 1e-9 m / 1e-9 (rotation entries), 20

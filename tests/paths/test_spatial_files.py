@@ -16,7 +16,7 @@ from torus_bench.paths.ik import arm_path
 from torus_bench.paths.joint import JointPath, extremes
 from torus_bench.paths.path import BSplinePath
 from torus_bench.paths.se3 import ObjectPath
-from torus_bench.paths.spatial_files import load_spatial_path, parse_spatial_path
+from torus_bench.paths.spatial_files import file_system, load_spatial_path, parse_spatial_path
 from torus_bench.paths.system_joints import check_loop_closure
 from torus_bench.resources import repo_root
 
@@ -33,13 +33,12 @@ def test_the_folder_holds_three_pair_paths_and_two_panda_paths() -> None:
 @pytest.mark.parametrize("file", FILES, ids=lambda f: f.stem)
 def test_every_spatial_file_is_followed_by_its_system(file: Path) -> None:
     path = load_spatial_path(file)  # checks against the file's system
+    system = build_spatial_system(file_system(file))  # panda, panda-pair, ur5, ur5-pair
     if isinstance(path, JointPath):
-        system = build_spatial_system("panda")
         lower, upper = system.position_limits
         q_min, _, q_max, _ = extremes(path)
         assert np.all(q_min > lower + 0.05) and np.all(q_max < upper - 0.05)
         return
-    system = build_spatial_system("panda-pair")
     for arm in system.arms:
         ap = arm_path(path, system, arm)
         assert ap.max_position_error_m < 1e-9 and ap.max_rotation_error_rad < 1e-9
