@@ -72,7 +72,9 @@ def test_plan_out_writes_the_trajectory(tmp_path: Path, capsys: pytest.CaptureFi
     code, out, _ = _run(["plan", WAVE, "--system", "panda", "--payload", "0", "--gridpoints", N,
                          "--json", "--out", str(out_dir)], capsys)
     d = json.loads(out)
-    assert code == 0 and set(d["out"]) == {"trajectory_npz", "trajectory_csv", "summary_json"}
+    assert code == 0 and set(d["out"]) == {"trajectory_npz", "trajectory_csv", "phase_plane_png",
+                                           "torques_png", "summary_json"}
+    assert (out_dir / "phase_plane.png").read_bytes()[:4] == b"\x89PNG"
     assert json.loads((out_dir / "summary.json").read_text())["duration"] == d["duration"]
     lines = [r for r in (out_dir / "trajectory.csv").read_text().splitlines() if not r.startswith("#")]
     rows = list(csv.reader(lines))
@@ -83,6 +85,10 @@ def test_plan_out_writes_the_trajectory(tmp_path: Path, capsys: pytest.CaptureFi
     assert table[0, 1] == 0.0 and table[-1, 1] == pytest.approx(4.0)  # s from 0 to n - degree
     with np.load(out_dir / "trajectory.npz", allow_pickle=False) as npz:
         assert npz["q"].shape == (d["checked_gridpoints"], 7)
+        # the torques are the motion's inverse dynamics, within the URDF's efforts (the
+        # planning grid's points lie on the checked motion)
+        ratio = np.abs(npz["tau"]) / build_spatial_system("panda").torque_limits
+        assert ratio.max() <= 1 + CHECK_TOL and ratio.max() > 0.5
         assert json.loads(str(npz["meta"]))["result"]["system"] == "panda"
     assert not list(out_dir.glob(".*tmp*"))  # atomic: no temp files left
 

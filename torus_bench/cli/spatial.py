@@ -181,9 +181,9 @@ def run_plan(args: argparse.Namespace) -> int:
         "out": None,
     }
     if args.out:
-        samples = None if plan is None else plan_samples(plan, path)
-        summary["out"] = write_spatial_plan_outputs(args.out, samples, system.joint_names, summary,
-                                                    settings)
+        samples = None if plan is None else plan_samples(plan, path, system)
+        summary["out"] = write_spatial_plan_outputs(args.out, samples, system.joint_names,
+                                                    bounds.torque_limits, summary, settings)
     if args.json:
         print_json(summary)
     else:

@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from torus_bench.errors import InfeasibleError, LimitError, UnknownChoiceError
+from torus_bench.model.dynamics import rnea_batch
 from torus_bench.model.spatial import SpatialSystem
 from torus_bench.model.system import SYSTEMS
 from torus_bench.model.system_file import system_file_names
@@ -121,16 +122,18 @@ def spatial_plan_bounds(system: SpatialSystem, *, torque_limits: list[float] | N
                    limits=lim)
 
 
-def plan_samples(plan: SpatialPlan, path: Any) -> dict[str, np.ndarray]:
+def plan_samples(plan: SpatialPlan, path: Any, system: SpatialSystem) -> dict[str, np.ndarray]:
     """The planned motion on its grid: t [s], s, s' [1/s], s'' [1/s^2] (per grid point: the
-    next segment's; the last the previous one's) and, for a joint path, q, q', q'' per joint."""
+    next segment's; the last the previous one's) and, for a joint path, q, q', q'' per joint
+    and the motor torques tau [N m] (inverse dynamics of that motion)."""
     t = np.concatenate([[0.0], np.cumsum(segment_times(plan.s, plan.x))])
     sd = np.sqrt(np.maximum(plan.x, 0.0))
     sdd = np.append(plan.u, plan.u[-1]) if plan.u.size else np.zeros_like(plan.s)
     out = {"t": t, "s": plan.s, "sd": sd, "sdd": sdd}
     if isinstance(path, JointPath):
         q, q_s, q_ss = path.evaluate(plan.s)
-        out.update(q=q, qd=q_s * sd[:, None], qdd=q_s * sdd[:, None] + q_ss * plan.x[:, None])
+        qd, qdd = q_s * sd[:, None], q_s * sdd[:, None] + q_ss * plan.x[:, None]
+        out.update(q=q, qd=qd, qdd=qdd, tau=rnea_batch(system, q, qd, qdd))
     elif getattr(plan, "q", None) is not None:  # a plan that carries its joint motion
         out["q"] = np.asarray(plan.q)  # type: ignore[attr-defined]
     return out
