@@ -17,6 +17,7 @@ import time
 from typing import Any
 
 from torus_bench.cli.exits import EXIT_INFEASIBLE, EXIT_OK
+from torus_bench.cli.options import _numbers as option_numbers  # the one parser of comma lists
 from torus_bench.cli.output import print_json
 from torus_bench.cli.progress import compile_planners
 from torus_bench.errors import InfeasibleError, LimitCheckError, LimitError, PathError, UnknownChoiceError
@@ -70,18 +71,8 @@ def _refuse_planar_options(args: argparse.Namespace) -> None:
                              f"not to the URDF system {args.system}")
 
 
-def _numbers(option: str, text: str | None) -> float | tuple[float, ...] | None:
-    if text is None:
-        return None
-    try:
-        values = tuple(float(v) for v in text.split(","))
-    except ValueError:
-        raise LimitError(f"{option} must be a number or comma-separated numbers, got {text!r}") from None
-    return values[0] if len(values) == 1 else values
-
-
 def _torque_limits(text: str | None) -> list[float] | None:
-    values = _numbers("--torque-limits", text)
+    values = option_numbers("--torque-limits", text)
     if values is None:
         return None
     return list(values) if isinstance(values, tuple) else [values]
@@ -99,8 +90,8 @@ def _problem(args: argparse.Namespace, payload: float | None) -> tuple[SpatialSy
     bounds = spatial_plan_bounds(
         system, torque_limits=_torque_limits(getattr(args, "torque_limits", None)),
         force_limit=args.force_limit, moment_limit=args.moment_limit,
-        joint_velocity=_numbers("--joint-velocity-limit", args.joint_velocity_limit),
-        joint_acceleration=_numbers("--joint-acceleration-limit", args.joint_acceleration_limit),
+        joint_velocity=option_numbers("--joint-velocity-limit", args.joint_velocity_limit),
+        joint_acceleration=option_numbers("--joint-acceleration-limit", args.joint_acceleration_limit),
         start_speed=args.start_speed or 0.0, end_speed=args.end_speed or 0.0)
     path = load_spatial_path(args.file, system)  # checked: limits, IK (file, arm, s)
     return system, path, bounds
