@@ -220,3 +220,15 @@ def test_a_ur5_from_its_system_file_is_planned(tmp_path: Path, capsys: pytest.Ca
                          str(repo_root() / "robots" / "systems" / "ur5.toml"), "--payload", "2",
                          "--gridpoints", N, "--json"], capsys)
     assert code == 0 and json.loads(out)["duration"] == d["duration"]
+
+
+def test_docs_example_runs(monkeypatch: pytest.MonkeyPatch) -> None:
+    """docs/spatial.md's Python example keeps working (and its bound is used: 2 rad/s)."""
+    text = (repo_root() / "docs" / "spatial.md").read_text()
+    block = text.split("```python\n", 1)[1].split("```", 1)[0]
+    monkeypatch.chdir(repo_root())
+    scope: dict[str, object] = {}
+    exec(compile(block, "docs/spatial.md", "exec"), scope)
+    bounds, best = scope["bounds"], scope["best"]
+    assert bounds.limits.velocity.tolist() == [2.0] * 7  # type: ignore[attr-defined]
+    assert best.max_payload > 1.0 and best.limiting_bounds  # type: ignore[attr-defined]
