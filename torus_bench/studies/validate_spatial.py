@@ -1,0 +1,535 @@
+"""Verdicts for URDF systems: plan each case of a spatial suite, replay it in MuJoCo, PASS or FAIL.
+
+A case is one (path, system, payload) of a spatial suite (paths/spatial_suite.py). Its checks,
+each against a tolerance of the spatial profile (validation/profiles/spatial.toml):
+
+- the plan keeps its own bounds on its fine grid (`plan_ratio`);
+- one arm: MuJoCo's inverse dynamics (mj_inverse) of the planned motion equals the planned
+  feedforward torques (`inverse_dynamics_nm`; the pair's carry the internal wrench, which a
+  tree's inverse dynamics cannot see);
+- replayed with feedforward + joint PD clipped at the URDF efforts, welds closing the chain
+  (sim/spatial_replay.py): completed, MuJoCo warnings, joint tracking, the held box's position
+  and angle, the torque demanded beyond the limits, the welds' residual [m, rad] (several arms),
+  MuJoCo's joint speeds and accelerations against the limits, no joint-range constraint hit.
+
+Reported without a verdict: the case's maximum payload at its limits (bisection on
+`system.with_payload`, InfeasibleError above it) and the payload's share of it.
+
+Every suite run also runs the profile's negative control: a case at `payload_factor` (1.1) x
+its maximum payload, planned with the torque limits raised by `limit_scale` and replayed on the
+true motors. The validator first confirms that the true limits cannot plan it; the control
+must FAIL, else the validator cannot tell and the run fails.
+
+Cases of several arms are planned by `plan_spatial` too: while it refuses them (the pair's
+planning with the internal wrench is not built yet) such a case is SKIP with that line, not a
+failure.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from torus_bench import resources
+from torus_bench.errors import InfeasibleError, LimitError, ProfileError, TorusBenchError
+from torus_bench.model.spatial import SpatialSystem, build_spatial_system
+from torus_bench.paths.joint import JointPath
+from torus_bench.paths.spatial_files import load_spatial_path, path_kind
+from torus_bench.paths.spatial_suite import SpatialCase, SpatialSuite
+from torus_bench.planning.bounds import Bounds
+from torus_bench.planning.spatial import SpatialPlan, plan_spatial, spatial_bounds
+from torus_bench.planning.spatial_reference import PlannedMotion, arm_reference
+from torus_bench.progress import Progress
+from torus_bench.provenance import versions
+from torus_bench.sim.mujoco_warnings import captured, warning_count
+from torus_bench.sim.replay import Gains
+from torus_bench.sim.spatial_replay import SpatialReplay, replay_spatial
+from torus_bench.tomlfile import named_file, read_table
+
+PASS, FAIL, ERROR, SKIP = "PASS", "FAIL", "ERROR", "SKIP"
+
+TOLERANCE_KEYS: dict[str, float] = {
+    "plan_ratio": 1.001, "inverse_dynamics_nm": 1e-6, "joint_error_rad": 1e-3,
+    "position_error_m": 1e-3, "angle_error_rad": 1e-3, "torque_excess_ratio": 0.01,
+    "loop_residual_m": 1e-4, "loop_residual_rad": 1e-4, "joint_limit_ratio": 1.01,
+    "mujoco_warnings": 0.0,
+}
+ZERO_TOLERANCES: tuple[str, ...] = ("mujoco_warnings",)
+GAIN_SCALINGS: tuple[str, ...] = ("limit", "uniform")
+INVERSE_SAMPLES = 200  # plan samples of the mj_inverse check
+
+
+@dataclass(frozen=True)
+class SpatialControl:
+    """The negative control: case `case` at payload_factor x its maximum payload, planned with
+    the torque limits x limit_scale, replayed on the true motors: must FAIL."""
+
+    case: str
+    payload_factor: float
+    limit_scale: float
+
+
+@dataclass(frozen=True)
+class SpatialProfile:
+    """How to plan and replay the spatial cases, and the tolerances (see
+    validation/profiles/spatial.toml)."""
+
+    name: str
+    file: Path | None
+    suite: str
+    planner: str = "ra"
+    gridpoints: int = 200
+    fine: int = 10
+    timestep_s: float = 0.00025
+    kp: float = 2000.0
+    kd: float = 120.0
+    gain_scaling: str = "limit"
+    payload_tol_kg: float = 0.01
+    tolerance: Mapping[str, float] = field(default_factory=lambda: dict(TOLERANCE_KEYS))
+    negative_control: SpatialControl | None = None
+
+    def gains(self, torque_limits: np.ndarray) -> Gains:
+        """PD gains per motor: kp, kd as given ("uniform") or scaled by each motor's limit over
+        the strongest one ("limit": a Panda's 12 N m wrist gets 12/87 of the shoulder's)."""
+        limits = np.asarray(torque_limits, dtype=float)
+        scale = limits / limits.max() if self.gain_scaling == "limit" else np.ones_like(limits)
+        return Gains.of(limits.size, self.kp * scale, self.kd * scale)
+
+    def as_dict(self) -> dict[str, object]:
+        nc = self.negative_control
+        return {
+            "name": self.name, "file": str(self.file) if self.file else None, "suite": self.suite,
+            "plan": {"planner": self.planner, "gridpoints": self.gridpoints, "fine": self.fine},
+            "replay": {"timestep_s": self.timestep_s, "kp_nm_per_rad": self.kp,
+                       "kd_nms_per_rad": self.kd, "gain_scaling": self.gain_scaling},
+            "payload": {"tol_kg": self.payload_tol_kg}, "tolerance": dict(self.tolerance),
+            "negative_control": None if nc is None else nc.__dict__.copy(),
+        }
+
+
+def load_spatial_profile(name_or_file: str | os.PathLike[str]) -> SpatialProfile:
+    """Read a spatial validation profile.
+
+    Args:
+        name_or_file: a name in validation/profiles ('spatial') or a .toml file.
+
+    Returns:
+        The SpatialProfile.
+
+    Raises:
+        UnknownChoiceError (no such name), ProfileError (file:line [key]).
+    """
+    folder = resources.repo_root() / "validation" / "profiles"
+    file = named_file(name_or_file, folder, "validation profile",
+                      lambda: tuple(sorted(p.stem for p in folder.glob("*.toml"))))
+    top = read_table(file, ProfileError)
+    top.only(("name", "suite", "kind", "plan", "replay", "payload", "tolerance",
+              "negative_control"))
+    if top.get("kind") != "spatial":
+        raise top.fail("a spatial profile has kind = 'spatial'", "kind")
+    plan_t = top.table("plan", ("planner", "gridpoints", "fine"))
+    replay_t = top.table("replay", ("timestep_s", "kp_nm_per_rad", "kd_nms_per_rad",
+                                    "gain_scaling"))
+    payload_t = top.table("payload", ("tol_kg",))
+    tol_t = top.table("tolerance", tuple(TOLERANCE_KEYS))
+    nc_t = top.table("negative_control", ("case", "payload_factor", "limit_scale"))
+    tolerance = dict(TOLERANCE_KEYS)
+    for k in tol_t:
+        tolerance[k] = (tol_t.number(k, minimum=0.0) if k in ZERO_TOLERANCES
+                        else tol_t.number(k, positive=True))
+    control = None
+    if nc_t.data:
+        nc_t.require("case", "payload_factor", "limit_scale")
+        control = SpatialControl(nc_t.string("case", nonempty=True),
+                                 nc_t.number("payload_factor", positive=True),
+                                 nc_t.number("limit_scale", positive=True))
+        if control.payload_factor <= 1.0:
+            raise nc_t.fail("payload_factor must be > 1 (the control carries more than the "
+                            "maximum)", "payload_factor")
+        if control.limit_scale <= 1.0:
+            raise nc_t.fail("limit_scale must be > 1 (the control is planned with raised limits)",
+                            "limit_scale")
+    return SpatialProfile(
+        name=top.string("name", file.stem), file=file, suite=top.string("suite", file.stem),
+        planner=plan_t.string("planner", "ra"),
+        gridpoints=plan_t.integer("gridpoints", 200, minimum=2),
+        fine=plan_t.integer("fine", 10, minimum=1),
+        timestep_s=replay_t.number("timestep_s", 0.00025, positive=True),
+        kp=replay_t.number("kp_nm_per_rad", 2000.0, minimum=0.0),
+        kd=replay_t.number("kd_nms_per_rad", 120.0, minimum=0.0),
+        gain_scaling=replay_t.choice("gain_scaling", GAIN_SCALINGS, "limit"),
+        payload_tol_kg=payload_t.number("tol_kg", 0.01, positive=True),
+        tolerance=tolerance, negative_control=control,
+    )
+
+
+# --- planning -------------------------------------------------------------------------------
+
+def scaled_bounds(system: SpatialSystem, limit_scale: float = 1.0) -> Bounds:
+    """The system's own bounds (spatial_bounds), torque limits x limit_scale."""
+    bounds = spatial_bounds(system)
+    if limit_scale == 1.0:
+        return bounds
+    return replace(bounds, torque_limits=bounds.torque_limits * limit_scale)
+
+
+def plan_motion(system: SpatialSystem, path: Any, profile: SpatialProfile,
+                limit_scale: float = 1.0) -> tuple[SpatialPlan, PlannedMotion]:
+    """Plan `path` on `system` with the profile's planner and grid, and the plan as the
+    replay's reference.
+
+    Raises:
+        InfeasibleError (LimitCheckError included), LimitError: plan_spatial refuses the system
+        or path (today: several arms).
+    """
+    bounds = scaled_bounds(system, limit_scale)
+    plan = plan_spatial(system, path, bounds, planner=profile.planner,
+                        gridpoints=profile.gridpoints, fine=profile.fine)
+    # The pair's planning (internal wrench) delivers its own PlannedMotion; until it lands
+    # plan_spatial refuses several arms above (LimitError) and such cases are SKIP.
+    return plan, arm_reference(system, path, plan)
+
+
+def max_payload(system: SpatialSystem, path: Any, profile: SpatialProfile) -> float:
+    """The largest payload [kg] `system` can carry along `path` at its true limits, to the
+    profile's tol_kg: bisection on system.with_payload, feasible at the answer, InfeasibleError
+    within tol_kg above it.
+
+    Raises:
+        InfeasibleError: not even the empty hand (0 kg) can follow the path.
+    """
+    def feasible(m: float) -> bool:
+        try:
+            plan_motion(system.with_payload(m), path, profile)
+            return True
+        except InfeasibleError:
+            return False
+
+    if not feasible(0.0):
+        plan_motion(system.with_payload(0.0), path, profile)  # raises the InfeasibleError
+    lo, hi = 0.0, 1.0
+    while feasible(hi):
+        lo, hi = hi, 2.0 * hi
+        if hi > 1e4:
+            raise LimitError(f"{system.name} carries more than {lo:g} kg on {path.name}: no maximum")
+    while hi - lo > profile.payload_tol_kg:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if feasible(mid) else (lo, mid)
+    return lo
+
+
+# --- checks ----------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Check:
+    name: str
+    value: float | None
+    limit: float
+    passed: bool
+    unit: str = ""
+    detail: str = ""
+
+    def as_dict(self) -> dict[str, object]:
+        return {"name": self.name, "value": self.value, "limit": self.limit, "passed": self.passed,
+                "unit": self.unit, "detail": self.detail}
+
+
+def _finite(x: float | None) -> float | None:
+    return None if x is None or not math.isfinite(x) else float(x)
+
+
+def _check(name: str, value: float | None, limit: float, unit: str = "", *,
+           at_least: bool = False, detail: str = "") -> Check:
+    ok = value is not None and math.isfinite(value) and (value >= limit if at_least
+                                                         else value <= limit)
+    return Check(name, _finite(value), limit, bool(ok), unit, detail)
+
+
+def inverse_check(system: SpatialSystem, motion: PlannedMotion,
+                  samples: int = INVERSE_SAMPLES) -> tuple[float, tuple[str, ...]]:
+    """Largest |mj_inverse - planned feedforward| [N m] over `samples` times of the motion on
+    a copy of the MuJoCo model without its welds (the tree's inverse dynamics), and MuJoCo's
+    warning texts."""
+    import mujoco
+
+    ref = motion.at(np.linspace(0.0, motion.duration, samples))
+    m, d = system.mujoco_copy()
+    m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_EQUALITY)
+    worst = 0.0
+    with captured() as messages:
+        for k in range(samples):
+            d.qpos[:], d.qvel[:], d.qacc[:] = ref.q[k], ref.qd[k], ref.qdd[k]
+            mujoco.mj_inverse(m, d)
+            worst = max(worst, float(np.max(np.abs(d.qfrc_inverse - ref.tau[k]))))
+    return worst, tuple(messages)
+
+
+def replay_checks(rep: SpatialReplay, tol: Mapping[str, float], arms: int) -> list[Check]:
+    """The replay's checks against the profile's tolerances."""
+    texts = list(dict.fromkeys(rep.warning_messages))
+    warn_detail = "; ".join([f"{k} x{v}" for k, v in rep.warnings.items()] + texts[:3])
+    checks = [
+        _check("simulation completed", 1.0 if rep.completed else 0.0, 1.0, at_least=True,
+               detail=rep.blowup or ""),
+        _check("MuJoCo warnings", float(rep.warning_count), tol["mujoco_warnings"],
+               detail=warn_detail),
+        _check("joint tracking error", rep.joint_error_max, tol["joint_error_rad"], "rad"),
+        _check("object position error", rep.object_position_error_max, tol["position_error_m"],
+               "m"),
+        _check("object angle error", rep.object_angle_error_max, tol["angle_error_rad"], "rad"),
+        _check("torque demanded beyond limits", rep.torque_excess_ratio,
+               tol["torque_excess_ratio"], "of limit",
+               detail=f"{rep.torque_excess_max:.4g} N m, clipped {rep.clipped_time:.4g} s"),
+        _check("MuJoCo joint speed vs limit", rep.joint_speed_ratio, tol["joint_limit_ratio"],
+               "of limit"),
+        _check("MuJoCo joint acceleration vs limit", rep.joint_acceleration_ratio,
+               tol["joint_limit_ratio"], "of limit"),
+        _check("joint ranges not reached", float(rep.limit_steps), 0.0, "steps"),
+    ]
+    if arms > 1:
+        checks += [
+            _check("loop closure (weld position)", rep.loop_position_max, tol["loop_residual_m"],
+                   "m"),
+            _check("loop closure (weld rotation)", rep.loop_angle_max, tol["loop_residual_rad"],
+                   "rad"),
+        ]
+    return checks
+
+
+# --- cases -----------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class SpatialRunSpec:
+    """One run: a suite case at a payload [kg], planned with the torque limits x limit_scale."""
+
+    case: str
+    system: str
+    payload_kg: float
+    limit_scale: float = 1.0
+    control: bool = False
+
+    @property
+    def label(self) -> str:
+        return f"{self.case}.{self.system}" + ("_control" if self.control else "")
+
+
+@dataclass
+class SpatialCaseResult:
+    """The outcome of one run: verdict, checks, metrics; the plan, the motion and the replay
+    are kept (not serialised) for the recording."""
+
+    spec: SpatialRunSpec
+    planner: str
+    verdict: str
+    checks: list[Check] = field(default_factory=list)
+    metrics: dict[str, Any] = field(default_factory=dict)
+    error: str | None = None
+    timings: dict[str, float] = field(default_factory=dict)
+    files: dict[str, str] = field(default_factory=dict)
+    plan: SpatialPlan | None = None
+    motion: PlannedMotion | None = None
+    replay: SpatialReplay | None = None
+    path: Any = None
+
+    @property
+    def passed(self) -> bool:
+        return self.verdict == PASS
+
+    def failed_checks(self) -> list[str]:
+        return [c.name for c in self.checks if not c.passed]
+
+    def summary(self) -> dict[str, Any]:
+        rep = self.metrics.get("replay_pd", {})
+        return {
+            "label": self.spec.label, "case": self.spec.case, "system": self.spec.system,
+            "payload_kg": self.spec.payload_kg,
+            "max_payload_kg": self.metrics.get("max_payload_kg"), "planner": self.planner,
+            "duration_s": self.metrics.get("plan", {}).get("duration_s"),
+            "joint_error_max_rad": rep.get("joint_error_max_rad"),
+            "object_position_error_max_m": rep.get("object_position_error_max_m"),
+            "torque_excess_ratio": rep.get("torque_excess_ratio"),
+            "loop_position_max_m": rep.get("loop_position_max_m"), "verdict": self.verdict,
+        }
+
+    def as_dict(self) -> dict[str, Any]:
+        out = self.summary()
+        out.update(control=self.spec.control, limit_scale=self.spec.limit_scale,
+                   checks=[c.as_dict() for c in self.checks], failed=self.failed_checks(),
+                   metrics=self.metrics, error=self.error, timings=self.timings, files=self.files)
+        return out
+
+
+def load_case_path(case: SpatialCase) -> Any:
+    """The case's path: a joint path checked against the system (columns, ranges); an object
+    path parsed only (its IK belongs to the pair's planning, which checks it)."""
+    return load_spatial_path(case.path_file, build_spatial_system(case.system),
+                             check=path_kind(case.path_file) == "joint")
+
+
+def validate_spatial_case(spec: SpatialRunSpec, case: SpatialCase, profile: SpatialProfile, *,
+                          measure_max: bool = True) -> SpatialCaseResult:
+    """Plan, cross-check and replay one run; a failing run is a verdict (never raises for
+    torus-bench's own errors: they are the verdict ERROR's detail)."""
+    tol = profile.tolerance
+    result = SpatialCaseResult(spec=spec, planner=profile.planner, verdict=ERROR)
+    t_start = time.perf_counter()
+    try:
+        system = build_spatial_system(spec.system, spec.payload_kg)
+        path = result.path = load_case_path(case)
+        if len(system.arms) > 1 and not isinstance(path, JointPath):
+            try:
+                plan_motion(system, path, profile)
+            except LimitError as exc:
+                result.verdict, result.error = SKIP, f"not built yet: {exc}"
+                return result
+        if measure_max and not spec.control:
+            t0 = time.perf_counter()
+            top = max_payload(system, path, profile)
+            result.timings["max_payload_s"] = time.perf_counter() - t0
+            result.metrics["max_payload_kg"] = top
+            result.metrics["payload_share_of_max"] = spec.payload_kg / top if top > 0 else None
+        if spec.limit_scale != 1.0:
+            try:
+                plan_motion(system, path, profile)
+                known = False
+            except InfeasibleError:
+                known = True
+            result.metrics["infeasible_at_true_limits"] = known
+        t0 = time.perf_counter()
+        try:
+            plan, motion = plan_motion(system, path, profile, spec.limit_scale)
+        except InfeasibleError as exc:
+            result.timings["plan_s"] = time.perf_counter() - t0
+            result.checks.append(Check("plan feasible", None, 0.0, False, detail=str(exc)))
+            result.verdict, result.error = FAIL, str(exc)
+            return result
+        result.timings["plan_s"] = time.perf_counter() - t0
+        result.plan, result.motion = plan, motion
+        result.metrics["plan"] = {**plan.as_dict(), "duration_s": plan.duration,
+                                  "torque_limits_nm": (system.torque_limits
+                                                       * spec.limit_scale).tolist()}
+        result.checks.append(_check("plan within its bounds", plan.max_ratio, tol["plan_ratio"],
+                                    detail=f"worst {plan.worst}"))
+        if len(system.arms) == 1:
+            t0 = time.perf_counter()
+            inv, inv_warnings = inverse_check(system, motion)
+            result.timings["inverse_s"] = time.perf_counter() - t0
+            result.metrics["inverse_dynamics"] = {"max_nm": inv,
+                                                  "warning_messages": list(inv_warnings)}
+            result.checks.append(_check("mj_inverse vs feedforward", inv,
+                                        tol["inverse_dynamics_nm"], "N m"))
+            result.checks.append(_check("MuJoCo warnings (inverse dynamics)",
+                                        float(warning_count({}, list(inv_warnings))),
+                                        tol["mujoco_warnings"], detail="; ".join(inv_warnings)))
+        t0 = time.perf_counter()
+        rep = replay_spatial(system, motion, gains=profile.gains(system.torque_limits),
+                             timestep=profile.timestep_s)
+        result.timings["replay_pd_s"] = time.perf_counter() - t0
+        result.replay = rep
+        result.metrics["replay_pd"] = rep.metrics()
+        result.checks += replay_checks(rep, tol, len(system.arms))
+        result.verdict = PASS if all(c.passed for c in result.checks) else FAIL
+    except TorusBenchError as exc:
+        result.verdict, result.error = ERROR, f"{type(exc).__name__}: {exc}"
+    finally:
+        result.timings["total_s"] = time.perf_counter() - t_start
+    return result
+
+
+# --- a suite run -----------------------------------------------------------------------------
+
+@dataclass
+class SpatialSuiteRun:
+    suite: str
+    profile: SpatialProfile
+    results: list[SpatialCaseResult]
+    control: SpatialCaseResult | None
+    wall_time: float = 0.0
+    out_dir: Path | None = None
+
+    @property
+    def control_ok(self) -> bool:
+        """The negative control failed, as it must (True when there is none)."""
+        return self.control is None or self.control.verdict == FAIL
+
+    @property
+    def passed(self) -> bool:
+        """Every case that ran passed (SKIP: not built yet, not a failure) and the control
+        failed."""
+        return all(r.verdict in (PASS, SKIP) for r in self.results) and self.control_ok
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "suite": self.suite, "kind": "spatial", "profile": self.profile.as_dict(),
+            "passed": self.passed, "n_cases": len(self.results),
+            "n_passed": sum(r.passed for r in self.results),
+            "n_skipped": sum(r.verdict == SKIP for r in self.results),
+            "cases": [r.as_dict() for r in self.results],
+            "negative_control": None if self.control is None else {
+                **self.control.as_dict(), "expected": FAIL, "ok": self.control.verdict == FAIL},
+            "wall_time_s": self.wall_time, "versions": versions(),
+        }
+
+
+def control_spec(suite: SpatialSuite, profile: SpatialProfile) -> tuple[SpatialRunSpec, float]:
+    """The negative control's run and the maximum payload [kg] it is a multiple of."""
+    nc = profile.negative_control
+    if nc is None:
+        raise ProfileError("the profile has no [negative_control]", file=str(profile.file))
+    case = suite.case(nc.case)
+    system = build_spatial_system(case.system)
+    top = max_payload(system, load_case_path(case), profile)
+    return SpatialRunSpec(case.name, case.system, nc.payload_factor * top, nc.limit_scale,
+                          control=True), top
+
+
+def run_spatial_suite(suite: SpatialSuite, profile: SpatialProfile, *,
+                      progress: Progress | None = None, with_control: bool = True,
+                      on_case: Callable[[SpatialCaseResult], None] | None = None,
+                      ) -> SpatialSuiteRun:
+    """Validate every case of a spatial suite in MuJoCo, and the negative control.
+
+    Args:
+        suite: the cases (load_spatial_suite); profile: load_spatial_profile.
+        progress: called per case; with_control: also run the negative control.
+        on_case: called with each result as soon as it is known (e.g. to write its files).
+
+    Returns:
+        The SpatialSuiteRun.
+
+    Raises:
+        UnknownChoiceError: the control names no case of the suite; a failing case is a
+        verdict, not an exception.
+    """
+    t0 = time.perf_counter()
+    specs = [SpatialRunSpec(c.name, c.system, c.payload_kg) for c in suite.cases]
+    if with_control and profile.negative_control is not None:
+        suite.case(profile.negative_control.case)  # a bad name before any work
+    results: list[SpatialCaseResult] = []
+    control = None
+    total = len(specs) + (1 if with_control and profile.negative_control else 0)
+    for i, spec in enumerate(specs):
+        if progress:
+            progress(i, total, spec.label)
+        res = validate_spatial_case(spec, suite.case(spec.case), profile)
+        if on_case is not None:
+            on_case(res)
+        results.append(res)
+    if with_control and profile.negative_control is not None:
+        if progress:
+            progress(len(specs), total, "negative control")
+        spec, top = control_spec(suite, profile)
+        control = validate_spatial_case(spec, suite.case(spec.case), profile, measure_max=False)
+        control.metrics["max_payload_kg"] = top
+        if on_case is not None:
+            on_case(control)
+    if progress:
+        progress(total, total, "done")
+    return SpatialSuiteRun(suite.name, profile, results, control, time.perf_counter() - t0)
