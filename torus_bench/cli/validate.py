@@ -15,7 +15,9 @@ import textwrap
 import time
 from pathlib import Path
 
+from torus_bench.cli import validate_spatial
 from torus_bench.cli.progress import compile_planners, progress_bar
+from torus_bench.paths.spatial_suite import is_spatial_suite
 from torus_bench.paths.suite import load_suite
 from torus_bench.report.files import output_folder
 from torus_bench.report.validation import (
@@ -41,8 +43,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "results.json, report.md, figures and one Rerun recording per case. "
                     "Exit status 0 when everything passes, 1 otherwise.",
     )
-    p.add_argument("--suite", default="paper", metavar="paper|FILE",
-                   help="suite name (validation/suites) or TOML file (default: paper)")
+    p.add_argument("--suite", default="paper", metavar="paper|spatial|FILE",
+                   help="suite name (validation/suites) or TOML file (default: paper; spatial: "
+                        "the URDF arms)")
     p.add_argument("--profile", default=None, metavar="NAME|FILE",
                    help="validation profile (validation/profiles); default: the suite's name, "
                         "else 'paper'")
@@ -68,6 +71,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
+    if is_spatial_suite(args.suite):  # URDF systems: their own suite, profile and replay
+        return validate_spatial.run(args)
     suite = load_suite(args.suite)
     name = args.profile
     if name is None:

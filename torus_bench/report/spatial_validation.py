@@ -1,0 +1,155 @@
+"""The run folder of `torus-bench validate --suite spatial`: results.json, report.md and one
+3-D Rerun recording per planned case (report/spatial_recording.py), as for the planar suites:
+
+    RUN/results.json     every case: verdict, checks with tolerances, metrics; the control
+    RUN/report.md        the table, the negative control, the tolerances, each case's checks
+    RUN/<label>.rrd      the case's recording (`torus-bench view RUN/<label>.rrd`)
+
+Every file is written atomically (torus_bench.report.files).
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+from typing import Any
+
+from torus_bench.model.spatial import build_spatial_system
+from torus_bench.report.files import json_safe, write_text_atomic
+from torus_bench.report.spatial_recording import record_spatial_case
+from torus_bench.studies.validate_spatial import SpatialCaseResult, SpatialSuiteRun
+
+TABLE_COLUMNS: tuple[tuple[str, str], ...] = (
+    ("case", "case"), ("system", "system"), ("payload [kg]", "payload_kg"),
+    ("max [kg]", "max_payload_kg"), ("planner", "planner"), ("T [s]", "duration_s"),
+    ("track [mrad]", "joint_error_max_rad"), ("object [mm]", "object_position_error_max_m"),
+    ("excess [%]", "torque_excess_ratio"), ("loop [mm]", "loop_position_max_m"),
+    ("verdict", "verdict"),
+)
+COLUMN_NOTE = (
+    "max: the case's maximum payload at its true limits (bisection); track: max |q - q_ref| "
+    "over joints and time (feedforward + joint PD, clipped at the URDF efforts); object: max "
+    "distance of the held box from its planned position; excess: torque demanded beyond a "
+    "motor's limit, % of that limit; loop: the welds' largest position residual (several "
+    "arms). SKIP: the pair's planning is not built yet.")
+
+
+def _cell(key: str, value: Any) -> str:
+    if value is None:
+        return "-"
+    if key in ("joint_error_max_rad", "object_position_error_max_m", "loop_position_max_m"):
+        return f"{1e3 * value:.4f}"
+    if key == "torque_excess_ratio":
+        return f"{100 * value:.3g}"
+    if key == "duration_s":
+        return f"{value:.4f}"
+    if key in ("payload_kg", "max_payload_kg"):
+        return f"{value:.4g}"
+    return str(value)
+
+
+def table_rows(results: list[SpatialCaseResult]) -> list[list[str]]:
+    return [[_cell(key, r.summary().get(key)) for _, key in TABLE_COLUMNS] for r in results]
+
+
+def text_table(results: list[SpatialCaseResult]) -> str:
+    """The table printed by the command (fixed-width columns)."""
+    header = [h for h, _ in TABLE_COLUMNS]
+    rows = table_rows(results)
+    widths = [max(len(header[i]), *(len(r[i]) for r in rows)) if rows else len(header[i])
+              for i in range(len(header))]
+    lines = ["  ".join(h.ljust(w) for h, w in zip(header, widths, strict=True)),
+             "  ".join("-" * w for w in widths)]
+    lines += ["  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)) for r in rows]
+    return "\n".join(lines)
+
+
+def markdown_table(results: list[SpatialCaseResult]) -> str:
+    header = [h for h, _ in TABLE_COLUMNS]
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    for row in table_rows(results):
+        lines.append("| " + " | ".join(f"**{c}**" if c in ("FAIL", "ERROR") else c
+                                       for c in row) + " |")
+    return "\n".join(lines)
+
+
+def write_spatial_case_files(result: SpatialCaseResult, out_dir: Path, *,
+                             record: bool = True) -> None:
+    """The case's .rrd (when it was planned); its name goes into result.files."""
+    if not record or result.plan is None or result.motion is None:
+        return
+    label = result.spec.label
+    system = build_spatial_system(result.spec.system, result.spec.payload_kg)
+    t0 = time.perf_counter()
+    info = record_spatial_case(out_dir / f"{label}.rrd", system, result.motion, result.plan,
+                               result.replay, title=f"{label} ({result.verdict})")
+    result.timings["record_s"] = time.perf_counter() - t0
+    result.files["rrd"] = f"{label}.rrd"
+    result.metrics["recording"] = {"frames": info.frames, "entities": len(info.entities)}
+
+
+def results_json(run: SpatialSuiteRun) -> str:
+    return json.dumps(json_safe(run.as_dict()), indent=2, allow_nan=False) + "\n"
+
+
+def report_markdown(run: SpatialSuiteRun) -> str:
+    p = run.profile
+    verdict = "PASS" if run.passed else "FAIL"
+    skipped = sum(r.verdict == "SKIP" for r in run.results)
+    lines = [
+        f"# torus-bench validate: suite `{run.suite}`, profile `{p.name}`: **{verdict}**", "",
+        f"{sum(r.passed for r in run.results)} of {len(run.results)} cases pass, {skipped} "
+        f"skipped; negative control "
+        f"{'failed as it must' if run.control_ok else 'PASSED (cannot tell!)'}. Wall time "
+        f"{run.wall_time:.1f} s. Planner `{p.planner}`, {p.gridpoints} grid points; replay "
+        f"timestep {p.timestep_s * 1e3:g} ms, joint PD kp {p.kp:g} N m/rad, kd {p.kd:g} N m s/rad "
+        f"at the strongest motors (gain scaling: {p.gain_scaling}).", "",
+        markdown_table(run.results), "", COLUMN_NOTE, "", "## Negative control", "",
+    ]
+    c = run.control
+    if c is None:
+        lines.append("none in this profile")
+    else:
+        s = c.spec
+        known = c.metrics.get("infeasible_at_true_limits")
+        top = c.metrics.get("max_payload_kg")
+        lines += [
+            f"`{s.label}`: {s.system} on {s.case} with {s.payload_kg:.4g} kg ("
+            f"{s.payload_kg / top:.3g} x the maximum {top:.4g} kg), planned with the torque limits "
+            f"x {s.limit_scale:g} and replayed on the true motors (the true limits: "
+            f"{'infeasible, as expected' if known else 'FEASIBLE: not a valid control'}).",
+            f"Verdict **{c.verdict}** (expected FAIL); failed checks: "
+            f"{', '.join(c.failed_checks()) or c.error or 'none'}.", "", markdown_table([c]),
+        ]
+    lines += ["", "## Tolerances", "", "| check | tolerance |", "|---|---|"]
+    lines += [f"| {k} | {v:g} |" for k, v in p.tolerance.items()]
+    lines += ["", "## Cases", ""]
+    for r in run.results + ([c] if c is not None else []):
+        lines += [f"### {r.spec.label}: {r.verdict}", ""]
+        if r.error:
+            lines += [f"{'Skipped' if r.verdict == 'SKIP' else 'Error'}: {r.error}", ""]
+        if r.checks:
+            lines += ["| check | value | limit | unit | ok | detail |", "|---|---|---|---|---|---|"]
+            for ch in r.checks:
+                value = "-" if ch.value is None else f"{ch.value:.4g}"
+                lines.append(f"| {ch.name} | {value} | {ch.limit:.4g} | {ch.unit} | "
+                             f"{'yes' if ch.passed else '**no**'} | {ch.detail} |")
+            lines.append("")
+        rep = r.metrics.get("replay_pd")
+        if rep:
+            lines += [f"- PD: largest term {100 * (rep.get('pd_ratio_max') or 0.0):.3g}% of a "
+                      f"limit; clipped {1e3 * (rep.get('clipped_time_s') or 0.0):.3g} ms; MuJoCo "
+                      f"warnings {rep.get('warning_count')}", ""]
+        if "rrd" in r.files:
+            where = run.out_dir / r.files["rrd"] if run.out_dir is not None else Path(r.files["rrd"])
+            lines += [f"Recording: `{r.files['rrd']}` (`torus-bench view {where}`)", ""]
+    return "\n".join(lines)
+
+
+def write_spatial_run(run: SpatialSuiteRun, out_dir: Path) -> None:
+    """results.json and report.md of the run, atomically."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    run.out_dir = out_dir
+    write_text_atomic(out_dir / "results.json", results_json(run))
+    write_text_atomic(out_dir / "report.md", report_markdown(run))
