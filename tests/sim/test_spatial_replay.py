@@ -1,0 +1,214 @@
+"""The spatial replay (sim/spatial_replay.py) on one Panda and on the Panda pair: the replay's
+MuJoCo model agrees with Pinocchio, a plan replays within the profile, a 110% payload planned
+with raised limits does not, and the pair's welds close the loop under an internal wrench
+(and open it at MuJoCo's default softness)."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+import torus_bench.sim.spatial_replay as spatial_replay
+from torus_bench.errors import InfeasibleError, SimulationError
+from torus_bench.model.dynamics import rnea_batch
+from torus_bench.model.spatial import build_spatial_system
+from torus_bench.paths.spatial_files import load_spatial_path
+from torus_bench.paths.system_joints import system_joints
+from torus_bench.planning.spatial import plan_spatial
+from torus_bench.planning.spatial_reference import JointReference, PlannedMotion, arm_reference
+from torus_bench.resources import repo_root
+from torus_bench.sim.spatial_replay import replay_model, replay_spatial, rotation_angle
+from torus_bench.studies.validate_spatial import (
+    load_spatial_profile,
+    replay_checks,
+    scaled_bounds,
+)
+
+SPATIAL = repo_root() / "validation" / "paths" / "spatial"
+PROFILE = load_spatial_profile("spatial")
+TOL = PROFILE.tolerance
+GRID = 150  # planning grid of these tests (the profile's is 200)
+REACH_MAX = 5.24  # [kg] panda_reach's maximum payload (bisection, validation/suites/spatial.toml)
+
+
+def _engine_gap(system, m, rng: np.random.Generator, states: int = 10) -> float:
+    """Worst relative difference of M and of the bias forces, Pinocchio (system) vs MuJoCo
+    model m, at random states inside the joint ranges."""
+    import mujoco
+    import pinocchio as pin
+
+    d = mujoco.MjData(m)
+    lower, upper = system.position_limits
+    worst = 0.0
+    for _ in range(states):
+        q, v = rng.uniform(lower, upper), rng.uniform(-2.0, 2.0, system.nv)
+        d.qpos[:], d.qvel[:] = q, v
+        mujoco.mj_forward(m, d)
+        M_mj = np.zeros((system.nv, system.nv))
+        mujoco.mj_fullM(m, d, M_mj)
+        M = pin.crba(system.pin_model, system.pin_data, q)
+        M = np.triu(M) + np.triu(M, 1).T
+        h = pin.nonLinearEffects(system.pin_model, system.pin_data, q, v)
+        worst = max(worst, np.linalg.norm(M - M_mj) / np.linalg.norm(M_mj),
+                    np.linalg.norm(h - d.qfrc_bias) / np.linalg.norm(d.qfrc_bias))
+    return worst
+
+
+@pytest.mark.parametrize("name", ["panda", "panda-pair"])
+def test_the_replay_model_agrees_with_pinocchio(name: str) -> None:
+    """M and bias forces of the model the replay runs (its copy at the replay's step, welds
+    re-asserted) equal Pinocchio's to 1e-9 relative at random states; the same check sees a
+    1 kg payload difference (> 1e-4), so it can fail."""
+    system = build_spatial_system(name, 2.0)
+    m, _ = replay_model(system, PROFILE.timestep_s)
+    assert m.opt.timestep == PROFILE.timestep_s
+    assert _engine_gap(system, m, np.random.default_rng(3)) < 1e-9
+    heavier, _ = replay_model(system.with_payload(3.0), PROFILE.timestep_s)
+    assert _engine_gap(system, heavier, np.random.default_rng(3)) > 1e-4
+
+
+def test_rotation_angle_is_accurate_near_zero() -> None:
+    import pinocchio as pin
+
+    for angle in (1e-9, 1e-5, 0.3, 3.0):
+        R = pin.exp3(np.array([0.0, angle, 0.0]))
+        assert rotation_angle(np.eye(3), R) == pytest.approx(angle, rel=1e-6)
+
+
+def test_a_bad_timestep_is_refused() -> None:
+    system = build_spatial_system("panda-pair", 1.0)
+    with pytest.raises(SimulationError, match="half the welds' solref"):
+        replay_model(system, 0.0015)  # > 0.001 s: half the welds' 0.002 s time constant
+    with pytest.raises(SimulationError, match="> 0 s"):
+        replay_model(system, 0.0)
+
+
+@pytest.fixture(scope="module")
+def reach():
+    system = build_spatial_system("panda")
+    return system, load_spatial_path(SPATIAL / "panda_reach.toml", system)
+
+
+def _failed(rep, arms: int = 1) -> list[str]:
+    return [c.name for c in replay_checks(rep, TOL, arms) if not c.passed]
+
+
+def test_the_one_arm_reference_is_the_plan(reach) -> None:
+    """arm_reference: s(t) integrates s' (finite differences), tau = rnea at the payload."""
+    system, path = reach
+    system = system.with_payload(2.0)
+    plan = plan_spatial(system, path, gridpoints=GRID)
+    motion = arm_reference(system, path, plan)
+    assert motion.duration == pytest.approx(plan.duration, rel=1e-12)
+    t = np.linspace(0.01, motion.duration - 0.01, 50)
+    h = 1e-6
+    ref, ahead, behind = motion.at(t), motion.at(t + h), motion.at(t - h)
+    assert np.abs((ahead.q - behind.q) / (2 * h) - ref.qd).max() < 1e-5
+    assert np.allclose(ref.tau, rnea_batch(system, ref.q, ref.qd, ref.qdd), atol=1e-12)
+    empty = rnea_batch(system.with_payload(0.0), ref.q, ref.qd, ref.qdd)
+    assert np.abs(ref.tau - empty).max() > 1.0  # the payload is in the hand
+
+
+def test_a_plan_near_the_maximum_replays_within_the_profile(reach) -> None:
+    system, path = reach
+    system = system.with_payload(5.2)
+    plan = plan_spatial(system, path, gridpoints=GRID)
+    rep = replay_spatial(system, arm_reference(system, path, plan),
+                         gains=PROFILE.gains(system.torque_limits), timestep=PROFILE.timestep_s)
+    assert _failed(rep) == []
+    assert rep.joint_error_max < 0.1 * TOL["joint_error_rad"]  # measured 5e-6 rad
+    assert rep.torque_excess_ratio < 0.1 * TOL["torque_excess_ratio"]
+    assert rep.warning_count == 0 and rep.completed
+
+
+def test_110_percent_planned_with_raised_limits_fails(reach) -> None:
+    """The negative control: 1.1 x the maximum cannot be planned at the true limits; planned
+    with limits x 1.25 it replays on the true motors with clipped torques and lost tracking."""
+    system, path = reach
+    system = system.with_payload(1.1 * REACH_MAX)
+    with pytest.raises(InfeasibleError):
+        plan_spatial(system, path, gridpoints=GRID)
+    plan = plan_spatial(system, path, scaled_bounds(system, 1.25), gridpoints=GRID)
+    rep = replay_spatial(system, arm_reference(system, path, plan),
+                         gains=PROFILE.gains(system.torque_limits), timestep=PROFILE.timestep_s)
+    failed = _failed(rep)
+    assert "torque demanded beyond limits" in failed and "joint tracking error" in failed
+    assert rep.torque_excess_ratio > 10 * TOL["torque_excess_ratio"]
+
+
+def test_another_payload_is_refused(reach) -> None:
+    system, path = reach
+    plan = plan_spatial(system.with_payload(1.0), path, gridpoints=GRID)
+    motion = arm_reference(system.with_payload(1.0), path, plan)
+    with pytest.raises(SimulationError, match="planned for"):
+        replay_spatial(system.with_payload(2.0), motion)
+
+
+# --- the pair: a closed-chain motion with an internal wrench ----------------------------------
+
+SQUEEZE_N = 30.0  # [N] internal force along the box's x axis, held by the welds
+PAIR_T = 1.0  # [s] duration of the test motion
+
+
+@pytest.fixture(scope="module")
+def pair_motion():
+    """A consistent reference of the pair along the lift path: a quintic rest-to-rest s(t),
+    every joint by the IK, torques = the tree's rnea (the box in the left hand) + J_c^T f, an
+    internal squeeze f along world x (J_c: d(object - object@right)/dq), which the welds must
+    carry; as the pair's planning will deliver its internal wrench."""
+    import pinocchio as pin
+
+    system = build_spatial_system("panda-pair", 2.0)
+    path = load_spatial_path(SPATIAL / "lift.toml", system, check=False)
+    model, data = system.pin_model, system.pin_data
+    fa, fb = model.getFrameId("object"), model.getFrameId("object@right")
+    squeeze = np.array([SQUEEZE_N, 0.0, 0.0])
+
+    def at(t: np.ndarray) -> JointReference:
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        r = np.clip(t / PAIR_T, 0.0, 1.0)
+        span = path.s_end - path.s_start
+        s = path.s_start + span * (10 * r**3 - 15 * r**4 + 6 * r**5)
+        sd = span * (30 * r**2 - 60 * r**3 + 30 * r**4) / PAIR_T
+        sdd = span * (60 * r - 180 * r**2 + 120 * r**3) / PAIR_T**2
+        js = system_joints(path, system, s)
+        qd = js.q_s * sd[:, None]
+        qdd = js.q_s * sdd[:, None] + js.q_ss * (sd**2)[:, None]
+        tau = rnea_batch(system, js.q, qd, qdd)
+        for k, q in enumerate(js.q):
+            pin.computeJointJacobians(model, data, q)
+            pin.updateFramePlacements(model, data)
+            Jc = (pin.getFrameJacobian(model, data, fa, pin.LOCAL_WORLD_ALIGNED)
+                  - pin.getFrameJacobian(model, data, fb, pin.LOCAL_WORLD_ALIGNED))[:3]
+            tau[k] += Jc.T @ squeeze
+        return JointReference(t, js.q, qd, qdd, tau)
+
+    return system, PlannedMotion(system.name, system.payload, PAIR_T, at)
+
+
+def test_the_pair_replay_closes_the_loop_under_an_internal_wrench(pair_motion) -> None:
+    system, motion = pair_motion
+    rep = replay_spatial(system, motion, gains=PROFILE.gains(system.torque_limits),
+                         timestep=PROFILE.timestep_s)
+    assert _failed(rep, arms=2) == []
+    assert rep.loop_position_max < 0.01 * TOL["loop_residual_m"]  # measured 1.6e-7 m
+    assert rep.loop_angle_max < 0.1 * TOL["loop_residual_rad"]  # 6e-7 rad
+    # the weld carries the squeeze: its force rows balance the feedforward's J_c^T f, so the
+    # x row is -f (measured -29.9995 N; the others < 4e-4 N)
+    assert np.nanmedian(rep.weld_force[:, 0]) == pytest.approx(-SQUEEZE_N, rel=1e-3)
+    assert np.nanmax(np.abs(rep.weld_force[:, 1:3])) < 1e-3 * SQUEEZE_N
+
+
+def test_the_default_weld_softness_opens_the_loop(pair_motion, monkeypatch) -> None:
+    """MuJoCo's default solref/solimp: the same motion opens the loop beyond the tolerance
+    (measured 4.5e-4 m, 1.3e-3 rad): the replay's weld settings are what closes it."""
+    system, motion = pair_motion
+    monkeypatch.setattr(spatial_replay, "WELD_SOLREF", (0.02, 1.0))
+    monkeypatch.setattr(spatial_replay, "WELD_SOLIMP", (0.9, 0.95, 0.001, 0.5, 2.0))
+    short = replace(motion, duration=0.5)
+    rep = replay_spatial(system, short, gains=PROFILE.gains(system.torque_limits),
+                         timestep=PROFILE.timestep_s)
+    failed = _failed(rep, arms=2)
+    assert "loop closure (weld position)" in failed, failed
