@@ -1,0 +1,162 @@
+"""Spatial verdicts (studies/validate_spatial.py), the spatial suite and profile, and
+`torus-bench validate --suite spatial` end to end on the Panda cases."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+from pathlib import Path
+
+import pytest
+
+from torus_bench.cli.main import main
+from torus_bench.errors import InfeasibleError, ProfileError, SuiteFileError
+from torus_bench.model.spatial import build_spatial_system
+from torus_bench.paths.spatial_suite import is_spatial_suite, load_spatial_suite
+from torus_bench.resources import repo_root
+from torus_bench.studies.validate_spatial import (
+    FAIL,
+    PASS,
+    SKIP,
+    SpatialRunSpec,
+    load_case_path,
+    load_spatial_profile,
+    max_payload,
+    plan_motion,
+    validate_spatial_case,
+)
+
+SPATIAL = repo_root() / "validation" / "paths" / "spatial"
+PROFILE = load_spatial_profile("spatial")
+FAST = replace(PROFILE, gridpoints=120)  # the profile's replay and tolerances, a coarser plan
+
+
+@pytest.fixture(scope="module")
+def suite():
+    return load_spatial_suite("spatial")
+
+
+def test_the_suite_has_two_panda_paths_and_three_pair_paths(suite) -> None:
+    systems = {c.name: c.system for c in suite.cases}
+    assert systems == {"panda_reach": "panda", "panda_wave": "panda", "lift": "panda-pair",
+                       "transfer": "panda-pair", "rotate": "panda-pair"}
+    assert is_spatial_suite("spatial") and not is_spatial_suite("paper")
+    assert not is_spatial_suite("no-such-suite")  # the planar reader says why
+
+
+@pytest.mark.parametrize("name", ["panda_reach", "panda_wave"])
+def test_the_panda_payloads_are_near_their_maxima(suite, name: str) -> None:
+    """At the suite's planning grid: the payload within 2% below the bisected maximum, which
+    plans, while 0.02 kg above it does not."""
+    case = suite.case(name)
+    system = build_spatial_system(case.system)
+    path = load_case_path(case)
+    top = max_payload(system, path, PROFILE)
+    assert 0.98 * top <= case.payload_kg <= top
+    assert top == pytest.approx(case.max_payload_kg, abs=2 * PROFILE.payload_tol_kg)
+    plan_motion(system.with_payload(top), path, PROFILE)
+    with pytest.raises(InfeasibleError):
+        plan_motion(system.with_payload(top + 2 * PROFILE.payload_tol_kg), path, PROFILE)
+
+
+def test_a_pair_case_is_skipped_until_its_planning_lands(suite) -> None:
+    res = validate_spatial_case(SpatialRunSpec("lift", "panda-pair", 2.0), suite.case("lift"),
+                                FAST)
+    assert res.verdict == SKIP and res.error.startswith("not built yet:"), res.error
+
+
+def test_a_payload_above_the_maximum_fails(suite) -> None:
+    res = validate_spatial_case(SpatialRunSpec("panda_reach", "panda", 6.0),
+                                suite.case("panda_reach"), FAST, measure_max=False)
+    assert res.verdict == FAIL and res.failed_checks() == ["plan feasible"]
+
+
+def test_the_control_fails_and_the_case_passes(suite) -> None:
+    case = suite.case("panda_reach")
+    ok = validate_spatial_case(SpatialRunSpec("panda_reach", "panda", 5.2), case, FAST,
+                               measure_max=False)
+    assert ok.verdict == PASS, ok.failed_checks()
+    ctrl = validate_spatial_case(SpatialRunSpec("panda_reach", "panda", 1.1 * 5.24, 1.25,
+                                                control=True), case, FAST, measure_max=False)
+    assert ctrl.verdict == FAIL and ctrl.metrics["infeasible_at_true_limits"] is True
+    assert "torque demanded beyond limits" in ctrl.failed_checks()
+
+
+@pytest.mark.parametrize("edit,message", [
+    (("payload_factor = 1.1", "payload_factor = 0.9"), "payload_factor must be > 1"),
+    (("limit_scale = 1.25", "limit_scale = 1.0"), "limit_scale must be > 1"),
+    (('kind = "spatial"', 'kind = "planar"'), "kind = 'spatial'"),
+    (("joint_error_rad = 1e-3", "joint_eror_rad = 1e-3"), "joint_eror_rad"),
+])
+def test_bad_profiles_are_one_typed_error(tmp_path: Path, edit: tuple[str, str],
+                                          message: str) -> None:
+    text = (repo_root() / "validation" / "profiles" / "spatial.toml").read_text()
+    assert edit[0] in text
+    file = tmp_path / "bad.toml"
+    file.write_text(text.replace(edit[0], edit[1]))
+    with pytest.raises(ProfileError, match=message) as info:
+        load_spatial_profile(file)
+    assert str(file) in str(info.value)
+
+
+def test_bad_suites_are_one_typed_error(tmp_path: Path) -> None:
+    file = tmp_path / "bad.toml"
+    file.write_text(f'kind = "spatial"\n[[case]]\npath = "{SPATIAL / "panda_reach.toml"}"\n')
+    with pytest.raises(SuiteFileError, match="payload_kg"):
+        load_spatial_suite(file)
+    file.write_text(f'kind = "spatial"\n[[case]]\npath = "{repo_root()}/validation/paths/'
+                    'case1.toml"\npayload_kg = 1.0\n')
+    with pytest.raises(SuiteFileError, match="not planar ones"):
+        load_spatial_suite(file)
+
+
+# --- the CLI ---------------------------------------------------------------------------------
+
+def _panda_suite(tmp_path: Path, reach_kg: float = 5.2) -> Path:
+    """The spatial suite's Panda cases and one pair case (SKIP), in a file of its own."""
+    file = tmp_path / "panda.toml"
+    file.write_text(
+        'name = "panda"\nkind = "spatial"\n'
+        f'[[case]]\npath = "{SPATIAL / "panda_reach.toml"}"\npayload_kg = {reach_kg}\n'
+        f'[[case]]\npath = "{SPATIAL / "panda_wave.toml"}"\npayload_kg = 6.9\n'
+        f'[[case]]\npath = "{SPATIAL / "lift.toml"}"\npayload_kg = 2.0\n')
+    return file
+
+
+def test_validate_suite_spatial_end_to_end(tmp_path: Path,
+                                           capsys: pytest.CaptureFixture[str]) -> None:
+    """The Panda cases PASS, the pair case is SKIP, the negative control FAILS: exit 0, with
+    results.json, report.md and a recording per planned case."""
+    out = tmp_path / "run"
+    code = main(["validate", "--suite", str(_panda_suite(tmp_path)), "--out", str(out)])
+    text, _ = capsys.readouterr()
+    assert code == 0, text
+    data = json.loads((out / "results.json").read_text())
+    assert [c["verdict"] for c in data["cases"]] == [PASS, PASS, SKIP]
+    assert data["negative_control"]["verdict"] == FAIL and data["negative_control"]["ok"]
+    assert data["passed"] is True and data["kind"] == "spatial"
+    assert "negative control panda_reach.panda_control" in text and "FAIL as expected" in text
+    assert "lift.panda-pair: SKIP: not built yet" in text
+    report = (out / "report.md").read_text()
+    assert "**PASS**" in report and "## Negative control" in report
+    assert {p.name for p in out.glob("*.rrd")} == {
+        "panda_reach.panda.rrd", "panda_wave.panda.rrd", "panda_reach.panda_control.rrd"}
+
+
+def test_validate_suite_spatial_fails_a_case_above_its_maximum(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "run"
+    code = main(["validate", "--suite", str(_panda_suite(tmp_path, reach_kg=6.0)), "--out",
+                 str(out), "--no-record", "--no-control", "--json"])
+    data = json.loads(capsys.readouterr().out)
+    assert code == 1 and data["passed"] is False
+    assert data["cases"][0]["verdict"] == FAIL and data["cases"][0]["failed"] == ["plan feasible"]
+    assert not list(out.glob("*.rrd"))
+
+
+def test_planar_grip_options_are_refused_in_one_line(tmp_path: Path,
+                                                     capsys: pytest.CaptureFixture[str]) -> None:
+    code = main(["validate", "--suite", "spatial", "--grip", "cone", "--out",
+                 str(tmp_path / "run")])
+    err = capsys.readouterr().err
+    assert code == 1 and err.count("\n") == 1 and "--grip" in err, err
