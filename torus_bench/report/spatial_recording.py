@@ -112,16 +112,32 @@ def frame_poses(system: SpatialSystem, q: np.ndarray, frames: list[str]) -> np.n
     return out
 
 
-def _blueprint(system: SpatialSystem) -> Any:
+def camera(points: np.ndarray) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """Eye position and look target of a 3-D view that frames `points` (n, 3) [m]: from the
+    front (-y), to the right and above, far enough for Rerun's field of view."""
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    centre = 0.5 * (lo + hi)
+    radius = max(0.5 * float(np.linalg.norm(hi - lo)), 0.3)
+    direction = np.array([0.6, -1.0, 0.45]) / np.linalg.norm([0.6, -1.0, 0.45])
+    eye = centre + 2.6 * radius * direction
+    return tuple(float(v) for v in eye), tuple(float(v) for v in centre)
+
+
+def _blueprint(system: SpatialSystem, eye: tuple[tuple[float, ...], tuple[float, ...]],
+               phase_box: tuple[tuple[float, float], tuple[float, float]]) -> Any:
     import rerun.blueprint as rrb
 
     torques = [rrb.TimeSeriesView(origin=f"torque/{j}", name=f"torque {j} [N m]")
                for j in system.joint_names]
+    world = rrb.Spatial3DView(origin="world", name="arms (ghost: planned)",
+                              eye_controls=rrb.EyeControls3D(position=eye[0], look_target=eye[1],
+                                                             eye_up=(0.0, 0.0, 1.0)))
+    phase = rrb.Spatial2DView(origin="phase", name="phase plane (s, s')",
+                              visual_bounds=rrb.VisualBounds2D(x_range=phase_box[0],
+                                                               y_range=phase_box[1]))
     return rrb.Blueprint(rrb.Horizontal(
-        rrb.Vertical(rrb.Spatial3DView(origin="world", name="arms (ghost: planned)"),
-                     rrb.Horizontal(rrb.Spatial2DView(origin="phase", name="phase plane (s, s')"),
-                                    rrb.TimeSeriesView(origin="tracking",
-                                                       name="q - q_ref [rad]")),
+        rrb.Vertical(world, rrb.Horizontal(phase, rrb.TimeSeriesView(origin="tracking",
+                                                                     name="q - q_ref [rad]")),
                      row_shares=[3, 2]),
         rrb.Grid(*torques), column_shares=[3, 2]), collapse_panels=True)
 
@@ -169,7 +185,8 @@ def record_spatial_case(path: str | os.PathLike[str], system: SpatialSystem, mot
 
     try:
         with atomic_path(target) as tmp:
-            rec.save(str(tmp), default_blueprint=_blueprint(system))
+            rec.save(str(tmp), default_blueprint=_blueprint(
+                system, camera(poses["planned"][:, :, :3, 3].reshape(-1, 3)), _phase_box(plan)))
             rec.log("description", rr.TextDocument(
                 f"{title or target.stem}: {system!r}; plan {motion.duration:.4f} s; the ghost is "
                 "the planned pose, the solid arms MuJoCo's replay"), static=True)
@@ -236,6 +253,19 @@ def _log_series(rec: Any, count: Any, system: SpatialSystem, motion: Any, rep: A
             count(f"tracking/{name}", len(rep.t))
 
 
+def _phase_scale(plan: Any) -> float:
+    """s' is drawn scaled so that both axes of the phase plane span alike."""
+    sd = np.sqrt(np.maximum(plan.x, 0.0))
+    return float((plan.s[-1] - plan.s[0]) / max(float(sd.max()), 1e-12))
+
+
+def _phase_box(plan: Any) -> tuple[tuple[float, float], tuple[float, float]]:
+    """The phase plane's view bounds (x: s, y: -scaled s', Rerun's 2-D y points down)."""
+    span = float(plan.s[-1] - plan.s[0])
+    return ((float(plan.s[0]) - 0.08 * span, float(plan.s[-1]) + 0.08 * span),
+            (-1.1 * span, 0.1 * span))
+
+
 def _log_phase(rec: Any, count: Any, plan: Any, motion: Any, frames_t: np.ndarray,
                time_of: Any) -> None:
     """The planned (s, s') curve (static) and the point of the moment (per frame); y down in a
@@ -243,7 +273,7 @@ def _log_phase(rec: Any, count: Any, plan: Any, motion: Any, frames_t: np.ndarra
     import rerun as rr
 
     sd = np.sqrt(np.maximum(plan.x, 0.0))
-    scale = (plan.s[-1] - plan.s[0]) / max(float(sd.max()), 1e-12)  # both axes span alike
+    scale = _phase_scale(plan)
     rec.log("phase/trajectory", rr.LineStrips2D([np.column_stack([plan.s, -scale * sd])],
                                                 colors=[PLANNED_RGBA]), static=True)
     count("phase/trajectory")
