@@ -199,6 +199,7 @@ def test_the_pair_replay_closes_the_loop_under_an_internal_wrench(pair_motion) -
     # x row is -f (measured -29.9995 N; the others < 4e-4 N)
     assert np.nanmedian(rep.weld_force[:, 0]) == pytest.approx(-SQUEEZE_N, rel=1e-3)
     assert np.nanmax(np.abs(rep.weld_force[:, 1:3])) < 1e-3 * SQUEEZE_N
+    assert rep.weld_force_max == pytest.approx(SQUEEZE_N, rel=1e-3)
 
 
 def test_the_default_weld_softness_opens_the_loop(pair_motion, monkeypatch) -> None:

@@ -134,6 +134,15 @@ class SpatialReplay:
         return _finite_max(self.loop[:, 1])
 
     @property
+    def weld_force_max(self) -> float:
+        """Largest |force row| [N] of the welds (0 for one arm): the internal force they carry
+        (MuJoCo's rows on `object`, world axes: a feedforward J_c^T f gives rows -f)."""
+        if self.weld_force.shape[1] == 0:
+            return 0.0
+        forces = self.weld_force.reshape(len(self.weld_force), -1, 6)[:, :, :3]
+        return _finite_max(np.abs(forces))
+
+    @property
     def joint_speed_ratio(self) -> float:
         """Largest |qd| / velocity limit of MuJoCo's motion (limited joints only)."""
         return _limit_ratio(self.qvel[:-1], self.velocity_limits)
@@ -160,7 +169,7 @@ class SpatialReplay:
             "torque_excess_ratio": self.torque_excess_ratio, "clipped_time_s": self.clipped_time,
             "pd_ratio_max": self.pd_ratio_max,
             "loop_position_max_m": self.loop_position_max,
-            "loop_angle_max_rad": self.loop_angle_max,
+            "loop_angle_max_rad": self.loop_angle_max, "weld_force_max_n": self.weld_force_max,
             "joint_speed_ratio": self.joint_speed_ratio,
             "joint_acceleration_ratio": self.joint_acceleration_ratio,
             "joint_range_steps": self.limit_steps,
