@@ -40,7 +40,6 @@ import numpy as np
 from torus_bench import resources
 from torus_bench.errors import InfeasibleError, LimitError, ProfileError, TorusBenchError
 from torus_bench.model.spatial import SpatialSystem, build_spatial_system
-from torus_bench.paths.joint import JointPath
 from torus_bench.paths.spatial_files import load_spatial_path, path_kind
 from torus_bench.paths.spatial_suite import SpatialCase, SpatialSuite
 from torus_bench.planning.bounds import Bounds
@@ -366,6 +365,14 @@ class SpatialCaseResult:
         return out
 
 
+NOT_BUILT = "not built yet"  # what plan_spatial says of a system it cannot plan yet (a pair)
+
+
+def spec_arms(spec: SpatialRunSpec) -> tuple[str, ...]:
+    """The arms of the run's system."""
+    return build_spatial_system(spec.system).arms
+
+
 def load_case_path(case: SpatialCase) -> Any:
     """The case's path: a joint path checked against the system (columns, ranges); an object
     path parsed only (its IK belongs to the pair's planning, which checks it)."""
@@ -383,12 +390,6 @@ def validate_spatial_case(spec: SpatialRunSpec, case: SpatialCase, profile: Spat
     try:
         system = build_spatial_system(spec.system, spec.payload_kg)
         path = result.path = load_case_path(case)
-        if len(system.arms) > 1 and not isinstance(path, JointPath):
-            try:
-                plan_motion(system, path, profile)
-            except LimitError as exc:
-                result.verdict, result.error = SKIP, f"not built yet: {exc}"
-                return result
         if measure_max and not spec.control:
             t0 = time.perf_counter()
             top = max_payload(system, path, profile)
@@ -436,6 +437,11 @@ def validate_spatial_case(spec: SpatialRunSpec, case: SpatialCase, profile: Spat
         result.metrics["replay_pd"] = rep.metrics()
         result.checks += replay_checks(rep, tol, len(system.arms))
         result.verdict = PASS if all(c.passed for c in result.checks) else FAIL
+    except LimitError as exc:
+        if len(spec_arms(spec)) > 1 and NOT_BUILT in str(exc):  # the pair's planning, to come
+            result.verdict, result.error = SKIP, f"not built yet: {exc}"
+        else:
+            result.verdict, result.error = ERROR, f"{type(exc).__name__}: {exc}"
     except TorusBenchError as exc:
         result.verdict, result.error = ERROR, f"{type(exc).__name__}: {exc}"
     finally:
