@@ -137,7 +137,8 @@ def test_contact_replay_reports_a_warning_and_the_hands_feedforward_none(tmp_pat
     state and the run goes on, so only the warning tells); the model's own hands raise none
     (the hands' feedforward used to warn "Inertia matrix is too close to singular" from
     mj_setConst on every contact replay)."""
-    from torus_bench.studies.validate import TOLERANCE_KEYS, _warnings_check
+    from torus_bench.studies.validation.checks import warnings_check
+    from torus_bench.studies.validation.profile import TOLERANCE_KEYS
 
     monkeypatch.chdir(tmp_path)
     from torus_bench.sim.contact import contact_replay
@@ -148,11 +149,11 @@ def test_contact_replay_reports_a_warning_and_the_hands_feedforward_none(tmp_pat
     bad = contact_replay(traj, hand_mass=1e-14, hand_inertia=1e-14)
     assert bad.warning_count >= 1 and any("QACC" in t for t in bad.warning_messages)
     assert bad.metrics()["warning_messages"]
-    assert not _warnings_check("MuJoCo warnings (contact)", bad.warnings, bad.warning_messages,
+    assert not warnings_check("MuJoCo warnings (contact)", bad.warnings, bad.warning_messages,
                                TOLERANCE_KEYS).passed
     good = contact_replay(traj)
     assert good.warning_count == 0, good.warning_messages
-    assert _warnings_check("MuJoCo warnings (contact)", good.warnings, good.warning_messages,
+    assert warnings_check("MuJoCo warnings (contact)", good.warnings, good.warning_messages,
                            TOLERANCE_KEYS).passed
     assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
 

@@ -278,11 +278,11 @@ def _contact_checks_with(monkeypatch, held, half):
     = the plan's; half: the control)."""
     from types import SimpleNamespace
 
-    import torus_bench.studies.validate as validate
+    import torus_bench.studies.validation.checks as checks_module
     from torus_bench.studies.validate import contact_checks
 
-    # where validate looks it up (imported at its top)
-    monkeypatch.setattr(validate, "contact_replay",
+    # where contact_checks looks it up (imported at the top of validation/checks.py)
+    monkeypatch.setattr(checks_module, "contact_replay",
                         lambda traj, friction=None, **kw: held if friction is None else half)
     traj = SimpleNamespace(bounds=SimpleNamespace(friction=0.5))
     checks, _ = contact_checks(traj, PAPER, {})

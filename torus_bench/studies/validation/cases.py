@@ -1,0 +1,73 @@
+"""The cases of a validation run: each suite case on each of its systems at its payload (and
+the force-limited pair), and the negative controls of the profile, as `RunSpec` values."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+from torus_bench.model.grip import DEFAULT_GRIP
+from torus_bench.paths.suite import Suite
+from torus_bench.studies.validation.profile import ValidationProfile
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One case to validate: a suite case on one system at one payload (and force limit)."""
+
+    case: str
+    system: str
+    payload_kg: float
+    force_limit_n: float | None = None
+    limit_scale: float = 1.0
+    control: bool = False
+    replay_no_load_speed: float | None = None  # motor control: plan peak, replay linear motors
+    limits: Any = None  # the suite case's [case.limits] (None: the profile's)
+    grip: Mapping[str, Any] | None = field(default=None, hash=False)  # the case's (None: profile's)
+
+    @property
+    def label(self) -> str:
+        name = f"{self.case}.{self.system}"
+        if self.force_limit_n is not None:
+            name += f"_f{self.force_limit_n:g}"
+        if self.replay_no_load_speed is not None:
+            return name + "_motor_control"
+        return name + ("_control" if self.control else "")
+
+
+def run_specs(suite: Suite, profile: ValidationProfile) -> list[RunSpec]:
+    """The suite's cases in order: each system at its payload (profile overrides by
+    'case.system'), then the pair with the force limit where the case sets one. A case's
+    [case.limits] replace the profile's [limits]; its grip keys the profile's grip (unless the
+    CLI gave one: `with_grip`)."""
+    specs = []
+    for case in suite.cases:
+        for system, payload in case.payloads_kg.items():
+            payload = profile.payloads_kg.get(f"{case.name}.{system}", payload)
+            specs.append(RunSpec(case.name, system, payload, limits=case.limits))
+        if case.force_limit_n is not None and case.force_limited_payload_kg is not None:
+            payload = profile.payloads_kg.get(f"{case.name}.pair_force_limited",
+                                              case.force_limited_payload_kg)
+            grip = case.grip_kwargs()
+            own = grip != {"grip": DEFAULT_GRIP, "friction": None, "pad_half_height": None,
+                           "grip_reserve": None, "moment_limit": None}
+            specs.append(RunSpec(case.name, "pair", payload, case.force_limit_n, limits=case.limits,
+                                 grip=grip if own and not profile.grip_override else None))
+    return specs
+
+
+def motor_control_spec(profile: ValidationProfile) -> RunSpec | None:
+    mc = profile.motor_control
+    if mc is None:
+        return None
+    return RunSpec(mc.case, mc.system, mc.payload_kg, None, 1.0, control=True,
+                   replay_no_load_speed=mc.no_load_speed)
+
+
+def control_spec(profile: ValidationProfile) -> RunSpec | None:
+    nc = profile.negative_control
+    if nc is None:
+        return None
+    return RunSpec(nc.case, nc.system, nc.payload_kg, None, nc.limit_scale, control=True)
+
