@@ -11,7 +11,6 @@ Schema (docs/paths.md, "Suite files"):
 
 from __future__ import annotations
 
-import math
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -20,8 +19,9 @@ from types import MappingProxyType
 from typing import TypedDict
 
 from torus_bench import resources
-from torus_bench.errors import SuiteFileError, TorusBenchError, UnknownChoiceError
-from torus_bench.model.grip import DEFAULT_GRIP, GRIP_MODELS, check_grip_model, check_grip_reserve
+from torus_bench.errors import SuiteFileError, UnknownChoiceError
+from torus_bench.model.grip import DEFAULT_GRIP
+from torus_bench.model.grip_keys import GRIP_KEYS, read_grip_keys
 from torus_bench.model.limits import LimitSpec, limit_spec_from_table
 from torus_bench.model.system import SYSTEMS
 from torus_bench.paths.files import load_path
@@ -30,7 +30,6 @@ from torus_bench.tomlfile import Table, named_file, read_table
 
 PAPER_KEYS: tuple[str, ...] = (*SYSTEMS, "pair_force_limited")
 SUITE_KEYS = ("name", "description", "case")
-GRIP_KEYS = ("grip", "friction", "pad_half_height", "grip_reserve", "moment_limit_nm")
 CASE_KEYS = (
     "path", "name", "payloads_kg", "force_limit_n", "force_limited_payload_kg",
     "paper_max_payload_lb", "limits", *GRIP_KEYS,
@@ -160,31 +159,17 @@ class _Grip(TypedDict, total=False):
 
 def _grip(raw: Table, force_limit: float | None) -> _Grip:
     """The force-limited pair's grip model: grip, friction, pad_half_height [m],
-    grip_reserve, moment_limit_nm [N m], checked as the planner checks them."""
+    grip_reserve, moment_limit_nm [N m], checked as the planner checks them
+    (model.grip_keys, the reader the profiles and sweep specs share)."""
     given = [k for k in GRIP_KEYS if k in raw]
     if not given:
         return {}
     if force_limit is None:
         raise raw.fail(f"{given[0]} is the grip model of the force-limited pair run: it needs "
                        f"force_limit_n and force_limited_payload_kg", given[0])
-    out = _Grip(grip=raw.choice("grip", GRIP_MODELS, DEFAULT_GRIP, what="grip model"),
-                friction=raw.number("friction", positive=True) if "friction" in raw else None,
-                pad_half_height=raw.number("pad_half_height", positive=True)
-                if "pad_half_height" in raw else None,
-                grip_reserve=raw.number("grip_reserve") if "grip_reserve" in raw else None,
-                moment_limit_nm=raw.number("moment_limit_nm", positive=True)
-                if "moment_limit_nm" in raw else None)
-    pad = out["pad_half_height"]
-    try:
-        check_grip_model(out["grip"], force_limit, out["moment_limit_nm"], out["friction"],
-                         math.inf if pad is None else pad)
-    except TorusBenchError as exc:
-        raise raw.fail(str(exc), "grip" if "grip" in raw else given[0]) from None
-    try:
-        check_grip_reserve(out["grip_reserve"], out["grip"])
-    except TorusBenchError as exc:
-        raise raw.fail(str(exc), "grip_reserve") from None
-    return out
+    keys = read_grip_keys(raw, GRIP_KEYS, force_limit=force_limit, check_model=True)
+    return _Grip(grip=keys.grip, friction=keys.friction, pad_half_height=keys.pad_half_height,
+                 grip_reserve=keys.grip_reserve, moment_limit_nm=keys.moment_limit)
 
 
 def _masses(table: Table, keys: tuple[str, ...]) -> dict[str, float]:

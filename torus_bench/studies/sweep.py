@@ -53,7 +53,8 @@ from torus_bench.errors import (
     PathError,
     SweepSpecError,
 )
-from torus_bench.model.grip import DEFAULT_GRIP, GRIP_MODELS, check_grip_reserve
+from torus_bench.model.grip import DEFAULT_GRIP, GRIP_MODELS
+from torus_bench.model.grip_keys import read_grip_keys
 from torus_bench.model.limits import LimitSpec, limit_spec_from_table
 from torus_bench.model.system import SYSTEMS, build_system
 from torus_bench.paths.files import parse_path
@@ -280,15 +281,12 @@ def load_spec(file: str | os.PathLike[str]) -> SweepSpec:
         raise top.fail(f"gridpoints: {why}", "gridpoints")
     tol_kg = top.number("tol_kg", DEFAULT_TOL_KG, positive=True)
     grips, frictions = _grips(top, force_limits)
-    reserve = None
-    if "grip_reserve" in top:
-        if "cone" not in grips:
-            raise top.fail("grip_reserve is for the 'cone' grip model: add \"cone\" to grip",
-                           "grip_reserve")
-        try:
-            reserve = check_grip_reserve(top.number("grip_reserve"), "cone")
-        except LimitError as exc:
-            raise top.fail(str(exc), "grip_reserve") from None
+    if "grip_reserve" in top and "cone" not in grips:
+        raise top.fail("grip_reserve is for the 'cone' grip model: add \"cone\" to grip",
+                       "grip_reserve")
+    # the cone rows' reserve, read as a suite case's or a profile's (model.grip_keys); `grip`
+    # and `friction` are lists here (a grid of rows): _grips
+    reserve = read_grip_keys(top, ("grip_reserve",), reserve_for="cone").grip_reserve
     limits = limit_spec_from_table(top.table("limits"), systems)
 
     base = Path(file).resolve().parent

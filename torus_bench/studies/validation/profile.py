@@ -2,7 +2,8 @@
 tolerances of its verdicts (validation/profiles/<name>.toml; schema: `load_profile`).
 
 Sections: [plan] planner, gridpoints, fine and the force-limited pair's grip model (grip,
-friction, grip_reserve); [replay] timestep_s, PD gains, gain_scaling, contact; [tolerance] (TOLERANCE_KEYS);
+friction, grip_reserve: model.grip_keys, the reader suite files and sweep specs share);
+[replay] timestep_s, PD gains, gain_scaling, contact; [tolerance] (TOLERANCE_KEYS);
 [payloads_kg] overrides by "case.system"; [negative_control] and [motor_control] (cases that
 must FAIL); [limits] (model.limits.limit_spec_from_table).
 """
@@ -18,10 +19,10 @@ from typing import Any
 import numpy as np
 
 from torus_bench import resources
-from torus_bench.errors import LimitError, ProfileError, TorusBenchError
-from torus_bench.model.grip import check_grip_reserve
+from torus_bench.errors import LimitError, ProfileError
+from torus_bench.model.grip_keys import read_grip_keys
 from torus_bench.model.limits import limit_spec_from_table
-from torus_bench.planning.grip import GRIP_MODELS, GripModel
+from torus_bench.planning.grip import GripModel
 from torus_bench.sim.replay import Gains
 from torus_bench.tomlfile import named_file, read_table
 
@@ -37,6 +38,8 @@ ZERO_TOLERANCES: tuple[str, ...] = ("mujoco_warnings",)
 
 
 GAIN_SCALINGS: tuple[str, ...] = ("limit", "uniform")
+# [plan]'s grip keys (model.grip_keys): the force-limited pair cases' grip model
+PLAN_GRIP_KEYS: tuple[str, ...] = ("grip", "friction", "grip_reserve")
 
 
 @dataclass(frozen=True)
@@ -142,8 +145,7 @@ def load_profile(name_or_file: str | os.PathLike[str]) -> ValidationProfile:
         motor_control = MotorControl(str(mc_t.get("case")), str(mc_t.get("system")),
                                      mc_t.number("payload_kg", positive=True),
                                      mc_t.number("no_load_speed_rad_s", positive=True))
-    plan_t = top.table("plan", ("planner", "gridpoints", "fine", "grip", "friction",
-                                "grip_reserve"))
+    plan_t = top.table("plan", ("planner", "gridpoints", "fine", *PLAN_GRIP_KEYS))
     replay_t = top.table("replay", ("timestep_s", "kp_nm_per_rad", "kd_nms_per_rad", "gain_scaling",
                                     "contact"))
     tol_t = top.table("tolerance", tuple(TOLERANCE_KEYS))
@@ -168,6 +170,8 @@ def load_profile(name_or_file: str | os.PathLike[str]) -> ValidationProfile:
         if control.limit_scale <= 1.0:
             raise nc_t.fail("limit_scale must be > 1 (the control is planned with raised limits)",
                             "limit_scale")
+    # a reserve serves the cone cases (a suite case's own cone too), whatever the profile's grip
+    grip = read_grip_keys(plan_t, PLAN_GRIP_KEYS, reserve_for="cone")
     return ValidationProfile(
         name=str(top.get("name", file.stem)), file=file, suite=str(top.get("suite", file.stem)),
         planner=str(plan_t.get("planner", "ra")),
@@ -179,22 +183,9 @@ def load_profile(name_or_file: str | os.PathLike[str]) -> ValidationProfile:
         gain_scaling=scaling,
         tolerance=tolerance, payloads_kg=payloads, negative_control=control,
         limits=limits, motor_control=motor_control,
-        grip=plan_t.choice("grip", GRIP_MODELS, "world"),
-        friction=plan_t.number("friction", positive=True) if "friction" in plan_t else None,
-        grip_reserve=_reserve(plan_t),
+        grip=grip.grip, friction=grip.friction, grip_reserve=grip.grip_reserve,
         contact=_flag(replay_t, "contact"),
     )
-
-
-def _reserve(plan_t: Any) -> float | None:
-    """[plan] grip_reserve, checked as the planner checks it (a fraction in [0, 1); it applies
-    to the cone cases, so any profile grip may carry it for them)."""
-    if "grip_reserve" not in plan_t:
-        return None
-    try:
-        return check_grip_reserve(plan_t.number("grip_reserve"), "cone")
-    except TorusBenchError as exc:
-        raise plan_t.fail(str(exc), "grip_reserve") from None
 
 
 def with_grip(profile: ValidationProfile, grip: str | None, friction: float | None,
