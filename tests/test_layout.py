@@ -6,6 +6,7 @@ Every check here reads the source (AST), so a new module is covered without list
 from __future__ import annotations
 
 import ast
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -228,3 +229,109 @@ def test_the_local_import_check_can_fail(tmp_path: Path) -> None:
                    "def g():\n    # here: a cycle through the package's __init__\n    # (its second line)\n"
                    "    import json\n\ndef h():\n    # a comment, no reason\n    import json\n")
     assert _unexplained_local_imports(src) == [2, 12]
+
+
+# Every folder of the package says in its __init__ docstring what lives there and, on a line
+# "May import: ...", which parts of torus_bench its modules may import (up to the sentence's end
+# or a ';'): part names (model, paths, ...), dotted modules (planning.grip) or "foundation"
+# (the top-level modules of rank 0). The check below keeps the line true.
+FOUNDATION = tuple(p for p, r in RANK.items() if r == 0)
+_MAY_IMPORT = re.compile(r"May import:(.*?)(?:;|\.\s|\.$|$)", re.S)
+
+
+def _folders() -> list[Path]:
+    return sorted({f.parent for f in _modules()})
+
+
+def may_import(doc: str) -> set[str] | None:
+    """The dotted parts of torus_bench (without the prefix) a "May import:" line names, None
+    without such a line."""
+    m = _MAY_IMPORT.search(doc)
+    if m is None:
+        return None
+    out: set[str] = set()
+    for word in re.findall(r"[A-Za-z_][\w.]*\w", m.group(1)):
+        word = word.removeprefix("torus_bench.")
+        if word == "foundation":
+            out.update(FOUNDATION)
+        elif (PKG / word.replace(".", "/")).is_dir() or (PKG / (word.replace(".", "/") + ".py")).is_file():
+            out.add(word)
+    return out
+
+
+def _resolved_imports(file: Path) -> list[tuple[int, str]]:
+    """(line, dotted module without the prefix) of every torus_bench import in `file`, a
+    `from torus_bench.planning import kernels` resolved to the module planning.kernels."""
+    out = []
+    for node in ast.walk(ast.parse(file.read_text(), str(file))):
+        if isinstance(node, ast.ImportFrom) and node.module and node.level == 0 and (
+                node.module == "torus_bench" or node.module.startswith("torus_bench.")):
+            base = node.module.removeprefix("torus_bench").lstrip(".")
+            for a in node.names:
+                sub = f"{base}.{a.name}" if base else a.name
+                rel = PKG / sub.replace(".", "/")
+                out.append((node.lineno, sub if rel.is_dir() or rel.with_suffix(".py").is_file()
+                            else base))
+        elif isinstance(node, ast.Import):
+            out += [(node.lineno, a.name.removeprefix("torus_bench."))
+                    for a in node.names if a.name.startswith("torus_bench.")]
+    return out
+
+
+def folder_violations(folder: Path, root: Path = PKG) -> list[str]:
+    """What the folder's modules import beyond its "May import:" line (its own folder is always
+    allowed, and a top-level folder its own part). The package's own doors, torus_bench/__init__
+    and __main__, sit above every layer and are not checked. `root`: the package's folder."""
+    init = folder / "__init__.py"
+    doc = ast.get_docstring(ast.parse(init.read_text())) or "" if init.is_file() else ""
+    allowed = may_import(doc)
+    rel = folder.relative_to(root).as_posix()
+    if allowed is None:
+        return [f"{'torus_bench' if rel == '.' else rel}/__init__.py: no 'May import:' line in its docstring"]
+    own = "" if rel == "." else rel.replace("/", ".")
+    bad: list[str] = []
+    for f in sorted(folder.glob("*.py")):
+        if own == "" and f.name in ("__init__.py", "__main__.py"):
+            continue
+        for line, mod in _resolved_imports(f):
+            if own and (mod == own or mod.startswith(own + ".")):
+                continue
+            if any(mod == a or mod.startswith(a + ".") for a in allowed):
+                continue
+            msg = (f"{f.relative_to(root)}:{line} imports {mod}, not in its folder's "
+                   f"'May import:' ({', '.join(sorted(allowed))})")
+            if msg not in bad:
+                bad.append(msg)
+    return bad
+
+
+@pytest.mark.parametrize("folder", _folders(), ids=lambda p: p.relative_to(PKG).as_posix())
+def test_every_folder_says_what_it_may_import_and_keeps_to_it(folder: Path) -> None:
+    init = folder / "__init__.py"
+    assert init.is_file(), f"{folder.relative_to(PKG)} has no __init__.py"
+    doc = ast.get_docstring(ast.parse(init.read_text())) or ""
+    assert len(doc.split()) >= 10, f"{init.relative_to(PKG)}: say what lives here in its docstring"
+    bad = folder_violations(folder)
+    assert not bad, "\n".join(bad)
+
+
+def test_the_may_import_check_can_fail(tmp_path: Path) -> None:
+    assert may_import("Compute only.\n\nMay import: sim, planning.grip and the foundation "
+                      "modules; never report or cli.") == {"sim", "planning.grip", *FOUNDATION}
+    assert may_import("Nothing here names its imports.") is None
+    assert may_import("May import: torus_bench.errors. Nothing about paths.") == {"errors"}
+    src = tmp_path / "m.py"
+    src.write_text("from torus_bench.planning import kernels, plan\nimport torus_bench.sim.replay\n")
+    assert _resolved_imports(src) == [(1, "planning.kernels"), (1, "planning"), (2, "sim.replay")]
+    # a folder whose module imports beyond its line, and one without a line
+    layer = tmp_path / "pkg" / "layer"
+    layer.mkdir(parents=True)
+    (layer / "__init__.py").write_text('"""A layer.\n\nMay import: model, errors."""\n')
+    (layer / "a.py").write_text("from torus_bench.model.grip import GRIP_MODELS\n"
+                                "from torus_bench.layer.b import x\n"
+                                "from torus_bench.planning.solve import plan\n")
+    assert folder_violations(layer, tmp_path / "pkg") == [
+        "layer/a.py:3 imports planning.solve, not in its folder's 'May import:' (errors, model)"]
+    (layer / "__init__.py").write_text('"""A layer that names nothing."""\n')
+    assert folder_violations(layer, tmp_path / "pkg") == [
+        "layer/__init__.py: no 'May import:' line in its docstring"]

@@ -11,8 +11,12 @@ plotting, recording and the CLI:
     print(traj.duration, traj.max_ratio)                   # s, max |row|/bound on the fine grid
     print(max_payload("pair", path, bounds).max_payload)   # kg
 
-Layers (each subpackage's docstring says what belongs there): model, paths, planning, sim,
-studies, report, cli.
+Layers (each subpackage's docstring says what belongs there and what it may import): model,
+paths, planning, sim, studies, report, cli. Here at the top, the foundation modules every layer
+uses (errors, resources, tomlfile, interrupts, progress, provenance).
+
+May import: the foundation modules, each other only; this __init__ (the API, lazily) and
+__main__ (the CLI) are the doors above every layer.
 
 Imports are at the top of each module, except the heavy optional parts: matplotlib, rerun,
 toppra, copp_py, dask/distributed and pyarrow are imported inside the function that needs them

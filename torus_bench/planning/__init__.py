@@ -10,8 +10,9 @@ The door for the layers above: the names of `__all__` (imported lazily). Studies
 never a planner module, the kernels or the LP layer (tests/test_layout.py checks it).
 
 Belongs here: a new kind of bound (a class in bounds/), a new planner (a module in planners/
-and a line in planners.base._REGISTRY). May import: paths, model, errors. No plotting, no
-recording, no files, no CLI (tests/test_layout.py checks it).
+and a line in planners.base._REGISTRY). May import: paths, model, errors, resources, progress
+(the kernels' warm-up). No plotting, no recording, no files, no CLI (tests/test_layout.py
+checks it).
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """Bounds as objects: each kind of bound yields its rows for a path's dynamics and judges a
 motion on the fine grid (base.Bound); `Bounds` is the one value a plan takes.
 
-May import: model, paths (through planning.problem), planning.grip, planning.limits.
+May import: errors, model, planning.grip and planning.limits (the grip and limit math).
 """
 
 from torus_bench.planning.bounds.base import Bound, CheckSamples, PathTerms, Rows

@@ -7,7 +7,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from torus_bench.model.grip import DEFAULT_GRIP
+from torus_bench.model.grip_keys import GripKeys
 from torus_bench.paths.suite import Suite
 from torus_bench.studies.validation.profile import ValidationProfile
 
@@ -50,8 +50,7 @@ def run_specs(suite: Suite, profile: ValidationProfile) -> list[RunSpec]:
             payload = profile.payloads_kg.get(f"{case.name}.pair_force_limited",
                                               case.force_limited_payload_kg)
             grip = case.grip_kwargs()
-            own = grip != {"grip": DEFAULT_GRIP, "friction": None, "pad_half_height": None,
-                           "grip_reserve": None, "moment_limit": None}
+            own = grip != GripKeys().bounds_kwargs()  # the case named a grip key
             specs.append(RunSpec(case.name, "pair", payload, case.force_limit_n, limits=case.limits,
                                  grip=grip if own and not profile.grip_override else None))
     return specs
