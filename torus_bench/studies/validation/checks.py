@@ -20,6 +20,16 @@ from torus_bench.studies.validation.profile import ValidationProfile
 
 @dataclass(frozen=True)
 class Check:
+    """One judged quantity of a case: its value against its limit (value None: not finite).
+
+    Args:
+        name: what is judged; value: the measured value; limit: the tolerance; passed: the
+        verdict; unit, detail: for the table and report.md.
+
+    Raises:
+        Nothing.
+    """
+
     name: str
     value: float | None
     limit: float
@@ -32,16 +42,28 @@ class Check:
                 "unit": self.unit, "detail": self.detail}
 
 
-
 def finite_or_none(x: float | None) -> float | None:
+    """x as a float, None when it is None, NaN or infinite (strict JSON has no inf)."""
     return None if x is None or not math.isfinite(x) else float(x)
 
 
 def check_value(name: str, value: float | None, limit: float, unit: str = "", *, at_least: bool = False,
-           detail: str = "") -> Check:
+                detail: str = "") -> Check:
+    """Judge one value against its limit.
+
+    Args:
+        name: the check's name; value: the measured value (None or not finite: fails);
+        limit: the tolerance; unit, detail: shown with it; at_least: pass when value >= limit
+        (else value <= limit).
+
+    Returns:
+        The Check.
+
+    Raises:
+        Nothing.
+    """
     ok = value is not None and math.isfinite(value) and (value >= limit if at_least else value <= limit)
     return Check(name, finite_or_none(value), limit, bool(ok), unit, detail)
-
 
 
 def grip_model_check(traj: Any, rep: Any, tol: Mapping[str, float], grips: Any) -> Check:
@@ -56,7 +78,7 @@ def grip_model_check(traj: Any, rep: Any, tol: Mapping[str, float], grips: Any) 
     ratios = model.rows(rep.pose[:n, 2][ok], traj.hands).ratios(grips[ok])
     worst = float(np.max(ratios)) if ratios.size and ok.all() else math.inf
     return check_value(f"grip wrenches vs the {model.name} model", worst, tol["force_limit_ratio"],
-                  "of bound")
+                       "of bound")
 
 
 def contact_checks(traj: Any, profile: ValidationProfile,
@@ -93,7 +115,7 @@ def contact_checks(traj: Any, profile: ValidationProfile,
                        half.slipped(tol["slip_m"]), "m", half_detail)
     return [
         check_value("contact replay completed", 1.0 if run.completed else 0.0, 1.0, at_least=True,
-               detail=run.blowup or ""),
+                    detail=run.blowup or ""),
         warnings_check("MuJoCo warnings (contact)", run.warnings, run.warning_messages, tol),
         check_value("pad-bar slip (contact)", run.slip_max, tol["slip_m"], "m", detail=detail),
         check_value("bar position error (contact)", run.position_error_max, tol["position_error_m"], "m"),
@@ -103,7 +125,7 @@ def contact_checks(traj: Any, profile: ValidationProfile,
 
 
 def warnings_check(name: str, counts: Mapping[str, int], messages: Any,
-                    tol: Mapping[str, float]) -> Check:
+                   tol: Mapping[str, float]) -> Check:
     """MuJoCo's warnings of a run (its data's counters and the text MuJoCo reported, see
     sim/mujoco_warnings.py) against the profile's `mujoco_warnings` (a count, default 0)."""
     texts = list(dict.fromkeys(messages))  # each distinct text once, in order
@@ -111,7 +133,7 @@ def warnings_check(name: str, counts: Mapping[str, int], messages: Any,
     if len(texts) > 3:
         parts.append(f"... {len(texts) - 3} more")
     return check_value(name, float(warning_count(dict(counts), list(messages))),
-                  tol["mujoco_warnings"], detail="; ".join(parts))
+                       tol["mujoco_warnings"], detail="; ".join(parts))
 
 
 def extrapolated_grips(rep: Any, rep_half: Any) -> Any:
@@ -159,28 +181,42 @@ def _force_limit_check(rep: Any, rep_half: Any, tol: Mapping[str, float]) -> Che
     forces = np.abs(g0[:, _force_columns(g0)])
     worst = float(np.max(forces)) if forces.size and np.all(np.isfinite(forces)) else math.inf
     return check_value("grip force vs force limit", worst / rep.force_limit, tol["force_limit_ratio"],
-                  "of limit", detail=f"{worst:.4g} N extrapolated to step 0 "
-                  f"({rep.grip_force_max:.4g} N at {rep.timestep * 1e3:g} ms), limit "
-                  f"{rep.force_limit:g} N")
+                       "of limit", detail=f"{worst:.4g} N extrapolated to step 0 "
+                       f"({rep.grip_force_max:.4g} N at {rep.timestep * 1e3:g} ms), limit "
+                       f"{rep.force_limit:g} N")
 
 
 def replay_checks(rep: Any, tol: Mapping[str, float], rep_half: Any) -> list[Check]:
+    """The welded replay's checks.
+
+    Args:
+        rep: the PD replay at the profile's step; tol: the profile's tolerances; rep_half: the
+            same replay at half the step (the grip forces' extrapolation to step 0).
+
+    Returns:
+        Completion (both steps), MuJoCo warnings, energy balance, joint/bar tracking, torque
+        beyond the limits, grip force sim vs plan; loop closure (pair) and the force limit
+        (when the replay has one).
+
+    Raises:
+        Nothing: a replay that blew up fails its checks.
+    """
     counts = dict(rep.warnings)
     for k, v in rep_half.warnings.items():
         counts[k] = counts.get(k, 0) + v
     checks = [
         check_value("simulation completed", 1.0 if rep.completed else 0.0, 1.0, at_least=True,
-               detail=rep.blowup or ""),
+                    detail=rep.blowup or ""),
         check_value("simulation at half the step completed", 1.0 if rep_half.completed else 0.0, 1.0,
-               at_least=True, detail=rep_half.blowup or ""),
+                    at_least=True, detail=rep_half.blowup or ""),
         warnings_check("MuJoCo warnings", counts,
-                        (*rep.warning_messages, *rep_half.warning_messages), tol),
+                       (*rep.warning_messages, *rep_half.warning_messages), tol),
         check_value("energy balance", rep.energy_error, tol["energy_error"]),
         check_value("joint tracking error", rep.joint_error_max, tol["joint_error_rad"], "rad"),
         check_value("bar position error", rep.position_error_max, tol["position_error_m"], "m"),
         check_value("bar angle error", rep.angle_error_max, tol["angle_error_rad"], "rad"),
         check_value("torque demanded beyond limits", rep.torque_excess_ratio, tol["torque_excess_ratio"],
-               "of limit", detail=f"{rep.torque_excess_max:.4g} N m, clipped {rep.clipped_time:.4g} s"),
+                    "of limit", detail=f"{rep.torque_excess_max:.4g} N m, clipped {rep.clipped_time:.4g} s"),
         grip_force_check(rep, rep_half, tol),
     ]
     if rep.system == "pair":
@@ -212,6 +248,6 @@ def joint_limit_checks(system: Any, traj: Any, rep: Any, tol: Mapping[str, float
             names = np.array(lim.joints)[on]
             j = names[int(np.argmax(np.max(ratio, axis=0)))] if math.isfinite(worst) else ""
             checks.append(check_value(f"MuJoCo joint {what} vs limit", worst, tol["joint_limit_ratio"],
-                                 "of limit", detail=f"worst joint {j}"))
+                                      "of limit", detail=f"worst joint {j}"))
     return checks
 

@@ -150,7 +150,7 @@ def validate_case(spec: RunSpec, suite_case: SuiteCase, profile: ValidationProfi
         result.metrics["inverse_dynamics"] = {**inv.metrics(),
                                               "warning_messages": list(inverse_warnings)}
         result.checks.append(check_value("mj_inverse vs plan (null space removed)", inv.projected_max,
-                                    tol["inverse_dynamics_nm"], "N m"))
+                                         tol["inverse_dynamics_nm"], "N m"))
 
         gains = profile.gains(system.model_torque_limits)
         motor = {} if spec.replay_no_load_speed is None else {
@@ -174,7 +174,7 @@ def validate_case(spec: RunSpec, suite_case: SuiteCase, profile: ValidationProfi
         result.metrics["grip_force_error_step0_n"] = next(
             c.value for c in checks if c.name == "grip force sim vs plan")
         checks.append(warnings_check("MuJoCo warnings (inverse dynamics)", {}, inverse_warnings,
-                                      tol))
+                                     tol))
         if traj.bounds.grip != "world" and traj.bounds.force_limit is not None:
             checks = [c for c in checks if c.name != "grip force vs force limit"] + [
                 grip_model_check(traj, rep, tol, extrapolated_grips(rep, rep_half))]
