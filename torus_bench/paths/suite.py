@@ -105,6 +105,10 @@ def load_suite(name_or_file: str | os.PathLike[str]) -> Suite:
     """
     file = suite_file(name_or_file)
     top = read_table(file, SuiteFileError)
+    if "generator" in top:  # a generated suite (paths/random_suite.py): its paths are seeds
+        raise top.fail(f"{file.stem} is a generated suite (random paths from seeds), not a list "
+                       f"of path files: run it with `torus-bench compare --suite {file.stem}`",
+                       "generator")
     top.only(SUITE_KEYS)
     name = top.string("name", file.stem)
     description = top.string("description", "")

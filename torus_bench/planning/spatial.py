@@ -14,7 +14,8 @@ The pair of arms holding the box (6 internal-wrench coordinates) is not planned 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+import time
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -92,10 +93,12 @@ class SpatialPlan:
     max_ratio: float
     worst: str
     fine: int
+    rounds: int = 0  # refinement rounds the fine check asked for (0: the first grid held)
 
     def as_dict(self) -> dict[str, object]:
         return {"planner": self.planner, "gridpoints": int(self.s.size), "duration": self.duration,
-                "max_ratio": self.max_ratio, "worst": self.worst, "fine": self.fine}
+                "max_ratio": self.max_ratio, "worst": self.worst, "fine": self.fine,
+                "rounds": self.rounds}
 
 
 def plan_spatial(system: SpatialSystem, path: JointPath, bounds: Bounds | None = None, *,
@@ -118,7 +121,8 @@ def plan_spatial(system: SpatialSystem, path: JointPath, bounds: Bounds | None =
     """
     bounds = bounds or spatial_bounds(system)
     grid = path.grid(int(gridpoints))
-    for _ in range(MAX_REFINE_ROUNDS + 1):
+    rounds = 0
+    for rounds in range(MAX_REFINE_ROUNDS + 1):  # noqa: B007 - the last value is reported
         pd = spatial_path_dynamics(system, path, grid, bounds)
         profile = get_planner(planner).plan(pd, segment_rows(pd))
         seg_ratio, names = fine_check(system, path, bounds, profile.s, profile.x, profile.u, fine)
@@ -136,7 +140,47 @@ def plan_spatial(system: SpatialSystem, path: JointPath, bounds: Bounds | None =
     j = int(np.argmax(seg_ratio.max(axis=0)))
     duration = float(np.sum(segment_times(profile.s, profile.x)))
     return SpatialPlan(profile.planner, profile.s, profile.x, profile.u, duration, worst, names[j],
-                       int(fine))
+                       int(fine), rounds)
+
+
+@dataclass(frozen=True)
+class SpatialSolve:
+    """A plan on the planning grid alone (no fine check, no refinement): what a user of a
+    TOPP library gets back. `timings` [s]: "dynamics" (path sampling, rnea passes, the bounds'
+    rows, the segment rows), "planner" (the planner's pass)."""
+
+    planner: str
+    s: np.ndarray
+    x: np.ndarray
+    u: np.ndarray
+    duration: float
+    timings: dict[str, float] = field(default_factory=dict)
+    info: dict[str, object] = field(default_factory=dict)  # the planner's (its own timings)
+
+
+def solve_spatial(system: SpatialSystem, path: JointPath, bounds: Bounds | None = None, *,
+                  planner: str = "ra", gridpoints: int = DEFAULT_GRIDPOINTS) -> SpatialSolve:
+    """Plan on the grid only: the rows and the planner of `plan_spatial`'s first round.
+
+    Args:
+        system, path, bounds, planner, gridpoints: as plan_spatial.
+
+    Returns:
+        The SpatialSolve (profile, duration [s], timings [s]).
+
+    Raises:
+        InfeasibleError, LimitError: as plan_spatial.
+    """
+    bounds = bounds or spatial_bounds(system)
+    t0 = time.perf_counter()
+    pd = spatial_path_dynamics(system, path, path.grid(int(gridpoints)), bounds)
+    rows = segment_rows(pd)
+    t1 = time.perf_counter()
+    profile = get_planner(planner).plan(pd, rows)
+    t2 = time.perf_counter()
+    duration = float(np.sum(segment_times(profile.s, profile.x)))
+    return SpatialSolve(profile.planner, profile.s, profile.x, profile.u, duration,
+                        {"dynamics": t1 - t0, "planner": t2 - t1}, dict(profile.info))
 
 
 def fine_check(system: SpatialSystem, path: JointPath, bounds: Bounds, s: np.ndarray,
