@@ -55,8 +55,13 @@ from torus_bench.errors import LimitError
 from torus_bench.paths.random_suite import MAX_PATHS, is_generated_suite, load_random_suite
 from torus_bench.paths.suite import load_suite
 from torus_bench.report.compare import to_json, to_text, write_outputs
+from torus_bench.report.compare_suite import to_json as suite_json
+from torus_bench.report.compare_suite import to_text as suite_text
+from torus_bench.report.compare_suite import write_suite_outputs
+from torus_bench.report.files import output_folder
 from torus_bench.studies.compare import DEFAULT_PLANNERS, parse_planners, run_compare
-from torus_bench.studies.sweep import MAX_WORKERS
+from torus_bench.studies.compare_suite import run_compare_suite, suite_planners
+from torus_bench.studies.sweep import MAX_WORKERS, open_client
 
 EXIT_AGREE = EXIT_OK
 
@@ -136,13 +141,6 @@ def _run(args: argparse.Namespace) -> int:
 
 def _run_generated(args: argparse.Namespace) -> int:
     """A generated suite (torus_bench.studies.compare_suite): table, JSON, files."""
-    from torus_bench.report.compare_suite import to_json as suite_json
-    from torus_bench.report.compare_suite import to_text as suite_text
-    from torus_bench.report.compare_suite import write_suite_outputs
-    from torus_bench.report.files import output_folder
-    from torus_bench.studies.compare_suite import run_compare_suite, suite_planners
-    from torus_bench.studies.sweep import open_client
-
     if limit_overrides(args) or grip_overrides(args):
         raise LimitError("the grip and limit options are for the planar suites; a generated "
                          "suite plans with its system's own limits")

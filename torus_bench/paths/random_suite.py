@@ -26,6 +26,10 @@ from typing import Any
 
 from torus_bench import resources
 from torus_bench.errors import SuiteFileError
+from torus_bench.model.spatial import build_spatial_system
+from torus_bench.paths.random import random_path
+from torus_bench.paths.spatial_random import random_joint_path, random_object_path
+from torus_bench.paths.suite import suite_file
 from torus_bench.tomlfile import read_table
 
 GENERATORS = ("joint", "object", "planar")
@@ -63,12 +67,7 @@ class RandomSuite:
         """The path of `seed` (a JointPath, ObjectPath or BSplinePath); `system` the built
         system (None: built here). Raises PathError (no path inside the ranges)."""
         if self.generator == "planar":
-            from torus_bench.paths.random import random_path
-
             return random_path(seed)
-        from torus_bench.model.spatial import build_spatial_system
-        from torus_bench.paths.spatial_random import random_joint_path, random_object_path
-
         system = system if system is not None else build_spatial_system(self.system)
         if self.generator == "joint":
             return random_joint_path(seed, system)
@@ -102,8 +101,6 @@ def load_random_suite(name_or_file: str | os.PathLike[str]) -> RandomSuite:
     Raises:
         UnknownChoiceError (no such name), SuiteFileError (file:line [key]).
     """
-    from torus_bench.paths.suite import suite_file
-
     file = suite_file(name_or_file)
     top = read_table(file, SuiteFileError)
     top.only(KEYS)

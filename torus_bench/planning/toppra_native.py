@@ -41,7 +41,7 @@ class NativeSolve:
 def _geometric_path(path: JointPath) -> Any:
     from toppra.interpolator import AbstractGeometricPath
 
-    class Spline(AbstractGeometricPath):  # type: ignore[misc]  # toppra has no type hints
+    class Spline(AbstractGeometricPath):
         def __call__(self, ss: Any, order: int = 0) -> np.ndarray:
             scalar = np.ndim(ss) == 0
             out = path.evaluate(np.atleast_1d(np.asarray(ss, dtype=float)))[order]

@@ -32,12 +32,18 @@ from typing import Any
 import numpy as np
 
 from torus_bench.errors import InfeasibleError, LimitError, TorusBenchError, UnknownChoiceError
+from torus_bench.model.spatial import build_spatial_system
+from torus_bench.model.system import build_system
 from torus_bench.paths.random_suite import RandomSuite
+from torus_bench.planning import planner_names, require_planner
+from torus_bench.planning.solve import MIN_GRIDPOINTS, plan, solve
+from torus_bench.planning.spatial import fine_check, plan_spatial, solve_spatial, spatial_bounds
+from torus_bench.planning.toppra_native import NAME as NATIVE
+from torus_bench.planning.toppra_native import toppra_native
 from torus_bench.planning.trajectory import CHECK_TOL
 from torus_bench.progress import Progress, tell
 from torus_bench.studies.compare import DEFAULT_PLANNERS, duration_tolerance, machine_info
 
-NATIVE = "toppra-native"  # planning.toppra_native.NAME (not imported: toppra is heavy)
 STATUSES = ("feasible", "infeasible", "error")
 WARM_GRIDPOINTS = 50  # the warm-up plan per planner and process: imports, compiled kernels
 
@@ -142,8 +148,6 @@ def suite_planners(suite: RandomSuite, text: str | None = None) -> tuple[str, ..
     """The planners to run: `text` ('ra,toppra-native'), else the suite's, else the default
     ones (+ toppra-native for one arm). Raises UnknownChoiceError, LimitError (a name twice,
     toppra-native where it cannot run), MissingPackageError (a baseline's package)."""
-    from torus_bench.planning import planner_names, require_planner
-
     if text is not None:
         names = tuple(p.strip() for p in text.split(",") if p.strip())
         if not names:
@@ -189,12 +193,8 @@ def _system(suite: RandomSuite) -> Any:
     key = (suite.system, suite.payload_kg)
     if key not in _SYSTEMS:
         if suite.spatial:
-            from torus_bench.model.spatial import build_spatial_system
-
             _SYSTEMS[key] = build_spatial_system(suite.system)
         else:
-            from torus_bench.model.system import build_system
-
             _SYSTEMS[key] = build_system(suite.system, suite.payload_kg or 0.0)
     return _SYSTEMS[key]
 
@@ -224,18 +224,12 @@ def _solve(suite: RandomSuite, system: Any, path: Any, planner: str, n: int
            ) -> tuple[float, float, float, float | None]:
     """(dynamics, planner, duration, the library's own solve or None) [s] of the bare solve."""
     if planner == NATIVE:
-        from torus_bench.planning.toppra_native import toppra_native
-
         nat = toppra_native(system, path, n)
         return nat.timings["setup"], nat.timings["solve"], nat.duration, nat.timings["solve"]
     if suite.spatial:
-        from torus_bench.planning.spatial import solve_spatial
-
         sol = solve_spatial(system, path, planner=planner, gridpoints=n)
         timings, duration, info = sol.timings, sol.duration, sol.info
     else:
-        from torus_bench.planning.solve import solve
-
         planar = solve(system, path, planner=planner, gridpoints=n)
         timings, duration, info = planar.timings, planar.duration, planar.profile.info
     own = info.get("timings", {})
@@ -246,9 +240,6 @@ def _solve(suite: RandomSuite, system: Any, path: Any, planner: str, n: int
 def _checked(suite: RandomSuite, system: Any, path: Any, planner: str, n: int) -> dict[str, Any]:
     """The checked answer's numbers: duration, max_ratio, worst, rounds, final_gridpoints."""
     if planner == NATIVE:
-        from torus_bench.planning.spatial import fine_check, spatial_bounds
-        from torus_bench.planning.toppra_native import toppra_native
-
         nat = toppra_native(system, path, n)
         ratio, names = fine_check(system, path, spatial_bounds(system), nat.s, nat.x, nat.u, 10)
         j = int(np.argmax(ratio.max(axis=0)))
@@ -256,15 +247,11 @@ def _checked(suite: RandomSuite, system: Any, path: Any, planner: str, n: int) -
                 "final_gridpoints": int(nat.s.size), "checked_time_s": None}
     t0 = time.perf_counter()
     if suite.spatial:
-        from torus_bench.planning.spatial import plan_spatial
-
         sp = plan_spatial(system, path, planner=planner, gridpoints=n)
         out: dict[str, Any] = {"duration_s": sp.duration, "max_ratio": sp.max_ratio,
                                "worst": sp.worst, "rounds": sp.rounds,
                                "final_gridpoints": int(sp.s.size)}
     else:
-        from torus_bench.planning.solve import plan
-
         traj = plan(system, path, planner=planner, gridpoints=n)
         out = {"duration_s": traj.duration, "max_ratio": traj.max_ratio,
                "final_gridpoints": int(np.asarray(traj.s).size)}
@@ -431,8 +418,6 @@ def run_compare_suite(suite: RandomSuite, planners: Sequence[str] | None = None,
         planning/spatial.py plans pairs: raised by the warm-up before any timed work),
         UnknownChoiceError, PathError.
     """
-    from torus_bench.planning.solve import MIN_GRIDPOINTS
-
     names = suite_planners(suite, ",".join(planners) if planners is not None else None)
     n_paths = suite.paths if paths is None else paths
     if isinstance(n_paths, bool) or int(n_paths) != n_paths or not 1 <= n_paths <= suite.paths:
