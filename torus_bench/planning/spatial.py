@@ -183,11 +183,29 @@ def solve_spatial(system: SpatialSystem, path: JointPath, bounds: Bounds | None 
                         {"dynamics": t1 - t0, "planner": t2 - t1}, dict(profile.info))
 
 
+# The fine check spends inverse dynamics where a torque bound is near (issue 23): rnea first at
+# PROBES of every segment (its ends and middle), a per-segment estimate of the torque rows from
+# them (each probe's |tau| raised by |tau(0) + tau(1) - 2 tau(1/2)| per joint: twice what a
+# quadratic through the probes can overshoot them by; at N = 1000 a segment is 1/1000 of the
+# path and the cubic remainder is far below that), and dense rnea only in the segments whose
+# estimate exceeds 1 - NEAR. Speed and acceleration rows need no inverse dynamics: judged at
+# every sample. On the random Panda paths no torque was within 10% of its bound on 99% of the
+# segments (the arm is speed- and acceleration-limited unloaded): rnea at 3 instead of 11
+# samples per segment. A time-optimal plan has a row at ~1 at every grid point, so a segment
+# whose torques are below 1 - NEAR cannot hold the check's maximum or a row above it.
+NEAR = 1e-2
+
+
 def fine_check(system: SpatialSystem, path: JointPath, bounds: Bounds, s: np.ndarray,
-               x: np.ndarray, u: np.ndarray, fine: int) -> tuple[np.ndarray, list[str]]:
+               x: np.ndarray, u: np.ndarray, fine: int, *, screen: bool = True
+               ) -> tuple[np.ndarray, list[str]]:
     """(the largest |row|/bound per segment and bound (N, r), the bounds' names) of the true
     bounds on `fine` + 1 samples per segment of the profile (x on the grid s, u per segment),
-    by rnea of the motion itself."""
+    by rnea of the motion itself.
+
+    screen: rnea densely only in the segments where a torque bound is near (NEAR, above); the
+    other segments' torque entries are their probe estimate (above the true values), every
+    other bound is judged at every sample. False: rnea at every sample."""
     theta = np.linspace(0.0, 1.0, fine + 1)
     seg = np.repeat(np.arange(u.size), fine + 1)
     s_f = s[seg] + np.tile(theta, u.size) * (s[seg + 1] - s[seg])
@@ -196,10 +214,39 @@ def fine_check(system: SpatialSystem, path: JointPath, bounds: Bounds, s: np.nda
     q, q_s, q_ss = path.evaluate(np.clip(s_f, s[0], s[-1]))
     qd = q_s * np.sqrt(x_f)[:, None]
     qdd = q_s * u_f[:, None] + q_ss * x_f[:, None]
-    tau = rnea_batch(system, q, qd, qdd)
-    motion = CheckSamples(tau=tau, motor_speed=qd, grip=np.zeros((s_f.size, 0)), bar_angle=None,
-                          hands=system.arms, joint_qd=qd, joint_qdd=qdd)
     items = bounds.items(system.name, system.actuator_names, system.arms)
-    ratios = np.hstack([b.ratios(motion) for b in items])
     names = [n for b in items for n in b.check_names(system.arms)]
-    return ratios.reshape(u.size, fine + 1, -1).max(axis=1), names
+
+    def samples(tau: np.ndarray, idx: np.ndarray | slice) -> CheckSamples:
+        return CheckSamples(tau=tau, motor_speed=qd[idx], grip=np.zeros((tau.shape[0], 0)),
+                            bar_angle=None, hands=system.arms, joint_qd=qd[idx],
+                            joint_qdd=qdd[idx])
+
+    needs_tau = [isinstance(b, MotorTorques) for b in items]  # the rows rnea judges
+    if not screen or fine < 2 or not any(needs_tau):
+        tau = rnea_batch(system, q, qd, qdd)
+        ratios = np.hstack([b.ratios(samples(tau, slice(None))) for b in items])
+        return ratios.reshape(u.size, fine + 1, -1).max(axis=1), names
+    k, nseg, nv = fine + 1, u.size, qd.shape[1]
+    cols = np.array([0, fine // 2, fine])
+    probe = (np.arange(nseg)[:, None] * k + cols).ravel()
+    tau = np.zeros((s_f.size, nv))
+    tau[probe] = rnea_batch(system, q[probe], qd[probe], qdd[probe])
+    t3 = tau[probe].reshape(nseg, 3, nv)
+    bend = np.abs(t3[:, 0] + t3[:, 2] - 2.0 * t3[:, 1])  # (nseg, nv) [N m]
+    raised = (np.sign(t3) * (np.abs(t3) + bend[:, None, :])).reshape(-1, nv)
+    estimate = [b.ratios(samples(raised, probe)).reshape(nseg, 3, -1).max(axis=1)
+                for b, t in zip(items, needs_tau, strict=True) if t]
+    near = np.flatnonzero(np.max([e.max(axis=1) for e in estimate], axis=0) > 1.0 - NEAR)
+    if near.size:
+        rest = (near[:, None] * k + np.setdiff1d(np.arange(k), cols)).ravel()
+        tau[rest] = rnea_batch(system, q[rest], qd[rest], qdd[rest])
+    out, est = [], iter(estimate)
+    for b, t in zip(items, needs_tau, strict=True):
+        r = b.ratios(samples(tau, slice(None))).reshape(nseg, k, -1).max(axis=1)
+        if t:  # far segments: the estimate (their samples off the probes hold tau = 0)
+            exact = r[near]
+            r = next(est)
+            r[near] = exact
+        out.append(r)
+    return np.hstack(out), names
