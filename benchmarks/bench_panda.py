@@ -19,8 +19,9 @@ the per-path ratios:
 3. The checked answer (`plan_spatial`: plan + refinement + fine check) / the bare plan
    (`solve_spatial`): goal <= 3, with at most 2 refinement rounds (the rounds seen are counted).
 
-Each ratio is printed with its goal and whether it is met. `--profile` adds where the checked
-answer's time goes (cProfile over all paths, by function). Ratios only: the machine is shared.
+Each ratio is printed with its goal and whether it is met. `--profile` adds where the time
+goes (cProfile of the plan, the checked answer and toppra-native over up to 20 paths).
+Ratios only: the machine is shared.
 """
 
 from __future__ import annotations
@@ -79,7 +80,8 @@ def measure(paths: int, gridpoints: int, repeats: int, verbose: bool = True
     bounds = spatial_bounds(system)
     ra, copp = get_planner("ra"), get_planner("copp")
     per_path: list[dict[str, float]] = []
-    rounds = collections.Counter()
+    rounds: collections.Counter[int] = collections.Counter()
+    over: list[str] = []
     first = suite.path(suite.seed, system)
     for name in ("ra", "copp"):  # warm-up: compiled kernels, imports
         solve_spatial(system, first, planner=name, gridpoints=50)
@@ -100,6 +102,9 @@ def measure(paths: int, gridpoints: int, repeats: int, verbose: bool = True
                     t["copp_rust"].append(out.info["timings"]["copp"])  # type: ignore[attr-defined]
                 if key == "checked" and rep == 0:
                     rounds[out.rounds] += 1  # type: ignore[attr-defined]
+                    if out.rounds > MAX_ROUNDS:  # type: ignore[attr-defined]
+                        over.append(f"{path.name}: {out.rounds} rounds, "  # type: ignore[attr-defined]
+                                    f"{gridpoints} -> {out.s.size} points")  # type: ignore[attr-defined]
         med = {key: statistics.median(v) for key, v in t.items()}
         per_path.append(med)
         if verbose:
@@ -122,7 +127,7 @@ def measure(paths: int, gridpoints: int, repeats: int, verbose: bool = True
     }
     return {"paths": paths, "gridpoints": gridpoints, "repeats": repeats,
             "ratios": results, "goals": GOALS, "rounds_seen": dict(sorted(rounds.items())),
-            "max_rounds_goal": MAX_ROUNDS,
+            "max_rounds_goal": MAX_ROUNDS, "over_rounds": over,
             "medians_ms": {k: 1e3 * med(k) for k in per_path[0]}, "machine": machine_info()}
 
 
@@ -147,26 +152,34 @@ def report(res: dict[str, object]) -> str:
     rounds = res["rounds_seen"]
     worst = max(rounds) if rounds else 0  # type: ignore[arg-type]
     lines.append(f"refinement rounds seen (rounds: paths): {rounds}; goal <= {MAX_ROUNDS}: "
-                 + ("met" if worst <= MAX_ROUNDS else f"not met (up to {worst})"))
+                 + ("met" if worst <= MAX_ROUNDS else f"not met (up to {worst}: "
+                                                      + "; ".join(res["over_rounds"]) + ")"))  # type: ignore[arg-type]
     lines.append("medians [ms]: " + ", ".join(f"{k} {v:.2f}" for k, v in
                                                res["medians_ms"].items()))  # type: ignore[union-attr]
     return "\n".join(lines)
 
 
-def profile_checked(paths: int, gridpoints: int) -> str:
-    """cProfile of plan_spatial over the paths (warm): where the checked answer's time goes."""
+def profile(paths: int, gridpoints: int) -> str:
+    """cProfile (warm) over the paths of the bare plan (solve_spatial), of the checked answer
+    (plan_spatial) and of toppra-native, by function: where each one's time goes."""
     suite = load_random_suite("random-panda")
     system = build_spatial_system(suite.system)
     todo = [suite.path(seed, system) for seed in suite.seeds()[:paths]]
     plan_spatial(system, todo[0], gridpoints=50)
-    prof = cProfile.Profile()
-    prof.enable()
-    for path in todo:
-        plan_spatial(system, path, gridpoints=gridpoints)
-    prof.disable()
-    buf = io.StringIO()
-    pstats.Stats(prof, stream=buf).sort_stats("tottime").print_stats(15)
-    return buf.getvalue()
+    toppra_native(system, todo[0], 50)
+    out = []
+    for label, fn in (("plan (solve_spatial)", lambda p: solve_spatial(system, p, gridpoints=gridpoints)),
+                      ("checked (plan_spatial)", lambda p: plan_spatial(system, p, gridpoints=gridpoints)),
+                      ("toppra-native", lambda p: toppra_native(system, p, gridpoints))):
+        prof = cProfile.Profile()
+        prof.enable()
+        for path in todo:
+            fn(path)
+        prof.disable()
+        buf = io.StringIO()
+        pstats.Stats(prof, stream=buf).sort_stats("tottime").print_stats(12)
+        out.append(f"--- {label}, {paths} paths ---\n{buf.getvalue()}")
+    return "\n".join(out)
 
 
 def main() -> int:
@@ -183,7 +196,7 @@ def main() -> int:
     else:
         print(report(res))
     if args.profile:
-        print(profile_checked(min(args.paths, 20), args.gridpoints))
+        print(profile(min(args.paths, 20), args.gridpoints))
     return 0
 
 

@@ -117,3 +117,16 @@ def test_bad_suites_and_planners(suite, tmp_path) -> None:
         load_random_suite(bad)
     with pytest.raises(SuiteFileError, match="compare --suite random-panda"):
         load_suite("random-panda")
+
+
+def test_on_the_sweep_engine_the_rows_are_the_same(suite) -> None:
+    """One path on an embedded Dask cluster of one worker: the same durations (to the bit) and
+    verdicts as in this process, in suite order."""
+    from torus_bench.studies.sweep import open_client
+
+    here = run_compare_suite(suite, ["ra", "copp"], paths=1, gridpoints=100)
+    with open_client(1) as client:
+        there = run_compare_suite(suite, ["ra", "copp"], paths=1, gridpoints=100, client=client)
+    assert there.workers == 1 and here.workers == 0
+    assert [(r.path, r.planner, r.status, r.duration_s, r.max_ratio) for r in there.rows] == [
+        (r.path, r.planner, r.status, r.duration_s, r.max_ratio) for r in here.rows]
