@@ -18,6 +18,8 @@ the per-path ratios:
    JointAccelerationConstraint, seidel; its constraints built and solved): goal <= 0.25.
 3. The checked answer (`plan_spatial`: plan + refinement + fine check) / the bare plan
    (`solve_spatial`): goal <= 3, with at most 2 refinement rounds (the rounds seen are counted).
+   Also timed: the checked answer with the fine check's rnea at every sample (as before its
+   screen, planning/spatial.py NEAR), the same answers.
 
 Each ratio is printed with its goal and whether it is met. `--profile` adds where the time
 goes (cProfile of the plan, the checked answer and toppra-native over up to 20 paths).
@@ -39,6 +41,7 @@ from collections.abc import Callable
 
 from torus_bench.model.spatial import build_spatial_system
 from torus_bench.paths.random_suite import load_random_suite
+from torus_bench.planning import spatial
 from torus_bench.planning.planners.base import get_planner
 from torus_bench.planning.segments import segment_rows
 from torus_bench.planning.spatial import (
@@ -70,7 +73,18 @@ def _jobs(system: object, path: object, bounds: object, pd: object, rows: object
         ("plan", lambda: solve_spatial(system, path, bounds, gridpoints=gridpoints)),  # type: ignore[arg-type]
         ("native", lambda: toppra_native(system, path, gridpoints)),  # type: ignore[arg-type]
         ("checked", lambda: plan_spatial(system, path, bounds, gridpoints=gridpoints)),  # type: ignore[arg-type]
+        ("checked_dense", lambda: _dense_checked(system, path, bounds, gridpoints)),
     ]
+
+
+def _dense_checked(system: object, path: object, bounds: object, gridpoints: int) -> object:
+    """plan_spatial with the fine check's rnea at every sample (before the screen of issue 23)."""
+    original = spatial.fine_check
+    spatial.fine_check = lambda *a, **k: original(*a, **{**k, "screen": False})  # type: ignore[assignment]
+    try:
+        return plan_spatial(system, path, bounds, gridpoints=gridpoints)  # type: ignore[arg-type]
+    finally:
+        spatial.fine_check = original
 
 
 def measure(paths: int, gridpoints: int, repeats: int, verbose: bool = True
@@ -124,6 +138,8 @@ def measure(paths: int, gridpoints: int, repeats: int, verbose: bool = True
         "ra_vs_copp_rust": ratio("ra_part", "copp_rust"),
         "plan_vs_toppra_native": ratio("plan", "native"),
         "checked_vs_plan": ratio("checked", "plan"),
+        "checked_dense_vs_plan": ratio("checked_dense", "plan"),
+        "checked_vs_checked_dense": ratio("checked", "checked_dense"),
     }
     return {"paths": paths, "gridpoints": gridpoints, "repeats": repeats,
             "ratios": results, "goals": GOALS, "rounds_seen": dict(sorted(rounds.items())),
@@ -140,7 +156,9 @@ def report(res: dict[str, object]) -> str:
     names = {"ra_vs_copp": "`ra` planner part / copp's (TOPP2-RA, identical rows)",
              "ra_vs_copp_rust": "`ra` planner part / copp's Rust solve alone",
              "plan_vs_toppra_native": "plan as users call it / toppra-native",
-             "checked_vs_plan": "checked answer / bare plan"}
+             "checked_vs_plan": "checked answer / bare plan",
+             "checked_dense_vs_plan": "same, fine check with rnea at every sample (before)",
+             "checked_vs_checked_dense": "checked answer, screened / dense fine check"}
     for key, label in names.items():
         value = r[key]  # type: ignore[index]
         goal = goals.get(key)  # type: ignore[union-attr]
