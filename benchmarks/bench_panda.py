@@ -168,7 +168,7 @@ def report(res: dict[str, object]) -> str:
         met = "yes" if value <= goal else f"no: {value / goal:.2f}x the goal"
         lines.append(f"| {label} | {value:.3f} | <= {goal:g} | {met} |")
     rounds = res["rounds_seen"]
-    worst = max(rounds) if rounds else 0  # type: ignore[arg-type]
+    worst = max(int(k) for k in rounds) if rounds else 0  # type: ignore[union-attr]  # JSON: str keys
     lines.append(f"refinement rounds seen (rounds: paths): {rounds}; goal <= {MAX_ROUNDS}: "
                  + ("met" if worst <= MAX_ROUNDS else f"not met (up to {worst}: "
                                                       + "; ".join(res["over_rounds"]) + ")"))  # type: ignore[arg-type]
