@@ -13,9 +13,12 @@ The pair of arms holding the box (6 internal-wrench coordinates) is not planned 
 
 from __future__ import annotations
 
+import importlib
+import importlib.util
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
 
@@ -25,8 +28,10 @@ from torus_bench.model.limits import MotionLimits
 from torus_bench.model.spatial import SpatialSystem
 from torus_bench.paths.joint import JointPath
 from torus_bench.planning.bounds import Bounds, CheckSamples, MotorTorques, PathTerms
+from torus_bench.planning.lp import LPSolver
 from torus_bench.planning.planners.base import get_planner
 from torus_bench.planning.problem import PathDynamics, rhs_terms
+from torus_bench.planning.projection import polygons
 from torus_bench.planning.segments import segment_rows
 from torus_bench.planning.solve import MAX_REFINE_ROUNDS, REFINE_FACTOR, REFINE_TARGET
 from torus_bench.planning.trajectory import CHECK_TOL, segment_times
@@ -143,6 +148,20 @@ def plan_spatial(system: SpatialSystem, path: JointPath, bounds: Bounds | None =
                        int(fine), rounds)
 
 
+PAIR_MODULE = "torus_bench.planning.spatial_pair"  # the pair's dynamics (issue 22, being built)
+
+
+def _pair_dynamics(system: SpatialSystem, path: object, s: np.ndarray, bounds: Bounds
+                   ) -> PathDynamics:
+    """The rows of a pair holding the object along an object path, from PAIR_MODULE's
+    pair_path_dynamics once it exists; until then the one-line LimitError of a pair."""
+    if importlib.util.find_spec(PAIR_MODULE) is None:
+        return spatial_path_dynamics(system, path, s, bounds)  # type: ignore[arg-type]  # raises
+    pair = importlib.import_module(PAIR_MODULE)
+    pd: PathDynamics = pair.pair_path_dynamics(system, path, s, bounds, pair.arms_only(system))
+    return pd
+
+
 @dataclass(frozen=True)
 class SpatialSolve:
     """A plan on the planning grid alone (no fine check, no refinement): what a user of a
@@ -160,7 +179,8 @@ class SpatialSolve:
 
 def solve_spatial(system: SpatialSystem, path: JointPath, bounds: Bounds | None = None, *,
                   planner: str = "ra", gridpoints: int = DEFAULT_GRIDPOINTS) -> SpatialSolve:
-    """Plan on the grid only: the rows and the planner of `plan_spatial`'s first round.
+    """Plan on the grid only: the rows and the planner of `plan_spatial`'s first round (a pair
+    on an object path as plan_spatial plans it once planning/spatial_pair.py exists).
 
     Args:
         system, path, bounds, planner, gridpoints: as plan_spatial.
@@ -173,10 +193,19 @@ def solve_spatial(system: SpatialSystem, path: JointPath, bounds: Bounds | None 
     """
     bounds = bounds or spatial_bounds(system)
     t0 = time.perf_counter()
-    pd = spatial_path_dynamics(system, path, path.grid(int(gridpoints)), bounds)
+    engine = "kernel"
+    if len(system.arms) == 1:
+        pd = spatial_path_dynamics(system, path, path.grid(int(gridpoints)), bounds)
+    else:
+        pd = _pair_dynamics(system, path, path.grid(int(gridpoints)), bounds)
+        if planner != "ra":  # the pair's polygons, once: ni, toppra and copp plan on these
+            # (PathDynamics.polygons comes with the pair, issue 22: reached only with it)
+            made: dict[str, Any] = {"polygons": polygons(pd)}
+            pd = replace(pd, **made)
+        engine = "proxsuite" if planner == "ra" else "kernel"  # ra: the lifted LPs themselves
     rows = segment_rows(pd)
     t1 = time.perf_counter()
-    profile = get_planner(planner).plan(pd, rows)
+    profile = get_planner(planner, LPSolver(), engine).plan(pd, rows)
     t2 = time.perf_counter()
     duration = float(np.sum(segment_times(profile.s, profile.x)))
     return SpatialSolve(profile.planner, profile.s, profile.x, profile.u, duration,
