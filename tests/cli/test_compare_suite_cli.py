@@ -50,22 +50,30 @@ def test_a_small_suite_end_to_end(tmp_path: Path, capsys: pytest.CaptureFixture[
 
 def test_the_pair_of_pandas_is_one_line_until_it_is_built(capsys: pytest.CaptureFixture[str],
                                                           tmp_path: Path) -> None:
+    """Until planning/spatial.py plans a pair: one line, exit 1. Once it does (issue 22), the
+    same command runs the suite (one path, coarse grid) and the planners agree."""
     from torus_bench.errors import LimitError
     from torus_bench.model.spatial import build_spatial_system
     from torus_bench.planning.spatial import spatial_path_dynamics
 
-    pair = build_spatial_system("panda-pair")
+    built = True
     try:
-        spatial_path_dynamics(pair, None, None, None)  # type: ignore[arg-type]
+        spatial_path_dynamics(build_spatial_system("panda-pair"), None, None, None)  # type: ignore[arg-type]
     except LimitError as exc:
-        if "not built yet" not in str(exc):
-            pytest.skip("planning/spatial.py plans pairs now: the suite runs")
+        built = "not built yet" not in str(exc)
     except Exception:  # noqa: BLE001 - past the pair check: pairs are planned
-        pytest.skip("planning/spatial.py plans pairs now: the suite runs")
-    code, out, err = _run(["compare", "--suite", "random-panda-pair", "--paths", "1", "--quiet",
-                           "--out", str(tmp_path / "pair")], capsys)
-    assert code == 1 and out == ""
-    assert len(err.strip().splitlines()) == 1 and "not built yet" in err, err
+        pass
+    argv = ["compare", "--suite", "random-panda-pair", "--paths", "1", "--quiet",
+            "--out", str(tmp_path / "pair")]
+    if not built:
+        code, out, err = _run(argv, capsys)
+        assert code == 1 and out == ""
+        assert len(err.strip().splitlines()) == 1 and "not built yet" in err, err
+        return
+    code, out, err = _run([*argv, "--gridpoints", "100", "--planners", "ra,copp", "--json"], capsys)
+    assert code == 0, err
+    data = json.loads(out)
+    assert data["agree"] and [s["feasible"] for s in data["summary"]] == [1, 1]
 
 
 @pytest.mark.parametrize(("argv", "names"), [
