@@ -13,8 +13,12 @@ The pair of arms holding the box (6 internal-wrench coordinates) is not planned 
 
 from __future__ import annotations
 
+import importlib
+import importlib.util
 import math
-from dataclasses import dataclass
+import time
+from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
 
@@ -24,8 +28,10 @@ from torus_bench.model.limits import MotionLimits
 from torus_bench.model.spatial import SpatialSystem
 from torus_bench.paths.joint import JointPath
 from torus_bench.planning.bounds import Bounds, CheckSamples, MotorTorques, PathTerms
+from torus_bench.planning.lp import LPSolver
 from torus_bench.planning.planners.base import get_planner
 from torus_bench.planning.problem import PathDynamics, rhs_terms
+from torus_bench.planning.projection import polygons
 from torus_bench.planning.segments import segment_rows
 from torus_bench.planning.solve import MAX_REFINE_ROUNDS, REFINE_FACTOR, REFINE_TARGET
 from torus_bench.planning.trajectory import CHECK_TOL, segment_times
@@ -92,10 +98,12 @@ class SpatialPlan:
     max_ratio: float
     worst: str
     fine: int
+    rounds: int = 0  # refinement rounds the fine check asked for (0: the first grid held)
 
     def as_dict(self) -> dict[str, object]:
         return {"planner": self.planner, "gridpoints": int(self.s.size), "duration": self.duration,
-                "max_ratio": self.max_ratio, "worst": self.worst, "fine": self.fine}
+                "max_ratio": self.max_ratio, "worst": self.worst, "fine": self.fine,
+                "rounds": self.rounds}
 
 
 def plan_spatial(system: SpatialSystem, path: JointPath, bounds: Bounds | None = None, *,
@@ -118,7 +126,8 @@ def plan_spatial(system: SpatialSystem, path: JointPath, bounds: Bounds | None =
     """
     bounds = bounds or spatial_bounds(system)
     grid = path.grid(int(gridpoints))
-    for _ in range(MAX_REFINE_ROUNDS + 1):
+    rounds = 0
+    for rounds in range(MAX_REFINE_ROUNDS + 1):  # noqa: B007 - the last value is reported
         pd = spatial_path_dynamics(system, path, grid, bounds)
         profile = get_planner(planner).plan(pd, segment_rows(pd))
         seg_ratio, names = fine_check(system, path, bounds, profile.s, profile.x, profile.u, fine)
@@ -136,14 +145,96 @@ def plan_spatial(system: SpatialSystem, path: JointPath, bounds: Bounds | None =
     j = int(np.argmax(seg_ratio.max(axis=0)))
     duration = float(np.sum(segment_times(profile.s, profile.x)))
     return SpatialPlan(profile.planner, profile.s, profile.x, profile.u, duration, worst, names[j],
-                       int(fine))
+                       int(fine), rounds)
+
+
+PAIR_MODULE = "torus_bench.planning.spatial_pair"  # the pair's dynamics (issue 22, being built)
+
+
+def _pair_dynamics(system: SpatialSystem, path: object, s: np.ndarray, bounds: Bounds
+                   ) -> PathDynamics:
+    """The rows of a pair holding the object along an object path, from PAIR_MODULE's
+    pair_path_dynamics once it exists; until then the one-line LimitError of a pair."""
+    if importlib.util.find_spec(PAIR_MODULE) is None:
+        return spatial_path_dynamics(system, path, s, bounds)  # type: ignore[arg-type]  # raises
+    pair = importlib.import_module(PAIR_MODULE)
+    pd: PathDynamics = pair.pair_path_dynamics(system, path, s, bounds, pair.arms_only(system))
+    return pd
+
+
+@dataclass(frozen=True)
+class SpatialSolve:
+    """A plan on the planning grid alone (no fine check, no refinement): what a user of a
+    TOPP library gets back. `timings` [s]: "dynamics" (path sampling, rnea passes, the bounds'
+    rows, the segment rows), "planner" (the planner's pass)."""
+
+    planner: str
+    s: np.ndarray
+    x: np.ndarray
+    u: np.ndarray
+    duration: float
+    timings: dict[str, float] = field(default_factory=dict)
+    info: dict[str, object] = field(default_factory=dict)  # the planner's (its own timings)
+
+
+def solve_spatial(system: SpatialSystem, path: JointPath, bounds: Bounds | None = None, *,
+                  planner: str = "ra", gridpoints: int = DEFAULT_GRIDPOINTS) -> SpatialSolve:
+    """Plan on the grid only: the rows and the planner of `plan_spatial`'s first round (a pair
+    on an object path as plan_spatial plans it once planning/spatial_pair.py exists).
+
+    Args:
+        system, path, bounds, planner, gridpoints: as plan_spatial.
+
+    Returns:
+        The SpatialSolve (profile, duration [s], timings [s]).
+
+    Raises:
+        InfeasibleError, LimitError: as plan_spatial.
+    """
+    bounds = bounds or spatial_bounds(system)
+    t0 = time.perf_counter()
+    engine = "kernel"
+    if len(system.arms) == 1:
+        pd = spatial_path_dynamics(system, path, path.grid(int(gridpoints)), bounds)
+    else:
+        pd = _pair_dynamics(system, path, path.grid(int(gridpoints)), bounds)
+        if planner != "ra":  # the pair's polygons, once: ni, toppra and copp plan on these
+            # (PathDynamics.polygons comes with the pair, issue 22: reached only with it)
+            made: dict[str, Any] = {"polygons": polygons(pd)}
+            pd = replace(pd, **made)
+        engine = "proxsuite" if planner == "ra" else "kernel"  # ra: the lifted LPs themselves
+    rows = segment_rows(pd)
+    t1 = time.perf_counter()
+    profile = get_planner(planner, LPSolver(), engine).plan(pd, rows)
+    t2 = time.perf_counter()
+    duration = float(np.sum(segment_times(profile.s, profile.x)))
+    return SpatialSolve(profile.planner, profile.s, profile.x, profile.u, duration,
+                        {"dynamics": t1 - t0, "planner": t2 - t1}, dict(profile.info))
+
+
+# The fine check spends inverse dynamics where a torque bound is near (issue 23): rnea first at
+# PROBES of every segment (its ends and middle), a per-segment estimate of the torque rows from
+# them (each probe's |tau| raised by |tau(0) + tau(1) - 2 tau(1/2)| per joint: twice what a
+# quadratic through the probes can overshoot them by; at N = 1000 a segment is 1/1000 of the
+# path and the cubic remainder is far below that), and dense rnea only in the segments whose
+# estimate exceeds 1 - NEAR. Speed and acceleration rows need no inverse dynamics: judged at
+# every sample. On the random Panda paths no torque was within 10% of its bound on 99% of the
+# segments (the arm is speed- and acceleration-limited unloaded): rnea at 3 instead of 11
+# samples per segment. A time-optimal plan has a row at ~1 at every grid point, so a segment
+# whose torques are below 1 - NEAR cannot hold the check's maximum or a row above it.
+NEAR = 1e-2
 
 
 def fine_check(system: SpatialSystem, path: JointPath, bounds: Bounds, s: np.ndarray,
-               x: np.ndarray, u: np.ndarray, fine: int) -> tuple[np.ndarray, list[str]]:
+               x: np.ndarray, u: np.ndarray, fine: int, *, screen: bool = True
+               ) -> tuple[np.ndarray, list[str]]:
     """(the largest |row|/bound per segment and bound (N, r), the bounds' names) of the true
     bounds on `fine` + 1 samples per segment of the profile (x on the grid s, u per segment),
-    by rnea of the motion itself."""
+    by rnea of the motion itself.
+
+    screen: rnea densely only in the segments where a torque bound is near (NEAR, above); the
+    other segments' torque entries are their probe estimate (above the true values), every
+    other bound is judged at every sample. False: rnea at every sample."""
     theta = np.linspace(0.0, 1.0, fine + 1)
     seg = np.repeat(np.arange(u.size), fine + 1)
     s_f = s[seg] + np.tile(theta, u.size) * (s[seg + 1] - s[seg])
@@ -152,10 +243,39 @@ def fine_check(system: SpatialSystem, path: JointPath, bounds: Bounds, s: np.nda
     q, q_s, q_ss = path.evaluate(np.clip(s_f, s[0], s[-1]))
     qd = q_s * np.sqrt(x_f)[:, None]
     qdd = q_s * u_f[:, None] + q_ss * x_f[:, None]
-    tau = rnea_batch(system, q, qd, qdd)
-    motion = CheckSamples(tau=tau, motor_speed=qd, grip=np.zeros((s_f.size, 0)), bar_angle=None,
-                          hands=system.arms, joint_qd=qd, joint_qdd=qdd)
     items = bounds.items(system.name, system.actuator_names, system.arms)
-    ratios = np.hstack([b.ratios(motion) for b in items])
     names = [n for b in items for n in b.check_names(system.arms)]
-    return ratios.reshape(u.size, fine + 1, -1).max(axis=1), names
+
+    def samples(tau: np.ndarray, idx: np.ndarray | slice) -> CheckSamples:
+        return CheckSamples(tau=tau, motor_speed=qd[idx], grip=np.zeros((tau.shape[0], 0)),
+                            bar_angle=None, hands=system.arms, joint_qd=qd[idx],
+                            joint_qdd=qdd[idx])
+
+    needs_tau = [isinstance(b, MotorTorques) for b in items]  # the rows rnea judges
+    if not screen or fine < 2 or not any(needs_tau):
+        tau = rnea_batch(system, q, qd, qdd)
+        ratios = np.hstack([b.ratios(samples(tau, slice(None))) for b in items])
+        return ratios.reshape(u.size, fine + 1, -1).max(axis=1), names
+    k, nseg, nv = fine + 1, u.size, qd.shape[1]
+    cols = np.array([0, fine // 2, fine])
+    probe = (np.arange(nseg)[:, None] * k + cols).ravel()
+    tau = np.zeros((s_f.size, nv))
+    tau[probe] = rnea_batch(system, q[probe], qd[probe], qdd[probe])
+    t3 = tau[probe].reshape(nseg, 3, nv)
+    bend = np.abs(t3[:, 0] + t3[:, 2] - 2.0 * t3[:, 1])  # (nseg, nv) [N m]
+    raised = (np.sign(t3) * (np.abs(t3) + bend[:, None, :])).reshape(-1, nv)
+    estimate = [b.ratios(samples(raised, probe)).reshape(nseg, 3, -1).max(axis=1)
+                for b, t in zip(items, needs_tau, strict=True) if t]
+    near = np.flatnonzero(np.max([e.max(axis=1) for e in estimate], axis=0) > 1.0 - NEAR)
+    if near.size:
+        rest = (near[:, None] * k + np.setdiff1d(np.arange(k), cols)).ravel()
+        tau[rest] = rnea_batch(system, q[rest], qd[rest], qdd[rest])
+    out, est = [], iter(estimate)
+    for b, t in zip(items, needs_tau, strict=True):
+        r = b.ratios(samples(tau, slice(None))).reshape(nseg, k, -1).max(axis=1)
+        if t:  # far segments: the estimate (their samples off the probes hold tau = 0)
+            exact = r[near]
+            r = next(est)
+            r[near] = exact
+        out.append(r)
+    return np.hstack(out), names
