@@ -228,3 +228,51 @@ def test_the_local_import_check_can_fail(tmp_path: Path) -> None:
                    "def g():\n    # here: a cycle through the package's __init__\n    # (its second line)\n"
                    "    import json\n\ndef h():\n    # a comment, no reason\n    import json\n")
     assert _unexplained_local_imports(src) == [2, 12]
+
+
+# What travels together goes as one value (a frozen dataclass, a tuple of kernel arrays), not as
+# a long list of loose arguments (issue 21): at most this many parameters per function in these
+# layers, counting positional, keyword-only, *args and **kwargs, not a method's self or cls.
+MAX_PARAMETERS = 8
+PARAMETER_LAYERS = ("planning", "studies")
+
+
+def _long_signatures(file: Path, limit: int = MAX_PARAMETERS) -> list[tuple[int, str, int]]:
+    """(line, name, parameter count) of every function in `file` taking more than `limit`."""
+    out = []
+    for node in ast.walk(ast.parse(file.read_text(), str(file))):
+        if not isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
+            continue
+        a = node.args
+        names = [p.arg for p in a.posonlyargs + a.args + a.kwonlyargs]
+        count = len(names) + (a.vararg is not None) + (a.kwarg is not None)
+        if names and names[0] in ("self", "cls"):
+            count -= 1
+        if count > limit:
+            out.append((node.lineno, node.name, count))
+    return out
+
+
+def test_no_function_takes_more_than_eight_parameters() -> None:
+    bad = [f"{f.relative_to(PKG)}:{line} {name} takes {count}"
+           for f in _modules() if _part(f) in PARAMETER_LAYERS
+           for line, name, count in _long_signatures(f)]
+    assert not bad, (f"functions of more than {MAX_PARAMETERS} parameters (group what travels "
+                     "together into one value):\n" + "\n".join(bad))
+
+
+def test_the_parameter_check_can_fail(tmp_path: Path) -> None:
+    src = tmp_path / "m.py"
+    src.write_text("def ok(a, b, c, d, e, f, g, h):\n    pass\n\n"
+                   "def nine(a, b, c, d, e, f, g, h, i):\n    pass\n\n"
+                   "def star(a, b, c, d, e, f, g, *args, **kwargs):\n    pass\n\n"
+                   "def kw(a, /, b, *, c, d, e, f, g, h, i=1):\n    pass\n\n"
+                   "class C:\n"
+                   "    def method(self, a, b, c, d, e, f, g, h):\n        pass\n\n"
+                   "    def too_long(self, a, b, c, d, e, f, g, h, i):\n        pass\n\n"
+                   "    @classmethod\n"
+                   "    def make(cls, a, b, c, d, e, f, g, h):\n        pass\n\n"
+                   "def outer():\n"
+                   "    def inner(a, b, c, d, e, f, g, h, i, j):\n        pass\n")
+    assert sorted(_long_signatures(src)) == [(4, "nine", 9), (7, "star", 9), (10, "kw", 9),
+                                             (17, "too_long", 9), (25, "inner", 10)]

@@ -11,7 +11,7 @@ import pytest
 from scipy.optimize import linprog
 
 from torus_bench.errors import SolverError
-from torus_bench.planning.lp import INF, LPResult, LPSolver, solve_batch, violation
+from torus_bench.planning.lp import INF, LPBatch, LPResult, LPSolver, solve_batch, violation
 
 LP = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 TOL = 1e-7
@@ -205,7 +205,7 @@ def test_solve_batch(gap_tol: float | None) -> None:
     With gap_tol = inf only a feasible point is asked for (not compared with the optimum)."""
     lps = [_random_lp(seed) for seed in range(4)] + [_random_lp(0, infeasible=True)]
     solver = LPSolver()
-    results = solve_batch(*(np.array([lp[j] for lp in lps]) for j in range(6)), solver,
+    results = solve_batch(LPBatch(*(np.array([lp[j] for lp in lps]) for j in range(6))), solver,
                           gap_tol=gap_tol)
     assert [r.method for r in results] == ["proxsuite"] * 4 + ["highs"]
     assert solver.stats.as_dict() == _stats(proxsuite=4, highs=1, infeasible=1) | {"not solved": 1}

@@ -25,6 +25,7 @@ rest LP does.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -70,6 +71,21 @@ class KernelPolygons:
     @property
     def mvc(self) -> np.ndarray:
         return self.box[:, 2].copy()
+
+    def segments(self, d: np.ndarray) -> Segments:
+        """The kernels' view of these polygons joined by segments of lengths `d` (n - 1,)."""
+        return Segments(self.F, self.g, self.count, self.box, np.ascontiguousarray(d, dtype=np.float64))
+
+
+class Segments(NamedTuple):
+    """What defines every segment's set S_i, as one value the kernels take (a tuple of arrays:
+    numba passes it as it passed the arrays one by one, and unpacks it for free)."""
+
+    F: np.ndarray  # (n, r, 2): polygon j is F[j, k] [u, x] <= g[j, k], k < cnt[j]
+    g: np.ndarray  # (n, r)
+    cnt: np.ndarray  # (n,) int64: rows of each polygon
+    box: np.ndarray  # (n, 3): each polygon's (u_lo, u_hi, x_hi), see KernelPolygons
+    d: np.ndarray  # (n - 1,): segment lengths [m]
 
 
 def kernel_polygons(pd: PathDynamics, x_cap: float) -> KernelPolygons:
@@ -190,10 +206,11 @@ def max_dot(V: np.ndarray, n: int, cu: float, cx: float) -> tuple[float, float, 
 
 
 @njit(cache=True)
-def _segment_polygon(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, box: np.ndarray, d: np.ndarray,
-                     i: int, relax: float, x_cap: float, V: np.ndarray, W: np.ndarray) -> int:
+def _segment_polygon(seg: Segments, i: int, relax: float, x_cap: float, V: np.ndarray, W: np.ndarray
+                     ) -> int:
     """V[:n] = S_i (every row relaxed by `relax`), clipped from a box just around the u-ranges
     of both polygons (S_i lies in both; see _tight_box for why not from the big box)."""
+    F, g, cnt, box, d = seg
     if box[i, 2] < 0.0 or box[i + 1, 2] < 0.0:
         return 0
     u_lo = max(box[i, 0], box[i + 1, 0])
@@ -216,11 +233,12 @@ def _segment_polygon(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, box: np.ndar
 
 
 @njit(cache=True)
-def _target_polygon(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, box: np.ndarray, d: np.ndarray, i: int,
-                    t_lo: float, t_hi: float, x_cap: float, V: np.ndarray, W: np.ndarray) -> int:
+def _target_polygon(seg: Segments, i: int, t_lo: float, t_hi: float, x_cap: float, V: np.ndarray,
+                    W: np.ndarray) -> int:
     """V[:n] = S_i with t_lo <= x + 2 d_i u <= t_hi, rows relaxed by RELAX (t_lo = -inf,
     t_hi = inf: no target)."""
-    n = _segment_polygon(F, g, cnt, box, d, i, RELAX, x_cap, V, W)
+    d = seg.d
+    n = _segment_polygon(seg, i, RELAX, x_cap, V, W)
     if n > 0 and t_hi < np.inf:
         n = _clip_into(V, n, W, 2.0 * d[i], 1.0, t_hi + RELAX * (1.0 + abs(t_hi)))
     if n > 0 and t_lo > -np.inf:
@@ -237,10 +255,11 @@ def _scratch(F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 # --- 1-D problems: x fixed, an interval of u --------------------------------------------------
 
 @njit(cache=True)
-def _u_interval(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, d: np.ndarray, i: int, x: float,
-                t_lo: float, t_hi: float, tol: float) -> tuple[float, float]:
+def _u_interval(seg: Segments, i: int, x: float, t_lo: float, t_hi: float, tol: float
+                ) -> tuple[float, float]:
     """Bounds [lo, hi] on u with (u, x) in S_i and t_lo <= x + 2 d u <= t_hi, every row relaxed
     by tol, the target by tol (1 + |t|) (lo > hi: empty; a failing constant row: (inf, -inf))."""
+    F, g, cnt, _, d = seg
     lo, hi = -np.inf, np.inf
     two_d = 2.0 * d[i]
     for side in range(2):
@@ -264,19 +283,19 @@ def _u_interval(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, d: np.ndarray, i:
 
 
 @njit(cache=True)
-def _u_pick(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, d: np.ndarray, i: int, x: float,
-            t_lo: float, t_hi: float, upper: bool) -> tuple[bool, float]:
+def _u_pick(seg: Segments, i: int, x: float, t_lo: float, t_hi: float, upper: bool
+            ) -> tuple[bool, float]:
     """The largest (upper) or smallest u of the interval (rows relaxed by RELAX)."""
-    lo, hi = _u_interval(F, g, cnt, d, i, x, t_lo, t_hi, RELAX)
+    lo, hi = _u_interval(seg, i, x, t_lo, t_hi, RELAX)
     if lo <= hi:
         return True, hi if upper else lo
     return False, np.nan
 
 
 @njit(cache=True)
-def _segment_ok(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, d: np.ndarray, i: int,
-                x_i: float, x_next: float, tol: float) -> bool:
+def _segment_ok(seg: Segments, i: int, x_i: float, x_next: float, tol: float) -> bool:
     """Can segment i go from x_i to x_next (u fixed by both) within the rows (+ tol)?"""
+    F, g, cnt, _, d = seg
     u = (x_next - x_i) / (2.0 * d[i])
     for j in range(cnt[i]):
         if F[i, j, 0] * u + F[i, j, 1] * x_i > g[i, j] + tol:
@@ -339,26 +358,25 @@ def prepare(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, x_cap: float
 # --- ra: reachability analysis ----------------------------------------------------------------
 
 @njit(cache=True)
-def ra_backward(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, box: np.ndarray, d: np.ndarray, x_cap: float,
-                shrink: float, near_zero: float, x_start: float = 0.0, x_end: float = 0.0
-                ) -> tuple[np.ndarray, np.ndarray, int, int]:
+def ra_backward(seg: Segments, x_cap: float, shrink: float, near_zero: float, x_start: float = 0.0,
+                x_end: float = 0.0) -> tuple[np.ndarray, np.ndarray, int, int]:
     """Controllable sets K_i = [lo_i, hi_i] of the goal x = x_end: (lo, hi, code, index),
     mirroring ReachabilityPlanner.controllable_sets (SHRINK margins, rest snapped to 0 when the
     lower end is round-off around a feasible rest, 'halt' detection, x_start in K_0)."""
-    n_seg = d.size
+    n_seg = seg.d.size
     lo = np.zeros(n_seg + 1)
     hi = np.zeros(n_seg + 1)
     lo[n_seg] = x_end
     hi[n_seg] = x_end
-    V, W = _scratch(F)
+    V, W = _scratch(seg.F)
     for i in range(n_seg - 1, -1, -1):
-        n = _target_polygon(F, g, cnt, box, d, i, lo[i + 1], hi[i + 1], x_cap, V, W)
+        n = _target_polygon(seg, i, lo[i + 1], hi[i + 1], x_cap, V, W)
         if n == 0:
             return lo, hi, RA_NO_STATE, i
         x_hi = max(max_dot(V, n, 0.0, 1.0)[0], 0.0)
         x_lo = min(max(-max_dot(V, n, 0.0, -1.0)[0], 0.0), x_hi)
         if 0.0 < x_lo <= near_zero * (1.0 + x_hi):
-            rl, rh = _u_interval(F, g, cnt, d, i, 0.0, lo[i + 1], hi[i + 1], FEAS)
+            rl, rh = _u_interval(seg, i, 0.0, lo[i + 1], hi[i + 1], FEAS)
             if rl <= rh:
                 x_lo = 0.0  # round-off around a true zero: rest is in K_i
         hi[i] = max(x_lo, x_hi * (1.0 - shrink))
@@ -372,17 +390,17 @@ def ra_backward(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, box: np.ndarray, 
 
 
 @njit(cache=True)
-def ra_forward(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, d: np.ndarray, lo: np.ndarray,
-               hi: np.ndarray, x_start: float = 0.0, x_end: float = 0.0
+def ra_forward(seg: Segments, lo: np.ndarray, hi: np.ndarray, x_start: float = 0.0, x_end: float = 0.0
                ) -> tuple[np.ndarray, np.ndarray, int, int]:
     """Greedy forward pass from x_start: the largest u that keeps x_i+1 in K_i+1:
     (x, u, code, index)."""
+    d = seg.d
     n_seg = d.size
     x = np.zeros(n_seg + 1)
     u = np.zeros(n_seg)
     x[0] = min(max(x_start, lo[0]), hi[0])
     for i in range(n_seg):
-        ok, ui = _u_pick(F, g, cnt, d, i, x[i], lo[i + 1], hi[i + 1], True)
+        ok, ui = _u_pick(seg, i, x[i], lo[i + 1], hi[i + 1], True)
         if not ok:
             return x, u, RA_LOST, i
         x[i + 1] = min(max(x[i] + 2.0 * d[i] * ui, lo[i + 1]), hi[i + 1])
@@ -395,35 +413,35 @@ def ra_forward(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, d: np.ndarray, lo:
 # --- ni: numerical integration with switching points ------------------------------------------
 
 @njit(cache=True)
-def _back_step(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, box: np.ndarray, d: np.ndarray, i: int,
-               x_next: float, x_cap: float, V: np.ndarray, W: np.ndarray) -> float:
+def _back_step(seg: Segments, i: int, x_next: float, x_cap: float, V: np.ndarray, W: np.ndarray
+               ) -> float:
     """The largest x_i from which x_i+1 = x_next is reached on segment i (nan: none)."""
-    n = _target_polygon(F, g, cnt, box, d, i, x_next, x_next, x_cap, V, W)
+    n = _target_polygon(seg, i, x_next, x_next, x_cap, V, W)
     if n == 0:
         return np.nan
     return max(max_dot(V, n, 0.0, 1.0)[0], 0.0)
 
 
 @njit(cache=True)
-def _extreme(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, box: np.ndarray, d: np.ndarray, i: int, cu: float,
-             cx: float, x_cap: float, V: np.ndarray, W: np.ndarray) -> tuple[float, float, float]:
+def _extreme(seg: Segments, i: int, cu: float, cx: float, x_cap: float, V: np.ndarray, W: np.ndarray
+             ) -> tuple[float, float, float]:
     """max cu u + cx x over S_i: (value, u, x); -inf when empty."""
-    n = _target_polygon(F, g, cnt, box, d, i, -np.inf, np.inf, x_cap, V, W)
+    n = _target_polygon(seg, i, -np.inf, np.inf, x_cap, V, W)
     return max_dot(V, n, cu, cx)
 
 
 @njit(cache=True)
-def ni_candidates(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, box: np.ndarray, d: np.ndarray, x_cap: float,
-                  rel: float) -> tuple[np.ndarray, np.ndarray]:
+def ni_candidates(seg: Segments, x_cap: float, rel: float) -> tuple[np.ndarray, np.ndarray]:
     """Switching-point candidates (cand, dead), as IntegrationPlanner._candidates."""
+    d = seg.d
     n_seg = d.size
-    V, W = _scratch(F)
+    V, W = _scratch(seg.F)
     top = np.empty(n_seg)
     reach = np.empty(n_seg)
     for j in range(n_seg):
-        val, _, xt = _extreme(F, g, cnt, box, d, j, 0.0, 1.0, x_cap, V, W)
+        val, _, xt = _extreme(seg, j, 0.0, 1.0, x_cap, V, W)
         top[j] = xt if val > -np.inf else -np.inf
-        val, ur, xr = _extreme(F, g, cnt, box, d, j, 2.0 * d[j], 1.0, x_cap, V, W)
+        val, ur, xr = _extreme(seg, j, 2.0 * d[j], 1.0, x_cap, V, W)
         reach[j] = xr + 2.0 * d[j] * ur if val > -np.inf else -np.inf
     cand = top.copy()
     for j in range(1, n_seg):
@@ -437,7 +455,7 @@ def ni_candidates(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, box: np.ndarray
             dead[j] = True
             continue
         xs = max(cand[j], 0.0)
-        ok, umin = _u_pick(F, g, cnt, d, j, xs, -np.inf, np.inf, False)
+        ok, umin = _u_pick(seg, j, xs, -np.inf, np.inf, False)
         next_min = xs + 2.0 * d[j] * umin if ok else np.inf
         top_next = top[j + 1] if j + 1 < n_seg else np.inf
         if next_min > top_next * (1.0 + rel) + 1e-12:
@@ -446,22 +464,22 @@ def ni_candidates(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, box: np.ndarray
 
 
 @njit(cache=True)
-def ni_plan(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, box: np.ndarray, d: np.ndarray, x_cap: float,
-            rel: float, meet: float, ok_tol: float
+def ni_plan(seg: Segments, x_cap: float, rel: float, meet: float, ok_tol: float
             ) -> tuple[np.ndarray, np.ndarray, int, int, np.ndarray, np.ndarray, np.ndarray, int, int]:
     """IntegrationPlanner.plan's passes: (x, back, code, index, sw_index, sw_kind, sw_x, n_sw,
     n_lp), n_lp the number of segment LPs (2-D and 1-D) solved.
 
     ok_tol: tolerance of the check that a segment can join two given states (1e-9 for an arm,
     whose rows the ProxSuite engine tests directly; FEAS for the pair, an LP there)."""
+    d = seg.d
     n_seg = d.size
-    V, W = _scratch(F)
+    V, W = _scratch(seg.F)
     back = np.full(n_seg + 1, np.inf)
     back[-1] = 0.0
     n_lp = 0
     for i in range(n_seg - 1, -1, -1):
         n_lp += 1
-        xi = _back_step(F, g, cnt, box, d, i, back[i + 1], x_cap, V, W)
+        xi = _back_step(seg, i, back[i + 1], x_cap, V, W)
         if np.isnan(xi):
             break
         back[i] = xi
@@ -477,11 +495,11 @@ def ni_plan(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, box: np.ndarray, d: n
     i = 0
     while i < n_seg:
         n_lp += 1
-        ok, u = _u_pick(F, g, cnt, d, i, x[i], -np.inf, np.inf, True)
+        ok, u = _u_pick(seg, i, x[i], -np.inf, np.inf, True)
         if ok:
             x_next = max(x[i] + 2.0 * d[i] * u, 0.0)
             if x_next >= back[i + 1]:  # met the curve from the goal: switch to it
-                if not _segment_ok(F, g, cnt, d, i, x[i], back[i + 1], ok_tol):
+                if not _segment_ok(seg, i, x[i], back[i + 1], ok_tol):
                     return x, back, NI_NO_JOIN, i, sw_i, sw_k, sw_x, n_sw, n_lp
                 x[i + 1:] = back[i + 1:]
                 sw_i[n_sw], sw_k[n_sw], sw_x[n_sw] = i, SW_JOIN, np.nan
@@ -490,13 +508,13 @@ def ni_plan(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, box: np.ndarray, d: n
             x[i + 1] = x_next
             i += 1
             continue
-        low, _, _ = _extreme(F, g, cnt, box, d, i, 0.0, -1.0, x_cap, V, W)
+        low, _, _ = _extreme(seg, i, 0.0, -1.0, x_cap, V, W)
         lowest = -low
         if low == -np.inf or x[i] < lowest * (1.0 - rel):
             return x, back, NI_STUCK, i, sw_i, sw_k, sw_x, n_sw, n_lp
         # ladder search for the switching point
         if not have_cand:
-            cands, dead = ni_candidates(F, g, cnt, box, d, x_cap, rel)
+            cands, dead = ni_candidates(seg, x_cap, rel)
             have_cand = True
             n_lp += 3 * n_seg
         found = -1
@@ -509,11 +527,11 @@ def ni_plan(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, box: np.ndarray, d: n
             k = j - 1
             while k >= 0:
                 n_lp += 1
-                xk = _back_step(F, g, cnt, box, d, k, curve[k + 1], x_cap, V, W)
+                xk = _back_step(seg, k, curve[k + 1], x_cap, V, W)
                 if np.isnan(xk):
                     break
-                if k < i and xk >= x[k] * (1.0 - meet) and _segment_ok(F, g, cnt, d, k, x[k],
-                                                                      curve[k + 1], ok_tol):
+                if k < i and xk >= x[k] * (1.0 - meet) and _segment_ok(seg, k, x[k], curve[k + 1],
+                                                                      ok_tol):
                     ok_j = True
                     break
                 curve[k] = xk

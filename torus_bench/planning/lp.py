@@ -26,6 +26,34 @@ MAX_ITER_IN = 60
 CONSTANT_ROW = 1e-12  # rows are scaled to bounds of order 1: smaller coefficients are zero
 
 
+@dataclass(frozen=True, slots=True)
+class LP:
+    """One LP: minimise c^T z subject to l <= C z <= u, lb <= z <= ub (|bound| >= INF: absent)."""
+
+    c: np.ndarray  # (n,)
+    C: np.ndarray  # (m, n)
+    l: np.ndarray  # (m,)
+    u: np.ndarray  # (m,)
+    lb: np.ndarray  # (n,)
+    ub: np.ndarray  # (n,)
+
+
+@dataclass(frozen=True)
+class LPBatch:
+    """k independent LPs of one shape, stacked along the first axis (see LP)."""
+
+    costs: np.ndarray  # (k, n)
+    Cs: np.ndarray  # (k, m, n)
+    ls: np.ndarray  # (k, m)
+    us: np.ndarray  # (k, m)
+    lbs: np.ndarray  # (k, n)
+    ubs: np.ndarray  # (k, n)
+
+    def problem(self, i: int) -> LP:
+        """LP i of the batch (views, no copies)."""
+        return LP(self.costs[i], self.Cs[i], self.ls[i], self.us[i], self.lbs[i], self.ubs[i])
+
+
 @dataclass(frozen=True)
 class LPResult:
     feasible: bool
@@ -141,17 +169,17 @@ class LPSolver:
             keep = ~flat
             C, l, u = C[keep], l[keep], u[keep]
         ok, z, dual = self._prox(c, C, l, u, lb, ub)
-        return self._accept_or_settle(ok, z, dual, c, C, l, u, lb, ub, self._last_infeasible)
+        return self._accept_or_settle(ok, z, dual, LP(c, C, l, u, lb, ub), self._last_infeasible)
 
-    def certified(self, c: np.ndarray, C: np.ndarray, l: np.ndarray, u: np.ndarray,
-                  lb: np.ndarray, ub: np.ndarray, z: np.ndarray, dual: np.ndarray,
-                  gap_tol: float | None = None) -> float | None:
+    def certified(self, lp: LP, z: np.ndarray, dual: np.ndarray, gap_tol: float | None = None
+                  ) -> float | None:
         """The violation of z when z is feasible and certified optimal by its multipliers.
 
         Weak duality: with c + C^T d_r + d_b = 0, every feasible point has c^T z >= D =
         -sum(d+ u + d- l) over rows and box, so c^T z - D bounds how far z is from optimal.
         Written with few numpy calls: it runs once per LP and, written naively, cost as much as
         the solve. NaN anywhere fails the `<=` tests."""
+        c, C, l, u, lb, ub = lp.c, lp.C, lp.l, lp.u, lp.lb, lp.ub
         r = C @ z
         viol = max((l - r).max(), (r - u).max(), (lb - z).max(), (z - ub).max(), 0.0)
         if not viol <= self.feas_tol:
@@ -173,18 +201,16 @@ class LPSolver:
             return None
         return float(viol)
 
-    def _accept_or_settle(self, ok: bool, z: np.ndarray, dual: np.ndarray, c: np.ndarray,
-                          C: np.ndarray, l: np.ndarray, u: np.ndarray, lb: np.ndarray,
-                          ub: np.ndarray, said_infeasible: bool = False,
-                          gap_tol: float | None = None) -> LPResult:
+    def _accept_or_settle(self, ok: bool, z: np.ndarray, dual: np.ndarray, lp: LP,
+                          said_infeasible: bool = False, gap_tol: float | None = None) -> LPResult:
         if ok:
-            viol = self.certified(c, C, l, u, lb, ub, z, dual, gap_tol)
+            viol = self.certified(lp, z, dual, gap_tol)
             if viol is not None:
                 self.stats.solved += 1
-                return LPResult(True, z, float(c @ z), "proxsuite", viol)
+                return LPResult(True, z, float(lp.c @ z), "proxsuite", viol)
         why = "uncertified" if ok else ("said infeasible" if said_infeasible else "not solved")
         self.stats.extra[why] = self.stats.extra.get(why, 0) + 1
-        return self._settle(c, C, l, u, lb, ub, said_infeasible)
+        return self._settle(lp.c, lp.C, lp.l, lp.u, lp.lb, lp.ub, said_infeasible)
 
     def _settle(self, c: np.ndarray, C: np.ndarray, l: np.ndarray, u: np.ndarray,
                 lb: np.ndarray, ub: np.ndarray, said_infeasible: bool = False) -> LPResult:
@@ -220,7 +246,7 @@ class LPSolver:
         cost = np.concatenate([np.zeros(n), np.ones(m)])
         ok, z, dual = self._prox(cost, big, lo, hi, lbz, ubz)
         self._last_infeasible = False
-        if not ok or self.certified(cost, big, lo, hi, lbz, ubz, z, dual) is None:
+        if not ok or self.certified(LP(cost, big, lo, hi, lbz, ubz), z, dual) is None:
             return None
         return float(np.sum(z[n:]))
 
@@ -242,35 +268,46 @@ class LPSolver:
         return LPResult(True, z, float(c @ z), "highs", violation(C, l, u, lb, ub, z))
 
 
-def solve_batch(
-    costs: np.ndarray, Cs: np.ndarray, ls: np.ndarray, us: np.ndarray, lbs: np.ndarray,
-    ubs: np.ndarray, solver: LPSolver, num_threads: int = 2, gap_tol: float | None = None,
-) -> list[LPResult]:
+def solve_batch(batch: LPBatch, solver: LPSolver, num_threads: int = 2, gap_tol: float | None = None
+                ) -> list[LPResult]:
     """Independent LPs of one shape, solved in parallel by ProxSuite; each answer verified and
-    doubtful ones settled one by one (phase-1 / HiGHS) with `solver`. `gap_tol` overrides the
-    solver's optimality tolerance where a near-optimal feasible point is all that is needed."""
+    doubtful ones settled one by one (phase-1 / HiGHS) with `solver`.
+
+    Args:
+        batch: the LPs, stacked.
+        solver: the settings every QP gets, the settler of doubtful answers and the stats.
+        num_threads: ProxSuite's threads for the batch.
+        gap_tol: overrides the solver's optimality tolerance where a near-optimal feasible
+            point is all that is needed (inf: any certified feasible point).
+
+    Returns:
+        One checked result per LP, in the batch's order.
+
+    Raises:
+        SolverError: HiGHS could not settle a doubtful LP.
+    """
     from proxsuite import proxqp
 
+    costs, Cs, ls, us, lbs, ubs = batch.costs, batch.Cs, batch.ls, batch.us, batch.lbs, batch.ubs
     k, m, n = Cs.shape
     # BatchQP has no box option: the bounds on z join the rows (C = [C; I]).
     eye = np.eye(n)
-    batch = proxqp.dense.BatchQP()
+    qps = proxqp.dense.BatchQP()
     H = np.zeros((n, n))
     for i in range(k):
-        qp = batch.init_qp_in_place(n, 0, m + n)
+        qp = qps.init_qp_in_place(n, 0, m + n)
         solver.configure(qp)  # eps_primal_inf must be set on each QP of a batch
         qp.init(H, costs[i], None, None, np.vstack([Cs[i], eye]),
                 np.concatenate([ls[i], np.maximum(lbs[i], -INF)]),
                 np.concatenate([us[i], np.minimum(ubs[i], INF)]))
-    proxqp.dense.solve_in_parallel(batch, num_threads=num_threads)
+    proxqp.dense.solve_in_parallel(qps, num_threads=num_threads)
     out: list[LPResult] = []
     for i in range(k):
-        qp = batch.get(i)
+        qp = qps.get(i)
         z = np.array(qp.results.x)
         status = qp.results.info.status
         ok = status == proxqp.PROXQP_SOLVED
         # the batch carried the box as rows [C; I]: its multipliers come in the same order
-        out.append(solver._accept_or_settle(ok, z, np.array(qp.results.z), costs[i], Cs[i], ls[i],
-                                            us[i], lbs[i], ubs[i],
+        out.append(solver._accept_or_settle(ok, z, np.array(qp.results.z), batch.problem(i),
                                             status == proxqp.PROXQP_PRIMAL_INFEASIBLE, gap_tol))
     return out

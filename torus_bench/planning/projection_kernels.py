@@ -147,9 +147,11 @@ def circuit_strips(Pn: np.ndarray, p0n: np.ndarray, Py: np.ndarray, subsets: np.
 
 @njit(cache=True)
 def _clip_labelled(V: np.ndarray, L: np.ndarray, m: int, W: np.ndarray, WL: np.ndarray,
-                   a0: float, a1: float, b: float, label: int) -> int:
-    """V[:m] (edge k from V[k] to V[k+1] lies on row L[k]) cut by a0 u + a1 x <= b into W, WL;
-    the new edge gets `label`. Returns the new vertex count (0: empty)."""
+                   row: tuple[float, float, float], label: int) -> int:
+    """V[:m] (edge k from V[k] to V[k+1] lies on row L[k]) cut by row = (a0, a1, b), the line
+    a0 u + a1 x <= b, into W, WL; the new edge gets `label`. Returns the new vertex count
+    (0: empty)."""
+    a0, a1, b = row
     out = 0
     for v in range(m):
         w = v + 1 if v + 1 < m else 0
@@ -221,7 +223,7 @@ def edge_rows(H: np.ndarray, h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
                 vmax = max(vmax, abs(V[v, 0]), abs(V[v, 1]))
             if not worst / scale / (1.0 + vmax) > CLIP_TOL:
                 continue
-            m = _clip_labelled(V, L, m, W, WL, a0, a1, b, j)
+            m = _clip_labelled(V, L, m, W, WL, (a0, a1, b), j)
             m = _drop_short_edges(W, WL, m, V, L, CLIP_TOL * (1.0 + vmax))
             if m == 0:
                 break

@@ -27,7 +27,7 @@ from torus_bench.model.system import System
 from torus_bench.paths.path import WorkpiecePath
 from torus_bench.planning.bounds import Bounds, BoundsLike
 from torus_bench.planning.limits import EXACT_CAP, TANGENT_CAP, motor_rows
-from torus_bench.planning.lp import INF, LPSolver, solve_batch
+from torus_bench.planning.lp import INF, LPBatch, LPSolver, solve_batch
 from torus_bench.planning.options import PlanOptions
 from torus_bench.planning.planners.base import PhaseProfile, get_planner, infeasible, maximum_velocity_curve
 from torus_bench.planning.planners.ra import ReachabilityPlanner
@@ -138,8 +138,9 @@ def drop_redundant_joint_rows(pd: PathDynamics, rows: SegmentRows, bounds: Bound
     lb = np.full((2 * n, nz), -INF)
     ub = np.full((2 * n, nz), INF)
     lb[:, 1], ub[:, 1] = 0.0, np.tile(mvc, 2)
-    res = solve_batch(cost, np.concatenate([brows.Cp, brows.Cp]), np.concatenate([brows.lp, brows.lp]),
-                      np.concatenate([brows.up, brows.up]), lb, ub, solver)
+    res = solve_batch(LPBatch(cost, np.concatenate([brows.Cp, brows.Cp]),
+                              np.concatenate([brows.lp, brows.lp]),
+                              np.concatenate([brows.up, brows.up]), lb, ub), solver)
     u_abs = np.array([abs(r.point[0]) if r.feasible else np.inf for r in res])
     u_abs = np.maximum(u_abs[:n], u_abs[n:]) * (1.0 + 1e-6) + 1e-9
     keep = np.ones(pd.n_rows, bool)
@@ -229,7 +230,7 @@ def _capping_rows(pd: PathDynamics, rows: SegmentRows, j: int, x: float, solver:
     lb[0, -1] = 0.0
     cost = np.zeros((1, nz))
     cost[0, -1] = 1.0
-    res = solve_batch(cost, C, lo, hi, lb, np.full((1, nz), INF), solver)[0]
+    res = solve_batch(LPBatch(cost, C, lo, hi, lb, np.full((1, nz), INF)), solver)[0]
     if not res.feasible:
         return []
     z = np.insert(res.point[:-1], 1, x)

@@ -25,7 +25,7 @@ from torus_bench.model.system import System
 from torus_bench.paths.path import WorkpiecePath
 from torus_bench.planning.bounds import Bounds, CheckSamples
 from torus_bench.planning.limits import MotionLimits, joint_samples
-from torus_bench.planning.lp import INF, LPSolver, solve_batch
+from torus_bench.planning.lp import INF, LPBatch, LPSolver, solve_batch
 from torus_bench.planning.options import PlanOptions
 from torus_bench.planning.planners.base import PhaseProfile, minimax_by_circuits
 from torus_bench.planning.problem import PathDynamics, motion_dynamics
@@ -271,7 +271,7 @@ def _widest_grip_margin(Cp: np.ndarray, up: np.ndarray, fixed: np.ndarray, p: in
     ub = np.full((n, k + 1), INF)
     cost = np.zeros((n, k + 1))
     cost[:, -1] = 1.0
-    results = solve_batch(cost, C, lo, hi, lb, ub, solver, gap_tol=float("inf"))
+    results = solve_batch(LPBatch(cost, C, lo, hi, lb, ub), solver, gap_tol=float("inf"))
     out = y.copy()
     before = np.max(np.abs(c[:, p:] + np.einsum("nrk,nk->nr", Cy[:, p:], y)), axis=1)
     for i, res in enumerate(results):

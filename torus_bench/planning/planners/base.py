@@ -16,7 +16,7 @@ import numpy as np
 
 from torus_bench.errors import InfeasibleError, UnknownChoiceError
 from torus_bench.planning import projection_kernels as pk
-from torus_bench.planning.lp import INF, LPSolver, solve_batch
+from torus_bench.planning.lp import INF, LPBatch, LPSolver, solve_batch
 from torus_bench.planning.problem import PathDynamics
 from torus_bench.planning.projection import circuit_subsets, rank_deficient
 from torus_bench.planning.segments import SegmentRows
@@ -121,7 +121,7 @@ def maximum_velocity_curve(rows: SegmentRows, solver: LPSolver) -> np.ndarray:
     ub = np.full((n, nz), INF)
     lb[:, 1] = 0.0
     ub[:, 1] = X_CAP
-    results = solve_batch(cost, rows.Cp, rows.lp, rows.up, lb, ub, solver)
+    results = solve_batch(LPBatch(cost, rows.Cp, rows.lp, rows.up, lb, ub), solver)
     return np.array([res.point[1] if res.feasible else -1.0 for res in results])
 
 
@@ -148,7 +148,7 @@ def minimax_ratios(Cp: np.ndarray, up: np.ndarray, fixed: np.ndarray,
     ub = np.full((n, k + 1), INF)
     cost = np.zeros((n, k + 1))
     cost[:, -1] = 1.0
-    results = solve_batch(cost, C, lo, hi, lb, ub, solver, gap_tol=gap_tol)
+    results = solve_batch(LPBatch(cost, C, lo, hi, lb, ub), solver, gap_tol=gap_tol)
     if not all(res.feasible for res in results):  # cannot happen: a large t is always feasible
         raise RuntimeError("minimax LP reported infeasible")
     z = np.array([res.z for res in results])

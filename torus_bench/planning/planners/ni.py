@@ -25,7 +25,7 @@ from __future__ import annotations
 import numpy as np
 
 from torus_bench.planning import kernels
-from torus_bench.planning.lp import INF, LPResult, solve_batch
+from torus_bench.planning.lp import INF, LPBatch, LPResult, solve_batch
 from torus_bench.planning.planners.base import (
     X_CAP,
     PhaseProfile,
@@ -118,9 +118,9 @@ class IntegrationPlanner(Planner):
         c_top[:, 1] = -1.0
         c_reach = np.zeros((n_seg, nz))
         c_reach[:, 0], c_reach[:, 1] = -2.0 * rows.delta, -1.0
-        both = solve_batch(np.concatenate([c_top, c_reach]), np.concatenate([rows.C, rows.C]),
-                           np.concatenate([rows.l, rows.l]), np.concatenate([rows.u, rows.u]),
-                           np.concatenate([lb, lb]), np.concatenate([ub, ub]), self.solver)
+        both = solve_batch(LPBatch(np.concatenate([c_top, c_reach]), np.concatenate([rows.C, rows.C]),
+                                   np.concatenate([rows.l, rows.l]), np.concatenate([rows.u, rows.u]),
+                                   np.concatenate([lb, lb]), np.concatenate([ub, ub])), self.solver)
         top = np.array([r.point[1] if r.feasible else -np.inf for r in both[:n_seg]])
         reach = np.array([r.point[1] + 2.0 * rows.delta[j] * r.point[0] if r.feasible else -np.inf
                           for j, r in enumerate(both[n_seg:])])
@@ -134,8 +134,8 @@ class IntegrationPlanner(Planner):
         shift = rows.C[:, :, 1] * xs[:, None]
         c_u = np.zeros((n_seg, nz - 1))
         c_u[:, 0] = 1.0
-        res = solve_batch(c_u, Cf, rows.l - shift, rows.u - shift, np.full((n_seg, nz - 1), -INF),
-                          np.full((n_seg, nz - 1), INF), self.solver)
+        res = solve_batch(LPBatch(c_u, Cf, rows.l - shift, rows.u - shift, np.full((n_seg, nz - 1), -INF),
+                                  np.full((n_seg, nz - 1), INF)), self.solver)
         next_min = np.array([xs[j] + 2.0 * rows.delta[j] * r.point[0] if r.feasible else np.inf
                              for j, r in enumerate(res)])
         top_next = np.append(top[1:], np.inf)
@@ -233,7 +233,7 @@ class IntegrationPlanner(Planner):
         # (feasibility tolerance) for the pair, as in _segment_ok
         ok_tol = 1e-9 if rows.k == 0 else self.solver.feas_tol
         x, back, code, i, sw_i, sw_k, sw_x, n_sw, n_lp = kernels.ni_plan(
-            poly.F, poly.g, poly.count, poly.box, rows.delta, X_CAP, REL, MEET, ok_tol)
+            poly.segments(rows.delta), X_CAP, REL, MEET, ok_tol)
         kernels.count_lps(self.solver, n_lp + pd.n)
         if code == kernels.NI_NO_JOIN:
             # Where the forward and the goal's curve meet tangentially (a velocity-limited arc
