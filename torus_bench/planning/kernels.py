@@ -206,10 +206,12 @@ def max_dot(V: np.ndarray, n: int, cu: float, cx: float) -> tuple[float, float, 
 
 
 @njit(cache=True)
-def _segment_polygon(seg: Segments, i: int, relax: float, x_cap: float, V: np.ndarray, W: np.ndarray
-                     ) -> int:
-    """V[:n] = S_i (every row relaxed by `relax`), clipped from a box just around the u-ranges
-    of both polygons (S_i lies in both; see _tight_box for why not from the big box)."""
+def _target_polygon(seg: Segments, i: int, t_lo: float, t_hi: float, x_cap: float, V: np.ndarray,
+                    W: np.ndarray) -> int:
+    """V[:n] = S_i with t_lo <= x + 2 d_i u <= t_hi, rows relaxed by RELAX (t_lo = -inf,
+    t_hi = inf: no target). S_i is clipped from a box just around the u-ranges of both polygons
+    (S_i lies in both; see _tight_box for why not from the big box). One function, not S_i's
+    and the target's: `seg` is unpacked once per call (each unpacking costs reference counts)."""
     F, g, cnt, box, d = seg
     if box[i, 2] < 0.0 or box[i + 1, 2] < 0.0:
         return 0
@@ -221,25 +223,15 @@ def _segment_polygon(seg: Segments, i: int, relax: float, x_cap: float, V: np.nd
     n = _box(V, x_cap, max(u_lo - pad, -BOX), min(u_hi + pad, BOX))
     two_d = 2.0 * d[i]
     for j in range(cnt[i]):
-        n = _clip_into(V, n, W, F[i, j, 0], F[i, j, 1], g[i, j] + relax)
+        n = _clip_into(V, n, W, F[i, j, 0], F[i, j, 1], g[i, j] + RELAX)
         if n == 0:
             return 0
     for j in range(cnt[i + 1]):
         a0, a1 = F[i + 1, j, 0], F[i + 1, j, 1]
-        n = _clip_into(V, n, W, a0 + two_d * a1, a1, g[i + 1, j] + relax)
+        n = _clip_into(V, n, W, a0 + two_d * a1, a1, g[i + 1, j] + RELAX)
         if n == 0:
             return 0
-    return n
-
-
-@njit(cache=True)
-def _target_polygon(seg: Segments, i: int, t_lo: float, t_hi: float, x_cap: float, V: np.ndarray,
-                    W: np.ndarray) -> int:
-    """V[:n] = S_i with t_lo <= x + 2 d_i u <= t_hi, rows relaxed by RELAX (t_lo = -inf,
-    t_hi = inf: no target)."""
-    d = seg.d
-    n = _segment_polygon(seg, i, RELAX, x_cap, V, W)
-    if n > 0 and t_hi < np.inf:
+    if t_hi < np.inf:
         n = _clip_into(V, n, W, 2.0 * d[i], 1.0, t_hi + RELAX * (1.0 + abs(t_hi)))
     if n > 0 and t_lo > -np.inf:
         n = _clip_into(V, n, W, -2.0 * d[i], -1.0, -t_lo + RELAX * (1.0 + abs(t_lo)))
