@@ -178,7 +178,17 @@ class LPSolver:
         Weak duality: with c + C^T d_r + d_b = 0, every feasible point has c^T z >= D =
         -sum(d+ u + d- l) over rows and box, so c^T z - D bounds how far z is from optimal.
         Written with few numpy calls: it runs once per LP and, written naively, cost as much as
-        the solve. NaN anywhere fails the `<=` tests."""
+        the solve. NaN anywhere fails the `<=` tests.
+
+        Args:
+            lp: the LP z answers.
+            z: ProxSuite's point.
+            dual: its multipliers, rows first, then the box.
+            gap_tol: the relative duality gap allowed (None: the solver's; inf: any feasible z).
+
+        Returns:
+            The worst violation of z (<= feas_tol), or None when z is not certified.
+        """
         c, C, l, u, lb, ub = lp.c, lp.C, lp.l, lp.u, lp.lb, lp.ub
         r = C @ z
         viol = max((l - r).max(), (r - u).max(), (lb - z).max(), (z - ub).max(), 0.0)
