@@ -95,11 +95,18 @@ def test_a_planner_with_another_verdict_disagrees(comp) -> None:
     assert [(d.planner, d.kind) for d in check_suite_rows(rows, ISSUE_TOL)] == [("ra", "limit")]
 
 
-def test_the_perturb_hook_reaches_the_verdict(suite) -> None:
+def test_a_perturbed_planner_reaches_the_verdict(suite, monkeypatch) -> None:
     """Through run_compare_suite: one path, two planners, copp's durations perturbed by 2%."""
-    comp = run_compare_suite(suite, ["ra", "copp"], paths=1, gridpoints=100, tolerance=ISSUE_TOL,
-                             perturb=lambda r: replace(r, duration_s=r.duration_s * 1.02)
-                             if r.planner == "copp" else r)
+    from torus_bench.studies import compare_suite
+
+    real = compare_suite.run_path
+
+    def run_path(task):  # type: ignore[no-untyped-def]
+        return [replace(r, duration_s=r.duration_s * 1.02) if r.planner == "copp" else r
+                for r in real(task)]
+
+    monkeypatch.setattr(compare_suite, "run_path", run_path)
+    comp = run_compare_suite(suite, ["ra", "copp"], paths=1, gridpoints=100, tolerance=ISSUE_TOL)
     assert [(d.planner, d.kind) for d in comp.disagreements] == [("copp", "duration")]
     assert not comp.agree
 

@@ -25,7 +25,7 @@ from __future__ import annotations
 import math
 import statistics
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
@@ -395,8 +395,7 @@ def summarise(rows: Sequence[SuiteRow], planners: Sequence[str],
 def run_compare_suite(suite: RandomSuite, planners: Sequence[str] | None = None, *,
                       paths: int | None = None, gridpoints: int | None = None, repeats: int = 1,
                       tolerance: float | None = None, client: Any = None,
-                      progress: Progress | None = None,
-                      perturb: Callable[[SuiteRow], SuiteRow] | None = None) -> SuiteComparison:
+                      progress: Progress | None = None) -> SuiteComparison:
     """Every planner on every path of a generated suite; see the module docstring.
 
     Args:
@@ -408,7 +407,6 @@ def run_compare_suite(suite: RandomSuite, planners: Sequence[str] | None = None,
         client: a distributed.Client (studies.sweep.open_client): one task per path on its
             workers; None: in this process.
         progress: called per path.
-        perturb: applied to every row before the verdict (tests: a planner made to disagree).
 
     Returns:
         The SuiteComparison.
@@ -456,8 +454,6 @@ def run_compare_suite(suite: RandomSuite, planners: Sequence[str] | None = None,
         finally:
             client.cancel([f for f in futures if not f.done()])
         rows = [r for t in tasks for r in by_seed[t.seed]]  # suite order, not finishing order
-    if perturb is not None:
-        rows = [perturb(r) for r in rows]
     rows = with_relative_differences(rows)
     dis = check_suite_rows(rows, tol)
     return SuiteComparison(
