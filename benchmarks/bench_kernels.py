@@ -3,7 +3,7 @@
     PYTHONPATH=. python benchmarks/bench_kernels.py [--gridpoints 500] [--repeats 7] [--case case1]
         [--planners ra,ni] [--no-cold]
 
-solve = path dynamics + segment rows + planner (`planning.solve`), median over `repeats`, the
+solve = path dynamics + segment rows + planner (`planning.pipeline`), median over `repeats`, the
 engines interleaved within each repeat (order rotated) so that a busy machine slows them alike.
 Systems: left, pair, pair with the case's grip-force limit (its force-limited payload). Ratios
 are to toppra's median on the same row ("vs toppra": solve / toppra's solve; "planner vs":
@@ -27,14 +27,14 @@ from torus_bench.model.system import build_system
 from torus_bench.paths.suite import load_suite
 from torus_bench.planning.bounds import Bounds
 from torus_bench.planning.options import PlanOptions
-from torus_bench.planning.solve import solve
+from torus_bench.planning.pipeline import solve
 
 ROOT = Path(__file__).resolve().parents[1]
 FIRST_CALL = """
 import time
 t0 = time.perf_counter()
 from torus_bench.model.system import build_system
-from torus_bench.planning.solve import solve
+from torus_bench.planning.pipeline import solve
 from torus_bench.paths.suite import load_suite
 path = load_suite("paper").case("case1").load_path()
 sysm = build_system("pair", 20.0)

@@ -24,7 +24,7 @@ import numpy as np
 from torus_bench.model.system import build_system
 from torus_bench.paths.suite import load_suite
 from torus_bench.planning.bounds import Bounds
-from torus_bench.planning.solve import solve
+from torus_bench.planning.pipeline import solve
 from torus_bench.studies.optimize import optimize_path
 from torus_bench.studies.payload import DEFAULT_GRIDPOINTS, SearchSettings, max_payload
 

@@ -8,7 +8,7 @@ For each system and N, every planner solves the identical problem (paper suite c
 payloads; `pair-F` is the pair with the case's grip-force limit at its force-limited payload)
 `repeats` times, the planners interleaved within each repeat (their order rotated from repeat
 to repeat) so that a busy machine slows them alike. Reported: the median solve time
-(`planning.solve`: path dynamics + segment rows, then the planner; the fine-grid check of
+(`planning.pipeline`: path dynamics + segment rows, then the planner; the fine-grid check of
 `plan` is not included), its two parts, the ratio to toppra's median on the same row, and the
 duration (a check that the planners solved the same problem). `--quick`: N in {100, 250},
 2 repeats. A second table puts the planner-only medians side by side, one column per planner
@@ -30,7 +30,7 @@ from torus_bench.model.system import System, build_system
 from torus_bench.paths.path import WorkpiecePath
 from torus_bench.paths.suite import SuiteCase, load_suite
 from torus_bench.planning.bounds import Bounds
-from torus_bench.planning.solve import solve
+from torus_bench.planning.pipeline import solve
 from torus_bench.studies.compare import machine_info, parse_planners
 
 GRIDPOINTS: tuple[int, ...] = (100, 250, 500, 1000, 2000)

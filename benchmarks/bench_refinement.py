@@ -20,7 +20,7 @@ from torus_bench.errors import InfeasibleError
 from torus_bench.model.system import build_system
 from torus_bench.paths.random import random_path
 from torus_bench.paths.suite import load_suite
-from torus_bench.planning.solve import plan
+from torus_bench.planning.pipeline import plan
 from torus_bench.studies.payload import max_payload
 
 

@@ -329,9 +329,9 @@ def test_the_may_import_check_can_fail(tmp_path: Path) -> None:
     (layer / "__init__.py").write_text('"""A layer.\n\nMay import: model, errors."""\n')
     (layer / "a.py").write_text("from torus_bench.model.grip import GRIP_MODELS\n"
                                 "from torus_bench.layer.b import x\n"
-                                "from torus_bench.planning.solve import plan\n")
+                                "from torus_bench.planning.pipeline import plan\n")
     assert folder_violations(layer, tmp_path / "pkg") == [
-        "layer/a.py:3 imports planning.solve, not in its folder's 'May import:' (errors, model)"]
+        "layer/a.py:3 imports planning.pipeline, not in its folder's 'May import:' (errors, model)"]
     (layer / "__init__.py").write_text('"""A layer that names nothing."""\n')
     assert folder_violations(layer, tmp_path / "pkg") == [
         "layer/__init__.py: no 'May import:' line in its docstring"]
@@ -383,3 +383,25 @@ def test_the_parameter_check_can_fail(tmp_path: Path) -> None:
                    "    def inner(a, b, c, d, e, f, g, h, i, j):\n        pass\n")
     assert sorted(_long_signatures(src)) == [(4, "nine", 9), (7, "star", 9), (10, "kw", 9),
                                              (17, "too_long", 9), (25, "inner", 10)]
+
+
+def _shadowed_door_names(package: Path, names: list[str]) -> list[str]:
+    """Door names that are also a submodule's or subpackage's name: importing that submodule
+    (anywhere, first) binds the package attribute to the module, and `from package import name`
+    then gives the module instead of the function (seen: planning.solve)."""
+    return sorted(n for n in names if (package / f"{n}.py").is_file() or (package / n).is_dir())
+
+
+@pytest.mark.parametrize("door", ["torus_bench", "torus_bench.planning"])
+def test_no_door_name_is_a_submodule(door: str) -> None:
+    import importlib
+
+    module = importlib.import_module(door)
+    package = Path(module.__file__).parent
+    assert _shadowed_door_names(package, list(module.__all__)) == []
+
+
+def test_the_shadow_check_can_fail(tmp_path: Path) -> None:
+    (tmp_path / "solve.py").write_text("")
+    (tmp_path / "bounds").mkdir()
+    assert _shadowed_door_names(tmp_path, ["solve", "plan", "bounds"]) == ["bounds", "solve"]

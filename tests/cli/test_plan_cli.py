@@ -15,7 +15,7 @@ import pytest
 from torus_bench.cli.main import main
 from torus_bench.model.system import build_system
 from torus_bench.paths.files import load_path
-from torus_bench.planning.solve import plan
+from torus_bench.planning.pipeline import plan
 from torus_bench.report.trajectory import csv_columns, read_csv, read_npz, write_csv, write_npz
 from torus_bench.resources import repo_root
 

@@ -172,7 +172,7 @@ def test_compare_prints_an_error_once(monkeypatch: pytest.MonkeyPatch, tmp_path:
                                       capsys: pytest.CaptureFixture[str]) -> None:
     """Rows that fail alike point to one note under the table instead of repeating the message
     in a column as wide as the message."""
-    import torus_bench.planning.solve as solve_module
+    import torus_bench.planning.pipeline as solve_module
     from torus_bench.errors import SolverError
 
     real_plan, real_solve = solve_module.plan, solve_module.solve

@@ -14,8 +14,8 @@ from torus_bench.model.system import System, build_system
 from torus_bench.paths.path import WorkpiecePath
 from torus_bench.paths.suite import load_suite
 from torus_bench.planning.bounds import Bounds
+from torus_bench.planning.pipeline import Solution, check_feasible, solve
 from torus_bench.planning.projection import polygons
-from torus_bench.planning.solve import Solution, check_feasible, solve
 
 pytest.importorskip("copp_py")
 

@@ -21,7 +21,7 @@ from torus_bench.model.system import build_system
 from torus_bench.paths.files import load_path
 from torus_bench.paths.path import BSplinePath, arm_joints
 from torus_bench.planning.bounds import Bounds
-from torus_bench.planning.solve import plan, solve
+from torus_bench.planning.pipeline import plan, solve
 from torus_bench.studies.payload import static_capacity
 
 CASE1 = "validation/paths/case1.toml"

@@ -19,10 +19,10 @@ from torus_bench.paths.files import load_path
 from torus_bench.paths.suite import load_suite
 from torus_bench.planning import kernels
 from torus_bench.planning.options import PlanOptions
+from torus_bench.planning.pipeline import check_feasible, solve
 from torus_bench.planning.planners.base import X_CAP, get_planner
 from torus_bench.planning.problem import Bounds, PathDynamics, path_dynamics
 from torus_bench.planning.segments import SegmentRows, segment_rows
-from torus_bench.planning.solve import check_feasible, solve
 from torus_bench.planning.trajectory import segment_times
 from torus_bench.resources import repo_root
 from torus_bench.studies.payload import static_capacity

@@ -15,8 +15,8 @@ from torus_bench.paths.files import load_path
 from torus_bench.paths.path import WorkpiecePath, arm_joints
 from torus_bench.planning.bounds import Bounds
 from torus_bench.planning.limits import LimitSpec
+from torus_bench.planning.pipeline import plan, solve
 from torus_bench.planning.problem import path_dynamics
-from torus_bench.planning.solve import plan, solve
 from torus_bench.planning.trajectory import segment_times
 from torus_bench.resources import repo_root
 
@@ -227,7 +227,7 @@ def test_ni_joins_a_velocity_limited_arc_like_ra() -> None:
     round-off (infeasible at s = 0.5455 while ra and toppra planned). Now it plans, as ra."""
     from torus_bench.paths.files import load_path
     from torus_bench.planning.limits import LimitSpec
-    from torus_bench.planning.solve import solve
+    from torus_bench.planning.pipeline import solve
     from torus_bench.resources import repo_root
 
     path = load_path(repo_root() / "validation" / "paths" / "case1.toml")

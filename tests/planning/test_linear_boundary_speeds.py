@@ -27,8 +27,8 @@ from torus_bench.model.system import build_system
 from torus_bench.paths.random import random_path
 from torus_bench.planning.bounds import Bounds
 from torus_bench.planning.limits import LimitSpec
+from torus_bench.planning.pipeline import plan, solve
 from torus_bench.planning.problem import PathDynamics, path_dynamics
-from torus_bench.planning.solve import plan, solve
 from torus_bench.planning.trajectory import CHECK_TOL
 
 N = 40  # grid points of the plans and of the reference (the same grid: the same scheme)

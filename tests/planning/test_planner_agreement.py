@@ -15,7 +15,7 @@ from torus_bench.model.system import build_system
 from torus_bench.paths.path import BSplinePath
 from torus_bench.paths.suite import load_suite
 from torus_bench.planning.bounds import Bounds
-from torus_bench.planning.solve import solve
+from torus_bench.planning.pipeline import solve
 
 N = 500
 TOL = 5e-3  # relative difference of the durations

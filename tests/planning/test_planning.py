@@ -22,8 +22,8 @@ from torus_bench.model.system import System, build_system
 from torus_bench.paths.files import load_path
 from torus_bench.paths.path import ArcPath, BSplinePath, arm_joints
 from torus_bench.planning.bounds import Bounds
+from torus_bench.planning.pipeline import plan
 from torus_bench.planning.planners.base import get_planner
-from torus_bench.planning.solve import plan
 from torus_bench.planning.trajectory import ACTIVE_TOL, CHECK_TOL, Trajectory
 from torus_bench.resources import repo_root
 

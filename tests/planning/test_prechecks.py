@@ -11,6 +11,7 @@ from torus_bench.errors import InfeasibleError, LimitError, PayloadError
 from torus_bench.model.system import build_system
 from torus_bench.paths.files import load_path
 from torus_bench.planning.lp import LPSolver
+from torus_bench.planning.pipeline import plan
 from torus_bench.planning.planners.base import get_planner
 from torus_bench.planning.prechecks import (
     ENDS_MARGIN,
@@ -22,7 +23,6 @@ from torus_bench.planning.prechecks import (
 )
 from torus_bench.planning.problem import Bounds, path_dynamics
 from torus_bench.planning.segments import segment_rows
-from torus_bench.planning.solve import plan
 from torus_bench.resources import repo_root
 
 

@@ -15,7 +15,7 @@ import pytest
 from torus_bench.errors import InfeasibleError
 from torus_bench.model.system import build_system
 from torus_bench.paths.random import random_path
-from torus_bench.planning.solve import plan, solve
+from torus_bench.planning.pipeline import plan, solve
 from torus_bench.planning.trajectory import CHECK_TOL
 from torus_bench.studies.payload import max_payload, static_capacity
 

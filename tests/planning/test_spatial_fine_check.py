@@ -15,7 +15,7 @@ import pytest
 from torus_bench.model.spatial import build_spatial_system
 from torus_bench.paths.spatial_random import random_joint_path
 from torus_bench.planning import spatial
-from torus_bench.planning.solve import REFINE_TARGET
+from torus_bench.planning.pipeline import REFINE_TARGET
 
 N = 200
 CASES = [(None, 0), (4.0, 7), (4.0, 4), (3.5, 3)]

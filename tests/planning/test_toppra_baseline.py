@@ -12,9 +12,9 @@ from torus_bench.model.system import System, build_system
 from torus_bench.paths.files import load_path
 from torus_bench.paths.path import WorkpiecePath
 from torus_bench.planning.bounds import Bounds
+from torus_bench.planning.pipeline import plan, solve
 from torus_bench.planning.problem import PathDynamics, path_dynamics
 from torus_bench.planning.projection import Polygons, circuit_strips, polygons
-from torus_bench.planning.solve import plan, solve
 from torus_bench.resources import repo_root
 
 BAND = 1e-7  # points this close to the boundary (in fractions of a bound) are not judged

@@ -10,7 +10,7 @@ import pytest
 from torus_bench.model.system import build_system
 from torus_bench.paths.files import load_path
 from torus_bench.planning.bounds import Bounds
-from torus_bench.planning.solve import plan
+from torus_bench.planning.pipeline import plan
 from torus_bench.report.recording import read_recording, record_case, scalar_series
 from torus_bench.resources import repo_root
 from torus_bench.sim.replay import replay

@@ -247,7 +247,7 @@ async def _open(url: str, devtools: int, timeout: float) -> dict[str, Any]:
 def opened(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
     from torus_bench.model.system import build_system
     from torus_bench.paths.files import load_path
-    from torus_bench.planning.solve import plan
+    from torus_bench.planning.pipeline import plan
     from torus_bench.report.recording import record_case
     from torus_bench.resources import repo_root
     from torus_bench.sim.replay import replay

@@ -20,7 +20,7 @@ from torus_bench.errors import SimulationError
 from torus_bench.model.system import build_system
 from torus_bench.paths.files import load_path
 from torus_bench.planning.bounds import Bounds
-from torus_bench.planning.solve import plan
+from torus_bench.planning.pipeline import plan
 from torus_bench.sim.contact import DEFAULT_TIMESTEP, SLIP_LIMIT_M, contact_replay
 
 CASE1 = "validation/paths/case1.toml"

@@ -11,7 +11,7 @@ import numpy as np
 from torus_bench.model.system import build_system
 from torus_bench.paths.files import load_path
 from torus_bench.planning.bounds import Bounds
-from torus_bench.planning.solve import plan
+from torus_bench.planning.pipeline import plan
 from torus_bench.resources import repo_root
 
 CASE1 = repo_root() / "validation" / "paths" / "case1.toml"

@@ -9,7 +9,7 @@ from torus_bench.errors import SimulationError
 from torus_bench.model.system import System, build_system
 from torus_bench.paths.files import load_path
 from torus_bench.planning.bounds import Bounds
-from torus_bench.planning.solve import plan
+from torus_bench.planning.pipeline import plan
 from torus_bench.planning.trajectory import Trajectory
 from torus_bench.resources import repo_root
 from torus_bench.sim.inverse import inverse_check

@@ -16,7 +16,7 @@ import pytest
 from torus_bench.cli.main import main
 from torus_bench.paths.files import load_path
 from torus_bench.paths.suite import load_suite
-from torus_bench.planning import solve as planning
+from torus_bench.planning import pipeline as planning
 from torus_bench.planning.bounds import Bounds
 from torus_bench.planning.planners.base import PhaseProfile, Planner
 from torus_bench.studies.compare import (

@@ -15,7 +15,7 @@ from torus_bench.model.system import build_system
 from torus_bench.paths.files import load_path, path_to_toml
 from torus_bench.paths.files import load_path as load_file
 from torus_bench.paths.path import BSplinePath
-from torus_bench.planning.solve import solve
+from torus_bench.planning.pipeline import solve
 from torus_bench.report.paths import write_path_file
 from torus_bench.resources import repo_root
 from torus_bench.studies.optimize import BOUND, optimize_path, replan

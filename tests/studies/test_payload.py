@@ -18,7 +18,7 @@ from torus_bench.model.system import System, build_system
 from torus_bench.paths.files import load_path
 from torus_bench.paths.path import BSplinePath, arm_joints
 from torus_bench.planning.bounds import Bounds
-from torus_bench.planning.solve import solve
+from torus_bench.planning.pipeline import solve
 from torus_bench.resources import repo_root
 from torus_bench.studies.payload import SearchSettings, kg_to_lb, max_payload, static_capacity
 

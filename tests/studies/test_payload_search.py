@@ -14,7 +14,7 @@ from torus_bench.errors import InfeasibleError, UnknownChoiceError
 from torus_bench.model.system import build_system
 from torus_bench.paths.random import random_path
 from torus_bench.planning.bounds import Bounds
-from torus_bench.planning.solve import plan
+from torus_bench.planning.pipeline import plan
 from torus_bench.studies import payload as P
 from torus_bench.studies.payload import controllable_margin, max_payload
 
@@ -124,7 +124,7 @@ def test_secant_agrees_with_bisection_on_random_paths(name: str, force: float | 
 @pytest.mark.parametrize("name, force", CONFIGS)
 def test_maximum_is_feasible_and_tol_above_is_not(name: str, force: float | None,
                                                   searches: dict) -> None:
-    """Independently of the search's verdicts: a checked plan (planning.solve.plan, dynamics by
+    """Independently of the search's verdicts: a checked plan (planning.pipeline.plan, dynamics by
     Pinocchio at that payload) exists at the maximum and not tol above it."""
     system = build_system(name)
     for seed in SEEDS[:4]:

@@ -343,7 +343,7 @@ def test_welded_grip_force_check_can_fail(tmp_path: Path) -> None:
     """A plan whose grip forces are off by 3% of its largest one (4x the 1% tolerance): the
     error is there at every step size, the extrapolated check fails."""
     from torus_bench.model.system import build_system
-    from torus_bench.planning.solve import plan
+    from torus_bench.planning.pipeline import plan
     from torus_bench.sim.replay import replay
     from torus_bench.studies.validate import grip_force_check
 

@@ -32,7 +32,7 @@ from torus_bench.model.system import DEFAULT_GRAVITY, build_system
 from torus_bench.paths.files import load_path
 from torus_bench.planning.lp import LPSolver
 from torus_bench.planning.options import PlanOptions
-from torus_bench.planning.solve import DEFAULT_GRIDPOINTS, plan
+from torus_bench.planning.pipeline import DEFAULT_GRIDPOINTS, plan
 from torus_bench.planning.trajectory import CHECK_TOL
 from torus_bench.report.trajectory import write_plan_outputs
 

@@ -4,7 +4,7 @@ its rows and judges a motion), per-segment rows (`segments`), checked LPs (`lp`,
 the exact feasible polygons (`projection`), the planners (`planners/`: ra, ni, toppra and copp
 baselines), the checked trajectory (`trajectory`), the quick checks before any planning
 (`prechecks`), the static capacity (`statics`) and the one call from a system and a path to a
-trajectory (`solve`: plan, solve, check_feasible, dynamics_verdict).
+trajectory (`pipeline`: plan, solve, check_feasible, dynamics_verdict).
 
 The door for the layers above: the names of `__all__` (imported lazily). Studies use these and
 never a planner module, the kernels or the LP layer (tests/test_layout.py checks it).
@@ -27,12 +27,12 @@ _API: dict[str, str] = {
     "PlanOptions": "torus_bench.planning.options",
     "StaticCapacity": "torus_bench.planning.statics",
     "Trajectory": "torus_bench.planning.trajectory",
-    "check_feasible": "torus_bench.planning.solve",
-    "dynamics_verdict": "torus_bench.planning.solve",
-    "plan": "torus_bench.planning.solve",
+    "check_feasible": "torus_bench.planning.pipeline",
+    "dynamics_verdict": "torus_bench.planning.pipeline",
+    "plan": "torus_bench.planning.pipeline",
     "planner_names": "torus_bench.planning.planners.base",
     "require_planner": "torus_bench.planning.planners.base",
-    "solve": "torus_bench.planning.solve",
+    "solve": "torus_bench.planning.pipeline",
     "static_capacity": "torus_bench.planning.statics",
 }
 __all__ = sorted(_API)

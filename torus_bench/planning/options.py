@@ -16,13 +16,13 @@ class PlanOptions:
     """elbow: the arms' elbow branches ({arm: +1 or -1}; None: the path's or automatic);
     solver: the checked LP solver (its statistics are reported; None: a new one per plan);
     lp: the LP engine of `ra` and `ni` ("kernel" or "proxsuite"); max_gridpoints: the largest
-    grid the fine check's refinement may reach (None: planning.solve's default).
+    grid the fine check's refinement may reach (None: planning.pipeline's default).
 
     Args:
         elbow, solver, lp, max_gridpoints: as above.
 
     Raises:
-        Nothing here: planning.solve checks them.
+        Nothing here: planning.pipeline checks them.
     """
 
     elbow: dict[str, int] | None = None

@@ -7,7 +7,7 @@ joint with its own motor (B = I, k = 0 free coordinates). The bounds are the URD
 its velocity limits and the system file's acceleration limits, as bound objects
 (planning/bounds): motor torques, joint speeds, joint accelerations. The plan is checked on a
 grid `fine` times finer by inverse dynamics of the motion itself (rnea at (q, q', q'')) and
-the grid refined where a bound breaks between grid points, as planning.solve.plan does.
+the grid refined where a bound breaks between grid points, as planning.pipeline.plan does.
 The pair of arms holding the box (6 internal-wrench coordinates) is not planned here yet.
 """
 
@@ -29,11 +29,11 @@ from torus_bench.model.spatial import SpatialSystem
 from torus_bench.paths.joint import JointPath
 from torus_bench.planning.bounds import Bounds, CheckSamples, MotorTorques, PathTerms
 from torus_bench.planning.lp import LPSolver
+from torus_bench.planning.pipeline import MAX_REFINE_ROUNDS, REFINE_FACTOR, REFINE_TARGET
 from torus_bench.planning.planners.base import get_planner
 from torus_bench.planning.problem import PathDynamics, rhs_terms
 from torus_bench.planning.projection import polygons
 from torus_bench.planning.segments import segment_rows
-from torus_bench.planning.solve import MAX_REFINE_ROUNDS, REFINE_FACTOR, REFINE_TARGET
 from torus_bench.planning.trajectory import CHECK_TOL, segment_times
 
 DEFAULT_GRIDPOINTS = 1000
@@ -134,7 +134,7 @@ def plan_spatial(system: SpatialSystem, path: JointPath, bounds: Bounds | None =
         worst = float(seg_ratio.max())
         if worst <= 1.0 + CHECK_TOL:
             break
-        # as planning.solve.plan: split every segment where a bound exceeds 1 + REFINE_TARGET
+        # as planning.pipeline.plan: split every segment where a bound exceeds 1 + REFINE_TARGET
         bad = np.flatnonzero(seg_ratio.max(axis=1) > 1.0 + REFINE_TARGET)
         refined = np.union1d(grid, 0.5 * (grid[bad] + grid[bad + 1]))
         if refined.size > REFINE_FACTOR * int(gridpoints):

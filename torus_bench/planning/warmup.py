@@ -17,7 +17,7 @@ from torus_bench.model.system import build_system
 from torus_bench.paths.files import load_path
 from torus_bench.planning import kernels, projection_kernels
 from torus_bench.planning.bounds import Bounds
-from torus_bench.planning.solve import plan
+from torus_bench.planning.pipeline import plan
 from torus_bench.planning.statics import static_capacity
 from torus_bench.progress import Progress, tell
 from torus_bench.resources import repo_root

@@ -37,7 +37,7 @@ from torus_bench.model.limits import LimitSpec, override_limits
 from torus_bench.model.system import System, build_system
 from torus_bench.planning import planner_names, require_planner
 from torus_bench.planning.bounds import Bounds
-from torus_bench.planning.solve import MIN_GRIDPOINTS, plan, solve
+from torus_bench.planning.pipeline import MIN_GRIDPOINTS, plan, solve
 from torus_bench.planning.trajectory import CHECK_TOL
 from torus_bench.progress import Progress
 
@@ -332,7 +332,7 @@ def run_compare(suite: Suite, planners: Sequence[str] = DEFAULT_PLANNERS, *,
     """Plan every problem of `suite` with every planner; see the module docstring.
 
     The first repeat plans with the fine-grid check (`planning.plan`); further repeats only
-    solve on the grid (`planning.solve`) for the timing.
+    solve on the grid (`planning.pipeline`) for the timing.
 
     Args:
         suite: the cases (paths, systems, payloads).

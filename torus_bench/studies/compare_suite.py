@@ -6,7 +6,7 @@ Per path and planner a *row*: the verdict (feasible / infeasible / error), the d
 checked plan (plan + refinement + fine check: `plan_spatial`, planning.plan for the planar
 systems) and its fine-grid max |row|/bound and refinement rounds, the time of that checked
 answer, and the median over `repeats` of the bare solve (path sampling, dynamics, rows and the
-planner, no fine check: `solve_spatial`, planning.solve) with its two parts. `toppra-native`
+planner, no fine check: `solve_spatial`, planning.pipeline) with its two parts. `toppra-native`
 is toppra's own pipeline on the same spline (planning/toppra_native.py; one arm only): its
 solve time is its whole pipeline, its duration the one on its grid, and its fine-grid ratio is
 reported by our check of its profile but not judged (toppra has no refinement).
@@ -36,7 +36,7 @@ from torus_bench.model.spatial import build_spatial_system
 from torus_bench.model.system import build_system
 from torus_bench.paths.random_suite import RandomSuite
 from torus_bench.planning import planner_names, require_planner
-from torus_bench.planning.solve import MIN_GRIDPOINTS, plan, solve
+from torus_bench.planning.pipeline import MIN_GRIDPOINTS, plan, solve
 from torus_bench.planning.spatial import fine_check, plan_spatial, solve_spatial, spatial_bounds
 from torus_bench.planning.toppra_native import NAME as NATIVE
 from torus_bench.planning.toppra_native import toppra_native

@@ -28,7 +28,7 @@ from torus_bench.paths.files import parse_path, path_to_toml
 from torus_bench.paths.path import BSplinePath, check_path
 from torus_bench.planning.bounds import Bounds, BoundsLike
 from torus_bench.planning.grip import GripModel
-from torus_bench.planning.solve import plan, solve
+from torus_bench.planning.pipeline import plan, solve
 from torus_bench.planning.trajectory import CHECK_TOL
 
 if TYPE_CHECKING:

@@ -2,7 +2,7 @@
 is feasible (the paper's Sec. 6), and the static holding capacity at every pose.
 
 Dynamic maximum: a bracket [feasible, infeasible] of the planner's feasibility verdict
-(`planning.solve` raises InfeasibleError or returns a profile), narrowed to `tol_kg`. The
+(`planning.pipeline` raises InfeasibleError or returns a profile), narrowed to `tol_kg`. The
 planners' LP verdicts are verified and doubtful ones settled by HiGHS (torus_bench/lp.py), so
 a verdict is an answer, not a guess. The bracket comes from statics: every pose of the path
 can be held at rest with a payload below the smallest static capacity, so a slow enough
@@ -46,7 +46,7 @@ from torus_bench.planning.bounds import Bounds, BoundsLike
 from torus_bench.planning.grip import DEFAULT_GRIP
 from torus_bench.planning.options import PlanOptions
 from torus_bench.planning.payload_family import PayloadFamily
-from torus_bench.planning.solve import check_feasible, dynamics_verdict, plan
+from torus_bench.planning.pipeline import check_feasible, dynamics_verdict, plan
 from torus_bench.planning.statics import DEFAULT_GRIDPOINTS, StaticCapacity, static_capacity
 from torus_bench.progress import Progress
 
@@ -350,7 +350,7 @@ def max_payload(system: str | System, path: WorkpiecePath, bounds: BoundsLike = 
         lo, hi = _narrow(lo, hi, tol_kg, lambda m: (search.feasible(m), None))
     # The grid verdicts decided the search; the answer is a CHECKED plan: the motion at the
     # maximum is planned and checked on the fine grid (refined where a bound is exceeded
-    # between grid points, planning.solve.plan). Where that fails (exactly at the threshold
+    # between grid points, planning.pipeline.plan). Where that fails (exactly at the threshold
     # the forward pass can halt; on a curved path a bound can break between grid points
     # beyond what refinement repairs) the payload steps down, and the checked verdicts are
     # bisected to tol_kg between the last checked success and failure.

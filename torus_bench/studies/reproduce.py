@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING
 from torus_bench.model.system import build_system
 from torus_bench.paths.suite import load_suite
 from torus_bench.planning.bounds import Bounds
-from torus_bench.planning.solve import plan
+from torus_bench.planning.pipeline import plan
 from torus_bench.progress import Progress
 from torus_bench.provenance import versions
 from torus_bench.studies.optimize import (

@@ -62,8 +62,8 @@ from torus_bench.paths.lines import GridRange, LineSpec, line_family
 from torus_bench.paths.path import BSplinePath, check_path
 from torus_bench.planning import planner_names
 from torus_bench.planning.bounds import Bounds
+from torus_bench.planning.pipeline import plan
 from torus_bench.planning.prechecks import grid_size_error
-from torus_bench.planning.solve import plan
 from torus_bench.progress import Progress, duration_text, tell
 from torus_bench.provenance import versions
 from torus_bench.studies.payload import max_payload

@@ -1,6 +1,6 @@
 """Boundary speeds: the path speed s' [1/s] the motion starts and ends with (0: at rest). No
 rows: the planners start and end their passes there; a speed above the maximum velocity
-curve at its end is refused before planning (planning/solve.py)."""
+curve at its end is refused before planning (planning/pipeline.py)."""
 
 from __future__ import annotations
 

@@ -16,7 +16,7 @@ from torus_bench.model.system import build_system
 from torus_bench.paths.suite import Suite, SuiteCase
 from torus_bench.planning.bounds import Bounds
 from torus_bench.planning.limits import LimitSpec
-from torus_bench.planning.solve import plan
+from torus_bench.planning.pipeline import plan
 from torus_bench.progress import Progress
 from torus_bench.provenance import versions
 from torus_bench.sim.inverse import inverse_check
