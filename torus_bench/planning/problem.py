@@ -71,6 +71,12 @@ class PathDynamics:
     tangent_x: np.ndarray | None = None
     x_start: float = 0.0
     x_end: float = 0.0
+    # how the exact (u, x) polygons of k > 0 are made (planning.projection.polygons): "circuits"
+    # (the circuit enumeration, the planar pair) or "support" (support-function LPs,
+    # planning.projection_lp: k = 6 with ~50 rows, where the circuits do not scale)
+    projection: str = "circuits"
+    # the polygons (projection.Polygons) when made already: every planner then takes these
+    polygons: Any = None
 
     @property
     def n(self) -> int:

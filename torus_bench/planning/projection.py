@@ -78,7 +78,16 @@ def row_polygons(pd: PathDynamics) -> Polygons:
 
 def polygons(pd: PathDynamics) -> Polygons:
     """The feasible (u, x) set at every sample: rows for an arm, the projection for the pair."""
-    return row_polygons(pd) if pd.k == 0 else project(pd)
+    if pd.polygons is not None:
+        return pd.polygons
+    if pd.k == 0:
+        return row_polygons(pd)
+    if pd.projection == "support":
+        # here: projection_lp imports this module (Polygons, BOX)
+        from torus_bench.planning.projection_lp import support_polygons
+
+        return support_polygons(pd)
+    return project(pd)
 
 
 ENGINES: tuple[str, ...] = ("kernel", "numpy")  # compiled (projection_kernels) or the numpy reference

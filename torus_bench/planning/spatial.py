@@ -8,13 +8,15 @@ its velocity limits and the system file's acceleration limits, as bound objects
 (planning/bounds): motor torques, joint speeds, joint accelerations. The plan is checked on a
 grid `fine` times finer by inverse dynamics of the motion itself (rnea at (q, q', q'')) and
 the grid refined where a bound breaks between grid points, as planning.solve.plan does.
-The pair of arms holding the box (6 internal-wrench coordinates) is not planned here yet.
+The pair of arms holding the box along an object path (6 internal-wrench coordinates) is
+planned by the same entry point, plan_spatial, on planning/spatial_pair.py's dynamics.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+import time
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -23,24 +25,41 @@ from torus_bench.model.dynamics import rnea_batch
 from torus_bench.model.limits import MotionLimits
 from torus_bench.model.spatial import SpatialSystem
 from torus_bench.paths.joint import JointPath
-from torus_bench.planning.bounds import Bounds, CheckSamples, MotorTorques, PathTerms
+from torus_bench.paths.se3 import ObjectPath
+from torus_bench.planning.bounds import Bounds, CheckSamples, HandWrenches, MotorTorques, PathTerms
+from torus_bench.planning.lp import LPSolver
 from torus_bench.planning.planners.base import get_planner
 from torus_bench.planning.problem import PathDynamics, rhs_terms
+from torus_bench.planning.projection_lp import support_polygons
 from torus_bench.planning.segments import segment_rows
 from torus_bench.planning.solve import MAX_REFINE_ROUNDS, REFINE_FACTOR, REFINE_TARGET
+from torus_bench.planning.spatial_pair import arms_only, pair_fine_check, pair_path_dynamics
 from torus_bench.planning.trajectory import CHECK_TOL, segment_times
 
 DEFAULT_GRIDPOINTS = 1000
 
 
-def spatial_bounds(system: SpatialSystem) -> Bounds:
+def spatial_bounds(system: SpatialSystem, force_limit: float | None = None,
+                   moment_limit: float | None = None) -> Bounds:
     """The system's own limits as Bounds: URDF efforts (peak motors), URDF velocity limits,
-    the system file's acceleration limits (inf: none), rest to rest."""
+    the system file's acceleration limits (inf: none), rest to rest; for a pair, optionally
+    each hand's wrench on the object inside a box in its hand frame (HandWrenches:
+    `force_limit` [N] per force component, `moment_limit` [N m] per moment component).
+
+    Raises:
+        LimitError: a grip limit for a single arm, or not a finite number > 0.
+    """
     n = system.nv
     limits = MotionLimits(joints=system.joint_names, motors=system.actuator_names,
                           velocity=system.velocity_limits, acceleration=system.acceleration_limits,
                           motor_model="peak", no_load_speed=np.full(n, math.inf))
-    return Bounds(system.torque_limits, limits=limits)
+    bounds = Bounds(system.torque_limits, limits=limits)
+    if force_limit is None and moment_limit is None:
+        return bounds
+    if len(system.arms) < 2:
+        raise LimitError("grip bounds apply to a pair: a single arm holds the object rigidly "
+                         "and its grip carries the whole load")
+    return bounds.with_extra(HandWrenches(force_limit, moment_limit))
 
 
 def spatial_path_dynamics(system: SpatialSystem, path: JointPath, s: np.ndarray,
@@ -79,10 +98,12 @@ def spatial_path_dynamics(system: SpatialSystem, path: JointPath, s: np.ndarray,
 
 @dataclass(frozen=True)
 class SpatialPlan:
-    """A time-optimal motion of one URDF arm along a joint path: the planning grid's s, x = s'^2
-    and u = s'' per segment, the duration [s], and the fine-grid check: the largest |row|/bound
-    of every true bound (`max_ratio`, at `worst`) by inverse dynamics at `fine` samples per
-    segment."""
+    """A time-optimal motion of URDF arms along a joint path (one arm) or an object path (a
+    pair): the planning grid's s, x = s'^2 and u = s'' per segment, the duration [s], and the
+    fine-grid check: the largest |row|/bound of every true bound (`max_ratio`, at `worst`) by
+    inverse dynamics at `fine` samples per segment. `timings` [s]: dynamics (rows), projection
+    (the pair's polygons, for ni / toppra / copp), planner, check, summed over the refinement
+    rounds."""
 
     planner: str
     s: np.ndarray
@@ -92,20 +113,29 @@ class SpatialPlan:
     max_ratio: float
     worst: str
     fine: int
+    timings: dict[str, float] = field(default_factory=dict)
 
     def as_dict(self) -> dict[str, object]:
         return {"planner": self.planner, "gridpoints": int(self.s.size), "duration": self.duration,
-                "max_ratio": self.max_ratio, "worst": self.worst, "fine": self.fine}
+                "max_ratio": self.max_ratio, "worst": self.worst, "fine": self.fine,
+                "timings": dict(self.timings)}
 
 
-def plan_spatial(system: SpatialSystem, path: JointPath, bounds: Bounds | None = None, *,
-                 planner: str = "ra", gridpoints: int = DEFAULT_GRIDPOINTS,
+def plan_spatial(system: SpatialSystem, path: JointPath | ObjectPath, bounds: Bounds | None = None,
+                 *, planner: str = "ra", gridpoints: int = DEFAULT_GRIDPOINTS,
                  fine: int = 10) -> SpatialPlan:
-    """Plan one URDF arm along a joint path and check the plan on a finer grid.
+    """Plan URDF arms along a path and check the plan on a finer grid.
+
+    One arm follows a joint path (k = 0). A pair holding the object follows an object path
+    (planning/spatial_pair.py: k = 6 internal-wrench coordinates): `ra` solves its lifted
+    per-segment LPs in (u, x, y_a, y_b) by ProxSuite (certified, HiGHS where not), `ni`,
+    `toppra` and `copp` plan on the exact (u, x) polygons of support-function LPs
+    (planning/projection_lp.py), the same polygons for all three. The check re-solves the
+    internal wrench at every fine sample (spatial_pair.pair_fine_check).
 
     Args:
-        system: a one-arm SpatialSystem (e.g. build_spatial_system("panda")).
-        path: a JointPath with one column per joint.
+        system: a SpatialSystem (build_spatial_system("panda") or ("panda-pair")).
+        path: a JointPath with one column per joint (one arm), or an ObjectPath (a pair).
         bounds: None: the system's own limits (spatial_bounds).
         planner: a registered planner; gridpoints: the planning grid; fine: check samples per
             segment.
@@ -114,14 +144,44 @@ def plan_spatial(system: SpatialSystem, path: JointPath, bounds: Bounds | None =
         The SpatialPlan.
 
     Raises:
-        InfeasibleError (s*, blocking bounds), LimitError (a pair, a path of other joints).
+        InfeasibleError (s*, blocking bounds), LimitCheckError, LimitError (a path the system
+        does not plan), PathError (an object path the arms cannot follow).
     """
     bounds = bounds or spatial_bounds(system)
     grid = path.grid(int(gridpoints))
+    timings = {"dynamics": 0.0, "projection": 0.0, "planner": 0.0, "check": 0.0}
+    pair = len(system.arms) == 2
+    if pair:
+        if not isinstance(path, ObjectPath):
+            raise LimitError(f"{system.name} holds an object: it plans object paths "
+                             "(kind = \"se3\")")
+        free = arms_only(system)
+        solver = LPSolver()
+        engine = "proxsuite" if planner == "ra" else "kernel"  # ra: the lifted LPs themselves
+    elif isinstance(path, ObjectPath):
+        raise LimitError(f"{system.name}: one arm plans joint paths; object paths need a pair")
     for _ in range(MAX_REFINE_ROUNDS + 1):
-        pd = spatial_path_dynamics(system, path, grid, bounds)
-        profile = get_planner(planner).plan(pd, segment_rows(pd))
-        seg_ratio, names = fine_check(system, path, bounds, profile.s, profile.x, profile.u, fine)
+        t0 = time.perf_counter()
+        if pair:
+            pd = pair_path_dynamics(system, path, grid, bounds, free)
+        else:
+            pd = spatial_path_dynamics(system, path, grid, bounds)
+        t1 = time.perf_counter()
+        if pair and planner != "ra":
+            pd = replace(pd, polygons=support_polygons(pd))
+        t2 = time.perf_counter()
+        chosen = get_planner(planner, solver, engine) if pair else get_planner(planner)
+        profile = chosen.plan(pd, segment_rows(pd))
+        t3 = time.perf_counter()
+        if pair:
+            seg_ratio, names = pair_fine_check(system, path, bounds, profile.s, profile.x,
+                                               profile.u, fine, free, solver)
+        else:
+            seg_ratio, names = fine_check(system, path, bounds, profile.s, profile.x, profile.u,
+                                          fine)
+        t4 = time.perf_counter()
+        for key, dt in zip(timings, (t1 - t0, t2 - t1, t3 - t2, t4 - t3), strict=True):
+            timings[key] += dt
         worst = float(seg_ratio.max())
         if worst <= 1.0 + CHECK_TOL:
             break
@@ -136,7 +196,7 @@ def plan_spatial(system: SpatialSystem, path: JointPath, bounds: Bounds | None =
     j = int(np.argmax(seg_ratio.max(axis=0)))
     duration = float(np.sum(segment_times(profile.s, profile.x)))
     return SpatialPlan(profile.planner, profile.s, profile.x, profile.u, duration, worst, names[j],
-                       int(fine))
+                       int(fine), timings)
 
 
 def fine_check(system: SpatialSystem, path: JointPath, bounds: Bounds, s: np.ndarray,

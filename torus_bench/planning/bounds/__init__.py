@@ -7,9 +7,11 @@ May import: model, paths (through planning.problem), planning.grip, planning.lim
 from torus_bench.planning.bounds.base import Bound, CheckSamples, PathTerms, Rows
 from torus_bench.planning.bounds.boundary import BoundarySpeeds
 from torus_bench.planning.bounds.grip import GripWrenches
+from torus_bench.planning.bounds.hand import HandWrenches
 from torus_bench.planning.bounds.joints import JointAccelerations, JointSpeeds
 from torus_bench.planning.bounds.motors import MotorTorques
 from torus_bench.planning.bounds.set import Bounds, BoundsLike
 
 __all__ = ["Bound", "BoundarySpeeds", "Bounds", "BoundsLike", "CheckSamples", "GripWrenches",
+           "HandWrenches",
            "JointAccelerations", "JointSpeeds", "MotorTorques", "PathTerms", "Rows"]

@@ -10,6 +10,7 @@ import abc
 import functools
 import importlib
 import itertools
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -22,6 +23,10 @@ from torus_bench.planning.projection import circuit_subsets, rank_deficient
 from torus_bench.planning.segments import SegmentRows
 
 X_CAP = 1e6  # [1/s^2 in s units] cap on s'^2 so that no LP is unbounded
+# Above this many (k + 1)-subsets of rows the circuits are not enumerated and the minimax LPs
+# decide instead (the URDF pair: k = 6, ~50 rows, C(54, 7) = 1.8e8; the planar pair's largest
+# is C(36, 4) = 58905).
+MAX_CIRCUIT_SUBSETS = 2_000_000
 # How `ra` and `ni` solve their sequential LPs: compiled 2-variable kernels on the exact (u, x)
 # polygons (torus_bench.planning.kernels), or the lifted LPs in (u, x, y) by ProxSuite from Python.
 LP_ENGINES = ("kernel", "proxsuite")
@@ -164,8 +169,8 @@ def minimax_by_circuits(Cp: np.ndarray, up: np.ndarray, fixed: np.ndarray, solve
     by the LPs (to `gap_tol`: any y near the minimax is a valid choice, the fine-grid check
     judges it)."""
     n, r, nz = Cp.shape
-    if nz == 2:
-        return minimax_ratios(Cp, up, fixed, solver)
+    if nz == 2 or math.comb(r, nz - 1) > MAX_CIRCUIT_SUBSETS:
+        return minimax_ratios(Cp, up, fixed, solver, None if nz == 2 else gap_tol)
     c = np.einsum("nrk,nk->nr", Cp[:, :, :2], fixed) + (1.0 - up)
     t, y = _minimax_rec(c, Cp[:, :, 2:])
     bad = np.flatnonzero(~np.isfinite(t))
@@ -247,6 +252,8 @@ def circuit_ratios(Cp: np.ndarray, up: np.ndarray) -> np.ndarray | None:
     somewhere, use the LP)."""
     n, r, nz = Cp.shape
     k = nz - 2
+    if math.comb(r, k + 1) > MAX_CIRCUIT_SUBSETS:
+        return None
     Py = Cp[:, :, 2:]
     Py = Py / np.linalg.norm(Py, axis=1, keepdims=True).clip(min=1e-300)
     if np.any(rank_deficient(Py)):
