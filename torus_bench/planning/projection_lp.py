@@ -23,7 +23,10 @@ where not); ~45 LPs per sample for the Panda pair.
 
 from __future__ import annotations
 
+import hashlib
 import math
+import threading
+from collections import OrderedDict
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -198,6 +201,34 @@ def _normal(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.array([e[1], -e[0]]) / math.hypot(float(e[0]), float(e[1]))
 
 
+# Polygons already made, by the exact bytes of a sample's rows (and TOL): a pure function's
+# memo, so `ni`, `toppra` and `copp` on one problem, and a refined grid's old samples, reuse
+# them (values are never written to; at most CACHE_SIZE samples, oldest dropped first).
+CACHE_SIZE = 50_000
+_CACHE: OrderedDict[bytes, tuple[np.ndarray, np.ndarray]] = OrderedDict()
+_CACHE_LOCK = threading.Lock()
+
+
+def _cached_polygons(Pn: np.ndarray, p0n: np.ndarray, solver: LPSolver, tol: float
+                     ) -> list[tuple[np.ndarray, np.ndarray]]:
+    keys = [hashlib.blake2b(Pn[j].tobytes() + p0n[j].tobytes() + np.float64(tol).tobytes()
+                            + str(Pn[j].shape).encode(), digest_size=20).digest()
+            for j in range(Pn.shape[0])]
+    with _CACHE_LOCK:
+        found = [_CACHE.get(k) for k in keys]
+    todo = [j for j, f in enumerate(found) if f is None]
+    if todo:
+        made, _ = lifted_polygons(Pn[todo], p0n[todo], solver, tol)
+        with _CACHE_LOCK:
+            for j, (F, g) in zip(todo, made, strict=True):
+                F.setflags(write=False)
+                g.setflags(write=False)
+                found[j] = _CACHE[keys[j]] = (F, g)
+            while len(_CACHE) > CACHE_SIZE:
+                _CACHE.popitem(last=False)
+    return [f for f in found if f is not None]
+
+
 def support_polygons(pd: PathDynamics, tol: float = TOL, solver: LPSolver | None = None
                      ) -> Polygons:
     """The exact feasible (u, x) set at every sample of `pd` (any k), by support-function LPs
@@ -210,8 +241,8 @@ def support_polygons(pd: PathDynamics, tol: float = TOL, solver: LPSolver | None
     if y_free.all():
         lifted: list[tuple[np.ndarray, np.ndarray]] = [(np.zeros((0, 2)), np.zeros(0))] * pd.n
     else:
-        lifted, _ = lifted_polygons(np.ascontiguousarray(Pn_all[:, ~y_free]),
-                                    np.ascontiguousarray(p0n_all[:, ~y_free]), solver, tol)
+        lifted = _cached_polygons(np.ascontiguousarray(Pn_all[:, ~y_free]),
+                                  np.ascontiguousarray(p0n_all[:, ~y_free]), solver, tol)
     Fs, gs = [], []
     for j, (F, g) in enumerate(lifted):
         c_f, d_f = Pn_all[j, y_free, :2], p0n_all[j, y_free]

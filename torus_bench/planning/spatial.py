@@ -103,7 +103,8 @@ class SpatialPlan:
     fine-grid check: the largest |row|/bound of every true bound (`max_ratio`, at `worst`) by
     inverse dynamics at `fine` samples per segment. `timings` [s]: dynamics (rows), projection
     (the pair's polygons, for ni / toppra / copp), planner, check, summed over the refinement
-    rounds."""
+    rounds. `bounds`: what it was planned and checked under (spatial_samples re-solves the
+    pair's internal wrench within them)."""
 
     planner: str
     s: np.ndarray
@@ -114,6 +115,7 @@ class SpatialPlan:
     worst: str
     fine: int
     timings: dict[str, float] = field(default_factory=dict)
+    bounds: Bounds | None = None  # the bounds it was planned and checked under
 
     def as_dict(self) -> dict[str, object]:
         return {"planner": self.planner, "gridpoints": int(self.s.size), "duration": self.duration,
@@ -196,7 +198,7 @@ def plan_spatial(system: SpatialSystem, path: JointPath | ObjectPath, bounds: Bo
     j = int(np.argmax(seg_ratio.max(axis=0)))
     duration = float(np.sum(segment_times(profile.s, profile.x)))
     return SpatialPlan(profile.planner, profile.s, profile.x, profile.u, duration, worst, names[j],
-                       int(fine), timings)
+                       int(fine), timings, bounds)
 
 
 def fine_check(system: SpatialSystem, path: JointPath, bounds: Bounds, s: np.ndarray,

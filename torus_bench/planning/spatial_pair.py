@@ -40,6 +40,7 @@ from torus_bench.planning.bounds import Bounds, CheckSamples, MotorTorques, Path
 from torus_bench.planning.lp import LPSolver
 from torus_bench.planning.planners.base import minimax_ratios
 from torus_bench.planning.problem import PathDynamics, rhs_terms
+from torus_bench.planning.trajectory import CHECK_TOL
 
 K_PAIR = 6  # free internal-wrench coordinates of two rigid grasps
 
@@ -268,23 +269,51 @@ def pair_fine_check(system: SpatialSystem, path: ObjectPath, bounds: Bounds, s: 
     """(the largest |value| / bound per segment and bound (N, r), the bounds' names) of the true
     bounds at `fine` + 1 samples per segment of the profile (x on the grid s, u per segment).
 
-    y is re-solved at every fine sample (internal_wrench: the smallest-ratio y there), not the
-    planner's y interpolated: `ni`, `toppra` and `copp` plan on the projected polygons and give
-    no y, and a y interpolated between grid points may break a bound that another y meets.
+    The internal wrench y is the smallest-ratio one (internal_wrench), solved at both ends of
+    every segment with the segment's u, and interpolated linearly in s between them; at the
+    fine samples where that y breaks a bound it is solved there too, and the samples are
+    judged with it. So a bound is reported broken only where no y meets it (the planners `ni`,
+    `toppra` and `copp` give no y of their own, and the check must not blame a y of its own
+    choosing); the LPs at the ends alone cost 2 per segment instead of `fine` + 1.
     Torques by inverse dynamics of the motion itself (rnea of the arms at (q, q', q'')) plus
     J^T of the hand wrenches (motion_torques), not the rows' affine map."""
     theta = np.linspace(0.0, 1.0, fine + 1)
-    seg = np.repeat(np.arange(u.size), fine + 1)
-    s_f = np.clip(s[seg] + np.tile(theta, u.size) * (s[seg + 1] - s[seg]), s[0], s[-1])
+    n_seg = u.size
+    seg = np.repeat(np.arange(n_seg), fine + 1)
+    s_f = np.clip(s[seg] + np.tile(theta, n_seg) * (s[seg + 1] - s[seg]), s[0], s[-1])
     x_f = np.maximum(x[seg] + 2.0 * u[seg] * (s_f - s[seg]), 0.0)
     u_f = u[seg]
     maps = pair_maps(system, path, s_f, free)
-    y = internal_wrench(system, maps, bounds, u_f, x_f, solver)
-    wrenches = hand_wrenches(maps, u_f, x_f, y)
-    tau, qd, qdd = motion_torques(free, maps, u_f, x_f, wrenches, system.arms)
-    motion = CheckSamples(tau=tau, motor_speed=qd, grip=wrenches, bar_angle=None,
-                          hands=system.arms, joint_qd=qd, joint_qdd=qdd)
+    ends = np.concatenate([np.arange(n_seg) * (fine + 1), np.arange(n_seg) * (fine + 1) + fine])
+    y_ends = internal_wrench(system, _take(maps, ends), bounds, u_f[ends], x_f[ends], solver)
+    y_a, y_b = y_ends[:n_seg], y_ends[n_seg:]
+    w = np.tile(theta, n_seg)[:, None]
+    y = (1.0 - w) * y_a[seg] + w * y_b[seg]
     items = bounds.items(system.name, system.actuator_names, system.arms)
-    ratios = np.hstack([b.ratios(motion) for b in items])
+
+    def judge(idx: np.ndarray, y_idx: np.ndarray) -> np.ndarray:
+        m = _take(maps, idx)
+        wrenches = hand_wrenches(m, u_f[idx], x_f[idx], y_idx)
+        tau, qd, qdd = motion_torques(free, m, u_f[idx], x_f[idx], wrenches, system.arms)
+        motion = CheckSamples(tau=tau, motor_speed=qd, grip=wrenches, bar_angle=None,
+                              hands=system.arms, joint_qd=qd, joint_qdd=qdd)
+        return np.hstack([b.ratios(motion) for b in items])
+
+    all_idx = np.arange(s_f.size)
+    ratios = judge(all_idx, y)
+    bad = np.flatnonzero(ratios.max(axis=1) > 1.0 + CHECK_TOL)
+    if bad.size:
+        y_bad = internal_wrench(system, _take(maps, bad), bounds, u_f[bad], x_f[bad], solver)
+        ratios[bad] = judge(bad, y_bad)  # the smallest largest ratio any y gives there
     names = [n for b in items for n in b.check_names(system.arms)]
-    return ratios.reshape(u.size, fine + 1, -1).max(axis=1), names
+    return ratios.reshape(n_seg, fine + 1, -1).max(axis=1), names
+
+
+def _take(maps: PairMaps, idx: np.ndarray) -> PairMaps:
+    """The maps at a subset of their samples."""
+    p = maps.pose
+    pose = PoseSamples(s=p.s[idx], p=p.p[idx], p_s=p.p_s[idx], p_ss=p.p_ss[idx], R=p.R[idx],
+                       w=p.w[idx], w_s=p.w_s[idx])
+    return PairMaps(T=maps.T[idx], t0=maps.t0[idx], H=maps.H[idx], h0=maps.h0[idx],
+                    q=maps.q[idx], q_s=maps.q_s[idx], q_ss=maps.q_ss[idx], rhs=maps.rhs[idx],
+                    jac={a: j[idx] for a, j in maps.jac.items()}, pose=pose)
