@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -28,7 +29,7 @@ from torus_bench.paths.joint import JointPath
 from torus_bench.paths.se3 import ObjectPath
 from torus_bench.planning.bounds import Bounds, CheckSamples, HandWrenches, MotorTorques, PathTerms
 from torus_bench.planning.lp import LPSolver
-from torus_bench.planning.planners.base import get_planner
+from torus_bench.planning.planners.base import PhaseProfile, get_planner
 from torus_bench.planning.problem import PathDynamics, rhs_terms
 from torus_bench.planning.projection_lp import support_polygons
 from torus_bench.planning.segments import segment_rows
@@ -153,34 +154,43 @@ def plan_spatial(system: SpatialSystem, path: JointPath | ObjectPath, bounds: Bo
     grid = path.grid(int(gridpoints))
     timings = {"dynamics": 0.0, "projection": 0.0, "planner": 0.0, "check": 0.0}
     pair = len(system.arms) == 2
+    engine = "kernel"
+    dynamics: Callable[[np.ndarray], PathDynamics]
+    check: Callable[[PhaseProfile], tuple[np.ndarray, list[str]]]
     if pair:
         if not isinstance(path, ObjectPath):
             raise LimitError(f"{system.name} holds an object: it plans object paths "
                              "(kind = \"se3\")")
-        free = arms_only(system)
-        solver = LPSolver()
+        obj, free, solver = path, arms_only(system), LPSolver()
         engine = "proxsuite" if planner == "ra" else "kernel"  # ra: the lifted LPs themselves
-    elif isinstance(path, ObjectPath):
-        raise LimitError(f"{system.name}: one arm plans joint paths; object paths need a pair")
+
+        def dynamics(grid: np.ndarray) -> PathDynamics:
+            return pair_path_dynamics(system, obj, grid, bounds, free)
+
+        def check(prof: PhaseProfile) -> tuple[np.ndarray, list[str]]:
+            return pair_fine_check(system, obj, bounds, prof.s, prof.x, prof.u, fine, free,
+                                   solver)
+    else:
+        if not isinstance(path, JointPath):
+            raise LimitError(f"{system.name}: one arm plans joint paths; object paths need a pair")
+        joint, solver = path, LPSolver()
+
+        def dynamics(grid: np.ndarray) -> PathDynamics:
+            return spatial_path_dynamics(system, joint, grid, bounds)
+
+        def check(prof: PhaseProfile) -> tuple[np.ndarray, list[str]]:
+            return fine_check(system, joint, bounds, prof.s, prof.x, prof.u, fine)
     for _ in range(MAX_REFINE_ROUNDS + 1):
         t0 = time.perf_counter()
-        if pair:
-            pd = pair_path_dynamics(system, path, grid, bounds, free)
-        else:
-            pd = spatial_path_dynamics(system, path, grid, bounds)
+        pd = dynamics(grid)
         t1 = time.perf_counter()
         if pair and planner != "ra":
             pd = replace(pd, polygons=support_polygons(pd))
         t2 = time.perf_counter()
-        chosen = get_planner(planner, solver, engine) if pair else get_planner(planner)
+        chosen = get_planner(planner, solver, engine)
         profile = chosen.plan(pd, segment_rows(pd))
         t3 = time.perf_counter()
-        if pair:
-            seg_ratio, names = pair_fine_check(system, path, bounds, profile.s, profile.x,
-                                               profile.u, fine, free, solver)
-        else:
-            seg_ratio, names = fine_check(system, path, bounds, profile.s, profile.x, profile.u,
-                                          fine)
+        seg_ratio, names = check(profile)
         t4 = time.perf_counter()
         for key, dt in zip(timings, (t1 - t0, t2 - t1, t3 - t2, t4 - t3), strict=True):
             timings[key] += dt
