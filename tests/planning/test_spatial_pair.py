@@ -23,8 +23,7 @@ from torus_bench.model.spatial import build_spatial_system
 from torus_bench.paths.spatial_files import load_spatial_path
 from torus_bench.planning.bounds import HandWrenches
 from torus_bench.planning.planners.base import X_CAP
-from torus_bench.planning.projection import BOX
-from torus_bench.planning.projection_lp import support_polygons
+from torus_bench.planning.projection import BOX, polygons
 from torus_bench.planning.spatial import plan_spatial, spatial_bounds
 from torus_bench.planning.spatial_pair import pair_path_dynamics
 from torus_bench.planning.spatial_samples import spatial_samples
@@ -173,7 +172,8 @@ def test_projection_matches_the_lifted_lp(pair, paths):
     bounds = spatial_bounds(pair, FORCE_LIMIT, MOMENT_LIMIT)
     s = paths["transfer"].grid(12)
     pd = pair_path_dynamics(pair, paths["transfer"], s, bounds)
-    poly = support_polygons(pd)
+    assert pd.projection == "support"
+    poly = polygons(pd)
     rng = np.random.default_rng(3)
     angles = rng.uniform(0.0, 2.0 * np.pi, 8)
     directions = np.stack([np.cos(angles), np.sin(angles)], axis=1)

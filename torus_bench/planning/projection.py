@@ -34,6 +34,7 @@ import numpy as np
 from torus_bench.errors import LimitError, UnknownChoiceError
 from torus_bench.planning import projection_kernels as pk
 from torus_bench.planning.problem import PathDynamics
+from torus_bench.planning.projection_lp import support_rows
 
 BOX = 1e8  # [u, x units] half-width of the starting box (toppra's seidel bounds u, x there too)
 DROP_TOL = 1e-9  # cofactor vector below this (relative to Hadamard's bound) = rank-deficient subset
@@ -83,10 +84,8 @@ def polygons(pd: PathDynamics) -> Polygons:
     if pd.k == 0:
         return row_polygons(pd)
     if pd.projection == "support":
-        # here: projection_lp imports this module (Polygons, BOX)
-        from torus_bench.planning.projection_lp import support_polygons
-
-        return support_polygons(pd)
+        F, g, count = support_rows(pd)
+        return Polygons(pd.s.copy(), F, g, count)
     return project(pd)
 
 

@@ -34,9 +34,11 @@ import numpy as np
 from torus_bench.errors import SolverError
 from torus_bench.planning.lp import INF, LPSolver, solve_batch
 from torus_bench.planning.problem import PathDynamics
-from torus_bench.planning.projection import BOX, Polygons
 
-X_CAP = 1e6  # as planners.base.X_CAP (not imported: planners.base imports projection)
+# as planners.base.X_CAP and projection.BOX (not imported: both import this module, through
+# projection.polygons)
+X_CAP = 1e6
+BOX = 1e8
 START_DIRECTIONS = 8  # evenly spread normals tried first
 # An edge is an edge of the projection when the support along its normal exceeds the edge's
 # line by at most TOL (1 + |h|), in (u, x) units along a unit normal: the LPs meet their rows
@@ -229,10 +231,12 @@ def _cached_polygons(Pn: np.ndarray, p0n: np.ndarray, solver: LPSolver, tol: flo
     return [f for f in found if f is not None]
 
 
-def support_polygons(pd: PathDynamics, tol: float = TOL, solver: LPSolver | None = None
-                     ) -> Polygons:
+def support_rows(pd: PathDynamics, tol: float = TOL, solver: LPSolver | None = None
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The exact feasible (u, x) set at every sample of `pd` (any k), by support-function LPs
-    (module docstring); rows without y appended as half-planes; padded to one row count."""
+    (module docstring), as projection.Polygons' F (n, m, 2), g (n, m), count (n,): rows
+    without y appended as half-planes, padded to one row count (0 <= 1). Call it through
+    projection.polygons (pd.projection == "support")."""
     Pn_all = pd.P / pd.hi[None, :, None]
     p0n_all = pd.p0 / pd.hi[None, :]
     y_free = (np.all(pd.P[:, :, 2:] == 0.0, axis=(0, 2)) if pd.k > 0
@@ -256,4 +260,4 @@ def support_polygons(pd: PathDynamics, tol: float = TOL, solver: LPSolver | None
         F_out[j, :len(g)] = F
         g_out[j, :len(g)] = g
         count[j] = len(g)
-    return Polygons(pd.s.copy(), F_out, g_out, count)
+    return F_out, g_out, count

@@ -31,7 +31,7 @@ from torus_bench.planning.bounds import Bounds, CheckSamples, HandWrenches, Moto
 from torus_bench.planning.lp import LPSolver
 from torus_bench.planning.planners.base import PhaseProfile, get_planner
 from torus_bench.planning.problem import PathDynamics, rhs_terms
-from torus_bench.planning.projection_lp import support_polygons
+from torus_bench.planning.projection import polygons
 from torus_bench.planning.segments import segment_rows
 from torus_bench.planning.solve import MAX_REFINE_ROUNDS, REFINE_FACTOR, REFINE_TARGET
 from torus_bench.planning.spatial_pair import arms_only, pair_fine_check, pair_path_dynamics
@@ -185,7 +185,7 @@ def plan_spatial(system: SpatialSystem, path: JointPath | ObjectPath, bounds: Bo
         pd = dynamics(grid)
         t1 = time.perf_counter()
         if pair and planner != "ra":
-            pd = replace(pd, polygons=support_polygons(pd))
+            pd = replace(pd, polygons=polygons(pd))  # once: ni, toppra and copp take these
         t2 = time.perf_counter()
         chosen = get_planner(planner, solver, engine)
         profile = chosen.plan(pd, segment_rows(pd))
