@@ -67,8 +67,8 @@ def spatial_path_dynamics(system: SpatialSystem, path: JointPath, s: np.ndarray,
                           bounds: Bounds) -> PathDynamics:
     """The rows at samples s of a joint path for one arm (k = 0)."""
     if len(system.arms) != 1:
-        raise LimitError(f"{system.name}: planning two arms holding the box is not built yet; "
-                         "one arm on a joint path is")
+        raise LimitError(f"{system.name}: two arms holding the box plan object paths "
+                         "(planning.spatial_pair.pair_path_dynamics, through plan_spatial)")
     if not isinstance(path, JointPath) or path.n_joints != system.nv:
         raise LimitError(f"{system.name} plans joint paths of {system.nv} joints")
     s = path.check_s(s)
