@@ -31,8 +31,8 @@ from torus_bench.planning.trajectory import CHECK_TOL
 from torus_bench.resources import repo_root
 
 N = 100
-PAYLOAD = 10.0  # [kg]
-FORCE_LIMIT, MOMENT_LIMIT = 60.0, 6.0  # [N], [N m] per hand-frame component (transfer only)
+PAYLOAD = 30.0  # [kg]: the torques (rows with y) bind; the maxima are 33-36 kg at N = 100
+FORCE_LIMIT, MOMENT_LIMIT = 300.0, 30.0  # [N], [N m] per hand-frame component (transfer only)
 PATHS = ("lift", "transfer", "rotate")
 PLANNERS = ("ra", "ni", "toppra", "copp")
 
@@ -204,3 +204,21 @@ def test_max_payload_brackets(pair, paths):
     assert plan_spatial(pair.with_payload(0.99 * m), paths["lift"], gridpoints=N).duration > 0
     with pytest.raises(InfeasibleError):
         plan_spatial(pair.with_payload(1.01 * m), paths["lift"], gridpoints=N)
+
+
+def test_fine_check_sees_a_faster_profile(pair, paths, plans):
+    """The pair's fine check can fail: the transfer's ra profile 3% faster breaks a bound."""
+    from torus_bench.planning.lp import LPSolver
+    from torus_bench.planning.spatial_pair import arms_only, pair_fine_check
+
+    plan = plans[("transfer", "ra")]
+    bounds = spatial_bounds(pair, FORCE_LIMIT, MOMENT_LIMIT)
+    args = (pair, paths["transfer"], bounds)
+    free, solver = arms_only(pair), LPSolver()
+    ok, _ = pair_fine_check(*args, plan.s, plan.x, plan.u, 4, free, solver)
+    assert ok.max() <= 1.0 + CHECK_TOL
+    x = 1.03**2 * plan.x
+    u = np.diff(x) / (2.0 * np.diff(plan.s))
+    fast, names = pair_fine_check(*args, plan.s, x, u, 4, free, solver)
+    assert fast.max() > 1.0 + 1e-2
+    assert len(names) == fast.shape[1]

@@ -44,9 +44,10 @@ START_DIRECTIONS = 8  # evenly spread normals tried first
 # line by at most TOL (1 + |h|), in (u, x) units along a unit normal: the LPs meet their rows
 # to ~1e-9, so a smaller TOL would split edges on round-off.
 TOL = 1e-8
-# The LPs' optimality certificate (lp.LPSolver.gap_tol), relative: ProxSuite's answers that
-# do not certify to this go to HiGHS.
-GAP_TOL = 1e-9
+# The LPs' optimality certificate (lp.LPSolver.gap_tol), relative, as TOL: ProxSuite's answers
+# that do not certify to this go to HiGHS (1e-9 sent 14% of the LPs there, 1e-8 2%, measured
+# on the transfer path at 30 kg).
+GAP_TOL = 1e-8
 X_SNAP = 1e-8  # relative: support points this close to x = 0 are put on it
 MAX_LPS = 400  # per sample: a polygon of ~200 edges; more means the LPs do not settle
 BATCH = 500  # LPs per ProxSuite batch
