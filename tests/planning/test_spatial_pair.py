@@ -120,6 +120,31 @@ def _independent(pair, path, ss):
     return np.array(tau), np.array(residual), np.array(scale)
 
 
+def _tree_torques(pair, ss):
+    """The same torques a second way: Pinocchio's tree with the box (its own inertia) fixed in
+    the first hand, the second hand's wrench acting on the box there and, reversed, on the
+    second hand: rnea + J_second^T w_second - J_object^T w_second (moved to the box frame)."""
+    import pinocchio as pin
+
+    model = pair.pin_model
+    data = model.createData()
+    second = model.getFrameId(pair.hand_frame(pair.arms[1]))
+    obj = model.getFrameId(pair.object_frame(pair.arms[0]))
+    out = []
+    for i in range(ss.s.size):
+        tau = pin.rnea(model, data, ss.q[i], ss.qd[i], ss.qdd[i]).copy()
+        pin.computeJointJacobians(model, data, ss.q[i])
+        pin.updateFramePlacements(model, data)
+        w = ss.wrenches[i, 6:12]
+        tau += pin.getFrameJacobian(model, data, second, pin.ReferenceFrame.LOCAL).T @ w
+        oMh, oMo = data.oMf[second], data.oMf[obj]
+        f = oMh.rotation @ w[:3]
+        m = oMh.rotation @ w[3:] + np.cross(oMh.translation - oMo.translation, f)
+        J = pin.getFrameJacobian(model, data, obj, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+        out.append(tau - J.T @ np.concatenate([f, m]))
+    return np.array(out)
+
+
 @pytest.mark.parametrize("name", PATHS)
 def test_replay_samples_by_pinocchio(pair, paths, plans, name):
     plan = plans[(name, "ra")]
@@ -131,6 +156,8 @@ def test_replay_samples_by_pinocchio(pair, paths, plans, name):
     rel = np.abs(ss.tau - tau).max() / np.abs(tau).max()
     assert rel < 1e-6
     assert np.max(np.abs(residual).max(axis=1) / scale) < 1e-6
+    tree = _tree_torques(pair, ss)
+    assert np.abs(ss.tau - tree).max() / np.abs(tree).max() < 1e-6
     # the bounds hold at the replay's times too
     assert np.max(np.abs(ss.tau) / pair.torque_limits) <= 1.0 + CHECK_TOL
     if name == "transfer":
@@ -149,6 +176,10 @@ def test_replay_check_can_fail(pair, paths, plans):
     tau, residual, scale = _independent(pair, paths["lift"], replace(ss, wrenches=bad))
     assert np.abs(ss.tau - tau).max() / np.abs(tau).max() > 1e-4
     assert np.max(np.abs(residual).max(axis=1) / scale) > 1e-3
+    # a box 1% heavier than the plan's: the tree's torques see it
+    heavier = build_spatial_system("panda-pair", payload=1.01 * pair.payload)
+    tree = _tree_torques(heavier, ss)
+    assert np.abs(ss.tau - tree).max() / np.abs(tree).max() > 1e-4
 
 
 def _support_gap(pd, j, F, g, directions):
