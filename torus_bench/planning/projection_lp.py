@@ -15,10 +15,12 @@ and the inner polygon's edges are the rows returned (inside Q: conservative by a
 Rows are unit normals in (u, x) (g - F z in u, x units, not in fractions of a bound as the
 circuit strips of projection.py: the planners' relaxations of ~1e-9 are far below what
 matters either way). Points within X_SNAP of x = 0 are put on it, so that rest stays inside.
-Rows without y (joint speed and acceleration limits) are half-planes as they are, left out of
-the LPs and added to the result. The LPs run in rounds over all samples at once (every open
+All rows enter the LPs, also those without y (joint speed and acceleration limits): they
+cut the polygon of the torque and grip rows to a few edges (5-7 instead of ~30 on the
+transfer at 30 kg: 18 LPs per sample instead of 71), and the polygon is the exact projection
+of the whole set. The LPs run in rounds over all samples at once (every open
 edge of every sample in one ProxSuite batch, lp.solve_batch: each answer certified, HiGHS
-where not); ~45 LPs per sample for the Panda pair.
+where not).
 """
 
 from __future__ import annotations
@@ -235,24 +237,14 @@ def _cached_polygons(Pn: np.ndarray, p0n: np.ndarray, solver: LPSolver, tol: flo
 def support_rows(pd: PathDynamics, tol: float = TOL, solver: LPSolver | None = None
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The exact feasible (u, x) set at every sample of `pd` (any k), by support-function LPs
-    (module docstring), as projection.Polygons' F (n, m, 2), g (n, m), count (n,): rows
-    without y appended as half-planes, padded to one row count (0 <= 1). Call it through
-    projection.polygons (pd.projection == "support")."""
-    Pn_all = pd.P / pd.hi[None, :, None]
-    p0n_all = pd.p0 / pd.hi[None, :]
-    y_free = (np.all(pd.P[:, :, 2:] == 0.0, axis=(0, 2)) if pd.k > 0
-              else np.ones(pd.n_rows, dtype=bool))
+    (module docstring), as projection.Polygons' F (n, m, 2), g (n, m), count (n,), padded to
+    one row count (0 <= 1). Call it through projection.polygons (pd.projection == "support")."""
     solver = solver or LPSolver(gap_tol=GAP_TOL)
-    if y_free.all():
-        lifted: list[tuple[np.ndarray, np.ndarray]] = [(np.zeros((0, 2)), np.zeros(0))] * pd.n
-    else:
-        lifted = _cached_polygons(np.ascontiguousarray(Pn_all[:, ~y_free]),
-                                  np.ascontiguousarray(p0n_all[:, ~y_free]), solver, tol)
-    Fs, gs = [], []
-    for j, (F, g) in enumerate(lifted):
-        c_f, d_f = Pn_all[j, y_free, :2], p0n_all[j, y_free]
-        Fs.append(np.concatenate([F, c_f, -c_f]))
-        gs.append(np.concatenate([g, 1.0 - d_f, 1.0 + d_f]))
+    Pn = np.ascontiguousarray(pd.P / pd.hi[None, :, None])
+    p0n = np.ascontiguousarray(pd.p0 / pd.hi[None, :])
+    lifted = _cached_polygons(Pn, p0n, solver, tol)
+    gs = [g for _, g in lifted]
+    Fs = [F for F, _ in lifted]
     m = max(len(g) for g in gs)
     F_out = np.zeros((pd.n, m, 2))
     g_out = np.ones((pd.n, m))  # padding: 0 <= 1
