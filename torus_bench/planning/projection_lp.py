@@ -50,9 +50,12 @@ TOL = 1e-8
 # that do not certify to this go to HiGHS (1e-9 sent 14% of the LPs there, 1e-8 2%, measured
 # on the transfer path at 30 kg).
 GAP_TOL = 1e-8
-X_SNAP = 1e-8  # relative: support points this close to x = 0 are put on it
+X_SNAP = 1e-9  # [x units] support points this close to x = 0 (the LPs' accuracy) are put on it
 MAX_LPS = 400  # per sample: a polygon of ~200 edges; more means the LPs do not settle
 BATCH = 500  # LPs per ProxSuite batch
+# An edge within these of a row without y (unit normals: angle [rad], relative offset) is it
+SAME_ANGLE = 1e-6
+SAME_OFFSET = 1e-7
 
 
 def _hull(points: np.ndarray) -> np.ndarray:
@@ -93,7 +96,7 @@ class _Sample:
 
     def add(self, point: np.ndarray) -> bool:
         scale = 1.0 + float(np.abs(point).max())
-        if point[1] <= X_SNAP * scale:
+        if point[1] <= X_SNAP:
             # on the box's x >= 0 within the LP's accuracy: exactly there, so that rest
             # (x = 0) stays inside (a point at x = 1e-11 made the goal unreachable)
             point = np.array([point[0], 0.0])
@@ -243,8 +246,24 @@ def support_rows(pd: PathDynamics, tol: float = TOL, solver: LPSolver | None = N
     Pn = np.ascontiguousarray(pd.P / pd.hi[None, :, None])
     p0n = np.ascontiguousarray(pd.p0 / pd.hi[None, :])
     lifted = _cached_polygons(Pn, p0n, solver, tol)
-    gs = [g for _, g in lifted]
-    Fs = [F for F, _ in lifted]
+    # An edge on a row without y (a joint speed or acceleration limit) is that row itself:
+    # it replaces the LPs' copy, whose round-off tilts it (a speed limit tilted by 1e-12 over
+    # a u-range of 100 let copp and ni ride below it: 2e-5 longer on the rotate path).
+    y_free = np.all(pd.P[:, :, 2:] == 0.0, axis=(0, 2))
+    Fs, gs = [], []
+    for j, (F, g) in enumerate(lifted):
+        c_f, d_f = Pn[j, y_free, :2], p0n[j, y_free]
+        raw_F = np.concatenate([c_f, -c_f])
+        raw_g = np.concatenate([1.0 - d_f, 1.0 + d_f])
+        norm = np.linalg.norm(raw_F, axis=1)
+        live = norm > 0.0
+        unit_F = raw_F[live] / norm[live, None]
+        unit_g = raw_g[live] / norm[live]
+        same = ((np.abs(F[:, None, :] - unit_F[None, :, :]).max(axis=2) <= SAME_ANGLE)
+                & (np.abs(g[:, None] - unit_g[None, :]) <= SAME_OFFSET * (1.0 + np.abs(g[:, None]))))
+        keep = ~same.any(axis=1) if unit_F.size else np.ones(len(g), dtype=bool)
+        Fs.append(np.concatenate([F[keep], raw_F]))
+        gs.append(np.concatenate([g[keep], raw_g]))
     m = max(len(g) for g in gs)
     F_out = np.zeros((pd.n, m, 2))
     g_out = np.ones((pd.n, m))  # padding: 0 <= 1
