@@ -253,3 +253,18 @@ def test_fine_check_sees_a_faster_profile(pair, paths, plans):
     fast, names = pair_fine_check(*args, plan.s, x, u, 4, free, solver)
     assert fast.max() > 1.0 + 1e-2
     assert len(names) == fast.shape[1]
+
+
+def test_boundary_speeds(pair, paths, plans):
+    """Moving at the ends (s' = 0.3 at the start, 0.2 at the end): ra (lifted LPs) and copp
+    (polygons) agree, start and end there, and are faster than rest to rest."""
+    from dataclasses import replace
+
+    bounds = spatial_bounds(pair)
+    bounds = replace(bounds, limits=replace(bounds.limits, start_speed=0.3, end_speed=0.2))
+    got = [plan_spatial(pair, paths["lift"], bounds, planner=p, gridpoints=N) for p in ("ra", "copp")]
+    assert got[0].duration == pytest.approx(got[1].duration, rel=1e-3)
+    for plan in got:
+        assert plan.x[0] == pytest.approx(0.09) and plan.x[-1] == pytest.approx(0.04)
+        assert plan.duration < plans[("lift", "ra")].duration
+        assert plan.max_ratio <= 1.0 + CHECK_TOL
