@@ -91,6 +91,7 @@ class _Sample:
     settled: set[tuple[int, int]] = field(default_factory=set)
     empty: bool = False
     done: bool = False
+    segment_tried: bool = False
     rows: tuple[np.ndarray, np.ndarray] | None = None  # the result (F, g)
     n_lp: int = 0
 
@@ -186,6 +187,16 @@ def lifted_polygons(Pn: np.ndarray, p0n: np.ndarray, solver: LPSolver, tol: floa
                 raise SolverError(f"the projection did not settle in {MAX_LPS} LPs at sample {j}")
             todo = st.open_edges()
             if todo is None:
+                if len(st.points) >= 2 and not st.segment_tried:
+                    # a segment so far: its two normals too (exact lines if it is one)
+                    st.segment_tried = True
+                    seg = np.array(st.points)
+                    far = int(np.argmax(np.linalg.norm(seg - seg[0], axis=1)))
+                    normal = _normal(seg[0], seg[far])
+                    for d in (normal, -normal):
+                        requests.append((j, d))
+                        edges.append(None)
+                    continue
                 st.done = True  # a segment or a point: finished below
                 continue
             pts = st.points
