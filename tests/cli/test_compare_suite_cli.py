@@ -1,7 +1,6 @@
 """`torus-bench compare --suite random-panda` end to end (issue 23): a small suite (3 paths,
 N = 200) through the CLI prints the table (in the JSON too), writes the figure and the parquet
-rows; the pair of Pandas says in one line that it is not built yet (until plan_spatial plans
-pairs); bad counts are one line, exit 1."""
+rows; the pair of Pandas (one path) agrees across planners; bad counts are one line, exit 1."""
 
 from __future__ import annotations
 
@@ -48,29 +47,14 @@ def test_a_small_suite_end_to_end(tmp_path: Path, capsys: pytest.CaptureFixture[
     assert code == 0 and out.splitlines()[1].split()[:2] == ["planner", "feasible"]
 
 
-def test_the_pair_of_pandas_is_one_line_until_it_is_built(capsys: pytest.CaptureFixture[str],
-                                                          tmp_path: Path) -> None:
-    """Until planning/spatial.py plans a pair: one line, exit 1. Once it does (issue 22), the
-    same command runs the suite (one path, coarse grid) and the planners agree."""
-    from torus_bench.errors import LimitError
-    from torus_bench.model.spatial import build_spatial_system
-    from torus_bench.planning.spatial import spatial_path_dynamics
-
-    built = True
-    try:
-        spatial_path_dynamics(build_spatial_system("panda-pair"), None, None, None)  # type: ignore[arg-type]
-    except LimitError as exc:
-        built = "not built yet" not in str(exc)
-    except Exception:  # noqa: BLE001 - past the pair check: pairs are planned
-        pass
+def test_the_pair_of_pandas_runs_and_agrees(capsys: pytest.CaptureFixture[str],
+                                            tmp_path: Path) -> None:
+    """random-panda-pair (one path, coarse grid): ra on the lifted LPs and copp on the
+    projected polygons agree."""
     argv = ["compare", "--suite", "random-panda-pair", "--paths", "1", "--quiet",
-            "--out", str(tmp_path / "pair")]
-    if not built:
-        code, out, err = _run(argv, capsys)
-        assert code == 1 and out == ""
-        assert len(err.strip().splitlines()) == 1 and "not built yet" in err, err
-        return
-    code, out, err = _run([*argv, "--gridpoints", "100", "--planners", "ra,copp", "--json"], capsys)
+            "--out", str(tmp_path / "pair"), "--gridpoints", "100", "--planners", "ra,copp",
+            "--json"]
+    code, out, err = _run(argv, capsys)
     assert code == 0, err
     data = json.loads(out)
     assert data["agree"] and [s["feasible"] for s in data["summary"]] == [1, 1]

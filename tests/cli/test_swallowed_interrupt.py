@@ -24,25 +24,29 @@ pytestmark = pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptio
 
 
 @pytest.fixture
-def swallowed_sigint() -> Iterator[None]:
-    """A gc callback that runs the SIGINT handler once, where its exception is dropped."""
+def swallowed_sigint() -> Iterator[list[bool]]:
+    """A gc callback that runs the SIGINT handler once, where its exception is dropped, at the
+    first collection after the test appends to the yielded list (an automatic collection
+    before that, outside the test's `recording()`, must not use it up)."""
+    armed: list[bool] = []
     fired: list[bool] = []
 
     def callback(phase: str, info: dict[str, Any]) -> None:
-        if phase == "start" and not fired:
+        if phase == "start" and armed and not fired:
             fired.append(True)
             signal.getsignal(signal.SIGINT)(signal.SIGINT, None)
 
     gc.callbacks.append(callback)
     try:
-        yield
+        yield armed
     finally:
         gc.callbacks.remove(callback)
 
 
-def test_a_dropped_interrupt_is_raised_at_the_next_step(swallowed_sigint: None) -> None:
+def test_a_dropped_interrupt_is_raised_at_the_next_step(swallowed_sigint: list[bool]) -> None:
     with interrupts.recording():
         tell(None, 0, 1, "before")  # nothing recorded yet: no raise
+        swallowed_sigint.append(True)
         gc.collect()  # the handler's KeyboardInterrupt is dropped here ...
         assert interrupts.requested()
         with pytest.raises(KeyboardInterrupt):  # ... and raised at the next progress step

@@ -11,7 +11,7 @@ from torus_bench.errors import OutputError
 from torus_bench.model.spatial import build_spatial_system
 from torus_bench.paths.spatial_files import load_spatial_path
 from torus_bench.planning.spatial import plan_spatial
-from torus_bench.planning.spatial_reference import arm_reference
+from torus_bench.planning.spatial_reference import planned_motion
 from torus_bench.report.recording import check_recording, read_recording
 from torus_bench.report.spatial_recording import frame_poses, link_meshes, record_spatial_case
 from torus_bench.resources import repo_root
@@ -25,7 +25,7 @@ def case():
     system = build_spatial_system("panda", 2.0)
     path = load_spatial_path(PATH, system)
     plan = plan_spatial(system, path, gridpoints=100)
-    motion = arm_reference(system, path, plan)
+    motion = planned_motion(system, path, plan)
     return system, plan, motion, replay_spatial(system, motion, timestep=0.001)
 
 

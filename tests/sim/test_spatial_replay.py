@@ -17,7 +17,7 @@ from torus_bench.model.spatial import build_spatial_system
 from torus_bench.paths.spatial_files import load_spatial_path
 from torus_bench.paths.system_joints import system_joints
 from torus_bench.planning.spatial import plan_spatial
-from torus_bench.planning.spatial_reference import JointReference, PlannedMotion, arm_reference
+from torus_bench.planning.spatial_reference import JointReference, PlannedMotion, planned_motion
 from torus_bench.resources import repo_root
 from torus_bench.sim.spatial_replay import replay_model, replay_spatial, rotation_angle
 from torus_bench.studies.validate_spatial import (
@@ -95,12 +95,12 @@ def _failed(rep, arms: int = 1) -> list[str]:
     return [c.name for c in replay_checks(rep, TOL, arms) if not c.passed]
 
 
-def test_the_one_arm_reference_is_the_plan(reach) -> None:
-    """arm_reference: s(t) integrates s' (finite differences), tau = rnea at the payload."""
+def test_the_one_planned_motion_is_the_plan(reach) -> None:
+    """planned_motion: s(t) integrates s' (finite differences), tau = rnea at the payload."""
     system, path = reach
     system = system.with_payload(2.0)
     plan = plan_spatial(system, path, gridpoints=GRID)
-    motion = arm_reference(system, path, plan)
+    motion = planned_motion(system, path, plan)
     assert motion.duration == pytest.approx(plan.duration, rel=1e-12)
     t = np.linspace(0.01, motion.duration - 0.01, 50)
     h = 1e-6
@@ -115,7 +115,7 @@ def test_a_plan_near_the_maximum_replays_within_the_profile(reach) -> None:
     system, path = reach
     system = system.with_payload(5.2)
     plan = plan_spatial(system, path, gridpoints=GRID)
-    rep = replay_spatial(system, arm_reference(system, path, plan),
+    rep = replay_spatial(system, planned_motion(system, path, plan),
                          gains=PROFILE.gains(system.torque_limits), timestep=PROFILE.timestep_s)
     assert _failed(rep) == []
     assert rep.joint_error_max < 0.1 * TOL["joint_error_rad"]  # measured 5e-6 rad
@@ -131,7 +131,7 @@ def test_110_percent_planned_with_raised_limits_fails(reach) -> None:
     with pytest.raises(InfeasibleError):
         plan_spatial(system, path, gridpoints=GRID)
     plan = plan_spatial(system, path, scaled_bounds(system, 1.25), gridpoints=GRID)
-    rep = replay_spatial(system, arm_reference(system, path, plan),
+    rep = replay_spatial(system, planned_motion(system, path, plan),
                          gains=PROFILE.gains(system.torque_limits), timestep=PROFILE.timestep_s)
     failed = _failed(rep)
     assert "torque demanded beyond limits" in failed and "joint tracking error" in failed
@@ -141,7 +141,7 @@ def test_110_percent_planned_with_raised_limits_fails(reach) -> None:
 def test_another_payload_is_refused(reach) -> None:
     system, path = reach
     plan = plan_spatial(system.with_payload(1.0), path, gridpoints=GRID)
-    motion = arm_reference(system.with_payload(1.0), path, plan)
+    motion = planned_motion(system.with_payload(1.0), path, plan)
     with pytest.raises(SimulationError, match="planned for"):
         replay_spatial(system.with_payload(2.0), motion)
 
@@ -213,3 +213,21 @@ def test_the_default_weld_softness_opens_the_loop(pair_motion, monkeypatch) -> N
                          timestep=PROFILE.timestep_s)
     failed = _failed(rep, arms=2)
     assert "loop closure (weld position)" in failed, failed
+
+
+def test_the_acceleration_window_passes_a_weld_start_transient_and_fails_a_sustained_excess() -> None:
+    """The judged joint acceleration is the mean over ACCELERATION_WINDOW_S: a soft weld's
+    start-up offset (3% over the limit at t = 0, decaying with the weld's 2 ms time constant,
+    as measured on the pair's rotate path) stays below 1.01; 2% over the limit held for two
+    windows does not (the check can fail); a constant value is its own mean."""
+    from torus_bench.sim.spatial_replay import ACCELERATION_WINDOW_S, _limit_ratio, _window_mean
+
+    dt, limit = 0.00025, np.array([7.5])
+    t = np.arange(0.0, 0.2, dt)
+    transient = limit * (1.0 - 0.03 * (t / 0.2)) + limit * 0.03 * np.exp(-t / 0.002)
+    assert _limit_ratio(transient[:, None], limit) > 1.02  # instantaneous: over
+    assert _limit_ratio(_window_mean(transient[:, None], dt), limit) < 1.01
+    sustained = np.where(t < 2 * ACCELERATION_WINDOW_S, 1.02, 0.5) * limit
+    assert _limit_ratio(_window_mean(sustained[:, None], dt), limit) == pytest.approx(1.02)
+    flat = np.full((50, 2), 3.0)
+    np.testing.assert_allclose(_window_mean(flat, dt), 3.0)

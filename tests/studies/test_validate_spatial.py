@@ -17,7 +17,6 @@ from torus_bench.resources import repo_root
 from torus_bench.studies.validate_spatial import (
     FAIL,
     PASS,
-    SKIP,
     SpatialRunSpec,
     load_case_path,
     load_spatial_profile,
@@ -59,10 +58,20 @@ def test_the_panda_payloads_are_near_their_maxima(suite, name: str) -> None:
         plan_motion(system.with_payload(top + 2 * PROFILE.payload_tol_kg), path, PROFILE)
 
 
-def test_a_pair_case_is_skipped_until_its_planning_lands(suite) -> None:
-    res = validate_spatial_case(SpatialRunSpec("lift", "panda-pair", 2.0), suite.case("lift"),
-                                FAST)
-    assert res.verdict == SKIP and res.error.startswith("not built yet:"), res.error
+def test_a_pair_case_passes_and_above_its_maximum_fails(suite) -> None:
+    """The pair on the lift near its maximum (35 kg; 36.0 kg measured at 200 grid points):
+    planned with the internal wrench, replayed with the welds closing the chain, PASS with the
+    loop closed; 10% above the maximum the plan itself is refused (FAIL, "plan feasible")."""
+    case = suite.case("lift")
+    ok = validate_spatial_case(SpatialRunSpec("lift", "panda-pair", 35.0), case, FAST,
+                               measure_max=False)
+    assert ok.verdict == PASS, ok.failed_checks()
+    checks = {c.name: c for c in ok.checks}
+    assert checks["loop closure (weld position)"].value < 0.1 * checks[
+        "loop closure (weld position)"].limit  # by a margin
+    heavy = validate_spatial_case(SpatialRunSpec("lift", "panda-pair", 40.0), case, FAST,
+                                  measure_max=False)
+    assert heavy.verdict == FAIL and heavy.failed_checks() == ["plan feasible"]
 
 
 def test_a_payload_above_the_maximum_fails(suite) -> None:
@@ -113,30 +122,28 @@ def test_bad_suites_are_one_typed_error(tmp_path: Path) -> None:
 # --- the CLI ---------------------------------------------------------------------------------
 
 def _panda_suite(tmp_path: Path, reach_kg: float = 5.2) -> Path:
-    """The spatial suite's Panda cases and one pair case (SKIP), in a file of its own."""
+    """The spatial suite's Panda cases, in a file of its own (the pair: the test above)."""
     file = tmp_path / "panda.toml"
     file.write_text(
         'name = "panda"\nkind = "spatial"\n'
         f'[[case]]\npath = "{SPATIAL / "panda_reach.toml"}"\npayload_kg = {reach_kg}\n'
-        f'[[case]]\npath = "{SPATIAL / "panda_wave.toml"}"\npayload_kg = 6.9\n'
-        f'[[case]]\npath = "{SPATIAL / "lift.toml"}"\npayload_kg = 2.0\n')
+        f'[[case]]\npath = "{SPATIAL / "panda_wave.toml"}"\npayload_kg = 6.9\n')
     return file
 
 
 def test_validate_suite_spatial_end_to_end(tmp_path: Path,
                                            capsys: pytest.CaptureFixture[str]) -> None:
-    """The Panda cases PASS, the pair case is SKIP, the negative control FAILS: exit 0, with
-    results.json, report.md and a recording per planned case."""
+    """The Panda cases PASS, the negative control FAILS: exit 0, with results.json, report.md
+    and a recording per case."""
     out = tmp_path / "run"
     code = main(["validate", "--suite", str(_panda_suite(tmp_path)), "--out", str(out)])
     text, _ = capsys.readouterr()
     assert code == 0, text
     data = json.loads((out / "results.json").read_text())
-    assert [c["verdict"] for c in data["cases"]] == [PASS, PASS, SKIP]
+    assert [c["verdict"] for c in data["cases"]] == [PASS, PASS]
     assert data["negative_control"]["verdict"] == FAIL and data["negative_control"]["ok"]
     assert data["passed"] is True and data["kind"] == "spatial"
     assert "negative control panda_reach.panda_control" in text and "FAIL as expected" in text
-    assert "lift.panda-pair: SKIP: not built yet" in text
     report = (out / "report.md").read_text()
     assert "**PASS**" in report and "## Negative control" in report
     assert {p.name for p in out.glob("*.rrd")} == {

@@ -4,7 +4,7 @@ cli/validate.py when the suite file says `kind = "spatial"`.
 Plans every case, replays it in MuJoCo (feedforward + joint PD at the URDF efforts, welds
 closing a pair's chain), runs the negative control, prints a table (or JSON) and writes the run
 folder (results.json, report.md, one 3-D .rrd per planned case). Exit status 0 when every case
-that ran passes (SKIP: the pair's planning is not built yet) and the control fails, else 1.
+passes and the control fails, else 1.
 """
 
 from __future__ import annotations
@@ -27,7 +27,6 @@ from torus_bench.report.spatial_validation import (
     write_spatial_run,
 )
 from torus_bench.studies.validate_spatial import (
-    SKIP,
     SpatialCaseResult,
     load_spatial_profile,
     run_spatial_suite,
@@ -74,12 +73,9 @@ def run(args: argparse.Namespace) -> int:
               f"{c.spec.limit_scale:g} when planning): {state} "
               f"({', '.join(c.failed_checks()) or c.error or 'no failed checks'})")
     for r in result.results:
-        if r.verdict == SKIP:
-            print(f"  {r.spec.label}: SKIP: {r.error}")
-        elif not r.passed:
+        if not r.passed:
             print(f"  {r.spec.label}: {r.verdict}: {', '.join(r.failed_checks()) or r.error}")
-    ran = [r for r in result.results if r.verdict != SKIP]
-    print(f"{'PASS' if result.passed else 'FAIL'}: {sum(r.passed for r in ran)}/{len(ran)} cases "
-          f"({len(result.results) - len(ran)} skipped) in {result.wall_time:.1f} s; run folder {out}")
+    print(f"{'PASS' if result.passed else 'FAIL'}: {sum(r.passed for r in result.results)}/"
+          f"{len(result.results)} cases in {result.wall_time:.1f} s; run folder {out}")
     print(f"  report {out / 'report.md'}; recordings: torus-bench view {out}")
     return EXIT_PASS if result.passed else EXIT_FAIL

@@ -32,7 +32,7 @@ COLUMN_NOTE = (
     "over joints and time (feedforward + joint PD, clipped at the URDF efforts); object: max "
     "distance of the held box from its planned position; excess: torque demanded beyond a "
     "motor's limit, % of that limit; loop: the welds' largest position residual (several "
-    "arms). SKIP: the pair's planning is not built yet.")
+    "arms).")
 
 
 def _cell(key: str, value: Any) -> str:
@@ -96,11 +96,9 @@ def results_json(run: SpatialSuiteRun) -> str:
 def report_markdown(run: SpatialSuiteRun) -> str:
     p = run.profile
     verdict = "PASS" if run.passed else "FAIL"
-    skipped = sum(r.verdict == "SKIP" for r in run.results)
     lines = [
         f"# torus-bench validate: suite `{run.suite}`, profile `{p.name}`: **{verdict}**", "",
-        f"{sum(r.passed for r in run.results)} of {len(run.results)} cases pass, {skipped} "
-        f"skipped; negative control "
+        f"{sum(r.passed for r in run.results)} of {len(run.results)} cases pass; negative control "
         f"{'failed as it must' if run.control_ok else 'PASSED (cannot tell!)'}. Wall time "
         f"{run.wall_time:.1f} s. Planner `{p.planner}`, {p.gridpoints} grid points; replay "
         f"timestep {p.timestep_s * 1e3:g} ms, joint PD kp {p.kp:g} N m/rad, kd {p.kd:g} N m s/rad "
@@ -128,7 +126,7 @@ def report_markdown(run: SpatialSuiteRun) -> str:
     for r in run.results + ([c] if c is not None else []):
         lines += [f"### {r.spec.label}: {r.verdict}", ""]
         if r.error:
-            lines += [f"{'Skipped' if r.verdict == 'SKIP' else 'Error'}: {r.error}", ""]
+            lines += [f"Error: {r.error}", ""]
         if r.checks:
             lines += ["| check | value | limit | unit | ok | detail |", "|---|---|---|---|---|---|"]
             for ch in r.checks:

@@ -149,7 +149,19 @@ class SpatialReplay:
 
     @property
     def joint_acceleration_ratio(self) -> float:
-        """Largest |qdd| / acceleration limit of MuJoCo's motion (limited joints only)."""
+        """Largest |qdd| / acceleration limit of MuJoCo's motion (limited joints only), qdd the
+        mean over ACCELERATION_WINDOW_S (the velocity change over that window / its length).
+
+        Why a window: a soft weld's regularisation (MuJoCo caps solimp at 0.9999) offsets the
+        instantaneous qacc by R f of its force, and the weld's stretch cancels that within its
+        solref time constant. Measured on the pair's rotate path at 33.2 kg (planned
+        accelerations <= 1.00007 of the limit): instantaneous 1.0296 at t = 0, decaying to 1.0009
+        by 1.75 ms; the raw maximum stays in the metrics (joint_acceleration_ratio_instant)."""
+        return _limit_ratio(_window_mean(self.qacc, self.timestep), self.acceleration_limits)
+
+    @property
+    def joint_acceleration_ratio_instant(self) -> float:
+        """Largest |qacc| / acceleration limit at single MuJoCo steps (reported, not judged)."""
         return _limit_ratio(self.qacc, self.acceleration_limits)
 
     @property
@@ -172,12 +184,24 @@ class SpatialReplay:
             "loop_angle_max_rad": self.loop_angle_max, "weld_force_max_n": self.weld_force_max,
             "joint_speed_ratio": self.joint_speed_ratio,
             "joint_acceleration_ratio": self.joint_acceleration_ratio,
+            "joint_acceleration_ratio_instant": self.joint_acceleration_ratio_instant,
             "joint_range_steps": self.limit_steps,
             "warnings": dict(self.warnings), "warning_count": self.warning_count,
             "warning_messages": list(self.warning_messages), "wall_time_s": self.wall_time,
         }
         return {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
                 for k, v in out.items()}
+
+
+# 5 solref time constants of the welds: the soft weld's start-up offset has decayed to e^-5
+ACCELERATION_WINDOW_S = 5 * WELD_SOLREF[0]
+
+
+def _window_mean(values: np.ndarray, timestep: float) -> np.ndarray:
+    """Sliding means of per-step rows over ACCELERATION_WINDOW_S (all rows when shorter)."""
+    w = max(1, min(len(values), int(round(ACCELERATION_WINDOW_S / timestep))))
+    c = np.cumsum(np.vstack([np.zeros((1, values.shape[1])), values]), axis=0)
+    return (c[w:] - c[:-w]) / w
 
 
 def _finite_max(a: np.ndarray) -> float:
@@ -243,7 +267,7 @@ def replay_spatial(system: SpatialSystem, motion: PlannedMotion, *, gains: Gains
 
     Args:
         system: the SpatialSystem the motion was planned for (same name and payload).
-        motion: the plan (planning/spatial_reference.py: arm_reference, or the pair's).
+        motion: the plan (planning/spatial_reference.py: planned_motion, or the pair's).
         gains: PD gains per motor (default: Gains.uniform).
         timestep: MuJoCo's step [s] for this run (at most half the welds' solref time constant).
 

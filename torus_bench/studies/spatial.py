@@ -103,7 +103,7 @@ def spatial_plan_bounds(system: SpatialSystem, *, torque_limits: list[float] | N
     for name, value in (("--start-speed", start_speed), ("--end-speed", end_speed)):
         if not (math.isfinite(value) and value >= 0):
             raise LimitError(f"{name} must be a finite path speed >= 0 [1/s], got {value!r}")
-    base = spatial_bounds(system)
+    base = spatial_bounds(system, force_limit, moment_limit)  # the hands' wrench: HandWrenches
     lim = base.motion_limits(system.name)
     lim = replace(lim, velocity=_per_joint(system, "--joint-velocity-limit", joint_velocity,
                                            lim.velocity),
@@ -118,8 +118,7 @@ def spatial_plan_bounds(system: SpatialSystem, *, torque_limits: list[float] | N
                              f"{tau.size} values")
         if not (np.isfinite(tau).all() and (tau > 0).all()):
             raise LimitError(f"--torque-limits must be finite and > 0 [N m], got {tau.tolist()}")
-    return replace(base, torque_limits=tau, force_limit=force_limit, moment_limit=moment_limit,
-                   limits=lim)
+    return replace(base, torque_limits=tau, limits=lim)
 
 
 def plan_samples(plan: SpatialPlan, path: Any, system: SpatialSystem) -> dict[str, np.ndarray]:

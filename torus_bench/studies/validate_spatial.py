@@ -20,9 +20,8 @@ its maximum payload, planned with the torque limits raised by `limit_scale` and 
 true motors. The validator first confirms that the true limits cannot plan it; the control
 must FAIL, else the validator cannot tell and the run fails.
 
-Cases of several arms are planned by `plan_spatial` too: while it refuses them (the pair's
-planning with the internal wrench is not built yet) such a case is SKIP with that line, not a
-failure.
+Cases of several arms are planned by `plan_spatial` too (the pair's internal wrench,
+planning/spatial_pair.py) and replayed with the welds closing the chain.
 """
 
 from __future__ import annotations
@@ -38,21 +37,22 @@ from typing import Any
 import numpy as np
 
 from torus_bench import resources
-from torus_bench.errors import InfeasibleError, LimitError, ProfileError, TorusBenchError
+from torus_bench.errors import InfeasibleError, ProfileError, TorusBenchError
 from torus_bench.model.spatial import SpatialSystem, build_spatial_system
 from torus_bench.paths.spatial_files import load_spatial_path, path_kind
 from torus_bench.paths.spatial_suite import SpatialCase, SpatialSuite
 from torus_bench.planning.bounds import Bounds
 from torus_bench.planning.spatial import SpatialPlan, plan_spatial, spatial_bounds
-from torus_bench.planning.spatial_reference import PlannedMotion, arm_reference
+from torus_bench.planning.spatial_reference import PlannedMotion, planned_motion
 from torus_bench.progress import Progress
 from torus_bench.provenance import versions
 from torus_bench.sim.mujoco_warnings import captured, warning_count
 from torus_bench.sim.replay import Gains
 from torus_bench.sim.spatial_replay import SpatialReplay, replay_spatial
+from torus_bench.studies.spatial import max_spatial_payload
 from torus_bench.tomlfile import named_file, read_table
 
-PASS, FAIL, ERROR, SKIP = "PASS", "FAIL", "ERROR", "SKIP"
+PASS, FAIL, ERROR = "PASS", "FAIL", "ERROR"
 
 TOLERANCE_KEYS: dict[str, float] = {
     "plan_ratio": 1.001, "inverse_dynamics_nm": 1e-6, "joint_error_rad": 1e-3,
@@ -186,42 +186,24 @@ def plan_motion(system: SpatialSystem, path: Any, profile: SpatialProfile,
 
     Raises:
         InfeasibleError (LimitCheckError included), LimitError: plan_spatial refuses the system
-        or path (today: several arms).
+        or path.
     """
     bounds = scaled_bounds(system, limit_scale)
     plan = plan_spatial(system, path, bounds, planner=profile.planner,
                         gridpoints=profile.gridpoints, fine=profile.fine)
-    # The pair's planning (internal wrench) delivers its own PlannedMotion; until it lands
-    # plan_spatial refuses several arms above (LimitError) and such cases are SKIP.
-    return plan, arm_reference(system, path, plan)
+    return plan, planned_motion(system, path, plan)
 
 
 def max_payload(system: SpatialSystem, path: Any, profile: SpatialProfile) -> float:
     """The largest payload [kg] `system` can carry along `path` at its true limits, to the
-    profile's tol_kg: bisection on system.with_payload, feasible at the answer, InfeasibleError
-    within tol_kg above it.
+    profile's tol_kg (studies.spatial.max_spatial_payload with the profile's planner and grid).
 
     Raises:
         InfeasibleError: not even the empty hand (0 kg) can follow the path.
     """
-    def feasible(m: float) -> bool:
-        try:
-            plan_motion(system.with_payload(m), path, profile)
-            return True
-        except InfeasibleError:
-            return False
-
-    if not feasible(0.0):
-        plan_motion(system.with_payload(0.0), path, profile)  # raises the InfeasibleError
-    lo, hi = 0.0, 1.0
-    while feasible(hi):
-        lo, hi = hi, 2.0 * hi
-        if hi > 1e4:
-            raise LimitError(f"{system.name} carries more than {lo:g} kg on {path.name}: no maximum")
-    while hi - lo > profile.payload_tol_kg:
-        mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if feasible(mid) else (lo, mid)
-    return lo
+    res = max_spatial_payload(system, path, scaled_bounds(system), planner=profile.planner,
+                              gridpoints=profile.gridpoints, tol_kg=profile.payload_tol_kg)
+    return res.max_payload
 
 
 # --- checks ----------------------------------------------------------------------------------
@@ -365,14 +347,6 @@ class SpatialCaseResult:
         return out
 
 
-NOT_BUILT = "not built yet"  # what plan_spatial says of a system it cannot plan yet (a pair)
-
-
-def spec_arms(spec: SpatialRunSpec) -> tuple[str, ...]:
-    """The arms of the run's system."""
-    return build_spatial_system(spec.system).arms
-
-
 def load_case_path(case: SpatialCase) -> Any:
     """The case's path: a joint path checked against the system (columns, ranges); an object
     path parsed only (its IK belongs to the pair's planning, which checks it)."""
@@ -437,11 +411,6 @@ def validate_spatial_case(spec: SpatialRunSpec, case: SpatialCase, profile: Spat
         result.metrics["replay_pd"] = rep.metrics()
         result.checks += replay_checks(rep, tol, len(system.arms))
         result.verdict = PASS if all(c.passed for c in result.checks) else FAIL
-    except LimitError as exc:
-        if len(spec_arms(spec)) > 1 and NOT_BUILT in str(exc):  # the pair's planning, to come
-            result.verdict, result.error = SKIP, f"not built yet: {exc}"
-        else:
-            result.verdict, result.error = ERROR, f"{type(exc).__name__}: {exc}"
     except TorusBenchError as exc:
         result.verdict, result.error = ERROR, f"{type(exc).__name__}: {exc}"
     finally:
@@ -467,16 +436,14 @@ class SpatialSuiteRun:
 
     @property
     def passed(self) -> bool:
-        """Every case that ran passed (SKIP: not built yet, not a failure) and the control
-        failed."""
-        return all(r.verdict in (PASS, SKIP) for r in self.results) and self.control_ok
+        """Every case passed and the control failed."""
+        return all(r.verdict == PASS for r in self.results) and self.control_ok
 
     def as_dict(self) -> dict[str, Any]:
         return {
             "suite": self.suite, "kind": "spatial", "profile": self.profile.as_dict(),
             "passed": self.passed, "n_cases": len(self.results),
             "n_passed": sum(r.passed for r in self.results),
-            "n_skipped": sum(r.verdict == SKIP for r in self.results),
             "cases": [r.as_dict() for r in self.results],
             "negative_control": None if self.control is None else {
                 **self.control.as_dict(), "expected": FAIL, "ok": self.control.verdict == FAIL},
