@@ -94,6 +94,7 @@ def test_the_control_fails_and_the_case_passes(suite) -> None:
 @pytest.mark.parametrize("edit,message", [
     (("payload_factor = 1.1", "payload_factor = 0.9"), "payload_factor must be > 1"),
     (("limit_scale = 1.25", "limit_scale = 1.0"), "limit_scale must be > 1"),
+    (('cases = ["panda_reach", "lift"]', "cases = []"), "cases must be a non-empty list"),
     (('kind = "spatial"', 'kind = "planar"'), "kind = 'spatial'"),
     (("joint_error_rad = 1e-3", "joint_eror_rad = 1e-3"), "joint_eror_rad"),
 ])
@@ -131,17 +132,27 @@ def _panda_suite(tmp_path: Path, reach_kg: float = 5.2) -> Path:
     return file
 
 
+def _panda_profile(tmp_path: Path) -> Path:
+    """The spatial profile with the one-arm negative control only (the pair's: the suite's)."""
+    text = (repo_root() / "validation" / "profiles" / "spatial.toml").read_text()
+    file = tmp_path / "panda-profile.toml"
+    file.write_text(text.replace('cases = ["panda_reach", "lift"]', 'cases = ["panda_reach"]'))
+    return file
+
+
 def test_validate_suite_spatial_end_to_end(tmp_path: Path,
                                            capsys: pytest.CaptureFixture[str]) -> None:
     """The Panda cases PASS, the negative control FAILS: exit 0, with results.json, report.md
     and a recording per case."""
     out = tmp_path / "run"
-    code = main(["validate", "--suite", str(_panda_suite(tmp_path)), "--out", str(out)])
+    code = main(["validate", "--suite", str(_panda_suite(tmp_path)), "--profile",
+                 str(_panda_profile(tmp_path)), "--out", str(out)])
     text, _ = capsys.readouterr()
     assert code == 0, text
     data = json.loads((out / "results.json").read_text())
     assert [c["verdict"] for c in data["cases"]] == [PASS, PASS]
-    assert data["negative_control"]["verdict"] == FAIL and data["negative_control"]["ok"]
+    [control] = data["negative_controls"]
+    assert control["verdict"] == FAIL and control["ok"]
     assert data["passed"] is True and data["kind"] == "spatial"
     assert "negative control panda_reach.panda_control" in text and "FAIL as expected" in text
     report = (out / "report.md").read_text()

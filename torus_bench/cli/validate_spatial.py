@@ -27,6 +27,7 @@ from torus_bench.report.spatial_validation import (
     write_spatial_run,
 )
 from torus_bench.studies.validate_spatial import (
+    FAIL,
     SpatialCaseResult,
     load_spatial_profile,
     run_spatial_suite,
@@ -64,9 +65,8 @@ def run(args: argparse.Namespace) -> int:
           f"{profile.planner}, N = {profile.gridpoints}, replay dt {profile.timestep_s * 1e3:g} ms")
     print(text_table(result.results))
     print(textwrap.fill(COLUMN_NOTE, width=110))
-    c = result.control
-    if c is not None:
-        state = "FAIL as expected" if result.control_ok else "PASSED: the validator cannot tell"
+    for c in result.controls:
+        state = "FAIL as expected" if c.verdict == FAIL else "PASSED: the validator cannot tell"
         top = c.metrics.get("max_payload_kg") or float("nan")
         print(f"negative control {c.spec.label} ({c.spec.payload_kg:.4g} kg = "
               f"{c.spec.payload_kg / top:.3g} x the maximum {top:.4g} kg, limits x "

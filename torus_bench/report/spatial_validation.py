@@ -98,17 +98,16 @@ def report_markdown(run: SpatialSuiteRun) -> str:
     verdict = "PASS" if run.passed else "FAIL"
     lines = [
         f"# torus-bench validate: suite `{run.suite}`, profile `{p.name}`: **{verdict}**", "",
-        f"{sum(r.passed for r in run.results)} of {len(run.results)} cases pass; negative control "
-        f"{'failed as it must' if run.control_ok else 'PASSED (cannot tell!)'}. Wall time "
+        f"{sum(r.passed for r in run.results)} of {len(run.results)} cases pass; negative controls "
+        f"{'failed as they must' if run.control_ok else 'PASSED (cannot tell!)'}. Wall time "
         f"{run.wall_time:.1f} s. Planner `{p.planner}`, {p.gridpoints} grid points; replay "
         f"timestep {p.timestep_s * 1e3:g} ms, joint PD kp {p.kp:g} N m/rad, kd {p.kd:g} N m s/rad "
         f"at the strongest motors (gain scaling: {p.gain_scaling}).", "",
-        markdown_table(run.results), "", COLUMN_NOTE, "", "## Negative control", "",
+        markdown_table(run.results), "", COLUMN_NOTE, "", "## Negative controls", "",
     ]
-    c = run.control
-    if c is None:
+    if not run.controls:
         lines.append("none in this profile")
-    else:
+    for c in run.controls:
         s = c.spec
         known = c.metrics.get("infeasible_at_true_limits")
         top = c.metrics.get("max_payload_kg")
@@ -118,12 +117,12 @@ def report_markdown(run: SpatialSuiteRun) -> str:
             f"x {s.limit_scale:g} and replayed on the true motors (the true limits: "
             f"{'infeasible, as expected' if known else 'FEASIBLE: not a valid control'}).",
             f"Verdict **{c.verdict}** (expected FAIL); failed checks: "
-            f"{', '.join(c.failed_checks()) or c.error or 'none'}.", "", markdown_table([c]),
+            f"{', '.join(c.failed_checks()) or c.error or 'none'}.", "", markdown_table([c]), "",
         ]
     lines += ["", "## Tolerances", "", "| check | tolerance |", "|---|---|"]
     lines += [f"| {k} | {v:g} |" for k, v in p.tolerance.items()]
     lines += ["", "## Cases", ""]
-    for r in run.results + ([c] if c is not None else []):
+    for r in run.results + run.controls:
         lines += [f"### {r.spec.label}: {r.verdict}", ""]
         if r.error:
             lines += [f"Error: {r.error}", ""]

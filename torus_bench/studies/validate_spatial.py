@@ -15,7 +15,7 @@ each against a tolerance of the spatial profile (validation/profiles/spatial.tom
 Reported without a verdict: the case's maximum payload at its limits (bisection on
 `system.with_payload`, InfeasibleError above it) and the payload's share of it.
 
-Every suite run also runs the profile's negative control: a case at `payload_factor` (1.1) x
+Every suite run also runs the profile's negative controls: each named case at `payload_factor` (1.1) x
 its maximum payload, planned with the torque limits raised by `limit_scale` and replayed on the
 true motors. The validator first confirms that the true limits cannot plan it; the control
 must FAIL, else the validator cannot tell and the run fails.
@@ -67,10 +67,10 @@ INVERSE_SAMPLES = 200  # plan samples of the mj_inverse check
 
 @dataclass(frozen=True)
 class SpatialControl:
-    """The negative control: case `case` at payload_factor x its maximum payload, planned with
-    the torque limits x limit_scale, replayed on the true motors: must FAIL."""
+    """The negative controls: each case of `cases` at payload_factor x its maximum payload,
+    planned with the torque limits x limit_scale, replayed on the true motors: each must FAIL."""
 
-    case: str
+    cases: tuple[str, ...]
     payload_factor: float
     limit_scale: float
 
@@ -138,15 +138,19 @@ def load_spatial_profile(name_or_file: str | os.PathLike[str]) -> SpatialProfile
                                     "gain_scaling"))
     payload_t = top.table("payload", ("tol_kg",))
     tol_t = top.table("tolerance", tuple(TOLERANCE_KEYS))
-    nc_t = top.table("negative_control", ("case", "payload_factor", "limit_scale"))
+    nc_t = top.table("negative_control", ("cases", "payload_factor", "limit_scale"))
     tolerance = dict(TOLERANCE_KEYS)
     for k in tol_t:
         tolerance[k] = (tol_t.number(k, minimum=0.0) if k in ZERO_TOLERANCES
                         else tol_t.number(k, positive=True))
     control = None
     if nc_t.data:
-        nc_t.require("case", "payload_factor", "limit_scale")
-        control = SpatialControl(nc_t.string("case", nonempty=True),
+        nc_t.require("cases", "payload_factor", "limit_scale")
+        names = nc_t.get("cases")
+        if not (isinstance(names, list) and names
+                and all(isinstance(n, str) and n.strip() for n in names)):
+            raise nc_t.fail(f"cases must be a non-empty list of case names, got {names!r}", "cases")
+        control = SpatialControl(tuple(names),
                                  nc_t.number("payload_factor", positive=True),
                                  nc_t.number("limit_scale", positive=True))
         if control.payload_factor <= 1.0:
@@ -425,14 +429,14 @@ class SpatialSuiteRun:
     suite: str
     profile: SpatialProfile
     results: list[SpatialCaseResult]
-    control: SpatialCaseResult | None
+    controls: list[SpatialCaseResult]
     wall_time: float = 0.0
     out_dir: Path | None = None
 
     @property
     def control_ok(self) -> bool:
-        """The negative control failed, as it must (True when there is none)."""
-        return self.control is None or self.control.verdict == FAIL
+        """Every negative control failed, as it must (True when there is none)."""
+        return all(c.verdict == FAIL for c in self.controls)
 
     @property
     def passed(self) -> bool:
@@ -445,18 +449,24 @@ class SpatialSuiteRun:
             "passed": self.passed, "n_cases": len(self.results),
             "n_passed": sum(r.passed for r in self.results),
             "cases": [r.as_dict() for r in self.results],
-            "negative_control": None if self.control is None else {
-                **self.control.as_dict(), "expected": FAIL, "ok": self.control.verdict == FAIL},
+            "negative_controls": [{**c.as_dict(), "expected": FAIL, "ok": c.verdict == FAIL}
+                                  for c in self.controls],
             "wall_time_s": self.wall_time, "versions": versions(),
         }
 
 
-def control_spec(suite: SpatialSuite, profile: SpatialProfile) -> tuple[SpatialRunSpec, float]:
-    """The negative control's run and the maximum payload [kg] it is a multiple of."""
+def control_spec(suite: SpatialSuite, profile: SpatialProfile, name: str
+                 ) -> tuple[SpatialRunSpec, float]:
+    """The negative control of case `name`: its run and the maximum payload [kg] it is a
+    multiple of.
+
+    Raises:
+        ProfileError: the profile has no [negative_control]; UnknownChoiceError: no such case.
+    """
     nc = profile.negative_control
     if nc is None:
         raise ProfileError("the profile has no [negative_control]", file=str(profile.file))
-    case = suite.case(nc.case)
+    case = suite.case(name)
     system = build_spatial_system(case.system)
     top = max_payload(system, load_case_path(case), profile)
     return SpatialRunSpec(case.name, case.system, nc.payload_factor * top, nc.limit_scale,
@@ -483,11 +493,12 @@ def run_spatial_suite(suite: SpatialSuite, profile: SpatialProfile, *,
     """
     t0 = time.perf_counter()
     specs = [SpatialRunSpec(c.name, c.system, c.payload_kg) for c in suite.cases]
-    if with_control and profile.negative_control is not None:
-        suite.case(profile.negative_control.case)  # a bad name before any work
+    names = profile.negative_control.cases if with_control and profile.negative_control else ()
+    for name in names:
+        suite.case(name)  # a bad name before any work
     results: list[SpatialCaseResult] = []
-    control = None
-    total = len(specs) + (1 if with_control and profile.negative_control else 0)
+    controls: list[SpatialCaseResult] = []
+    total = len(specs) + len(names)
     for i, spec in enumerate(specs):
         if progress:
             progress(i, total, spec.label)
@@ -495,14 +506,15 @@ def run_spatial_suite(suite: SpatialSuite, profile: SpatialProfile, *,
         if on_case is not None:
             on_case(res)
         results.append(res)
-    if with_control and profile.negative_control is not None:
+    for j, name in enumerate(names):
         if progress:
-            progress(len(specs), total, "negative control")
-        spec, top = control_spec(suite, profile)
+            progress(len(specs) + j, total, f"negative control {name}")
+        spec, top = control_spec(suite, profile, name)
         control = validate_spatial_case(spec, suite.case(spec.case), profile, measure_max=False)
         control.metrics["max_payload_kg"] = top
         if on_case is not None:
             on_case(control)
+        controls.append(control)
     if progress:
         progress(total, total, "done")
-    return SpatialSuiteRun(suite.name, profile, results, control, time.perf_counter() - t0)
+    return SpatialSuiteRun(suite.name, profile, results, controls, time.perf_counter() - t0)
