@@ -270,3 +270,16 @@ def test_boundary_speeds(pair, paths, plans):
         assert plan.x[0] == pytest.approx(0.09) and plan.x[-1] == pytest.approx(0.04)
         assert plan.duration < plans[("lift", "ra")].duration
         assert plan.max_ratio <= 1.0 + CHECK_TOL
+
+
+def test_a_user_written_pair_plans_as_the_pandas_do() -> None:
+    """robots/systems/ur5_pair.toml (two UR5s, a file and no code) on ur5_lift: ra on the
+    lifted LPs and copp on the projected polygons agree within 0.1%, every bound within
+    1 + 1e-3 on the fine grid (before MAX_CIRCUIT_SUBSETS was lowered, ra's rest check alone
+    took 189 s here at N = 40: it enumerated 2e6 circuits per sample)."""
+    ur5 = build_spatial_system("ur5-pair", 5.0)
+    path = load_spatial_path(repo_root() / "validation/paths/spatial/ur5_lift.toml", ur5)
+    ra = plan_spatial(ur5, path, planner="ra", gridpoints=40)
+    copp = plan_spatial(ur5, path, planner="copp", gridpoints=40)
+    assert ra.duration == pytest.approx(copp.duration, rel=1e-3)
+    assert max(ra.max_ratio, copp.max_ratio) <= 1.0 + CHECK_TOL

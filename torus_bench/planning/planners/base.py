@@ -24,9 +24,10 @@ from torus_bench.planning.segments import SegmentRows
 
 X_CAP = 1e6  # [1/s^2 in s units] cap on s'^2 so that no LP is unbounded
 # Above this many (k + 1)-subsets of rows the circuits are not enumerated and the minimax LPs
-# decide instead (the URDF pair: k = 6, ~50 rows, C(54, 7) = 1.8e8; the planar pair's largest
-# is C(36, 4) = 58905).
-MAX_CIRCUIT_SUBSETS = 2_000_000
+# decide instead (the Panda pair: k = 6, ~50 rows, C(54, 7) = 1.8e8; the planar pair's largest
+# is C(36, 4) = 58905, which stays on the circuits). At 2e6 the UR5 pair (C(r, 7) just below it)
+# spent 189 s of a 194 s plan at N = 40 enumerating them.
+MAX_CIRCUIT_SUBSETS = 200_000
 # How `ra` and `ni` solve their sequential LPs: compiled 2-variable kernels on the exact (u, x)
 # polygons (torus_bench.planning.kernels), or the lifted LPs in (u, x, y) by ProxSuite from Python.
 LP_ENGINES = ("kernel", "proxsuite")
