@@ -2,7 +2,8 @@
 
 Files in DIR (default runs/<the spec's name>): results.parquet (one row per task),
 rows/<task_id>.json (each written the moment its task ends), paths/ (the generated `[lines]`
-family), sweep.json (spec, versions, counts), map.png (a max_payload `[lines]` sweep).
+family, or a spatial spec's `[random]` paths), sweep.json (spec, versions, counts), map.png
+(a max_payload `[lines]` sweep).
 Re-running the same command skips the tasks that have a row. With `--json` one summary
 object: tasks, done, skipped, failed, elapsed, out, ...
 Exit status 0 (error rows are results, counted in `failed`), 1 bad input or no cluster.
@@ -14,18 +15,20 @@ import argparse
 import json
 import logging
 import sys
-import tomllib
 from pathlib import Path
 
 from torus_bench.cli.exits import EXIT_OK
 from torus_bench.cli.options import integer, workers_cost
 from torus_bench.cli.progress import compile_planners, progress_bar
-from torus_bench.cli.spatial import refuse_spatial, spatial_names
-from torus_bench.errors import LimitError, OutputError
-from torus_bench.model.system import SYSTEMS
+from torus_bench.errors import OutputError
 from torus_bench.provenance import versions
 from torus_bench.report.files import json_safe
-from torus_bench.report.sweep import SweepWriter, write_generated_paths, write_line_map
+from torus_bench.report.sweep import (
+    SweepWriter,
+    write_generated_paths,
+    write_line_map,
+    write_spatial_paths,
+)
 from torus_bench.studies.sweep import MAX_WORKERS, SweepRun, load_spec, open_client, run_sweep
 
 
@@ -58,24 +61,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(handler=_run)
 
 
-def _refuse_spatial_systems(spec_file: str) -> None:
-    """A spec naming a URDF system: one line saying that sweeps are planar (before the spec
-    reader, whose message would only call the name unknown)."""
-    try:
-        systems = tomllib.loads(Path(spec_file).read_text(encoding="utf-8")).get("systems")
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
-        return  # load_spec says what is wrong with the file, with its line
-    for name in systems if isinstance(systems, list) else ():
-        if isinstance(name, str) and name not in SYSTEMS and (name.endswith(".toml")
-                                                              or name in spatial_names()):
-            try:
-                refuse_spatial("sweep", name)
-            except LimitError as exc:
-                raise LimitError(f"{spec_file} [systems]: {exc}") from None
-
-
 def _run(args: argparse.Namespace) -> int:
-    _refuse_spatial_systems(args.spec)
     spec = load_spec(args.spec)
     out = args.out
     if out is None:
@@ -83,7 +69,9 @@ def _run(args: argparse.Namespace) -> int:
             raise OutputError(f"the spec's name {spec.name!r} is not a folder name: give --out DIR")
         out = str(Path("runs") / spec.name)
     files = write_generated_paths(spec.generated_paths(), out) if spec.lines else []
-    tasks = spec.tasks(files)
+    randoms = (write_spatial_paths(spec.generated_spatial_paths(), out) if spec.random_count
+               else [])
+    tasks = spec.tasks(files, randoms)
     meta = {"spec": spec.as_dict(), "versions": versions()}
     writer = SweepWriter(out, [t.task_id for t in tasks], metadata=meta)
     done = writer.done(retry_errors=args.retry_errors)

@@ -135,7 +135,7 @@ def _control_points(raw: Any, degree: int, fail: Any) -> np.ndarray:
 
 # --- writing: the text of a path file (report.paths writes it) ---
 
-def _toml_string(text: str) -> str:
+def toml_string(text: str) -> str:
     """A TOML basic string (one line; quotes, backslashes and control characters escaped)."""
     out = []
     for ch in text:
@@ -153,9 +153,9 @@ def _toml_string(text: str) -> str:
 def path_to_toml(path: BSplinePath, *, comment: str = "") -> str:
     """The text of a path file for `path` (alpha in rad, elbow table when the path has one)."""
     lines = [f"# {line}".rstrip() for line in comment.splitlines()]
-    lines += [f"name = {_toml_string(path.name)}"]
+    lines += [f"name = {toml_string(path.name)}"]
     if path.description:
-        lines.append(f"description = {_toml_string(path.description)}")
+        lines.append(f"description = {toml_string(path.description)}")
     lines += [f"degree = {path.degree}", 'alpha_unit = "rad"', "control_points = ["]
     for row in np.asarray(path.control_points, dtype=float):
         lines.append("  [" + ", ".join(repr(float(v)) for v in row) + "],")

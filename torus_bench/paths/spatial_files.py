@@ -18,7 +18,7 @@ import numpy as np
 
 from torus_bench.errors import PathCheckError, PathError, PathFileError
 from torus_bench.model.spatial import build_spatial_system
-from torus_bench.paths.files import KINDS, load_path
+from torus_bench.paths.files import KINDS, load_path, toml_string
 from torus_bench.paths.ik import IKSettings
 from torus_bench.paths.joint import JointPath
 from torus_bench.paths.path import BSplinePath
@@ -176,3 +176,43 @@ def _against_system(top: Table, path: JointPath | ObjectPath, system: Any) -> No
         n = len(system.arm_joints[arm])
         if len(q) != n:
             raise table.fail(f"start.{arm} has {len(q)} joint angles, the arm has {n}", arm)
+
+
+def spatial_path_to_toml(path: JointPath | ObjectPath, *, system: str | None = None,
+                         comment: str = "") -> str:
+    """The text of a path file for a joint or object path (parse_spatial_path reads it back to
+    the same numbers: floats by repr).
+
+    Args:
+        path: the JointPath or ObjectPath.
+        system: the `system` key to write (None: none).
+        comment: lines written as TOML comments at the top.
+
+    Returns:
+        The file's text.
+    """
+    lines = [f"# {line}".rstrip() for line in comment.splitlines()]
+    kind = "joint" if isinstance(path, JointPath) else "se3"
+    lines += [f'kind = "{kind}"', f"name = {toml_string(path.name)}"]
+    if path.description:
+        lines.append(f"description = {toml_string(path.description)}")
+    if system is not None:
+        lines.append(f"system = {toml_string(system)}")
+    lines.append(f"degree = {path.degree}")
+
+    def rows(key: str, values: np.ndarray) -> None:
+        lines.append(f"{key} = [")
+        lines.extend("  [" + ", ".join(repr(float(v)) for v in row) + "],"
+                     for row in np.asarray(values, dtype=float))
+        lines.append("]")
+
+    if isinstance(path, JointPath):
+        rows("control_points", path.control_points)
+    else:
+        rows("positions", path.positions)
+        rows("rotations", path.rotations)
+        if path.start:
+            lines += ["", "[start]"]
+            lines += [f"{arm} = [{', '.join(repr(float(v)) for v in q)}]"
+                      for arm, q in path.start.items()]
+    return "\n".join(lines) + "\n"

@@ -37,6 +37,7 @@ import signal
 import socket
 import threading
 import time
+import tomllib
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import asdict, dataclass, field
 from multiprocessing import resource_tracker
@@ -56,10 +57,11 @@ from torus_bench.errors import (
 from torus_bench.model.grip import DEFAULT_GRIP, GRIP_MODELS
 from torus_bench.model.grip_keys import read_grip_keys
 from torus_bench.model.limits import LimitSpec, limit_spec_from_table
-from torus_bench.model.system import SYSTEMS, build_system
+from torus_bench.model.system import build_system
 from torus_bench.paths.files import parse_path
 from torus_bench.paths.lines import GridRange, LineSpec, line_family
 from torus_bench.paths.path import BSplinePath, check_path
+from torus_bench.paths.spatial_files import parse_spatial_path
 from torus_bench.planning import planner_names
 from torus_bench.planning.bounds import Bounds
 from torus_bench.planning.pipeline import plan
@@ -67,6 +69,16 @@ from torus_bench.planning.prechecks import grid_size_error
 from torus_bench.progress import Progress, duration_text, tell
 from torus_bench.provenance import versions
 from torus_bench.studies.payload import max_payload
+from torus_bench.studies.sweep_spatial import (
+    check_spatial_keys,
+    file_kind,
+    pair_sources,
+    random_paths,
+    read_random,
+    read_systems,
+    spatial_row,
+    system_sha256,
+)
 from torus_bench.tomlfile import Table, read_table
 
 STUDIES = ("max_payload", "plan", "compare")
@@ -99,7 +111,8 @@ def task_count_error(tasks: int) -> str | None:
             f"{duration_text(MAX_TASKS * TASK_S)})")
 
 TOP_KEYS = ("name", "study", "paths", "systems", "force_limits", "payloads", "planner", "planners",
-            "gridpoints", "tol_kg", "lines", "grip", "friction", "grip_reserve", "limits")
+            "gridpoints", "tol_kg", "lines", "grip", "friction", "grip_reserve", "limits",
+            "random")
 LINE_KEYS = ("x", "z", "directions", "length", "alpha", "angle_unit")
 
 # One row per task; the parquet schema (report.sweep) has exactly these columns.
@@ -132,6 +145,12 @@ class SweepTask:
     friction: float | None = None  # cone only
     limits: LimitSpec | None = None  # joint/motor limits, boundary speeds (None: defaults)
     grip_reserve: float | None = None  # cone only: the plans' grip reserve
+    system_sha256: str | None = None  # URDF systems: their system file's hash (None: planar)
+
+    @property
+    def spatial(self) -> bool:
+        """A URDF system's task (studies.sweep_spatial)."""
+        return self.system_sha256 is not None
 
     @property
     def settings(self) -> dict[str, Any]:
@@ -149,6 +168,8 @@ class SweepTask:
             out["grip_reserve"] = self.grip_reserve
         if self.limits is not None:
             out["limits"] = self.limits.as_dict()
+        if self.system_sha256 is not None:
+            out["system_sha256"] = self.system_sha256
         return out
 
     def bounds(self, system: Any) -> Any:
@@ -182,6 +203,24 @@ class SweepSpec:
     frictions: tuple[float, ...] = ()
     limits: LimitSpec | None = None
     grip_reserve: float | None = None  # the cone rows' grip reserve
+    kind: str = "planar"  # or "spatial": URDF systems (studies.sweep_spatial)
+    path_kinds: dict[str, str] = field(default_factory=dict)  # spatial: file -> joint / se3
+    random_count: int = 0  # spatial: seeded random paths per system ([random])
+    random_seed: int = 0
+
+    def generated_spatial_paths(self) -> list[tuple[str, Any]]:
+        """(system, path) of the `[random]` paths: `random_count` per system, seeds from
+        `random_seed` (PathError when a seed draws no usable path)."""
+        return [(system, path) for system in self.systems
+                for path in random_paths(system, self.random_count, self.random_seed)]
+
+    def _spatial_sources(self, random_files: Sequence[tuple[str, str]] = ()
+                         ) -> list[tuple[str, str]]:
+        """(file, system) of every spatial row's path: the spec's files with the systems of
+        their kind, each random file with the system it was drawn for."""
+        sources: list[tuple[str, str | None]] = [(f, None) for f in self.path_files]
+        sources += [(os.path.abspath(f), system) for f, system in random_files]
+        return pair_sources(sources, self.systems, self.path_kinds)
 
     def generated_paths(self) -> list[BSplinePath]:
         return [line.path() for line in self.lines]
@@ -200,13 +239,20 @@ class SweepSpec:
     @property
     def task_count(self) -> int:
         """len(self.tasks(...)), without reading a file."""
+        if self.kind == "spatial":
+            return ((len(self._spatial_sources()) + self.random_count * len(self.systems))
+                    * (len(self.payloads) if self.study != "max_payload" else 1))
         return ((len(self.path_files) + len(self.lines)) * len(self.combos())
                 * (len(self.payloads) if self.study != "max_payload" else 1)
                 * (len(self.planners) if self.study == "compare" else 1))
 
-    def tasks(self, generated_files: Sequence[str | os.PathLike[str]] = ()) -> list[SweepTask]:
+    def tasks(self, generated_files: Sequence[str | os.PathLike[str]] = (),
+              random_files: Sequence[tuple[str, str]] = ()) -> list[SweepTask]:
         """One task per row: every path x (system, bound) x payload (plan, compare) x planner
-        (compare). `generated_files`: where the `[lines]` paths were written, in their order."""
+        (compare). `generated_files`: where the `[lines]` paths were written, in their order;
+        `random_files`: (file, system) of the `[random]` paths (spatial sweeps)."""
+        if self.kind == "spatial":
+            return self._spatial_tasks(random_files)
         if len(generated_files) != len(self.lines):
             raise ValueError(f"{len(self.lines)} generated paths but {len(generated_files)} files")
         sources: list[tuple[str, LineSpec | None]] = [(f, None) for f in self.path_files]
@@ -230,6 +276,21 @@ class SweepSpec:
                                              self.grip_reserve if grip == "cone" else None))
         return out
 
+    def _spatial_tasks(self, random_files: Sequence[tuple[str, str]]) -> list[SweepTask]:
+        if len(random_files) != self.random_count * len(self.systems):
+            raise ValueError(f"{self.random_count * len(self.systems)} random paths but "
+                             f"{len(random_files)} files")
+        payloads: tuple[float | None, ...] = self.payloads if self.study != "max_payload" else (None,)
+        hashes = {system: system_sha256(system) for system in self.systems}
+        out = []
+        for file, system in self._spatial_sources(random_files):
+            text = _read(file, self.file)
+            name = _path_name(text, file)
+            out += [SweepTask(self.study, name, file, text, system, None, payload, self.planner,
+                              self.gridpoints, self.tol_kg, system_sha256=hashes[system])
+                    for payload in payloads]
+        return out
+
     def as_dict(self) -> dict[str, Any]:
         return {"name": self.name, "study": self.study, "file": self.file,
                 "path_files": list(self.path_files), "systems": list(self.systems),
@@ -238,13 +299,24 @@ class SweepSpec:
                 "gridpoints": self.gridpoints, "tol_kg": self.tol_kg, "lines": self.line_settings,
                 "generated_paths": len(self.lines), "grip": list(self.grips),
                 "friction": list(self.frictions), "grip_reserve": self.grip_reserve,
-                "limits": None if self.limits is None else self.limits.as_dict()}
+                "limits": None if self.limits is None else self.limits.as_dict(),
+                "kind": self.kind, "random": {"count": self.random_count, "seed": self.random_seed}}
+
+
+def _read(file: str, spec_file: str) -> str:
+    try:
+        return Path(file).read_text(encoding="utf-8")
+    except OSError as exc:
+        raise SweepSpecError(f"cannot read path file {file}: {exc.strerror or exc}",
+                             file=spec_file) from None
 
 
 def _path_name(text: str, file: str) -> str:
     try:
+        if tomllib.loads(text).get("kind", "planar") != "planar":
+            return parse_spatial_path(text, file=file).name
         return parse_path(text, file=file).name
-    except (PathError, DataFileError):
+    except (PathError, DataFileError, tomllib.TOMLDecodeError):
         return Path(file).stem  # the task will report what is wrong with it
 
 
@@ -256,9 +328,13 @@ def load_spec(file: str | os.PathLike[str]) -> SweepSpec:
     top.only(TOP_KEYS)
     name = top.string("name", nonempty=True)
     study = top.choice("study", STUDIES, what="study")
-    systems = tuple(_strings(top, "systems", choices=SYSTEMS, what="system"))
-    if not systems:
-        raise top.fail("systems must name at least one system", "systems")
+    base = Path(file).resolve().parent
+    systems, kind = read_systems(top, base)
+    if kind == "spatial":
+        check_spatial_keys(top, study)
+    elif "random" in top:
+        raise top.fail("[random] draws paths for URDF systems; the planar systems have [lines]",
+                       "random")
     force_limits = tuple(_numbers(top, "force_limits", [], positive=True))
     if force_limits and "pair" not in systems:
         raise top.fail("force_limits bound the pair's grip: add \"pair\" to systems", "force_limits")
@@ -287,9 +363,8 @@ def load_spec(file: str | os.PathLike[str]) -> SweepSpec:
     # the cone rows' reserve, read as a suite case's or a profile's (model.grip_keys); `grip`
     # and `friction` are lists here (a grid of rows): _grips
     reserve = read_grip_keys(top, ("grip_reserve",), reserve_for="cone").grip_reserve
-    limits = limit_spec_from_table(top.table("limits"), systems)
+    limits = limit_spec_from_table(top.table("limits"), systems) if kind == "planar" else None
 
-    base = Path(file).resolve().parent
     path_files: list[str] = []
     for pattern in _strings(top, "paths", default=[]):
         full = pattern if os.path.isabs(pattern) else str(base / pattern)
@@ -303,13 +378,20 @@ def load_spec(file: str | os.PathLike[str]) -> SweepSpec:
     settings: dict[str, Any] = {}
     if "lines" in top:
         lines, settings = _lines(top.table("lines", LINE_KEYS))
-    if not path_files and not lines:
-        raise top.fail("a sweep needs paths = [...] or a [lines] table", None)
+    count, seed = read_random(top)
+    kinds = {f: file_kind(top, f) for f in path_files} if kind == "spatial" else {}
+    if not path_files and not lines and not count:
+        raise top.fail("a sweep needs paths = [...] or a [lines] table" if kind == "planar"
+                       else "a sweep needs paths = [...] or a [random] table", None)
     spec = SweepSpec(name=name, study=study, file=os.fspath(file), path_files=tuple(path_files),
                      systems=systems, force_limits=force_limits, payloads=payloads,
                      planner=planner, planners=planners, gridpoints=gridpoints, tol_kg=tol_kg,
                      lines=lines, line_settings=settings, grips=grips, frictions=frictions,
-                     limits=limits, grip_reserve=reserve)
+                     limits=limits, grip_reserve=reserve, kind=kind, path_kinds=kinds,
+                     random_count=count, random_seed=seed)
+    if kind == "spatial" and path_files and not spec._spatial_sources():
+        raise top.fail("paths: no system in systems plans these paths (joint paths need a "
+                       "one-arm system, se3 paths two or more arms)", "paths")
     if (why := task_count_error(spec.task_count)) is not None:
         raise top.fail(why, None)
     return spec
@@ -437,12 +519,12 @@ def run_task(task: SweepTask) -> dict[str, Any]:
     t0 = time.perf_counter()
     row = empty_row(task)
     try:
-        path = _load(task)
-        system = _system(task.system)
-        if task.study == "max_payload":
-            _max_payload_row(row, system, path, task)
+        if task.spatial:  # a URDF system: studies.sweep_spatial
+            spatial_row(row, task)
+        elif task.study == "max_payload":
+            _max_payload_row(row, _system(task.system), _load(task), task)
         else:
-            _plan_row(row, system, path, task)
+            _plan_row(row, _system(task.system), _load(task), task)
         row["status"] = "ok"
     except InfeasibleError as exc:  # an answer: the system cannot do it
         row.update(status="ok", feasible=False, limiting_s=exc.s_star,
