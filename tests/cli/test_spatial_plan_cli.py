@@ -189,13 +189,16 @@ def test_bad_input_is_one_line(argv: list[str], message: str,
     assert message in lines[0] and "Traceback" not in err
 
 
-def test_sweep_refuses_a_urdf_system(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_sweep_mixing_planar_and_urdf_systems_is_one_line(tmp_path: Path,
+                                                          capsys: pytest.CaptureFixture[str]) -> None:
+    """A sweep takes URDF systems (tests/studies/test_sweep_spatial.py), but not mixed with the
+    planar ones in one spec."""
     spec = tmp_path / "spec.toml"
-    spec.write_text(f'name = "s"\nstudy = "max_payload"\nsystems = ["panda-pair"]\n'
+    spec.write_text(f'name = "s"\nstudy = "max_payload"\nsystems = ["pair", "panda-pair"]\n'
                     f'paths = ["{LIFT}"]\n')
     code, out, err = _run(["sweep", str(spec), "--out", str(tmp_path / "out"), "--quiet"], capsys)
     assert code == 1 and len(err.strip().splitlines()) == 1
-    assert "sweep runs on the planar systems" in err and "[systems]" in err
+    assert "systems mixes the planar systems" in err and "[systems]" in err
 
 
 def test_a_ur5_from_its_system_file_is_planned(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
