@@ -125,11 +125,18 @@ class _BudgetSpent(Exception):
     """Raised inside the objective to stop scipy when the budget of planner calls is spent."""
 
 
-class _Objective:
+class Objective:
+    """The duration of a candidate path as scipy minimises it: variables in units of SCALE
+    (|v| <= BOUND) offset the interior control points; a cache, the budget of planner calls
+    (BudgetSpent past it), penalties for unusable candidates, the best seen. Subclasses
+    (studies.optimize_spatial) override `start_points`, `candidate` and `duration`."""
+
+    progress_every = 10  # a progress line every this many calls (and after the first)
+
     def __init__(self, system: System, path: BSplinePath, bounds: Bounds, *, planner: str,
                  gridpoints: int, budget: int, progress: Progress | None, method: str) -> None:
         self.system, self.path, self.bounds = system, path, bounds
-        self.cp0 = np.asarray(path.control_points, dtype=float)
+        self.cp0 = np.asarray(self.start_points(path), dtype=float)
         self.n_interior = self.cp0.shape[0] - 2
         self.planner, self.gridpoints = planner, gridpoints
         self.budget, self.progress, self.method = budget, progress, method
@@ -139,10 +146,14 @@ class _Objective:
         self.last_error: Exception | None = None
         self.initial = math.inf
         self.best = math.inf
-        self.best_v = np.zeros(3 * self.n_interior)
+        self.best_v = np.zeros(self.cp0[1:-1].size)
         self.feasible: list[tuple[float, np.ndarray]] = []  # (grid duration, v) of every usable one
         self.best_history: list[float] = []
         self.t0 = time.perf_counter()
+
+    def start_points(self, path: BSplinePath) -> np.ndarray:
+        """The points the variables move (rows; the first and last stay)."""
+        return np.asarray(path.control_points)
 
     def candidate(self, v: np.ndarray) -> BSplinePath:
         cp = self.cp0.copy()
@@ -189,7 +200,8 @@ class _Objective:
                 self.best, self.best_v = t, v.copy()
         self.cache[key] = value
         self.best_history.append(self.best)
-        if self.progress is not None and (self.calls % 10 == 0 or self.calls == 1):
+        if self.progress is not None and (self.calls % self.progress_every == 0
+                                              or self.calls == 1):
             self.progress(self.calls, None, f"  {self.method} [{self.calls:3d}/{self.budget}] best "
                           f"{self.best:.4f} s ({100 * (1 - self.best / self.initial):+.1f}%), "
                           f"{self.rejected} rejected, {time.perf_counter() - self.t0:.1f} s")
@@ -199,7 +211,7 @@ class _Objective:
 MAX_CHECKED = 8  # candidates checked on the fine grid, fastest first, before the initial path
 
 
-def _checked_best(obj: _Objective, system: System) -> tuple[tuple[float, np.ndarray] | None, Trajectory]:
+def _checked_best(obj: Objective, system: System) -> tuple[tuple[float, np.ndarray] | None, Trajectory]:
     """The fastest candidate faster than the initial path whose plan passes the fine-grid check
     ((grid duration, v), its checked trajectory); (None, the initial path's) when none does.
     Raises the initial path's error if even it fails the check."""
@@ -213,7 +225,9 @@ def _checked_best(obj: _Objective, system: System) -> tuple[tuple[float, np.ndar
     return None, plan(system, obj.path, obj.bounds, planner=obj.planner, gridpoints=obj.gridpoints)
 
 
-def _run_method(obj: _Objective, method: str, n: int) -> str:
+def run_method(obj: Objective, method: str, n: int) -> str:
+    """Minimise `obj` over n variables from 0 with scipy's `method` within +-BOUND; the
+    message of scipy, or that the budget was spent."""
     # here: scipy's Bounds would shadow planning.bounds.Bounds at module level
     from scipy.optimize import Bounds, minimize
 
@@ -268,10 +282,10 @@ def optimize_path(system: str | System, path: BSplinePath, bounds: BoundsLike = 
     sysm = build_system(system) if isinstance(system, str) else system
     payload = sysm.payload
     bounds = Bounds.of(sysm, bounds)
-    obj = _Objective(sysm, path, bounds, planner=planner, gridpoints=int(gridpoints),
+    obj = Objective(sysm, path, bounds, planner=planner, gridpoints=int(gridpoints),
                      budget=int(budget), progress=progress, method=method)
     obj(np.zeros(3 * obj.n_interior))  # the initial path: raises if it is infeasible
-    message = _run_method(obj, method, 3 * obj.n_interior)
+    message = run_method(obj, method, 3 * obj.n_interior)
     # The answer is a CHECKED plan: the fastest candidates are planned and checked on the fine
     # grid (refined where a bound breaks between grid points) until one passes.
     chosen, checked = _checked_best(obj, sysm)
