@@ -7,6 +7,10 @@ and optimised duration, the reduction in %, and re-plans the optimised path from
 `--out DIR` writes optimised.toml (a path file `plan` accepts), paths.png (initial and
 optimised path with the arms) and summary.json. Progress on stderr unless --quiet. Exit status
 0, 2 if the initial path cannot carry the payload, 1 bad input.
+
+With a URDF system (`--system panda-pair`: its object path's interior positions, `--system
+panda`: its joint path's interior rows) the objective is the checked plan's duration and
+`--out DIR` writes optimised.toml and summary.json (cli/spatial.py, run_optimize).
 """
 
 from __future__ import annotations
@@ -27,7 +31,7 @@ from torus_bench.cli.options import (
 from torus_bench.cli.output import print_json
 from torus_bench.cli.plan import grip_text
 from torus_bench.cli.progress import compile_planners, progress_bar
-from torus_bench.cli.spatial import check_planar_file, refuse_spatial
+from torus_bench.cli.spatial import check_planar_file, is_spatial, run_optimize
 from torus_bench.errors import InfeasibleError, LimitError, UnknownChoiceError
 from torus_bench.model.system import build_system, check_payload
 from torus_bench.paths.files import load_path
@@ -68,13 +72,14 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    refuse_spatial("optimize", args.system)  # object-path control points: not built yet
     if args.method not in METHODS:
         raise UnknownChoiceError("method", args.method, METHODS)
     if args.planner is not None and args.planner not in planner_names():
         raise UnknownChoiceError("planner", args.planner, planner_names())
     if args.budget < 1:
         raise LimitError(f"--budget must be >= 1 planner call, got {args.budget}")
+    if is_spatial(args):  # a URDF system: its object or joint path (cli/spatial.py)
+        return run_optimize(args, progress_bar("optimize", args.quiet))
     check_planar_file(args.file, args.system)
     payload = check_payload(args.payload)
     path = load_path(args.file)

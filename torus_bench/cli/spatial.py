@@ -5,8 +5,9 @@ file's path): the same output conventions as the planar commands (a text summary
 
 The options of the planar pair's grip models and motor models (--grip, --friction,
 --pad-half-height, --grip-reserve, --motor-model, --no-load-speed) have no meaning here and
-are refused in one line, as are planar path files; `map`, `optimize` and `sweep` are planar
-and say so (`refuse_spatial`).
+are refused in one line, as are planar path files. `optimize` with a URDF system moves the
+interior control points of its object path (a pair) or joint path (one arm): `run_optimize`.
+`map` is planar and says so (`refuse_spatial`).
 """
 
 from __future__ import annotations
@@ -30,7 +31,9 @@ from torus_bench.planning.spatial import DEFAULT_GRIDPOINTS as SPATIAL_GRIDPOINT
 from torus_bench.planning.spatial import plan_spatial
 from torus_bench.planning.trajectory import CHECK_TOL
 from torus_bench.progress import Progress
+from torus_bench.report.optimize import write_spatial_outputs
 from torus_bench.report.spatial import write_spatial_plan_outputs
+from torus_bench.studies.optimize_spatial import optimize_spatial_path, replan_spatial
 from torus_bench.studies.spatial import (
     bound_peaks,
     max_spatial_payload,
@@ -59,8 +62,8 @@ def refuse_spatial(command: str, system: str) -> None:
         return
     if system.endswith(".toml") or system in spatial_names():
         raise LimitError(f"{command} runs on the planar systems ({', '.join(SYSTEMS)}); "
-                         f"{system} is a URDF system: plan and payload take "
-                         f"{', '.join(spatial_names())}")
+                         f"{system} is a URDF system: plan, payload, compare, optimize and "
+                         f"sweep take {', '.join(spatial_names())}")
     raise UnknownChoiceError("system", system, SYSTEMS)
 
 
@@ -275,3 +278,52 @@ def check_planar_file(file: str, system: str) -> None:
         raise PathError(f"{file} is a spatial path file (kind = \"{kind}\"): the planar system "
                         f"{system} follows planar path files; give --system one of "
                         f"{', '.join(spatial_names())} (docs/spatial.md)")
+
+
+# --- optimize -------------------------------------------------------------------------------
+
+def run_optimize(args: argparse.Namespace, progress: Progress | None) -> int:
+    """`torus-bench optimize PATH --system <URDF system> --payload KG`: the interior control
+    points moved (studies.optimize_spatial), the best path re-read from its file text and
+    re-planned; `--out DIR`: optimised.toml and summary.json. Exit 0, 2 (the initial path
+    cannot carry the payload)."""
+    system, path, bounds = _problem(args, args.payload)
+    planner = args.planner or "ra"
+    compile_planners(args.quiet)
+    try:
+        res = optimize_spatial_path(system, path, bounds, planner=planner,
+                                    gridpoints=args.gridpoints, method=args.method,
+                                    budget=args.budget, progress=progress)
+    except InfeasibleError as exc:
+        out = {"feasible": False, "system": system.name, "payload": system.payload,
+               "path": args.file, "stuck_at": exc.s_star, "blocking_bounds": list(exc.bounds),
+               "message": str(exc)}
+        if args.json:
+            print_json(out)
+        else:
+            print(f"{path.name}: {system.name} at {system.payload:g} kg: {exc}")
+        return EXIT_INFEASIBLE
+    again = replan_spatial(res, system, bounds)
+    summary: dict[str, object] = {
+        "feasible": True, "path": args.file, **res.as_dict(),
+        "replanned_duration": again.duration, "replanned_max_ratio": again.max_ratio,
+        "within_limits": res.max_ratio <= 1.0 + CHECK_TOL, "bounds": bounds.as_dict(), "out": None}
+    if args.out:
+        named = None if args.system.endswith(".toml") else args.system
+        summary["out"] = write_spatial_outputs(args.out, res, summary, system=named)
+    if args.json:
+        print_json(summary)
+        return EXIT_OK
+    unit = res.as_dict()["box_unit"]
+    print(f"{args.file}: {res.system} at {res.payload:g} kg; {res.method}, planner {res.planner}, "
+          f"N = {res.gridpoints} (checked plans, fine = {res.fine})")
+    print(f"  initial duration    {res.initial_duration:.4f} s")
+    print(f"  optimised duration  {res.duration:.4f} s ({res.reduction_percent:.1f}% faster), "
+          f"fine-grid max ratio {res.max_ratio:.5f} ({res.worst_bound})")
+    print(f"  search              {res.evaluations} plans ({res.unreachable} unreachable, "
+          f"{res.infeasible} infeasible), interior points within +-{res.box:g} {unit}, "
+          f"{res.elapsed:.1f} s: {res.message}")
+    print(f"  re-planned          {again.duration:.6f} s from the written path")
+    if summary["out"]:
+        print(f"  wrote               {', '.join(summary['out'].values())}")  # type: ignore[attr-defined]
+    return EXIT_OK

@@ -6,9 +6,11 @@ from __future__ import annotations
 import os
 from collections.abc import Mapping
 
-from torus_bench.report.files import output_folder, write_json
+from torus_bench.paths.spatial_files import spatial_path_to_toml
+from torus_bench.report.files import output_folder, write_json, write_text_atomic
 from torus_bench.report.paths import save_path_comparison, write_path_file
 from torus_bench.studies.optimize import OptimizeResult
+from torus_bench.studies.optimize_spatial import SpatialOptimizeResult
 
 OUT_FILES: dict[str, str] = {"path_toml": "optimised.toml", "figure_png": "paths.png",
                              "summary_json": "summary.json"}
@@ -31,4 +33,25 @@ def write_outputs(out: str | os.PathLike[str], res: OptimizeResult, summary: Map
                                f"(-{res.reduction_percent:.1f}%)")
     record = {**summary, "out": files}
     write_json(files["summary_json"], record)
+    return files
+
+
+SPATIAL_OUT_FILES: dict[str, str] = {"path_toml": "optimised.toml", "summary_json": "summary.json"}
+
+
+def write_spatial_outputs(out: str | os.PathLike[str], res: SpatialOptimizeResult,
+                          summary: Mapping[str, object], *, system: str | None = None
+                          ) -> dict[str, str]:
+    """optimised.toml (a spatial path file `plan --system ...` accepts; `system`: its system
+    key) and summary.json into folder `out` (created), each atomically; returns {what: file}."""
+    out = output_folder(out)
+    files = {k: str(out / v) for k, v in SPATIAL_OUT_FILES.items()}
+    comment = (f"Optimised by torus-bench optimize ({res.method}, planner {res.planner}, "
+               f"N = {res.gridpoints}) for {res.system} at {res.payload:g} kg:\n"
+               f"{res.initial_duration:.6f} s -> {res.duration:.6f} s "
+               f"({res.reduction_percent:.2f}% faster), interior control points within "
+               f"+-{res.box:g} {res.as_dict()['box_unit']}.")
+    write_text_atomic(files["path_toml"], spatial_path_to_toml(res.path, system=system,
+                                                               comment=comment))
+    write_json(files["summary_json"], {**summary, "out": files})
     return files

@@ -34,6 +34,7 @@ from torus_bench.errors import InfeasibleError, LimitError, PathError, UnknownCh
 from torus_bench.model.spatial import SpatialSystem
 from torus_bench.paths.joint import JointPath
 from torus_bench.paths.se3 import ObjectPath
+from torus_bench.paths.spatial_files import parse_spatial_path, spatial_path_to_toml
 from torus_bench.paths.system_joints import check_spatial_path
 from torus_bench.planning.bounds import Bounds
 from torus_bench.planning.spatial import SpatialPlan, plan_spatial, spatial_bounds
@@ -206,3 +207,18 @@ def optimize_spatial_path(system: SpatialSystem, path: JointPath | ObjectPath,
         worst_bound=best_plan.worst, evaluations=obj.calls, unreachable=obj.unreachable,
         infeasible=obj.infeasible, elapsed=time.perf_counter() - obj.t0,
         best_history=tuple(obj.best_history), message=message, plan=best_plan)
+
+
+def replan_spatial(result: SpatialOptimizeResult, system: SpatialSystem,
+                   bounds: Bounds | None = None) -> SpatialPlan:
+    """The best path written as a path file's text, read back (parse_spatial_path, checked as
+    load_spatial_path checks) and planned again at the result's settings: its duration is the
+    reported one (floats are written by repr).
+
+    Raises:
+        PathError, InfeasibleError: the file does not load or plan (a bug, not an answer).
+    """
+    path = parse_spatial_path(spatial_path_to_toml(result.path), system=system)
+    check_spatial_path(path, system)
+    return plan_spatial(system.with_payload(result.payload), path, bounds, planner=result.planner,
+                        gridpoints=result.gridpoints, fine=result.fine)
