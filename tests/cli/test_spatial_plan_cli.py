@@ -1,7 +1,7 @@
 """`plan` and `payload` with the URDF systems (issue 22, items 1 and 7): the planar commands'
 conventions (text, --json, --out files, exit 0 / 2 / 1), the maximum payload's two sides
 (plan feasible at 0.99 m*, exit 2 at 1.01 m*), the refusals in one line (planar-only options,
-planar files with a URDF system and the other way round, map / optimize / sweep), and a
+planar files with a URDF system and the other way round, map, a sweep mixing both), and a
 second arm of example-robot-data (robots/systems/ur5.toml, ur5_pair.toml) with no code.
 
 Cheap grids (N = 100): one plan takes ~0.05 s once the kernels are compiled (conftest)."""
@@ -178,8 +178,10 @@ def test_the_pair_passes_its_answer_or_its_one_line(capsys: pytest.CaptureFixtur
     (["plan", WAVE, "--system", "panda-pair", "--payload", "1"], "have 7 joint angles"),
     (["plan", WAVE, "--system", "panda", "--payload", "1", "--planner", "fast"], "planner"),
     (["map", "--system", "panda", "--quiet"], "map runs on the planar systems"),
-    (["optimize", CASE1, "--system", "panda-pair", "--payload", "1"],
-     "optimize runs on the planar systems"),
+    (["optimize", CASE1, "--system", "panda-pair", "--payload", "1"], "is a planar path file"),
+    (["optimize", WAVE, "--system", "panda-pair", "--payload", "1"], "have 7 joint angles"),
+    (["optimize", WAVE, "--system", "panda", "--payload", "1", "--grip", "cone"],
+     "--grip applies to the planar systems"),
 ])
 def test_bad_input_is_one_line(argv: list[str], message: str,
                                capsys: pytest.CaptureFixture[str]) -> None:

@@ -155,8 +155,8 @@ def optimize_spatial_path(system: SpatialSystem, path: JointPath | ObjectPath,
 
     Args:
         system: a SpatialSystem at its payload.
-        path: an ObjectPath (two or more arms) or a JointPath (one arm) with at least one
-            interior control point; it must be followable and plannable as given.
+        path: an ObjectPath (two or more arms) or a JointPath (one arm; every B-spline of
+            degree >= 2 has an interior control point); followable as given.
         bounds: None: the system's own limits (planning.spatial.spatial_bounds).
         planner, gridpoints, fine: plan_spatial's.
         method: one of studies.optimize.METHODS; budget: plans (>= 1).
@@ -167,7 +167,7 @@ def optimize_spatial_path(system: SpatialSystem, path: JointPath | ObjectPath,
 
     Raises:
         InfeasibleError: the initial path cannot be planned at the payload (s*, bounds).
-        PathError: the initial path cannot be followed, or has no interior control point.
+        PathError: the initial path cannot be followed (file, arm, s).
         LimitError, UnknownChoiceError: a bad budget, method, or a path kind the system does
             not plan.
     """
@@ -180,9 +180,6 @@ def optimize_spatial_path(system: SpatialSystem, path: JointPath | ObjectPath,
         raise LimitError(f"{system.name} holds an object: it optimises object paths (kind = \"se3\")")
     if not pair and not isinstance(path, JointPath):
         raise LimitError(f"{system.name} is one arm: it optimises joint paths (kind = \"joint\")")
-    n_points = len(path.positions) if isinstance(path, ObjectPath) else len(path.control_points)
-    if n_points < 3:
-        raise PathError("the path has no interior control point to move")
     bounds = bounds or spatial_bounds(system)
     obj = _SpatialObjective(system, path, bounds, planner=planner, gridpoints=int(gridpoints),
                             fine=int(fine), budget=int(budget), progress=progress, method=method)
