@@ -45,7 +45,7 @@ DEFAULT_METHOD = "nelder-mead"
 BOX_M = 0.05  # [m] each interior position coordinate within +- this of its initial value
 BOX_RAD = 0.1  # [rad] each interior joint angle within +- this
 UNIT_M, UNIT_RAD = BOX_M / BOUND, BOX_RAD / BOUND  # one optimisation variable unit
-DEFAULT_FINE = 10  # plan_spatial's check samples per segment
+DEFAULT_FINE = 10  # plan_spatial's check samples per segment (its default)
 
 
 @dataclass(frozen=True)
@@ -101,11 +101,11 @@ class _SpatialObjective(Objective):
     progress_every = 1  # a plan takes ~0.1-1 s: say each
 
     def __init__(self, system: SpatialSystem, path: JointPath | ObjectPath, bounds: Bounds, *,
-                 planner: str, gridpoints: int, fine: int, budget: int,
-                 progress: Progress | None, method: str) -> None:
+                 planner: str, gridpoints: int, budget: int, progress: Progress | None,
+                 method: str) -> None:
         super().__init__(system, path, bounds, planner=planner,  # type: ignore[arg-type]
                          gridpoints=gridpoints, budget=budget, progress=progress, method=method)
-        self.fine = fine
+        self.fine = DEFAULT_FINE
         self.unit = UNIT_M if isinstance(path, ObjectPath) else UNIT_RAD
         self.plans: dict[bytes, SpatialPlan] = {}
         self.unreachable = self.infeasible = 0
@@ -147,8 +147,7 @@ class _SpatialObjective(Objective):
 
 def optimize_spatial_path(system: SpatialSystem, path: JointPath | ObjectPath,
                           bounds: Bounds | None = None, *, planner: str = "ra",
-                          gridpoints: int = 300, fine: int = DEFAULT_FINE,
-                          method: str = DEFAULT_METHOD, budget: int = 100,
+                          gridpoints: int = 300, method: str = DEFAULT_METHOD, budget: int = 100,
                           progress: Progress | None = None) -> SpatialOptimizeResult:
     """Minimise the checked duration of `system` (at its payload) over the interior control
     points of `path` (positions of an object path for a pair, joint rows for one arm).
@@ -158,7 +157,7 @@ def optimize_spatial_path(system: SpatialSystem, path: JointPath | ObjectPath,
         path: an ObjectPath (two or more arms) or a JointPath (one arm; every B-spline of
             degree >= 2 has an interior control point); followable as given.
         bounds: None: the system's own limits (planning.spatial.spatial_bounds).
-        planner, gridpoints, fine: plan_spatial's.
+        planner, gridpoints: plan_spatial's (checked with DEFAULT_FINE samples per segment).
         method: one of studies.optimize.METHODS; budget: plans (>= 1).
         progress: called after every plan (done, budget, message).
 
@@ -182,7 +181,7 @@ def optimize_spatial_path(system: SpatialSystem, path: JointPath | ObjectPath,
         raise LimitError(f"{system.name} is one arm: it optimises joint paths (kind = \"joint\")")
     bounds = bounds or spatial_bounds(system)
     obj = _SpatialObjective(system, path, bounds, planner=planner, gridpoints=int(gridpoints),
-                            fine=int(fine), budget=int(budget), progress=progress, method=method)
+                            budget=int(budget), progress=progress, method=method)
     n = obj.cp0[1:-1].size
     obj(np.zeros(n))  # the initial path: raises its own error if it cannot be planned
     message = run_method(obj, method, n)
@@ -198,7 +197,7 @@ def optimize_spatial_path(system: SpatialSystem, path: JointPath | ObjectPath,
                  f"{time.perf_counter() - obj.t0:.1f} s")
     return SpatialOptimizeResult(
         system=system.name, payload=float(system.payload), planner=planner,
-        gridpoints=int(gridpoints), fine=int(fine), method=method,
+        gridpoints=int(gridpoints), fine=DEFAULT_FINE, method=method,
         box=BOX_M if isinstance(path, ObjectPath) else BOX_RAD, initial_path=path, path=best,
         initial_duration=obj.initial, duration=obj.best, max_ratio=best_plan.max_ratio,
         worst_bound=best_plan.worst, evaluations=obj.calls, unreachable=obj.unreachable,
