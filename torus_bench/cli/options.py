@@ -32,7 +32,7 @@ def add_problem_options(p: argparse.ArgumentParser, *, gridpoints: int | None, p
                    metavar="{" + ",".join(SYSTEMS) + "}",
                    help="which robot system carries the bar"
                         + (f" (default {system_default})" if system_default else "")
-                        + "; plan and payload also take the URDF systems of robots/systems "
+                        + "; plan, payload and optimize also take the URDF systems of robots/systems "
                           "(panda, panda-pair, ...) or a system file's path (docs/spatial.md)")
     p.add_argument("--force-limit", type=float, metavar="N", default=None,
                    help="pair only: bound on each grip force component of each hand [N] "
