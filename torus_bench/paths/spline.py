@@ -47,6 +47,12 @@ class ParametrisedPath(abc.ABC):
         """n evenly spaced values of s from s_start to s_end."""
         return np.linspace(self.s_start, self.s_end, n)
 
+    def breakpoints(self) -> np.ndarray:
+        """The interior knots of the path's clamped uniform B-spline (the integers strictly
+        inside (s_start, s_end)): where its highest derivative jumps, so a bound's row along
+        the path is only piecewise smooth there."""
+        return np.arange(math.floor(self.s_start) + 1.0, math.ceil(self.s_end), dtype=float)
+
     def check_grid(self) -> np.ndarray:
         """The dense grid the whole-path checks run on."""
         span = self.s_end - self.s_start

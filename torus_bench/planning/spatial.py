@@ -118,6 +118,7 @@ class SpatialPlan:
     timings: dict[str, float] = field(default_factory=dict)
     bounds: Bounds | None = None  # the bounds it was planned and checked under
     rounds: int = 0  # refinement rounds the fine check asked for (0: the first grid held)
+    info: dict[str, object] = field(default_factory=dict)  # the last round planner's (ra's sets)
 
     def as_dict(self) -> dict[str, object]:
         return {"planner": self.planner, "gridpoints": int(self.s.size), "duration": self.duration,
@@ -198,9 +199,7 @@ def plan_spatial(system: SpatialSystem, path: JointPath | ObjectPath, bounds: Bo
         worst = float(seg_ratio.max())
         if worst <= 1.0 + CHECK_TOL:
             break
-        # as planning.pipeline.plan: split every segment where a bound exceeds 1 + REFINE_TARGET
-        bad = np.flatnonzero(seg_ratio.max(axis=1) > 1.0 + REFINE_TARGET)
-        refined = np.union1d(grid, 0.5 * (grid[bad] + grid[bad + 1]))
+        refined = refine_grid(grid, seg_ratio.max(axis=1) - 1.0, path.breakpoints())
         if refined.size > REFINE_FACTOR * int(gridpoints):
             i, j = (int(v) for v in np.unravel_index(int(np.argmax(seg_ratio)), seg_ratio.shape))
             raise LimitCheckError(names[j], worst, float(grid[i]), CHECK_TOL, int(grid.size),
@@ -209,7 +208,62 @@ def plan_spatial(system: SpatialSystem, path: JointPath | ObjectPath, bounds: Bo
     j = int(np.argmax(seg_ratio.max(axis=0)))
     duration = float(np.sum(segment_times(profile.s, profile.x)))
     return SpatialPlan(profile.planner, profile.s, profile.x, profile.u, duration, worst, names[j],
-                       int(fine), timings, bounds, rounds)
+                       int(fine), timings, bounds, rounds, dict(profile.info))
+
+
+# Refinement (issue 23): every segment whose fine check exceeds 1 + REFINE_TARGET is split at
+# once, into parts sized by its excess e: a bound's excess between grid points scales as d^2
+# with the segment's length d where the path is smooth, so ceil(sqrt(e / REFINE_TARGET)) equal
+# parts bring it to about REFINE_TARGET. At a knot of the path's spline its third derivative
+# jumps, the rows (q'' x + q' u, and the torques through them) have a kink there, and the
+# excess is first order in d: halving such a segment left it at 1.80e-3 -> 1.80e-3 (random-panda
+# seed 26) and seed 83 took 3 rounds of midpoints (4.6e-3 -> 1.15e-3 -> 1.15e-3 -> 2.5e-4); so
+# a knot inside a split segment becomes a grid point too. Measured on random-panda (100 paths,
+# N = 1000): rounds 0: 88, 1: 12 (midpoints: up to 3), durations within 1e-6 of the midpoint
+# rule's; docs/benchmarks.md.
+
+
+def split_counts(excess: np.ndarray) -> np.ndarray:
+    """The number of equal parts to split each segment into, from its check's excess (the
+    largest |row|/bound - 1 on the segment's fine samples): 1 where it is within
+    1 + REFINE_TARGET, else ceil(sqrt(excess / REFINE_TARGET)) (at least 2).
+
+    Args:
+        excess: (N,) per segment, max ratio - 1 (<= 0: within the bound).
+
+    Returns:
+        (N,) int >= 1.
+    """
+    parts = np.ones(excess.shape, dtype=int)
+    bad = excess > REFINE_TARGET
+    parts[bad] = np.maximum(np.ceil(np.sqrt(excess[bad] / REFINE_TARGET)), 2).astype(int)
+    return parts
+
+
+def refine_grid(grid: np.ndarray, excess: np.ndarray, knots: np.ndarray) -> np.ndarray:
+    """The grid with every segment split into split_counts(excess) equal parts, all at once,
+    and the path's knots inside the split segments added.
+
+    Args:
+        grid: (N + 1,) increasing s; excess: (N,) per segment, max ratio - 1; knots: the
+            path's spline knots (ParametrisedPath.breakpoints).
+
+    Returns:
+        The refined grid (increasing, the old points kept; the grid itself when no segment
+        exceeds 1 + REFINE_TARGET).
+    """
+    parts = split_counts(excess)
+    bad = np.flatnonzero(parts > 1)
+    if bad.size == 0:
+        return grid
+    m = parts[bad]
+    seg = np.repeat(bad, m - 1)
+    j = np.arange(seg.size) - np.repeat(np.cumsum(m - 1) - (m - 1), m - 1) + 1  # 1 .. m - 1
+    new = grid[seg] + (j / np.repeat(m, m - 1)) * (grid[seg + 1] - grid[seg])
+    k = np.searchsorted(grid, knots, side="right") - 1  # the segment holding each knot
+    inside = (k >= 0) & (k < excess.size) & (grid[np.clip(k, 0, grid.size - 1)] < knots)
+    held = knots[inside][np.isin(k[inside], bad)]
+    return np.union1d(grid, np.concatenate([new, held]))
 
 
 @dataclass(frozen=True)

@@ -21,16 +21,25 @@ from torus_bench.model.spatial import SpatialSystem
 from torus_bench.model.system import SYSTEMS
 from torus_bench.model.system_file import system_file_names
 from torus_bench.paths.joint import JointPath
-from torus_bench.planning.bounds import Bounds
+from torus_bench.planning.bounds import Bounds, CheckSamples, MotorTorques
 from torus_bench.planning.prechecks import MAX_PAYLOAD_KG
 from torus_bench.planning.spatial import SpatialPlan, fine_check, plan_spatial, spatial_bounds
 from torus_bench.planning.trajectory import segment_times
 from torus_bench.progress import Progress
-from torus_bench.studies.payload import DEFAULT_TOL_KG, Evaluation, kg_to_lb
+from torus_bench.studies.payload import (
+    DEFAULT_TOL_KG,
+    Evaluation,
+    _narrow,
+    controllable_margin,
+    kg_to_lb,
+)
 
 # The first upper guess of the payload bracket [kg] (a Panda is rated 3 kg); doubled while
 # feasible, up to planning.prechecks.MAX_PAYLOAD_KG.
 FIRST_GUESS_KG = 4.0
+# The first widening step past payload_guess, as a fraction of it: on random-panda's paths the
+# maxima were 1.005-1.16x the guess (panda_reach 1.07, panda_wave 1.22).
+GUESS_STEP = 0.05
 MAX_EVALUATIONS = 80  # doubling to MAX_PAYLOAD_KG and bisecting to 1e-6 kg take under 40
 
 
@@ -193,6 +202,71 @@ class SpatialPayloadResult:
         }
 
 
+def payload_guess(system: SpatialSystem, path: Any, bounds: Bounds,
+                  plan: SpatialPlan) -> float | None:
+    """A first estimate [kg] of the maximum payload from the payload-0 plan, for one arm on a
+    joint path (else None): the larger of the largest payload whose torques stay within the
+    torque bounds (a) at rest at every grid pose of the path and (b) along the plan's motion
+    (torques are affine in the payload along a fixed motion, and the ratios convex in it).
+    Only a place for the first bracket: the time-optimal motion changes with the payload, a
+    moving arm can pass poses it could not hold at rest (random-panda seed 2: rest 4.26 kg,
+    maximum 4.95 kg), and (b) is far below the maximum where the unloaded arm is speed-limited.
+
+    Args:
+        system: the SpatialSystem (one arm); path: its JointPath; bounds: the search's;
+            plan: the plan at payload 0.
+
+    Returns:
+        The estimate [kg], in [0, MAX_PAYLOAD_KG], or None.
+    """
+    if not (isinstance(path, JointPath) and len(system.arms) == 1):
+        return None
+    items = [b for b in bounds.items(system.name, system.actuator_names, system.arms)
+             if isinstance(b, MotorTorques)]
+    if not items:
+        return None
+    motion = plan_samples(plan, path, system)
+    q, qd, qdd = motion["q"], motion["qd"], motion["qdd"]
+    zero = np.zeros_like(q)
+    unit = system.with_payload(1.0)
+    best = 0.0
+    for v, a in ((zero, zero), (qd, qdd)):
+        tau0 = rnea_batch(system, q, v, a)
+        per_kg = rnea_batch(unit, q, v, a) - tau0
+
+        def ratio(m: float, tau0: np.ndarray = tau0, per_kg: np.ndarray = per_kg,
+                  v: np.ndarray = v, a: np.ndarray = a) -> float:
+            samples = CheckSamples(tau=tau0 + m * per_kg, motor_speed=v,
+                                   grip=np.zeros((q.shape[0], 0)), bar_angle=None,
+                                   hands=system.arms, joint_qd=v, joint_qdd=a)
+            return max(float(b.ratios(samples).max()) for b in items)
+
+        if ratio(0.0) > 1.0:
+            continue
+        lo_m, hi_m = 0.0, float(MAX_PAYLOAD_KG)
+        if ratio(hi_m) <= 1.0:
+            return hi_m
+        for _ in range(40):  # {m: ratio <= 1} is an interval from 0 (convex ratios)
+            mid = 0.5 * (lo_m + hi_m)
+            lo_m, hi_m = (mid, hi_m) if ratio(mid) <= 1.0 else (lo_m, mid)
+        best = max(best, lo_m)
+    return best
+
+
+def _margin(plan: SpatialPlan, reference: SpatialPlan | None) -> float | None:
+    """studies.payload.controllable_margin of a feasible plan (its planner's controllable sets
+    of s'^2, `ra` and `toppra`) against the payload-0 plan's upper ends interpolated onto its
+    grid; None without sets."""
+    lo, hi = plan.info.get("controllable_lo"), plan.info.get("controllable_hi")
+    if reference is None or lo is None or hi is None:
+        return None
+    ref_hi = reference.info.get("controllable_hi")
+    if ref_hi is None:
+        return None
+    ref = np.interp(plan.s, reference.s, np.asarray(ref_hi, dtype=float))
+    return controllable_margin(np.asarray(lo, dtype=float), np.asarray(hi, dtype=float), ref)
+
+
 def _grid(m: float, tol: float) -> float:
     """Payloads on the grid of tol: readable and reproducible (as studies.payload)."""
     return round(round(m / tol) * tol, 10)
@@ -203,8 +277,13 @@ def max_spatial_payload(system: SpatialSystem, path: Any, bounds: Bounds | None 
                         tol_kg: float = DEFAULT_TOL_KG,
                         progress: Progress | None = None) -> SpatialPayloadResult:
     """Largest box mass [kg] a URDF system carries along `path` (rest to rest, or the bounds'
-    boundary speeds) in a checked time-optimal motion, to `tol_kg`, by bisection on
-    `system.with_payload(m)` planned with plan_spatial.
+    boundary speeds) in a checked time-optimal motion, to `tol_kg`, on the verdicts of
+    plan_spatial at `system.with_payload(m)`.
+
+    The first bracket comes from the payload-0 plan (one arm on a joint path: payload_guess);
+    it is widened by steps that double until a payload is infeasible, and narrowed to tol_kg by
+    studies.payload's secant on `ra`'s controllable margins with bisection as the safeguard.
+    Estimates only choose the next payload: the bracket's ends are always verdicts.
 
     Args:
         system: the SpatialSystem (at any payload: the search makes its own values).
@@ -228,10 +307,11 @@ def max_spatial_payload(system: SpatialSystem, path: Any, bounds: Bounds | None 
     plans: dict[float, SpatialPlan] = {}
     errors: dict[float, InfeasibleError] = {}
 
-    def feasible(m: float) -> bool:
+    def verdict(m: float) -> tuple[bool, float | None]:
         if len(history) >= MAX_EVALUATIONS:  # cannot happen with the caps above: a guard
             raise LimitError(f"payload search: {MAX_EVALUATIONS} plans without converging")
         t0 = time.perf_counter()
+        margin = None
         try:
             plans[m] = plan_spatial(system.with_payload(m), path, bounds, planner=planner,
                                     gridpoints=int(gridpoints))
@@ -239,32 +319,43 @@ def max_spatial_payload(system: SpatialSystem, path: Any, bounds: Bounds | None 
             errors[m] = exc
             ev = Evaluation(m, False, exc.s_star, exc.bounds, time.perf_counter() - t0)
         else:
-            ev = Evaluation(m, True, None, (), time.perf_counter() - t0)
+            margin = _margin(plans[m], plans.get(0.0))
+            ev = Evaluation(m, True, None, (), time.perf_counter() - t0, margin=margin)
         history.append(ev)
         if progress is not None:
-            verdict = "feasible" if ev.feasible else f"infeasible at s* = {ev.s_star:.4f}"
+            said = "feasible" if ev.feasible else f"infeasible at s* = {ev.s_star:.4f}"
             n = len(history)
-            progress(n, None, f"  [{n:2d}] {system.name} {m:10.4f} kg: {verdict} "
+            progress(n, None, f"  [{n:2d}] {system.name} {m:10.4f} kg: {said} "
                               f"({ev.seconds:.2f} s)")
-        return ev.feasible
+        return ev.feasible, margin
+
+    def feasible(m: float) -> bool:
+        return verdict(m)[0]
 
     if not feasible(0.0):
         raise errors[0.0]
-    lo, hi = 0.0, _grid(max(FIRST_GUESS_KG, tol_kg), tol_kg)
-    while feasible(hi):  # widen the bracket until it holds an infeasible payload
-        lo = hi
-        if hi >= MAX_PAYLOAD_KG:
-            hi = math.inf
-            break
-        hi = min(_grid(2.0 * hi, tol_kg), MAX_PAYLOAD_KG)
-    while math.isfinite(hi) and hi - lo > tol_kg * (1.0 + 1e-9):
-        mid = _grid(0.5 * (lo + hi), tol_kg)
-        if not lo < mid < hi:
-            break
-        if feasible(mid):
-            lo = mid
+    guess = payload_guess(system, path, bounds, plans[0.0])
+    lo, hi = 0.0, math.inf
+    if guess is not None and guess >= tol_kg:
+        first = min(_grid(math.floor(guess / tol_kg) * tol_kg, tol_kg), MAX_PAYLOAD_KG)
+        if feasible(first):
+            lo, step = first, max(GUESS_STEP * first, 2.0 * tol_kg)
         else:
-            hi = mid
+            hi = first
+    else:
+        step = max(FIRST_GUESS_KG, tol_kg)
+    while not math.isfinite(hi):  # widen, doubling the step, until a payload is infeasible
+        if lo >= MAX_PAYLOAD_KG:
+            break
+        trial = min(_grid(lo + step, tol_kg), MAX_PAYLOAD_KG)
+        if feasible(trial):
+            lo, step = trial, 2.0 * step
+        else:
+            hi = trial
+    if math.isfinite(hi):
+        margins = [(e.payload, e.margin) for e in history
+                   if e.feasible and e.margin is not None]
+        lo, hi = _narrow(lo, hi, tol_kg, verdict, margins)
     best = plans[lo]
     err = errors.get(hi)
     return SpatialPayloadResult(
