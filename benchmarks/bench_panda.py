@@ -17,7 +17,8 @@ the per-path ratios:
    JointTorqueConstraint with Pinocchio's rnea as callback, JointVelocityConstraint,
    JointAccelerationConstraint, seidel; its constraints built and solved): goal <= 0.25.
 3. The checked answer (`plan_spatial`: plan + refinement + fine check) / the bare plan
-   (`solve_spatial`): goal <= 3, with at most 2 refinement rounds (the rounds seen are counted).
+   (`solve_spatial`): goal <= 3, with at most 2 refinement rounds on every path (the rounds
+   seen are counted, and the rounds line says whether that goal is met and which paths break it).
    Also timed: the checked answer with the fine check's rnea at every sample (as before its
    screen, planning/spatial.py NEAR), the same answers.
 
