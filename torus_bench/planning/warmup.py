@@ -3,8 +3,11 @@ one small job that fills it.
 
 The kernels (planning/kernels.py, planning/projection_kernels.py) are `njit(cache=True)`: the
 first plan after an install (or after a kernel's source changes) compiles them: 45-50 s of
-CPU on the 2-core VM, 53 s wall at a load of 2, 117 s at 6, 370 s at 14; later processes load
-them from `__pycache__` in ~0.5 s. The CLI asks `kernels_cached()` before its work and, on a
+CPU on the 2-core VM, 53 s wall at a load of 2, 117 s at 6, 370 s at 14 (2026-12-22, numba
+0.68.1, cache removed: 34 s of CPU, 118 s wall at a load of 6-9; the largest
+minimax_circuits, project_polygons, ni_plan and kernels.prepare; 7 nested kernels compile a
+second time for a literal 0 or bool argument); later processes load them from `__pycache__`
+in ~0.5 s. The CLI asks `kernels_cached()` before its work and, on a
 cold cache, runs `compile_kernels` with a message, so a first run says why it waits; the
 tests compile first (tests/conftest.py), so that no time-out pays the compile.
 """
