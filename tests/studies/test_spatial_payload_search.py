@@ -78,6 +78,21 @@ def test_payload_guess_puts_a_torque_on_its_bound(panda, paths) -> None:
     assert rest_at[1] > 1.0 and moving_at[1] > 1.0
 
 
-def test_payload_guess_is_none_for_a_pair() -> None:
+def test_the_pairs_guess_holds_the_object_at_rest_at_the_bound() -> None:
+    """The pair's guess: the rest capacity along the lift (~34.2 kg, its maximum 36.04 kg):
+    every pose held at rest 1% below it, not 1% above (a negative case); None for a path the
+    pair does not take."""
+    from torus_bench.paths.spatial_files import load_spatial_path
+    from torus_bench.planning.spatial_pair import rest_ratio
+    from torus_bench.resources import repo_root
+    from torus_bench.studies.spatial import REST_POSES
+
     pair = build_spatial_system("panda-pair")
-    assert payload_guess(pair, object(), spatial_bounds(pair), None) is None  # type: ignore[arg-type]
+    lift = load_spatial_path(repo_root() / "validation" / "paths" / "spatial" / "lift.toml", pair)
+    bounds = spatial_bounds(pair)
+    guess = payload_guess(pair, lift, bounds, None)  # type: ignore[arg-type]
+    assert guess is not None and 30.0 < guess < 36.04
+    s = lift.grid(REST_POSES)
+    assert rest_ratio(pair.with_payload(0.99 * guess), lift, bounds, s) <= 1.0
+    assert rest_ratio(pair.with_payload(1.01 * guess), lift, bounds, s) > 1.0
+    assert payload_guess(pair, object(), bounds, None) is None  # type: ignore[arg-type]

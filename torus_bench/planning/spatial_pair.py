@@ -38,7 +38,7 @@ from torus_bench.paths.se3 import ObjectPath, PoseSamples
 from torus_bench.paths.system_joints import system_joints
 from torus_bench.planning.bounds import Bounds, CheckSamples, MotorTorques, PathTerms
 from torus_bench.planning.lp import LPSolver
-from torus_bench.planning.planners.base import minimax_ratios
+from torus_bench.planning.planners.base import PhaseProfile, minimax_ratios
 from torus_bench.planning.problem import PathDynamics, rhs_terms
 from torus_bench.planning.trajectory import CHECK_TOL
 
@@ -330,3 +330,21 @@ def _take(maps: PairMaps, idx: np.ndarray) -> PairMaps:
     return PairMaps(T=maps.T[idx], t0=maps.t0[idx], H=maps.H[idx], h0=maps.h0[idx],
                     q=maps.q[idx], q_s=maps.q_s[idx], q_ss=maps.q_ss[idx], rhs=maps.rhs[idx],
                     jac={a: j[idx] for a, j in maps.jac.items()}, pose=pose)
+
+
+def rest_ratio(system: SpatialSystem, path: ObjectPath, bounds: Bounds, s: np.ndarray) -> float:
+    """The largest |value| / bound of the pair holding the object at rest (s' = s'' = 0) at
+    the poses s of the path, each with its best internal wrench (pair_fine_check on a motion
+    at rest, its samples the poses and the segments' midpoints).
+
+    Args:
+        system: the pair at its payload; path: the object path; bounds: the true bounds;
+            s: (n >= 2,) increasing poses of the path.
+
+    Returns:
+        The worst ratio (<= 1: every pose can be held).
+    """
+    s = np.asarray(s, dtype=float)
+    rest = PhaseProfile("rest", s, np.zeros_like(s), np.zeros(s.size - 1))
+    ratios, _ = pair_fine_check(system, path, bounds, rest, 1, arms_only(system), LPSolver())
+    return float(ratios.max())

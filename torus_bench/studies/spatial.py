@@ -21,9 +21,11 @@ from torus_bench.model.spatial import SpatialSystem
 from torus_bench.model.system import SYSTEMS
 from torus_bench.model.system_file import system_file_names
 from torus_bench.paths.joint import JointPath
+from torus_bench.paths.se3 import ObjectPath
 from torus_bench.planning.bounds import Bounds, CheckSamples, MotorTorques
 from torus_bench.planning.prechecks import MAX_PAYLOAD_KG
 from torus_bench.planning.spatial import SpatialPlan, fine_check, plan_spatial, spatial_bounds
+from torus_bench.planning.spatial_pair import rest_ratio
 from torus_bench.planning.trajectory import segment_times
 from torus_bench.progress import Progress
 from torus_bench.studies.payload import (
@@ -40,6 +42,11 @@ FIRST_GUESS_KG = 4.0
 # The first widening step past payload_guess, as a fraction of it: on random-panda's paths the
 # maxima were 1.005-1.16x the guess (panda_reach 1.07, panda_wave 1.22).
 GUESS_STEP = 0.05
+# The pair's guess (payload_guess): poses held at rest, the secant's stop and its step cap
+# (~0.3 s a pass over 40 segments' ends at a load of 7).
+REST_POSES = 41
+REST_TOL = 2e-3
+REST_STEPS = 8
 MAX_EVALUATIONS = 80  # doubling to MAX_PAYLOAD_KG and bisecting to 1e-6 kg take under 40
 
 
@@ -204,21 +211,25 @@ class SpatialPayloadResult:
 
 def payload_guess(system: SpatialSystem, path: Any, bounds: Bounds,
                   plan: SpatialPlan) -> float | None:
-    """A first estimate [kg] of the maximum payload from the payload-0 plan, for one arm on a
-    joint path (else None): the larger of the largest payload whose torques stay within the
-    torque bounds (a) at rest at every grid pose of the path and (b) along the plan's motion
-    (torques are affine in the payload along a fixed motion, and the ratios convex in it).
-    Only a place for the first bracket: the time-optimal motion changes with the payload, a
-    moving arm can pass poses it could not hold at rest (random-panda seed 2: rest 4.26 kg,
-    maximum 4.95 kg), and (b) is far below the maximum where the unloaded arm is speed-limited.
+    """A first estimate [kg] of the maximum payload. A pair on an object path: the payload at
+    which holding the object at rest along the path breaks a bound (_pair_rest_capacity). One
+    arm on a joint path, from the payload-0 plan: the larger of the largest payloads whose
+    torques stay within the torque bounds (a) at rest at every grid pose of the path and (b)
+    along the plan's motion (torques are affine in the payload along a fixed motion, and the
+    ratios convex in it). Only a place for the first bracket: the time-optimal motion changes
+    with the payload, a moving arm can pass poses it could not hold at rest (random-panda seed
+    2: rest 4.26 kg, maximum 4.95 kg), and (b) is far below the maximum where the unloaded arm
+    is speed-limited.
 
     Args:
-        system: the SpatialSystem (one arm); path: its JointPath; bounds: the search's;
-            plan: the plan at payload 0.
+        system: the SpatialSystem; path: its JointPath (one arm) or ObjectPath (a pair);
+            bounds: the search's; plan: the plan at payload 0 (one arm).
 
     Returns:
-        The estimate [kg], in [0, MAX_PAYLOAD_KG], or None.
+        The estimate [kg], in [0, MAX_PAYLOAD_KG], or None (another system or path kind).
     """
+    if isinstance(path, ObjectPath) and len(system.arms) == 2:
+        return _pair_rest_capacity(system, path, bounds)
     if not (isinstance(path, JointPath) and len(system.arms) == 1):
         return None
     items = [b for b in bounds.items(system.name, system.actuator_names, system.arms)
@@ -251,6 +262,40 @@ def payload_guess(system: SpatialSystem, path: Any, bounds: Bounds,
             lo_m, hi_m = (mid, hi_m) if ratio(mid) <= 1.0 else (lo_m, mid)
         best = max(best, lo_m)
     return best
+
+
+def _pair_rest_capacity(system: SpatialSystem, path: ObjectPath, bounds: Bounds) -> float | None:
+    """The pair's estimate for payload_guess: the payload at which holding the object at rest
+    at REST_POSES poses of the path first breaks a bound, by the pair's own check
+    (planning.spatial_pair.rest_ratio: the internal wrench chosen at every pose). Its worst
+    ratio is convex in the payload (a convex function of (m, y) minimised over y) and nearly
+    linear (gravity is affine in m): secant steps from 0 and 4 kg, kept inside the bracket they
+    find, to within REST_TOL of 1 (measured on lift, transfer, rotate: 34.23, 33.01, 34.18 kg;
+    maxima 36.04, 33.47, 34.25). None if the empty hands cannot hold every pose at rest."""
+    s = path.grid(REST_POSES)
+
+    def ratio(m: float) -> float:
+        return rest_ratio(system.with_payload(m), path, bounds, s)
+
+    a, ra = 0.0, ratio(0.0)
+    if ra > 1.0:
+        return None
+    b = math.inf
+    m, rm = float(FIRST_GUESS_KG), ratio(float(FIRST_GUESS_KG))
+    prev = (a, ra)
+    for _ in range(REST_STEPS):
+        if abs(rm - 1.0) <= REST_TOL:
+            return m
+        if rm <= 1.0:
+            a, ra = m, rm
+        else:
+            b = m
+        (m0, r0), prev = prev, (m, rm)
+        trial = m + (1.0 - rm) * (m - m0) / (rm - r0) if rm != r0 else math.nan
+        if not (a < trial < b) or not math.isfinite(trial):  # keep inside the bracket
+            trial = 0.5 * (a + b) if math.isfinite(b) else 2.0 * a
+        m, rm = min(trial, float(MAX_PAYLOAD_KG)), ratio(min(trial, float(MAX_PAYLOAD_KG)))
+    return a
 
 
 def _margin(plan: SpatialPlan, reference: SpatialPlan | None) -> float | None:
@@ -338,10 +383,19 @@ def max_spatial_payload(system: SpatialSystem, path: Any, bounds: Bounds | None 
     lo, hi = 0.0, math.inf
     if guess is not None and guess >= tol_kg:
         first = min(_grid(math.floor(guess / tol_kg) * tol_kg, tol_kg), MAX_PAYLOAD_KG)
+        step = max(GUESS_STEP * first, 2.0 * tol_kg)
         if feasible(first):
-            lo, step = first, max(GUESS_STEP * first, 2.0 * tol_kg)
+            lo = first
         else:
             hi = first
+            while lo == 0.0 and hi > tol_kg:  # step down, doubling, to a feasible payload
+                trial = _grid(max(hi - step, 0.0), tol_kg)
+                if trial <= 0.0:
+                    break
+                if feasible(trial):
+                    lo = trial
+                else:
+                    hi, step = trial, 2.0 * step
     else:
         step = max(FIRST_GUESS_KG, tol_kg)
     while not math.isfinite(hi):  # widen, doubling the step, until a payload is infeasible
