@@ -21,16 +21,32 @@ from torus_bench.model.spatial import SpatialSystem
 from torus_bench.model.system import SYSTEMS
 from torus_bench.model.system_file import system_file_names
 from torus_bench.paths.joint import JointPath
-from torus_bench.planning.bounds import Bounds
+from torus_bench.paths.se3 import ObjectPath
+from torus_bench.planning.bounds import Bounds, CheckSamples, MotorTorques
 from torus_bench.planning.prechecks import MAX_PAYLOAD_KG
 from torus_bench.planning.spatial import SpatialPlan, fine_check, plan_spatial, spatial_bounds
+from torus_bench.planning.spatial_pair import rest_ratio
 from torus_bench.planning.trajectory import segment_times
 from torus_bench.progress import Progress
-from torus_bench.studies.payload import DEFAULT_TOL_KG, Evaluation, kg_to_lb
+from torus_bench.studies.payload import (
+    DEFAULT_TOL_KG,
+    Evaluation,
+    _narrow,
+    controllable_margin,
+    kg_to_lb,
+)
 
 # The first upper guess of the payload bracket [kg] (a Panda is rated 3 kg); doubled while
 # feasible, up to planning.prechecks.MAX_PAYLOAD_KG.
 FIRST_GUESS_KG = 4.0
+# The first widening step past payload_guess, as a fraction of it: on random-panda's paths the
+# maxima were 1.005-1.16x the guess (panda_reach 1.07, panda_wave 1.22).
+GUESS_STEP = 0.05
+# The pair's guess (payload_guess): poses held at rest, the secant's stop and its step cap
+# (~0.3 s a pass over 40 segments' ends at a load of 7).
+REST_POSES = 41
+REST_TOL = 2e-3
+REST_STEPS = 8
 MAX_EVALUATIONS = 80  # doubling to MAX_PAYLOAD_KG and bisecting to 1e-6 kg take under 40
 
 
@@ -193,6 +209,109 @@ class SpatialPayloadResult:
         }
 
 
+def payload_guess(system: SpatialSystem, path: Any, bounds: Bounds,
+                  plan: SpatialPlan) -> float | None:
+    """A first estimate [kg] of the maximum payload. A pair on an object path: the payload at
+    which holding the object at rest along the path breaks a bound (_pair_rest_capacity). One
+    arm on a joint path, from the payload-0 plan: the larger of the largest payloads whose
+    torques stay within the torque bounds (a) at rest at every grid pose of the path and (b)
+    along the plan's motion (torques are affine in the payload along a fixed motion, and the
+    ratios convex in it). Only a place for the first bracket: the time-optimal motion changes
+    with the payload, a moving arm can pass poses it could not hold at rest (random-panda seed
+    2: rest 4.26 kg, maximum 4.95 kg), and (b) is far below the maximum where the unloaded arm
+    is speed-limited.
+
+    Args:
+        system: the SpatialSystem; path: its JointPath (one arm) or ObjectPath (a pair);
+            bounds: the search's; plan: the plan at payload 0 (one arm).
+
+    Returns:
+        The estimate [kg], in [0, MAX_PAYLOAD_KG], or None (another system or path kind).
+    """
+    if isinstance(path, ObjectPath) and len(system.arms) == 2:
+        return _pair_rest_capacity(system, path, bounds)
+    if not (isinstance(path, JointPath) and len(system.arms) == 1):
+        return None
+    items = [b for b in bounds.items(system.name, system.actuator_names, system.arms)
+             if isinstance(b, MotorTorques)]
+    if not items:
+        return None
+    motion = plan_samples(plan, path, system)
+    q, qd, qdd = motion["q"], motion["qd"], motion["qdd"]
+    zero = np.zeros_like(q)
+    unit = system.with_payload(1.0)
+    best = 0.0
+    for v, a in ((zero, zero), (qd, qdd)):
+        tau0 = rnea_batch(system, q, v, a)
+        per_kg = rnea_batch(unit, q, v, a) - tau0
+
+        def ratio(m: float, tau0: np.ndarray = tau0, per_kg: np.ndarray = per_kg,
+                  v: np.ndarray = v, a: np.ndarray = a) -> float:
+            samples = CheckSamples(tau=tau0 + m * per_kg, motor_speed=v,
+                                   grip=np.zeros((q.shape[0], 0)), bar_angle=None,
+                                   hands=system.arms, joint_qd=v, joint_qdd=a)
+            return max(float(b.ratios(samples).max()) for b in items)
+
+        if ratio(0.0) > 1.0:
+            continue
+        lo_m, hi_m = 0.0, float(MAX_PAYLOAD_KG)
+        if ratio(hi_m) <= 1.0:
+            return hi_m
+        for _ in range(40):  # {m: ratio <= 1} is an interval from 0 (convex ratios)
+            mid = 0.5 * (lo_m + hi_m)
+            lo_m, hi_m = (mid, hi_m) if ratio(mid) <= 1.0 else (lo_m, mid)
+        best = max(best, lo_m)
+    return best
+
+
+def _pair_rest_capacity(system: SpatialSystem, path: ObjectPath, bounds: Bounds) -> float | None:
+    """The pair's estimate for payload_guess: the payload at which holding the object at rest
+    at REST_POSES poses of the path first breaks a bound, by the pair's own check
+    (planning.spatial_pair.rest_ratio: the internal wrench chosen at every pose). Its worst
+    ratio is convex in the payload (a convex function of (m, y) minimised over y) and nearly
+    linear (gravity is affine in m): secant steps from 0 and 4 kg, kept inside the bracket they
+    find, to within REST_TOL of 1 (measured on lift, transfer, rotate: 34.23, 33.01, 34.18 kg;
+    maxima 36.04, 33.47, 34.25). None if the empty hands cannot hold every pose at rest."""
+    s = path.grid(REST_POSES)
+
+    def ratio(m: float) -> float:
+        return rest_ratio(system.with_payload(m), path, bounds, s)
+
+    a, ra = 0.0, ratio(0.0)
+    if ra > 1.0:
+        return None
+    b = math.inf
+    m, rm = float(FIRST_GUESS_KG), ratio(float(FIRST_GUESS_KG))
+    prev = (a, ra)
+    for _ in range(REST_STEPS):
+        if abs(rm - 1.0) <= REST_TOL:
+            return m
+        if rm <= 1.0:
+            a, ra = m, rm
+        else:
+            b = m
+        (m0, r0), prev = prev, (m, rm)
+        trial = m + (1.0 - rm) * (m - m0) / (rm - r0) if rm != r0 else math.nan
+        if not (a < trial < b) or not math.isfinite(trial):  # keep inside the bracket
+            trial = 0.5 * (a + b) if math.isfinite(b) else 2.0 * a
+        m, rm = min(trial, float(MAX_PAYLOAD_KG)), ratio(min(trial, float(MAX_PAYLOAD_KG)))
+    return a
+
+
+def _margin(plan: SpatialPlan, reference: SpatialPlan | None) -> float | None:
+    """studies.payload.controllable_margin of a feasible plan (its planner's controllable sets
+    of s'^2, `ra` and `toppra`) against the payload-0 plan's upper ends interpolated onto its
+    grid; None without sets."""
+    lo, hi = plan.info.get("controllable_lo"), plan.info.get("controllable_hi")
+    if reference is None or lo is None or hi is None:
+        return None
+    ref_hi = reference.info.get("controllable_hi")
+    if ref_hi is None:
+        return None
+    ref = np.interp(plan.s, reference.s, np.asarray(ref_hi, dtype=float))
+    return controllable_margin(np.asarray(lo, dtype=float), np.asarray(hi, dtype=float), ref)
+
+
 def _grid(m: float, tol: float) -> float:
     """Payloads on the grid of tol: readable and reproducible (as studies.payload)."""
     return round(round(m / tol) * tol, 10)
@@ -203,8 +322,13 @@ def max_spatial_payload(system: SpatialSystem, path: Any, bounds: Bounds | None 
                         tol_kg: float = DEFAULT_TOL_KG,
                         progress: Progress | None = None) -> SpatialPayloadResult:
     """Largest box mass [kg] a URDF system carries along `path` (rest to rest, or the bounds'
-    boundary speeds) in a checked time-optimal motion, to `tol_kg`, by bisection on
-    `system.with_payload(m)` planned with plan_spatial.
+    boundary speeds) in a checked time-optimal motion, to `tol_kg`, on the verdicts of
+    plan_spatial at `system.with_payload(m)`.
+
+    The first bracket comes from the payload-0 plan (one arm on a joint path: payload_guess);
+    it is widened by steps that double until a payload is infeasible, and narrowed to tol_kg by
+    studies.payload's secant on `ra`'s controllable margins with bisection as the safeguard.
+    Estimates only choose the next payload: the bracket's ends are always verdicts.
 
     Args:
         system: the SpatialSystem (at any payload: the search makes its own values).
@@ -228,10 +352,11 @@ def max_spatial_payload(system: SpatialSystem, path: Any, bounds: Bounds | None 
     plans: dict[float, SpatialPlan] = {}
     errors: dict[float, InfeasibleError] = {}
 
-    def feasible(m: float) -> bool:
+    def verdict(m: float) -> tuple[bool, float | None]:
         if len(history) >= MAX_EVALUATIONS:  # cannot happen with the caps above: a guard
             raise LimitError(f"payload search: {MAX_EVALUATIONS} plans without converging")
         t0 = time.perf_counter()
+        margin = None
         try:
             plans[m] = plan_spatial(system.with_payload(m), path, bounds, planner=planner,
                                     gridpoints=int(gridpoints))
@@ -239,32 +364,52 @@ def max_spatial_payload(system: SpatialSystem, path: Any, bounds: Bounds | None 
             errors[m] = exc
             ev = Evaluation(m, False, exc.s_star, exc.bounds, time.perf_counter() - t0)
         else:
-            ev = Evaluation(m, True, None, (), time.perf_counter() - t0)
+            margin = _margin(plans[m], plans.get(0.0))
+            ev = Evaluation(m, True, None, (), time.perf_counter() - t0, margin=margin)
         history.append(ev)
         if progress is not None:
-            verdict = "feasible" if ev.feasible else f"infeasible at s* = {ev.s_star:.4f}"
+            said = "feasible" if ev.feasible else f"infeasible at s* = {ev.s_star:.4f}"
             n = len(history)
-            progress(n, None, f"  [{n:2d}] {system.name} {m:10.4f} kg: {verdict} "
+            progress(n, None, f"  [{n:2d}] {system.name} {m:10.4f} kg: {said} "
                               f"({ev.seconds:.2f} s)")
-        return ev.feasible
+        return ev.feasible, margin
+
+    def feasible(m: float) -> bool:
+        return verdict(m)[0]
 
     if not feasible(0.0):
         raise errors[0.0]
-    lo, hi = 0.0, _grid(max(FIRST_GUESS_KG, tol_kg), tol_kg)
-    while feasible(hi):  # widen the bracket until it holds an infeasible payload
-        lo = hi
-        if hi >= MAX_PAYLOAD_KG:
-            hi = math.inf
-            break
-        hi = min(_grid(2.0 * hi, tol_kg), MAX_PAYLOAD_KG)
-    while math.isfinite(hi) and hi - lo > tol_kg * (1.0 + 1e-9):
-        mid = _grid(0.5 * (lo + hi), tol_kg)
-        if not lo < mid < hi:
-            break
-        if feasible(mid):
-            lo = mid
+    guess = payload_guess(system, path, bounds, plans[0.0])
+    lo, hi = 0.0, math.inf
+    if guess is not None and guess >= tol_kg:
+        first = min(_grid(math.floor(guess / tol_kg) * tol_kg, tol_kg), MAX_PAYLOAD_KG)
+        step = max(GUESS_STEP * first, 2.0 * tol_kg)
+        if feasible(first):
+            lo = first
         else:
-            hi = mid
+            hi = first
+            while lo == 0.0 and hi > tol_kg:  # step down, doubling, to a feasible payload
+                trial = _grid(max(hi - step, 0.0), tol_kg)
+                if trial <= 0.0:
+                    break
+                if feasible(trial):
+                    lo = trial
+                else:
+                    hi, step = trial, 2.0 * step
+    else:
+        step = max(FIRST_GUESS_KG, tol_kg)
+    while not math.isfinite(hi):  # widen, doubling the step, until a payload is infeasible
+        if lo >= MAX_PAYLOAD_KG:
+            break
+        trial = min(_grid(lo + step, tol_kg), MAX_PAYLOAD_KG)
+        if feasible(trial):
+            lo, step = trial, 2.0 * step
+        else:
+            hi = trial
+    if math.isfinite(hi):
+        margins = [(e.payload, e.margin) for e in history
+                   if e.feasible and e.margin is not None]
+        lo, hi = _narrow(lo, hi, tol_kg, verdict, margins)
     best = plans[lo]
     err = errors.get(hi)
     return SpatialPayloadResult(
