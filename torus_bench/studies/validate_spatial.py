@@ -26,7 +26,6 @@ planning/spatial_pair.py) and replayed with the welds closing the chain.
 
 from __future__ import annotations
 
-import math
 import os
 import time
 from collections.abc import Callable, Mapping
@@ -50,6 +49,7 @@ from torus_bench.sim.mujoco_warnings import captured, warning_count
 from torus_bench.sim.replay import Gains
 from torus_bench.sim.spatial_replay import SpatialReplay, replay_spatial
 from torus_bench.studies.spatial import max_spatial_payload
+from torus_bench.studies.validation.checks import Check, check_value
 from torus_bench.tomlfile import named_file, read_table
 
 PASS, FAIL, ERROR = "PASS", "FAIL", "ERROR"
@@ -212,31 +212,6 @@ def max_payload(system: SpatialSystem, path: Any, profile: SpatialProfile) -> fl
 
 # --- checks ----------------------------------------------------------------------------------
 
-@dataclass(frozen=True)
-class Check:
-    name: str
-    value: float | None
-    limit: float
-    passed: bool
-    unit: str = ""
-    detail: str = ""
-
-    def as_dict(self) -> dict[str, object]:
-        return {"name": self.name, "value": self.value, "limit": self.limit, "passed": self.passed,
-                "unit": self.unit, "detail": self.detail}
-
-
-def _finite(x: float | None) -> float | None:
-    return None if x is None or not math.isfinite(x) else float(x)
-
-
-def _check(name: str, value: float | None, limit: float, unit: str = "", *,
-           at_least: bool = False, detail: str = "") -> Check:
-    ok = value is not None and math.isfinite(value) and (value >= limit if at_least
-                                                         else value <= limit)
-    return Check(name, _finite(value), limit, bool(ok), unit, detail)
-
-
 def inverse_check(system: SpatialSystem, motion: PlannedMotion,
                   samples: int = INVERSE_SAMPLES) -> tuple[float, tuple[str, ...]]:
     """Largest |mj_inverse - planned feedforward| [N m] over `samples` times of the motion on
@@ -261,28 +236,28 @@ def replay_checks(rep: SpatialReplay, tol: Mapping[str, float], arms: int) -> li
     texts = list(dict.fromkeys(rep.warning_messages))
     warn_detail = "; ".join([f"{k} x{v}" for k, v in rep.warnings.items()] + texts[:3])
     checks = [
-        _check("simulation completed", 1.0 if rep.completed else 0.0, 1.0, at_least=True,
+        check_value("simulation completed", 1.0 if rep.completed else 0.0, 1.0, at_least=True,
                detail=rep.blowup or ""),
-        _check("MuJoCo warnings", float(rep.warning_count), tol["mujoco_warnings"],
+        check_value("MuJoCo warnings", float(rep.warning_count), tol["mujoco_warnings"],
                detail=warn_detail),
-        _check("joint tracking error", rep.joint_error_max, tol["joint_error_rad"], "rad"),
-        _check("object position error", rep.object_position_error_max, tol["position_error_m"],
+        check_value("joint tracking error", rep.joint_error_max, tol["joint_error_rad"], "rad"),
+        check_value("object position error", rep.object_position_error_max, tol["position_error_m"],
                "m"),
-        _check("object angle error", rep.object_angle_error_max, tol["angle_error_rad"], "rad"),
-        _check("torque demanded beyond limits", rep.torque_excess_ratio,
+        check_value("object angle error", rep.object_angle_error_max, tol["angle_error_rad"], "rad"),
+        check_value("torque demanded beyond limits", rep.torque_excess_ratio,
                tol["torque_excess_ratio"], "of limit",
                detail=f"{rep.torque_excess_max:.4g} N m, clipped {rep.clipped_time:.4g} s"),
-        _check("MuJoCo joint speed vs limit", rep.joint_speed_ratio, tol["joint_limit_ratio"],
+        check_value("MuJoCo joint speed vs limit", rep.joint_speed_ratio, tol["joint_limit_ratio"],
                "of limit"),
-        _check("MuJoCo joint acceleration vs limit", rep.joint_acceleration_ratio,
+        check_value("MuJoCo joint acceleration vs limit", rep.joint_acceleration_ratio,
                tol["joint_limit_ratio"], "of limit"),
-        _check("joint ranges not reached", float(rep.limit_steps), 0.0, "steps"),
+        check_value("joint ranges not reached", float(rep.limit_steps), 0.0, "steps"),
     ]
     if arms > 1:
         checks += [
-            _check("loop closure (weld position)", rep.loop_position_max, tol["loop_residual_m"],
+            check_value("loop closure (weld position)", rep.loop_position_max, tol["loop_residual_m"],
                    "m"),
-            _check("loop closure (weld rotation)", rep.loop_angle_max, tol["loop_residual_rad"],
+            check_value("loop closure (weld rotation)", rep.loop_angle_max, tol["loop_residual_rad"],
                    "rad"),
         ]
     return checks
@@ -394,7 +369,7 @@ def validate_spatial_case(spec: SpatialRunSpec, case: SpatialCase, profile: Spat
         result.metrics["plan"] = {**plan.as_dict(), "duration_s": plan.duration,
                                   "torque_limits_nm": (system.torque_limits
                                                        * spec.limit_scale).tolist()}
-        result.checks.append(_check("plan within its bounds", plan.max_ratio, tol["plan_ratio"],
+        result.checks.append(check_value("plan within its bounds", plan.max_ratio, tol["plan_ratio"],
                                     detail=f"worst {plan.worst}"))
         if len(system.arms) == 1:
             t0 = time.perf_counter()
@@ -402,9 +377,9 @@ def validate_spatial_case(spec: SpatialRunSpec, case: SpatialCase, profile: Spat
             result.timings["inverse_s"] = time.perf_counter() - t0
             result.metrics["inverse_dynamics"] = {"max_nm": inv,
                                                   "warning_messages": list(inv_warnings)}
-            result.checks.append(_check("mj_inverse vs feedforward", inv,
+            result.checks.append(check_value("mj_inverse vs feedforward", inv,
                                         tol["inverse_dynamics_nm"], "N m"))
-            result.checks.append(_check("MuJoCo warnings (inverse dynamics)",
+            result.checks.append(check_value("MuJoCo warnings (inverse dynamics)",
                                         float(warning_count({}, list(inv_warnings))),
                                         tol["mujoco_warnings"], detail="; ".join(inv_warnings)))
         t0 = time.perf_counter()
