@@ -10,6 +10,7 @@ from __future__ import annotations
 import gc
 import signal
 import sys
+import time
 from collections.abc import Iterator
 from typing import Any
 
@@ -43,15 +44,31 @@ def swallowed_sigint() -> Iterator[list[bool]]:
         gc.callbacks.remove(callback)
 
 
-def test_a_dropped_interrupt_is_raised_at_the_next_step(swallowed_sigint: list[bool]) -> None:
+def test_a_dropped_interrupt_is_raised_again(swallowed_sigint: list[bool]) -> None:
+    """Dropped inside the gc callback, the KeyboardInterrupt comes back after the collection
+    has returned (the hook simulates the SIGINT again REARM_DELAY_S later; the loop below
+    waits up to 10 s for it, which is a bound, not a measured time)."""
     with interrupts.recording():
         tell(None, 0, 1, "before")  # nothing recorded yet: no raise
         swallowed_sigint.append(True)
-        gc.collect()  # the handler's KeyboardInterrupt is dropped here ...
+        with pytest.raises(KeyboardInterrupt):
+            gc.collect()  # the handler's KeyboardInterrupt is dropped here, then raised again
+            deadline = time.monotonic() + 10.0
+            while time.monotonic() < deadline:  # where the simulated SIGINT lands
+                pass
         assert interrupts.requested()
-        with pytest.raises(KeyboardInterrupt):  # ... and raised at the next progress step
-            tell(None, 1, 2, "next")
     assert not interrupts.requested()  # a later run in this process starts afresh
+    tell(None, 2, 2, "after")
+
+
+def test_a_recorded_interrupt_is_raised_at_the_next_step() -> None:
+    """The second line: once recorded, every progress step raises it (a loop that reports
+    progress ends at its next step even if the first raise went nowhere)."""
+    with interrupts.recording():
+        with pytest.raises(KeyboardInterrupt):
+            interrupts.on_sigint(signal.SIGINT, None)
+        with pytest.raises(KeyboardInterrupt):
+            tell(None, 1, 2, "next")
     tell(None, 2, 2, "after")
 
 

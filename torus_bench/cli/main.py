@@ -23,7 +23,7 @@ from typing import NoReturn
 
 from torus_bench.cli.exits import EXIT_BAD_INPUT, EXIT_OK
 from torus_bench.errors import TorusBenchError
-from torus_bench.interrupts import raise_if_requested, recording
+from torus_bench.interrupts import handled, raise_if_requested, recording
 
 # Order = order in `--help`.
 COMMAND_MODULES: tuple[str, ...] = ("validate", "view", "models", "paths", "path", "plan", "compare",
@@ -100,6 +100,7 @@ def _main(argv: list[str], argv_given: bool, command: str | None) -> int:
     except BaseException as exc:
         if isinstance(exc, SystemExit) or not _interrupted(exc):
             raise
+        handled()  # a SIGINT re-armed after a dropped one must not cut this line short
         who = f"torus-bench {command}" if command else "torus-bench"
         end_bar = "\n" if getattr(sys.stderr, "isatty", lambda: False)() else ""  # a bar's line
         print(f"{end_bar}{who}: interrupted", file=sys.stderr)
