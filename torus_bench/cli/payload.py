@@ -14,7 +14,7 @@ import argparse
 from torus_bench.cli.exits import EXIT_BAD_INPUT, EXIT_INFEASIBLE
 from torus_bench.cli.exits import EXIT_OK as EXIT_FEASIBLE
 from torus_bench.cli.options import add_problem_options, bounds_from_args, limit_spec, number
-from torus_bench.cli.output import print_json
+from torus_bench.cli.output import print_json, print_payload_infeasible
 from torus_bench.cli.plan import grip_text
 from torus_bench.cli.progress import compile_planners, progress_bar
 from torus_bench.cli.spatial import check_planar_file, is_spatial, run_payload
@@ -67,14 +67,8 @@ def _run(args: argparse.Namespace) -> int:
         res = max_payload(system, path, bounds, planner=args.planner,
                           gridpoints=args.gridpoints, tol_kg=args.tol, progress=progress)
     except InfeasibleError as exc:
-        out = {"feasible": False, "system": system.name, "path": args.file,
-               "max_payload": None, "max_payload_lb": None, "limiting_s": exc.s_star,
-               "limiting_bounds": list(exc.bounds), "message": str(exc)}
-        if args.json:
-            print_json(out)
-        else:
-            print(f"{path.name}: {system.name}: {exc}")
-        return EXIT_INFEASIBLE
+        return print_payload_infeasible(exc, system=system.name, path_name=path.name,
+                                        path_file=args.file, as_json=args.json)
     summary = {"feasible": True, "path": args.file, **res.as_dict()}
     if args.json:
         print_json(summary)

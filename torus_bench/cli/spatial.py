@@ -19,7 +19,7 @@ from typing import Any
 
 from torus_bench.cli.exits import EXIT_INFEASIBLE, EXIT_OK
 from torus_bench.cli.options import _numbers as option_numbers  # the one parser of comma lists
-from torus_bench.cli.output import print_json
+from torus_bench.cli.output import print_json, print_payload_infeasible
 from torus_bench.cli.progress import compile_planners
 from torus_bench.errors import InfeasibleError, LimitCheckError, LimitError, PathError, UnknownChoiceError
 from torus_bench.model.spatial import SpatialSystem, build_spatial_system
@@ -245,14 +245,8 @@ def run_payload(args: argparse.Namespace, progress: Progress | None) -> int:
         res = max_spatial_payload(system, path, bounds, planner=args.planner,
                                   gridpoints=args.gridpoints, tol_kg=args.tol, progress=progress)
     except InfeasibleError as exc:
-        out = {"feasible": False, "system": system.name, "path": args.file,
-               "max_payload": None, "max_payload_lb": None, "limiting_s": exc.s_star,
-               "limiting_bounds": list(exc.bounds), "message": str(exc)}
-        if args.json:
-            print_json(out)
-        else:
-            print(f"{path.name}: {system.name}: {exc}")
-        return EXIT_INFEASIBLE
+        return print_payload_infeasible(exc, system=system.name, path_name=path.name,
+                                        path_file=args.file, as_json=args.json)
     summary = {"feasible": True, "path": args.file, **res.as_dict()}
     if args.json:
         print_json(summary)
