@@ -7,6 +7,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import os
+import re
 import subprocess
 import sys
 from importlib import metadata
@@ -45,6 +46,58 @@ def test_help_of_every_subcommand_exits_0(command: str, capsys: pytest.CaptureFi
     assert exc.value.code == 0, err
     assert out.startswith(f"usage: torus-bench {command}") and err == ""
     assert "--help" in out
+
+
+# The commands whose --system takes the URDF systems too (cli/options.add_problem_options).
+URDF_SYSTEM_COMMANDS = ("plan", "payload", "optimize")
+
+
+def _unlisted_systems(parser: argparse.ArgumentParser) -> list[str]:
+    """The systems (planar and URDF) that the --system option's help does not name, and a
+    usage that offers only a choice list ({left,right,pair}: honest only for a planar-only
+    command)."""
+    from torus_bench.model.system import SYSTEMS
+    from torus_bench.studies.spatial import spatial_names
+
+    option = next(a for a in parser._actions if "--system" in a.option_strings)
+    words = re.findall(r"[\w-]+", option.help or "")
+    missing = [n for n in (*SYSTEMS, *spatial_names()) if n not in words]
+    if str(option.metavar).startswith("{"):
+        missing.append(f"usage {option.metavar}")
+    return missing
+
+
+@pytest.mark.parametrize("command", URDF_SYSTEM_COMMANDS)
+def test_system_option_names_planar_and_urdf_systems(command: str,
+                                                     capsys: pytest.CaptureFixture[str]) -> None:
+    assert _unlisted_systems(_subparsers()[command]) == []
+    with pytest.raises(SystemExit) as exc:
+        main([command, "--help"])
+    out = capsys.readouterr().out
+    assert exc.value.code == 0
+    assert "--system SYSTEM" in out.split("\n\n", 1)[0]  # the usage block
+    assert "panda-pair" in " ".join(out.split())
+
+
+def test_the_system_listing_check_can_fail() -> None:
+    # map is planar only: its usage offers {left,right,pair} and its help names no URDF system
+    missing = _unlisted_systems(_subparsers()["map"])
+    assert "panda" in missing and "usage {left,right,pair}" in missing
+
+
+UNKNOWN_SYSTEM = {"plan": ["--payload", "1"], "payload": ["--quiet"],
+                  "optimize": ["--payload", "1", "--quiet"]}
+
+
+@pytest.mark.parametrize("command", URDF_SYSTEM_COMMANDS)
+def test_an_unknown_system_is_one_line_naming_every_system(
+        command: str, capsys: pytest.CaptureFixture[str]) -> None:
+    code = main([command, CASE1, "--system", "lft", *UNKNOWN_SYSTEM[command]])
+    out, err = capsys.readouterr()
+    assert code == 1 and out == ""
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"torus-bench {command}: error: unknown system 'lft'")
+    assert "panda-pair" in lines[0] and "left" in lines[0]
 
 
 def test_top_level_help_lists_every_subcommand(capsys: pytest.CaptureFixture[str]) -> None:

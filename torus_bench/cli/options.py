@@ -11,6 +11,7 @@ from typing import Any
 from torus_bench.errors import LimitError, PayloadError
 from torus_bench.model.limits import MOTOR_MODELS
 from torus_bench.model.system import SYSTEMS
+from torus_bench.model.system_file import system_file_names
 from torus_bench.planning.bounds import Bounds
 from torus_bench.planning.grip import DEFAULT_GRIP, GRIP_MODELS
 from torus_bench.planning.limits import LimitSpec
@@ -28,12 +29,15 @@ def add_problem_options(p: argparse.ArgumentParser, *, gridpoints: int | None, p
     """PATH.toml, --system, --force-limit, --grip, --friction, --moment-limit, --planner,
     --gridpoints."""
     p.add_argument("file", metavar="PATH.toml", help="path file (TOML, see docs/paths.md)")
+    # SYSTEM, not argparse's choices: a system file's path is valid too, and an unknown name is
+    # the handler's one line naming every system (studies.spatial.system_kind)
     p.add_argument("--system", required=system_default is None, default=system_default,
-                   metavar="{" + ",".join(SYSTEMS) + "}",
-                   help="which robot system carries the bar"
+                   metavar="SYSTEM",
+                   help="which robot system carries the load"
                         + (f" (default {system_default})" if system_default else "")
-                        + "; plan, payload and optimize also take the URDF systems of robots/systems "
-                          "(panda, panda-pair, ...) or a system file's path (docs/spatial.md)")
+                        + f": a planar system ({', '.join(SYSTEMS)}), a URDF system of "
+                          f"robots/systems ({', '.join(system_file_names())}) or a system "
+                          "file's path (docs/spatial.md)")
     p.add_argument("--force-limit", type=float, metavar="N", default=None,
                    help="pair only: bound on each grip force component of each hand [N] "
                         "(default: unbounded; the paper's bounded case is 200)")
