@@ -16,9 +16,9 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
-from torus_bench.errors import SuiteFileError, TorusBenchError, UnknownChoiceError
+from torus_bench.errors import SuiteFileError, TorusBenchError
 from torus_bench.paths.spatial_files import AnyPath, file_system, load_spatial_path, path_kind
-from torus_bench.paths.suite import suite_file
+from torus_bench.paths.suite import case_path_file, named_case, read_cases, suite_file
 from torus_bench.tomlfile import Table, read_table
 
 SPATIAL_KIND = "spatial"
@@ -50,10 +50,7 @@ class SpatialSuite:
 
     def case(self, name: str) -> SpatialCase:
         """The case named `name`; UnknownChoiceError naming the cases."""
-        for c in self.cases:
-            if c.name == name:
-                return c
-        raise UnknownChoiceError("case", name, [c.name for c in self.cases])
+        return named_case(self.cases, name)
 
 
 def is_spatial_suite(name_or_file: str | os.PathLike[str]) -> bool:
@@ -83,24 +80,14 @@ def load_spatial_suite(name_or_file: str | os.PathLike[str]) -> SpatialSuite:
     top.only(SUITE_KEYS)
     if top.get("kind") != SPATIAL_KIND:
         raise top.fail(f"a spatial suite has kind = {SPATIAL_KIND!r}", "kind")
-    if "case" not in top:
-        raise top.fail("a suite needs at least one [[case]] table", "case")
-    cases = tuple(_case(c, file.parent) for c in top.tables("case", minimum=1))
-    names = [c.name for c in cases]
-    dup = sorted({n for n in names if names.count(n) > 1})
-    if dup:
-        raise top.fail(f"duplicate case names: {', '.join(dup)}", "case")
+    cases = read_cases(top, lambda c: _case(c, file.parent))
     return SpatialSuite(name=top.string("name", file.stem),
                         description=top.string("description", "").strip(), file=file, cases=cases)
 
 
 def _case(raw: Table, folder: Path) -> SpatialCase:
     raw.only(CASE_KEYS)
-    if not isinstance(raw.get("path"), str):
-        raise raw.fail("missing or non-string 'path' (a path file, relative to the suite)", "path")
-    path_file = (folder / raw.get("path")).resolve()
-    if not path_file.is_file():
-        raise raw.fail(f"path file not found: {path_file}", "path")
+    path_file = case_path_file(raw, folder)
     if path_kind(path_file) == "planar":
         raise raw.fail("a spatial suite runs joint and se3 path files, not planar ones", "path")
     system = raw.string("system", nonempty=True) if "system" in raw else file_system(path_file)

@@ -12,11 +12,11 @@ Schema (docs/paths.md, "Suite files"):
 from __future__ import annotations
 
 import os
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
-from typing import TypedDict
+from typing import Protocol, TypedDict, TypeVar
 
 from torus_bench import resources
 from torus_bench.errors import SuiteFileError, UnknownChoiceError
@@ -74,10 +74,47 @@ class Suite:
     cases: tuple[SuiteCase, ...]
 
     def case(self, name: str) -> SuiteCase:
-        for c in self.cases:
-            if c.name == name:
-                return c
-        raise UnknownChoiceError("case", name, [c.name for c in self.cases])
+        """The case named `name`; UnknownChoiceError naming the cases."""
+        return named_case(self.cases, name)
+
+
+class _Named(Protocol):
+    @property
+    def name(self) -> str: ...
+
+
+CaseT = TypeVar("CaseT", bound=_Named)
+
+
+def named_case(cases: Sequence[CaseT], name: str) -> CaseT:
+    """The case of `cases` named `name` (planar and spatial suites); UnknownChoiceError naming
+    the cases."""
+    for c in cases:
+        if c.name == name:
+            return c
+    raise UnknownChoiceError("case", name, [c.name for c in cases])
+
+
+def read_cases(top: Table, read: Callable[[Table], CaseT]) -> tuple[CaseT, ...]:
+    """The suite's [[case]] tables, each read by `read` (at least one; names unique)."""
+    if "case" not in top:
+        raise top.fail("a suite needs at least one [[case]] table", "case")
+    cases = tuple(read(c) for c in top.tables("case", minimum=1))
+    names = [c.name for c in cases]
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise top.fail(f"duplicate case names: {', '.join(dup)}", "case")
+    return cases
+
+
+def case_path_file(raw: Table, folder: Path) -> Path:
+    """A case's `path`: a path file relative to the suite's folder, resolved; it must exist."""
+    if not isinstance(raw.get("path"), str):
+        raise raw.fail("missing or non-string 'path' (a path file, relative to the suite)", "path")
+    path_file = (folder / raw.get("path")).resolve()
+    if not path_file.is_file():
+        raise raw.fail(f"path file not found: {path_file}", "path")
+    return path_file
 
 
 def available_suites() -> tuple[str, ...]:
@@ -111,23 +148,13 @@ def load_suite(name_or_file: str | os.PathLike[str]) -> Suite:
     top.only(SUITE_KEYS)
     name = top.string("name", file.stem)
     description = top.string("description", "")
-    if "case" not in top:
-        raise top.fail("a suite needs at least one [[case]] table", "case")
-    cases = tuple(_case(c, file.parent) for c in top.tables("case", minimum=1))
-    names = [c.name for c in cases]
-    dup = sorted({n for n in names if names.count(n) > 1})
-    if dup:
-        raise top.fail(f"duplicate case names: {', '.join(dup)}", "case")
+    cases = read_cases(top, lambda c: _case(c, file.parent))
     return Suite(name=name, description=description.strip(), file=file, cases=cases)
 
 
 def _case(raw: Table, folder: Path) -> SuiteCase:
     raw.only(CASE_KEYS)
-    if not isinstance(raw.get("path"), str):
-        raise raw.fail("missing or non-string 'path' (a path file, relative to the suite)", "path")
-    path_file = (folder / raw.get("path")).resolve()
-    if not path_file.is_file():
-        raise raw.fail(f"path file not found: {path_file}", "path")
+    path_file = case_path_file(raw, folder)
     name = raw.string("name", path_file.stem, nonempty=True)
     if not isinstance(raw.get("payloads_kg"), dict):
         raise raw.fail(f"payloads_kg must be a table with keys among {', '.join(SYSTEMS)}",
