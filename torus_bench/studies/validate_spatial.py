@@ -35,7 +35,6 @@ from typing import Any
 
 import numpy as np
 
-from torus_bench import resources
 from torus_bench.errors import InfeasibleError, ProfileError, TorusBenchError
 from torus_bench.model.spatial import SpatialSystem, build_spatial_system
 from torus_bench.paths.spatial_files import load_spatial_path, path_kind
@@ -46,13 +45,19 @@ from torus_bench.planning.spatial_reference import PlannedMotion, planned_motion
 from torus_bench.progress import Progress
 from torus_bench.provenance import versions
 from torus_bench.sim.mujoco_warnings import captured, warning_count
-from torus_bench.sim.replay import Gains
 from torus_bench.sim.spatial_replay import SpatialReplay, replay_spatial
 from torus_bench.studies.spatial import max_spatial_payload
+from torus_bench.studies.validation.cases import ERROR, FAIL, PASS, Judged
 from torus_bench.studies.validation.checks import Check, check_value
-from torus_bench.tomlfile import named_file, read_table
-
-PASS, FAIL, ERROR = "PASS", "FAIL", "ERROR"
+from torus_bench.studies.validation.profile import (
+    GAIN_SCALINGS,
+    RAISED_LIMITS,
+    ProfileSettings,
+    above_one,
+    profile_file,
+    read_tolerances,
+)
+from torus_bench.tomlfile import read_table
 
 TOLERANCE_KEYS: dict[str, float] = {
     "plan_ratio": 1.001, "inverse_dynamics_nm": 1e-6, "joint_error_rad": 1e-3,
@@ -60,8 +65,6 @@ TOLERANCE_KEYS: dict[str, float] = {
     "loop_residual_m": 1e-4, "loop_residual_rad": 1e-4, "joint_limit_ratio": 1.01,
     "mujoco_warnings": 0.0,
 }
-ZERO_TOLERANCES: tuple[str, ...] = ("mujoco_warnings",)
-GAIN_SCALINGS: tuple[str, ...] = ("limit", "uniform")
 INVERSE_SAMPLES = 200  # plan samples of the mj_inverse check
 
 
@@ -76,30 +79,13 @@ class SpatialControl:
 
 
 @dataclass(frozen=True)
-class SpatialProfile:
+class SpatialProfile(ProfileSettings):
     """How to plan and replay the spatial cases, and the tolerances (see
     validation/profiles/spatial.toml)."""
 
-    name: str
-    file: Path | None
-    suite: str
-    planner: str = "ra"
-    gridpoints: int = 200
-    fine: int = 10
-    timestep_s: float = 0.00025
-    kp: float = 2000.0
-    kd: float = 120.0
-    gain_scaling: str = "limit"
     payload_tol_kg: float = 0.01
     tolerance: Mapping[str, float] = field(default_factory=lambda: dict(TOLERANCE_KEYS))
     negative_control: SpatialControl | None = None
-
-    def gains(self, torque_limits: np.ndarray) -> Gains:
-        """PD gains per motor: kp, kd as given ("uniform") or scaled by each motor's limit over
-        the strongest one ("limit": a Panda's 12 N m wrist gets 12/87 of the shoulder's)."""
-        limits = np.asarray(torque_limits, dtype=float)
-        scale = limits / limits.max() if self.gain_scaling == "limit" else np.ones_like(limits)
-        return Gains.of(limits.size, self.kp * scale, self.kd * scale)
 
     def as_dict(self) -> dict[str, object]:
         nc = self.negative_control
@@ -125,9 +111,7 @@ def load_spatial_profile(name_or_file: str | os.PathLike[str]) -> SpatialProfile
     Raises:
         UnknownChoiceError (no such name), ProfileError (file:line [key]).
     """
-    folder = resources.repo_root() / "validation" / "profiles"
-    file = named_file(name_or_file, folder, "validation profile",
-                      lambda: tuple(sorted(p.stem for p in folder.glob("*.toml"))))
+    file = profile_file(name_or_file)
     top = read_table(file, ProfileError)
     top.only(("name", "suite", "kind", "plan", "replay", "payload", "tolerance",
               "negative_control"))
@@ -139,10 +123,7 @@ def load_spatial_profile(name_or_file: str | os.PathLike[str]) -> SpatialProfile
     payload_t = top.table("payload", ("tol_kg",))
     tol_t = top.table("tolerance", tuple(TOLERANCE_KEYS))
     nc_t = top.table("negative_control", ("cases", "payload_factor", "limit_scale"))
-    tolerance = dict(TOLERANCE_KEYS)
-    for k in tol_t:
-        tolerance[k] = (tol_t.number(k, minimum=0.0) if k in ZERO_TOLERANCES
-                        else tol_t.number(k, positive=True))
+    tolerance = read_tolerances(tol_t, TOLERANCE_KEYS)
     control = None
     if nc_t.data:
         nc_t.require("cases", "payload_factor", "limit_scale")
@@ -151,14 +132,9 @@ def load_spatial_profile(name_or_file: str | os.PathLike[str]) -> SpatialProfile
                 and all(isinstance(n, str) and n.strip() for n in names)):
             raise nc_t.fail(f"cases must be a non-empty list of case names, got {names!r}", "cases")
         control = SpatialControl(tuple(names),
-                                 nc_t.number("payload_factor", positive=True),
-                                 nc_t.number("limit_scale", positive=True))
-        if control.payload_factor <= 1.0:
-            raise nc_t.fail("payload_factor must be > 1 (the control carries more than the "
-                            "maximum)", "payload_factor")
-        if control.limit_scale <= 1.0:
-            raise nc_t.fail("limit_scale must be > 1 (the control is planned with raised limits)",
-                            "limit_scale")
+                                 above_one(nc_t, "payload_factor",
+                                           "the control carries more than the maximum"),
+                                 above_one(nc_t, "limit_scale", RAISED_LIMITS))
     return SpatialProfile(
         name=top.string("name", file.stem), file=file, suite=top.string("suite", file.stem),
         planner=plan_t.string("planner", "ra"),
@@ -281,29 +257,15 @@ class SpatialRunSpec:
 
 
 @dataclass
-class SpatialCaseResult:
+class SpatialCaseResult(Judged):
     """The outcome of one run: verdict, checks, metrics; the plan, the motion and the replay
     are kept (not serialised) for the recording."""
 
     spec: SpatialRunSpec
-    planner: str
-    verdict: str
-    checks: list[Check] = field(default_factory=list)
-    metrics: dict[str, Any] = field(default_factory=dict)
-    error: str | None = None
-    timings: dict[str, float] = field(default_factory=dict)
-    files: dict[str, str] = field(default_factory=dict)
     plan: SpatialPlan | None = None
     motion: PlannedMotion | None = None
     replay: SpatialReplay | None = None
     path: Any = None
-
-    @property
-    def passed(self) -> bool:
-        return self.verdict == PASS
-
-    def failed_checks(self) -> list[str]:
-        return [c.name for c in self.checks if not c.passed]
 
     def summary(self) -> dict[str, Any]:
         rep = self.metrics.get("replay_pd", {})
@@ -317,13 +279,6 @@ class SpatialCaseResult:
             "torque_excess_ratio": rep.get("torque_excess_ratio"),
             "loop_position_max_m": rep.get("loop_position_max_m"), "verdict": self.verdict,
         }
-
-    def as_dict(self) -> dict[str, Any]:
-        out = self.summary()
-        out.update(control=self.spec.control, limit_scale=self.spec.limit_scale,
-                   checks=[c.as_dict() for c in self.checks], failed=self.failed_checks(),
-                   metrics=self.metrics, error=self.error, timings=self.timings, files=self.files)
-        return out
 
 
 def load_case_path(case: SpatialCase) -> Any:

@@ -33,8 +33,10 @@ binds: it must FAIL too. A suite case's `[case.limits]` replace the profile's `[
 that case, and its grip keys (`grip`, `friction`, ...) the profile's `plan.grip` for its
 force-limited pair, unless the command line gives `--grip`/`--friction` (`with_grip`).
 
-Rooms: profile.py (the profile schema and its TOML reader, `with_grip`), cases.py (the
-RunSpec of each case and control), checks.py (each check a `Check` that can fail), run.py
+Rooms: profile.py (the profile schema and its TOML reader, `with_grip`; `ProfileSettings`,
+`read_tolerances`: what the spatial profile of studies/validate_spatial.py shares), cases.py
+(the RunSpec of each case and control; `Judged`: the fields and verdict of every case's
+result, planar and spatial), checks.py (each check a `Check` that can fail), run.py
 (`validate_case`, `run_suite`: plan, replay, judge, the negative controls). The names other
 modules use are re-exported by torus_bench.studies.validate.
 

@@ -1,5 +1,7 @@
 """The cases of a validation run: each suite case on each of its systems at its payload (and
-the force-limited pair), and the negative controls of the profile, as `RunSpec` values."""
+the force-limited pair), and the negative controls of the profile, as `RunSpec` values; what
+every case's result says (`Judged`: the verdict, the failed checks, its JSON), planar and
+spatial alike."""
 
 from __future__ import annotations
 
@@ -9,7 +11,43 @@ from typing import Any
 
 from torus_bench.model.grip_keys import GripKeys
 from torus_bench.paths.suite import Suite
+from torus_bench.studies.validation.checks import Check
 from torus_bench.studies.validation.profile import ValidationProfile
+
+PASS, FAIL, ERROR = "PASS", "FAIL", "ERROR"
+
+
+@dataclass
+class Judged:
+    """The fields of a case's result (run.CaseResult, validate_spatial.SpatialCaseResult) and
+    what it says about itself; `summary()` is the result's own table row."""
+
+    spec: Any  # a RunSpec or SpatialRunSpec (label, control, limit_scale): each result's own
+    planner: str
+    verdict: str
+    checks: list[Check] = field(default_factory=list)
+    metrics: dict[str, Any] = field(default_factory=dict)
+    error: str | None = None
+    timings: dict[str, float] = field(default_factory=dict)
+    files: dict[str, str] = field(default_factory=dict)
+
+    def summary(self) -> dict[str, Any]:
+        raise NotImplementedError
+
+    @property
+    def passed(self) -> bool:
+        return self.verdict == PASS
+
+    def failed_checks(self) -> list[str]:
+        return [c.name for c in self.checks if not c.passed]
+
+    def as_dict(self) -> dict[str, Any]:
+        """The table's row with the checks, metrics, error, timings and files."""
+        out = self.summary()
+        out.update(control=self.spec.control, limit_scale=self.spec.limit_scale,
+                   checks=[c.as_dict() for c in self.checks], failed=self.failed_checks(),
+                   metrics=self.metrics, error=self.error, timings=self.timings, files=self.files)
+        return out
 
 
 @dataclass(frozen=True)

@@ -43,6 +43,52 @@ PLAN_GRIP_KEYS: tuple[str, ...] = ("grip", "friction", "grip_reserve")
 
 
 @dataclass(frozen=True)
+class ProfileSettings:
+    """What every validation profile (planar: ValidationProfile; URDF systems:
+    validate_spatial.SpatialProfile) sets: its name, file and suite, the plan's planner and
+    grids, the replay's step [s] and joint PD gains [N m/rad, N m s/rad]."""
+
+    name: str
+    file: Path | None
+    suite: str
+    planner: str = "ra"
+    gridpoints: int = 200
+    fine: int = 10
+    timestep_s: float = 0.00025
+    kp: float = 2000.0
+    kd: float = 120.0
+    gain_scaling: str = "limit"
+
+    def gains(self, torque_limits: Any) -> Gains:
+        """PD gains per motor: kp, kd as given ("uniform") or scaled by each motor's limit over
+        the strongest one ("limit": the paper arms' wrist gets 67.8/452 of the shoulder's
+        gains, a Panda's 12 N m wrist 12/87)."""
+        limits = np.asarray(torque_limits, dtype=float)
+        scale = limits / limits.max() if self.gain_scaling == "limit" else np.ones_like(limits)
+        return Gains.of(limits.size, self.kp * scale, self.kd * scale)
+
+
+def read_tolerances(table: Any, defaults: Mapping[str, float]) -> dict[str, float]:
+    """A profile's [tolerance] over its defaults: each > 0, a count of ZERO_TOLERANCES >= 0."""
+    tolerance = dict(defaults)
+    for k in table:
+        tolerance[k] = (table.number(k, minimum=0.0) if k in ZERO_TOLERANCES
+                        else table.number(k, positive=True))
+    return tolerance
+
+
+def above_one(table: Any, key: str, why: str) -> float:
+    """A negative control's factor `key` (> 1: `why`), ProfileError at its line otherwise."""
+    value = float(table.number(key, positive=True))
+    if value <= 1.0:
+        raise table.fail(f"{key} must be > 1 ({why})", key)
+    return value
+
+
+RAISED_LIMITS = "the control is planned with raised limits"
+
+
+@dataclass(frozen=True)
 class NegativeControl:
     case: str
     system: str
@@ -61,19 +107,9 @@ class MotorControl:
 
 
 @dataclass(frozen=True)
-class ValidationProfile:
+class ValidationProfile(ProfileSettings):
     """How to plan and replay, and the tolerances (see validation/profiles/paper.toml)."""
 
-    name: str
-    file: Path | None
-    suite: str
-    planner: str = "ra"
-    gridpoints: int = 200
-    fine: int = 10
-    timestep_s: float = 0.00025
-    kp: float = 2000.0
-    kd: float = 120.0
-    gain_scaling: str = "limit"
     tolerance: Mapping[str, float] = field(default_factory=lambda: dict(TOLERANCE_KEYS))
     payloads_kg: Mapping[str, float] = field(default_factory=dict)
     negative_control: NegativeControl | None = None
@@ -84,13 +120,6 @@ class ValidationProfile:
     grip_reserve: float | None = None  # cone: share of friction/tipping left unused
     contact: bool = False  # cone cases: also replay with the bar held by contact (sim/contact.py)
     grip_override: bool = False  # grip/friction from the CLI: they replace the suite cases' too
-
-    def gains(self, torque_limits: Any) -> Any:
-        """PD gains per motor: kp, kd as given ("uniform") or scaled by each motor's limit over
-        the strongest one ("limit": the wrist gets 67.8/452 of the shoulder's gains)."""
-        limits = np.asarray(torque_limits, dtype=float)
-        scale = limits / limits.max() if self.gain_scaling == "limit" else np.ones_like(limits)
-        return Gains.of(limits.size, self.kp * scale, self.kd * scale)
 
     def as_dict(self) -> dict[str, object]:
         nc = self.negative_control
@@ -152,10 +181,7 @@ def load_profile(name_or_file: str | os.PathLike[str]) -> ValidationProfile:
     payload_t = top.table("payloads_kg")
     nc_t = top.table("negative_control", ("case", "system", "payload_kg", "limit_scale"))
     scaling = replay_t.choice("gain_scaling", GAIN_SCALINGS, "limit")
-    tolerance = dict(TOLERANCE_KEYS)
-    for k in tol_t:
-        tolerance[k] = (tol_t.number(k, minimum=0.0) if k in ZERO_TOLERANCES
-                        else tol_t.number(k, positive=True))
+    tolerance = read_tolerances(tol_t, TOLERANCE_KEYS)
     payloads = {}
     for k in payload_t:
         if k.count(".") != 1:
@@ -166,10 +192,7 @@ def load_profile(name_or_file: str | os.PathLike[str]) -> ValidationProfile:
         nc_t.require("case", "system", "payload_kg", "limit_scale")
         control = NegativeControl(str(nc_t.get("case")), str(nc_t.get("system")),
                                   nc_t.number("payload_kg", positive=True),
-                                  nc_t.number("limit_scale", positive=True))
-        if control.limit_scale <= 1.0:
-            raise nc_t.fail("limit_scale must be > 1 (the control is planned with raised limits)",
-                            "limit_scale")
+                                  above_one(nc_t, "limit_scale", RAISED_LIMITS))
     # a reserve serves the cone cases (a suite case's own cone too), whatever the profile's grip
     grip = read_grip_keys(plan_t, PLAN_GRIP_KEYS, reserve_for="cone")
     return ValidationProfile(

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -22,7 +22,16 @@ from torus_bench.provenance import versions
 from torus_bench.sim.inverse import inverse_check
 from torus_bench.sim.mujoco_warnings import captured as captured_warnings
 from torus_bench.sim.replay import check_simulable, replay
-from torus_bench.studies.validation.cases import RunSpec, control_spec, motor_control_spec, run_specs
+from torus_bench.studies.validation.cases import (
+    ERROR,
+    FAIL,
+    PASS,
+    Judged,
+    RunSpec,
+    control_spec,
+    motor_control_spec,
+    run_specs,
+)
 from torus_bench.studies.validation.checks import (
     Check,
     check_value,
@@ -36,33 +45,17 @@ from torus_bench.studies.validation.checks import (
 )
 from torus_bench.studies.validation.profile import ValidationProfile
 
-PASS, FAIL, ERROR = "PASS", "FAIL", "ERROR"
-
 
 @dataclass
-class CaseResult:
+class CaseResult(Judged):
     """The outcome of one case: verdict, checks, scalar metrics; the trajectory and the replays
     are kept (not serialised) for figures and recordings."""
 
     spec: RunSpec
-    planner: str
-    verdict: str
-    checks: list[Check] = field(default_factory=list)
-    metrics: dict[str, Any] = field(default_factory=dict)
-    error: str | None = None
-    timings: dict[str, float] = field(default_factory=dict)
-    files: dict[str, str] = field(default_factory=dict)
     traj: Any = None
     replay_tracking: Any = None  # the replay with feedforward + PD tracking
     replay_open: Any = None
     replay_contact: Any = None  # the contact replay (sim/contact.py), cone cases with `contact`
-
-    @property
-    def passed(self) -> bool:
-        return self.verdict == PASS
-
-    def failed_checks(self) -> list[str]:
-        return [c.name for c in self.checks if not c.passed]
 
     def summary(self) -> dict[str, Any]:
         """The table's row: case, system, payload, planner, duration, errors, verdict."""
@@ -79,13 +72,6 @@ class CaseResult:
                                                        tracked.get("grip_force_error_max_n")),
             "verdict": self.verdict,
         }
-
-    def as_dict(self) -> dict[str, Any]:
-        out = self.summary()
-        out.update(control=self.spec.control, limit_scale=self.spec.limit_scale,
-                   checks=[c.as_dict() for c in self.checks], failed=self.failed_checks(),
-                   metrics=self.metrics, error=self.error, timings=self.timings, files=self.files)
-        return out
 
 
 
