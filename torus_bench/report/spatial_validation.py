@@ -10,13 +10,12 @@ Every file is written atomically (torus_bench.report.files).
 
 from __future__ import annotations
 
-import json
 import time
 from pathlib import Path
 from typing import Any
 
 from torus_bench.model.spatial import build_spatial_system
-from torus_bench.report.files import json_safe, write_text_atomic
+from torus_bench.report import verdicts
 from torus_bench.report.spatial_recording import record_spatial_case
 from torus_bench.studies.validate_spatial import SpatialCaseResult, SpatialSuiteRun
 
@@ -55,23 +54,11 @@ def table_rows(results: list[SpatialCaseResult]) -> list[list[str]]:
 
 def text_table(results: list[SpatialCaseResult]) -> str:
     """The table printed by the command (fixed-width columns)."""
-    header = [h for h, _ in TABLE_COLUMNS]
-    rows = table_rows(results)
-    widths = [max(len(header[i]), *(len(r[i]) for r in rows)) if rows else len(header[i])
-              for i in range(len(header))]
-    lines = ["  ".join(h.ljust(w) for h, w in zip(header, widths, strict=True)),
-             "  ".join("-" * w for w in widths)]
-    lines += ["  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)) for r in rows]
-    return "\n".join(lines)
+    return verdicts.text_table([h for h, _ in TABLE_COLUMNS], table_rows(results))
 
 
 def markdown_table(results: list[SpatialCaseResult]) -> str:
-    header = [h for h, _ in TABLE_COLUMNS]
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    for row in table_rows(results):
-        lines.append("| " + " | ".join(f"**{c}**" if c in ("FAIL", "ERROR") else c
-                                       for c in row) + " |")
-    return "\n".join(lines)
+    return verdicts.markdown_table([h for h, _ in TABLE_COLUMNS], table_rows(results))
 
 
 def write_spatial_case_files(result: SpatialCaseResult, out_dir: Path, *,
@@ -89,8 +76,7 @@ def write_spatial_case_files(result: SpatialCaseResult, out_dir: Path, *,
     result.metrics["recording"] = {"frames": info.frames, "entities": len(info.entities)}
 
 
-def results_json(run: SpatialSuiteRun) -> str:
-    return json.dumps(json_safe(run.as_dict()), indent=2, allow_nan=False) + "\n"
+results_json = verdicts.results_json
 
 
 def report_markdown(run: SpatialSuiteRun) -> str:
@@ -119,34 +105,20 @@ def report_markdown(run: SpatialSuiteRun) -> str:
             f"Verdict **{c.verdict}** (expected FAIL); failed checks: "
             f"{', '.join(c.failed_checks()) or c.error or 'none'}.", "", markdown_table([c]), "",
         ]
-    lines += ["", "## Tolerances", "", "| check | tolerance |", "|---|---|"]
-    lines += [f"| {k} | {v:g} |" for k, v in p.tolerance.items()]
+    lines += verdicts.tolerance_section(p.tolerance)
     lines += ["", "## Cases", ""]
     for r in run.results + run.controls:
-        lines += [f"### {r.spec.label}: {r.verdict}", ""]
-        if r.error:
-            lines += [f"Error: {r.error}", ""]
-        if r.checks:
-            lines += ["| check | value | limit | unit | ok | detail |", "|---|---|---|---|---|---|"]
-            for ch in r.checks:
-                value = "-" if ch.value is None else f"{ch.value:.4g}"
-                lines.append(f"| {ch.name} | {value} | {ch.limit:.4g} | {ch.unit} | "
-                             f"{'yes' if ch.passed else '**no**'} | {ch.detail} |")
-            lines.append("")
+        lines += verdicts.case_section(r)
         rep = r.metrics.get("replay_pd")
         if rep:
             lines += [f"- PD: largest term {100 * (rep.get('pd_ratio_max') or 0.0):.3g}% of a "
                       f"limit; clipped {1e3 * (rep.get('clipped_time_s') or 0.0):.3g} ms; MuJoCo "
                       f"warnings {rep.get('warning_count')}", ""]
         if "rrd" in r.files:
-            where = run.out_dir / r.files["rrd"] if run.out_dir is not None else Path(r.files["rrd"])
-            lines += [f"Recording: `{r.files['rrd']}` (`torus-bench view {where}`)", ""]
+            lines += [verdicts.recording_text(run.out_dir, r.files["rrd"]), ""]
     return "\n".join(lines)
 
 
 def write_spatial_run(run: SpatialSuiteRun, out_dir: Path) -> None:
     """results.json and report.md of the run, atomically."""
-    out_dir.mkdir(parents=True, exist_ok=True)
-    run.out_dir = out_dir
-    write_text_atomic(out_dir / "results.json", results_json(run))
-    write_text_atomic(out_dir / "report.md", report_markdown(run))
+    verdicts.write_run_folder(run, out_dir, report_markdown)

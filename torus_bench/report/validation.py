@@ -11,14 +11,13 @@ Every file is written atomically (torus_bench.report.files).
 
 from __future__ import annotations
 
-import json
 import time
 from pathlib import Path
 from typing import Any
 
 from torus_bench.model.system import build_system
+from torus_bench.report import verdicts
 from torus_bench.report.figures import save_contact_replay, save_phase_plane, save_replay_torques
-from torus_bench.report.files import json_safe, write_text_atomic
 from torus_bench.report.recording import record_case
 from torus_bench.studies.validate import CaseResult, SuiteRun
 
@@ -94,14 +93,7 @@ def table_rows(results: list[CaseResult]) -> list[list[str]]:
 
 def text_table(results: list[CaseResult]) -> str:
     """The table printed by the command (fixed-width columns)."""
-    header = [h for h, _ in _columns(results)]
-    rows = table_rows(results)
-    widths = [max(len(header[i]), *(len(r[i]) for r in rows)) if rows else len(header[i])
-              for i in range(len(header))]
-    lines = ["  ".join(h.ljust(w) for h, w in zip(header, widths, strict=True))]
-    lines.append("  ".join("-" * w for w in widths))
-    lines += ["  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)) for r in rows]
-    return "\n".join(lines)
+    return verdicts.text_table([h for h, _ in _columns(results)], table_rows(results))
 
 
 def contact_note(results: list[CaseResult], slip_limit_m: float) -> str:
@@ -126,11 +118,7 @@ def contact_note(results: list[CaseResult], slip_limit_m: float) -> str:
 
 
 def markdown_table(results: list[CaseResult]) -> str:
-    header = [h for h, _ in _columns(results)]
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    for row in table_rows(results):
-        lines.append("| " + " | ".join(f"**{c}**" if c in ("FAIL", "ERROR") else c for c in row) + " |")
-    return "\n".join(lines)
+    return verdicts.markdown_table([h for h, _ in _columns(results)], table_rows(results))
 
 
 def write_case_files(result: CaseResult, out_dir: Path, *, record: bool = True,
@@ -167,8 +155,7 @@ def write_case_files(result: CaseResult, out_dir: Path, *, record: bool = True,
         result.metrics["recording"] = {"frames": info.frames, "entities": len(info.entities)}
 
 
-def results_json(run: SuiteRun) -> str:
-    return json.dumps(json_safe(run.as_dict()), indent=2, allow_nan=False) + "\n"
+results_json = verdicts.results_json
 
 
 def report_markdown(run: SuiteRun) -> str:
@@ -224,21 +211,10 @@ def report_markdown(run: SuiteRun) -> str:
             "",
             markdown_table([mc]),
         ]
-    lines += ["", "## Tolerances", "", "| check | tolerance |", "|---|---|"]
-    for key, value in tol.items():
-        lines.append(f"| {key} | {value:g} |")
+    lines += verdicts.tolerance_section(tol)
     lines += ["", "## Cases", ""]
     for r in run.results + [x for x in (c, mc) if x is not None]:
-        lines += [f"### {r.spec.label}: {r.verdict}", ""]
-        if r.error:
-            lines += [f"Error: {r.error}", ""]
-        if r.checks:
-            lines += ["| check | value | limit | unit | ok | detail |", "|---|---|---|---|---|---|"]
-            for ch in r.checks:
-                value = "-" if ch.value is None else f"{ch.value:.4g}"
-                lines.append(f"| {ch.name} | {value} | {ch.limit:.4g} | {ch.unit} | "
-                             f"{'yes' if ch.passed else '**no**'} | {ch.detail} |")
-            lines.append("")
+        lines += verdicts.case_section(r)
         m = r.metrics
         if "replay_pd" in m:
             tracked, op, plan = m["replay_pd"], m["replay_open_loop"], m["plan"]
@@ -262,8 +238,7 @@ def report_markdown(run: SuiteRun) -> str:
         if "torques_png" in r.files:
             lines.append(f"![torques]({r.files['torques_png']})")
         if "rrd" in r.files:
-            where = run.out_dir / r.files["rrd"] if run.out_dir is not None else Path(r.files["rrd"])
-            lines += ["", f"Recording: `{r.files['rrd']}` (`torus-bench view {where}`)"]
+            lines += ["", verdicts.recording_text(run.out_dir, r.files["rrd"])]
         lines.append("")
     return "\n".join(lines)
 
@@ -296,7 +271,5 @@ def _num(value: Any, scale: float, spec: str = ".3g") -> str:
 
 
 def write_run(run: SuiteRun, out_dir: Path) -> None:
-    out_dir.mkdir(parents=True, exist_ok=True)
-    run.out_dir = out_dir
-    write_text_atomic(out_dir / "results.json", results_json(run))
-    write_text_atomic(out_dir / "report.md", report_markdown(run))
+    """results.json and report.md of the run, atomically."""
+    verdicts.write_run_folder(run, out_dir, report_markdown)
