@@ -12,14 +12,12 @@ from __future__ import annotations
 import argparse
 import sys
 import textwrap
-import time
-from pathlib import Path
 
 from torus_bench.cli import validate_spatial
 from torus_bench.cli.progress import compile_planners, progress_bar
+from torus_bench.cli.validate_output import header, print_verdict, run_folder
 from torus_bench.paths.spatial_suite import is_spatial_suite
 from torus_bench.paths.suite import load_suite
-from torus_bench.report.files import output_folder
 from torus_bench.report.validation import (
     COLUMN_NOTE,
     contact_note,
@@ -81,9 +79,7 @@ def _run(args: argparse.Namespace) -> int:
     cone = any(c.grip == "cone" and c.force_limit_n is not None for c in suite.cases)
     profile = with_grip(profile, args.grip, args.friction, args.contact, args.grip_reserve,
                         suite_has_cone=cone)
-    out = Path(args.out) if args.out else Path("runs") / (
-        f"validate-{suite.name}-{time.strftime('%Y%m%d-%H%M%S')}")
-    output_folder(out)
+    out = run_folder(args, suite.name)
     compile_planners()
 
     def on_case(result: object) -> None:
@@ -96,9 +92,7 @@ def _run(args: argparse.Namespace) -> int:
     if args.json:
         sys.stdout.write(results_json(run))
     else:
-        print(f"suite {suite.name} ({len(run.results)} cases), profile {profile.name}: "
-              f"planner {profile.planner}, N = {profile.gridpoints}, replay dt "
-              f"{profile.timestep_s * 1e3:g} ms" + _grip_header(profile))
+        print(header(suite.name, len(run.results), profile) + _grip_header(profile))
         print(text_table(run.results))
         for note in (COLUMN_NOTE, contact_note(run.results, profile.tolerance["slip_m"])):
             if note:
@@ -117,12 +111,7 @@ def _run(args: argparse.Namespace) -> int:
                   f"peak motors, replayed on linear ones with no-load speed "
                   f"{m.spec.replay_no_load_speed:g} rad/s): {state} "
                   f"({', '.join(m.failed_checks()) or m.error or 'no failed checks'})")
-        for r in run.results:
-            if not r.passed:
-                print(f"  {r.spec.label}: {r.verdict}: {', '.join(r.failed_checks()) or r.error}")
-        print(f"{'PASS' if run.passed else 'FAIL'}: {sum(r.passed for r in run.results)}/"
-              f"{len(run.results)} cases in {run.wall_time:.1f} s; run folder {out}")
-        print(f"  report {out / 'report.md'}; recordings: torus-bench view {out}")
+        print_verdict(run, out)
     return EXIT_PASS if run.passed else EXIT_FAIL
 
 

@@ -12,13 +12,11 @@ from __future__ import annotations
 import argparse
 import sys
 import textwrap
-import time
-from pathlib import Path
 
 from torus_bench.cli.progress import compile_planners, progress_bar
+from torus_bench.cli.validate_output import header, print_verdict, run_folder
 from torus_bench.errors import LimitError
 from torus_bench.paths.spatial_suite import load_spatial_suite
-from torus_bench.report.files import output_folder
 from torus_bench.report.spatial_validation import (
     COLUMN_NOTE,
     results_json,
@@ -47,9 +45,7 @@ def run(args: argparse.Namespace) -> int:
                          "suite has none")
     suite = load_spatial_suite(args.suite)
     profile = load_spatial_profile(args.profile or "spatial")
-    out = Path(args.out) if args.out else Path("runs") / (
-        f"validate-{suite.name}-{time.strftime('%Y%m%d-%H%M%S')}")
-    output_folder(out)
+    out = run_folder(args, suite.name)
     compile_planners()
 
     def on_case(result: SpatialCaseResult) -> None:
@@ -61,8 +57,7 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         sys.stdout.write(results_json(result))
         return EXIT_PASS if result.passed else EXIT_FAIL
-    print(f"suite {suite.name} ({len(result.results)} cases), profile {profile.name}: planner "
-          f"{profile.planner}, N = {profile.gridpoints}, replay dt {profile.timestep_s * 1e3:g} ms")
+    print(header(suite.name, len(result.results), profile))
     print(text_table(result.results))
     print(textwrap.fill(COLUMN_NOTE, width=110))
     for c in result.controls:
@@ -72,10 +67,5 @@ def run(args: argparse.Namespace) -> int:
               f"{c.spec.payload_kg / top:.3g} x the maximum {top:.4g} kg, limits x "
               f"{c.spec.limit_scale:g} when planning): {state} "
               f"({', '.join(c.failed_checks()) or c.error or 'no failed checks'})")
-    for r in result.results:
-        if not r.passed:
-            print(f"  {r.spec.label}: {r.verdict}: {', '.join(r.failed_checks()) or r.error}")
-    print(f"{'PASS' if result.passed else 'FAIL'}: {sum(r.passed for r in result.results)}/"
-          f"{len(result.results)} cases in {result.wall_time:.1f} s; run folder {out}")
-    print(f"  report {out / 'report.md'}; recordings: torus-bench view {out}")
+    print_verdict(result, out)
     return EXIT_PASS if result.passed else EXIT_FAIL
