@@ -1,7 +1,7 @@
 """Shared fixtures: systems (built once per session) and closed poses of the pair.
 
 Tests mirror the package (model/, paths/, planning/, sim/, studies/, report/, cli/); helpers
-shared between folders (bad_path_files) are importable from every folder.
+shared between folders (paths/bad_path_files, engine_gap) are importable from every folder.
 """
 
 from __future__ import annotations
@@ -17,6 +17,7 @@ from torus_bench.model.kinematics import inverse_kinematics
 from torus_bench.model.system import System, build_system
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / "paths"))
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # engine_gap (tests/model, tests/sim)
 
 HALF_BAR = 0.381  # [m] half the workpiece length (paper's table: H = 0.7620 m)
 

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from engine_gap import engine_gap
 
 from torus_bench.errors import SystemFileError, UnknownChoiceError
 from torus_bench.model.spatial import OBJECT_FRAME, build_spatial_system, grasp_frame
@@ -76,33 +77,8 @@ def test_limits_come_from_the_urdf_and_the_file() -> None:
 def _engines_agree(system, rng: np.random.Generator, states: int = 20) -> float:
     """Worst relative difference of M (Frobenius) and the bias forces, Pinocchio vs MuJoCo, and
     of the object frames' positions [m]."""
-    import mujoco
-    import pinocchio as pin
-
-    m = system.mj_model
-    d = mujoco.MjData(m)
-    lower, upper = system.position_limits
     frames = [OBJECT_FRAME] + [grasp_frame(a) for a in system.arms[1:]]
-    worst = 0.0
-    for _ in range(states):
-        q = rng.uniform(lower, upper)
-        v = rng.uniform(-2.0, 2.0, system.nv)
-        d.qpos[:], d.qvel[:] = q, v
-        mujoco.mj_forward(m, d)
-        M_mj = np.zeros((system.nv, system.nv))
-        mujoco.mj_fullM(m, d, M_mj)
-        M = pin.crba(system.pin_model, system.pin_data, q)
-        M = np.triu(M) + np.triu(M, 1).T
-        h = pin.nonLinearEffects(system.pin_model, system.pin_data, q, v)
-        worst = max(worst, np.linalg.norm(M - M_mj) / np.linalg.norm(M_mj),
-                    np.linalg.norm(h - d.qfrc_bias) / np.linalg.norm(d.qfrc_bias))
-        pin.framesForwardKinematics(system.pin_model, system.pin_data, q)
-        for f in frames:
-            oMf = system.pin_data.oMf[system.pin_model.getFrameId(f)]
-            sid = m.site(f).id
-            worst = max(worst, float(np.abs(oMf.translation - d.site_xpos[sid]).max()),
-                        float(np.abs(oMf.rotation.reshape(-1) - d.site_xmat[sid]).max()))
-    return worst
+    return engine_gap(system, system.mj_model, rng, states, frames)
 
 
 @pytest.mark.parametrize("name", ["panda", "panda-pair", "panda-ur5", "ur5-pair"])

@@ -9,6 +9,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from engine_gap import engine_gap
 
 import torus_bench.sim.spatial_replay as spatial_replay
 from torus_bench.errors import InfeasibleError, SimulationError
@@ -33,29 +34,6 @@ GRID = 150  # planning grid of these tests (the profile's is 200)
 REACH_MAX = 5.24  # [kg] panda_reach's maximum payload (bisection, validation/suites/spatial.toml)
 
 
-def _engine_gap(system, m, rng: np.random.Generator, states: int = 10) -> float:
-    """Worst relative difference of M and of the bias forces, Pinocchio (system) vs MuJoCo
-    model m, at random states inside the joint ranges."""
-    import mujoco
-    import pinocchio as pin
-
-    d = mujoco.MjData(m)
-    lower, upper = system.position_limits
-    worst = 0.0
-    for _ in range(states):
-        q, v = rng.uniform(lower, upper), rng.uniform(-2.0, 2.0, system.nv)
-        d.qpos[:], d.qvel[:] = q, v
-        mujoco.mj_forward(m, d)
-        M_mj = np.zeros((system.nv, system.nv))
-        mujoco.mj_fullM(m, d, M_mj)
-        M = pin.crba(system.pin_model, system.pin_data, q)
-        M = np.triu(M) + np.triu(M, 1).T
-        h = pin.nonLinearEffects(system.pin_model, system.pin_data, q, v)
-        worst = max(worst, np.linalg.norm(M - M_mj) / np.linalg.norm(M_mj),
-                    np.linalg.norm(h - d.qfrc_bias) / np.linalg.norm(d.qfrc_bias))
-    return worst
-
-
 @pytest.mark.parametrize("name", ["panda", "panda-pair"])
 def test_the_replay_model_agrees_with_pinocchio(name: str) -> None:
     """M and bias forces of the model the replay runs (its copy at the replay's step, welds
@@ -64,9 +42,9 @@ def test_the_replay_model_agrees_with_pinocchio(name: str) -> None:
     system = build_spatial_system(name, 2.0)
     m, _ = replay_model(system, PROFILE.timestep_s)
     assert m.opt.timestep == PROFILE.timestep_s
-    assert _engine_gap(system, m, np.random.default_rng(3)) < 1e-9
+    assert engine_gap(system, m, np.random.default_rng(3)) < 1e-9
     heavier, _ = replay_model(system.with_payload(3.0), PROFILE.timestep_s)
-    assert _engine_gap(system, heavier, np.random.default_rng(3)) > 1e-4
+    assert engine_gap(system, heavier, np.random.default_rng(3)) > 1e-4
 
 
 def test_rotation_angle_is_accurate_near_zero() -> None:
