@@ -151,8 +151,9 @@ def test_planning_imports_no_plotting_recording_or_cli(heavy: str) -> None:
     assert out.stdout.strip() == "False", f"importing torus_bench.planning imports {heavy}"
 
 
-# The planning internals a study must not reach into: studies call planning's public functions
-# (torus_bench.planning.__all__: plan, check, the blocking bounds, static capacity).
+# The planning internals a study or the CLI must not reach into: they call planning's public
+# functions (torus_bench.planning.__all__: plan, check, the blocking bounds, static capacity).
+DOOR_USERS = ("studies", "cli")
 PLANNING_INTERNALS = ("torus_bench.planning.planners", "torus_bench.planning.kernels",
                       "torus_bench.planning.lp", "torus_bench.planning.projection_kernels")
 
@@ -171,9 +172,9 @@ def _internal_imports(file: Path) -> list[tuple[int, str]]:
     return out
 
 
-def test_studies_use_the_planning_door_only() -> None:
+def test_studies_and_cli_use_the_planning_door_only() -> None:
     bad = [f"{f.relative_to(PKG)}:{line} imports {module}"
-           for f in _modules() if _part(f) == "studies"
+           for f in _modules() if _part(f) in DOOR_USERS
            for line, module in _internal_imports(f)]
     assert not bad, "\n".join(bad)
 
@@ -186,6 +187,12 @@ def test_the_door_check_can_fail(tmp_path: Path) -> None:
     assert [m for _, m in _internal_imports(study)] == [
         "torus_bench.planning.planners.ra", "torus_bench.planning.lp",
         "torus_bench.planning.kernels"]
+    # what cli/ did before it went through the door, and the door itself
+    command = tmp_path / "command.py"
+    command.write_text("from torus_bench.planning.lp import LPSolver\n"
+                       "from torus_bench.planning.planners.base import planner_names\n"
+                       "from torus_bench.planning import LPSolver, planner_names, plan\n")
+    assert [line for line, _ in _internal_imports(command)] == [1, 2]
 
 
 # The import rule of torus_bench/__init__.py: only these may be imported inside a function

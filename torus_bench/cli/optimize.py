@@ -35,7 +35,7 @@ from torus_bench.cli.spatial import check_planar_file, is_spatial, run_optimize
 from torus_bench.errors import InfeasibleError, LimitError, UnknownChoiceError
 from torus_bench.model.system import build_system, check_payload
 from torus_bench.paths.files import load_path
-from torus_bench.planning.planners.base import planner_names
+from torus_bench.planning import planner_names
 from torus_bench.report.optimize import write_outputs
 from torus_bench.studies.optimize import (
     DEFAULT_BUDGET,

@@ -12,11 +12,11 @@ from torus_bench.errors import LimitError, PayloadError
 from torus_bench.model.limits import MOTOR_MODELS
 from torus_bench.model.system import SYSTEMS
 from torus_bench.model.system_file import system_file_names
+from torus_bench.planning import planner_names
 from torus_bench.planning.bounds import Bounds
 from torus_bench.planning.grip import DEFAULT_GRIP, GRIP_MODELS
 from torus_bench.planning.limits import LimitSpec
 from torus_bench.planning.pipeline import MIN_GRIDPOINTS
-from torus_bench.planning.planners import planner_names
 from torus_bench.planning.prechecks import MAX_ABS_GRAVITY, MAX_GRIDPOINTS, MAX_PAYLOAD_KG, grid_size_error
 from torus_bench.progress import duration_text
 from torus_bench.report.files import output_folder

@@ -30,7 +30,7 @@ from torus_bench.cli.spatial import check_planar_file, is_spatial, run_plan
 from torus_bench.errors import InfeasibleError, LimitCheckError, LimitError
 from torus_bench.model.system import DEFAULT_GRAVITY, build_system
 from torus_bench.paths.files import load_path
-from torus_bench.planning.lp import LPSolver
+from torus_bench.planning import LPSolver
 from torus_bench.planning.options import PlanOptions
 from torus_bench.planning.pipeline import DEFAULT_GRIDPOINTS, plan
 from torus_bench.planning.trajectory import CHECK_TOL

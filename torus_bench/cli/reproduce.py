@@ -17,7 +17,7 @@ from torus_bench.cli.output import print_json
 from torus_bench.cli.progress import compile_planners, progress_bar
 from torus_bench.errors import LimitError, UnknownChoiceError
 from torus_bench.paths.suite import load_suite
-from torus_bench.planning.planners.base import planner_names
+from torus_bench.planning import planner_names
 from torus_bench.report.reproduce import report_markdown, write_report
 from torus_bench.studies.reproduce import Settings, reproduce
 

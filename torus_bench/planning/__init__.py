@@ -6,8 +6,10 @@ baselines), the checked trajectory (`trajectory`), the quick checks before any p
 (`prechecks`), the static capacity (`statics`) and the one call from a system and a path to a
 trajectory (`pipeline`: plan, solve, check_feasible, dynamics_verdict).
 
-The door for the layers above: the names of `__all__` (imported lazily). Studies use these and
-never a planner module, the kernels or the LP layer (tests/test_layout.py checks it).
+The door for the layers above: the names of `__all__` (imported lazily). Studies and the CLI
+use these and never a planner module, the kernels or the LP layer (tests/test_layout.py checks
+it); `LPSolver` is here for a caller that passes its own (PlanOptions.solver) to read its
+statistics (`plan --json`'s "lp").
 
 Belongs here: a new kind of bound (a class in bounds/), a new planner (a module in planners/
 and a line in planners.base._REGISTRY). May import: paths, model, errors, resources, progress
@@ -24,6 +26,7 @@ _API: dict[str, str] = {
     "Bound": "torus_bench.planning.bounds",
     "Bounds": "torus_bench.planning.bounds",
     "BoundsLike": "torus_bench.planning.bounds",
+    "LPSolver": "torus_bench.planning.lp",
     "PlanOptions": "torus_bench.planning.options",
     "StaticCapacity": "torus_bench.planning.statics",
     "Trajectory": "torus_bench.planning.trajectory",
