@@ -190,9 +190,7 @@ def _boundary_tangents(pd: PathDynamics) -> tuple[np.ndarray, np.ndarray]:
 
 def _point_mvc(Cp: np.ndarray, lp: np.ndarray, up: np.ndarray, k: int, solver: LPSolver) -> float:
     """The maximum velocity curve of one sample's scaled rows (1, r, 2 + k)."""
-    empty = np.zeros((0,) + Cp.shape[1:])
-    return float(maximum_velocity_curve(SegmentRows(np.zeros(0), empty, lp[:0], up[:0], Cp, lp, up, k),
-                                        solver)[0])
+    return float(maximum_velocity_curve(SegmentRows(np.zeros(0), Cp, lp, up, k), solver)[0])
 
 
 def _envelope_mvc(pd: PathDynamics, bounds: Bounds, j: int, x: float, solver: LPSolver) -> float:

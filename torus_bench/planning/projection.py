@@ -70,11 +70,18 @@ def row_polygons(pd: PathDynamics) -> Polygons:
     """The bounded rows themselves as half-planes (only for k = 0: no free variable)."""
     if pd.k != 0:
         raise LimitError(f"{pd.system} has {pd.k} free internal-force coordinates: use project()")
-    Pn = pd.P / pd.hi[None, :, None]
-    p0n = pd.p0 / pd.hi[None, :]
-    F = np.concatenate([Pn, -Pn], axis=1)
-    g = np.concatenate([1.0 - p0n, 1.0 + p0n], axis=1)
-    return Polygons(pd.s.copy(), F, g, np.full(pd.n, F.shape[1]))
+    n, r, c = pd.P.shape
+    # [Pn, -Pn] and [1 - p0n, 1 + p0n] written in place, the division along the last axis: the
+    # same numbers as concatenating (bit for bit), with no temporaries, which cost the plan of
+    # one Panda (r = 21, N = 1000) 1.5 MB of fresh pages (issue 23)
+    F = np.empty((n, 2, r * c))
+    np.divide(pd.P.reshape(n, r * c), np.repeat(pd.hi, c), out=F[:, 0])
+    np.negative(F[:, 0], out=F[:, 1])
+    g = np.empty((n, 2, r))
+    p0n = pd.p0 / pd.hi
+    np.subtract(1.0, p0n, out=g[:, 0])
+    np.add(1.0, p0n, out=g[:, 1])
+    return Polygons(pd.s.copy(), F.reshape(n, 2 * r, c), g.reshape(n, 2 * r), np.full(n, 2 * r))
 
 
 def polygons(pd: PathDynamics) -> Polygons:

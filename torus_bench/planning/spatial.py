@@ -24,6 +24,7 @@ import numpy as np
 from torus_bench.errors import LimitCheckError, LimitError
 from torus_bench.model.dynamics import rnea_batch
 from torus_bench.model.limits import MotionLimits
+from torus_bench.model.path_dynamics import path_coefficients
 from torus_bench.model.spatial import SpatialSystem
 from torus_bench.paths.joint import JointPath
 from torus_bench.paths.se3 import ObjectPath
@@ -31,7 +32,7 @@ from torus_bench.planning.bounds import Bounds, CheckSamples, HandWrenches, Moto
 from torus_bench.planning.lp import LPSolver
 from torus_bench.planning.pipeline import MAX_REFINE_ROUNDS, REFINE_FACTOR, REFINE_TARGET
 from torus_bench.planning.planners.base import PhaseProfile, get_planner
-from torus_bench.planning.problem import PathDynamics, rhs_terms
+from torus_bench.planning.problem import PathDynamics
 from torus_bench.planning.projection import polygons
 from torus_bench.planning.segments import segment_rows
 from torus_bench.planning.spatial_pair import arms_only, pair_fine_check, pair_path_dynamics
@@ -74,8 +75,8 @@ def spatial_path_dynamics(system: SpatialSystem, path: JointPath, s: np.ndarray,
     s = path.check_s(s)
     q, q_s, q_ss = path.evaluate(s)
     n, nv = q.shape
-    rhs = rhs_terms(system, q, q_s, q_ss)
-    T, t0 = rhs[:, :, :2].copy(), rhs[:, :, 2].copy()
+    rhs = path_coefficients(system, q, q_s, q_ss)  # compiled RNEA, Pinocchio's where not revolute
+    T, t0 = rhs[:, :, :2], rhs[:, :, 2]  # views: nothing writes into a PathDynamics
     none = np.zeros((n, 0, 2))
     terms = PathTerms(T=T, t0=t0, G=none, g0=np.zeros((n, 0)), alpha=np.zeros(n), hands=system.arms,
                       joint_q_s=q_s, joint_q_ss=q_ss, motor_s=q_s)
@@ -90,7 +91,7 @@ def spatial_path_dynamics(system: SpatialSystem, path: JointPath, s: np.ndarray,
         hi=np.concatenate([r.hi for r in blocks]).astype(float),
         row_names=tuple(name for r in blocks for name in r.names), actuators=system.actuator_names,
         hands=system.arms, q=q, q_s=q_s, q_ss=q_ss, arm_q={system.arms[0]: (q, q_s, q_ss)},
-        X=X, X_s=X, X_ss=X, A=np.broadcast_to(np.eye(nv), (n, nv, nv)).copy(), rhs=rhs,
+        X=X, X_s=X, X_ss=X, A=np.broadcast_to(np.eye(nv), (n, nv, nv)), rhs=rhs,  # B = I, read-only
         motor_s=q_s, n_motor_rows=sum(len(r.names) for r, b in zip(blocks, items, strict=True)
                                       if isinstance(b, MotorTorques)),
         x_start=lim.start_speed ** 2, x_end=lim.end_speed ** 2,
