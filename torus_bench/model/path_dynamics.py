@@ -13,7 +13,8 @@ Pinocchio's conventions (src/algorithm/rnea.hxx), in each joint's frame: v_i = l
 + S qd_i, a_i = liMi^-1 a_parent + S qdd_i + v_i x S qd_i (a_0 = -gravity), f_i = I_i a_i +
 v_i x* I_i v_i; backwards tau_i = S^T f_i + armature_i qdd_i, f_parent += liMi f_i. Revolute
 joints only (S = (0, axis)): another joint type raises NotImplementedError, and the callers use
-Pinocchio (`path_coefficients`). Checked against Pinocchio in tests/model/test_path_dynamics.py.
+Pinocchio (planning.problem.path_coefficients). Checked against Pinocchio in
+tests/model/test_path_dynamics.py.
 """
 
 from __future__ import annotations
@@ -73,18 +74,7 @@ def revolute_dynamics(system: Any) -> RevoluteDynamics | None:
             scratch.revolute_dynamics = RevoluteDynamics.of(system.pin_model)
         except NotImplementedError:
             scratch.revolute_dynamics = None
-    return scratch.revolute_dynamics  # type: ignore[no-any-return]
-
-
-def path_coefficients(system: Any, q: np.ndarray, q_s: np.ndarray, q_ss: np.ndarray) -> np.ndarray:
-    """(a, b, c) as columns (n, nv, 3) of tau = a u + b x + c along q(s) at samples (n, nv):
-    the compiled pass for revolute joints, Pinocchio's three rnea otherwise (problem.rhs_terms)."""
-    dyn = revolute_dynamics(system)
-    if dyn is None:
-        from torus_bench.planning.problem import rhs_terms  # planning sits above model
-
-        return rhs_terms(system, q, q_s, q_ss)
-    return dyn.coefficients(q, q_s, q_ss)
+    return scratch.revolute_dynamics
 
 
 @njit(cache=True)

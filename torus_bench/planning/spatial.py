@@ -2,8 +2,9 @@
 path, on the same rows, planners and bound objects as the planar systems.
 
 Along q(s) with u = s'', x = s'^2 the arm's torques are tau = a u + b x + c with a = M q_s,
-b = M q_ss + C(q, q_s) q_s, c = g(q) (three batched Pinocchio passes, as problem.py), every
-joint with its own motor (B = I, k = 0 free coordinates). The bounds are the URDF's efforts,
+b = M q_ss + C(q, q_s) q_s, c = g(q) (one compiled RNEA pass for all three,
+planning.problem.path_coefficients; Pinocchio's three rnea where a joint is not revolute),
+every joint with its own motor (B = I, k = 0 free coordinates). The bounds are the URDF's efforts,
 its velocity limits and the system file's acceleration limits, as bound objects
 (planning/bounds): motor torques, joint speeds, joint accelerations. The plan is checked on a
 grid `fine` times finer by inverse dynamics of the motion itself (rnea at (q, q', q'')) and
@@ -24,7 +25,6 @@ import numpy as np
 from torus_bench.errors import LimitCheckError, LimitError
 from torus_bench.model.dynamics import rnea_batch
 from torus_bench.model.limits import MotionLimits
-from torus_bench.model.path_dynamics import path_coefficients
 from torus_bench.model.spatial import SpatialSystem
 from torus_bench.paths.joint import JointPath
 from torus_bench.paths.se3 import ObjectPath
@@ -32,7 +32,7 @@ from torus_bench.planning.bounds import Bounds, CheckSamples, HandWrenches, Moto
 from torus_bench.planning.lp import LPSolver
 from torus_bench.planning.pipeline import MAX_REFINE_ROUNDS, REFINE_FACTOR, REFINE_TARGET
 from torus_bench.planning.planners.base import PhaseProfile, get_planner
-from torus_bench.planning.problem import PathDynamics
+from torus_bench.planning.problem import PathDynamics, path_coefficients
 from torus_bench.planning.projection import polygons
 from torus_bench.planning.segments import segment_rows
 from torus_bench.planning.spatial_pair import arms_only, pair_fine_check, pair_path_dynamics

@@ -1,7 +1,8 @@
 """The planners' numba kernels, compiled once: whether the on-disk cache holds them, and the
 one small job that fills it.
 
-The kernels (planning/kernels.py, planning/projection_kernels.py) are `njit(cache=True)`: the
+The kernels (planning/kernels.py, planning/projection_kernels.py, and the URDF arms' path
+dynamics, model/path_dynamics.py: 2.6 s of CPU cold) are `njit(cache=True)`: the
 first plan after an install (or after a kernel's source changes) compiles them: 45-50 s of
 CPU on the 2-core VM, 53 s wall at a load of 2, 117 s at 6, 370 s at 14 (2026-12-22, numba
 0.68.1, cache removed: 34 s of CPU, 118 s wall at a load of 6-9; the largest
@@ -16,6 +17,9 @@ from __future__ import annotations
 
 import time
 
+import numpy as np
+
+from torus_bench.model import path_dynamics
 from torus_bench.model.system import build_system
 from torus_bench.paths.files import load_path
 from torus_bench.planning import kernels, projection_kernels
@@ -31,11 +35,13 @@ ENTRY_POINTS: tuple[tuple[str, str], ...] = (
     ("kernels", "ra_backward"), ("kernels", "ra_forward"), ("kernels", "ni_plan"),
     ("projection_kernels", "project_polygons"), ("projection_kernels", "y_free_rows"),
     ("projection_kernels", "minimax_circuits"), ("projection_kernels", "capacity_circuits"),
+    ("path_dynamics", "_coefficients"),
 )
 
 
 def _dispatchers() -> list[object]:
-    modules = {"kernels": kernels, "projection_kernels": projection_kernels}
+    modules = {"kernels": kernels, "projection_kernels": projection_kernels,
+               "path_dynamics": path_dynamics}
     return [getattr(modules[m], name) for m, name in ENTRY_POINTS]
 
 
@@ -72,6 +78,9 @@ def compile_kernels(progress: Progress | None = None) -> float:
         pair = build_system("pair", payload=20.0)
         plan(pair, path, Bounds.for_system(pair, force_limit=200.0), planner=planner, gridpoints=40)
     static_capacity(build_system("pair", payload=0.0), path, gridpoints=5)
+    left = build_system("left", payload=2.0)  # the URDF arms' coefficient pass, on a planar arm
+    rest = np.zeros((2, left.nv))
+    path_dynamics.RevoluteDynamics.of(left.pin_model).coefficients(rest, rest, rest)
     seconds = time.perf_counter() - t0
     tell(progress, 1, None, f"compiled the planners in {seconds:.1f} s (cached for later runs)")
     return seconds
