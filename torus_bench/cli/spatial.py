@@ -261,7 +261,8 @@ def run_payload(args: argparse.Namespace, progress: Progress | None) -> int:
               f"({', '.join(res.limiting_bounds) or '-'})")
     print(f"  duration at max  {res.duration_at_max:.4f} s (fine-grid max |row|/bound "
           f"{res.max_ratio_at_max:.5f}, {res.checked_gridpoints} grid points)")
-    print(f"  search           {res.evaluations} payloads planned in {res.search_time:.2f} s")
+    print(f"  search           {res.grid_verdicts} grid verdicts, {res.checked_plans} checked "
+          f"plan(s) in {res.search_time:.2f} s")
     return EXIT_OK
 
 

@@ -11,11 +11,22 @@ Everything else (s, poses, joint samples, A, the bounds hi, the names) does not 
 
 So with pd0, pd1 at payloads m0 != m1, pd(m) = pd0 + (m - m0) / (m1 - m0) (pd1 - pd0) exactly
 (to round-off) for the affine fields: `PayloadFamily.at(m)` needs no Pinocchio.
+
+The URDF systems (`PayloadFamily.of` with planning.spatial.spatial_dynamics) carry a uniform box
+whose inertia is m times that of a unit box (model/system_file.py inertia_diag) about a fixed
+centre. One arm holds it rigidly in its hand: the hand's inertial parameters are the link's plus
+the box's, linear in m, so rnea's a, b, c and the torque rows are affine in m. The pair's arms
+are planned at payload 0 (M, h, J of the arms alone) and the box enters only by its
+Newton-Euler wrench, m (p_s u + p_ss x + g e_z) and m I_1 (w u + w_s x) + x w x (m I_1 w): the
+hand wrenches G, g0, Lf, lf0 and the torques through J^T are affine in m, the internal-wrench
+columns and A = [I, J^T] are not touched. Measured: rows at a third payload within 1e-15
+(relative) of directly built ones (tests/planning/test_spatial_payload_family.py).
 """
 
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -43,12 +54,19 @@ class PayloadFamily:
               masses: tuple[float, float] = (0.0, 1.0)) -> PayloadFamily:
         """Two path_dynamics passes, on the system at each mass (new values: `system` is not
         touched)."""
+        return PayloadFamily.of(
+            lambda m: path_dynamics(system.with_payload(m), path, s, bounds, elbow), masses)
+
+    @staticmethod
+    def of(dynamics: Callable[[float], PathDynamics],
+           masses: tuple[float, float] = (0.0, 1.0)) -> PayloadFamily:
+        """The family from `dynamics(m)`, the PathDynamics at payload m [kg] (any system whose
+        rows are affine in m, e.g. a URDF system's: planning.spatial.spatial_dynamics), called
+        at the two masses."""
         m0, m1 = (check_payload(m) for m in masses)
         if m0 == m1:
             raise ValueError(f"two different masses are needed, got {masses!r}")
-        pd0 = path_dynamics(system.with_payload(m0), path, s, bounds, elbow)
-        pd1 = path_dynamics(system.with_payload(m1), path, s, bounds, elbow)
-        return PayloadFamily.from_pair(pd0, m0, pd1, m1)
+        return PayloadFamily.from_pair(dynamics(m0), m0, dynamics(m1), m1)
 
     @staticmethod
     def from_pair(pd0: PathDynamics, m0: float, pd1: PathDynamics, m1: float) -> PayloadFamily:

@@ -29,8 +29,10 @@ from torus_bench.paths.joint import JointPath
 from torus_bench.paths.se3 import ObjectPath
 from torus_bench.planning.bounds import Bounds, CheckSamples, HandWrenches, MotorTorques, PathTerms
 from torus_bench.planning.lp import LPSolver
+from torus_bench.planning.payload_family import PayloadFamily
 from torus_bench.planning.pipeline import MAX_REFINE_ROUNDS, REFINE_FACTOR, REFINE_TARGET
 from torus_bench.planning.planners.base import PhaseProfile, get_planner
+from torus_bench.planning.planners.ra import ReachabilityPlanner
 from torus_bench.planning.problem import PathDynamics, rhs_terms
 from torus_bench.planning.projection import polygons
 from torus_bench.planning.segments import segment_rows
@@ -297,19 +299,10 @@ def solve_spatial(system: SpatialSystem, path: JointPath | ObjectPath, bounds: B
     """
     bounds = bounds or spatial_bounds(system)
     t0 = time.perf_counter()
-    engine = "kernel"
-    if len(system.arms) == 1:
-        if not isinstance(path, JointPath):
-            raise LimitError(f"{system.name}: one arm plans joint paths; object paths need a pair")
-        pd = spatial_path_dynamics(system, path, path.grid(int(gridpoints)), bounds)
-    else:
-        if not isinstance(path, ObjectPath):
-            raise LimitError(f"{system.name} holds an object: it plans object paths "
-                             "(kind = \"se3\")")
-        pd = pair_path_dynamics(system, path, path.grid(int(gridpoints)), bounds, arms_only(system))
-        if planner != "ra":  # the pair's polygons, once: ni, toppra and copp plan on these
-            pd = replace(pd, polygons=polygons(pd))
-        engine = "proxsuite" if planner == "ra" else "kernel"  # ra: the lifted LPs themselves
+    pd = spatial_dynamics(system, path, path.grid(int(gridpoints)), bounds)
+    if len(system.arms) > 1 and planner != "ra":  # the pair's polygons, once: ni, toppra, copp
+        pd = replace(pd, polygons=polygons(pd))
+    engine = _engine(system, planner)
     rows = segment_rows(pd)
     t1 = time.perf_counter()
     profile = get_planner(planner, LPSolver(), engine).plan(pd, rows)
@@ -317,6 +310,63 @@ def solve_spatial(system: SpatialSystem, path: JointPath | ObjectPath, bounds: B
     duration = float(np.sum(segment_times(profile.s, profile.x)))
     return SpatialSolve(profile.planner, profile.s, profile.x, profile.u, duration,
                         {"dynamics": t1 - t0, "planner": t2 - t1}, dict(profile.info))
+
+
+def _engine(system: SpatialSystem, planner: str) -> str:
+    """The planners' LP engine: the pair's `ra` solves its lifted LPs (ProxSuite), everything
+    else the compiled kernels on the (u, x) polygons."""
+    return "proxsuite" if len(system.arms) > 1 and planner == "ra" else "kernel"
+
+
+def spatial_dynamics(system: SpatialSystem, path: JointPath | ObjectPath, s: np.ndarray,
+                     bounds: Bounds) -> PathDynamics:
+    """The rows at samples s that plan_spatial's first round plans on: one arm on a joint path
+    (spatial_path_dynamics), a pair on an object path (spatial_pair.pair_path_dynamics).
+
+    Raises:
+        LimitError for a path the system does not plan.
+    """
+    if len(system.arms) == 1:
+        if not isinstance(path, JointPath):
+            raise LimitError(f"{system.name}: one arm plans joint paths; object paths need a pair")
+        return spatial_path_dynamics(system, path, s, bounds)
+    if not isinstance(path, ObjectPath):
+        raise LimitError(f"{system.name} holds an object: it plans object paths (kind = \"se3\")")
+    return pair_path_dynamics(system, path, s, bounds, arms_only(system))
+
+
+def spatial_payload_family(system: SpatialSystem, path: JointPath | ObjectPath, s: np.ndarray,
+                           bounds: Bounds) -> PayloadFamily:
+    """spatial_dynamics at every payload from two passes (at 0 and 1 kg): the rows are affine
+    in the box's mass (planning/payload_family.py's docstring); `.at(m)` the rows of
+    system.with_payload(m) without Pinocchio."""
+    return PayloadFamily.of(lambda m: spatial_dynamics(system.with_payload(m), path, s, bounds))
+
+
+def grid_verdict(system: SpatialSystem, pd: PathDynamics, *, planner: str = "ra",
+                 locate: bool = False) -> tuple[np.ndarray, np.ndarray] | None:
+    """The feasibility verdict of `planner` on the rows pd of `system` (e.g. a
+    spatial_payload_family's at one payload): what plan_spatial's first round decides, on its
+    LP engine, without the forward pass, the fine check or refinement. `ra` returns its
+    controllable sets (lo, hi) of s'^2 per grid point, the others None.
+
+    Args:
+        system: the SpatialSystem the rows are of; pd: its rows; planner: a registered planner;
+        locate: name s* as the hardest pose to hold at rest and its blocking bounds (static LPs
+            along the path: costly on the pair), else s* is where the planner failed.
+
+    Raises:
+        InfeasibleError.
+    """
+    if len(system.arms) > 1 and planner != "ra" and pd.polygons is None:
+        pd = replace(pd, polygons=polygons(pd))
+    chosen = get_planner(planner, LPSolver(), _engine(system, planner))
+    chosen.locate = locate
+    rows = segment_rows(pd)
+    if isinstance(chosen, ReachabilityPlanner):
+        return chosen.sets(pd, rows)
+    chosen.check_feasible(pd, rows)
+    return None
 
 
 # The fine check spends inverse dynamics where a torque bound is near (issue 23): rnea first at

@@ -35,7 +35,7 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, TypeVar
 
 import numpy as np
 
@@ -59,6 +59,7 @@ MAX_EVALUATIONS = 80
 # How the bracket is narrowed to tol_kg: the secant on ra's margins with bisection as the
 # safeguard (the default), or plain bisection (the reference it agrees with).
 NARROWING = ("secant", "bisect")
+P = TypeVar("P")  # a checked plan: planar Trajectory, URDF SpatialPlan
 
 
 
@@ -77,7 +78,9 @@ class Evaluation:
     s_star: float | None
     bounds: tuple[str, ...]
     seconds: float
-    by: str = "planner"  # "planner", or "statics": a motion-independent bound decided it
+    # "planner", or "statics": a motion-independent bound decided it; the URDF search
+    # (studies.spatial): "grid" (a grid verdict on the rows) or "checked" (plan_spatial)
+    by: str = "planner"
     # feasible `ra` verdicts: controllable_margin (1: no lower end of a controllable set
     # binds; -> 0 at the threshold), else None
     margin: float | None = None
@@ -385,22 +388,35 @@ def _checked_maximum(search: _Search, lo: float, hi: float, tol: float
             search.errors[m] = exc
             return None
 
-    traj = checked(lo)
-    if traj is not None:
-        return traj, lo, hi
+    return checked_search(checked, lo, hi, tol, search.errors)
+
+
+def checked_search(checked: Callable[[float], P | None], lo: float, hi: float, tol: float,
+                   errors: dict[float, InfeasibleError]) -> tuple[P, float, float]:
+    """(checked plan at lo, lo, hi) from the grid verdicts' bracket [lo, hi]: `checked(m)` is
+    the checked plan at payload m or None (then it has put its InfeasibleError in `errors`).
+    Where lo's fails, the payload steps down from it by steps that double to a checked
+    success, and the checked verdicts are bisected to tol between it and the last failure.
+
+    Raises:
+        the InfeasibleError of payload 0 when even its checked plan fails.
+    """
+    found = checked(lo)
+    if found is not None:
+        return found, lo, hi
     step = tol
-    while traj is None:  # step down, doubling, to a checked success
+    while found is None:  # step down, doubling, to a checked success
         if lo <= 0.0:
-            raise search.errors[lo]
+            raise errors[lo]
         hi, lo = lo, _grid_round(max(lo - step, 0.0), tol)
-        traj, step = checked(lo), 2.0 * step
-    best = {lo: traj}
+        found, step = checked(lo), 2.0 * step
+    best = {lo: found}
 
     def passes(m: float) -> bool:  # the checked verdict, keeping each passing plan
-        found = checked(m)
-        if found is not None:
-            best[m] = found
-        return found is not None
+        plan_m = checked(m)
+        if plan_m is not None:
+            best[m] = plan_m
+        return plan_m is not None
 
     lo, hi = _narrow(lo, hi, tol, lambda m: (passes(m), None))
     return best[lo], lo, hi

@@ -1,8 +1,10 @@
 """Studies on URDF systems (robots/systems/*.toml): which systems are spatial, the bounds a
-user's options give them, the samples of a plan, and the maximum payload by bisection.
+user's options give them, the samples of a plan, and the maximum payload.
 
-The planning itself is planning.spatial.plan_spatial (one door into the core); a payload is a
-new system value, `system.with_payload(m)`, planned with the same bounds. The search assumes,
+The planning itself is planning.spatial (one door into the core): plan_spatial for a checked
+plan, grid_verdict on spatial_payload_family's rows (affine in the payload: two passes for all
+payloads) for the search's verdicts; a payload is a new system value, `system.with_payload(m)`,
+planned with the same bounds. The search assumes,
 as studies.payload does, that feasibility is monotone in the payload near the threshold.
 """
 
@@ -24,14 +26,23 @@ from torus_bench.paths.joint import JointPath
 from torus_bench.paths.se3 import ObjectPath
 from torus_bench.planning.bounds import Bounds, CheckSamples, MotorTorques
 from torus_bench.planning.prechecks import MAX_PAYLOAD_KG
-from torus_bench.planning.spatial import SpatialPlan, fine_check, plan_spatial, spatial_bounds
-from torus_bench.planning.spatial_pair import rest_ratio
+from torus_bench.planning.spatial import (
+    SpatialPlan,
+    fine_check,
+    grid_verdict,
+    plan_spatial,
+    solve_spatial,
+    spatial_bounds,
+    spatial_payload_family,
+)
+from torus_bench.planning.spatial_pair import Profile, rest_ratio
 from torus_bench.planning.trajectory import segment_times
 from torus_bench.progress import Progress
 from torus_bench.studies.payload import (
     DEFAULT_TOL_KG,
     Evaluation,
     _narrow,
+    checked_search,
     controllable_margin,
     kg_to_lb,
 )
@@ -137,7 +148,7 @@ def spatial_plan_bounds(system: SpatialSystem, *, torque_limits: list[float] | N
     return replace(base, torque_limits=tau, limits=lim)
 
 
-def plan_samples(plan: SpatialPlan, path: Any, system: SpatialSystem) -> dict[str, np.ndarray]:
+def plan_samples(plan: Profile, path: Any, system: SpatialSystem) -> dict[str, np.ndarray]:
     """The planned motion on its grid: t [s], s, s' [1/s], s'' [1/s^2] (per grid point: the
     next segment's; the last the previous one's) and, for a joint path, q, q', q'' per joint
     and the motor torques tau [N m] (inverse dynamics of that motion)."""
@@ -170,8 +181,10 @@ def bound_peaks(system: SpatialSystem, path: Any, bounds: Bounds,
 @dataclass(frozen=True)
 class SpatialPayloadResult:
     """The largest payload [kg] found feasible (plan_spatial returned a checked plan) and the
-    smallest found infeasible above it (`infeasible_above`, within `tol_kg`; None when
-    MAX_PAYLOAD_KG itself was feasible), where and why it is infeasible there."""
+    smallest found infeasible above it (`infeasible_above`, within `tol_kg`: by a grid verdict
+    or a checked plan; None when MAX_PAYLOAD_KG itself was feasible), where and why it is
+    infeasible there. `history`: every verdict, by "grid" (planning.spatial.grid_verdict on
+    the payload family's rows) or "checked" (plan_spatial)."""
 
     system: str
     path_name: str
@@ -191,7 +204,17 @@ class SpatialPayloadResult:
 
     @property
     def evaluations(self) -> int:
+        """Payloads judged: grid verdicts and checked plans."""
         return len(self.history)
+
+    @property
+    def grid_verdicts(self) -> int:
+        return sum(e.by == "grid" for e in self.history)
+
+    @property
+    def checked_plans(self) -> int:
+        """plan_spatial calls (1 where the checked plan at the grid's maximum passes)."""
+        return sum(e.by == "checked" for e in self.history)
 
     def as_dict(self) -> dict[str, object]:
         return {
@@ -202,15 +225,17 @@ class SpatialPayloadResult:
             "limiting_bounds": list(self.limiting_bounds), "duration_at_max": self.duration_at_max,
             "max_ratio_at_max": self.max_ratio_at_max,
             "checked_gridpoints": self.checked_gridpoints, "evaluations": self.evaluations,
-            "planner_calls": self.evaluations, "search_time": self.search_time,
+            "planner_calls": self.evaluations, "grid_verdicts": self.grid_verdicts,
+            "checked_plans": self.checked_plans, "search_time": self.search_time,
             "bounds": self.bounds,
             "history": [{"payload": e.payload, "feasible": e.feasible, "s_star": e.s_star,
-                         "bounds": list(e.bounds), "seconds": e.seconds} for e in self.history],
+                         "bounds": list(e.bounds), "seconds": e.seconds, "by": e.by,
+                         "margin": e.margin} for e in self.history],
         }
 
 
 def payload_guess(system: SpatialSystem, path: Any, bounds: Bounds,
-                  plan: SpatialPlan) -> float | None:
+                  plan: Profile | None) -> float | None:
     """A first estimate [kg] of the maximum payload. A pair on an object path: the payload at
     which holding the object at rest along the path breaks a bound (_pair_rest_capacity). One
     arm on a joint path, from the payload-0 plan: the larger of the largest payloads whose
@@ -222,15 +247,16 @@ def payload_guess(system: SpatialSystem, path: Any, bounds: Bounds,
     is speed-limited.
 
     Args:
-        system: the SpatialSystem; path: its JointPath (one arm) or ObjectPath (a pair);
-            bounds: the search's; plan: the plan at payload 0 (one arm).
+        system: the SpatialSystem at payload 0; path: its JointPath (one arm) or ObjectPath
+            (a pair); bounds: the search's; plan: a motion at payload 0 (one arm: s, x, u,
+            e.g. solve_spatial's; the pair: not used).
 
     Returns:
         The estimate [kg], in [0, MAX_PAYLOAD_KG], or None (another system or path kind).
     """
     if isinstance(path, ObjectPath) and len(system.arms) == 2:
         return _pair_rest_capacity(system, path, bounds)
-    if not (isinstance(path, JointPath) and len(system.arms) == 1):
+    if not (isinstance(path, JointPath) and len(system.arms) == 1) or plan is None:
         return None
     items = [b for b in bounds.items(system.name, system.actuator_names, system.arms)
              if isinstance(b, MotorTorques)]
@@ -298,23 +324,87 @@ def _pair_rest_capacity(system: SpatialSystem, path: ObjectPath, bounds: Bounds)
     return a
 
 
-def _margin(plan: SpatialPlan, reference: SpatialPlan | None) -> float | None:
-    """studies.payload.controllable_margin of a feasible plan (its planner's controllable sets
-    of s'^2, `ra` and `toppra`) against the payload-0 plan's upper ends interpolated onto its
-    grid; None without sets."""
-    lo, hi = plan.info.get("controllable_lo"), plan.info.get("controllable_hi")
-    if reference is None or lo is None or hi is None:
-        return None
-    ref_hi = reference.info.get("controllable_hi")
-    if ref_hi is None:
-        return None
-    ref = np.interp(plan.s, reference.s, np.asarray(ref_hi, dtype=float))
-    return controllable_margin(np.asarray(lo, dtype=float), np.asarray(hi, dtype=float), ref)
-
-
 def _grid(m: float, tol: float) -> float:
     """Payloads on the grid of tol: readable and reproducible (as studies.payload)."""
     return round(round(m / tol) * tol, 10)
+
+
+class _SpatialSearch:
+    """The search's verdicts with a log: grid verdicts on the payload family's rows
+    (planning.spatial.grid_verdict, no Pinocchio per payload) and checked plans (plan_spatial
+    at system.with_payload(m))."""
+
+    def __init__(self, system: SpatialSystem, path: Any, bounds: Bounds, *, planner: str,
+                 gridpoints: int, progress: Progress | None) -> None:
+        self.system, self.path, self.bounds = system, path, bounds
+        self.planner, self.gridpoints, self.progress = planner, int(gridpoints), progress
+        self.family = spatial_payload_family(system, path, path.grid(self.gridpoints), bounds)
+        self.history: list[Evaluation] = []
+        self.errors: dict[float, InfeasibleError] = {}
+        self.located: set[float] = set()  # payloads whose error names s* and the bounds
+        self.reference_hi: np.ndarray | None = None  # controllable_margin's scale
+
+    def _log(self, ev: Evaluation) -> None:
+        self.history.append(ev)
+        if self.progress is not None:
+            said = "feasible" if ev.feasible else f"infeasible at s* = {ev.s_star:.4f}"
+            n = len(self.history)
+            self.progress(n, None, f"  [{n:2d}] {self.system.name} {ev.payload:10.4f} kg: {said} "
+                                   f"({ev.by}, {ev.seconds:.2f} s)")
+
+    def verdict(self, m: float) -> tuple[bool, float | None]:
+        """(feasible on the grid at payload m, `ra`'s controllable_margin or None)."""
+        if len(self.history) >= MAX_EVALUATIONS:  # cannot happen with the caps above: a guard
+            raise LimitError(f"payload search: {MAX_EVALUATIONS} verdicts without converging")
+        t0 = time.perf_counter()
+        margin = None
+        try:
+            sets = grid_verdict(self.system, self.family.at(m), planner=self.planner)
+        except InfeasibleError as exc:
+            self.errors[m] = exc
+            ev = Evaluation(m, False, exc.s_star, exc.bounds, time.perf_counter() - t0, by="grid")
+        else:
+            if sets is not None:
+                if self.reference_hi is None:  # the first feasible verdict: payload 0
+                    self.reference_hi = sets[1]
+                margin = controllable_margin(sets[0], sets[1], self.reference_hi)
+            ev = Evaluation(m, True, None, (), time.perf_counter() - t0, by="grid", margin=margin)
+        self._log(ev)
+        return ev.feasible, margin
+
+    def feasible(self, m: float) -> bool:
+        return self.verdict(m)[0]
+
+    def margins(self) -> list[tuple[float, float]]:
+        return [(e.payload, e.margin) for e in self.history
+                if e.feasible and e.margin is not None]
+
+    def checked(self, m: float) -> SpatialPlan | None:
+        """The checked plan at payload m, or None (its located error kept in `errors`)."""
+        t0 = time.perf_counter()
+        try:
+            found = plan_spatial(self.system.with_payload(m), self.path, self.bounds,
+                                 planner=self.planner, gridpoints=self.gridpoints)
+        except InfeasibleError as exc:
+            self.errors[m] = exc
+            self.located.add(m)
+            self._log(Evaluation(m, False, exc.s_star, exc.bounds, time.perf_counter() - t0,
+                                 by="checked"))
+            return None
+        self._log(Evaluation(m, True, None, (), time.perf_counter() - t0, by="checked"))
+        return found
+
+    def locate(self, m: float) -> InfeasibleError:
+        """The error at an infeasible payload m naming s* and the blocking bounds (the grid
+        verdicts skipped that work): the same as plan_spatial's first round there."""
+        if m in self.located:
+            return self.errors[m]
+        try:
+            grid_verdict(self.system, self.family.at(m), planner=self.planner, locate=True)
+        except InfeasibleError as exc:
+            self.errors[m] = exc
+            self.located.add(m)
+        return self.errors[m]
 
 
 def max_spatial_payload(system: SpatialSystem, path: Any, bounds: Bounds | None = None, *,
@@ -322,11 +412,16 @@ def max_spatial_payload(system: SpatialSystem, path: Any, bounds: Bounds | None 
                         tol_kg: float = DEFAULT_TOL_KG,
                         progress: Progress | None = None) -> SpatialPayloadResult:
     """Largest box mass [kg] a URDF system carries along `path` (rest to rest, or the bounds'
-    boundary speeds) in a checked time-optimal motion, to `tol_kg`, on the verdicts of
-    plan_spatial at `system.with_payload(m)`.
+    boundary speeds) in a checked time-optimal motion, to `tol_kg`.
 
-    The first bracket comes from the payload-0 plan (one arm on a joint path: payload_guess);
-    it is widened by steps that double until a payload is infeasible, and narrowed to tol_kg by
+    As studies.payload.max_payload: the rows are built for all payloads at once
+    (planning.spatial.spatial_payload_family: affine in the box's mass, two passes), the
+    search decides on grid verdicts of `planner` on them (planning.spatial.grid_verdict: what
+    plan_spatial's first round decides), and only the answer is a checked plan (plan_spatial
+    at system.with_payload(m): forward pass, fine check, refinement); where that fails the
+    payload steps down and the checked verdicts are bisected (studies.payload.checked_search).
+    The first bracket comes from payload_guess (one arm: the payload-0 motion on the grid); it
+    is widened by steps that double until a payload is infeasible, and narrowed to tol_kg by
     studies.payload's secant on `ra`'s controllable margins with bisection as the safeguard.
     Estimates only choose the next payload: the bracket's ends are always verdicts.
 
@@ -348,38 +443,15 @@ def max_spatial_payload(system: SpatialSystem, path: Any, bounds: Bounds | None 
         raise ValueError(f"tol_kg must be > 0, got {tol_kg!r}")
     bounds = bounds or spatial_bounds(system)
     t_start = time.perf_counter()
-    history: list[Evaluation] = []
-    plans: dict[float, SpatialPlan] = {}
-    errors: dict[float, InfeasibleError] = {}
-
-    def verdict(m: float) -> tuple[bool, float | None]:
-        if len(history) >= MAX_EVALUATIONS:  # cannot happen with the caps above: a guard
-            raise LimitError(f"payload search: {MAX_EVALUATIONS} plans without converging")
-        t0 = time.perf_counter()
-        margin = None
-        try:
-            plans[m] = plan_spatial(system.with_payload(m), path, bounds, planner=planner,
-                                    gridpoints=int(gridpoints))
-        except InfeasibleError as exc:
-            errors[m] = exc
-            ev = Evaluation(m, False, exc.s_star, exc.bounds, time.perf_counter() - t0)
-        else:
-            margin = _margin(plans[m], plans.get(0.0))
-            ev = Evaluation(m, True, None, (), time.perf_counter() - t0, margin=margin)
-        history.append(ev)
-        if progress is not None:
-            said = "feasible" if ev.feasible else f"infeasible at s* = {ev.s_star:.4f}"
-            n = len(history)
-            progress(n, None, f"  [{n:2d}] {system.name} {m:10.4f} kg: {said} "
-                              f"({ev.seconds:.2f} s)")
-        return ev.feasible, margin
-
-    def feasible(m: float) -> bool:
-        return verdict(m)[0]
-
+    search = _SpatialSearch(system, path, bounds, planner=planner, gridpoints=gridpoints,
+                            progress=progress)
+    feasible = search.feasible
     if not feasible(0.0):
-        raise errors[0.0]
-    guess = payload_guess(system, path, bounds, plans[0.0])
+        raise search.locate(0.0)
+    empty = system.with_payload(0.0)
+    rest = None if len(system.arms) > 1 else solve_spatial(empty, path, bounds, planner=planner,
+                                                           gridpoints=int(gridpoints))
+    guess = payload_guess(empty, path, bounds, rest)  # type: ignore[arg-type]
     lo, hi = 0.0, math.inf
     if guess is not None and guess >= tol_kg:
         first = min(_grid(math.floor(guess / tol_kg) * tol_kg, tol_kg), MAX_PAYLOAD_KG)
@@ -407,11 +479,11 @@ def max_spatial_payload(system: SpatialSystem, path: Any, bounds: Bounds | None 
         else:
             hi = trial
     if math.isfinite(hi):
-        margins = [(e.payload, e.margin) for e in history
-                   if e.feasible and e.margin is not None]
-        lo, hi = _narrow(lo, hi, tol_kg, verdict, margins)
-    best = plans[lo]
-    err = errors.get(hi)
+        lo, hi = _narrow(lo, hi, tol_kg, search.verdict, search.margins())
+    # The grid verdicts decided; the answer is a checked plan (a bound can break between grid
+    # points beyond what refinement repairs, or the refined grid's verdict differ).
+    best, lo, hi = checked_search(search.checked, lo, hi, tol_kg, search.errors)
+    err = search.locate(hi) if math.isfinite(hi) else None
     return SpatialPayloadResult(
         system=system.name, path_name=getattr(path, "name", "path"), planner=planner,
         gridpoints=int(gridpoints), tol_kg=tol_kg, max_payload=lo,
@@ -419,7 +491,6 @@ def max_spatial_payload(system: SpatialSystem, path: Any, bounds: Bounds | None 
         limiting_s=None if err is None else err.s_star,
         limiting_bounds=() if err is None else err.bounds,
         duration_at_max=best.duration, max_ratio_at_max=best.max_ratio,
-        checked_gridpoints=int(best.s.size), history=tuple(history),
+        checked_gridpoints=int(best.s.size), history=tuple(search.history),
         search_time=time.perf_counter() - t_start, bounds=bounds.as_dict(),
     )
-
