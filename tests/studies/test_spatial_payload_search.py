@@ -1,6 +1,7 @@
 """The URDF payload search (issue 23): the first bracket placed from the payload-0 plan
-(payload_guess), the narrowing by the secant on ra's margins with bisection as the safeguard;
-fewer plans than the doubling from 4 kg and bisection it replaced, the same contract.
+(payload_guess), the narrowing by the secant on ra's margins with bisection as the safeguard,
+all on grid verdicts of the payload family's rows, and one checked plan at the answer; the
+same answer as a bisection of plan_spatial's verdicts, the same contract.
 
 One Panda on random-panda's paths at N = 100 (a plan ~10 ms)."""
 
@@ -47,10 +48,70 @@ def test_the_answer_is_feasible_and_tol_above_is_not(panda, paths, searches, see
 
 
 @pytest.mark.parametrize("seed", [0, 1])
-def test_fewer_plans_than_doubling_and_bisection(searches, seed) -> None:
-    """The search it replaced took 11 plans on both paths at N = 100 (11-12 at N = 400:
-    doubling from 4 kg to 8, bisecting a 4 kg bracket); this one 7 and 6 (7 and 7 at 400)."""
-    assert searches[seed].evaluations <= 9
+def test_fewer_verdicts_than_doubling_and_bisection_and_one_checked_plan(searches, seed) -> None:
+    """Doubling from 4 kg to 8 and bisecting a 4 kg bracket took 11 verdicts on both paths at
+    N = 100 (11-12 at N = 400); this search 7 and 6 (7 and 7 at 400), on the grid, and one
+    checked plan (plan_spatial) at the answer, where it passes."""
+    res = searches[seed]
+    assert res.grid_verdicts <= 9
+    assert res.checked_plans == 1
+    (last,) = [e for e in res.history if e.by == "checked"]
+    assert last.feasible and last.payload == res.max_payload
+
+
+def _bisect_plan_spatial(system, path, tol: float) -> tuple[float, float]:
+    """The reference: (feasible lo, infeasible hi) on tol's grid, hi - lo <= tol, by
+    plan_spatial's verdicts alone (doubling from 4 kg, then bisection)."""
+    def ok(m: float) -> bool:
+        try:
+            plan_spatial(system.with_payload(m), path, gridpoints=N)
+        except InfeasibleError:
+            return False
+        return True
+
+    lo, hi = 0.0, 4.0
+    while ok(hi):
+        lo, hi = hi, 2.0 * hi
+    while hi - lo > tol * (1 + 1e-9):
+        mid = round(round(0.5 * (lo + hi) / tol) * tol, 10)
+        lo, hi = (mid, hi) if ok(mid) else (lo, mid)
+    return lo, hi
+
+
+def test_agrees_with_a_bisection_of_plan_spatial_verdicts(panda, paths, searches) -> None:
+    """On two random paths the grid-verdict search lands within tol of plain bisection on
+    checked plans; the two paths' maxima differ by more than tol (so the comparison can
+    fail: a search that ignored its path would miss one of them)."""
+    ref = {seed: _bisect_plan_spatial(panda, path, TOL) for seed, path in paths.items()}
+    for seed, res in searches.items():
+        assert abs(res.max_payload - ref[seed][0]) <= TOL * (1 + 1e-9), (seed, ref[seed])
+    assert abs(ref[0][0] - ref[1][0]) > 5 * TOL
+
+
+def test_checked_search_steps_down_to_a_checked_success() -> None:
+    """Where the grid's maximum fails its checked plan, the payload steps down (doubling) to a
+    checked success and the checked verdicts are bisected to tol; payload 0 failing raises
+    its own error."""
+    from torus_bench.studies.payload import checked_search
+
+    calls: list[float] = []
+    errors: dict[float, InfeasibleError] = {}
+
+    def checked(m: float) -> float | None:  # a checked plan passes up to 2.37 kg
+        calls.append(m)
+        if m <= 2.37 + 1e-12:
+            return m
+        errors[m] = InfeasibleError("fails its check", s_star=0.5)
+        return None
+
+    plan, lo, hi = checked_search(checked, 2.5, 2.51, 0.01, errors)
+    assert (plan, lo, hi) == (2.37, 2.37, 2.38)
+    assert calls[:4] == [2.5, 2.49, 2.47, 2.43]  # steps of 0.01, 0.02, 0.04, ...
+    plan, lo, hi = checked_search(checked, 2.0, 2.01, 0.01, errors)  # lo passes: as it is
+    assert (plan, lo, hi) == (2.0, 2.0, 2.01)
+    with pytest.raises(InfeasibleError):
+        checked_search(lambda m: errors.setdefault(m, InfeasibleError("no", s_star=0.0)) and None,
+                       0.0, 0.01, 0.01, errors)
 
 
 def test_payload_guess_puts_a_torque_on_its_bound(panda, paths) -> None:

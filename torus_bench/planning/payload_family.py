@@ -89,3 +89,18 @@ class PayloadFamily:
         m = check_payload(mass)
         b = self.base
         return dataclasses.replace(b, **{f: getattr(b, f) + m * self.slope[f] for f in AFFINE_FIELDS})
+
+    def residual(self, pd: PathDynamics, mass: float) -> float:
+        """The largest difference between `at(mass)` and rows built directly at that payload,
+        over the affine fields, relative to each field's largest entry (round-off, ~1e-15,
+        when the rows are affine in the payload and the family was built from true passes)."""
+        at = self.at(mass)
+        worst = 0.0
+        for name in AFFINE_FIELDS:
+            want, got = getattr(pd, name), getattr(at, name)
+            if want.shape != got.shape:
+                return float("inf")
+            if want.size:
+                scale = max(float(np.abs(want).max()), np.finfo(float).tiny)
+                worst = max(worst, float(np.abs(got - want).max()) / scale)
+        return worst

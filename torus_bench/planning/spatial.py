@@ -21,7 +21,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from torus_bench.errors import LimitCheckError, LimitError
+from torus_bench.errors import InfeasibleError, LimitCheckError, LimitError
 from torus_bench.model.dynamics import rnea_batch
 from torus_bench.model.limits import MotionLimits
 from torus_bench.model.spatial import SpatialSystem
@@ -31,7 +31,7 @@ from torus_bench.planning.bounds import Bounds, CheckSamples, HandWrenches, Moto
 from torus_bench.planning.lp import LPSolver
 from torus_bench.planning.payload_family import PayloadFamily
 from torus_bench.planning.pipeline import MAX_REFINE_ROUNDS, REFINE_FACTOR, REFINE_TARGET
-from torus_bench.planning.planners.base import PhaseProfile, get_planner
+from torus_bench.planning.planners.base import PhaseProfile, get_planner, infeasible
 from torus_bench.planning.planners.ra import ReachabilityPlanner
 from torus_bench.planning.problem import PathDynamics, rhs_terms
 from torus_bench.planning.projection import polygons
@@ -367,6 +367,18 @@ def grid_verdict(system: SpatialSystem, pd: PathDynamics, *, planner: str = "ra"
         return chosen.sets(pd, rows)
     chosen.check_feasible(pd, rows)
     return None
+
+
+def locate_infeasible(pd: PathDynamics, error: InfeasibleError) -> InfeasibleError:
+    """What grid_verdict(pd, locate=True) raises, from the unlocated error of the same rows:
+    s* the pose at or after where the planner failed that is hardest to hold at rest, and its
+    blocking bounds (planners.base.infeasible: static LPs along the path), without running the
+    planner again. An error that names bounds already, or whose s* is not a grid point of pd,
+    is returned as it is."""
+    i = int(np.searchsorted(pd.s, error.s_star))
+    if error.bounds or i >= pd.s.size or pd.s[i] != error.s_star:
+        return error
+    return infeasible(pd, segment_rows(pd), i, error.planner or "ra", LPSolver(), error.reason)
 
 
 # The fine check spends inverse dynamics where a torque bound is near (issue 23): rnea first at

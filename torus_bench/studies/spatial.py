@@ -30,6 +30,7 @@ from torus_bench.planning.spatial import (
     SpatialPlan,
     fine_check,
     grid_verdict,
+    locate_infeasible,
     plan_spatial,
     solve_spatial,
     spatial_bounds,
@@ -397,12 +398,8 @@ class _SpatialSearch:
     def locate(self, m: float) -> InfeasibleError:
         """The error at an infeasible payload m naming s* and the blocking bounds (the grid
         verdicts skipped that work): the same as plan_spatial's first round there."""
-        if m in self.located:
-            return self.errors[m]
-        try:
-            grid_verdict(self.system, self.family.at(m), planner=self.planner, locate=True)
-        except InfeasibleError as exc:
-            self.errors[m] = exc
+        if m not in self.located:
+            self.errors[m] = locate_infeasible(self.family.at(m), self.errors[m])
             self.located.add(m)
         return self.errors[m]
 
