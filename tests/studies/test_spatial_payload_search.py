@@ -109,9 +109,12 @@ def test_checked_search_steps_down_to_a_checked_success() -> None:
     assert calls[:4] == [2.5, 2.49, 2.47, 2.43]  # steps of 0.01, 0.02, 0.04, ...
     plan, lo, hi = checked_search(checked, 2.0, 2.01, 0.01, errors)  # lo passes: as it is
     assert (plan, lo, hi) == (2.0, 2.0, 2.01)
-    with pytest.raises(InfeasibleError):
-        checked_search(lambda m: errors.setdefault(m, InfeasibleError("no", s_star=0.0)) and None,
-                       0.0, 0.01, 0.01, errors)
+
+    def never(m: float) -> None:
+        errors[m] = InfeasibleError("fails at every payload", s_star=0.0)
+
+    with pytest.raises(InfeasibleError, match="every payload"):
+        checked_search(never, 0.02, 0.03, 0.01, errors)  # steps down to 0, which fails too
 
 
 def test_payload_guess_puts_a_torque_on_its_bound(panda, paths) -> None:
