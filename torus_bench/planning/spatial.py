@@ -21,7 +21,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from torus_bench.errors import LimitCheckError, LimitError
+from torus_bench.errors import LimitCheckError, LimitError, UnknownChoiceError
 from torus_bench.model.dynamics import rnea_batch
 from torus_bench.model.limits import MotionLimits
 from torus_bench.model.spatial import SpatialSystem
@@ -30,7 +30,7 @@ from torus_bench.paths.se3 import ObjectPath
 from torus_bench.planning.bounds import Bounds, CheckSamples, HandWrenches, MotorTorques, PathTerms
 from torus_bench.planning.lp import LPSolver
 from torus_bench.planning.pipeline import MAX_REFINE_ROUNDS, REFINE_FACTOR, REFINE_TARGET
-from torus_bench.planning.planners.base import PhaseProfile, get_planner
+from torus_bench.planning.planners.base import LP_ENGINES, PhaseProfile, get_planner
 from torus_bench.planning.problem import PathDynamics, rhs_terms
 from torus_bench.planning.projection import polygons
 from torus_bench.planning.segments import segment_rows
@@ -38,6 +38,30 @@ from torus_bench.planning.spatial_pair import arms_only, pair_fine_check, pair_p
 from torus_bench.planning.trajectory import CHECK_TOL, segment_times
 
 DEFAULT_GRIDPOINTS = 1000
+# The pair's `ra` when not told (issue 23, benchmarks/bench_pair.py, docs/benchmarks.md): its
+# lifted per-segment LPs by ProxSuite ("proxsuite"), or the compiled kernel on the exact (u, x)
+# polygons of the support-function projection ("kernel"): whichever was measured faster.
+PAIR_RA_LP = "proxsuite"
+
+
+def pair_engine(planner: str, lp: str | None) -> str:
+    """The LP engine a pair's planner runs on: `lp` as given (one of LP_ENGINES), else the
+    pair's `ra` on PAIR_RA_LP and every other planner on the kernel. "proxsuite" for `ra` or
+    `ni`: the lifted LPs in (u, x, y), no projection; otherwise the polygons.
+
+    Raises:
+        UnknownChoiceError: `lp` not in LP_ENGINES.
+    """
+    if lp is None:
+        return PAIR_RA_LP if planner == "ra" else "kernel"
+    if lp not in LP_ENGINES:
+        raise UnknownChoiceError("lp", lp, LP_ENGINES)
+    return lp
+
+
+def needs_polygons(planner: str, engine: str) -> bool:
+    """Does this planner on this engine plan a pair on the projected (u, x) polygons?"""
+    return not (planner in ("ra", "ni") and engine == "proxsuite")
 
 
 def spatial_bounds(system: SpatialSystem, force_limit: float | None = None,
@@ -128,15 +152,16 @@ class SpatialPlan:
 
 def plan_spatial(system: SpatialSystem, path: JointPath | ObjectPath, bounds: Bounds | None = None,
                  *, planner: str = "ra", gridpoints: int = DEFAULT_GRIDPOINTS,
-                 fine: int = 10) -> SpatialPlan:
+                 fine: int = 10, lp: str | None = None) -> SpatialPlan:
     """Plan URDF arms along a path and check the plan on a finer grid.
 
     One arm follows a joint path (k = 0). A pair holding the object follows an object path
     (planning/spatial_pair.py: k = 6 internal-wrench coordinates): `ra` solves its lifted
-    per-segment LPs in (u, x, y_a, y_b) by ProxSuite (certified, HiGHS where not), `ni`,
-    `toppra` and `copp` plan on the exact (u, x) polygons of support-function LPs
-    (planning/projection_lp.py), the same polygons for all three. The check re-solves the
-    internal wrench at every fine sample (spatial_pair.pair_fine_check).
+    per-segment LPs in (u, x, y_a, y_b) by ProxSuite (certified, HiGHS where not) or, with
+    lp = "kernel", the compiled kernel on the exact (u, x) polygons of support-function LPs
+    (planning/projection_lp.py) that `ni`, `toppra` and `copp` plan on, the same polygons for
+    all (pair_engine: the default is PAIR_RA_LP). The check re-solves the internal wrench at
+    every fine sample (spatial_pair.pair_fine_check).
 
     Args:
         system: a SpatialSystem (build_spatial_system("panda") or ("panda-pair")).
@@ -144,19 +169,22 @@ def plan_spatial(system: SpatialSystem, path: JointPath | ObjectPath, bounds: Bo
         bounds: None: the system's own limits (spatial_bounds).
         planner: a registered planner; gridpoints: the planning grid; fine: check samples per
             segment.
+        lp: a pair's LP engine of `ra` / `ni` (pair_engine; None: the default); one arm: the
+            kernel, whatever is given.
 
     Returns:
         The SpatialPlan.
 
     Raises:
         InfeasibleError (s*, blocking bounds), LimitCheckError, LimitError (a path the system
-        does not plan), PathError (an object path the arms cannot follow).
+        does not plan), PathError (an object path the arms cannot follow), UnknownChoiceError
+        (lp).
     """
     bounds = bounds or spatial_bounds(system)
+    engine = pair_engine(planner, lp)
     grid = path.grid(int(gridpoints))
     timings = {"dynamics": 0.0, "projection": 0.0, "planner": 0.0, "check": 0.0}
     pair = len(system.arms) == 2
-    engine = "kernel"
     dynamics: Callable[[np.ndarray], PathDynamics]
     check: Callable[[PhaseProfile], tuple[np.ndarray, list[str]]]
     if pair:
@@ -164,7 +192,6 @@ def plan_spatial(system: SpatialSystem, path: JointPath | ObjectPath, bounds: Bo
             raise LimitError(f"{system.name} holds an object: it plans object paths "
                              "(kind = \"se3\")")
         obj, free, solver = path, arms_only(system), LPSolver()
-        engine = "proxsuite" if planner == "ra" else "kernel"  # ra: the lifted LPs themselves
 
         def dynamics(grid: np.ndarray) -> PathDynamics:
             return pair_path_dynamics(system, obj, grid, bounds, free)
@@ -174,7 +201,7 @@ def plan_spatial(system: SpatialSystem, path: JointPath | ObjectPath, bounds: Bo
     else:
         if not isinstance(path, JointPath):
             raise LimitError(f"{system.name}: one arm plans joint paths; object paths need a pair")
-        joint, solver = path, LPSolver()
+        joint, solver, engine = path, LPSolver(), "kernel"
 
         def dynamics(grid: np.ndarray) -> PathDynamics:
             return spatial_path_dynamics(system, joint, grid, bounds)
@@ -186,8 +213,8 @@ def plan_spatial(system: SpatialSystem, path: JointPath | ObjectPath, bounds: Bo
         t0 = time.perf_counter()
         pd = dynamics(grid)
         t1 = time.perf_counter()
-        if pair and planner != "ra":
-            pd = replace(pd, polygons=polygons(pd))  # once: ni, toppra and copp take these
+        if pair and needs_polygons(planner, engine):
+            pd = replace(pd, polygons=polygons(pd))  # once: every planner on polygons takes these
         t2 = time.perf_counter()
         chosen = get_planner(planner, solver, engine)
         profile = chosen.plan(pd, segment_rows(pd))
@@ -282,34 +309,36 @@ class SpatialSolve:
 
 
 def solve_spatial(system: SpatialSystem, path: JointPath | ObjectPath, bounds: Bounds | None = None, *,
-                  planner: str = "ra", gridpoints: int = DEFAULT_GRIDPOINTS) -> SpatialSolve:
+                  planner: str = "ra", gridpoints: int = DEFAULT_GRIDPOINTS,
+                  lp: str | None = None) -> SpatialSolve:
     """Plan on the grid only: the rows and the planner of `plan_spatial`'s first round (one arm
     on a joint path, a pair on an object path).
 
     Args:
-        system, path, bounds, planner, gridpoints: as plan_spatial.
+        system, path, bounds, planner, gridpoints, lp: as plan_spatial.
 
     Returns:
-        The SpatialSolve (profile, duration [s], timings [s]).
+        The SpatialSolve (profile, duration [s], timings [s]: a pair's projection is part of
+        "dynamics").
 
     Raises:
-        InfeasibleError, LimitError: as plan_spatial.
+        InfeasibleError, LimitError, UnknownChoiceError: as plan_spatial.
     """
     bounds = bounds or spatial_bounds(system)
     t0 = time.perf_counter()
-    engine = "kernel"
+    engine = pair_engine(planner, lp)
     if len(system.arms) == 1:
         if not isinstance(path, JointPath):
             raise LimitError(f"{system.name}: one arm plans joint paths; object paths need a pair")
         pd = spatial_path_dynamics(system, path, path.grid(int(gridpoints)), bounds)
+        engine = "kernel"
     else:
         if not isinstance(path, ObjectPath):
             raise LimitError(f"{system.name} holds an object: it plans object paths "
                              "(kind = \"se3\")")
         pd = pair_path_dynamics(system, path, path.grid(int(gridpoints)), bounds, arms_only(system))
-        if planner != "ra":  # the pair's polygons, once: ni, toppra and copp plan on these
+        if needs_polygons(planner, engine):  # the pair's polygons, once
             pd = replace(pd, polygons=polygons(pd))
-        engine = "proxsuite" if planner == "ra" else "kernel"  # ra: the lifted LPs themselves
     rows = segment_rows(pd)
     t1 = time.perf_counter()
     profile = get_planner(planner, LPSolver(), engine).plan(pd, rows)
