@@ -19,8 +19,11 @@ All rows enter the LPs, also those without y (joint speed and acceleration limit
 cut the polygon of the torque and grip rows to a few edges (5-7 instead of ~30 on the
 transfer at 30 kg: 18 LPs per sample instead of 71), and the polygon is the exact projection
 of the whole set. The LPs run in rounds over all samples at once (every open
-edge of every sample in one ProxSuite batch, lp.solve_batch: each answer certified, HiGHS
-where not).
+edge of every sample in one call): first the compiled dual simplex (planning/support_kernels.py,
+each answer a vertex certified by its multipliers, an empty set by a Farkas combination), then
+what it leaves in one ProxSuite batch (lp.solve_batch: each answer certified, HiGHS where not).
+The kernel took the transfer at 35 kg, N = 200, from 3.6 s to 0.18 s (2514 of 2516 LPs;
+docs/benchmarks.md, "The pair's planners on object paths").
 """
 
 from __future__ import annotations
@@ -34,6 +37,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from torus_bench.errors import SolverError
+from torus_bench.planning import support_kernels as sk
 from torus_bench.planning.lp import INF, LPBatch, LPSolver, solve_batch
 from torus_bench.planning.problem import PathDynamics
 
@@ -126,12 +130,32 @@ class _Sample:
 def _round(requests: list[tuple[int, np.ndarray]], Pn: np.ndarray, p0n: np.ndarray,
            solver: LPSolver) -> list[tuple[np.ndarray, float] | None]:
     """The supports (point, h) (None: empty set) of the requests (sample, unit normal), all at
-    once: ProxSuite's batch, every answer certified, doubtful ones settled one by one."""
+    once: the compiled dual simplex first (planning/support_kernels.py: a vertex certified by
+    its multipliers), ProxSuite's batch for what it leaves (every answer certified, doubtful
+    ones settled one by one)."""
     if not requests:
         return []
-    idx = np.array([j for j, _ in requests])
+    idx = np.array([j for j, _ in requests], dtype=np.int64)
     D = np.array([d for _, d in requests])
+    points, status, _ = sk.support_batch(Pn, p0n, idx, np.ascontiguousarray(D), BOX, X_CAP)
+    done = status != sk.FAILED
+    out: list[tuple[np.ndarray, float] | None] = [
+        (points[t, :2].copy(), float(D[t] @ points[t, :2])) if status[t] == sk.OK else None
+        for t in range(idx.size)]  # None: EMPTY, proven (or FAILED, settled below)
+    rest = np.flatnonzero(~done)
+    solver.stats.extra["support kernel"] = solver.stats.extra.get("support kernel", 0) + int(done.sum())
+    for t, res in zip(rest, _round_lps(idx[rest], D[rest], Pn, p0n, solver), strict=True):
+        out[t] = res
+    return out
+
+
+def _round_lps(idx: np.ndarray, D: np.ndarray, Pn: np.ndarray, p0n: np.ndarray,
+               solver: LPSolver) -> list[tuple[np.ndarray, float] | None]:
+    """The supports of (sample idx[i], unit normal D[i]) by ProxSuite's batch (lp.solve_batch:
+    every answer certified, HiGHS where not)."""
     K, nz = idx.size, Pn.shape[2]
+    if K == 0:
+        return []
     cost = np.zeros((K, nz))
     cost[:, :2] = -D
     lb = np.full((K, nz), -INF)
