@@ -264,7 +264,8 @@ def test_boundary_speeds(pair, paths, plans):
 
     bounds = spatial_bounds(pair)
     bounds = replace(bounds, limits=replace(bounds.limits, start_speed=0.3, end_speed=0.2))
-    got = [plan_spatial(pair, paths["lift"], bounds, planner=p, gridpoints=N) for p in ("ra", "copp")]
+    got = [plan_spatial(pair, paths["lift"], bounds, planner=p, gridpoints=N, lp=lp)
+           for p, lp in (("ra", "proxsuite"), ("copp", None))]
     assert got[0].duration == pytest.approx(got[1].duration, rel=1e-3)
     for plan in got:
         assert plan.x[0] == pytest.approx(0.09) and plan.x[-1] == pytest.approx(0.04)
@@ -279,7 +280,7 @@ def test_a_user_written_pair_plans_as_the_pandas_do() -> None:
     took 189 s here at N = 40: it enumerated 2e6 circuits per sample)."""
     ur5 = build_spatial_system("ur5-pair", 5.0)
     path = load_spatial_path(repo_root() / "validation/paths/spatial/ur5_lift.toml", ur5)
-    ra = plan_spatial(ur5, path, planner="ra", gridpoints=40)
+    ra = plan_spatial(ur5, path, planner="ra", gridpoints=40, lp="proxsuite")
     copp = plan_spatial(ur5, path, planner="copp", gridpoints=40)
     assert ra.duration == pytest.approx(copp.duration, rel=1e-3)
     assert max(ra.max_ratio, copp.max_ratio) <= 1.0 + CHECK_TOL

@@ -252,6 +252,12 @@ _CACHE: OrderedDict[bytes, tuple[np.ndarray, np.ndarray]] = OrderedDict()
 _CACHE_LOCK = threading.Lock()
 
 
+def clear_cache() -> None:
+    """Forget every polygon made (benchmarks time the projection itself)."""
+    with _CACHE_LOCK:
+        _CACHE.clear()
+
+
 def _cached_polygons(Pn: np.ndarray, p0n: np.ndarray, solver: LPSolver, tol: float
                      ) -> list[tuple[np.ndarray, np.ndarray]]:
     keys = [hashlib.blake2b(Pn[j].tobytes() + p0n[j].tobytes() + np.float64(tol).tobytes()

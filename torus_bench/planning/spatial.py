@@ -40,8 +40,10 @@ from torus_bench.planning.trajectory import CHECK_TOL, segment_times
 DEFAULT_GRIDPOINTS = 1000
 # The pair's `ra` when not told (issue 23, benchmarks/bench_pair.py, docs/benchmarks.md): its
 # lifted per-segment LPs by ProxSuite ("proxsuite"), or the compiled kernel on the exact (u, x)
-# polygons of the support-function projection ("kernel"): whichever was measured faster.
-PAIR_RA_LP = "proxsuite"
+# polygons of the support-function projection ("kernel"): whichever was measured faster. Since
+# the projection's compiled support LPs (planning/support_kernels.py) that is the kernel:
+# projection + kernel took 0.3 of the lifted LPs' time (N = 100, 4 object paths, 50% payload).
+PAIR_RA_LP = "kernel"
 
 
 def pair_engine(planner: str, lp: str | None) -> str:
@@ -156,11 +158,11 @@ def plan_spatial(system: SpatialSystem, path: JointPath | ObjectPath, bounds: Bo
     """Plan URDF arms along a path and check the plan on a finer grid.
 
     One arm follows a joint path (k = 0). A pair holding the object follows an object path
-    (planning/spatial_pair.py: k = 6 internal-wrench coordinates): `ra` solves its lifted
-    per-segment LPs in (u, x, y_a, y_b) by ProxSuite (certified, HiGHS where not) or, with
-    lp = "kernel", the compiled kernel on the exact (u, x) polygons of support-function LPs
-    (planning/projection_lp.py) that `ni`, `toppra` and `copp` plan on, the same polygons for
-    all (pair_engine: the default is PAIR_RA_LP). The check re-solves the internal wrench at
+    (planning/spatial_pair.py: k = 6 internal-wrench coordinates): `ra` runs its compiled
+    kernel on the exact (u, x) polygons of support-function LPs (planning/projection_lp.py)
+    that `ni`, `toppra` and `copp` plan on, the same polygons for all, or with lp =
+    "proxsuite" solves its lifted per-segment LPs in (u, x, y_a, y_b) by ProxSuite (certified,
+    HiGHS where not) (pair_engine: the default is PAIR_RA_LP). The check re-solves the internal wrench at
     every fine sample (spatial_pair.pair_fine_check).
 
     Args:
