@@ -3,7 +3,7 @@ in one run on object paths: the spatial suite's three (validation/suites/spatial
 transfer, rotate) and the first random-panda-pair paths (validation/suites/random-panda-pair.toml).
 
     .venv/bin/python benchmarks/bench_pair.py [--random-paths 5] [--gridpoints 200,1000]
-        [--shares 0.5,0.95] [--repeats 3] [--json] [--profile]
+        [--shares 0.5,0.95] [--repeats 3] [--before] [--json] [--profile]
 
 Per path, at each payload (a share of the path's maximum: the suite's max_payload_kg, or for a
 random path max_spatial_payload's at N = 200) and each N, every contender `repeats` times,
@@ -17,7 +17,8 @@ cases of the per-case ratios:
 (c)-(e) `proj+ra`, `proj+toppra`, `proj+copp`: solve_spatial of `ra` (lp="kernel"), toppra,
     copp on those polygons (sampling, dynamics, projection with an empty cache, rows, planner);
 and the planner parts alone on the identical polygons and rows (`ra_part`, `toppra_part`,
-`copp_part`).
+`copp_part`). `--before` adds `projection_lps`: the projection with its compiled support LPs
+(planning/support_kernels.py) turned off, every LP in ProxSuite batches as before them.
 
 The goal: the faster of (a) and (c), whole, / (projection + copp's planner part) <= 1.5. The
 faster of the two is what the pair's `ra` runs on by default (planning/spatial.py PAIR_RA_LP;
@@ -46,7 +47,7 @@ from torus_bench.model.spatial import build_spatial_system
 from torus_bench.paths.random_suite import load_random_suite
 from torus_bench.paths.spatial_files import load_spatial_path
 from torus_bench.paths.spatial_suite import load_spatial_suite
-from torus_bench.planning import projection_lp
+from torus_bench.planning import projection_lp, support_kernels
 from torus_bench.planning.planners.base import get_planner
 from torus_bench.planning.projection import polygons
 from torus_bench.planning.segments import segment_rows
@@ -90,7 +91,25 @@ def _fresh(fn: Callable[[], Any]) -> Callable[[], Any]:
     return run
 
 
-def _jobs(system: Any, path: Any, n: int) -> list[tuple[str, Callable[[], Any]]]:
+def _without_kernel(fn: Callable[[], Any]) -> Callable[[], Any]:
+    """fn with the support kernel answering nothing: every LP goes to ProxSuite's batches."""
+    def run() -> Any:
+        real = support_kernels.support_batch
+
+        def none(*args: Any) -> Any:
+            points, status, pivots = real(*args)
+            status[:] = support_kernels.FAILED
+            return points, status, pivots
+
+        support_kernels.support_batch = none
+        try:
+            return fn()
+        finally:
+            support_kernels.support_batch = real
+    return run
+
+
+def _jobs(system: Any, path: Any, n: int, before: bool) -> list[tuple[str, Callable[[], Any]]]:
     bounds = spatial_bounds(system)
     pd0 = pair_path_dynamics(system, path, path.grid(n), bounds, arms_only(system))
     projection_lp.clear_cache()
@@ -109,11 +128,13 @@ def _jobs(system: Any, path: Any, n: int) -> list[tuple[str, Callable[[], Any]]]
         ("proj+copp", _fresh(solve("copp"))),
     ]
     jobs += [(f"{name}_part", lambda p=p: p.plan(pd, rows)) for name, p in parts.items()]
+    if before:
+        jobs.append(("projection_lps", _without_kernel(_fresh(lambda: polygons(pd0)))))
     return jobs
 
 
 def measure(random_paths: int, gridpoints: list[int], shares: list[float], repeats: int,
-            verbose: bool = True) -> dict[str, Any]:
+            before: bool = False, verbose: bool = True) -> dict[str, Any]:
     todo = cases(random_paths)
     warm = build_spatial_system("panda-pair", payload=0.5 * todo[0][2])
     for planner, lp in (("ra", "proxsuite"), ("ra", "kernel"), ("toppra", None), ("copp", None)):
@@ -123,7 +144,7 @@ def measure(random_paths: int, gridpoints: list[int], shares: list[float], repea
         for name, path, top in todo:
             for share in shares:
                 system = build_spatial_system("panda-pair", payload=share * top)
-                jobs = _jobs(system, path, n)
+                jobs = _jobs(system, path, n, before)
                 t: dict[str, list[float]] = collections.defaultdict(list)
                 durations: dict[str, float] = {}
                 for rep in range(repeats):
@@ -174,6 +195,9 @@ def summary(per_case: list[dict[str, Any]]) -> dict[str, dict[str, float]]:
             "projection / proj+copp": ratio(lambda m: m["projection"], lambda m: m["proj+copp"]),
             "ra part / copp part": ratio(lambda m: m["ra_part"], lambda m: m["copp_part"]),
         }
+        if "projection_lps" in sel[0]:
+            res["projection / projection_lps (before the kernel)"] = ratio(
+                lambda m: m["projection"], lambda m: m["projection_lps"])
         res["proj+ra faster in cases"] = sum(m["proj+ra"] < m["lifted"] for m in sel) / len(sel)
         res["worst duration agreement"] = max(c["agreement"] for c in per_case
                                               if c["gridpoints"] == n)
@@ -225,11 +249,13 @@ def main() -> int:
     ap.add_argument("--gridpoints", default="200,1000")
     ap.add_argument("--shares", default="0.5,0.95")
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--before", action="store_true")
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--profile", action="store_true")
     args = ap.parse_args()
     res = measure(args.random_paths, [int(v) for v in args.gridpoints.split(",")],
-                  [float(v) for v in args.shares.split(",")], args.repeats, verbose=not args.json)
+                  [float(v) for v in args.shares.split(",")], args.repeats, args.before,
+                  verbose=not args.json)
     print(json.dumps(res, indent=2) if args.json else report(res))
     if args.profile:
         print(profile(args.random_paths, int(args.gridpoints.split(",")[0])))

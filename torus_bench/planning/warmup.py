@@ -1,10 +1,10 @@
 """The planners' numba kernels, compiled once: whether the on-disk cache holds them, and the
 one small job that fills it.
 
-The kernels (planning/kernels.py, planning/projection_kernels.py) are `njit(cache=True)`: the
-first plan after an install (or after a kernel's source changes) compiles them: 45-50 s of
-CPU on the 2-core VM, 53 s wall at a load of 2, 117 s at 6, 370 s at 14 (2026-12-22, numba
-0.68.1, cache removed: 34 s of CPU, 118 s wall at a load of 6-9; the largest
+The kernels (planning/kernels.py, planning/projection_kernels.py, planning/support_kernels.py)
+are `njit(cache=True)`: the first plan after an install (or after a kernel's source changes)
+compiles them: 45-50 s of CPU on the 2-core VM, 53 s wall at a load of 2, 117 s at 6,
+370 s at 14 (2026-12-22, numba 0.68.1, cache removed: 34 s of CPU, 118 s wall at a load of 6-9; the largest
 minimax_circuits, project_polygons, ni_plan and kernels.prepare; 7 nested kernels compile a
 second time for a literal 0 or bool argument); later processes load them from `__pycache__`
 in ~0.5 s. The CLI asks `kernels_cached()` before its work and, on a
@@ -16,9 +16,11 @@ from __future__ import annotations
 
 import time
 
+import numpy as np
+
 from torus_bench.model.system import build_system
 from torus_bench.paths.files import load_path
-from torus_bench.planning import kernels, projection_kernels
+from torus_bench.planning import kernels, projection_kernels, support_kernels
 from torus_bench.planning.bounds import Bounds
 from torus_bench.planning.pipeline import plan
 from torus_bench.planning.statics import static_capacity
@@ -31,11 +33,13 @@ ENTRY_POINTS: tuple[tuple[str, str], ...] = (
     ("kernels", "ra_backward"), ("kernels", "ra_forward"), ("kernels", "ni_plan"),
     ("projection_kernels", "project_polygons"), ("projection_kernels", "y_free_rows"),
     ("projection_kernels", "minimax_circuits"), ("projection_kernels", "capacity_circuits"),
+    ("support_kernels", "support_batch"),
 )
 
 
 def _dispatchers() -> list[object]:
-    modules = {"kernels": kernels, "projection_kernels": projection_kernels}
+    modules = {"kernels": kernels, "projection_kernels": projection_kernels,
+               "support_kernels": support_kernels}
     return [getattr(modules[m], name) for m, name in ENTRY_POINTS]
 
 
@@ -72,6 +76,11 @@ def compile_kernels(progress: Progress | None = None) -> float:
         pair = build_system("pair", payload=20.0)
         plan(pair, path, Bounds.for_system(pair, force_limit=200.0), planner=planner, gridpoints=40)
     static_capacity(build_system("pair", payload=0.0), path, gridpoints=5)
+    # the URDF pair's support LPs (planning/projection_lp.py): a square in (u, x), y free of it
+    Pn = np.zeros((1, 3, 3))
+    Pn[0, :, :] = np.eye(3)
+    support_kernels.support_batch(Pn, np.zeros((1, 3)), np.zeros(1, dtype=np.int64),
+                                  np.array([[1.0, 0.0]]), 1e8, 1e6)
     seconds = time.perf_counter() - t0
     tell(progress, 1, None, f"compiled the planners in {seconds:.1f} s (cached for later runs)")
     return seconds
