@@ -1,7 +1,7 @@
 """Two Pandas holding one box along an object path (issue 22, items 4-5): the dynamics in
-(u, x, y) with y the internal wrench, the planners on the lifted LPs (`ra`) and on the
-support-function projection (`ni`, `toppra`, `copp`), the fine check, the replay samples and
-the payload maximum.
+(u, x, y) with y the internal wrench, the planners on the support-function projection (all
+four; `ra` on its lifted LPs too, lp="proxsuite", here where boundary speeds are tested and in
+test_pair_engines.py), the fine check, the replay samples and the payload maximum.
 
 Known answers: the four planners agree within 0.1% (the issue's); every true bound within
 1 + 1e-3 on the fine grid; the replay torques equal Pinocchio's rnea of each arm's motion plus
