@@ -42,7 +42,8 @@ DEFAULT_GRIDPOINTS = 1000
 # lifted per-segment LPs by ProxSuite ("proxsuite"), or the compiled kernel on the exact (u, x)
 # polygons of the support-function projection ("kernel"): whichever was measured faster. Since
 # the projection's compiled support LPs (planning/support_kernels.py) that is the kernel:
-# projection + kernel took 0.3 of the lifted LPs' time (N = 100, 4 object paths, 50% payload).
+# projection + kernel took 0.31 (N = 200) and 0.39 (N = 1000) of the lifted LPs' time, median
+# over 8 object paths at 50% and 95% of their maximum payloads (2026-12-22).
 PAIR_RA_LP = "kernel"
 
 
