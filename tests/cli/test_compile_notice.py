@@ -25,7 +25,7 @@ def _stderr(argv: list[str]) -> tuple[int, str]:
 def test_cold_cache_is_announced_with_its_time(monkeypatch: pytest.MonkeyPatch) -> None:
     from torus_bench.planning import warmup
 
-    monkeypatch.setattr(warmup, "kernels_cached", lambda: False)  # as after a fresh install
+    monkeypatch.setattr(warmup, "kernels_cached", lambda *groups: False)  # as after a fresh install
     status, err = _stderr(PLAN)
     assert status == 0, err
     lines = err.splitlines()
@@ -41,7 +41,7 @@ def test_warm_cache_says_nothing() -> None:
 def test_quiet_compiles_silently(monkeypatch: pytest.MonkeyPatch) -> None:
     from torus_bench.planning import warmup
 
-    monkeypatch.setattr(warmup, "kernels_cached", lambda: False)
+    monkeypatch.setattr(warmup, "kernels_cached", lambda *groups: False)
     status, err = _stderr(["payload", CASE1, "--system", "left", "--gridpoints", "40", "--tol", "1",
                            "--quiet", "--json"])
     assert status == 0 and err == "", err

@@ -63,7 +63,7 @@ def _run(args: argparse.Namespace) -> int:
 
     x = GridRange.parse(args.x, "--x")
     z = GridRange.parse(args.z, "--z")
-    compile_planners(args.quiet)
+    compile_planners(args.quiet, ("statics",))  # capacities at rest: no planner
     system = build_system(args.system)
     m = capacity_map(system, bounds_from_args(system, args), x=x, z=z, alpha=args.alpha,
                      progress=progress_bar("map", args.quiet))

@@ -36,6 +36,7 @@ from torus_bench.errors import InfeasibleError, LimitError, UnknownChoiceError
 from torus_bench.model.system import build_system, check_payload
 from torus_bench.paths.files import load_path
 from torus_bench.planning.planners.base import planner_names
+from torus_bench.planning.warmup import groups_for
 from torus_bench.report.optimize import write_outputs
 from torus_bench.studies.optimize import (
     DEFAULT_BUDGET,
@@ -86,7 +87,8 @@ def _run(args: argparse.Namespace) -> int:
     system = build_system(args.system, payload)
     bounds = bounds_from_args(system, args, limit_spec(args))  # bad input before any work
     limits = bounds.limits
-    compile_planners(args.quiet)
+    compile_planners(args.quiet, groups_for([args.planner or "ra", "ra"],  # re-planned by ra
+                                                pair=system.name == "pair"))
     progress = progress_bar("optimize", args.quiet)
     try:
         res = optimize_path(system, path, bounds, planner=args.planner,

@@ -21,6 +21,7 @@ from torus_bench.cli.spatial import check_planar_file, is_spatial, run_payload
 from torus_bench.errors import InfeasibleError
 from torus_bench.model.system import build_system
 from torus_bench.paths.files import load_path
+from torus_bench.planning.warmup import groups_for
 from torus_bench.progress import Progress
 from torus_bench.studies.payload import DEFAULT_GRIDPOINTS, DEFAULT_TOL_KG, max_payload
 
@@ -57,7 +58,8 @@ def _run(args: argparse.Namespace) -> int:
     path = load_path(args.file)
     system = build_system(args.system)
     bounds = bounds_from_args(system, args, limit_spec(args))  # bad input before any work
-    compile_planners(args.quiet)
+    pair = system.name == "pair"  # its search also reads the static capacity
+    compile_planners(args.quiet, groups_for([args.planner], pair=pair, statics=pair))
     progress = _readable_steps(progress_bar("payload", args.quiet))
     if progress:
         progress(0, None, f"payload search: {system.name} on {path.name}, planner {args.planner}, "

@@ -34,6 +34,7 @@ from torus_bench.planning.lp import LPSolver
 from torus_bench.planning.options import PlanOptions
 from torus_bench.planning.pipeline import DEFAULT_GRIDPOINTS, plan
 from torus_bench.planning.trajectory import CHECK_TOL
+from torus_bench.planning.warmup import groups_for
 from torus_bench.report.trajectory import write_plan_outputs
 
 if TYPE_CHECKING:
@@ -152,7 +153,7 @@ def _run(args: argparse.Namespace) -> int:
     system = build_system(args.system, args.payload, gravity=args.gravity, torque_limits=limits)
     motion = spec.resolve(system.name)  # bad limits are bad input, before any work
     bounds = bounds_from_args(system, args, motion)
-    compile_planners()
+    compile_planners(groups=groups_for([args.planner], pair=system.name == "pair"))
     solver = LPSolver()
     settings: dict[str, object] = {
         "path_file": args.file, "path_name": path.name, "system": system.name,

@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 import sys
 import time
+from collections.abc import Iterable
 from typing import TextIO
 
 from torus_bench.planning import warmup
@@ -54,13 +55,15 @@ def progress_bar(prefix: str, quiet: bool) -> ProgressBar | None:
     return None if quiet else ProgressBar(prefix)
 
 
-def compile_planners(quiet: bool = False) -> None:
+def compile_planners(quiet: bool = False, groups: Iterable[str] = warmup.ALL_GROUPS) -> None:
     """Before a subcommand's first plan: on a cold numba cache (the first run after an
-    install) compile the planners now and say so on stderr, instead of sitting silently at
-    the first step for a minute; on a warm cache nothing (reading the cache index: 46 ms
-    at a load of 13)."""
-    if warmup.kernels_cached():  # looked up when called: the tests replace it
+    install) compile the kernel groups its run reaches (planning.warmup.groups_for; default
+    all) now and say so on stderr, instead of sitting silently at the first step; on a warm
+    cache nothing (reading the cache index: 46 ms at a load of 13)."""
+    groups = tuple(groups)
+    if not groups or warmup.kernels_cached(groups):  # looked up when called: the tests replace it
         return
     bar = None if quiet else ProgressBar("torus-bench")
     warmup.compile_kernels(None if bar is None else
-                           lambda done, total, message: bar(done, total, f"torus-bench: {message}"))
+                           lambda done, total, message: bar(done, total, f"torus-bench: {message}"),
+                           groups)

@@ -30,6 +30,7 @@ from torus_bench.planning.grip import DEFAULT_GRIP
 from torus_bench.planning.spatial import DEFAULT_GRIDPOINTS as SPATIAL_GRIDPOINTS
 from torus_bench.planning.spatial import plan_spatial
 from torus_bench.planning.trajectory import CHECK_TOL
+from torus_bench.planning.warmup import groups_for
 from torus_bench.progress import Progress
 from torus_bench.report.optimize import write_spatial_outputs
 from torus_bench.report.spatial import write_spatial_plan_outputs
@@ -79,6 +80,11 @@ def _torque_limits(text: str | None) -> list[float] | None:
     if values is None:
         return None
     return list(values) if isinstance(values, tuple) else [values]
+
+
+def _groups(system: SpatialSystem, planner: str) -> tuple[str, ...]:
+    """The kernel groups a run of `planner` on `system` compiles on a cold cache."""
+    return groups_for([planner], pair=len(system.arms) == 2, spatial=True)
 
 
 def _problem(args: argparse.Namespace, payload: float | None) -> tuple[SpatialSystem, Any, Bounds]:
@@ -150,7 +156,7 @@ def run_plan(args: argparse.Namespace) -> int:
     """`torus-bench plan PATH --system <URDF system>`: the exit status (0, 2)."""
     system, path, bounds = _problem(args, args.payload)
     gridpoints = args.gridpoints or SPATIAL_GRIDPOINTS
-    compile_planners()
+    compile_planners(groups=_groups(system, args.planner))
     settings: dict[str, object] = {
         "path_file": args.file, "path_name": path.name, "path_kind": path_kind(args.file),
         "system": system.name, "system_file": system.file, "payload": system.payload,
@@ -236,7 +242,7 @@ def run_payload(args: argparse.Namespace, progress: Progress | None) -> int:
     """`torus-bench payload PATH --system <URDF system>` with `progress` (the planar payload's
     display; None: quiet): the exit status (0, 2)."""
     system, path, bounds = _problem(args, None)
-    compile_planners(args.quiet)
+    compile_planners(args.quiet, _groups(system, args.planner))
     if progress:
         progress(0, None, f"payload search: {system.name} on {path.name}, planner {args.planner}, "
                  f"N = {args.gridpoints} (bisection on checked plans; each step's own time in "
@@ -283,7 +289,7 @@ def run_optimize(args: argparse.Namespace, progress: Progress | None) -> int:
     cannot carry the payload)."""
     system, path, bounds = _problem(args, args.payload)
     planner = args.planner or "ra"
-    compile_planners(args.quiet)
+    compile_planners(args.quiet, _groups(system, planner))
     try:
         res = optimize_spatial_path(system, path, bounds, planner=planner,
                                     gridpoints=args.gridpoints, method=args.method,

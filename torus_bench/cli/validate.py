@@ -19,6 +19,7 @@ from torus_bench.cli import validate_spatial
 from torus_bench.cli.progress import compile_planners, progress_bar
 from torus_bench.paths.spatial_suite import is_spatial_suite
 from torus_bench.paths.suite import load_suite
+from torus_bench.planning.warmup import groups_for
 from torus_bench.report.files import output_folder
 from torus_bench.report.validation import (
     COLUMN_NOTE,
@@ -84,7 +85,7 @@ def _run(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else Path("runs") / (
         f"validate-{suite.name}-{time.strftime('%Y%m%d-%H%M%S')}")
     output_folder(out)
-    compile_planners()
+    compile_planners(groups=groups_for([profile.planner], pair=True))  # the arms' are a subset
 
     def on_case(result: object) -> None:
         write_case_files(result, out, record=not args.no_record,  # type: ignore[arg-type]

@@ -18,6 +18,7 @@ from pathlib import Path
 from torus_bench.cli.progress import compile_planners, progress_bar
 from torus_bench.errors import LimitError
 from torus_bench.paths.spatial_suite import load_spatial_suite
+from torus_bench.planning.warmup import groups_for
 from torus_bench.report.files import output_folder
 from torus_bench.report.spatial_validation import (
     COLUMN_NOTE,
@@ -50,7 +51,8 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else Path("runs") / (
         f"validate-{suite.name}-{time.strftime('%Y%m%d-%H%M%S')}")
     output_folder(out)
-    compile_planners()
+    compile_planners(groups=groups_for([profile.planner], pair=False, spatial=True)  # the arms'
+                     + groups_for([profile.planner], pair=True, spatial=True))
 
     def on_case(result: SpatialCaseResult) -> None:
         write_spatial_case_files(result, out, record=not args.no_record)

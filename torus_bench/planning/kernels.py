@@ -20,6 +20,12 @@ exact answer (only rest is controllable there: the motion halts) differs from th
 engine's, which passes such a pose. The test that rest is feasible, which snaps a lower end
 that is round-off around 0 to 0, uses the engine's feasibility tolerance FEAS = 1e-7 as its
 rest LP does.
+
+Compile time (the first run after an install pays it; planning/warmup.py). Two habits keep it
+down without changing a result: an int that a loop carries into a kernel call starts as
+np.int64(0), not 0 (numba would compile the callee a second time, for the literal, while it
+types the loop), and arrays are copied element by element, not by slice assignment (that
+compiles numba's shape-mismatch message, string formatting included: ~2 s of CPU for the first).
 """
 
 from __future__ import annotations
@@ -127,7 +133,7 @@ def clip(V: np.ndarray, n: int, W: np.ndarray, a0: float, a1: float, b: float) -
                 W[k, 1] = V[k, 1]
             return n
         return 0
-    m = 0
+    m = np.int64(0)  # np.int64, not 0: module docstring, compile time
     u1, x1 = V[0, 0], V[0, 1]
     s1 = b - a0 * u1 - a1 * x1
     in1 = s1 >= -CLIP_TOL * (abs(b) + abs(a0 * u1) + abs(a1 * x1))
@@ -160,12 +166,12 @@ def _clip_into(V: np.ndarray, n: int, W: np.ndarray, a0: float, a1: float, b: fl
 
 
 @njit(cache=True)
-def _box(V: np.ndarray, x_cap: float, u_lo: float = -BOX, u_hi: float = BOX) -> int:
+def _box(V: np.ndarray, x_cap: float, u_lo: float, u_hi: float) -> int:
     V[0, 0], V[0, 1] = u_lo, 0.0
     V[1, 0], V[1, 1] = u_hi, 0.0
     V[2, 0], V[2, 1] = u_hi, x_cap
     V[3, 0], V[3, 1] = u_lo, x_cap
-    return 4
+    return np.int64(4)  # np.int64, not 4: module docstring, compile time
 
 
 @njit(cache=True)
@@ -183,7 +189,7 @@ def _tight_box(V: np.ndarray, n: int, x_cap: float) -> int:
 @njit(cache=True)
 def polygon_lp(A: np.ndarray, b: np.ndarray, x_cap: float, V: np.ndarray, W: np.ndarray) -> int:
     """V[:n] = {(u, x): A [u, x] <= b, |u| <= BOX, 0 <= x <= x_cap}; returns n (0: empty)."""
-    n = _box(V, x_cap)
+    n = _box(V, x_cap, -BOX, BOX)
     for rep in range(2):
         for j in range(A.shape[0]):
             n = _clip_into(V, n, W, A[j, 0], A[j, 1], b[j])
@@ -316,15 +322,15 @@ def prepare(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, x_cap: float
     for j in range(n):
         # one pass from the big box: its vertices carry ~1e-8 of round-off (see _tight_box),
         # far inside the box's padding and PRUNE_TOL; emptiness is decided in this pass anyway
-        m = _box(V, x_cap)
+        m = _box(V, x_cap, -BOX, BOX)
         for k in range(cnt[j]):
             m = _clip_into(V, m, W, F[j, k, 0], F[j, k, 1], g[j, k] + RELAX)
             if m == 0:
                 break
         if m == 0:
             box[j, 0], box[j, 1], box[j, 2] = 0.0, 0.0, -1.0
-            F2[j, : cnt[j]] = F[j, : cnt[j]]
-            g2[j, : cnt[j]] = g[j, : cnt[j]]
+            for k in range(cnt[j]):  # a loop, not a slice: module docstring, compile time
+                F2[j, k, 0], F2[j, k, 1], g2[j, k] = F[j, k, 0], F[j, k, 1], g[j, k]
             cnt2[j] = cnt[j]
             continue
         u_lo, u_hi, x_hi = np.inf, -np.inf, 0.0
@@ -484,7 +490,7 @@ def ni_plan(seg: Segments, x_cap: float, rel: float, meet: float, ok_tol: float
     have_cand = False
     cands = np.empty(0)
     dead = np.empty(0, dtype=np.bool_)
-    i = 0
+    i = np.int64(0)  # np.int64, not 0: module docstring, compile time
     while i < n_seg:
         n_lp += 1
         ok, u = _u_pick(seg, i, x[i], -np.inf, np.inf, True)
@@ -493,7 +499,8 @@ def ni_plan(seg: Segments, x_cap: float, rel: float, meet: float, ok_tol: float
             if x_next >= back[i + 1]:  # met the curve from the goal: switch to it
                 if not _segment_ok(seg, i, x[i], back[i + 1], ok_tol):
                     return x, back, NI_NO_JOIN, i, sw_i, sw_k, sw_x, n_sw, n_lp
-                x[i + 1:] = back[i + 1:]
+                for idx in range(i + 1, n_seg + 1):  # a loop, not a slice: module docstring, compile time
+                    x[idx] = back[idx]
                 sw_i[n_sw], sw_k[n_sw], sw_x[n_sw] = i, SW_JOIN, np.nan
                 n_sw += 1
                 break

@@ -14,6 +14,9 @@ Same rules as the numpy code: a subset whose cofactor vector is below DROP_TOL o
 bound is rank-deficient and dropped; strips are normalised by sum |mu|; pruning clips a box
 (|u|, |x| <= BOX) by every half-plane that cuts the current polygon (Sutherland-Hodgman, each
 edge labelled with its row); a row that holds at every vertex is only tested, not clipped.
+
+Compile time: as in planning/kernels.py (its docstring), counters that a loop carries into a
+kernel call start as np.int64, and arrays are copied by loops, not slice assignments.
 """
 
 from __future__ import annotations
@@ -51,7 +54,8 @@ def _minor(M: np.ndarray, skip: int, k: int, rows: np.ndarray) -> float:
     r = 0
     for i in range(k + 1):
         if i != skip:
-            rows[r] = M[i]
+            for c in range(k):  # a loop, not a slice: compile time, module docstring
+                rows[r, c] = M[i, c]
             r += 1
     return np.linalg.det(rows)
 
@@ -205,7 +209,7 @@ def edge_rows(H: np.ndarray, h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         V[0, 0], V[0, 1], V[1, 0], V[1, 1] = -BOX, -BOX, BOX, -BOX
         V[2, 0], V[2, 1], V[3, 0], V[3, 1] = BOX, BOX, -BOX, BOX
         L[:4] = -1
-        m = 4
+        m = np.int64(4)  # np.int64, not 4: compile time, module docstring
         for j in range(q):
             a0, a1, b = H[i, j, 0], H[i, j, 1], h[i, j]
             scale = np.sqrt(a0 * a0 + a1 * a1) + abs(b)
@@ -420,10 +424,12 @@ def minimax_circuits(c: np.ndarray, Py: np.ndarray, subsets: np.ndarray
             for cc in range(k):
                 val += Py[i, j, cc] * sol[cc]
             worst = max(worst, abs(val))
-        y[i] = sol
+        for cc in range(k):  # loops, not slices: compile time, module docstring
+            y[i, cc] = sol[cc]
         ok[i] = worst <= best * (1.0 + 1e-9) + 1e-12
-        tights[i] = tight
-        targets[i] = target
+        for j in range(r):
+            tights[i, j] = tight[j]
+            targets[i, j] = target[j]
     return t, y, ok, tights, targets
 
 
@@ -637,7 +643,7 @@ def project_polygons(P: np.ndarray, p0: np.ndarray, hi: np.ndarray, used: np.nda
                 s1 = b - a0 * V[0, 0] - a1 * V[0, 1]
                 in1 = s1 >= -CLIP_TOL * (abs(b) + abs(a0 * V[0, 0]) + abs(a1 * V[0, 1]))
                 s_first, in_first = s1, in1
-                out, nnew = 0, 0
+                out, nnew = np.int64(0), np.int64(0)  # np.int64, not 0: compile time, module docstring
                 for v in range(m):
                     s0, in0 = s1, in1
                     w = v + 1 if v + 1 < m else 0
@@ -767,6 +773,8 @@ def rank_unsure(Py: np.ndarray) -> np.ndarray:
     det = np.empty(max(start[-1], 1))
     Y = np.empty((r, 3))
     for i in range(n):
-        Y[:, :] = Py[i]
+        for a in range(r):  # loops, not a slice: compile time, module docstring
+            for c in range(3):
+                Y[a, c] = Py[i, a, c]
         unsure[i] = not np.sqrt(_triples(Y, pairs, start, det)) > RANK_SCREEN * RANK_TOL
     return unsure

@@ -1,50 +1,99 @@
 """The planners' numba kernels, compiled once: whether the on-disk cache holds them, and the
-one small job that fills it.
+one small job that fills it, per group of kernels so that a run compiles only what it needs.
 
-The kernels (planning/kernels.py, planning/projection_kernels.py) are `njit(cache=True)`: the
-first plan after an install (or after a kernel's source changes) compiles them: 45-50 s of
-CPU on the 2-core VM, 53 s wall at a load of 2, 117 s at 6, 370 s at 14 (2026-12-22, numba
-0.68.1, cache removed: 34 s of CPU, 118 s wall at a load of 6-9; the largest
-minimax_circuits, project_polygons, ni_plan and kernels.prepare; 7 nested kernels compile a
-second time for a literal 0 or bool argument); later processes load them from `__pycache__`
-in ~0.5 s. The CLI asks `kernels_cached()` before its work and, on a
-cold cache, runs `compile_kernels` with a message, so a first run says why it waits; the
-tests compile first (tests/conftest.py), so that no time-out pays the compile.
+The kernels (planning/kernels.py, planning/projection_kernels.py, model/frames.py) are
+`njit(cache=True)`: the first run after an install (or after a kernel's source changes)
+compiles the ones it reaches; later processes load them from `__pycache__` in ~0.5 s. Groups
+(CPU seconds to compile each alone with the cache removed, numba 0.68.1, 2026-12-22, 2-core
+VM at a load of 3-5; `GROUPS`): ra 4.4, ni ~5 (prepare shared with ra), circuits ~10 (the
+minimax of the planar prechecks and trajectories; numba's lstsq and det are 5 s of it),
+pair ~6 (the planar pair's projection and loop kinematics), statics ~4 (capacity). Every
+kernel, as the tests compile them: ~25 s of CPU (34 s before the duplicate specialisations
+and slice copies went, planning/kernels.py's docstring).
+
+The CLI asks `kernels_cached(groups)` for the groups its run reaches (`groups_for`) and, on
+a cold cache, runs `compile_kernels(progress, groups)` with a message, so a first run says
+why it waits: a Panda `ra` plan waits for ra alone; a planar plan also for circuits (and the
+pair for pair). With two or more groups to compile and two cores, a second process compiles
+the larger share at the same time (numba's cache is files: this process then loads them).
+The tests compile every group first (tests/conftest.py), so that no time-out pays.
 """
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
 import time
+from collections.abc import Iterable
 
-from torus_bench.model.system import build_system
-from torus_bench.paths.files import load_path
+import numpy as np
+from numba import typeof
+
+from torus_bench.model import frames
 from torus_bench.planning import kernels, projection_kernels
-from torus_bench.planning.bounds import Bounds
-from torus_bench.planning.pipeline import plan
-from torus_bench.planning.statics import static_capacity
 from torus_bench.progress import Progress, tell
-from torus_bench.resources import repo_root
 
-# The kernels called from Python that compile_kernels reaches; their callees compile (and are
-# cached) with them. A kernel missing here compiles silently on its first use instead.
-ENTRY_POINTS: tuple[tuple[str, str], ...] = (
-    ("kernels", "ra_backward"), ("kernels", "ra_forward"), ("kernels", "ni_plan"),
-    ("projection_kernels", "project_polygons"), ("projection_kernels", "y_free_rows"),
-    ("projection_kernels", "minimax_circuits"), ("projection_kernels", "capacity_circuits"),
-)
+_MODULES = {"kernels": kernels, "projection_kernels": projection_kernels, "frames": frames}
+
+# The kernels called from Python, by group; their callees compile (and are cached) with them.
+# A kernel missing here compiles silently on its first use instead.
+GROUPS: dict[str, tuple[tuple[str, str], ...]] = {
+    "ra": (("kernels", "prepare"), ("kernels", "ra_backward"), ("kernels", "ra_forward")),
+    "ni": (("kernels", "prepare"), ("kernels", "ni_plan")),
+    "circuits": (("projection_kernels", "minimax_circuits"),),
+    "pair": (("projection_kernels", "project_polygons"), ("projection_kernels", "y_free_rows"),
+             ("frames", "_frames_kernel")),
+    "statics": (("projection_kernels", "capacity_circuits"), ("projection_kernels", "circuit_strips"),
+                ("projection_kernels", "rank_unsure"), ("frames", "_frames_kernel")),
+}
+ALL_GROUPS: tuple[str, ...] = tuple(GROUPS)
+ENTRY_POINTS: tuple[tuple[str, str], ...] = tuple(dict.fromkeys(e for g in GROUPS.values() for e in g))
+# CPU seconds each group takes alone (measured, see above): only to share the work out
+COST_S = {"ra": 4.4, "ni": 5.0, "circuits": 10.0, "pair": 6.0, "statics": 4.0}
 
 
-def _dispatchers() -> list[object]:
-    modules = {"kernels": kernels, "projection_kernels": projection_kernels}
-    return [getattr(modules[m], name) for m, name in ENTRY_POINTS]
+def groups_for(planners: Iterable[str], *, pair: bool, spatial: bool = False,
+               statics: bool = False) -> tuple[str, ...]:
+    """The groups a run of `planners` reaches (the tests check the CLI's runs against it).
+
+    Planar systems: every plan checks its ends and builds its trajectory on the circuits; the
+    pair adds its projection and loop kinematics; `statics` (payload searches, maps) the
+    capacity. URDF (spatial) systems: an arm plans ra/ni on the kernels; a pair ni only (its
+    ra solves the lifted LPs)."""
+    planners = set(planners)
+    if spatial:
+        return tuple(g for g in ("ra", "ni") if g in planners and (g == "ni" or not pair))
+    wanted = {g for g in ("ra", "ni") if g in planners} | {"circuits"}
+    if pair:
+        wanted.add("pair")
+    if statics:
+        wanted.add("statics")
+    return tuple(g for g in ALL_GROUPS if g in wanted)
 
 
-def kernels_cached() -> bool:
-    """Whether every entry point has a compiled version in numba's on-disk cache that numba
-    would load: same numba version and source file (the index's stamp), same bytecode and CPU
-    (the entry's key, recomputed as numba does). Reads the cache's index files, compiles
-    nothing. Unknown (a numba whose cache internals differ) counts as cached: no false alarm."""
-    for dispatcher in _dispatchers():
+def _dispatchers(groups: Iterable[str] = ALL_GROUPS) -> list[object]:
+    entries = dict.fromkeys(e for g in _checked(groups) for e in GROUPS[g])
+    return [getattr(_MODULES[m], name) for m, name in entries]
+
+
+def _checked(groups: Iterable[str]) -> tuple[str, ...]:
+    groups = tuple(groups)
+    unknown = [g for g in groups if g not in GROUPS]
+    if unknown:
+        from torus_bench.errors import UnknownChoiceError
+
+        raise UnknownChoiceError("kernel group", unknown[0], ALL_GROUPS)
+    return groups
+
+
+def kernels_cached(groups: Iterable[str] = ALL_GROUPS) -> bool:
+    """Whether every entry point of `groups` has a compiled version in numba's on-disk cache
+    that numba would load: same numba version and source file (the index's stamp), same
+    bytecode and CPU (the entry's key, recomputed as numba does). Reads the cache's index
+    files, compiles nothing. Unknown (a numba whose cache internals differ) counts as cached:
+    no false alarm."""
+    for dispatcher in _dispatchers(groups):
         try:
             cache = dispatcher._cache  # type: ignore[attr-defined]
             codegen = dispatcher.targetctx.codegen()  # type: ignore[attr-defined]
@@ -59,19 +108,84 @@ def kernels_cached() -> bool:
     return True
 
 
-def compile_kernels(progress: Progress | None = None) -> float:
-    """Compile (or load) every entry point by planning a few coarse motions: `ra` and `ni` on
-    the left arm and on the pair with a 200 N grip bound, and one static capacity. Returns the
-    seconds it took. Tells `progress` before and after."""
-    tell(progress, 0, None, "compiling the planners' numba kernels, once after an install "
-                            "(about 1 min, more under load; later runs load them in ~0.5 s) ...")
+def _examples() -> dict[str, tuple[object, ...]]:
+    """Arguments of each entry point's one signature, as its callers pass them (C-contiguous
+    float64 / int64 arrays, Python floats): compiling for their types is what a run loads."""
+    f1, f2, f3 = np.zeros(1), np.zeros((1, 1)), np.zeros((1, 1, 1))
+    i1, i2 = np.zeros(1, np.int64), np.zeros((1, 1), np.int64)
+    seg = kernels.Segments(f3, f2, i1, f2, f1)
+    return {
+        "prepare": (f3, f2, i1, 1.0),
+        "ra_backward": (seg, 1.0, 1.0, 1.0, 1.0, 1.0),
+        "ra_forward": (seg, f1, f1, 1.0, 1.0),
+        "ni_plan": (seg, 1.0, 1.0, 1.0, 1.0),
+        "minimax_circuits": (f2, f3, i2),
+        "project_polygons": (f3, f2, f1, i1, i1, i2),
+        "y_free_rows": (f3,),
+        "capacity_circuits": (f2, f2, f3, i2, 1.0),
+        "circuit_strips": (f3, f2, f3, i2),
+        "rank_unsure": (f3,),
+        "_frames_kernel": (f2, i1, f3, f2, f2, i1, i1, i1, f2, np.zeros((1, 1), np.bool_), 1),
+    }
+
+
+def compile_here(groups: Iterable[str] = ALL_GROUPS) -> None:
+    """Compile (or load from the cache) every entry point of `groups` in this process."""
+    examples = _examples()
+    for m, name in dict.fromkeys(e for g in _checked(groups) for e in GROUPS[g]):
+        getattr(_MODULES[m], name).compile(tuple(typeof(a) for a in examples[name]))
+
+
+def _share(groups: tuple[str, ...]) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """(here, other): the groups split into two shares of about equal cost, ra and ni (which
+    share their callees) together; the larger share goes to the other process."""
+    units: list[tuple[str, ...]] = [tuple(g for g in groups if g in ("ra", "ni"))]
+    units = [u for u in units if u] + [(g,) for g in groups if g not in ("ra", "ni")]
+    units.sort(key=lambda u: -sum(COST_S[g] for g in u))
+    a: list[str] = []
+    b: list[str] = []
+    for unit in units:  # greedy: the next largest into the lighter share
+        (a if sum(COST_S[g] for g in a) <= sum(COST_S[g] for g in b) else b).extend(unit)
+    big, small = (a, b) if sum(COST_S[g] for g in a) >= sum(COST_S[g] for g in b) else (b, a)
+    return tuple(small), tuple(big)
+
+
+def compile_kernels(progress: Progress | None = None, groups: Iterable[str] = ALL_GROUPS,
+                    parallel: bool | None = None) -> float:
+    """Compile (or load) the entry points of `groups` (default: all). Those not cached yet
+    are compiled in two processes when there are two shares of work and two cores
+    (`parallel` None: decide so; False: here only). Returns the seconds it took. Tells
+    `progress` before and after."""
+    groups = _checked(groups)
+    todo = tuple(g for g in groups if not kernels_cached((g,)))
+    tell(progress, 0, None, f"compiling the planners' numba kernels, once after an install: "
+                            f"{', '.join(todo or groups)} (seconds, a minute under load; later "
+                            f"runs load them in ~0.5 s) ...")
     t0 = time.perf_counter()
-    path = load_path(repo_root() / "validation" / "paths" / "case1.toml")
-    for planner in ("ra", "ni"):
-        plan(build_system("left", payload=2.0), path, planner=planner, gridpoints=40)
-        pair = build_system("pair", payload=20.0)
-        plan(pair, path, Bounds.for_system(pair, force_limit=200.0), planner=planner, gridpoints=40)
-    static_capacity(build_system("pair", payload=0.0), path, gridpoints=5)
+    here, other = _share(todo)
+    if parallel is None:
+        parallel = (os.cpu_count() or 1) >= 2
+    child = _spawn(other) if parallel and here and other else None
+    try:
+        compile_here(here if child is not None else todo)
+        if child is not None:
+            child.wait()  # whatever it managed is on disk; the rest compiles below
+    finally:
+        if child is not None and child.poll() is None:  # interrupted here: stop it too
+            child.kill()
+            child.wait()
+    compile_here(groups)  # loads what is cached (the other process's share), compiles the rest
     seconds = time.perf_counter() - t0
     tell(progress, 1, None, f"compiled the planners in {seconds:.1f} s (cached for later runs)")
     return seconds
+
+
+def _spawn(groups: tuple[str, ...]) -> subprocess.Popen[bytes] | None:
+    """A process compiling `groups` into the same on-disk cache (its environment: this one's,
+    NUMBA_CACHE_DIR included), or None where it cannot start."""
+    code = f"from torus_bench.planning.warmup import compile_here; compile_here({list(groups)!r})"
+    try:
+        return subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.DEVNULL,
+                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    except OSError:
+        return None
