@@ -30,6 +30,7 @@ from collections.abc import Iterable
 import numpy as np
 from numba import typeof
 
+from torus_bench.errors import UnknownChoiceError
 from torus_bench.model import frames
 from torus_bench.planning import kernels, projection_kernels
 from torus_bench.progress import Progress, tell
@@ -81,8 +82,6 @@ def _checked(groups: Iterable[str]) -> tuple[str, ...]:
     groups = tuple(groups)
     unknown = [g for g in groups if g not in GROUPS]
     if unknown:
-        from torus_bench.errors import UnknownChoiceError
-
         raise UnknownChoiceError("kernel group", unknown[0], ALL_GROUPS)
     return groups
 
