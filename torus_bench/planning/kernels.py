@@ -23,7 +23,7 @@ rest LP does.
 
 Compile time (the first run after an install pays it; planning/warmup.py). Two habits keep it
 down without changing a result: an int that a loop carries into a kernel call starts as
-np.int64(0), not 0 (numba would compile the callee a second time, for the literal, while it
+int(np.int64(0)), not 0 (numba would compile the callee a second time, for the literal, while it
 types the loop), and arrays are copied element by element, not by slice assignment (that
 compiles numba's shape-mismatch message, string formatting included: ~2 s of CPU for the first).
 """
@@ -133,7 +133,7 @@ def clip(V: np.ndarray, n: int, W: np.ndarray, a0: float, a1: float, b: float) -
                 W[k, 1] = V[k, 1]
             return n
         return 0
-    m = np.int64(0)  # np.int64, not 0: module docstring, compile time
+    m = int(np.int64(0))  # not a literal 0: module docstring, compile time
     u1, x1 = V[0, 0], V[0, 1]
     s1 = b - a0 * u1 - a1 * x1
     in1 = s1 >= -CLIP_TOL * (abs(b) + abs(a0 * u1) + abs(a1 * x1))
@@ -171,7 +171,7 @@ def _box(V: np.ndarray, x_cap: float, u_lo: float, u_hi: float) -> int:
     V[1, 0], V[1, 1] = u_hi, 0.0
     V[2, 0], V[2, 1] = u_hi, x_cap
     V[3, 0], V[3, 1] = u_lo, x_cap
-    return np.int64(4)  # np.int64, not 4: module docstring, compile time
+    return int(np.int64(4))  # not a literal 4: module docstring, compile time
 
 
 @njit(cache=True)
@@ -490,7 +490,7 @@ def ni_plan(seg: Segments, x_cap: float, rel: float, meet: float, ok_tol: float
     have_cand = False
     cands = np.empty(0)
     dead = np.empty(0, dtype=np.bool_)
-    i = np.int64(0)  # np.int64, not 0: module docstring, compile time
+    i = int(np.int64(0))  # not a literal 0: module docstring, compile time
     while i < n_seg:
         n_lp += 1
         ok, u = _u_pick(seg, i, x[i], -np.inf, np.inf, True)

@@ -16,7 +16,7 @@ bound is rank-deficient and dropped; strips are normalised by sum |mu|; pruning 
 edge labelled with its row); a row that holds at every vertex is only tested, not clipped.
 
 Compile time: as in planning/kernels.py (its docstring), counters that a loop carries into a
-kernel call start as np.int64, and arrays are copied by loops, not slice assignments.
+kernel call start as int(np.int64(0)), and arrays are copied by loops, not slice assignments.
 """
 
 from __future__ import annotations
@@ -209,7 +209,7 @@ def edge_rows(H: np.ndarray, h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         V[0, 0], V[0, 1], V[1, 0], V[1, 1] = -BOX, -BOX, BOX, -BOX
         V[2, 0], V[2, 1], V[3, 0], V[3, 1] = BOX, BOX, -BOX, BOX
         L[:4] = -1
-        m = np.int64(4)  # np.int64, not 4: compile time, module docstring
+        m = int(np.int64(4))  # not a literal 4: compile time, module docstring
         for j in range(q):
             a0, a1, b = H[i, j, 0], H[i, j, 1], h[i, j]
             scale = np.sqrt(a0 * a0 + a1 * a1) + abs(b)
@@ -643,7 +643,7 @@ def project_polygons(P: np.ndarray, p0: np.ndarray, hi: np.ndarray, used: np.nda
                 s1 = b - a0 * V[0, 0] - a1 * V[0, 1]
                 in1 = s1 >= -CLIP_TOL * (abs(b) + abs(a0 * V[0, 0]) + abs(a1 * V[0, 1]))
                 s_first, in_first = s1, in1
-                out, nnew = np.int64(0), np.int64(0)  # np.int64, not 0: compile time, module docstring
+                out, nnew = int(np.int64(0)), int(np.int64(0))  # not literal 0s: compile time, module doc
                 for v in range(m):
                     s0, in0 = s1, in1
                     w = v + 1 if v + 1 < m else 0
