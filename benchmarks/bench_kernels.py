@@ -8,9 +8,9 @@ engines interleaved within each repeat (order rotated) so that a busy machine sl
 Systems: left, pair, pair with the case's grip-force limit (its force-limited payload). Ratios
 are to toppra's median on the same row ("vs toppra": solve / toppra's solve; "planner vs":
 planner part / toppra's planner part, which for the pair includes the projection both use).
-First the compile cost: the kernels' numba cache
-(torus_bench/planning/__pycache__/*kernels.*.nbi, *.nbc) is deleted and the first call of a fresh
-process timed, then the first call with the cache warm (--no-cold: skip).
+First the compile cost: the first call of a fresh process with NUMBA_CACHE_DIR pointing to an
+empty folder (every kernel these solves of the pair reach compiles, on demand, in this one
+process), then with that cache filled (--no-cold: skip). The CLI's first run: benchmarks/bench_first_run.py.
 """
 
 from __future__ import annotations
@@ -20,6 +20,7 @@ import importlib.util
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -52,13 +53,12 @@ print(t1 - t0, t2 - t1, t4 - t3)
 """
 
 
-def first_call(cold: bool) -> tuple[float, float]:
-    """(first ra + ni kernel solves, the same again) in a fresh process [s]."""
-    if cold:
-        for f in (ROOT / "torus_bench" / "planning" / "__pycache__").glob("*kernels.*.nb[ic]"):
-            f.unlink()
+def first_call(cache: str) -> tuple[float, float]:
+    """(first ra + ni kernel solves, the same again) in a fresh process on the numba cache
+    folder `cache` [s]."""
     out = subprocess.run([sys.executable, "-c", FIRST_CALL], capture_output=True, text=True,
-                         check=True, cwd=ROOT, env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin"})
+                         check=True, cwd=ROOT, env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin",
+                                                    "NUMBA_CACHE_DIR": cache})
     _, first, again = (float(v) for v in out.stdout.split())
     return first, again
 
@@ -72,12 +72,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-cold", action="store_true")
     args = ap.parse_args(argv)
     if not args.no_cold:
-        first, again = first_call(cold=True)
-        print(f"first call, numba cache cold (compile): ra + ni kernels {first:.2f} s "
-              f"(the same calls afterwards: {again * 1e3:.1f} ms)")
-        first, again = first_call(cold=False)
-        print(f"first call, numba cache warm (load):    ra + ni kernels {first:.2f} s "
-              f"(the same calls afterwards: {again * 1e3:.1f} ms)")
+        with tempfile.TemporaryDirectory() as cache:
+            first, again = first_call(cache)
+            print(f"first call, numba cache cold (compile): ra + ni kernels {first:.2f} s "
+                  f"(the same calls afterwards: {again * 1e3:.1f} ms)")
+            first, again = first_call(cache)
+            print(f"first call, numba cache warm (load):    ra + ni kernels {first:.2f} s "
+                  f"(the same calls afterwards: {again * 1e3:.1f} ms)")
     case = load_suite("paper").case(args.case)
     path = case.load_path()
     systems = [("left", case.payloads_kg["left"], None), ("pair", case.payloads_kg["pair"], None)]

@@ -3,20 +3,22 @@ one small job that fills it, per group of kernels so that a run compiles only wh
 
 The kernels (planning/kernels.py, planning/projection_kernels.py, model/frames.py) are
 `njit(cache=True)`: the first run after an install (or after a kernel's source changes)
-compiles the ones it reaches; later processes load them from `__pycache__` in ~0.5 s. Groups
-(CPU seconds to compile each alone with the cache removed, numba 0.68.1, 2026-12-22, 2-core
-VM at a load of 3-5; `GROUPS`): ra 4.4, ni ~5 (prepare shared with ra), circuits ~10 (the
-minimax of the planar prechecks and trajectories; numba's lstsq and det are 5 s of it),
-pair ~6 (the planar pair's projection and loop kinematics), statics ~4 (capacity). Every
-kernel, as the tests compile them: ~25 s of CPU (34 s before the duplicate specialisations
-and slice copies went, planning/kernels.py's docstring).
+compiles the ones it reaches; later processes load them from `__pycache__` in ~0.5 s.
+`GROUPS`, with the CPU seconds each takes alone with the cache removed (numba 0.68.1,
+2026-12-22, 2-core VM; `COST_S`): ra 4.4, ni ~5 (`prepare` shared with ra), circuits ~10 (the
+minimax of the planar end checks and trajectories: numba's lstsq and det are 5 s of it), pair
+~6 (the planar pair's projection and loop kinematics), statics ~4 (capacities). Every kernel,
+as the tests compile them: ~25 s of CPU (34 s before the literal-int specialisations and the
+slice copies went: planning/kernels.py's docstring).
 
-The CLI asks `kernels_cached(groups)` for the groups its run reaches (`groups_for`) and, on
-a cold cache, runs `compile_kernels(progress, groups)` with a message, so a first run says
-why it waits: a Panda `ra` plan waits for ra alone; a planar plan also for circuits (and the
-pair for pair). With two or more groups to compile and two cores, a second process compiles
-the larger share at the same time (numba's cache is files: this process then loads them).
-The tests compile every group first (tests/conftest.py), so that no time-out pays.
+The CLI asks `kernels_cached(groups)` for the groups its run reaches (`groups_for`) and, on a
+cold cache, runs `compile_kernels(progress, groups)` with a message, so that a first run says
+why it waits and for how long it did: a Panda `ra` plan waits 4.2 s (ra alone; it was 37 s
+when every kernel compiled up front), a planar arm's plan 11 s and the planar pair's 14 s, at
+a load of 1.7 (benchmarks/bench_first_run.py, docs/benchmarks.md). With two shares of work and
+two cores a second process compiles the larger one at the same time (numba's cache is files:
+this process loads its share afterwards, and compiles whatever it did not write). The tests
+compile every group first (tests/conftest.py), so that no time-out pays.
 """
 
 from __future__ import annotations
