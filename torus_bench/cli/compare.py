@@ -54,6 +54,7 @@ from torus_bench.cli.progress import compile_planners, progress_bar
 from torus_bench.errors import LimitError
 from torus_bench.paths.random_suite import MAX_PATHS, is_generated_suite, load_random_suite
 from torus_bench.paths.suite import load_suite
+from torus_bench.planning.warmup import groups_for
 from torus_bench.report.compare import to_json, to_text, write_outputs
 from torus_bench.report.compare_suite import to_json as suite_json
 from torus_bench.report.compare_suite import to_text as suite_text
@@ -118,7 +119,7 @@ def _run(args: argparse.Namespace) -> int:
     planners = parse_planners(args.planners if args.planners is not None else
                               ",".join(DEFAULT_PLANNERS))
     suite = load_suite(args.suite)
-    compile_planners(args.quiet)
+    compile_planners(args.quiet, groups_for(planners, pair=True))  # a planar suite: arms and pair
     gridpoints = 500 if args.gridpoints is None else args.gridpoints
     repeats = 3 if args.repeats is None else args.repeats
     comp = run_compare(suite, planners, gridpoints=gridpoints, repeats=repeats,
