@@ -16,7 +16,7 @@ cold cache, runs `compile_kernels(progress, groups)` with a message, so that a f
 why it waits and for how long it did: a Panda `ra` plan waits 4.2 s (ra alone; it was 37 s
 when every kernel compiled up front), a planar arm's plan 11 s and the planar pair's 14 s, at
 a load of 1.7 (benchmarks/bench_first_run.py, docs/benchmarks.md). With two shares of work and
-a free core a second process compiles the larger one at the same time (numba's cache is files:
+a load below one per core a second process compiles the larger one at the same time (numba's cache is files:
 this process loads its share afterwards, and compiles whatever it did not write). The tests
 compile every group first (tests/conftest.py), so that no time-out pays.
 """
@@ -154,9 +154,9 @@ def _share(groups: tuple[str, ...]) -> tuple[tuple[str, ...], tuple[str, ...]]:
 def compile_kernels(progress: Progress | None = None, groups: Iterable[str] = ALL_GROUPS,
                     parallel: bool | None = None) -> float:
     """Compile (or load) the entry points of `groups` (default: all). Those not cached yet
-    are compiled in two processes when there are two shares of work and a free core
-    (`parallel` None: decide so; False: here only; True: two processes). Returns the seconds
-    it took. Tells `progress` before and after."""
+    are compiled in two processes when there are two shares of work and the load is below one
+    per core (`parallel` None: decide so; False: here only; True: two processes). Returns the
+    seconds it took. Tells `progress` before and after."""
     groups = _checked(groups)
     todo = tuple(g for g in groups if not kernels_cached((g,)))
     tell(progress, 0, None, f"compiling the planners' numba kernels, once after an install: "
@@ -164,10 +164,10 @@ def compile_kernels(progress: Progress | None = None, groups: Iterable[str] = AL
                             f"runs load them in ~0.5 s) ...")
     t0 = time.perf_counter()
     here, other = _share(todo)
-    if parallel is None:  # a second process only where a core is free: at a load of 3.5 on
-        # 2 cores it was a wash (25 and 34 s against 29 s in one process), at 1.7 14 s against 19
+    if parallel is None:  # a second process only below a load of one per core: at 3.5 on 2
+        # cores it was a wash (25 and 34 s against 29 s in one process), at 1.7 14 s against 19
         cores = os.cpu_count() or 1
-        parallel = cores >= 2 and os.getloadavg()[0] < cores - 0.5
+        parallel = cores >= 2 and os.getloadavg()[0] < cores
     child = _spawn(other) if parallel and here and other else None
     try:
         compile_here(here if child is not None else todo)
