@@ -56,9 +56,9 @@ def loop_velocity_basis(J: np.ndarray) -> np.ndarray:
 
 @pytest.fixture(scope="session", autouse=True)
 def compiled_kernels() -> None:
-    """Compile (or load) the planners' numba kernels before any test: the first plan of a
-    fresh clone compiles them (~1 min of CPU, longer under load), and no test's time-out or
-    subprocess may pay for that. On a warm cache this loads them (~1 s)."""
+    """Compile (or load) every group of the planners' numba kernels before any test: a fresh
+    clone compiles them (~25 s of CPU, longer under load; planning/warmup.py), and no test's
+    time-out or subprocess may pay for that. On a warm cache this loads them (~1 s)."""
     from torus_bench.planning.warmup import compile_kernels
 
     compile_kernels()
