@@ -35,6 +35,7 @@ FIRST_CALL = """
 import time
 t0 = time.perf_counter()
 from torus_bench.model.system import build_system
+from torus_bench.planning.options import PlanOptions
 from torus_bench.planning.pipeline import solve
 from torus_bench.paths.suite import load_suite
 path = load_suite("paper").case("case1").load_path()
@@ -43,8 +44,8 @@ t1 = time.perf_counter()
 for planner in ("ra", "ni"):
     solve(sysm, path, planner=planner, gridpoints=100)
 t2 = time.perf_counter()
-solve(sysm, path, planner="ra", gridpoints=100, lp="proxsuite")
-solve(sysm, path, planner="ni", gridpoints=100, lp="proxsuite")
+solve(sysm, path, planner="ra", gridpoints=100, options=PlanOptions(lp="proxsuite"))
+solve(sysm, path, planner="ni", gridpoints=100, options=PlanOptions(lp="proxsuite"))
 t3 = time.perf_counter()
 for planner in ("ra", "ni"):
     solve(sysm, path, planner=planner, gridpoints=100)
