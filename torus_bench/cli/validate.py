@@ -18,6 +18,7 @@ from torus_bench.cli.progress import compile_planners, progress_bar
 from torus_bench.cli.validate_output import header, print_verdict, run_folder
 from torus_bench.paths.spatial_suite import is_spatial_suite
 from torus_bench.paths.suite import load_suite
+from torus_bench.planning.warmup import groups_for
 from torus_bench.report.validation import (
     COLUMN_NOTE,
     contact_note,
@@ -80,7 +81,7 @@ def _run(args: argparse.Namespace) -> int:
     profile = with_grip(profile, args.grip, args.friction, args.contact, args.grip_reserve,
                         suite_has_cone=cone)
     out = run_folder(args, suite.name)
-    compile_planners()
+    compile_planners(groups=groups_for([profile.planner], pair=True))  # the arms' are a subset
 
     def on_case(result: object) -> None:
         write_case_files(result, out, record=not args.no_record,  # type: ignore[arg-type]

@@ -17,6 +17,7 @@ from torus_bench.cli.progress import compile_planners, progress_bar
 from torus_bench.cli.validate_output import header, print_verdict, run_folder
 from torus_bench.errors import LimitError
 from torus_bench.paths.spatial_suite import load_spatial_suite
+from torus_bench.planning.warmup import groups_for
 from torus_bench.report.spatial_validation import (
     COLUMN_NOTE,
     results_json,
@@ -46,7 +47,8 @@ def run(args: argparse.Namespace) -> int:
     suite = load_spatial_suite(args.suite)
     profile = load_spatial_profile(args.profile or "spatial")
     out = run_folder(args, suite.name)
-    compile_planners()
+    compile_planners(groups=groups_for([profile.planner], pair=False, spatial=True)  # the arms'
+                     + groups_for([profile.planner], pair=True, spatial=True))
 
     def on_case(result: SpatialCaseResult) -> None:
         write_spatial_case_files(result, out, record=not args.no_record)

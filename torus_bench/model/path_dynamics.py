@@ -58,11 +58,16 @@ class RevoluteDynamics:
 
     def coefficients(self, q: np.ndarray, q_s: np.ndarray, q_ss: np.ndarray) -> np.ndarray:
         """(a, b, c) as columns (n, nv, 3) at samples q, q_s, q_ss (n, nv)."""
+        return _coefficients(*self.kernel_args(q, q_s, q_ss))
+
+    def kernel_args(self, q: np.ndarray, q_s: np.ndarray, q_ss: np.ndarray) -> tuple[Any, ...]:
+        """The compiled pass's arguments, as it is called (planning/warmup.py compiles for
+        their types)."""
         t = self.tree
-        return _coefficients(np.ascontiguousarray(q, dtype=float), np.ascontiguousarray(q_s, dtype=float),
-                             np.ascontiguousarray(q_ss, dtype=float), np.array(t.parents, dtype=np.int64),
-                             t.R0, t.p0, t.axis, np.array(t.q_index, dtype=np.int64), self.v_index,
-                             self.mass, self.com, self.inertia, self.armature, self.gravity)
+        return (np.ascontiguousarray(q, dtype=float), np.ascontiguousarray(q_s, dtype=float),
+                np.ascontiguousarray(q_ss, dtype=float), np.array(t.parents, dtype=np.int64),
+                t.R0, t.p0, t.axis, np.array(t.q_index, dtype=np.int64), self.v_index,
+                self.mass, self.com, self.inertia, self.armature, self.gravity)
 
 
 def revolute_dynamics(system: Any) -> RevoluteDynamics | None:
