@@ -38,7 +38,8 @@ from torus_bench.paths.se3 import ObjectPath, PoseSamples
 from torus_bench.paths.system_joints import system_joints
 from torus_bench.planning.bounds import Bounds, CheckSamples, MotorTorques, PathTerms
 from torus_bench.planning.lp import LPSolver
-from torus_bench.planning.planners.base import PhaseProfile, minimax_ratios
+from torus_bench.planning.minimax_kernel import minimax_certified
+from torus_bench.planning.planners.base import PhaseProfile
 from torus_bench.planning.problem import PathDynamics, rhs_terms
 from torus_bench.planning.trajectory import CHECK_TOL
 
@@ -253,13 +254,14 @@ def internal_wrench(system: SpatialSystem, maps: PairMaps, bounds: Bounds, u: np
                     x: np.ndarray, solver: LPSolver) -> np.ndarray:
     """At each sample of `maps`, the internal wrench y (n, 6) with the smallest largest
     |row| / bound of every bound at s'' = u, s'^2 = x: one small LP per sample (minimise t,
-    -t <= rows <= t), all in one ProxSuite batch (planners.base.minimax_ratios)."""
+    -t <= rows <= t), by the compiled dual simplex, each answer certified optimal, and in one
+    ProxSuite batch where it cannot certify (minimax_kernel.minimax_certified)."""
     pd = dynamics_of(system, maps, bounds)
     # rows without y (joint speeds and accelerations) are the same for every y: left out
     with_y = np.any(pd.P[:, :, 2:] != 0.0, axis=(0, 2))
     Cp = pd.P[:, with_y] / pd.hi[None, with_y, None]
     up = 1.0 - pd.p0[:, with_y] / pd.hi[None, with_y]
-    _, y = minimax_ratios(Cp, up, np.stack([u, x], axis=1), solver, CHECK_GAP)
+    _, y, _ = minimax_certified(Cp, up, np.stack([u, x], axis=1), solver, CHECK_GAP)
     return y
 
 
