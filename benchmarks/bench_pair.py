@@ -4,6 +4,8 @@ transfer, rotate) and the first random-panda-pair paths (validation/suites/rando
 
     .venv/bin/python benchmarks/bench_pair.py [--random-paths 5] [--gridpoints 200,1000]
         [--shares 0.5,0.95] [--repeats 3] [--before] [--json] [--profile]
+    .venv/bin/python benchmarks/bench_pair.py --check [--random-paths 3] [--gridpoints 200,1000]
+        [--shares 0.95] [--repeats 3]
 
 Per path, at each payload (a share of the path's maximum: the suite's max_payload_kg, or for a
 random path max_spatial_payload's at N = 200) and each N, every contender `repeats` times,
@@ -26,6 +28,13 @@ the `default` line says whether it is the one measured faster). Also reported: e
 end to end against proj+copp end to end. Every case's four durations must agree within 1e-6
 relative (printed: the worst). `--profile` adds cProfile of one projection per path.
 Ratios only: the machine is shared.
+
+`--check` measures the checked answer instead (issue 23: plan + refinement + fine check <= 3x
+the bare plan, at most 2 refinement rounds): per case, interleaved, `bare` (solve_spatial: the
+default `ra`, no check), `checked` (plan_spatial: the same plan, refined until the fine check of
+spatial_pair.pair_fine_check holds) and `checked_lps` (the same with the check's minimax LPs
+all in ProxSuite / HiGHS batches, as before planning/minimax_kernel.py), each with the
+projection's cache emptied; the goal checked / bare <= CHECK_GOAL, and the rounds.
 """
 
 from __future__ import annotations
@@ -47,17 +56,19 @@ from torus_bench.model.spatial import build_spatial_system
 from torus_bench.paths.random_suite import load_random_suite
 from torus_bench.paths.spatial_files import load_spatial_path
 from torus_bench.paths.spatial_suite import load_spatial_suite
-from torus_bench.planning import projection_lp, support_kernels
+from torus_bench.planning import minimax_kernel, projection_lp, support_kernels
 from torus_bench.planning.planners.base import get_planner
 from torus_bench.planning.projection import polygons
 from torus_bench.planning.segments import segment_rows
-from torus_bench.planning.spatial import PAIR_RA_LP, solve_spatial, spatial_bounds
+from torus_bench.planning.spatial import PAIR_RA_LP, plan_spatial, solve_spatial, spatial_bounds
 from torus_bench.planning.spatial_pair import arms_only, pair_path_dynamics
 from torus_bench.studies.compare import machine_info
 from torus_bench.studies.spatial import max_spatial_payload
 
 GOAL = 1.5  # faster of lifted / proj+ra, whole, over projection + copp's planner part
 AGREE = 1e-6  # relative: the four durations of a case
+CHECK_GOAL = 3.0  # checked (plan + refinement + fine check) / bare plan
+ROUNDS_GOAL = 2  # refinement rounds of the checked plan
 
 
 def _timed(fn: Callable[[], Any]) -> tuple[float, Any]:
@@ -131,6 +142,103 @@ def _jobs(system: Any, path: Any, n: int, before: bool) -> list[tuple[str, Calla
     if before:
         jobs.append(("projection_lps", _without_kernel(_fresh(lambda: polygons(pd0)))))
     return jobs
+
+
+def _check_lps(fn: Callable[[], Any]) -> Callable[[], Any]:
+    """fn with the check's minimax kernel certifying nothing: every LP to ProxSuite / HiGHS."""
+    def run() -> Any:
+        real = minimax_kernel.minimax_batch
+
+        def none(*args: Any) -> Any:
+            y, status, pivots = real(*args)
+            status[:] = support_kernels.FAILED
+            return y, status, pivots
+
+        minimax_kernel.minimax_batch = none
+        try:
+            return fn()
+        finally:
+            minimax_kernel.minimax_batch = real
+    return run
+
+
+def _check_jobs(system: Any, path: Any, n: int) -> list[tuple[str, Callable[[], Any]]]:
+    bounds = spatial_bounds(system)
+
+    def bare() -> Any:
+        return solve_spatial(system, path, bounds, gridpoints=n)
+
+    def checked() -> Any:
+        return plan_spatial(system, path, bounds, gridpoints=n)
+
+    return [("bare", _fresh(bare)), ("checked", _fresh(checked)),
+            ("checked_lps", _check_lps(_fresh(checked)))]
+
+
+def measure_check(random_paths: int, gridpoints: list[int], shares: list[float], repeats: int,
+                  verbose: bool = True) -> dict[str, Any]:
+    """`--check`: bare plan, checked plan, checked plan with the LPs of before, per case."""
+    todo = cases(random_paths)
+    warm = build_spatial_system("panda-pair", payload=0.5 * todo[0][2])
+    plan_spatial(warm, todo[0][1], gridpoints=30)  # compile, import
+    per_case: list[dict[str, Any]] = []
+    for n in gridpoints:
+        for name, path, top in todo:
+            for share in shares:
+                system = build_spatial_system("panda-pair", payload=share * top)
+                jobs = _check_jobs(system, path, n)
+                t: dict[str, list[float]] = collections.defaultdict(list)
+                outs: dict[str, Any] = {}
+                for rep in range(repeats):
+                    r = rep % len(jobs)
+                    for key, job in jobs[r:] + jobs[:r]:
+                        dt, outs[key] = _timed(job)
+                        t[key].append(dt)
+                med = {key: 1e3 * statistics.median(v) for key, v in t.items()}
+                case = {"path": name, "share": share, "payload_kg": share * top, "gridpoints": n,
+                        "ms": med, "rounds": outs["checked"].rounds,
+                        "rounds_lps": outs["checked_lps"].rounds,
+                        "worst": outs["checked"].max_ratio, "worst_lps": outs["checked_lps"].max_ratio,
+                        "check_ms": 1e3 * outs["checked"].timings["check"]}
+                per_case.append(case)
+                if verbose:
+                    print(f"  {name} {share:.0%} ({share * top:.2f} kg) N={n}: "
+                          + ", ".join(f"{k} {v:.1f}" for k, v in med.items())
+                          + f" ms; rounds {case['rounds']} (before {case['rounds_lps']}); worst "
+                          f"{case['worst']:.9f} (before {case['worst_lps']:.9f})",
+                          file=sys.stderr, flush=True)
+    summ: dict[str, dict[str, float]] = {}
+    for n in gridpoints:
+        sel = [c for c in per_case if c["gridpoints"] == n]
+        summ[str(n)] = {
+            "checked / bare": statistics.median(c["ms"]["checked"] / c["ms"]["bare"] for c in sel),
+            "checked_lps / bare": statistics.median(c["ms"]["checked_lps"] / c["ms"]["bare"]
+                                                    for c in sel),
+            "checked / checked_lps": statistics.median(c["ms"]["checked"] / c["ms"]["checked_lps"]
+                                                       for c in sel),
+            "worst checked / bare": max(c["ms"]["checked"] / c["ms"]["bare"] for c in sel),
+            "max rounds": max(c["rounds"] for c in sel),
+            "rounds differ from before": sum(c["rounds"] != c["rounds_lps"] for c in sel),
+            "worst |max ratio - before|": max(abs(c["worst"] - c["worst_lps"]) for c in sel),
+            "median bare [ms]": statistics.median(c["ms"]["bare"] for c in sel),
+            "median checked [ms]": statistics.median(c["ms"]["checked"] for c in sel),
+            "median checked_lps [ms]": statistics.median(c["ms"]["checked_lps"] for c in sel),
+        }
+    return {"cases": per_case, "repeats": repeats, "gridpoints": gridpoints, "shares": shares,
+            "summary": summ, "goal": CHECK_GOAL, "machine": machine_info()}
+
+
+def report_check(res: dict[str, Any]) -> str:
+    lines = [f"Panda pair, checked answer: {len({c['path'] for c in res['cases']})} object paths"
+             f" x payload shares {res['shares']} x N {res['gridpoints']}, median of "
+             f"{res['repeats']} per case, then over the cases; load {res['machine']['loadavg']}"]
+    for n, r in res["summary"].items():
+        lines += [f"N = {n}:", "| ratio | value |", "|---|---:|"]
+        lines += [f"| {key} | {value:.3g} |" for key, value in r.items()]
+        met = r["checked / bare"] <= res["goal"] and r["max rounds"] <= ROUNDS_GOAL
+        lines.append(f"goal checked / bare <= {res['goal']} with <= {ROUNDS_GOAL} rounds: "
+                     f"{'met' if met else 'NOT met'}")
+    return "\n".join(lines)
 
 
 def measure(random_paths: int, gridpoints: list[int], shares: list[float], repeats: int,
@@ -252,7 +360,14 @@ def main() -> int:
     ap.add_argument("--before", action="store_true")
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--profile", action="store_true")
+    ap.add_argument("--check", action="store_true", help="the checked answer against the bare plan")
     args = ap.parse_args()
+    if args.check:
+        res = measure_check(args.random_paths, [int(v) for v in args.gridpoints.split(",")],
+                            [float(v) for v in args.shares.split(",")], args.repeats,
+                            verbose=not args.json)
+        print(json.dumps(res, indent=2) if args.json else report_check(res))
+        return 0
     res = measure(args.random_paths, [int(v) for v in args.gridpoints.split(",")],
                   [float(v) for v in args.shares.split(",")], args.repeats, args.before,
                   verbose=not args.json)

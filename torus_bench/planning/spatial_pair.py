@@ -116,6 +116,22 @@ def centre_to_hand(system: SpatialSystem, arm: str, pose: PoseSamples) -> np.nda
 
 
 @dataclass(frozen=True)
+class HandMaps:
+    """What is affine in z = (u, x, y) at samples without the arms' torques: hand wrenches
+    H (n, 12, 2+k) + h0 (n, 12) (6 per hand, HAND_COMPONENTS, hand frames, `hands` order),
+    the joint samples, the hands' LOCAL Jacobians and the IK pose: all the fine check needs
+    at every sample (its torques are the motion's own inverse dynamics, motion_torques)."""
+
+    H: np.ndarray
+    h0: np.ndarray
+    q: np.ndarray
+    q_s: np.ndarray
+    q_ss: np.ndarray
+    jac: dict[str, np.ndarray]
+    pose: PoseSamples
+
+
+@dataclass(frozen=True)
 class PairMaps:
     """What is affine in z = (u, x, y) at samples, before the bounds: hand wrenches H (n, 12,
     2+k) + h0 (n, 12) (6 per hand, HAND_COMPONENTS, hand frames, `hands` order), torques
@@ -137,39 +153,52 @@ def pair_maps(system: SpatialSystem, path: ObjectPath, s: np.ndarray,
               free: SpatialSystem | None = None) -> PairMaps:
     """The affine maps of hand wrenches and torques in z at samples s (module docstring);
     `free`: the arms without the object (arms_only(system); passed to reuse it)."""
+    free = free or arms_only(system)
+    return with_torques(system, free, hand_maps(system, path, s, free))
+
+
+def hand_maps(system: SpatialSystem, path: ObjectPath, s: np.ndarray,
+              free: SpatialSystem) -> HandMaps:
+    """pair_maps without the torque map (HandMaps): no rnea."""
     if len(system.arms) != 2:
         raise LimitError(f"{system.name}: the pair's dynamics need two arms, it has "
                          f"{len(system.arms)}")
     if not isinstance(path, ObjectPath):
         raise LimitError(f"{system.name} holds an object: it plans object paths (kind = \"se3\")")
-    free = free or arms_only(system)
     js = system_joints(path, system, s)
-    q, q_s, q_ss = js.q, js.q_s, js.q_ss
-    n = q.shape[0]
-    nz = 2 + K_PAIR
+    n = js.q.shape[0]
     pose = path.evaluate(js.s)
     need = object_wrench_terms(system, pose)  # (n, 6, 3)
     # hand wrenches at the centre, world axes: W_h = (need/2) [u, x, 1] +/- E y
     E = np.zeros((n, 6, 6))
     E[:, :3, :3] = pose.R
     E[:, 3:, 3:] = pose.R
-    H = np.zeros((n, 12, nz))
+    H = np.zeros((n, 12, 2 + K_PAIR))
     h0 = np.zeros((n, 12))
-    jac = hand_jacobians(free, q)
-    rhs = rhs_terms(free, q, q_s, q_ss)
-    T = np.zeros((n, system.nv, nz))
-    T[:, :, :2] = rhs[:, :, :2]
-    t0 = rhs[:, :, 2].copy()
     for h, (arm, sign) in enumerate(zip(system.arms, (1.0, -1.0), strict=True)):
         L = centre_to_hand(system, arm, pose)
         rows = slice(6 * h, 6 * h + 6)
         H[:, rows, :2] = L @ (0.5 * need[:, :, :2])
         h0[:, rows] = np.einsum("nij,nj->ni", L, 0.5 * need[:, :, 2])
         H[:, rows, 2:] = sign * (L @ E)
-        JT = np.transpose(jac[arm], (0, 2, 1))
-        T += JT @ H[:, rows]
-        t0 += np.einsum("nvi,ni->nv", JT, h0[:, rows])
-    return PairMaps(T=T, t0=t0, H=H, h0=h0, q=q, q_s=q_s, q_ss=q_ss, rhs=rhs, jac=jac, pose=pose)
+    return HandMaps(H=H, h0=h0, q=js.q, q_s=js.q_s, q_ss=js.q_ss,
+                    jac=hand_jacobians(free, js.q), pose=pose)
+
+
+def with_torques(system: SpatialSystem, free: SpatialSystem, hm: HandMaps) -> PairMaps:
+    """The PairMaps of `hm`: the arms' own a, b, c (three batched rnea passes of `free`) plus
+    J^T of the hand wrenches."""
+    rhs = rhs_terms(free, hm.q, hm.q_s, hm.q_ss)
+    T = np.zeros((hm.q.shape[0], system.nv, 2 + K_PAIR))
+    T[:, :, :2] = rhs[:, :, :2]
+    t0 = rhs[:, :, 2].copy()
+    for h, arm in enumerate(system.arms):
+        rows = slice(6 * h, 6 * h + 6)
+        JT = np.transpose(hm.jac[arm], (0, 2, 1))
+        T += JT @ hm.H[:, rows]
+        t0 += np.einsum("nvi,ni->nv", JT, hm.h0[:, rows])
+    return PairMaps(T=T, t0=t0, H=hm.H, h0=hm.h0, q=hm.q, q_s=hm.q_s, q_ss=hm.q_ss, rhs=rhs,
+                    jac=hm.jac, pose=hm.pose)
 
 
 def pair_path_dynamics(system: SpatialSystem, path: ObjectPath, s: np.ndarray, bounds: Bounds,
@@ -212,13 +241,13 @@ def dynamics_of(system: SpatialSystem, maps: PairMaps, bounds: Bounds) -> PathDy
     )
 
 
-def hand_wrenches(maps: PairMaps, u: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+def hand_wrenches(maps: HandMaps | PairMaps, u: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
     """The hand wrenches (n, 12) at z = (u, x, y) per sample."""
     z = np.concatenate([u[:, None], x[:, None], y], axis=1)
     return np.einsum("nrk,nk->nr", maps.H, z) + maps.h0
 
 
-def motion_torques(free: SpatialSystem, maps: PairMaps, u: np.ndarray, x: np.ndarray,
+def motion_torques(free: SpatialSystem, maps: HandMaps | PairMaps, u: np.ndarray, x: np.ndarray,
                    wrenches: np.ndarray, arms: tuple[str, ...]) -> tuple[np.ndarray, ...]:
     """(tau (n, nv), qd, qdd) of the motion s'' = u, s'^2 = x by inverse dynamics of the joint
     motion itself (one batched rnea of the arms alone at (q, q', q'')) plus J^T of the given
@@ -298,9 +327,11 @@ def pair_fine_check(system: SpatialSystem, path: ObjectPath, bounds: Bounds, pro
     s_f = np.clip(s[seg] + np.tile(theta, n_seg) * (s[seg + 1] - s[seg]), s[0], s[-1])
     x_f = np.maximum(x[seg] + 2.0 * u[seg] * (s_f - s[seg]), 0.0)
     u_f = u[seg]
-    maps = pair_maps(system, path, s_f, free)
+    # the torque map (three rnea passes) only where internal_wrench needs the rows
+    maps = hand_maps(system, path, s_f, free)
     ends = np.concatenate([np.arange(n_seg) * (fine + 1), np.arange(n_seg) * (fine + 1) + fine])
-    y_ends = internal_wrench(system, _take(maps, ends), bounds, u_f[ends], x_f[ends], solver)
+    y_ends = internal_wrench(system, with_torques(system, free, _take(maps, ends)), bounds,
+                             u_f[ends], x_f[ends], solver)
     y_a, y_b = y_ends[:n_seg], y_ends[n_seg:]
     w = np.tile(theta, n_seg)[:, None]
     y = (1.0 - w) * y_a[seg] + w * y_b[seg]
@@ -318,20 +349,20 @@ def pair_fine_check(system: SpatialSystem, path: ObjectPath, bounds: Bounds, pro
     ratios = judge(all_idx, y)
     bad = np.flatnonzero(ratios.max(axis=1) > 1.0 + CHECK_TOL)
     if bad.size:
-        y_bad = internal_wrench(system, _take(maps, bad), bounds, u_f[bad], x_f[bad], solver)
+        y_bad = internal_wrench(system, with_torques(system, free, _take(maps, bad)), bounds,
+                                u_f[bad], x_f[bad], solver)
         ratios[bad] = judge(bad, y_bad)  # the smallest largest ratio any y gives there
     names = [n for b in items for n in b.check_names(system.arms)]
     return ratios.reshape(n_seg, fine + 1, -1).max(axis=1), names
 
 
-def _take(maps: PairMaps, idx: np.ndarray) -> PairMaps:
+def _take(maps: HandMaps, idx: np.ndarray) -> HandMaps:
     """The maps at a subset of their samples."""
     p = maps.pose
     pose = PoseSamples(s=p.s[idx], p=p.p[idx], p_s=p.p_s[idx], p_ss=p.p_ss[idx], R=p.R[idx],
                        w=p.w[idx], w_s=p.w_s[idx])
-    return PairMaps(T=maps.T[idx], t0=maps.t0[idx], H=maps.H[idx], h0=maps.h0[idx],
-                    q=maps.q[idx], q_s=maps.q_s[idx], q_ss=maps.q_ss[idx], rhs=maps.rhs[idx],
-                    jac={a: j[idx] for a, j in maps.jac.items()}, pose=pose)
+    return HandMaps(H=maps.H[idx], h0=maps.h0[idx], q=maps.q[idx], q_s=maps.q_s[idx],
+                    q_ss=maps.q_ss[idx], jac={a: j[idx] for a, j in maps.jac.items()}, pose=pose)
 
 
 def rest_ratio(system: SpatialSystem, path: ObjectPath, bounds: Bounds, s: np.ndarray) -> float:
