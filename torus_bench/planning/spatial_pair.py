@@ -241,7 +241,8 @@ def dynamics_of(system: SpatialSystem, maps: PairMaps, bounds: Bounds) -> PathDy
     )
 
 
-def hand_wrenches(maps: HandMaps | PairMaps, u: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+def hand_wrenches(maps: HandMaps | PairMaps, u: np.ndarray, x: np.ndarray,
+                  y: np.ndarray) -> np.ndarray:
     """The hand wrenches (n, 12) at z = (u, x, y) per sample."""
     z = np.concatenate([u[:, None], x[:, None], y], axis=1)
     return np.einsum("nrk,nk->nr", maps.H, z) + maps.h0
