@@ -5,6 +5,7 @@ the system's joint ranges.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 
 import numpy as np
@@ -54,6 +55,23 @@ class JointPath(ParametrisedPath):
         """q, q_s, q_ss, each (n, joints), at s (n,) in range."""
         s = self.check_s(s)
         return self._spline(s), self._d1(s), self._d2(s)
+
+    def derivative(self, s: np.ndarray, order: int, joint: int | None = None) -> np.ndarray:
+        """q (order 0), q_s (1) or q_ss (2) at s (n,) in range: (n, joints), or (n,) of one
+        `joint` (the same numbers as its column): one of evaluate's three, where a caller needs
+        only some (the fine check: q where it runs inverse dynamics, one joint's q_s where its
+        speed is near its bound)."""
+        s = self.check_s(s)
+        if joint is None:
+            return (self._spline, self._d1, self._d2)[order](s)
+        return self._columns[order][joint](s)
+
+    @functools.cached_property
+    def _columns(self) -> tuple[tuple[BSpline, ...], ...]:
+        """Per joint, q, q_s, q_ss as splines of their own (scalar coefficients)."""
+        return tuple(tuple(BSpline(f.t, f.c[:, j], f.k, extrapolate=f.extrapolate)
+                           for j in range(self.n_joints))
+                     for f in (self._spline, self._d1, self._d2))
 
     def __repr__(self) -> str:
         return (f"JointPath(name={self.name!r}, degree={self.degree}, "

@@ -28,7 +28,16 @@ from torus_bench.model.limits import MotionLimits
 from torus_bench.model.spatial import SpatialSystem
 from torus_bench.paths.joint import JointPath
 from torus_bench.paths.se3 import ObjectPath
-from torus_bench.planning.bounds import Bounds, CheckSamples, HandWrenches, MotorTorques, PathTerms
+from torus_bench.planning.bounds import (
+    Bound,
+    Bounds,
+    CheckSamples,
+    HandWrenches,
+    JointAccelerations,
+    JointSpeeds,
+    MotorTorques,
+    PathTerms,
+)
 from torus_bench.planning.lp import LPSolver
 from torus_bench.planning.pipeline import MAX_REFINE_ROUNDS, REFINE_FACTOR, REFINE_TARGET
 from torus_bench.planning.planners.base import PhaseProfile, get_planner
@@ -331,6 +340,7 @@ def solve_spatial(system: SpatialSystem, path: JointPath | ObjectPath, bounds: B
 # samples per segment. A time-optimal plan has a row at ~1 at every grid point, so a segment
 # whose torques are below 1 - NEAR cannot hold the check's maximum or a row above it.
 NEAR = 1e-2
+BOUND_MARGIN = 1e-9
 
 
 def fine_check(system: SpatialSystem, path: JointPath, bounds: Bounds, s: np.ndarray,
@@ -340,50 +350,143 @@ def fine_check(system: SpatialSystem, path: JointPath, bounds: Bounds, s: np.nda
     bounds on `fine` + 1 samples per segment of the profile (x on the grid s, u per segment),
     by rnea of the motion itself.
 
-    screen: rnea densely only in the segments where a torque bound is near (NEAR, above); the
-    other segments' torque entries are their probe estimate (above the true values), every
-    other bound is judged at every sample. False: rnea at every sample."""
-    theta = np.linspace(0.0, 1.0, fine + 1)
-    seg = np.repeat(np.arange(u.size), fine + 1)
-    s_f = s[seg] + np.tile(theta, u.size) * (s[seg + 1] - s[seg])
-    x_f = np.maximum(x[seg] + 2.0 * u[seg] * (s_f - s[seg]), 0.0)
-    u_f = u[seg]
-    q, q_s, q_ss = path.evaluate(np.clip(s_f, s[0], s[-1]))
-    qd = q_s * np.sqrt(x_f)[:, None]
-    qdd = q_s * u_f[:, None] + q_ss * x_f[:, None]
+    screen: samples densely only the entries near their bound (NEAR, above): torques by rnea
+    in the segments whose probe estimate is near, joint speeds and accelerations per joint in
+    the segments whose polynomial bound is near; the other entries hold their estimate (above
+    the true values). False: every bound at every sample (rnea at every sample)."""
     items = bounds.items(system.name, system.actuator_names, system.arms)
     names = [n for b in items for n in b.check_names(system.arms)]
-
-    def samples(tau: np.ndarray, idx: np.ndarray | slice) -> CheckSamples:
-        return CheckSamples(tau=tau, motor_speed=qd[idx], grip=np.zeros((tau.shape[0], 0)),
-                            bar_angle=None, hands=system.arms, joint_qd=qd[idx],
-                            joint_qdd=qdd[idx])
-
-    needs_tau = [isinstance(b, MotorTorques) for b in items]  # the rows rnea judges
-    if not screen or fine < 2 or not any(needs_tau):
-        tau = rnea_batch(system, q, qd, qdd)
-        ratios = np.hstack([b.ratios(samples(tau, slice(None))) for b in items])
+    check = _FineCheck(system, path, s, x, u, fine)
+    if not screen or fine < 2:
+        every = check.samples(np.arange(u.size), dense=True)
+        ratios = np.hstack([b.ratios(every) for b in items])
         return ratios.reshape(u.size, fine + 1, -1).max(axis=1), names
-    k, nseg, nv = fine + 1, u.size, qd.shape[1]
-    cols = np.array([0, fine // 2, fine])
-    probe = (np.arange(nseg)[:, None] * k + cols).ravel()
-    tau = np.zeros((s_f.size, nv))
-    tau[probe] = rnea_batch(system, q[probe], qd[probe], qdd[probe])
-    t3 = tau[probe].reshape(nseg, 3, nv)
-    bend = np.abs(t3[:, 0] + t3[:, 2] - 2.0 * t3[:, 1])  # (nseg, nv) [N m]
-    raised = (np.sign(t3) * (np.abs(t3) + bend[:, None, :])).reshape(-1, nv)
-    estimate = [b.ratios(samples(raised, probe)).reshape(nseg, 3, -1).max(axis=1)
-                for b, t in zip(items, needs_tau, strict=True) if t]
-    near = np.flatnonzero(np.max([e.max(axis=1) for e in estimate], axis=0) > 1.0 - NEAR)
-    if near.size:
-        rest = (near[:, None] * k + np.setdiff1d(np.arange(k), cols)).ravel()
-        tau[rest] = rnea_batch(system, q[rest], qd[rest], qdd[rest])
-    out, est = [], iter(estimate)
-    for b, t in zip(items, needs_tau, strict=True):
-        r = b.ratios(samples(tau, slice(None))).reshape(nseg, k, -1).max(axis=1)
-        if t:  # far segments: the estimate (their samples off the probes hold tau = 0)
-            exact = r[near]
-            r = next(est)
-            r[near] = exact
-        out.append(r)
-    return np.hstack(out), names
+    return np.hstack(check.screened(items)), names
+
+
+@dataclass(frozen=True)
+class _FineCheck:
+    """The fine check's samples of one profile: all of some segments, or their probes."""
+
+    system: SpatialSystem
+    path: JointPath
+    s: np.ndarray
+    x: np.ndarray
+    u: np.ndarray
+    fine: int
+
+    @property
+    def probes(self) -> np.ndarray:
+        """The sample columns rnea and the polynomial bounds start from: ends and middle."""
+        return np.array([0, self.fine // 2, self.fine])
+
+    def motion(self, segs: np.ndarray, cols: np.ndarray | None = None
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(s, x, u) at the sample columns `cols` (None: all fine + 1) of segments `segs`,
+        segment by segment: the same numbers wherever a sample is taken."""
+        s, x, u = self.s, self.x, self.u
+        theta = np.linspace(0.0, 1.0, self.fine + 1)
+        theta = theta if cols is None else theta[cols]
+        seg = np.repeat(segs, theta.size)
+        s_f = s[seg] + np.tile(theta, segs.size) * (s[seg + 1] - s[seg])
+        x_f = np.maximum(x[seg] + 2.0 * u[seg] * (s_f - s[seg]), 0.0)
+        return np.clip(s_f, s[0], s[-1]), x_f, u[seg]
+
+    def samples(self, segs: np.ndarray, dense: bool, cols: np.ndarray | None = None
+                ) -> CheckSamples:
+        """The motion at those samples, tau by rnea (dense) or left out (no columns)."""
+        return self._kinematics(segs, dense, cols)[0]
+
+    def _kinematics(self, segs: np.ndarray, dense: bool, cols: np.ndarray | None = None
+                    ) -> tuple[CheckSamples, np.ndarray]:
+        """samples, and q_s at them."""
+        s_f, x_f, u_f = self.motion(segs, cols)
+        q_s = self.path.derivative(s_f, 1)
+        qd = q_s * np.sqrt(x_f)[:, None]
+        qdd = q_s * u_f[:, None] + self.path.derivative(s_f, 2) * x_f[:, None]
+        tau = (rnea_batch(self.system, self.path.derivative(s_f, 0), qd, qdd) if dense
+               else np.zeros((s_f.size, 0)))
+        return CheckSamples(tau=tau, motor_speed=qd, grip=np.zeros((s_f.size, 0)),
+                            bar_angle=None, hands=self.system.arms, joint_qd=qd,
+                            joint_qdd=qdd), q_s
+
+    def screened(self, items: tuple[Bound, ...]) -> list[np.ndarray]:
+        """Per bound (N, r_b): entries near their bound exact, the others their estimate."""
+        nseg, k, cols = self.u.size, self.fine + 1, self.probes
+        probe, q_s = self._kinematics(np.arange(nseg), True, cols)
+        t3 = probe.tau.reshape(nseg, 3, -1)
+        bend = np.abs(t3[:, 0] + t3[:, 2] - 2.0 * t3[:, 1])  # (nseg, nv) [N m]
+        raised = replace(probe, tau=(np.sign(t3) * (np.abs(t3) + bend[:, None, :])).reshape(
+            nseg * 3, -1))
+        joint = self._joint_bounds(probe, q_s)
+        every: tuple[np.ndarray, ...] = ()  # (s, x, u) at every sample, once needed
+        out: list[np.ndarray] = []
+        for b in items:
+            if isinstance(b, MotorTorques):
+                r = b.ratios(raised).reshape(nseg, 3, -1).max(axis=1)
+                near = np.flatnonzero(r.max(axis=1) > 1.0 - NEAR)
+                if near.size:
+                    r[near] = b.ratios(self.samples(near, True)).reshape(
+                        near.size, k, -1).max(axis=1)
+            elif isinstance(b, JointSpeeds | JointAccelerations):
+                r = b.ratios(joint)  # (nseg, r_b) bounds of the segments' maxima
+                every = every or self.motion(np.arange(nseg))
+                for row in range(r.shape[1]):
+                    near = np.flatnonzero(r[:, row] > 1.0 - NEAR)
+                    if near.size:
+                        at = (near[:, None] * k + np.arange(k)).ravel()
+                        r[near, row] = self._row(b, row, tuple(v[at] for v in every)).reshape(
+                            near.size, k).max(axis=1)
+            elif not b.check_names(self.system.arms):  # no rows (rest to rest)
+                r = np.zeros((nseg, 0))
+            else:  # any other bound: every sample
+                r = b.ratios(self.samples(np.arange(nseg), False)).reshape(
+                    nseg, k, -1).max(axis=1)
+            out.append(r)
+        return out
+
+    def _row(self, b: JointSpeeds | JointAccelerations, row: int,
+             motion: tuple[np.ndarray, ...]) -> np.ndarray:
+        """Row `row` of a joint bound at samples (s, x, u), from its joint alone."""
+        s_f, x_f, u_f = motion
+        j = int(b.limited[row])
+        q_s = self.path.derivative(s_f, 1, j)
+        if isinstance(b, JointSpeeds):
+            return b.row_ratio(row, q_s * np.sqrt(x_f))
+        return b.row_ratio(row, q_s * u_f + self.path.derivative(s_f, 2, j) * x_f)
+
+    def _joint_bounds(self, probe: CheckSamples, q_s: np.ndarray) -> CheckSamples:
+        """Per segment (nseg rows): bounds of max |q'| and max |q''| over the segment from
+        the probes and q_s there (JOINT BOUNDS, above); inf where the motion is not a
+        quadratic between them: a knot inside, x clipped at 0 inside, a spline above cubic."""
+        s, x, u = self.s, self.x, self.u
+        nseg, m = u.size, (self.fine // 2) / self.fine
+        x3 = np.maximum(x[:-1, None] + 2.0 * u[:, None] * (s[1:] - s[:-1])[:, None]
+                        * np.array([0.0, m, 1.0]), 0.0)
+        grow = 1.0 + BOUND_MARGIN
+        qd = grow * quadratic_max(q_s.reshape(nseg, 3, -1), m) * np.sqrt(x3.max(axis=1))[:, None]
+        qdd = grow * quadratic_max(probe.joint_qdd.reshape(nseg, 3, -1), m)
+        knots = self.path.breakpoints()
+        k = np.searchsorted(s, knots, side="right") - 1
+        inside = (k >= 0) & (k < nseg) & (s[np.clip(k, 0, nseg)] < knots)
+        cut = np.zeros(nseg, dtype=bool)
+        cut[k[inside]] = True
+        cut |= np.minimum(x[:-1], x[:-1] + 2.0 * u * (s[1:] - s[:-1])) < 0.0
+        if self.path.degree > 3:
+            cut[:] = True
+        qd[cut], qdd[cut] = np.inf, np.inf
+        return CheckSamples(tau=np.zeros((nseg, 0)), motor_speed=qd, grip=np.zeros((nseg, 0)),
+                            bar_angle=None, hands=self.system.arms, joint_qd=qd, joint_qdd=qdd)
+
+
+def quadratic_max(p: np.ndarray, m: float) -> np.ndarray:
+    """max |p(t)| over t in [0, 1] of the quadratic through p(0), p(m), p(1) (p: (n, 3, j),
+    0 < m < 1), per (n, j): the larger end or the vertex where it lies inside."""
+    p0, pm, p1 = p[:, 0], p[:, 1], p[:, 2]
+    c = (pm - p0 - (p1 - p0) * m) / (m * m - m)
+    b = p1 - p0 - c
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(c != 0.0, -b / (2.0 * c), -1.0)
+    inside = (t > 0.0) & (t < 1.0)
+    vertex = np.where(inside, np.abs(p0 + t * (b + c * t)), 0.0)
+    return np.maximum(np.maximum(np.abs(p0), np.abs(p1)), vertex)

@@ -52,6 +52,10 @@ class JointSpeeds(Bound):
         j = self.limited
         return np.abs(motion.joint_qd[:, j]) / self.velocity[j]
 
+    def row_ratio(self, row: int, qd: np.ndarray) -> np.ndarray:
+        """ratios' column `row` from its joint's speeds alone (M,): the same numbers."""
+        return np.abs(qd) / self.velocity[self.limited[row]]
+
 
 @dataclass(frozen=True, eq=False)
 class JointAccelerations(Bound):
@@ -84,3 +88,7 @@ class JointAccelerations(Bound):
     def ratios(self, motion: CheckSamples) -> np.ndarray:
         j = self.limited
         return np.abs(motion.joint_qdd[:, j]) / self.acceleration[j]
+
+    def row_ratio(self, row: int, qdd: np.ndarray) -> np.ndarray:
+        """ratios' column `row` from its joint's accelerations alone (M,): the same numbers."""
+        return np.abs(qdd) / self.acceleration[self.limited[row]]
