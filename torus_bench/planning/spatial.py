@@ -329,18 +329,28 @@ def solve_spatial(system: SpatialSystem, path: JointPath | ObjectPath, bounds: B
                         {"dynamics": t1 - t0, "planner": t2 - t1}, dict(profile.info))
 
 
-# The fine check spends inverse dynamics where a torque bound is near (issue 23): rnea first at
-# PROBES of every segment (its ends and middle), a per-segment estimate of the torque rows from
-# them (each probe's |tau| raised by |tau(0) + tau(1) - 2 tau(1/2)| per joint: twice what a
-# quadratic through the probes can overshoot them by; at N = 1000 a segment is 1/1000 of the
-# path and the cubic remainder is far below that), and dense rnea only in the segments whose
-# estimate exceeds 1 - NEAR. Speed and acceleration rows need no inverse dynamics: judged at
-# every sample. On the random Panda paths no torque was within 10% of its bound on 99% of the
-# segments (the arm is speed- and acceleration-limited unloaded): rnea at 3 instead of 11
-# samples per segment. A time-optimal plan has a row at ~1 at every grid point, so a segment
-# whose torques are below 1 - NEAR cannot hold the check's maximum or a row above it.
+# The fine check samples densely only where a bound is near (issue 23). Every segment gets
+# PROBES (its ends and middle): the path there (q, q_s, q_ss) and Pinocchio's rnea of the motion.
+# Torques: a per-segment estimate from the probes (each probe's |tau| raised by
+# |tau(0) + tau(1) - 2 tau(1/2)| per joint: twice what a quadratic through the probes can
+# overshoot them by; at N = 1000 a segment is 1/1000 of the path and the cubic remainder is far
+# below that), dense rnea only in the segments whose estimate exceeds 1 - NEAR; on the random
+# Panda paths no torque was within 10% of its bound on 99% of the segments (unloaded, the arm is
+# speed- and acceleration-limited). JOINT BOUNDS: on a cubic spline between knots q_s is a
+# quadratic in s, x linear and u constant, so q_s and q'' = q_s u + q_ss x are the quadratics
+# through their probe values (exactly, up to round-off) and max |q'| <= max|q_s| sqrt(max x),
+# max |q''| = the quadratic's max: bounds of the continuous maxima, so of the samples' too
+# (raised by BOUND_MARGIN for round-off); a segment with a knot inside, or x clipped at 0
+# inside, or a spline above cubic gets no bound (inf: sampled). Only the (segment, joint)
+# entries whose bound exceeds 1 - NEAR are sampled, each from its joint's own spline (the same
+# numbers as the full evaluation). On 10 suite paths (N = 1000) 95% of the entries were proven
+# far (bound - sample maximum up to 0.03, bound / sample maximum >= 1 + 1e-9), the fine check
+# 0.8x its time before (the rnea at 3 probes per segment is now half of it). Far entries hold
+# their bound, not the sampled maximum: a time-optimal plan has a row at ~1 at every grid
+# point, so an entry below 1 - NEAR holds neither the check's maximum nor a row to refine, and
+# the verdicts, maxima and refinements are those of sampling everything (screen=False).
 NEAR = 1e-2
-BOUND_MARGIN = 1e-9
+BOUND_MARGIN = 1e-9  # relative; the quadratics' round-off is ~1e-15
 
 
 def fine_check(system: SpatialSystem, path: JointPath, bounds: Bounds, s: np.ndarray,
