@@ -334,18 +334,21 @@ def solve_spatial(system: SpatialSystem, path: JointPath | ObjectPath, bounds: B
 # Torques: a per-segment estimate from the probes (each probe's |tau| raised by
 # |tau(0) + tau(1) - 2 tau(1/2)| per joint: twice what a quadratic through the probes can
 # overshoot them by; at N = 1000 a segment is 1/1000 of the path and the cubic remainder is far
-# below that), dense rnea only in the segments whose estimate exceeds 1 - NEAR; on the random
-# Panda paths no torque was within 10% of its bound on 99% of the segments (unloaded, the arm is
-# speed- and acceleration-limited). JOINT BOUNDS: on a cubic spline between knots q_s is a
+# below that), dense rnea only in the segments whose estimate exceeds 1 - NEAR or that hold a
+# knot of the spline (tau has a kink there: random-panda seed 78's joint 4 at s = 1, estimate
+# 0.05088 < 0.05090 sampled, before the knot rule); on the random Panda paths no torque was
+# within 10% of its bound on 99% of the segments (unloaded, the arm is speed- and
+# acceleration-limited). JOINT BOUNDS: on a cubic spline between knots q_s is a
 # quadratic in s, x linear and u constant, so q_s and q'' = q_s u + q_ss x are the quadratics
 # through their probe values (exactly, up to round-off) and max |q'| <= max|q_s| sqrt(max x),
 # max |q''| = the quadratic's max: bounds of the continuous maxima, so of the samples' too
 # (raised by BOUND_MARGIN for round-off); a segment with a knot inside, or x clipped at 0
 # inside, or a spline above cubic gets no bound (inf: sampled). Only the (segment, joint)
 # entries whose bound exceeds 1 - NEAR are sampled, each from its joint's own spline (the same
-# numbers as the full evaluation). On 10 suite paths (N = 1000) 95% of the entries were proven
-# far (bound - sample maximum up to 0.03, bound / sample maximum >= 1 + 1e-9), the fine check
-# 0.8x its time before (the rnea at 3 probes per segment is now half of it). Far entries hold
+# numbers as the full evaluation). On the 100 suite paths (N = 1000) 95% of the entries were
+# proven far (estimate - sample maximum up to 0.03, estimate / sample maximum >= 1 + 1e-10, torques
+# included), and plan_spatial gave the same answers as before; the checked answer took 0.81x its
+# time before (docs/benchmarks.md), the rnea at 3 probes per segment now half of the check. Far entries hold
 # their bound, not the sampled maximum: a time-optimal plan has a row at ~1 at every grid
 # point, so an entry below 1 - NEAR holds neither the check's maximum nor a row to refine, and
 # the verdicts, maxima and refinements are those of sampling everything (screen=False).
@@ -434,7 +437,7 @@ class _FineCheck:
         for b in items:
             if isinstance(b, MotorTorques):
                 r = b.ratios(raised).reshape(nseg, 3, -1).max(axis=1)
-                near = np.flatnonzero(r.max(axis=1) > 1.0 - NEAR)
+                near = np.flatnonzero((r.max(axis=1) > 1.0 - NEAR) | self.knotted())
                 if near.size:
                     r[near] = b.ratios(self.samples(near, True)).reshape(
                         near.size, k, -1).max(axis=1)
@@ -465,6 +468,15 @@ class _FineCheck:
             return b.row_ratio(row, q_s * np.sqrt(x_f))
         return b.row_ratio(row, q_s * u_f + self.path.derivative(s_f, 2, j) * x_f)
 
+    def knotted(self) -> np.ndarray:
+        """(nseg,) bool: a knot of the path's spline strictly inside the segment."""
+        s, knots = self.s, self.path.breakpoints()
+        k = np.searchsorted(s, knots, side="right") - 1
+        inside = (k >= 0) & (k < self.u.size) & (s[np.clip(k, 0, self.u.size)] < knots)
+        out = np.zeros(self.u.size, dtype=bool)
+        out[k[inside]] = True
+        return out
+
     def _joint_bounds(self, probe: CheckSamples, q_s: np.ndarray) -> CheckSamples:
         """Per segment (nseg rows): bounds of max |q'| and max |q''| over the segment from
         the probes and q_s there (JOINT BOUNDS, above); inf where the motion is not a
@@ -476,12 +488,7 @@ class _FineCheck:
         grow = 1.0 + BOUND_MARGIN
         qd = grow * quadratic_max(q_s.reshape(nseg, 3, -1), m) * np.sqrt(x3.max(axis=1))[:, None]
         qdd = grow * quadratic_max(probe.joint_qdd.reshape(nseg, 3, -1), m)
-        knots = self.path.breakpoints()
-        k = np.searchsorted(s, knots, side="right") - 1
-        inside = (k >= 0) & (k < nseg) & (s[np.clip(k, 0, nseg)] < knots)
-        cut = np.zeros(nseg, dtype=bool)
-        cut[k[inside]] = True
-        cut |= np.minimum(x[:-1], x[:-1] + 2.0 * u * (s[1:] - s[:-1])) < 0.0
+        cut = self.knotted() | (np.minimum(x[:-1], x[:-1] + 2.0 * u * (s[1:] - s[:-1])) < 0.0)
         if self.path.degree > 3:
             cut[:] = True
         qd[cut], qdd[cut] = np.inf, np.inf
