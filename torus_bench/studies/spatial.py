@@ -157,9 +157,11 @@ def plan_samples(plan: SpatialPlan, path: Any, system: SpatialSystem) -> dict[st
 def bound_peaks(system: SpatialSystem, path: Any, bounds: Bounds,
                 plan: SpatialPlan) -> dict[str, float] | None:
     """The largest |row|/bound of every bound on the plan's fine grid, by name (one arm on a
-    joint path: planning.spatial.fine_check; otherwise what the plan carries, or None)."""
+    joint path: planning.spatial.fine_check at every sample, since the screened check holds
+    estimates where a bound is far; otherwise what the plan carries, or None)."""
     if isinstance(path, JointPath) and len(system.arms) == 1:
-        ratios, names = fine_check(system, path, bounds, plan.s, plan.x, plan.u, plan.fine)
+        ratios, names = fine_check(system, path, bounds, plan.s, plan.x, plan.u, plan.fine,
+                                   screen=False)
         return {n: float(r) for n, r in zip(names, ratios.max(axis=0), strict=True)}
     peaks = getattr(plan, "bound_ratios", None)
     return None if peaks is None else {str(k): float(v) for k, v in dict(peaks).items()}
