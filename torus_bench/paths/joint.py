@@ -56,12 +56,16 @@ class JointPath(ParametrisedPath):
         s = self.check_s(s)
         return self._spline(s), self._d1(s), self._d2(s)
 
-    def derivative(self, s: np.ndarray, order: int, joint: int | None = None) -> np.ndarray:
+    def derivative(self, s: np.ndarray, order: int, joint: int | None = None, *,
+                   checked: bool = False) -> np.ndarray:
         """q (order 0), q_s (1) or q_ss (2) at s (n,) in range: (n, joints), or (n,) of one
         `joint` (the same numbers as its column): one of evaluate's three, where a caller needs
         only some (the fine check: q where it runs inverse dynamics, one joint's q_s where its
-        speed is near its bound)."""
-        s = self.check_s(s)
+        speed is near its bound). checked: s is a float array that check_s returned or that
+        lies between values it returned (the fine check's samples, ~25 calls per check: 11 us
+        each saved)."""
+        if not checked:
+            s = self.check_s(s)
         if joint is None:
             return (self._spline, self._d1, self._d2)[order](s)
         return self._columns[order][joint](s)

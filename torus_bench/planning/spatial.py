@@ -369,7 +369,7 @@ def fine_check(system: SpatialSystem, path: JointPath, bounds: Bounds, s: np.nda
     the true values). False: every bound at every sample (rnea at every sample)."""
     items = bounds.items(system.name, system.actuator_names, system.arms)
     names = [n for b in items for n in b.check_names(system.arms)]
-    check = _FineCheck(system, path, s, x, u, fine)
+    check = _FineCheck(system, path, path.check_s(s), x, u, fine)  # samples lie between these
     if not screen or fine < 2:
         every = check.samples(np.arange(u.size), dense=True)
         ratios = np.hstack([b.ratios(every) for b in items])
@@ -414,10 +414,10 @@ class _FineCheck:
                     ) -> tuple[CheckSamples, np.ndarray]:
         """samples, and q_s at them."""
         s_f, x_f, u_f = self.motion(segs, cols)
-        q_s = self.path.derivative(s_f, 1)
+        q_s = self.path.derivative(s_f, 1, checked=True)
         qd = q_s * np.sqrt(x_f)[:, None]
-        qdd = q_s * u_f[:, None] + self.path.derivative(s_f, 2) * x_f[:, None]
-        tau = (rnea_batch(self.system, self.path.derivative(s_f, 0), qd, qdd) if dense
+        qdd = q_s * u_f[:, None] + self.path.derivative(s_f, 2, checked=True) * x_f[:, None]
+        tau = (rnea_batch(self.system, self.path.derivative(s_f, 0, checked=True), qd, qdd) if dense
                else np.zeros((s_f.size, 0)))
         return CheckSamples(tau=tau, motor_speed=qd, grip=np.zeros((s_f.size, 0)),
                             bar_angle=None, hands=self.system.arms, joint_qd=qd,
@@ -463,10 +463,10 @@ class _FineCheck:
         """Row `row` of a joint bound at samples (s, x, u), from its joint alone."""
         s_f, x_f, u_f = motion
         j = int(b.limited[row])
-        q_s = self.path.derivative(s_f, 1, j)
+        q_s = self.path.derivative(s_f, 1, j, checked=True)
         if isinstance(b, JointSpeeds):
             return b.row_ratio(row, q_s * np.sqrt(x_f))
-        return b.row_ratio(row, q_s * u_f + self.path.derivative(s_f, 2, j) * x_f)
+        return b.row_ratio(row, q_s * u_f + self.path.derivative(s_f, 2, j, checked=True) * x_f)
 
     def knotted(self) -> np.ndarray:
         """(nseg,) bool: a knot of the path's spline strictly inside the segment."""
