@@ -1,7 +1,7 @@
 """The first run after a fresh install (issue 23): what a user waits for while the planners'
 numba kernels compile, per subcommand, with the cache removed.
 
-    PYTHONPATH=. python benchmarks/bench_first_run.py [--runs plan-panda,plan-pair,validate]
+    PYTHONPATH=. python benchmarks/bench_first_run.py [--runs plan-panda,plan-panda-pair,plan-pair,validate]
         [--serial]
 
 Each run is the CLI in a fresh process with NUMBA_CACHE_DIR pointing to an empty folder (so
@@ -36,6 +36,8 @@ RUNS = {
     "plan-left": ["plan", str(PATHS / "case1.toml"), "--system", "left", "--payload", "2", "--json"],
     "plan-pair": ["plan", str(PATHS / "case1.toml"), "--system", "pair", "--payload", "9.0718474",
                   "--force-limit", "200", "--json"],
+    "plan-panda-pair": ["plan", str(PATHS / "spatial" / "lift.toml"), "--system", "panda-pair",
+                        "--payload", "20", "--json"],
     "validate": ["validate", "--suite", "paper", "--json", "--no-record", "--no-figures"],
 }
 SERIAL = ("from torus_bench.planning import warmup; import functools; "
@@ -65,7 +67,7 @@ def run(argv: list[str], cache: str, serial: bool, out: str) -> tuple[float, flo
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--runs", default="plan-panda,plan-pair,validate")
+    ap.add_argument("--runs", default="plan-panda,plan-panda-pair,plan-pair,validate")
     ap.add_argument("--serial", action="store_true")
     args = ap.parse_args(argv)
     print(f"{'run':11s} {'groups':28s} {'compile [s]':>11s} {'CPU [s]':>8s} {'wall [s]':>9s} "

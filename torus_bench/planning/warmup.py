@@ -9,7 +9,8 @@ compiles the ones it reaches; later processes load them from `__pycache__` in ~0
 2026-12-22, 2-core VM; `COST_S`): ra 4.4, ni ~5 (`prepare` shared with ra), circuits ~10 (the
 minimax of the planar end checks and trajectories: numba's lstsq and det are 5 s of it), pair
 ~6 (the planar pair's projection and loop kinematics), statics ~4 (capacities), arm 2.6 (the
-URDF arms' path coefficients), support 4.9 (the URDF pair's support LPs). Every kernel,
+URDF arms' path coefficients), support 5.9 (the URDF pair's support LPs and its check's
+minimax LPs). Every kernel,
 as the tests compile them: ~25 s of CPU (34 s before the literal-int specialisations and the
 slice copies went: planning/kernels.py's docstring).
 
@@ -36,11 +37,12 @@ from numba import typeof
 
 from torus_bench.errors import UnknownChoiceError
 from torus_bench.model import frames, path_dynamics
-from torus_bench.planning import kernels, projection_kernels, support_kernels
+from torus_bench.planning import kernels, minimax_kernel, projection_kernels, support_kernels
 from torus_bench.progress import Progress, tell
 
 _MODULES = {"kernels": kernels, "projection_kernels": projection_kernels, "frames": frames,
-            "path_dynamics": path_dynamics, "support_kernels": support_kernels}
+            "path_dynamics": path_dynamics, "support_kernels": support_kernels,
+            "minimax_kernel": minimax_kernel}
 
 # The kernels called from Python, by group; their callees compile (and are cached) with them.
 # A kernel missing here compiles silently on its first use instead.
@@ -53,13 +55,13 @@ GROUPS: dict[str, tuple[tuple[str, str], ...]] = {
     "statics": (("projection_kernels", "capacity_circuits"), ("projection_kernels", "circuit_strips"),
                 ("projection_kernels", "rank_unsure"), ("frames", "_frames_kernel")),
     "arm": (("path_dynamics", "_coefficients"),),
-    "support": (("support_kernels", "support_batch"),),
+    "support": (("support_kernels", "support_batch"), ("minimax_kernel", "minimax_batch")),
 }
 ALL_GROUPS: tuple[str, ...] = tuple(GROUPS)
 ENTRY_POINTS: tuple[tuple[str, str], ...] = tuple(dict.fromkeys(e for g in GROUPS.values() for e in g))
 # CPU seconds each group takes alone (measured, see above): only to share the work out
 COST_S = {"ra": 4.4, "ni": 5.0, "circuits": 10.0, "pair": 6.0, "statics": 4.0, "arm": 2.6,
-          "support": 4.9}
+          "support": 5.9}
 
 
 def groups_for(planners: Iterable[str], *, pair: bool, spatial: bool = False,
@@ -139,6 +141,7 @@ def _examples() -> dict[str, tuple[object, ...]]:
         # gravity (path_dynamics.RevoluteDynamics.kernel_args)
         "_coefficients": (f2, f2, f2, i1, f3, f2, f2, i1, i1, f1, f2, f3, f1, f1),
         "support_batch": (f3, f2, i1, f2, 1.0, 1.0),
+        "minimax_batch": (f3, f2),
     }
 
 
