@@ -2,6 +2,7 @@
 one small job that fills it, per group of kernels so that a run compiles only what it needs.
 
 The kernels (planning/kernels.py, planning/projection_kernels.py, planning/support_kernels.py,
+planning/minimax_kernel.py,
 model/frames.py, model/path_dynamics.py) are
 `njit(cache=True)`: the first run after an install (or after a kernel's source changes)
 compiles the ones it reaches; later processes load them from `__pycache__` in ~0.5 s.
