@@ -33,7 +33,7 @@ import numpy as np
 from torus_bench.model.system import build_system
 from torus_bench.paths.suite import load_suite
 from torus_bench.planning.bounds import Bounds
-from torus_bench.planning.pipeline import solve
+from torus_bench.planning.pipeline import plan, solve
 from torus_bench.studies.optimize import optimize_path
 from torus_bench.studies.payload import DEFAULT_GRIDPOINTS, SearchSettings, max_payload
 
@@ -75,22 +75,30 @@ def main() -> int:
                 times[planner].append(time.perf_counter() - t0)
                 found[planner] = res.max_payload
                 verdicts[planner] = res.planner_calls
-        # the yardstick: one toppra plan of the same problem at the maximum found
+        # the yardsticks, at the maximum found, interleaved: one toppra solve of the same problem
+        # (the filing's unit: grid only) and one plan of the search's own planner as a user
+        # calls it (the goal's, <= 5: `plan`, checked on the fine grid, as the search's answer)
         sysm = build_system(system, found[planners[0]])
-        plan_s = []
+        plan_s: dict[str, list[float]] = {p: [] for p in ["toppra-solve", *planners]}
         for _ in range(max(3, args.repeats)):
-            t0 = time.perf_counter()
-            solve(sysm, path, Bounds.for_system(sysm, force), planner="toppra",
-                  gridpoints=args.gridpoints)
-            plan_s.append(time.perf_counter() - t0)
-        one = float(np.median(plan_s))
+            for planner in plan_s:
+                bounds = Bounds.for_system(sysm, force)
+                t0 = time.perf_counter()
+                if planner == "toppra-solve":
+                    solve(sysm, path, bounds, planner="toppra", gridpoints=args.gridpoints)
+                else:
+                    plan(sysm, path, bounds, planner=planner, gridpoints=args.gridpoints)
+                plan_s[planner].append(time.perf_counter() - t0)
+        one = float(np.median(plan_s["toppra-solve"]))
         for planner in planners:
             med = float(np.median(times[planner]))
+            own = float(np.median(plan_s[planner]))
             rows.append({"system": system, "force_limit": force, "planner": planner,
                          "gridpoints": args.gridpoints, "max_payload": found[planner],
                          "verdicts": verdicts[planner],
                          "median_s": med, "runs": len(times[planner]), "toppra_plan_s": one,
-                         "search_over_toppra_plan": med / one})
+                         "search_over_toppra_plan": med / one, "own_plan_s": own,
+                         "search_over_own_plan": med / own})
     opt = None
     if args.optimize:
         pair_max = max_payload("pair", path, gridpoints=300).max_payload  # at the loop's N
@@ -107,13 +115,15 @@ def main() -> int:
     reuse = "per payload" if args.no_reuse_dynamics else "one PayloadFamily per search"
     print(f"case1, N = {args.gridpoints}, median of {args.repeats}, dynamics {reuse}; {machine}")
     print("| system | force limit [N] | planner | max payload [kg] | verdicts | search [s] "
-          "| one toppra plan [s] | search / plan |")
-    print("|---|---:|---|---:|---:|---:|---:|---:|")
+          "| one toppra solve [s] | search / toppra solve | one own checked plan [s] "
+          "| search / own plan (goal <= 5) |")
+    print("|---|---:|---|---:|---:|---:|---:|---:|---:|---:|")
     for r in rows:
         fl = "-" if r["force_limit"] is None else f"{r['force_limit']:g}"
         print(f"| {r['system']} | {fl} | {r['planner']} | {r['max_payload']:.2f} | {r['verdicts']} "
               f"| {r['median_s']:.3f} "
-              f"| {r['toppra_plan_s']:.4f} | {r['search_over_toppra_plan']:.1f} |")
+              f"| {r['toppra_plan_s']:.4f} | {r['search_over_toppra_plan']:.1f} "
+              f"| {r['own_plan_s']:.4f} | {r['search_over_own_plan']:.1f} |")
     if opt is not None:
         print(f"optimisation (pair, {opt['payload']:.2f} kg): {opt['seconds']:.1f} s, "
               f"{opt['initial_duration']:.4f} -> {opt['duration']:.4f} s "
@@ -140,6 +150,7 @@ def _spatial_cases(n_paths: int) -> list[tuple[str, object, object, int]]:
 
 
 def spatial_main(args: argparse.Namespace) -> int:
+    from torus_bench.planning.projection_lp import clear_cache
     from torus_bench.planning.spatial import plan_spatial
     from torus_bench.studies.compare import machine_info
     from torus_bench.studies.spatial import max_spatial_payload
@@ -152,6 +163,7 @@ def spatial_main(args: argparse.Namespace) -> int:
         plan_s: list[float] = []
         for rep in range(args.repeats):  # interleaved, the order alternating
             for job in (("search", "plan") if rep % 2 == 0 else ("plan", "search")):
+                clear_cache()  # the pair's polygons: each contender projects its own, as a user's run
                 t0 = time.perf_counter()
                 if job == "search":
                     res = max_spatial_payload(sysm, path, gridpoints=n)  # type: ignore[arg-type]
