@@ -17,6 +17,10 @@ edge labelled with its row); a row that holds at every vertex is only tested, no
 
 Compile time: as in planning/kernels.py (its docstring), counters that a loop carries into a
 kernel call start as int(np.int64(0)), and arrays are copied by loops, not slice assignments.
+The k x k determinants (k >= 4) and the minimax's least squares are our own loops (`lu_det`,
+`lstsq_min_norm`: LU with partial pivoting, a one-sided Jacobi SVD with gelsd's minimum-norm
+answer), not numba's np.linalg: those compiled in ~3.5 s of the circuits group's ~10.5 s of CPU
+(tests/planning/test_small_linalg.py checks them against numpy's).
 """
 
 from __future__ import annotations
@@ -35,6 +39,111 @@ EDGE_TOL = 1e-9  # relative length below which an edge is a vertex
 def _det3(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> float:
     return (a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0])
             + a[2] * (b[0] * c[1] - b[1] * c[0]))
+
+
+# --- small dense linear algebra (k <= ~6): loops, so that numba's np.linalg (LAPACK calls and
+# their error messages, ~5 s of the circuits group's compile CPU) is not compiled -------------
+
+EPS = np.finfo(np.float64).eps
+JACOBI_SWEEPS = 60  # one-sided Jacobi converges in ~6-10 sweeps for k <= 6; a safety cap
+
+
+@njit(cache=True)
+def lu_det(w: np.ndarray, k: int) -> float:
+    """det of the k x k block w[:k, :k] by LU with partial pivoting (as LAPACK getrf), in
+    place: w is overwritten. 0 when a pivot column is exactly zero (numpy's det: 0 too)."""
+    det = 1.0
+    for j in range(k):
+        p, big = j, abs(w[j, j])
+        for i in range(j + 1, k):
+            if abs(w[i, j]) > big:
+                p, big = i, abs(w[i, j])
+        if big == 0.0:
+            return 0.0
+        if p != j:
+            for c in range(k):
+                w[j, c], w[p, c] = w[p, c], w[j, c]
+            det = -det
+        det *= w[j, j]
+        for i in range(j + 1, k):
+            f = w[i, j] / w[j, j]
+            for c in range(j + 1, k):
+                w[i, c] -= f * w[j, c]
+    return det
+
+
+@njit(cache=True)
+def small_det(a: np.ndarray) -> float:
+    """det of the square matrix a (copied; lu_det)."""
+    k = a.shape[0]
+    w = np.empty((k, k))
+    for i in range(k):
+        for c in range(k):
+            w[i, c] = a[i, c]
+    return lu_det(w, k)
+
+
+@njit(cache=True)
+def lstsq_min_norm(A: np.ndarray, b: np.ndarray, m: int) -> np.ndarray:
+    """The minimum-norm least-squares solution x (k,) of A[:m] x = b[:m] (A (>= m, k)), as
+    LAPACK gelsd gives it, by a one-sided (Hestenes) Jacobi SVD: rotations V orthogonalise the
+    columns of W = A V (W = U S), then x = sum over kept j of V_j (W_j . b) / |W_j|^2. Singular
+    values below EPS max(m, k) s_max count as zero (numpy.linalg.lstsq's default rcond; the
+    rank-deficient A of tight rows that leave y underdetermined). m = 0 or A = 0: x = 0."""
+    k = A.shape[1]
+    W = np.empty((max(m, 1), max(k, 1)))
+    V = np.zeros((max(k, 1), max(k, 1)))
+    for i in range(m):
+        for c in range(k):
+            W[i, c] = A[i, c]
+    for c in range(k):
+        V[c, c] = 1.0
+    tol = EPS * max(m, 1)  # columns count as orthogonal below this cosine
+    for _sweep in range(JACOBI_SWEEPS):
+        rotated = False
+        for p in range(k - 1):
+            for q in range(p + 1, k):
+                alpha, beta, gamma = 0.0, 0.0, 0.0
+                for i in range(m):
+                    alpha += W[i, p] * W[i, p]
+                    beta += W[i, q] * W[i, q]
+                    gamma += W[i, p] * W[i, q]
+                if gamma == 0.0 or abs(gamma) <= tol * np.sqrt(alpha) * np.sqrt(beta):
+                    continue
+                rotated = True
+                zeta = (beta - alpha) / (2.0 * gamma)  # the rotation that zeroes W_p . W_q
+                t = (1.0 if zeta >= 0.0 else -1.0) / (abs(zeta) + np.hypot(1.0, zeta))
+                cs = 1.0 / np.sqrt(1.0 + t * t)
+                sn = cs * t
+                for i in range(m):
+                    wp, wq = W[i, p], W[i, q]
+                    W[i, p] = cs * wp - sn * wq
+                    W[i, q] = sn * wp + cs * wq
+                for i in range(k):
+                    vp, vq = V[i, p], V[i, q]
+                    V[i, p] = cs * vp - sn * vq
+                    V[i, q] = sn * vp + cs * vq
+        if not rotated:
+            break
+    sigma = np.empty(max(k, 1))
+    smax = 0.0
+    for c in range(k):
+        acc = 0.0
+        for i in range(m):
+            acc += W[i, c] * W[i, c]
+        sigma[c] = np.sqrt(acc)
+        smax = max(smax, sigma[c])
+    cut = EPS * max(m, k) * smax
+    x = np.zeros(k)
+    for c in range(k):
+        if sigma[c] > cut:
+            ub = 0.0
+            for i in range(m):
+                ub += W[i, c] * b[i]
+            f = ub / (sigma[c] * sigma[c])
+            for j in range(k):
+                x[j] += V[j, c] * f
+    return x
 
 
 @njit(cache=True)
@@ -57,7 +166,7 @@ def _minor(M: np.ndarray, skip: int, k: int, rows: np.ndarray) -> float:
             for c in range(k):  # a loop, not a slice: compile time, module docstring
                 rows[r, c] = M[i, c]
             r += 1
-    return np.linalg.det(rows)
+    return lu_det(rows, k)
 
 
 @njit(cache=True)
@@ -417,7 +526,7 @@ def minimax_circuits(c: np.ndarray, Py: np.ndarray, subsets: np.ndarray
                     A[m, cc] = Py[i, j, cc]
                 rhs[m] = target[j] - c[i, j]
                 m += 1
-        sol = np.linalg.lstsq(A[:m], rhs[:m])[0]
+        sol = lstsq_min_norm(A, rhs, m)
         worst = 0.0
         for j in range(r):
             val = c[i, j]

@@ -7,8 +7,9 @@ model/frames.py, model/path_dynamics.py) are
 `njit(cache=True)`: the first run after an install (or after a kernel's source changes)
 compiles the ones it reaches; later processes load them from `__pycache__` in ~0.5 s.
 `GROUPS`, with the CPU seconds each takes alone with the cache removed (numba 0.68.1,
-2026-12-22, 2-core VM; `COST_S`): ra 4.4, ni ~5 (`prepare` shared with ra), circuits ~10 (the
-minimax of the planar end checks and trajectories: numba's lstsq and det are 5 s of it), pair
+2026-12-22, 2-core VM; `COST_S`): ra 4.4, ni ~5 (`prepare` shared with ra), circuits ~7 (the
+minimax of the planar end checks and trajectories; 10.4 with numba's lstsq and det, now own
+loops: projection_kernels.lu_det, lstsq_min_norm), pair
 ~6 (the planar pair's projection and loop kinematics), statics ~4 (capacities), arm 2.6 (the
 URDF arms' path coefficients), support 5.9 (the URDF pair's support LPs and its check's
 minimax LPs). Every kernel,
@@ -61,7 +62,7 @@ GROUPS: dict[str, tuple[tuple[str, str], ...]] = {
 ALL_GROUPS: tuple[str, ...] = tuple(GROUPS)
 ENTRY_POINTS: tuple[tuple[str, str], ...] = tuple(dict.fromkeys(e for g in GROUPS.values() for e in g))
 # CPU seconds each group takes alone (measured, see above): only to share the work out
-COST_S = {"ra": 4.4, "ni": 5.0, "circuits": 10.0, "pair": 6.0, "statics": 4.0, "arm": 2.6,
+COST_S = {"ra": 4.4, "ni": 5.0, "circuits": 7.0, "pair": 6.0, "statics": 4.0, "arm": 2.6,
           "support": 5.9}
 
 
