@@ -106,6 +106,23 @@ def frame_points_and_jacobians(model, tree: RevoluteTree, q: np.ndarray, frames:
 
 
 @njit(cache=True)
+def joint_rotation(R0: np.ndarray, axis: np.ndarray, j: int, angle: float, rot: np.ndarray,
+                   out: np.ndarray) -> None:
+    """out = R0[j] @ rotation about axis[j] by angle (3, 3): joint j's placement rotation in
+    its parent (child axes -> parent axes); rot is scratch (3, 3). Shared by the compiled
+    kinematics here and model/path_dynamics.py's RNEA pass."""
+    ax, ay, az = axis[j, 0], axis[j, 1], axis[j, 2]
+    s, c = np.sin(angle), np.cos(angle)
+    t = 1.0 - c  # Rodrigues: c I + s [a]x + (1 - c) a a^T
+    rot[0, 0], rot[0, 1], rot[0, 2] = c + t * ax * ax, t * ax * ay - s * az, t * ax * az + s * ay
+    rot[1, 0], rot[1, 1], rot[1, 2] = t * ax * ay + s * az, c + t * ay * ay, t * ay * az - s * ax
+    rot[2, 0], rot[2, 1], rot[2, 2] = t * ax * az - s * ay, t * ay * az + s * ax, c + t * az * az
+    for a in range(3):
+        for b in range(3):
+            out[a, b] = R0[j, a, 0] * rot[0, b] + R0[j, a, 1] * rot[1, b] + R0[j, a, 2] * rot[2, b]
+
+
+@njit(cache=True)
 def _frames_kernel(q: np.ndarray, parents: np.ndarray, R0: np.ndarray, p0: np.ndarray, axis: np.ndarray,
                    q_index: np.ndarray, idx_v: np.ndarray, parent_joint: np.ndarray, offset: np.ndarray,
                    support: np.ndarray, nv: int) -> tuple[np.ndarray, np.ndarray]:
@@ -120,15 +137,7 @@ def _frames_kernel(q: np.ndarray, parents: np.ndarray, R0: np.ndarray, p0: np.nd
     local = np.empty((3, 3))
     for i in range(n):
         for j in range(nj):
-            ax, ay, az = axis[j, 0], axis[j, 1], axis[j, 2]
-            s, c = np.sin(q[i, q_index[j]]), np.cos(q[i, q_index[j]])
-            t = 1.0 - c  # Rodrigues: c I + s [a]x + (1 - c) a a^T
-            rot[0, 0], rot[0, 1], rot[0, 2] = c + t * ax * ax, t * ax * ay - s * az, t * ax * az + s * ay
-            rot[1, 0], rot[1, 1], rot[1, 2] = t * ax * ay + s * az, c + t * ay * ay, t * ay * az - s * ax
-            rot[2, 0], rot[2, 1], rot[2, 2] = t * ax * az - s * ay, t * ay * az + s * ax, c + t * az * az
-            for a in range(3):
-                for b in range(3):
-                    local[a, b] = R0[j, a, 0] * rot[0, b] + R0[j, a, 1] * rot[1, b] + R0[j, a, 2] * rot[2, b]
+            joint_rotation(R0, axis, j, q[i, q_index[j]], rot, local)
             par = parents[j] - 1
             if par < 0:
                 for a in range(3):

@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 from numba import njit
 
-from torus_bench.model.frames import RevoluteTree
+from torus_bench.model.frames import RevoluteTree, joint_rotation
 
 
 @dataclass(frozen=True)
@@ -111,14 +111,7 @@ def _coefficients(q: np.ndarray, q_s: np.ndarray, q_ss: np.ndarray, parents: np.
     for i in range(n):
         for j in range(nj):
             ax, ay, az = axis[j, 0], axis[j, 1], axis[j, 2]
-            s, c = np.sin(q[i, q_index[j]]), np.cos(q[i, q_index[j]])
-            t = 1.0 - c  # Rodrigues: c I + s [a]x + (1 - c) a a^T
-            rot[0, 0], rot[0, 1], rot[0, 2] = c + t * ax * ax, t * ax * ay - s * az, t * ax * az + s * ay
-            rot[1, 0], rot[1, 1], rot[1, 2] = t * ax * ay + s * az, c + t * ay * ay, t * ay * az - s * ax
-            rot[2, 0], rot[2, 1], rot[2, 2] = t * ax * az - s * ay, t * ay * az + s * ax, c + t * az * az
-            for r in range(3):
-                for k in range(3):
-                    R[j, r, k] = R0[j, r, 0] * rot[0, k] + R0[j, r, 1] * rot[1, k] + R0[j, r, 2] * rot[2, k]
+            joint_rotation(R0, axis, j, q[i, q_index[j]], rot, R[j])
             par = parents[j] - 1
             px, py, pz = p0[j, 0], p0[j, 1], p0[j, 2]
             iv = v_index[j]
