@@ -40,8 +40,8 @@ CI_RUN = ROOT / ".ci" / "run"
 TIMEOUT_S = 600.0  # per command: a hang guard, not a speed check (the kernels are compiled)
 
 # Setup steps of a command line (`python3 -m venv .venv && . .venv/bin/activate && pip install
-# ...`): not run, but checked against .ci/run.
-SETUP_PREFIXES = ("python3 -m venv ", ". .venv/bin/activate", "pip install ")
+# ... && torus-bench compile`): not run, but checked against .ci/run.
+SETUP_PREFIXES = ("python3 -m venv ", ". .venv/bin/activate", "pip install ", "torus-bench compile")
 
 # Data the variants use, written into the temporary folder (paths relative to it).
 LEFT_SUITE = """\
@@ -110,6 +110,7 @@ VARIANTS: dict[str, Variant] = {
     "torus-bench compare --suite paper --gridpoints 500 --out runs/compare":
         Variant("torus-bench compare --suite left_suite.toml --gridpoints 60 --out runs/compare"),
     "torus-bench models": AS_IS,
+    "torus-bench compile": AS_IS,  # the kernels are cached (tests/conftest.py): it loads them
     "torus-bench paths": AS_IS,
     "torus-bench path validation/paths/case1.toml --plot runs/case1.png": AS_IS,
     "torus-bench plan validation/paths/case1.toml --system pair --payload 20 --force-limit 200 --json":
@@ -161,6 +162,8 @@ def commands(text: str) -> list[str]:
 def split_setup(command: str) -> tuple[list[str], str | None]:
     """(the setup steps, the rest) of a `... && ...` command line; rest None if only setup."""
     steps = [s.strip() for s in command.split(" && ")]
+    if not steps[0].startswith(SETUP_PREFIXES[0]):  # only a `python3 -m venv ...` line sets up
+        return [], command
     setup = [s for s in steps if s.startswith(SETUP_PREFIXES)]
     rest = [s for s in steps if not s.startswith(SETUP_PREFIXES)]
     assert steps[: len(setup)] == setup, f"setup steps must come first: {command}"

@@ -27,7 +27,7 @@ from torus_bench.interrupts import handled, raise_if_requested, recording
 
 # Order = order in `--help`.
 COMMAND_MODULES: tuple[str, ...] = ("validate", "view", "models", "paths", "path", "plan", "compare",
-                                     "payload", "optimize", "reproduce", "sweep", "map")
+                                     "payload", "optimize", "reproduce", "sweep", "map", "compile")
 
 
 class OneLineParser(argparse.ArgumentParser):

@@ -34,6 +34,7 @@ import sys
 import time
 from collections.abc import Iterable
 
+import numba
 import numpy as np
 from numba import typeof
 
@@ -209,3 +210,18 @@ def _spawn(groups: tuple[str, ...]) -> subprocess.Popen[bytes] | None:
                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     except OSError:
         return None
+
+
+def cache_folders(groups: Iterable[str] = ALL_GROUPS) -> list[str]:
+    """The folders numba's cache of `groups` lives in (beside the modules, or NUMBA_CACHE_DIR's
+    or the user's cache where those are not writable), for messages."""
+    folders: dict[str, None] = {}
+    for dispatcher in _dispatchers(groups):
+        path = getattr(getattr(dispatcher, "_cache", None), "_cache_path", None)
+        if path:
+            folders[str(path)] = None
+    return list(folders)
+
+
+def numba_version() -> str:
+    return str(numba.__version__)
