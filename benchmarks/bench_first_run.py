@@ -1,7 +1,8 @@
 """The first run after a fresh install (issue 23): what a user waits for while the planners'
 numba kernels compile, per subcommand, with the cache removed.
 
-    PYTHONPATH=. python benchmarks/bench_first_run.py [--runs plan-panda,plan-panda-pair,plan-pair,validate]
+    PYTHONPATH=. python benchmarks/bench_first_run.py
+        [--runs plan-panda,plan-panda-pair,plan-pair,validate,compile]
         [--serial]
 
 Each run is the CLI in a fresh process with NUMBA_CACHE_DIR pointing to an empty folder (so
@@ -39,6 +40,8 @@ RUNS = {
     "plan-panda-pair": ["plan", str(PATHS / "spatial" / "lift.toml"), "--system", "panda-pair",
                         "--payload", "20", "--json"],
     "validate": ["validate", "--suite", "paper", "--json", "--no-record", "--no-figures"],
+    # ahead of time, as the README's setup commands do: every group (then no run compiles)
+    "compile": ["compile"],
 }
 SERIAL = ("from torus_bench.planning import warmup; import functools; "
           "warmup.compile_kernels = functools.partial(warmup.compile_kernels, parallel=False); ")

@@ -179,7 +179,8 @@ def compile_kernels(progress: Progress | None = None, groups: Iterable[str] = AL
     todo = tuple(g for g in groups if not kernels_cached((g,)))
     tell(progress, 0, None, f"compiling the planners' numba kernels, once after an install: "
                             f"{', '.join(todo or groups)} (seconds, a minute under load; later "
-                            f"runs load them in ~0.5 s) ...")
+                            f"runs load them in ~0.5 s; `torus-bench compile` compiles them "
+                            f"all ahead of time) ...")
     t0 = time.perf_counter()
     here, other = _share(todo)
     if parallel is None:  # a second process only below a load of one per core: at 3.5 on 2
