@@ -1,4 +1,5 @@
-"""torus-bench: time-optimal motion of cooperating planar robots, validated in MuJoCo.
+"""torus-bench: time-optimal motion of cooperating robots (the paper's planar arms, URDF arms),
+validated in MuJoCo.
 
 The public API (`__all__`), imported lazily so that `import torus_bench.planning` stays free of
 plotting, recording and the CLI:

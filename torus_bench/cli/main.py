@@ -55,7 +55,8 @@ class OneLineParser(argparse.ArgumentParser):
 def build_parser() -> argparse.ArgumentParser:
     parser = OneLineParser(
         prog="torus-bench",
-        description="Time-optimal motion of cooperating planar robots (TORUS rebuilt).",
+        description="Time-optimal motion of cooperating robots (TORUS rebuilt): the paper's "
+                    "planar arms and URDF arms (Franka Panda, UR5, a Panda pair).",
     )
     # here: inside main's try, as the subcommands' imports: a Ctrl-C while they load is the
     # one-line interrupt (this module's own top imports stay light: stdlib, exits, errors)
