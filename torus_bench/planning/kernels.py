@@ -281,16 +281,6 @@ def _u_interval(seg: Segments, i: int, x: float, t_lo: float, t_hi: float, tol: 
 
 
 @njit(cache=True)
-def _u_pick(seg: Segments, i: int, x: float, t_lo: float, t_hi: float, upper: bool
-            ) -> tuple[bool, float]:
-    """The largest (upper) or smallest u of the interval (rows relaxed by RELAX)."""
-    lo, hi = _u_interval(seg, i, x, t_lo, t_hi, RELAX)
-    if lo <= hi:
-        return True, hi if upper else lo
-    return False, np.nan
-
-
-@njit(cache=True)
 def _segment_ok(seg: Segments, i: int, x_i: float, x_next: float, tol: float) -> bool:
     """Can segment i go from x_i to x_next (u fixed by both) within the rows (+ tol)?"""
     F, g, cnt, _, d = seg
@@ -398,8 +388,8 @@ def ra_forward(seg: Segments, lo: np.ndarray, hi: np.ndarray, x_start: float = 0
     u = np.zeros(n_seg)
     x[0] = min(max(x_start, lo[0]), hi[0])
     for i in range(n_seg):
-        ok, ui = _u_pick(seg, i, x[i], lo[i + 1], hi[i + 1], True)
-        if not ok:
+        u_lo, ui = _u_interval(seg, i, x[i], lo[i + 1], hi[i + 1], RELAX)  # the largest u
+        if not u_lo <= ui:
             return x, u, RA_LOST, i
         x[i + 1] = min(max(x[i] + 2.0 * d[i] * ui, lo[i + 1]), hi[i + 1])
         u[i] = (x[i + 1] - x[i]) / (2.0 * d[i])
@@ -453,8 +443,8 @@ def ni_candidates(seg: Segments, x_cap: float, rel: float) -> tuple[np.ndarray, 
             dead[j] = True
             continue
         xs = max(cand[j], 0.0)
-        ok, umin = _u_pick(seg, j, xs, -np.inf, np.inf, False)
-        next_min = xs + 2.0 * d[j] * umin if ok else np.inf
+        umin, u_hi = _u_interval(seg, j, xs, -np.inf, np.inf, RELAX)  # the smallest u
+        next_min = xs + 2.0 * d[j] * umin if umin <= u_hi else np.inf
         top_next = top[j + 1] if j + 1 < n_seg else np.inf
         if next_min > top_next * (1.0 + rel) + 1e-12:
             dead[j] = True
@@ -493,8 +483,8 @@ def ni_plan(seg: Segments, x_cap: float, rel: float, meet: float, ok_tol: float
     i = int(np.int64(0))  # not a literal 0: module docstring, compile time
     while i < n_seg:
         n_lp += 1
-        ok, u = _u_pick(seg, i, x[i], -np.inf, np.inf, True)
-        if ok:
+        u_lo, u = _u_interval(seg, i, x[i], -np.inf, np.inf, RELAX)  # the largest u
+        if u_lo <= u:
             x_next = max(x[i] + 2.0 * d[i] * u, 0.0)
             if x_next >= back[i + 1]:  # met the curve from the goal: switch to it
                 if not _segment_ok(seg, i, x[i], back[i + 1], ok_tol):

@@ -517,7 +517,7 @@ def minimax_circuits(c: np.ndarray, Py: np.ndarray, subsets: np.ndarray
                         row = subsets[s, a]
                         tight[row] = True
                         target[row] = best if mus[s, a] > 0 else -best
-        m = 0
+        m = int(np.int64(0))  # not a literal 0: lstsq_min_norm compiled once, module docstring
         A = np.zeros((r, k))
         rhs = np.zeros(r)
         for j in range(r):
