@@ -19,7 +19,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
+
+from torus_bench.jit import inner, kernel
 
 REVOLUTE = {"JointModelRX": (1.0, 0.0, 0.0), "JointModelRY": (0.0, 1.0, 0.0),
             "JointModelRZ": (0.0, 0.0, 1.0), "JointModelRevoluteUnaligned": None}
@@ -105,7 +106,7 @@ def frame_points_and_jacobians(model, tree: RevoluteTree, q: np.ndarray, frames:
                           parent_joint, offset.reshape(-1, 3), support, int(model.nv))
 
 
-@njit(cache=True)
+@inner
 def joint_rotation(R0: np.ndarray, axis: np.ndarray, j: int, angle: float, rot: np.ndarray,
                    out: np.ndarray) -> None:
     """out = R0[j] @ rotation about axis[j] by angle (3, 3): joint j's placement rotation in
@@ -122,7 +123,7 @@ def joint_rotation(R0: np.ndarray, axis: np.ndarray, j: int, angle: float, rot: 
             out[a, b] = R0[j, a, 0] * rot[0, b] + R0[j, a, 1] * rot[1, b] + R0[j, a, 2] * rot[2, b]
 
 
-@njit(cache=True)
+@kernel
 def _frames_kernel(q: np.ndarray, parents: np.ndarray, R0: np.ndarray, p0: np.ndarray, axis: np.ndarray,
                    q_index: np.ndarray, idx_v: np.ndarray, parent_joint: np.ndarray, offset: np.ndarray,
                    support: np.ndarray, nv: int) -> tuple[np.ndarray, np.ndarray]:

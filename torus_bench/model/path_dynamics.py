@@ -23,8 +23,8 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from numba import njit
 
+from torus_bench.jit import inner, kernel
 from torus_bench.model.frames import RevoluteTree, joint_rotation
 
 
@@ -82,13 +82,13 @@ def revolute_dynamics(system: Any) -> RevoluteDynamics | None:
     return scratch.revolute_dynamics
 
 
-@njit(cache=True)
+@inner
 def _cross(a0: float, a1: float, a2: float, b0: float, b1: float, b2: float
            ) -> tuple[float, float, float]:
     return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
 
 
-@njit(cache=True)
+@kernel
 def _coefficients(q: np.ndarray, q_s: np.ndarray, q_ss: np.ndarray, parents: np.ndarray,
                   R0: np.ndarray, p0: np.ndarray, axis: np.ndarray, q_index: np.ndarray,
                   v_index: np.ndarray, mass: np.ndarray, com: np.ndarray, inertia: np.ndarray,

@@ -34,8 +34,8 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 
+from torus_bench.jit import inner, kernel
 from torus_bench.planning.lp import LPSolver
 from torus_bench.planning.problem import PathDynamics
 from torus_bench.planning.projection import polygons
@@ -110,7 +110,7 @@ def count_lps(solver: LPSolver, n: int) -> None:
 
 # --- 2-variable LPs: polygon clipping -------------------------------------------------------
 
-@njit(cache=True)
+@inner
 def _push(W: np.ndarray, m: int, u: float, x: float) -> int:
     if m > 0 and W[m - 1, 0] == u and W[m - 1, 1] == x:
         return m
@@ -121,7 +121,7 @@ def _push(W: np.ndarray, m: int, u: float, x: float) -> int:
     return m + 1
 
 
-@njit(cache=True)
+@inner
 def clip(V: np.ndarray, n: int, W: np.ndarray, a0: float, a1: float, b: float) -> int:
     """W[:m] = the convex polygon V[:n] cut by a0 u + a1 x <= b; returns m (0: empty)."""
     if n == 0:
@@ -155,7 +155,7 @@ def clip(V: np.ndarray, n: int, W: np.ndarray, a0: float, a1: float, b: float) -
     return m
 
 
-@njit(cache=True)
+@inner
 def _clip_into(V: np.ndarray, n: int, W: np.ndarray, a0: float, a1: float, b: float) -> int:
     """V[:n] cut in place (W is scratch)."""
     m = clip(V, n, W, a0, a1, b)
@@ -165,7 +165,7 @@ def _clip_into(V: np.ndarray, n: int, W: np.ndarray, a0: float, a1: float, b: fl
     return m
 
 
-@njit(cache=True)
+@inner
 def _box(V: np.ndarray, x_cap: float, u_lo: float, u_hi: float) -> int:
     V[0, 0], V[0, 1] = u_lo, 0.0
     V[1, 0], V[1, 1] = u_hi, 0.0
@@ -174,7 +174,7 @@ def _box(V: np.ndarray, x_cap: float, u_lo: float, u_hi: float) -> int:
     return int(np.int64(4))  # not a literal 4: module docstring, compile time
 
 
-@njit(cache=True)
+@inner
 def _tight_box(V: np.ndarray, n: int, x_cap: float) -> int:
     """Restart from a box just around the u-range of V[:n]: a vertex cut from an edge of length
     L carries an error ~eps L, and the first pass (edges 2 BOX long) leaves ~1e-8 in row units."""
@@ -186,7 +186,7 @@ def _tight_box(V: np.ndarray, n: int, x_cap: float) -> int:
     return _box(V, x_cap, max(u_lo - pad, -BOX), min(u_hi + pad, BOX))
 
 
-@njit(cache=True)
+@kernel
 def polygon_lp(A: np.ndarray, b: np.ndarray, x_cap: float, V: np.ndarray, W: np.ndarray) -> int:
     """V[:n] = {(u, x): A [u, x] <= b, |u| <= BOX, 0 <= x <= x_cap}; returns n (0: empty)."""
     n = _box(V, x_cap, -BOX, BOX)
@@ -200,7 +200,7 @@ def polygon_lp(A: np.ndarray, b: np.ndarray, x_cap: float, V: np.ndarray, W: np.
     return n
 
 
-@njit(cache=True)
+@kernel
 def max_dot(V: np.ndarray, n: int, cu: float, cx: float) -> tuple[float, float, float]:
     """max of cu u + cx x over the vertices V[:n]: (value, u, x); -inf when n = 0."""
     best, bu, bx = -np.inf, np.nan, np.nan
@@ -211,7 +211,7 @@ def max_dot(V: np.ndarray, n: int, cu: float, cx: float) -> tuple[float, float, 
     return best, bu, bx
 
 
-@njit(cache=True)
+@inner
 def _target_polygon(seg: Segments, i: int, t_lo: float, t_hi: float, x_cap: float, V: np.ndarray,
                     W: np.ndarray) -> int:
     """V[:n] = S_i with t_lo <= x + 2 d_i u <= t_hi, rows relaxed by RELAX (t_lo = -inf,
@@ -244,7 +244,7 @@ def _target_polygon(seg: Segments, i: int, t_lo: float, t_hi: float, x_cap: floa
     return n
 
 
-@njit(cache=True)
+@inner
 def _scratch(F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     cap = 2 * (2 * F.shape[1] + 8) + 8
     return np.empty((cap, 2)), np.empty((cap, 2))
@@ -252,7 +252,7 @@ def _scratch(F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 # --- 1-D problems: x fixed, an interval of u --------------------------------------------------
 
-@njit(cache=True)
+@inner
 def _u_interval(seg: Segments, i: int, x: float, t_lo: float, t_hi: float, tol: float
                 ) -> tuple[float, float]:
     """Bounds [lo, hi] on u with (u, x) in S_i and t_lo <= x + 2 d u <= t_hi, every row relaxed
@@ -280,7 +280,7 @@ def _u_interval(seg: Segments, i: int, x: float, t_lo: float, t_hi: float, tol: 
     return lo, hi
 
 
-@njit(cache=True)
+@inner
 def _segment_ok(seg: Segments, i: int, x_i: float, x_next: float, tol: float) -> bool:
     """Can segment i go from x_i to x_next (u fixed by both) within the rows (+ tol)?"""
     F, g, cnt, _, d = seg
@@ -296,7 +296,7 @@ def _segment_ok(seg: Segments, i: int, x_i: float, x_next: float, tol: float) ->
 
 # --- maximum velocity curve -------------------------------------------------------------------
 
-@njit(cache=True)
+@kernel
 def prepare(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, x_cap: float
             ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Each polygon (rows relaxed by RELAX, 0 <= x <= x_cap) clipped once: its bounding box
@@ -345,7 +345,7 @@ def prepare(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, x_cap: float
 
 # --- ra: reachability analysis ----------------------------------------------------------------
 
-@njit(cache=True)
+@kernel
 def ra_backward(seg: Segments, x_cap: float, shrink: float, near_zero: float, x_start: float = 0.0,
                 x_end: float = 0.0) -> tuple[np.ndarray, np.ndarray, int, int]:
     """Controllable sets K_i = [lo_i, hi_i] of the goal x = x_end: (lo, hi, code, index),
@@ -377,7 +377,7 @@ def ra_backward(seg: Segments, x_cap: float, shrink: float, near_zero: float, x_
     return lo, hi, OK, -1
 
 
-@njit(cache=True)
+@kernel
 def ra_forward(seg: Segments, lo: np.ndarray, hi: np.ndarray, x_start: float = 0.0, x_end: float = 0.0
                ) -> tuple[np.ndarray, np.ndarray, int, int]:
     """Greedy forward pass from x_start: the largest u that keeps x_i+1 in K_i+1:
@@ -400,7 +400,7 @@ def ra_forward(seg: Segments, lo: np.ndarray, hi: np.ndarray, x_start: float = 0
 
 # --- ni: numerical integration with switching points ------------------------------------------
 
-@njit(cache=True)
+@inner
 def _back_step(seg: Segments, i: int, x_next: float, x_cap: float, V: np.ndarray, W: np.ndarray
                ) -> float:
     """The largest x_i from which x_i+1 = x_next is reached on segment i (nan: none)."""
@@ -410,7 +410,7 @@ def _back_step(seg: Segments, i: int, x_next: float, x_cap: float, V: np.ndarray
     return max(max_dot(V, n, 0.0, 1.0)[0], 0.0)
 
 
-@njit(cache=True)
+@inner
 def _extreme(seg: Segments, i: int, cu: float, cx: float, x_cap: float, V: np.ndarray, W: np.ndarray
              ) -> tuple[float, float, float]:
     """max cu u + cx x over S_i: (value, u, x); -inf when empty."""
@@ -418,7 +418,7 @@ def _extreme(seg: Segments, i: int, cu: float, cx: float, x_cap: float, V: np.nd
     return max_dot(V, n, cu, cx)
 
 
-@njit(cache=True)
+@inner
 def ni_candidates(seg: Segments, x_cap: float, rel: float) -> tuple[np.ndarray, np.ndarray]:
     """Switching-point candidates (cand, dead), as IntegrationPlanner._candidates."""
     d = seg.d
@@ -451,7 +451,7 @@ def ni_candidates(seg: Segments, x_cap: float, rel: float) -> tuple[np.ndarray, 
     return cand, dead
 
 
-@njit(cache=True)
+@kernel
 def ni_plan(seg: Segments, x_cap: float, rel: float, meet: float, ok_tol: float
             ) -> tuple[np.ndarray, np.ndarray, int, int, np.ndarray, np.ndarray, np.ndarray, int, int]:
     """IntegrationPlanner.plan's passes: (x, back, code, index, sw_index, sw_kind, sw_x, n_sw,

@@ -16,14 +16,14 @@ basis, MAX_PIVOTS) goes to minimax_ratios. The t returned is the one the returne
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
+from torus_bench.jit import kernel
 from torus_bench.planning.lp import LPSolver
 from torus_bench.planning.planners.base import minimax_ratios
 from torus_bench.planning.support_kernels import FAILED, OK, _y_basis, support_lp
 
 
-@njit(cache=True)
+@kernel
 def minimax_batch(Cy: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """min_y max_i |c[j, i] + Cy[j, i] . y| per sample j (Cy (n, r, k), c (n, r)): (y (n, k),
     status (n,): OK or FAILED, pivots (n,))."""

@@ -26,7 +26,8 @@ answer), not numba's np.linalg: those compiled in ~3.5 s of the circuits group's
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from torus_bench.jit import inner, kernel
 
 BOX = 1e8
 DROP_TOL = 1e-9
@@ -35,7 +36,7 @@ CLIP_TOL = 1e-12
 EDGE_TOL = 1e-9  # relative length below which an edge is a vertex
 
 
-@njit(cache=True)
+@inner
 def _det3(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> float:
     return (a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0])
             + a[2] * (b[0] * c[1] - b[1] * c[0]))
@@ -48,7 +49,7 @@ EPS = np.finfo(np.float64).eps
 JACOBI_SWEEPS = 60  # one-sided Jacobi converges in ~6-10 sweeps for k <= 6; a safety cap
 
 
-@njit(cache=True)
+@kernel
 def lu_det(w: np.ndarray, k: int) -> float:
     """det of the k x k block w[:k, :k] by LU with partial pivoting (as LAPACK getrf), in
     place: w is overwritten. 0 when a pivot column is exactly zero (numpy's det: 0 too)."""
@@ -72,7 +73,7 @@ def lu_det(w: np.ndarray, k: int) -> float:
     return det
 
 
-@njit(cache=True)
+@kernel
 def small_det(a: np.ndarray) -> float:
     """det of the square matrix a (copied; lu_det)."""
     k = a.shape[0]
@@ -83,7 +84,7 @@ def small_det(a: np.ndarray) -> float:
     return lu_det(w, k)
 
 
-@njit(cache=True)
+@kernel
 def lstsq_min_norm(A: np.ndarray, b: np.ndarray, m: int) -> np.ndarray:
     """The minimum-norm least-squares solution x (k,) of A[:m] x = b[:m] (A (>= m, k)), as
     LAPACK gelsd gives it, by a one-sided (Hestenes) Jacobi SVD: rotations V orthogonalise the
@@ -146,7 +147,7 @@ def lstsq_min_norm(A: np.ndarray, b: np.ndarray, m: int) -> np.ndarray:
     return x
 
 
-@njit(cache=True)
+@inner
 def _minor(M: np.ndarray, skip: int, k: int, rows: np.ndarray) -> float:
     """det of the k x k matrix M without row `skip` (M is (k + 1, k)); `rows` is scratch."""
     if k == 0:
@@ -169,7 +170,7 @@ def _minor(M: np.ndarray, skip: int, k: int, rows: np.ndarray) -> float:
     return lu_det(rows, k)
 
 
-@njit(cache=True)
+@inner
 def _circuit(Py: np.ndarray, i: int, subset: np.ndarray, col: np.ndarray, M: np.ndarray,
              scratch: np.ndarray, norms: np.ndarray, mu: np.ndarray) -> float:
     """The circuit of the rows `subset` of Py[i] (columns divided by `col`): mu (the signed
@@ -201,7 +202,7 @@ def _circuit(Py: np.ndarray, i: int, subset: np.ndarray, col: np.ndarray, M: np.
     return big / e
 
 
-@njit(cache=True)
+@inner
 def _circuit3(det: np.ndarray, tri: np.ndarray, rnorm: np.ndarray, subsets: np.ndarray, s: int,
               mu: np.ndarray) -> float:
     """_circuit for k = 3 from the table of triple determinants `det` (_triples; tri from
@@ -225,7 +226,7 @@ def _circuit3(det: np.ndarray, tri: np.ndarray, rnorm: np.ndarray, subsets: np.n
     return big / e
 
 
-@njit(cache=True)
+@kernel
 def circuit_strips(Pn: np.ndarray, p0n: np.ndarray, Py: np.ndarray, subsets: np.ndarray
                    ) -> tuple[np.ndarray, np.ndarray]:
     """H (n, 2 q, 2), h (n, 2 q): both sides of the strip |mu^T (Pu u + Px x + p0)| <= 1 of each
@@ -258,7 +259,7 @@ def circuit_strips(Pn: np.ndarray, p0n: np.ndarray, Py: np.ndarray, subsets: np.
     return H, h
 
 
-@njit(cache=True)
+@inner
 def _clip_labelled(V: np.ndarray, L: np.ndarray, m: int, W: np.ndarray, WL: np.ndarray,
                    row: tuple[float, float, float], label: int) -> int:
     """V[:m] (edge k from V[k] to V[k+1] lies on row L[k]) cut by row = (a0, a1, b), the line
@@ -286,7 +287,7 @@ def _clip_labelled(V: np.ndarray, L: np.ndarray, m: int, W: np.ndarray, WL: np.n
     return out
 
 
-@njit(cache=True)
+@inner
 def _drop_short_edges(W: np.ndarray, WL: np.ndarray, m: int, V: np.ndarray, L: np.ndarray,
                       eps: float) -> int:
     """Copy W[:m] into V, dropping edges shorter than eps (a vertex on the cutting line makes
@@ -302,7 +303,7 @@ def _drop_short_edges(W: np.ndarray, WL: np.ndarray, m: int, V: np.ndarray, L: n
     return out if out > 0 else min(m, 1)
 
 
-@njit(cache=True)
+@kernel
 def edge_rows(H: np.ndarray, h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """For each sample, the rows bounding the polygon: labels (n, q) (first count[i] valid,
     sorted, unique) and count (n,) (-1: empty polygon)."""
@@ -362,7 +363,7 @@ def edge_rows(H: np.ndarray, h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return labels, count
 
 
-@njit(cache=True)
+@kernel
 def capacity_circuits(a0: np.ndarray, a1: np.ndarray, Py: np.ndarray, subsets: np.ndarray,
                       cap: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The 1-D projection: max m over (m, y) with -1 <= a0 + m a1 + Py y <= 1, per pose.
@@ -434,7 +435,7 @@ def capacity_circuits(a0: np.ndarray, a1: np.ndarray, Py: np.ndarray, subsets: n
     return upper, lower, binding
 
 
-@njit(cache=True)
+@kernel
 def minimax_circuits(c: np.ndarray, Py: np.ndarray, subsets: np.ndarray
                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """min over y of max_j |c_j + Py_j y| per sample, with a y attaining it, from the circuits.
@@ -548,7 +549,7 @@ HADAMARD_CAP = 6.0  # > 3^(3/2): the largest product of three row norms of a uni
 RANK_SCREEN = 3.0  # sqrt(det Py^T Py) > RANK_SCREEN * RANK_TOL certifies rank 3 (see _triples)
 
 
-@njit(cache=True)
+@inner
 def _triple_index(r: int, subsets: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """For k = 3: the (a < b < c) triples of r rows grouped by their pair (b, c): pairs (p, 2),
     for each pair the first triple start (p + 1) (triple t of pair p is (a, b, c), a = t -
@@ -577,7 +578,7 @@ def _triple_index(r: int, subsets: np.ndarray) -> tuple[np.ndarray, np.ndarray, 
     return pairs, start, tri
 
 
-@njit(cache=True)
+@inner
 def _triples(Y: np.ndarray, pairs: np.ndarray, start: np.ndarray, det: np.ndarray) -> float:
     """det[t] = det(Y[a], Y[b], Y[c]) for every triple (the same arithmetic as _det3: the cross
     product b x c once per pair, dotted with each a < b). Returns sum det^2 = det(Y^T Y)
@@ -599,7 +600,7 @@ def _triples(Y: np.ndarray, pairs: np.ndarray, start: np.ndarray, det: np.ndarra
     return gram
 
 
-@njit(cache=True)
+@inner
 def _cuts(a0: float, a1: float, b: float, worst: float, vmax: float) -> bool:
     """edge_rows' test of a z <= b, a != 0, whose largest a z - b over the vertices is `worst`
     (<= 0: holds at every vertex, and the test is false too)."""
@@ -609,7 +610,7 @@ def _cuts(a0: float, a1: float, b: float, worst: float, vmax: float) -> bool:
     return scale >= 1e-300 and worst / scale / (1.0 + vmax) > CLIP_TOL
 
 
-@njit(cache=True)
+@inner
 def _bbox(V: np.ndarray, m: int) -> tuple[float, float, float, float]:
     """(u_min, u_max, x_min, x_max) of the vertices V[:m]."""
     u0, u1, x0, x1 = np.inf, -np.inf, np.inf, -np.inf
@@ -619,7 +620,7 @@ def _bbox(V: np.ndarray, m: int) -> tuple[float, float, float, float]:
     return u0, u1, x0, x1
 
 
-@njit(cache=True)
+@kernel
 def project_polygons(P: np.ndarray, p0: np.ndarray, hi: np.ndarray, used: np.ndarray,
                      free: np.ndarray, subsets: np.ndarray
                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -856,7 +857,7 @@ def project_polygons(P: np.ndarray, p0: np.ndarray, hi: np.ndarray, used: np.nda
     return F, g, count, unsure
 
 
-@njit(cache=True)
+@kernel
 def y_free_rows(P: np.ndarray) -> np.ndarray:
     """Rows (r,) of P (n, r, 2 + k) whose y-part is 0 at every sample (joint limits)."""
     n, r, nz = P.shape
@@ -870,7 +871,7 @@ def y_free_rows(P: np.ndarray) -> np.ndarray:
     return free
 
 
-@njit(cache=True)
+@kernel
 def rank_unsure(Py: np.ndarray) -> np.ndarray:
     """Samples of Py (n, r, k), unit columns, whose rank k the screen of _triples does not
     certify (every sample for k not 3): the SVD decides those."""

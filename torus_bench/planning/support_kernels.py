@@ -22,7 +22,8 @@ an answer that is not proven.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from torus_bench.jit import inner, kernel
 
 OK = 0
 FAILED = 1
@@ -39,7 +40,7 @@ PIVOT_TOL = 1e-12  # relative to the largest |entry|: smaller ratio-test entries
 SINGULAR = 1e-13  # LU pivot relative to the row's scale: a singular basis
 
 
-@njit(cache=True)
+@inner
 def _lu(B: np.ndarray, LU: np.ndarray, piv: np.ndarray) -> bool:
     """LU = the factors of B with partial pivoting (rows swapped as piv); False if singular."""
     n = B.shape[0]
@@ -70,7 +71,7 @@ def _lu(B: np.ndarray, LU: np.ndarray, piv: np.ndarray) -> bool:
     return True
 
 
-@njit(cache=True)
+@inner
 def _solve(LU: np.ndarray, piv: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
     """out = B^-1 b from _lu's factors (P B = L U)."""
     n = LU.shape[0]
@@ -86,7 +87,7 @@ def _solve(LU: np.ndarray, piv: np.ndarray, b: np.ndarray, out: np.ndarray) -> N
         out[i] = s / LU[i, i]
 
 
-@njit(cache=True)
+@inner
 def _solve_t(LU: np.ndarray, piv: np.ndarray, c: np.ndarray, out: np.ndarray,
              tmp: np.ndarray) -> None:
     """out = B^-T c from _lu's factors (B^T = U^T L^T P)."""
@@ -105,7 +106,7 @@ def _solve_t(LU: np.ndarray, piv: np.ndarray, c: np.ndarray, out: np.ndarray,
         out[piv[i]] = tmp[i]
 
 
-@njit(cache=True)
+@inner
 def _y_basis(Py: np.ndarray, chosen: np.ndarray) -> bool:
     """k rows of Py (r, k) with independent y-blocks (greedy pivoted Gram-Schmidt) into
     chosen; False when Py has rank < k."""
@@ -145,7 +146,7 @@ def _y_basis(Py: np.ndarray, chosen: np.ndarray) -> bool:
     return True
 
 
-@njit(cache=True)
+@inner
 def support_lp(G: np.ndarray, h: np.ndarray, norm: np.ndarray, c: np.ndarray, W: np.ndarray,
                z: np.ndarray) -> tuple[int, int]:
     """max c . z s.t. G z <= h by the dual simplex from the dual-feasible basis W (n,) (row
@@ -222,7 +223,7 @@ def support_lp(G: np.ndarray, h: np.ndarray, norm: np.ndarray, c: np.ndarray, W:
     return FAILED, MAX_PIVOTS
 
 
-@njit(cache=True)
+@kernel
 def support_batch(Pn: np.ndarray, p0n: np.ndarray, idx: np.ndarray, D: np.ndarray,
                   box: float, x_cap: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The support LPs (sample idx[i], unit normal D[i]) of the lifted sets -1 <= Pn z + p0n
