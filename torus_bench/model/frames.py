@@ -130,8 +130,9 @@ def _frames_kernel(q: np.ndarray, parents: np.ndarray, R0: np.ndarray, p0: np.nd
     n = q.shape[0]
     nj = parents.size
     nf = parent_joint.size
-    pos = np.zeros((n, nf, 3))
-    jac = np.zeros((n, nf, 3, nv))
+    pos = np.empty((n, nf, 3))  # every entry set below
+    jac = np.empty((n, nf, 3, nv))  # zero off the support: np.empty and a loop, not np.zeros
+    # (fewer numba allocation overloads to compile: planning/kernels.py's docstring)
     R = np.empty((nj, 3, 3))
     p = np.empty((nj, 3))
     rot = np.empty((3, 3))
@@ -155,6 +156,8 @@ def _frames_kernel(q: np.ndarray, parents: np.ndarray, R0: np.ndarray, p0: np.nd
         for f in range(nf):
             j = parent_joint[f] - 1
             for a in range(3):
+                for v in range(nv):
+                    jac[i, f, a, v] = 0.0
                 if j >= 0:
                     pos[i, f, a] = (p[j, a] + R[j, a, 0] * offset[f, 0] + R[j, a, 1] * offset[f, 1]
                                     + R[j, a, 2] * offset[f, 2])

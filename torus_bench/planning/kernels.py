@@ -306,10 +306,12 @@ def prepare(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, x_cap: float
     n, r, _ = F.shape
     V, W = _scratch(F)
     box = np.empty((n, 3))
-    F2 = np.zeros_like(F)
-    g2 = np.ones_like(g)
-    cnt2 = np.zeros(n, dtype=np.int64)
+    F2 = np.empty((n, r, 2))  # np.empty and loops, not np.zeros / np.ones: module docstring
+    g2 = np.empty((n, r))
+    cnt2 = np.empty(n, np.int64)  # every polygon sets its count
     for j in range(n):
+        for k in range(r):  # the rows past the count: 0 <= 1
+            F2[j, k, 0], F2[j, k, 1], g2[j, k] = 0.0, 0.0, 1.0
         # one pass from the big box: its vertices carry ~1e-8 of round-off (see _tight_box),
         # far inside the box's padding and PRUNE_TOL; emptiness is decided in this pass anyway
         m = _box(V, x_cap, -BOX, BOX)
@@ -352,8 +354,10 @@ def ra_backward(seg: Segments, x_cap: float, shrink: float, near_zero: float, x_
     mirroring ReachabilityPlanner.controllable_sets (SHRINK margins, rest snapped to 0 when the
     lower end is round-off around a feasible rest, 'halt' detection, x_start in K_0)."""
     n_seg = seg.d.size
-    lo = np.zeros(n_seg + 1)
-    hi = np.zeros(n_seg + 1)
+    lo = np.empty(n_seg + 1)
+    hi = np.empty(n_seg + 1)
+    for i in range(n_seg + 1):
+        lo[i], hi[i] = 0.0, 0.0
     lo[n_seg] = x_end
     hi[n_seg] = x_end
     V, W = _scratch(seg.F)
@@ -384,8 +388,11 @@ def ra_forward(seg: Segments, lo: np.ndarray, hi: np.ndarray, x_start: float = 0
     (x, u, code, index)."""
     d = seg.d
     n_seg = d.size
-    x = np.zeros(n_seg + 1)
-    u = np.zeros(n_seg)
+    x = np.empty(n_seg + 1)
+    u = np.empty(n_seg)
+    for i in range(n_seg):
+        x[i], u[i] = 0.0, 0.0
+    x[n_seg] = 0.0
     x[0] = min(max(x_start, lo[0]), hi[0])
     for i in range(n_seg):
         u_lo, ui = _u_interval(seg, i, x[i], lo[i + 1], hi[i + 1], RELAX)  # the largest u
@@ -434,7 +441,9 @@ def ni_candidates(seg: Segments, x_cap: float, rel: float) -> tuple[np.ndarray, 
     cand = top.copy()
     for j in range(1, n_seg):
         cand[j] = min(top[j], reach[j - 1])
-    dead = np.zeros(n_seg, dtype=np.bool_)
+    dead = np.empty(n_seg, np.bool_)
+    for j in range(n_seg):
+        dead[j] = False
     for j in range(n_seg):
         if np.isfinite(cand[j]):
             cand[j] = cand[j] * (1.0 - rel)
@@ -462,7 +471,9 @@ def ni_plan(seg: Segments, x_cap: float, rel: float, meet: float, ok_tol: float
     d = seg.d
     n_seg = d.size
     V, W = _scratch(seg.F)
-    back = np.full(n_seg + 1, np.inf)
+    back = np.empty(n_seg + 1)
+    for i in range(n_seg):
+        back[i] = np.inf
     back[-1] = 0.0
     n_lp = 0
     for i in range(n_seg - 1, -1, -1):
@@ -471,15 +482,17 @@ def ni_plan(seg: Segments, x_cap: float, rel: float, meet: float, ok_tol: float
         if np.isnan(xi):
             break
         back[i] = xi
-    x = np.zeros(n_seg + 1)
-    sw_i = np.zeros(n_seg + 1, dtype=np.int64)
-    sw_k = np.zeros(n_seg + 1, dtype=np.int64)
-    sw_x = np.zeros(n_seg + 1)
+    x = np.empty(n_seg + 1)
+    sw_i = np.empty(n_seg + 1, np.int64)
+    sw_k = np.empty(n_seg + 1, np.int64)
+    sw_x = np.empty(n_seg + 1)
+    for idx in range(n_seg + 1):
+        x[idx], sw_i[idx], sw_k[idx], sw_x[idx] = 0.0, 0, 0, 0.0
     n_sw = 0
     curve = np.empty(n_seg + 1)
     have_cand = False
     cands = np.empty(0)
-    dead = np.empty(0, dtype=np.bool_)
+    dead = np.empty(0, np.bool_)
     i = int(np.int64(0))  # not a literal 0: module docstring, compile time
     while i < n_seg:
         n_lp += 1

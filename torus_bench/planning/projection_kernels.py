@@ -93,12 +93,13 @@ def lstsq_min_norm(A: np.ndarray, b: np.ndarray, m: int) -> np.ndarray:
     rank-deficient A of tight rows that leave y underdetermined). m = 0 or A = 0: x = 0."""
     k = A.shape[1]
     W = np.empty((max(m, 1), max(k, 1)))
-    V = np.zeros((max(k, 1), max(k, 1)))
+    V = np.empty((max(k, 1), max(k, 1)))
     for i in range(m):
         for c in range(k):
             W[i, c] = A[i, c]
     for c in range(k):
-        V[c, c] = 1.0
+        for j in range(k):
+            V[c, j] = 1.0 if c == j else 0.0
     tol = EPS * max(m, 1)  # columns count as orthogonal below this cosine
     for _sweep in range(JACOBI_SWEEPS):
         rotated = False
@@ -135,7 +136,9 @@ def lstsq_min_norm(A: np.ndarray, b: np.ndarray, m: int) -> np.ndarray:
         sigma[c] = np.sqrt(acc)
         smax = max(smax, sigma[c])
     cut = EPS * max(m, k) * smax
-    x = np.zeros(k)
+    x = np.empty(k)
+    for c in range(k):
+        x[c] = 0.0
     for c in range(k):
         if sigma[c] > cut:
             ub = 0.0
@@ -451,31 +454,46 @@ def minimax_circuits(c: np.ndarray, Py: np.ndarray, subsets: np.ndarray
     n, r = c.shape
     q, kp1 = subsets.shape
     k = kp1 - 1
-    t = np.zeros(n)
-    y = np.zeros((n, k))
-    ok = np.zeros(n, dtype=np.bool_)
+    t = np.empty(n)
+    y = np.empty((n, k))
+    ok = np.empty(n, np.bool_)
     M = np.empty((kp1, max(k, 1)))
     scratch = np.empty((max(k, 1), max(k, 1)))
-    mus = np.zeros((q, kp1))  # signed, normalised mu of each subset (0: dropped)
+    mus = np.empty((q, kp1))  # signed, normalised mu of each subset (0: dropped)
     mu = np.empty(kp1)
-    vals = np.full(q, -1.0)
+    vals = np.empty(q)
     norms = np.empty(kp1)
     col = np.empty(max(k, 1))
-    targets = np.zeros((n, r))
-    tights = np.zeros((n, r), dtype=np.bool_)
-    target = np.zeros(r)
-    tight = np.zeros(r, dtype=np.bool_)
+    targets = np.empty((n, r))
+    tights = np.empty((n, r), np.bool_)
+    target = np.empty(r)
+    tight = np.empty(r, np.bool_)
+    for s in range(q):  # np.empty and loops, not np.zeros / np.full: module docstring
+        for a in range(kp1):
+            mus[s, a] = 0.0
+    for j in range(r):
+        target[j] = 0.0
+    A = np.empty((r, k))  # the tight rows' equations (lstsq_min_norm reads the first m)
+    rhs = np.empty(r)
     Y = np.empty((r, 3))
     rnorm = np.empty(r)
     if k == 3:
         pairs, start, tri = _triple_index(r, subsets)
         det = np.empty(max(start[-1], 1))
     else:
-        pairs = np.zeros((0, 2), dtype=np.int64)
-        start = np.zeros(1, dtype=np.int64)
-        tri = np.zeros((0, 4), dtype=np.int64)
+        pairs = np.empty((0, 2), np.int64)
+        start = np.empty(1, np.int64)
+        start[0] = 0
+        tri = np.empty((0, 4), np.int64)
         det = np.empty(1)
     for i in range(n):
+        t[i] = 0.0
+        ok[i] = False
+        for cc in range(k):
+            y[i, cc] = 0.0
+        for j in range(r):
+            targets[i, j] = 0.0
+            tights[i, j] = False
         for cc in range(k):  # column scales (the drop test is relative to unit columns)
             acc = 0.0
             for j in range(r):
@@ -510,7 +528,8 @@ def minimax_circuits(c: np.ndarray, Py: np.ndarray, subsets: np.ndarray
         if best < 0:
             continue
         t[i] = best
-        tight[:] = False
+        for j in range(r):
+            tight[j] = False
         for s in range(q):
             if vals[s] >= best * (1.0 - 1e-9) - 1e-15:
                 for a in range(kp1):
@@ -519,8 +538,6 @@ def minimax_circuits(c: np.ndarray, Py: np.ndarray, subsets: np.ndarray
                         tight[row] = True
                         target[row] = best if mus[s, a] > 0 else -best
         m = int(np.int64(0))  # not a literal 0: lstsq_min_norm compiled once, module docstring
-        A = np.zeros((r, k))
-        rhs = np.zeros(r)
         for j in range(r):
             if tight[j]:
                 for cc in range(k):
@@ -556,25 +573,27 @@ def _triple_index(r: int, subsets: np.ndarray) -> tuple[np.ndarray, np.ndarray, 
     start[p]), and for each 4-subset (a, b, c, d) the triples of its four cofactors
     tri (q, 4): (b, c, d), (a, c, d), (a, b, d), (a, b, c)."""
     npair = r * (r - 1) // 2
-    pairs = np.empty((npair, 2), dtype=np.int64)
-    start = np.empty(npair + 1, dtype=np.int64)
-    idx3 = np.full((r, r, r), -1, dtype=np.int64)
+    pairs = np.empty((npair, 2), np.int64)
+    start = np.empty(npair + 1, np.int64)
+    idx3 = np.empty(r * r * r, np.int64)  # triple (a, b, c) at (a r + b) r + c
+    for a in range(r * r * r):
+        idx3[a] = -1
     p, t = 0, 0
     for b in range(r):
         for c in range(b + 1, r):
             pairs[p, 0], pairs[p, 1] = b, c
             start[p] = t
             for a in range(b):
-                idx3[a, b, c] = t
+                idx3[(a * r + b) * r + c] = t
                 t += 1
             p += 1
     start[npair] = t
     q = subsets.shape[0]
-    tri = np.empty((q, 4), dtype=np.int64)
+    tri = np.empty((q, 4), np.int64)
     for s in range(q):
         a, b, c, d = subsets[s, 0], subsets[s, 1], subsets[s, 2], subsets[s, 3]
-        tri[s, 0], tri[s, 1] = idx3[b, c, d], idx3[a, c, d]
-        tri[s, 2], tri[s, 3] = idx3[a, b, d], idx3[a, b, c]
+        tri[s, 0], tri[s, 1] = idx3[(b * r + c) * r + d], idx3[(a * r + c) * r + d]
+        tri[s, 2], tri[s, 3] = idx3[(a * r + b) * r + d], idx3[(a * r + b) * r + c]
     return pairs, start, tri
 
 
@@ -655,14 +674,14 @@ def project_polygons(P: np.ndarray, p0: np.ndarray, hi: np.ndarray, used: np.nda
     SU, SX, SD = np.empty(q + nf), np.empty(q + nf), np.empty(q + nf)
     mu = np.empty(4)
     V, W = np.empty((cap, 2)), np.empty((cap, 2))
-    L, WL = np.empty(cap, dtype=np.int64), np.empty(cap, dtype=np.int64)
-    new = np.empty(cap, dtype=np.int64)
-    seen = np.empty(cap, dtype=np.int64)
+    L, WL = np.empty(cap, np.int64), np.empty(cap, np.int64)
+    new = np.empty(cap, np.int64)
+    seen = np.empty(cap, np.int64)
     width = 16
-    EF = np.zeros((n, width, 2))
-    Eg = np.ones((n, width))
-    count = np.zeros(n, dtype=np.int64)
-    unsure = np.zeros(n, dtype=np.bool_)
+    EF = np.empty((n, width, 2))  # the edge rows; entries past count[i] are never read
+    Eg = np.empty((n, width))
+    count = np.empty(n, np.int64)  # every sample sets its count and unsure
+    unsure = np.empty(n, np.bool_)
     for i in range(n):
         for a in range(r):  # the rows scaled by their bounds, the y columns to unit size
             j = used[a]
@@ -831,7 +850,7 @@ def project_polygons(P: np.ndarray, p0: np.ndarray, hi: np.ndarray, used: np.nda
             lab = seen[v]
             if lab >= 0 and lab != last:
                 if c == width:  # grow the output (loops, not slices: they compile faster)
-                    EF2, Eg2 = np.zeros((n, 2 * width, 2)), np.ones((n, 2 * width))
+                    EF2, Eg2 = np.empty((n, 2 * width, 2)), np.empty((n, 2 * width))
                     for i2 in range(n):
                         for c2 in range(width):
                             EF2[i2, c2, 0], EF2[i2, c2, 1] = EF[i2, c2, 0], EF[i2, c2, 1]
@@ -849,11 +868,14 @@ def project_polygons(P: np.ndarray, p0: np.ndarray, hi: np.ndarray, used: np.nda
     m_out = 1
     for i in range(n):
         m_out = max(m_out, count[i])
-    F = np.zeros((n, m_out, 2))
-    g = np.ones((n, m_out))
-    for i in range(n):
-        for c in range(count[i]):
-            F[i, c, 0], F[i, c, 1], g[i, c] = EF[i, c, 0], EF[i, c, 1], Eg[i, c]
+    F = np.empty((n, m_out, 2))
+    g = np.empty((n, m_out))
+    for i in range(n):  # past count[i]: the rows 0 <= 1
+        for c in range(m_out):
+            if c < count[i]:
+                F[i, c, 0], F[i, c, 1], g[i, c] = EF[i, c, 0], EF[i, c, 1], Eg[i, c]
+            else:
+                F[i, c, 0], F[i, c, 1], g[i, c] = 0.0, 0.0, 1.0
     return F, g, count, unsure
 
 
@@ -861,7 +883,9 @@ def project_polygons(P: np.ndarray, p0: np.ndarray, hi: np.ndarray, used: np.nda
 def y_free_rows(P: np.ndarray) -> np.ndarray:
     """Rows (r,) of P (n, r, 2 + k) whose y-part is 0 at every sample (joint limits)."""
     n, r, nz = P.shape
-    free = np.ones(r, dtype=np.bool_)
+    free = np.empty(r, np.bool_)
+    for j in range(r):
+        free[j] = True
     for i in range(n):
         for j in range(r):
             if free[j]:
