@@ -237,14 +237,18 @@ def circuit_strips(Pn: np.ndarray, p0n: np.ndarray, Py: np.ndarray, subsets: np.
     n = Pn.shape[0]
     q, kp1 = subsets.shape
     k = kp1 - 1
-    H = np.zeros((n, 2 * q, 2))
-    h = np.ones((n, 2 * q))
+    H = np.empty((n, 2 * q, 2))
+    h = np.empty((n, 2 * q))
     M = np.empty((kp1, k))
     scratch = np.empty((max(k, 1), max(k, 1)))
     mu = np.empty(kp1)
     norms = np.empty(kp1)
-    ones = np.ones(max(k, 1))
+    ones = np.empty(max(k, 1))
+    for c in range(max(k, 1)):  # np.empty and loops, not np.ones / np.zeros: module docstring
+        ones[c] = 1.0
     for i in range(n):
+        for j in range(2 * q):  # a dropped subset: 0 <= 1
+            H[i, j, 0], H[i, j, 1], h[i, j] = 0.0, 0.0, 1.0
         for s in range(q):
             if _circuit(Py, i, subsets[s], ones, M, scratch, norms, mu) == 0.0:
                 continue
@@ -380,26 +384,35 @@ def capacity_circuits(a0: np.ndarray, a1: np.ndarray, Py: np.ndarray, subsets: n
     n, r = a0.shape
     q, kp1 = subsets.shape
     k = kp1 - 1
-    upper = np.full(n, cap)
-    lower = np.full(n, -cap)
-    binding = np.zeros((n, r), dtype=np.bool_)
-    ends = np.full(q, np.inf)
-    support = np.zeros((q, kp1), dtype=np.bool_)  # rows of subset s with mu != 0
+    upper = np.empty(n)  # np.empty and loops, not np.full / np.zeros: module docstring
+    lower = np.empty(n)
+    binding = np.empty((n, r), np.bool_)
+    ends = np.empty(q)  # every pose sets every subset's end
+    support = np.empty((q, kp1), np.bool_)  # rows of subset s with mu != 0
+    for s in range(q):
+        for a in range(kp1):
+            support[s, a] = False
     M = np.empty((kp1, max(k, 1)))
     scratch = np.empty((max(k, 1), max(k, 1)))
     mu = np.empty(kp1)
     norms = np.empty(kp1)
-    ones = np.ones(max(k, 1))
+    ones = np.empty(max(k, 1))
+    for c in range(max(k, 1)):
+        ones[c] = 1.0
     rnorm = np.empty(r)
     if k == 3:  # the C(r, 3) determinants once per pose (see minimax_circuits)
         pairs, start, tri = _triple_index(r, subsets)
         det = np.empty(max(start[-1], 1))
     else:
-        pairs = np.zeros((0, 2), dtype=np.int64)
-        start = np.zeros(1, dtype=np.int64)
-        tri = np.zeros((0, 4), dtype=np.int64)
+        pairs = np.empty((0, 2), np.int64)
+        start = np.empty(1, np.int64)
+        start[0] = 0
+        tri = np.empty((0, 4), np.int64)
         det = np.empty(1)
     for i in range(n):
+        upper[i], lower[i] = cap, -cap
+        for j in range(r):
+            binding[i, j] = False
         if k == 3:
             for j in range(r):
                 rnorm[j] = np.sqrt(Py[i, j, 0] ** 2 + Py[i, j, 1] ** 2 + Py[i, j, 2] ** 2)
@@ -900,10 +913,12 @@ def rank_unsure(Py: np.ndarray) -> np.ndarray:
     """Samples of Py (n, r, k), unit columns, whose rank k the screen of _triples does not
     certify (every sample for k not 3): the SVD decides those."""
     n, r, k = Py.shape
-    unsure = np.ones(n, dtype=np.bool_)
+    unsure = np.empty(n, np.bool_)
+    for i in range(n):
+        unsure[i] = True
     if k != 3:
         return unsure
-    pairs, start, _ = _triple_index(r, np.zeros((0, 4), np.int64))
+    pairs, start, _ = _triple_index(r, np.empty((0, 4), np.int64))
     det = np.empty(max(start[-1], 1))
     Y = np.empty((r, 3))
     for i in range(n):
