@@ -30,17 +30,23 @@ def minimax_batch(Cy: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray
     n, r, k = Cy.shape
     nz = k + 1
     M = 2 * r
-    y = np.zeros((n, k))
-    status = np.full(n, FAILED, dtype=np.int64)
-    pivots = np.zeros(n, dtype=np.int64)
-    G = np.zeros((M, nz))
-    h = np.zeros(M)
-    norm = np.zeros(M)
-    chosen = np.zeros(k, dtype=np.int64)
-    W = np.zeros(nz, dtype=np.int64)
-    cost = np.zeros(nz)
+    y = np.empty((n, k))  # np.empty and loops, not np.zeros / np.full: compile time
+    status = np.empty(n, np.int64)  # (planning/kernels.py's docstring)
+    pivots = np.empty(n, np.int64)
+    for j in range(n):
+        status[j], pivots[j] = FAILED, 0
+        for col in range(k):
+            y[j, col] = 0.0
+    G = np.empty((M, nz))  # a sample's rows are all written before its LP
+    h = np.empty(M)
+    norm = np.empty(M)
+    chosen = np.empty(k, np.int64)
+    W = np.empty(nz, np.int64)
+    cost = np.empty(nz)
+    z = np.empty(nz)
+    for col in range(nz):
+        W[col], cost[col], z[col] = 0, 0.0, 0.0
     cost[k] = -1.0  # max -t
-    z = np.zeros(nz)
     for j in range(n):
         for i in range(r):
             s = 1.0

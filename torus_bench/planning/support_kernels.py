@@ -118,7 +118,9 @@ def _y_basis(Py: np.ndarray, chosen: np.ndarray) -> bool:
             scale = max(scale, abs(R[i, j]))
     if scale == 0.0:
         return k == 0
-    used = np.zeros(r, dtype=np.bool_)
+    used = np.empty(r, np.bool_)  # np.empty and loops, not np.zeros / np.full: compile time
+    for i in range(r):  # (planning/kernels.py's docstring)
+        used[i] = False
     for step in range(k):
         best, bi = 0.0, -1
         for i in range(r):
@@ -155,12 +157,14 @@ def support_lp(G: np.ndarray, h: np.ndarray, norm: np.ndarray, c: np.ndarray, W:
     M, n = G.shape
     B = np.empty((n, n))
     LU = np.empty((n, n))
-    piv = np.empty(n, dtype=np.int64)
+    piv = np.empty(n, np.int64)
     hw = np.empty(n)
     lam = np.empty(n)
     alpha = np.empty(n)
     tmp = np.empty(n)
-    inW = np.zeros(M, dtype=np.bool_)
+    inW = np.empty(M, np.bool_)
+    for i in range(M):
+        inW[i] = False
     for i in range(n):
         inW[W[i]] = True
     for it in range(MAX_PIVOTS + 1):
@@ -233,16 +237,22 @@ def support_batch(Pn: np.ndarray, p0n: np.ndarray, idx: np.ndarray, D: np.ndarra
     _, r, nz = Pn.shape
     k = nz - 2
     M = 2 * r + 4
-    points = np.zeros((K, nz))
-    status = np.full(K, FAILED, dtype=np.int64)
-    pivots = np.zeros(K, dtype=np.int64)
-    G = np.zeros((M, nz))
-    h = np.zeros(M)
-    norm = np.zeros(M)
-    chosen = np.zeros(k, dtype=np.int64)
-    W = np.zeros(nz, dtype=np.int64)
-    c = np.zeros(nz)
-    z = np.zeros(nz)
+    points = np.empty((K, nz))  # np.empty and loops, not np.zeros / np.full: compile time
+    status = np.empty(K, np.int64)
+    pivots = np.empty(K, np.int64)
+    for t in range(K):
+        status[t], pivots[t] = FAILED, 0
+        for col in range(nz):
+            points[t, col] = 0.0
+    G = np.empty((M, nz))  # a sample's rows are all written before its first LP
+    h = np.empty(M)
+    norm = np.empty(M)
+    chosen = np.empty(k, np.int64)
+    W = np.empty(nz, np.int64)
+    c = np.empty(nz)
+    z = np.empty(nz)
+    for col in range(nz):
+        W[col], z[col] = 0, 0.0
     current, has_basis = -1, False
     for t in range(K):
         j = idx[t]
@@ -268,7 +278,8 @@ def support_batch(Pn: np.ndarray, p0n: np.ndarray, idx: np.ndarray, D: np.ndarra
             has_basis = _y_basis(np.ascontiguousarray(Pn[j, :, 2:]), chosen)
         if not has_basis:
             continue
-        c[:] = 0.0
+        for col in range(nz):
+            c[col] = 0.0
         c[0], c[1] = D[t, 0], D[t, 1]
         W[0] = 2 * r if D[t, 0] >= 0.0 else 2 * r + 1
         W[1] = 2 * r + 2 if D[t, 1] >= 0.0 else 2 * r + 3
