@@ -840,7 +840,7 @@ def project_polygons(P: np.ndarray, p0: np.ndarray, hi: np.ndarray, used: np.nda
             if m == 0:
                 break
         if m == 0:  # empty polygon: 0 <= -1
-            Eg[i, 0] = -1.0
+            EF[i, 0, 0], EF[i, 0, 1], Eg[i, 0] = 0.0, 0.0, -1.0
             count[i] = 1
             continue
         # as edge_rows: an edge shorter than EDGE_TOL of the polygon's size is a vertex
