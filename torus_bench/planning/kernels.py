@@ -21,11 +21,17 @@ engine's, which passes such a pose. The test that rest is feasible, which snaps 
 that is round-off around 0 to 0, uses the engine's feasibility tolerance FEAS = 1e-7 as its
 rest LP does.
 
-Compile time (the first run after an install pays it; planning/warmup.py). Two habits keep it
-down without changing a result: an int that a loop carries into a kernel call starts as
-int(np.int64(0)), not 0 (numba would compile the callee a second time, for the literal, while it
-types the loop), and arrays are copied element by element, not by slice assignment (that
-compiles numba's shape-mismatch message, string formatting included: ~2 s of CPU for the first).
+Compile time (the first run after an install pays it; planning/warmup.py). These habits keep
+it down without changing a result: an int that a loop carries into a kernel call starts as
+int(np.int64(0)), not 0, and no literal (True, 0) is passed to a compiled callee (numba compiles
+the callee once more for each literal); arrays are copied element by element, not by slice
+assignment (that compiles numba's shape-mismatch message, string formatting included: ~2 s of
+CPU for the first); arrays are made by np.empty only, one form per dtype (np.empty(shape),
+np.empty(shape, np.int64), np.empty(shape, np.bool_): a positional dtype), and filled by loops
+where their start value matters: np.zeros / np.ones / np.full / *_like, or a dtype= keyword,
+each compile numba's allocation again per shape type and per caller kind (~50 ms each, ~40 of
+them in the planar pair's groups); helpers only kernels call are `inner` (torus_bench/jit.py:
+no CPython wrapper). Measured: docs/benchmarks.md, "Compile cost".
 """
 
 from __future__ import annotations

@@ -16,7 +16,8 @@ bound is rank-deficient and dropped; strips are normalised by sum |mu|; pruning 
 edge labelled with its row); a row that holds at every vertex is only tested, not clipped.
 
 Compile time: as in planning/kernels.py (its docstring), counters that a loop carries into a
-kernel call start as int(np.int64(0)), and arrays are copied by loops, not slice assignments.
+kernel call start as int(np.int64(0)), arrays are copied by loops, not slice assignments, and
+made by np.empty (one form per dtype) and filled by loops, not np.zeros / np.ones / np.full.
 The k x k determinants (k >= 4) and the minimax's least squares are our own loops (`lu_det`,
 `lstsq_min_norm`: LU with partial pivoting, a one-sided Jacobi SVD with gelsd's minimum-norm
 answer), not numba's np.linalg: those compiled in ~3.5 s of the circuits group's ~10.5 s of CPU
