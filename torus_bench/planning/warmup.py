@@ -2,17 +2,17 @@
 one small job that fills it, per group of kernels so that a run compiles only what it needs.
 
 The kernels (planning/kernels.py, planning/projection_kernels.py, planning/support_kernels.py,
-planning/minimax_kernel.py,
-model/frames.py, model/path_dynamics.py) are
-`njit(cache=True)`: the first run after an install (or after a kernel's source changes)
-compiles the ones it reaches; later processes load them from `__pycache__` in ~0.5 s.
+planning/minimax_kernel.py, model/frames.py, model/path_dynamics.py) are compiled with
+`cache=True` (torus_bench/jit.py): the first run after an install (or after a kernel's source
+changes) compiles the ones it reaches; later processes load them from `__pycache__` in ~0.5 s.
 `GROUPS`, with the CPU seconds each takes alone with the cache removed (numba 0.68.1,
-2026-12-22, 2-core VM; `COST_S`): ra 4.4, ni ~5 (`prepare` shared with ra), circuits ~7 (the
-minimax of the planar end checks and trajectories; 10.4 with numba's lstsq and det, now own
-loops: projection_kernels.lu_det, lstsq_min_norm), pair
-~6 (the planar pair's projection and loop kinematics), statics ~4 (capacities), arm 2.6 (the
-URDF arms' path coefficients), support 5.9 (the URDF pair's support LPs and its check's
-minimax LPs). Every kernel,
+2026-12-22, 2-core VM, load ~2, after the compile-time habits of planning/kernels.py's
+docstring; `COST_S`): ra 3.4 (4.4 before), ni 4.8 (`prepare` shared with ra; 6.1), circuits 5.0
+(the minimax of the planar end checks and trajectories; 6.7; 10.4 with numba's lstsq and det,
+now own loops: projection_kernels.lu_det, lstsq_min_norm), pair 6.4 (the planar pair's
+projection and loop kinematics; 7.3), statics 5.6 (capacities; 7.1), arm 2.5 (the URDF arms'
+path coefficients; 2.6), support 5.2 (the URDF pair's support LPs and its check's minimax LPs;
+6.0); ra, circuits and pair in one process 13.0 (16.6; docs/benchmarks.md). Every kernel,
 as the tests compile them: ~25 s of CPU (34 s before the literal-int specialisations and the
 slice copies went: planning/kernels.py's docstring).
 
@@ -62,8 +62,8 @@ GROUPS: dict[str, tuple[tuple[str, str], ...]] = {
 ALL_GROUPS: tuple[str, ...] = tuple(GROUPS)
 ENTRY_POINTS: tuple[tuple[str, str], ...] = tuple(dict.fromkeys(e for g in GROUPS.values() for e in g))
 # CPU seconds each group takes alone (measured, see above): only to share the work out
-COST_S = {"ra": 4.4, "ni": 5.0, "circuits": 7.0, "pair": 6.0, "statics": 4.0, "arm": 2.6,
-          "support": 5.9}
+COST_S = {"ra": 3.4, "ni": 4.8, "circuits": 5.0, "pair": 6.4, "statics": 5.6, "arm": 2.5,
+          "support": 5.2}
 
 
 def groups_for(planners: Iterable[str], *, pair: bool, spatial: bool = False,
