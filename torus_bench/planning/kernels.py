@@ -21,11 +21,17 @@ engine's, which passes such a pose. The test that rest is feasible, which snaps 
 that is round-off around 0 to 0, uses the engine's feasibility tolerance FEAS = 1e-7 as its
 rest LP does.
 
-Compile time (the first run after an install pays it; planning/warmup.py). Two habits keep it
-down without changing a result: an int that a loop carries into a kernel call starts as
-int(np.int64(0)), not 0 (numba would compile the callee a second time, for the literal, while it
-types the loop), and arrays are copied element by element, not by slice assignment (that
-compiles numba's shape-mismatch message, string formatting included: ~2 s of CPU for the first).
+Compile time (the first run after an install pays it; planning/warmup.py). These habits keep
+it down without changing a result: an int that a loop carries into a kernel call starts as
+int(np.int64(0)), not 0, and no literal (True, 0) is passed to a compiled callee (numba compiles
+the callee once more for each literal); arrays are copied element by element, not by slice
+assignment (that compiles numba's shape-mismatch message, string formatting included: ~2 s of
+CPU for the first); arrays are made by np.empty only, one form per dtype (np.empty(shape),
+np.empty(shape, np.int64), np.empty(shape, np.bool_): a positional dtype), and filled by loops
+where their start value matters: np.zeros / np.ones / np.full / *_like, or a dtype= keyword,
+each compile numba's allocation again per shape type and per caller kind (~50 ms each, ~40 of
+them in the planar pair's groups); helpers only kernels call are `inner` (torus_bench/jit.py:
+no CPython wrapper). Measured: docs/benchmarks.md, "Compile cost".
 """
 
 from __future__ import annotations
@@ -34,8 +40,8 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 
+from torus_bench.jit import inner, kernel
 from torus_bench.planning.lp import LPSolver
 from torus_bench.planning.problem import PathDynamics
 from torus_bench.planning.projection import polygons
@@ -110,7 +116,7 @@ def count_lps(solver: LPSolver, n: int) -> None:
 
 # --- 2-variable LPs: polygon clipping -------------------------------------------------------
 
-@njit(cache=True)
+@inner
 def _push(W: np.ndarray, m: int, u: float, x: float) -> int:
     if m > 0 and W[m - 1, 0] == u and W[m - 1, 1] == x:
         return m
@@ -121,7 +127,7 @@ def _push(W: np.ndarray, m: int, u: float, x: float) -> int:
     return m + 1
 
 
-@njit(cache=True)
+@inner
 def clip(V: np.ndarray, n: int, W: np.ndarray, a0: float, a1: float, b: float) -> int:
     """W[:m] = the convex polygon V[:n] cut by a0 u + a1 x <= b; returns m (0: empty)."""
     if n == 0:
@@ -155,7 +161,7 @@ def clip(V: np.ndarray, n: int, W: np.ndarray, a0: float, a1: float, b: float) -
     return m
 
 
-@njit(cache=True)
+@inner
 def _clip_into(V: np.ndarray, n: int, W: np.ndarray, a0: float, a1: float, b: float) -> int:
     """V[:n] cut in place (W is scratch)."""
     m = clip(V, n, W, a0, a1, b)
@@ -165,7 +171,7 @@ def _clip_into(V: np.ndarray, n: int, W: np.ndarray, a0: float, a1: float, b: fl
     return m
 
 
-@njit(cache=True)
+@inner
 def _box(V: np.ndarray, x_cap: float, u_lo: float, u_hi: float) -> int:
     V[0, 0], V[0, 1] = u_lo, 0.0
     V[1, 0], V[1, 1] = u_hi, 0.0
@@ -174,7 +180,7 @@ def _box(V: np.ndarray, x_cap: float, u_lo: float, u_hi: float) -> int:
     return int(np.int64(4))  # not a literal 4: module docstring, compile time
 
 
-@njit(cache=True)
+@inner
 def _tight_box(V: np.ndarray, n: int, x_cap: float) -> int:
     """Restart from a box just around the u-range of V[:n]: a vertex cut from an edge of length
     L carries an error ~eps L, and the first pass (edges 2 BOX long) leaves ~1e-8 in row units."""
@@ -186,7 +192,7 @@ def _tight_box(V: np.ndarray, n: int, x_cap: float) -> int:
     return _box(V, x_cap, max(u_lo - pad, -BOX), min(u_hi + pad, BOX))
 
 
-@njit(cache=True)
+@kernel
 def polygon_lp(A: np.ndarray, b: np.ndarray, x_cap: float, V: np.ndarray, W: np.ndarray) -> int:
     """V[:n] = {(u, x): A [u, x] <= b, |u| <= BOX, 0 <= x <= x_cap}; returns n (0: empty)."""
     n = _box(V, x_cap, -BOX, BOX)
@@ -200,7 +206,7 @@ def polygon_lp(A: np.ndarray, b: np.ndarray, x_cap: float, V: np.ndarray, W: np.
     return n
 
 
-@njit(cache=True)
+@kernel
 def max_dot(V: np.ndarray, n: int, cu: float, cx: float) -> tuple[float, float, float]:
     """max of cu u + cx x over the vertices V[:n]: (value, u, x); -inf when n = 0."""
     best, bu, bx = -np.inf, np.nan, np.nan
@@ -211,7 +217,7 @@ def max_dot(V: np.ndarray, n: int, cu: float, cx: float) -> tuple[float, float, 
     return best, bu, bx
 
 
-@njit(cache=True)
+@inner
 def _target_polygon(seg: Segments, i: int, t_lo: float, t_hi: float, x_cap: float, V: np.ndarray,
                     W: np.ndarray) -> int:
     """V[:n] = S_i with t_lo <= x + 2 d_i u <= t_hi, rows relaxed by RELAX (t_lo = -inf,
@@ -244,7 +250,7 @@ def _target_polygon(seg: Segments, i: int, t_lo: float, t_hi: float, x_cap: floa
     return n
 
 
-@njit(cache=True)
+@inner
 def _scratch(F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     cap = 2 * (2 * F.shape[1] + 8) + 8
     return np.empty((cap, 2)), np.empty((cap, 2))
@@ -252,7 +258,7 @@ def _scratch(F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 # --- 1-D problems: x fixed, an interval of u --------------------------------------------------
 
-@njit(cache=True)
+@inner
 def _u_interval(seg: Segments, i: int, x: float, t_lo: float, t_hi: float, tol: float
                 ) -> tuple[float, float]:
     """Bounds [lo, hi] on u with (u, x) in S_i and t_lo <= x + 2 d u <= t_hi, every row relaxed
@@ -280,17 +286,7 @@ def _u_interval(seg: Segments, i: int, x: float, t_lo: float, t_hi: float, tol: 
     return lo, hi
 
 
-@njit(cache=True)
-def _u_pick(seg: Segments, i: int, x: float, t_lo: float, t_hi: float, upper: bool
-            ) -> tuple[bool, float]:
-    """The largest (upper) or smallest u of the interval (rows relaxed by RELAX)."""
-    lo, hi = _u_interval(seg, i, x, t_lo, t_hi, RELAX)
-    if lo <= hi:
-        return True, hi if upper else lo
-    return False, np.nan
-
-
-@njit(cache=True)
+@inner
 def _segment_ok(seg: Segments, i: int, x_i: float, x_next: float, tol: float) -> bool:
     """Can segment i go from x_i to x_next (u fixed by both) within the rows (+ tol)?"""
     F, g, cnt, _, d = seg
@@ -306,7 +302,7 @@ def _segment_ok(seg: Segments, i: int, x_i: float, x_next: float, tol: float) ->
 
 # --- maximum velocity curve -------------------------------------------------------------------
 
-@njit(cache=True)
+@kernel
 def prepare(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, x_cap: float
             ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Each polygon (rows relaxed by RELAX, 0 <= x <= x_cap) clipped once: its bounding box
@@ -316,10 +312,12 @@ def prepare(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, x_cap: float
     n, r, _ = F.shape
     V, W = _scratch(F)
     box = np.empty((n, 3))
-    F2 = np.zeros_like(F)
-    g2 = np.ones_like(g)
-    cnt2 = np.zeros(n, dtype=np.int64)
+    F2 = np.empty((n, r, 2))  # np.empty and loops, not np.zeros / np.ones: module docstring
+    g2 = np.empty((n, r))
+    cnt2 = np.empty(n, np.int64)  # every polygon sets its count
     for j in range(n):
+        for k in range(r):  # the rows past the count: 0 <= 1
+            F2[j, k, 0], F2[j, k, 1], g2[j, k] = 0.0, 0.0, 1.0
         # one pass from the big box: its vertices carry ~1e-8 of round-off (see _tight_box),
         # far inside the box's padding and PRUNE_TOL; emptiness is decided in this pass anyway
         m = _box(V, x_cap, -BOX, BOX)
@@ -355,15 +353,17 @@ def prepare(F: np.ndarray, g: np.ndarray, cnt: np.ndarray, x_cap: float
 
 # --- ra: reachability analysis ----------------------------------------------------------------
 
-@njit(cache=True)
+@kernel
 def ra_backward(seg: Segments, x_cap: float, shrink: float, near_zero: float, x_start: float = 0.0,
                 x_end: float = 0.0) -> tuple[np.ndarray, np.ndarray, int, int]:
     """Controllable sets K_i = [lo_i, hi_i] of the goal x = x_end: (lo, hi, code, index),
     mirroring ReachabilityPlanner.controllable_sets (SHRINK margins, rest snapped to 0 when the
     lower end is round-off around a feasible rest, 'halt' detection, x_start in K_0)."""
     n_seg = seg.d.size
-    lo = np.zeros(n_seg + 1)
-    hi = np.zeros(n_seg + 1)
+    lo = np.empty(n_seg + 1)
+    hi = np.empty(n_seg + 1)
+    for i in range(n_seg + 1):
+        lo[i], hi[i] = 0.0, 0.0
     lo[n_seg] = x_end
     hi[n_seg] = x_end
     V, W = _scratch(seg.F)
@@ -387,19 +387,22 @@ def ra_backward(seg: Segments, x_cap: float, shrink: float, near_zero: float, x_
     return lo, hi, OK, -1
 
 
-@njit(cache=True)
+@kernel
 def ra_forward(seg: Segments, lo: np.ndarray, hi: np.ndarray, x_start: float = 0.0, x_end: float = 0.0
                ) -> tuple[np.ndarray, np.ndarray, int, int]:
     """Greedy forward pass from x_start: the largest u that keeps x_i+1 in K_i+1:
     (x, u, code, index)."""
     d = seg.d
     n_seg = d.size
-    x = np.zeros(n_seg + 1)
-    u = np.zeros(n_seg)
+    x = np.empty(n_seg + 1)
+    u = np.empty(n_seg)
+    for i in range(n_seg):
+        x[i], u[i] = 0.0, 0.0
+    x[n_seg] = 0.0
     x[0] = min(max(x_start, lo[0]), hi[0])
     for i in range(n_seg):
-        ok, ui = _u_pick(seg, i, x[i], lo[i + 1], hi[i + 1], True)
-        if not ok:
+        u_lo, ui = _u_interval(seg, i, x[i], lo[i + 1], hi[i + 1], RELAX)  # the largest u
+        if not u_lo <= ui:
             return x, u, RA_LOST, i
         x[i + 1] = min(max(x[i] + 2.0 * d[i] * ui, lo[i + 1]), hi[i + 1])
         u[i] = (x[i + 1] - x[i]) / (2.0 * d[i])
@@ -410,7 +413,7 @@ def ra_forward(seg: Segments, lo: np.ndarray, hi: np.ndarray, x_start: float = 0
 
 # --- ni: numerical integration with switching points ------------------------------------------
 
-@njit(cache=True)
+@inner
 def _back_step(seg: Segments, i: int, x_next: float, x_cap: float, V: np.ndarray, W: np.ndarray
                ) -> float:
     """The largest x_i from which x_i+1 = x_next is reached on segment i (nan: none)."""
@@ -420,7 +423,7 @@ def _back_step(seg: Segments, i: int, x_next: float, x_cap: float, V: np.ndarray
     return max(max_dot(V, n, 0.0, 1.0)[0], 0.0)
 
 
-@njit(cache=True)
+@inner
 def _extreme(seg: Segments, i: int, cu: float, cx: float, x_cap: float, V: np.ndarray, W: np.ndarray
              ) -> tuple[float, float, float]:
     """max cu u + cx x over S_i: (value, u, x); -inf when empty."""
@@ -428,7 +431,7 @@ def _extreme(seg: Segments, i: int, cu: float, cx: float, x_cap: float, V: np.nd
     return max_dot(V, n, cu, cx)
 
 
-@njit(cache=True)
+@inner
 def ni_candidates(seg: Segments, x_cap: float, rel: float) -> tuple[np.ndarray, np.ndarray]:
     """Switching-point candidates (cand, dead), as IntegrationPlanner._candidates."""
     d = seg.d
@@ -444,7 +447,9 @@ def ni_candidates(seg: Segments, x_cap: float, rel: float) -> tuple[np.ndarray, 
     cand = top.copy()
     for j in range(1, n_seg):
         cand[j] = min(top[j], reach[j - 1])
-    dead = np.zeros(n_seg, dtype=np.bool_)
+    dead = np.empty(n_seg, np.bool_)
+    for j in range(n_seg):
+        dead[j] = False
     for j in range(n_seg):
         if np.isfinite(cand[j]):
             cand[j] = cand[j] * (1.0 - rel)
@@ -453,15 +458,15 @@ def ni_candidates(seg: Segments, x_cap: float, rel: float) -> tuple[np.ndarray, 
             dead[j] = True
             continue
         xs = max(cand[j], 0.0)
-        ok, umin = _u_pick(seg, j, xs, -np.inf, np.inf, False)
-        next_min = xs + 2.0 * d[j] * umin if ok else np.inf
+        umin, u_hi = _u_interval(seg, j, xs, -np.inf, np.inf, RELAX)  # the smallest u
+        next_min = xs + 2.0 * d[j] * umin if umin <= u_hi else np.inf
         top_next = top[j + 1] if j + 1 < n_seg else np.inf
         if next_min > top_next * (1.0 + rel) + 1e-12:
             dead[j] = True
     return cand, dead
 
 
-@njit(cache=True)
+@kernel
 def ni_plan(seg: Segments, x_cap: float, rel: float, meet: float, ok_tol: float
             ) -> tuple[np.ndarray, np.ndarray, int, int, np.ndarray, np.ndarray, np.ndarray, int, int]:
     """IntegrationPlanner.plan's passes: (x, back, code, index, sw_index, sw_kind, sw_x, n_sw,
@@ -472,7 +477,9 @@ def ni_plan(seg: Segments, x_cap: float, rel: float, meet: float, ok_tol: float
     d = seg.d
     n_seg = d.size
     V, W = _scratch(seg.F)
-    back = np.full(n_seg + 1, np.inf)
+    back = np.empty(n_seg + 1)
+    for i in range(n_seg):
+        back[i] = np.inf
     back[-1] = 0.0
     n_lp = 0
     for i in range(n_seg - 1, -1, -1):
@@ -481,20 +488,22 @@ def ni_plan(seg: Segments, x_cap: float, rel: float, meet: float, ok_tol: float
         if np.isnan(xi):
             break
         back[i] = xi
-    x = np.zeros(n_seg + 1)
-    sw_i = np.zeros(n_seg + 1, dtype=np.int64)
-    sw_k = np.zeros(n_seg + 1, dtype=np.int64)
-    sw_x = np.zeros(n_seg + 1)
+    x = np.empty(n_seg + 1)
+    sw_i = np.empty(n_seg + 1, np.int64)
+    sw_k = np.empty(n_seg + 1, np.int64)
+    sw_x = np.empty(n_seg + 1)
+    for idx in range(n_seg + 1):
+        x[idx], sw_i[idx], sw_k[idx], sw_x[idx] = 0.0, 0, 0, 0.0
     n_sw = 0
     curve = np.empty(n_seg + 1)
     have_cand = False
     cands = np.empty(0)
-    dead = np.empty(0, dtype=np.bool_)
+    dead = np.empty(0, np.bool_)
     i = int(np.int64(0))  # not a literal 0: module docstring, compile time
     while i < n_seg:
         n_lp += 1
-        ok, u = _u_pick(seg, i, x[i], -np.inf, np.inf, True)
-        if ok:
+        u_lo, u = _u_interval(seg, i, x[i], -np.inf, np.inf, RELAX)  # the largest u
+        if u_lo <= u:
             x_next = max(x[i] + 2.0 * d[i] * u, 0.0)
             if x_next >= back[i + 1]:  # met the curve from the goal: switch to it
                 if not _segment_ok(seg, i, x[i], back[i + 1], ok_tol):

@@ -16,7 +16,8 @@ bound is rank-deficient and dropped; strips are normalised by sum |mu|; pruning 
 edge labelled with its row); a row that holds at every vertex is only tested, not clipped.
 
 Compile time: as in planning/kernels.py (its docstring), counters that a loop carries into a
-kernel call start as int(np.int64(0)), and arrays are copied by loops, not slice assignments.
+kernel call start as int(np.int64(0)), arrays are copied by loops, not slice assignments, and
+made by np.empty (one form per dtype) and filled by loops, not np.zeros / np.ones / np.full.
 The k x k determinants (k >= 4) and the minimax's least squares are our own loops (`lu_det`,
 `lstsq_min_norm`: LU with partial pivoting, a one-sided Jacobi SVD with gelsd's minimum-norm
 answer), not numba's np.linalg: those compiled in ~3.5 s of the circuits group's ~10.5 s of CPU
@@ -26,7 +27,8 @@ answer), not numba's np.linalg: those compiled in ~3.5 s of the circuits group's
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from torus_bench.jit import inner, kernel
 
 BOX = 1e8
 DROP_TOL = 1e-9
@@ -35,7 +37,7 @@ CLIP_TOL = 1e-12
 EDGE_TOL = 1e-9  # relative length below which an edge is a vertex
 
 
-@njit(cache=True)
+@inner
 def _det3(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> float:
     return (a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0])
             + a[2] * (b[0] * c[1] - b[1] * c[0]))
@@ -48,7 +50,7 @@ EPS = np.finfo(np.float64).eps
 JACOBI_SWEEPS = 60  # one-sided Jacobi converges in ~6-10 sweeps for k <= 6; a safety cap
 
 
-@njit(cache=True)
+@kernel
 def lu_det(w: np.ndarray, k: int) -> float:
     """det of the k x k block w[:k, :k] by LU with partial pivoting (as LAPACK getrf), in
     place: w is overwritten. 0 when a pivot column is exactly zero (numpy's det: 0 too)."""
@@ -72,7 +74,7 @@ def lu_det(w: np.ndarray, k: int) -> float:
     return det
 
 
-@njit(cache=True)
+@kernel
 def small_det(a: np.ndarray) -> float:
     """det of the square matrix a (copied; lu_det)."""
     k = a.shape[0]
@@ -83,7 +85,7 @@ def small_det(a: np.ndarray) -> float:
     return lu_det(w, k)
 
 
-@njit(cache=True)
+@kernel
 def lstsq_min_norm(A: np.ndarray, b: np.ndarray, m: int) -> np.ndarray:
     """The minimum-norm least-squares solution x (k,) of A[:m] x = b[:m] (A (>= m, k)), as
     LAPACK gelsd gives it, by a one-sided (Hestenes) Jacobi SVD: rotations V orthogonalise the
@@ -92,12 +94,13 @@ def lstsq_min_norm(A: np.ndarray, b: np.ndarray, m: int) -> np.ndarray:
     rank-deficient A of tight rows that leave y underdetermined). m = 0 or A = 0: x = 0."""
     k = A.shape[1]
     W = np.empty((max(m, 1), max(k, 1)))
-    V = np.zeros((max(k, 1), max(k, 1)))
+    V = np.empty((max(k, 1), max(k, 1)))
     for i in range(m):
         for c in range(k):
             W[i, c] = A[i, c]
     for c in range(k):
-        V[c, c] = 1.0
+        for j in range(k):
+            V[c, j] = 1.0 if c == j else 0.0
     tol = EPS * max(m, 1)  # columns count as orthogonal below this cosine
     for _sweep in range(JACOBI_SWEEPS):
         rotated = False
@@ -134,7 +137,9 @@ def lstsq_min_norm(A: np.ndarray, b: np.ndarray, m: int) -> np.ndarray:
         sigma[c] = np.sqrt(acc)
         smax = max(smax, sigma[c])
     cut = EPS * max(m, k) * smax
-    x = np.zeros(k)
+    x = np.empty(k)
+    for c in range(k):
+        x[c] = 0.0
     for c in range(k):
         if sigma[c] > cut:
             ub = 0.0
@@ -146,7 +151,7 @@ def lstsq_min_norm(A: np.ndarray, b: np.ndarray, m: int) -> np.ndarray:
     return x
 
 
-@njit(cache=True)
+@inner
 def _minor(M: np.ndarray, skip: int, k: int, rows: np.ndarray) -> float:
     """det of the k x k matrix M without row `skip` (M is (k + 1, k)); `rows` is scratch."""
     if k == 0:
@@ -169,7 +174,7 @@ def _minor(M: np.ndarray, skip: int, k: int, rows: np.ndarray) -> float:
     return lu_det(rows, k)
 
 
-@njit(cache=True)
+@inner
 def _circuit(Py: np.ndarray, i: int, subset: np.ndarray, col: np.ndarray, M: np.ndarray,
              scratch: np.ndarray, norms: np.ndarray, mu: np.ndarray) -> float:
     """The circuit of the rows `subset` of Py[i] (columns divided by `col`): mu (the signed
@@ -201,7 +206,7 @@ def _circuit(Py: np.ndarray, i: int, subset: np.ndarray, col: np.ndarray, M: np.
     return big / e
 
 
-@njit(cache=True)
+@inner
 def _circuit3(det: np.ndarray, tri: np.ndarray, rnorm: np.ndarray, subsets: np.ndarray, s: int,
               mu: np.ndarray) -> float:
     """_circuit for k = 3 from the table of triple determinants `det` (_triples; tri from
@@ -225,7 +230,7 @@ def _circuit3(det: np.ndarray, tri: np.ndarray, rnorm: np.ndarray, subsets: np.n
     return big / e
 
 
-@njit(cache=True)
+@kernel
 def circuit_strips(Pn: np.ndarray, p0n: np.ndarray, Py: np.ndarray, subsets: np.ndarray
                    ) -> tuple[np.ndarray, np.ndarray]:
     """H (n, 2 q, 2), h (n, 2 q): both sides of the strip |mu^T (Pu u + Px x + p0)| <= 1 of each
@@ -233,14 +238,18 @@ def circuit_strips(Pn: np.ndarray, p0n: np.ndarray, Py: np.ndarray, subsets: np.
     n = Pn.shape[0]
     q, kp1 = subsets.shape
     k = kp1 - 1
-    H = np.zeros((n, 2 * q, 2))
-    h = np.ones((n, 2 * q))
+    H = np.empty((n, 2 * q, 2))
+    h = np.empty((n, 2 * q))
     M = np.empty((kp1, k))
     scratch = np.empty((max(k, 1), max(k, 1)))
     mu = np.empty(kp1)
     norms = np.empty(kp1)
-    ones = np.ones(max(k, 1))
+    ones = np.empty(max(k, 1))
+    for c in range(max(k, 1)):  # np.empty and loops, not np.ones / np.zeros: module docstring
+        ones[c] = 1.0
     for i in range(n):
+        for j in range(2 * q):  # a dropped subset: 0 <= 1
+            H[i, j, 0], H[i, j, 1], h[i, j] = 0.0, 0.0, 1.0
         for s in range(q):
             if _circuit(Py, i, subsets[s], ones, M, scratch, norms, mu) == 0.0:
                 continue
@@ -258,7 +267,7 @@ def circuit_strips(Pn: np.ndarray, p0n: np.ndarray, Py: np.ndarray, subsets: np.
     return H, h
 
 
-@njit(cache=True)
+@inner
 def _clip_labelled(V: np.ndarray, L: np.ndarray, m: int, W: np.ndarray, WL: np.ndarray,
                    row: tuple[float, float, float], label: int) -> int:
     """V[:m] (edge k from V[k] to V[k+1] lies on row L[k]) cut by row = (a0, a1, b), the line
@@ -286,7 +295,7 @@ def _clip_labelled(V: np.ndarray, L: np.ndarray, m: int, W: np.ndarray, WL: np.n
     return out
 
 
-@njit(cache=True)
+@inner
 def _drop_short_edges(W: np.ndarray, WL: np.ndarray, m: int, V: np.ndarray, L: np.ndarray,
                       eps: float) -> int:
     """Copy W[:m] into V, dropping edges shorter than eps (a vertex on the cutting line makes
@@ -302,7 +311,7 @@ def _drop_short_edges(W: np.ndarray, WL: np.ndarray, m: int, V: np.ndarray, L: n
     return out if out > 0 else min(m, 1)
 
 
-@njit(cache=True)
+@kernel
 def edge_rows(H: np.ndarray, h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """For each sample, the rows bounding the polygon: labels (n, q) (first count[i] valid,
     sorted, unique) and count (n,) (-1: empty polygon)."""
@@ -362,7 +371,7 @@ def edge_rows(H: np.ndarray, h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return labels, count
 
 
-@njit(cache=True)
+@kernel
 def capacity_circuits(a0: np.ndarray, a1: np.ndarray, Py: np.ndarray, subsets: np.ndarray,
                       cap: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The 1-D projection: max m over (m, y) with -1 <= a0 + m a1 + Py y <= 1, per pose.
@@ -376,26 +385,35 @@ def capacity_circuits(a0: np.ndarray, a1: np.ndarray, Py: np.ndarray, subsets: n
     n, r = a0.shape
     q, kp1 = subsets.shape
     k = kp1 - 1
-    upper = np.full(n, cap)
-    lower = np.full(n, -cap)
-    binding = np.zeros((n, r), dtype=np.bool_)
-    ends = np.full(q, np.inf)
-    support = np.zeros((q, kp1), dtype=np.bool_)  # rows of subset s with mu != 0
+    upper = np.empty(n)  # np.empty and loops, not np.full / np.zeros: module docstring
+    lower = np.empty(n)
+    binding = np.empty((n, r), np.bool_)
+    ends = np.empty(q)  # every pose sets every subset's end
+    support = np.empty((q, kp1), np.bool_)  # rows of subset s with mu != 0
+    for s in range(q):
+        for a in range(kp1):
+            support[s, a] = False
     M = np.empty((kp1, max(k, 1)))
     scratch = np.empty((max(k, 1), max(k, 1)))
     mu = np.empty(kp1)
     norms = np.empty(kp1)
-    ones = np.ones(max(k, 1))
+    ones = np.empty(max(k, 1))
+    for c in range(max(k, 1)):
+        ones[c] = 1.0
     rnorm = np.empty(r)
     if k == 3:  # the C(r, 3) determinants once per pose (see minimax_circuits)
         pairs, start, tri = _triple_index(r, subsets)
         det = np.empty(max(start[-1], 1))
     else:
-        pairs = np.zeros((0, 2), dtype=np.int64)
-        start = np.zeros(1, dtype=np.int64)
-        tri = np.zeros((0, 4), dtype=np.int64)
+        pairs = np.empty((0, 2), np.int64)
+        start = np.empty(1, np.int64)
+        start[0] = 0
+        tri = np.empty((0, 4), np.int64)
         det = np.empty(1)
     for i in range(n):
+        upper[i], lower[i] = cap, -cap
+        for j in range(r):
+            binding[i, j] = False
         if k == 3:
             for j in range(r):
                 rnorm[j] = np.sqrt(Py[i, j, 0] ** 2 + Py[i, j, 1] ** 2 + Py[i, j, 2] ** 2)
@@ -434,7 +452,7 @@ def capacity_circuits(a0: np.ndarray, a1: np.ndarray, Py: np.ndarray, subsets: n
     return upper, lower, binding
 
 
-@njit(cache=True)
+@kernel
 def minimax_circuits(c: np.ndarray, Py: np.ndarray, subsets: np.ndarray
                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """min over y of max_j |c_j + Py_j y| per sample, with a y attaining it, from the circuits.
@@ -450,31 +468,46 @@ def minimax_circuits(c: np.ndarray, Py: np.ndarray, subsets: np.ndarray
     n, r = c.shape
     q, kp1 = subsets.shape
     k = kp1 - 1
-    t = np.zeros(n)
-    y = np.zeros((n, k))
-    ok = np.zeros(n, dtype=np.bool_)
+    t = np.empty(n)
+    y = np.empty((n, k))
+    ok = np.empty(n, np.bool_)
     M = np.empty((kp1, max(k, 1)))
     scratch = np.empty((max(k, 1), max(k, 1)))
-    mus = np.zeros((q, kp1))  # signed, normalised mu of each subset (0: dropped)
+    mus = np.empty((q, kp1))  # signed, normalised mu of each subset (0: dropped)
     mu = np.empty(kp1)
-    vals = np.full(q, -1.0)
+    vals = np.empty(q)
     norms = np.empty(kp1)
     col = np.empty(max(k, 1))
-    targets = np.zeros((n, r))
-    tights = np.zeros((n, r), dtype=np.bool_)
-    target = np.zeros(r)
-    tight = np.zeros(r, dtype=np.bool_)
+    targets = np.empty((n, r))
+    tights = np.empty((n, r), np.bool_)
+    target = np.empty(r)
+    tight = np.empty(r, np.bool_)
+    for s in range(q):  # np.empty and loops, not np.zeros / np.full: module docstring
+        for a in range(kp1):
+            mus[s, a] = 0.0
+    for j in range(r):
+        target[j] = 0.0
+    A = np.empty((r, k))  # the tight rows' equations (lstsq_min_norm reads the first m)
+    rhs = np.empty(r)
     Y = np.empty((r, 3))
     rnorm = np.empty(r)
     if k == 3:
         pairs, start, tri = _triple_index(r, subsets)
         det = np.empty(max(start[-1], 1))
     else:
-        pairs = np.zeros((0, 2), dtype=np.int64)
-        start = np.zeros(1, dtype=np.int64)
-        tri = np.zeros((0, 4), dtype=np.int64)
+        pairs = np.empty((0, 2), np.int64)
+        start = np.empty(1, np.int64)
+        start[0] = 0
+        tri = np.empty((0, 4), np.int64)
         det = np.empty(1)
     for i in range(n):
+        t[i] = 0.0
+        ok[i] = False
+        for cc in range(k):
+            y[i, cc] = 0.0
+        for j in range(r):
+            targets[i, j] = 0.0
+            tights[i, j] = False
         for cc in range(k):  # column scales (the drop test is relative to unit columns)
             acc = 0.0
             for j in range(r):
@@ -509,7 +542,8 @@ def minimax_circuits(c: np.ndarray, Py: np.ndarray, subsets: np.ndarray
         if best < 0:
             continue
         t[i] = best
-        tight[:] = False
+        for j in range(r):
+            tight[j] = False
         for s in range(q):
             if vals[s] >= best * (1.0 - 1e-9) - 1e-15:
                 for a in range(kp1):
@@ -517,9 +551,7 @@ def minimax_circuits(c: np.ndarray, Py: np.ndarray, subsets: np.ndarray
                         row = subsets[s, a]
                         tight[row] = True
                         target[row] = best if mus[s, a] > 0 else -best
-        m = 0
-        A = np.zeros((r, k))
-        rhs = np.zeros(r)
+        m = int(np.int64(0))  # not a literal 0: lstsq_min_norm compiled once, module docstring
         for j in range(r):
             if tight[j]:
                 for cc in range(k):
@@ -548,36 +580,38 @@ HADAMARD_CAP = 6.0  # > 3^(3/2): the largest product of three row norms of a uni
 RANK_SCREEN = 3.0  # sqrt(det Py^T Py) > RANK_SCREEN * RANK_TOL certifies rank 3 (see _triples)
 
 
-@njit(cache=True)
+@inner
 def _triple_index(r: int, subsets: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """For k = 3: the (a < b < c) triples of r rows grouped by their pair (b, c): pairs (p, 2),
     for each pair the first triple start (p + 1) (triple t of pair p is (a, b, c), a = t -
     start[p]), and for each 4-subset (a, b, c, d) the triples of its four cofactors
     tri (q, 4): (b, c, d), (a, c, d), (a, b, d), (a, b, c)."""
     npair = r * (r - 1) // 2
-    pairs = np.empty((npair, 2), dtype=np.int64)
-    start = np.empty(npair + 1, dtype=np.int64)
-    idx3 = np.full((r, r, r), -1, dtype=np.int64)
+    pairs = np.empty((npair, 2), np.int64)
+    start = np.empty(npair + 1, np.int64)
+    idx3 = np.empty(r * r * r, np.int64)  # triple (a, b, c) at (a r + b) r + c
+    for a in range(r * r * r):
+        idx3[a] = -1
     p, t = 0, 0
     for b in range(r):
         for c in range(b + 1, r):
             pairs[p, 0], pairs[p, 1] = b, c
             start[p] = t
             for a in range(b):
-                idx3[a, b, c] = t
+                idx3[(a * r + b) * r + c] = t
                 t += 1
             p += 1
     start[npair] = t
     q = subsets.shape[0]
-    tri = np.empty((q, 4), dtype=np.int64)
+    tri = np.empty((q, 4), np.int64)
     for s in range(q):
         a, b, c, d = subsets[s, 0], subsets[s, 1], subsets[s, 2], subsets[s, 3]
-        tri[s, 0], tri[s, 1] = idx3[b, c, d], idx3[a, c, d]
-        tri[s, 2], tri[s, 3] = idx3[a, b, d], idx3[a, b, c]
+        tri[s, 0], tri[s, 1] = idx3[(b * r + c) * r + d], idx3[(a * r + c) * r + d]
+        tri[s, 2], tri[s, 3] = idx3[(a * r + b) * r + d], idx3[(a * r + b) * r + c]
     return pairs, start, tri
 
 
-@njit(cache=True)
+@inner
 def _triples(Y: np.ndarray, pairs: np.ndarray, start: np.ndarray, det: np.ndarray) -> float:
     """det[t] = det(Y[a], Y[b], Y[c]) for every triple (the same arithmetic as _det3: the cross
     product b x c once per pair, dotted with each a < b). Returns sum det^2 = det(Y^T Y)
@@ -599,7 +633,7 @@ def _triples(Y: np.ndarray, pairs: np.ndarray, start: np.ndarray, det: np.ndarra
     return gram
 
 
-@njit(cache=True)
+@inner
 def _cuts(a0: float, a1: float, b: float, worst: float, vmax: float) -> bool:
     """edge_rows' test of a z <= b, a != 0, whose largest a z - b over the vertices is `worst`
     (<= 0: holds at every vertex, and the test is false too)."""
@@ -609,7 +643,7 @@ def _cuts(a0: float, a1: float, b: float, worst: float, vmax: float) -> bool:
     return scale >= 1e-300 and worst / scale / (1.0 + vmax) > CLIP_TOL
 
 
-@njit(cache=True)
+@inner
 def _bbox(V: np.ndarray, m: int) -> tuple[float, float, float, float]:
     """(u_min, u_max, x_min, x_max) of the vertices V[:m]."""
     u0, u1, x0, x1 = np.inf, -np.inf, np.inf, -np.inf
@@ -619,7 +653,7 @@ def _bbox(V: np.ndarray, m: int) -> tuple[float, float, float, float]:
     return u0, u1, x0, x1
 
 
-@njit(cache=True)
+@kernel
 def project_polygons(P: np.ndarray, p0: np.ndarray, hi: np.ndarray, used: np.ndarray,
                      free: np.ndarray, subsets: np.ndarray
                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -654,14 +688,14 @@ def project_polygons(P: np.ndarray, p0: np.ndarray, hi: np.ndarray, used: np.nda
     SU, SX, SD = np.empty(q + nf), np.empty(q + nf), np.empty(q + nf)
     mu = np.empty(4)
     V, W = np.empty((cap, 2)), np.empty((cap, 2))
-    L, WL = np.empty(cap, dtype=np.int64), np.empty(cap, dtype=np.int64)
-    new = np.empty(cap, dtype=np.int64)
-    seen = np.empty(cap, dtype=np.int64)
+    L, WL = np.empty(cap, np.int64), np.empty(cap, np.int64)
+    new = np.empty(cap, np.int64)
+    seen = np.empty(cap, np.int64)
     width = 16
-    EF = np.zeros((n, width, 2))
-    Eg = np.ones((n, width))
-    count = np.zeros(n, dtype=np.int64)
-    unsure = np.zeros(n, dtype=np.bool_)
+    EF = np.empty((n, width, 2))  # the edge rows; entries past count[i] are never read
+    Eg = np.empty((n, width))
+    count = np.empty(n, np.int64)  # every sample sets its count and unsure
+    unsure = np.empty(n, np.bool_)
     for i in range(n):
         for a in range(r):  # the rows scaled by their bounds, the y columns to unit size
             j = used[a]
@@ -807,7 +841,7 @@ def project_polygons(P: np.ndarray, p0: np.ndarray, hi: np.ndarray, used: np.nda
             if m == 0:
                 break
         if m == 0:  # empty polygon: 0 <= -1
-            Eg[i, 0] = -1.0
+            EF[i, 0, 0], EF[i, 0, 1], Eg[i, 0] = 0.0, 0.0, -1.0
             count[i] = 1
             continue
         # as edge_rows: an edge shorter than EDGE_TOL of the polygon's size is a vertex
@@ -830,7 +864,7 @@ def project_polygons(P: np.ndarray, p0: np.ndarray, hi: np.ndarray, used: np.nda
             lab = seen[v]
             if lab >= 0 and lab != last:
                 if c == width:  # grow the output (loops, not slices: they compile faster)
-                    EF2, Eg2 = np.zeros((n, 2 * width, 2)), np.ones((n, 2 * width))
+                    EF2, Eg2 = np.empty((n, 2 * width, 2)), np.empty((n, 2 * width))
                     for i2 in range(n):
                         for c2 in range(width):
                             EF2[i2, c2, 0], EF2[i2, c2, 1] = EF[i2, c2, 0], EF[i2, c2, 1]
@@ -848,19 +882,24 @@ def project_polygons(P: np.ndarray, p0: np.ndarray, hi: np.ndarray, used: np.nda
     m_out = 1
     for i in range(n):
         m_out = max(m_out, count[i])
-    F = np.zeros((n, m_out, 2))
-    g = np.ones((n, m_out))
-    for i in range(n):
-        for c in range(count[i]):
-            F[i, c, 0], F[i, c, 1], g[i, c] = EF[i, c, 0], EF[i, c, 1], Eg[i, c]
+    F = np.empty((n, m_out, 2))
+    g = np.empty((n, m_out))
+    for i in range(n):  # past count[i]: the rows 0 <= 1
+        for c in range(m_out):
+            if c < count[i]:
+                F[i, c, 0], F[i, c, 1], g[i, c] = EF[i, c, 0], EF[i, c, 1], Eg[i, c]
+            else:
+                F[i, c, 0], F[i, c, 1], g[i, c] = 0.0, 0.0, 1.0
     return F, g, count, unsure
 
 
-@njit(cache=True)
+@kernel
 def y_free_rows(P: np.ndarray) -> np.ndarray:
     """Rows (r,) of P (n, r, 2 + k) whose y-part is 0 at every sample (joint limits)."""
     n, r, nz = P.shape
-    free = np.ones(r, dtype=np.bool_)
+    free = np.empty(r, np.bool_)
+    for j in range(r):
+        free[j] = True
     for i in range(n):
         for j in range(r):
             if free[j]:
@@ -870,15 +909,17 @@ def y_free_rows(P: np.ndarray) -> np.ndarray:
     return free
 
 
-@njit(cache=True)
+@kernel
 def rank_unsure(Py: np.ndarray) -> np.ndarray:
     """Samples of Py (n, r, k), unit columns, whose rank k the screen of _triples does not
     certify (every sample for k not 3): the SVD decides those."""
     n, r, k = Py.shape
-    unsure = np.ones(n, dtype=np.bool_)
+    unsure = np.empty(n, np.bool_)
+    for i in range(n):
+        unsure[i] = True
     if k != 3:
         return unsure
-    pairs, start, _ = _triple_index(r, np.zeros((0, 4), np.int64))
+    pairs, start, _ = _triple_index(r, np.empty((0, 4), np.int64))
     det = np.empty(max(start[-1], 1))
     Y = np.empty((r, 3))
     for i in range(n):
