@@ -16,6 +16,7 @@ from engine_gap import engine_gap
 from torus_bench.errors import SystemFileError, UnknownChoiceError
 from torus_bench.model.spatial import OBJECT_FRAME, build_spatial_system, grasp_frame
 from torus_bench.model.system_file import system_file_names
+from torus_bench.resources import robot_data_dir
 
 PANDA_ACC = [15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0]  # Franka's published limits [rad/s^2]
 
@@ -147,3 +148,29 @@ def test_bad_system_files_are_one_typed_error(tmp_path: Path, edit: tuple[str, s
     with pytest.raises(SystemFileError, match=message) as info:
         build_spatial_system(file)
     assert str(file) in str(info.value)
+
+
+XARM = """\
+    name = "xarm"
+    [[arms]]
+    name = "arm"
+    urdf = "xarm_description/urdf/xarm7.urdf"
+    hand_frame = "link_eef"
+    [object]
+    size = [0.1, 0.1, 0.1]
+    mass = 1.0
+    """
+
+
+def test_urdf_joint_friction_is_in_neither_engine(tmp_path: Path) -> None:
+    """The xArm's URDF gives every joint <dynamics damping=... friction="1"/>: Pinocchio's rnea
+    has neither, so MuJoCo must not either (a 1 N m dry friction the plan never saw, and its
+    constraint rows were counted by the replay as joint-range hits)."""
+    file = tmp_path / "xarm.toml"
+    file.write_text(textwrap.dedent(XARM))
+    text = (robot_data_dir() / "xarm_description/urdf/xarm7.urdf").read_text()
+    assert 'friction="1"' in text  # the known answer's premise: the URDF declares it
+    m = build_spatial_system(file).mj_model
+    assert m.nv == 7
+    np.testing.assert_array_equal(m.dof_frictionloss, np.zeros(7))
+    np.testing.assert_array_equal(m.dof_damping, np.zeros(7))

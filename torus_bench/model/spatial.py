@@ -274,6 +274,7 @@ class SpatialSystem(ModelValue):
         for joint in world.joints:
             joint.damping = [0.0, 0.0, 0.0]  # Pinocchio's dynamics have none: both engines, one model
             joint.armature = 0.0
+            joint.frictionloss = 0.0  # nor dry friction (a URDF <dynamics friction>)
         for name, effort in zip(self.joint_names, self._t.effort, strict=True):
             act = world.add_actuator(name=name, target=name, trntype=mujoco.mjtTrn.mjTRN_JOINT)
             act.set_to_motor()
