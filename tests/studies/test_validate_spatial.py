@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from torus_bench.cli.main import main
-from torus_bench.errors import InfeasibleError, ProfileError, SuiteFileError
+from torus_bench.errors import InfeasibleError, ProfileError, SuiteFileError, UnknownChoiceError
 from torus_bench.model.spatial import build_spatial_system
 from torus_bench.paths.spatial_suite import is_spatial_suite, load_spatial_suite
 from torus_bench.resources import repo_root
@@ -18,10 +18,12 @@ from torus_bench.studies.validate_spatial import (
     FAIL,
     PASS,
     SpatialRunSpec,
+    control_case,
     load_case_path,
     load_spatial_profile,
     max_payload,
     plan_motion,
+    run_spatial_suite,
     validate_spatial_case,
 )
 
@@ -118,6 +120,31 @@ def test_bad_suites_are_one_typed_error(tmp_path: Path) -> None:
                     'case1.toml"\npayload_kg = 1.0\n')
     with pytest.raises(SuiteFileError, match="not planar ones"):
         load_spatial_suite(file)
+
+
+
+def test_a_users_suite_keeps_the_profiles_negative_controls(tmp_path: Path) -> None:
+    """A suite of one's own without panda_reach or lift: the default profile's controls come
+    from the profile's own suite (they made `validate --suite mine.toml` exit 1 before any work);
+    a case of the user's suite by that name wins."""
+    file = tmp_path / "mine.toml"
+    file.write_text(f'name = "mine"\nkind = "spatial"\n[[case]]\npath = "{SPATIAL / "panda_wave.toml"}"\n'
+                    'payload_kg = 1.0\n')
+    mine = load_spatial_suite(file)
+    for name in PROFILE.negative_control.cases:
+        case = control_case(mine, PROFILE, name)
+        assert case.path_file == load_spatial_suite("spatial").case(name).path_file
+    file.write_text(f'name = "mine"\nkind = "spatial"\n[[case]]\nname = "lift"\n'
+                    f'path = "{SPATIAL / "panda_wave.toml"}"\npayload_kg = 1.0\n')
+    assert control_case(load_spatial_suite(file), PROFILE, "lift").path_file.name == "panda_wave.toml"
+
+
+def test_a_control_no_suite_has_is_refused_before_any_work() -> None:
+    nope = replace(PROFILE, negative_control=replace(PROFILE.negative_control, cases=("nope",)))
+    full = load_spatial_suite("spatial")
+    wave = replace(full, cases=(full.case("panda_wave"),))
+    with pytest.raises(UnknownChoiceError, match="unknown case 'nope'; choose one of: panda_wave$"):
+        run_spatial_suite(wave, nope, progress=lambda *a: pytest.fail("work began"))
 
 
 # --- the CLI ---------------------------------------------------------------------------------

@@ -35,10 +35,10 @@ from typing import Any
 
 import numpy as np
 
-from torus_bench.errors import InfeasibleError, ProfileError, TorusBenchError
+from torus_bench.errors import InfeasibleError, ProfileError, TorusBenchError, UnknownChoiceError
 from torus_bench.model.spatial import SpatialSystem, build_spatial_system
 from torus_bench.paths.spatial_files import load_spatial_path, path_kind
-from torus_bench.paths.spatial_suite import SpatialCase, SpatialSuite
+from torus_bench.paths.spatial_suite import SpatialCase, SpatialSuite, load_spatial_suite
 from torus_bench.planning.bounds import Bounds
 from torus_bench.planning.spatial import SpatialPlan, plan_spatial, spatial_bounds
 from torus_bench.planning.spatial_reference import PlannedMotion, planned_motion
@@ -385,6 +385,29 @@ class SpatialSuiteRun:
         }
 
 
+def control_case(suite: SpatialSuite, profile: SpatialProfile, name: str) -> SpatialCase:
+    """The case a negative control names: the suite's, else the one of the profile's own suite
+    (so a user's suite keeps the default profile's controls, as the planar validator does).
+
+    Raises:
+        UnknownChoiceError: neither suite has the case (naming the suite's cases).
+    """
+    try:
+        return suite.case(name)
+    except UnknownChoiceError:
+        own = _profile_suite(profile)
+        if own is None or name not in {c.name for c in own.cases}:
+            raise
+        return own.case(name)
+
+
+def _profile_suite(profile: SpatialProfile) -> SpatialSuite | None:
+    try:
+        return load_spatial_suite(profile.suite)
+    except TorusBenchError:  # a profile whose `suite` names no spatial suite file
+        return None
+
+
 def control_spec(suite: SpatialSuite, profile: SpatialProfile, name: str
                  ) -> tuple[SpatialRunSpec, float]:
     """The negative control of case `name`: its run and the maximum payload [kg] it is a
@@ -396,7 +419,7 @@ def control_spec(suite: SpatialSuite, profile: SpatialProfile, name: str
     nc = profile.negative_control
     if nc is None:
         raise ProfileError("the profile has no [negative_control]", file=str(profile.file))
-    case = suite.case(name)
+    case = control_case(suite, profile, name)
     system = build_spatial_system(case.system)
     top = max_payload(system, load_case_path(case), profile)
     return SpatialRunSpec(case.name, case.system, nc.payload_factor * top, nc.limit_scale,
@@ -418,14 +441,15 @@ def run_spatial_suite(suite: SpatialSuite, profile: SpatialProfile, *,
         The SpatialSuiteRun.
 
     Raises:
-        UnknownChoiceError: the control names no case of the suite; a failing case is a
+        UnknownChoiceError: the control names no case of the suite or of the profile's own
+        suite; a failing case is a
         verdict, not an exception.
     """
     t0 = time.perf_counter()
     specs = [SpatialRunSpec(c.name, c.system, c.payload_kg) for c in suite.cases]
     names = profile.negative_control.cases if with_control and profile.negative_control else ()
     for name in names:
-        suite.case(name)  # a bad name before any work
+        control_case(suite, profile, name)  # a bad name before any work
     results: list[SpatialCaseResult] = []
     controls: list[SpatialCaseResult] = []
     total = len(specs) + len(names)
@@ -440,7 +464,8 @@ def run_spatial_suite(suite: SpatialSuite, profile: SpatialProfile, *,
         if progress:
             progress(len(specs) + j, total, f"negative control {name}")
         spec, top = control_spec(suite, profile, name)
-        control = validate_spatial_case(spec, suite.case(spec.case), profile, measure_max=False)
+        control = validate_spatial_case(spec, control_case(suite, profile, name), profile,
+                                        measure_max=False)
         control.metrics["max_payload_kg"] = top
         if on_case is not None:
             on_case(control)
