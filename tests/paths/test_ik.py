@@ -124,7 +124,7 @@ def _line(end: list[float]) -> ObjectPath:
     return ObjectPath(start + f * (np.array(end) - start), np.zeros((6, 3)), 3, name="line")
 
 
-def test_refusals_name_the_arm_s_and_the_reason(pair) -> None:  # type: ignore[no-untyped-def]
+def test_refusals_name_the_arm_s_and_the_reason(pair, monkeypatch) -> None:  # type: ignore[no-untyped-def]
     far = _line([0.0, 1.5, 0.5])  # 1.5 m in front: beyond the Panda's ~0.85 m reach
     with pytest.raises(PathError, match="left arm, s = .*too close to a singularity") as info:
         arm_path(far, pair, "left")  # the arm stretches out before it cannot follow
@@ -143,7 +143,11 @@ def test_refusals_name_the_arm_s_and_the_reason(pair) -> None:  # type: ignore[n
     arm_path(near, pair, "left", IKSettings(min_sigma=0.9 * ap.min_sigma))
     with pytest.raises(PathError, match="too close to a singularity"):
         arm_path(near, pair, "left", IKSettings(min_sigma=1.1 * ap.min_sigma))
-    # a spline through too few samples misses the pose between them
+    # a spline through too few samples misses the pose between them (refinement off: one
+    # doubling, to 12 samples, fits this short move to 3e-15)
+    from torus_bench.paths import ik
+
+    monkeypatch.setattr(ik, "MAX_SAMPLE_FACTOR", 1)
     with pytest.raises(PathError, match="misses the object pose"):
         arm_path(near, pair, "left", IKSettings(samples_per_segment=6, pose_tol_m=1e-13,
                                                   pose_tol_rad=1e-13))
@@ -186,3 +190,22 @@ def test_a_step_that_jumps_is_halved_then_refused(pair, curve, monkeypatch) -> N
     with pytest.raises(PathError, match=r"left arm, s = 0.005: the IK leaves its branch: .* "
                        r"steps of 0.005 in s"):
         arm_path(path, pair, "left")
+
+
+def test_a_long_piece_is_sampled_more_densely_until_the_spline_fits(pair, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    """One cubic piece taking the box 0.45 m out and back: at 100 IK samples per unit of s the
+    quintic spline misses the pose by 2.1e-6 rad (allowed 1e-6), which refused a reachable path
+    (and told the user to change a setting no command has); 200 samples fit it to 1e-8."""
+    from torus_bench.paths import ik
+
+    def out_and_back() -> ObjectPath:  # a new object each time: no cached IK
+        return ObjectPath([[0.0, 0.35, 0.4], [0.0, 0.6, 0.4], [0.0, 1.0, 0.4], [0.0, 0.35, 0.4]],
+                          [[0.0, 0.0, 0.0]] * 4, 3, name="out_and_back")
+
+    ap = arm_path(out_and_back(), pair, "left")
+    assert ap.dense_samples == 2 * ik.SAMPLES_PER_SEGMENT + 1  # one doubling
+    assert ap.max_position_error_m < 1e-7 and ap.max_rotation_error_rad < 1e-7
+    monkeypatch.setattr(ik, "MAX_SAMPLE_FACTOR", 1)  # no refinement: the refusal, in words
+    with pytest.raises(PathError, match=r"left arm, s = 0.9\d*: the joint spline misses the object "
+                       r"pose by 2.\d+e-06 rad \(allowed 1e-06\) even at 100 IK samples"):
+        arm_path(out_and_back(), pair, "left")

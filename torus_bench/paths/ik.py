@@ -11,7 +11,8 @@ that continues from the start, N = I - J^+ J the projector onto the self-motions
 frame's Jacobian), W = diag(1 / range^2) and q_post the file's start angles, else the middle
 of the joint ranges. So q(s) is a function of s alone, the same on any grid (and analytic on
 each polynomial piece of the path). It is solved at SAMPLES_PER_SEGMENT samples per unit of s
-by a predictor (the exact q_s of both conditions) and a Newton corrector on both (NEWTON_TOL),
+(twice as many, up to MAX_SAMPLE_FACTOR times, while the spline below misses the pose) by a
+predictor (the exact q_s of both conditions) and a Newton corrector on both (NEWTON_TOL),
 then every piece [j, j + 1] is interpolated by a quintic spline through its samples and three
 more beyond each end on the same polynomial continued (so its ends are as accurate as its
 middle): q, q_s, q_ss are that spline and its exact derivatives, so a planner's grid and a
@@ -25,7 +26,7 @@ from __future__ import annotations
 import threading
 import weakref
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -35,6 +36,10 @@ from torus_bench.errors import PathError
 from torus_bench.paths.se3 import ObjectPath, PoseSamples
 
 SAMPLES_PER_SEGMENT = 100  # dense IK samples per unit of s
+# A spline that misses the pose is solved again at twice the samples, up to this many times the
+# given ones: a long or fast-turning piece needs more than 100 (a 4-point cubic moving the box
+# 0.45 m out and back missed by 2.1e-6 rad at 100, 1.1e-8 at 200).
+MAX_SAMPLE_FACTOR = 8
 EXTRA_SAMPLES = 3  # samples beyond each end of a piece, on its polynomial continued
 CHECK_FACTOR = 10  # the spline's check grid is this many times finer
 NEWTON_TOL = 1e-12  # |pose residual| and |posture residual| at every dense sample
@@ -359,7 +364,9 @@ def _pieces(a: _Arm, path: ObjectPath, settings: IKSettings) -> tuple[PieceSplin
 
 
 def _check_spline(a: _Arm, path: ObjectPath, spline: PieceSpline, settings: IKSettings,
-                  n_dense: int) -> ArmJointPath:
+                  n_dense: int, last: bool = True) -> ArmJointPath | None:
+    """The spline's errors and margins on the check grid; None when it misses the pose and
+    this is not the `last` resolution (the caller samples the IK more densely)."""
     pin = a.pin
     n_seg = int(round(path.s_end - path.s_start))
     s = np.linspace(path.s_start, path.s_end, n_seg * settings.samples_per_segment
@@ -382,9 +389,13 @@ def _check_spline(a: _Arm, path: ObjectPath, spline: PieceSpline, settings: IKSe
     for err, tol, what in ((pos_err, settings.pose_tol_m, "m"),
                            (rot_err, settings.pose_tol_rad, "rad")):
         if err.max() > tol:
+            if not last:
+                return None
             i = int(np.argmax(err))
             raise PathError(f"the joint spline misses the object pose by {err[i]:.3g} {what} "
-                            f"(allowed {tol:g}): more samples per segment needed",
+                            f"(allowed {tol:g}) even at {settings.samples_per_segment} IK "
+                            "samples per unit of s: the joints move too fast per unit of s "
+                            "here (near a singularity, or a long piece: add control points)",
                             s=float(s[i]), arm=a.arm)
     margin = np.minimum(q - a.lower, a.upper - q)
     i, j = (int(v) for v in np.unravel_index(int(np.argmin(margin)), margin.shape))
@@ -441,6 +452,18 @@ def arm_path(path: ObjectPath, system: Any, arm: str, settings: IKSettings | Non
                 raise PathError(f"[start] gives {len(given)} joint angles, the arm has {n} "
                                 f"({names})", s=path.s_start, arm=arm)
             a = _Arm(system, arm, None if given is None else np.asarray(given, dtype=float))
-            spline, n_dense = _pieces(a, path, settings)
-            cache[key] = _check_spline(a, path, spline, settings, n_dense)
+            cache[key] = _solve(a, path, settings)
         return cache[key]
+
+
+def _solve(a: _Arm, path: ObjectPath, settings: IKSettings) -> ArmJointPath:
+    """The checked spline, the IK sampled twice as densely while the spline misses the pose
+    (up to MAX_SAMPLE_FACTOR times the settings' samples)."""
+    top = settings.samples_per_segment * MAX_SAMPLE_FACTOR
+    while True:
+        spline, n_dense = _pieces(a, path, settings)
+        last = 2 * settings.samples_per_segment > top
+        checked = _check_spline(a, path, spline, settings, n_dense, last)
+        if checked is not None:
+            return checked
+        settings = replace(settings, samples_per_segment=2 * settings.samples_per_segment)
