@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from torus_bench.report.figures import new_figure, save_figure
-from torus_bench.report.files import output_folder, write_json, write_text_atomic
+from torus_bench.report.files import output_folder, with_versions, write_json, write_text_atomic
 from torus_bench.report.sweep import draw_shoulders, heat_panel, marker_legend
 from torus_bench.studies.capacity_map import CapacityMap
 
@@ -83,5 +83,5 @@ def write_capacity_map(m: CapacityMap, out: str | os.PathLike[str]) -> dict[str,
              "json": folder / "capacity_map.json"}
     save_capacity_map(m, files["figure"])
     write_text_atomic(files["table"], capacity_csv(m))
-    write_json(files["json"], m.as_dict())
+    write_json(files["json"], with_versions(m.as_dict()))
     return {k: str(Path(v)) for k, v in files.items()}

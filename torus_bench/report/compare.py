@@ -17,7 +17,7 @@ import numpy as np
 
 from torus_bench.errors import OutputError
 from torus_bench.report.figures import legend_once, new_figure, save_figure
-from torus_bench.report.files import json_text, write_text_atomic
+from torus_bench.report.files import json_text, with_versions, write_text_atomic
 from torus_bench.studies.compare import Comparison, Row, row_dict
 
 CSV_COLUMNS: tuple[str, ...] = ("problem", *(f.name for f in fields(Row) if f.name != "lp_stats"))
@@ -191,7 +191,7 @@ def write_outputs(comp: Comparison, out: str | os.PathLike[str]) -> dict[str, st
     except OSError as exc:
         raise OutputError(f"cannot create output folder {folder}: {exc.strerror or exc}") from None
     files = {k: str(folder / v) for k, v in OUT_FILES.items()}
-    write_text_atomic(files["json"], to_json(comp))
+    write_text_atomic(files["json"], json_text(with_versions(comp.as_dict())))
     write_text_atomic(files["csv"], to_csv(comp))
     write_text_atomic(files["markdown"], to_markdown(comp))
     save_bar_chart(comp, files["png"])

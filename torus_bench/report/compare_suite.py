@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from torus_bench.provenance import versions
 from torus_bench.report.figures import legend_once, new_figure, save_figure
 from torus_bench.report.files import atomic_path, json_text, output_folder, write_text_atomic
 from torus_bench.studies.compare_suite import SuiteComparison, SuiteRow, suite_row_dict
@@ -150,7 +151,7 @@ def write_suite_outputs(comp: SuiteComparison, out: str | os.PathLike[str]) -> d
     """compare_suite.json, .md, rows.parquet and compare_suite.png into `out` (created)."""
     folder = output_folder(out)
     files = {k: str(Path(folder) / v) for k, v in OUT_FILES.items()}
-    write_text_atomic(files["json"], to_json(comp))
+    write_text_atomic(files["json"], to_json(comp, versions=versions()))
     write_text_atomic(files["markdown"], to_markdown(comp))
     write_parquet(comp.rows, files["parquet"])
     save_suite_figure(comp, files["png"])

@@ -15,6 +15,7 @@ from collections.abc import Iterator, Mapping
 from pathlib import Path
 
 from torus_bench.errors import OutputError
+from torus_bench.provenance import versions
 
 
 @contextlib.contextmanager
@@ -89,6 +90,12 @@ def json_safe(value: object) -> object:
 def json_text(value: object) -> str:
     """Strict, indented JSON text of `value` (after json_safe), ending in a newline."""
     return json.dumps(json_safe(value), indent=2, allow_nan=False) + "\n"
+
+
+def with_versions(record: Mapping[str, object]) -> dict[str, object]:
+    """`record` and the versions of torus-bench and its libraries, as every result file holds
+    them (a result is traced back to what made it)."""
+    return {**record, "versions": versions()}
 
 
 def write_json(path: str | os.PathLike[str], value: object) -> None:

@@ -7,7 +7,7 @@ import os
 from collections.abc import Mapping
 
 from torus_bench.paths.spatial_files import spatial_path_to_toml
-from torus_bench.report.files import output_folder, write_json, write_text_atomic
+from torus_bench.report.files import output_folder, with_versions, write_json, write_text_atomic
 from torus_bench.report.paths import save_path_comparison, write_path_file
 from torus_bench.studies.optimize import OptimizeResult
 from torus_bench.studies.optimize_spatial import SpatialOptimizeResult
@@ -31,8 +31,7 @@ def write_outputs(out: str | os.PathLike[str], res: OptimizeResult, summary: Map
                          title=f"{res.path.name}, {res.system} at {res.payload:g} kg: "
                                f"{res.initial_duration:.3f} s -> {res.duration:.3f} s "
                                f"(-{res.reduction_percent:.1f}%)")
-    record = {**summary, "out": files}
-    write_json(files["summary_json"], record)
+    write_json(files["summary_json"], with_versions({**summary, "out": files}))
     return files
 
 
@@ -53,5 +52,5 @@ def write_spatial_outputs(out: str | os.PathLike[str], res: SpatialOptimizeResul
                f"+-{res.box:g} {res.as_dict()['box_unit']}.")
     write_text_atomic(files["path_toml"], spatial_path_to_toml(res.path, system=system,
                                                                comment=comment))
-    write_json(files["summary_json"], {**summary, "out": files})
+    write_json(files["summary_json"], with_versions({**summary, "out": files}))
     return files

@@ -21,7 +21,14 @@ import numpy as np
 
 from torus_bench.provenance import versions
 from torus_bench.report.figures import new_figure, save_figure
-from torus_bench.report.files import atomic_path, json_safe, output_folder, write_json, write_text_atomic
+from torus_bench.report.files import (
+    atomic_path,
+    json_safe,
+    output_folder,
+    with_versions,
+    write_json,
+    write_text_atomic,
+)
 
 FORMAT = "torus-bench spatial trajectory"
 FORMAT_VERSION = 1
@@ -121,5 +128,6 @@ def write_spatial_plan_outputs(out: str | os.PathLike[str], samples: Mapping[str
             del written["torques_png"]
     else:
         written = {"summary_json": written["summary_json"]}
-    write_json(written["summary_json"], {**summary, "out": written, "settings": dict(settings)})
+    write_json(written["summary_json"], with_versions({**summary, "out": written,
+                                                       "settings": dict(settings)}))
     return written

@@ -23,7 +23,14 @@ import numpy as np
 from torus_bench.planning.trajectory import Trajectory
 from torus_bench.provenance import versions
 from torus_bench.report.figures import save_phase_plane, save_torques
-from torus_bench.report.files import atomic_path, json_safe, output_folder, write_json, write_text_atomic
+from torus_bench.report.files import (
+    atomic_path,
+    json_safe,
+    output_folder,
+    with_versions,
+    write_json,
+    write_text_atomic,
+)
 
 FORMAT = "torus-bench trajectory"
 FORMAT_VERSION = 1
@@ -171,6 +178,6 @@ def write_plan_outputs(out: str | os.PathLike[str], traj: Trajectory | None,
         written = {k: str(out / v) for k, v in PLAN_FILES.items()}
     else:
         written = {"summary_json": str(out / PLAN_FILES["summary_json"])}
-    record = {**summary, "out": written, "settings": dict(settings)}
+    record = with_versions({**summary, "out": written, "settings": dict(settings)})
     write_json(out / PLAN_FILES["summary_json"], record)
     return written
