@@ -186,7 +186,21 @@ class Table:
     def require(self, *keys: str) -> None:
         for key in keys:
             if key not in self.data:
-                raise self.fail(f"missing required key {key!r}", None)
+                raise self.missing(key)
+
+    def missing(self, key: str) -> Exception:
+        """A required key that is not here; when it was written below a [table] header (TOML
+        puts every key after a header into that table), the error says where it went."""
+        for name, value in self.data.items():
+            last = value[-1] if isinstance(value, list) and value else value
+            if isinstance(last, dict) and key in last:
+                brackets = ("[[", "]]") if isinstance(value, list) else ("[", "]")
+                header = f"{brackets[0]}{self.key(name)}{brackets[1]}"
+                inner = f"{name}[{len(value) - 1}]" if isinstance(value, list) else name
+                return self.fail(f"missing required key {key!r}: it is written below {header}, so "
+                                 f"TOML puts it in that table; write {key} above {header}",
+                                 f"{inner}.{key}")
+        return self.fail(f"missing required key {key!r}", None)
 
     def get(self, key: str, default: Any = None) -> Any:
         return self.data.get(key, default)
@@ -257,7 +271,7 @@ class Table:
         if key in self.data:
             return self.data[key]
         if default is _NOT_GIVEN:
-            raise self.fail(f"missing required key {key!r}", None)
+            raise self.missing(key)
         return default
 
 

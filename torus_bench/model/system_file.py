@@ -125,7 +125,7 @@ def _vector(t: Table, key: str, *, size: int | None = 3, default: list[float] | 
             positive: bool = False) -> np.ndarray:
     value = t.get(key, default)
     if value is None:
-        raise t.fail(f"missing required key {key!r}", None)
+        raise t.missing(key)
     ok = isinstance(value, list) and all(isinstance(v, int | float) and not isinstance(v, bool)
                                          for v in value)
     arr = np.asarray(value, dtype=float) if ok else np.zeros(0)

@@ -120,7 +120,7 @@ def _from_table(top: Table) -> tuple[JointPath | ObjectPath, str | None]:
 def _rows(top: Table, key: str, width: int | None, degree: int) -> np.ndarray:
     raw = top.get(key)
     if raw is None:
-        raise top.fail(f"missing required key {key!r}", None)
+        raise top.missing(key)
     what = f"[{', '.join('xyz')}]" if width == 3 and key == "positions" else "a row"
     if not isinstance(raw, list) or not raw:
         raise top.fail(f"{key} must be a list of rows of numbers, got {raw!r}", key)

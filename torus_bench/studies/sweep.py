@@ -448,7 +448,7 @@ def _strings(t: Table, key: str, default: Any = None, *, choices: Sequence[str] 
              what: str | None = None) -> list[str]:
     raw = t.get(key, default)
     if raw is None:
-        raise t.fail(f"missing required key {key!r}", None)
+        raise t.missing(key)
     if not isinstance(raw, list) or not all(isinstance(v, str) for v in raw):
         raise t.fail(f"{key} must be a list of strings, got {raw!r}", key)
     for v in raw:
@@ -463,7 +463,7 @@ def _numbers(t: Table, key: str, default: Any, *, positive: bool = False,
              minimum: float | None = None) -> list[float]:
     raw = t.get(key, default)
     if raw is None:
-        raise t.fail(f"missing required key {key!r}", None)
+        raise t.missing(key)
     if not isinstance(raw, list):
         raise t.fail(f"{key} must be a list of numbers, got {raw!r}", key)
     out = []

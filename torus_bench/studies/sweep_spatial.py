@@ -44,7 +44,7 @@ def read_systems(top: Table, base: Path) -> tuple[tuple[str, ...], str]:
     unknown name, a bad system file, or planar and spatial systems mixed."""
     raw = top.get("systems")
     if raw is None:
-        raise top.fail("missing required key 'systems'", None)
+        raise top.missing("systems")
     if not isinstance(raw, list) or not all(isinstance(v, str) for v in raw):
         raise top.fail(f"systems must be a list of strings, got {raw!r}", "systems")
     out: list[str] = []
