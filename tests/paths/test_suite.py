@@ -83,3 +83,16 @@ def test_bad_case_options_name_file_line_and_key(tmp_path: Path, old: str, new: 
     assert (e.file, e.line, e.key) == (str(f), line, key), str(e)
     assert message in e.reason
     assert str(e).startswith(f"{f}:{line} [{key}]: ")
+
+
+def test_a_spatial_suite_given_to_a_planar_command_says_which_command_runs_it(
+        tmp_path: Path) -> None:
+    """`compare` / `paths` on a suite of URDF cases said "unknown key 'kind'; allowed keys:
+    name, description, case", as if the file were wrong; it is a suite for `validate`."""
+    with pytest.raises(SuiteFileError, match=r"spatial.toml:\d+ \[kind\]: spatial is a spatial "
+                       r"suite .*`torus-bench validate --suite spatial` replays it"):
+        load_suite("spatial")
+    file = tmp_path / "mine.toml"
+    file.write_text('name = "mine"\nkind = "planar"\n')  # any other kind: still an unknown key
+    with pytest.raises(SuiteFileError, match=r"unknown key 'kind'; allowed keys"):
+        load_suite(file)

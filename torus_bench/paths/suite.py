@@ -145,6 +145,12 @@ def load_suite(name_or_file: str | os.PathLike[str]) -> Suite:
         raise top.fail(f"{file.stem} is a generated suite (random paths from seeds), not a list "
                        f"of path files: run it with `torus-bench compare --suite {file.stem}`",
                        "generator")
+    if top.get("kind") == "spatial":  # URDF systems' cases (paths/spatial_suite.py)
+        raise top.fail(f"{file.stem} is a spatial suite (URDF systems, kind = \"spatial\"): "
+                       f"`torus-bench validate --suite {os.fspath(name_or_file)}` replays it in "
+                       "MuJoCo; `compare` and `paths` take planar suites and generated ones "
+                       "(docs/spatial.md)",
+                       "kind")
     top.only(SUITE_KEYS)
     name = top.string("name", file.stem)
     description = top.string("description", "")
