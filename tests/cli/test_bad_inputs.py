@@ -81,6 +81,11 @@ CASES: tuple[Case, ...] = (
     Case("plan-folder", ("plan", "<tmp>/dir", "--system", "pair", "--payload", "1"), 1, "folder"),
     Case("plan-binary", ("plan", "<tmp>/binary.toml", "--system", "pair", "--payload", "1"), 1, "UTF-8"),
     Case("plan-empty", ("plan", "<tmp>/empty.toml", "--system", "pair", "--payload", "1"), 1, "'name'"),
+    # a system file that is not there (a typo) ended in a FileNotFoundError traceback
+    Case("plan-system-file-missing", ("plan", "validation/paths/spatial/panda_reach.toml", "--system",
+                                      "<tmp>/nope.toml", "--payload", "1"), 1, "nope.toml: no such file"),
+    Case("path-system-file-folder", ("path", "validation/paths/spatial/panda_reach.toml", "--system",
+                                     "<tmp>/dir.toml"), 1, "is a folder"),
     # payload
     Case("payload-tol-inf", (*PAY, "--tol", "inf"), 1, "--tol"),
     Case("payload-tol-huge", (*PAY, "--tol", "1e308"), 1, "--tol"),
@@ -149,6 +154,7 @@ length = 0.2
 
 def make_fixtures(tmp: Path) -> None:
     (tmp / "dir").mkdir(exist_ok=True)
+    (tmp / "dir.toml").mkdir(exist_ok=True)
     (tmp / "binary.toml").write_bytes(b"\xff\xfe\x00garbage")
     (tmp / "empty.toml").write_text("")
     (tmp / "x.txt").write_text("not a recording\n")

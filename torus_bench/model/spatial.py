@@ -77,8 +77,13 @@ _LOCK = threading.Lock()
 
 def _template(name_or_file: str | os.PathLike[str]) -> _SpatialTemplate:
     path = system_file_path(name_or_file).resolve()
+    try:
+        stamp = path.stat().st_mtime_ns
+    except OSError:  # no such file, unreadable: the reader's one line (SystemFileError)
+        load_system_file(path)
+        raise
     with _LOCK:
-        return _template_at(path, path.stat().st_mtime_ns)
+        return _template_at(path, stamp)
 
 
 @cache
