@@ -148,3 +148,27 @@ def test_docs_example_runs(monkeypatch: pytest.MonkeyPatch) -> None:
     scope: dict[str, object] = {}
     exec(compile(block, "docs/paths.md", "exec"), scope)
     assert scope["js"].q.shape == (301, 14)  # type: ignore[attr-defined]
+
+
+def test_a_system_file_named_in_a_file_is_found_beside_that_file(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """`system = "mine.toml"` in a path file (or a spatial suite's case) is the file beside it,
+    as a suite's `path` is and a sweep spec's systems are: it was looked up in the current
+    folder, so `torus-bench path other/dir/file.toml` ended in a FileNotFoundError."""
+    from torus_bench.paths.spatial_suite import load_spatial_suite
+
+    work = tmp_path / "work"
+    work.mkdir()
+    mine = (repo_root() / "robots" / "systems" / "panda.toml").read_text()
+    (work / "mine.toml").write_text(mine.replace('name = "panda"', 'name = "mine"'))
+    path = work / "reach.toml"
+    path.write_text(JOINT.replace('name = "j"\n', 'name = "j"\nsystem = "mine.toml"\n'))
+    (work / "suite.toml").write_text('kind = "spatial"\n[[case]]\npath = "reach.toml"\n'
+                                     'system = "mine.toml"\npayload_kg = 1.0\n')
+    monkeypatch.chdir(tmp_path)  # another folder than the files'
+    assert file_system(path) == str(work / "mine.toml")
+    assert isinstance(load_spatial_path(path), JointPath)
+    [case] = load_spatial_suite(work / "suite.toml").cases
+    assert case.system == str(work / "mine.toml") and build_spatial_system(case.system).name == "mine"
+    path.write_text(JOINT.replace('name = "j"\n', 'name = "j"\nsystem = "panda"\n'))  # a name
+    assert file_system(path) == "panda"

@@ -82,6 +82,15 @@ def system_file_path(name_or_file: str | os.PathLike[str]) -> Path:
     return path
 
 
+def system_beside(name: str, folder: str | os.PathLike[str]) -> str:
+    """A `system` written in a data file (a path file, a suite, a sweep spec): a system file's
+    relative path is relative to the folder of the file that names it (made absolute, so the
+    current folder does not matter); a name such as `panda-pair` as it is."""
+    if not name.endswith(".toml") or os.path.isabs(name):
+        return name
+    return os.path.abspath(os.path.join(folder, name))
+
+
 def load_system_file(name_or_file: str | os.PathLike[str]) -> SystemFile:
     """Read and check a system file. Raises SystemFileError (file:line [key]) or
     UnknownChoiceError for a name that is no file."""

@@ -18,6 +18,7 @@ import numpy as np
 
 from torus_bench.errors import PathCheckError, PathError, PathFileError
 from torus_bench.model.spatial import build_spatial_system
+from torus_bench.model.system_file import system_beside
 from torus_bench.paths.files import KINDS, load_path, toml_string
 from torus_bench.paths.ik import IKSettings
 from torus_bench.paths.joint import JointPath
@@ -52,7 +53,7 @@ def load_spatial_path(file: str | os.PathLike[str], system: Any = None, *, check
         return load_path(file, check=check)
     path, system_name = _from_table(top)
     if system is None and system_name is not None:
-        system = build_spatial_system(system_name)
+        system = build_spatial_system(system_beside(system_name, Path(file).parent))
     if system is not None:
         _against_system(top, path, system)
         if check:
@@ -70,9 +71,12 @@ def path_kind(file: str | os.PathLike[str]) -> str:
 
 
 def file_system(file: str | os.PathLike[str]) -> str | None:
-    """The `system` a spatial path file names (None when it names none)."""
+    """The `system` a spatial path file names (None when it names none); a system file's
+    relative path is relative to the path file's folder."""
     top = read_table(Path(file), PathFileError)
-    return top.string("system", nonempty=True) if "system" in top else None
+    if "system" not in top:
+        return None
+    return system_beside(top.string("system", nonempty=True), Path(file).parent)
 
 
 def parse_spatial_path(text: str, *, file: str | None = None,

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from torus_bench.errors import SuiteFileError, TorusBenchError
+from torus_bench.model.system_file import system_beside
 from torus_bench.paths.spatial_files import AnyPath, file_system, load_spatial_path, path_kind
 from torus_bench.paths.suite import case_path_file, named_case, read_cases, suite_file
 from torus_bench.tomlfile import Table, read_table
@@ -90,7 +91,8 @@ def _case(raw: Table, folder: Path) -> SpatialCase:
     path_file = case_path_file(raw, folder)
     if path_kind(path_file) == "planar":
         raise raw.fail("a spatial suite runs joint and se3 path files, not planar ones", "path")
-    system = raw.string("system", nonempty=True) if "system" in raw else file_system(path_file)
+    system = (system_beside(raw.string("system", nonempty=True), folder) if "system" in raw
+              else file_system(path_file))
     if system is None:
         raise raw.fail("no system: give `system` here or in the path file", "system")
     raw.require("payload_kg")

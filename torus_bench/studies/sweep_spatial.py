@@ -21,7 +21,7 @@ from typing import Any
 from torus_bench.errors import PathCheckError, PathError, PathFileError, SystemFileError, UnknownChoiceError
 from torus_bench.model.spatial import build_spatial_system
 from torus_bench.model.system import SYSTEMS
-from torus_bench.model.system_file import load_system_file, system_file_path
+from torus_bench.model.system_file import load_system_file, system_beside, system_file_path
 from torus_bench.paths.joint import JointPath
 from torus_bench.paths.se3 import ObjectPath
 from torus_bench.paths.spatial_files import parse_spatial_path, path_kind
@@ -57,7 +57,7 @@ def read_systems(top: Table, base: Path) -> tuple[tuple[str, ...], str]:
         if not name.endswith(".toml") and name not in spatial_names():
             raise top.fail(str(UnknownChoiceError("system", name, SYSTEMS + spatial_names())),
                            "systems")
-        full = name if not name.endswith(".toml") or os.path.isabs(name) else str(base / name)
+        full = system_beside(name, base)
         try:
             load_system_file(full)
         except (SystemFileError, UnknownChoiceError, OSError) as exc:
