@@ -237,3 +237,26 @@ def test_docs_example_runs(monkeypatch: pytest.MonkeyPatch) -> None:
     bounds, best = scope["bounds"], scope["best"]
     assert bounds.limits.velocity.tolist() == [2.0] * 7  # type: ignore[attr-defined]
     assert best.max_payload > 1.0 and best.limiting_bounds  # type: ignore[attr-defined]
+
+
+@pytest.mark.parametrize("command", [["plan", "--payload", "1"], ["payload", "--quiet"],
+                                     ["optimize", "--payload", "1", "--budget", "1", "--quiet"]])
+def test_without_system_a_spatial_file_names_its_own(command: list[str],
+                                                     capsys: pytest.CaptureFixture[str]) -> None:
+    """`system = "panda"` in panda_wave.toml: `path` used it, but plan, payload and optimize
+    said "the following arguments are required: --system" (optimize took the planar pair)."""
+    name, *options = command
+    code, out, err = _run([name, WAVE, *options, "--gridpoints", "30", "--json"], capsys)
+    assert code == 0, err
+    assert json.loads(out)["system"] == "panda"
+
+
+def test_without_system_a_file_naming_none_is_one_line(capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, err = _run(["plan", CASE1, "--payload", "1"], capsys)
+    assert code == 1 and out == ""
+    assert err.startswith(f"torus-bench plan: error: give --system: {CASE1} names no system; "
+                          "one of left, right, pair, panda, panda-pair, ")
+    assert err.endswith(" or a system file's path\n") and err.count("\n") == 1
+    code, out, _ = _run(["optimize", CASE1, "--payload", "1", "--budget", "1", "--gridpoints",
+                         "30", "--quiet", "--json"], capsys)  # optimize's planar default stays
+    assert code == 0 and json.loads(out)["system"] == "pair"

@@ -31,7 +31,7 @@ from torus_bench.cli.options import (
 from torus_bench.cli.output import print_json
 from torus_bench.cli.plan import grip_text
 from torus_bench.cli.progress import compile_planners, progress_bar
-from torus_bench.cli.spatial import check_planar_file, is_spatial, run_optimize
+from torus_bench.cli.spatial import check_planar_file, chosen_system, is_spatial, run_optimize
 from torus_bench.errors import InfeasibleError, LimitError, UnknownChoiceError
 from torus_bench.model.system import build_system, check_payload
 from torus_bench.paths.files import load_path
@@ -79,6 +79,7 @@ def _run(args: argparse.Namespace) -> int:
         raise UnknownChoiceError("planner", args.planner, planner_names())
     if args.budget < 1:
         raise LimitError(f"--budget must be >= 1 planner call, got {args.budget}")
+    args.system = chosen_system(args)
     if is_spatial(args):  # a URDF system: its object or joint path (cli/spatial.py)
         return run_optimize(args, progress_bar("optimize", args.quiet))
     check_planar_file(args.file, args.system)

@@ -31,13 +31,15 @@ def add_problem_options(p: argparse.ArgumentParser, *, gridpoints: int | None, p
     p.add_argument("file", metavar="PATH.toml", help="path file (TOML, see docs/paths.md)")
     # SYSTEM, not argparse's choices: a system file's path is valid too, and an unknown name is
     # the handler's one line naming every system (studies.spatial.system_kind)
-    p.add_argument("--system", required=system_default is None, default=system_default,
-                   metavar="SYSTEM",
-                   help="which robot system carries the load"
-                        + (f" (default {system_default})" if system_default else "")
-                        + f": a planar system ({', '.join(SYSTEMS)}), a URDF system of "
+    # None: the spatial path file's own `system` key, else system_default (cli/spatial.py
+    # chosen_system); neither is one line naming the choices
+    p.add_argument("--system", default=None, metavar="SYSTEM",
+                   help="which robot system carries the load (default: the `system` a spatial "
+                        "path file names" + (f", else {system_default}" if system_default else "")
+                        + f"): a planar system ({', '.join(SYSTEMS)}), a URDF system of "
                           f"robots/systems ({', '.join(system_file_names())}) or a system "
                           "file's path (docs/spatial.md)")
+    p.set_defaults(planar_system=system_default)
     p.add_argument("--force-limit", type=float, metavar="N", default=None,
                    help="pair only: bound on each grip force component of each hand [N] "
                         "(default: unbounded; the paper's bounded case is 200)")

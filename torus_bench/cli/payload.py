@@ -17,7 +17,7 @@ from torus_bench.cli.options import add_problem_options, bounds_from_args, limit
 from torus_bench.cli.output import print_json, print_payload_infeasible
 from torus_bench.cli.plan import grip_text
 from torus_bench.cli.progress import compile_planners, progress_bar
-from torus_bench.cli.spatial import check_planar_file, is_spatial, run_payload
+from torus_bench.cli.spatial import check_planar_file, chosen_system, is_spatial, run_payload
 from torus_bench.errors import InfeasibleError
 from torus_bench.model.system import build_system
 from torus_bench.paths.files import load_path
@@ -52,6 +52,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
+    args.system = chosen_system(args)
     if is_spatial(args):  # a URDF system (robots/systems): cli/spatial.py
         return run_payload(args, _readable_steps(progress_bar("payload", args.quiet)))
     check_planar_file(args.file, args.system)

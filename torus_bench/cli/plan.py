@@ -26,7 +26,7 @@ from torus_bench.cli.options import (
 )
 from torus_bench.cli.output import print_json
 from torus_bench.cli.progress import compile_planners
-from torus_bench.cli.spatial import check_planar_file, is_spatial, run_plan
+from torus_bench.cli.spatial import check_planar_file, chosen_system, is_spatial, run_plan
 from torus_bench.errors import InfeasibleError, LimitCheckError, LimitError
 from torus_bench.model.system import DEFAULT_GRAVITY, build_system
 from torus_bench.paths.files import load_path
@@ -144,6 +144,7 @@ def _limit_check(exc: InfeasibleError) -> dict[str, object]:
 
 
 def _run(args: argparse.Namespace) -> int:
+    args.system = chosen_system(args)
     if is_spatial(args):  # a URDF system (robots/systems): cli/spatial.py
         return run_plan(args)
     check_planar_file(args.file, args.system)

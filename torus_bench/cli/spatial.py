@@ -24,7 +24,7 @@ from torus_bench.cli.progress import compile_planners
 from torus_bench.errors import InfeasibleError, LimitCheckError, LimitError, PathError, UnknownChoiceError
 from torus_bench.model.spatial import SpatialSystem, build_spatial_system
 from torus_bench.model.system import DEFAULT_GRAVITY, SYSTEMS
-from torus_bench.paths.spatial_files import load_spatial_path, path_kind
+from torus_bench.paths.spatial_files import file_system, load_spatial_path, path_kind
 from torus_bench.planning.bounds import Bounds
 from torus_bench.planning.grip import DEFAULT_GRIP
 from torus_bench.planning.spatial import DEFAULT_GRIDPOINTS as SPATIAL_GRIDPOINTS
@@ -49,6 +49,21 @@ PLANAR_ONLY = (("grip", "--grip", DEFAULT_GRIP), ("friction", "--friction", None
                ("pad_half_height", "--pad-half-height", None),
                ("grip_reserve", "--grip-reserve", None), ("motor_model", "--motor-model", None),
                ("no_load_speed", "--no-load-speed", None))
+
+
+def chosen_system(args: argparse.Namespace) -> str:
+    """--system, else the `system` key of a spatial path file (paths/spatial_files.py
+    file_system), else the subcommand's planar default (optimize: pair); PathError naming the
+    choices when there is none."""
+    if args.system is not None:
+        return str(args.system)
+    named = file_system(args.file) if path_kind(args.file) != "planar" else None
+    if named is not None:
+        return named
+    if args.planar_system is not None:
+        return str(args.planar_system)
+    raise PathError(f"give --system: {args.file} names no system; one of "
+                    f"{', '.join(SYSTEMS + tuple(spatial_names()))} or a system file's path")
 
 
 def is_spatial(args: argparse.Namespace) -> bool:
