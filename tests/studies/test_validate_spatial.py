@@ -205,3 +205,11 @@ def test_planar_grip_options_are_refused_in_one_line(tmp_path: Path,
                  str(tmp_path / "run")])
     err = capsys.readouterr().err
     assert code == 1 and err.count("\n") == 1 and "--grip" in err, err
+
+
+def test_a_system_files_case_is_labelled_by_its_stem() -> None:
+    """A case's label names its files (recording, figures): a system file's path in it put
+    folders into the name (`reach./home/me/arms/mine.toml.rrd`: cannot write the recording)."""
+    assert SpatialRunSpec("reach", "/home/me/arms/mine.toml", 1.0).label == "reach.mine"
+    assert SpatialRunSpec("reach", "mine.toml", 1.0, control=True).label == "reach.mine_control"
+    assert SpatialRunSpec("reach", "panda-pair", 1.0).label == "reach.panda-pair"

@@ -253,7 +253,10 @@ class SpatialRunSpec:
 
     @property
     def label(self) -> str:
-        return f"{self.case}.{self.system}" + ("_control" if self.control else "")
+        """`case.system`, also the name of the case's files: a system file by its stem (its
+        path would put folders into the recording's file name)."""
+        system = Path(self.system).stem if self.system.endswith(".toml") else self.system
+        return f"{self.case}.{system}" + ("_control" if self.control else "")
 
 
 @dataclass
