@@ -96,3 +96,18 @@ def test_a_spatial_suite_given_to_a_planar_command_says_which_command_runs_it(
     file.write_text('name = "mine"\nkind = "planar"\n')  # any other kind: still an unknown key
     with pytest.raises(SuiteFileError, match=r"unknown key 'kind'; allowed keys"):
         load_suite(file)
+
+
+@pytest.mark.parametrize("name", ["a/b", "..", "c\\\\d"])
+def test_a_case_name_that_cannot_name_files_is_refused(tmp_path: Path, name: str) -> None:
+    """A case's name is the stem of its recording and figures: 'a/b' made validate plan the
+    case, then stop with 'cannot write .../figures/a/b.left_phase.png'."""
+    case1 = repo_root() / "validation" / "paths" / "case1.toml"
+    file = tmp_path / "odd.toml"
+    text = f'name = "odd"\n[[case]]\nname = "{name}"\npath = "{case1}"\npayloads_kg = {{ left = 2.0 }}\n'
+    file.write_text(text)
+    with pytest.raises(SuiteFileError, match=r"odd.toml:3 \[case\[0\].name\]: case name .* names the "
+                       "case's files"):
+        load_suite(file)
+    file.write_text(text.replace(f'"{name}"', '"fast case.v2"'))  # dots and spaces are fine
+    assert load_suite(file).cases[0].name == "fast case.v2"

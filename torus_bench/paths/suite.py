@@ -99,7 +99,13 @@ def read_cases(top: Table, read: Callable[[Table], CaseT]) -> tuple[CaseT, ...]:
     """The suite's [[case]] tables, each read by `read` (at least one; names unique)."""
     if "case" not in top:
         raise top.fail("a suite needs at least one [[case]] table", "case")
-    cases = tuple(read(c) for c in top.tables("case", minimum=1))
+    tables = top.tables("case", minimum=1)
+    cases = tuple(read(c) for c in tables)
+    for table, case in zip(tables, cases, strict=True):
+        if "/" in case.name or "\\" in case.name or case.name.strip(".") == "":
+            # the name is the stem of the case's files (validate's recordings and figures)
+            raise table.fail(f"case name {case.name!r} names the case's files: no '/' or '\\', "
+                             "not '.' or '..'", "name")
     names = [c.name for c in cases]
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup:
