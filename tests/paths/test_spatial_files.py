@@ -152,9 +152,10 @@ def test_docs_example_runs(monkeypatch: pytest.MonkeyPatch) -> None:
 
 def test_a_system_file_named_in_a_file_is_found_beside_that_file(
         tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    """`system = "mine.toml"` in a path file (or a spatial suite's case) is the file beside it,
-    as a suite's `path` is and a sweep spec's systems are: it was looked up in the current
-    folder, so `torus-bench path other/dir/file.toml` ended in a FileNotFoundError."""
+    """`system = "mine.toml"` in a path file (a spatial suite's case, a generated suite) is the
+    file beside it, as a suite's `path` is and a sweep spec's systems are: it was looked up in
+    the current folder, so `torus-bench path other/dir/file.toml` found no system file."""
+    from torus_bench.paths.random_suite import load_random_suite
     from torus_bench.paths.spatial_suite import load_spatial_suite
 
     work = tmp_path / "work"
@@ -170,5 +171,7 @@ def test_a_system_file_named_in_a_file_is_found_beside_that_file(
     assert isinstance(load_spatial_path(path), JointPath)
     [case] = load_spatial_suite(work / "suite.toml").cases
     assert case.system == str(work / "mine.toml") and build_spatial_system(case.system).name == "mine"
+    (work / "random.toml").write_text('generator = "joint"\nsystem = "mine.toml"\npaths = 1\n')
+    assert load_random_suite(work / "random.toml").system == str(work / "mine.toml")
     path.write_text(JOINT.replace('name = "j"\n', 'name = "j"\nsystem = "panda"\n'))  # a name
     assert file_system(path) == "panda"

@@ -9,7 +9,8 @@ Schema (a suite file with a `generator` key; unknown keys are one line with file
         object: the box of a two-arm URDF system on a random reachable walk
                 (paths/spatial_random.random_object_path)
         planar: the paper's planar systems on random curved bar paths (paths/random.random_path)
-    system      a URDF system file name (joint, object) or a planar system (planar)
+    system      a URDF system name or file, relative to the suite (joint, object), or a planar
+                system (planar)
     paths       how many (seeds seed, seed + 1, ...); seed (default 0)
     gridpoints  the planning grid (default 1000)
     payload_kg  planar only (the system's payload; URDF systems: the system file's)
@@ -27,6 +28,7 @@ from typing import Any
 from torus_bench import resources
 from torus_bench.errors import SuiteFileError
 from torus_bench.model.spatial import build_spatial_system
+from torus_bench.model.system_file import system_beside
 from torus_bench.paths.random import random_path
 from torus_bench.paths.spatial_random import random_joint_path, random_object_path
 from torus_bench.paths.suite import suite_file
@@ -106,7 +108,7 @@ def load_random_suite(name_or_file: str | os.PathLike[str]) -> RandomSuite:
     top.only(KEYS)
     top.require("generator", "system", "paths")
     generator = top.choice("generator", GENERATORS)
-    system = top.string("system", nonempty=True)
+    system = system_beside(top.string("system", nonempty=True), file.parent)
     planners = top.get("planners", [])
     if not isinstance(planners, list) or not all(isinstance(p, str) and p for p in planners):
         raise top.fail(f"planners must be a list of planner names, got {planners!r}", "planners")
