@@ -260,8 +260,8 @@ def run_payload(args: argparse.Namespace, progress: Progress | None) -> int:
     compile_planners(args.quiet, _groups(system, args.planner))
     if progress:
         progress(0, None, f"payload search: {system.name} on {path.name}, planner {args.planner}, "
-                 f"N = {args.gridpoints} (bisection on checked plans; each step's own time in "
-                 "brackets)")
+                 f"N = {args.gridpoints} (grid verdicts, then a checked plan at the answer; each "
+                 "step's own time in brackets)")
     try:
         res = max_spatial_payload(system, path, bounds, planner=args.planner,
                                   gridpoints=args.gridpoints, tol_kg=args.tol, progress=progress)
