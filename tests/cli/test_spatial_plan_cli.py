@@ -172,6 +172,14 @@ def test_the_pair_passes_its_answer_or_its_one_line(capsys: pytest.CaptureFixtur
      "--joint-velocity-limit must be > 0"),
     (["plan", WAVE, "--system", "panda", "--payload", "1", "--joint-acceleration-limit", "1,2"],
      "panda has 7 joints"),
+    # the planar systems' ranges (model/limits.py RATE_RANGES): below them a slow motion was
+    # answered "infeasible" (exit 2), above them the squares overflow
+    (["plan", WAVE, "--system", "panda", "--payload", "1", "--joint-velocity-limit", "1e-6"],
+     "joint velocity limit must be from 0.001 to 1e+12 (inf: none), got [1e-06"),
+    (["plan", WAVE, "--system", "panda", "--payload", "1", "--joint-velocity-limit", "1e308"],
+     "joint velocity limit must be from 0.001 to 1e+12"),
+    (["payload", WAVE, "--system", "panda", "--joint-acceleration-limit", "1e-300"],
+     "joint acceleration limit must be from 0.001 to 1e+12"),
     (["plan", WAVE, "--system", "panda", "--payload", "1", "--end-speed", "nan"],
      "--end-speed must be a finite path speed"),
     (["plan", WAVE, "--system", "pnda", "--payload", "1"], "choose one of: left, right, pair, panda"),

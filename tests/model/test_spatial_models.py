@@ -139,6 +139,10 @@ def test_a_second_pair_from_the_same_package(panda_ur5: Path) -> None:
       "locked_joints = [\"panda_finger_joint7\"]"), "no joint 'panda_finger_joint7'"),
     (("joint_acceleration_rad_s2 = [10.0, 10.0, 10.0, 10.0, 10.0, 10.0]",
       "joint_acceleration_rad_s2 = [10.0, 10.0]"), "2 acceleration limits for 6 joints"),
+    # below the range the planners resolve: planned as "infeasible" before (as --joint-acceleration-limit)
+    (("joint_acceleration_rad_s2 = [10.0, 10.0, 10.0, 10.0, 10.0, 10.0]",
+      "joint_acceleration_rad_s2 = [10.0, 10.0, 10.0, 10.0, 10.0, 1e-9]"),
+     r"joint_acceleration_rad_s2\]: joint acceleration limit must be from 0.001 to 1e\+12"),
 ])
 def test_bad_system_files_are_one_typed_error(tmp_path: Path, edit: tuple[str, str], message: str) -> None:
     text = textwrap.dedent(PANDA_UR5)

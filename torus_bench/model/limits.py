@@ -119,7 +119,8 @@ RATE_RANGES = {"joint velocity limit": (1e-3, 1e12), "joint acceleration limit":
 MAX_BOUNDARY_SPEED = 1e3
 
 
-def _in_range(name: str, arr: np.ndarray) -> None:
+def check_rate_range(name: str, arr: np.ndarray) -> None:
+    """LimitError when a finite value of `arr` is outside RATE_RANGES[name] (inf: none)."""
     lo, hi = RATE_RANGES[name]
     bad = arr[np.isfinite(arr) & ((arr < lo) | (arr > hi))]
     if bad.size:
@@ -162,7 +163,7 @@ class LimitSpec:
                 arr = np.atleast_1d(np.asarray(v, dtype=float))
                 if np.any(np.isnan(arr)) or np.any(arr <= 0):
                     raise LimitError(f"{name} must be > 0 (inf: none), got {arr.tolist()}")
-                _in_range(name, arr)
+                check_rate_range(name, arr)
 
     def resolve(self, system: str) -> MotionLimits:
         d = load_default_limits(system)

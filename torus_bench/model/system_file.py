@@ -16,7 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
-from torus_bench.errors import SystemFileError, UnknownChoiceError
+from torus_bench.errors import LimitError, SystemFileError, UnknownChoiceError
+from torus_bench.model.limits import check_rate_range
 from torus_bench.resources import systems_dir
 from torus_bench.tomlfile import Table, read_table
 
@@ -118,7 +119,12 @@ def _arm(t: Table) -> ArmSpec:
         raise t.fail(f"locked_joints must be a list of joint names, got {locked!r}", "locked_joints")
     acc = t.get("joint_acceleration_rad_s2")
     if acc is not None:
-        acc = tuple(_vector(t, "joint_acceleration_rad_s2", size=None, positive=True).tolist())
+        values = _vector(t, "joint_acceleration_rad_s2", size=None, positive=True)
+        try:  # the range the planners resolve, as for --joint-acceleration-limit
+            check_rate_range("joint acceleration limit", values)
+        except LimitError as exc:
+            raise t.fail(str(exc), "joint_acceleration_rad_s2") from None
+        acc = tuple(values.tolist())
     return ArmSpec(
         name=name, urdf=t.string("urdf", nonempty=True), locked_joints=tuple(locked),
         base_position=_vector(t, "base_position", default=[0.0, 0.0, 0.0]),

@@ -19,6 +19,7 @@ import numpy as np
 
 from torus_bench.errors import InfeasibleError, LimitError, UnknownChoiceError
 from torus_bench.model.dynamics import rnea_batch
+from torus_bench.model.limits import check_rate_range
 from torus_bench.model.spatial import SpatialSystem
 from torus_bench.model.system import SYSTEMS
 from torus_bench.model.system_file import system_file_names
@@ -83,7 +84,9 @@ def spatial_names() -> tuple[str, ...]:
 
 def _per_joint(system: SpatialSystem, option: str, value: float | tuple[float, ...] | None,
                default: np.ndarray) -> np.ndarray:
-    """One value for every joint or one per joint (inf: none), each > 0."""
+    """One value for every joint or one per joint (inf: none), each > 0 and in the range the
+    planners resolve (model.limits.RATE_RANGES, as for the planar systems: 1e-6 rad/s was an
+    'infeasible' answer for a motion that is only slow)."""
     if value is None:
         return default
     values = np.full(system.nv, float(value)) if isinstance(value, int | float) else (
@@ -93,6 +96,7 @@ def _per_joint(system: SpatialSystem, option: str, value: float | tuple[float, .
                          f"({', '.join(system.joint_names)}), got {values.size} values")
     if np.isnan(values).any() or (values <= 0).any():
         raise LimitError(f"{option} must be > 0 (inf: none), got {values.tolist()}")
+    check_rate_range(option.removeprefix("--").replace("-", " "), values)
     return values
 
 
