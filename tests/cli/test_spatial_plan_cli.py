@@ -180,6 +180,13 @@ def test_the_pair_passes_its_answer_or_its_one_line(capsys: pytest.CaptureFixtur
      "joint velocity limit must be from 0.001 to 1e+12"),
     (["payload", WAVE, "--system", "panda", "--joint-acceleration-limit", "1e-300"],
      "joint acceleration limit must be from 0.001 to 1e+12"),
+    # and the planar torque magnitudes: 1e-300 N m was an 'infeasible' answer, 1e308 N m on
+    # every motor with no speed or acceleration limit a 'feasible' 0.00104 s (the s'^2 cap)
+    (["plan", WAVE, "--system", "panda", "--payload", "1", "--torque-limits",
+      "87,87,87,87,12,12,1e-300"], "bounds must be >= 1e-06 (rows are divided by them)"),
+    (["plan", WAVE, "--system", "panda", "--payload", "1", "--torque-limits", ",".join(["1e308"] * 7),
+      "--joint-velocity-limit", "inf", "--joint-acceleration-limit", "inf"],
+     "at least one torque limit must be <= 100000 N m, or a joint speed or acceleration limit"),
     (["plan", WAVE, "--system", "panda", "--payload", "1", "--end-speed", "nan"],
      "--end-speed must be a finite path speed"),
     (["plan", WAVE, "--system", "pnda", "--payload", "1"], "choose one of: left, right, pair, panda"),
@@ -268,3 +275,11 @@ def test_without_system_a_file_naming_none_is_one_line(capsys: pytest.CaptureFix
     code, out, _ = _run(["optimize", CASE1, "--payload", "1", "--budget", "1", "--gridpoints",
                          "30", "--quiet", "--json"], capsys)  # optimize's planar default stays
     assert code == 0 and json.loads(out)["system"] == "pair"
+
+
+def test_huge_torque_limits_plan_when_a_speed_limit_binds(capsys: pytest.CaptureFixture[str]) -> None:
+    """The negative case of the refusal above: the URDF's speed limits still bound the motion."""
+    code, out, err = _run(["plan", WAVE, "--system", "panda", "--payload", "1", "--gridpoints", "30",
+                           "--torque-limits", ",".join(["1e308"] * 7), "--json"], capsys)
+    assert code == 0, err
+    assert json.loads(out)["duration"] > 1.0  # the Panda's own speeds: ~2 s, not the cap's 1 ms

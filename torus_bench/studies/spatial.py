@@ -26,7 +26,7 @@ from torus_bench.model.system_file import system_file_names
 from torus_bench.paths.joint import JointPath
 from torus_bench.paths.se3 import ObjectPath
 from torus_bench.planning.bounds import Bounds, CheckSamples, MotorTorques
-from torus_bench.planning.prechecks import MAX_PAYLOAD_KG
+from torus_bench.planning.prechecks import MAX_PAYLOAD_KG, MAX_TORQUE_LIMIT, MIN_BOUND
 from torus_bench.planning.spatial import (
     SpatialPlan,
     fine_check,
@@ -150,6 +150,16 @@ def spatial_plan_bounds(system: SpatialSystem, *, torque_limits: list[float] | N
                              f"{tau.size} values")
         if not (np.isfinite(tau).all() and (tau > 0).all()):
             raise LimitError(f"--torque-limits must be finite and > 0 [N m], got {tau.tolist()}")
+        # the planar systems' magnitudes (planning/prechecks.py check_problem): rows are divided
+        # by their bounds, and with no bound below the planners' cap on s'^2 the cap decides
+        if (tau < MIN_BOUND).any():
+            raise LimitError(f"bounds must be >= {MIN_BOUND:g} (rows are divided by them), got "
+                             f"torque limits {', '.join(f'{v:g}' for v in tau[tau < MIN_BOUND])} N m")
+        if tau.min() > MAX_TORQUE_LIMIT and np.isinf(lim.velocity).all() \
+                and np.isinf(lim.acceleration).all():
+            raise LimitError(f"at least one torque limit must be <= {MAX_TORQUE_LIMIT:g} N m, or a "
+                             "joint speed or acceleration limit finite (with none the planners' "
+                             f"cap on s'^2 would decide the duration), got {tau.min():g} N m and up")
     return replace(base, torque_limits=tau, limits=lim)
 
 
