@@ -197,3 +197,22 @@ def test_compare_prints_an_error_once(monkeypatch: pytest.MonkeyPatch, tmp_path:
     rows = [line for line in out.splitlines() if " toppra " in line]
     assert len(rows) == 2 and all(line.rstrip().endswith("error [1]") for line in rows), rows
     assert "  [1] SolverError: the baseline broke down" in out
+
+
+@pytest.mark.parametrize("argv", [
+    ["payload", CASE1, "--system", "left"],
+    ["payload", str(repo_root() / "validation" / "paths" / "spatial" / "panda_wave.toml"),
+     "--system", "panda"]])
+def test_payload_prints_the_decimals_its_tol_resolves(argv: list[str],
+                                                      capsys: pytest.CaptureFixture[str]) -> None:
+    """At --tol 1e-4 the answer and the infeasible payload above it differ in the 4th decimal:
+    printed with 2 they read 'max payload 18.14 kg; infeasible at 18.14 kg'."""
+    code, out, _ = _run([*argv, "--gridpoints", "50", "--tol", "1e-4", "--quiet"], capsys)
+    assert code == 0
+    m = re.search(r"max payload +(\d+\.\d+) kg .*; infeasible at (\d+\.\d+) kg", out)
+    assert m, out
+    top, above = m.groups()
+    assert len(top.split(".")[1]) == 4 and top != above
+    assert float(above) - float(top) == pytest.approx(1e-4, abs=1e-9)
+    code, out, _ = _run([*argv, "--gridpoints", "50", "--quiet"], capsys)  # default 0.01: two
+    assert re.search(r"max payload +\d+\.\d\d kg", out), out

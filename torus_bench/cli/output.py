@@ -2,11 +2,19 @@
 
 from __future__ import annotations
 
+import math
 import sys
 
 from torus_bench.cli.exits import EXIT_INFEASIBLE
 from torus_bench.errors import InfeasibleError
 from torus_bench.report.files import json_text
+
+
+def kg_text(mass: float, tol_kg: float) -> str:
+    """A payload [kg] with the decimals its search resolved (at least 2): at --tol 1e-6 the
+    answer and the infeasible payload above it differ in the 6th decimal, not the 2nd."""
+    decimals = max(2, math.ceil(-math.log10(tol_kg) - 1e-9))
+    return f"{mass:.{decimals}f}"
 
 
 def print_json(value: object) -> None:

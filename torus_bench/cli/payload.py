@@ -14,7 +14,7 @@ import argparse
 from torus_bench.cli.exits import EXIT_BAD_INPUT, EXIT_INFEASIBLE
 from torus_bench.cli.exits import EXIT_OK as EXIT_FEASIBLE
 from torus_bench.cli.options import add_problem_options, bounds_from_args, limit_spec, number
-from torus_bench.cli.output import print_json, print_payload_infeasible
+from torus_bench.cli.output import kg_text, print_json, print_payload_infeasible
 from torus_bench.cli.plan import grip_text
 from torus_bench.cli.progress import compile_planners, progress_bar
 from torus_bench.cli.spatial import check_planar_file, chosen_system, is_spatial, run_payload
@@ -97,8 +97,9 @@ def print_summary(d: dict[str, object]) -> None:
     bound = grip_text(d)
     print(f"{d['path_name']} ({d['path']}): {d['system']}, planner {d['planner']}, "
           f"N = {d['gridpoints']}{bound}")
-    print(f"  max payload      {d['max_payload']:.2f} kg ({d['max_payload_lb']:.1f} lb); "
-          f"infeasible at {d['infeasible_above']:.2f} kg")
+    top, above, tol = (float(d[k]) for k in ("max_payload", "infeasible_above", "tol_kg"))  # type: ignore[arg-type]
+    print(f"  max payload      {kg_text(top, tol)} kg ({d['max_payload_lb']:.1f} lb); "
+          f"infeasible at {kg_text(above, tol)} kg")
     bounds = ", ".join(d["limiting_bounds"]) or "-"  # type: ignore[arg-type]
     print(f"  stuck above it   at s* = {d['limiting_s']:.4f} ({bounds})")
     print(f"  duration at max  {d['duration_at_max']:.4f} s")

@@ -19,7 +19,7 @@ from typing import Any
 
 from torus_bench.cli.exits import EXIT_INFEASIBLE, EXIT_OK
 from torus_bench.cli.options import _numbers as option_numbers  # the one parser of comma lists
-from torus_bench.cli.output import print_json, print_payload_infeasible
+from torus_bench.cli.output import kg_text, print_json, print_payload_infeasible
 from torus_bench.cli.progress import compile_planners
 from torus_bench.errors import InfeasibleError, LimitCheckError, LimitError, PathError, UnknownChoiceError
 from torus_bench.model.spatial import SpatialSystem, build_spatial_system
@@ -275,8 +275,9 @@ def run_payload(args: argparse.Namespace, progress: Progress | None) -> int:
     print(f"{res.path_name} ({args.file}): {res.system}, planner {res.planner}, "
           f"N = {res.gridpoints}")
     above = ("not reached: the search's cap" if res.infeasible_above is None
-             else f"infeasible at {res.infeasible_above:.2f} kg")
-    print(f"  max payload      {res.max_payload:.2f} kg ({summary['max_payload_lb']:.1f} lb); {above}")
+             else f"infeasible at {kg_text(res.infeasible_above, res.tol_kg)} kg")
+    print(f"  max payload      {kg_text(res.max_payload, res.tol_kg)} kg "
+          f"({summary['max_payload_lb']:.1f} lb); {above}")
     if res.limiting_s is not None:
         print(f"  stuck above it   at s* = {res.limiting_s:.4f} "
               f"({', '.join(res.limiting_bounds) or '-'})")
