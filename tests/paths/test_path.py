@@ -294,3 +294,14 @@ def test_api_errors_name_reason_s_and_arm() -> None:
         BSplinePath(np.zeros((8, 2)))
     with pytest.raises(PathError, match="control point 2 is not finite"):
         BSplinePath(np.array([[0, 0.5, 0]] * 2 + [[np.inf, 0, 0]] + [[0, 0.5, 0]] * 2))
+
+
+def test_a_path_that_does_not_move_is_refused() -> None:
+    """Every control point the same pose: nothing bounded s' but the planners' cap on s'^2,
+    and `plan` answered a 'time-optimal' 0.00104 s."""
+    from torus_bench.paths.path import check_path
+
+    with pytest.raises(PathError, match="the path does not move"):
+        check_path(BSplinePath(np.array([[0.0, 0.6, 0.0]] * 4)))
+    turning = BSplinePath(np.array([[0.0, 0.6, 0.0]] * 3 + [[0.0, 0.6, 0.2]]))  # alpha alone moves
+    assert check_path(turning).alpha_max == pytest.approx(0.2)

@@ -175,3 +175,16 @@ def test_a_system_file_named_in_a_file_is_found_beside_that_file(
     assert load_random_suite(work / "random.toml").system == str(work / "mine.toml")
     path.write_text(JOINT.replace('name = "j"\n', 'name = "j"\nsystem = "panda"\n'))  # a name
     assert file_system(path) == "panda"
+
+
+def test_a_spatial_path_that_does_not_move_is_refused() -> None:
+    from torus_bench.errors import PathError
+    from torus_bench.paths.system_joints import check_spatial_path
+
+    panda, pair = build_spatial_system("panda"), build_spatial_system("panda-pair")
+    q = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]
+    with pytest.raises(PathError, match="the path does not move"):
+        check_spatial_path(JointPath([q] * 4, 3), panda)
+    check_spatial_path(JointPath([q] * 3 + [[0.1] + q[1:]], 3), panda)  # one joint moves: fine
+    with pytest.raises(PathError, match="the path does not move"):
+        check_spatial_path(ObjectPath([[0.0, 0.35, 0.45]] * 4, [[0.0, 0.0, 0.0]] * 4, 3), pair)

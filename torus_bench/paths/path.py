@@ -25,6 +25,7 @@ from torus_bench.paths.spline import (  # noqa: F401 (CHECK_SAMPLES_*: re-export
     MIN_DEGREE,
     ParametrisedPath,
     check_degree,
+    check_moves,
     clamped_spline,
 )
 
@@ -415,6 +416,7 @@ def check_path(
         ))
     s = path.check_grid()
     x, x_s, _ = path.evaluate(s)
+    check_moves(x_s)
     speed = np.hypot(x_s[:, 0], x_s[:, 1])
     length = float(np.sum(0.5 * (speed[1:] + speed[:-1]) * np.diff(s)))
     return PathReport(

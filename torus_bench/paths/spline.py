@@ -19,6 +19,15 @@ CHECK_SAMPLES_PER_UNIT_S = 400
 MIN_DEGREE, MAX_DEGREE = 2, 5
 
 
+def check_moves(rates: np.ndarray) -> None:
+    """PathError when a path does not move: its derivative is zero at every sample (all its
+    control points the same). Nothing bounds s' then but the planners' numerical cap on s'^2,
+    whose 0.00104 s per unit of s `plan` reported as a time-optimal duration."""
+    if not np.any(rates):
+        raise PathError("the path does not move (every control point is the same pose): there "
+                        "is no motion to plan")
+
+
 class ParametrisedPath(abc.ABC):
     """A path over s in [s_start, s_end]: the checks of s and the grids every path kind uses."""
 

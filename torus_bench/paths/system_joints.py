@@ -19,6 +19,7 @@ from torus_bench.errors import PathError
 from torus_bench.paths.ik import IKSettings, arm_path
 from torus_bench.paths.joint import JointPath, check_joint_ranges
 from torus_bench.paths.se3 import ObjectPath
+from torus_bench.paths.spline import check_moves
 
 CLOSURE_TOL_M = 1e-6  # loop closure residual allowed at the check samples
 CLOSURE_TOL_RAD = 1e-6
@@ -39,6 +40,7 @@ def check_spatial_path(path: JointPath | ObjectPath, system: Any,
     """PathError (arm, s, reason) unless the system can follow the path: a JointPath's columns
     and ranges; an ObjectPath's IK for every arm (see ik.arm_path) and its loop closure."""
     if isinstance(path, JointPath):
+        check_moves(path.evaluate(path.check_grid())[1])
         lower, upper = system.position_limits
         arm = system.arms[0] if len(system.arms) == 1 else None
         check_joint_ranges(path, lower, upper, system.joint_names, arm=arm)
@@ -48,6 +50,8 @@ def check_spatial_path(path: JointPath | ObjectPath, system: Any,
         done = _CHECKED.setdefault(path, set())
         if key in done:
             return
+        pose = path.evaluate(path.check_grid())
+        check_moves(np.hstack([pose.p_s, pose.w]))
         for arm in system.arms:
             arm_path(path, system, arm, settings)
         check_loop_closure(path, system, settings=settings)
