@@ -172,6 +172,21 @@ def test_the_pair_passes_its_answer_or_its_one_line(capsys: pytest.CaptureFixtur
      "--joint-velocity-limit must be > 0"),
     (["plan", WAVE, "--system", "panda", "--payload", "1", "--joint-acceleration-limit", "1,2"],
      "panda has 7 joints"),
+    # the planar systems' ranges (model/limits.py RATE_RANGES): below them a slow motion was
+    # answered "infeasible" (exit 2), above them the squares overflow
+    (["plan", WAVE, "--system", "panda", "--payload", "1", "--joint-velocity-limit", "1e-6"],
+     "joint velocity limit must be from 0.001 to 1e+12 (inf: none), got [1e-06"),
+    (["plan", WAVE, "--system", "panda", "--payload", "1", "--joint-velocity-limit", "1e308"],
+     "joint velocity limit must be from 0.001 to 1e+12"),
+    (["payload", WAVE, "--system", "panda", "--joint-acceleration-limit", "1e-300"],
+     "joint acceleration limit must be from 0.001 to 1e+12"),
+    # and the planar torque magnitudes: 1e-300 N m was an 'infeasible' answer, 1e308 N m on
+    # every motor with no speed or acceleration limit a 'feasible' 0.00104 s (the s'^2 cap)
+    (["plan", WAVE, "--system", "panda", "--payload", "1", "--torque-limits",
+      "87,87,87,87,12,12,1e-300"], "bounds must be >= 1e-06 (rows are divided by them)"),
+    (["plan", WAVE, "--system", "panda", "--payload", "1", "--torque-limits", ",".join(["1e308"] * 7),
+      "--joint-velocity-limit", "inf", "--joint-acceleration-limit", "inf"],
+     "at least one torque limit must be <= 100000 N m, or a joint speed or acceleration limit"),
     (["plan", WAVE, "--system", "panda", "--payload", "1", "--end-speed", "nan"],
      "--end-speed must be a finite path speed"),
     (["plan", WAVE, "--system", "pnda", "--payload", "1"], "choose one of: left, right, pair, panda"),
@@ -237,3 +252,34 @@ def test_docs_example_runs(monkeypatch: pytest.MonkeyPatch) -> None:
     bounds, best = scope["bounds"], scope["best"]
     assert bounds.limits.velocity.tolist() == [2.0] * 7  # type: ignore[attr-defined]
     assert best.max_payload > 1.0 and best.limiting_bounds  # type: ignore[attr-defined]
+
+
+@pytest.mark.parametrize("command", [["plan", "--payload", "1"], ["payload", "--quiet"],
+                                     ["optimize", "--payload", "1", "--budget", "1", "--quiet"]])
+def test_without_system_a_spatial_file_names_its_own(command: list[str],
+                                                     capsys: pytest.CaptureFixture[str]) -> None:
+    """`system = "panda"` in panda_wave.toml: `path` used it, but plan, payload and optimize
+    said "the following arguments are required: --system" (optimize took the planar pair)."""
+    name, *options = command
+    code, out, err = _run([name, WAVE, *options, "--gridpoints", "30", "--json"], capsys)
+    assert code == 0, err
+    assert json.loads(out)["system"] == "panda"
+
+
+def test_without_system_a_file_naming_none_is_one_line(capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, err = _run(["plan", CASE1, "--payload", "1"], capsys)
+    assert code == 1 and out == ""
+    assert err.startswith(f"torus-bench plan: error: give --system: {CASE1} names no system; "
+                          "one of left, right, pair, panda, panda-pair, ")
+    assert err.endswith(" or a system file's path\n") and err.count("\n") == 1
+    code, out, _ = _run(["optimize", CASE1, "--payload", "1", "--budget", "1", "--gridpoints",
+                         "30", "--quiet", "--json"], capsys)  # optimize's planar default stays
+    assert code == 0 and json.loads(out)["system"] == "pair"
+
+
+def test_huge_torque_limits_plan_when_a_speed_limit_binds(capsys: pytest.CaptureFixture[str]) -> None:
+    """The negative case of the refusal above: the URDF's speed limits still bound the motion."""
+    code, out, err = _run(["plan", WAVE, "--system", "panda", "--payload", "1", "--gridpoints", "30",
+                           "--torque-limits", ",".join(["1e308"] * 7), "--json"], capsys)
+    assert code == 0, err
+    assert json.loads(out)["duration"] > 1.0  # the Panda's own speeds: ~2 s, not the cap's 1 ms

@@ -148,3 +148,43 @@ def test_docs_example_runs(monkeypatch: pytest.MonkeyPatch) -> None:
     scope: dict[str, object] = {}
     exec(compile(block, "docs/paths.md", "exec"), scope)
     assert scope["js"].q.shape == (301, 14)  # type: ignore[attr-defined]
+
+
+def test_a_system_file_named_in_a_file_is_found_beside_that_file(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """`system = "mine.toml"` in a path file (a spatial suite's case, a generated suite) is the
+    file beside it, as a suite's `path` is and a sweep spec's systems are: it was looked up in
+    the current folder, so `torus-bench path other/dir/file.toml` found no system file."""
+    from torus_bench.paths.random_suite import load_random_suite
+    from torus_bench.paths.spatial_suite import load_spatial_suite
+
+    work = tmp_path / "work"
+    work.mkdir()
+    mine = (repo_root() / "robots" / "systems" / "panda.toml").read_text()
+    (work / "mine.toml").write_text(mine.replace('name = "panda"', 'name = "mine"'))
+    path = work / "reach.toml"
+    path.write_text(JOINT.replace('name = "j"\n', 'name = "j"\nsystem = "mine.toml"\n'))
+    (work / "suite.toml").write_text('kind = "spatial"\n[[case]]\npath = "reach.toml"\n'
+                                     'system = "mine.toml"\npayload_kg = 1.0\n')
+    monkeypatch.chdir(tmp_path)  # another folder than the files'
+    assert file_system(path) == str(work / "mine.toml")
+    assert isinstance(load_spatial_path(path), JointPath)
+    [case] = load_spatial_suite(work / "suite.toml").cases
+    assert case.system == str(work / "mine.toml") and build_spatial_system(case.system).name == "mine"
+    (work / "random.toml").write_text('generator = "joint"\nsystem = "mine.toml"\npaths = 1\n')
+    assert load_random_suite(work / "random.toml").system == str(work / "mine.toml")
+    path.write_text(JOINT.replace('name = "j"\n', 'name = "j"\nsystem = "panda"\n'))  # a name
+    assert file_system(path) == "panda"
+
+
+def test_a_spatial_path_that_does_not_move_is_refused() -> None:
+    from torus_bench.errors import PathError
+    from torus_bench.paths.system_joints import check_spatial_path
+
+    panda, pair = build_spatial_system("panda"), build_spatial_system("panda-pair")
+    q = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]
+    with pytest.raises(PathError, match="the path does not move"):
+        check_spatial_path(JointPath([q] * 4, 3), panda)
+    check_spatial_path(JointPath([q] * 3 + [[0.1] + q[1:]], 3), panda)  # one joint moves: fine
+    with pytest.raises(PathError, match="the path does not move"):
+        check_spatial_path(ObjectPath([[0.0, 0.35, 0.45]] * 4, [[0.0, 0.0, 0.0]] * 4, 3), pair)

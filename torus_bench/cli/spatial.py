@@ -19,12 +19,12 @@ from typing import Any
 
 from torus_bench.cli.exits import EXIT_INFEASIBLE, EXIT_OK
 from torus_bench.cli.options import _numbers as option_numbers  # the one parser of comma lists
-from torus_bench.cli.output import print_json, print_payload_infeasible
+from torus_bench.cli.output import kg_text, print_json, print_payload_infeasible
 from torus_bench.cli.progress import compile_planners
 from torus_bench.errors import InfeasibleError, LimitCheckError, LimitError, PathError, UnknownChoiceError
 from torus_bench.model.spatial import SpatialSystem, build_spatial_system
 from torus_bench.model.system import DEFAULT_GRAVITY, SYSTEMS
-from torus_bench.paths.spatial_files import load_spatial_path, path_kind
+from torus_bench.paths.spatial_files import file_system, load_spatial_path, path_kind
 from torus_bench.planning.bounds import Bounds
 from torus_bench.planning.grip import DEFAULT_GRIP
 from torus_bench.planning.spatial import DEFAULT_GRIDPOINTS as SPATIAL_GRIDPOINTS
@@ -49,6 +49,21 @@ PLANAR_ONLY = (("grip", "--grip", DEFAULT_GRIP), ("friction", "--friction", None
                ("pad_half_height", "--pad-half-height", None),
                ("grip_reserve", "--grip-reserve", None), ("motor_model", "--motor-model", None),
                ("no_load_speed", "--no-load-speed", None))
+
+
+def chosen_system(args: argparse.Namespace) -> str:
+    """--system, else the `system` key of a spatial path file (paths/spatial_files.py
+    file_system), else the subcommand's planar default (optimize: pair); PathError naming the
+    choices when there is none."""
+    if args.system is not None:
+        return str(args.system)
+    named = file_system(args.file) if path_kind(args.file) != "planar" else None
+    if named is not None:
+        return named
+    if args.planar_system is not None:
+        return str(args.planar_system)
+    raise PathError(f"give --system: {args.file} names no system; one of "
+                    f"{', '.join(SYSTEMS + tuple(spatial_names()))} or a system file's path")
 
 
 def is_spatial(args: argparse.Namespace) -> bool:
@@ -245,8 +260,8 @@ def run_payload(args: argparse.Namespace, progress: Progress | None) -> int:
     compile_planners(args.quiet, _groups(system, args.planner))
     if progress:
         progress(0, None, f"payload search: {system.name} on {path.name}, planner {args.planner}, "
-                 f"N = {args.gridpoints} (bisection on checked plans; each step's own time in "
-                 "brackets)")
+                 f"N = {args.gridpoints} (grid verdicts, then a checked plan at the answer; each "
+                 "step's own time in brackets)")
     try:
         res = max_spatial_payload(system, path, bounds, planner=args.planner,
                                   gridpoints=args.gridpoints, tol_kg=args.tol, progress=progress)
@@ -260,8 +275,9 @@ def run_payload(args: argparse.Namespace, progress: Progress | None) -> int:
     print(f"{res.path_name} ({args.file}): {res.system}, planner {res.planner}, "
           f"N = {res.gridpoints}")
     above = ("not reached: the search's cap" if res.infeasible_above is None
-             else f"infeasible at {res.infeasible_above:.2f} kg")
-    print(f"  max payload      {res.max_payload:.2f} kg ({summary['max_payload_lb']:.1f} lb); {above}")
+             else f"infeasible at {kg_text(res.infeasible_above, res.tol_kg)} kg")
+    print(f"  max payload      {kg_text(res.max_payload, res.tol_kg)} kg "
+          f"({summary['max_payload_lb']:.1f} lb); {above}")
     if res.limiting_s is not None:
         print(f"  stuck above it   at s* = {res.limiting_s:.4f} "
               f"({', '.join(res.limiting_bounds) or '-'})")

@@ -77,8 +77,13 @@ _LOCK = threading.Lock()
 
 def _template(name_or_file: str | os.PathLike[str]) -> _SpatialTemplate:
     path = system_file_path(name_or_file).resolve()
+    try:
+        stamp = path.stat().st_mtime_ns
+    except OSError:  # no such file, unreadable: the reader's one line (SystemFileError)
+        load_system_file(path)
+        raise
     with _LOCK:
-        return _template_at(path, path.stat().st_mtime_ns)
+        return _template_at(path, stamp)
 
 
 @cache
@@ -274,6 +279,7 @@ class SpatialSystem(ModelValue):
         for joint in world.joints:
             joint.damping = [0.0, 0.0, 0.0]  # Pinocchio's dynamics have none: both engines, one model
             joint.armature = 0.0
+            joint.frictionloss = 0.0  # nor dry friction (a URDF <dynamics friction>)
         for name, effort in zip(self.joint_names, self._t.effort, strict=True):
             act = world.add_actuator(name=name, target=name, trntype=mujoco.mjtTrn.mjTRN_JOINT)
             act.set_to_motor()

@@ -16,7 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
-from torus_bench.errors import SystemFileError, UnknownChoiceError
+from torus_bench.errors import LimitError, SystemFileError, UnknownChoiceError
+from torus_bench.model.limits import check_rate_range
 from torus_bench.resources import systems_dir
 from torus_bench.tomlfile import Table, read_table
 
@@ -82,6 +83,15 @@ def system_file_path(name_or_file: str | os.PathLike[str]) -> Path:
     return path
 
 
+def system_beside(name: str, folder: str | os.PathLike[str]) -> str:
+    """A `system` written in a data file (a path file, a suite, a sweep spec): a system file's
+    relative path is relative to the folder of the file that names it (made absolute, so the
+    current folder does not matter); a name such as `panda-pair` as it is."""
+    if not name.endswith(".toml") or os.path.isabs(name):
+        return name
+    return os.path.abspath(os.path.join(folder, name))
+
+
 def load_system_file(name_or_file: str | os.PathLike[str]) -> SystemFile:
     """Read and check a system file. Raises SystemFileError (file:line [key]) or
     UnknownChoiceError for a name that is no file."""
@@ -109,7 +119,12 @@ def _arm(t: Table) -> ArmSpec:
         raise t.fail(f"locked_joints must be a list of joint names, got {locked!r}", "locked_joints")
     acc = t.get("joint_acceleration_rad_s2")
     if acc is not None:
-        acc = tuple(_vector(t, "joint_acceleration_rad_s2", size=None, positive=True).tolist())
+        values = _vector(t, "joint_acceleration_rad_s2", size=None, positive=True)
+        try:  # the range the planners resolve, as for --joint-acceleration-limit
+            check_rate_range("joint acceleration limit", values)
+        except LimitError as exc:
+            raise t.fail(str(exc), "joint_acceleration_rad_s2") from None
+        acc = tuple(values.tolist())
     return ArmSpec(
         name=name, urdf=t.string("urdf", nonempty=True), locked_joints=tuple(locked),
         base_position=_vector(t, "base_position", default=[0.0, 0.0, 0.0]),
@@ -125,7 +140,7 @@ def _vector(t: Table, key: str, *, size: int | None = 3, default: list[float] | 
             positive: bool = False) -> np.ndarray:
     value = t.get(key, default)
     if value is None:
-        raise t.fail(f"missing required key {key!r}", None)
+        raise t.missing(key)
     ok = isinstance(value, list) and all(isinstance(v, int | float) and not isinstance(v, bool)
                                          for v in value)
     arr = np.asarray(value, dtype=float) if ok else np.zeros(0)

@@ -19,13 +19,14 @@ import numpy as np
 
 from torus_bench.errors import InfeasibleError, LimitError, UnknownChoiceError
 from torus_bench.model.dynamics import rnea_batch
+from torus_bench.model.limits import check_rate_range
 from torus_bench.model.spatial import SpatialSystem
 from torus_bench.model.system import SYSTEMS
 from torus_bench.model.system_file import system_file_names
 from torus_bench.paths.joint import JointPath
 from torus_bench.paths.se3 import ObjectPath
 from torus_bench.planning.bounds import Bounds, CheckSamples, MotorTorques
-from torus_bench.planning.prechecks import MAX_PAYLOAD_KG
+from torus_bench.planning.prechecks import MAX_PAYLOAD_KG, MAX_TORQUE_LIMIT, MIN_BOUND
 from torus_bench.planning.spatial import (
     SpatialPlan,
     fine_check,
@@ -83,7 +84,9 @@ def spatial_names() -> tuple[str, ...]:
 
 def _per_joint(system: SpatialSystem, option: str, value: float | tuple[float, ...] | None,
                default: np.ndarray) -> np.ndarray:
-    """One value for every joint or one per joint (inf: none), each > 0."""
+    """One value for every joint or one per joint (inf: none), each > 0 and in the range the
+    planners resolve (model.limits.RATE_RANGES, as for the planar systems: 1e-6 rad/s was an
+    'infeasible' answer for a motion that is only slow)."""
     if value is None:
         return default
     values = np.full(system.nv, float(value)) if isinstance(value, int | float) else (
@@ -93,6 +96,7 @@ def _per_joint(system: SpatialSystem, option: str, value: float | tuple[float, .
                          f"({', '.join(system.joint_names)}), got {values.size} values")
     if np.isnan(values).any() or (values <= 0).any():
         raise LimitError(f"{option} must be > 0 (inf: none), got {values.tolist()}")
+    check_rate_range(option.removeprefix("--").replace("-", " "), values)
     return values
 
 
@@ -146,6 +150,16 @@ def spatial_plan_bounds(system: SpatialSystem, *, torque_limits: list[float] | N
                              f"{tau.size} values")
         if not (np.isfinite(tau).all() and (tau > 0).all()):
             raise LimitError(f"--torque-limits must be finite and > 0 [N m], got {tau.tolist()}")
+        # the planar systems' magnitudes (planning/prechecks.py check_problem): rows are divided
+        # by their bounds, and with no bound below the planners' cap on s'^2 the cap decides
+        if (tau < MIN_BOUND).any():
+            raise LimitError(f"bounds must be >= {MIN_BOUND:g} (rows are divided by them), got "
+                             f"torque limits {', '.join(f'{v:g}' for v in tau[tau < MIN_BOUND])} N m")
+        if tau.min() > MAX_TORQUE_LIMIT and np.isinf(lim.velocity).all() \
+                and np.isinf(lim.acceleration).all():
+            raise LimitError(f"at least one torque limit must be <= {MAX_TORQUE_LIMIT:g} N m, or a "
+                             "joint speed or acceleration limit finite (with none the planners' "
+                             f"cap on s'^2 would decide the duration), got {tau.min():g} N m and up")
     return replace(base, torque_limits=tau, limits=lim)
 
 
