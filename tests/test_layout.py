@@ -18,7 +18,7 @@ PKG = Path(__file__).resolve().parent.parent / "torus_bench"
 # Rank of each top-level part of the package: a module may import its own rank or lower.
 # studies and report share a rank, but report renders study results, so studies must not
 # import report (checked separately).
-RANK = {"errors": 0, "resources": 0, "tomlfile": 0, "interrupts": 0, "progress": 0, "provenance": 0,
+RANK = {"errors": 0, "resources": 0, "tomlfile": 0, "interrupts": 0, "progress": 0, "provenance": 0, "jit": 0,
         "model": 1,
         "paths": 2, "planning": 3, "sim": 4, "studies": 5, "report": 5, "cli": 6, "__init__": 7,
         "__main__": 7}

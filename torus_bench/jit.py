@@ -14,5 +14,6 @@ from __future__ import annotations
 
 from numba import njit
 
-kernel = njit(cache=True, no_cfunc_wrapper=True)
-inner = njit(cache=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
+# numba's type stubs name only njit's documented options; these two are its dispatcher's own
+kernel = njit(cache=True, no_cfunc_wrapper=True)  # type: ignore[call-overload]
+inner = njit(cache=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)  # type: ignore[call-overload]

@@ -12,7 +12,7 @@ it); `LPSolver` is here for a caller that passes its own (PlanOptions.solver) to
 statistics (`plan --json`'s "lp").
 
 Belongs here: a new kind of bound (a class in bounds/), a new planner (a module in planners/
-and a line in planners.base._REGISTRY). May import: paths, model, errors, resources, progress
+and a line in planners.base._REGISTRY). May import: paths, model, errors, resources, jit, progress
 (the kernels' warm-up). No plotting, no recording, no files, no CLI (tests/test_layout.py
 checks it).
 """
