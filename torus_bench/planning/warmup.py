@@ -12,18 +12,18 @@ docstring; `COST_S`): ra 3.4 (4.4 before), ni 4.8 (`prepare` shared with ra; 6.1
 now own loops: projection_kernels.lu_det, lstsq_min_norm), pair 6.4 (the planar pair's
 projection and loop kinematics; 7.3), statics 5.6 (capacities; 7.1), arm 2.5 (the URDF arms'
 path coefficients; 2.6), support 5.2 (the URDF pair's support LPs and its check's minimax LPs;
-6.0); ra, circuits and pair in one process 13.0 (16.6; docs/benchmarks.md). Every kernel,
-as the tests compile them: ~25 s of CPU (34 s before the literal-int specialisations and the
-slice copies went: planning/kernels.py's docstring).
+6.0); ra, circuits and pair in one process 13.0 (16.6; docs/benchmarks.md).
 
-The CLI asks `kernels_cached(groups)` for the groups its run reaches (`groups_for`) and, on a
-cold cache, runs `compile_kernels(progress, groups)` with a message, so that a first run says
-why it waits and for how long it did: a Panda `ra` plan waits 4.2 s (ra alone; it was 37 s
-when every kernel compiled up front), a planar arm's plan 11 s and the planar pair's 14 s, at
-a load of 1.7 (benchmarks/bench_first_run.py, docs/benchmarks.md). With two shares of work and
-a load below one per core a second process compiles the larger one at the same time (numba's cache is files:
-this process loads its share afterwards, and compiles whatever it did not write). The tests
-compile every group first (tests/conftest.py), so that no time-out pays.
+`torus-bench compile` (cli/compile.py; the README's setup commands end with it) compiles every
+group ahead of time: 15.3 s wall on the quiet 2-core VM. Otherwise the CLI asks
+`kernels_cached(groups)` for the groups its run reaches (`groups_for`) and, on a cold cache,
+runs `compile_kernels(progress, groups)` with a message, so that a first run says why it waits
+and for how long it did: a Panda `ra` plan 4.7 s, a planar arm's plan 6.8 s, the planar pair's
+9.0 s, `validate` 8.7 s at a load below 1 (benchmarks/bench_first_run.py, docs/benchmarks.md).
+With two shares of work and a load below one per core a second process compiles the larger one
+at the same time (numba's cache is files: this process loads its share afterwards, and compiles
+whatever it did not write). The tests load or compile every group first (tests/conftest.py), so
+that no time-out pays.
 """
 
 from __future__ import annotations
