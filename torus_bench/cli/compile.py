@@ -58,7 +58,7 @@ def _run(args: argparse.Namespace) -> int:
     if cold:
         warmup.compile_kernels(None if bar is None else
                                lambda done, total, message: bar(done, total, message),
-                               groups, parallel=False if args.serial else None)
+                               groups, parallel=False if args.serial else None, ahead=True)
     else:
         warmup.compile_here(groups)  # loads them: proves the cache is readable
     seconds = time.perf_counter() - t0

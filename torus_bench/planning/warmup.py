@@ -170,17 +170,19 @@ def _share(groups: tuple[str, ...]) -> tuple[tuple[str, ...], tuple[str, ...]]:
 
 
 def compile_kernels(progress: Progress | None = None, groups: Iterable[str] = ALL_GROUPS,
-                    parallel: bool | None = None) -> float:
+                    parallel: bool | None = None, *, ahead: bool = False) -> float:
     """Compile (or load) the entry points of `groups` (default: all). Those not cached yet
     are compiled in two processes when there are two shares of work and the load is below one
     per core (`parallel` None: decide so; False: here only; True: two processes). Returns the
-    seconds it took. Tells `progress` before and after."""
+    seconds it took. Tells `progress` before and after (`ahead`: asked for ahead of time, by
+    `torus-bench compile`, rather than by a run that needs them)."""
     groups = _checked(groups)
     todo = tuple(g for g in groups if not kernels_cached((g,)))
-    tell(progress, 0, None, f"compiling the planners' numba kernels, once after an install: "
+    why = ("ahead of time" if ahead else "once after an install")
+    hint = "" if ahead else "; `torus-bench compile` compiles them all ahead of time"
+    tell(progress, 0, None, f"compiling the planners' numba kernels, {why}: "
                             f"{', '.join(todo or groups)} (seconds, a minute under load; later "
-                            f"runs load them in ~0.5 s; `torus-bench compile` compiles them "
-                            f"all ahead of time) ...")
+                            f"runs load them in ~0.5 s{hint}) ...")
     t0 = time.perf_counter()
     here, other = _share(todo)
     if parallel is None:  # a second process only below a load of one per core: at 3.5 on 2
