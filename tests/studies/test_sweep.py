@@ -488,3 +488,15 @@ def test_a_killed_worker_does_not_lose_its_task(tmp_path: Path) -> None:
     # the duration at a maximum payload is ill-conditioned (the motion nearly stalls): last-bit
     # differences between processes (BLAS threads, alignment) move it by up to ~1e-6 relative
     assert row["duration"] == pytest.approx(local["duration"], rel=1e-5)
+
+
+def test_a_glob_beside_the_spec_skips_the_spec(tmp_path: Path) -> None:
+    """paths = ["*.toml"] in a folder that holds the spec too: the spec is no path file (it was
+    read as one: 'missing required key'); named explicitly it still is an error."""
+    case1 = (repo_root() / "validation" / "paths" / "case1.toml").read_text()
+    (tmp_path / "a.toml").write_text(case1)
+    spec = tmp_path / "spec.toml"
+    spec.write_text('name = "g"\nstudy = "max_payload"\nsystems = ["left"]\npaths = ["*.toml"]\n')
+    assert load_spec(spec).path_files == (str(tmp_path / "a.toml"),)
+    spec.write_text('name = "g"\nstudy = "max_payload"\nsystems = ["left"]\npaths = ["spec.toml"]\n')
+    assert str(spec) in load_spec(spec).path_files  # explicit: the task reports what is wrong

@@ -369,7 +369,9 @@ def load_spec(file: str | os.PathLike[str]) -> SweepSpec:
     for pattern in _strings(top, "paths", default=[]):
         full = pattern if os.path.isabs(pattern) else str(base / pattern)
         matches = sorted(glob.glob(full)) if glob.has_magic(full) else [full]
-        matches = [m for m in matches if os.path.isfile(m)]
+        # a glob beside the spec (paths = ["*.toml"]) matches the spec too: it is no path file
+        matches = [m for m in matches if os.path.isfile(m)
+                   and not (glob.has_magic(full) and os.path.samefile(m, file))]
         if not matches:
             raise top.fail(f"paths: {pattern!r} matches no file (relative to {base})", "paths")
         path_files += [os.path.abspath(m) for m in matches if os.path.abspath(m) not in path_files]
