@@ -79,10 +79,14 @@ class KernelPolygons:
     g: np.ndarray
     count: np.ndarray
     box: np.ndarray
+    scale: float = 1.0  # the kernels' x and u are s'^2 / scale and s'' / scale (x_scale)
 
     @property
     def mvc(self) -> np.ndarray:
-        return self.box[:, 2].copy()
+        """The maximum velocity curve [s'^2] (-1 where a polygon is empty)."""
+        mvc = self.box[:, 2].copy()
+        mvc[mvc > 0.0] *= self.scale
+        return mvc
 
     def segments(self, d: np.ndarray) -> Segments:
         """The kernels' view of these polygons joined by segments of lengths `d` (n - 1,)."""
@@ -101,12 +105,39 @@ class Segments(NamedTuple):
 
 
 def kernel_polygons(pd: PathDynamics, x_cap: float) -> KernelPolygons:
-    """The polygons of `pd` (projection.polygons) prepared for the kernels."""
+    """The polygons of `pd` (projection.polygons) prepared for the kernels, in the units of
+    x_scale (x_cap: the cap in those units)."""
     poly = polygons(pd)
-    F, g, count, box = prepare(np.ascontiguousarray(poly.F, dtype=np.float64),
-                               np.ascontiguousarray(poly.g, dtype=np.float64),
-                               np.ascontiguousarray(poly.count, dtype=np.int64), x_cap)
-    return KernelPolygons(poly.s, F, g, count, box)
+    F = np.ascontiguousarray(poly.F, dtype=np.float64)
+    g = np.ascontiguousarray(poly.g, dtype=np.float64)
+    count = np.ascontiguousarray(poly.count, dtype=np.int64)
+    scale = x_scale(F, g, count)
+    if scale != 1.0:
+        F = F * scale  # [u, x] = scale [u~, x~]: the rows in the scaled units, g unchanged
+    F, g, count, box = prepare(F, g, count, x_cap)
+    return KernelPolygons(poly.s, F, g, count, box, scale)
+
+
+SCALE_BELOW = 1e-3  # [s'^2 in s units] a path slower than this everywhere is planned scaled
+
+
+def x_scale(F: np.ndarray, g: np.ndarray, count: np.ndarray) -> float:
+    """1, or a power of two near the path's s'^2 when that is below SCALE_BELOW (the median
+    over the grid of each polygon's tightest speed-only row, x <= g / a1). The clipping's
+    vertices carry an absolute round-off of ~eps times the box (x up to x_cap), and the
+    targets' tolerance is RELAX (1 + |x|): both fine at s'^2 ~ 1, not at ~1e-7 (a UR10 at
+    1e-3 rad/s: prepare dropped the speed rows as far from a polygon they bound, and ra, ni
+    planned 900x the speed limit), so such a path is planned in x / scale (and u / scale),
+    where it is ~1. A power of two keeps every scaled number exact; faster paths keep 1, so
+    their answers are unchanged bit for bit."""
+    live = np.arange(F.shape[1])[None, :] < count[:, None]
+    pure = live & (F[..., 0] == 0.0) & (F[..., 1] > 0.0)
+    bound = np.where(pure, g / np.where(pure, F[..., 1], 1.0), np.inf).min(axis=1)
+    bound = bound[np.isfinite(bound) & (bound > 0.0)]
+    if bound.size == 0:
+        return 1.0
+    typical = float(np.median(bound))
+    return 1.0 if typical >= SCALE_BELOW else float(2.0 ** np.floor(np.log2(typical)))
 
 
 def count_lps(solver: LPSolver, n: int) -> None:
@@ -259,11 +290,17 @@ def _scratch(F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 # --- 1-D problems: x fixed, an interval of u --------------------------------------------------
 
 @inner
-def _u_interval(seg: Segments, i: int, x: float, t_lo: float, t_hi: float, tol: float
-                ) -> tuple[float, float]:
+def _u_interval(seg: Segments, i: int, x: float, t_lo: float, t_hi: float, tol: float,
+                x_tol: float = -1.0) -> tuple[float, float]:
     """Bounds [lo, hi] on u with (u, x) in S_i and t_lo <= x + 2 d u <= t_hi, every row relaxed
-    by tol, the target by tol (1 + |t|) (lo > hi: empty; a failing constant row: (inf, -inf))."""
+    by tol, the target by tol (1 + |t|) (lo > hi: empty; a failing constant row: (inf, -inf)).
+    `x_tol` (>= 0; default tol): the relaxation of the rows at s_i that do not depend on u (a
+    speed limit): the forward pass's x_i came from the step before, which may have put it on
+    such a row relaxed by tol, in a different sum (x + 2 d u), so tol again would decide on
+    round-off (a UR10 at 1e-3 rad/s: 2e-16 over, the pass lost its set)."""
     F, g, cnt, _, d = seg
+    if x_tol < 0.0:
+        x_tol = tol
     lo, hi = -np.inf, np.inf
     two_d = 2.0 * d[i]
     for side in range(2):
@@ -273,7 +310,7 @@ def _u_interval(seg: Segments, i: int, x: float, t_lo: float, t_hi: float, tol: 
             a0 = F[j_pt, j, 0] + (two_d * a1 if side == 1 else 0.0)
             r = g[j_pt, j] + tol - a1 * x
             if abs(a0) <= CONST:
-                if r < 0.0:
+                if r < (tol - x_tol if side == 0 else 0.0):
                     return np.inf, -np.inf
             elif a0 > 0.0:
                 hi = min(hi, r / a0)
@@ -401,7 +438,7 @@ def ra_forward(seg: Segments, lo: np.ndarray, hi: np.ndarray, x_start: float = 0
     x[n_seg] = 0.0
     x[0] = min(max(x_start, lo[0]), hi[0])
     for i in range(n_seg):
-        u_lo, ui = _u_interval(seg, i, x[i], lo[i + 1], hi[i + 1], RELAX)  # the largest u
+        u_lo, ui = _u_interval(seg, i, x[i], lo[i + 1], hi[i + 1], RELAX, 2.0 * RELAX)  # largest u
         if not u_lo <= ui:
             return x, u, RA_LOST, i
         x[i + 1] = min(max(x[i] + 2.0 * d[i] * ui, lo[i + 1]), hi[i + 1])

@@ -234,6 +234,7 @@ class IntegrationPlanner(Planner):
         ok_tol = 1e-9 if rows.k == 0 else self.solver.feas_tol
         x, back, code, i, sw_i, sw_k, sw_x, n_sw, n_lp = kernels.ni_plan(
             poly.segments(rows.delta), X_CAP, REL, MEET, ok_tol)
+        x, back, sw_x = x * poly.scale, back * poly.scale, sw_x * poly.scale  # x_scale's units
         kernels.count_lps(self.solver, n_lp + pd.n)
         if code == kernels.NI_NO_JOIN:
             # Where the forward and the goal's curve meet tangentially (a velocity-limited arc

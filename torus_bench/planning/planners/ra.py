@@ -141,8 +141,10 @@ class ReachabilityPlanner(Planner):
 
     def _kernel_sets(self, pd: PathDynamics, rows: SegmentRows, poly: kernels.KernelPolygons
                      ) -> tuple[np.ndarray, np.ndarray]:
+        sc = poly.scale  # a power of two: x / sc * sc is x
         lo, hi, code, i = kernels.ra_backward(poly.segments(rows.delta), X_CAP, SHRINK, NEAR_ZERO,
-                                              pd.x_start, pd.x_end)
+                                              pd.x_start / sc, pd.x_end / sc)
+        lo, hi = lo * sc, hi * sc
         kernels.count_lps(self.solver, rows.n_segments)
         if code == kernels.RA_NO_STATE:
             raise infeasible(pd, rows, i, self, self.solver,
@@ -160,7 +162,10 @@ class ReachabilityPlanner(Planner):
     def _plan_kernel(self, pd: PathDynamics, rows: SegmentRows) -> PhaseProfile:
         poly = kernels.kernel_polygons(pd, X_CAP)
         lo, hi = self._kernel_sets(pd, rows, poly)
-        x, u, code, i = kernels.ra_forward(poly.segments(rows.delta), lo, hi, pd.x_start, pd.x_end)
+        sc = poly.scale
+        x, u, code, i = kernels.ra_forward(poly.segments(rows.delta), lo / sc, hi / sc,
+                                           pd.x_start / sc, pd.x_end / sc)
+        x, u = x * sc, u * sc
         if code != kernels.OK:
             raise infeasible(pd, rows, i, self, self.solver,
                              f"forward pass lost the controllable set at s = {pd.s[i]:.4f}")
