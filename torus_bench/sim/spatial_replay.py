@@ -9,9 +9,13 @@ run sets the timestep and re-asserts the welds' softness) and is thread-safe.
 As sim/replay.py for the planar systems: the feedforward torque held over a step is the plan's
 mean over that step (MEAN_SUBSAMPLES midpoints), each motor adds kp (q_ref - q) + kd (qd_ref -
 qd) on its own joint, the sum is clipped at the actuators' ctrlrange (the URDF's efforts) and
-the demand beyond it is kept; semi-implicit Euler keeps positions half a step ahead of the
-velocities, so positions are compared with the plan at t + dt/2. The step is split (mj_step1,
-set ctrl, mj_step2) so the PD sees the state of the step it acts on.
+the demand beyond it is kept. With `InertiaGains` (sim/feedback.py) kp [1/s^2] and kd [1/s] are
+in acceleration units, times each joint's apparent inertia 1 / (M^-1)_ii at the reference: the
+same loop on every arm. Gains whose explicit discrete loop is near instability are refused
+before the run (feedback.UnstableGainsError; the ratio is in the metrics, `loop_ratio`).
+Semi-implicit Euler keeps positions half a step ahead of the velocities, so positions are
+compared with the plan at t + dt/2. The step is split (mj_step1, set ctrl, mj_step2) so the PD
+sees the state of the step it acts on.
 
 Loop closure: the welds between `object` (the box in the first hand) and `object@<arm>` (where
 each further arm's grasp puts it), with solref/solimp as the planar pair's closure
@@ -34,6 +38,14 @@ import numpy as np
 from torus_bench.errors import SimulationError
 from torus_bench.model.spatial import OBJECT_FRAME, WELD_SOLIMP, WELD_SOLREF, SpatialSystem, grasp_frame
 from torus_bench.planning.spatial_reference import JointReference, PlannedMotion
+from torus_bench.sim import feedback
+from torus_bench.sim.feedback import (
+    InertiaGains,
+    UnstableGainsError,
+    apparent_inertia,
+    fixed_gains_ratio,
+    inertia_matrix,
+)
 from torus_bench.sim.mujoco_warnings import capturing, counters, warning_count
 from torus_bench.sim.replay import BLOWUP_SPEED_FACTOR, BLOWUP_SPEED_MARGIN, Gains
 
@@ -49,7 +61,8 @@ class SpatialReplay:
     qpos, qvel (K, nv) and their plan q_ref (at t + dt/2), qd_ref (at t); tau_ff, demand, ctrl,
     tracking (K-1, nu) [N m]: the held feedforward, feedforward + PD before clipping, the applied
     torque, the PD part; qacc (K-1, nv); object_error (K, 2): the held box's distance [m] and
-    rotation angle [rad] from its planned pose; loop (K, 2): the largest weld residual [m, rad]
+    rotation angle [rad] from its planned pose; loop_ratio: the discrete PD loop's distance to
+    instability (sim/feedback.py; 1 = unstable); loop (K, 2): the largest weld residual [m, rad]
     (zeros for one arm); weld_force (K-1, 6 per weld): MuJoCo's equality force rows;
     limit_steps: steps on which a joint-range constraint was active; warnings, warning_messages:
     MuJoCo's warning counters and text; blowup: why the run stopped early (None: completed).
@@ -61,7 +74,8 @@ class SpatialReplay:
     limits: np.ndarray
     velocity_limits: np.ndarray
     acceleration_limits: np.ndarray
-    gains: Gains
+    gains: Gains | InertiaGains
+    loop_ratio: float
     t: np.ndarray
     qpos: np.ndarray
     qvel: np.ndarray
@@ -179,7 +193,8 @@ class SpatialReplay:
             "object_angle_error_max_rad": self.object_angle_error_max,
             "torque_excess_max_nm": self.torque_excess_max,
             "torque_excess_ratio": self.torque_excess_ratio, "clipped_time_s": self.clipped_time,
-            "pd_ratio_max": self.pd_ratio_max,
+            "pd_ratio_max": self.pd_ratio_max, "loop_ratio": self.loop_ratio,
+            "gains": _describe(self.gains),
             "loop_position_max_m": self.loop_position_max,
             "loop_angle_max_rad": self.loop_angle_max, "weld_force_max_n": self.weld_force_max,
             "joint_speed_ratio": self.joint_speed_ratio,
@@ -202,6 +217,33 @@ def _window_mean(values: np.ndarray, timestep: float) -> np.ndarray:
     w = max(1, min(len(values), int(round(ACCELERATION_WINDOW_S / timestep))))
     c = np.cumsum(np.vstack([np.zeros((1, values.shape[1])), values]), axis=0)
     return (c[w:] - c[:-w]) / w
+
+
+def _describe(gains: Gains | InertiaGains) -> str:
+    if isinstance(gains, InertiaGains):
+        return gains.describe()
+    return f"kp {np.array2string(gains.kp, precision=4)} N m/rad, kd " \
+           f"{np.array2string(gains.kd, precision=4)} N m s/rad"
+
+
+def loop_ratio(m: Any, q_ref: np.ndarray, times: np.ndarray, gains: Gains | InertiaGains,
+               dt: float) -> tuple[float, float]:
+    """(ratio, t): the discrete PD loop's largest loop_ratio (sim/feedback.py) at LOOP_SAMPLES
+    reference states and the time [s] of the worst."""
+    import mujoco
+
+    scratch = mujoco.MjData(m)
+    picks = np.unique(np.linspace(0, len(q_ref) - 1, feedback.LOOP_SAMPLES).round().astype(int))
+    ratios = []
+    for k in picks:
+        M = inertia_matrix(m, scratch, q_ref[k])
+        if isinstance(gains, InertiaGains):
+            scale = apparent_inertia(M)
+            ratios.append(fixed_gains_ratio(M, gains.kp * scale, gains.kd * scale, dt))
+        else:
+            ratios.append(fixed_gains_ratio(M, gains.kp, gains.kd, dt))
+    worst = int(np.argmax(ratios))
+    return float(ratios[worst]), float(times[picks[worst]])
 
 
 def _finite_max(a: np.ndarray) -> float:
@@ -268,7 +310,8 @@ def replay_spatial(system: SpatialSystem, motion: PlannedMotion, *, gains: Gains
     Args:
         system: the SpatialSystem the motion was planned for (same name and payload).
         motion: the plan (planning/spatial_reference.py: planned_motion, or the pair's).
-        gains: PD gains per motor (default: Gains.uniform).
+        gains: PD gains per motor [N m/rad, N m s/rad] (default: Gains.uniform), or
+            InertiaGains [1/s^2, 1/s] (times each joint's apparent inertia at q_ref).
         timestep: MuJoCo's step [s] for this run (at most half the welds' solref time constant).
 
     Returns:
@@ -276,7 +319,8 @@ def replay_spatial(system: SpatialSystem, motion: PlannedMotion, *, gains: Gains
 
     Raises:
         SimulationError: another system or payload, a bad timestep or gains, a reference of
-            the wrong shape.
+            the wrong shape; UnstableGainsError (one): gains whose discrete loop_ratio is
+            above feedback.LOOP_RATIO_LIMIT along the reference.
     """
     if motion.system != system.name or not math.isclose(motion.payload, system.payload,
                                                         rel_tol=1e-12, abs_tol=1e-12):
@@ -286,7 +330,7 @@ def replay_spatial(system: SpatialSystem, motion: PlannedMotion, *, gains: Gains
     dt = float(m.opt.timestep)
     nv, nu = system.nv, system.n_actuators
     gains = gains or Gains.uniform(nu)
-    if gains.kp.shape != (nu,):
+    if isinstance(gains, Gains) and gains.kp.shape != (nu,):
         raise SimulationError(f"{nu} motors, gains for {gains.kp.size}")
     ctrlrange = np.asarray(m.actuator_ctrlrange, dtype=float)
     if not np.allclose(ctrlrange[:, 0], -ctrlrange[:, 1]):
@@ -299,6 +343,13 @@ def replay_spatial(system: SpatialSystem, motion: PlannedMotion, *, gains: Gains
     if at_t.q.shape != (len(times), nv) or at_t.tau.shape != (len(times), nu):
         raise SimulationError(f"reference of shape q {at_t.q.shape}, tau {at_t.tau.shape}; the "
                               f"system has {nv} joints and {nu} motors")
+    ratio, worst_t = loop_ratio(m, at_t.q, times, gains, dt)
+    if ratio > feedback.LOOP_RATIO_LIMIT:
+        hint = ("lower kp_per_s2 / kd_per_s or the timestep" if isinstance(gains, InertiaGains)
+                else "give the gains in acceleration units (kp_per_s2, kd_per_s: scaled by "
+                     "each arm's inertia) or lower them")
+        desc = gains.describe() if isinstance(gains, InertiaGains) else "kp_nm_per_rad/kd_nms_per_rad"
+        raise UnstableGainsError(ratio, feedback.LOOP_RATIO_LIMIT, worst_t, desc, hint)
     tau_ff = _held_torques(motion, times[:-1], dt)
     speed_cap = BLOWUP_SPEED_FACTOR * float(np.max(np.abs(at_t.qd))) + BLOWUP_SPEED_MARGIN
     run = _step_loop(m, d, at_t, q_ref, tau_ff, limits, gains, speed_cap)
@@ -306,7 +357,7 @@ def replay_spatial(system: SpatialSystem, motion: PlannedMotion, *, gains: Gains
     return SpatialReplay(
         system=system.name, payload=system.payload, timestep=dt, limits=limits,
         velocity_limits=lo_v, acceleration_limits=system.acceleration_limits, gains=gains,
-        t=times, q_ref=q_ref, qd_ref=at_t.qd, tau_ff=tau_ff, **run)
+        loop_ratio=ratio, t=times, q_ref=q_ref, qd_ref=at_t.qd, tau_ff=tau_ff, **run)
 
 
 def _site_pairs(m: Any) -> tuple[int, list[tuple[int, int]]]:
@@ -326,7 +377,8 @@ def _site_pairs(m: Any) -> tuple[int, list[tuple[int, int]]]:
 
 
 def _step_loop(m: Any, d: Any, ref: JointReference, q_ref: np.ndarray, tau_ff: np.ndarray,
-               limits: np.ndarray, gains: Gains, speed_cap: float) -> dict[str, Any]:
+               limits: np.ndarray, gains: Gains | InertiaGains, speed_cap: float
+               ) -> dict[str, Any]:
     import mujoco
 
     K = len(ref.t)
@@ -343,6 +395,7 @@ def _step_loop(m: Any, d: Any, ref: JointReference, q_ref: np.ndarray, tau_ff: n
     loop = np.full((K, 2), np.nan) if pairs else np.zeros((K, 2))
     weld_force = np.full((n_steps, 6 * len(pairs)), np.nan)
     planned = mujoco.MjData(m)  # the planned box pose by MuJoCo's own kinematics
+    inertia = mujoco.MjData(m)  # scratch of M(q_ref) for InertiaGains
     lo, hi = -limits, limits
     blowup: str | None = None
     limit_steps = 0
@@ -376,6 +429,8 @@ def _step_loop(m: Any, d: Any, ref: JointReference, q_ref: np.ndarray, tau_ff: n
         if k == n_steps:
             break
         tracking = gains.kp * (q_ref[k] - d.qpos) + gains.kd * (ref.qd[k] - d.qvel)
+        if isinstance(gains, InertiaGains):  # at q_ref[k], where MuJoCo evaluates this step's M
+            tracking *= apparent_inertia(inertia_matrix(m, inertia, q_ref[k]))
         tracking_log[k] = tracking
         demand_log[k] = tau_ff[k] + tracking
         d.ctrl[:] = ctrl[k] = np.clip(demand_log[k], lo, hi)

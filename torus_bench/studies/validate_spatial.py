@@ -7,7 +7,10 @@ each against a tolerance of the spatial profile (validation/profiles/spatial.tom
 - one arm: MuJoCo's inverse dynamics (mj_inverse) of the planned motion equals the planned
   feedforward torques (`inverse_dynamics_nm`; the pair's carry the internal wrench, which a
   tree's inverse dynamics cannot see);
-- replayed with feedforward + joint PD clipped at the URDF efforts, welds closing the chain
+- replayed with feedforward + PD clipped at the URDF efforts (the profile's gains in
+  acceleration units, kp_per_s2 / kd_per_s: computed-torque, M(q_ref) times the PD
+  acceleration, so that one profile is stable on every arm, sim/feedback.py; or a profile's own
+  N m/rad joint gains, kp_nm_per_rad / kd_nms_per_rad / gain_scaling), welds closing the chain
   (sim/spatial_replay.py): completed, MuJoCo warnings, joint tracking, the held box's position
   and angle, the torque demanded beyond the limits, the welds' residual [m, rad] (several arms),
   MuJoCo's joint speeds and accelerations against the limits, no joint-range constraint hit.
@@ -44,7 +47,9 @@ from torus_bench.planning.spatial import SpatialPlan, plan_spatial, spatial_boun
 from torus_bench.planning.spatial_reference import PlannedMotion, planned_motion
 from torus_bench.progress import Progress
 from torus_bench.provenance import versions
+from torus_bench.sim.feedback import InertiaGains
 from torus_bench.sim.mujoco_warnings import captured, warning_count
+from torus_bench.sim.replay import Gains
 from torus_bench.sim.spatial_replay import SpatialReplay, replay_spatial
 from torus_bench.studies.spatial import max_spatial_payload
 from torus_bench.studies.validation.cases import ERROR, FAIL, PASS, Judged
@@ -66,6 +71,13 @@ TOLERANCE_KEYS: dict[str, float] = {
     "mujoco_warnings": 0.0,
 }
 INVERSE_SAMPLES = 200  # plan samples of the mj_inverse check
+# [replay]'s PD gains: in acceleration units (x M(q_ref), the same loop on every arm), or in
+# N m/rad per joint (a profile's own; the planar profile's kind); one family per profile
+ACCELERATION_GAIN_KEYS: tuple[str, ...] = ("kp_per_s2", "kd_per_s")
+TORQUE_GAIN_KEYS: tuple[str, ...] = ("kp_nm_per_rad", "kd_nms_per_rad", "gain_scaling")
+# defaults of the acceleration gains (validation/profiles/spatial.toml says why)
+KP_PER_S2 = 40000.0
+KD_PER_S = 400.0
 
 
 @dataclass(frozen=True)
@@ -86,14 +98,31 @@ class SpatialProfile(ProfileSettings):
     payload_tol_kg: float = 0.01
     tolerance: Mapping[str, float] = field(default_factory=lambda: dict(TOLERANCE_KEYS))
     negative_control: SpatialControl | None = None
+    # PD gains in acceleration units [1/s^2, 1/s] (x M(q_ref)); None: kp, kd [N m/rad, N m
+    # s/rad] with gain_scaling, as the planar profiles
+    kp_per_s2: float | None = KP_PER_S2
+    kd_per_s: float | None = KD_PER_S
+
+    def replay_gains(self, system: SpatialSystem) -> Gains | InertiaGains:
+        """The replay's feedback on `system`: InertiaGains, or the N m/rad gains per motor."""
+        if self.kp_per_s2 is not None and self.kd_per_s is not None:
+            return InertiaGains(self.kp_per_s2, self.kd_per_s)
+        return self.gains(system.torque_limits)
+
+    def replay_dict(self) -> dict[str, object]:
+        """[replay] as read: the gains in the units the profile gave them."""
+        if self.kp_per_s2 is not None and self.kd_per_s is not None:
+            return {"timestep_s": self.timestep_s, "kp_per_s2": self.kp_per_s2,
+                    "kd_per_s": self.kd_per_s}
+        return {"timestep_s": self.timestep_s, "kp_nm_per_rad": self.kp,
+                "kd_nms_per_rad": self.kd, "gain_scaling": self.gain_scaling}
 
     def as_dict(self) -> dict[str, object]:
         nc = self.negative_control
         return {
             "name": self.name, "file": str(self.file) if self.file else None, "suite": self.suite,
             "plan": {"planner": self.planner, "gridpoints": self.gridpoints, "fine": self.fine},
-            "replay": {"timestep_s": self.timestep_s, "kp_nm_per_rad": self.kp,
-                       "kd_nms_per_rad": self.kd, "gain_scaling": self.gain_scaling},
+            "replay": self.replay_dict(),
             "payload": {"tol_kg": self.payload_tol_kg}, "tolerance": dict(self.tolerance),
             "negative_control": None if nc is None else nc.__dict__.copy(),
         }
@@ -118,8 +147,8 @@ def load_spatial_profile(name_or_file: str | os.PathLike[str]) -> SpatialProfile
     if top.get("kind") != "spatial":
         raise top.fail("a spatial profile has kind = 'spatial'", "kind")
     plan_t = top.table("plan", ("planner", "gridpoints", "fine"))
-    replay_t = top.table("replay", ("timestep_s", "kp_nm_per_rad", "kd_nms_per_rad",
-                                    "gain_scaling"))
+    replay_t = top.table("replay", ("timestep_s", *ACCELERATION_GAIN_KEYS, *TORQUE_GAIN_KEYS))
+    gains = _read_gains(replay_t)
     payload_t = top.table("payload", ("tol_kg",))
     tol_t = top.table("tolerance", tuple(TOLERANCE_KEYS))
     nc_t = top.table("negative_control", ("cases", "payload_factor", "limit_scale"))
@@ -141,12 +170,28 @@ def load_spatial_profile(name_or_file: str | os.PathLike[str]) -> SpatialProfile
         gridpoints=plan_t.integer("gridpoints", 200, minimum=2),
         fine=plan_t.integer("fine", 10, minimum=1),
         timestep_s=replay_t.number("timestep_s", 0.00025, positive=True),
-        kp=replay_t.number("kp_nm_per_rad", 2000.0, minimum=0.0),
-        kd=replay_t.number("kd_nms_per_rad", 120.0, minimum=0.0),
-        gain_scaling=replay_t.choice("gain_scaling", GAIN_SCALINGS, "limit"),
-        payload_tol_kg=payload_t.number("tol_kg", 0.01, positive=True),
+        **gains, payload_tol_kg=payload_t.number("tol_kg", 0.01, positive=True),
         tolerance=tolerance, negative_control=control,
     )
+
+
+def _read_gains(table: Any) -> dict[str, Any]:
+    """[replay]'s gains as SpatialProfile fields: kp_per_s2 / kd_per_s (defaults KP_PER_S2,
+    KD_PER_S), or the N m/rad keys (kp_per_s2 = kd_per_s = None); ProfileError at the line of
+    a key of the second family when both are given."""
+    accel = [k for k in ACCELERATION_GAIN_KEYS if k in table]
+    torque = [k for k in TORQUE_GAIN_KEYS if k in table]
+    if accel and torque:
+        raise table.fail(f"give the PD gains in acceleration units ({', '.join(accel)}: scaled "
+                         f"by each arm's inertia) or in N m/rad ({', '.join(torque)}), not both",
+                         torque[0])
+    if torque:
+        return {"kp": table.number("kp_nm_per_rad", 2000.0, minimum=0.0),
+                "kd": table.number("kd_nms_per_rad", 120.0, minimum=0.0),
+                "gain_scaling": table.choice("gain_scaling", GAIN_SCALINGS, "limit"),
+                "kp_per_s2": None, "kd_per_s": None}
+    return {"kp_per_s2": table.number("kp_per_s2", KP_PER_S2, minimum=0.0),
+            "kd_per_s": table.number("kd_per_s", KD_PER_S, minimum=0.0)}
 
 
 # --- planning -------------------------------------------------------------------------------
@@ -341,7 +386,7 @@ def validate_spatial_case(spec: SpatialRunSpec, case: SpatialCase, profile: Spat
                                         float(warning_count({}, list(inv_warnings))),
                                         tol["mujoco_warnings"], detail="; ".join(inv_warnings)))
         t0 = time.perf_counter()
-        rep = replay_spatial(system, motion, gains=profile.gains(system.torque_limits),
+        rep = replay_spatial(system, motion, gains=profile.replay_gains(system),
                              timestep=profile.timestep_s)
         result.timings["replay_pd_s"] = time.perf_counter() - t0
         result.replay = rep
