@@ -170,6 +170,20 @@ class SimulationError(TorusBenchError):
     """A trajectory that cannot be replayed in MuJoCo (payload 0, wrong system, bad gains)."""
 
 
+class UnstableGainsError(SimulationError):
+    """PD gains that put the replay's explicit discrete loop near or past instability: the
+    ratio (1 = unstable), the limit, the step dt [s], the time t [s] of the worst reference
+    state and the gains' description."""
+
+    def __init__(self, ratio: float, limit: float, dt: float, t: float, gains: str,
+                 hint: str) -> None:
+        self.ratio, self.limit, self.dt, self.t, self.gains = ratio, limit, dt, t, gains
+        super().__init__(f"PD gains {gains} put the replay's discrete loop at dt = "
+                         f"{dt * 1e3:g} ms near or past instability: (kp dt^2 + 2 kd dt) "
+                         f"lam_max(M^-1 K) / 4 = {ratio:.3g} at t = {t:.4g} s (1: unstable; at "
+                         f"most {limit:g}); {hint}")
+
+
 class MissingPackageError(TorusBenchError, ImportError):
     """An optional package that a chosen feature needs (e.g. copp-py for planner `copp`) is not
     installed; the message names the pip command."""

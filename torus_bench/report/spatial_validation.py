@@ -17,7 +17,7 @@ from typing import Any
 from torus_bench.model.spatial import build_spatial_system
 from torus_bench.report import verdicts
 from torus_bench.report.spatial_recording import record_spatial_case
-from torus_bench.studies.validate_spatial import SpatialCaseResult, SpatialSuiteRun
+from torus_bench.studies.validate_spatial import SpatialCaseResult, SpatialProfile, SpatialSuiteRun
 
 TABLE_COLUMNS: tuple[tuple[str, str], ...] = (
     ("case", "case"), ("system", "system"), ("payload [kg]", "payload_kg"),
@@ -79,6 +79,15 @@ def write_spatial_case_files(result: SpatialCaseResult, out_dir: Path, *,
 results_json = verdicts.results_json
 
 
+def gains_text(p: SpatialProfile) -> str:
+    """The replay's PD gains in the units the profile gives them."""
+    if p.kp_per_s2 is not None and p.kd_per_s is not None:
+        return (f"PD kp {p.kp_per_s2:g} 1/s^2, kd {p.kd_per_s:g} 1/s times each joint's "
+                f"apparent inertia 1/(M^-1)_ii")
+    return (f"joint PD kp {p.kp:g} N m/rad, kd {p.kd:g} N m s/rad at the strongest motors "
+            f"(gain scaling: {p.gain_scaling})")
+
+
 def report_markdown(run: SpatialSuiteRun) -> str:
     p = run.profile
     verdict = "PASS" if run.passed else "FAIL"
@@ -87,8 +96,7 @@ def report_markdown(run: SpatialSuiteRun) -> str:
         f"{sum(r.passed for r in run.results)} of {len(run.results)} cases pass; negative controls "
         f"{'failed as they must' if run.control_ok else 'PASSED (cannot tell!)'}. Wall time "
         f"{run.wall_time:.1f} s. Planner `{p.planner}`, {p.gridpoints} grid points; replay "
-        f"timestep {p.timestep_s * 1e3:g} ms, joint PD kp {p.kp:g} N m/rad, kd {p.kd:g} N m s/rad "
-        f"at the strongest motors (gain scaling: {p.gain_scaling}).", "",
+        f"timestep {p.timestep_s * 1e3:g} ms, {gains_text(p)}.", "",
         markdown_table(run.results), "", COLUMN_NOTE, "", "## Negative controls", "",
     ]
     if not run.controls:

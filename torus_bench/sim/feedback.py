@@ -13,14 +13,16 @@ M^-1 D (eigenvalue lam > 0) is a scalar loop with a = kp dt^2 lam, b = kd dt lam
 b < 2 and a + 2 b < 4 (Jury). `loop_ratio` = lam_max (kp dt^2 + 2 kd dt) / 4: 1 is the edge,
 1 / ratio the gain margin. Measured on panda_reach at 5.2 kg with the old N m/rad gains (ratio
 0.85) scaled up: ratio 1.02 still tracked to 4e-6 rad, 1.11 lost it (2.3 mrad, 32% of a limit
-beyond the limits). The welds of a pair only stiffen the effective inertia (the constrained
+beyond the limits). The replay refuses a ratio above LOOP_RATIO_LIMIT (errors.
+UnstableGainsError: such a replay measures the loop's own ringing, not the plan) and reports
+it in its metrics. The welds of a pair only stiffen the effective inertia (the constrained
 M^-1 is <= the tree's), so the tree's ratio bounds the closed chain's.
 
 Why m_i = 1 / (M^-1)_ii: with D = diag(m) the diagonal of M^-1 D is all ones, so its
 eigenvalues (those of an SPD matrix) sum to n and lam_max < n, on any arm: the profile's gains
 are stable on every 7-joint arm and every 14-joint pair, whatever the masses. The diagonal M_ii
 (the inertia with the other joints locked) has no such bound: lam_max of M^-1 diag(M) is 190 to
-475 on the spatial suite (the wrist can turn the hand about the box, a motion of small inertia,
+475 on the spatial suite (presumably: the wrist can turn the hand about the box, a motion of small inertia,
 while each M_ii carries the box's m r^2) against <= 2.8 for 1 / (M^-1)_ii. The full matrix
 (computed torque, M (kp e + kd e_dot)) decouples the joints exactly but not once a motor is
 clipped: a clipped joint's error keeps pushing the others through M's off-diagonal terms; the
@@ -41,18 +43,6 @@ from torus_bench.errors import SimulationError
 # is between 1.02 and 1.11, and the Panda's old N m/rad profile gains (0.85) still pass
 LOOP_RATIO_LIMIT = 0.9
 LOOP_SAMPLES = 64  # reference states at which the ratio is evaluated
-
-
-class UnstableGainsError(SimulationError):
-    """PD gains that put the replay's explicit discrete loop near or past instability: the
-    ratio (1 = unstable), the limit, the time [s] of the worst reference state and the gains'
-    description."""
-
-    def __init__(self, ratio: float, limit: float, t: float, gains: str, hint: str) -> None:
-        self.ratio, self.limit, self.t, self.gains = ratio, limit, t, gains
-        super().__init__(f"PD gains {gains} make the discrete replay loop unstable or nearly "
-                         f"so at dt: (kp dt^2 + 2 kd dt) lam / 4 = {ratio:.3g} at t = {t:.4g} s "
-                         f"(1 is unstable; at most {limit:g}); {hint}")
 
 
 @dataclass(frozen=True)

@@ -35,13 +35,12 @@ from typing import Any
 
 import numpy as np
 
-from torus_bench.errors import SimulationError
+from torus_bench.errors import SimulationError, UnstableGainsError
 from torus_bench.model.spatial import OBJECT_FRAME, WELD_SOLIMP, WELD_SOLREF, SpatialSystem, grasp_frame
 from torus_bench.planning.spatial_reference import JointReference, PlannedMotion
 from torus_bench.sim import feedback
 from torus_bench.sim.feedback import (
     InertiaGains,
-    UnstableGainsError,
     apparent_inertia,
     fixed_gains_ratio,
     inertia_matrix,
@@ -348,8 +347,8 @@ def replay_spatial(system: SpatialSystem, motion: PlannedMotion, *, gains: Gains
         hint = ("lower kp_per_s2 / kd_per_s or the timestep" if isinstance(gains, InertiaGains)
                 else "give the gains in acceleration units (kp_per_s2, kd_per_s: scaled by "
                      "each arm's inertia) or lower them")
-        desc = gains.describe() if isinstance(gains, InertiaGains) else "kp_nm_per_rad/kd_nms_per_rad"
-        raise UnstableGainsError(ratio, feedback.LOOP_RATIO_LIMIT, worst_t, desc, hint)
+        desc = _describe(gains)
+        raise UnstableGainsError(ratio, feedback.LOOP_RATIO_LIMIT, dt, worst_t, desc, hint)
     tau_ff = _held_torques(motion, times[:-1], dt)
     speed_cap = BLOWUP_SPEED_FACTOR * float(np.max(np.abs(at_t.qd))) + BLOWUP_SPEED_MARGIN
     run = _step_loop(m, d, at_t, q_ref, tau_ff, limits, gains, speed_cap)
