@@ -6,6 +6,7 @@ import json
 from dataclasses import replace
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from torus_bench.cli.main import main
@@ -41,6 +42,20 @@ def test_paper_profile_states_its_tolerances() -> None:
     assert tol["inverse_dynamics_nm"] == 1e-6
     assert PAPER.negative_control is not None and PAPER.negative_control.limit_scale > 1
     assert PAPER.timestep_s <= 0.001
+
+
+def test_the_paper_profile_keeps_its_n_m_per_rad_gains(tmp_path: Path) -> None:
+    """The planar profile's PD is unchanged by the spatial one's acceleration gains: 2000 N m/rad,
+    120 N m s/rad at the shoulders, scaled by each motor's limit; the acceleration keys are
+    not planar keys (refused by name)."""
+    assert (PAPER.kp, PAPER.kd, PAPER.gain_scaling) == (2000.0, 120.0, "limit")
+    gains = PAPER.gains(np.array([452.0, 226.0, 67.8]))
+    np.testing.assert_allclose(gains.kp, 2000.0 * np.array([1.0, 0.5, 0.15]))
+    np.testing.assert_allclose(gains.kd, 120.0 * np.array([1.0, 0.5, 0.15]))
+    bad = tmp_path / "accel.toml"
+    bad.write_text("[replay]\nkp_per_s2 = 40000.0\n")
+    with pytest.raises(ProfileError, match="unknown key 'kp_per_s2'"):
+        load_profile(bad)
 
 
 def test_bad_profiles(tmp_path: Path) -> None:

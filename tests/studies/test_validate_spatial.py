@@ -14,7 +14,10 @@ from torus_bench.errors import InfeasibleError, ProfileError, SuiteFileError, Un
 from torus_bench.model.spatial import build_spatial_system
 from torus_bench.paths.spatial_suite import is_spatial_suite, load_spatial_suite
 from torus_bench.resources import repo_root
+from torus_bench.sim.feedback import InertiaGains
+from torus_bench.sim.replay import Gains
 from torus_bench.studies.validate_spatial import (
+    ERROR,
     FAIL,
     PASS,
     SpatialRunSpec,
@@ -99,6 +102,10 @@ def test_the_control_fails_and_the_case_passes(suite) -> None:
     (('cases = ["panda_reach", "lift"]', "cases = []"), "cases must be a non-empty list"),
     (('kind = "spatial"', 'kind = "planar"'), "kind = 'spatial'"),
     (("joint_error_rad = 1e-3", "joint_eror_rad = 1e-3"), "joint_eror_rad"),
+    (("kd_per_s = 400.0", "kd_per_s = 400.0\nkd_nms_per_rad = 120.0"),
+     r"acceleration units \(kp_per_s2, kd_per_s.*N m/rad \(kd_nms_per_rad\), not both"),
+    (("kd_per_s = 400.0", 'kd_per_s = 400.0\ngain_scaling = "limit"'), "not both"),
+    (("kp_per_s2 = 40000.0", "kp_per_s2 = -1.0"), "kp_per_s2 must be a finite number >= 0"),
 ])
 def test_bad_profiles_are_one_typed_error(tmp_path: Path, edit: tuple[str, str],
                                           message: str) -> None:
@@ -109,6 +116,45 @@ def test_bad_profiles_are_one_typed_error(tmp_path: Path, edit: tuple[str, str],
     with pytest.raises(ProfileError, match=message) as info:
         load_spatial_profile(file)
     assert str(file) in str(info.value)
+
+
+def test_the_profile_gains_are_in_acceleration_units_and_the_old_keys_still_read(
+        tmp_path: Path) -> None:
+    """The shipped profile: InertiaGains 40000 1/s^2, 400 1/s (also the default when [replay]
+    gives no gains); a profile of one's own with the N m/rad keys gets per-motor Gains as
+    before (the Panda's 12 N m wrists 12/87 of the 87 N m joints' gains, "limit")."""
+    panda = build_spatial_system("panda")
+    assert PROFILE.replay_gains(panda) == InertiaGains(40000.0, 400.0)
+    assert PROFILE.as_dict()["replay"] == {"timestep_s": 0.00025, "kp_per_s2": 40000.0,
+                                           "kd_per_s": 400.0}
+    text = (repo_root() / "validation" / "profiles" / "spatial.toml").read_text()
+    file = tmp_path / "mine.toml"
+    file.write_text(text.replace("kp_per_s2 = 40000.0\nkd_per_s = 400.0\n", ""))
+    assert load_spatial_profile(file).replay_gains(panda) == InertiaGains(40000.0, 400.0)
+    file.write_text(text.replace("kp_per_s2 = 40000.0\nkd_per_s = 400.0\n",
+                                 "kp_nm_per_rad = 200.0\nkd_nms_per_rad = 5.0\n"))
+    mine = load_spatial_profile(file)
+    gains = mine.replay_gains(panda)
+    assert isinstance(gains, Gains)
+    assert gains.kp == pytest.approx([200.0] * 4 + [200.0 * 12 / 87] * 3)
+    assert gains.kd == pytest.approx([5.0] * 4 + [5.0 * 12 / 87] * 3)
+    assert mine.as_dict()["replay"] == {"timestep_s": 0.00025, "kp_nm_per_rad": 200.0,
+                                        "kd_nms_per_rad": 5.0, "gain_scaling": "limit"}
+
+
+def test_unstable_gains_are_an_error_verdict_in_one_line(tmp_path: Path) -> None:
+    """A profile whose N m/rad gains put the Panda's discrete loop past the edge (x 1.3 the
+    old ones: ratio 1.11) is refused before the replay: verdict ERROR naming the ratio."""
+    text = (repo_root() / "validation" / "profiles" / "spatial.toml").read_text()
+    file = tmp_path / "stiff.toml"
+    file.write_text(text.replace("kp_per_s2 = 40000.0\nkd_per_s = 400.0\n",
+                                 "kp_nm_per_rad = 2600.0\nkd_nms_per_rad = 156.0\n"))
+    stiff = replace(load_spatial_profile(file), gridpoints=120)
+    res = validate_spatial_case(SpatialRunSpec("panda_reach", "panda", 5.2),
+                                load_spatial_suite("spatial").case("panda_reach"), stiff,
+                                measure_max=False)
+    assert res.verdict == ERROR and res.error.startswith("UnstableGainsError")
+    assert "near or past instability" in res.error and "\n" not in res.error
 
 
 def test_bad_suites_are_one_typed_error(tmp_path: Path) -> None:
