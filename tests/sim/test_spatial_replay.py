@@ -98,7 +98,7 @@ def test_a_plan_near_the_maximum_replays_within_the_profile(reach) -> None:
     system = system.with_payload(5.2)
     plan = plan_spatial(system, path, gridpoints=GRID)
     rep = replay_spatial(system, planned_motion(system, path, plan),
-                         gains=PROFILE.gains(system.torque_limits), timestep=PROFILE.timestep_s)
+                         gains=PROFILE.replay_gains(system), timestep=PROFILE.timestep_s)
     assert _failed(rep) == []
     assert rep.joint_error_max < 0.1 * TOL["joint_error_rad"]  # measured 5e-6 rad
     assert rep.torque_excess_ratio < 0.1 * TOL["torque_excess_ratio"]
@@ -114,7 +114,7 @@ def test_110_percent_planned_with_raised_limits_fails(reach) -> None:
         plan_spatial(system, path, gridpoints=GRID)
     plan = plan_spatial(system, path, scaled_bounds(system, 1.25), gridpoints=GRID)
     rep = replay_spatial(system, planned_motion(system, path, plan),
-                         gains=PROFILE.gains(system.torque_limits), timestep=PROFILE.timestep_s)
+                         gains=PROFILE.replay_gains(system), timestep=PROFILE.timestep_s)
     failed = _failed(rep)
     assert "torque demanded beyond limits" in failed and "joint tracking error" in failed
     assert rep.torque_excess_ratio > 10 * TOL["torque_excess_ratio"]
@@ -172,7 +172,7 @@ def pair_motion():
 
 def test_the_pair_replay_closes_the_loop_under_an_internal_wrench(pair_motion) -> None:
     system, motion = pair_motion
-    rep = replay_spatial(system, motion, gains=PROFILE.gains(system.torque_limits),
+    rep = replay_spatial(system, motion, gains=PROFILE.replay_gains(system),
                          timestep=PROFILE.timestep_s)
     assert _failed(rep, arms=2) == []
     assert rep.loop_position_max < 0.01 * TOL["loop_residual_m"]  # measured 1.6e-7 m
@@ -191,7 +191,7 @@ def test_the_default_weld_softness_opens_the_loop(pair_motion, monkeypatch) -> N
     monkeypatch.setattr(spatial_replay, "WELD_SOLREF", (0.02, 1.0))
     monkeypatch.setattr(spatial_replay, "WELD_SOLIMP", (0.9, 0.95, 0.001, 0.5, 2.0))
     short = replace(motion, duration=0.5)
-    rep = replay_spatial(system, short, gains=PROFILE.gains(system.torque_limits),
+    rep = replay_spatial(system, short, gains=PROFILE.replay_gains(system),
                          timestep=PROFILE.timestep_s)
     failed = _failed(rep, arms=2)
     assert "loop closure (weld position)" in failed, failed

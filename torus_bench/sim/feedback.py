@@ -43,6 +43,10 @@ from torus_bench.errors import SimulationError
 # is between 1.02 and 1.11, and the Panda's old N m/rad profile gains (0.85) still pass
 LOOP_RATIO_LIMIT = 0.9
 LOOP_SAMPLES = 64  # reference states at which the ratio is evaluated
+# the spatial profile's gains and the replay's default (validation/profiles/spatial.toml):
+# critically damped (kd = 2 sqrt(kp)), 200 rad/s; ratio < 0.35 on any 7-joint arm at 0.25 ms
+DEFAULT_KP_PER_S2 = 40000.0
+DEFAULT_KD_PER_S = 400.0
 
 
 @dataclass(frozen=True)

@@ -309,8 +309,9 @@ def replay_spatial(system: SpatialSystem, motion: PlannedMotion, *, gains: Gains
     Args:
         system: the SpatialSystem the motion was planned for (same name and payload).
         motion: the plan (planning/spatial_reference.py: planned_motion, or the pair's).
-        gains: PD gains per motor [N m/rad, N m s/rad] (default: Gains.uniform), or
-            InertiaGains [1/s^2, 1/s] (times each joint's apparent inertia at q_ref).
+        gains: InertiaGains [1/s^2, 1/s] (times each joint's apparent inertia at q_ref;
+            default: the spatial profile's, feedback.DEFAULT_KP_PER_S2 / DEFAULT_KD_PER_S), or
+            PD gains per motor [N m/rad, N m s/rad] (sim.replay.Gains).
         timestep: MuJoCo's step [s] for this run (at most half the welds' solref time constant).
 
     Returns:
@@ -328,7 +329,7 @@ def replay_spatial(system: SpatialSystem, motion: PlannedMotion, *, gains: Gains
     m, d = replay_model(system, timestep)
     dt = float(m.opt.timestep)
     nv, nu = system.nv, system.n_actuators
-    gains = gains or Gains.uniform(nu)
+    gains = gains or InertiaGains(feedback.DEFAULT_KP_PER_S2, feedback.DEFAULT_KD_PER_S)
     if isinstance(gains, Gains) and gains.kp.shape != (nu,):
         raise SimulationError(f"{nu} motors, gains for {gains.kp.size}")
     ctrlrange = np.asarray(m.actuator_ctrlrange, dtype=float)

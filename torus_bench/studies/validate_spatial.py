@@ -47,7 +47,7 @@ from torus_bench.planning.spatial import SpatialPlan, plan_spatial, spatial_boun
 from torus_bench.planning.spatial_reference import PlannedMotion, planned_motion
 from torus_bench.progress import Progress
 from torus_bench.provenance import versions
-from torus_bench.sim.feedback import InertiaGains
+from torus_bench.sim.feedback import DEFAULT_KD_PER_S, DEFAULT_KP_PER_S2, InertiaGains
 from torus_bench.sim.mujoco_warnings import captured, warning_count
 from torus_bench.sim.replay import Gains
 from torus_bench.sim.spatial_replay import SpatialReplay, replay_spatial
@@ -76,8 +76,8 @@ INVERSE_SAMPLES = 200  # plan samples of the mj_inverse check
 ACCELERATION_GAIN_KEYS: tuple[str, ...] = ("kp_per_s2", "kd_per_s")
 TORQUE_GAIN_KEYS: tuple[str, ...] = ("kp_nm_per_rad", "kd_nms_per_rad", "gain_scaling")
 # defaults of the acceleration gains (validation/profiles/spatial.toml says why)
-KP_PER_S2 = 40000.0
-KD_PER_S = 400.0
+KP_PER_S2 = DEFAULT_KP_PER_S2
+KD_PER_S = DEFAULT_KD_PER_S
 
 
 @dataclass(frozen=True)
