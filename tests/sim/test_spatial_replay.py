@@ -288,7 +288,7 @@ def test_the_old_panda_gains_on_the_xarm_are_refused_and_would_fail(xarm, monkey
     rep = replay_spatial(system, motion, gains=_old_gains(system), timestep=PROFILE.timestep_s)
     failed = _failed(rep)
     assert "joint tracking error" in failed and "torque demanded beyond limits" in failed
-    assert rep.joint_error_max > 10 * TOL["joint_error_rad"]  # measured 92 mrad, 806% excess
+    assert rep.joint_error_max > 10 * TOL["joint_error_rad"]  # measured 90 mrad, 791% excess
 
 
 @pytest.mark.parametrize("name", ["panda_reach", "panda_wave"])
