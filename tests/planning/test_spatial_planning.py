@@ -110,3 +110,24 @@ def test_a_box_too_heavy_for_the_wrist_is_infeasible(panda) -> None:
     with pytest.raises(InfeasibleError):
         plan_spatial(panda.with_payload(30.0), _path("panda_reach"), gridpoints=200)
     assert plan_spatial(panda.with_payload(0.5), _path("panda_reach"), gridpoints=200).duration > 0
+
+
+@pytest.mark.parametrize("which", ["start_speed", "end_speed"])
+def test_a_boundary_speed_above_the_mvc_names_that_end(panda, which: str) -> None:
+    """As planar plans do: s* is the end whose maximum velocity curve is below the speed, with
+    the rows that cap it (it was the hardest pose to hold at rest further on). Negative case:
+    a speed below that cap plans."""
+    from torus_bench.planning.spatial import grid_verdict, spatial_dynamics
+    from torus_bench.studies.spatial import spatial_plan_bounds
+
+    path = _path("panda_wave")
+    end = path.grid(3)[0 if which == "start_speed" else -1]
+    fast = spatial_plan_bounds(panda, **{which: 50.0})
+    with pytest.raises(InfeasibleError, match="above the maximum velocity curve") as info:
+        plan_spatial(panda, path, fast, gridpoints=200)
+    assert info.value.s_star == end and info.value.bounds
+    with pytest.raises(InfeasibleError, match="above the maximum velocity curve") as info:
+        grid_verdict(panda, spatial_dynamics(panda, path, path.grid(200), fast))
+    assert info.value.s_star == end
+    slow = plan_spatial(panda, path, spatial_plan_bounds(panda, **{which: 0.3}), gridpoints=200)
+    assert slow.max_ratio <= 1.0 + CHECK_TOL

@@ -96,7 +96,7 @@ def solve(system: System, path: WorkpiecePath, bounds: BoundsLike = None, *, pla
     # linear motors: the ends judged on cuts at their own boundary speeds, exact there
     ends_pd = with_tangents(pd, bounds, *_boundary_tangents(pd)) if linear else pd
     ends_rows = segment_rows(ends_pd) if linear else rows
-    _check_boundary_speeds(ends_pd, ends_rows, chosen.name, solver, bounds if linear else None)
+    check_boundary_speeds(ends_pd, ends_rows, chosen.name, solver, bounds if linear else None)
     check_ends(ends_pd, ends_rows, chosen.name, solver)  # end poses no s'' can hold: infeasible at once
     if linear:
         pd, rows, profile = _refine_tangents(system, path, pd, bounds, chosen, elbow, solver)
@@ -156,7 +156,7 @@ def drop_redundant_joint_rows(pd: PathDynamics, rows: SegmentRows, bounds: Bound
     return out, segment_rows(out)
 
 
-def _check_boundary_speeds(pd: PathDynamics, rows: SegmentRows, planner: str, solver: LPSolver,
+def check_boundary_speeds(pd: PathDynamics, rows: SegmentRows, planner: str, solver: LPSolver,
                            bounds: Bounds | None = None) -> None:
     """A boundary speed above the maximum velocity curve at its end cannot be met by any
     planner: say so before planning (InfeasibleError naming the bounds that cap s' there).
@@ -311,7 +311,7 @@ def check_feasible(system: System, path: WorkpiecePath, bounds: BoundsLike = Non
     chosen.locate = locate
     chosen.lp = lp
     rows = segment_rows(pd)
-    _check_boundary_speeds(pd, rows, chosen.name, solver)  # peak motors only here (linear: solve)
+    check_boundary_speeds(pd, rows, chosen.name, solver)  # peak motors only here (linear: solve)
     check_ends(pd, rows, chosen.name, solver, locate)
     chosen.check_feasible(pd, rows)
 

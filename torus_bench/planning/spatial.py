@@ -40,7 +40,12 @@ from torus_bench.planning.bounds import (
 )
 from torus_bench.planning.lp import LPSolver
 from torus_bench.planning.payload_family import PayloadFamily
-from torus_bench.planning.pipeline import MAX_REFINE_ROUNDS, REFINE_FACTOR, REFINE_TARGET
+from torus_bench.planning.pipeline import (
+    MAX_REFINE_ROUNDS,
+    REFINE_FACTOR,
+    REFINE_TARGET,
+    check_boundary_speeds,
+)
 from torus_bench.planning.planners.base import LP_ENGINES, PhaseProfile, get_planner, infeasible
 from torus_bench.planning.planners.ra import ReachabilityPlanner
 from torus_bench.planning.problem import PathDynamics, path_coefficients
@@ -233,7 +238,10 @@ def plan_spatial(system: SpatialSystem, path: JointPath | ObjectPath, bounds: Bo
             pd = replace(pd, polygons=polygons(pd))  # once: every planner on polygons takes these
         t2 = time.perf_counter()
         chosen = get_planner(planner, solver, engine)
-        profile = chosen.plan(pd, segment_rows(pd))
+        rows = segment_rows(pd)
+        if rounds == 0 and (pd.x_start > 0.0 or pd.x_end > 0.0):  # as planar plans: s* at the end
+            check_boundary_speeds(pd, rows, chosen.name, solver)  # whose MVC is below the speed
+        profile = chosen.plan(pd, rows)
         t3 = time.perf_counter()
         seg_ratio, names = check(profile)
         t4 = time.perf_counter()
@@ -399,9 +407,12 @@ def grid_verdict(system: SpatialSystem, pd: PathDynamics, *, planner: str = "ra"
     engine = pair_engine(planner, lp) if len(system.arms) > 1 else "kernel"
     if len(system.arms) > 1 and needs_polygons(planner, engine) and pd.polygons is None:
         pd = replace(pd, polygons=polygons(pd))
-    chosen = get_planner(planner, LPSolver(), engine)
+    solver = LPSolver()
+    chosen = get_planner(planner, solver, engine)
     chosen.locate = locate
     rows = segment_rows(pd)
+    if pd.x_start > 0.0 or pd.x_end > 0.0:  # as plan_spatial: a boundary speed above the MVC
+        check_boundary_speeds(pd, rows, chosen.name, solver)
     if isinstance(chosen, ReachabilityPlanner):
         return chosen.sets(pd, rows)
     chosen.check_feasible(pd, rows)
