@@ -53,24 +53,21 @@ def _group_list(text: str) -> tuple[str, ...]:
 def _run(args: argparse.Namespace) -> int:
     groups: tuple[str, ...] = args.groups
     cold = [g for g in groups if not warmup.kernels_cached((g,))]
+    warm = [g for g in groups if g not in cold]
     bar = None if args.quiet or args.json else ProgressBar("torus-bench compile")
     t0 = time.perf_counter()
     if cold:
-        warmup.compile_kernels(None if bar is None else
-                               lambda done, total, message: bar(done, total, message),
-                               groups, parallel=False if args.serial else None, ahead=True)
+        warmup.compile_kernels(bar, groups, parallel=False if args.serial else None, ahead=True)
     else:
         warmup.compile_here(groups)  # loads them: proves the cache is readable
     seconds = time.perf_counter() - t0
     uncached = [g for g in groups if not warmup.kernels_cached((g,))]
     folders = warmup.cache_folders(groups)
     if args.json:
-        print_json({"groups": list(groups), "compiled": cold,
-                    "cached_before": [g for g in groups if g not in cold],
+        print_json({"groups": list(groups), "compiled": cold, "cached_before": warm,
                     "not_cached": uncached, "seconds": seconds, "cache_folders": folders,
                     "numba": warmup.numba_version()})
     elif not uncached:
-        warm = [g for g in groups if g not in cold]
         parts = ([f"compiled {', '.join(cold)} in {seconds:.1f} s"] if cold else []) + (
             [f"{', '.join(warm)} already cached" + ("" if cold else f", loaded in {seconds:.1f} s")]
             if warm else [])
