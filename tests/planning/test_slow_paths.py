@@ -93,7 +93,7 @@ def _pd(system, path, bounds):
 def test_without_the_scaling_slow_paths_fail(arms: dict, monkeypatch: pytest.MonkeyPatch) -> None:
     """Negative control: x_scale pinned to 1 (the kernels' old units), the compiled planners
     lose slow paths, break their bounds, or miss toppra's duration by more than REL."""
-    monkeypatch.setattr(kernels, "x_scale", lambda F, g, count: 1.0)
+    monkeypatch.setattr(kernels, "x_scale", lambda F, g: 1.0)
     broken = total = 0
     for name, seed, speed in _cases():
         system = arms[name]

@@ -111,7 +111,7 @@ def kernel_polygons(pd: PathDynamics, x_cap: float) -> KernelPolygons:
     F = np.ascontiguousarray(poly.F, dtype=np.float64)
     g = np.ascontiguousarray(poly.g, dtype=np.float64)
     count = np.ascontiguousarray(poly.count, dtype=np.int64)
-    scale = x_scale(F, g, count)
+    scale = x_scale(F, g)
     if scale != 1.0:
         F = F * scale  # [u, x] = scale [u~, x~]: the rows in the scaled units, g unchanged
     F, g, count, box = prepare(F, g, count, x_cap)
@@ -121,7 +121,7 @@ def kernel_polygons(pd: PathDynamics, x_cap: float) -> KernelPolygons:
 SCALE_BELOW = 1e-3  # [s'^2 in s units] a path slower than this everywhere is planned scaled
 
 
-def x_scale(F: np.ndarray, g: np.ndarray, count: np.ndarray) -> float:
+def x_scale(F: np.ndarray, g: np.ndarray) -> float:
     """1, or a power of two near the path's s'^2 when that is below SCALE_BELOW (the median
     over the grid of each polygon's tightest speed-only row, x <= g / a1). The clipping's
     vertices carry an absolute round-off of ~eps times the box (x up to x_cap), and the
@@ -130,10 +130,10 @@ def x_scale(F: np.ndarray, g: np.ndarray, count: np.ndarray) -> float:
     planned 900x the speed limit), so such a path is planned in x / scale (and u / scale),
     where it is ~1. A power of two keeps every scaled number exact; faster paths keep 1, so
     their answers are unchanged bit for bit."""
-    live = np.arange(F.shape[1])[None, :] < count[:, None]
-    pure = live & (F[..., 0] == 0.0) & (F[..., 1] > 0.0)
-    bound = np.where(pure, g / np.where(pure, F[..., 1], 1.0), np.inf).min(axis=1)
-    bound = bound[np.isfinite(bound) & (bound > 0.0)]
+    a1 = F[..., 1]
+    pure = (a1 > 0.0) & (F[..., 0] == 0.0)  # the padding past `count` is 0 <= 1: never pure
+    bound = np.divide(g, a1, out=np.full(g.shape, np.inf), where=pure).min(axis=1)
+    bound = bound[(bound > 0.0) & (bound < np.inf)]
     if bound.size == 0:
         return 1.0
     typical = float(np.median(bound))
